@@ -1,0 +1,22 @@
+"""rx150-env: a MuJoCo simulator and Gymnasium environments for the ReactorX-150 arm.
+
+Importing the package registers ``RX150Waypoints-v0`` and ``RX150Reach-v0`` with Gymnasium, so
+``gymnasium.make("RX150Reach-v0")`` works after ``import rx150_env`` and
+``gymnasium.make("rx150_env:RX150Reach-v0")`` works without it.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from rx150_env.model import asset_path, load_model
+from rx150_env.registration import ENV_SPECS, register_envs
+
+try:
+    __version__ = version("rx150-env")
+except PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0.0.0+unknown"
+
+register_envs()
+
+__all__ = ["__version__", "asset_path", "load_model", "ENV_SPECS", "register_envs"]

@@ -1,0 +1,1 @@
+"""Gymnasium environments: a shared robot layer and one task per file."""

@@ -1,0 +1,188 @@
+"""``RX150Env``: a Gymnasium environment composed of the robot layer and one task.
+
+Follows the conventions of Gymnasium's MuJoCo v5 family: ``xml_file``, ``frame_skip``,
+``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name`` keywords, and
+the unwrapped env exposes ``model``, ``data``, ``frame_skip`` and ``dt``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from rx150_env.envs.robot import NUM_ACTIONS, RX150Robot
+from rx150_env.envs.task import Task
+
+__all__ = ["RX150Env", "DEFAULT_CAMERA_CONFIG"]
+
+DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
+    "distance": 1.1,
+    "azimuth": 140.0,
+    "elevation": -25.0,
+    "lookat": np.array([0.05, -0.05, 0.15]),
+}
+_RENDER_MODES = ["human", "rgb_array", "depth_array"]
+
+
+class RX150Env(gym.Env):
+    """Joint-position control of the RX150 on a task (see the task-specific subclasses).
+
+    Actions are ``Box(-1, 1, (6,), float32)``: waist, shoulder, elbow, wrist_angle,
+    wrist_rotate and gripper. Values outside [-1, 1] are clipped; NaN, inf or a wrong shape
+    raise ``ValueError``. If the physics diverges, the episode terminates with
+    ``info["physics_error"]`` set and the last finite state in the observation.
+    """
+
+    metadata = {"render_modes": _RENDER_MODES, "render_fps": 50}
+
+    def __init__(
+        self,
+        task: Task,
+        robot: RX150Robot,
+        default_camera_config: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in _RENDER_MODES:
+            raise ValueError(
+                f"render_mode must be None or one of {_RENDER_MODES}; got {render_mode!r}"
+            )
+        for key, value in (("width", width), ("height", height)):
+            if not isinstance(value, (int, np.integer)) or not 1 <= value <= 4096:
+                raise ValueError(f"{key} must be an integer in [1, 4096]; got {value!r}")
+        if (
+            camera_name is not None
+            and mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name) < 0
+        ):
+            cams = [robot.model.camera(i).name for i in range(robot.model.ncam)]
+            raise ValueError(f"camera_name must be None or one of {cams}; got {camera_name!r}")
+        self.robot = robot
+        self.task = task
+        self.render_mode = render_mode
+        self.width, self.height = int(width), int(height)
+        self.camera_name = camera_name
+        self.default_camera_config = dict(
+            DEFAULT_CAMERA_CONFIG if default_camera_config is None else default_camera_config
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, (NUM_ACTIONS,), np.float32)
+        self.observation_space = task.observation_space
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / robot.dt))}
+        self._renderer: Any = None
+        self._action = np.zeros(NUM_ACTIONS)
+        self._prev_action = np.zeros(NUM_ACTIONS)
+        self._good_qpos = robot.data.qpos.copy()
+        self._good_qvel = robot.data.qvel.copy()
+
+    # Gymnasium MujocoEnv-compatible attributes.
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.robot.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.robot.data
+
+    @property
+    def frame_skip(self) -> int:
+        return self.robot.frame_skip
+
+    @property
+    def dt(self) -> float:
+        return self.robot.dt
+
+    @property
+    def fullpath(self) -> Path:
+        return self.robot.xml_file
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        qpos, ctrl = self.task.reset(self.robot, self.np_random)
+        self.robot.reset(qpos, ctrl)
+        self._action[:] = self.robot.ctrl_to_action(ctrl)
+        self._prev_action[:] = self._action
+        obs = self.task.observe(self.robot, self._action)
+        if self.render_mode == "human":
+            self.render()
+        return obs, self.task.reset_info(self.robot)
+
+    def _validate_action(self, action: Any) -> NDArray:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (NUM_ACTIONS,):
+            raise ValueError(
+                f"action must have shape ({NUM_ACTIONS},) (waist, shoulder, elbow, wrist_angle, "
+                f"wrist_rotate, gripper); got shape {a.shape}"
+            )
+        if not np.isfinite(a).all():
+            raise ValueError(f"action contains NaN or inf: {a.tolist()}; allowed range [-1, 1]")
+        return np.clip(a, -1.0, 1.0)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        a = self._validate_action(action)
+        robot = self.robot
+        self._prev_action, self._action = self._action, a
+        ctrl = robot.action_to_ctrl(a)
+        np.copyto(self._good_qpos, robot.data.qpos)
+        np.copyto(self._good_qvel, robot.data.qvel)
+        if not robot.step(ctrl):
+            return self._physics_failure()
+        reward, terminated, truncated, info = self.task.evaluate(robot, a, self._prev_action)
+        obs = self.task.observe(robot, a)
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, info
+
+    def _physics_failure(self) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        robot = self.robot
+        warnings = {
+            mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(robot.data.warning.number) if n
+        }
+        # Put back the last finite state so the observation stays finite.
+        mujoco.mj_resetData(robot.model, robot.data)
+        robot.data.qpos[:] = self._good_qpos
+        robot.data.qvel[:] = 0.0
+        mujoco.mj_forward(robot.model, robot.data)
+        info = {
+            "physics_error": f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})",
+            **self.task.failure_info(robot),
+        }
+        return self.task.observe(robot, self._action), 0.0, True, False, info
+
+    def render(self) -> NDArray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode to make().")
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            self._renderer = MujocoRenderer(
+                self.model,
+                self.data,
+                self.default_camera_config,
+                self.width,
+                self.height,
+                camera_name=self.camera_name,
+            )
+        viewer = self._renderer._get_viewer(self.render_mode)
+        for marker in self.task.markers():
+            viewer.add_marker(**marker)
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # GL contexts do not pickle; a copy renders afresh
+        return state

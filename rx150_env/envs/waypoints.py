@@ -1,0 +1,339 @@
+"""``RX150Waypoints-v0``: follow a timed Cartesian waypoint mission with the end effector."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from rx150_env.envs.robot import RX150Robot
+from rx150_env.envs.rx150_env import RX150Env
+from rx150_env.envs.task import StepResult, Task
+from rx150_env.ik import solve_ik
+from rx150_env.mission import Mission, load_mission, random_mission
+from rx150_env.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
+
+__all__ = ["WaypointsTask", "RX150WaypointsEnv", "WAYPOINTS_OBS_LAYOUT"]
+
+#: (name, size, unit) of each observation block, in order.
+WAYPOINTS_OBS_LAYOUT: tuple[tuple[str, int, str], ...] = (
+    ("joint_pos", 5, "rad"),
+    ("joint_vel", 5, "rad/s"),
+    ("gripper_pos", 1, "m"),
+    ("ee_pos", 3, "m"),
+    ("ref_pos", 3, "m"),
+    ("ref_vel", 3, "m/s"),
+    ("ref_minus_ee", 3, "m"),
+    ("lookahead_minus_ee", 9, "m"),
+    ("next_waypoint_minus_ee", 3, "m"),
+    ("phase", 1, "-"),
+    ("prev_action", 6, "-"),
+)
+_LOOKAHEAD_S = (0.1, 0.2, 0.3)
+_GRIPPER_HOME = 0.0195
+_LIMIT_MARGIN = 0.05  # rad: the joint-limit penalty grows inside this distance from a limit
+
+
+def _check_weight(name: str, value: float) -> float:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0; got {value!r}")
+    return float(value)
+
+
+class WaypointsTask(Task):
+    """Track ``mission.reference(t)`` with the ee_gripper point; see ``RX150WaypointsEnv``."""
+
+    def __init__(
+        self,
+        dt: float,
+        mission: str | Path | Mission = "seed",
+        settle_time: float = 1.0,
+        waypoint_tolerance: float = WAYPOINT_TOLERANCE_M,
+        tracking_weight: float = 10.0,
+        precision_weight: float = 0.5,
+        smoothness_weight: float = 0.1,
+        joint_limit_weight: float = 1.0,
+        waypoint_bonus: float = 5.0,
+        reset_noise_scale: float = 0.003,
+    ) -> None:
+        if isinstance(mission, Mission) or mission == "random":
+            self._fixed = mission if isinstance(mission, Mission) else None
+        elif isinstance(mission, (str, Path)):
+            self._fixed = load_mission(mission)
+        else:
+            raise ValueError(
+                f"mission must be 'seed', 'random', a YAML path or a Mission; got {mission!r}"
+            )
+        if not (isinstance(settle_time, (int, float)) and 0.0 <= settle_time <= 10.0):
+            raise ValueError(f"settle_time must be in [0, 10] s; got {settle_time!r}")
+        if not (isinstance(waypoint_tolerance, (int, float)) and 0 < waypoint_tolerance <= 0.1):
+            raise ValueError(
+                f"waypoint_tolerance must be in (0, 0.1] m; got {waypoint_tolerance!r}"
+            )
+        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale <= 0.5):
+            raise ValueError(
+                f"reset_noise_scale must be in [0, 0.5] rad; got {reset_noise_scale!r}"
+            )
+        self.dt = dt
+        self.settle_time = float(settle_time)
+        self.waypoint_tolerance = float(waypoint_tolerance)
+        self.w_tracking = _check_weight("tracking_weight", tracking_weight)
+        self.w_precision = _check_weight("precision_weight", precision_weight)
+        self.w_smoothness = _check_weight("smoothness_weight", smoothness_weight)
+        self.w_limit = _check_weight("joint_limit_weight", joint_limit_weight)
+        self.w_waypoint = _check_weight("waypoint_bonus", waypoint_bonus)
+        self.reset_noise_scale = float(reset_noise_scale)
+        self._lookahead_steps = [int(round(s / dt)) for s in _LOOKAHEAD_S]
+        size = sum(n for _, n, _ in WAYPOINTS_OBS_LAYOUT)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        self._obs = np.zeros(size, dtype=np.float32)
+        self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
+        self.score: EpisodeScore | None = None
+
+    def _plan(self) -> None:
+        """Precompute everything per control step so that ``step`` only indexes arrays."""
+        m = self.mission
+        self.num_steps = int(math.ceil((m.duration + self.settle_time) / self.dt - 1e-9))
+        extra = max(self._lookahead_steps)
+        self.times = np.arange(self.num_steps + 1 + extra) * self.dt
+        self.ref_pos, self.ref_vel, _ = m.reference(self.times)
+        # Index of the next waypoint at each step, and the step at which each waypoint's time
+        # has passed (the bonus is paid there).
+        self.next_wp = np.minimum(
+            np.searchsorted(m.times, self.times[: self.num_steps + 1], side="right"),
+            m.num_waypoints - 1,
+        )
+        self.wp_step = np.ceil(m.times / self.dt - 1e-9).astype(int)
+        self.joint_log = np.zeros((self.num_steps + 1, 5))
+
+    def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
+        if self._fixed is None:
+            self.mission = random_mission(np_random)
+        self._plan()
+        self.k = 0
+        self.score = None
+        start = solve_ik(self.mission.waypoints[0]).q
+        noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
+        q0 = np.clip(start + noise, robot.joint_low, robot.joint_high)
+        qpos = np.zeros(robot.model.nq)
+        qpos[:5] = q0
+        qpos[robot.finger_qpos_adr] = _GRIPPER_HOME
+        qpos[robot.finger_qpos_adr + 1] = -_GRIPPER_HOME
+        ctrl = np.append(q0, _GRIPPER_HOME)
+        self.joint_log[0] = q0
+        return qpos, ctrl
+
+    def observe(self, robot: RX150Robot, action: NDArray) -> NDArray:
+        k = self.k
+        o = self._obs
+        d = robot.data
+        ee = robot.ee_position()
+        o[0:5] = d.qpos[:5]
+        o[5:10] = d.qvel[:5]
+        o[10] = d.qpos[robot.finger_qpos_adr]
+        o[11:14] = ee
+        o[14:17] = self.ref_pos[k]
+        o[17:20] = self.ref_vel[k]
+        o[20:23] = self.ref_pos[k] - ee
+        for i, n in enumerate(self._lookahead_steps):
+            o[23 + 3 * i : 26 + 3 * i] = self.ref_pos[k + n] - ee
+        o[32:35] = self.mission.waypoints[self.next_wp[min(k, self.num_steps)]] - ee
+        o[35] = self.times[k] / self.mission.duration
+        o[36:42] = action
+        return o.copy()
+
+    def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
+        self.k += 1
+        k = self.k
+        q = robot.data.qpos[:5]
+        self.joint_log[k] = q
+        ee = np.array(robot.ee_position())
+        dist = float(np.linalg.norm(ee - self.ref_pos[k]))
+        da = action - prev_action
+        # Penalise only the part of each joint inside the margin next to its limits.
+        into_margin = np.maximum(robot.joint_low + _LIMIT_MARGIN - q, 0.0) + np.maximum(
+            q - (robot.joint_high - _LIMIT_MARGIN), 0.0
+        )
+        waypoint = 0.0
+        for i in np.flatnonzero(self.wp_step == k):
+            if np.linalg.norm(ee - self.mission.waypoints[i]) <= self.waypoint_tolerance:
+                waypoint += self.w_waypoint
+        terms = {
+            "reward_tracking": -self.w_tracking * dist,
+            "reward_precision": self.w_precision
+            * math.exp(-((dist / self.waypoint_tolerance) ** 2)),
+            "reward_smoothness": -self.w_smoothness * float(da @ da),
+            "reward_joint_limit": -self.w_limit * float(into_margin.sum() / _LIMIT_MARGIN),
+            "reward_waypoint": waypoint,
+        }
+        reward = sum(terms.values())
+        truncated = k >= self.num_steps
+        info: dict[str, Any] = {"tracking_error": dist, "time": float(self.times[k]), **terms}
+        if truncated:
+            self.score = score_episode(
+                self.times[: k + 1], self.joint_log[: k + 1], self.mission, self.waypoint_tolerance
+            )
+            info["episode_score"] = self.score.to_dict()
+            info["is_success"] = self.score.success
+        return reward, False, truncated, info
+
+    def reset_info(self, robot: RX150Robot) -> dict[str, Any]:
+        return {
+            "mission": self.mission.name,
+            "tracking_error": float(
+                np.linalg.norm(np.array(robot.ee_position()) - self.ref_pos[0])
+            ),
+        }
+
+    def markers(self) -> list[dict[str, Any]]:
+        import mujoco
+
+        sphere = mujoco.mjtGeom.mjGEOM_SPHERE
+        out = [
+            {
+                "pos": p,
+                "size": np.full(3, 0.008),
+                "rgba": np.array([0.1, 0.8, 0.2, 0.6]),
+                "type": sphere,
+                "label": "",
+            }
+            for p in self.mission.waypoints
+        ]
+        for p in self.ref_pos[: self.num_steps + 1 : 10]:
+            out.append(
+                {
+                    "pos": p,
+                    "size": np.full(3, 0.002),
+                    "rgba": np.array([1, 1, 1, 0.5]),
+                    "type": sphere,
+                    "label": "",
+                }
+            )
+        out.append(
+            {
+                "pos": self.ref_pos[self.k],
+                "size": np.full(3, 0.006),
+                "rgba": np.array([1.0, 0.2, 0.1, 0.9]),
+                "type": sphere,
+                "label": "",
+            }
+        )
+        return out
+
+    def failure_info(self, robot: RX150Robot) -> dict[str, Any]:
+        return {"is_success": False, "tracking_error": float("nan")}
+
+
+class RX150WaypointsEnv(RX150Env):
+    """Track a timed waypoint mission with the RX150's end effector.
+
+    The reference is the cubic path (MATLAB ``cubicpolytraj`` semantics) through the mission's
+    waypoints; the policy sets the five joint servo targets and the gripper every 20 ms.
+
+    ## Action space
+    ``Box(-1, 1, (6,), float32)``: waist, shoulder, elbow, wrist_angle, wrist_rotate, gripper.
+    ``action_mode="absolute"`` maps [-1, 1] linearly onto each joint's range (gripper: 0.015 to
+    0.037 m per finger); ``"delta"`` adds ``action * max_delta`` rad to the current targets.
+    Out-of-range values are clipped; NaN/inf or a wrong shape raise ``ValueError``.
+
+    ## Observation space
+    ``Box(-inf, inf, (42,), float32)``; t is the time since the mission started.
+
+    | index | meaning | unit |
+    |---|---|---|
+    | 0-4 | joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate | rad |
+    | 5-9 | joint velocities | rad/s |
+    | 10 | left finger position (gripper opening per finger) | m |
+    | 11-13 | end-effector (ee_gripper) position, DH FK | m |
+    | 14-16 | reference position at t | m |
+    | 17-19 | reference velocity at t | m/s |
+    | 20-22 | reference minus end effector | m |
+    | 23-31 | reference at t + 0.1, 0.2, 0.3 s, minus end effector | m |
+    | 32-34 | next waypoint minus end effector | m |
+    | 35 | mission phase t / mission duration (exceeds 1 while settling) | - |
+    | 36-41 | previous action (absolute mode: the normalised servo targets) | - |
+
+    ## Rewards (each reported in ``info`` as ``reward_<name>``)
+    | term | value |
+    |---|---|
+    | tracking | ``-tracking_weight * d``, d = distance ee to reference (m) |
+    | precision | ``precision_weight * exp(-(d / waypoint_tolerance)^2)`` |
+    | smoothness | ``-smoothness_weight * |a - a_prev|^2`` |
+    | joint_limit | ``-joint_limit_weight * sum(depth inside a 0.05 rad margin) / 0.05`` |
+    | waypoint | ``waypoint_bonus`` when a waypoint's time passes with d_wp <= tolerance |
+
+    ``info["tracking_error"]`` (m) every step. On the final step ``info["episode_score"]``
+    (``rms_error_m``, ``max_error_m``, ``waypoint_errors_m``, ``waypoints_reached``, ``lag_s``,
+    ``success``...), computed by ``rx150_env.scoring.score_episode`` from the logged joint
+    angles through DH forward kinematics, and ``info["is_success"]``.
+
+    ## Starting state
+    The IK solution of waypoint 1 plus uniform noise of ``reset_noise_scale`` rad per joint, at
+    rest, gripper at its home opening (0.0195 m).
+
+    ## Episode end
+    Truncated when the mission plus ``settle_time`` has elapsed (551 steps for the seed
+    mission). Terminated only by a physics error (``info["physics_error"]``). Registration sets
+    ``max_episode_steps=1000`` as an outer bound for long custom missions.
+
+    ## Arguments
+    | keyword | default | meaning |
+    |---|---|---|
+    | mission | ``"seed"`` | ``"seed"``, ``"random"`` (new mission per reset), YAML path, ``Mission`` |
+    | settle_time | 1.0 | seconds after the last waypoint |
+    | waypoint_tolerance | 0.005 | m |
+    | tracking_weight, precision_weight, smoothness_weight, joint_limit_weight, waypoint_bonus | 10, 0.5, 0.1, 1, 5 | reward weights |
+    | reset_noise_scale | 0.003 | rad |
+    | action_mode, max_delta | ``"absolute"``, 0.05 | see Action space |
+    | xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | scene.xml, 10, ..., None, 480, 480, None | as Gymnasium's MuJoCo v5 envs |
+
+    ## Version history
+    * v0: initial release.
+    """
+
+    def __init__(
+        self,
+        mission: str | Path | Mission = "seed",
+        settle_time: float = 1.0,
+        waypoint_tolerance: float = WAYPOINT_TOLERANCE_M,
+        tracking_weight: float = 10.0,
+        precision_weight: float = 0.5,
+        smoothness_weight: float = 0.1,
+        joint_limit_weight: float = 1.0,
+        waypoint_bonus: float = 5.0,
+        reset_noise_scale: float = 0.003,
+        action_mode: str = "absolute",
+        max_delta: float = 0.05,
+        xml_file: str | Path | None = None,
+        frame_skip: int = 10,
+        default_camera_config: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_name: str | None = None,
+    ) -> None:
+        robot = RX150Robot(xml_file, frame_skip, action_mode, max_delta)
+        task = WaypointsTask(
+            robot.dt,
+            mission,
+            settle_time,
+            waypoint_tolerance,
+            tracking_weight,
+            precision_weight,
+            smoothness_weight,
+            joint_limit_weight,
+            waypoint_bonus,
+            reset_noise_scale,
+        )
+        super().__init__(
+            task, robot, default_camera_config, render_mode, width, height, camera_name
+        )
+
+    @property
+    def mission(self) -> Mission:
+        """The mission of the current episode."""
+        return self.task.mission

@@ -1,0 +1,309 @@
+"""Waypoint missions as data: the report's seed mission, YAML files, and random missions.
+
+A mission is a timed list of Cartesian waypoints of the ``ee_gripper`` point in the base frame,
+with a velocity at each waypoint; ``cubic_polytraj`` turns it into the reference path.
+
+YAML schema (all keys other than ``description`` required unless noted; unknown keys rejected)::
+
+    name: my_mission            # str
+    description: "..."          # optional str
+    waypoints: [[x, y, z], ...] # P >= 2 points, metres, base frame, z >= 0
+    times: [t0, t1, ...]        # P strictly increasing seconds, t0 = 0
+    velocities: [[vx, vy, vz], ...]  # optional, P rows, m/s (default all zero)
+
+Every waypoint, and the whole cubic path between them (sampled at 100 Hz), must be reachable
+by the arm within its joint limits; otherwise ``load_mission`` raises a ``ValueError`` naming the
+waypoint (or time) and how far it lies outside the workspace.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from rx150_env.ik import solve_ik_batch
+from rx150_env.trajectory import CubicTrajectory
+
+__all__ = ["Mission", "load_mission", "random_mission", "mission_from_dict", "MISSION_NAMES"]
+
+_REQUIRED = ("name", "waypoints", "times")
+_OPTIONAL = ("description", "velocities")
+_CHECK_RATE_HZ = 100.0
+#: Named missions shipped with the package.
+MISSION_NAMES = ("seed",)
+
+
+@dataclass(frozen=True, eq=False)
+class Mission:
+    """A timed Cartesian waypoint mission.
+
+    Attributes:
+        name: Label used in reports.
+        waypoints: (P, 3) positions of the ee_gripper point in the base frame (m).
+        times: (P,) strictly increasing times (s), starting at 0.
+        velocities: (P, 3) velocities at the waypoints (m/s).
+        description: Free text.
+    """
+
+    name: str
+    waypoints: NDArray[np.float64]
+    times: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    description: str = ""
+    _path: CubicTrajectory = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        wp = np.array(self.waypoints, dtype=np.float64)
+        tt = np.array(self.times, dtype=np.float64)
+        vv = np.array(self.velocities, dtype=np.float64)
+        for arr in (wp, tt, vv):
+            arr.setflags(write=False)
+        object.__setattr__(self, "waypoints", wp)
+        object.__setattr__(self, "times", tt)
+        object.__setattr__(self, "velocities", vv)
+        # CubicTrajectory validates shapes, ordering and finiteness, naming the field.
+        object.__setattr__(self, "_path", CubicTrajectory(wp, tt, vv))
+
+    @property
+    def duration(self) -> float:
+        """Time of the last waypoint (s)."""
+        return float(self.times[-1])
+
+    @property
+    def num_waypoints(self) -> int:
+        return int(self.waypoints.shape[0])
+
+    def reference(self, t: float | NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Reference position, velocity and acceleration at time(s) ``t`` (s).
+
+        Returns (3,) arrays for scalar ``t`` and (M, 3) arrays for ``t`` of shape (M,). Before 0
+        and after ``duration`` the position is held with zero velocity.
+        """
+        q, qd, qdd = self._path(t)
+        return q, qd, qdd
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form, as written in the YAML files."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "waypoints": self.waypoints.tolist(),
+            "times": self.times.tolist(),
+            "velocities": self.velocities.tolist(),
+        }
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Mission):
+            return NotImplemented
+        return (
+            self.name == other.name
+            and np.array_equal(self.waypoints, other.waypoints)
+            and np.array_equal(self.times, other.times)
+            and np.array_equal(self.velocities, other.velocities)
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.name, self.waypoints.tobytes(), self.times.tobytes()))
+
+
+def _matrix(value: Any, key: str, rows: int | None) -> NDArray[np.float64]:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"mission field '{key}' must be a list of [x, y, z] numbers") from exc
+    if arr.ndim != 2 or arr.shape[1] != 3 or (rows is not None and arr.shape[0] != rows):
+        want = f"({rows}, 3)" if rows is not None else "(P, 3)"
+        raise ValueError(f"mission field '{key}' must have shape {want}; got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"mission field '{key}' contains NaN or inf")
+    return arr
+
+
+def check_reachable(mission: Mission) -> None:
+    """Raise ``ValueError`` if a waypoint or any point of the path is outside the workspace."""
+    for i, p in enumerate(mission.waypoints):
+        if p[2] < 0.0:
+            raise ValueError(
+                f"mission '{mission.name}' waypoint {i + 1} {p.tolist()}: z = {p[2]:.4f} m is "
+                "below the mounting plane (z must be >= 0)"
+            )
+    res = solve_ik_batch(mission.waypoints)
+    for i in np.flatnonzero(~res.success):
+        p = mission.waypoints[i]
+        raise ValueError(
+            f"mission '{mission.name}' waypoint {i + 1} {p.tolist()} is unreachable: "
+            f"{res.position_error[i]:.4f} m outside the arm's workspace"
+        )
+    t = np.arange(0.0, mission.duration, 1.0 / _CHECK_RATE_HZ)
+    path = mission.reference(t)[0]
+    res = solve_ik_batch(path)
+    bad = np.flatnonzero(~res.success | (path[:, 2] < 0.0))
+    if bad.size:
+        i = bad[0]
+        raise ValueError(
+            f"mission '{mission.name}': the cubic path leaves the workspace at t = {t[i]:.2f} s "
+            f"(point {np.round(path[i], 4).tolist()}, {res.position_error[i]:.4f} m outside, "
+            f"z = {path[i, 2]:.4f} m); move the waypoints or change their velocities"
+        )
+
+
+def mission_from_dict(data: dict[str, Any], source: str = "<dict>") -> Mission:
+    """Build and validate a mission from plain data (the YAML schema in the module docstring).
+
+    Raises:
+        ValueError: unknown or missing keys, wrong shapes, bad times, unreachable points.
+    """
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: a mission must be a mapping with keys {_REQUIRED}")
+    unknown = sorted(set(data) - set(_REQUIRED) - set(_OPTIONAL))
+    if unknown:
+        raise ValueError(
+            f"{source}: unknown mission key(s) {unknown}; allowed: {list(_REQUIRED + _OPTIONAL)}"
+        )
+    missing = [k for k in _REQUIRED if k not in data]
+    if missing:
+        raise ValueError(f"{source}: missing mission key(s) {missing}")
+    name = data["name"]
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{source}: mission field 'name' must be a non-empty string")
+    waypoints = _matrix(data["waypoints"], "waypoints", None)
+    if waypoints.shape[0] < 2:
+        raise ValueError(f"{source}: mission field 'waypoints' needs at least 2 points")
+    try:
+        times = np.asarray(data["times"], dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{source}: mission field 'times' must be a list of numbers") from exc
+    if times.shape != (waypoints.shape[0],):
+        raise ValueError(
+            f"{source}: mission field 'times' must have {waypoints.shape[0]} entries (one per "
+            f"waypoint); got shape {times.shape}"
+        )
+    if not np.all(np.isfinite(times)):
+        raise ValueError(f"{source}: mission field 'times' contains NaN or inf")
+    if times[0] != 0.0:
+        raise ValueError(f"{source}: mission field 'times' must start at 0; got {times[0]}")
+    if np.any(np.diff(times) <= 0):
+        i = int(np.flatnonzero(np.diff(times) <= 0)[0])
+        raise ValueError(
+            f"{source}: mission field 'times' must be strictly increasing; "
+            f"times[{i + 1}] = {times[i + 1]} <= times[{i}] = {times[i]}"
+        )
+    velocities = (
+        _matrix(data["velocities"], "velocities", waypoints.shape[0])
+        if data.get("velocities") is not None
+        else np.zeros_like(waypoints)
+    )
+    description = data.get("description", "") or ""
+    if not isinstance(description, str):
+        raise ValueError(f"{source}: mission field 'description' must be a string")
+    mission = Mission(name, waypoints, times, velocities, description)
+    check_reachable(mission)
+    return mission
+
+
+def _missions_dir() -> Path:
+    from importlib import resources
+
+    try:
+        path = Path(str(resources.files("rx150_env.configs.missions")))
+        if path.is_dir():
+            return path
+    except ModuleNotFoundError:
+        pass
+    return Path(__file__).resolve().parent.parent / "configs" / "missions"
+
+
+def load_mission(name_or_path: str | Path) -> Mission:
+    """Load a named mission (``"seed"``) or a YAML file.
+
+    Raises:
+        ValueError: unknown name, unreadable file, or an invalid mission.
+    """
+    if isinstance(name_or_path, str) and name_or_path in MISSION_NAMES:
+        path = _missions_dir() / f"{name_or_path}.yaml"
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ValueError(
+                f"mission {str(name_or_path)!r} is neither a named mission {MISSION_NAMES} "
+                "nor an existing YAML file"
+            )
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML: {exc}") from exc
+    return mission_from_dict(data, source=str(path))
+
+
+def _path_avoids_waist_axis_and_seam(
+    waypoints: NDArray, times: NDArray, velocities: NDArray
+) -> bool:
+    path = CubicTrajectory(waypoints, times, velocities)(np.arange(0.0, times[-1], 0.01))[0]
+    if np.min(np.hypot(path[:, 0], path[:, 1])) < 0.12:
+        return False
+    azimuth = np.unwrap(np.arctan2(path[:, 1], path[:, 0]))
+    return bool(np.all(np.abs(azimuth) < np.deg2rad(165)))
+
+
+def random_mission(
+    rng: np.random.Generator,
+    *,
+    max_speed: float = 0.25,
+    wait_time: float = 2.0,
+    min_segment_time: float = 1.0,
+    max_tries: int = 100,
+) -> Mission:
+    """A reachable random mission with the seed's structure.
+
+    Five waypoints: 1 -> 2 -> 3 = 4 (a wait of ``wait_time`` s) -> 5 = 1 (return). Points are
+    drawn 0.15-0.38 m from the waist axis, at azimuths within +-150 degrees and z in
+    0.05-0.35 m. The path must stay 0.12 m from the waist axis and never cross the waist's
+    +-180 degree seam (where the waist would have to unwind a full turn). Each moving segment
+    takes at least ``min_segment_time``
+    and keeps the average speed under ``max_speed`` m/s; waypoint 2 carries a small random
+    through-velocity. The same generator state gives the same mission.
+
+    Raises:
+        ValueError: bad arguments, or no reachable mission found in ``max_tries`` draws.
+    """
+    if not max_speed > 0:
+        raise ValueError(f"max_speed must be > 0 m/s; got {max_speed}")
+    if not wait_time > 0:
+        raise ValueError(f"wait_time must be > 0 s; got {wait_time}")
+    if not min_segment_time > 0:
+        raise ValueError(f"min_segment_time must be > 0 s; got {min_segment_time}")
+    for _ in range(max_tries):
+        radius = rng.uniform(0.15, 0.38, size=3)
+        azimuth = rng.uniform(-np.deg2rad(150), np.deg2rad(150), size=3)
+        z = rng.uniform(0.05, 0.35, size=3)
+        pts = np.stack([radius * np.cos(azimuth), radius * np.sin(azimuth), z], axis=1)
+        p1, p2, p3 = pts
+        waypoints = np.stack([p1, p2, p3, p3, p1])
+        seg = [np.linalg.norm(p2 - p1), np.linalg.norm(p3 - p2), np.linalg.norm(p1 - p3)]
+        dur = [max(min_segment_time, d / max_speed) for d in seg]
+        times = np.cumsum([0.0, dur[0], dur[1], wait_time, dur[2]])
+        velocities = np.zeros((5, 3))
+        # A through-velocity at waypoint 2 along the chord from 1 to 3, like the seed's.
+        chord = p3 - p1
+        velocities[1] = rng.uniform(0.0, 0.5) * chord / (times[2] - times[0])
+        if not _path_avoids_waist_axis_and_seam(waypoints, times, velocities):
+            continue
+        try:
+            return mission_from_dict(
+                {
+                    "name": "random",
+                    "description": "random mission with the seed's structure",
+                    "waypoints": waypoints.tolist(),
+                    "times": times.tolist(),
+                    "velocities": velocities.tolist(),
+                },
+                source="random_mission",
+            )
+        except ValueError:
+            continue
+    raise ValueError(f"random_mission found no reachable mission in max_tries={max_tries} draws")

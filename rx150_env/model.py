@@ -1,0 +1,51 @@
+"""Where the MJCF lives and how to load it.
+
+The top-level ``assets/`` folder ships inside the wheel as the ``rx150_env.assets`` package, so
+an installed (non-editable) package loads the same files as a source checkout.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+
+__all__ = ["asset_path", "load_model", "SCENES"]
+
+#: Scenes shipped with the package: the robot alone, or the robot in a scene with floor/lights.
+SCENES = ("rx150", "scene")
+
+
+def _assets_dir() -> Path:
+    try:
+        path = Path(str(resources.files("rx150_env.assets")))
+        if (path / "rx150.xml").is_file():
+            return path
+    except ModuleNotFoundError:
+        pass
+    # Running from a source tree that was never installed.
+    return Path(__file__).resolve().parent.parent / "assets"
+
+
+def asset_path(scene: str = "scene") -> Path:
+    """Absolute path of a shipped MJCF file.
+
+    Args:
+        scene: One of ``SCENES`` (a file name without ``.xml``).
+
+    Raises:
+        ValueError: unknown scene name.
+    """
+    if scene not in SCENES:
+        raise ValueError(f"scene must be one of {SCENES}; got {scene!r}")
+    return _assets_dir() / f"{scene}.xml"
+
+
+def load_model(scene: str = "scene") -> mujoco.MjModel:
+    """Compile a shipped MJCF into an ``mujoco.MjModel``.
+
+    Args:
+        scene: ``"scene"`` (robot, floor, lights, cameras) or ``"rx150"`` (robot alone).
+    """
+    return mujoco.MjModel.from_xml_path(str(asset_path(scene)))
