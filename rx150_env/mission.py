@@ -27,6 +27,7 @@ import yaml
 from numpy.typing import NDArray
 
 from rx150_env.ik import solve_ik_batch
+from rx150_env.kinematics import RX150_DH
 from rx150_env.trajectory import CubicTrajectory
 
 __all__ = ["Mission", "load_mission", "random_mission", "mission_from_dict", "MISSION_NAMES"]
@@ -244,7 +245,17 @@ def _path_avoids_waist_axis_and_seam(
     waypoints: NDArray, times: NDArray, velocities: NDArray
 ) -> bool:
     path = CubicTrajectory(waypoints, times, velocities)(np.arange(0.0, times[-1], 0.01))[0]
-    if np.min(np.hypot(path[:, 0], path[:, 1])) < 0.12:
+    rho = np.hypot(path[:, 0], path[:, 1])
+    if np.min(rho) < 0.12:
+        return False
+    # With the gripper level, the wrist must stay inside 95 % of the shoulder-elbow-wrist
+    # reach: a path that stretches the arm straight passes the elbow singularity, where the
+    # joint speeds needed to follow it blow up.
+    wrist_r = rho - RX150_DH.d[4]
+    wrist_h = path[:, 2] - RX150_DH.d[0]
+    if np.max(np.hypot(wrist_r, wrist_h)) > 0.95 * (RX150_DH.a[1] + RX150_DH.a[2]):
+        return False
+    if not np.all(solve_ik_batch(path, pitch=0.0).success):
         return False
     azimuth = np.unwrap(np.arctan2(path[:, 1], path[:, 0]))
     return bool(np.all(np.abs(azimuth) < np.deg2rad(165)))
@@ -262,8 +273,9 @@ def random_mission(
 
     Five waypoints: 1 -> 2 -> 3 = 4 (a wait of ``wait_time`` s) -> 5 = 1 (return). Points are
     drawn 0.15-0.38 m from the waist axis, at azimuths within +-150 degrees and z in
-    0.05-0.35 m. The path must stay 0.12 m from the waist axis and never cross the waist's
-    +-180 degree seam (where the waist would have to unwind a full turn). Each moving segment
+    0.05-0.35 m. The path must stay 0.12 m from the waist axis, never cross the waist's
+    +-180 degree seam (where the waist would have to unwind a full turn), and be reachable
+    with the gripper level and the arm short of fully stretched. Each moving segment
     takes at least ``min_segment_time``
     and keeps the average speed under ``max_speed`` m/s; waypoint 2 carries a small random
     through-velocity. The same generator state gives the same mission.

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from rx150_env.envs.robot import RX150Robot
 from rx150_env.envs.rx150_env import RX150Env
-from rx150_env.envs.task import StepResult, Task
+from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
 from rx150_env.ik import solve_ik_batch
 
 __all__ = ["ReachTask", "RX150ReachEnv", "REACH_OBS_LAYOUT", "sample_reach_targets"]
@@ -87,12 +87,14 @@ class ReachTask(Task):
         self.reset_noise_scale = float(reset_noise_scale)
         size = sum(n for _, n, _ in REACH_OBS_LAYOUT)
         if obs_mode == "state":
-            self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
+            self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (size,), np.float32)
         else:
-            goal = spaces.Box(-np.inf, np.inf, (3,), np.float32)
+            goal = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (3,), np.float32)
+            # "observation" is indices 0-10 and 20-25 of the state vector: it leaves out the 9
+            # entries ee_pos, target_pos and target_minus_ee (fix: this said size - 6 = 20).
             self.observation_space = spaces.Dict(
                 {
-                    "observation": spaces.Box(-np.inf, np.inf, (size - 6,), np.float32),
+                    "observation": spaces.Box(-OBS_LIMIT, OBS_LIMIT, (size - 9,), np.float32),
                     "achieved_goal": goal,
                     "desired_goal": goal,
                 }
@@ -149,14 +151,18 @@ class ReachTask(Task):
         return self._distance_reward(d) + smooth
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
-        ee = np.array(robot.ee_position())
-        dist = float(np.linalg.norm(ee - self.target))
+        # The distance is taken between the float32 goals exactly as the observation reports
+        # them, so that compute_reward(obs["achieved_goal"], obs["desired_goal"], info) equals
+        # the step reward bit for bit (SB3's check_env and HER relabelling rely on it).
+        ee = np.asarray(robot.ee_position(), dtype=np.float32)
+        d32 = np.linalg.norm(ee - self.target.astype(np.float32), axis=-1)
+        dist = float(d32)
         da = action - prev_action
         smooth = -self.w_smoothness * float(da @ da)
-        reward_distance = float(self._distance_reward(dist))
+        reward_distance = float(self._distance_reward(d32))
         info = {
             "distance": dist,
-            "is_success": dist < self.distance_threshold,
+            "is_success": bool(d32 < self.distance_threshold),
             "reward_distance": reward_distance,
             "reward_smoothness": smooth,
         }
@@ -187,7 +193,8 @@ class RX150ReachEnv(RX150Env):
     As ``RX150Waypoints-v0``: ``Box(-1, 1, (6,), float32)`` joint-position targets.
 
     ## Observation space
-    ``obs_mode="state"``: ``Box(-inf, inf, (26,), float32)``
+    ``obs_mode="state"``: ``Box(-OBS_LIMIT, OBS_LIMIT, (26,), float32)`` (``OBS_LIMIT`` is the
+    largest finite float32: unbounded in practice, but finite so that checkers do not warn)
 
     | index | meaning | unit |
     |---|---|---|

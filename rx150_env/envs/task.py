@@ -11,9 +11,13 @@ from numpy.typing import NDArray
 
 from rx150_env.envs.robot import RX150Robot
 
-__all__ = ["Task", "StepResult"]
+__all__ = ["Task", "StepResult", "OBS_LIMIT"]
 
 StepResult = tuple[float, bool, bool, dict[str, Any]]
+#: Bound of the Box observation spaces: the largest finite float32. Unbounded in practice (any
+#: finite float32 observation lies inside), but finite, because Gymnasium's check_env warns
+#: about infinite Box bounds and the envs must pass it without warnings.
+OBS_LIMIT = float(np.finfo(np.float32).max)
 
 
 class Task(ABC):

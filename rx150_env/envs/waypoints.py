@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from rx150_env.envs.robot import RX150Robot
 from rx150_env.envs.rx150_env import RX150Env
-from rx150_env.envs.task import StepResult, Task
+from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
 from rx150_env.ik import solve_ik
 from rx150_env.mission import Mission, load_mission, random_mission
 from rx150_env.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
@@ -89,7 +89,7 @@ class WaypointsTask(Task):
         self.reset_noise_scale = float(reset_noise_scale)
         self._lookahead_steps = [int(round(s / dt)) for s in _LOOKAHEAD_S]
         size = sum(n for _, n, _ in WAYPOINTS_OBS_LAYOUT)
-        self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (size,), np.float32)
         self._obs = np.zeros(size, dtype=np.float32)
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
         self.score: EpisodeScore | None = None
@@ -241,7 +241,8 @@ class RX150WaypointsEnv(RX150Env):
     Out-of-range values are clipped; NaN/inf or a wrong shape raise ``ValueError``.
 
     ## Observation space
-    ``Box(-inf, inf, (42,), float32)``; t is the time since the mission started.
+    ``Box(-OBS_LIMIT, OBS_LIMIT, (42,), float32)`` (``OBS_LIMIT``: the largest finite float32);
+    t is the time since the mission started.
 
     | index | meaning | unit |
     |---|---|---|
@@ -276,7 +277,7 @@ class RX150WaypointsEnv(RX150Env):
     rest, gripper at its home opening (0.0195 m).
 
     ## Episode end
-    Truncated when the mission plus ``settle_time`` has elapsed (551 steps for the seed
+    Truncated when the mission plus ``settle_time`` has elapsed (550 steps for the seed
     mission). Terminated only by a physics error (``info["physics_error"]``). Registration sets
     ``max_episode_steps=1000`` as an outer bound for long custom missions.
 

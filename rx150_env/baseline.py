@@ -1,0 +1,169 @@
+"""The scripted baseline: cubic reference path + inverse kinematics -> joint servo targets.
+
+This is the report's controller, rebuilt as a policy over ``RX150Waypoints-v0`` observations
+with an SB3-style ``predict(obs)``, so the same evaluation code runs it and a trained agent.
+
+Per control step at time t it commands the joints that put the end effector on the reference
+at ``t + lookahead``. Options compensate what a position servo loses:
+
+* ``lookahead`` (s): aim ahead along the path to cancel the servo's lag (the report: 0);
+* ``velocity_feedforward``: ``ctrl += (kv / kp) * qd_ref``, so the servo's damping
+  ``-kv * qd`` no longer drags the arm behind a moving target;
+* ``gravity_compensation``: ``ctrl += g(q_ref) / kp``, the offset a P servo needs to hold
+  the arm against gravity (otherwise it droops by g / kp);
+* ``inverse_dynamics``: ``ctrl += tau_id(q_ref, qd_ref, qdd_ref) / kp`` (gravity, inertia,
+  Coriolis, joint damping), superseding gravity compensation.
+
+All feed-forward is expressed through the position target, the only input a Dynamixel in
+position mode takes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from rx150_env.ik import solve_ik
+from rx150_env.mission import Mission
+
+__all__ = [
+    "ScriptedBaseline",
+    "BaselineConfig",
+    "NAIVE",
+    "COMPENSATED",
+    "INVERSE_DYNAMICS",
+    "CONTROLLERS",
+]
+
+_GRIPPER_HOME = 0.0195
+_FD_STEP_S = 0.002
+_MAX_JOINT_SPEED = np.pi  # rad/s, the Velocity_Limit of every RX150 servo  # finite-difference step for the joint velocity/acceleration of the path
+
+
+@dataclass(frozen=True)
+class BaselineConfig:
+    """Settings of the scripted baseline (see the module docstring).
+
+    Attributes:
+        lookahead: Seconds ahead along the reference to aim at.
+        velocity_feedforward: Add ``(kv / kp) * qd_ref`` to the target.
+        gravity_compensation: Add ``g(q_ref) / kp`` to the target.
+        inverse_dynamics: Add ``tau_id / kp`` (supersedes gravity compensation).
+        warm_start: ``"reference"`` (previous reference solution) or ``"sensed"`` (measured
+            joints, as the report did).
+    """
+
+    lookahead: float = 0.0
+    velocity_feedforward: bool = False
+    gravity_compensation: bool = False
+    inverse_dynamics: bool = False
+    warm_start: str = "reference"
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.lookahead, (int, float)) and -1.0 <= self.lookahead <= 2.0):
+            raise ValueError(f"lookahead must be in [-1, 2] s; got {self.lookahead!r}")
+        if self.warm_start not in ("reference", "sensed"):
+            raise ValueError(f"warm_start must be 'reference' or 'sensed'; got {self.warm_start!r}")
+
+
+#: The report's controller: IK of the reference at t, warm-started from the sensed joints.
+NAIVE = BaselineConfig(lookahead=0.0, warm_start="sensed")
+#: Tuned: lookahead of half a control period (the mean delay of holding a target for one
+#: period), velocity feed-forward and gravity compensation (sweep in README, "Baseline").
+COMPENSATED = BaselineConfig(lookahead=0.01, velocity_feedforward=True, gravity_compensation=True)
+#: COMPENSATED with the full inverse-dynamics feed-forward instead of gravity alone.
+INVERSE_DYNAMICS = BaselineConfig(lookahead=0.01, velocity_feedforward=True, inverse_dynamics=True)
+#: Named configurations, as the CLI offers them.
+CONTROLLERS = {"naive": NAIVE, "compensated": COMPENSATED, "inverse-dynamics": INVERSE_DYNAMICS}
+
+
+class ScriptedBaseline:
+    """Cubic path + IK policy for ``RX150Waypoints-v0`` (any wrapping of it).
+
+    Args:
+        env: The environment it will act in; the policy reads the current mission, the
+            servo gains and the model from ``env.unwrapped`` (never the simulator state: the
+            joints it uses come from the observation).
+        config: A ``BaselineConfig``; ``COMPENSATED`` by default.
+    """
+
+    def __init__(self, env: Any, config: BaselineConfig = COMPENSATED) -> None:
+        unwrapped = env.unwrapped
+        if not hasattr(unwrapped, "mission"):
+            raise ValueError("ScriptedBaseline needs an RX150Waypoints-v0 environment")
+        self.env = unwrapped
+        self.config = config
+        robot = unwrapped.robot
+        self.dt = robot.dt
+        self.kp = robot.kp[:5]
+        self.kv = robot.kv[:5]
+        self.robot = robot
+        self._data = mujoco.MjData(robot.model)  # private scratch data for the dynamics terms
+        self._mission: Mission | None = None
+        self._q_prev: NDArray | None = None
+
+    def reset(self) -> None:
+        """Forget the warm start (called automatically when the mission changes)."""
+        self._q_prev = None
+
+    def _ik(self, t: float, guess: NDArray | None) -> NDArray:
+        pos = self._mission.reference(t)[0]
+        return solve_ik(pos, q_guess=guess).q
+
+    def command(self, t: float, q_sensed: NDArray) -> NDArray:
+        """Servo targets (6,) for control time ``t`` given the sensed arm joints."""
+        cfg = self.config
+        mission = self.env.mission
+        if mission is not self._mission:
+            self._mission = mission
+            self.reset()
+        if self._q_prev is None:
+            self._q_prev = solve_ik(mission.waypoints[0], q_guess=None).q
+        guess = q_sensed if cfg.warm_start == "sensed" else self._q_prev
+        ta = t + cfg.lookahead
+        q_ref = self._ik(ta, guess)
+        self._q_prev = q_ref
+        ctrl = q_ref.copy()
+        if cfg.velocity_feedforward or cfg.inverse_dynamics:
+            h = _FD_STEP_S
+            q_b = self._ik(ta + h, q_ref)
+            # Servos top out at pi rad/s; a larger demand is a path through a singularity.
+            qd = np.clip((q_b - q_ref) / h, -_MAX_JOINT_SPEED, _MAX_JOINT_SPEED)
+            if cfg.velocity_feedforward:
+                ctrl += self.kv / self.kp * qd
+        if cfg.inverse_dynamics:
+            q_c = self._ik(ta + 2 * h, q_b)
+            qdd = (q_c - 2 * q_b + q_ref) / (h * h)
+            ctrl += self._inverse_dynamics(q_ref, qd, qdd) / self.kp
+        elif cfg.gravity_compensation:
+            ctrl += self._inverse_dynamics(q_ref, np.zeros(5), np.zeros(5)) / self.kp
+        return np.append(ctrl, _GRIPPER_HOME)
+
+    def _inverse_dynamics(self, q: NDArray, qd: NDArray, qdd: NDArray) -> NDArray:
+        d = self._data
+        d.qpos[:5] = q
+        d.qpos[5:7] = (_GRIPPER_HOME, -_GRIPPER_HOME)
+        d.qvel[:] = 0.0
+        d.qvel[:5] = qd
+        d.qacc[:] = 0.0
+        d.qacc[:5] = qdd
+        mujoco.mj_inverse(self.robot.model, d)
+        return d.qfrc_inverse[:5].copy()
+
+    def predict(
+        self,
+        observation: NDArray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray, None]:
+        """SB3-style: the absolute-mode action (6,) float32 for one observation."""
+        obs = np.asarray(observation, dtype=np.float64)
+        t = round(float(obs[35]) * self.env.mission.duration / self.dt) * self.dt
+        ctrl = self.command(t, obs[0:5])
+        action = np.clip(self.robot.ctrl_to_action(ctrl), -1.0, 1.0)
+        return action.astype(np.float32), None
