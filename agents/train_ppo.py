@@ -20,7 +20,11 @@ def main() -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args()
     cfg = load_config(args.config)
-    for key, value in (("seed", args.seed), ("name", args.name), ("total_timesteps", args.timesteps)):
+    for key, value in (
+        ("seed", args.seed),
+        ("name", args.name),
+        ("total_timesteps", args.timesteps),
+    ):
         if value is not None:
             cfg[key] = value
     run = train(cfg, args.out, progress_bar=not args.no_progress)

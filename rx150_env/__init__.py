@@ -7,7 +7,16 @@ Importing the package registers ``RX150Waypoints-v0`` and ``RX150Reach-v0`` with
 
 from __future__ import annotations
 
+import os
+import sys
 from importlib.metadata import PackageNotFoundError, version
+
+# MuJoCo picks its OpenGL backend when it is first imported. Without a display, default to EGL
+# so offscreen rendering works headless; an explicit MUJOCO_GL (egl, osmesa, glfw) always wins.
+if sys.platform.startswith("linux") and not (
+    os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+):
+    os.environ.setdefault("MUJOCO_GL", "egl")
 
 from rx150_env.model import asset_path, load_model
 from rx150_env.registration import ENV_SPECS, register_envs

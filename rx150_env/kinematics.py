@@ -117,11 +117,18 @@ def as_joint_array(q: ArrayLike, name: str = "q") -> NDArray[np.float64]:
         ValueError: wrong last dimension, non-numeric or non-finite entries.
     """
     try:
-        arr = np.asarray(q, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+        raw = np.asarray(q)
+    except ValueError as exc:  # ragged nesting
         raise ValueError(
             f"{name} must be a numeric array of shape (..., {NUM_ARM_JOINTS}); got {q!r}"
         ) from exc
+    if raw.dtype.kind not in "biuf":
+        # Strings like "0.1" would convert silently; joint angles must be numbers.
+        raise ValueError(
+            f"{name} must be a numeric array of shape (..., {NUM_ARM_JOINTS}); got dtype "
+            f"{raw.dtype}"
+        )
+    arr = raw.astype(np.float64, copy=False)
     if arr.ndim == 0 or arr.shape[-1] != NUM_ARM_JOINTS:
         raise ValueError(
             f"{name} must have shape (..., {NUM_ARM_JOINTS}) (waist, shoulder, elbow, "

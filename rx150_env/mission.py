@@ -210,12 +210,10 @@ def mission_from_dict(data: dict[str, Any], source: str = "<dict>") -> Mission:
 def _missions_dir() -> Path:
     from importlib import resources
 
-    try:
-        path = Path(str(resources.files("rx150_env.configs.missions")))
-        if path.is_dir():
-            return path
-    except ModuleNotFoundError:
-        pass
+    # Inside the package in a wheel; the top-level configs/ folder in a source tree.
+    installed = Path(str(resources.files("rx150_env") / "configs" / "missions"))
+    if installed.is_dir():
+        return installed
     return Path(__file__).resolve().parent.parent / "configs" / "missions"
 
 

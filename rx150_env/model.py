@@ -18,13 +18,12 @@ SCENES = ("rx150", "scene")
 
 
 def _assets_dir() -> Path:
-    try:
-        path = Path(str(resources.files("rx150_env.assets")))
-        if (path / "rx150.xml").is_file():
-            return path
-    except ModuleNotFoundError:
-        pass
-    # Running from a source tree that was never installed.
+    # In a wheel the assets sit inside the package; rx150_env.assets is a namespace package,
+    # so resolve it through the parent (resources.files of a namespace is not a plain path).
+    installed = Path(str(resources.files("rx150_env") / "assets"))
+    if (installed / "rx150.xml").is_file():
+        return installed
+    # A source tree (editable install or never installed): the top-level assets/ folder.
     return Path(__file__).resolve().parent.parent / "assets"
 
 

@@ -98,8 +98,9 @@ def _fail(field: str, why: str) -> None:
     raise ValueError(f"config field '{field}': {why}")
 
 
-def _check_number(field: str, v: Any, lo: float, hi: float, *, integer: bool = False,
-                  lo_open: bool = False) -> None:
+def _check_number(
+    field: str, v: Any, lo: float, hi: float, *, integer: bool = False, lo_open: bool = False
+) -> None:
     ok_type = isinstance(v, int) if integer else isinstance(v, (int, float))
     if isinstance(v, bool) or not ok_type:
         _fail(field, f"must be {'an integer' if integer else 'a number'}; got {v!r}")
@@ -269,8 +270,9 @@ def _seeded_eval_callback(eval_seed: int, **kwargs: Any):
     return SeededEvalCallback(**kwargs)
 
 
-def train(cfg: dict[str, Any], out_dir: str | Path = "runs", progress_bar: bool = True,
-          verbose: int = 0) -> Path:
+def train(
+    cfg: dict[str, Any], out_dir: str | Path = "runs", progress_bar: bool = True, verbose: int = 0
+) -> Path:
     """Train PPO as configured; returns the run directory.
 
     Writes ``model.zip``, ``vecnormalize.pkl``, ``config.yaml`` (resolved), ``eval.json``
@@ -295,42 +297,73 @@ def train(cfg: dict[str, Any], out_dir: str | Path = "runs", progress_bar: bool 
     (run / "monitor").mkdir(exist_ok=True)
     venv = VecNormalize(
         _vec_env(cfg, n_envs, seed * 1000, run / "monitor"),
-        norm_obs=norm["obs"], norm_reward=norm["reward"], clip_obs=norm["clip_obs"],
+        norm_obs=norm["obs"],
+        norm_reward=norm["reward"],
+        clip_obs=norm["clip_obs"],
         gamma=p["gamma"],
     )
     eval_env = VecNormalize(
         _vec_env(cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None),
-        training=False, norm_obs=norm["obs"], norm_reward=False, clip_obs=norm["clip_obs"],
+        training=False,
+        norm_obs=norm["obs"],
+        norm_reward=False,
+        clip_obs=norm["clip_obs"],
     )
     lr0 = p.pop("learning_rate")
     schedule = p.pop("lr_schedule")
     learning_rate = (lambda f: lr0 * f) if schedule == "linear" else lr0
     pk = dict(cfg["policy_kwargs"])
     pk["activation_fn"] = {
-        "tanh": torch.nn.Tanh, "relu": torch.nn.ReLU, "elu": torch.nn.ELU,
+        "tanh": torch.nn.Tanh,
+        "relu": torch.nn.ReLU,
+        "elu": torch.nn.ELU,
         "leaky_relu": torch.nn.LeakyReLU,
     }[pk["activation_fn"]]
-    policy = "MultiInputPolicy" if isinstance(venv.observation_space, gym.spaces.Dict) else "MlpPolicy"
+    policy = (
+        "MultiInputPolicy" if isinstance(venv.observation_space, gym.spaces.Dict) else "MlpPolicy"
+    )
     model = PPO(
-        policy, venv, learning_rate=learning_rate, policy_kwargs=pk, seed=seed,
-        tensorboard_log=str(run / "tb"), verbose=verbose, device="cpu", **p,
+        policy,
+        venv,
+        learning_rate=learning_rate,
+        policy_kwargs=pk,
+        seed=seed,
+        tensorboard_log=str(run / "tb"),
+        verbose=verbose,
+        device="cpu",
+        **p,
     )
     per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731  SB3 counts calls, not steps
     callbacks = []
     if cfg["eval"]["freq"] > 0:
-        callbacks.append(_seeded_eval_callback(
-            EVAL_SEED_BASE, eval_env=eval_env, n_eval_episodes=cfg["eval"]["n_episodes"],
-            eval_freq=per_env(cfg["eval"]["freq"]), log_path=str(run),
-            best_model_save_path=str(run / "best"), deterministic=True, verbose=0,
-        ))
+        callbacks.append(
+            _seeded_eval_callback(
+                EVAL_SEED_BASE,
+                eval_env=eval_env,
+                n_eval_episodes=cfg["eval"]["n_episodes"],
+                eval_freq=per_env(cfg["eval"]["freq"]),
+                log_path=str(run),
+                best_model_save_path=str(run / "best"),
+                deterministic=True,
+                verbose=0,
+            )
+        )
     if cfg["checkpoint_freq"] > 0:
-        callbacks.append(CheckpointCallback(
-            per_env(cfg["checkpoint_freq"]), str(run / "checkpoints"), name_prefix="model",
-            save_vecnormalize=True,
-        ))
+        callbacks.append(
+            CheckpointCallback(
+                per_env(cfg["checkpoint_freq"]),
+                str(run / "checkpoints"),
+                name_prefix="model",
+                save_vecnormalize=True,
+            )
+        )
     start = time.perf_counter()
-    model.learn(cfg["total_timesteps"], callback=CallbackList(callbacks),
-                progress_bar=progress_bar, tb_log_name="ppo")
+    model.learn(
+        cfg["total_timesteps"],
+        callback=CallbackList(callbacks),
+        progress_bar=progress_bar,
+        tb_log_name="ppo",
+    )
     wall = time.perf_counter() - start
     model.save(run / "model.zip")
     venv.save(str(run / "vecnormalize.pkl"))
@@ -349,7 +382,8 @@ def train(cfg: dict[str, Any], out_dir: str | Path = "runs", progress_bar: bool 
             "timesteps": data["timesteps"].tolist(),
             "mean_reward": data["results"].mean(axis=1).tolist(),
             "success_rate": data["successes"].mean(axis=1).tolist()
-            if "successes" in data and data["successes"].size else [],
+            if "successes" in data and data["successes"].size
+            else [],
         }
     (run / "eval.json").write_text(json.dumps(summary, indent=2))
     venv.close()
@@ -357,8 +391,12 @@ def train(cfg: dict[str, Any], out_dir: str | Path = "runs", progress_bar: bool 
     return run
 
 
-def load_run(run_dir: str | Path, n_envs: int = 1, seed: int = TEST_SEED_BASE,
-             env_kwargs: dict[str, Any] | None = None):
+def load_run(
+    run_dir: str | Path,
+    n_envs: int = 1,
+    seed: int = TEST_SEED_BASE,
+    env_kwargs: dict[str, Any] | None = None,
+):
     """Reload a run: ``(model, vec_env, config)``, the env normalised with the saved statistics
     and frozen (``training=False``, raw rewards)."""
     from stable_baselines3 import PPO

@@ -20,7 +20,8 @@ from rx150_env.ik import SUCCESS_TOLERANCE_M, IKResult, max_reach, solve_ik, sol
 from rx150_env.kinematics import ARM_JOINT_LIMITS, RX150_DH, ee_position
 from rx150_env.mission import load_mission
 
-PROPERTY = settings(max_examples=150, deadline=None)
+# Derandomized: a rare failure must fail every run, not one run in three.
+PROPERTY = settings(max_examples=150, deadline=None, derandomize=True, database=None)
 LO, HI = ARM_JOINT_LIMITS[:, 0], ARM_JOINT_LIMITS[:, 1]
 SHOULDER = np.array([0.0, 0.0, RX150_DH.d[0]])
 # Elbow fold angle is zero (arm straight) at elbow = theta_offset[2]; its sign is the branch.
@@ -241,6 +242,21 @@ def test_every_reachable_target_is_solved_with_any_guess():
     )
 
 
+def test_success_iff_exact_with_any_guess():
+    # success must mean exactly "FK lands within SUCCESS_TOLERANCE_M", whatever the guess.
+    q = _random_q(20000, seed=7)
+    guess = _random_q(20000, seed=8)
+    targets = ee_position(q)
+    res = solve_ik_batch(targets, q_guess=guess)
+    exact = _fk_error(res.q, targets) <= SUCCESS_TOLERANCE_M
+    wrong = np.flatnonzero(res.success != exact)
+    assert wrong.size == 0, (
+        f"{wrong.size} targets with success={res.success[wrong[0]]} but FK error "
+        f"{_fk_error(res.q, targets)[wrong[0]]:.3g} m; first: target "
+        f"{targets[wrong[0]].tolist()}, q_guess {guess[wrong[0]].tolist()}"
+    )
+
+
 def test_reachable_target_solved_with_guess_simple_example():
     p = np.array([0.1, 0.0, 0.1])
     assert solve_ik(p).success
@@ -302,16 +318,21 @@ def test_unreachable_along_a_ray_returns_the_stretched_arm(target):
         np.testing.assert_allclose(res.position_error, _fk_error(res.q, p), atol=1e-12)
 
 
-def _nearest_reachable_distance(p: np.ndarray) -> float:
-    """Distance to the workspace by bounded local optimisation from seeded restarts."""
-    rng = np.random.default_rng(0)
+def _nearest_reachable_distance(p: np.ndarray, q_start: np.ndarray) -> float:
+    """Distance to the workspace by bounded local optimisation.
+
+    Starts from the solver's own answer (so any local improvement on it shows) and from a few
+    seeded random configurations.
+    """
+    starts = np.vstack([q_start, np.random.default_rng(0).uniform(LO, HI, size=(5, 5))])
     best = np.inf
-    for q0 in rng.uniform(LO, HI, size=(12, 5)):
+    for q0 in starts:
         opt = minimize(
             lambda q: np.sum((ee_position(q) - p) ** 2),
             q0,
             method="L-BFGS-B",
             bounds=ARM_JOINT_LIMITS,
+            options={"ftol": 1e-15, "gtol": 1e-12},
         )
         best = min(best, float(np.sqrt(opt.fun)))
     return best
@@ -328,7 +349,7 @@ def test_unreachable_answer_is_the_nearest_reachable_point(target):
     p = np.array(target)
     res = solve_ik(p)
     assert not res.success
-    nearest = _nearest_reachable_distance(p)
+    nearest = _nearest_reachable_distance(p, res.q)
     assert res.position_error <= nearest + 1e-6, (
         f"target {target}: position_error {res.position_error:.6f} m, "
         f"a reachable point lies {nearest:.6f} m away"

@@ -238,8 +238,6 @@ def test_bad_input_raises_naming_the_shape(func, label: str) -> None:
         func(BAD_INPUTS[label])
 
 
-@pytest.mark.xfail(strict=True, reason="as_joint_array converts numeric strings and datetimes "
-                   "with np.asarray(dtype=float64) instead of rejecting non-numeric dtypes")
 @pytest.mark.parametrize(
     "bad", [np.array(["0.1"] * 5), np.zeros(5, dtype="datetime64[s]")], ids=["numstr", "datetime"]
 )
@@ -254,7 +252,7 @@ SHOULDER = np.array([0.0, 0.0, 0.10457])  # URDF: 0.06566 + 0.03891 above base_l
 MAX_REACH = np.hypot(0.05, 0.15) + 0.15 + 0.158575  # upper arm + forearm + wrist-to-ee
 _lo, _hi = ARM_JOINT_LIMITS.T
 joint_vectors = st.tuples(
-    *[st.floats(float(a), float(b), allow_nan=False) for a, b in zip(_lo, _hi)]
+    *[st.floats(float(a), float(b), allow_nan=False) for a, b in zip(_lo, _hi, strict=True)]
 )
 
 

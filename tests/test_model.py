@@ -176,7 +176,8 @@ def test_random_control_stress_no_warnings(model: mujoco.MjModel, key: str) -> N
         assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
     # NB: data.warning["number"] segfaults in the bindings; the attribute form is safe.
     assert np.all(data.warning.number == 0), dict(
-        zip([mujoco.mjtWarning(i).name for i in range(len(data.warning))], data.warning.number)
+        zip([mujoco.mjtWarning(i).name for i in range(len(data.warning))], data.warning.number,
+            strict=True)
     )
     assert data.time == pytest.approx(2.0)
 
@@ -268,7 +269,7 @@ def test_actuators_names_targets_forceranges(model: mujoco.MjModel) -> None:
     # 1.5 N m (wrist joints); fingers +-10 N (model card).
     force = {"waist": 4.1, "shoulder": 4.1, "elbow": 4.1, "wrist_angle": 1.5,
              "wrist_rotate": 1.5, "gripper": 10.0}
-    joint_of = dict(zip(names, [*ARM, "left_finger"]))
+    joint_of = dict(zip(names, [*ARM, "left_finger"], strict=True))
     for name in names:
         act = model.actuator(name)
         assert act.trntype[0] == mujoco.mjtTrn.mjTRN_JOINT

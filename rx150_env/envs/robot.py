@@ -60,24 +60,33 @@ class RX150Robot:
         if not path.is_file():
             raise ValueError(f"xml_file {str(path)!r} does not exist")
         self.xml_file = path
-        self.model = mujoco.MjModel.from_xml_path(str(path))
+        try:
+            self.model = mujoco.MjModel.from_xml_path(str(path))
+        except ValueError as exc:  # fix: MuJoCo's parse error did not name the keyword
+            raise ValueError(f"xml_file {str(path)!r} is not a valid MJCF model: {exc}") from exc
         self.data = mujoco.MjData(self.model)
         self.frame_skip = int(frame_skip)
         self.action_mode = action_mode
         self.max_delta = float(max_delta)
 
         m = self.model
-        self.actuator_ids = np.array([m.actuator(n).id for n in ACTUATOR_NAMES])
+        try:
+            self._lookup_names(path)
+        except KeyError as exc:  # fix: a model without the RX150's names raised a bare KeyError
+            raise ValueError(
+                f"xml_file {str(path)!r} is not an RX150 model: it needs actuators "
+                f"{ACTUATOR_NAMES}, joints {ARM_JOINT_NAMES} and left_finger, and the site "
+                f"ee_gripper ({exc})"
+            ) from exc
         if not np.array_equal(self.actuator_ids, np.arange(NUM_ACTIONS)):
-            raise ValueError(f"{path}: actuators must be {ACTUATOR_NAMES} in this order")
-        self.arm_qpos_adr = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
-        self.arm_dof_adr = np.array([m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
+            raise ValueError(
+                f"xml_file {str(path)!r}: actuators must be {ACTUATOR_NAMES} in this order"
+            )
         if not np.array_equal(self.arm_qpos_adr, np.arange(len(ARM_JOINT_NAMES))):
             raise ValueError(
-                f"{path}: the arm joints must come first in qpos, in the order {ARM_JOINT_NAMES}"
+                f"xml_file {str(path)!r}: the arm joints must come first in qpos, in the order "
+                f"{ARM_JOINT_NAMES}"
             )
-        self.finger_qpos_adr = int(m.jnt_qposadr[m.joint("left_finger").id])
-        self.ee_site_id = int(m.site("ee_gripper").id)
         lo, hi = m.actuator_ctrlrange.T.copy()
         self.ctrl_low, self.ctrl_high = lo, hi
         self.ctrl_center = 0.5 * (lo + hi)
@@ -92,6 +101,15 @@ class RX150Robot:
         self._keyframes = {m.key(i).name: i for i in range(m.nkey)}
         self.init_qpos = self.data.qpos.copy()
         self.init_qvel = self.data.qvel.copy()
+
+    def _lookup_names(self, path: Path) -> None:
+        """Ids and addresses of the named actuators, joints and site (KeyError if missing)."""
+        m = self.model
+        self.actuator_ids = np.array([m.actuator(n).id for n in ACTUATOR_NAMES])
+        self.arm_qpos_adr = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
+        self.arm_dof_adr = np.array([m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
+        self.finger_qpos_adr = int(m.jnt_qposadr[m.joint("left_finger").id])
+        self.ee_site_id = int(m.site("ee_gripper").id)
 
     @property
     def dt(self) -> float:

@@ -108,7 +108,15 @@ class RX150Env(gym.Env):
         super().reset(seed=seed)
         qpos, ctrl = self.task.reset(self.robot, self.np_random)
         self.robot.reset(qpos, ctrl)
-        self._action[:] = self.robot.ctrl_to_action(ctrl)
+        self._save_good_state()
+        # The "previous action" at reset is the action that holds the start targets: in
+        # absolute mode the normalised targets, in delta mode zero. (Fix: delta mode used the
+        # normalised targets too, so the first step's smoothness term compared a delta action
+        # with an absolute one.)
+        if self.robot.action_mode == "absolute":
+            self._action[:] = self.robot.ctrl_to_action(ctrl)
+        else:
+            self._action[:] = 0.0
         self._prev_action[:] = self._action
         obs = self.task.observe(self.robot, self._action)
         if self.render_mode == "human":
@@ -131,15 +139,22 @@ class RX150Env(gym.Env):
         robot = self.robot
         self._prev_action, self._action = self._action, a
         ctrl = robot.action_to_ctrl(a)
-        np.copyto(self._good_qpos, robot.data.qpos)
-        np.copyto(self._good_qvel, robot.data.qvel)
         if not robot.step(ctrl):
             return self._physics_failure()
+        self._save_good_state()
         reward, terminated, truncated, info = self.task.evaluate(robot, a, self._prev_action)
         obs = self.task.observe(robot, a)
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, truncated, info
+
+    def _save_good_state(self) -> None:
+        # Fix: this used to copy the state at the start of step(), so a state corrupted between
+        # steps (e.g. a NaN written into data.qpos) was "restored" by _physics_failure and the
+        # observation came out non-finite. Saving after reset and after each checked step keeps
+        # the copy the last state that passed the divergence check.
+        np.copyto(self._good_qpos, self.robot.data.qpos)
+        np.copyto(self._good_qvel, self.robot.data.qvel)
 
     def _physics_failure(self) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         robot = self.robot
