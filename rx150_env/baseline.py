@@ -37,11 +37,12 @@ __all__ = [
     "COMPENSATED",
     "INVERSE_DYNAMICS",
     "CONTROLLERS",
+    "ReachBaseline",
 ]
 
 _GRIPPER_HOME = 0.0195
-_FD_STEP_S = 0.002
-_MAX_JOINT_SPEED = np.pi  # rad/s, the Velocity_Limit of every RX150 servo  # finite-difference step for the joint velocity/acceleration of the path
+_FD_STEP_S = 0.002  # finite-difference step for the joint velocity/acceleration of the path
+_MAX_JOINT_SPEED = np.pi  # rad/s, the Velocity_Limit of every RX150 servo
 
 
 @dataclass(frozen=True)
@@ -167,3 +168,44 @@ class ScriptedBaseline:
         ctrl = self.command(t, obs[0:5])
         action = np.clip(self.robot.ctrl_to_action(ctrl), -1.0, 1.0)
         return action.astype(np.float32), None
+
+
+class ReachBaseline:
+    """Scripted policy for ``RX150Reach-v0``: IK of the target plus gravity compensation.
+
+    The target comes from the observation (``target_pos``, or ``desired_goal`` in goal mode);
+    the servo targets are the IK joints offset by ``g(q) / kp`` so the P servos do not droop.
+    """
+
+    def __init__(self, env: Any) -> None:
+        robot = env.unwrapped.robot
+        self.robot = robot
+        self.kp = robot.kp[:5]
+        self._data = mujoco.MjData(robot.model)
+
+    def reset(self) -> None:
+        """Stateless; present for symmetry with ``ScriptedBaseline``."""
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray, None]:
+        """SB3-style: the absolute-mode action (6,) float32 for one observation."""
+        if isinstance(observation, dict):
+            target = np.asarray(observation["desired_goal"], dtype=np.float64)
+            q_now = np.asarray(observation["observation"][0:5], dtype=np.float64)
+        else:
+            obs = np.asarray(observation, dtype=np.float64)
+            target, q_now = obs[14:17], obs[0:5]
+        q = solve_ik(target, q_guess=q_now).q
+        d = self._data
+        d.qpos[:5] = q
+        d.qpos[5:7] = (_GRIPPER_HOME, -_GRIPPER_HOME)
+        d.qvel[:] = 0.0
+        d.qacc[:] = 0.0
+        mujoco.mj_inverse(self.robot.model, d)
+        ctrl = np.append(q + d.qfrc_inverse[:5] / self.kp, _GRIPPER_HOME)
+        return np.clip(self.robot.ctrl_to_action(ctrl), -1, 1).astype(np.float32), None

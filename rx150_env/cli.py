@@ -132,7 +132,8 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
         s = log.score
         print(
             f"{i:>7} {log.seed:>6} {1e3 * s.rms_error_m:>7.2f} {1e3 * s.max_error_m:>7.2f} "
-            f"{1e3 * max(s.waypoint_errors_m):>11.2f} {s.waypoints_reached:>3}/{s.num_waypoints:<3} "
+            f"{1e3 * max(s.waypoint_errors_m):>11.2f} "
+            f"{s.waypoints_reached:>3}/{s.num_waypoints:<3} "
             f"{1e3 * s.lag_s:>7.1f} {str(s.success):>7}"
         )
     m = result["mean"]
@@ -151,7 +152,7 @@ def _cmd_pose(args: argparse.Namespace) -> int:
     from rx150_env.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES, FINGER_LIMITS, ee_position
 
     q = np.array(args.q, dtype=float)
-    for name, value, (lo, hi) in zip(ARM_JOINT_NAMES, q, ARM_JOINT_LIMITS):
+    for name, value, (lo, hi) in zip(ARM_JOINT_NAMES, q, ARM_JOINT_LIMITS, strict=True):
         if not lo <= value <= hi:
             print(
                 f"rx150 pose: {name} = {value} rad is outside its range [{lo:.4f}, {hi:.4f}] rad",

@@ -45,6 +45,7 @@ _HI_F = tuple(float(v) for v in _HI)
 _PITCH_MIN = float(_LO[1:4].sum())
 _PITCH_MAX = float(_HI[1:4].sum())
 _LIMIT_SLACK = 1e-12
+_FALLBACK_GRID = np.linspace(-np.pi, np.pi, 73)
 _NUDGE = 1e-9  # rad inside an interval end: FK stays exact, joints stay inside the limits
 # Branches: (waist reaches back over the shoulder?, elbow sign). Elbow sign -1 is "elbow up",
 # the arm's natural configuration (elbow = 0 lies on it).
@@ -76,13 +77,28 @@ class IKResult:
     pitch: NDArray[np.float64] | float
 
 
-def _as_positions(position: ArrayLike, name: str) -> NDArray[np.float64]:
+def _as_float(value: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
-        p = np.asarray(position, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"{name} must be a numeric array of shape (N, 3); got {position!r}"
-        ) from exc
+        raw = np.asarray(value)
+    except ValueError as exc:  # ragged nesting
+        raise ValueError(f"{name} must be numeric; got {value!r}") from exc
+    if raw.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must be numeric; got {value!r}")
+    return raw.astype(np.float64)
+
+
+def _per_target(value: ArrayLike, name: str, n: int) -> NDArray[np.float64]:
+    """A scalar or (N,) argument as a finite (N,) array."""
+    arr = _as_float(value, name)
+    if arr.shape not in ((), (n,)):
+        raise ValueError(f"{name} must be a scalar or have shape ({n},); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite (rad)")
+    return np.broadcast_to(arr, (n,))
+
+
+def _as_positions(position: ArrayLike, name: str) -> NDArray[np.float64]:
+    p = _as_float(position, name)
     if p.ndim != 2 or p.shape[1] != 3:
         raise ValueError(f"{name} must have shape (N, 3) (x, y, z in metres); got {p.shape}")
     if not np.all(np.isfinite(p)):
@@ -164,13 +180,83 @@ def _nearest_feasible_pitch(
     r: NDArray, h: NDArray, p0: NDArray, elbow: float, bounds: NDArray
 ) -> tuple[NDArray, NDArray[np.bool_]]:
     """Per target, the feasible pitch nearest to p0: p0 itself or an interval end."""
-    # Nudge each end away from p0, into the interval it may bound.
-    cand = bounds + _NUDGE * np.sign(bounds - p0[:, None])
+    # Nudge each end away from p0, into the interval it may bound; p0 itself comes first so
+    # that it wins whenever it is feasible.
+    cand = np.concatenate([p0[:, None], bounds + _NUDGE * np.sign(bounds - p0[:, None])], axis=1)
     ok = _feasible(r[:, None], h[:, None], cand, elbow) & np.isfinite(cand)
     dist = np.where(ok, np.abs(cand - p0[:, None]), np.inf)
     best = np.argmin(dist, axis=1)
     rows = np.arange(r.size)
     return cand[rows, best], np.isfinite(dist[rows, best])
+
+
+def _closest_reachable(
+    rho: NDArray, h: NDArray, az: NDArray, pitch: NDArray | None, target: NDArray
+) -> NDArray:
+    """For targets no branch reaches: joints (inside the limits) whose end effector lands
+    nearest, searched over the stretched-arm pitch and a pitch grid, both waist directions,
+    with the wrist point pulled back onto the reachable annulus."""
+    m = rho.size
+    if pitch is None:
+        pitches = np.concatenate(
+            [
+                -np.arctan2(h, rho)[:, None],
+                np.broadcast_to(_FALLBACK_GRID, (m, _FALLBACK_GRID.size)),
+            ],
+            axis=1,
+        )
+    else:
+        pitches = pitch[:, None]
+    best_q = np.zeros((m, 5))
+    best_err = np.full(m, np.inf)
+    for back, elbow in _BRANCHES:
+        q1 = np.where(az > 0, az - np.pi, az + np.pi) if back else az
+        r = -rho if back else rho
+        q2, q3, q4, _ = _planar(r[:, None], h[:, None], pitches, elbow)
+        q = np.zeros(pitches.shape + (5,))
+        q[..., 0] = q1[:, None]
+        q[..., 1], q[..., 2], q[..., 3] = q2, q3, q4
+        q = np.clip(q, _LO, _HI)
+        err = np.linalg.norm(ee_position(q) - target[:, None, :], axis=-1)
+        k = np.argmin(err, axis=1)
+        rows = np.arange(m)
+        better = err[rows, k] < best_err
+        best_q[better] = q[rows, k][better]
+        best_err[better] = err[rows, k][better]
+    # A requested pitch is kept: only the free-pitch answer is polished.
+    return _refine_nearest(best_q, target) if pitch is None else best_q
+
+
+def _refine_nearest(q: NDArray, target: NDArray, iters: int = 100) -> NDArray:
+    """Projected Levenberg-Marquardt on the DH position: the grid answer, polished to the
+    locally nearest point with the joints clipped to their limits (waist to wrist_angle)."""
+    q = q.copy()
+    err = np.linalg.norm(ee_position(q) - target, axis=1)
+    lam = np.full(q.shape[0], 1e-3)
+    eps = 1e-7
+    for _ in range(iters):
+        p0 = ee_position(q)
+        jac = np.empty((q.shape[0], 3, 4))
+        for j in range(4):
+            dq = q.copy()
+            dq[:, j] += eps
+            jac[:, :, j] = (ee_position(dq) - p0) / eps
+        res = target - p0
+        # Active set: a joint at a limit that the descent direction pushes further out is
+        # frozen for this step, so the others keep improving instead of stalling.
+        grad = np.einsum("nij,ni->nj", jac, res)
+        at_lo = (q[:, :4] <= _LO[:4] + 1e-12) & (grad < 0)
+        at_hi = (q[:, :4] >= _HI[:4] - 1e-12) & (grad > 0)
+        jac = np.where((at_lo | at_hi)[:, None, :], 0.0, jac)
+        jtj = np.einsum("nij,nik->njk", jac, jac) + lam[:, None, None] * np.eye(4)
+        step = np.linalg.solve(jtj, np.einsum("nij,ni->nj", jac, res)[..., None])[..., 0]
+        trial = q.copy()
+        trial[:, :4] = np.clip(q[:, :4] + step, _LO[:4], _HI[:4])
+        e_trial = np.linalg.norm(ee_position(trial) - target, axis=1)
+        ok = e_trial < err
+        q[ok], err[ok] = trial[ok], e_trial[ok]
+        lam = np.clip(np.where(ok, lam * 0.3, lam * 10.0), 1e-8, 1e8)
+    return q
 
 
 def _preferred_branch(q1_all: NDArray, guess: NDArray | None) -> NDArray[np.intp]:
@@ -212,7 +298,7 @@ def solve_ik_batch(
     p = _as_positions(positions, "positions")
     n = p.shape[0]
     if q_guess is not None:
-        guess = np.asarray(q_guess, dtype=np.float64)
+        guess = _as_float(q_guess, "q_guess")
         if guess.shape not in ((5,), (n, 5)) or not np.all(np.isfinite(guess)):
             raise ValueError(
                 f"q_guess must be finite with shape (5,) or ({n}, 5); got {guess.shape}"
@@ -224,12 +310,8 @@ def solve_ik_batch(
         p_pref = np.zeros(n)
     fixed_pitch = pitch is not None
     if fixed_pitch:
-        pitch_arr = np.broadcast_to(np.asarray(pitch, dtype=np.float64), (n,)).copy()
-        if not np.all(np.isfinite(pitch_arr)):
-            raise ValueError("pitch must be finite (rad)")
-    roll_arr = np.broadcast_to(np.asarray(roll, dtype=np.float64), (n,))
-    if not np.all(np.isfinite(roll_arr)):
-        raise ValueError("roll must be finite (rad)")
+        pitch_arr = _per_target(pitch, "pitch", n).copy()
+    roll_arr = _per_target(roll, "roll", n)
 
     x, y, z = p[:, 0], p[:, 1], p[:, 2]
     rho = np.hypot(x, y)
@@ -294,23 +376,20 @@ def solve_ik_batch(
     solved = ok_all[best, idx]
 
     if not np.all(solved):
-        # Unreachable (or no pitch/branch inside the limits): stretch the arm towards the target.
-        miss = ~solved
-        r = rho[miss]
-        q_miss = np.zeros((int(miss.sum()), 5))
-        q_miss[:, 0] = az[miss]
-        stretched = -np.arctan2(h[miss], r) if not fixed_pitch else pitch_arr[miss]
-        q2, q3, q4, _ = _planar(r, h[miss], stretched, -1.0)
-        q_miss[:, 1:4] = np.stack([q2, q3, q4], axis=1)
-        q_miss[:, 4] = roll_arr[miss]
-        q[miss] = q_miss
+        q[~solved] = _closest_reachable(
+            rho[~solved],
+            h[~solved],
+            az[~solved],
+            pitch_arr[~solved] if fixed_pitch else None,
+            p[~solved],
+        )
 
     q = np.clip(q, _LO, _HI)
     q[:, 4] = np.clip(roll_arr, _LO[4], _HI[4])
     err = np.linalg.norm(ee_position(q) - p, axis=1)
     return IKResult(
         q=q,
-        success=solved & (err <= SUCCESS_TOLERANCE_M),
+        success=err <= SUCCESS_TOLERANCE_M,
         position_error=err,
         pitch=q[:, 1:4].sum(axis=1),
     )
@@ -323,6 +402,8 @@ def _solve_fast(
     az = math.atan2(y, x)
     rho = math.hypot(x, y)
     back, elbow = False, -1.0
+    if rho < 1e-12:
+        return None  # on the waist axis the batch solver keeps the guessed waist
     if guess is not None:
         flipped = az - math.pi if az > 0 else az + math.pi
         back = abs(math.remainder(flipped - guess[0], 2 * math.pi)) < abs(
@@ -362,18 +443,17 @@ def solve_ik(
     Returns:
         IKResult with ``q`` of shape (5,) and scalar ``success``, ``position_error``, ``pitch``.
     """
-    p = np.asarray(position, dtype=np.float64) if not isinstance(position, str) else position
-    if not isinstance(p, np.ndarray) or p.shape != (3,):
+    p = _as_float(position, "position")
+    if p.shape != (3,):
         raise ValueError(f"position must have shape (3,) (x, y, z in metres); got {position!r}")
-    guess = None if q_guess is None else np.asarray(q_guess, dtype=np.float64)
-    if guess is not None and guess.shape != (5,):
-        raise ValueError(f"q_guess must have shape (5,); got {guess.shape}")
     if not np.all(np.isfinite(p)):
         raise ValueError("position contains NaN or inf")
-    if guess is not None and not np.all(np.isfinite(guess)):
-        raise ValueError("q_guess contains NaN or inf")
-    if not (math.isfinite(roll) and (pitch is None or math.isfinite(pitch))):
-        raise ValueError("pitch and roll must be finite (rad)")
+    guess = None if q_guess is None else _as_float(q_guess, "q_guess")
+    if guess is not None and (guess.shape != (5,) or not np.all(np.isfinite(guess))):
+        raise ValueError(f"q_guess must be 5 finite joint angles; got {q_guess!r}")
+    roll = float(_per_target(roll, "roll", 1)[0])
+    if pitch is not None:
+        pitch = float(_per_target(pitch, "pitch", 1)[0])
     p_pref = pitch if pitch is not None else (0.0 if guess is None else float(guess[1:4].sum()))
     fast = _solve_fast(float(p[0]), float(p[1]), float(p[2]), p_pref, float(roll), guess)
     if fast is not None and (fast.success or pitch is not None):

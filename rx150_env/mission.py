@@ -281,6 +281,11 @@ def random_mission(
     Raises:
         ValueError: bad arguments, or no reachable mission found in ``max_tries`` draws.
     """
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(
+            f"rng must be a numpy.random.Generator (np.random.default_rng(seed)); "
+            f"got {type(rng).__name__}"
+        )
     if not max_speed > 0:
         raise ValueError(f"max_speed must be > 0 m/s; got {max_speed}")
     if not wait_time > 0:

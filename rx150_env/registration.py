@@ -10,6 +10,7 @@ __all__ = ["ENV_SPECS", "register_envs"]
 ENV_SPECS: dict[str, tuple[str, int]] = {
     "RX150Waypoints-v0": ("rx150_env.envs.waypoints:RX150WaypointsEnv", 1000),
     "RX150Reach-v0": ("rx150_env.envs.reach:RX150ReachEnv", 100),
+    "RX150WaypointsResidual-v0": ("rx150_env.envs.residual:make_waypoints_residual", 1000),
 }
 
 

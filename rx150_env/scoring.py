@@ -106,7 +106,8 @@ def score_episode(
         raise ValueError("times must be finite and strictly increasing")
     if t[0] > 0.0 or t[-1] < mission.duration:
         raise ValueError(
-            f"the log covers t = {t[0]:.3f}..{t[-1]:.3f} s but the mission needs 0..{mission.duration}"
+            f"the log covers t = {t[0]:.3f}..{t[-1]:.3f} s but the mission needs "
+            f"0..{mission.duration} s"
         )
     if not tolerance_m > 0:
         raise ValueError(f"tolerance_m must be > 0; got {tolerance_m}")

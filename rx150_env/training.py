@@ -50,6 +50,7 @@ __all__ = [
     "train",
     "load_run",
     "monitor_keywords",
+    "is_waypoints",
 ]
 
 #: Held-out seeds: EvalCallback during training uses EVAL_SEED_BASE.., the final evaluation
@@ -216,9 +217,14 @@ class EpisodeScoreInfo(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+def is_waypoints(env_id: str) -> bool:
+    """True for the waypoint-tracking ids (plain and residual)."""
+    return env_id.startswith("RX150Waypoints")
+
+
 def monitor_keywords(env_id: str) -> tuple[str, ...]:
     """The info keys ``Monitor`` records at the end of each episode for this env id."""
-    if env_id == "RX150Waypoints-v0":
+    if is_waypoints(env_id):
         return ("is_success", *(f"score_{k}" for k in EpisodeScoreInfo.FIELDS))
     return ("is_success", "distance")
 
@@ -230,7 +236,7 @@ def make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | Non
         from stable_baselines3.common.monitor import Monitor
 
         env = gym.make(env_id, **env_kwargs)
-        if env_id == "RX150Waypoints-v0":
+        if is_waypoints(env_id):
             env = EpisodeScoreInfo(env)
         return Monitor(env, monitor_file, info_keywords=monitor_keywords(env_id))
 

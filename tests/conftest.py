@@ -29,9 +29,7 @@ try:  # before anything can create a GL context (see the module docstring)
 except ImportError:  # torch is only needed by the SB3 tests, which import it themselves
     torch = None
 
-_PROBE = (
-    "import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free(); print('ok')"
-)
+_PROBE = "import mujoco; c = mujoco.GLContext(16, 16); c.make_current(); c.free(); print('ok')"
 _CANDIDATES = ("egl", "osmesa")
 
 

@@ -42,9 +42,7 @@ SLIST = np.array(
         [1.0, 0.0, 0.0, 0.0, 0.25457, 0.0],
     ]
 )
-M_HOME = np.array(
-    [[1.0, 0, 0, 0.358575], [0, 1.0, 0, 0], [0, 0, 1.0, 0.25457], [0, 0, 0, 1.0]]
-)
+M_HOME = np.array([[1.0, 0, 0, 0.358575], [0, 1.0, 0, 0], [0, 0, 1.0, 0.25457], [0, 0, 0, 1.0]])
 SIGN = np.array([1.0, -1.0, -1.0, -1.0, 1.0])  # report: invert q2, q3, q4
 N = 1000
 
@@ -142,8 +140,9 @@ def test_ee_pose_does_not_alias_dh_fk() -> None:
 def test_poe_helper_is_the_interbotix_home() -> None:
     np.testing.assert_allclose(_poe(np.zeros(5))[0], M_HOME, atol=1e-15)
     # waist +90 deg swings the ee to +y: guards the helper's sign and ordering.
-    np.testing.assert_allclose(_poe(np.array([np.pi / 2, 0, 0, 0, 0]))[0, :3, 3],
-                               (0, 0.358575, 0.25457), atol=1e-12)
+    np.testing.assert_allclose(
+        _poe(np.array([np.pi / 2, 0, 0, 0, 0]))[0, :3, 3], (0, 0.358575, 0.25457), atol=1e-12
+    )
 
 
 def test_exp_twist_equals_matrix_exponential() -> None:

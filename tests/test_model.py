@@ -23,16 +23,41 @@ FRICTIONLOSS = 0.1  # N m, URDF <dynamics friction="0.1"> on every arm joint
 # URDF V2 joints (FACTS §1): MJCF child body, type, origin xyz in the parent link, axis, range.
 # The limits are the URDF strings verbatim (waist/wrist_rotate are +-(pi - 1e-5)).
 URDF_JOINTS = {
-    "waist": ("shoulder_link", "hinge", (0, 0, 0.06566), (0, 0, 1),
-              (-3.141582653589793, 3.141582653589793)),
-    "shoulder": ("upper_arm_link", "hinge", (0, 0, 0.03891), (0, 1, 0),
-                 (-1.8500490071139892, 1.7453292519943295)),
-    "elbow": ("forearm_link", "hinge", (0.05, 0, 0.15), (0, 1, 0),
-              (-1.7802358370342162, 1.6580627893946132)),
-    "wrist_angle": ("wrist_link", "hinge", (0.15, 0, 0), (0, 1, 0),
-                    (-1.7453292519943295, 2.1467549799530254)),
-    "wrist_rotate": ("gripper_link", "hinge", (0.065, 0, 0), (1, 0, 0),
-                     (-3.141582653589793, 3.141582653589793)),
+    "waist": (
+        "shoulder_link",
+        "hinge",
+        (0, 0, 0.06566),
+        (0, 0, 1),
+        (-3.141582653589793, 3.141582653589793),
+    ),
+    "shoulder": (
+        "upper_arm_link",
+        "hinge",
+        (0, 0, 0.03891),
+        (0, 1, 0),
+        (-1.8500490071139892, 1.7453292519943295),
+    ),
+    "elbow": (
+        "forearm_link",
+        "hinge",
+        (0.05, 0, 0.15),
+        (0, 1, 0),
+        (-1.7802358370342162, 1.6580627893946132),
+    ),
+    "wrist_angle": (
+        "wrist_link",
+        "hinge",
+        (0.15, 0, 0),
+        (0, 1, 0),
+        (-1.7453292519943295, 2.1467549799530254),
+    ),
+    "wrist_rotate": (
+        "gripper_link",
+        "hinge",
+        (0.065, 0, 0),
+        (1, 0, 0),
+        (-3.141582653589793, 3.141582653589793),
+    ),
     # fingers_link sits 0.023 (ee_bar) beyond gripper_bar_link; both fingers start there.
     "left_finger": ("left_finger_link", "slide", (0.023, 0, 0), (0, 1, 0), (0.015, 0.037)),
     "right_finger": ("right_finger_link", "slide", (0.023, 0, 0), (0, 1, 0), (-0.037, -0.015)),
@@ -58,26 +83,66 @@ BODY_TREE = {
 # the ROTATED inertial frame (FACTS §2: every inertial has a rotated origin).
 H = np.pi / 2
 URDF_INERTIALS = {
-    "base_link": (0.766135, (-0.0354501, -0.00335813, 0.0253418), (0, 0, H),
-                  (3.354e-3, 1.357e-3, 4.111e-3, -1.247e-4, 1.105e-5, 2.102e-4)),
-    "shoulder_link": (0.257774, (-0.000127549, -0.000184747, 0.0079473), (0, 0, H),
-                      (2.195e-4, 2.226e-4, 2.898e-4, -4.5e-9, 1.0964e-6, 1.746e-7)),
-    "upper_arm_link": (0.283759, (0.0125618, -0.000124017, 0.106762), (0, 0, H),
-                       (8.609e-4, 7.957e-4, 1.568e-4, -9.758e-7, 1.5061e-6, 1.518e-4)),
-    "forearm_link": (0.23568, (0.08509, 0.000404824, 0), (0, 0, H),
-                     (4.693e-4, 6.242e-5, 4.895e-4, -1.355e-6, 0, 0)),
-    "wrist_link": (0.084957, (0.04236, -1.0411e-5, 0.010577), (0, 0, H),
-                   (3.082e-5, 2.822e-5, 3.152e-5, 1.91e-8, 2.3e-9, 2.5481e-6)),
-    "gripper_link": (0.072885, (0.02163, 0, 0.01141), (0, 0, H),
-                     (2.537e-5, 1.836e-5, 1.674e-5, 0, 0, 4.34e-7)),
-    "gripper_prop_link": (0.00434, (0.000846, -1.933e-6, 4.2e-5), (0, 0, H),
-                          (5.923e-7, 1.1156e-6, 5.743e-7, 0, 3.195e-7, -4e-10)),
-    "gripper_bar_link": (0.034199, (0.009687, 5.66e-7, 0.004962), (0, 0, H),
-                         (7.4125e-6, 2.843e-5, 2.86e-5, -8e-10, -6e-10, -1.3889e-6)),
-    "left_finger_link": (0.016246, (0.013816, 0, 0), (np.pi, np.pi, H),
-                         (4.731e-6, 1.5506e-6, 3.7467e-6, -4.56e-7, 0, 0)),
-    "right_finger_link": (0.016246, (0.013816, 0, 0), (0, np.pi, H),
-                          (4.731e-6, 1.5506e-6, 3.7467e-6, 4.56e-7, 0, 0)),
+    "base_link": (
+        0.766135,
+        (-0.0354501, -0.00335813, 0.0253418),
+        (0, 0, H),
+        (3.354e-3, 1.357e-3, 4.111e-3, -1.247e-4, 1.105e-5, 2.102e-4),
+    ),
+    "shoulder_link": (
+        0.257774,
+        (-0.000127549, -0.000184747, 0.0079473),
+        (0, 0, H),
+        (2.195e-4, 2.226e-4, 2.898e-4, -4.5e-9, 1.0964e-6, 1.746e-7),
+    ),
+    "upper_arm_link": (
+        0.283759,
+        (0.0125618, -0.000124017, 0.106762),
+        (0, 0, H),
+        (8.609e-4, 7.957e-4, 1.568e-4, -9.758e-7, 1.5061e-6, 1.518e-4),
+    ),
+    "forearm_link": (
+        0.23568,
+        (0.08509, 0.000404824, 0),
+        (0, 0, H),
+        (4.693e-4, 6.242e-5, 4.895e-4, -1.355e-6, 0, 0),
+    ),
+    "wrist_link": (
+        0.084957,
+        (0.04236, -1.0411e-5, 0.010577),
+        (0, 0, H),
+        (3.082e-5, 2.822e-5, 3.152e-5, 1.91e-8, 2.3e-9, 2.5481e-6),
+    ),
+    "gripper_link": (
+        0.072885,
+        (0.02163, 0, 0.01141),
+        (0, 0, H),
+        (2.537e-5, 1.836e-5, 1.674e-5, 0, 0, 4.34e-7),
+    ),
+    "gripper_prop_link": (
+        0.00434,
+        (0.000846, -1.933e-6, 4.2e-5),
+        (0, 0, H),
+        (5.923e-7, 1.1156e-6, 5.743e-7, 0, 3.195e-7, -4e-10),
+    ),
+    "gripper_bar_link": (
+        0.034199,
+        (0.009687, 5.66e-7, 0.004962),
+        (0, 0, H),
+        (7.4125e-6, 2.843e-5, 2.86e-5, -8e-10, -6e-10, -1.3889e-6),
+    ),
+    "left_finger_link": (
+        0.016246,
+        (0.013816, 0, 0),
+        (np.pi, np.pi, H),
+        (4.731e-6, 1.5506e-6, 3.7467e-6, -4.56e-7, 0, 0),
+    ),
+    "right_finger_link": (
+        0.016246,
+        (0.013816, 0, 0),
+        (0, np.pi, H),
+        (4.731e-6, 1.5506e-6, 3.7467e-6, 4.56e-7, 0, 0),
+    ),
 }
 
 # FACTS §2 "link-frame fullinertia" column (ixx iyy izz ixy ixz iyz), i.e. the URDF tensor
@@ -176,8 +241,11 @@ def test_random_control_stress_no_warnings(model: mujoco.MjModel, key: str) -> N
         assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
     # NB: data.warning["number"] segfaults in the bindings; the attribute form is safe.
     assert np.all(data.warning.number == 0), dict(
-        zip([mujoco.mjtWarning(i).name for i in range(len(data.warning))], data.warning.number,
-            strict=True)
+        zip(
+            [mujoco.mjtWarning(i).name for i in range(len(data.warning))],
+            data.warning.number,
+            strict=True,
+        )
     )
     assert data.time == pytest.approx(2.0)
 
@@ -230,7 +298,10 @@ def test_link_frame_table_is_the_rotated_urdf_tensor() -> None:
     for name, (_, _, rpy, i6) in URDF_INERTIALS.items():
         rot = Rotation.from_euler("xyz", rpy).as_matrix()  # URDF rpy: fixed-axis x, y, z
         np.testing.assert_allclose(
-            rot @ _full(i6) @ rot.T, _full(LINK_FRAME_INERTIA[name]), rtol=0, atol=1e-15,
+            rot @ _full(i6) @ rot.T,
+            _full(LINK_FRAME_INERTIA[name]),
+            rtol=0,
+            atol=1e-15,
             err_msg=name,
         )
 
@@ -267,8 +338,14 @@ def test_actuators_names_targets_forceranges(model: mujoco.MjModel) -> None:
     assert names == [*ARM, "gripper"]
     # Stall torque at 12 V (ROBOTIS): XM430-W350 4.1 N m (waist/shoulder/elbow), XL430-W250
     # 1.5 N m (wrist joints); fingers +-10 N (model card).
-    force = {"waist": 4.1, "shoulder": 4.1, "elbow": 4.1, "wrist_angle": 1.5,
-             "wrist_rotate": 1.5, "gripper": 10.0}
+    force = {
+        "waist": 4.1,
+        "shoulder": 4.1,
+        "elbow": 4.1,
+        "wrist_angle": 1.5,
+        "wrist_rotate": 1.5,
+        "gripper": 10.0,
+    }
     joint_of = dict(zip(names, [*ARM, "left_finger"], strict=True))
     for name in names:
         act = model.actuator(name)
@@ -311,8 +388,10 @@ def test_joint_dynamics_as_documented(model: mujoco.MjModel) -> None:
 
 def test_robot_collides_with_floor_but_not_itself(model: mujoco.MjModel) -> None:
     def can_collide(a: int, b: int) -> bool:
-        return bool(model.geom_contype[a] & model.geom_conaffinity[b]
-                    or model.geom_contype[b] & model.geom_conaffinity[a])
+        return bool(
+            model.geom_contype[a] & model.geom_conaffinity[b]
+            or model.geom_contype[b] & model.geom_conaffinity[a]
+        )
 
     floor = model.geom("floor").id
     robot = [g for g in range(model.ngeom) if model.geom_bodyid[g] > 0]

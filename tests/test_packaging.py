@@ -25,8 +25,15 @@ import rx150_env
 REPO = Path(__file__).resolve().parent.parent
 # What the setuptools build reads: pyproject.toml names the packages; assets/ and configs/ are
 # mapped into rx150_env.assets / rx150_env.configs (see [tool.setuptools.package-dir]).
-BUILD_INPUTS = ("pyproject.toml", "README.md", "LICENSE", "MANIFEST.in", "rx150_env", "assets",
-                "configs")
+BUILD_INPUTS = (
+    "pyproject.toml",
+    "README.md",
+    "LICENSE",
+    "MANIFEST.in",
+    "rx150_env",
+    "assets",
+    "configs",
+)
 IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info", "build", "dist")
 
 
@@ -40,13 +47,32 @@ def _build_wheel(src: Path, out: Path) -> Path:
     try:
         import build  # noqa: F401
     except ImportError:
-        cmd = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-               "--no-index", "-w", str(out), str(src)]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "-w",
+            str(out),
+            str(src),
+        ]
     else:
         # --skip-dependency-check: pyproject lists "wheel" as a build requirement, but
         # setuptools >= 70.1 builds wheels itself, and "wheel" may not be installed.
-        cmd = [sys.executable, "-m", "build", "--wheel", "--no-isolation",
-               "--skip-dependency-check", "--outdir", str(out), str(src)]
+        cmd = [
+            sys.executable,
+            "-m",
+            "build",
+            "--wheel",
+            "--no-isolation",
+            "--skip-dependency-check",
+            "--outdir",
+            str(out),
+            str(src),
+        ]
     _run(cmd, cwd=src)
     wheels = sorted(out.glob("rx150_env-*.whl"))
     assert len(wheels) == 1, wheels
@@ -67,8 +93,20 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
             shutil.copy2(path, src / name)
     wheel = _build_wheel(src, root / "dist")
     site = root / "site"
-    _run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-index",
-          "--disable-pip-version-check", "--target", str(site), str(wheel)])
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--no-index",
+            "--disable-pip-version-check",
+            "--target",
+            str(site),
+            str(wheel),
+        ]
+    )
     return wheel, site
 
 
@@ -82,10 +120,16 @@ def _isolated_env(site: Path) -> dict[str, str]:
 def test_wheel_contains_models_configs_and_model_card(installed) -> None:
     wheel, _ = installed
     names = set(zipfile.ZipFile(wheel).namelist())
-    for want in ("rx150_env/__init__.py", "rx150_env/kinematics.py", "rx150_env/envs/__init__.py",
-                 "rx150_env/assets/rx150.xml", "rx150_env/assets/scene.xml",
-                 "rx150_env/assets/README.md", "rx150_env/assets/CHANGELOG.md",
-                 "rx150_env/configs/missions/seed.yaml"):
+    for want in (
+        "rx150_env/__init__.py",
+        "rx150_env/kinematics.py",
+        "rx150_env/envs/__init__.py",
+        "rx150_env/assets/rx150.xml",
+        "rx150_env/assets/scene.xml",
+        "rx150_env/assets/README.md",
+        "rx150_env/assets/CHANGELOG.md",
+        "rx150_env/configs/missions/seed.yaml",
+    ):
         assert want in names, want
     assert not any(n.startswith(("assets/", "configs/", "tests/")) for n in names)
     entry = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
@@ -120,8 +164,9 @@ def test_installed_wheel_works_outside_the_source_tree(installed, tmp_path: Path
     assert info["mission"] == "seed" and info["waypoints"] == 5
     assert info["version"] == rx150_env.__version__
 
-    cli = _run([sys.executable, "-m", "rx150_env.cli", "info"], cwd=tmp_path,
-               env=_isolated_env(site))
+    cli = _run(
+        [sys.executable, "-m", "rx150_env.cli", "info"], cwd=tmp_path, env=_isolated_env(site)
+    )
     assert str(site) in cli.stdout  # the model path printed is the installed copy
     assert "actuators 6" in cli.stdout
 
@@ -141,8 +186,15 @@ def test_cli_info_reports_model_and_servo_gains() -> None:
     # ee_gripper at q=0 is the Interbotix M matrix translation (mr_descriptions.py).
     assert "[0.358575, 0.0, 0.25457]" in out
     rows = {line.split()[0]: line.split() for line in out.splitlines()[3:10]}
-    assert list(rows) == ["waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate",
-                          "left_finger", "right_finger"]
+    assert list(rows) == [
+        "waist",
+        "shoulder",
+        "elbow",
+        "wrist_angle",
+        "wrist_rotate",
+        "left_finger",
+        "right_finger",
+    ]
     for joint, force in (("waist", "+-4.1"), ("elbow", "+-4.1"), ("wrist_angle", "+-1.5")):
         assert rows[joint][-1] == force and rows[joint][5] == "50"
         assert float(rows[joint][6]) > 0  # kv derived from dampratio, shown per joint

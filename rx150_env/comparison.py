@@ -1,0 +1,177 @@
+"""``rx150 evaluate``: a trained run against the scripted baseline on held-out episodes.
+
+Both policies act on exactly the same episodes (reset seeds from ``TEST_SEED_BASE``, disjoint
+from the training and EvalCallback seeds) and are scored the same way: Reach by the terminal
+distance (success at 5 mm), Waypoints by the DH episode score on held-out random missions plus
+the seed mission.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from rx150_env.baseline import COMPENSATED, ReachBaseline, ScriptedBaseline
+from rx150_env.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
+from rx150_env.training import TEST_SEED_BASE, is_waypoints
+
+__all__ = ["evaluate_run", "DEFAULT_EPISODES"]
+
+#: Held-out episode counts: Reach targets, Waypoints random missions (plus the seed mission).
+DEFAULT_EPISODES = {"reach": 512, "waypoints": 50}
+
+
+def _load_policy(run_dir: Path) -> tuple[Any, dict[str, Any]]:
+    import yaml
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    for f in ("model.zip", "config.yaml"):
+        if not (run_dir / f).is_file():
+            raise ValueError(f"{run_dir} is not a training run: {f} is missing")
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    model = PPO.load(run_dir / "model.zip", device="cpu")
+    vecnorm = None
+    if (run_dir / "vecnormalize.pkl").is_file():
+        dummy = DummyVecEnv([lambda: gym.make(cfg["env_id"], **cfg["env_kwargs"])])
+        vecnorm = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), dummy)
+        vecnorm.training = False
+    return NormalizedPolicy(model, vecnorm), cfg
+
+
+def _run(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    make_policy: Any,
+    seeds: list[int],
+    render_first: bool,
+    progress: Any,
+) -> list[EpisodeLog]:
+    env = gym.make(env_id, **env_kwargs, **({"render_mode": "rgb_array"} if render_first else {}))
+    policy = make_policy(env)
+    logs = []
+    for i, seed in enumerate(progress(seeds)):
+        logs.append(
+            run_episode(
+                env,
+                policy,
+                seed,
+                2 if (render_first and i == 0) else 0,
+                getattr(policy, "reset", None),
+            )
+        )
+    env.close()
+    return logs
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    episodes: int | None = None,
+    seed: int | None = None,
+    out: str | Path | None = None,
+    video: bool = False,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Evaluate a run and the baseline on the same held-out episodes; print a table.
+
+    Returns the dict written to ``evaluate.json``.
+    """
+    if video:
+        import torch  # noqa: F401  (import before any GL context is created)
+    run = Path(run_dir)
+    policy, cfg = _load_policy(run)
+    env_id, env_kwargs = cfg["env_id"], dict(cfg["env_kwargs"])
+    waypoints = is_waypoints(env_id)
+    n = (
+        episodes
+        if episodes is not None
+        else DEFAULT_EPISODES["waypoints" if waypoints else "reach"]
+    )
+    if n < 1:
+        raise ValueError(f"episodes must be >= 1; got {n}")
+    first = TEST_SEED_BASE if seed is None else seed
+    seeds = list(range(first, first + n))
+
+    def bar(items: list[int]) -> Any:
+        if not progress:
+            return items
+        from tqdm import tqdm
+
+        return tqdm(items, desc="episodes", file=sys.stderr, leave=False)
+
+    rows: dict[str, dict[str, Any]] = {}
+    all_logs: dict[str, list[EpisodeLog]] = {}
+    if waypoints:
+        base_kwargs = {k: v for k, v in env_kwargs.items() if k != "residual_scale"}
+        suites = {
+            "random": {**env_kwargs, "mission": "random"},
+            "seed": {**env_kwargs, "mission": "seed"},
+        }
+        for suite, kwargs in suites.items():
+            suite_seeds = seeds if suite == "random" else [first]
+            all_logs[f"ppo/{suite}"] = _run(
+                env_id, kwargs, lambda e: policy, suite_seeds, video and suite == "seed", bar
+            )
+            bkw = {**base_kwargs, "mission": kwargs["mission"]}
+            all_logs[f"baseline/{suite}"] = _run(
+                "RX150Waypoints-v0",
+                bkw,
+                lambda e: ScriptedBaseline(e, COMPENSATED),
+                suite_seeds,
+                False,
+                bar,
+            )
+    else:
+        all_logs["ppo"] = _run(env_id, env_kwargs, lambda e: policy, seeds, video, bar)
+        all_logs["baseline"] = _run(env_id, env_kwargs, ReachBaseline, seeds, False, bar)
+    for name, logs in all_logs.items():
+        rows[name] = summarize(logs)
+
+    out_dir = Path(out) if out is not None else run
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result: dict[str, Any] = {
+        "run": str(run),
+        "env_id": env_id,
+        "episodes": n,
+        "first_seed": first,
+        "results": rows,
+    }
+    if video:
+        from rx150_env.report import write_video
+
+        key = "ppo/seed" if waypoints else "ppo"
+        result["video"] = str(write_video(all_logs[key][0].frames, out_dir / "evaluate", fps=25))
+    (out_dir / "evaluate.json").write_text(json.dumps(result, indent=2))
+    if progress:
+        _print_table(env_id, rows, n, first)
+    return result
+
+
+def _print_table(env_id: str, rows: dict[str, dict[str, Any]], n: int, first: int) -> None:
+    print(f"{env_id}: held-out seeds {first}..{first + n - 1}")
+    if is_waypoints(env_id):
+        print(
+            f"{'policy/missions':<18} {'episodes':>8} {'rms mm':>7} {'max mm':>7} "
+            f"{'wp reached':>10} {'lag ms':>7} {'success':>7}"
+        )
+        for name, r in rows.items():
+            print(
+                f"{name:<18} {r['episodes']:>8} {1e3 * r['rms_error_m']:>7.2f} "
+                f"{1e3 * r['max_error_m']:>7.2f} {r['waypoints_reached_fraction']:>10.1%} "
+                f"{1e3 * r['lag_s']:>7.1f} {r['success_rate']:>7.1%}"
+            )
+    else:
+        print(
+            f"{'policy':<10} {'episodes':>8} {'success@5mm':>11} {'success@10mm':>12} "
+            f"{'mean mm':>8} {'median mm':>9}"
+        )
+        for name, r in rows.items():
+            print(
+                f"{name:<10} {r['episodes']:>8} {r['success_rate']:>11.1%} "
+                f"{r['success_rate_10mm']:>12.1%} {1e3 * r['mean_final_distance_m']:>8.2f} "
+                f"{1e3 * r['median_final_distance_m']:>9.2f}"
+            )
