@@ -34,6 +34,7 @@ __all__ = [
     "ScriptedBaseline",
     "BaselineConfig",
     "NAIVE",
+    "REPORT",
     "COMPENSATED",
     "INVERSE_DYNAMICS",
     "CONTROLLERS",
@@ -56,6 +57,8 @@ class BaselineConfig:
         inverse_dynamics: Add ``tau_id / kp`` (supersedes gravity compensation).
         warm_start: ``"reference"`` (previous reference solution) or ``"sensed"`` (measured
             joints, as the report did).
+        command_filter: Time constant (s) of a first-order low-pass on the joint commands, 0
+            for none. The report's Simulink model had such an input filter (0.3 s).
     """
 
     lookahead: float = 0.0
@@ -63,8 +66,11 @@ class BaselineConfig:
     gravity_compensation: bool = False
     inverse_dynamics: bool = False
     warm_start: str = "reference"
+    command_filter: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.command_filter, (int, float)) and 0.0 <= self.command_filter <= 5):
+            raise ValueError(f"command_filter must be in [0, 5] s; got {self.command_filter!r}")
         if not (isinstance(self.lookahead, (int, float)) and -1.0 <= self.lookahead <= 2.0):
             raise ValueError(f"lookahead must be in [-1, 2] s; got {self.lookahead!r}")
         if self.warm_start not in ("reference", "sensed"):
@@ -73,13 +79,20 @@ class BaselineConfig:
 
 #: The report's controller: IK of the reference at t, warm-started from the sensed joints.
 NAIVE = BaselineConfig(lookahead=0.0, warm_start="sensed")
+#: NAIVE behind the report's 0.3 s input filter on the joint commands.
+REPORT = BaselineConfig(lookahead=0.0, warm_start="sensed", command_filter=0.3)
 #: Tuned: lookahead of half a control period (the mean delay of holding a target for one
 #: period), velocity feed-forward and gravity compensation (sweep in README, "Baseline").
 COMPENSATED = BaselineConfig(lookahead=0.01, velocity_feedforward=True, gravity_compensation=True)
 #: COMPENSATED with the full inverse-dynamics feed-forward instead of gravity alone.
 INVERSE_DYNAMICS = BaselineConfig(lookahead=0.01, velocity_feedforward=True, inverse_dynamics=True)
 #: Named configurations, as the CLI offers them.
-CONTROLLERS = {"naive": NAIVE, "compensated": COMPENSATED, "inverse-dynamics": INVERSE_DYNAMICS}
+CONTROLLERS = {
+    "report": REPORT,
+    "naive": NAIVE,
+    "compensated": COMPENSATED,
+    "inverse-dynamics": INVERSE_DYNAMICS,
+}
 
 
 class ScriptedBaseline:
@@ -106,10 +119,12 @@ class ScriptedBaseline:
         self._data = mujoco.MjData(robot.model)  # private scratch data for the dynamics terms
         self._mission: Mission | None = None
         self._q_prev: NDArray | None = None
+        self._filtered: NDArray | None = None
 
     def reset(self) -> None:
-        """Forget the warm start (called automatically when the mission changes)."""
+        """Forget the warm start and filter state (automatic when the mission changes)."""
         self._q_prev = None
+        self._filtered = None
 
     def _ik(self, t: float, guess: NDArray | None) -> NDArray:
         pos = self._mission.reference(t)[0]
@@ -142,6 +157,15 @@ class ScriptedBaseline:
             ctrl += self._inverse_dynamics(q_ref, qd, qdd) / self.kp
         elif cfg.gravity_compensation:
             ctrl += self._inverse_dynamics(q_ref, np.zeros(5), np.zeros(5)) / self.kp
+        if cfg.command_filter > 0:
+            # Discrete first-order low-pass, exact for a command held over one period.
+            alpha = 1.0 - np.exp(-self.dt / cfg.command_filter)
+            self._filtered = (
+                ctrl
+                if self._filtered is None
+                else (self._filtered + alpha * (ctrl - self._filtered))
+            )
+            ctrl = self._filtered.copy()
         return np.append(ctrl, _GRIPPER_HOME)
 
     def _inverse_dynamics(self, q: NDArray, qd: NDArray, qdd: NDArray) -> NDArray:

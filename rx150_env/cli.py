@@ -275,8 +275,9 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     p.add_argument(
         "--controller",
         default="compensated",
-        choices=["naive", "compensated", "inverse-dynamics"],
-        help="naive = the report's (no lookahead); default compensated",
+        choices=["report", "naive", "compensated", "inverse-dynamics"],
+        help="report = naive behind the report's 0.3 s command filter; naive = no lookahead "
+        "or feed-forward; default compensated",
     )
     p.add_argument("--lookahead", type=float, help="override the controller's lookahead (s)")
     p.add_argument("--out", default="runs/baseline", help="output folder (default runs/baseline)")

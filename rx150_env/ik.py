@@ -21,11 +21,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.kinematics import ARM_JOINT_LIMITS, RX150_DH, ee_position
+from rx150_env.kinematics import ARM_JOINT_LIMITS, RX150_DH, ee_position, ee_position_single
 
 __all__ = ["IKResult", "solve_ik", "solve_ik_batch", "SUCCESS_TOLERANCE_M", "max_reach"]
 
@@ -95,6 +96,13 @@ def _per_target(value: ArrayLike, name: str, n: int) -> NDArray[np.float64]:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (rad)")
     return np.broadcast_to(arr, (n,))
+
+
+def _scalar(value: Any, name: str) -> float:
+    # The per-step path: plain floats skip the array machinery.
+    if isinstance(value, (float, int)) and not isinstance(value, bool) and math.isfinite(value):
+        return float(value)
+    return float(_per_target(value, name, 1)[0])
 
 
 def _as_positions(position: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -428,7 +436,8 @@ def _solve_fast(
         if not _LO_F[j] - _LIMIT_SLACK <= q[j] <= _HI_F[j] + _LIMIT_SLACK:
             return None
     qa = np.clip(np.array(q), _LO, _HI)
-    err = float(np.linalg.norm(ee_position(qa) - (x, y, z)))
+    ex, ey, ez = ee_position_single(qa)
+    err = math.sqrt((ex - x) ** 2 + (ey - y) ** 2 + (ez - z) ** 2)
     return IKResult(q=qa, success=err <= SUCCESS_TOLERANCE_M, position_error=err, pitch=pitch)
 
 
@@ -446,14 +455,14 @@ def solve_ik(
     p = _as_float(position, "position")
     if p.shape != (3,):
         raise ValueError(f"position must have shape (3,) (x, y, z in metres); got {position!r}")
-    if not np.all(np.isfinite(p)):
+    if not math.isfinite(p[0] + p[1] + p[2]):
         raise ValueError("position contains NaN or inf")
     guess = None if q_guess is None else _as_float(q_guess, "q_guess")
-    if guess is not None and (guess.shape != (5,) or not np.all(np.isfinite(guess))):
+    if guess is not None and (guess.shape != (5,) or not math.isfinite(float(guess.sum()))):
         raise ValueError(f"q_guess must be 5 finite joint angles; got {q_guess!r}")
-    roll = float(_per_target(roll, "roll", 1)[0])
+    roll = _scalar(roll, "roll")
     if pitch is not None:
-        pitch = float(_per_target(pitch, "pitch", 1)[0])
+        pitch = _scalar(pitch, "pitch")
     p_pref = pitch if pitch is not None else (0.0 if guess is None else float(guess[1:4].sum()))
     fast = _solve_fast(float(p[0]), float(p[1]), float(p[2]), p_pref, float(roll), guess)
     if fast is not None and (fast.success or pitch is not None):

@@ -98,6 +98,7 @@ def plot_tracking(log: EpisodeLog, path: str | Path, title: str = "") -> Path:
     s = log.score
     axes[3].plot(log.times, err_mm, color="#1f3fbf", lw=1.0)
     axes[3].axhline(1e3 * s.tolerance_m, color="k", ls=":", lw=0.8, label="waypoint tolerance")
+    axes[3].set_ylim(0.0, 1.45 * max(err_mm.max(), 1e3 * s.tolerance_m))
     axes[3].set_ylabel("error [mm]")
     axes[3].set_xlabel("time [s]")
     axes[3].legend(loc="upper right", fontsize=8)

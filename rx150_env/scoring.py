@@ -20,8 +20,8 @@ __all__ = ["EpisodeScore", "score_episode", "estimate_lag", "WAYPOINT_TOLERANCE_
 #: A waypoint counts as reached when the end effector is this close at the waypoint's time.
 WAYPOINT_TOLERANCE_M = 0.005
 _LAG_RANGE_S = (-0.5, 1.5)
-_LAG_COARSE_S = 0.005
-_LAG_FINE_S = 0.0002
+# Three-stage grid search over the shift: 20 ms, then 1 ms, then 0.1 ms.
+_LAG_STEPS_S = (0.020, 0.001, 0.0001)
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ def estimate_lag(times: NDArray, measured: NDArray, mission: Mission) -> float:
     Least-squares cross-correlation: the ``tau`` minimising the mean squared distance between
     ``measured(t)`` and ``reference(t - tau)`` over the mission's duration. Because the plan is
     an analytic curve it is evaluated at any shift, so the estimate is not limited to the log's
-    sample period (coarse 5 ms search, then 0.2 ms).
+    sample period (20 ms grid, refined to 1 ms, then 0.1 ms).
     """
     inside = times <= mission.duration
     t, p = times[inside], measured[inside]
@@ -70,10 +70,12 @@ def estimate_lag(times: NDArray, measured: NDArray, mission: Mission) -> float:
         diff = ref.reshape(taus.size, t.size, 3) - p[None]
         return np.einsum("kij,kij->k", diff, diff)
 
-    coarse = np.arange(_LAG_RANGE_S[0], _LAG_RANGE_S[1] + 1e-12, _LAG_COARSE_S)
-    best = coarse[np.argmin(cost(coarse))]
-    fine = best + np.arange(-_LAG_COARSE_S, _LAG_COARSE_S + 1e-12, _LAG_FINE_S)
-    return float(fine[np.argmin(cost(fine))])
+    taus = np.arange(_LAG_RANGE_S[0], _LAG_RANGE_S[1] + 1e-12, _LAG_STEPS_S[0])
+    best = float(taus[np.argmin(cost(taus))])
+    for coarse, fine in zip(_LAG_STEPS_S[:-1], _LAG_STEPS_S[1:], strict=True):
+        taus = best + np.arange(-coarse, coarse + 1e-12, fine)
+        best = float(taus[np.argmin(cost(taus))])
+    return best
 
 
 def score_episode(
