@@ -8,7 +8,7 @@ baseline: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} .venv/bin/rx150 baseline
 
 test: setup
-	MUJOCO_GL=$${MUJOCO_GL:-egl} .venv/bin/python -m pytest -n 2 -q
+	MUJOCO_GL=$${MUJOCO_GL:-egl} RX150_RUN_SLOW=1 .venv/bin/python -m pytest -n 2 -q
 
 bench: setup
 	.venv/bin/python benchmarks/run_all.py

@@ -120,6 +120,7 @@ class ScriptedBaseline:
         self._mission: Mission | None = None
         self._q_prev: NDArray | None = None
         self._filtered: NDArray | None = None
+        self._t_last = -np.inf
 
     def reset(self) -> None:
         """Forget the warm start and filter state (automatic when the mission changes)."""
@@ -134,9 +135,11 @@ class ScriptedBaseline:
         """Servo targets (6,) for control time ``t`` given the sensed arm joints."""
         cfg = self.config
         mission = self.env.mission
-        if mission is not self._mission:
+        if mission is not self._mission or t < self._t_last:
+            # A new mission, or time went back (a new episode of the same mission).
             self._mission = mission
             self.reset()
+        self._t_last = t
         if self._q_prev is None:
             self._q_prev = solve_ik(mission.waypoints[0], q_guess=None).q
         guess = q_sensed if cfg.warm_start == "sensed" else self._q_prev

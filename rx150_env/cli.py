@@ -79,7 +79,11 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
 
     config = CONTROLLERS[args.controller]
     if args.lookahead is not None:
-        config = dataclasses.replace(config, lookahead=args.lookahead)
+        try:
+            config = dataclasses.replace(config, lookahead=args.lookahead)
+        except ValueError as exc:
+            print(f"rx150 baseline: {exc}", file=sys.stderr)
+            return 2
     if args.episodes < 1:
         print("rx150 baseline: --episodes must be >= 1", file=sys.stderr)
         return 2

@@ -6,11 +6,20 @@ import gymnasium as gym
 
 __all__ = ["ENV_SPECS", "register_envs"]
 
+#: Outer time limit of the waypoint ids (60 s at 50 Hz); a longer mission is refused up front.
+WAYPOINTS_MAX_EPISODE_STEPS = 3000
+
 #: id -> (entry point, max_episode_steps)
 ENV_SPECS: dict[str, tuple[str, int]] = {
-    "RX150Waypoints-v0": ("rx150_env.envs.waypoints:RX150WaypointsEnv", 1000),
+    "RX150Waypoints-v0": (
+        "rx150_env.envs.waypoints:RX150WaypointsEnv",
+        WAYPOINTS_MAX_EPISODE_STEPS,
+    ),
     "RX150Reach-v0": ("rx150_env.envs.reach:RX150ReachEnv", 100),
-    "RX150WaypointsResidual-v0": ("rx150_env.envs.residual:make_waypoints_residual", 1000),
+    "RX150WaypointsResidual-v0": (
+        "rx150_env.envs.residual:make_waypoints_residual",
+        WAYPOINTS_MAX_EPISODE_STEPS,
+    ),
 }
 
 

@@ -197,7 +197,8 @@ def load_config(path: str | Path) -> dict[str, Any]:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: not valid YAML: {exc}") from exc
-    return validate_config(data or {})
+    # An empty file means all defaults; any other non-mapping is an error (validate_config).
+    return validate_config({} if data is None else data)
 
 
 class EpisodeScoreInfo(gym.Wrapper):
@@ -339,6 +340,9 @@ def train(
         device="cpu",
         **p,
     )
+    # PPO(seed=...) reseeds the env with seed + i; restore the documented seed * 1000 + i so that
+    # runs with neighbouring seeds never share reset seeds (applied at learn()'s first reset).
+    venv.seed(seed * 1000)
     per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731  SB3 counts calls, not steps
     callbacks = []
     if cfg["eval"]["freq"] > 0:
@@ -422,4 +426,6 @@ def load_run(
         venv.training = False
         venv.norm_reward = False
     model = PPO.load(run / "model.zip", env=venv, device="cpu")
+    # PPO.load reseeds the env with the training seed: put the held-out seeds back.
+    venv.seed(seed)
     return model, venv, cfg

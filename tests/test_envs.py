@@ -127,9 +127,9 @@ def obs_equal(a, b) -> bool:
 
 def test_import_registers_both_ids_with_episode_limits():
     assert set(ENV_IDS) <= set(gym.registry)
-    assert gym.spec(WAYPOINTS).max_episode_steps == 1000
+    assert gym.spec(WAYPOINTS).max_episode_steps == 3000
     assert gym.spec(REACH).max_episode_steps == 100
-    assert rx150_env.ENV_SPECS[WAYPOINTS][1] == 1000
+    assert rx150_env.ENV_SPECS[WAYPOINTS][1] == 3000
     rx150_env.register_envs()  # idempotent
     env = gym.make(REACH)
     assert env.spec.max_episode_steps == 100
@@ -152,7 +152,7 @@ def test_make_with_module_prefix_in_a_fresh_subprocess():
     )
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout.strip().splitlines()[-1])
-    assert out == {"steps": 1000, "shape": [42], "id": "RX150Waypoints-v0"}
+    assert out == {"steps": 3000, "shape": [42], "id": "RX150Waypoints-v0"}
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -616,7 +616,9 @@ def count_steps(env: gym.Env, seed: int = 0) -> tuple[int, dict]:
 
 
 def test_seed_mission_is_the_default_and_lasts_550_steps():
-    env = gym.make(WAYPOINTS)  # with the registered TimeLimit (1000) around it
+    env = gym.make(WAYPOINTS)  # with the registered TimeLimit (3000) around it
+    _, info = env.reset(seed=0)
+    assert info["mission"] == "seed" and 0 <= info["tracking_error"] < 0.01
     n, info = count_steps(env)
     assert env.unwrapped.mission == load_mission("seed")
     assert n == 550 and "episode_score" in info and info["time"] == pytest.approx(11.0)

@@ -7,6 +7,7 @@ Images are small to keep the suite fast on 2 shared cores.
 
 from __future__ import annotations
 
+import gc
 import pickle
 import warnings
 
@@ -41,6 +42,14 @@ def make(env_id: str, fast: bool = True, **kwargs) -> gym.Env:
     if fast:
         env.unwrapped.model.vis.quality.shadowsize = 256
     return env
+
+
+def settled_render(env: gym.Env) -> np.ndarray:
+    """A frame after a warm-up render: a context's very first frame differs by a level or two
+    at a few percent of the pixels (seen with Mesa llvmpipe); from the second on, frames are
+    bit-identical for the same state."""
+    env.render()
+    return env.render()
 
 
 def assert_real_image(img: np.ndarray, width: int = W, height: int = H) -> None:
@@ -103,14 +112,16 @@ def test_task_markers_are_drawn(env_id, monkeypatch):
     env.reset(seed=0)
     markers = env.unwrapped.task.markers()
     assert markers and all({"pos", "size", "rgba", "type"} <= set(m) for m in markers)
-    with_markers = env.render()
+    with_markers = settled_render(env)
     monkeypatch.setattr(env.unwrapped.task, "markers", lambda: [])
     without = env.render()
     assert_real_image(without)
-    changed = np.any(with_markers != without, axis=-1)
+    changed = np.abs(with_markers.astype(int) - without).max(axis=-1) > 20
     assert changed.sum() >= 3, "the task markers did not change the image"
     # Markers are added afresh for each frame: rendering again without them is unchanged.
     assert np.array_equal(env.render(), without)
+    monkeypatch.undo()
+    assert np.array_equal(env.render(), with_markers)
     env.close()
 
 
@@ -127,14 +138,42 @@ def test_render_without_render_mode_returns_none():
 def test_render_after_close_and_in_a_pickled_copy():
     env = make(WAYPOINTS, render_mode="rgb_array")
     env.reset(seed=0)
-    before = env.render()
+    before = settled_render(env)
     copy = pickle.loads(pickle.dumps(env))  # the GL context stays behind; the copy makes its own
-    assert np.array_equal(copy.render(), before)
+    assert np.array_equal(settled_render(copy), before)
     env.close()
-    assert np.array_equal(env.render(), before)  # close() frees the renderer; render recreates it
+    # close() frees the renderer; render() makes a new one.
+    assert np.array_equal(settled_render(env), before)
+    assert np.array_equal(copy.render(), before)
     env.close()
     env.close()
     copy.close()
+
+
+def test_several_envs_render_correctly_in_one_thread():
+    """Each env draws through its own GL context, and closing or dropping one leaves the others'
+    GL objects alone (regression: the survivor's frames came out subtly wrong, then blank)."""
+    a, b = make(REACH, render_mode="rgb_array"), make(REACH, render_mode="rgb_array")
+    a.reset(seed=0)
+    b.reset(seed=1)
+    ref_a, ref_b = settled_render(a), settled_render(b)
+    assert not np.array_equal(ref_a, ref_b)
+    for _ in range(2):  # alternate: each render must use its own env's context
+        assert np.array_equal(a.render(), ref_a)
+        assert np.array_equal(b.render(), ref_b)
+    c = make(REACH, render_mode="rgb_array")
+    c.reset(seed=2)
+    c.render()
+    a.close()
+    assert np.array_equal(b.render(), ref_b)
+    del a
+    gc.collect()
+    assert np.array_equal(b.render(), ref_b)
+    del c  # dropped without close()
+    gc.collect()
+    assert_real_image(b.render())
+    assert np.array_equal(b.render(), ref_b)
+    b.close()
 
 
 def test_vector_env_renders_each_sub_env():
@@ -142,12 +181,19 @@ def test_vector_env_renders_each_sub_env():
         REACH, num_envs=2, vectorization_mode="sync", render_mode="rgb_array", width=W, height=H
     )
     venv.reset(seed=[0, 1])
+    venv.render()  # warm-up (see settled_render)
     frames = venv.render()
     assert len(frames) == 2
     for f in frames:
         assert_real_image(f)
     assert not np.array_equal(frames[0], frames[1])  # different targets and start poses
     venv.close()
+    # Each frame is what that sub-env renders on its own.
+    for seed, frame in enumerate(frames):
+        env = make(REACH, fast=False, render_mode="rgb_array")
+        env.reset(seed=seed)
+        assert np.array_equal(settled_render(env), frame)
+        env.close()
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

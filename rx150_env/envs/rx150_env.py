@@ -188,14 +188,32 @@ class RX150Env(gym.Env):
                 camera_name=self.camera_name,
             )
         viewer = self._renderer._get_viewer(self.render_mode)
+        # Fix: Gymnasium's renderer makes its GL context current only when it was created (or
+        # when it holds several viewers), so with two envs rendering in one thread (two envs,
+        # a sync vector env) the first drew through the second's context.
+        viewer.make_context_current()
         for marker in self.task.markers():
             viewer.add_marker(**marker)
         return self._renderer.render(self.render_mode)
 
     def close(self) -> None:
         if self._renderer is not None:
+            # Fix: free each viewer's MjrContext while its own GL context is current. Left to
+            # the garbage collector, mjr_freeContext ran later in whatever context was current
+            # then, deleting another live env's GL objects (same ids), whose frames went blank.
+            for viewer in self._renderer._viewers.values():
+                viewer.make_context_current()
+                viewer.con.free()
             self._renderer.close()
             self._renderer = None
+
+    def __del__(self) -> None:
+        # An env dropped without close() must not free its GL objects in another's context.
+        if getattr(self, "_renderer", None) is not None:
+            try:
+                self.close()
+            except Exception:  # interpreter shutdown: EGL/GLFW may already be gone
+                pass
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

@@ -15,6 +15,7 @@ from rx150_env.envs.rx150_env import RX150Env
 from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
 from rx150_env.ik import solve_ik
 from rx150_env.mission import Mission, load_mission, random_mission
+from rx150_env.registration import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
 
 __all__ = ["WaypointsTask", "RX150WaypointsEnv", "WAYPOINTS_OBS_LAYOUT"]
@@ -93,11 +94,18 @@ class WaypointsTask(Task):
         self._obs = np.zeros(size, dtype=np.float32)
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
         self.score: EpisodeScore | None = None
+        self._plan()  # a fixed mission that cannot fit the time limit fails here, at make()
 
     def _plan(self) -> None:
         """Precompute everything per control step so that ``step`` only indexes arrays."""
         m = self.mission
         self.num_steps = int(math.ceil((m.duration + self.settle_time) / self.dt - 1e-9))
+        if self.num_steps > WAYPOINTS_MAX_EPISODE_STEPS:
+            raise ValueError(
+                f"mission '{m.name}' lasts {m.duration} s + settle_time {self.settle_time} s = "
+                f"{self.num_steps} steps, beyond the registered limit of "
+                f"{WAYPOINTS_MAX_EPISODE_STEPS} steps ({WAYPOINTS_MAX_EPISODE_STEPS * self.dt:g} s)"
+            )
         extra = max(self._lookahead_steps)
         self.times = np.arange(self.num_steps + 1 + extra) * self.dt
         self.ref_pos, self.ref_vel, _ = m.reference(self.times)
@@ -279,7 +287,7 @@ class RX150WaypointsEnv(RX150Env):
     ## Episode end
     Truncated when the mission plus ``settle_time`` has elapsed (550 steps for the seed
     mission). Terminated only by a physics error (``info["physics_error"]``). Registration sets
-    ``max_episode_steps=1000`` as an outer bound for long custom missions.
+    ``max_episode_steps=3000`` (60 s); a mission that does not fit is refused at construction.
 
     ## Arguments
     | keyword | default | meaning |

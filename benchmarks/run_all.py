@@ -1,0 +1,38 @@
+"""Run every benchmark script in this folder and collect their JSON in results.json.
+
+``python benchmarks/run_all.py`` (or ``make bench``). Each script prints one JSON object; the
+figures are side-by-side ratios measured within one run, so they compare across machines
+better than the absolute rates do.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SCRIPTS = ("bench_kinematics.py", "bench_ik.py", "bench_env.py", "bench_ppo.py")
+
+
+def main() -> None:
+    results = {"date": time.strftime("%Y-%m-%d %H:%M:%S")}
+    for name in SCRIPTS:
+        print(f"running {name} ...", file=sys.stderr)
+        proc = subprocess.run([sys.executable, str(HERE / name)], capture_output=True, text=True,
+                              check=False)
+        lines = [ln for ln in proc.stdout.splitlines() if ln.strip().startswith("{")]
+        if proc.returncode != 0 or not lines:
+            results[name] = {"error": proc.stderr[-2000:]}
+        else:
+            results[name] = json.loads(lines[-1])
+    out = HERE / "results.json"
+    out.write_text(json.dumps(results, indent=2))
+    print(json.dumps(results, indent=2))
+    print(f"wrote {out}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

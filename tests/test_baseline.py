@@ -1,0 +1,393 @@
+"""The scripted baselines, the episode runner and the report figures.
+
+* ``ScriptedBaseline`` (cubic path + IK -> servo targets) on ``RX150Waypoints-v0``: the
+  compensated controller meets the tracking targets on the seed mission (including waypoint 2,
+  which the report missed) and on random missions; the naive and report controllers are
+  measurably worse, which is why the compensation exists.
+* Its policy interface: SB3-style ``predict``, reading only the joints and the time from the
+  observation, following the env's mission as it changes.
+* ``BaselineConfig`` validation, ``ReachBaseline`` on ``RX150Reach-v0`` (state and goal modes),
+  ``evaluation.run_episode`` / ``summarize`` consistency, and the report's PNG figures.
+
+A whole baseline episode takes well under a second here; episodes shared by several tests are
+run once per module.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+import rx150_env  # noqa: F401  (registers the ids)
+from rx150_env.baseline import (
+    COMPENSATED,
+    CONTROLLERS,
+    INVERSE_DYNAMICS,
+    NAIVE,
+    REPORT,
+    BaselineConfig,
+    ReachBaseline,
+    ScriptedBaseline,
+)
+from rx150_env.evaluation import EpisodeLog, run_episode, summarize
+from rx150_env.report import FIGURE_SIZES, plot_tracking, plot_trajectory_3d
+from rx150_env.scoring import score_episode
+
+WAYPOINTS = "RX150Waypoints-v0"
+REACH = "RX150Reach-v0"
+MM = 1e-3
+MS = 1e-3
+RANDOM_SEEDS = range(100, 120)
+
+
+def run_seed_mission(config: BaselineConfig) -> EpisodeLog:
+    """One episode of the seed mission from ``reset(seed=0)`` with a fresh env and policy."""
+    env = gym.make(WAYPOINTS)
+    policy = ScriptedBaseline(env, config)
+    log = run_episode(env, policy, seed=0, on_reset=policy.reset)
+    env.close()
+    return log
+
+
+@pytest.fixture(scope="module")
+def seed_logs() -> dict[str, EpisodeLog]:
+    """Seed-mission episodes of the compensated, naive and report controllers."""
+    return {
+        "compensated": run_seed_mission(COMPENSATED),
+        "naive": run_seed_mission(NAIVE),
+        "report": run_seed_mission(REPORT),
+    }
+
+
+@pytest.fixture(scope="module")
+def reach_log() -> EpisodeLog:
+    env = gym.make(REACH)
+    log = run_episode(env, ReachBaseline(env), seed=0)
+    env.close()
+    return log
+
+
+def mid_mission_obs(env: gym.Env, steps: int = 60) -> np.ndarray:
+    """An observation ``steps`` control steps into the seed mission (arm moving)."""
+    obs, _ = env.reset(seed=0)
+    policy = ScriptedBaseline(env)
+    for _ in range(steps):
+        obs, *_ = env.step(policy.predict(obs)[0])
+    return obs
+
+
+def first_action(env: gym.Env, config: BaselineConfig, obs: np.ndarray) -> np.ndarray:
+    """The action of a fresh policy (no warm-start or filter history) for ``obs``."""
+    return ScriptedBaseline(env, config).predict(obs)[0]
+
+
+# --- tracking quality ----------------------------------------------------------------------
+
+
+def test_compensated_meets_the_targets_on_the_seed_mission(seed_logs):
+    log = seed_logs["compensated"]
+    s = log.score
+    assert s is not None and log.mission.name == "seed"
+    assert s.num_waypoints == 5
+    errors = np.array(s.waypoint_errors_m)
+    assert errors.shape == (5,)
+    assert np.all(errors <= 5 * MM), f"waypoint errors {errors / MM} mm"
+    assert s.waypoints_reached == 5 and s.success and log.success
+    # Waypoint 2 (index 1) is the one the report's fixed-orientation IK missed.
+    assert errors[1] <= 5 * MM
+    assert s.rms_error_m <= 5 * MM, f"RMS {s.rms_error_m / MM:.2f} mm"
+    assert abs(s.lag_s) <= 40 * MS, f"lag {s.lag_s / MS:.1f} ms"
+    assert s.max_error_m >= s.rms_error_m
+
+
+def test_compensated_is_deterministic(seed_logs):
+    again = run_seed_mission(COMPENSATED)
+    assert again.score == seed_logs["compensated"].score
+    np.testing.assert_array_equal(again.joints, seed_logs["compensated"].joints)
+
+
+def test_compensated_reaches_every_waypoint_of_random_missions():
+    env = gym.make(WAYPOINTS, mission="random")
+    policy = ScriptedBaseline(env)
+    worst = {}
+    for seed in RANDOM_SEEDS:
+        log = run_episode(env, policy, seed, on_reset=policy.reset)
+        assert log.mission.name == "random"
+        worst[seed] = max(log.score.waypoint_errors_m)
+    env.close()
+    bad = {s: round(w / MM, 2) for s, w in worst.items() if not w <= 10 * MM}
+    assert not bad, f"worst waypoint error (mm) above 10 mm for seeds {bad}"
+
+
+def test_naive_is_clearly_worse_than_compensated(seed_logs):
+    naive, comp = seed_logs["naive"].score, seed_logs["compensated"].score
+    assert naive.rms_error_m > 5 * MM
+    assert naive.lag_s > 40 * MS
+    assert naive.rms_error_m > 3 * comp.rms_error_m
+    assert not naive.success
+
+
+def test_report_controller_lags_more_than_naive(seed_logs):
+    naive, report = seed_logs["naive"].score, seed_logs["report"].score
+    assert report.lag_s > naive.lag_s + 0.1  # the 0.3 s command filter adds a lot of delay
+    assert report.rms_error_m > naive.rms_error_m
+
+
+def test_controllers_table_names_the_presets():
+    assert CONTROLLERS == {
+        "report": REPORT,
+        "naive": NAIVE,
+        "compensated": COMPENSATED,
+        "inverse-dynamics": INVERSE_DYNAMICS,
+    }
+    assert REPORT.command_filter == pytest.approx(0.3)
+    assert NAIVE.lookahead == 0 and NAIVE.warm_start == "sensed"
+
+
+# --- policy interface ----------------------------------------------------------------------
+
+
+class RecordingPolicy:
+    """Wraps a policy and keeps every ``predict`` result."""
+
+    def __init__(self, policy):
+        self.policy = policy
+        self.results = []
+
+    def predict(self, obs, deterministic=True):
+        out = self.policy.predict(obs, deterministic=deterministic)
+        self.results.append(out)
+        return out
+
+
+def test_predict_returns_sb3_style_float32_actions():
+    env = gym.make(WAYPOINTS)
+    recorder = RecordingPolicy(ScriptedBaseline(env))
+    log = run_episode(env, recorder, seed=0)
+    assert len(recorder.results) == len(log.times) - 1 == 550
+    for out in recorder.results:
+        assert isinstance(out, tuple) and len(out) == 2
+        action, state = out
+        assert state is None
+        assert isinstance(action, np.ndarray)
+        assert action.dtype == np.float32 and action.shape == (6,)
+        assert np.all(np.isfinite(action)) and np.all(np.abs(action) <= 1.0)
+        assert env.action_space.contains(action)
+    # the extra SB3 arguments are accepted
+    obs, _ = env.reset(seed=0)
+    action, state = ScriptedBaseline(env).predict(obs, None, None, deterministic=True)
+    assert action.shape == (6,) and state is None
+
+
+@pytest.mark.parametrize("config", [NAIVE, COMPENSATED], ids=["sensed", "reference"])
+def test_action_ignores_everything_but_joints_and_time(config):
+    env = gym.make(WAYPOINTS)
+    obs = mid_mission_obs(env)
+    base = first_action(env, config, obs)
+    rng = np.random.default_rng(0)
+    other = np.r_[5:35, 36:42]  # everything but joint angles (0-4) and phase (35)
+    noisy = obs.copy()
+    noisy[other] += rng.uniform(-0.5, 0.5, other.size).astype(np.float32)
+    np.testing.assert_array_equal(first_action(env, config, noisy), base)
+    # the simulator state is never read: scramble it, same observation, same action
+    data = env.unwrapped.data
+    data.qpos[:5] += 0.3
+    data.qvel[:5] = 1.0
+    np.testing.assert_array_equal(first_action(env, config, obs), base)
+    # the time is read: one control step later along the path gives another action
+    later = obs.copy()
+    later[35] += np.float32(env.unwrapped.dt / env.unwrapped.mission.duration)
+    assert np.abs(first_action(env, config, later) - base).max() > 1e-4
+
+
+def test_sensed_warm_start_reads_the_observed_joints():
+    env = gym.make(WAYPOINTS)
+    obs = mid_mission_obs(env)
+    tilted = obs.copy()
+    tilted[3] += 0.3  # a different sensed wrist_angle: a different preferred gripper pitch
+    sensed = [first_action(env, NAIVE, o) for o in (obs, tilted)]
+    assert np.abs(sensed[0] - sensed[1]).max() > 1e-2
+    # warm-started from its own reference solution instead, the sensed joints do not matter
+    reference = [first_action(env, COMPENSATED, o) for o in (obs, tilted)]
+    np.testing.assert_array_equal(reference[0], reference[1])
+
+
+def test_baseline_follows_the_mission_as_it_changes():
+    env = gym.make(WAYPOINTS, mission="random")
+    policy = ScriptedBaseline(env)  # one policy, never reset by hand
+    missions = []
+    for seed in (100, 101, 102):
+        log = run_episode(env, policy, seed)  # no on_reset: the mission change resets it
+        missions.append(log.mission)
+        assert log.mission is env.unwrapped.mission
+        assert log.score.success, f"seed {seed}: {np.array(log.score.waypoint_errors_m) / MM}"
+        assert log.score.rms_error_m <= 5 * MM
+    assert missions[0] != missions[1] != missions[2] != missions[0]
+
+
+def test_a_new_mission_clears_the_filter_state():
+    """With the report's command filter, state left over from the previous mission would drag
+    the first commands of the next one toward the old path."""
+    env = gym.make(WAYPOINTS, mission="random")
+    policy = ScriptedBaseline(env, REPORT)
+    run_episode(env, policy, seed=100)
+    obs, _ = env.reset(seed=101)
+    np.testing.assert_array_equal(policy.predict(obs)[0], first_action(env, REPORT, obs))
+
+
+# --- configuration ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("lookahead", -1.01),
+        ("lookahead", 2.5),
+        ("lookahead", math.nan),
+        ("lookahead", "0.01"),
+        ("warm_start", "guess"),
+        ("warm_start", None),
+        ("command_filter", -0.1),
+        ("command_filter", math.nan),
+    ],
+)
+def test_config_rejects_bad_values_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        BaselineConfig(**{field: value})
+    with pytest.raises(ValueError, match=field):
+        dataclasses.replace(COMPENSATED, **{field: value})
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"lookahead": -1.0},
+        {"lookahead": 2.0},
+        {"lookahead": 0},
+        {"warm_start": "sensed"},
+        {"warm_start": "reference"},
+        {"command_filter": 0.0},
+    ],
+)
+def test_config_accepts_the_valid_range(kwargs):
+    cfg = BaselineConfig(**kwargs)
+    for key, value in kwargs.items():
+        assert getattr(cfg, key) == value
+
+
+def test_scripted_baseline_refuses_a_reach_env():
+    env = gym.make(REACH)
+    with pytest.raises(ValueError, match="RX150Waypoints-v0"):
+        ScriptedBaseline(env)
+
+
+# --- ReachBaseline ----------------------------------------------------------------------------
+
+
+def test_reach_baseline_succeeds_on_seeded_episodes():
+    env = gym.make(REACH)
+    policy = ReachBaseline(env)
+    dists = np.array([run_episode(env, policy, seed).final_distance for seed in range(40)])
+    env.close()
+    assert np.mean(dists < 5 * MM) >= 0.95, f"final distances (mm): {np.round(dists / MM, 2)}"
+
+
+def test_reach_baseline_works_in_goal_mode():
+    state_env, goal_env = gym.make(REACH), gym.make(REACH, obs_mode="goal")
+    state_policy, goal_policy = ReachBaseline(state_env), ReachBaseline(goal_env)
+    # Same seed, same target: the dict observation gives the very same action.
+    obs_s, _ = state_env.reset(seed=3)
+    obs_g, _ = goal_env.reset(seed=3)
+    assert isinstance(obs_g, dict)
+    action, state = goal_policy.predict(obs_g)
+    assert action.dtype == np.float32 and action.shape == (6,) and state is None
+    np.testing.assert_array_equal(action, state_policy.predict(obs_s)[0])
+    logs = [run_episode(goal_env, goal_policy, seed) for seed in range(20)]
+    dists = np.array([log.final_distance for log in logs])
+    assert np.mean(dists < 5 * MM) >= 0.95, f"final distances (mm): {np.round(dists / MM, 2)}"
+
+
+# --- run_episode and summarize ------------------------------------------------------------------
+
+
+def test_run_episode_log_matches_the_env_score(seed_logs):
+    log = seed_logs["compensated"]
+    assert log.seed == 0
+    assert log.times.shape == (551,) and log.joints.shape == (551, 5)
+    assert log.times[0] == 0.0 and log.times[-1] == pytest.approx(11.0)
+    assert log.measured.shape == (551, 3)
+    # The env scores its own joint log; rescoring the runner's log gives the same answer.
+    assert score_episode(log.times, log.joints, log.mission) == log.score
+    assert log.final_distance is None and log.frames == []
+    assert np.isfinite(log.total_reward)
+
+
+def test_summarize_waypoint_logs_is_consistent():
+    env = gym.make(WAYPOINTS, mission="random")
+    policy = ScriptedBaseline(env)
+    logs = [run_episode(env, policy, seed, on_reset=policy.reset) for seed in (100, 101, 102)]
+    scores = [log.score for log in logs]
+    out = summarize(logs)
+    assert out["episodes"] == 3
+    assert out["rms_error_m"] == pytest.approx(np.mean([s.rms_error_m for s in scores]), rel=1e-12)
+    assert out["max_error_m"] == pytest.approx(np.mean([s.max_error_m for s in scores]), rel=1e-12)
+    assert out["worst_max_error_m"] == max(s.max_error_m for s in scores)
+    assert out["worst_waypoint_error_m"] == max(max(s.waypoint_errors_m) for s in scores)
+    assert out["lag_s"] == pytest.approx(np.mean([s.lag_s for s in scores]), rel=1e-12)
+    assert out["waypoints_reached"] == pytest.approx(np.mean([s.waypoints_reached for s in scores]))
+    assert out["waypoints_reached_fraction"] == pytest.approx(
+        sum(s.waypoints_reached for s in scores) / sum(s.num_waypoints for s in scores)
+    )
+    assert out["success_rate"] == pytest.approx(np.mean([s.success for s in scores]))
+    assert out["mean_return"] == pytest.approx(np.mean([log.total_reward for log in logs]))
+    assert "mean_final_distance_m" not in out
+
+
+def test_summarize_reach_logs_is_consistent():
+    env = gym.make(REACH)
+    policy = ReachBaseline(env)
+    logs = [run_episode(env, policy, seed) for seed in range(6)]
+    d = np.array([log.final_distance for log in logs])
+    out = summarize(logs)
+    assert out["episodes"] == 6
+    assert out["success_rate"] == pytest.approx(np.mean(d < 5 * MM))
+    assert out["success_rate_10mm"] == pytest.approx(np.mean(d < 10 * MM))
+    assert out["mean_final_distance_m"] == pytest.approx(d.mean())
+    assert out["median_final_distance_m"] == pytest.approx(np.median(d))
+    assert out["mean_return"] == pytest.approx(np.mean([log.total_reward for log in logs]))
+    assert "rms_error_m" not in out
+    assert all(log.mission is None and log.score is None for log in logs)
+
+
+# --- report figures ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("name", "plot"), [("trajectory_3d", plot_trajectory_3d), ("tracking", plot_tracking)]
+)
+def test_figures_have_their_fixed_pixel_size(seed_logs, tmp_path, name, plot):
+    path = tmp_path / f"{name}.png"
+    assert plot(seed_logs["compensated"], path, title="test") == path
+    image = imread(path)
+    w, h = FIGURE_SIZES[name]
+    assert image.shape[:2] == (h, w) and image.shape[2] in (3, 4)
+    assert image[..., :3].std() > 0.05, "blank figure"
+
+
+@pytest.mark.parametrize("plot", [plot_trajectory_3d, plot_tracking])
+def test_figures_refuse_a_reach_log(reach_log, tmp_path, plot):
+    path = tmp_path / "reach.png"
+    with pytest.raises(ValueError, match="Waypoints"):
+        plot(reach_log, path)
+    assert not path.exists()
+
+
+def test_tracking_figure_needs_a_score(seed_logs, tmp_path):
+    unscored = dataclasses.replace(seed_logs["compensated"], score=None)
+    with pytest.raises(ValueError, match="scored"):
+        plot_tracking(unscored, tmp_path / "t.png")
