@@ -5,6 +5,9 @@
 #   python -m rl_zoo3.train --algo ppo --env RX150Reach-v0 --gym-packages rx150_env \
 #       --conf-file agents/rl_zoo3_hyperparams.yml
 #
+# env_kwargs in this file needs an rl_zoo3 that reads them from the hyperparameters (its docs,
+# guide/config); with an older one pass them as e.g. --env-kwargs smoothness_weight:0.2.
+#
 # The config fields that are command-line options in the zoo, not hyperparameters, are:
 #   seed: 0                                   --seed 0
 #   vec_env: dummy                            --vec-env dummy

@@ -33,7 +33,6 @@ def ppo_fps(env_id: str, timesteps: int, n_envs: int) -> float:
 
 
 def main() -> None:
-    import torch
 
     torch.set_num_threads(1)
     timesteps = int(sys.argv[1]) if len(sys.argv) > 1 else 32768

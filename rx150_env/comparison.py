@@ -26,13 +26,13 @@ DEFAULT_EPISODES = {"reach": 512, "waypoints": 50}
 
 
 def _load_policy(run_dir: Path) -> tuple[Any, dict[str, Any]]:
+    for f in ("model.zip", "config.yaml"):
+        if not (run_dir / f).is_file():
+            raise ValueError(f"{run_dir} is not a training run: {f} is missing")
     import yaml
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    for f in ("model.zip", "config.yaml"):
-        if not (run_dir / f).is_file():
-            raise ValueError(f"{run_dir} is not a training run: {f} is missing")
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     model = PPO.load(run_dir / "model.zip", device="cpu")
     vecnorm = None

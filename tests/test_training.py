@@ -384,6 +384,13 @@ def test_load_config_rejects_a_falsy_non_mapping(tmp_path, text):
         load_config(path)
 
 
+def test_load_config_empty_file_means_all_defaults(tmp_path):
+    path = tmp_path / "empty.yaml"
+    path.write_text("# nothing but a comment\n")
+    assert load_config(path) == validate_config({})
+    assert load_config(path)["total_timesteps"] == training.DEFAULTS["total_timesteps"]
+
+
 def test_load_config_missing_file(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         load_config(tmp_path / "nope.yaml")
@@ -430,6 +437,7 @@ def test_rx150_train_rejects_a_bad_override(tmp_path):
 # rx150 evaluate
 
 
+@needs_sb3  # rx150 evaluate imports SB3 before it looks at the directory
 def test_rx150_evaluate_on_a_non_run_directory_is_a_clean_error(tmp_path):
     res = _rx150("evaluate", str(tmp_path), "--episodes", "1")
     assert res.returncode == 2, res.stderr

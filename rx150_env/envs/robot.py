@@ -22,11 +22,13 @@ ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
 ACTION_MODES = ("absolute", "delta")
 NUM_ACTIONS = len(ACTUATOR_NAMES)
 # MuJoCo warnings that mean the state can no longer be trusted.
-_DIVERGENCE_WARNINGS = (
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    int(mujoco.mjtWarning.mjWARN_BADCTRL),
+_DIVERGENCE_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADCTRL),
+    ]
 )
 _STATE_LIMIT = 1e6  # |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed
 
@@ -147,11 +149,10 @@ class RX150Robot:
         self.data.ctrl[:] = ctrl
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         warnings = self.data.warning.number
-        for w in _DIVERGENCE_WARNINGS:
-            if warnings[w]:
-                return False
-        q = self.data.qvel
-        return bool(np.isfinite(q).all() and np.abs(q).max() < _STATE_LIMIT)
+        if warnings[_DIVERGENCE_WARNINGS].any():
+            return False
+        # NaN fails the comparison too, so one reduction covers both.
+        return bool(np.abs(self.data.qvel).max() < _STATE_LIMIT)
 
     def arm_qpos(self) -> NDArray:
         return self.data.qpos[self.arm_qpos_adr]

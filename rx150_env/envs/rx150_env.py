@@ -7,6 +7,7 @@ the unwrapped env exposes ``model``, ``data``, ``frame_skip`` and ``dt``.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -130,9 +131,10 @@ class RX150Env(gym.Env):
                 f"action must have shape ({NUM_ACTIONS},) (waist, shoulder, elbow, wrist_angle, "
                 f"wrist_rotate, gripper); got shape {a.shape}"
             )
-        if not np.isfinite(a).all():
+        # A finite sum proves every entry finite (one reduction instead of two on the hot path).
+        if not math.isfinite(a.sum()) and not np.isfinite(a).all():
             raise ValueError(f"action contains NaN or inf: {a.tolist()}; allowed range [-1, 1]")
-        return np.clip(a, -1.0, 1.0)
+        return a.clip(-1.0, 1.0)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         a = self._validate_action(action)

@@ -117,11 +117,26 @@ class WaypointsTask(Task):
         )
         self.wp_step = np.ceil(m.times / self.dt - 1e-9).astype(int)
         self.joint_log = np.zeros((self.num_steps + 1, 5))
+        # Waypoints whose time passes at each step (the bonus is paid there), looked up per step.
+        self._wp_at_step: dict[int, list[int]] = {}
+        for i, s in enumerate(self.wp_step):
+            self._wp_at_step.setdefault(int(s), []).append(i)
+        # Per step, the observation's reference block: ref_pos, ref_vel (absolute), then the
+        # five points observed relative to the end effector (ref, 3 lookaheads, next waypoint).
+        n = self.num_steps + 1
+        k = np.arange(n)
+        self._obs_abs = np.concatenate([self.ref_pos[:n], self.ref_vel[:n]], axis=1)
+        rel = [self.ref_pos[:n]] + [self.ref_pos[k + s] for s in self._lookahead_steps]
+        rel.append(m.waypoints[self.next_wp])
+        self._obs_rel = np.stack(rel, axis=1)  # (n, 5, 3)
+        self._phase = self.times[:n] / m.duration
 
     def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
         if self._fixed is None:
             self.mission = random_mission(np_random)
         self._plan()
+        self._margin_low = robot.joint_low + _LIMIT_MARGIN
+        self._margin_high = robot.joint_high - _LIMIT_MARGIN
         self.k = 0
         self.score = None
         start = solve_ik(self.mission.waypoints[0]).q
@@ -136,7 +151,7 @@ class WaypointsTask(Task):
         return qpos, ctrl
 
     def observe(self, robot: RX150Robot, action: NDArray) -> NDArray:
-        k = self.k
+        k = min(self.k, self.num_steps)
         o = self._obs
         d = robot.data
         ee = robot.ee_position()
@@ -144,13 +159,9 @@ class WaypointsTask(Task):
         o[5:10] = d.qvel[:5]
         o[10] = d.qpos[robot.finger_qpos_adr]
         o[11:14] = ee
-        o[14:17] = self.ref_pos[k]
-        o[17:20] = self.ref_vel[k]
-        o[20:23] = self.ref_pos[k] - ee
-        for i, n in enumerate(self._lookahead_steps):
-            o[23 + 3 * i : 26 + 3 * i] = self.ref_pos[k + n] - ee
-        o[32:35] = self.mission.waypoints[self.next_wp[min(k, self.num_steps)]] - ee
-        o[35] = self.times[k] / self.mission.duration
+        o[14:20] = self._obs_abs[k]
+        o[20:35] = (self._obs_rel[k] - ee).ravel()
+        o[35] = self._phase[k]
         o[36:42] = action
         return o.copy()
 
@@ -159,23 +170,23 @@ class WaypointsTask(Task):
         k = self.k
         q = robot.data.qpos[:5]
         self.joint_log[k] = q
-        ee = np.array(robot.ee_position())
-        dist = float(np.linalg.norm(ee - self.ref_pos[k]))
+        ex, ey, ez = robot.ee_position()
+        rx, ry, rz = self.ref_pos[k]
+        dist = math.sqrt((ex - rx) ** 2 + (ey - ry) ** 2 + (ez - rz) ** 2)
         da = action - prev_action
         # Penalise only the part of each joint inside the margin next to its limits.
-        into_margin = np.maximum(robot.joint_low + _LIMIT_MARGIN - q, 0.0) + np.maximum(
-            q - (robot.joint_high - _LIMIT_MARGIN), 0.0
-        )
+        into_margin = np.abs(q - np.clip(q, self._margin_low, self._margin_high)).sum()
         waypoint = 0.0
-        for i in np.flatnonzero(self.wp_step == k):
-            if np.linalg.norm(ee - self.mission.waypoints[i]) <= self.waypoint_tolerance:
+        for i in self._wp_at_step.get(k, ()):
+            wx, wy, wz = self.mission.waypoints[i]
+            if math.dist((ex, ey, ez), (wx, wy, wz)) <= self.waypoint_tolerance:
                 waypoint += self.w_waypoint
         terms = {
             "reward_tracking": -self.w_tracking * dist,
             "reward_precision": self.w_precision
             * math.exp(-((dist / self.waypoint_tolerance) ** 2)),
             "reward_smoothness": -self.w_smoothness * float(da @ da),
-            "reward_joint_limit": -self.w_limit * float(into_margin.sum() / _LIMIT_MARGIN),
+            "reward_joint_limit": -self.w_limit * float(into_margin) / _LIMIT_MARGIN,
             "reward_waypoint": waypoint,
         }
         reward = sum(terms.values())
