@@ -39,11 +39,27 @@ __all__ = [
     "INVERSE_DYNAMICS",
     "CONTROLLERS",
     "ReachBaseline",
+    "servo_torque",
 ]
 
 _GRIPPER_HOME = 0.0195
 _FD_STEP_S = 0.002  # finite-difference step for the joint velocity/acceleration of the path
 _MAX_JOINT_SPEED = np.pi  # rad/s, the Velocity_Limit of every RX150 servo
+
+
+def servo_torque(
+    model: mujoco.MjModel, data: mujoco.MjData, q: NDArray, qd: NDArray, qdd: NDArray
+) -> NDArray:
+    """Arm joint torques (5,) that produce ``qdd`` at ``(q, qd)`` (``mj_inverse`` on scratch
+    ``data``, gripper at home). With zero velocity and acceleration: the gravity torques."""
+    data.qpos[:5] = q
+    data.qpos[5:7] = (_GRIPPER_HOME, -_GRIPPER_HOME)
+    data.qvel[:] = 0.0
+    data.qvel[:5] = qd
+    data.qacc[:] = 0.0
+    data.qacc[:5] = qdd
+    mujoco.mj_inverse(model, data)
+    return data.qfrc_inverse[:5].copy()
 
 
 @dataclass(frozen=True)
@@ -172,15 +188,7 @@ class ScriptedBaseline:
         return np.append(ctrl, _GRIPPER_HOME)
 
     def _inverse_dynamics(self, q: NDArray, qd: NDArray, qdd: NDArray) -> NDArray:
-        d = self._data
-        d.qpos[:5] = q
-        d.qpos[5:7] = (_GRIPPER_HOME, -_GRIPPER_HOME)
-        d.qvel[:] = 0.0
-        d.qvel[:5] = qd
-        d.qacc[:] = 0.0
-        d.qacc[:5] = qdd
-        mujoco.mj_inverse(self.robot.model, d)
-        return d.qfrc_inverse[:5].copy()
+        return servo_torque(self.robot.model, self._data, q, qd, qdd)
 
     def predict(
         self,
@@ -228,11 +236,8 @@ class ReachBaseline:
             obs = np.asarray(observation, dtype=np.float64)
             target, q_now = obs[14:17], obs[0:5]
         q = solve_ik(target, q_guess=q_now).q
-        d = self._data
-        d.qpos[:5] = q
-        d.qpos[5:7] = (_GRIPPER_HOME, -_GRIPPER_HOME)
-        d.qvel[:] = 0.0
-        d.qacc[:] = 0.0
-        mujoco.mj_inverse(self.robot.model, d)
-        ctrl = np.append(q + d.qfrc_inverse[:5] / self.kp, _GRIPPER_HOME)
+        zero = np.zeros(5)
+        ctrl = np.append(
+            q + servo_torque(self.robot.model, self._data, q, zero, zero) / self.kp, _GRIPPER_HOME
+        )
         return np.clip(self.robot.ctrl_to_action(ctrl), -1, 1).astype(np.float32), None

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -250,31 +249,25 @@ class RX150ReachEnv(RX150Env):
         precision_bonus: float = 0.1,
         smoothness_weight: float = 0.05,
         reset_noise_scale: float = 0.05,
-        action_mode: str = "absolute",
-        max_delta: float = 0.05,
-        xml_file: str | Path | None = None,
-        frame_skip: int = 10,
-        default_camera_config: dict[str, Any] | None = None,
-        render_mode: str | None = None,
-        width: int = 480,
-        height: int = 480,
-        camera_name: str | None = None,
+        **kwargs: Any,
     ) -> None:
-        robot = RX150Robot(xml_file, frame_skip, action_mode, max_delta)
-        task = ReachTask(
-            reward_type,
-            obs_mode,
-            distance_threshold,
-            precision_bonus,
-            smoothness_weight,
-            reset_noise_scale,
-        )
+        """Task keywords as in the table above; ``kwargs`` are the robot and rendering
+        keywords of ``RX150Env`` (``action_mode``, ``max_delta``, ``xml_file``, ``frame_skip``,
+        ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``)."""
         super().__init__(
-            task, robot, default_camera_config, render_mode, width, height, camera_name
+            lambda robot: ReachTask(
+                reward_type,
+                obs_mode,
+                distance_threshold,
+                precision_bonus,
+                smoothness_weight,
+                reset_noise_scale,
+            ),
+            **kwargs,
         )
         if obs_mode == "goal":
             # Defined only here: SB3's check_env treats any env with compute_reward as a GoalEnv.
-            self.compute_reward = task.compute_reward
+            self.compute_reward = self.task.compute_reward
 
     @property
     def target(self) -> NDArray:

@@ -8,6 +8,7 @@ the unwrapped env exposes ``model``, ``data``, ``frame_skip`` and ``dt``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -44,14 +45,28 @@ class RX150Env(gym.Env):
 
     def __init__(
         self,
-        task: Task,
-        robot: RX150Robot,
+        make_task: Callable[[RX150Robot], Task],
+        *,
+        action_mode: str = "absolute",
+        max_delta: float = 0.05,
+        xml_file: str | Path | None = None,
+        frame_skip: int = 10,
         default_camera_config: dict[str, Any] | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 480,
         camera_name: str | None = None,
     ) -> None:
+        """Build the robot from the robot/rendering keywords, then the task for it.
+
+        Args:
+            make_task: Builds the task for the robot (tasks need its control period).
+            action_mode, max_delta, xml_file, frame_skip: see ``RX150Robot``.
+            default_camera_config, render_mode, width, height, camera_name: as Gymnasium's
+                MuJoCo v5 environments.
+        """
+        robot = RX150Robot(xml_file, frame_skip, action_mode, max_delta)
+        task = make_task(robot)
         if render_mode is not None and render_mode not in _RENDER_MODES:
             raise ValueError(
                 f"render_mode must be None or one of {_RENDER_MODES}; got {render_mode!r}"

@@ -326,31 +326,25 @@ class RX150WaypointsEnv(RX150Env):
         joint_limit_weight: float = 1.0,
         waypoint_bonus: float = 5.0,
         reset_noise_scale: float = 0.003,
-        action_mode: str = "absolute",
-        max_delta: float = 0.05,
-        xml_file: str | Path | None = None,
-        frame_skip: int = 10,
-        default_camera_config: dict[str, Any] | None = None,
-        render_mode: str | None = None,
-        width: int = 480,
-        height: int = 480,
-        camera_name: str | None = None,
+        **kwargs: Any,
     ) -> None:
-        robot = RX150Robot(xml_file, frame_skip, action_mode, max_delta)
-        task = WaypointsTask(
-            robot.dt,
-            mission,
-            settle_time,
-            waypoint_tolerance,
-            tracking_weight,
-            precision_weight,
-            smoothness_weight,
-            joint_limit_weight,
-            waypoint_bonus,
-            reset_noise_scale,
-        )
+        """Task keywords as in the table above; ``kwargs`` are the robot and rendering
+        keywords of ``RX150Env`` (``action_mode``, ``max_delta``, ``xml_file``, ``frame_skip``,
+        ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``)."""
         super().__init__(
-            task, robot, default_camera_config, render_mode, width, height, camera_name
+            lambda robot: WaypointsTask(
+                robot.dt,
+                mission,
+                settle_time,
+                waypoint_tolerance,
+                tracking_weight,
+                precision_weight,
+                smoothness_weight,
+                joint_limit_weight,
+                waypoint_bonus,
+                reset_noise_scale,
+            ),
+            **kwargs,
         )
 
     @property
