@@ -191,7 +191,12 @@ def _nearest_feasible_pitch(
     # Nudge each end away from p0, into the interval it may bound; p0 itself comes first so
     # that it wins whenever it is feasible.
     cand = np.concatenate([p0[:, None], bounds + _NUDGE * np.sign(bounds - p0[:, None])], axis=1)
-    ok = _feasible(r[:, None], h[:, None], cand, elbow) & np.isfinite(cand)
+    # Most candidates are void (no circle intersection) or outside the pitch range the three
+    # pitch joints can sum to: test only the rest.
+    live = np.isfinite(cand) & (cand >= _PITCH_MIN) & (cand <= _PITCH_MAX)
+    rows, cols = np.nonzero(live)
+    ok = np.zeros(cand.shape, dtype=bool)
+    ok[rows, cols] = _feasible(r[rows], h[rows], cand[rows, cols], elbow)
     dist = np.where(ok, np.abs(cand - p0[:, None]), np.inf)
     best = np.argmin(dist, axis=1)
     rows = np.arange(r.size)
