@@ -100,9 +100,11 @@ class ReachTask(Task):
             )
         self._obs = np.zeros(size, dtype=np.float32)
         self.target = np.array([0.25, 0.0, 0.2])
+        self._target32 = self.target.astype(np.float32)
 
     def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
         self.target = sample_reach_targets(np_random, 1)[0]
+        self._target32 = self.target.astype(np.float32)
         qpos, _ = robot.keyframe("home")
         noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
         qpos[:5] = np.clip(qpos[:5] + noise, robot.joint_low, robot.joint_high)
@@ -129,14 +131,14 @@ class ReachTask(Task):
         }
 
     def _distance_reward(self, d: NDArray | float) -> NDArray | float:
+        """Distance term for a distance or an array of them (float64; equal values either way,
+        so the step reward and ``compute_reward`` agree bit for bit)."""
+        d = np.asarray(d, dtype=np.float64)
+        thr = self.distance_threshold
         if self.reward_type == "sparse":
-            return -(np.asarray(d) > self.distance_threshold).astype(np.float64)
-        # Two bonuses sharpen the gradient where plain -d is nearly flat (FEASIBILITY notes).
-        bonus = self.precision_bonus * (
-            (np.asarray(d) < 2 * self.distance_threshold).astype(np.float64)
-            + (np.asarray(d) < self.distance_threshold)
-        )
-        return -np.asarray(d) + bonus
+            return -(d > thr).astype(np.float64)
+        # Two bonuses sharpen the gradient where plain -d is nearly flat near the target.
+        return -d + self.precision_bonus * ((d < 2 * thr).astype(np.float64) + (d < thr))
 
     def compute_reward(self, achieved_goal: NDArray, desired_goal: NDArray, info: Any) -> NDArray:
         """Vectorised reward for HER: distance terms of the goals plus the logged smoothness."""
@@ -154,14 +156,17 @@ class ReachTask(Task):
         # them, so that compute_reward(obs["achieved_goal"], obs["desired_goal"], info) equals
         # the step reward bit for bit (SB3's check_env and HER relabelling rely on it).
         ee = np.asarray(robot.ee_position(), dtype=np.float32)
-        d32 = np.linalg.norm(ee - self.target.astype(np.float32), axis=-1)
-        dist = float(d32)
+        dist = float(np.linalg.norm(ee - self._target32, axis=-1))
         da = action - prev_action
         smooth = -self.w_smoothness * float(da @ da)
-        reward_distance = float(self._distance_reward(d32))
+        thr = self.distance_threshold
+        if self.reward_type == "sparse":
+            reward_distance = -float(dist > thr)
+        else:  # the scalar form of _distance_reward: the same float64 operations
+            reward_distance = -dist + self.precision_bonus * (float(dist < 2 * thr) + (dist < thr))
         info = {
             "distance": dist,
-            "is_success": bool(d32 < self.distance_threshold),
+            "is_success": dist < thr,
             "reward_distance": reward_distance,
             "reward_smoothness": smooth,
         }
