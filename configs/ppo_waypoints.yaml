@@ -6,7 +6,7 @@ env_kwargs:
   mission: random
 n_envs: 16
 vec_env: dummy
-total_timesteps: 2000000
+total_timesteps: 1000000
 seed: 0
 torch_threads: 1
 normalize: {obs: true, reward: true, clip_obs: 10.0}

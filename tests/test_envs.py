@@ -862,7 +862,13 @@ def test_forced_divergence_terminates_cleanly(env_id, how):
     for _ in range(3):
         env.step(np.zeros(6, dtype=np.float32))
     DIVERGENCES[how](env)
-    obs, r, term, trunc, info = env.step(np.ones(6, dtype=np.float32))
+    # A broken state fails at once; a huge timestep may take a few steps to blow up (MuJoCo 3.x
+    # needs three at 1 s), and until then every observation must stay finite.
+    for _ in range(10):
+        obs, r, term, trunc, info = env.step(np.ones(6, dtype=np.float32))
+        assert np.isfinite(obs).all()
+        if term:
+            break
     assert term and not trunc
     assert isinstance(info["physics_error"], str) and "diverged" in info["physics_error"]
     assert info["is_success"] is False

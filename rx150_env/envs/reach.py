@@ -90,7 +90,7 @@ class ReachTask(Task):
         else:
             goal = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (3,), np.float32)
             # "observation" is indices 0-10 and 20-25 of the state vector: it leaves out the 9
-            # entries ee_pos, target_pos and target_minus_ee (fix: this said size - 6 = 20).
+            # entries ee_pos, target_pos and target_minus_ee.
             self.observation_space = spaces.Dict(
                 {
                     "observation": spaces.Box(-OBS_LIMIT, OBS_LIMIT, (size - 9,), np.float32),

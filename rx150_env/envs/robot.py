@@ -64,7 +64,7 @@ class RX150Robot:
         self.xml_file = path
         try:
             self.model = mujoco.MjModel.from_xml_path(str(path))
-        except ValueError as exc:  # fix: MuJoCo's parse error did not name the keyword
+        except ValueError as exc:  # MuJoCo's parse error does not name the keyword
             raise ValueError(f"xml_file {str(path)!r} is not a valid MJCF model: {exc}") from exc
         self.data = mujoco.MjData(self.model)
         self.frame_skip = int(frame_skip)
@@ -74,7 +74,7 @@ class RX150Robot:
         m = self.model
         try:
             self._lookup_names(path)
-        except KeyError as exc:  # fix: a model without the RX150's names raised a bare KeyError
+        except KeyError as exc:  # a model without the RX150's names
             raise ValueError(
                 f"xml_file {str(path)!r} is not an RX150 model: it needs actuators "
                 f"{ACTUATOR_NAMES}, joints {ARM_JOINT_NAMES} and left_finger, and the site "

@@ -126,9 +126,8 @@ class RX150Env(gym.Env):
         self.robot.reset(qpos, ctrl)
         self._save_good_state()
         # The "previous action" at reset is the action that holds the start targets: in
-        # absolute mode the normalised targets, in delta mode zero. (Fix: delta mode used the
-        # normalised targets too, so the first step's smoothness term compared a delta action
-        # with an absolute one.)
+        # absolute mode the normalised targets, in delta mode zero (so the first step's
+        # smoothness term compares like with like).
         if self.robot.action_mode == "absolute":
             self._action[:] = self.robot.ctrl_to_action(ctrl)
         else:
@@ -166,10 +165,8 @@ class RX150Env(gym.Env):
         return obs, reward, terminated, truncated, info
 
     def _save_good_state(self) -> None:
-        # Fix: this used to copy the state at the start of step(), so a state corrupted between
-        # steps (e.g. a NaN written into data.qpos) was "restored" by _physics_failure and the
-        # observation came out non-finite. Saving after reset and after each checked step keeps
-        # the copy the last state that passed the divergence check.
+        # Saved after reset and after each step that passed the divergence check (not at the
+        # start of step()), so a state corrupted between steps is never the one restored.
         np.copyto(self._good_qpos, self.robot.data.qpos)
         np.copyto(self._good_qvel, self.robot.data.qvel)
 
@@ -205,9 +202,9 @@ class RX150Env(gym.Env):
                 camera_name=self.camera_name,
             )
         viewer = self._renderer._get_viewer(self.render_mode)
-        # Fix: Gymnasium's renderer makes its GL context current only when it was created (or
-        # when it holds several viewers), so with two envs rendering in one thread (two envs,
-        # a sync vector env) the first drew through the second's context.
+        # Gymnasium's renderer makes its GL context current only when it is created (or when it
+        # holds several viewers): with two envs rendering in one thread (a sync vector env) the
+        # first would draw through the second's context.
         viewer.make_context_current()
         for marker in self.task.markers():
             viewer.add_marker(**marker)
@@ -215,9 +212,9 @@ class RX150Env(gym.Env):
 
     def close(self) -> None:
         if self._renderer is not None:
-            # Fix: free each viewer's MjrContext while its own GL context is current. Left to
-            # the garbage collector, mjr_freeContext ran later in whatever context was current
-            # then, deleting another live env's GL objects (same ids), whose frames went blank.
+            # Free each viewer's MjrContext while its own GL context is current. Left to the
+            # garbage collector, mjr_freeContext runs in whatever context is current then and
+            # deletes another live env's GL objects (same ids), whose frames go blank.
             for viewer in self._renderer._viewers.values():
                 viewer.make_context_current()
                 viewer.con.free()
