@@ -1,11 +1,11 @@
-name: ppo_reach_s0
+name: ppo_reach_s1
 env_id: RX150Reach-v0
 env_kwargs:
   smoothness_weight: 0.2
 n_envs: 16
 vec_env: dummy
 total_timesteps: 4000000
-seed: 0
+seed: 1
 torch_threads: 1
 normalize:
   obs: true
