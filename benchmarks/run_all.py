@@ -17,17 +17,26 @@ HERE = Path(__file__).resolve().parent
 SCRIPTS = ("bench_kinematics.py", "bench_ik.py", "bench_env.py", "bench_ppo.py")
 
 
+def _last_json(text: str) -> dict | None:
+    """The JSON object a script printed, pretty-printed or on one line, after any other output."""
+    text = text.strip()
+    for start in [i for i, ch in enumerate(text) if ch == "{" and (i == 0 or text[i - 1] == "\n")]:
+        try:
+            return json.loads(text[start:])
+        except json.JSONDecodeError:
+            continue
+    return None
+
+
 def main() -> None:
     results = {"date": time.strftime("%Y-%m-%d %H:%M:%S")}
     for name in SCRIPTS:
         print(f"running {name} ...", file=sys.stderr)
         proc = subprocess.run([sys.executable, str(HERE / name)], capture_output=True, text=True,
                               check=False)
-        lines = [ln for ln in proc.stdout.splitlines() if ln.strip().startswith("{")]
-        if proc.returncode != 0 or not lines:
+        results[name] = _last_json(proc.stdout) if proc.returncode == 0 else None
+        if results[name] is None:
             results[name] = {"error": proc.stderr[-2000:]}
-        else:
-            results[name] = json.loads(lines[-1])
     out = HERE / "results.json"
     out.write_text(json.dumps(results, indent=2))
     print(json.dumps(results, indent=2))
