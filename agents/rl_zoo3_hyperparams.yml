@@ -47,7 +47,7 @@ RX150Waypoints-v0:
   env_kwargs:
     mission: random
   n_envs: 16
-  n_timesteps: 2000000
+  n_timesteps: 1000000
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': True, 'clip_obs': 10.0}"
   n_steps: 256
