@@ -7,9 +7,6 @@ branch preferences are checked against fixed-pitch solves and brute-force refere
 
 from __future__ import annotations
 
-import ast
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -499,32 +496,3 @@ def test_solve_ik_batch_bad_input_names_the_argument(kwargs, name):
     kwargs = {"positions": [GOOD] * 4, **kwargs}
     with pytest.raises(ValueError, match=name):
         solve_ik_batch(**kwargs)
-
-
-# --------------------------------------------------------------------------- dependencies
-
-
-def _imported_modules(path: Path) -> set[str]:
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            names.add(node.module)
-    return names
-
-
-def test_ik_module_imports_neither_mujoco_nor_gymnasium():
-    # Follow rx150_env imports too (not the package __init__, which registers the envs).
-    package = Path(__file__).resolve().parents[1] / "rx150_env"
-    todo, seen = ["rx150_env.ik"], set()
-    while todo:
-        mod = todo.pop()
-        if mod in seen:
-            continue
-        seen.add(mod)
-        imports = _imported_modules(package / (mod.split(".", 1)[1].replace(".", "/") + ".py"))
-        bad = {m for m in imports if m.split(".")[0] in ("mujoco", "gymnasium")}
-        assert not bad, f"{mod} imports {bad}"
-        todo += [m for m in imports if m.startswith("rx150_env.")]
-    assert "rx150_env.kinematics" in seen

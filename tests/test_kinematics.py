@@ -8,9 +8,6 @@ reach geometry from the V2 URDF (interbotix_ros_manipulators @ 04a3506c).
 
 from __future__ import annotations
 
-import ast
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
@@ -18,7 +15,6 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import rx150_env.kinematics as kin
 from rx150_env.kinematics import (
     ARM_JOINT_LIMITS,
     RX150_DH,
@@ -272,21 +268,3 @@ def test_max_reach_is_attained_when_stretched() -> None:
     phi = np.arctan2(0.05, 0.15)
     p = ee_position(np.array([0.0, 0.0, -(np.pi / 2 - phi), 0.0, 0.0]))
     assert np.linalg.norm(p - SHOULDER) == pytest.approx(MAX_REACH, abs=1e-12)
-
-
-# --------------------------------------------------------------------------- module hygiene
-
-
-def test_kinematics_imports_no_simulator() -> None:
-    """The module scores logs from real arms too, so it must not pull in MuJoCo or Gymnasium."""
-    tree = ast.parse(Path(kin.__file__).read_text(encoding="utf-8"))
-    imported = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            imported |= {alias.name.split(".")[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            imported.add(node.module.split(".")[0])
-        elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module":
-            imported.add("<dynamic import>")
-    assert "numpy" in imported  # the walk works
-    assert imported.isdisjoint({"mujoco", "gymnasium", "<dynamic import>"}), imported

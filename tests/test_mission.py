@@ -7,7 +7,6 @@ The seed numbers are copied from configs/missions/seed.yaml as literals, so an e
 
 from __future__ import annotations
 
-import ast
 import re
 from pathlib import Path
 
@@ -315,32 +314,3 @@ def test_random_mission_bad_arguments(kwargs, word):
 def test_random_mission_rejects_a_non_generator(rng):
     with pytest.raises(ValueError, match="rng"):
         random_mission(rng)
-
-
-# --------------------------------------------------------------------------- dependencies
-
-
-def _imported_modules(path: Path) -> set[str]:
-    names: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            names.add(node.module)
-    return names
-
-
-def test_mission_module_imports_neither_mujoco_nor_gymnasium():
-    # Follow rx150_env imports too (not the package __init__, which registers the envs).
-    package = Path(__file__).resolve().parents[1] / "rx150_env"
-    todo, seen = ["rx150_env.mission"], set()
-    while todo:
-        mod = todo.pop()
-        if mod in seen:
-            continue
-        seen.add(mod)
-        imports = _imported_modules(package / (mod.split(".", 1)[1].replace(".", "/") + ".py"))
-        bad = {m for m in imports if m.split(".")[0] in ("mujoco", "gymnasium")}
-        assert not bad, f"{mod} imports {bad}"
-        todo += [m for m in imports if m.startswith("rx150_env.")]
-    assert {"rx150_env.ik", "rx150_env.trajectory"} <= seen

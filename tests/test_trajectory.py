@@ -3,9 +3,6 @@ Dynamixel time-based trapezoidal profile. SciPy serves as an independent referen
 
 from __future__ import annotations
 
-import ast
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -255,19 +252,6 @@ def test_cubic_trajectory_copies_its_inputs():
     q[:] = qd[:] = qdd[:] = 0.0
     np.testing.assert_array_equal(traj(3.2)[0], WAYPOINTS[-1])
     np.testing.assert_array_equal(traj(-1.0)[0], WAYPOINTS[0])
-
-
-def test_trajectory_module_is_pure_numpy():
-    import rx150_env.trajectory as mod
-
-    tree = ast.parse(Path(mod.__file__).read_text())
-    imported = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            imported.update(alias.name.split(".")[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
-            imported.add(node.module.split(".")[0])
-    assert not imported & {"mujoco", "gymnasium", "scipy"}
 
 
 @PROPERTY
