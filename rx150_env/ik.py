@@ -180,8 +180,10 @@ def _boundary_pitches(r: NDArray, h: NDArray) -> NDArray:
     k = (r * r + h * h + ell * ell - _A2 * _A2) / (2 * ell)
     roots += [chi - a for a in _circle_roots(r, h, k)]
     base = np.mod(np.concatenate(roots, axis=1) + np.pi, 2 * np.pi) - np.pi
-    # The same direction as a pitch 2 pi away is a different (wrist) configuration.
-    return np.concatenate([base, base + 2 * np.pi, base - 2 * np.pi], axis=1)
+    # The same direction as a pitch 2 pi away is a different (wrist) configuration. The pitch
+    # range (-5.38 to 5.55 rad) is shorter than 4 pi, so each root has at most one such twin.
+    twin = np.where(base < _PITCH_MAX - 2 * np.pi, base + 2 * np.pi, base - 2 * np.pi)
+    return np.concatenate([base, twin], axis=1)
 
 
 def _nearest_feasible_pitch(
