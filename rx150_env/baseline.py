@@ -47,6 +47,13 @@ _FD_STEP_S = 0.002  # finite-difference step for the joint velocity/acceleration
 _MAX_JOINT_SPEED = np.pi  # rad/s, the Velocity_Limit of every RX150 servo
 
 
+def _require_absolute(env: Any) -> None:
+    # Both scripted policies output absolute joint targets.
+    mode = env.unwrapped.robot.action_mode
+    if mode != "absolute":
+        raise ValueError(f"the scripted baselines need action_mode='absolute'; got {mode!r}")
+
+
 def servo_torque(
     model: mujoco.MjModel, data: mujoco.MjData, q: NDArray, qd: NDArray, qdd: NDArray
 ) -> NDArray:
@@ -125,6 +132,7 @@ class ScriptedBaseline:
         unwrapped = env.unwrapped
         if not hasattr(unwrapped, "mission"):
             raise ValueError("ScriptedBaseline needs an RX150Waypoints-v0 environment")
+        _require_absolute(env)
         self.env = unwrapped
         self.config = config
         robot = unwrapped.robot
@@ -208,18 +216,25 @@ class ScriptedBaseline:
 class ReachBaseline:
     """Scripted policy for ``RX150Reach-v0``: IK of the target plus gravity compensation.
 
-    The target comes from the observation (``target_pos``, or ``desired_goal`` in goal mode);
-    the servo targets are the IK joints offset by ``g(q) / kp`` so the P servos do not droop.
+    The target comes from the observation (``target_pos``, or ``desired_goal`` in goal mode).
+    Its IK is solved once per target, without a warm start (forward, elbow-up branch first),
+    and held: re-solving from the sensed joints every step would let the free pitch follow the
+    measured one, and the arm would wander along its null space. The servo targets are the IK
+    joints offset by ``g(q) / kp`` so the P servos do not droop.
     """
 
     def __init__(self, env: Any) -> None:
+        _require_absolute(env)
         robot = env.unwrapped.robot
         self.robot = robot
         self.kp = robot.kp[:5]
         self._data = mujoco.MjData(robot.model)
+        self._target: NDArray | None = None
+        self._action: NDArray | None = None
 
     def reset(self) -> None:
-        """Stateless; present for symmetry with ``ScriptedBaseline``."""
+        """Forget the held solution (a new target is detected automatically too)."""
+        self._target = None
 
     def predict(
         self,
@@ -231,13 +246,13 @@ class ReachBaseline:
         """SB3-style: the absolute-mode action (6,) float32 for one observation."""
         if isinstance(observation, dict):
             target = np.asarray(observation["desired_goal"], dtype=np.float64)
-            q_now = np.asarray(observation["observation"][0:5], dtype=np.float64)
         else:
-            obs = np.asarray(observation, dtype=np.float64)
-            target, q_now = obs[14:17], obs[0:5]
-        q = solve_ik(target, q_guess=q_now).q
-        zero = np.zeros(5)
-        ctrl = np.append(
-            q + servo_torque(self.robot.model, self._data, q, zero, zero) / self.kp, _GRIPPER_HOME
-        )
-        return np.clip(self.robot.ctrl_to_action(ctrl), -1, 1).astype(np.float32), None
+            target = np.asarray(observation, dtype=np.float64)[14:17]
+        if self._target is None or not np.array_equal(target, self._target):
+            q = solve_ik(target).q
+            zero = np.zeros(5)
+            gravity = servo_torque(self.robot.model, self._data, q, zero, zero)
+            ctrl = np.append(q + gravity / self.kp, _GRIPPER_HOME)
+            self._action = np.clip(self.robot.ctrl_to_action(ctrl), -1, 1).astype(np.float32)
+            self._target = target
+        return self._action.copy(), None

@@ -24,7 +24,7 @@ __all__ = ["EpisodeLog", "run_episode", "NormalizedPolicy", "summarize"]
 
 @dataclass
 class EpisodeLog:
-    """One episode: the env's own joint log and what came of it.
+    """One episode: the joints logged after every step and what came of it.
 
     Attributes:
         seed: Reset seed.
@@ -141,7 +141,11 @@ def summarize(logs: list[EpisodeLog]) -> dict[str, Any]:
                 / np.sum([s.num_waypoints for s in scores])
             ),
             lag_s=float(np.mean([s.lag_s for s in scores])),
-            success_rate=float(np.mean([s.success for s in scores])),
+            # An episode cut short by a physics error has no score: it counts as a failure.
+            success_rate=float(
+                np.mean([log.score is not None and log.score.success for log in logs])
+            ),
+            unscored_episodes=len(logs) - len(scores),
         )
     dists = [log.final_distance for log in logs if log.final_distance is not None]
     if dists:

@@ -187,13 +187,25 @@ def _position_from_angles(q1, t2, t23, t234, table: DHTable, cos, sin):  # noqa:
     return r * cos(q1), r * sin(q1), z
 
 
+def _has_rx150_structure(table: DHTable) -> bool:
+    """True when the closed form applies: the RX150's zero entries and twists (only d1, a2, a3,
+    d5 and the offsets free)."""
+    return (
+        table.a[0] == table.a[3] == table.a[4] == 0.0
+        and table.d[1] == table.d[2] == table.d[3] == 0.0
+        and np.allclose(table.alpha, (np.pi / 2, 0.0, 0.0, np.pi / 2, 0.0), rtol=0, atol=1e-15)
+    )
+
+
 def ee_position(q: ArrayLike, table: DHTable = RX150_DH) -> NDArray[np.float64]:
     """Position (..., 3) of the ee_gripper point in the base frame (m).
 
     A closed form of ``dh_fk(q, table)[..., :3, 3]`` (same numbers, no 4x4 products), which
-    is what scoring long logs needs.
+    is what scoring long logs needs; a table of another structure falls back to ``dh_fk``.
     """
     q = as_joint_array(q)
+    if not _has_rx150_structure(table):
+        return dh_fk(q, table)[..., :3, 3]
     qd = q * np.asarray(table.joint_sign) + np.asarray(table.theta_offset)
     t2 = qd[..., 1]
     t23 = t2 + qd[..., 2]
@@ -205,7 +217,9 @@ def ee_position(q: ArrayLike, table: DHTable = RX150_DH) -> NDArray[np.float64]:
 
 
 def ee_position_single(q: Sequence[float], table: DHTable = RX150_DH) -> tuple[float, float, float]:
-    """``ee_position`` for one joint vector, unvalidated, in scalar math (per-step use)."""
+    """``ee_position`` for one joint vector, unvalidated, in scalar math (per-step use).
+
+    Only for tables with the RX150's structure (``RX150_DH``, ``SEED_DH``)."""
     s, o = table.joint_sign, table.theta_offset
     t2 = s[1] * q[1] + o[1]
     t23 = t2 + s[2] * q[2] + o[2]

@@ -1,4 +1,4 @@
-"""Joint-space reference trajectories, in pure NumPy.
+"""Reference trajectories (Cartesian mission paths or joint-space moves), in pure NumPy.
 
 Three generators, all returning ``(q, qd, qdd)`` as float64 arrays:
 

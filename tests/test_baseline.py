@@ -391,3 +391,31 @@ def test_tracking_figure_needs_a_score(seed_logs, tmp_path):
     unscored = dataclasses.replace(seed_logs["compensated"], score=None)
     with pytest.raises(ValueError, match="scored"):
         plot_tracking(unscored, tmp_path / "t.png")
+
+
+@pytest.mark.parametrize("policy", ["waypoints", "reach", "residual"])
+def test_scripted_policies_refuse_delta_mode(policy):
+    """They output absolute joint targets; in delta mode those would be read as offsets."""
+    from rx150_env.envs.residual import make_waypoints_residual
+
+    with pytest.raises(ValueError, match="action_mode='absolute'"):
+        if policy == "waypoints":
+            ScriptedBaseline(gym.make("RX150Waypoints-v0", action_mode="delta"))
+        elif policy == "reach":
+            ReachBaseline(gym.make("RX150Reach-v0", action_mode="delta"))
+        else:
+            make_waypoints_residual(action_mode="delta")
+
+
+def test_reach_baseline_holds_one_solution_per_target():
+    """Solved once per target: the commanded action never changes within an episode."""
+    env = gym.make("RX150Reach-v0")
+    policy = ReachBaseline(env)
+    obs, _ = env.reset(seed=2_000_023)  # a target where re-solving from the sensed joints drifted
+    actions = []
+    for _ in range(100):
+        action, _ = policy.predict(obs)
+        actions.append(action)
+        obs, _, _, _, info = env.step(action)
+    assert all(np.array_equal(a, actions[0]) for a in actions)
+    assert info["distance"] < 0.005

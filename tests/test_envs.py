@@ -1122,3 +1122,12 @@ def test_sb3_ppo_multi_input_policy_on_the_goal_obs():
     action, _ = model.predict(obs)
     assert action.shape == (6,)
     env.close()
+
+
+def test_stepping_past_the_end_of_the_mission_says_reset():
+    env = gym.make(WAYPOINTS).unwrapped
+    env.reset(seed=0)
+    for _ in range(env.task.num_steps):
+        env.step(np.zeros(6, dtype=np.float32))
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(6, dtype=np.float32))

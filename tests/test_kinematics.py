@@ -268,3 +268,13 @@ def test_max_reach_is_attained_when_stretched() -> None:
     phi = np.arctan2(0.05, 0.15)
     p = ee_position(np.array([0.0, 0.0, -(np.pi / 2 - phi), 0.0, 0.0]))
     assert np.linalg.norm(p - SHOULDER) == pytest.approx(MAX_REACH, abs=1e-12)
+
+
+def test_ee_position_of_a_table_with_another_structure_falls_back_to_dh_fk() -> None:
+    """The closed form covers only the RX150's zero entries; any other table uses dh_fk."""
+    import dataclasses
+
+    table = dataclasses.replace(RX150_DH, a=(0.0, RX150_DH.a[1], 0.15, 0.02, 0.0))
+    q = np.random.default_rng(3).uniform(-1, 1, (50, 5))
+    np.testing.assert_allclose(ee_position(q, table), dh_fk(q, table)[..., :3, 3], atol=1e-15)
+    assert np.abs(ee_position(q, table) - ee_position(q)).max() > 0.01

@@ -114,7 +114,7 @@ class ReachTask(Task):
     def observe(self, robot: RX150Robot, action: NDArray) -> NDArray | dict[str, NDArray]:
         o = self._obs
         d = robot.data
-        ee = robot.ee_position()
+        ee = robot.ee
         o[0:5] = d.qpos[:5]
         o[5:10] = d.qvel[:5]
         o[10] = d.qpos[robot.finger_qpos_adr]
@@ -155,7 +155,7 @@ class ReachTask(Task):
         # The distance is taken between the float32 goals exactly as the observation reports
         # them, so that compute_reward(obs["achieved_goal"], obs["desired_goal"], info) equals
         # the step reward bit for bit (SB3's check_env and HER relabelling rely on it).
-        ee = np.asarray(robot.ee_position(), dtype=np.float32)
+        ee = np.asarray(robot.ee, dtype=np.float32)
         dist = float(np.linalg.norm(ee - self._target32, axis=-1))
         da = action - prev_action
         smooth = -self.w_smoothness * float(da @ da)

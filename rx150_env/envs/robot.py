@@ -101,8 +101,7 @@ class RX150Robot:
         self.joint_low = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 0].copy()
         self.joint_high = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 1].copy()
         self._keyframes = {m.key(i).name: i for i in range(m.nkey)}
-        self.init_qpos = self.data.qpos.copy()
-        self.init_qvel = self.data.qvel.copy()
+        self.ee: tuple[float, float, float] = self.ee_position()
 
     def _lookup_names(self, path: Path) -> None:
         """Ids and addresses of the named actuators, joints and site (KeyError if missing)."""
@@ -132,6 +131,7 @@ class RX150Robot:
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = ctrl
         mujoco.mj_forward(self.model, self.data)
+        self.ee = self.ee_position()
 
     def action_to_ctrl(self, action: NDArray) -> NDArray:
         """Servo targets for a (validated, clipped) action in [-1, 1]^6."""
@@ -149,21 +149,16 @@ class RX150Robot:
         self.data.ctrl[:] = ctrl
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         warnings = self.data.warning.number
-        if warnings[_DIVERGENCE_WARNINGS].any():
-            return False
         # NaN fails the comparison too, so one reduction covers both.
-        return bool(np.abs(self.data.qvel).max() < _STATE_LIMIT)
-
-    def arm_qpos(self) -> NDArray:
-        return self.data.qpos[self.arm_qpos_adr]
-
-    def arm_qvel(self) -> NDArray:
-        return self.data.qvel[self.arm_dof_adr]
-
-    def gripper_opening(self) -> float:
-        """left_finger slide position (m); the jaw gap is about 2 * (opening - 0.009)."""
-        return float(self.data.qpos[self.finger_qpos_adr])
+        if warnings[_DIVERGENCE_WARNINGS].any() or not np.abs(self.data.qvel).max() < _STATE_LIMIT:
+            return False
+        self.ee = self.ee_position()
+        return True
 
     def ee_position(self) -> tuple[float, float, float]:
-        """DH position of the ee_gripper point from the current joint angles (m)."""
+        """DH position of the ee_gripper point from the current joint angles (m).
+
+        ``reset`` and ``step`` store it in ``self.ee`` once per control step, which is what the
+        tasks read.
+        """
         return ee_position_single(self.data.qpos[: self.arm_qpos_adr.size])

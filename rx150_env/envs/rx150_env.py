@@ -180,6 +180,7 @@ class RX150Env(gym.Env):
         robot.data.qpos[:] = self._good_qpos
         robot.data.qvel[:] = 0.0
         mujoco.mj_forward(robot.model, robot.data)
+        robot.ee = robot.ee_position()
         info = {
             "physics_error": f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})",
             **self.task.failure_info(robot),

@@ -154,7 +154,7 @@ class WaypointsTask(Task):
         k = min(self.k, self.num_steps)
         o = self._obs
         d = robot.data
-        ee = robot.ee_position()
+        ee = robot.ee
         o[0:5] = d.qpos[:5]
         o[5:10] = d.qvel[:5]
         o[10] = d.qpos[robot.finger_qpos_adr]
@@ -166,11 +166,13 @@ class WaypointsTask(Task):
         return o.copy()
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
+        if self.k >= self.num_steps:
+            raise RuntimeError("the mission is over (the episode was truncated): call reset()")
         self.k += 1
         k = self.k
         q = robot.data.qpos[:5]
         self.joint_log[k] = q
-        ex, ey, ez = robot.ee_position()
+        ex, ey, ez = robot.ee
         rx, ry, rz = self.ref_pos[k]
         dist = math.sqrt((ex - rx) ** 2 + (ey - ry) ** 2 + (ez - rz) ** 2)
         da = action - prev_action
