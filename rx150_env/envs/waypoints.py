@@ -134,7 +134,7 @@ class WaypointsTask(Task):
     def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
         if self._fixed is None:
             self.mission = random_mission(np_random)
-        self._plan()
+            self._plan()  # a fixed mission was planned once, in __init__
         self._margin_low = robot.joint_low + _LIMIT_MARGIN
         self._margin_high = robot.joint_high - _LIMIT_MARGIN
         self.k = 0
@@ -286,7 +286,7 @@ class RX150WaypointsEnv(RX150Env):
     | precision | ``precision_weight * exp(-(d / waypoint_tolerance)^2)`` |
     | smoothness | ``-smoothness_weight * |a - a_prev|^2`` |
     | joint_limit | ``-joint_limit_weight * sum(depth inside a 0.05 rad margin) / 0.05`` |
-    | waypoint | ``waypoint_bonus`` when a waypoint's time passes with d_wp <= tolerance |
+    | waypoint | ``waypoint_bonus`` at the first step at or after a waypoint's time, if d_wp <= tolerance (waypoint 1, at t = 0, pays none) |
 
     ``info["tracking_error"]`` (m) every step. On the final step ``info["episode_score"]``
     (``rms_error_m``, ``max_error_m``, ``waypoint_errors_m``, ``waypoints_reached``, ``lag_s``,
