@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.ik import solve_ik
+from rx150_env.kinematics import GRIPPER_HOME
 from rx150_env.mission import Mission
 
 __all__ = [
@@ -42,7 +43,6 @@ __all__ = [
     "servo_torque",
 ]
 
-_GRIPPER_HOME = 0.0195
 _FD_STEP_S = 0.002  # finite-difference step for the joint velocity/acceleration of the path
 _MAX_JOINT_SPEED = np.pi  # rad/s, the Velocity_Limit of every RX150 servo
 
@@ -60,7 +60,7 @@ def servo_torque(
     """Arm joint torques (5,) that produce ``qdd`` at ``(q, qd)`` (``mj_inverse`` on scratch
     ``data``, gripper at home). With zero velocity and acceleration: the gravity torques."""
     data.qpos[:5] = q
-    data.qpos[5:7] = (_GRIPPER_HOME, -_GRIPPER_HOME)
+    data.qpos[5:7] = (GRIPPER_HOME, -GRIPPER_HOME)
     data.qvel[:] = 0.0
     data.qvel[:5] = qd
     data.qacc[:] = 0.0
@@ -193,7 +193,7 @@ class ScriptedBaseline:
                 else (self._filtered + alpha * (ctrl - self._filtered))
             )
             ctrl = self._filtered.copy()
-        return np.append(ctrl, _GRIPPER_HOME)
+        return np.append(ctrl, GRIPPER_HOME)
 
     def _inverse_dynamics(self, q: NDArray, qd: NDArray, qdd: NDArray) -> NDArray:
         return servo_torque(self.robot.model, self._data, q, qd, qdd)
@@ -252,7 +252,7 @@ class ReachBaseline:
             q = solve_ik(target).q
             zero = np.zeros(5)
             gravity = servo_torque(self.robot.model, self._data, q, zero, zero)
-            ctrl = np.append(q + gravity / self.kp, _GRIPPER_HOME)
+            ctrl = np.append(q + gravity / self.kp, GRIPPER_HOME)
             self._action = np.clip(self.robot.ctrl_to_action(ctrl), -1, 1).astype(np.float32)
             self._target = target
         return self._action.copy(), None

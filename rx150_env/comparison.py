@@ -17,7 +17,7 @@ import gymnasium as gym
 
 from rx150_env.baseline import COMPENSATED, ReachBaseline, ScriptedBaseline
 from rx150_env.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
-from rx150_env.training import TEST_SEED_BASE, is_waypoints
+from rx150_env.training import TEST_SEED_BASE, is_waypoints, load_run
 
 __all__ = ["evaluate_run", "DEFAULT_EPISODES"]
 
@@ -26,20 +26,11 @@ DEFAULT_EPISODES = {"reach": 512, "waypoints": 50}
 
 
 def _load_policy(run_dir: Path) -> tuple[Any, dict[str, Any]]:
-    for f in ("model.zip", "config.yaml"):
-        if not (run_dir / f).is_file():
-            raise ValueError(f"{run_dir} is not a training run: {f} is missing")
-    import yaml
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize
 
-    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
-    model = PPO.load(run_dir / "model.zip", device="cpu")
-    vecnorm = None
-    if (run_dir / "vecnormalize.pkl").is_file():
-        dummy = DummyVecEnv([lambda: gym.make(cfg["env_id"], **cfg["env_kwargs"])])
-        vecnorm = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), dummy)
-        vecnorm.training = False
+    model, venv, cfg = load_run(run_dir, n_envs=1)
+    vecnorm = venv if isinstance(venv, VecNormalize) else None
+    venv.close()  # only the saved statistics are needed: the episodes run on plain envs
     return NormalizedPolicy(model, vecnorm), cfg
 
 

@@ -29,6 +29,7 @@ __all__ = [
     "ARM_JOINT_NAMES",
     "ARM_JOINT_LIMITS",
     "FINGER_LIMITS",
+    "GRIPPER_HOME",
     "dh_fk",
     "ee_position",
     "ee_position_single",
@@ -56,6 +57,9 @@ ARM_JOINT_LIMITS.setflags(write=False)
 
 #: Finger slide range (m) of left_finger; right_finger is its negative.
 FINGER_LIMITS = (0.015, 0.037)
+
+#: left_finger position (m) of the SRDF "Home" gripper opening, where every task starts.
+GRIPPER_HOME = 0.0195
 _PHI = float(np.arctan2(0.05, 0.15))  # elbow offset angle, atan(50/150) = 18.435 deg
 
 

@@ -409,13 +409,13 @@ def load_run(
 ):
     """Reload a run: ``(model, vec_env, config)``, the env normalised with the saved statistics
     and frozen (``training=False``, raw rewards)."""
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
-
     run = Path(run_dir)
     for f in ("model.zip", "config.yaml"):
         if not (run / f).is_file():
             raise ValueError(f"{run} is not a training run: {f} is missing")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
     cfg = yaml.safe_load((run / "config.yaml").read_text())
     cfg = {**cfg, "vec_env": "dummy"}
     if env_kwargs:

@@ -13,6 +13,7 @@ from rx150_env.envs.robot import RX150Robot
 from rx150_env.envs.rx150_env import RX150Env
 from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
 from rx150_env.ik import solve_ik_batch
+from rx150_env.kinematics import GRIPPER_HOME
 
 __all__ = ["ReachTask", "RX150ReachEnv", "REACH_OBS_LAYOUT", "sample_reach_targets"]
 
@@ -27,7 +28,6 @@ REACH_OBS_LAYOUT: tuple[tuple[str, int, str], ...] = (
 )
 REWARD_TYPES = ("dense", "sparse")
 OBS_MODES = ("state", "goal")
-_GRIPPER_HOME = 0.0195
 # Target region: away from the waist's +-180 degree seam, above the table, inside the reach.
 _AZIMUTH_MAX = np.deg2rad(150.0)
 _RADIUS = (0.10, 0.40)
@@ -108,8 +108,8 @@ class ReachTask(Task):
         qpos, _ = robot.keyframe("home")
         noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
         qpos[:5] = np.clip(qpos[:5] + noise, robot.joint_low, robot.joint_high)
-        qpos[robot.finger_qpos_adr : robot.finger_qpos_adr + 2] = (_GRIPPER_HOME, -_GRIPPER_HOME)
-        return qpos, np.append(qpos[:5], _GRIPPER_HOME)
+        qpos[robot.finger_qpos_adr : robot.finger_qpos_adr + 2] = (GRIPPER_HOME, -GRIPPER_HOME)
+        return qpos, np.append(qpos[:5], GRIPPER_HOME)
 
     def observe(self, robot: RX150Robot, action: NDArray) -> NDArray | dict[str, NDArray]:
         o = self._obs

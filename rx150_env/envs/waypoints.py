@@ -14,6 +14,7 @@ from rx150_env.envs.robot import RX150Robot
 from rx150_env.envs.rx150_env import RX150Env
 from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
 from rx150_env.ik import solve_ik
+from rx150_env.kinematics import GRIPPER_HOME
 from rx150_env.mission import Mission, load_mission, random_mission
 from rx150_env.registration import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
@@ -35,7 +36,6 @@ WAYPOINTS_OBS_LAYOUT: tuple[tuple[str, int, str], ...] = (
     ("prev_action", 6, "-"),
 )
 _LOOKAHEAD_S = (0.1, 0.2, 0.3)
-_GRIPPER_HOME = 0.0195
 _LIMIT_MARGIN = 0.05  # rad: the joint-limit penalty grows inside this distance from a limit
 
 
@@ -144,9 +144,9 @@ class WaypointsTask(Task):
         q0 = np.clip(start + noise, robot.joint_low, robot.joint_high)
         qpos = np.zeros(robot.model.nq)
         qpos[:5] = q0
-        qpos[robot.finger_qpos_adr] = _GRIPPER_HOME
-        qpos[robot.finger_qpos_adr + 1] = -_GRIPPER_HOME
-        ctrl = np.append(q0, _GRIPPER_HOME)
+        qpos[robot.finger_qpos_adr] = GRIPPER_HOME
+        qpos[robot.finger_qpos_adr + 1] = -GRIPPER_HOME
+        ctrl = np.append(q0, GRIPPER_HOME)
         self.joint_log[0] = q0
         return qpos, ctrl
 
