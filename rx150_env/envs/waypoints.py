@@ -130,13 +130,14 @@ class WaypointsTask(Task):
         rel.append(m.waypoints[self.next_wp])
         self._obs_rel = np.stack(rel, axis=1)  # (n, 5, 3)
         self._phase = self.times[:n] / m.duration
+        self._ref_list = self.ref_pos[:n].tolist()  # Python floats for the per-step distance
 
     def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
         if self._fixed is None:
             self.mission = random_mission(np_random)
             self._plan()  # a fixed mission was planned once, in __init__
-        self._margin_low = robot.joint_low + _LIMIT_MARGIN
-        self._margin_high = robot.joint_high - _LIMIT_MARGIN
+        self._margin_low = (robot.joint_low + _LIMIT_MARGIN).tolist()
+        self._margin_high = (robot.joint_high - _LIMIT_MARGIN).tolist()
         self.k = 0
         self.score = None
         start = solve_ik(self.mission.waypoints[0]).q
@@ -173,11 +174,17 @@ class WaypointsTask(Task):
         q = robot.data.qpos[:5]
         self.joint_log[k] = q
         ex, ey, ez = robot.ee
-        rx, ry, rz = self.ref_pos[k]
+        rx, ry, rz = self._ref_list[k]
         dist = math.sqrt((ex - rx) ** 2 + (ey - ry) ** 2 + (ez - rz) ** 2)
         da = action - prev_action
-        # Penalise only the part of each joint inside the margin next to its limits.
-        into_margin = np.abs(q - np.clip(q, self._margin_low, self._margin_high)).sum()
+        # Penalise only the part of each joint inside the margin next to its limits (scalar
+        # math: five joints, on the hot path).
+        into_margin = 0.0
+        for v, lo, hi in zip(q.tolist(), self._margin_low, self._margin_high, strict=True):
+            if v < lo:
+                into_margin += lo - v
+            elif v > hi:
+                into_margin += v - hi
         waypoint = 0.0
         for i in self._wp_at_step.get(k, ()):
             wx, wy, wz = self.mission.waypoints[i]
@@ -188,12 +195,12 @@ class WaypointsTask(Task):
             "reward_precision": self.w_precision
             * math.exp(-((dist / self.waypoint_tolerance) ** 2)),
             "reward_smoothness": -self.w_smoothness * float(da @ da),
-            "reward_joint_limit": -self.w_limit * float(into_margin) / _LIMIT_MARGIN,
+            "reward_joint_limit": -self.w_limit * into_margin / _LIMIT_MARGIN,
             "reward_waypoint": waypoint,
         }
         reward = sum(terms.values())
         truncated = k >= self.num_steps
-        info: dict[str, Any] = {"tracking_error": dist, "time": float(self.times[k]), **terms}
+        info: dict[str, Any] = {"tracking_error": dist, "time": k * self.dt, **terms}
         if truncated:
             self.score = score_episode(
                 self.times[: k + 1], self.joint_log[: k + 1], self.mission, self.waypoint_tolerance
