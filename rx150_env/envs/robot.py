@@ -84,10 +84,14 @@ class RX150Robot:
             raise ValueError(
                 f"xml_file {str(path)!r}: actuators must be {ACTUATOR_NAMES} in this order"
             )
-        if not np.array_equal(self.arm_qpos_adr, np.arange(len(ARM_JOINT_NAMES))):
+        # The tasks read qpos[:5] and qvel[:5] on the hot path.
+        first = np.arange(len(ARM_JOINT_NAMES))
+        if not (
+            np.array_equal(self.arm_qpos_adr, first) and np.array_equal(self.arm_dof_adr, first)
+        ):
             raise ValueError(
-                f"xml_file {str(path)!r}: the arm joints must come first in qpos, in the order "
-                f"{ARM_JOINT_NAMES}"
+                f"xml_file {str(path)!r}: the arm joints must come first in qpos and qvel, in the "
+                f"order {ARM_JOINT_NAMES}"
             )
         lo, hi = m.actuator_ctrlrange.T.copy()
         self.ctrl_low, self.ctrl_high = lo, hi
@@ -110,7 +114,7 @@ class RX150Robot:
         self.arm_qpos_adr = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
         self.arm_dof_adr = np.array([m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
         self.finger_qpos_adr = int(m.jnt_qposadr[m.joint("left_finger").id])
-        self.ee_site_id = int(m.site("ee_gripper").id)
+        m.site("ee_gripper")  # required: the end effector the model card documents
 
     @property
     def dt(self) -> float:
