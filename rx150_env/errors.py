@@ -1,0 +1,117 @@
+"""The project's errors and its one validation helper for numbers and choices.
+
+Every error the project raises on purpose derives from ``RX150Error``; the ones that say a
+value was wrong are also ``ValueError`` (what callers caught before this module existed), so
+``except ValueError`` keeps working. Messages name the field and the allowed range.
+
+``check_number`` is the single place that decides what counts as a number: Python and NumPy
+integers/floats and 0-d arrays are accepted, ``bool`` never is (``True`` is not a frame skip),
+NaN and inf never are, and the range is checked after the conversion so ``1e308`` cannot slip
+through into an overflow later. Pure Python and NumPy: no MuJoCo, no Gymnasium.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "RX150Error",
+    "ConfigError",
+    "LoadError",
+    "check_number",
+    "check_choice",
+    "check_keys",
+]
+
+
+class RX150Error(Exception):
+    """Base of every error rx150-env raises on purpose."""
+
+
+class ConfigError(RX150Error, ValueError):
+    """A keyword, config field, mission field or action was outside what is allowed."""
+
+
+class LoadError(RX150Error, ValueError):
+    """A file (config, mission, log, run directory) could not be loaded safely."""
+
+
+def _describe_range(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:
+    lo = "-inf" if low is None else f"{low:g}"
+    hi = "inf" if high is None else f"{high:g}"
+    left = "(" if low_open or low is None else "["
+    right = ")" if high_open or high is None else "]"
+    return f"{left}{lo}, {hi}{right}"
+
+
+def check_number(
+    value: Any,
+    name: str,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    integer: bool = False,
+    low_open: bool = False,
+    high_open: bool = False,
+    unit: str = "",
+) -> Any:
+    """Validate one number and return it as a plain Python ``int`` or ``float``.
+
+    Args:
+        value: The value to check (Python or NumPy scalar, or a 0-d array).
+        name: The field's name, used in the message.
+        low, high: Inclusive bounds (``None``: unbounded on that side).
+        integer: Require an integral type (``3.0`` is refused: it is a float).
+        low_open, high_open: Make that bound exclusive.
+        unit: Appended to the range in the message (``"s"``, ``"rad"``).
+
+    Raises:
+        ConfigError: wrong type (bool included), NaN/inf, or outside the range.
+    """
+    v = value
+    if isinstance(v, np.ndarray) and v.ndim == 0:
+        v = v[()]
+    kind = "an integer" if integer else "a number"
+    rng = _describe_range(low, high, low_open, high_open) + (f" {unit}" if unit else "")
+    if isinstance(v, (bool, np.bool_)):
+        raise ConfigError(f"{name} must be {kind} in {rng}; got a bool {value!r}")
+    if integer:
+        if not isinstance(v, numbers.Integral):
+            raise ConfigError(f"{name} must be {kind} in {rng}; got {value!r}")
+        out: Any = int(v)
+    else:
+        if not isinstance(v, numbers.Real):
+            raise ConfigError(f"{name} must be {kind} in {rng}; got {value!r}")
+        out = float(v)
+        if not math.isfinite(out):
+            raise ConfigError(f"{name} must be a finite number in {rng}; got {value!r}")
+    if (low is not None and (out < low or (low_open and out == low))) or (
+        high is not None and (out > high or (high_open and out == high))
+    ):
+        raise ConfigError(f"{name} must be in {rng}; got {value!r}")
+    return out
+
+
+def check_choice(value: Any, name: str, choices: Iterable[Any]) -> Any:
+    """Return ``value`` if it is one of ``choices``; else a ``ConfigError`` listing them."""
+    options = tuple(choices)
+    try:
+        ok = value in options
+    except TypeError:  # an unhashable or uncomparable value is not a choice either
+        ok = False
+    if not ok or isinstance(value, bool) and not any(isinstance(c, bool) for c in options):
+        raise ConfigError(f"{name} must be one of {options}; got {value!r}")
+    return value
+
+
+def check_keys(given: Iterable[str], allowed: Iterable[str], name: str) -> None:
+    """Refuse keys of a mapping that are not in ``allowed`` (names the first unknown one)."""
+    allowed_set = set(allowed)
+    for key in given:
+        if key not in allowed_set:
+            raise ConfigError(f"{name}: unknown key {key!r}; allowed: {sorted(allowed_set)}")

@@ -1,0 +1,313 @@
+"""Joint logs: one type for what an arm did, real or simulated, and its CSV form.
+
+A ``JointLog`` holds the measured joint states of one run (time, the five arm joints, the
+gripper servo angle, the two finger positions) and, when known, the commands that produced
+them (``CommandLog``: per-joint position goals with their Dynamixel profile times). Every
+source (ROS bags, CSV, the simulator's env episodes and ``rx150 run-script --log``) becomes
+this one type, so scoring, replay and identification never care where a log came from.
+
+CSV form (radians, metres, seconds; a header row; ``#`` comment lines allowed):
+
+* ``joints.csv``: ``time,waist,shoulder,elbow,wrist_angle,wrist_rotate,gripper,left_finger,
+  right_finger``. ``gripper`` and the finger columns may be empty or ``nan`` when not measured.
+* ``commands.csv`` (optional): ``time,joint,position,moving_time,accel_time``: one row per
+  joint goal sent at ``time``; ``joint`` is an arm joint name; ``moving_time``/``accel_time``
+  are the profile times in force for that goal (``nan``: a bare position goal, the servo's
+  own profile unknown).
+
+Pure NumPy: no MuJoCo, no Gymnasium.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rx150_env.errors import LoadError
+from rx150_env.kinematics import ARM_JOINT_NAMES
+
+__all__ = [
+    "JointLog",
+    "CommandLog",
+    "JOINT_COLUMNS",
+    "COMMAND_COLUMNS",
+    "MAX_LOG_BYTES",
+    "write_csv",
+    "read_csv",
+]
+
+#: Columns of ``joints.csv``, in order.
+JOINT_COLUMNS = ("time", *ARM_JOINT_NAMES, "gripper", "left_finger", "right_finger")
+#: Columns of ``commands.csv``, in order.
+COMMAND_COLUMNS = ("time", "joint", "position", "moving_time", "accel_time")
+#: Largest log file read (bytes): an hour at 1 kHz is about 400 MB of CSV; refuse more.
+MAX_LOG_BYTES = 512 * 1024 * 1024
+
+
+def _vector(value: ArrayLike, name: str, n: int, *, finite: bool = True) -> NDArray[np.float64]:
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape != (n,):
+        raise LoadError(f"{name} must have shape ({n},); got {a.shape}")
+    if finite and not np.isfinite(a).all():
+        i = int(np.flatnonzero(~np.isfinite(a))[0])
+        raise LoadError(f"{name} has a non-finite value at row {i}: {a[i]!r}")
+    return a
+
+
+def _check_times(t: NDArray, name: str) -> None:
+    if t.size and not np.isfinite(t).all():
+        i = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise LoadError(f"{name} has a non-finite time stamp at row {i}")
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        i = int(np.flatnonzero(steps <= 0)[0])
+        kind = "duplicate" if steps[i] == 0 else "decreasing"
+        raise LoadError(
+            f"{name} time stamps must increase strictly; {kind} stamp at row {i + 1} "
+            f"({float(t[i])!r} then {float(t[i + 1])!r})"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class CommandLog:
+    """Per-joint position goals, in the order they were sent.
+
+    Attributes:
+        time: (M,) send times (s), non-decreasing (one call sends several joints at once).
+        joint: (M,) arm-joint index into ``ARM_JOINT_NAMES``.
+        position: (M,) goal (rad).
+        moving_time: (M,) profile moving time (s) in force for that goal; NaN if unknown.
+        accel_time: (M,) profile acceleration time (s); NaN if unknown.
+    """
+
+    time: NDArray[np.float64]
+    joint: NDArray[np.int64]
+    position: NDArray[np.float64]
+    moving_time: NDArray[np.float64]
+    accel_time: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.time, dtype=np.float64)
+        m = t.shape[0] if t.ndim == 1 else -1
+        if m < 0:
+            raise LoadError(f"commands.time must be one-dimensional; got shape {t.shape}")
+        object.__setattr__(self, "time", _vector(t, "commands.time", m))
+        if (np.diff(t) < 0).any():
+            i = int(np.flatnonzero(np.diff(t) < 0)[0]) + 1
+            raise LoadError(f"commands.time must not decrease; row {i} goes back in time")
+        j = np.asarray(self.joint)
+        if j.shape != (m,) or not np.issubdtype(j.dtype, np.integer):
+            raise LoadError(f"commands.joint must be ({m},) integers; got {j.dtype} {j.shape}")
+        if m and (j.min() < 0 or j.max() >= len(ARM_JOINT_NAMES)):
+            raise LoadError(f"commands.joint indices must be in [0, {len(ARM_JOINT_NAMES) - 1}]")
+        object.__setattr__(self, "joint", j.astype(np.int64))
+        object.__setattr__(self, "position", _vector(self.position, "commands.position", m))
+        for name in ("moving_time", "accel_time"):
+            v = _vector(getattr(self, name), f"commands.{name}", m, finite=False)
+            if (v < 0).any() or np.isinf(v).any():
+                raise LoadError(f"commands.{name} must be >= 0 s (or NaN if unknown)")
+            object.__setattr__(self, name, v)
+
+    def __len__(self) -> int:
+        return int(self.time.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class JointLog:
+    """Measured joint states of one run, with the commands when known.
+
+    Attributes:
+        time: (N,) strictly increasing sample times (s).
+        q: (N, 5) arm joint positions (rad), ``ARM_JOINT_NAMES`` order.
+        gripper: (N,) gripper servo angle (rad); NaN where not measured.
+        fingers: (N, 2) left and right finger positions (m); NaN where not measured.
+        commands: The goals sent, or None for a log of bare joint states.
+        source: Where the log came from (a path or a description), for messages and reports.
+    """
+
+    time: NDArray[np.float64]
+    q: NDArray[np.float64]
+    gripper: NDArray[np.float64] | None = None
+    fingers: NDArray[np.float64] | None = None
+    commands: CommandLog | None = None
+    source: str = "<memory>"
+    _n: int = field(init=False, repr=False, default=0)
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.time, dtype=np.float64)
+        if t.ndim != 1 or t.size < 2:
+            raise LoadError(f"{self.source}: a joint log needs at least 2 samples; got {t.size}")
+        n = t.size
+        _check_times(t, self.source)
+        q = np.asarray(self.q, dtype=np.float64)
+        if q.shape != (n, len(ARM_JOINT_NAMES)):
+            raise LoadError(f"{self.source}: q must have shape ({n}, 5); got {q.shape}")
+        bad = ~np.isfinite(q)
+        if bad.any():
+            i, j = (int(x[0]) for x in np.nonzero(bad))
+            raise LoadError(
+                f"{self.source}: joint {ARM_JOINT_NAMES[j]!r} is not finite at row {i} "
+                f"(t = {t[i]:g} s)"
+            )
+        g = np.full(n, np.nan) if self.gripper is None else np.asarray(self.gripper, float)
+        f = np.full((n, 2), np.nan) if self.fingers is None else np.asarray(self.fingers, float)
+        if g.shape != (n,):
+            raise LoadError(f"{self.source}: gripper must have shape ({n},); got {g.shape}")
+        if f.shape != (n, 2):
+            raise LoadError(f"{self.source}: fingers must have shape ({n}, 2); got {f.shape}")
+        for name, value in (("time", t), ("q", q), ("gripper", g), ("fingers", f)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "_n", n)
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last sample (s)."""
+        return float(self.time[-1] - self.time[0])
+
+    def shifted(self, t0: float | None = None) -> JointLog:
+        """The same log with time (and command times) measured from ``t0`` (default: start)."""
+        t0 = float(self.time[0]) if t0 is None else float(t0)
+        cmds = self.commands
+        if cmds is not None:
+            cmds = CommandLog(
+                cmds.time - t0, cmds.joint, cmds.position, cmds.moving_time, cmds.accel_time
+            )
+        return JointLog(self.time - t0, self.q, self.gripper, self.fingers, cmds, self.source)
+
+
+def _fmt(x: float) -> str:
+    # repr round-trips a float64 exactly; NaN is written as "nan".
+    return "nan" if math.isnan(x) else repr(float(x))
+
+
+def write_csv(log: JointLog, directory: str | Path) -> tuple[Path, Path | None]:
+    """Write ``joints.csv`` (and ``commands.csv`` when the log has commands) into ``directory``.
+
+    Values round-trip exactly (``repr`` of each float64). Returns the paths written.
+    """
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    joints = out / "joints.csv"
+    table = np.column_stack([log.time, log.q, log.gripper, log.fingers])
+    with joints.open("w", newline="") as fh:
+        fh.write(",".join(JOINT_COLUMNS) + "\n")
+        for row in table:
+            fh.write(",".join(_fmt(x) for x in row) + "\n")
+    if log.commands is None:
+        return joints, None
+    commands = out / "commands.csv"
+    c = log.commands
+    with commands.open("w", newline="") as fh:
+        fh.write(",".join(COMMAND_COLUMNS) + "\n")
+        for i in range(len(c)):
+            fh.write(
+                f"{_fmt(c.time[i])},{ARM_JOINT_NAMES[c.joint[i]]},{_fmt(c.position[i])},"
+                f"{_fmt(c.moving_time[i])},{_fmt(c.accel_time[i])}\n"
+            )
+    return joints, commands
+
+
+def _read_text(path: Path) -> str:
+    if not path.is_file():
+        raise LoadError(f"log file {str(path)!r} does not exist")
+    size = path.stat().st_size
+    if size > MAX_LOG_BYTES:
+        raise LoadError(
+            f"log file {str(path)!r} is {size} bytes; the limit is MAX_LOG_BYTES = {MAX_LOG_BYTES}"
+        )
+    try:
+        return path.read_text()
+    except UnicodeDecodeError as exc:
+        raise LoadError(f"log file {str(path)!r} is not UTF-8 text: {exc}") from exc
+
+
+def _rows(path: Path, columns: tuple[str, ...], required: tuple[str, ...]) -> dict[str, list[str]]:
+    lines = [ln for ln in _read_text(path).splitlines() if ln.strip() and not ln.startswith("#")]
+    if not lines:
+        raise LoadError(f"{str(path)!r} is empty; expected a header row {','.join(columns)}")
+    reader = csv.reader(io.StringIO("\n".join(lines)))
+    header = [h.strip() for h in next(reader)]
+    unknown = [h for h in header if h not in columns]
+    if unknown:
+        raise LoadError(f"{str(path)!r}: unknown column(s) {unknown}; allowed: {list(columns)}")
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise LoadError(f"{str(path)!r}: missing column(s) {missing}; header is {header}")
+    out: dict[str, list[str]] = {h: [] for h in header}
+    for lineno, row in enumerate(reader, start=2):
+        if len(row) != len(header):
+            raise LoadError(
+                f"{str(path)!r} row {lineno}: {len(row)} values for {len(header)} columns"
+            )
+        for h, v in zip(header, row, strict=True):
+            out[h].append(v.strip())
+    return out
+
+
+def _floats(values: list[str], path: Path, column: str) -> NDArray[np.float64]:
+    out = np.empty(len(values))
+    for i, v in enumerate(values):
+        try:
+            out[i] = float(v) if v != "" else math.nan
+        except ValueError:
+            raise LoadError(
+                f"{str(path)!r}: column {column!r} row {i + 2} is not a number: {v!r}"
+            ) from None
+    return out
+
+
+def read_csv(joints: str | Path, commands: str | Path | None = None) -> JointLog:
+    """Read a joint log from ``joints.csv`` (and, if given, ``commands.csv``).
+
+    Raises:
+        LoadError: missing file or column, unknown column, a non-number, NaN in a required
+            column, or time stamps that do not increase strictly; the message names it.
+    """
+    jpath = Path(joints)
+    cols = _rows(jpath, JOINT_COLUMNS, ("time", *ARM_JOINT_NAMES))
+    t = _floats(cols["time"], jpath, "time")
+    q = np.column_stack([_floats(cols[n], jpath, n) for n in ARM_JOINT_NAMES])
+    n = t.size
+
+    def optional(name: str) -> NDArray[np.float64]:
+        return _floats(cols[name], jpath, name) if name in cols else np.full(n, math.nan)
+
+    gripper = optional("gripper")
+    fingers = np.column_stack([optional("left_finger"), optional("right_finger")])
+    cmd_log = None
+    if commands is not None:
+        cpath = Path(commands)
+        c = _rows(cpath, COMMAND_COLUMNS, ("time", "joint", "position"))
+        names = c["joint"]
+        bad = [v for v in names if v not in ARM_JOINT_NAMES]
+        if bad:
+            raise LoadError(
+                f"{str(cpath)!r}: unknown joint name {bad[0]!r}; allowed: {list(ARM_JOINT_NAMES)}"
+            )
+        m = len(names)
+        cmd_log = CommandLog(
+            time=_floats(c["time"], cpath, "time"),
+            joint=np.array([ARM_JOINT_NAMES.index(v) for v in names], dtype=np.int64),
+            position=_floats(c["position"], cpath, "position"),
+            moving_time=(
+                _floats(c["moving_time"], cpath, "moving_time")
+                if "moving_time" in c
+                else np.full(m, math.nan)
+            ),
+            accel_time=(
+                _floats(c["accel_time"], cpath, "accel_time")
+                if "accel_time" in c
+                else np.full(m, math.nan)
+            ),
+        )
+    return JointLog(t, q, gripper, fingers, cmd_log, source=str(jpath))
