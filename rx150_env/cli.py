@@ -50,7 +50,12 @@ def _cmd_info(args: argparse.Namespace) -> int:
         print(f"  {jnt.name:<13} {kind:<6} {lo:>9.4f} {hi:>9.4f}{extra}")
     print("  keyframes: " + ", ".join(model.key(k).name for k in range(model.nkey)))
     print(f"  ee_gripper at q=0 (DH): {np.round(ee_position(np.zeros(5)), 6).tolist()} m")
-    print(f"  envs: {', '.join(rx150_env.ENV_SPECS)}")
+    print(f"  {'env id':<27} {'task':<10} {'steps':>5} {'success':>8}  entry point")
+    for env_id, entry in rx150_env.ENV_SPECS.items():
+        print(
+            f"  {env_id:<27} {entry.task:<10} {entry.max_episode_steps:>5} "
+            f"{1e3 * entry.success_threshold_m:>5.1f} mm  {entry.entry_point}"
+        )
     print(
         f"versions: python {sys.version.split()[0]}, mujoco {mujoco.__version__}, "
         f"gymnasium {gymnasium.__version__}, numpy {np.__version__}"
@@ -73,8 +78,8 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
 
     import gymnasium as gym
 
-    from rx150_env.baseline import CONTROLLERS, ScriptedBaseline
     from rx150_env.evaluation import run_episode, summarize
+    from rx150_env.policies import CONTROLLERS, ScriptedBaseline
     from rx150_env.report import plot_tracking, plot_trajectory_3d, write_video
 
     config = CONTROLLERS[args.controller]

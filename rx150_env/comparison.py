@@ -15,14 +15,12 @@ from typing import Any
 
 import gymnasium as gym
 
-from rx150_env.baseline import COMPENSATED, ReachBaseline, ScriptedBaseline
 from rx150_env.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
+from rx150_env.policies import COMPENSATED, ReachBaseline, ScriptedBaseline
+from rx150_env.registration import env_entry
 from rx150_env.training import TEST_SEED_BASE, is_waypoints, load_run
 
-__all__ = ["evaluate_run", "DEFAULT_EPISODES"]
-
-#: Held-out episode counts: Reach targets, Waypoints random missions (plus the seed mission).
-DEFAULT_EPISODES = {"reach": 512, "waypoints": 50}
+__all__ = ["evaluate_run"]
 
 
 def _load_policy(run_dir: Path) -> tuple[Any, dict[str, Any]]:
@@ -76,12 +74,9 @@ def evaluate_run(
     run = Path(run_dir)
     policy, cfg = _load_policy(run)
     env_id, env_kwargs = cfg["env_id"], dict(cfg["env_kwargs"])
-    waypoints = is_waypoints(env_id)
-    n = (
-        episodes
-        if episodes is not None
-        else DEFAULT_EPISODES["waypoints" if waypoints else "reach"]
-    )
+    entry = env_entry(env_id)
+    waypoints = entry.task == "waypoints"
+    n = episodes if episodes is not None else entry.eval_episodes
     if n < 1:
         raise ValueError(f"episodes must be >= 1; got {n}")
     first = TEST_SEED_BASE if seed is None else seed
@@ -109,7 +104,7 @@ def evaluate_run(
             )
             bkw = {**base_kwargs, "mission": kwargs["mission"]}
             all_logs[f"baseline/{suite}"] = _run(
-                "RX150Waypoints-v0",
+                entry.baseline_id,
                 bkw,
                 lambda e: ScriptedBaseline(e, COMPENSATED),
                 suite_seeds,
@@ -118,7 +113,7 @@ def evaluate_run(
             )
     else:
         all_logs["ppo"] = _run(env_id, env_kwargs, lambda e: policy, seeds, video, bar)
-        all_logs["baseline"] = _run(env_id, env_kwargs, ReachBaseline, seeds, False, bar)
+        all_logs["baseline"] = _run(entry.baseline_id, env_kwargs, ReachBaseline, seeds, False, bar)
     for name, logs in all_logs.items():
         rows[name] = summarize(logs)
 

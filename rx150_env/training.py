@@ -219,8 +219,8 @@ class EpisodeScoreInfo(gym.Wrapper):
 
 
 def is_waypoints(env_id: str) -> bool:
-    """True for the waypoint-tracking ids (plain and residual)."""
-    return env_id.startswith("RX150Waypoints")
+    """True for the waypoint-tracking ids (plain and residual): the registry's task."""
+    return ENV_SPECS[env_id].task == "waypoints"
 
 
 def monitor_keywords(env_id: str) -> tuple[str, ...]:

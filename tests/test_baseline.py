@@ -24,7 +24,8 @@ import pytest
 from matplotlib.image import imread
 
 import rx150_env  # noqa: F401  (registers the ids)
-from rx150_env.baseline import (
+from rx150_env.evaluation import EpisodeLog, run_episode, summarize
+from rx150_env.policies import (
     COMPENSATED,
     CONTROLLERS,
     INVERSE_DYNAMICS,
@@ -34,7 +35,6 @@ from rx150_env.baseline import (
     ReachBaseline,
     ScriptedBaseline,
 )
-from rx150_env.evaluation import EpisodeLog, run_episode, summarize
 from rx150_env.report import FIGURE_SIZES, plot_tracking, plot_trajectory_3d
 from rx150_env.scoring import score_episode
 
@@ -396,15 +396,13 @@ def test_tracking_figure_needs_a_score(seed_logs, tmp_path):
 @pytest.mark.parametrize("policy", ["waypoints", "reach", "residual"])
 def test_scripted_policies_refuse_delta_mode(policy):
     """They output absolute joint targets; in delta mode those would be read as offsets."""
-    from rx150_env.envs.residual import make_waypoints_residual
-
     with pytest.raises(ValueError, match="action_mode='absolute'"):
         if policy == "waypoints":
             ScriptedBaseline(gym.make("RX150Waypoints-v0", action_mode="delta"))
         elif policy == "reach":
             ReachBaseline(gym.make("RX150Reach-v0", action_mode="delta"))
         else:
-            make_waypoints_residual(action_mode="delta")
+            gym.make("RX150WaypointsResidual-v0", action_mode="delta")
 
 
 def test_reach_baseline_holds_one_solution_per_target():

@@ -22,10 +22,10 @@ import pytest
 from matplotlib.image import imread
 
 import rx150_env
-from rx150_env.baseline import COMPENSATED, ScriptedBaseline
 from rx150_env.cli import main
 from rx150_env.evaluation import run_episode
 from rx150_env.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES, ee_position
+from rx150_env.policies import COMPENSATED, ScriptedBaseline
 from rx150_env.report import FIGURE_SIZES, write_video
 
 SCORE_KEYS = {
@@ -333,8 +333,11 @@ def test_info_lists_every_joint_and_keyframe(capsys):
     keyframes = [model.key(k).name for k in range(model.nkey)]
     assert {"home", "sleep", "upright"} <= set(keyframes)
     assert "keyframes: " + ", ".join(keyframes) in out
-    for env_id in rx150_env.ENV_SPECS:
-        assert env_id in out
+    for env_id, entry in rx150_env.ENV_SPECS.items():  # one row per registry entry
+        row = [line for line in lines if line.split()[:1] == [env_id]]
+        assert len(row) == 1, f"{env_id} not in the table:\n{out}"
+        assert row[0].split()[1:3] == [entry.task, str(entry.max_episode_steps)]
+        assert entry.entry_point in row[0]
 
 
 def test_no_command_prints_help_and_exits_2(capsys):

@@ -1,8 +1,13 @@
-"""The pure-math modules stay pure: no MuJoCo, Gymnasium or SciPy, even through each other.
+"""The architecture, checked on the source: which modules may import which.
 
-Kinematics, trajectory, IK, missions and scoring work on NumPy arrays only, so that they score
-logs from a real arm and run where no simulator is installed. The check follows the package's
-own imports (not the package ``__init__``, which registers the environments).
+* The pure-math modules stay pure: no MuJoCo, Gymnasium or SciPy, even through each other.
+  Kinematics, trajectory, IK, missions, scoring and the observation layout work on NumPy
+  arrays only, so that they score and slice logs from a real arm and run where no simulator
+  is installed. The check follows the package's own imports (not the package ``__init__``,
+  which registers the environments).
+* The environments never import a policy (``rx150_env.policies``), directly or through other
+  modules: the residual env takes its base policy as an object.
+* The robot layer knows no task.
 """
 
 from __future__ import annotations
@@ -20,11 +25,20 @@ PURE = {
     "rx150_env.ik": {"rx150_env.kinematics"},
     "rx150_env.mission": {"rx150_env.ik", "rx150_env.trajectory", "rx150_env.kinematics"},
     "rx150_env.scoring": {"rx150_env.mission", "rx150_env.kinematics"},
+    "rx150_env.layout": set(),
 }
+ENVS = sorted(
+    "rx150_env.envs." + p.stem for p in (PACKAGE / "envs").glob("*.py") if p.stem != "__init__"
+)
+
+
+def _path(module: str) -> Path:
+    base = PACKAGE / module.split(".", 1)[1].replace(".", "/")
+    return base / "__init__.py" if base.is_dir() else base.with_suffix(".py")
 
 
 def _imports(module: str) -> set[str]:
-    path = PACKAGE / (module.split(".", 1)[1].replace(".", "/") + ".py")
+    path = _path(module)
     names: set[str] = set()
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.Import):
@@ -50,3 +64,32 @@ def test_pure_module_never_reaches_a_simulator(module: str) -> None:
         assert not bad, f"{mod} imports {bad}"
         todo += [m for m in imports if m.startswith("rx150_env.")]
     assert PURE[module] <= seen  # the walk followed the package's own imports
+
+
+def _reachable(module: str) -> set[str]:
+    """Every rx150_env module ``module`` imports, directly or through others (any scope)."""
+    todo, seen = [module], set()
+    while todo:
+        mod = todo.pop()
+        if mod in seen or not _path(mod).is_file():
+            continue
+        seen.add(mod)
+        todo += [m for m in _imports(mod) if m.startswith("rx150_env.")]
+    return seen
+
+
+@pytest.mark.parametrize("module", ENVS)
+def test_envs_never_import_policies(module: str) -> None:
+    assert len(ENVS) >= 6  # robot, task, rx150_env, waypoints, reach, residual
+    reached = _reachable(module)
+    assert module in reached
+    bad = {m for m in reached if m.startswith("rx150_env.policies")}
+    assert not bad, f"{module} reaches {bad}"
+
+
+def test_the_robot_layer_knows_no_task() -> None:
+    reached = _reachable("rx150_env.envs.robot")
+    assert "rx150_env.kinematics" in reached  # the walk follows real imports
+    tasks = {m for m in reached if m.startswith("rx150_env.envs.") and m != "rx150_env.envs.robot"}
+    assert not tasks, f"the robot layer imports {tasks}"
+    assert not {"rx150_env.mission", "rx150_env.scoring", "rx150_env.registration"} & reached

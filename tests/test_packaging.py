@@ -124,6 +124,8 @@ def test_wheel_contains_models_configs_and_model_card(installed) -> None:
         "rx150_env/__init__.py",
         "rx150_env/kinematics.py",
         "rx150_env/envs/__init__.py",
+        "rx150_env/policies/__init__.py",
+        "rx150_env/layout.py",
         "rx150_env/assets/rx150.xml",
         "rx150_env/assets/scene.xml",
         "rx150_env/assets/README.md",

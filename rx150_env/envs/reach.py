@@ -2,32 +2,43 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from rx150_env.envs.robot import RX150Robot
+from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
 from rx150_env.envs.rx150_env import RX150Env
 from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
+from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.ik import solve_ik_batch
 from rx150_env.kinematics import GRIPPER_HOME
+from rx150_env.layout import ObsLayout
 
-__all__ = ["ReachTask", "RX150ReachEnv", "REACH_OBS_LAYOUT", "sample_reach_targets"]
+__all__ = [
+    "ReachTask",
+    "RX150ReachEnv",
+    "REACH_TASK_LAYOUT",
+    "REACH_OBS_LAYOUT",
+    "GOAL_BLOCKS",
+    "sample_reach_targets",
+]
 
-REACH_OBS_LAYOUT: tuple[tuple[str, int, str], ...] = (
-    ("joint_pos", 5, "rad"),
-    ("joint_vel", 5, "rad/s"),
-    ("gripper_pos", 1, "m"),
-    ("ee_pos", 3, "m"),
-    ("target_pos", 3, "m"),
-    ("target_minus_ee", 3, "m"),
-    ("prev_action", 6, "-"),
+#: The task's own observation blocks.
+REACH_TASK_LAYOUT = ObsLayout(
+    [
+        ("target_pos", 3, "m", "target position"),
+        ("target_minus_ee", 3, "m", "target minus end effector"),
+    ]
 )
+#: The full state observation in absolute mode (delta mode appends ``servo_target``).
+REACH_OBS_LAYOUT = ROBOT_STATE_LAYOUT + REACH_TASK_LAYOUT + COMMAND_LAYOUTS["absolute"]
+#: Blocks that goal mode moves out of ``observation`` into ``achieved_goal``/``desired_goal``.
+GOAL_BLOCKS = ("ee_pos", "target_pos", "target_minus_ee")
 REWARD_TYPES = ("dense", "sparse")
 OBS_MODES = ("state", "goal")
+_MAX_WEIGHT = 1e6  # reward weights above this are typos, and overflow float32 rewards
 # Target region: away from the waist's +-180 degree seam, above the table, inside the reach.
 _AZIMUTH_MAX = np.deg2rad(150.0)
 _RADIUS = (0.10, 0.40)
@@ -48,8 +59,24 @@ def sample_reach_targets(rng: np.random.Generator, n: int) -> NDArray:
     return out[:n]
 
 
+def _check_target(value: Any) -> NDArray:
+    """A reset option ``target``: a reachable (3,) point in metres."""
+    try:
+        target = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        target = np.full(1, np.nan)
+    if target.shape != (3,) or not np.isfinite(target).all():
+        raise ConfigError(f"reset option target must be 3 finite numbers (m); got {value!r}")
+    if not solve_ik_batch(target[None]).success[0]:
+        raise ConfigError(f"reset option target {target.tolist()} is out of the arm's reach")
+    return target
+
+
 class ReachTask(Task):
     """Reach a target; see ``RX150ReachEnv``."""
+
+    obs_layout = REACH_TASK_LAYOUT
+    reset_options = ("target",)
 
     def __init__(
         self,
@@ -60,50 +87,56 @@ class ReachTask(Task):
         smoothness_weight: float = 0.05,
         reset_noise_scale: float = 0.05,
     ) -> None:
-        if reward_type not in REWARD_TYPES:
-            raise ValueError(f"reward_type must be one of {REWARD_TYPES}; got {reward_type!r}")
-        if obs_mode not in OBS_MODES:
-            raise ValueError(f"obs_mode must be one of {OBS_MODES}; got {obs_mode!r}")
-        if not (isinstance(distance_threshold, (int, float)) and 0 < distance_threshold <= 0.1):
-            raise ValueError(
-                f"distance_threshold must be in (0, 0.1] m; got {distance_threshold!r}"
-            )
-        for name, v in (
-            ("precision_bonus", precision_bonus),
-            ("smoothness_weight", smoothness_weight),
-        ):
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0; got {v!r}")
-        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale <= 0.5):
-            raise ValueError(
-                f"reset_noise_scale must be in [0, 0.5] rad; got {reset_noise_scale!r}"
-            )
-        self.reward_type = reward_type
-        self.obs_mode = obs_mode
-        self.distance_threshold = float(distance_threshold)
-        self.precision_bonus = float(precision_bonus)
-        self.w_smoothness = float(smoothness_weight)
-        self.reset_noise_scale = float(reset_noise_scale)
-        size = sum(n for _, n, _ in REACH_OBS_LAYOUT)
-        if obs_mode == "state":
-            self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (size,), np.float32)
-        else:
-            goal = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (3,), np.float32)
-            # "observation" is indices 0-10 and 20-25 of the state vector: it leaves out the 9
-            # entries ee_pos, target_pos and target_minus_ee.
-            self.observation_space = spaces.Dict(
-                {
-                    "observation": spaces.Box(-OBS_LIMIT, OBS_LIMIT, (size - 9,), np.float32),
-                    "achieved_goal": goal,
-                    "desired_goal": goal,
-                }
-            )
-        self._obs = np.zeros(size, dtype=np.float32)
+        self.reward_type = check_choice(reward_type, "reward_type", REWARD_TYPES)
+        self.obs_mode = check_choice(obs_mode, "obs_mode", OBS_MODES)
+        self.distance_threshold = check_number(
+            distance_threshold, "distance_threshold", 0.0, 0.1, low_open=True, unit="m"
+        )
+        self.precision_bonus = check_number(precision_bonus, "precision_bonus", 0.0, _MAX_WEIGHT)
+        self.w_smoothness = check_number(smoothness_weight, "smoothness_weight", 0.0, _MAX_WEIGHT)
+        self.reset_noise_scale = check_number(
+            reset_noise_scale, "reset_noise_scale", 0.0, 0.5, unit="rad"
+        )
         self.target = np.array([0.25, 0.0, 0.2])
         self._target32 = self.target.astype(np.float32)
+        self.goal_layout: ObsLayout | None = None
 
-    def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
-        self.target = sample_reach_targets(np_random, 1)[0]
+    def observation_space(self, layout: ObsLayout) -> spaces.Space:
+        if self.obs_mode == "state":
+            return super().observation_space(layout)
+        # "observation" is the state vector without the GOAL_BLOCKS.
+        self.goal_layout = layout.subset(n for n in layout.names if n not in GOAL_BLOCKS)
+        self._keep = layout.indices(self.goal_layout.names)
+        self._ee, self._goal = layout["ee_pos"], layout["target_pos"]
+        goal = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (3,), np.float32)
+        return spaces.Dict(
+            {
+                "observation": spaces.Box(
+                    -OBS_LIMIT, OBS_LIMIT, (self.goal_layout.size,), np.float32
+                ),
+                "achieved_goal": goal,
+                "desired_goal": goal,
+            }
+        )
+
+    def format_observation(self, flat: NDArray, layout: ObsLayout) -> Any:
+        if self.obs_mode == "state":
+            return flat.copy()
+        return {
+            "observation": flat[self._keep],
+            "achieved_goal": flat[self._ee].copy(),
+            "desired_goal": flat[self._goal].copy(),
+        }
+
+    def reset(
+        self, robot: RX150Robot, np_random: np.random.Generator, options: dict[str, Any]
+    ) -> tuple[NDArray, NDArray]:
+        # The target is drawn even when options give one, so the start noise (and every later
+        # draw) is the same with and without the option.
+        target = sample_reach_targets(np_random, 1)[0]
+        if "target" in options:
+            target = _check_target(options["target"])
+        self.target = target
         self._target32 = self.target.astype(np.float32)
         qpos, _ = robot.keyframe("home")
         noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
@@ -111,24 +144,10 @@ class ReachTask(Task):
         qpos[robot.finger_qpos_adr : robot.finger_qpos_adr + 2] = (GRIPPER_HOME, -GRIPPER_HOME)
         return qpos, np.append(qpos[:5], GRIPPER_HOME)
 
-    def observe(self, robot: RX150Robot, action: NDArray) -> NDArray | dict[str, NDArray]:
-        o = self._obs
-        d = robot.data
+    def observe(self, robot: RX150Robot, out: NDArray) -> None:
         ee = robot.ee
-        o[0:5] = d.qpos[:5]
-        o[5:10] = d.qvel[:5]
-        o[10] = d.qpos[robot.finger_qpos_adr]
-        o[11:14] = ee
-        o[14:17] = self.target
-        o[17:20] = self.target - ee
-        o[20:26] = action
-        if self.obs_mode == "state":
-            return o.copy()
-        return {
-            "observation": np.concatenate([o[0:11], o[20:26]]),
-            "achieved_goal": o[11:14].copy(),
-            "desired_goal": o[14:17].copy(),
-        }
+        out[0:3] = self.target
+        out[3:6] = self.target - ee
 
     def _distance_reward(self, d: NDArray | float) -> NDArray | float:
         """Distance term for a distance or an array of them (float64; equal values either way,
@@ -200,17 +219,21 @@ class RX150ReachEnv(RX150Env):
     ``obs_mode="state"``: ``Box(-OBS_LIMIT, OBS_LIMIT, (26,), float32)`` (``OBS_LIMIT`` is the
     largest finite float32: unbounded in practice, but finite so that checkers do not warn)
 
-    | index | meaning | unit |
-    |---|---|---|
-    | 0-4 | joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate | rad |
-    | 5-9 | joint velocities | rad/s |
-    | 10 | left finger position | m |
-    | 11-13 | end-effector (ee_gripper) position, DH FK | m |
-    | 14-16 | target position | m |
-    | 17-19 | target minus end effector | m |
-    | 20-25 | previous action | - |
+    (32 entries in delta mode). Slice it by name: ``obs[env.unwrapped.obs_layout["target_pos"]]``.
 
-    ``obs_mode="goal"``: ``Dict(observation=(17,) [indices 0-10 and 20-25 above],
+    | index | name | meaning | unit |
+    |---|---|---|---|
+    | 0-4 | joint_pos | joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate | rad |
+    | 5-9 | joint_vel | joint velocities | rad/s |
+    | 10 | gripper_pos | left finger position | m |
+    | 11-13 | ee_pos | end-effector (ee_gripper) position, DH FK | m |
+    | 14-16 | target_pos | target position | m |
+    | 17-19 | target_minus_ee | target minus end effector | m |
+    | 20-25 | prev_action | previous action | - |
+    | 26-31 | servo_target | delta mode only: the current servo targets, normalised | - |
+
+    ``obs_mode="goal"``: ``Dict(observation=(17,) [the state vector without ee_pos, target_pos
+    and target_minus_ee; 23 in delta mode; its layout is ``env.unwrapped.task.goal_layout``],
     achieved_goal=(3,) ee position, desired_goal=(3,) target)``, with a vectorised
     ``compute_reward(achieved_goal, desired_goal, info)`` for HER.
 
@@ -227,6 +250,9 @@ class RX150ReachEnv(RX150Env):
     The ``home`` keyframe plus uniform noise of ``reset_noise_scale`` rad per arm joint.
     Targets are uniform in a region 0.10-0.40 m from the waist axis, 0.05-0.40 m high, within
     +-150 degrees of azimuth (clear of the waist's +-180 degree seam), and reachable.
+
+    ``reset(options={"target": xyz})`` puts the target at ``xyz`` (m, reachable) instead of
+    drawing it; no other option is accepted.
 
     ## Episode end
     Never terminates except on a physics error (``info["physics_error"]``); truncated after
@@ -260,7 +286,7 @@ class RX150ReachEnv(RX150Env):
         keywords of ``RX150Env`` (``action_mode``, ``max_delta``, ``xml_file``, ``frame_skip``,
         ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``)."""
         super().__init__(
-            lambda robot: ReachTask(
+            ReachTask(
                 reward_type,
                 obs_mode,
                 distance_threshold,

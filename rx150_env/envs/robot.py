@@ -1,26 +1,79 @@
-"""The robot layer shared by every task: model, servo targets, joint state, rendering.
+"""The robot layer shared by every task: model, servo targets, joint state, physics recovery.
 
-``RX150Robot`` knows nothing about goals or rewards. It maps normalised joint-position actions
-onto the position servos, steps the physics, reports joint state and the DH end-effector
-position, and flags physics divergence instead of letting NaN escape.
+``RX150Robot`` knows nothing about goals, rewards or scenes beyond the MJCF it is given. It
+builds the model (a task may add objects through an ``MjSpec`` callback before compilation),
+maps normalised joint-position actions onto the position servos, steps the physics, writes
+the shared observation blocks (joint state, gripper, DH end effector; the command blocks at
+the end), and detects physics divergence and puts back the last finite state.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES, ee_position_single
-from rx150_env.model import asset_path
+from rx150_env.layout import ObsLayout
+from rx150_env.model import SCENES, asset_path
 
-__all__ = ["RX150Robot", "ACTUATOR_NAMES", "ACTION_MODES", "NUM_ACTIONS"]
+__all__ = [
+    "RX150Robot",
+    "ACTUATOR_NAMES",
+    "ACTION_MODES",
+    "NUM_ACTIONS",
+    "ROBOT_STATE_LAYOUT",
+    "COMMAND_LAYOUTS",
+    "SceneEditor",
+]
 
 ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
 ACTION_MODES = ("absolute", "delta")
 NUM_ACTIONS = len(ACTUATOR_NAMES)
+NUM_ARM = len(ARM_JOINT_NAMES)
+#: The robot's shared block at the start of every observation.
+ROBOT_STATE_LAYOUT = ObsLayout(
+    [
+        (
+            "joint_pos",
+            NUM_ARM,
+            "rad",
+            "joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate",
+        ),
+        ("joint_vel", NUM_ARM, "rad/s", "joint velocities"),
+        ("gripper_pos", 1, "m", "left finger position (gripper opening per finger)"),
+        ("ee_pos", 3, "m", "end-effector (ee_gripper) position, DH FK"),
+    ]
+)
+_PREV_ACTION = (
+    "prev_action",
+    NUM_ACTIONS,
+    "-",
+    "previous action (absolute mode: the normalised servo targets; delta mode: the delta)",
+)
+#: The robot's command block at the end of every observation, per action mode. In delta mode
+#: the current targets are observed too: the action adds to them, so without them the
+#: observation would not be Markov.
+COMMAND_LAYOUTS = {
+    "absolute": ObsLayout([_PREV_ACTION]),
+    "delta": ObsLayout(
+        [
+            _PREV_ACTION,
+            (
+                "servo_target",
+                NUM_ACTIONS,
+                "-",
+                "current servo targets, normalised as an absolute action (delta mode only)",
+            ),
+        ]
+    ),
+}
+#: Adds objects to the scene before it is compiled (``Task.build_scene``).
+SceneEditor = Callable[[mujoco.MjSpec], None]
 # MuJoCo warnings that mean the state can no longer be trusted.
 _DIVERGENCE_WARNINGS = np.array(
     [
@@ -33,16 +86,35 @@ _DIVERGENCE_WARNINGS = np.array(
 _STATE_LIMIT = 1e6  # |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed
 
 
+def _scene_path(scene: str | Path) -> Path:
+    """A shipped scene name (``model.SCENES``) or a path to an MJCF file."""
+    if isinstance(scene, str) and scene in SCENES:
+        return asset_path(scene)
+    if isinstance(scene, (str, Path)):
+        return Path(scene)
+    raise ConfigError(f"scene must be one of {SCENES} or an MJCF path; got {scene!r}")
+
+
 class RX150Robot:
     """The simulated arm: MuJoCo model and data plus the servo command interface.
 
     Args:
-        xml_file: MJCF path; defaults to the shipped ``scene.xml``.
+        xml_file: MJCF path; overrides ``scene`` (Gymnasium's keyword).
         frame_skip: Physics steps per control step (2 ms each).
         action_mode: ``"absolute"`` maps [-1, 1] linearly onto each actuator's range;
             ``"delta"`` adds ``action * max_delta`` to the current targets.
         max_delta: Largest change of a target per control step in delta mode, per actuator
             (rad for the arm joints; the gripper's is scaled to its 22 mm range).
+        scene: The scene to build when ``xml_file`` is None: a shipped scene name
+            (``rx150_env.model.SCENES``) or an MJCF path. Tasks declare theirs.
+        edit_scene: Called with the scene's ``mujoco.MjSpec`` before compilation (a task adds
+            its objects there); None for none.
+
+    Attributes:
+        state_layout: The observation blocks the robot writes first (``ROBOT_STATE_LAYOUT``).
+        command_layout: The blocks it writes last: ``prev_action``, and in delta mode
+            ``servo_target`` (the current targets in normalised units, so that the delta
+            observation is Markov).
     """
 
     def __init__(
@@ -51,47 +123,43 @@ class RX150Robot:
         frame_skip: int = 10,
         action_mode: str = "absolute",
         max_delta: float = 0.05,
+        *,
+        scene: str | Path = "scene",
+        edit_scene: SceneEditor | None = None,
     ) -> None:
-        if not isinstance(frame_skip, (int, np.integer)) or not 1 <= frame_skip <= 1000:
-            raise ValueError(f"frame_skip must be an integer in [1, 1000]; got {frame_skip!r}")
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode must be one of {ACTION_MODES}; got {action_mode!r}")
-        if not (isinstance(max_delta, (int, float)) and 0.0 < max_delta <= 1.0):
-            raise ValueError(f"max_delta must be in (0, 1] rad per step; got {max_delta!r}")
-        path = Path(xml_file) if xml_file is not None else asset_path("scene")
+        self.frame_skip = check_number(frame_skip, "frame_skip", 1, 1000, integer=True)
+        self.action_mode = check_choice(action_mode, "action_mode", ACTION_MODES)
+        self.max_delta = check_number(max_delta, "max_delta", 0.0, 1.0, low_open=True, unit="rad")
+        if xml_file is not None and not isinstance(xml_file, (str, Path)):
+            raise ConfigError(f"xml_file must be None or a path; got {xml_file!r}")
+        path = Path(xml_file) if xml_file is not None else _scene_path(scene)
         if not path.is_file():
-            raise ValueError(f"xml_file {str(path)!r} does not exist")
+            raise ConfigError(f"xml_file {str(path)!r} does not exist")
         self.xml_file = path
-        try:
-            self.model = mujoco.MjModel.from_xml_path(str(path))
-        except ValueError as exc:  # MuJoCo's parse error does not name the keyword
-            raise ValueError(f"xml_file {str(path)!r} is not a valid MJCF model: {exc}") from exc
+        self.model = self._compile(path, edit_scene)
         self.data = mujoco.MjData(self.model)
-        self.frame_skip = int(frame_skip)
-        self.action_mode = action_mode
-        self.max_delta = float(max_delta)
 
         m = self.model
         try:
-            self._lookup_names(path)
+            self._lookup_names()
         except KeyError as exc:  # a model without the RX150's names
-            raise ValueError(
+            raise ConfigError(
                 f"xml_file {str(path)!r} is not an RX150 model: it needs actuators "
                 f"{ACTUATOR_NAMES}, joints {ARM_JOINT_NAMES} and left_finger, and the site "
                 f"ee_gripper ({exc})"
             ) from exc
         if not np.array_equal(self.actuator_ids, np.arange(NUM_ACTIONS)):
-            raise ValueError(
+            raise ConfigError(
                 f"xml_file {str(path)!r}: actuators must be {ACTUATOR_NAMES} in this order"
             )
-        # The tasks read qpos[:5] and qvel[:5] on the hot path.
-        first = np.arange(len(ARM_JOINT_NAMES))
+        # The observation and the tasks read qpos[:5] and qvel[:5] on the hot path.
+        first = np.arange(NUM_ARM)
         if not (
             np.array_equal(self.arm_qpos_adr, first) and np.array_equal(self.arm_dof_adr, first)
         ):
-            raise ValueError(
-                f"xml_file {str(path)!r}: the arm joints must come first in qpos and qvel, in the "
-                f"order {ARM_JOINT_NAMES}"
+            raise ConfigError(
+                f"xml_file {str(path)!r}: the arm joints must come first in qpos and qvel, in "
+                f"the order {ARM_JOINT_NAMES}"
             )
         lo, hi = m.actuator_ctrlrange.T.copy()
         self.ctrl_low, self.ctrl_high = lo, hi
@@ -105,9 +173,29 @@ class RX150Robot:
         self.joint_low = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 0].copy()
         self.joint_high = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 1].copy()
         self._keyframes = {m.key(i).name: i for i in range(m.nkey)}
+        self.state_layout = ROBOT_STATE_LAYOUT
+        self.command_layout = COMMAND_LAYOUTS[self.action_mode]
+        self._good_qpos = self.data.qpos.copy()
+        self._good_qvel = self.data.qvel.copy()
         self.ee: tuple[float, float, float] = self.ee_position()
 
-    def _lookup_names(self, path: Path) -> None:
+    @staticmethod
+    def _compile(path: Path, edit_scene: SceneEditor | None) -> mujoco.MjModel:
+        try:
+            spec = mujoco.MjSpec.from_file(str(path))
+        except ValueError as exc:  # MuJoCo's parse error does not name the keyword
+            raise ConfigError(f"xml_file {str(path)!r} is not a valid MJCF model: {exc}") from exc
+        if edit_scene is not None:
+            edit_scene(spec)
+        try:
+            return spec.compile()
+        except ValueError as exc:
+            raise ConfigError(
+                f"xml_file {str(path)!r} does not compile"
+                f"{' with the task objects' if edit_scene is not None else ''}: {exc}"
+            ) from exc
+
+    def _lookup_names(self) -> None:
         """Ids and addresses of the named actuators, joints and site (KeyError if missing)."""
         m = self.model
         self.actuator_ids = np.array([m.actuator(n).id for n in ACTUATOR_NAMES])
@@ -124,7 +212,7 @@ class RX150Robot:
     def keyframe(self, name: str) -> tuple[NDArray, NDArray]:
         """(qpos, ctrl) of a named keyframe (``home``, ``sleep``, ``upright``)."""
         if name not in self._keyframes:
-            raise ValueError(f"keyframe must be one of {tuple(self._keyframes)}; got {name!r}")
+            raise ConfigError(f"keyframe must be one of {tuple(self._keyframes)}; got {name!r}")
         k = self._keyframes[name]
         return self.model.key_qpos[k].copy(), self.model.key_ctrl[k].copy()
 
@@ -136,6 +224,7 @@ class RX150Robot:
         self.data.ctrl[:] = ctrl
         mujoco.mj_forward(self.model, self.data)
         self.ee = self.ee_position()
+        self._save_good_state()
 
     def action_to_ctrl(self, action: NDArray) -> NDArray:
         """Servo targets for a (validated, clipped) action in [-1, 1]^6."""
@@ -149,7 +238,10 @@ class RX150Robot:
         return (np.asarray(ctrl) - self.ctrl_center) / self.ctrl_half_range
 
     def step(self, ctrl: NDArray) -> bool:
-        """Hold ``ctrl`` for ``frame_skip`` physics steps; False if the physics diverged."""
+        """Hold ``ctrl`` for ``frame_skip`` physics steps; False if the physics diverged.
+
+        After a False, call ``recover`` before reading the state.
+        """
         self.data.ctrl[:] = ctrl
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         warnings = self.data.warning.number
@@ -157,12 +249,48 @@ class RX150Robot:
         if warnings[_DIVERGENCE_WARNINGS].any() or not np.abs(self.data.qvel).max() < _STATE_LIMIT:
             return False
         self.ee = self.ee_position()
+        self._save_good_state()
         return True
+
+    def _save_good_state(self) -> None:
+        # Saved after reset and after each step that passed the divergence check (not before
+        # a step), so a state corrupted between steps is never the one restored.
+        np.copyto(self._good_qpos, self.data.qpos)
+        np.copyto(self._good_qvel, self.data.qvel)
+
+    def recover(self) -> str:
+        """Put back the last finite state, at rest; returns what went wrong (for ``info``)."""
+        warnings = {
+            mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(self.data.warning.number) if n
+        }
+        ctrl = self.data.ctrl.copy()
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = self._good_qpos
+        self.data.qvel[:] = 0.0
+        # Keep the targets if they are finite (they always are: actions are validated).
+        self.data.ctrl[:] = np.where(np.isfinite(ctrl), ctrl, self.ctrl_center)
+        mujoco.mj_forward(self.model, self.data)
+        self.ee = self.ee_position()
+        return f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})"
 
     def ee_position(self) -> tuple[float, float, float]:
         """DH position of the ee_gripper point from the current joint angles (m).
 
         ``reset`` and ``step`` store it in ``self.ee`` once per control step, which is what the
-        tasks read.
+        observation and the tasks read.
         """
-        return ee_position_single(self.data.qpos[: self.arm_qpos_adr.size])
+        return ee_position_single(self.data.qpos[:NUM_ARM])
+
+    def observe_state(self, out: NDArray) -> None:
+        """Write the ``state_layout`` blocks into ``out`` (a float32 view of that size)."""
+        d = self.data
+        out[0:5] = d.qpos[:5]
+        out[5:10] = d.qvel[:5]
+        out[10] = d.qpos[self.finger_qpos_adr]
+        out[11:14] = self.ee
+
+    def observe_command(self, out: NDArray, action: NDArray) -> None:
+        """Write the ``command_layout`` blocks: the latest action (and the targets in delta)."""
+        out[0:NUM_ACTIONS] = action
+        if self.action_mode == "delta":
+            out[NUM_ACTIONS:] = (self.data.ctrl - self.ctrl_center) / self.ctrl_half_range

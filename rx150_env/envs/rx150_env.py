@@ -1,14 +1,16 @@
 """``RX150Env``: a Gymnasium environment composed of the robot layer and one task.
 
-Follows the conventions of Gymnasium's MuJoCo v5 family: ``xml_file``, ``frame_skip``,
-``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name`` keywords, and
-the unwrapped env exposes ``model``, ``data``, ``frame_skip`` and ``dt``.
+The task declares its scene and objects, the robot is built from them, and every observation
+is ``[robot state blocks | task blocks | robot command blocks]`` with a named layout
+(``env.obs_layout``). Follows the conventions of Gymnasium's MuJoCo v5 family: ``xml_file``,
+``frame_skip``, ``default_camera_config``, ``render_mode``, ``width``, ``height``,
+``camera_name`` keywords, and the unwrapped env exposes ``model``, ``data``, ``frame_skip``
+and ``dt``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +22,8 @@ from numpy.typing import NDArray
 
 from rx150_env.envs.robot import NUM_ACTIONS, RX150Robot
 from rx150_env.envs.task import Task
+from rx150_env.errors import ConfigError, check_keys, check_number
+from rx150_env.layout import ObsLayout
 
 __all__ = ["RX150Env", "DEFAULT_CAMERA_CONFIG"]
 
@@ -39,13 +43,23 @@ class RX150Env(gym.Env):
     wrist_rotate and gripper. Values outside [-1, 1] are clipped; NaN, inf or a wrong shape
     raise ``ValueError``. If the physics diverges, the episode terminates with
     ``info["physics_error"]`` set and the last finite state in the observation.
+
+    Args:
+        task: The task; its ``scene`` and ``build_scene`` decide the model.
+        action_mode, max_delta, xml_file, frame_skip: see ``RX150Robot`` (``xml_file``
+            replaces the task's scene file; the task's objects are still added).
+        default_camera_config, render_mode, width, height, camera_name: as Gymnasium's
+            MuJoCo v5 environments.
+
+    Attributes:
+        obs_layout: The named layout of the flat observation vector.
     """
 
     metadata = {"render_modes": _RENDER_MODES, "render_fps": 50}
 
     def __init__(
         self,
-        make_task: Callable[[RX150Robot], Task],
+        task: Task,
         *,
         action_mode: str = "absolute",
         max_delta: float = 0.05,
@@ -57,45 +71,47 @@ class RX150Env(gym.Env):
         height: int = 480,
         camera_name: str | None = None,
     ) -> None:
-        """Build the robot from the robot/rendering keywords, then the task for it.
-
-        Args:
-            make_task: Builds the task for the robot (tasks need its control period).
-            action_mode, max_delta, xml_file, frame_skip: see ``RX150Robot``.
-            default_camera_config, render_mode, width, height, camera_name: as Gymnasium's
-                MuJoCo v5 environments.
-        """
-        robot = RX150Robot(xml_file, frame_skip, action_mode, max_delta)
-        task = make_task(robot)
         if render_mode is not None and render_mode not in _RENDER_MODES:
-            raise ValueError(
+            raise ConfigError(
                 f"render_mode must be None or one of {_RENDER_MODES}; got {render_mode!r}"
             )
-        for key, value in (("width", width), ("height", height)):
-            if not isinstance(value, (int, np.integer)) or not 1 <= value <= 4096:
-                raise ValueError(f"{key} must be an integer in [1, 4096]; got {value!r}")
+        self.width = check_number(width, "width", 1, 4096, integer=True)
+        self.height = check_number(height, "height", 1, 4096, integer=True)
+        robot = RX150Robot(
+            xml_file,
+            frame_skip,
+            action_mode,
+            max_delta,
+            scene=task.scene,
+            edit_scene=task.build_scene,
+        )
+        task.bind(robot)
         if (
             camera_name is not None
             and mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name) < 0
         ):
             cams = [robot.model.camera(i).name for i in range(robot.model.ncam)]
-            raise ValueError(f"camera_name must be None or one of {cams}; got {camera_name!r}")
+            raise ConfigError(f"camera_name must be None or one of {cams}; got {camera_name!r}")
         self.robot = robot
         self.task = task
         self.render_mode = render_mode
-        self.width, self.height = int(width), int(height)
         self.camera_name = camera_name
         self.default_camera_config = dict(
             DEFAULT_CAMERA_CONFIG if default_camera_config is None else default_camera_config
         )
+        self.obs_layout: ObsLayout = robot.state_layout + task.obs_layout + robot.command_layout
         self.action_space = spaces.Box(-1.0, 1.0, (NUM_ACTIONS,), np.float32)
-        self.observation_space = task.observation_space
+        self.observation_space = task.observation_space(self.obs_layout)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / robot.dt))}
         self._renderer: Any = None
         self._action = np.zeros(NUM_ACTIONS)
         self._prev_action = np.zeros(NUM_ACTIONS)
-        self._good_qpos = robot.data.qpos.copy()
-        self._good_qvel = robot.data.qvel.copy()
+        # One float32 buffer, written block by block through fixed views on the hot path.
+        self._obs = np.zeros(self.obs_layout.size, dtype=np.float32)
+        n_state, n_task = robot.state_layout.size, task.obs_layout.size
+        self._obs_state = self._obs[:n_state]
+        self._obs_task = self._obs[n_state : n_state + n_task]
+        self._obs_command = self._obs[n_state + n_task :]
 
     # Gymnasium MujocoEnv-compatible attributes.
     @property
@@ -118,13 +134,24 @@ class RX150Env(gym.Env):
     def fullpath(self) -> Path:
         return self.robot.xml_file
 
+    def _observation(self) -> Any:
+        robot = self.robot
+        robot.observe_state(self._obs_state)
+        self.task.observe(robot, self._obs_task)
+        robot.observe_command(self._obs_command, self._action)
+        return self.task.format_observation(self._obs, self.obs_layout)
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
-        qpos, ctrl = self.task.reset(self.robot, self.np_random)
+        if options is None:
+            options = {}
+        elif not isinstance(options, dict):
+            raise ConfigError(f"reset options must be None or a dict; got {options!r}")
+        check_keys(options, self.task.reset_options, "reset options")
+        qpos, ctrl = self.task.reset(self.robot, self.np_random, dict(options))
         self.robot.reset(qpos, ctrl)
-        self._save_good_state()
         # The "previous action" at reset is the action that holds the start targets: in
         # absolute mode the normalised targets, in delta mode zero (so the first step's
         # smoothness term compares like with like).
@@ -133,7 +160,7 @@ class RX150Env(gym.Env):
         else:
             self._action[:] = 0.0
         self._prev_action[:] = self._action
-        obs = self.task.observe(self.robot, self._action)
+        obs = self._observation()
         if self.render_mode == "human":
             self.render()
         return obs, self.task.reset_info(self.robot)
@@ -141,13 +168,13 @@ class RX150Env(gym.Env):
     def _validate_action(self, action: Any) -> NDArray:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (NUM_ACTIONS,):
-            raise ValueError(
+            raise ConfigError(
                 f"action must have shape ({NUM_ACTIONS},) (waist, shoulder, elbow, wrist_angle, "
                 f"wrist_rotate, gripper); got shape {a.shape}"
             )
         # A finite sum proves every entry finite (one reduction instead of two on the hot path).
         if not math.isfinite(a.sum()) and not np.isfinite(a).all():
-            raise ValueError(f"action contains NaN or inf: {a.tolist()}; allowed range [-1, 1]")
+            raise ConfigError(f"action contains NaN or inf: {a.tolist()}; allowed range [-1, 1]")
         return a.clip(-1.0, 1.0)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
@@ -157,35 +184,17 @@ class RX150Env(gym.Env):
         ctrl = robot.action_to_ctrl(a)
         if not robot.step(ctrl):
             return self._physics_failure()
-        self._save_good_state()
         reward, terminated, truncated, info = self.task.evaluate(robot, a, self._prev_action)
-        obs = self.task.observe(robot, a)
+        obs = self._observation()
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, truncated, info
 
-    def _save_good_state(self) -> None:
-        # Saved after reset and after each step that passed the divergence check (not at the
-        # start of step()), so a state corrupted between steps is never the one restored.
-        np.copyto(self._good_qpos, self.robot.data.qpos)
-        np.copyto(self._good_qvel, self.robot.data.qvel)
-
     def _physics_failure(self) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        robot = self.robot
-        warnings = {
-            mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(robot.data.warning.number) if n
-        }
-        # Put back the last finite state so the observation stays finite.
-        mujoco.mj_resetData(robot.model, robot.data)
-        robot.data.qpos[:] = self._good_qpos
-        robot.data.qvel[:] = 0.0
-        mujoco.mj_forward(robot.model, robot.data)
-        robot.ee = robot.ee_position()
-        info = {
-            "physics_error": f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})",
-            **self.task.failure_info(robot),
-        }
-        return self.task.observe(robot, self._action), 0.0, True, False, info
+        message = self.robot.recover()
+        reward, info = self.task.on_failure(self.robot)
+        info = {"physics_error": message, **info}
+        return self._observation(), reward, True, False, info
 
     def render(self) -> NDArray | None:
         if self.render_mode is None:
@@ -234,3 +243,11 @@ class RX150Env(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None  # GL contexts do not pickle; a copy renders afresh
         return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        # Pickle copies the buffer and its views separately: point the views at the new buffer.
+        n_state, n_task = self.robot.state_layout.size, self.task.obs_layout.size
+        self._obs_state = self._obs[:n_state]
+        self._obs_task = self._obs[n_state : n_state + n_task]
+        self._obs_command = self._obs[n_state + n_task :]

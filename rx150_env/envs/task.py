@@ -1,15 +1,38 @@
-"""The task interface: what a task adds to the robot (goal, observation, reward, success)."""
+"""The task interface: what a task adds to the robot (scene, goal, observation, reward, success).
+
+A task declares the scene it runs in (``scene``: a shipped scene name or an MJCF path) and may
+add its own objects to it (``build_scene``, on the ``mujoco.MjSpec`` before compilation, the
+way panda-gym's ``Task._create_scene`` does). It declares its own observation blocks
+(``obs_layout``); the environment puts the robot's state blocks before them and the robot's
+command blocks after them::
+
+    observation = [robot.state_layout | task.obs_layout | robot.command_layout]
+
+A pick-and-place task, for example::
+
+    class PickTask(Task):
+        scene = "scene_table"                       # a file in assets/, listed in model.SCENES
+        obs_layout = ObsLayout([("cube_pos", 3, "m")])
+
+        def build_scene(self, spec):
+            cube = spec.worldbody.add_body(name="cube", pos=[0.2, 0, 0.02])
+            cube.add_freejoint()
+            cube.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.015] * 3)
+"""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
+import mujoco
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rx150_env.envs.robot import RX150Robot
+from rx150_env.layout import ObsLayout
 
 __all__ = ["Task", "StepResult", "OBS_LIMIT"]
 
@@ -21,21 +44,49 @@ OBS_LIMIT = float(np.finfo(np.float32).max)
 
 
 class Task(ABC):
-    """One task for the RX150. ``RX150Env`` calls these in this order every episode:
+    """One task for the RX150. ``RX150Env`` calls these in this order:
 
-    ``reset`` once, then per step ``observe`` after ``evaluate``. The robot is already stepped
-    when ``evaluate`` runs, so rewards use the post-step state (as Gymnasium's v5 envs do).
+    ``build_scene`` (once, before the model compiles), ``bind`` (once, with the built robot),
+    then per episode ``reset`` and per step ``evaluate`` before ``observe``. The robot is
+    already stepped when ``evaluate`` runs, so rewards use the post-step state (as Gymnasium's
+    v5 envs do).
+
+    Attributes:
+        scene: The scene the task runs in: a name in ``rx150_env.model.SCENES`` or an MJCF path.
+        obs_layout: The task's own observation blocks (between the robot's blocks).
+        reset_options: The keys ``reset(options=...)`` accepts; anything else is refused.
     """
 
-    observation_space: spaces.Space
+    scene: ClassVar[str | Path] = "scene"
+    reset_options: ClassVar[tuple[str, ...]] = ()
+    obs_layout: ObsLayout
+
+    def build_scene(self, spec: mujoco.MjSpec) -> None:  # noqa: B027 (optional hook)
+        """Add the task's objects to the scene before it is compiled (default: none)."""
+
+    def bind(self, robot: RX150Robot) -> None:  # noqa: B027 (optional hook)
+        """Called once with the compiled robot (control period, ids of the task's objects)."""
+
+    def observation_space(self, layout: ObsLayout) -> spaces.Space:
+        """The space of ``format_observation``'s output for the full ``layout``."""
+        return spaces.Box(-OBS_LIMIT, OBS_LIMIT, (layout.size,), np.float32)
+
+    def format_observation(self, flat: NDArray, layout: ObsLayout) -> Any:
+        """What ``step`` returns, from the full float32 vector (default: a copy of it)."""
+        return flat.copy()
 
     @abstractmethod
-    def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
-        """Draw a new goal; return the start ``(qpos, ctrl)`` for the robot."""
+    def reset(
+        self, robot: RX150Robot, np_random: np.random.Generator, options: dict[str, Any]
+    ) -> tuple[NDArray, NDArray]:
+        """Draw a new goal; return the start ``(qpos, ctrl)`` for the robot.
+
+        ``options`` holds only keys from ``reset_options`` (the env refuses others).
+        """
 
     @abstractmethod
-    def observe(self, robot: RX150Robot, action: NDArray) -> Any:
-        """Observation after the latest step; ``action`` is the latest (clipped) action."""
+    def observe(self, robot: RX150Robot, out: NDArray) -> None:
+        """Write the ``obs_layout`` blocks into ``out`` (a float32 view of that size)."""
 
     @abstractmethod
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
@@ -49,6 +100,6 @@ class Task(ABC):
         """Marker dicts (``pos``, ``size``, ``rgba``, ``type``) to draw when rendering."""
         return []
 
-    def failure_info(self, robot: RX150Robot) -> dict[str, Any]:
-        """Extra info for an episode ended by a physics error."""
-        return {"is_success": False}
+    def on_failure(self, robot: RX150Robot) -> tuple[float, dict[str, Any]]:
+        """Reward and extra info for a step whose physics diverged (the episode terminates)."""
+        return 0.0, {"is_success": False}

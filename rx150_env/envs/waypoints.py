@@ -7,50 +7,53 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
-from rx150_env.envs.robot import RX150Robot
+from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
 from rx150_env.envs.rx150_env import RX150Env
-from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
+from rx150_env.envs.task import StepResult, Task
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.ik import solve_ik
 from rx150_env.kinematics import GRIPPER_HOME
+from rx150_env.layout import ObsLayout
 from rx150_env.mission import Mission, load_mission, random_mission
-from rx150_env.registration import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
 
-__all__ = ["WaypointsTask", "RX150WaypointsEnv", "WAYPOINTS_OBS_LAYOUT"]
+__all__ = [
+    "WaypointsTask",
+    "RX150WaypointsEnv",
+    "WAYPOINTS_TASK_LAYOUT",
+    "WAYPOINTS_OBS_LAYOUT",
+    "WAYPOINTS_MAX_EPISODE_STEPS",
+]
 
-#: (name, size, unit) of each observation block, in order.
-WAYPOINTS_OBS_LAYOUT: tuple[tuple[str, int, str], ...] = (
-    ("joint_pos", 5, "rad"),
-    ("joint_vel", 5, "rad/s"),
-    ("gripper_pos", 1, "m"),
-    ("ee_pos", 3, "m"),
-    ("ref_pos", 3, "m"),
-    ("ref_vel", 3, "m/s"),
-    ("ref_minus_ee", 3, "m"),
-    ("lookahead_minus_ee", 9, "m"),
-    ("next_waypoint_minus_ee", 3, "m"),
-    ("phase", 1, "-"),
-    ("prev_action", 6, "-"),
+#: Outer time limit of the waypoint ids (60 s at 50 Hz); a longer mission is refused up front.
+WAYPOINTS_MAX_EPISODE_STEPS = 3000
+#: The task's own observation blocks (t is the time since the mission started).
+WAYPOINTS_TASK_LAYOUT = ObsLayout(
+    [
+        ("ref_pos", 3, "m", "reference position at t"),
+        ("ref_vel", 3, "m/s", "reference velocity at t"),
+        ("ref_minus_ee", 3, "m", "reference minus end effector"),
+        ("lookahead_minus_ee", 9, "m", "reference at t + 0.1, 0.2, 0.3 s, minus end effector"),
+        ("next_waypoint_minus_ee", 3, "m", "next waypoint minus end effector"),
+        ("phase", 1, "-", "mission phase t / mission duration (exceeds 1 while settling)"),
+    ]
 )
+#: The full observation in absolute mode (delta mode appends ``servo_target``).
+WAYPOINTS_OBS_LAYOUT = ROBOT_STATE_LAYOUT + WAYPOINTS_TASK_LAYOUT + COMMAND_LAYOUTS["absolute"]
 _LOOKAHEAD_S = (0.1, 0.2, 0.3)
 _LIMIT_MARGIN = 0.05  # rad: the joint-limit penalty grows inside this distance from a limit
-
-
-def _check_weight(name: str, value: float) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0; got {value!r}")
-    return float(value)
+_MAX_WEIGHT = 1e6  # reward weights above this are typos, and overflow float32 rewards
 
 
 class WaypointsTask(Task):
     """Track ``mission.reference(t)`` with the ee_gripper point; see ``RX150WaypointsEnv``."""
 
+    obs_layout = WAYPOINTS_TASK_LAYOUT
+
     def __init__(
         self,
-        dt: float,
         mission: str | Path | Mission = "seed",
         settle_time: float = 1.0,
         waypoint_tolerance: float = WAYPOINT_TOLERANCE_M,
@@ -61,39 +64,32 @@ class WaypointsTask(Task):
         waypoint_bonus: float = 5.0,
         reset_noise_scale: float = 0.003,
     ) -> None:
-        if isinstance(mission, Mission) or mission == "random":
+        if isinstance(mission, Mission) or (isinstance(mission, str) and mission == "random"):
             self._fixed = mission if isinstance(mission, Mission) else None
         elif isinstance(mission, (str, Path)):
             self._fixed = load_mission(mission)
         else:
-            raise ValueError(
+            raise ConfigError(
                 f"mission must be 'seed', 'random', a YAML path or a Mission; got {mission!r}"
             )
-        if not (isinstance(settle_time, (int, float)) and 0.0 <= settle_time <= 10.0):
-            raise ValueError(f"settle_time must be in [0, 10] s; got {settle_time!r}")
-        if not (isinstance(waypoint_tolerance, (int, float)) and 0 < waypoint_tolerance <= 0.1):
-            raise ValueError(
-                f"waypoint_tolerance must be in (0, 0.1] m; got {waypoint_tolerance!r}"
-            )
-        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale <= 0.5):
-            raise ValueError(
-                f"reset_noise_scale must be in [0, 0.5] rad; got {reset_noise_scale!r}"
-            )
-        self.dt = dt
-        self.settle_time = float(settle_time)
-        self.waypoint_tolerance = float(waypoint_tolerance)
-        self.w_tracking = _check_weight("tracking_weight", tracking_weight)
-        self.w_precision = _check_weight("precision_weight", precision_weight)
-        self.w_smoothness = _check_weight("smoothness_weight", smoothness_weight)
-        self.w_limit = _check_weight("joint_limit_weight", joint_limit_weight)
-        self.w_waypoint = _check_weight("waypoint_bonus", waypoint_bonus)
-        self.reset_noise_scale = float(reset_noise_scale)
-        self._lookahead_steps = [int(round(s / dt)) for s in _LOOKAHEAD_S]
-        size = sum(n for _, n, _ in WAYPOINTS_OBS_LAYOUT)
-        self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (size,), np.float32)
-        self._obs = np.zeros(size, dtype=np.float32)
+        self.settle_time = check_number(settle_time, "settle_time", 0.0, 10.0, unit="s")
+        self.waypoint_tolerance = check_number(
+            waypoint_tolerance, "waypoint_tolerance", 0.0, 0.1, low_open=True, unit="m"
+        )
+        self.w_tracking = check_number(tracking_weight, "tracking_weight", 0.0, _MAX_WEIGHT)
+        self.w_precision = check_number(precision_weight, "precision_weight", 0.0, _MAX_WEIGHT)
+        self.w_smoothness = check_number(smoothness_weight, "smoothness_weight", 0.0, _MAX_WEIGHT)
+        self.w_limit = check_number(joint_limit_weight, "joint_limit_weight", 0.0, _MAX_WEIGHT)
+        self.w_waypoint = check_number(waypoint_bonus, "waypoint_bonus", 0.0, _MAX_WEIGHT)
+        self.reset_noise_scale = check_number(
+            reset_noise_scale, "reset_noise_scale", 0.0, 0.5, unit="rad"
+        )
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
         self.score: EpisodeScore | None = None
+
+    def bind(self, robot: RX150Robot) -> None:
+        self.dt = robot.dt
+        self._lookahead_steps = [int(round(s / self.dt)) for s in _LOOKAHEAD_S]
         self._plan()  # a fixed mission that cannot fit the time limit fails here, at make()
 
     def _plan(self) -> None:
@@ -101,7 +97,7 @@ class WaypointsTask(Task):
         m = self.mission
         self.num_steps = int(math.ceil((m.duration + self.settle_time) / self.dt - 1e-9))
         if self.num_steps > WAYPOINTS_MAX_EPISODE_STEPS:
-            raise ValueError(
+            raise ConfigError(
                 f"mission '{m.name}' lasts {m.duration} s + settle_time {self.settle_time} s = "
                 f"{self.num_steps} steps, beyond the registered limit of "
                 f"{WAYPOINTS_MAX_EPISODE_STEPS} steps ({WAYPOINTS_MAX_EPISODE_STEPS * self.dt:g} s)"
@@ -132,7 +128,9 @@ class WaypointsTask(Task):
         self._phase = self.times[:n] / m.duration
         self._ref_list = self.ref_pos[:n].tolist()  # Python floats for the per-step distance
 
-    def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
+    def reset(
+        self, robot: RX150Robot, np_random: np.random.Generator, options: dict[str, Any]
+    ) -> tuple[NDArray, NDArray]:
         if self._fixed is None:
             self.mission = random_mission(np_random)
             self._plan()  # a fixed mission was planned once, in __init__
@@ -151,20 +149,11 @@ class WaypointsTask(Task):
         self.joint_log[0] = q0
         return qpos, ctrl
 
-    def observe(self, robot: RX150Robot, action: NDArray) -> NDArray:
+    def observe(self, robot: RX150Robot, out: NDArray) -> None:
         k = min(self.k, self.num_steps)
-        o = self._obs
-        d = robot.data
-        ee = robot.ee
-        o[0:5] = d.qpos[:5]
-        o[5:10] = d.qvel[:5]
-        o[10] = d.qpos[robot.finger_qpos_adr]
-        o[11:14] = ee
-        o[14:20] = self._obs_abs[k]
-        o[20:35] = (self._obs_rel[k] - ee).ravel()
-        o[35] = self._phase[k]
-        o[36:42] = action
-        return o.copy()
+        out[0:6] = self._obs_abs[k]
+        out[6:21] = (self._obs_rel[k] - robot.ee).ravel()
+        out[21] = self._phase[k]
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
         if self.k >= self.num_steps:
@@ -252,8 +241,8 @@ class WaypointsTask(Task):
         )
         return out
 
-    def failure_info(self, robot: RX150Robot) -> dict[str, Any]:
-        return {"is_success": False, "tracking_error": float("nan")}
+    def on_failure(self, robot: RX150Robot) -> tuple[float, dict[str, Any]]:
+        return 0.0, {"is_success": False, "tracking_error": float("nan")}
 
 
 class RX150WaypointsEnv(RX150Env):
@@ -269,22 +258,28 @@ class RX150WaypointsEnv(RX150Env):
     Out-of-range values are clipped; NaN/inf or a wrong shape raise ``ValueError``.
 
     ## Observation space
-    ``Box(-OBS_LIMIT, OBS_LIMIT, (42,), float32)`` (``OBS_LIMIT``: the largest finite float32);
-    t is the time since the mission started.
+    ``Box(-OBS_LIMIT, OBS_LIMIT, (42,), float32)`` (``OBS_LIMIT``: the largest finite float32;
+    48 entries in delta mode); t is the time since the mission started. Slice it by name:
+    ``obs[env.unwrapped.obs_layout["phase"]]`` (``WAYPOINTS_OBS_LAYOUT`` is the absolute-mode
+    layout).
 
-    | index | meaning | unit |
-    |---|---|---|
-    | 0-4 | joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate | rad |
-    | 5-9 | joint velocities | rad/s |
-    | 10 | left finger position (gripper opening per finger) | m |
-    | 11-13 | end-effector (ee_gripper) position, DH FK | m |
-    | 14-16 | reference position at t | m |
-    | 17-19 | reference velocity at t | m/s |
-    | 20-22 | reference minus end effector | m |
-    | 23-31 | reference at t + 0.1, 0.2, 0.3 s, minus end effector | m |
-    | 32-34 | next waypoint minus end effector | m |
-    | 35 | mission phase t / mission duration (exceeds 1 while settling) | - |
-    | 36-41 | previous action (absolute mode: the normalised servo targets) | - |
+    | index | name | meaning | unit |
+    |---|---|---|---|
+    | 0-4 | joint_pos | joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate | rad |
+    | 5-9 | joint_vel | joint velocities | rad/s |
+    | 10 | gripper_pos | left finger position (gripper opening per finger) | m |
+    | 11-13 | ee_pos | end-effector (ee_gripper) position, DH FK | m |
+    | 14-16 | ref_pos | reference position at t | m |
+    | 17-19 | ref_vel | reference velocity at t | m/s |
+    | 20-22 | ref_minus_ee | reference minus end effector | m |
+    | 23-31 | lookahead_minus_ee | reference at t + 0.1, 0.2, 0.3 s, minus end effector | m |
+    | 32-34 | next_waypoint_minus_ee | next waypoint minus end effector | m |
+    | 35 | phase | mission phase t / mission duration (exceeds 1 while settling) | - |
+    | 36-41 | prev_action | previous action (absolute mode: the normalised servo targets) | - |
+    | 42-47 | servo_target | delta mode only: the current servo targets, normalised | - |
+
+    The first four blocks come from the robot layer (``RX150Robot.state_layout``), the last
+    one or two too (``RX150Robot.command_layout``); the others are the task's.
 
     ## Rewards (each reported in ``info`` as ``reward_<name>``)
     | term | value |
@@ -341,8 +336,7 @@ class RX150WaypointsEnv(RX150Env):
         keywords of ``RX150Env`` (``action_mode``, ``max_delta``, ``xml_file``, ``frame_skip``,
         ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``)."""
         super().__init__(
-            lambda robot: WaypointsTask(
-                robot.dt,
+            WaypointsTask(
                 mission,
                 settle_time,
                 waypoint_tolerance,

@@ -1,4 +1,4 @@
-"""The scripted baseline: cubic reference path + inverse kinematics -> joint servo targets.
+"""The scripted Waypoints baseline: cubic reference path + IK -> joint servo targets.
 
 This is the report's controller, rebuilt as a policy over ``RX150Waypoints-v0`` observations
 with an SB3-style ``predict(obs)``, so the same evaluation code runs it and a trained agent.
@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from rx150_env.ik import solve_ik
 from rx150_env.kinematics import GRIPPER_HOME
 from rx150_env.mission import Mission
+from rx150_env.policies.controller_model import require_absolute, servo_torque
 
 __all__ = [
     "ScriptedBaseline",
@@ -39,34 +40,10 @@ __all__ = [
     "COMPENSATED",
     "INVERSE_DYNAMICS",
     "CONTROLLERS",
-    "ReachBaseline",
-    "servo_torque",
 ]
 
 _FD_STEP_S = 0.002  # finite-difference step for the joint velocity/acceleration of the path
 _MAX_JOINT_SPEED = np.pi  # rad/s, the Velocity_Limit of every RX150 servo
-
-
-def _require_absolute(env: Any) -> None:
-    # Both scripted policies output absolute joint targets.
-    mode = env.unwrapped.robot.action_mode
-    if mode != "absolute":
-        raise ValueError(f"the scripted baselines need action_mode='absolute'; got {mode!r}")
-
-
-def servo_torque(
-    model: mujoco.MjModel, data: mujoco.MjData, q: NDArray, qd: NDArray, qdd: NDArray
-) -> NDArray:
-    """Arm joint torques (5,) that produce ``qdd`` at ``(q, qd)`` (``mj_inverse`` on scratch
-    ``data``, gripper at home). With zero velocity and acceleration: the gravity torques."""
-    data.qpos[:5] = q
-    data.qpos[5:7] = (GRIPPER_HOME, -GRIPPER_HOME)
-    data.qvel[:] = 0.0
-    data.qvel[:5] = qd
-    data.qacc[:] = 0.0
-    data.qacc[:5] = qdd
-    mujoco.mj_inverse(model, data)
-    return data.qfrc_inverse[:5].copy()
 
 
 @dataclass(frozen=True)
@@ -132,7 +109,7 @@ class ScriptedBaseline:
         unwrapped = env.unwrapped
         if not hasattr(unwrapped, "mission"):
             raise ValueError("ScriptedBaseline needs an RX150Waypoints-v0 environment")
-        _require_absolute(env)
+        require_absolute(env)
         self.env = unwrapped
         self.config = config
         robot = unwrapped.robot
@@ -140,6 +117,8 @@ class ScriptedBaseline:
         self.kp = robot.kp[:5]
         self.kv = robot.kv[:5]
         self.robot = robot
+        self._phase_slice = unwrapped.obs_layout["phase"]
+        self._q_slice = unwrapped.obs_layout["joint_pos"]
         self._data = mujoco.MjData(robot.model)  # private scratch data for the dynamics terms
         self._mission: Mission | None = None
         self._q_prev: NDArray | None = None
@@ -207,52 +186,8 @@ class ScriptedBaseline:
     ) -> tuple[NDArray, None]:
         """SB3-style: the absolute-mode action (6,) float32 for one observation."""
         obs = np.asarray(observation, dtype=np.float64)
-        t = round(float(obs[35]) * self.env.mission.duration / self.dt) * self.dt
-        ctrl = self.command(t, obs[0:5])
+        phase = float(obs[self._phase_slice][0])
+        t = round(phase * self.env.mission.duration / self.dt) * self.dt
+        ctrl = self.command(t, obs[self._q_slice])
         action = np.clip(self.robot.ctrl_to_action(ctrl), -1.0, 1.0)
         return action.astype(np.float32), None
-
-
-class ReachBaseline:
-    """Scripted policy for ``RX150Reach-v0``: IK of the target plus gravity compensation.
-
-    The target comes from the observation (``target_pos``, or ``desired_goal`` in goal mode).
-    Its IK is solved once per target, without a warm start (forward, elbow-up branch first),
-    and held: re-solving from the sensed joints every step would let the free pitch follow the
-    measured one, and the arm would wander along its null space. The servo targets are the IK
-    joints offset by ``g(q) / kp`` so the P servos do not droop.
-    """
-
-    def __init__(self, env: Any) -> None:
-        _require_absolute(env)
-        robot = env.unwrapped.robot
-        self.robot = robot
-        self.kp = robot.kp[:5]
-        self._data = mujoco.MjData(robot.model)
-        self._target: NDArray | None = None
-        self._action: NDArray | None = None
-
-    def reset(self) -> None:
-        """Forget the held solution (a new target is detected automatically too)."""
-        self._target = None
-
-    def predict(
-        self,
-        observation: Any,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[NDArray, None]:
-        """SB3-style: the absolute-mode action (6,) float32 for one observation."""
-        if isinstance(observation, dict):
-            target = np.asarray(observation["desired_goal"], dtype=np.float64)
-        else:
-            target = np.asarray(observation, dtype=np.float64)[14:17]
-        if self._target is None or not np.array_equal(target, self._target):
-            q = solve_ik(target).q
-            zero = np.zeros(5)
-            gravity = servo_torque(self.robot.model, self._data, q, zero, zero)
-            ctrl = np.append(q + gravity / self.kp, GRIPPER_HOME)
-            self._action = np.clip(self.robot.ctrl_to_action(ctrl), -1, 1).astype(np.float32)
-            self._target = target
-        return self._action.copy(), None

@@ -1,0 +1,44 @@
+"""Controllers that act on the environments through their observations (SB3-style ``predict``).
+
+* ``ScriptedBaseline`` and its ``BaselineConfig`` presets (``waypoints.py``): the report's
+  cubic path + IK controller for ``RX150Waypoints-v0``, with the servo compensations;
+* ``ReachBaseline`` (``reach.py``): IK of the target plus gravity compensation;
+* ``controller_model.py``: what these controllers believe about the arm.
+
+The environments never import this package: the residual env takes its base policy as an
+object (``compensated_baseline`` is the one its registration uses).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rx150_env.policies.controller_model import servo_torque
+from rx150_env.policies.reach import ReachBaseline
+from rx150_env.policies.waypoints import (
+    COMPENSATED,
+    CONTROLLERS,
+    INVERSE_DYNAMICS,
+    NAIVE,
+    REPORT,
+    BaselineConfig,
+    ScriptedBaseline,
+)
+
+__all__ = [
+    "ScriptedBaseline",
+    "BaselineConfig",
+    "NAIVE",
+    "REPORT",
+    "COMPENSATED",
+    "INVERSE_DYNAMICS",
+    "CONTROLLERS",
+    "ReachBaseline",
+    "servo_torque",
+    "compensated_baseline",
+]
+
+
+def compensated_baseline(env: Any) -> ScriptedBaseline:
+    """The ``COMPENSATED`` scripted baseline for ``env``: the residual env's default base."""
+    return ScriptedBaseline(env, COMPENSATED)
