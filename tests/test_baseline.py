@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -25,6 +26,7 @@ from matplotlib.image import imread
 
 import rx150_env  # noqa: F401  (registers the ids)
 from rx150_env.evaluation import EpisodeLog, run_episode, summarize
+from rx150_env.model import asset_path
 from rx150_env.policies import (
     COMPENSATED,
     CONTROLLERS,
@@ -32,6 +34,7 @@ from rx150_env.policies import (
     NAIVE,
     REPORT,
     BaselineConfig,
+    ControllerModel,
     ReachBaseline,
     ScriptedBaseline,
 )
@@ -254,6 +257,11 @@ def test_a_new_mission_clears_the_filter_state():
         ("warm_start", None),
         ("command_filter", -0.1),
         ("command_filter", math.nan),
+        ("command_filter", True),
+        ("lookahead", 1e308),
+        ("velocity_feedforward", 1),
+        ("gravity_compensation", "yes"),
+        ("inverse_dynamics", None),
     ],
 )
 def test_config_rejects_bad_values_naming_the_field(field, value):
@@ -272,12 +280,87 @@ def test_config_rejects_bad_values_naming_the_field(field, value):
         {"warm_start": "sensed"},
         {"warm_start": "reference"},
         {"command_filter": 0.0},
+        {"lookahead": np.float32(0.25)},
+        {"command_filter": np.array(0.3)},
+        {"velocity_feedforward": np.bool_(True)},
     ],
 )
 def test_config_accepts_the_valid_range(kwargs):
     cfg = BaselineConfig(**kwargs)
     for key, value in kwargs.items():
         assert getattr(cfg, key) == value
+        assert type(getattr(cfg, key)) in (float, bool, str)  # stored as plain Python values
+
+
+# --- what the controller believes vs what the simulator runs ------------------------------------
+
+
+def perturb(env: gym.Env) -> None:
+    """Change the simulated arm: stiffer servos, heavier links (as randomisation would)."""
+    m = env.unwrapped.model
+    m.actuator_gainprm[:5, 0] *= 1.3
+    m.actuator_biasprm[:5, 1] *= 1.3
+    m.body_mass[:] *= 1.5
+
+
+@pytest.mark.parametrize("env_id", [WAYPOINTS, REACH])
+def test_policies_act_on_their_nominal_model_not_the_simulated_one(env_id):
+    nominal, perturbed = gym.make(env_id), gym.make(env_id)
+    perturb(perturbed)
+    make = ScriptedBaseline if env_id == WAYPOINTS else ReachBaseline
+    obs, _ = nominal.reset(seed=1)
+    a = make(nominal).predict(obs)[0]
+    b = make(perturbed).predict(obs)[0]  # the same observation: the same command
+    assert np.array_equal(a, b)
+    # ... and the default belief is the shipped arm's gains.
+    policy = make(perturbed)
+    np.testing.assert_array_equal(policy.kp, nominal.unwrapped.robot.kp[:5])
+    assert not np.array_equal(policy.kp, perturbed.unwrapped.model.actuator_gainprm[:5, 0])
+
+
+def test_controller_model_gains_and_model_file_change_the_commands(tmp_path):
+    env = gym.make(WAYPOINTS)
+    obs, _ = env.reset(seed=0)
+    base = ScriptedBaseline(env, COMPENSATED).command(0.5, obs[:5])
+    kp = tuple(2 * k for k in env.unwrapped.robot.kp[:5])
+    stiff = ScriptedBaseline(env, COMPENSATED, ControllerModel(kp=kp)).command(0.5, obs[:5])
+    # Gravity and velocity feed-forward both scale with 1/kp: half the offset from q_ref.
+    q_ref = ScriptedBaseline(env, BaselineConfig(lookahead=0.01)).command(0.5, obs[:5])
+    np.testing.assert_allclose(stiff[:5] - q_ref[:5], (base[:5] - q_ref[:5]) / 2, atol=1e-12)
+    # A model file with every link twice as heavy: twice the gravity compensation.
+    text = asset_path("rx150").read_text()
+    heavy = re.sub(r'mass="([0-9.e-]+)"', lambda m: f'mass="{2 * float(m.group(1))!r}"', text)
+    assert heavy != text
+    (tmp_path / "rx150.xml").write_text(heavy)
+    (tmp_path / "scene.xml").write_text(asset_path("scene").read_text())
+    q0 = ScriptedBaseline(env, BaselineConfig()).command(0.5, obs[:5])[:5]
+    gravity = BaselineConfig(gravity_compensation=True)
+    g1 = ScriptedBaseline(env, gravity).command(0.5, obs[:5])[:5] - q0
+    model = ControllerModel(model_file=tmp_path / "scene.xml")
+    g2 = ScriptedBaseline(env, gravity, model).command(0.5, obs[:5])[:5] - q0
+    assert np.abs(g1).max() > 1e-3  # gravity matters at this pose
+    np.testing.assert_allclose(g2, 2 * g1, rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"kp": (50.0,) * 4}, r"kp must be None or 5 numbers"),
+        ({"kp": (50.0, 50.0, 50.0, 50.0, -1.0)}, r"kp\[4\].*\(0, 10000\]"),
+        ({"kv": (True, 1.0, 1.0, 1.0, 1.0)}, r"kv\[0\].*bool"),
+        ({"kv": "fast"}, r"kv must be None or 5 numbers"),
+        ({"model_file": "/no/such.xml"}, r"model_file must be None or an existing MJCF file"),
+    ],
+)
+def test_controller_model_rejects_bad_values(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ControllerModel(**kwargs)
+
+
+def test_controller_model_stores_plain_tuples():
+    cm = ControllerModel(kp=np.full(5, 40.0, dtype=np.float32))
+    assert cm.kp == (40.0,) * 5 and all(type(k) is float for k in cm.kp)
+    assert cm.build().kp.tolist() == [40.0] * 5
 
 
 def test_scripted_baseline_refuses_a_reach_env():

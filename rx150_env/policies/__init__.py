@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from rx150_env.policies.controller_model import servo_torque
+from rx150_env.policies.controller_model import ControllerModel, NominalArm, servo_torque
 from rx150_env.policies.reach import ReachBaseline
 from rx150_env.policies.waypoints import (
     COMPENSATED,
@@ -34,6 +34,8 @@ __all__ = [
     "INVERSE_DYNAMICS",
     "CONTROLLERS",
     "ReachBaseline",
+    "ControllerModel",
+    "NominalArm",
     "servo_torque",
     "compensated_baseline",
 ]

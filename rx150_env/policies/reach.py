@@ -4,13 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.ik import solve_ik
 from rx150_env.kinematics import GRIPPER_HOME
-from rx150_env.policies.controller_model import require_absolute, servo_torque
+from rx150_env.policies.controller_model import ControllerModel, require_absolute
 
 __all__ = ["ReachBaseline"]
 
@@ -23,15 +22,20 @@ class ReachBaseline:
     and held: re-solving from the sensed joints every step would let the free pitch follow the
     measured one, and the arm would wander along its null space. The servo targets are the IK
     joints offset by ``g(q) / kp`` so the P servos do not droop.
+
+    Args:
+        env: The environment it will act in (its observation layout and action mapping).
+        model: What the controller believes about the arm (gains and gravity); the shipped
+            nominal arm by default, never the env's live model.
     """
 
-    def __init__(self, env: Any) -> None:
+    def __init__(self, env: Any, model: ControllerModel | None = None) -> None:
         require_absolute(env)
         robot = env.unwrapped.robot
         self.robot = robot
         self._target_slice = env.unwrapped.obs_layout["target_pos"]
-        self.kp = robot.kp[:5]
-        self._data = mujoco.MjData(robot.model)
+        self.arm = (model if model is not None else ControllerModel()).build()
+        self.kp = self.arm.kp
         self._target: NDArray | None = None
         self._action: NDArray | None = None
 
@@ -53,8 +57,7 @@ class ReachBaseline:
             target = np.asarray(observation, dtype=np.float64)[self._target_slice]
         if self._target is None or not np.array_equal(target, self._target):
             q = solve_ik(target).q
-            zero = np.zeros(5)
-            gravity = servo_torque(self.robot.model, self._data, q, zero, zero)
+            gravity = self.arm.gravity(q)
             ctrl = np.append(q + gravity / self.kp, GRIPPER_HOME)
             self._action = np.clip(self.robot.ctrl_to_action(ctrl), -1, 1).astype(np.float32)
             self._target = target

@@ -23,14 +23,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.ik import solve_ik
 from rx150_env.kinematics import GRIPPER_HOME
 from rx150_env.mission import Mission
-from rx150_env.policies.controller_model import require_absolute, servo_torque
+from rx150_env.policies.controller_model import ControllerModel, require_absolute
 
 __all__ = [
     "ScriptedBaseline",
@@ -69,12 +69,20 @@ class BaselineConfig:
     command_filter: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.command_filter, (int, float)) and 0.0 <= self.command_filter <= 5):
-            raise ValueError(f"command_filter must be in [0, 5] s; got {self.command_filter!r}")
-        if not (isinstance(self.lookahead, (int, float)) and -1.0 <= self.lookahead <= 2.0):
-            raise ValueError(f"lookahead must be in [-1, 2] s; got {self.lookahead!r}")
-        if self.warm_start not in ("reference", "sensed"):
-            raise ValueError(f"warm_start must be 'reference' or 'sensed'; got {self.warm_start!r}")
+        # Stored as plain Python values, so a NumPy scalar gives the same config (and JSON).
+        set_ = object.__setattr__
+        set_(self, "lookahead", check_number(self.lookahead, "lookahead", -1.0, 2.0, unit="s"))
+        set_(
+            self,
+            "command_filter",
+            check_number(self.command_filter, "command_filter", 0.0, 5.0, unit="s"),
+        )
+        for name in ("velocity_feedforward", "gravity_compensation", "inverse_dynamics"):
+            value = getattr(self, name)
+            if not isinstance(value, (bool, np.bool_)):
+                raise ConfigError(f"{name} must be True or False; got {value!r}")
+            set_(self, name, bool(value))
+        check_choice(self.warm_start, "warm_start", ("reference", "sensed"))
 
 
 #: The report's controller: IK of the reference at t, warm-started from the sensed joints.
@@ -99,27 +107,37 @@ class ScriptedBaseline:
     """Cubic path + IK policy for ``RX150Waypoints-v0`` (any wrapping of it).
 
     Args:
-        env: The environment it will act in; the policy reads the current mission, the
-            servo gains and the model from ``env.unwrapped`` (never the simulator state: the
-            joints it uses come from the observation).
+        env: The environment it will act in. The policy reads from ``env.unwrapped`` only
+            the task's plan (the current mission), the control period, the observation
+            layout and the action mapping; the joints come from the observation, and the
+            servo gains and dynamics from ``model`` (never the simulator's live model).
         config: A ``BaselineConfig``; ``COMPENSATED`` by default.
+        model: What the controller believes about the arm; the shipped nominal arm by
+            default.
     """
 
-    def __init__(self, env: Any, config: BaselineConfig = COMPENSATED) -> None:
+    def __init__(
+        self,
+        env: Any,
+        config: BaselineConfig = COMPENSATED,
+        model: ControllerModel | None = None,
+    ) -> None:
         unwrapped = env.unwrapped
         if not hasattr(unwrapped, "mission"):
-            raise ValueError("ScriptedBaseline needs an RX150Waypoints-v0 environment")
+            raise ConfigError("ScriptedBaseline needs an RX150Waypoints-v0 environment")
+        if not isinstance(config, BaselineConfig):
+            raise ConfigError(f"config must be a BaselineConfig; got {config!r}")
         require_absolute(env)
         self.env = unwrapped
         self.config = config
         robot = unwrapped.robot
         self.dt = robot.dt
-        self.kp = robot.kp[:5]
-        self.kv = robot.kv[:5]
+        self.arm = (model if model is not None else ControllerModel()).build()
+        self.kp = self.arm.kp
+        self.kv = self.arm.kv
         self.robot = robot
         self._phase_slice = unwrapped.obs_layout["phase"]
         self._q_slice = unwrapped.obs_layout["joint_pos"]
-        self._data = mujoco.MjData(robot.model)  # private scratch data for the dynamics terms
         self._mission: Mission | None = None
         self._q_prev: NDArray | None = None
         self._filtered: NDArray | None = None
@@ -175,7 +193,7 @@ class ScriptedBaseline:
         return np.append(ctrl, GRIPPER_HOME)
 
     def _inverse_dynamics(self, q: NDArray, qd: NDArray, qdd: NDArray) -> NDArray:
-        return servo_torque(self.robot.model, self._data, q, qd, qdd)
+        return self.arm.torque(q, qd, qdd)
 
     def predict(
         self,
