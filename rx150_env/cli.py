@@ -194,12 +194,9 @@ def _cmd_pose(args: argparse.Namespace) -> int:
         with mujoco.Renderer(model, args.height, args.width) as renderer:
             renderer.update_scene(data, cam)
             image = renderer.render()
-        import matplotlib
+        from matplotlib.image import imsave  # no pyplot: no GUI backend is touched
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        plt.imsave(args.out, image)
+        imsave(args.out, image)
         print(f"wrote {args.out} ({args.width}x{args.height})")
     return 0
 

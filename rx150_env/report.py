@@ -11,17 +11,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import mujoco
+import numpy as np
+from matplotlib.colors import LinearSegmentedColormap
 
-matplotlib.use("Agg")  # headless: files only
-import matplotlib.pyplot as plt  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import LinearSegmentedColormap  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
+# The object-oriented API: figures render to files with no pyplot and no global backend, so
+# importing this module changes nothing for the caller's own matplotlib use.
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
-from rx150_env.evaluation import EpisodeLog  # noqa: E402
-from rx150_env.model import load_model  # noqa: E402
+from rx150_env.evaluation import EpisodeLog
+from rx150_env.model import load_model
 
 __all__ = ["plot_trajectory_3d", "plot_tracking", "write_video", "arm_points", "FIGURE_SIZES"]
 
@@ -48,7 +48,7 @@ def plot_trajectory_3d(log: EpisodeLog, path: str | Path, title: str = "") -> Pa
     if log.mission is None:
         raise ValueError("plot_trajectory_3d needs a Waypoints episode (log.mission is None)")
     w, h = FIGURE_SIZES["trajectory_3d"]
-    fig = plt.figure(figsize=(w / _DPI, h / _DPI), dpi=_DPI)
+    fig = Figure(figsize=(w / _DPI, h / _DPI), dpi=_DPI)
     ax = fig.add_subplot(projection="3d")
     planned = log.mission.reference(log.times)[0]
     measured = log.measured
@@ -74,7 +74,6 @@ def plot_trajectory_3d(log: EpisodeLog, path: str | Path, title: str = "") -> Pa
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(title or f"Mission '{log.mission.name}': end-effector path")
     fig.savefig(path, dpi=_DPI)
-    plt.close(fig)
     return Path(path)
 
 
@@ -83,7 +82,8 @@ def plot_tracking(log: EpisodeLog, path: str | Path, title: str = "") -> Path:
     if log.mission is None or log.score is None:
         raise ValueError("plot_tracking needs a scored Waypoints episode")
     w, h = FIGURE_SIZES["tracking"]
-    fig, axes = plt.subplots(4, 1, figsize=(w / _DPI, h / _DPI), dpi=_DPI, sharex=True)
+    fig = Figure(figsize=(w / _DPI, h / _DPI), dpi=_DPI)
+    axes = fig.subplots(4, 1, sharex=True)
     planned = log.mission.reference(log.times)[0]
     measured = log.measured
     for k, name in enumerate("xyz"):
@@ -114,7 +114,6 @@ def plot_tracking(log: EpisodeLog, path: str | Path, title: str = "") -> Path:
     )
     fig.suptitle(title or f"Mission '{log.mission.name}': planned vs measured")
     fig.savefig(path, dpi=_DPI)
-    plt.close(fig)
     return Path(path)
 
 

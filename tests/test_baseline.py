@@ -500,3 +500,20 @@ def test_reach_baseline_holds_one_solution_per_target():
         obs, _, _, _, info = env.step(action)
     assert all(np.array_equal(a, actions[0]) for a in actions)
     assert info["distance"] < 0.005
+
+
+def test_importing_the_report_module_leaves_matplotlib_alone():
+    """No side effects on import: no pyplot, no backend switch (the caller's choice stands)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, matplotlib\n"
+        "before = dict.__getitem__(matplotlib.rcParams, 'backend')\n"
+        "import rx150_env.report, rx150_env.cli\n"
+        "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'\n"
+        "assert dict.__getitem__(matplotlib.rcParams, 'backend') == before, 'backend switched'\n"
+        "print('ok')\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr
