@@ -115,7 +115,9 @@ def test_forced_divergence_terminates_cleanly(env_id, how):
     assert isinstance(info["physics_error"], str) and "diverged" in info["physics_error"]
     assert info["is_success"] is False
     assert np.isfinite(obs).all() and env.observation_space.contains(obs)
-    assert r == 0.0
+    # The failure penalty, documented as the only reward term of that step.
+    assert r == -100.0 and info["reward_failure"] == r
+    assert [k for k in info if k.startswith("reward_")] == ["reward_failure"]
     assert np.isfinite(u.data.qpos).all() and np.isfinite(u.data.qvel).all()
     assert not u.data.qvel.any()  # the last finite state, at rest
     # The env recovers on reset.
@@ -123,4 +125,16 @@ def test_forced_divergence_terminates_cleanly(env_id, how):
     env.reset(seed=0)
     obs, r, term, _, info = env.step(np.zeros(6, dtype=np.float32))
     assert not term and "physics_error" not in info and np.isfinite(obs).all()
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_failure_penalty_is_a_keyword(env_id):
+    env = gym.make(env_id, failure_penalty=7.5)
+    *_, r, term, _, info, _ = diverge(env, "nan_qvel")
+    assert term and r == -7.5 == info["reward_failure"]
+    env.close()
+    env = gym.make(env_id, failure_penalty=0)
+    *_, r, term, _, info, _ = diverge(env, "nan_qvel")
+    assert term and r == 0.0
     env.close()

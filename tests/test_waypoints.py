@@ -21,7 +21,7 @@ from gymnasium.utils import seeding
 
 from rx150_env.envs.waypoints import WAYPOINTS_OBS_LAYOUT, WAYPOINTS_TASK_LAYOUT
 from rx150_env.kinematics import ee_position_single
-from rx150_env.mission import load_mission, random_mission
+from rx150_env.mission import load_mission, mission_from_dict, random_mission
 from rx150_env.scoring import score_episode
 
 # --------------------------------------------------------------------------------------------
@@ -206,6 +206,28 @@ def test_success_on_an_easy_mission():
     env.close()
 
 
+def test_waypoint_bonus_is_paid_at_the_step_nearest_the_waypoint_time():
+    """Off the 20 ms grid, the bonus goes to the sample nearest where the score measures."""
+    # Waypoint 2 at 1.509 s: nearest step 75 (1.50 s), not 76 (the first step after it).
+    mission = mission_from_dict(
+        {
+            "name": "off-grid",
+            "waypoints": short_mission().waypoints.tolist(),
+            "times": [0.0, 1.509, 3.0],
+        }
+    )
+    env = gym.make(WAYPOINTS, mission=mission, settle_time=0.5)
+    assert env.unwrapped.task.wp_step.tolist() == [0, 75, 150]
+    env.reset(seed=0)
+    out = run_episode(env, 0, tracking_actions(env))
+    paid = [k for k, i in enumerate(out["infos"][1:], start=1) if i["reward_waypoint"]]
+    score = out["infos"][-1]["episode_score"]
+    assert paid == [75, 150] and score["waypoints_reached"] == 3
+    for k, t in zip(paid, mission.times[1:], strict=True):
+        assert abs(k * 0.02 - t) <= 0.01
+    env.close()
+
+
 def test_joint_limit_penalty_near_a_limit():
     env = gym.make(WAYPOINTS, mission=short_mission(), reset_noise_scale=0.0)
     env.reset(seed=0)
@@ -355,6 +377,7 @@ BAD_KWARGS = [
     ({"joint_limit_weight": float("inf")}, r"joint_limit_weight.*finite"),
     ({"waypoint_bonus": -5}, r"waypoint_bonus.*\[0, 1e\+06\]"),
     ({"reset_noise_scale": -0.1}, r"reset_noise_scale.*\[0, 0.5\]"),
+    ({"failure_penalty": -1.0}, r"failure_penalty.*\[0, 1e\+06\]"),
     ({"mission": short_mission(59.5)}, r"beyond the registered limit of 3000 steps"),
 ]
 

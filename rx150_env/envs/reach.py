@@ -86,6 +86,7 @@ class ReachTask(Task):
         precision_bonus: float = 0.1,
         smoothness_weight: float = 0.05,
         reset_noise_scale: float = 0.05,
+        failure_penalty: float = 100.0,
     ) -> None:
         self.reward_type = check_choice(reward_type, "reward_type", REWARD_TYPES)
         self.obs_mode = check_choice(obs_mode, "obs_mode", OBS_MODES)
@@ -97,6 +98,7 @@ class ReachTask(Task):
         self.reset_noise_scale = check_number(
             reset_noise_scale, "reset_noise_scale", 0.0, 0.5, unit="rad"
         )
+        self.failure_penalty = check_number(failure_penalty, "failure_penalty", 0.0, _MAX_WEIGHT)
         self.target = np.array([0.25, 0.0, 0.2])
         self._target32 = self.target.astype(np.float32)
         self.goal_layout: ObsLayout | None = None
@@ -242,6 +244,7 @@ class RX150ReachEnv(RX150Env):
     |---|---|---|
     | distance | ``-d + precision_bonus * ([d < 2 thr] + [d < thr])`` | ``-[d > thr]`` |
     | smoothness | ``-smoothness_weight * |a - a_prev|^2`` | same |
+    | failure | ``-failure_penalty`` on a step whose physics diverged (the episode ends; no other term) | same |
 
     d is the distance (m) from ee_gripper to the target, thr = ``distance_threshold`` (5 mm).
     ``info["is_success"]``: d < thr (SB3 reads it on the final step); ``info["distance"]``.
@@ -266,10 +269,12 @@ class RX150ReachEnv(RX150Env):
     | distance_threshold | 0.005 m |
     | precision_bonus, smoothness_weight | 0.1, 0.05 |
     | reset_noise_scale | 0.05 rad |
+    | failure_penalty | 100 (as being 1 m off for a whole 100-step episode) |
     | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | as ``RX150Waypoints-v0`` |
 
     ## Version history
-    * v0: initial release.
+    * v0: initial release. Since the foundation refactor: a physics error pays
+      ``-failure_penalty`` (was 0); delta mode observes the servo targets.
     """
 
     def __init__(
@@ -280,6 +285,7 @@ class RX150ReachEnv(RX150Env):
         precision_bonus: float = 0.1,
         smoothness_weight: float = 0.05,
         reset_noise_scale: float = 0.05,
+        failure_penalty: float = 100.0,
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
@@ -293,6 +299,7 @@ class RX150ReachEnv(RX150Env):
                 precision_bonus,
                 smoothness_weight,
                 reset_noise_scale,
+                failure_penalty,
             ),
             **kwargs,
         )

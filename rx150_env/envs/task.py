@@ -55,11 +55,14 @@ class Task(ABC):
         scene: The scene the task runs in: a name in ``rx150_env.model.SCENES`` or an MJCF path.
         obs_layout: The task's own observation blocks (between the robot's blocks).
         reset_options: The keys ``reset(options=...)`` accepts; anything else is refused.
+        failure_penalty: Paid (as ``-failure_penalty``, ``info["reward_failure"]``) on the
+            step whose physics diverged; tasks set it from their keyword.
     """
 
     scene: ClassVar[str | Path] = "scene"
     reset_options: ClassVar[tuple[str, ...]] = ()
     obs_layout: ObsLayout
+    failure_penalty: float = 0.0
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:  # noqa: B027 (optional hook)
         """Add the task's objects to the scene before it is compiled (default: none)."""
@@ -101,5 +104,10 @@ class Task(ABC):
         return []
 
     def on_failure(self, robot: RX150Robot) -> tuple[float, dict[str, Any]]:
-        """Reward and extra info for a step whose physics diverged (the episode terminates)."""
-        return 0.0, {"is_success": False}
+        """Reward and extra info for a step whose physics diverged (the episode terminates).
+
+        The penalty keeps "break the simulation" from being a way out of a bad episode: with
+        a reward of 0 the rest of an episode of negative rewards would be skipped for free.
+        """
+        reward = -self.failure_penalty
+        return reward, {"is_success": False, "reward_failure": reward}

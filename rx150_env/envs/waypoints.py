@@ -63,6 +63,7 @@ class WaypointsTask(Task):
         joint_limit_weight: float = 1.0,
         waypoint_bonus: float = 5.0,
         reset_noise_scale: float = 0.003,
+        failure_penalty: float = 100.0,
     ) -> None:
         if isinstance(mission, Mission) or (isinstance(mission, str) and mission == "random"):
             self._fixed = mission if isinstance(mission, Mission) else None
@@ -84,6 +85,7 @@ class WaypointsTask(Task):
         self.reset_noise_scale = check_number(
             reset_noise_scale, "reset_noise_scale", 0.0, 0.5, unit="rad"
         )
+        self.failure_penalty = check_number(failure_penalty, "failure_penalty", 0.0, _MAX_WEIGHT)
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
         self.score: EpisodeScore | None = None
 
@@ -105,15 +107,16 @@ class WaypointsTask(Task):
         extra = max(self._lookahead_steps)
         self.times = np.arange(self.num_steps + 1 + extra) * self.dt
         self.ref_pos, self.ref_vel, _ = m.reference(self.times)
-        # Index of the next waypoint at each step, and the step at which each waypoint's time
-        # has passed (the bonus is paid there).
+        # Index of the next waypoint at each step, and the control step nearest each
+        # waypoint's time (the bonus is paid there: the sample closest to where the score
+        # measures the waypoint error).
         self.next_wp = np.minimum(
             np.searchsorted(m.times, self.times[: self.num_steps + 1], side="right"),
             m.num_waypoints - 1,
         )
-        self.wp_step = np.ceil(m.times / self.dt - 1e-9).astype(int)
+        self.wp_step = np.floor(m.times / self.dt + 0.5).astype(int)
         self.joint_log = np.zeros((self.num_steps + 1, 5))
-        # Waypoints whose time passes at each step (the bonus is paid there), looked up per step.
+        # Waypoints whose nearest step is each step, looked up per step.
         self._wp_at_step: dict[int, list[int]] = {}
         for i, s in enumerate(self.wp_step):
             self._wp_at_step.setdefault(int(s), []).append(i)
@@ -242,7 +245,8 @@ class WaypointsTask(Task):
         return out
 
     def on_failure(self, robot: RX150Robot) -> tuple[float, dict[str, Any]]:
-        return 0.0, {"is_success": False, "tracking_error": float("nan")}
+        reward, info = super().on_failure(robot)
+        return reward, {**info, "tracking_error": float("nan")}
 
 
 class RX150WaypointsEnv(RX150Env):
@@ -288,7 +292,8 @@ class RX150WaypointsEnv(RX150Env):
     | precision | ``precision_weight * exp(-(d / waypoint_tolerance)^2)`` |
     | smoothness | ``-smoothness_weight * |a - a_prev|^2`` |
     | joint_limit | ``-joint_limit_weight * sum(depth inside a 0.05 rad margin) / 0.05`` |
-    | waypoint | ``waypoint_bonus`` at the first step at or after a waypoint's time, if d_wp <= tolerance (waypoint 1, at t = 0, pays none) |
+    | waypoint | ``waypoint_bonus`` at the control step nearest a waypoint's time (where the episode score measures it), if d_wp <= tolerance (waypoint 1, at t = 0, pays none) |
+    | failure | ``-failure_penalty`` on a step whose physics diverged, which ends the episode; that step has no other term |
 
     ``info["tracking_error"]`` (m) every step. On the final step ``info["episode_score"]``
     (``rms_error_m``, ``max_error_m``, ``waypoint_errors_m``, ``waypoints_reached``, ``lag_s``,
@@ -312,11 +317,15 @@ class RX150WaypointsEnv(RX150Env):
     | waypoint_tolerance | 0.005 | m |
     | tracking_weight, precision_weight, smoothness_weight, joint_limit_weight, waypoint_bonus | 10, 0.5, 0.1, 1, 5 | reward weights |
     | reset_noise_scale | 0.003 | rad |
+    | failure_penalty | 100 | paid on a physics error: more than the rest of a typical episode costs, so breaking the simulation never pays |
     | action_mode, max_delta | ``"absolute"``, 0.05 | see Action space |
     | xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | scene.xml, 10, ..., None, 480, 480, None | as Gymnasium's MuJoCo v5 envs |
 
     ## Version history
-    * v0: initial release.
+    * v0: initial release. Since the foundation refactor: a physics error pays
+      ``-failure_penalty`` (was 0); the waypoint bonus is paid at the step nearest the
+      waypoint's time (was the first step at or after it: the same step for missions on the
+      20 ms grid, such as the seed mission); delta mode observes the servo targets.
     """
 
     def __init__(
@@ -330,6 +339,7 @@ class RX150WaypointsEnv(RX150Env):
         joint_limit_weight: float = 1.0,
         waypoint_bonus: float = 5.0,
         reset_noise_scale: float = 0.003,
+        failure_penalty: float = 100.0,
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
@@ -346,6 +356,7 @@ class RX150WaypointsEnv(RX150Env):
                 joint_limit_weight,
                 waypoint_bonus,
                 reset_noise_scale,
+                failure_penalty,
             ),
             **kwargs,
         )
