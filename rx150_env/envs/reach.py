@@ -102,6 +102,7 @@ class ReachTask(Task):
         self.target = np.array([0.25, 0.0, 0.2])
         self._target32 = self.target.astype(np.float32)
         self.goal_layout: ObsLayout | None = None
+        self._achieved = np.zeros(3, dtype=np.float32)
 
     def observation_space(self, layout: ObsLayout) -> spaces.Space:
         if self.obs_mode == "state":
@@ -126,7 +127,7 @@ class ReachTask(Task):
             return flat.copy()
         return {
             "observation": flat[self._keep],
-            "achieved_goal": flat[self._ee].copy(),
+            "achieved_goal": self._achieved.copy(),
             "desired_goal": flat[self._goal].copy(),
         }
 
@@ -147,9 +148,12 @@ class ReachTask(Task):
         return qpos, np.append(qpos[:5], GRIPPER_HOME)
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
-        ee = robot.ee
+        # What the policy can know: the target relative to the end effector it senses.
         out[0:3] = self.target
-        out[3:6] = self.target - ee
+        out[3:6] = self.target - robot.ee_sensed
+        # HER recomputes rewards from the achieved goal, so it is the true end effector (the
+        # reward's), which only differs from the sensed one under randomisation.
+        self._achieved = np.asarray(robot.ee, dtype=np.float32)
 
     def _distance_reward(self, d: NDArray | float) -> NDArray | float:
         """Distance term for a distance or an array of them (float64; equal values either way,
@@ -270,11 +274,12 @@ class RX150ReachEnv(RX150Env):
     | precision_bonus, smoothness_weight | 0.1, 0.05 |
     | reset_noise_scale | 0.05 rad |
     | failure_penalty | 100 (as being 1 m off for a whole 100-step episode) |
-    | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | as ``RX150Waypoints-v0`` |
+    | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name, randomize, servo_profile | as ``RX150Waypoints-v0`` |
 
     ## Version history
     * v0: initial release. Since the foundation refactor: a physics error pays
       ``-failure_penalty`` (was 0); delta mode observes the servo targets.
+      ``randomize`` and ``servo_profile`` keywords (off by default: unchanged episodes).
     """
 
     def __init__(
@@ -290,7 +295,8 @@ class RX150ReachEnv(RX150Env):
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
         keywords of ``RX150Env`` (``action_mode``, ``max_delta``, ``xml_file``, ``frame_skip``,
-        ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``)."""
+        ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``,
+        ``randomize``, ``servo_profile``)."""
         super().__init__(
             ReachTask(
                 reward_type,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -20,6 +21,13 @@ from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES, ee_position_single
 from rx150_env.layout import ObsLayout
 from rx150_env.model import SCENES, asset_path
+from rx150_env.profiled_servos import ProfiledServos, load_profile_settings
+from rx150_env.randomization import (
+    DomainRandomizer,
+    add_command_history,
+    init_command_history,
+    load_recipe,
+)
 
 __all__ = [
     "RX150Robot",
@@ -109,6 +117,11 @@ class RX150Robot:
             (``rx150_env.model.SCENES``) or an MJCF path. Tasks declare theirs.
         edit_scene: Called with the scene's ``mujoco.MjSpec`` before compilation (a task adds
             its objects there); None for none.
+        randomize: Domain randomisation (``rx150_env.randomization.load_recipe``): None (off),
+            ``"default"``, a mapping or a YAML path. Drawn per episode by ``randomize_episode``.
+        servo_profile: The servo-faithful option (``rx150_env.profiled_servos``): None (step
+            targets), ``"interbotix"`` or ``{"moving_time": s, "accel_time": s}``: the arm's
+            targets reach the MuJoCo servos through the Dynamixel time-based profile.
 
     Attributes:
         state_layout: The observation blocks the robot writes first (``ROBOT_STATE_LAYOUT``).
@@ -126,7 +139,11 @@ class RX150Robot:
         *,
         scene: str | Path = "scene",
         edit_scene: SceneEditor | None = None,
+        randomize: Any = None,
+        servo_profile: Any = None,
     ) -> None:
+        self.recipe = load_recipe(randomize)
+        profile = load_profile_settings(servo_profile)
         self.frame_skip = check_number(frame_skip, "frame_skip", 1, 1000, integer=True)
         self.action_mode = check_choice(action_mode, "action_mode", ACTION_MODES)
         self.max_delta = check_number(max_delta, "max_delta", 0.0, 1.0, low_open=True, unit="rad")
@@ -136,7 +153,8 @@ class RX150Robot:
         if not path.is_file():
             raise ConfigError(f"xml_file {str(path)!r} does not exist")
         self.xml_file = path
-        self.model = self._compile(path, edit_scene)
+        max_delay = self.recipe.command_delay[1] if self.recipe is not None else 0.0
+        self.model = self._compile(path, edit_scene, max_delay)
         self.data = mujoco.MjData(self.model)
 
         m = self.model
@@ -178,15 +196,32 @@ class RX150Robot:
         self._good_qpos = self.data.qpos.copy()
         self._good_qvel = self.data.qvel.copy()
         self.ee: tuple[float, float, float] = self.ee_position()
+        #: The end effector as the sensors see it (DH of the joint readings), set by
+        #: ``observe_state``: the true ``ee`` without randomisation.
+        self.ee_sensed: tuple[float, float, float] = self.ee
+        # Randomised around the model as compiled (identified parameters, when a model_params
+        # step exists, must be applied before this line: they are the nominal).
+        self.randomizer = (
+            DomainRandomizer(self.model, self.recipe, n_joints=NUM_ARM)
+            if self.recipe is not None
+            else None
+        )
+        self.servos = ProfiledServos(profile, NUM_ARM) if profile is not None else None
+        # Observation noise is drawn from the env's generator (set per episode).
+        self._noise_rng = np.random.default_rng(0)
 
     @staticmethod
-    def _compile(path: Path, edit_scene: SceneEditor | None) -> mujoco.MjModel:
+    def _compile(
+        path: Path, edit_scene: SceneEditor | None, max_delay: float = 0.0
+    ) -> mujoco.MjModel:
         try:
             spec = mujoco.MjSpec.from_file(str(path))
         except ValueError as exc:  # MuJoCo's parse error does not name the keyword
             raise ConfigError(f"xml_file {str(path)!r} is not a valid MJCF model: {exc}") from exc
         if edit_scene is not None:
             edit_scene(spec)
+        if max_delay > 0.0:  # the command delay needs a control history, sized at compile time
+            add_command_history(spec, max_delay)
         try:
             return spec.compile()
         except ValueError as exc:
@@ -216,21 +251,46 @@ class RX150Robot:
         k = self._keyframes[name]
         return self.model.key_qpos[k].copy(), self.model.key_ctrl[k].copy()
 
+    def randomize_episode(self, np_random: np.random.Generator) -> dict[str, Any]:
+        """Draw this episode's randomisation from ``np_random`` and apply it (before ``reset``).
+
+        Returns the values drawn (plain Python, for ``info["randomization"]``); the same
+        generator keeps drawing the observation noise during the episode. Only call with a
+        recipe (``self.randomizer`` is not None).
+        """
+        assert self.randomizer is not None, "randomize_episode needs randomize= at construction"
+        self._noise_rng = np_random
+        return self.randomizer.reset(np_random)
+
     def reset(self, qpos: NDArray, ctrl: NDArray) -> None:
         """Put the arm at rest at ``qpos`` with servo targets ``ctrl``."""
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = qpos
         self.data.qvel[:] = 0.0
         self.data.ctrl[:] = ctrl
+        self._start_servos()
         mujoco.mj_forward(self.model, self.data)
         self.ee = self.ee_position()
         self._save_good_state()
+
+    def _start_servos(self) -> None:
+        # After mj_resetData: the delayed servos' history and the profiles start on the targets.
+        init_command_history(self.model, self.data)
+        if self.servos is not None:
+            self.servos.reset(self.data)
+
+    @property
+    def targets(self) -> NDArray:
+        """The commanded servo targets (with a servo profile: its goals, not its position)."""
+        if self.servos is None:
+            return self.data.ctrl
+        return np.append(self.servos.profile.goal, self.data.ctrl[NUM_ARM:])
 
     def action_to_ctrl(self, action: NDArray) -> NDArray:
         """Servo targets for a (validated, clipped) action in [-1, 1]^6."""
         if self.action_mode == "absolute":
             return self.ctrl_center + self.ctrl_half_range * action
-        target = self.data.ctrl + self.delta_scale * action
+        target = self.targets + self.delta_scale * action
         return np.clip(target, self.ctrl_low, self.ctrl_high, out=target)
 
     def ctrl_to_action(self, ctrl: NDArray) -> NDArray:
@@ -242,8 +302,11 @@ class RX150Robot:
 
         After a False, call ``recover`` before reading the state.
         """
-        self.data.ctrl[:] = ctrl
-        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        if self.servos is None:
+            self.data.ctrl[:] = ctrl
+            mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
+        else:
+            self.servos.step(self.model, self.data, ctrl, self.frame_skip)
         warnings = self.data.warning.number
         # NaN fails the comparison too, so one reduction covers both.
         if warnings[_DIVERGENCE_WARNINGS].any() or not np.abs(self.data.qvel).max() < _STATE_LIMIT:
@@ -263,12 +326,13 @@ class RX150Robot:
         warnings = {
             mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(self.data.warning.number) if n
         }
-        ctrl = self.data.ctrl.copy()
+        ctrl = np.array(self.targets)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = self._good_qpos
         self.data.qvel[:] = 0.0
         # Keep the targets if they are finite (they always are: actions are validated).
         self.data.ctrl[:] = np.where(np.isfinite(ctrl), ctrl, self.ctrl_center)
+        self._start_servos()
         mujoco.mj_forward(self.model, self.data)
         self.ee = self.ee_position()
         return f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})"
@@ -282,15 +346,27 @@ class RX150Robot:
         return ee_position_single(self.data.qpos[:NUM_ARM])
 
     def observe_state(self, out: NDArray) -> None:
-        """Write the ``state_layout`` blocks into ``out`` (a float32 view of that size)."""
+        """Write the ``state_layout`` blocks into ``out`` (a float32 view of that size).
+
+        With randomisation the joint blocks are what the encoders report (calibration offsets
+        and noise) and the end-effector block is the DH position of those readings; the physics
+        and the tasks keep the true state.
+        """
         d = self.data
-        out[0:5] = d.qpos[:5]
-        out[5:10] = d.qvel[:5]
+        if self.randomizer is None:
+            out[0:5] = d.qpos[:5]
+            out[5:10] = d.qvel[:5]
+            self.ee_sensed = self.ee
+        else:
+            q, qd = self.randomizer.observe_joints(d.qpos, d.qvel, self._noise_rng)
+            out[0:5] = q
+            out[5:10] = qd
+            self.ee_sensed = ee_position_single(q)
         out[10] = d.qpos[self.finger_qpos_adr]
-        out[11:14] = self.ee
+        out[11:14] = self.ee_sensed
 
     def observe_command(self, out: NDArray, action: NDArray) -> None:
         """Write the ``command_layout`` blocks: the latest action (and the targets in delta)."""
         out[0:NUM_ACTIONS] = action
         if self.action_mode == "delta":
-            out[NUM_ACTIONS:] = (self.data.ctrl - self.ctrl_center) / self.ctrl_half_range
+            out[NUM_ACTIONS:] = (self.targets - self.ctrl_center) / self.ctrl_half_range

@@ -50,6 +50,12 @@ class RX150Env(gym.Env):
             replaces the task's scene file; the task's objects are still added).
         default_camera_config, render_mode, width, height, camera_name: as Gymnasium's
             MuJoCo v5 environments.
+        randomize: Domain randomisation, drawn at every reset from the env's ``np_random``
+            (after the task's own draws) and reported in ``info["randomization"]``: None (off,
+            the default), ``"default"``, a mapping or a YAML path (docs/randomization.md).
+        servo_profile: None (step targets, the default), ``"interbotix"`` or
+            ``{"moving_time": s, "accel_time": s}``: the Dynamixel time-based profile between
+            the action and the MuJoCo servos (``rx150_env.profiled_servos``).
 
     Attributes:
         obs_layout: The named layout of the flat observation vector.
@@ -70,6 +76,8 @@ class RX150Env(gym.Env):
         width: int = 480,
         height: int = 480,
         camera_name: str | None = None,
+        randomize: Any = None,
+        servo_profile: Any = None,
     ) -> None:
         if render_mode is not None and render_mode not in _RENDER_MODES:
             raise ConfigError(
@@ -84,6 +92,8 @@ class RX150Env(gym.Env):
             max_delta,
             scene=task.scene,
             edit_scene=task.build_scene,
+            randomize=randomize,
+            servo_profile=servo_profile,
         )
         task.bind(robot)
         if (
@@ -151,6 +161,13 @@ class RX150Env(gym.Env):
             raise ConfigError(f"reset options must be None or a dict; got {options!r}")
         check_keys(options, self.task.reset_options, "reset options")
         qpos, ctrl = self.task.reset(self.robot, self.np_random, dict(options))
+        # Drawn after the task's draws: the same seed gives the same targets and missions with
+        # and without randomisation (and randomize=None draws nothing: the stream is unchanged).
+        drawn = (
+            self.robot.randomize_episode(self.np_random)
+            if self.robot.randomizer is not None
+            else None
+        )
         self.robot.reset(qpos, ctrl)
         # The "previous action" at reset is the action that holds the start targets: in
         # absolute mode the normalised targets, in delta mode zero (so the first step's
@@ -163,7 +180,10 @@ class RX150Env(gym.Env):
         obs = self._observation()
         if self.render_mode == "human":
             self.render()
-        return obs, self.task.reset_info(self.robot)
+        info = self.task.reset_info(self.robot)
+        if drawn is not None:
+            info["randomization"] = drawn
+        return obs, info
 
     def _validate_action(self, action: Any) -> NDArray:
         a = np.asarray(action, dtype=np.float64)

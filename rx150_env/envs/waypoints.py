@@ -155,7 +155,7 @@ class WaypointsTask(Task):
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
         k = min(self.k, self.num_steps)
         out[0:6] = self._obs_abs[k]
-        out[6:21] = (self._obs_rel[k] - robot.ee).ravel()
+        out[6:21] = (self._obs_rel[k] - robot.ee_sensed).ravel()  # relative to what is sensed
         out[21] = self._phase[k]
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
@@ -320,12 +320,15 @@ class RX150WaypointsEnv(RX150Env):
     | failure_penalty | 100 | paid on a physics error: more than the rest of a typical episode costs, so breaking the simulation never pays |
     | action_mode, max_delta | ``"absolute"``, 0.05 | see Action space |
     | xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | scene.xml, 10, ..., None, 480, 480, None | as Gymnasium's MuJoCo v5 envs |
+    | randomize | None | domain randomisation per episode: None, ``"default"``, a mapping or a YAML path (docs/randomization.md); the draw is in ``info["randomization"]`` at reset |
+    | servo_profile | None | ``"interbotix"`` or ``{"moving_time", "accel_time"}`` (s): the Dynamixel time-based profile between the action and the servos |
 
     ## Version history
     * v0: initial release. Since the foundation refactor: a physics error pays
       ``-failure_penalty`` (was 0); the waypoint bonus is paid at the step nearest the
       waypoint's time (was the first step at or after it: the same step for missions on the
       20 ms grid, such as the seed mission); delta mode observes the servo targets.
+      ``randomize`` and ``servo_profile`` keywords (off by default: unchanged episodes).
     """
 
     def __init__(
@@ -344,7 +347,8 @@ class RX150WaypointsEnv(RX150Env):
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
         keywords of ``RX150Env`` (``action_mode``, ``max_delta``, ``xml_file``, ``frame_skip``,
-        ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``)."""
+        ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``,
+        ``randomize``, ``servo_profile``)."""
         super().__init__(
             WaypointsTask(
                 mission,
