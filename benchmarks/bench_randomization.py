@@ -7,11 +7,13 @@ Prints one JSON object:
 * ``env_reset_us``: for each env id, the median ``reset(seed=...)`` of the unwrapped env with
   ``randomize=None`` and with ``randomize="default"``, interleaved in the same rounds, and
   ``extra_us`` = their difference (present only where the envs take the keyword).
-* ``observe_joints_us``: the per-step observation corruption (offsets + noise).
+* ``env_step_us``: the same for ``step`` (median of 50-step blocks): the per-step price of
+  the sensor model (offsets, noise, the DH position of the readings).
+* ``observe_joints_us``: the per-step observation corruption alone (offsets + noise).
 * ``machine``: CPU, load average, versions.
 
 Medians over interleaved rounds resist other load on a shared machine; compare numbers within
-one run. Run: ``python benchmarks/bench_randomization.py`` (about 10 s).
+one run. Run: ``python benchmarks/bench_randomization.py`` (about 20 s).
 """
 
 from __future__ import annotations
@@ -51,6 +53,12 @@ def _interleaved(fns: dict[str, Callable[[], Any]], per_round: int = PER_ROUND) 
     return {k: round(statistics.median(v), 2) for k, v in times.items()}
 
 
+def _resetter(env: Any) -> Callable[[], Any]:
+    """Resets ``env`` with seeds 0, 1, 2, ... (the same sequence for every env)."""
+    seeds = iter(range(10**9))
+    return lambda: env.reset(seed=next(seeds))
+
+
 def main() -> None:
     load_before = os.getloadavg()
     spec = mujoco.MjSpec.from_file(str(asset_path("scene")))
@@ -66,16 +74,17 @@ def main() -> None:
         }
     )
     envs: dict[str, Any] = {}
+    steps: dict[str, Any] = {}
     for env_id in ("RX150Reach-v0", "RX150Waypoints-v0"):
         try:
             randomized = gym.make(env_id, randomize="default").unwrapped
         except TypeError:  # an env without the keyword yet
             randomized = None
         nominal = gym.make(env_id).unwrapped
-        seeds = iter(range(10**9))
-        fns = {"none": lambda e=nominal: e.reset(seed=next(seeds))}
+        # The same seed sequence for both: a reset's cost depends on the target it draws.
+        fns = {"none": _resetter(nominal)}
         if randomized is not None:
-            fns["default"] = lambda e=randomized: e.reset(seed=next(seeds))
+            fns["default"] = _resetter(randomized)
         per = 20 if env_id == "RX150Waypoints-v0" else 50  # a Waypoints reset plans a mission
         res = _interleaved(fns, per)
         entry: dict[str, Any] = {"none_us": res["none"]}
@@ -83,9 +92,28 @@ def main() -> None:
             entry["default_us"] = res["default"]
             entry["extra_us"] = round(res["default"] - res["none"], 2)
         envs[env_id] = entry
+        # Steps (inside an episode: 50 steps per block, then a reset outside the timing).
+        action = np.zeros(6)
+        step_fns = {"none": nominal}
+        if randomized is not None:
+            step_fns["default"] = randomized
+        step_times: dict[str, list[float]] = {k: [] for k in step_fns}
+        for _ in range(ROUNDS):
+            for k, env in step_fns.items():
+                env.reset(seed=0)
+                t0 = time.perf_counter()
+                for _ in range(50):
+                    env.step(action)
+                step_times[k].append((time.perf_counter() - t0) / 50 * 1e6)
+        steps[env_id] = {f"{k}_us": round(statistics.median(v), 2) for k, v in step_times.items()}
+        if randomized is not None:
+            steps[env_id]["extra_us"] = round(
+                steps[env_id]["default_us"] - steps[env_id]["none_us"], 2
+            )
     out = {
         **core,
         "env_reset_us": envs,
+        "env_step_us": steps,
         "aim_extra_us": 1000.0,
         "machine": {
             "cpu": platform.processor() or platform.machine(),
