@@ -10,7 +10,7 @@ env_kwargs:
   randomize: default
 n_envs: 16
 vec_env: dummy
-total_timesteps: 400000       # what the shared 2-core machine allowed before the deadline
+total_timesteps: 200000       # what the shared 2-core machine allowed before the deadline
 seed: 2
 torch_threads: 1
 normalize: {obs: true, reward: true, clip_obs: 10.0}
@@ -31,5 +31,5 @@ policy_kwargs:
   activation_fn: tanh
   log_std_init: -1.0         # ignored when fine-tuning: the loaded policy keeps its own
   ortho_init: true
-eval: {freq: 100000, n_episodes: 64, n_envs: 4}
-checkpoint_freq: 100000
+eval: {freq: 50000, n_episodes: 64, n_envs: 4}
+checkpoint_freq: 50000
