@@ -58,7 +58,7 @@ if __name__ == "__main__":
         "mujoco": mujoco.__version__,
         "numpy": np.__version__,
         "steps": STEPS,
-        "episodes": {name: record(i, k) for name, (i, k) in zip(CONFIG_IDS, CONFIGS)},
+        "episodes": {name: record(i, k) for name, (i, k) in zip(CONFIG_IDS, CONFIGS, strict=True)},
     }
     OUT.write_text(json.dumps(ref, indent=1))
     print(OUT)
