@@ -14,14 +14,32 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.kinematics import RX150_DH, DHTable, as_joint_array, ee_position
 from rx150_env.mission import Mission
+from rx150_env.trajectory import CubicTrajectory
 
-__all__ = ["EpisodeScore", "score_episode", "estimate_lag", "WAYPOINT_TOLERANCE_M"]
+__all__ = [
+    "EpisodeScore",
+    "score_episode",
+    "estimate_lag",
+    "WAYPOINT_TOLERANCE_M",
+    "LAG_MIN_IMPROVEMENT",
+    "LAG_RANGE_S",
+    "LAG_RESOLUTION_S",
+]
 
 #: A waypoint counts as reached when the end effector is this close at the waypoint's time.
 WAYPOINT_TOLERANCE_M = 0.005
-_LAG_RANGE_S = (-0.5, 1.5)
-# Three-stage grid search over the shift: 20 ms, then 1 ms, then 0.1 ms.
-_LAG_STEPS_S = (0.020, 0.001, 0.0001)
+#: The lag is reported only when the best shift lowers the mean squared distance to the plan
+#: by at least this fraction of its value at no shift (see ``estimate_lag``).
+LAG_MIN_IMPROVEMENT = 0.05
+#: Shifts searched (s): from 0.5 s early to 1.5 s late.
+LAG_RANGE_S = (-0.5, 1.5)
+#: Resolution of the lag (s): lags are whole multiples of it.
+LAG_RESOLUTION_S = 1e-4
+_LATTICE_PER_S = 10_000  # 1 / LAG_RESOLUTION_S; lags are n / this, the nearest float to n e-4
+_LAG_COARSE_S = 0.020  # first grid over the whole range
+_LAG_COARSE_SAMPLES = 100  # log samples the coarse grid uses (every k-th)
+_LAG_WINDOW = 10  # lattice points either side of the current best in the final search
+_LAG_MAX_MOVES = 50  # window moves before giving up on a runaway (non-convex) cost
 
 
 @dataclass(frozen=True)
@@ -34,7 +52,8 @@ class EpisodeScore:
         waypoint_errors_m: Distance to each waypoint at its time (measured path interpolated).
         waypoints_reached: How many of those are within ``tolerance_m``.
         num_waypoints: Number of waypoints.
-        lag_s: Delay of the measured path behind the plan (s); positive means late.
+        lag_s: Delay of the measured path behind the plan (s); positive means late. NaN
+            when no shift clearly aligns the path with the plan (see ``estimate_lag``).
         success: Every waypoint reached.
         tolerance_m: The waypoint tolerance used.
     """
@@ -54,28 +73,108 @@ class EpisodeScore:
         return d
 
 
-def estimate_lag(times: NDArray, measured: NDArray, mission: Mission) -> float:
-    """The time shift that best aligns the measured path with the plan.
+class _ReferencePositions:
+    """The mission's reference position at many times at once (positions only).
 
-    Least-squares cross-correlation: the ``tau`` minimising the mean squared distance between
-    ``measured(t)`` and ``reference(t - tau)`` over the mission's duration. Because the plan is
-    an analytic curve it is evaluated at any shift, so the estimate is not limited to the log's
-    sample period (20 ms grid, refined to 1 ms, then 0.1 ms).
+    ``Mission.reference`` also returns velocity and acceleration and so costs about five times
+    as much; the lag search needs only positions, tens of thousands of them. Same cubic
+    segments and the same hold before 0 and after ``duration`` (agrees to 1e-15 m).
+    """
+
+    def __init__(self, mission: Mission) -> None:
+        path = CubicTrajectory(mission.waypoints, mission.times, mission.velocities)
+        # (4, P - 1, 3): one contiguous (P - 1, 3) table per power of the local time.
+        self._coef = np.ascontiguousarray(path.coefficients.transpose(1, 0, 2))
+        self._times = mission.times
+        self._first = mission.waypoints[0]
+        self._last = mission.waypoints[-1]
+
+    def __call__(self, s: NDArray) -> NDArray:
+        times = self._times
+        seg = np.searchsorted(times, s, side="right") - 1
+        np.clip(seg, 0, times.size - 2, out=seg)
+        u = (s - times[seg])[:, None]
+        c = self._coef
+        x = c[3][seg]
+        for k in (2, 1, 0):  # Horner
+            x *= u
+            x += c[k][seg]
+        x[s < times[0]] = self._first
+        x[s >= times[-1]] = self._last
+        return x
+
+
+def _shift_cost(
+    ref: _ReferencePositions, t: NDArray, p: NDArray, taus: NDArray
+) -> NDArray:
+    """Mean squared distance between ``p(t)`` and ``reference(t - tau)``, one per ``tau``."""
+    x = ref((t[None, :] - taus[:, None]).ravel()).reshape(taus.size, t.size, 3)
+    x -= p
+    return np.einsum("kij,kij->k", x, x) / t.size
+
+
+def estimate_lag(times: NDArray, measured: NDArray, mission: Mission) -> float:
+    """The time shift that best aligns the measured path with the plan, or NaN.
+
+    Least squares: the ``tau`` minimising ``J(tau)``, the mean squared distance between
+    ``measured(t)`` and ``reference(t - tau)`` over the log's samples up to the mission's end,
+    on a lattice of ``LAG_RESOLUTION_S`` in ``LAG_RANGE_S``. The plan is an analytic curve, so
+    the estimate is not limited to the log's sample period. The search: ``J`` on a 20 ms grid
+    (from at most 100 of the samples), then a parabola through the best grid point and its
+    neighbours, then a window of +-1 ms on the lattice around the vertex, moved until its
+    minimum is inside it.
+
+    "Clearly better" rule: the lag is NaN unless the best shift lowers ``J`` by at least
+    ``LAG_MIN_IMPROVEMENT`` (5 %) of ``J(0)``, and lies inside the searched range (a minimum at
+    the range's end means the cost kept falling: no alignment was found). A path that does
+    not follow the plan has no lag; neither has one whose delay is too small to matter next to
+    its other errors.
+
+    Args:
+        times: (N,) sample times (s), increasing.
+        measured: (N, 3) measured end-effector positions (m).
+        mission: The mission that was flown.
+
+    Returns:
+        The lag (s), positive when the measured path is late; NaN by the rule above.
     """
     inside = times <= mission.duration
     t, p = times[inside], measured[inside]
+    ref = _ReferencePositions(mission)
+    n_lo = round(LAG_RANGE_S[0] * _LATTICE_PER_S)
+    n_hi = round(LAG_RANGE_S[1] * _LATTICE_PER_S)
+    step = round(_LAG_COARSE_S * _LATTICE_PER_S)
 
-    def cost(taus: NDArray) -> NDArray:
-        ref = mission.reference((t[None, :] - taus[:, None]).ravel())[0]
-        diff = ref.reshape(taus.size, t.size, 3) - p[None]
-        return np.einsum("kij,kij->k", diff, diff)
+    # 1. Coarse grid over the whole range, on a thinned log (the cost is smooth in tau).
+    stride = -(-t.size // _LAG_COARSE_SAMPLES)
+    grid = np.arange(n_lo, n_hi + 1, step)
+    n_best = int(grid[np.argmin(_shift_cost(ref, t[::stride], p[::stride], grid / _LATTICE_PER_S))])
 
-    taus = np.arange(_LAG_RANGE_S[0], _LAG_RANGE_S[1] + 1e-12, _LAG_STEPS_S[0])
-    best = float(taus[np.argmin(cost(taus))])
-    for coarse, fine in zip(_LAG_STEPS_S[:-1], _LAG_STEPS_S[1:], strict=True):
-        taus = best + np.arange(-coarse, coarse + 1e-12, fine)
-        best = float(taus[np.argmin(cost(taus))])
-    return best
+    # 2. Parabola through the best grid point and its neighbours, on the full log.
+    n3 = np.clip(n_best + np.array([-step, 0, step]), n_lo, n_hi)
+    j3 = _shift_cost(ref, t, p, n3 / _LATTICE_PER_S)
+    curv = j3[0] - 2.0 * j3[1] + j3[2]
+    if n3[0] < n_best < n3[2] and curv > 0:
+        n_best += round(0.5 * step * (j3[0] - j3[2]) / curv)
+    n_best = int(np.clip(n_best, n_lo, n_hi))
+
+    # 3. Lattice window around the vertex, moved until its minimum lies inside it.
+    cost: dict[int, float] = {}
+    for _ in range(_LAG_MAX_MOVES):
+        window = range(max(n_lo, n_best - _LAG_WINDOW), min(n_hi, n_best + _LAG_WINDOW) + 1)
+        todo = [n for n in window if n not in cost]
+        if todo:
+            taus = np.array(todo, dtype=np.float64) / _LATTICE_PER_S
+            cost.update(zip(todo, _shift_cost(ref, t, p, taus).tolist(), strict=True))
+        n_best = min(window, key=lambda n: (cost[n], n))  # ties: the earlier shift
+        if window[0] < n_best < window[-1] or n_best in (n_lo, n_hi):
+            break
+
+    j0 = cost[0] if 0 in cost else float(_shift_cost(ref, t, p, np.zeros(1))[0])
+    clearly_better = cost[n_best] <= (1.0 - LAG_MIN_IMPROVEMENT) * j0
+    if not clearly_better or n_best in (n_lo, n_hi):
+        return float("nan")
+    return n_best / _LATTICE_PER_S
 
 
 def score_episode(
