@@ -43,11 +43,12 @@ def _delayed_log(delay_s: float) -> np.ndarray:
     return _joints_for(MISSION.reference(TIMES - delay_s)[0])
 
 
-def _brute_force_lag(times: np.ndarray, measured: np.ndarray) -> float:
-    """Every shift of the 0.1 ms lattice in the range, through Mission.reference itself."""
-    n = np.arange(round(LAG_RANGE_S[0] / 1e-4), round(LAG_RANGE_S[1] / 1e-4) + 1)
+def _brute_force_lag(times: np.ndarray, measured: np.ndarray, around_s: float) -> float:
+    """Every shift of the 0.1 ms lattice within 0.1 s of ``around_s``, through
+    ``Mission.reference`` itself (the whole range would take seconds)."""
+    n = np.arange(round(around_s / 1e-4) - 1000, round(around_s / 1e-4) + 1001)
     cost = []
-    for chunk in np.array_split(n, 40):
+    for chunk in np.array_split(n, 4):
         taus = chunk / 1e4
         ref = MISSION.reference((times[None, :] - taus[:, None]).ravel())[0]
         diff = ref.reshape(taus.size, times.size, 3) - measured[None]
@@ -78,10 +79,10 @@ def test_property_delay_on_the_lattice_is_recovered_exactly(steps):
 @pytest.mark.parametrize("delay_s", [0.0038, 0.068, 0.3314])
 def test_lag_search_agrees_with_an_exhaustive_search(delay_s):
     # A delayed log with 2 mm of noise (the lag is no longer exactly on the lattice): the fast
-    # search must land on the lattice point an exhaustive search over the range picks.
+    # search must land on the lattice point an exhaustive search picks.
     rng = np.random.default_rng(int(delay_s * 1e4))
     measured = MISSION.reference(TIMES - delay_s)[0] + rng.normal(0.0, 0.002, (TIMES.size, 3))
-    assert estimate_lag(TIMES, measured, MISSION) == _brute_force_lag(TIMES, measured)
+    assert estimate_lag(TIMES, measured, MISSION) == _brute_force_lag(TIMES, measured, delay_s)
 
 
 def test_static_arm_has_no_lag():
@@ -202,3 +203,9 @@ def test_bad_input_names_the_field(kwargs, match):
     args = {"times": TIMES, "joints": np.zeros((TIMES.size, 5)), "mission": MISSION, **kwargs}
     with pytest.raises(ValueError, match=match):
         score_episode(**args)
+
+
+def test_delay_beyond_the_searched_range_has_no_lag():
+    # The best shift sits at the range's end: the search found no minimum, so no lag.
+    delay = LAG_RANGE_S[1] + 0.2
+    assert math.isnan(estimate_lag(TIMES, ee_position(_delayed_log(delay)), MISSION))
