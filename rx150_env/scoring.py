@@ -104,9 +104,7 @@ class _ReferencePositions:
         return x
 
 
-def _shift_cost(
-    ref: _ReferencePositions, t: NDArray, p: NDArray, taus: NDArray
-) -> NDArray:
+def _shift_cost(ref: _ReferencePositions, t: NDArray, p: NDArray, taus: NDArray) -> NDArray:
     """Mean squared distance between ``p(t)`` and ``reference(t - tau)``, one per ``tau``."""
     x = ref((t[None, :] - taus[:, None]).ravel()).reshape(taus.size, t.size, 3)
     x -= p

@@ -147,8 +147,9 @@ def test_score_fields_against_hand_computed_values():
     assert isinstance(score, EpisodeScore)
     assert score.rms_error_m == pytest.approx(rate * math.sqrt(np.mean(TIMES**2)), abs=1e-9)
     assert score.max_error_m == pytest.approx(0.010, abs=1e-9)
-    np.testing.assert_allclose(score.waypoint_errors_m, [0.0, 0.003, 0.005, 0.008, 0.010],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        score.waypoint_errors_m, [0.0, 0.003, 0.005, 0.008, 0.010], atol=1e-9
+    )
     assert score.num_waypoints == 5
     assert score.waypoints_reached == 3  # 0, 3 and 5 mm are within 6 mm
     assert score.success is False
@@ -194,8 +195,7 @@ def test_dh_table_changes_the_score():
         ({"times": TIMES[:, None]}, "times must be"),
         ({"joints": np.zeros((TIMES.size, 4))}, "joints"),
         ({"times": TIMES[::-1]}, "strictly increasing"),
-        ({"times": TIMES[TIMES <= 9.0], "joints": np.zeros(((TIMES <= 9.0).sum(), 5))},
-         "covers"),
+        ({"times": TIMES[TIMES <= 9.0], "joints": np.zeros(((TIMES <= 9.0).sum(), 5))}, "covers"),
         ({"tolerance_m": 0.0}, "tolerance_m"),
     ],
 )
