@@ -14,7 +14,12 @@ and so missed waypoint 2. Here the pitch is chosen per target:
    from the previous solution therefore keeps the pitch constant while it stays feasible.
 
 Pitch is ``shoulder + elbow + wrist_angle`` in the robot's convention (positive tips the gripper
-down, 0 is horizontal). Pure NumPy and vectorised over targets.
+down, 0 is horizontal). Pure NumPy and vectorised over targets; ``solve_ik`` runs the same
+algorithm in scalar math (tens of microseconds, where NumPy's per-call overhead would cost
+hundreds).
+
+An unreachable target fails fast (``success`` False, the stretched arm's position error); the
+nearest reachable point is an explicit, slow search (``nearest=True``).
 """
 
 from __future__ import annotations
@@ -47,12 +52,14 @@ _PITCH_MIN = float(_LO[1:4].sum())
 _PITCH_MAX = float(_HI[1:4].sum())
 _LIMIT_SLACK = 1e-12
 _FALLBACK_GRID = np.linspace(-np.pi, np.pi, 73)
+_TIE_M = 1e-12  # m: stretched answers closer than this are equally near
 _NUDGE = 1e-9  # rad inside an interval end: FK stays exact, joints stay inside the limits
 # Branches: (waist reaches back over the shoulder?, elbow sign). Elbow sign -1 is "elbow up",
 # the arm's natural configuration (elbow = 0 lies on it).
 _BRANCHES = ((False, -1.0), (False, 1.0), (True, -1.0), (True, 1.0))
 # Without a guess the branches are taken in this order (the penalty dwarfs any pitch distance).
 _BRANCH_PENALTY = np.array([0.0, 100.0, 200.0, 300.0])
+_BRANCH_PENALTY_F = tuple(float(v) for v in _BRANCH_PENALTY)
 
 
 def max_reach() -> float:
@@ -65,8 +72,11 @@ class IKResult:
     """Inverse kinematics answer (fields gain a leading N dimension from ``solve_ik_batch``).
 
     Attributes:
-        q: Joint angles (..., 5) inside the limits (rad). For an unreachable target, the
-            solution whose end effector is nearest the target along the arm's stretch.
+        q: Joint angles (..., 5) inside the limits (rad). For a target no branch reaches:
+            by default the arm stretched toward it (at the requested pitch, or pointing from
+            the shoulder at the target), joints clipped to their limits, the branch landing
+            nearest; with ``nearest=True`` the joints whose end effector lands nearest the
+            target (a search, about 0.2 s per target).
         success: True where FK of ``q`` lies within ``SUCCESS_TOLERANCE_M`` of the target.
         position_error: Distance (m) from FK of ``q`` to the target.
         pitch: Gripper pitch of ``q`` (rad), shoulder + elbow + wrist_angle.
@@ -190,19 +200,61 @@ def _nearest_feasible_pitch(
     r: NDArray, h: NDArray, p0: NDArray, elbow: float, bounds: NDArray
 ) -> tuple[NDArray, NDArray[np.bool_]]:
     """Per target, the feasible pitch nearest to p0: p0 itself or an interval end."""
+    m = r.size
     # Nudge each end away from p0, into the interval it may bound; p0 itself comes first so
     # that it wins whenever it is feasible.
-    cand = np.concatenate([p0[:, None], bounds + _NUDGE * np.sign(bounds - p0[:, None])], axis=1)
-    # Most candidates are void (no circle intersection) or outside the pitch range the three
-    # pitch joints can sum to: test only the rest.
-    live = np.isfinite(cand) & (cand >= _PITCH_MIN) & (cand <= _PITCH_MAX)
-    rows, cols = np.nonzero(live)
-    ok = np.zeros(cand.shape, dtype=bool)
-    ok[rows, cols] = _feasible(r[rows], h[rows], cand[rows, cols], elbow)
-    dist = np.where(ok, np.abs(cand - p0[:, None]), np.inf)
-    best = np.argmin(dist, axis=1)
-    rows = np.arange(r.size)
-    return cand[rows, best], np.isfinite(dist[rows, best])
+    cand = np.empty((m, 1 + bounds.shape[1]))
+    cand[:, 0] = p0
+    cand[:, 1:] = bounds + _NUDGE * np.sign(bounds - p0[:, None])
+    # Void candidates (no circle intersection: NaN) and those outside the pitch range the three
+    # pitch joints can sum to never win.
+    dist = np.abs(cand - p0[:, None])
+    dist[~((cand >= _PITCH_MIN) & (cand <= _PITCH_MAX))] = np.inf
+    # Test candidates nearest first, one per target per round, until each target has a feasible
+    # one or none left: most targets settle in a round or two, so few of the ~30 are tested.
+    # Ties go to the earlier column, as argmin over all feasible candidates would.
+    pitch = p0.copy()
+    found = np.zeros(m, dtype=bool)
+    active = np.arange(m)
+    while active.size:
+        k = np.argmin(dist[active], axis=1)
+        live = np.isfinite(dist[active, k])
+        active, k = active[live], k[live]
+        c = cand[active, k]
+        ok = _feasible(r[active], h[active], c, elbow)
+        pitch[active[ok]] = c[ok]
+        found[active[ok]] = True
+        dist[active[~ok], k[~ok]] = np.inf
+        active = active[~ok]
+    return pitch, found
+
+
+def _stretched(
+    rho: NDArray, h: NDArray, az: NDArray, pitch: NDArray | None, target: NDArray
+) -> NDArray:
+    """For targets no branch reaches, the cheap answer: on each waist/elbow branch the arm at
+    the given pitch (free pitch: pointing from the shoulder at the target), its wrist pulled
+    onto the reachable annulus and its joints clipped to the limits; the branch landing
+    nearest wins. Exact along a ray the stretched arm can point along, an upper bound on the
+    distance to the workspace elsewhere (``nearest=True`` searches)."""
+    m = rho.size
+    best_q = np.zeros((m, 5))
+    best_err = np.full(m, np.inf)
+    for back, elbow in _BRANCHES:
+        q1 = np.where(az > 0, az - np.pi, az + np.pi) if back else az
+        r = -rho if back else rho
+        pb = -np.arctan2(h, r) if pitch is None else pitch
+        q = np.empty((m, 5))
+        q[:, 0] = q1
+        q[:, 1], q[:, 2], q[:, 3], _ = _planar(r, h, pb, elbow)
+        q[:, 4] = 0.0
+        np.clip(q, _LO, _HI, out=q)
+        err = np.linalg.norm(ee_position(q) - target, axis=1)
+        # Mirror configurations can land equally near: the earlier branch keeps a tie.
+        better = err < best_err - _TIE_M
+        best_q[better] = q[better]
+        best_err[better] = err[better]
+    return best_q
 
 
 def _closest_reachable(
@@ -288,11 +340,25 @@ def _wrap_distance(a: NDArray, b: NDArray) -> NDArray:
     return np.abs(np.mod(a - b + np.pi, 2.0 * np.pi) - np.pi)
 
 
+def _bounds_for(
+    cache: dict[bool, tuple[NDArray, NDArray]], back: bool, rows: NDArray, r: NDArray, h: NDArray
+) -> NDArray:
+    """``_boundary_pitches`` of ``rows`` (sorted), computed once per waist direction: the
+    elbow branches of one direction share them, and later rows are a subset of earlier."""
+    if back not in cache:
+        cache[back] = (rows, _boundary_pitches(r[rows], h[rows]))
+    cached_rows, bounds = cache[back]
+    if rows.size == cached_rows.size:
+        return bounds
+    return bounds[np.searchsorted(cached_rows, rows)]
+
+
 def solve_ik_batch(
     positions: ArrayLike,
     pitch: float | ArrayLike | None = None,
     roll: float | ArrayLike = 0.0,
     q_guess: ArrayLike | None = None,
+    nearest: bool = False,
 ) -> IKResult:
     """Vectorised inverse kinematics for N target positions.
 
@@ -303,6 +369,9 @@ def solve_ik_batch(
         roll: wrist_rotate angle (rad), scalar or (N,); clipped to its limits.
         q_guess: Joint angles (5,) or (N, 5) to stay near: decides the pitch preference and,
             among the waist/elbow branches that reach, the one nearest to it wins.
+        nearest: What to return for a target no branch reaches (``success`` False either
+            way). False (default, fast): the arm stretched toward it (see ``IKResult.q``).
+            True: search for the nearest reachable point (about 0.2 s per such target).
 
     Returns:
         IKResult with fields of leading dimension N.
@@ -337,61 +406,66 @@ def solve_ik_batch(
     h = z - _D1
 
     n_br = len(_BRANCHES)
+    idx = np.arange(n)
     q1_all = np.empty((n_br, n))
     r_all = np.empty((n_br, n))
     for b, (back, _) in enumerate(_BRANCHES):
         q1_all[b] = np.where(az > 0, az - np.pi, az + np.pi) if back else az
         r_all[b] = -rho if back else rho
     waist_ok = (q1_all >= _LO[0]) & (q1_all <= _HI[0])
+    elbows = np.array([elbow for _, elbow in _BRANCHES])
     pitch_all = np.broadcast_to(pitch_arr if fixed_pitch else p_pref, (n_br, n)).copy()
     ok_all = np.zeros((n_br, n), dtype=bool)
-    for b, (_, elbow) in enumerate(_BRANCHES):
-        ok_all[b] = _feasible(r_all[b], h, pitch_all[b], elbow) & waist_ok[b]
-    if not fixed_pitch:
-        # Where the preferred pitch fails on the preferred branch, search every branch's
-        # feasible pitches (exact interval ends) for the nearest one.
+    if fixed_pitch:
+        for b, (_, elbow) in enumerate(_BRANCHES):
+            ok_all[b] = _feasible(r_all[b], h, pitch_arr, elbow) & waist_ok[b]
+    else:
+        # The preferred pitch on the preferred branch settles most targets; where it fails,
+        # search every branch's feasible pitches (exact interval ends) for the nearest one.
         pref = _preferred_branch(q1_all, guess)
-        search = np.flatnonzero(~ok_all[pref, np.arange(n)])
-        unsolved = search.copy()
+        ok_pref = _feasible(r_all[pref, idx], h, p_pref, elbows[pref]) & waist_ok[pref, idx]
+        ok_all[pref[ok_pref], idx[ok_pref]] = True
+        search = np.flatnonzero(~ok_pref)
+        cache: dict[bool, tuple[NDArray, NDArray]] = {}
         # With a guess every branch competes (nearest in joint space wins); without one the
         # branches are tried in order, so most targets cost one branch's search.
-        for b in range(n_br):
+        for b, (back, elbow) in enumerate(_BRANCHES):
             if search.size == 0:
                 break
-            _, elbow = _BRANCHES[b]
-            rs, hs = r_all[b, search], h[search]
-            pb, found = _nearest_feasible_pitch(
-                rs, hs, p_pref[search], elbow, _boundary_pitches(rs, hs)
-            )
-            found &= waist_ok[b, search]
-            pitch_all[b, search] = pb
-            ok_all[b, search] = found
+            rows = search[waist_ok[b, search]]
+            if rows.size:
+                bounds = _bounds_for(cache, back, rows, r_all[b], h)
+                pb, found = _nearest_feasible_pitch(
+                    r_all[b, rows], h[rows], p_pref[rows], elbow, bounds
+                )
+                pitch_all[b, rows] = pb
+                ok_all[b, rows] = found
             if guess is None:
-                search = search[~found]
-        # Targets solved on the preferred pitch and branch keep that branch.
-        done = np.ones(n, dtype=bool)
-        done[unsolved] = False
-        ok_all[:, done] = False
-        ok_all[pref[done], np.flatnonzero(done)] = True
-    q_all = np.empty((n_br, n, 5))
-    for b, (_, elbow) in enumerate(_BRANCHES):
-        q2, q3, q4, _ = _planar(r_all[b], h, pitch_all[b], elbow)
-        q_all[b] = np.stack([q1_all[b], q2, q3, q4, roll_arr], axis=1)
+                search = search[~ok_all[b, search]]
 
+    # Without a guess the first branch that reaches wins (forward before back, elbow up
+    # before down); with one, where several reach, the nearest in joint space.
+    best = np.argmax(ok_all, axis=0)
     if guess is not None:
-        cost = _wrap_distance(q_all[..., 0], guess[:, 0]) + np.abs(
-            q_all[..., 1:4] - guess[:, 1:4]
-        ).sum(axis=-1)
-    else:
-        cost = np.abs(pitch_all - p_pref) + _BRANCH_PENALTY[:, None]
-    cost = np.where(ok_all, cost, np.inf)
-    best = np.argmin(cost, axis=0)
-    idx = np.arange(n)
-    q = q_all[best, idx]
+        multi = np.flatnonzero(ok_all.sum(axis=0) > 1)
+        if multi.size:
+            g = guess[multi]
+            cost = np.full((n_br, multi.size), np.inf)
+            for b, (_, elbow) in enumerate(_BRANCHES):
+                q2, q3, q4, _ = _planar(r_all[b, multi], h[multi], pitch_all[b, multi], elbow)
+                c = _wrap_distance(q1_all[b, multi], g[:, 0]) + (
+                    np.abs(q2 - g[:, 1]) + np.abs(q3 - g[:, 2]) + np.abs(q4 - g[:, 3])
+                )
+                cost[b] = np.where(ok_all[b, multi], c, np.inf)
+            best[multi] = np.argmin(cost, axis=0)
     solved = ok_all[best, idx]
+    q = np.empty((n, 5))
+    q[:, 0] = q1_all[best, idx]
+    q[:, 1], q[:, 2], q[:, 3], _ = _planar(r_all[best, idx], h, pitch_all[best, idx], elbows[best])
 
     if not np.all(solved):
-        q[~solved] = _closest_reachable(
+        fallback = _closest_reachable if nearest else _stretched
+        q[~solved] = fallback(
             rho[~solved],
             h[~solved],
             az[~solved],
@@ -399,7 +473,7 @@ def solve_ik_batch(
             p[~solved],
         )
 
-    q = np.clip(q, _LO, _HI)
+    np.clip(q, _LO, _HI, out=q)
     q[:, 4] = np.clip(roll_arr, _LO[4], _HI[4])
     err = np.linalg.norm(ee_position(q) - p, axis=1)
     return IKResult(
@@ -410,42 +484,181 @@ def solve_ik_batch(
     )
 
 
-def _solve_fast(
-    x: float, y: float, z: float, pitch: float, roll: float, guess: NDArray | None
-) -> IKResult | None:
-    """Scalar path for the common case: the preferred branch at the preferred pitch works."""
-    az = math.atan2(y, x)
-    rho = math.hypot(x, y)
-    back, elbow = False, -1.0
-    if rho < 1e-12:
-        return None  # on the waist axis the batch solver keeps the guessed waist
-    if guess is not None:
-        flipped = az - math.pi if az > 0 else az + math.pi
-        back = abs(math.remainder(flipped - guess[0], 2 * math.pi)) < abs(
-            math.remainder(az - guess[0], 2 * math.pi)
-        )
-        elbow = 1.0 if -guess[2] - _BETA0 > 0.0 else -1.0
-        if back:
-            az, rho = flipped, -rho
-    h = z - _D1
-    rw = rho - _D5 * math.cos(pitch)
+# --------------------------------------------------------------------------- one target
+# The same algorithm as solve_ik_batch for N = 1, in scalar math: NumPy's per-call overhead
+# would dominate (a cold search is ~100 array operations).
+
+_TWO_PI = 2.0 * math.pi
+_GAMMAS = (0.0, math.pi, float(-_LO[2] - _BETA0), float(-_HI[2] - _BETA0))
+_REACH_D2 = tuple(_A2 * _A2 + _A3 * _A3 + 2 * _A2 * _A3 * math.cos(g) for g in _GAMMAS)
+_SHOULDER_ELBOW = tuple(
+    (_A2 * math.cos(_BETA0 - lim), _A2 * math.sin(_BETA0 - lim)) for lim in ARM_JOINT_LIMITS[1]
+)
+_WRIST_LINKS = tuple(
+    (
+        math.hypot(_A3 * math.cos(lim) + _D5, _A3 * math.sin(lim)),
+        math.atan2(_A3 * math.sin(lim), _A3 * math.cos(lim) + _D5),
+    )
+    for lim in ARM_JOINT_LIMITS[3]
+)
+_NAN = float("nan")
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+def _planar1(r: float, h: float, pitch: float, elbow: float) -> tuple[float, float, float, bool]:
+    """``_planar`` for one target."""
+    rw = r - _D5 * math.cos(pitch)
     hw = h + _D5 * math.sin(pitch)
     c = (rw * rw + hw * hw - _A2 * _A2 - _A3 * _A3) / (2.0 * _A2 * _A3)
-    if not -1.0 <= c <= 1.0 or not (_LO[4] <= roll <= _HI[4]):
-        return None
-    gamma = elbow * math.acos(c)
+    reachable = -1.0 <= c <= 1.0
+    gamma = elbow * math.acos(min(1.0, max(-1.0, c)))
     alpha1 = math.atan2(hw, rw) - math.atan2(_A3 * math.sin(gamma), _A2 + _A3 * math.cos(gamma))
-    q2 = math.remainder(_BETA0 - alpha1, 2 * math.pi)
+    q2 = _wrap(_BETA0 - alpha1)
     q3 = -gamma - _BETA0
-    q4 = pitch - q2 - q3
-    q = (az, q2, q3, q4, roll)
-    for j in range(4):
-        if not _LO_F[j] - _LIMIT_SLACK <= q[j] <= _HI_F[j] + _LIMIT_SLACK:
-            return None
-    qa = np.clip(np.array(q), _LO, _HI)
-    ex, ey, ez = ee_position_single(qa)
+    return q2, q3, pitch - q2 - q3, reachable
+
+
+def _feasible1(r: float, h: float, pitch: float, elbow: float) -> bool:
+    q2, q3, q4, ok = _planar1(r, h, pitch, elbow)
+    return (
+        ok
+        and _LO_F[1] - _LIMIT_SLACK <= q2 <= _HI_F[1] + _LIMIT_SLACK
+        and _LO_F[2] - _LIMIT_SLACK <= q3 <= _HI_F[2] + _LIMIT_SLACK
+        and _LO_F[3] - _LIMIT_SLACK <= q4 <= _HI_F[3] + _LIMIT_SLACK
+    )
+
+
+def _circle_roots1(tx: float, ty: float, k: float) -> tuple[float, float]:
+    rho = math.hypot(tx, ty)
+    if not abs(k) <= rho or rho == 0.0:
+        return _NAN, _NAN
+    c = math.acos(k / rho)
+    base = math.atan2(ty, tx)
+    return base + c, base - c
+
+
+def _candidates1(r: float, h: float, p0: float) -> list[float]:
+    """p0 and ``_boundary_pitches`` as in ``_nearest_feasible_pitch`` (nudged, live), nearest
+    to p0 first, ties in the batch solver's column order."""
+    rr = r * r + h * h
+    plus, minus = [], []
+    for d2 in _REACH_D2:
+        a, b = _circle_roots1(r, h, (rr + _D5 * _D5 - d2) / (2 * _D5))
+        plus.append(-a)
+        minus.append(-b)
+    roots = plus + minus
+    plus, minus = [], []
+    for ex, ey in _SHOULDER_ELBOW:
+        tx, ty = r - ex, h - ey
+        a, b = _circle_roots1(tx, ty, (tx * tx + ty * ty + _D5 * _D5 - _A3 * _A3) / (2 * _D5))
+        plus.append(-a)
+        minus.append(-b)
+    roots += plus + minus
+    plus, minus = [], []
+    for ell, chi in _WRIST_LINKS:
+        a, b = _circle_roots1(r, h, (rr + ell * ell - _A2 * _A2) / (2 * ell))
+        plus.append(chi - a)
+        minus.append(chi - b)
+    roots += plus + minus
+    base = [_wrap(v) for v in roots]
+    twin = [v + _TWO_PI if v < _PITCH_MAX - _TWO_PI else v - _TWO_PI for v in base]
+    live = [(0.0, -1, p0)] if _PITCH_MIN <= p0 <= _PITCH_MAX else []  # p0 itself first
+    for i, v in enumerate(base + twin):
+        if v != v:  # NaN: no intersection
+            continue
+        c = v + _NUDGE * ((v > p0) - (v < p0))
+        if _PITCH_MIN <= c <= _PITCH_MAX:
+            live.append((abs(c - p0), i, c))
+    live.sort()
+    return [c for _, _, c in live]
+
+
+def _solve_one(
+    x: float,
+    y: float,
+    z: float,
+    pitch: float | None,
+    roll: float,
+    guess: NDArray | None,
+    nearest: bool,
+) -> IKResult | None:
+    """``solve_ik_batch`` for one target; None where the batch solver must answer (a target on
+    the waist axis, or an unreachable one with ``nearest``)."""
+    rho = math.hypot(x, y)
+    if rho < 1e-12:
+        return None
+    az = math.atan2(y, x)
+    flipped = az - math.pi if az > 0 else az + math.pi
+    h = z - _D1
+    q1s = (az, az, flipped, flipped)
+    rs = (rho, rho, -rho, -rho)
+    waist_ok = [_LO_F[0] <= q1 <= _HI_F[0] for q1 in q1s]
+    if guess is None:
+        p_pref, pref = 0.0, 0
+    else:
+        g = [float(v) for v in guess]
+        p_pref = g[1] + g[2] + g[3]
+        back = abs(_wrap(flipped - g[0])) < abs(_wrap(az - g[0]))
+        pref = 2 * back + (-g[2] - _BETA0 > 0.0)
+    sols: list[tuple[int, float]] = []  # (branch, pitch) of the branches that reach
+    if pitch is not None:
+        sols = [
+            (b, pitch)
+            for b, (_, elbow) in enumerate(_BRANCHES)
+            if waist_ok[b] and _feasible1(rs[b], h, pitch, elbow)
+        ]
+    elif waist_ok[pref] and _feasible1(rs[pref], h, p_pref, _BRANCHES[pref][1]):
+        sols = [(pref, p_pref)]
+    else:
+        cands: dict[bool, list[float]] = {}
+        for b, (back, elbow) in enumerate(_BRANCHES):
+            if not waist_ok[b]:
+                continue
+            if back not in cands:
+                cands[back] = _candidates1(rs[b], h, p_pref)
+            found = next((c for c in cands[back] if _feasible1(rs[b], h, c, elbow)), None)
+            if found is not None:
+                sols.append((b, found))
+                if guess is None:
+                    break
+    if sols:
+        best, best_cost = None, math.inf
+        for b, pb in sols:
+            q2, q3, q4, _ = _planar1(rs[b], h, pb, _BRANCHES[b][1])
+            if guess is None:
+                cost = abs(pb - p_pref) + _BRANCH_PENALTY_F[b]
+            else:
+                cost = abs(_wrap(q1s[b] - g[0])) + (
+                    abs(q2 - g[1]) + abs(q3 - g[2]) + abs(q4 - g[3])
+                )
+            if cost < best_cost:
+                best, best_cost = (q1s[b], q2, q3, q4), cost
+        q = list(best)
+    elif nearest:
+        return None
+    else:  # _stretched
+        best_err = math.inf
+        for b, (_, elbow) in enumerate(_BRANCHES):
+            pb = -math.atan2(h, rs[b]) if pitch is None else pitch
+            q2, q3, q4, _ = _planar1(rs[b], h, pb, elbow)
+            qb = [min(_HI_F[j], max(_LO_F[j], v)) for j, v in enumerate((q1s[b], q2, q3, q4))]
+            ex, ey, ez = ee_position_single(qb + [0.0])
+            err = math.sqrt((ex - x) ** 2 + (ey - y) ** 2 + (ez - z) ** 2)
+            if err < best_err - _TIE_M:
+                q, best_err = qb, err
+    q = [min(_HI_F[j], max(_LO_F[j], v)) for j, v in enumerate(q[:4])]
+    q.append(min(_HI_F[4], max(_LO_F[4], roll)))
+    ex, ey, ez = ee_position_single(q)
     err = math.sqrt((ex - x) ** 2 + (ey - y) ** 2 + (ez - z) ** 2)
-    return IKResult(q=qa, success=err <= SUCCESS_TOLERANCE_M, position_error=err, pitch=pitch)
+    return IKResult(
+        q=np.array(q),
+        success=err <= SUCCESS_TOLERANCE_M,
+        position_error=err,
+        pitch=q[1] + q[2] + q[3],
+    )
 
 
 def solve_ik(
@@ -453,6 +666,7 @@ def solve_ik(
     pitch: float | None = None,
     roll: float = 0.0,
     q_guess: ArrayLike | None = None,
+    nearest: bool = False,
 ) -> IKResult:
     """Inverse kinematics for one target; see ``solve_ik_batch`` for the arguments.
 
@@ -470,11 +684,10 @@ def solve_ik(
     roll = _scalar(roll, "roll")
     if pitch is not None:
         pitch = _scalar(pitch, "pitch")
-    p_pref = pitch if pitch is not None else (0.0 if guess is None else float(guess[1:4].sum()))
-    fast = _solve_fast(float(p[0]), float(p[1]), float(p[2]), p_pref, float(roll), guess)
-    if fast is not None and (fast.success or pitch is not None):
-        return fast
-    res = solve_ik_batch(p[None], pitch=pitch, roll=roll, q_guess=guess)
+    one = _solve_one(float(p[0]), float(p[1]), float(p[2]), pitch, roll, guess, nearest)
+    if one is not None:
+        return one
+    res = solve_ik_batch(p[None], pitch=pitch, roll=roll, q_guess=guess, nearest=nearest)
     return IKResult(
         q=res.q[0],
         success=bool(res.success[0]),

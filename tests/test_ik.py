@@ -341,16 +341,33 @@ def _nearest_reachable_distance(p: np.ndarray, q_start: np.ndarray) -> float:
     ids=["far-forward", "below-floor-far", "steep-below", "far-below-cone"],
 )
 def test_unreachable_answer_is_the_nearest_reachable_point(target):
-    # Spec: the nearest reachable solution. The stretched arm is nearest only where it can
-    # point at the target; the shoulder limit stops that below about -28 degrees.
+    # Spec (nearest=True): the nearest reachable solution. The stretched arm is nearest only
+    # where it can point at the target; the shoulder limit stops that below about -28 degrees.
     p = np.array(target)
-    res = solve_ik(p)
+    res = solve_ik(p, nearest=True)
     assert not res.success
     nearest = _nearest_reachable_distance(p, res.q)
     assert res.position_error <= nearest + 1e-6, (
         f"target {target}: position_error {res.position_error:.6f} m, "
         f"a reachable point lies {nearest:.6f} m away"
     )
+    # The default answer (the stretched arm, no search) is never nearer than the search's.
+    fast = solve_ik(p)
+    assert not fast.success
+    assert fast.position_error >= res.position_error - 1e-12
+    np.testing.assert_allclose(fast.position_error, _fk_error(fast.q, p), atol=1e-12)
+
+
+def test_nearest_search_single_and_batch_agree():
+    targets = np.array([[0.3, 0.3, -1.0], [0.05, -0.6, 0.5]])
+    batch = solve_ik_batch(targets, nearest=True)
+    for i, p in enumerate(targets):
+        one = solve_ik(p, nearest=True)
+        np.testing.assert_allclose(one.q, batch.q[i], atol=1e-9)
+        assert not one.success and not batch.success[i]
+    # A reachable target is solved the same way with or without the search option.
+    p = ee_position(_random_q(1, 3))[0]
+    np.testing.assert_array_equal(solve_ik(p, nearest=True).q, solve_ik(p).q)
 
 
 # --------------------------------------------------------------------------- special targets
@@ -384,6 +401,7 @@ def test_batch_and_single_agree():
         ({}, lambda i: {}),
         ({"pitch": 0.4}, lambda i: {"pitch": 0.4}),
         ({"q_guess": guesses}, lambda i: {"q_guess": guesses[i]}),
+        ({"pitch": 0.4, "q_guess": guesses}, lambda i: {"pitch": 0.4, "q_guess": guesses[i]}),
     ]
     for batch_kw, single_kw in cases:
         batch = solve_ik_batch(targets, **batch_kw)
