@@ -150,13 +150,28 @@ def _feasible(r: NDArray, h: NDArray, pitch: NDArray, elbow: float) -> NDArray[n
     return ok
 
 
-def _circle_roots(tx: NDArray, ty: NDArray, k: NDArray) -> tuple[NDArray, NDArray]:
-    """The two angles a with tx cos(a) + ty sin(a) = k (NaN where none exists)."""
+def _circle_roots(tx: NDArray, ty: NDArray, k: NDArray, out: NDArray) -> None:
+    """The two angles a with tx cos(a) + ty sin(a) = k (NaN where none exists), negated,
+    written to ``out`` (..., 2 K): the K "+" roots, then the K "-" roots."""
     rho = np.hypot(tx, ty)
     with np.errstate(invalid="ignore", divide="ignore"):
         c = np.arccos(np.where(np.abs(k) <= rho, k / rho, np.nan))
     base = np.arctan2(ty, tx)
-    return base + c, base - c
+    n = c.shape[-1]
+    np.subtract(-base, c, out=out[:, :n])
+    np.add(-base, c, out=out[:, n:])
+
+
+# Reach / elbow limits as circles of the wrist point: |W|^2 = D^2 at full stretch and at both
+# elbow limits. (The folded arm, elbow angle pi, lies beyond both elbow limits.)
+_GAMMA_LIMITS = np.array([0.0, -_LO[2] - _BETA0, -_HI[2] - _BETA0])
+_REACH_D2_ARR = _A2 * _A2 + _A3 * _A3 + 2 * _A2 * _A3 * np.cos(_GAMMA_LIMITS)
+_SHOULDER_ANG = _BETA0 - ARM_JOINT_LIMITS[1]
+_ELBOW_X, _ELBOW_Y = _A2 * np.cos(_SHOULDER_ANG), _A2 * np.sin(_SHOULDER_ANG)
+_WRIST_CX = _A3 * np.cos(ARM_JOINT_LIMITS[3]) + _D5
+_WRIST_CY = _A3 * np.sin(ARM_JOINT_LIMITS[3])
+_WRIST_ELL, _WRIST_CHI = np.hypot(_WRIST_CX, _WRIST_CY), np.arctan2(_WRIST_CY, _WRIST_CX)
+_NUM_ROOTS = 2 * (_GAMMA_LIMITS.size + 2 + 2)
 
 
 def _boundary_pitches(r: NDArray, h: NDArray) -> NDArray:
@@ -170,36 +185,46 @@ def _boundary_pitches(r: NDArray, h: NDArray) -> NDArray:
       * wrist_angle at a limit makes forearm + gripper one rigid link of fixed length.
     Here u(p) = (cos p, -sin p), so T . u = r cos(-p) + h sin(-p).
     """
+    m = r.size
+    out = np.empty((m, 2 * _NUM_ROOTS))
     r, h = r[:, None], h[:, None]
-    roots = []
+    rr = r * r + h * h
     # Reach / elbow limits: |T - d5 u|^2 = D^2  =>  T . u = (rho^2 + d5^2 - D^2) / (2 d5).
-    gam = np.array([0.0, np.pi, -_LO[2] - _BETA0, -_HI[2] - _BETA0])
-    d_star2 = _A2 * _A2 + _A3 * _A3 + 2 * _A2 * _A3 * np.cos(gam)
-    k = (r * r + h * h + _D5 * _D5 - d_star2) / (2 * _D5)
-    roots += [-a for a in _circle_roots(r, h, k)]
+    n1 = 2 * _GAMMA_LIMITS.size
+    _circle_roots(r, h, (rr + _D5 * _D5 - _REACH_D2_ARR) / (2 * _D5), out[:, :n1])
     # Shoulder limits: elbow fixed at E, |(T - E) - d5 u|^2 = a3^2.
-    ang = _BETA0 - ARM_JOINT_LIMITS[1]
-    ex, ey = _A2 * np.cos(ang), _A2 * np.sin(ang)
-    tx, ty = r - ex, h - ey
+    tx, ty = r - _ELBOW_X, h - _ELBOW_Y
     k = (tx * tx + ty * ty + _D5 * _D5 - _A3 * _A3) / (2 * _D5)
-    roots += [-a for a in _circle_roots(tx, ty, k)]
+    _circle_roots(tx, ty, k, out[:, n1 : n1 + 4])
     # Wrist_angle limits: elbow-to-ee vector is R(-p) c, |c| = l at angle chi.
-    lim = ARM_JOINT_LIMITS[3]
-    cx, cy = _A3 * np.cos(lim) + _D5, _A3 * np.sin(lim)
-    ell, chi = np.hypot(cx, cy), np.arctan2(cy, cx)
-    k = (r * r + h * h + ell * ell - _A2 * _A2) / (2 * ell)
-    roots += [chi - a for a in _circle_roots(r, h, k)]
-    base = np.mod(np.concatenate(roots, axis=1) + np.pi, 2 * np.pi) - np.pi
+    k = (rr + _WRIST_ELL * _WRIST_ELL - _A2 * _A2) / (2 * _WRIST_ELL)
+    wrist = out[:, n1 + 4 : _NUM_ROOTS]
+    _circle_roots(r, h, k, wrist)
+    wrist += np.concatenate([_WRIST_CHI, _WRIST_CHI])
+    base = out[:, :_NUM_ROOTS]
+    base += np.pi
+    np.mod(base, 2 * np.pi, out=base)
+    base -= np.pi
     # The same direction as a pitch 2 pi away is a different (wrist) configuration. The pitch
     # range (-5.38 to 5.55 rad) is shorter than 4 pi, so each root has at most one such twin.
-    twin = np.where(base < _PITCH_MAX - 2 * np.pi, base + 2 * np.pi, base - 2 * np.pi)
-    return np.concatenate([base, twin], axis=1)
+    out[:, _NUM_ROOTS:] = np.where(
+        base < _PITCH_MAX - 2 * np.pi, base + 2 * np.pi, base - 2 * np.pi
+    )
+    return out
 
 
 def _nearest_feasible_pitch(
-    r: NDArray, h: NDArray, p0: NDArray, elbow: float, bounds: NDArray
+    r: NDArray,
+    h: NDArray,
+    p0: NDArray,
+    elbow: float,
+    bounds: NDArray,
+    p0_failed: NDArray[np.bool_] | None = None,
 ) -> tuple[NDArray, NDArray[np.bool_]]:
-    """Per target, the feasible pitch nearest to p0: p0 itself or an interval end."""
+    """Per target, the feasible pitch nearest to p0: p0 itself or an interval end.
+
+    ``p0_failed`` marks targets where p0 is already known to be infeasible (not retested).
+    """
     m = r.size
     # Nudge each end away from p0, into the interval it may bound; p0 itself comes first so
     # that it wins whenever it is feasible.
@@ -210,6 +235,8 @@ def _nearest_feasible_pitch(
     # pitch joints can sum to never win.
     dist = np.abs(cand - p0[:, None])
     dist[~((cand >= _PITCH_MIN) & (cand <= _PITCH_MAX))] = np.inf
+    if p0_failed is not None:
+        dist[p0_failed, 0] = np.inf
     # Test candidates nearest first, one per target per round, until each target has a feasible
     # one or none left: most targets settle in a round or two, so few of the ~30 are tested.
     # Ties go to the earlier column, as argmin over all feasible candidates would.
@@ -436,7 +463,7 @@ def solve_ik_batch(
             if rows.size:
                 bounds = _bounds_for(cache, back, rows, r_all[b], h)
                 pb, found = _nearest_feasible_pitch(
-                    r_all[b, rows], h[rows], p_pref[rows], elbow, bounds
+                    r_all[b, rows], h[rows], p_pref[rows], elbow, bounds, pref[rows] == b
                 )
                 pitch_all[b, rows] = pb
                 ok_all[b, rows] = found
@@ -489,7 +516,7 @@ def solve_ik_batch(
 # would dominate (a cold search is ~100 array operations).
 
 _TWO_PI = 2.0 * math.pi
-_GAMMAS = (0.0, math.pi, float(-_LO[2] - _BETA0), float(-_HI[2] - _BETA0))
+_GAMMAS = (0.0, float(-_LO[2] - _BETA0), float(-_HI[2] - _BETA0))  # as _boundary_pitches
 _REACH_D2 = tuple(_A2 * _A2 + _A3 * _A3 + 2 * _A2 * _A3 * math.cos(g) for g in _GAMMAS)
 _SHOULDER_ELBOW = tuple(
     (_A2 * math.cos(_BETA0 - lim), _A2 * math.sin(_BETA0 - lim)) for lim in ARM_JOINT_LIMITS[1]
