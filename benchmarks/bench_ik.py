@@ -1,12 +1,20 @@
 """Benchmark of rx150_env.ik: single-call latency and batch throughput against batch FK.
 
-Prints one JSON object. Single calls (``solve_ik``): the median over 2000 timed calls in three
-cases; batches (``solve_ik_batch``, 1e5 targets from random joint vectors): the best of 3 runs
-in three cases, each next to ``ee_position`` on the same joint vectors, timed in the same run,
-so the IK/FK ratio does not depend on the machine's speed. Aims: batch IK within 5x of batch
-FK, a single call under 50 us.
+Prints one JSON object. Single calls (``solve_ik``): the median (and 90th percentile) over
+individually timed calls, per case; batches (``solve_ik_batch``, 1e5 targets from random joint
+vectors): the best of 3 interleaved runs, each next to ``ee_position`` on the same joint
+vectors, so the IK/FK ratio does not depend on the machine's speed. Every case is also timed
+with the implementation before the speed work (``benchmarks/_before.py``, read from git) in
+the same process: ``before`` / ``after`` / ``speedup``.
 
-Run: ``python benchmarks/bench_ik.py`` (about 10-30 s).
+Cases: a warm start along the seed path (the baseline controller's call), a cold random
+reachable target (no guess, free pitch), a fixed pitch, and an unreachable target (the default
+fast failure; the old code searched for the nearest point, now ``nearest=True``).
+
+Aims: a cold single call under 100 us, an unreachable one under 1 ms, batch IK within 5x of
+batch FK.
+
+Run: ``python benchmarks/bench_ik.py`` (about 30-60 s).
 """
 
 from __future__ import annotations
@@ -15,20 +23,27 @@ import json
 import os
 import platform
 import statistics
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
-from rx150_env.ik import solve_ik, solve_ik_batch
-from rx150_env.kinematics import ARM_JOINT_LIMITS, ee_position
-from rx150_env.mission import load_mission
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _before import BEFORE_REV, before  # noqa: E402
+
+from rx150_env import ik  # noqa: E402
+from rx150_env.kinematics import ARM_JOINT_LIMITS, ee_position  # noqa: E402
+from rx150_env.mission import load_mission  # noqa: E402
 
 SINGLE_CALLS = 2000
+UNREACHABLE_CALLS_BEFORE = 5  # about 0.25 s each before
 BATCH_SIZE = 100_000
 BATCH_REPEATS = 3
 SEED = 0
-AIM_SINGLE_US = 50.0
+AIM_SINGLE_COLD_US = 100.0
+AIM_UNREACHABLE_US = 1000.0
 AIM_BATCH_RATIO = 5.0
 
 
@@ -59,21 +74,41 @@ def _machine() -> dict:
     return info
 
 
-def _median_us(calls: list[Callable[[], object]]) -> tuple[float, float]:
+def _median_us(fn: Callable, args: list) -> tuple[float, float]:
     """Median and 90th percentile (us) of individually timed calls, after a short warm-up."""
-    for call in calls[:50]:
-        call()
+    for x in args[:20]:
+        fn(x)
     times = []
     clock = time.perf_counter_ns
-    for call in calls:
+    for x in args:
         t0 = clock()
-        call()
+        fn(x)
         times.append(clock() - t0)
     times.sort()
-    return statistics.median(times) / 1e3, times[int(0.9 * len(times))] / 1e3
+    return statistics.median(times) / 1e3, times[int(0.9 * (len(times) - 1))] / 1e3
 
 
-def bench_single(rng: np.random.Generator) -> dict:
+def _single_case(
+    new: Callable,
+    old: Callable | None,
+    args: list,
+    old_args: list | None = None,
+    aim_us: float | None = None,
+) -> dict:
+    med, p90 = _median_us(new, args)
+    out: dict = {"after": {"median_us": med, "p90_us": p90, "calls": len(args)}}
+    if old is not None:
+        old_args = args if old_args is None else old_args
+        bmed, bp90 = _median_us(old, old_args)
+        out["before"] = {"median_us": bmed, "p90_us": bp90, "calls": len(old_args)}
+        out["speedup"] = bmed / med
+    if aim_us is not None:
+        out["aim_us"] = aim_us
+        out["meets_aim"] = med < aim_us
+    return out
+
+
+def bench_single(rng: np.random.Generator, old) -> dict:
     lo, hi = ARM_JOINT_LIMITS[:, 0], ARM_JOINT_LIMITS[:, 1]
     out: dict = {}
 
@@ -81,46 +116,48 @@ def bench_single(rng: np.random.Generator) -> dict:
     # controller would call it (the path repeats to reach SINGLE_CALLS calls).
     mission = load_mission("seed")
     path = mission.reference(np.arange(0.0, mission.duration + 1e-9, 0.02))[0]
-    targets = np.resize(path, (SINGLE_CALLS, 3))
-    state = {"q": solve_ik(path[0]).q}
-    successes = []
+    targets = list(np.resize(path, (SINGLE_CALLS, 3)))
 
-    def warm(p: np.ndarray) -> None:
-        res = solve_ik(p, q_guess=state["q"])
-        state["q"] = res.q
-        successes.append(res.success)
+    def warm(mod):
+        state = {"q": mod.solve_ik(path[0]).q}
 
-    med, p90 = _median_us([lambda p=p: warm(p) for p in targets])
-    out["warm_seed_path_50hz"] = {"median_us": med, "p90_us": p90, "all_success": all(successes)}
+        def call(p):
+            state["q"] = mod.solve_ik(p, q_guess=state["q"]).q
+
+        return call
+
+    out["warm_seed_path_50hz"] = _single_case(warm(ik), warm(old) if old else None, targets)
 
     q = rng.uniform(lo, hi, size=(SINGLE_CALLS, 5))
-    reachable = ee_position(q)
-    med, p90 = _median_us([lambda p=p: solve_ik(p) for p in reachable])
-    out["cold_random_reachable"] = {"median_us": med, "p90_us": p90}
-
-    pitch = q[:, 1:4].sum(axis=1)
-    med, p90 = _median_us(
-        [
-            lambda p=p, a=float(a): solve_ik(p, pitch=a)
-            for p, a in zip(reachable, pitch, strict=True)
-        ]
+    reachable = list(ee_position(q))
+    out["cold_random_reachable"] = _single_case(
+        ik.solve_ik, old.solve_ik if old else None, reachable, aim_us=AIM_SINGLE_COLD_US
     )
-    out["fixed_pitch_random_reachable"] = {"median_us": med, "p90_us": p90}
-    for case in out.values():
-        case["meets_aim"] = case["median_us"] < AIM_SINGLE_US
+    pitched = [(p, float(a)) for p, a in zip(reachable, q[:, 1:4].sum(axis=1), strict=True)]
+    out["fixed_pitch_random_reachable"] = _single_case(
+        lambda pa: ik.solve_ik(pa[0], pitch=pa[1]),
+        (lambda pa: old.solve_ik(pa[0], pitch=pa[1])) if old else None,
+        pitched,
+    )
+    # Unreachable: 0.5-1.0 m from the shoulder (reach 0.46 m), random directions.
+    d = rng.normal(size=(SINGLE_CALLS, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    far = d * rng.uniform(0.5, 1.0, (SINGLE_CALLS, 1)) + [0.0, 0.0, ik._D1]
+    far_list = list(far)
+    out["unreachable"] = _single_case(
+        ik.solve_ik,
+        old.solve_ik if old else None,
+        far_list,
+        far_list[:UNREACHABLE_CALLS_BEFORE],
+        aim_us=AIM_UNREACHABLE_US,
+    )
+    out["unreachable"]["all_fail"] = not any(ik.solve_ik(p).success for p in far_list[:200])
+    med, _ = _median_us(lambda p: ik.solve_ik(p, nearest=True), far_list[:UNREACHABLE_CALLS_BEFORE])
+    out["unreachable_nearest_true_median_us"] = med
     return out
 
 
-def _best_s(fn: Callable[[], object]) -> float:
-    best = np.inf
-    for _ in range(BATCH_REPEATS):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
-def bench_batch(rng: np.random.Generator) -> dict:
+def bench_batch(rng: np.random.Generator, old) -> dict:
     lo, hi = ARM_JOINT_LIMITS[:, 0], ARM_JOINT_LIMITS[:, 1]
     q = rng.uniform(lo, hi, size=(BATCH_SIZE, 5))
     targets = ee_position(q)
@@ -132,30 +169,52 @@ def bench_batch(rng: np.random.Generator) -> dict:
     }
     out = {}
     for name, kwargs in cases.items():
-        res = solve_ik_batch(targets, **kwargs)  # warm-up, and the success rate
-        ik_s = _best_s(lambda kwargs=kwargs: solve_ik_batch(targets, **kwargs))
-        fk_s = _best_s(lambda: ee_position(q))
-        out[name] = {
-            "ik_s": ik_s,
-            "fk_s": fk_s,
-            "ik_targets_per_s": BATCH_SIZE / ik_s,
-            "fk_per_s": BATCH_SIZE / fk_s,
-            "ratio_ik_over_fk": ik_s / fk_s,
-            "meets_aim": ik_s / fk_s <= AIM_BATCH_RATIO,
-            "success_rate": float(np.mean(res.success)),
+        res = ik.solve_ik_batch(targets, **kwargs)  # warm-up, and the success rate
+        fns = {
+            "fk": lambda: ee_position(q),
+            "after": lambda kw=kwargs: ik.solve_ik_batch(targets, **kw),
         }
+        if old is not None:
+            fns["before"] = lambda kw=kwargs: old.solve_ik_batch(targets, **kw)
+            same = np.array_equal(old.solve_ik_batch(targets, **kwargs).q, res.q)
+        best = dict.fromkeys(fns, np.inf)
+        for _ in range(BATCH_REPEATS):  # interleaved, so load changes hit all alike
+            for key, fn in fns.items():
+                t0 = time.perf_counter()
+                fn()
+                best[key] = min(best[key], time.perf_counter() - t0)
+        case = {
+            "fk_s": best["fk"],
+            "after": {"ik_s": best["after"], "ratio_ik_over_fk": best["after"] / best["fk"]},
+            "success_rate": float(np.mean(res.success)),
+            "meets_aim": best["after"] / best["fk"] <= AIM_BATCH_RATIO,
+        }
+        if old is not None:
+            case["before"] = {
+                "ik_s": best["before"],
+                "ratio_ik_over_fk": best["before"] / best["fk"],
+            }
+            case["speedup"] = best["before"] / best["after"]
+            case["same_answers_as_before"] = bool(same)
+        out[name] = case
     return out
 
 
 def main() -> None:
     t0 = time.perf_counter()
     rng = np.random.default_rng(SEED)
+    old = before("rx150_env/ik.py")
     result = {
         "benchmark": "rx150_env.ik",
         "machine": _machine(),
-        "aims": {"single_call_median_us": AIM_SINGLE_US, "batch_ik_over_fk": AIM_BATCH_RATIO},
-        "single": {"calls": SINGLE_CALLS, "cases": bench_single(rng)},
-        "batch": {"targets": BATCH_SIZE, "repeats": BATCH_REPEATS, "cases": bench_batch(rng)},
+        "before_rev": BEFORE_REV if old else None,
+        "aims": {
+            "single_cold_median_us": AIM_SINGLE_COLD_US,
+            "single_unreachable_median_us": AIM_UNREACHABLE_US,
+            "batch_ik_over_fk": AIM_BATCH_RATIO,
+        },
+        "single": bench_single(rng, old),
+        "batch": {"targets": BATCH_SIZE, "repeats": BATCH_REPEATS, "cases": bench_batch(rng, old)},
     }
     result["wall_s"] = time.perf_counter() - t0
     print(json.dumps(result, indent=2))

@@ -115,14 +115,17 @@ def _policy_params(run: Path) -> dict[str, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def reach_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
-    """configs/ppo_reach.yaml cut down to 4096 steps on 2 subprocess envs: (run dir, config)."""
+    """configs/ppo_reach.yaml cut down to 2048 steps on 2 subprocess envs: (run dir, config).
+
+    Two rollouts of 2 x 512 steps, each followed by a checkpoint and a 2-episode evaluation:
+    the least that exercises every output, the second evaluation included."""
     if importlib.util.find_spec("stable_baselines3") is None:
         pytest.skip("needs the train extra: pip install -e '.[train]'")
     cfg = load_config(CONFIGS / "ppo_reach.yaml")
-    cfg.update(name="smoke", total_timesteps=4096, n_envs=2, vec_env="subproc")
-    cfg.update(checkpoint_freq=2048)
-    cfg["eval"].update(freq=2048, n_episodes=2, n_envs=1)
-    cfg["ppo"].update(n_steps=1024, batch_size=256, n_epochs=2)
+    cfg.update(name="smoke", total_timesteps=2048, n_envs=2, vec_env="subproc")
+    cfg.update(checkpoint_freq=1024)
+    cfg["eval"].update(freq=1024, n_episodes=2, n_envs=1)
+    cfg["ppo"].update(n_steps=512, batch_size=256, n_epochs=1)
     out = tmp_path_factory.mktemp("runs")
     run = train(cfg, out, progress_bar=False)
     assert run == out / "smoke"
@@ -148,15 +151,15 @@ def test_smoke_run_eval_json_and_evaluations_npz(reach_run):
     assert summary["env_id"] == REACH
     assert summary["seed"] == cfg["seed"]
     assert summary["eval_seed_base"] == EVAL_SEED_BASE
-    assert summary["total_timesteps"] >= 4096
+    assert summary["total_timesteps"] >= 2048
     assert summary["fps"] > 0 and summary["wall_time_s"] >= 0
     curve = summary["curve"]
-    assert curve["timesteps"] == [2048, 4096]
+    assert curve["timesteps"] == [1024, 2048]
     assert len(curve["mean_reward"]) == 2 and all(math.isfinite(r) for r in curve["mean_reward"])
     assert len(curve["success_rate"]) == 2 and all(0 <= s <= 1 for s in curve["success_rate"])
 
     data = np.load(run / "evaluations.npz")
-    assert data["timesteps"].tolist() == [2048, 4096]
+    assert data["timesteps"].tolist() == [1024, 2048]
     assert data["results"].shape == (2, 2)  # 2 evaluations x 2 episodes
     assert data["ep_lengths"].tolist() == [[100, 100], [100, 100]]
     np.testing.assert_allclose(data["results"].mean(axis=1), curve["mean_reward"], rtol=1e-6)
@@ -171,8 +174,8 @@ def test_smoke_run_monitor_csvs_have_the_info_keywords(reach_run):
         columns, rows = _read_monitor(f)
         assert columns == ["r", "l", "t", *monitor_keywords(REACH)]
         assert "is_success" in columns
-        # 4096 steps on 2 envs = 2048 steps each = 20 whole 100-step episodes.
-        assert len(rows) == 20
+        # 2048 steps on 2 envs = 1024 steps each = 10 whole 100-step episodes.
+        assert len(rows) == 10
         assert {row["l"] for row in rows} == {"100"}
         assert {row["is_success"] for row in rows} <= {"True", "False"}
         assert all(0 <= float(row["distance"]) < 1 for row in rows)
@@ -182,7 +185,7 @@ def test_smoke_run_monitor_csvs_have_the_info_keywords(reach_run):
 def test_smoke_run_checkpoints_and_tensorboard(reach_run):
     run, _ = reach_run
     ckpt = run / "checkpoints"
-    for steps in (2048, 4096):
+    for steps in (1024, 2048):
         assert (ckpt / f"model_{steps}_steps.zip").is_file()
         assert (ckpt / f"model_vecnormalize_{steps}_steps.pkl").is_file()
     events = sorted((run / "tb").rglob("events.out.tfevents.*"))
@@ -205,7 +208,7 @@ def test_reload_and_evaluate_against_the_baseline(reach_run, tmp_path):
     model, venv, loaded = load_run(run, n_envs=1)
     assert loaded["env_id"] == REACH
     assert venv.training is False and venv.norm_reward is False
-    assert venv.obs_rms.count > 4096  # the saved statistics, not fresh ones
+    assert venv.obs_rms.count > 2048  # the saved statistics, not fresh ones
     rewards, lengths = evaluate_policy(
         model, venv, n_eval_episodes=2, deterministic=True, return_episode_rewards=True
     )
