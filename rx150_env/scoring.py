@@ -37,8 +37,9 @@ LAG_RANGE_S = (-0.5, 1.5)
 LAG_RESOLUTION_S = 1e-4
 _LATTICE_PER_S = 10_000  # 1 / LAG_RESOLUTION_S; lags are n / this, the nearest float to n e-4
 _LAG_COARSE_S = 0.020  # first grid over the whole range
-_LAG_COARSE_SAMPLES = 100  # log samples the coarse grid uses (every k-th)
-_LAG_WINDOW = 10  # lattice points either side of the current best in the final search
+_LAG_COARSE_SAMPLES = 50  # log samples the coarse grid uses (every k-th)
+_LAG_PARABOLA_2 = 10  # lattice points (1 ms) either side of the first vertex, second parabola
+_LAG_WINDOW = 2  # lattice points either side of the current best in the final search
 _LAG_MAX_MOVES = 50  # window moves before giving up on a runaway (non-convex) cost
 
 
@@ -83,8 +84,8 @@ class _ReferencePositions:
 
     def __init__(self, mission: Mission) -> None:
         path = CubicTrajectory(mission.waypoints, mission.times, mission.velocities)
-        # (4, P - 1, 3): one contiguous (P - 1, 3) table per power of the local time.
-        self._coef = np.ascontiguousarray(path.coefficients.transpose(1, 0, 2))
+        # (P - 1, 12): per segment, the coefficients of t^0 .. t^3, each (x, y, z).
+        self._coef = path.coefficients.reshape(path.coefficients.shape[0], 12).copy()
         self._times = mission.times
         self._first = mission.waypoints[0]
         self._last = mission.waypoints[-1]
@@ -94,11 +95,13 @@ class _ReferencePositions:
         seg = np.searchsorted(times, s, side="right") - 1
         np.clip(seg, 0, times.size - 2, out=seg)
         u = (s - times[seg])[:, None]
-        c = self._coef
-        x = c[3][seg]
-        for k in (2, 1, 0):  # Horner
-            x *= u
-            x += c[k][seg]
+        c = self._coef[seg]  # (M, 12): the four powers' (x, y, z) side by side
+        x = c[:, 9:12] * u  # Horner
+        x += c[:, 6:9]
+        x *= u
+        x += c[:, 3:6]
+        x *= u
+        x += c[:, 0:3]
         x[s < times[0]] = self._first
         x[s >= times[-1]] = self._last
         return x
@@ -148,16 +151,23 @@ def estimate_lag(times: NDArray, measured: NDArray, mission: Mission) -> float:
     grid = np.arange(n_lo, n_hi + 1, step)
     n_best = int(grid[np.argmin(_shift_cost(ref, t[::stride], p[::stride], grid / _LATTICE_PER_S))])
 
-    # 2. Parabola through the best grid point and its neighbours, on the full log.
-    n3 = np.clip(n_best + np.array([-step, 0, step]), n_lo, n_hi)
-    j3 = _shift_cost(ref, t, p, n3 / _LATTICE_PER_S)
-    curv = j3[0] - 2.0 * j3[1] + j3[2]
-    if n3[0] < n_best < n3[2] and curv > 0:
-        n_best += round(0.5 * step * (j3[0] - j3[2]) / curv)
-    n_best = int(np.clip(n_best, n_lo, n_hi))
+    # 2. Two parabola steps on the full log: through the best grid point and its neighbours,
+    # then through the vertex and +-1 ms. J(0) comes with the first batch.
+    cost: dict[int, float] = {}
+    for half in (step, _LAG_PARABOLA_2):
+        n3 = [n for n in (n_best - half, n_best, n_best + half) if n_lo <= n <= n_hi]
+        todo = [n for n in (*n3, 0) if n not in cost]
+        taus = np.array(todo, dtype=np.float64) / _LATTICE_PER_S
+        cost.update(zip(todo, _shift_cost(ref, t, p, taus).tolist(), strict=True))
+        if len(n3) < 3:
+            break  # at the range's end
+        j_lo, j_mid, j_hi = (cost[n] for n in n3)
+        curv = j_lo - 2.0 * j_mid + j_hi
+        if curv <= 0:
+            break
+        n_best = int(np.clip(n_best + round(0.5 * half * (j_lo - j_hi) / curv), n_lo, n_hi))
 
     # 3. Lattice window around the vertex, moved until its minimum lies inside it.
-    cost: dict[int, float] = {}
     for _ in range(_LAG_MAX_MOVES):
         window = range(max(n_lo, n_best - _LAG_WINDOW), min(n_hi, n_best + _LAG_WINDOW) + 1)
         todo = [n for n in window if n not in cost]
@@ -168,8 +178,7 @@ def estimate_lag(times: NDArray, measured: NDArray, mission: Mission) -> float:
         if window[0] < n_best < window[-1] or n_best in (n_lo, n_hi):
             break
 
-    j0 = cost[0] if 0 in cost else float(_shift_cost(ref, t, p, np.zeros(1))[0])
-    clearly_better = cost[n_best] <= (1.0 - LAG_MIN_IMPROVEMENT) * j0
+    clearly_better = cost[n_best] <= (1.0 - LAG_MIN_IMPROVEMENT) * cost[0]
     if not clearly_better or n_best in (n_lo, n_hi):
         return float("nan")
     return n_best / _LATTICE_PER_S
