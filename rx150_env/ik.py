@@ -52,6 +52,7 @@ _PITCH_MIN = float(_LO[1:4].sum())
 _PITCH_MAX = float(_HI[1:4].sum())
 _LIMIT_SLACK = 1e-12
 _FALLBACK_GRID = np.linspace(-np.pi, np.pi, 73)
+_TEST_ALL_BELOW = 4096  # candidates: below this many left, test them in one go
 _TIE_M = 1e-12  # m: stretched answers closer than this are equally near
 _NUDGE = 1e-9  # rad inside an interval end: FK stays exact, joints stay inside the limits
 # Branches: (waist reaches back over the shoulder?, elbow sign). Elbow sign -1 is "elbow up",
@@ -244,6 +245,20 @@ def _nearest_feasible_pitch(
     found = np.zeros(m, dtype=bool)
     active = np.arange(m)
     while active.size:
+        if active.size * dist.shape[1] <= _TEST_ALL_BELOW:
+            # Few targets left (small batches, unreachable targets that would take a round per
+            # candidate): test all their remaining candidates at once.
+            rows, cols = np.nonzero(np.isfinite(dist[active]))
+            ok = np.zeros((active.size, dist.shape[1]), dtype=bool)
+            ok[rows, cols] = _feasible(
+                r[active[rows]], h[active[rows]], cand[active[rows], cols], elbow
+            )
+            d = np.where(ok, dist[active], np.inf)
+            k = np.argmin(d, axis=1)
+            hit = np.isfinite(d[np.arange(active.size), k])
+            pitch[active[hit]] = cand[active[hit], k[hit]]
+            found[active[hit]] = True
+            break
         k = np.argmin(dist[active], axis=1)
         live = np.isfinite(dist[active, k])
         active, k = active[live], k[live]
