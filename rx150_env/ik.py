@@ -202,10 +202,11 @@ def _boundary_pitches(r: NDArray, h: NDArray) -> NDArray:
     wrist = out[:, n1 + 4 : _NUM_ROOTS]
     _circle_roots(r, h, k, wrist)
     wrist += np.concatenate([_WRIST_CHI, _WRIST_CHI])
+    # Into [-pi, pi): every root lies within 3 pi of 0, so one turn at most (np.mod is ten
+    # times slower here, on the NaNs of the void roots).
     base = out[:, :_NUM_ROOTS]
-    base += np.pi
-    np.mod(base, 2 * np.pi, out=base)
-    base -= np.pi
+    base[base >= np.pi] -= 2 * np.pi
+    base[base < -np.pi] += 2 * np.pi
     # The same direction as a pitch 2 pi away is a different (wrist) configuration. The pitch
     # range (-5.38 to 5.55 rad) is shorter than 4 pi, so each root has at most one such twin.
     out[:, _NUM_ROOTS:] = np.where(
@@ -240,33 +241,32 @@ def _nearest_feasible_pitch(
         dist[p0_failed, 0] = np.inf
     # Test candidates nearest first, one per target per round, until each target has a feasible
     # one or none left: most targets settle in a round or two, so few of the ~30 are tested.
-    # Ties go to the earlier column, as argmin over all feasible candidates would.
+    # The stable sort keeps ties in column order, as argmin over the feasible ones would.
     pitch = p0.copy()
     found = np.zeros(m, dtype=bool)
+    if m * dist.shape[1] <= _TEST_ALL_BELOW:
+        # Small batches: one vectorised test of every live candidate beats ~30 rounds.
+        rows, cols = np.nonzero(np.isfinite(dist))
+        ok = np.zeros(dist.shape, dtype=bool)
+        ok[rows, cols] = _feasible(r[rows], h[rows], cand[rows, cols], elbow)
+        d = np.where(ok, dist, np.inf)
+        k = np.argmin(d, axis=1)
+        hit = np.isfinite(d[np.arange(m), k])
+        pitch[hit] = cand[hit, k[hit]]
+        found[hit] = True
+        return pitch, found
+    order = np.argsort(dist, axis=1, kind="stable")
     active = np.arange(m)
-    while active.size:
-        if active.size * dist.shape[1] <= _TEST_ALL_BELOW:
-            # Few targets left (small batches, unreachable targets that would take a round per
-            # candidate): test all their remaining candidates at once.
-            rows, cols = np.nonzero(np.isfinite(dist[active]))
-            ok = np.zeros((active.size, dist.shape[1]), dtype=bool)
-            ok[rows, cols] = _feasible(
-                r[active[rows]], h[active[rows]], cand[active[rows], cols], elbow
-            )
-            d = np.where(ok, dist[active], np.inf)
-            k = np.argmin(d, axis=1)
-            hit = np.isfinite(d[np.arange(active.size), k])
-            pitch[active[hit]] = cand[active[hit], k[hit]]
-            found[active[hit]] = True
-            break
-        k = np.argmin(dist[active], axis=1)
+    for j in range(dist.shape[1]):
+        k = order[active, j]
         live = np.isfinite(dist[active, k])
-        active, k = active[live], k[live]
+        active, k = active[live], k[live]  # the rest have no candidate left
+        if active.size == 0:
+            break
         c = cand[active, k]
         ok = _feasible(r[active], h[active], c, elbow)
         pitch[active[ok]] = c[ok]
         found[active[ok]] = True
-        dist[active[~ok], k[~ok]] = np.inf
         active = active[~ok]
     return pitch, found
 
@@ -605,7 +605,7 @@ def _candidates1(r: float, h: float, p0: float) -> list[float]:
         plus.append(chi - a)
         minus.append(chi - b)
     roots += plus + minus
-    base = [_wrap(v) for v in roots]
+    base = [v - _TWO_PI if v >= math.pi else v + _TWO_PI if v < -math.pi else v for v in roots]
     twin = [v + _TWO_PI if v < _PITCH_MAX - _TWO_PI else v - _TWO_PI for v in base]
     live = [(0.0, -1, p0)] if _PITCH_MIN <= p0 <= _PITCH_MAX else []  # p0 itself first
     for i, v in enumerate(base + twin):
