@@ -2,7 +2,7 @@
 
 Prints one JSON object. Single calls (``solve_ik``): the median (and 90th percentile) over
 individually timed calls, per case; batches (``solve_ik_batch``, 1e5 targets from random joint
-vectors): the best of 3 interleaved runs, each next to ``ee_position`` on the same joint
+vectors): the best of 5 interleaved runs, each next to ``ee_position`` on the same joint
 vectors, so the IK/FK ratio does not depend on the machine's speed. Every case is also timed
 with the implementation before the speed work (``benchmarks/_before.py``, read from git) in
 the same process: ``before`` / ``after`` / ``speedup``.
@@ -40,7 +40,7 @@ from rx150_env.mission import load_mission  # noqa: E402
 SINGLE_CALLS = 2000
 UNREACHABLE_CALLS_BEFORE = 5  # about 0.25 s each before
 BATCH_SIZE = 100_000
-BATCH_REPEATS = 3
+BATCH_REPEATS = 5
 SEED = 0
 AIM_SINGLE_COLD_US = 100.0
 AIM_UNREACHABLE_US = 1000.0
@@ -176,7 +176,7 @@ def bench_batch(rng: np.random.Generator, old) -> dict:
         }
         if old is not None:
             fns["before"] = lambda kw=kwargs: old.solve_ik_batch(targets, **kw)
-            same = np.array_equal(old.solve_ik_batch(targets, **kwargs).q, res.q)
+            q_diff = float(np.abs(old.solve_ik_batch(targets, **kwargs).q - res.q).max())
         best = dict.fromkeys(fns, np.inf)
         for _ in range(BATCH_REPEATS):  # interleaved, so load changes hit all alike
             for key, fn in fns.items():
@@ -195,7 +195,7 @@ def bench_batch(rng: np.random.Generator, old) -> dict:
                 "ratio_ik_over_fk": best["before"] / best["fk"],
             }
             case["speedup"] = best["before"] / best["after"]
-            case["same_answers_as_before"] = bool(same)
+            case["max_abs_q_difference_vs_before_rad"] = q_diff
         out[name] = case
     return out
 

@@ -2,7 +2,8 @@
 
 ``python benchmarks/run_all.py`` (or ``make bench``). Each script prints one JSON object; the
 figures are side-by-side ratios measured within one run, so they compare across machines
-better than the absolute rates do.
+better than the absolute rates do. ``run_all.py bench_ik.py bench_scoring.py`` reruns only
+those scripts and keeps the other entries of results.json.
 """
 
 from __future__ import annotations
@@ -36,8 +37,14 @@ def _last_json(text: str) -> dict | None:
 
 
 def main() -> None:
-    results = {"date": time.strftime("%Y-%m-%d %H:%M:%S")}
-    for name in SCRIPTS:
+    only = sys.argv[1:]
+    unknown = sorted(set(only) - set(SCRIPTS))
+    if unknown:
+        sys.exit(f"run_all.py: unknown script(s) {unknown}; choose from {list(SCRIPTS)}")
+    out = HERE / "results.json"
+    results = json.loads(out.read_text()) if only and out.is_file() else {}
+    results["date"] = time.strftime("%Y-%m-%d %H:%M:%S")
+    for name in only or SCRIPTS:
         print(f"running {name} ...", file=sys.stderr)
         proc = subprocess.run(
             [sys.executable, str(HERE / name)], capture_output=True, text=True, check=False
@@ -45,7 +52,6 @@ def main() -> None:
         results[name] = _last_json(proc.stdout) if proc.returncode == 0 else None
         if results[name] is None:
             results[name] = {"error": proc.stderr[-2000:]}
-    out = HERE / "results.json"
     out.write_text(json.dumps(results, indent=2))
     print(json.dumps(results, indent=2))
     print(f"wrote {out}", file=sys.stderr)
