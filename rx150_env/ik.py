@@ -563,14 +563,17 @@ def _planar1(r: float, h: float, pitch: float, elbow: float) -> tuple[float, flo
     return q2, q3, pitch - q2 - q3, reachable
 
 
-def _feasible1(r: float, h: float, pitch: float, elbow: float) -> bool:
+def _feasible1(r: float, h: float, pitch: float, elbow: float) -> tuple[float, ...] | None:
+    """``_feasible`` for one target: (shoulder, elbow, wrist_angle) if inside the limits."""
     q2, q3, q4, ok = _planar1(r, h, pitch, elbow)
-    return (
+    if (
         ok
         and _LO_F[1] - _LIMIT_SLACK <= q2 <= _HI_F[1] + _LIMIT_SLACK
         and _LO_F[2] - _LIMIT_SLACK <= q3 <= _HI_F[2] + _LIMIT_SLACK
         and _LO_F[3] - _LIMIT_SLACK <= q4 <= _HI_F[3] + _LIMIT_SLACK
-    )
+    ):
+        return q2, q3, q4
+    return None
 
 
 def _circle_roots1(tx: float, ty: float, k: float) -> tuple[float, float]:
@@ -645,15 +648,15 @@ def _solve_one(
         p_pref = g[1] + g[2] + g[3]
         back = abs(_wrap(flipped - g[0])) < abs(_wrap(az - g[0]))
         pref = 2 * back + (-g[2] - _BETA0 > 0.0)
-    sols: list[tuple[int, float]] = []  # (branch, pitch) of the branches that reach
+    # (branch, pitch, (shoulder, elbow, wrist_angle)) of the branches that reach
+    sols: list[tuple[int, float, tuple[float, ...]]] = []
     if pitch is not None:
-        sols = [
-            (b, pitch)
-            for b, (_, elbow) in enumerate(_BRANCHES)
-            if waist_ok[b] and _feasible1(rs[b], h, pitch, elbow)
-        ]
-    elif waist_ok[pref] and _feasible1(rs[pref], h, p_pref, _BRANCHES[pref][1]):
-        sols = [(pref, p_pref)]
+        for b, (_, elbow) in enumerate(_BRANCHES):
+            qs = _feasible1(rs[b], h, pitch, elbow) if waist_ok[b] else None
+            if qs is not None:
+                sols.append((b, pitch, qs))
+    elif waist_ok[pref] and (qs := _feasible1(rs[pref], h, p_pref, _BRANCHES[pref][1])):
+        sols = [(pref, p_pref, qs)]
     else:
         cands: dict[bool, list[float]] = {}
         for b, (back, elbow) in enumerate(_BRANCHES):
@@ -661,15 +664,16 @@ def _solve_one(
                 continue
             if back not in cands:
                 cands[back] = _candidates1(rs[b], h, p_pref)
-            found = next((c for c in cands[back] if _feasible1(rs[b], h, c, elbow)), None)
-            if found is not None:
-                sols.append((b, found))
-                if guess is None:
+            for c in cands[back]:
+                qs = _feasible1(rs[b], h, c, elbow)
+                if qs is not None:
+                    sols.append((b, c, qs))
                     break
+            if sols and guess is None:
+                break
     if sols:
         best, best_cost = None, math.inf
-        for b, pb in sols:
-            q2, q3, q4, _ = _planar1(rs[b], h, pb, _BRANCHES[b][1])
+        for b, pb, (q2, q3, q4) in sols:
             if guess is None:
                 cost = abs(pb - p_pref) + _BRANCH_PENALTY_F[b]
             else:
