@@ -24,6 +24,7 @@ __all__ = [
     "LAG_MIN_IMPROVEMENT",
     "LAG_RANGE_S",
     "LAG_RESOLUTION_S",
+    "NO_LAG",
 ]
 
 #: A waypoint counts as reached when the end effector is this close at the waypoint's time.
@@ -36,6 +37,9 @@ LAG_RANGE_S = (-0.5, 1.5)
 #: Resolution of the lag (s): lags are whole multiples of it.
 LAG_RESOLUTION_S = 1e-4
 _LATTICE_PER_S = 10_000  # 1 / LAG_RESOLUTION_S; lags are n / this, the nearest float to n e-4
+#: The lag reported when there is none: one shared NaN object, so that equal scores and their
+#: dicts still compare equal (containers test identity before ``==``; NaN != NaN).
+NO_LAG = float("nan")
 _LAG_COARSE_S = 0.020  # first grid over the whole range
 _LAG_COARSE_SAMPLES = 50  # log samples the coarse grid uses (every k-th)
 _LAG_PARABOLA_2 = 10  # lattice points (1 ms) either side of the first vertex, second parabola
@@ -180,7 +184,7 @@ def estimate_lag(times: NDArray, measured: NDArray, mission: Mission) -> float:
 
     clearly_better = cost[n_best] <= (1.0 - LAG_MIN_IMPROVEMENT) * cost[0]
     if not clearly_better or n_best in (n_lo, n_hi):
-        return float("nan")
+        return NO_LAG
     return n_best / _LATTICE_PER_S
 
 

@@ -21,6 +21,7 @@ from rx150_env.scoring import (
     LAG_MIN_IMPROVEMENT,
     LAG_RANGE_S,
     LAG_RESOLUTION_S,
+    NO_LAG,
     EpisodeScore,
     estimate_lag,
     score_episode,
@@ -209,3 +210,14 @@ def test_delay_beyond_the_searched_range_has_no_lag():
     # The best shift sits at the range's end: the search found no minimum, so no lag.
     delay = LAG_RANGE_S[1] + 0.2
     assert math.isnan(estimate_lag(TIMES, ee_position(_delayed_log(delay)), MISSION))
+
+
+def test_scores_without_lag_still_compare_equal():
+    # NaN != NaN, but a score (and its dict) must equal its recomputation: the env's info and
+    # the determinism tests compare them. The lag is the one shared NO_LAG object.
+    measured = np.tile(MISSION.waypoints[0], (TIMES.size, 1))
+    joints = _joints_for(measured)
+    a, b = score_episode(TIMES, joints, MISSION), score_episode(TIMES, joints, MISSION)
+    assert math.isnan(a.lag_s) and a.lag_s is NO_LAG
+    assert a == b and a.to_dict() == b.to_dict()
+    assert [a.to_dict()] == [b.to_dict()]
