@@ -228,24 +228,21 @@ def _nearest_feasible_pitch(
     ``p0_failed`` marks targets where p0 is already known to be infeasible (not retested).
     """
     m = r.size
-    # Nudge each end away from p0, into the interval it may bound; p0 itself comes first so
-    # that it wins whenever it is feasible.
-    cand = np.empty((m, 1 + bounds.shape[1]))
-    cand[:, 0] = p0
-    cand[:, 1:] = bounds + _NUDGE * np.sign(bounds - p0[:, None])
-    # Void candidates (no circle intersection: NaN) and those outside the pitch range the three
-    # pitch joints can sum to never win.
-    dist = np.abs(cand - p0[:, None])
-    dist[~((cand >= _PITCH_MIN) & (cand <= _PITCH_MAX))] = np.inf
-    if p0_failed is not None:
-        dist[p0_failed, 0] = np.inf
-    # Test candidates nearest first, one per target per round, until each target has a feasible
-    # one or none left: most targets settle in a round or two, so few of the ~30 are tested.
-    # The stable sort keeps ties in column order, as argmin over the feasible ones would.
     pitch = p0.copy()
     found = np.zeros(m, dtype=bool)
-    if m * dist.shape[1] <= _TEST_ALL_BELOW:
+    if m * (1 + bounds.shape[1]) <= _TEST_ALL_BELOW:
         # Small batches: one vectorised test of every live candidate beats ~30 rounds.
+        # Nudge each end away from p0, into the interval it may bound; p0 itself comes first
+        # so that it wins whenever it is feasible.
+        cand = np.empty((m, 1 + bounds.shape[1]))
+        cand[:, 0] = p0
+        cand[:, 1:] = bounds + _NUDGE * np.sign(bounds - p0[:, None])
+        # Void candidates (no circle intersection: NaN) and those outside the pitch range the
+        # three pitch joints can sum to never win.
+        dist = np.abs(cand - p0[:, None])
+        dist[~((cand >= _PITCH_MIN) & (cand <= _PITCH_MAX))] = np.inf
+        if p0_failed is not None:
+            dist[p0_failed, 0] = np.inf
         rows, cols = np.nonzero(np.isfinite(dist))
         ok = np.zeros(dist.shape, dtype=bool)
         ok[rows, cols] = _feasible(r[rows], h[rows], cand[rows, cols], elbow)
@@ -255,6 +252,36 @@ def _nearest_feasible_pitch(
         pitch[hit] = cand[hit, k[hit]]
         found[hit] = True
         return pitch, found
+    # Large batches: p0 first, then the interval ends nearest first, one per target per round,
+    # until each target has a feasible one or none left. Most settle within three rounds, so
+    # few of the ~30 ends are tested. The ends are ordered by their own distance to p0 (the
+    # nudge adds 1e-9 to every distance) and nudged only when tested; the stable sort keeps
+    # ties in column order, as an argmin over all feasible candidates would.
+    first = np.flatnonzero((p0 >= _PITCH_MIN) & (p0 <= _PITCH_MAX))
+    if p0_failed is not None:
+        first = first[~p0_failed[first]]
+    found[first[_feasible(r[first], h[first], p0[first], elbow)]] = True
+    active = np.flatnonzero(~found)
+    ends = bounds[active]
+    dist = np.abs(ends - p0[active, None])
+    dist[~((ends >= _PITCH_MIN - 2 * _NUDGE) & (ends <= _PITCH_MAX + 2 * _NUDGE))] = np.inf
+    order = np.argsort(dist, axis=1, kind="stable")
+    idx = np.arange(active.size)
+    for j in range(dist.shape[1]):
+        k = order[idx, j]
+        live = np.isfinite(dist[idx, k])
+        idx, k = idx[live], k[live]  # the rest have no candidate left
+        if idx.size == 0:
+            break
+        rows = active[idx]
+        b = ends[idx, k]
+        c = b + _NUDGE * np.sign(b - p0[rows])
+        ok = (c >= _PITCH_MIN) & (c <= _PITCH_MAX)
+        ok &= _feasible(r[rows], h[rows], c, elbow)
+        pitch[rows[ok]] = c[ok]
+        found[rows[ok]] = True
+        idx = idx[~ok]
+    return pitch, found
     order = np.argsort(dist, axis=1, kind="stable")
     active = np.arange(m)
     for j in range(dist.shape[1]):
