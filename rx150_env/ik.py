@@ -9,9 +9,10 @@ and so missed waypoint 2. Here the pitch is chosen per target:
 2. for a given pitch, the wrist point follows, and a planar two-link solve (elbow up or down)
    gives shoulder and elbow; wrist_angle closes the pitch.
 3. With ``pitch=None`` the pitch is the one nearest to ``q_guess``'s pitch among those that keep
-   every joint inside its limits: a coarse grid of pitches finds the feasible set, a bisection
-   pushes the answer to the boundary nearest the preferred pitch. Along a path, warm-starting
-   from the previous solution therefore keeps the pitch constant while it stays feasible.
+   every joint inside its limits: the preferred pitch itself, else the nearest end of a feasible
+   interval (each end is a closed-form circle intersection, see ``_boundary_pitches``; they are
+   tested nearest first). Along a path, warm-starting from the previous solution therefore
+   keeps the pitch constant while it stays feasible.
 
 Pitch is ``shoulder + elbow + wrist_angle`` in the robot's convention (positive tips the gripper
 down, 0 is horizontal). Pure NumPy and vectorised over targets; ``solve_ik`` runs the same
