@@ -3,8 +3,9 @@
 Each reset draws a target by rejection sampling through ``solve_ik_batch`` (a batch of 10
 candidate points, the reachable ones kept), so an unreachable candidate used to cost the
 nearest-point search (tens of milliseconds). Prints one JSON object: p50 / p99 / max of
-individually timed resets (seeds 0..N-1), with the current IK and with the IK before the
-speed work (``benchmarks/_before.py``, patched into the Reach module for the "before" pass), and
+individually timed resets (seeds 0..N-1), wall clock and process CPU time (the CPU figures
+ignore time spent descheduled on a loaded machine), with the current IK and with the IK before
+the speed work (``benchmarks/_before.py``, patched into the Reach module for the "before" pass), and
 whether both passes drew the same targets (they must: only the failure path changed).
 
 Run: ``python benchmarks/bench_reset.py [--resets N]`` (default 1000; about 10-60 s).
@@ -34,11 +35,14 @@ def _resets(n: int) -> tuple[dict, np.ndarray]:
     env = gym.make(ENV_ID)
     env.reset(seed=0)  # warm-up
     times = np.empty(n)
+    cpu = np.empty(n)
     targets = np.empty((n, 3))
     for i in range(n):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         env.reset(seed=i)
         times[i] = time.perf_counter() - t0
+        cpu[i] = time.process_time() - c0
         targets[i] = env.unwrapped.task.target
     env.close()
     us = times * 1e6
@@ -47,6 +51,9 @@ def _resets(n: int) -> tuple[dict, np.ndarray]:
         "p99_us": float(np.percentile(us, 99)),
         "max_us": float(us.max()),
         "mean_us": float(us.mean()),
+        # CPU time of this process: immune to being descheduled on a loaded machine.
+        "cpu_p50_us": float(np.percentile(cpu * 1e6, 50)),
+        "cpu_p99_us": float(np.percentile(cpu * 1e6, 99)),
     }
     return stats, targets
 
