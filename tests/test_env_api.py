@@ -11,7 +11,11 @@ and ``test_residual.py``; physics divergence in ``test_physics_failure.py``.
 from __future__ import annotations
 
 import functools
+import importlib
+import inspect
 import json
+import math
+import os
 import pickle
 import subprocess
 import sys
@@ -26,6 +30,9 @@ from env_helpers import (
     CONFIGS,
     DELTA_IDS,
     ENV_IDS,
+    REACH,
+    RESIDUAL,
+    WAYPOINTS,
     obs_equal,
     quick_kwargs,
     run_episode,
@@ -367,3 +374,144 @@ def test_record_episode_statistics(env_id):
 def test_unknown_keyword_is_rejected():
     with pytest.raises(TypeError, match="unexpected keyword argument 'mision'"):
         gym.make("RX150Waypoints-v0", mision="seed")
+
+
+# --------------------------------------------------------------------------------------------
+# Keyword validation over the whole class of inputs, for every numeric keyword of every id
+
+
+def _entry_class(env_id: str) -> type:
+    module, name = ENV_SPECS[env_id].entry_point.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def numeric_keywords(env_id: str) -> dict[str, int | float]:
+    """Every keyword with a numeric default, from the entry point's class and its bases."""
+    found: dict[str, int | float] = {}
+    for cls in _entry_class(env_id).__mro__:
+        init = cls.__dict__.get("__init__")
+        if init is None:
+            continue
+        for p in inspect.signature(init).parameters.values():
+            d = p.default
+            if isinstance(d, (int, float)) and not isinstance(d, bool):
+                found.setdefault(p.name, d)
+    return found
+
+
+NUMERIC = [(i, k, d) for i in ENV_IDS for k, d in numeric_keywords(i).items()]
+NUMERIC_IDS = [f"{i.removeprefix('RX150')}-{k}" for i, k, _ in NUMERIC]
+
+
+def test_the_keyword_walk_finds_the_robot_task_and_render_keywords():
+    names = {i: set(numeric_keywords(i)) for i in ENV_IDS}
+    robot = {"frame_skip", "max_delta", "width", "height"}
+    assert robot | {"settle_time", "waypoint_bonus", "failure_penalty"} <= names[WAYPOINTS]
+    assert robot | {"distance_threshold", "precision_bonus"} <= names[REACH]
+    assert names[WAYPOINTS] | {"residual_scale"} <= names[RESIDUAL]
+
+
+@pytest.mark.parametrize(("env_id", "keyword", "default"), NUMERIC, ids=NUMERIC_IDS)
+def test_numeric_keywords_accept_numpy_and_refuse_bool_inf_huge_and_wrong_types(
+    env_id, keyword, default
+):
+    integer = isinstance(default, int)
+    accepted = [np.int64(default) if integer else np.float32(default), np.array(default)]
+    refused = {
+        "bool": True,
+        "inf": float("inf"),
+        "nan": float("nan"),
+        "huge": 10**308 if integer else 1e308,
+        "string": str(default),
+        "list": [default],
+    }
+    for value in accepted:
+        env = gym.make(env_id, **{keyword: value})
+        env.reset(seed=0)
+        _, reward, *_ = env.step(np.zeros(6, dtype=np.float32))
+        assert math.isfinite(reward)
+        env.close()
+    for why, value in refused.items():
+        with pytest.raises(ValueError, match=keyword) as exc:
+            gym.make(env_id, **{keyword: value})
+        assert "must be" in str(exc.value), (why, str(exc.value))
+
+
+@pytest.mark.parametrize(
+    ("config", "match"),
+    [
+        ({"distnce": 1.0}, r"default_camera_config: unknown key 'distnce'"),
+        ({"distance": True}, r"distance.*bool"),
+        ({"distance": -1.0}, r"distance.*\(0, 100\]"),
+        ({"azimuth": float("inf")}, r"azimuth.*finite"),
+        ({"lookat": [0.0, 0.1]}, r"lookat.*3 finite numbers"),
+        ({"lookat": "origin"}, r"lookat.*3 finite numbers"),
+        ({"trackbodyid": 999}, r"trackbodyid.*\[-1, "),
+        ({"type": 1.0}, r"type.*an integer"),
+        ("front", r"default_camera_config must be a dict"),
+    ],
+)
+def test_camera_config_is_checked_at_construction(config, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make(REACH, default_camera_config=config)
+
+
+def test_camera_config_accepts_numpy_values():
+    env = gym.make(
+        REACH,
+        default_camera_config={"distance": np.float32(0.8), "lookat": (0.1, 0.0, 0.2)},
+    )
+    cfg = env.unwrapped.default_camera_config
+    assert cfg["distance"] == pytest.approx(0.8) and type(cfg["distance"]) is float
+    assert isinstance(cfg["lookat"], np.ndarray) and cfg["lookat"].shape == (3,)
+
+
+@pytest.mark.parametrize(
+    ("environ", "match"),
+    [
+        ({"DISPLAY": None, "WAYLAND_DISPLAY": None, "MUJOCO_GL": None}, "no display"),
+        ({"DISPLAY": None, "WAYLAND_DISPLAY": None, "MUJOCO_GL": "egl"}, "no display"),
+        ({"DISPLAY": ":0", "MUJOCO_GL": "egl"}, "MUJOCO_GL=egl cannot open windows"),
+        ({"DISPLAY": ":0", "MUJOCO_GL": "osmesa"}, "MUJOCO_GL=osmesa"),
+    ],
+)
+def test_human_rendering_without_a_window_is_refused_at_construction(monkeypatch, environ, match):
+    if not sys.platform.startswith("linux") and "no display" in match:
+        pytest.skip("the DISPLAY check applies on Linux")
+    for key, value in environ.items():
+        if value is None:
+            monkeypatch.delenv(key, raising=False)
+        else:
+            monkeypatch.setenv(key, value)
+    with pytest.raises(ValueError, match=match) as exc:
+        gym.make(REACH, render_mode="human")
+    assert "rgb_array" in str(exc.value) and "MUJOCO_GL=egl" in str(exc.value)
+
+
+def test_human_rendering_with_a_display_constructs_without_opening_a_window(monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setenv("MUJOCO_GL", "glfw")
+    env = gym.make(REACH, render_mode="human")  # the window opens at the first render only
+    assert env.unwrapped._renderer is None
+    env.unwrapped.render_mode = None  # never render: there is no real display here
+    env.close()
+
+
+def test_human_rendering_without_a_display_does_not_abort_the_interpreter():
+    """The failure mode being fixed: GLFW's abort() (exit 134) in a headless process."""
+    code = (
+        "import os\n"
+        "for k in ('DISPLAY', 'WAYLAND_DISPLAY'): os.environ.pop(k, None)\n"
+        "import gymnasium as gym, rx150_env\n"
+        "try:\n"
+        "    env = gym.make('RX150Reach-v0', render_mode='human')\n"
+        "    env.reset(seed=0)\n"
+        "except ValueError as exc:\n"
+        "    print('refused:', exc)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env
+    )
+    assert res.returncode == 0, (res.returncode, res.stderr[-2000:])
+    assert res.stdout.startswith("refused: render_mode='human' needs a window")

@@ -11,6 +11,8 @@ and ``dt``.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +27,7 @@ from rx150_env.envs.task import Task
 from rx150_env.errors import ConfigError, check_keys, check_number
 from rx150_env.layout import ObsLayout
 
-__all__ = ["RX150Env", "DEFAULT_CAMERA_CONFIG"]
+__all__ = ["RX150Env", "DEFAULT_CAMERA_CONFIG", "CAMERA_KEYS", "check_camera_config"]
 
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "distance": 1.1,
@@ -34,6 +36,77 @@ DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "lookat": np.array([0.05, -0.05, 0.15]),
 }
 _RENDER_MODES = ["human", "rgb_array", "depth_array"]
+#: The ``mujoco.MjvCamera`` fields a ``default_camera_config`` may set, as Gymnasium's renderer
+#: applies them.
+CAMERA_KEYS = (
+    "type",
+    "fixedcamid",
+    "trackbodyid",
+    "lookat",
+    "distance",
+    "azimuth",
+    "elevation",
+    "orthographic",
+)
+
+
+def check_camera_config(config: Any, model: mujoco.MjModel) -> dict[str, Any]:
+    """Validate a ``default_camera_config`` now (not at the first render); returns a copy.
+
+    Raises:
+        ConfigError: not a mapping, an unknown key, or a value outside its range.
+    """
+    if not isinstance(config, dict):
+        raise ConfigError(f"default_camera_config must be a dict; got {config!r}")
+    check_keys(config, CAMERA_KEYS, "default_camera_config")
+    out: dict[str, Any] = {}
+    name = "default_camera_config"
+    for key, value in config.items():
+        if key == "lookat":
+            try:
+                arr = np.asarray(value, dtype=np.float64)
+            except (TypeError, ValueError):
+                arr = np.full(1, np.nan)
+            if arr.shape != (3,) or not np.isfinite(arr).all() or np.abs(arr).max() > 100:
+                raise ConfigError(
+                    f"{name}['lookat'] must be 3 finite numbers within 100 m; got {value!r}"
+                )
+            out[key] = arr
+        elif key == "distance":
+            out[key] = check_number(value, f"{name}['distance']", 0, 100, low_open=True, unit="m")
+        elif key in ("azimuth", "elevation"):
+            out[key] = check_number(value, f"{name}[{key!r}]", -360, 360, unit="deg")
+        elif key == "type":
+            out[key] = check_number(value, f"{name}['type']", 0, 3, integer=True)
+        elif key == "orthographic":
+            out[key] = check_number(value, f"{name}['orthographic']", 0, 1, integer=True)
+        else:  # fixedcamid, trackbodyid: -1 (none) or an id of this model
+            count = model.ncam if key == "fixedcamid" else model.nbody
+            out[key] = check_number(value, f"{name}[{key!r}]", -1, count - 1, integer=True)
+    return out
+
+
+def check_human_render() -> None:
+    """Refuse ``render_mode="human"`` where no window can open, before GLFW aborts the process.
+
+    GLFW without a display calls abort() (exit 134) inside the first render; the only safe
+    place to say so is construction.
+    """
+    gl = os.environ.get("MUJOCO_GL", "").lower()
+    headless = sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    )
+    if headless or gl not in ("", "glfw"):
+        why = (
+            "no display (DISPLAY and WAYLAND_DISPLAY are unset)"
+            if headless
+            else f"MUJOCO_GL={gl} cannot open windows (human rendering needs glfw)"
+        )
+        raise ConfigError(
+            f"render_mode='human' needs a window, but {why}. Headless, use "
+            "render_mode='rgb_array' (or 'depth_array') with MUJOCO_GL=egl or osmesa; for a "
+            "window, run with a display and MUJOCO_GL unset or glfw."
+        )
 
 
 class RX150Env(gym.Env):
@@ -50,6 +123,13 @@ class RX150Env(gym.Env):
             replaces the task's scene file; the task's objects are still added).
         default_camera_config, render_mode, width, height, camera_name: as Gymnasium's
             MuJoCo v5 environments.
+
+    ``reset(options=...)`` accepts only the keys of ``task.reset_options`` (documented per
+    task); any other key raises ``ValueError``.
+
+    ``render_mode="human"`` needs a display and ``MUJOCO_GL`` unset or ``glfw``; without them
+    construction raises (instead of GLFW aborting the interpreter at the first frame).
+    ``default_camera_config`` is checked at construction: keys from ``CAMERA_KEYS``.
 
     Attributes:
         obs_layout: The named layout of the flat observation vector.
@@ -75,6 +155,10 @@ class RX150Env(gym.Env):
             raise ConfigError(
                 f"render_mode must be None or one of {_RENDER_MODES}; got {render_mode!r}"
             )
+        if render_mode == "human":
+            check_human_render()
+        if camera_name is not None and not isinstance(camera_name, str):
+            raise ConfigError(f"camera_name must be None or a string; got {camera_name!r}")
         self.width = check_number(width, "width", 1, 4096, integer=True)
         self.height = check_number(height, "height", 1, 4096, integer=True)
         robot = RX150Robot(
@@ -96,8 +180,9 @@ class RX150Env(gym.Env):
         self.task = task
         self.render_mode = render_mode
         self.camera_name = camera_name
-        self.default_camera_config = dict(
-            DEFAULT_CAMERA_CONFIG if default_camera_config is None else default_camera_config
+        self.default_camera_config = check_camera_config(
+            DEFAULT_CAMERA_CONFIG if default_camera_config is None else default_camera_config,
+            robot.model,
         )
         self.obs_layout: ObsLayout = robot.state_layout + task.obs_layout + robot.command_layout
         self.action_space = spaces.Box(-1.0, 1.0, (NUM_ACTIONS,), np.float32)

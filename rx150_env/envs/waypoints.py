@@ -304,6 +304,8 @@ class RX150WaypointsEnv(RX150Env):
     The IK solution of waypoint 1 plus uniform noise of ``reset_noise_scale`` rad per joint, at
     rest, gripper at its home opening (0.0195 m).
 
+    ``reset(options=...)`` accepts no option (None or ``{}``); an unknown key raises.
+
     ## Episode end
     Truncated when the mission plus ``settle_time`` has elapsed (550 steps for the seed
     mission). Terminated only by a physics error (``info["physics_error"]``). Registration sets
