@@ -11,9 +11,13 @@ from pathlib import Path
 
 import mujoco
 
+from rx150_env.errors import ConfigError
+
 __all__ = ["asset_path", "load_model", "SCENES"]
 
-#: Scenes shipped with the package: the robot alone, or the robot in a scene with floor/lights.
+#: Scenes shipped with the package (file names in ``assets/`` without ``.xml``): the robot
+#: alone, or the robot in a scene with floor/lights. A task names one as its ``scene``; a new
+#: scene is a file in ``assets/`` plus its name here.
 SCENES = ("rx150", "scene")
 
 
@@ -34,10 +38,10 @@ def asset_path(scene: str = "scene") -> Path:
         scene: One of ``SCENES`` (a file name without ``.xml``).
 
     Raises:
-        ValueError: unknown scene name.
+        ConfigError: unknown scene name (a ``ValueError``).
     """
     if scene not in SCENES:
-        raise ValueError(f"scene must be one of {SCENES}; got {scene!r}")
+        raise ConfigError(f"scene must be one of {SCENES}; got {scene!r}")
     return _assets_dir() / f"{scene}.xml"
 
 

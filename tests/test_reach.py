@@ -3,12 +3,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from env_helpers import F32_ATOL, REACH, fresh_site_xpos, gravity_ctrl
 
-from rx150_env.envs.reach import GOAL_BLOCKS, REACH_OBS_LAYOUT, REACH_TASK_LAYOUT
+from rx150_env.envs.reach import GOAL_BLOCKS, REACH_OBS_LAYOUT, REACH_TASK_LAYOUT, ReachConfig
 from rx150_env.ik import solve_ik
 from rx150_env.kinematics import ee_position_single
 
@@ -302,4 +304,16 @@ def test_sb3_ppo_multi_input_policy_on_the_goal_obs():
     obs, _ = env.reset(seed=0)
     action, _ = model.predict(obs)
     assert action.shape == (6,)
+    env.close()
+
+
+def test_task_config_is_a_frozen_validated_dataclass():
+    cfg = ReachConfig(distance_threshold=np.float32(0.01), obs_mode="goal")
+    assert cfg.distance_threshold == pytest.approx(0.01) and type(cfg.distance_threshold) is float
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.obs_mode = "state"
+    with pytest.raises(ValueError, match=r"reward_type must be one of \('dense', 'sparse'\)"):
+        dataclasses.replace(cfg, reward_type=True)
+    env = gym.make(REACH, reward_type="sparse")
+    assert env.unwrapped.task.config == ReachConfig(reward_type="sparse")
     env.close()

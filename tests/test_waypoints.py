@@ -3,6 +3,7 @@ missions and episode length, and its constructor keywords."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -19,7 +20,7 @@ from env_helpers import (
 )
 from gymnasium.utils import seeding
 
-from rx150_env.envs.waypoints import WAYPOINTS_OBS_LAYOUT, WAYPOINTS_TASK_LAYOUT
+from rx150_env.envs.waypoints import WAYPOINTS_OBS_LAYOUT, WAYPOINTS_TASK_LAYOUT, WaypointsConfig
 from rx150_env.kinematics import ee_position_single
 from rx150_env.mission import load_mission, mission_from_dict, random_mission
 from rx150_env.scoring import score_episode
@@ -386,3 +387,16 @@ BAD_KWARGS = [
 def test_bad_task_keywords_raise_value_error_naming_the_field(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make(WAYPOINTS, **kwargs)
+
+
+def test_task_config_is_a_frozen_validated_dataclass():
+    cfg = WaypointsConfig(settle_time=np.float32(0.5), tracking_weight=np.array(3))
+    assert cfg == WaypointsConfig(settle_time=0.5, tracking_weight=3.0)
+    assert type(cfg.settle_time) is float and type(cfg.tracking_weight) is float
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.settle_time = 2.0
+    with pytest.raises(ValueError, match=r"waypoint_bonus.*\[0, 1e\+06\]"):
+        dataclasses.replace(cfg, waypoint_bonus=1e308)
+    env = gym.make(WAYPOINTS, settle_time=0.5, tracking_weight=3)
+    assert env.unwrapped.task.config == cfg
+    env.close()

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -17,6 +18,7 @@ from rx150_env.kinematics import GRIPPER_HOME
 from rx150_env.layout import ObsLayout
 
 __all__ = [
+    "ReachConfig",
     "ReachTask",
     "RX150ReachEnv",
     "REACH_TASK_LAYOUT",
@@ -72,33 +74,61 @@ def _check_target(value: Any) -> NDArray:
     return target
 
 
+@dataclass(frozen=True)
+class ReachConfig:
+    """The keywords of the Reach task (see ``RX150ReachEnv`` for each).
+
+    Validated on construction (``check_choice``, ``check_number``); numbers are stored as plain
+    Python floats.
+    """
+
+    reward_type: str = "dense"
+    obs_mode: str = "state"
+    distance_threshold: float = 0.005
+    precision_bonus: float = 0.1
+    smoothness_weight: float = 0.05
+    reset_noise_scale: float = 0.05
+    failure_penalty: float = 100.0
+
+    #: field -> (low, high, low_open, unit)
+    RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
+        "distance_threshold": (0.0, 0.1, True, "m"),
+        "precision_bonus": (0.0, _MAX_WEIGHT, False, ""),
+        "smoothness_weight": (0.0, _MAX_WEIGHT, False, ""),
+        "reset_noise_scale": (0.0, 0.5, False, "rad"),
+        "failure_penalty": (0.0, _MAX_WEIGHT, False, ""),
+    }
+
+    def __post_init__(self) -> None:
+        check_choice(self.reward_type, "reward_type", REWARD_TYPES)
+        check_choice(self.obs_mode, "obs_mode", OBS_MODES)
+        for name, (low, high, low_open, unit) in self.RANGES.items():
+            value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
+            object.__setattr__(self, name, value)
+
+
 class ReachTask(Task):
-    """Reach a target; see ``RX150ReachEnv``."""
+    """Reach a target; see ``RX150ReachEnv``.
+
+    Args:
+        config: The task's settings; defaults when None.
+    """
 
     obs_layout = REACH_TASK_LAYOUT
     reset_options = ("target",)
 
-    def __init__(
-        self,
-        reward_type: str = "dense",
-        obs_mode: str = "state",
-        distance_threshold: float = 0.005,
-        precision_bonus: float = 0.1,
-        smoothness_weight: float = 0.05,
-        reset_noise_scale: float = 0.05,
-        failure_penalty: float = 100.0,
-    ) -> None:
-        self.reward_type = check_choice(reward_type, "reward_type", REWARD_TYPES)
-        self.obs_mode = check_choice(obs_mode, "obs_mode", OBS_MODES)
-        self.distance_threshold = check_number(
-            distance_threshold, "distance_threshold", 0.0, 0.1, low_open=True, unit="m"
-        )
-        self.precision_bonus = check_number(precision_bonus, "precision_bonus", 0.0, _MAX_WEIGHT)
-        self.w_smoothness = check_number(smoothness_weight, "smoothness_weight", 0.0, _MAX_WEIGHT)
-        self.reset_noise_scale = check_number(
-            reset_noise_scale, "reset_noise_scale", 0.0, 0.5, unit="rad"
-        )
-        self.failure_penalty = check_number(failure_penalty, "failure_penalty", 0.0, _MAX_WEIGHT)
+    def __init__(self, config: ReachConfig | None = None) -> None:
+        cfg = ReachConfig() if config is None else config
+        if not isinstance(cfg, ReachConfig):
+            raise ConfigError(f"config must be a ReachConfig; got {config!r}")
+        self.config = cfg
+        self.reward_type = cfg.reward_type
+        self.obs_mode = cfg.obs_mode
+        self.distance_threshold = cfg.distance_threshold
+        self.precision_bonus = cfg.precision_bonus
+        self.w_smoothness = cfg.smoothness_weight
+        self.reset_noise_scale = cfg.reset_noise_scale
+        self.failure_penalty = cfg.failure_penalty
         self.target = np.array([0.25, 0.0, 0.2])
         self._target32 = self.target.astype(np.float32)
         self.goal_layout: ObsLayout | None = None
@@ -293,13 +323,15 @@ class RX150ReachEnv(RX150Env):
         ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``)."""
         super().__init__(
             ReachTask(
-                reward_type,
-                obs_mode,
-                distance_threshold,
-                precision_bonus,
-                smoothness_weight,
-                reset_noise_scale,
-                failure_penalty,
+                ReachConfig(
+                    reward_type=reward_type,
+                    obs_mode=obs_mode,
+                    distance_threshold=distance_threshold,
+                    precision_bonus=precision_bonus,
+                    smoothness_weight=smoothness_weight,
+                    reset_noise_scale=reset_noise_scale,
+                    failure_penalty=failure_penalty,
+                )
             ),
             **kwargs,
         )

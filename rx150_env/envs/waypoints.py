@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +21,7 @@ from rx150_env.mission import Mission, load_mission, random_mission
 from rx150_env.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
 
 __all__ = [
+    "WaypointsConfig",
     "WaypointsTask",
     "RX150WaypointsEnv",
     "WAYPOINTS_TASK_LAYOUT",
@@ -47,23 +49,55 @@ _LIMIT_MARGIN = 0.05  # rad: the joint-limit penalty grows inside this distance 
 _MAX_WEIGHT = 1e6  # reward weights above this are typos, and overflow float32 rewards
 
 
+@dataclass(frozen=True)
+class WaypointsConfig:
+    """The numeric keywords of the Waypoints task (see ``RX150WaypointsEnv`` for each).
+
+    Validated on construction with ``check_number`` and stored as plain Python floats, so a
+    NumPy scalar and a float give equal configs.
+    """
+
+    settle_time: float = 1.0
+    waypoint_tolerance: float = WAYPOINT_TOLERANCE_M
+    tracking_weight: float = 10.0
+    precision_weight: float = 0.5
+    smoothness_weight: float = 0.1
+    joint_limit_weight: float = 1.0
+    waypoint_bonus: float = 5.0
+    reset_noise_scale: float = 0.003
+    failure_penalty: float = 100.0
+
+    #: field -> (low, high, low_open, unit)
+    RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
+        "settle_time": (0.0, 10.0, False, "s"),
+        "waypoint_tolerance": (0.0, 0.1, True, "m"),
+        "tracking_weight": (0.0, _MAX_WEIGHT, False, ""),
+        "precision_weight": (0.0, _MAX_WEIGHT, False, ""),
+        "smoothness_weight": (0.0, _MAX_WEIGHT, False, ""),
+        "joint_limit_weight": (0.0, _MAX_WEIGHT, False, ""),
+        "waypoint_bonus": (0.0, _MAX_WEIGHT, False, ""),
+        "reset_noise_scale": (0.0, 0.5, False, "rad"),
+        "failure_penalty": (0.0, _MAX_WEIGHT, False, ""),
+    }
+
+    def __post_init__(self) -> None:
+        for name, (low, high, low_open, unit) in self.RANGES.items():
+            value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
+            object.__setattr__(self, name, value)
+
+
 class WaypointsTask(Task):
-    """Track ``mission.reference(t)`` with the ee_gripper point; see ``RX150WaypointsEnv``."""
+    """Track ``mission.reference(t)`` with the ee_gripper point; see ``RX150WaypointsEnv``.
+
+    Args:
+        mission: ``"seed"``, ``"random"`` (a new mission per reset), a YAML path or a Mission.
+        config: The numeric settings; defaults when None.
+    """
 
     obs_layout = WAYPOINTS_TASK_LAYOUT
 
     def __init__(
-        self,
-        mission: str | Path | Mission = "seed",
-        settle_time: float = 1.0,
-        waypoint_tolerance: float = WAYPOINT_TOLERANCE_M,
-        tracking_weight: float = 10.0,
-        precision_weight: float = 0.5,
-        smoothness_weight: float = 0.1,
-        joint_limit_weight: float = 1.0,
-        waypoint_bonus: float = 5.0,
-        reset_noise_scale: float = 0.003,
-        failure_penalty: float = 100.0,
+        self, mission: str | Path | Mission = "seed", config: WaypointsConfig | None = None
     ) -> None:
         if isinstance(mission, Mission) or (isinstance(mission, str) and mission == "random"):
             self._fixed = mission if isinstance(mission, Mission) else None
@@ -73,19 +107,20 @@ class WaypointsTask(Task):
             raise ConfigError(
                 f"mission must be 'seed', 'random', a YAML path or a Mission; got {mission!r}"
             )
-        self.settle_time = check_number(settle_time, "settle_time", 0.0, 10.0, unit="s")
-        self.waypoint_tolerance = check_number(
-            waypoint_tolerance, "waypoint_tolerance", 0.0, 0.1, low_open=True, unit="m"
-        )
-        self.w_tracking = check_number(tracking_weight, "tracking_weight", 0.0, _MAX_WEIGHT)
-        self.w_precision = check_number(precision_weight, "precision_weight", 0.0, _MAX_WEIGHT)
-        self.w_smoothness = check_number(smoothness_weight, "smoothness_weight", 0.0, _MAX_WEIGHT)
-        self.w_limit = check_number(joint_limit_weight, "joint_limit_weight", 0.0, _MAX_WEIGHT)
-        self.w_waypoint = check_number(waypoint_bonus, "waypoint_bonus", 0.0, _MAX_WEIGHT)
-        self.reset_noise_scale = check_number(
-            reset_noise_scale, "reset_noise_scale", 0.0, 0.5, unit="rad"
-        )
-        self.failure_penalty = check_number(failure_penalty, "failure_penalty", 0.0, _MAX_WEIGHT)
+        cfg = WaypointsConfig() if config is None else config
+        if not isinstance(cfg, WaypointsConfig):
+            raise ConfigError(f"config must be a WaypointsConfig; got {config!r}")
+        self.config = cfg
+        # Plain attributes for the hot path.
+        self.settle_time = cfg.settle_time
+        self.waypoint_tolerance = cfg.waypoint_tolerance
+        self.w_tracking = cfg.tracking_weight
+        self.w_precision = cfg.precision_weight
+        self.w_smoothness = cfg.smoothness_weight
+        self.w_limit = cfg.joint_limit_weight
+        self.w_waypoint = cfg.waypoint_bonus
+        self.reset_noise_scale = cfg.reset_noise_scale
+        self.failure_penalty = cfg.failure_penalty
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
         self.score: EpisodeScore | None = None
 
@@ -350,15 +385,17 @@ class RX150WaypointsEnv(RX150Env):
         super().__init__(
             WaypointsTask(
                 mission,
-                settle_time,
-                waypoint_tolerance,
-                tracking_weight,
-                precision_weight,
-                smoothness_weight,
-                joint_limit_weight,
-                waypoint_bonus,
-                reset_noise_scale,
-                failure_penalty,
+                WaypointsConfig(
+                    settle_time=settle_time,
+                    waypoint_tolerance=waypoint_tolerance,
+                    tracking_weight=tracking_weight,
+                    precision_weight=precision_weight,
+                    smoothness_weight=smoothness_weight,
+                    joint_limit_weight=joint_limit_weight,
+                    waypoint_bonus=waypoint_bonus,
+                    reset_noise_scale=reset_noise_scale,
+                    failure_penalty=failure_penalty,
+                ),
             ),
             **kwargs,
         )
