@@ -1,6 +1,7 @@
 """rx150-env: a MuJoCo simulator and Gymnasium environments for the ReactorX-150 arm.
 
-Importing the package registers ``RX150Waypoints-v0`` and ``RX150Reach-v0`` with Gymnasium, so
+Importing the package registers every id of ``ENV_SPECS`` (``RX150Waypoints-v0``,
+``RX150Reach-v0``, ``RX150WaypointsResidual-v0``) with Gymnasium, so
 ``gymnasium.make("RX150Reach-v0")`` works after ``import rx150_env`` and
 ``gymnasium.make("rx150_env:RX150Reach-v0")`` works without it.
 """
