@@ -118,7 +118,8 @@ class RX150Env(gym.Env):
     ``info["physics_error"]`` set and the last finite state in the observation.
 
     Args:
-        task: The task; its ``scene`` and ``build_scene`` decide the model.
+        task: The task (an instance belongs to one env); its ``scene`` and ``build_scene``
+            decide the model.
         action_mode, max_delta, xml_file, frame_skip: see ``RX150Robot`` (``xml_file``
             replaces the task's scene file; the task's objects are still added).
         default_camera_config, render_mode, width, height, camera_name: as Gymnasium's
@@ -151,6 +152,8 @@ class RX150Env(gym.Env):
         height: int = 480,
         camera_name: str | None = None,
     ) -> None:
+        if not isinstance(task, Task):
+            raise ConfigError(f"task must be a Task instance; got {task!r}")
         if render_mode is not None and render_mode not in _RENDER_MODES:
             raise ConfigError(
                 f"render_mode must be None or one of {_RENDER_MODES}; got {render_mode!r}"
