@@ -35,9 +35,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.errors import ConfigError
 
-__all__ = ["ServoProfile", "time_based_profile", "effective_accel_time"]
+__all__ = ["ServoProfile", "time_based_profile", "effective_accel_time", "MIN_TIME"]
 
 FloatArray = NDArray[np.float64]
+#: Times below this (s) count as 0: the registers hold whole milliseconds, and a subnormal
+#: moving time would only overflow the ramp formulas.
+MIN_TIME = 1e-6
 
 
 def effective_accel_time(moving_time: ArrayLike, accel_time: ArrayLike) -> FloatArray:
@@ -51,7 +54,7 @@ def _times(value: ArrayLike, name: str, n: int) -> FloatArray:
         raise ConfigError(f"{name} must be a scalar or have shape ({n},); got shape {a.shape}")
     if not np.isfinite(a).all() or (a < 0).any():
         raise ConfigError(f"{name} must be finite and >= 0 s; got {value!r}")
-    return np.broadcast_to(a, (n,)).copy()
+    return np.where(np.broadcast_to(a, (n,)) < MIN_TIME, 0.0, a).astype(np.float64)
 
 
 def _fraction(s: FloatArray, T: FloatArray, ta: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -98,13 +101,35 @@ def time_based_profile(
     q1 = np.asarray(q_goal, dtype=np.float64)
     s = np.asarray(elapsed, dtype=np.float64)
     T = np.asarray(moving_time, dtype=np.float64)
+    T = np.where(T < MIN_TIME, 0.0, T)
     ta = effective_accel_time(T, accel_time)
-    frac, rate = _fraction(s, T, ta)
+    ta = np.where(ta < MIN_TIME, 0.0, ta)
+    with np.errstate(all="ignore"):  # every branch is evaluated; only the chosen one counts
+        frac, rate = _fraction(s, T, ta)
     before = s < 0.0
     d = q1 - q0
     q = np.where(before, q0, q0 + d * frac)
     qd = np.where(before, 0.0, d * rate)
     return q, qd
+
+
+def _frac_scalar(s: float, T: float, ta: float) -> tuple[float, float]:
+    """``_fraction`` for one joint on Python floats (the per-physics-step path)."""
+    if T <= 0.0 or s >= T:
+        return 1.0, 0.0
+    if s <= 0.0:
+        return 0.0, 0.0
+    if ta <= 0.0:
+        return s / T, 1.0 / T
+    cruise = T - ta
+    if s < ta:
+        den = ta * cruise
+        return s * s / (2.0 * den), s / den
+    if s < cruise:
+        return (s - 0.5 * ta) / cruise, 1.0 / cruise
+    rem = T - s
+    den = ta * cruise
+    return 1.0 - rem * rem / (2.0 * den), rem / den
 
 
 class ServoProfile:
@@ -137,6 +162,7 @@ class ServoProfile:
         self._t0 = np.zeros(n)
         self._T = np.zeros(n)
         self._ta = np.zeros(n)
+        self._sync()
         self._end = -np.inf  # after this time every joint holds its goal
 
     def _index(self, joints: int | Sequence[int] | ArrayLike | None) -> NDArray[np.intp]:
@@ -181,7 +207,23 @@ class ServoProfile:
         T = self.moving_time[idx]
         self._T[idx] = T
         self._ta[idx] = effective_accel_time(T, self.accel_time[idx])
+        self._sync()
+
+    def _sync(self) -> None:
         self._end = float(np.max(self._t0 + self._T))
+        # Python floats for the per-step evaluation (numpy scalar access costs more than math).
+        self._state = list(
+            zip(
+                self._q0.tolist(),
+                (self._q1 - self._q0).tolist(),
+                self._t0.tolist(),
+                self._T.tolist(),
+                self._ta.tolist(),
+                strict=True,
+            )
+        )
+        timing = {(t0, T, ta) for _, _, t0, T, ta in self._state}
+        self._shared = next(iter(timing)) if len(timing) == 1 else None
 
     def hold(self, t: float, joints: int | Sequence[int] | None, position: ArrayLike) -> None:
         """Put ``joints`` at rest at ``position`` (torque-on or reboot adopts the present angle)."""
@@ -192,7 +234,7 @@ class ServoProfile:
         self._t0[idx] = t
         self._T[idx] = 0.0
         self._ta[idx] = 0.0
-        self._end = float(np.max(self._t0 + self._T))
+        self._sync()
 
     @property
     def goal(self) -> FloatArray:
@@ -212,12 +254,20 @@ class ServoProfile:
         """(N,) profile positions of all joints at time ``t`` (s)."""
         if t >= self._end:
             return self._q1.copy()
-        frac, _ = _fraction(t - self._t0, self._T, self._ta)
-        return self._q0 + (self._q1 - self._q0) * frac
+        return np.array(
+            [q0 + d * _frac_scalar(t - t0, T, ta)[0] for q0, d, t0, T, ta in self._state]
+        )
+
+    def _position_list(self, t: float) -> list[float]:
+        """``position(t)`` as a Python list (the simulated driver's per-step path)."""
+        if self._shared is not None:  # one group goal: one fraction for every joint
+            t0, T, ta = self._shared
+            f = _frac_scalar(t - t0, T, ta)[0]
+            return [q0 + d * f for q0, d, _, _, _ in self._state]
+        return [q0 + d * _frac_scalar(t - t0, T, ta)[0] for q0, d, t0, T, ta in self._state]
 
     def velocity(self, t: float) -> FloatArray:
         """(N,) profile velocities (rad/s) at time ``t``."""
         if t >= self._end:
             return np.zeros(self.n)
-        _, rate = _fraction(t - self._t0, self._T, self._ta)
-        return (self._q1 - self._q0) * rate
+        return np.array([d * _frac_scalar(t - t0, T, ta)[1] for _, d, t0, T, ta in self._state])
