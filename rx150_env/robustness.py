@@ -22,11 +22,20 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from rx150_env.errors import ConfigError
 from rx150_env.evaluation import EpisodeLog, NormalizedPolicy, run_episode
 from rx150_env.policies import COMPENSATED, ReachBaseline, ScriptedBaseline
+from rx150_env.randomization import RandomizationRecipe, load_recipe
 from rx150_env.training import TEST_SEED_BASE, load_run
 
-__all__ = ["evaluate_robustness", "episode_figures", "cell", "markdown_table", "CONDITIONS"]
+__all__ = [
+    "evaluate_robustness",
+    "ablate_recipe",
+    "episode_figures",
+    "cell",
+    "markdown_table",
+    "CONDITIONS",
+]
 
 #: The two conditions every policy is run under.
 CONDITIONS = ("nominal", "randomized")
@@ -164,6 +173,46 @@ def evaluate_robustness(
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         Path(out).write_text(json.dumps(result, indent=2))
     return result
+
+
+def ablate_recipe(
+    recipe: Any = "default",
+    *,
+    episodes: int = 10,
+    first_seed: int = TEST_SEED_BASE,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """The scripted Waypoints baseline on the seed mission with one recipe key at a time.
+
+    Each key of ``recipe`` that varies is applied alone (everything else nominal), on the same
+    seeds; returns ``{key: summary}`` (the summary as in ``evaluate_robustness``), plus
+    ``"none"`` (nominal) and ``"all"`` (the whole recipe).
+    """
+    full = load_recipe(recipe)
+    if full is None:
+        raise ConfigError("ablate_recipe needs a recipe, not None")
+    nominal = RandomizationRecipe()
+    seeds = list(range(first_seed, first_seed + episodes))
+    variants: dict[str, Any] = {"none": None}
+    for key, value in full.to_dict().items():
+        if value != nominal.to_dict()[key]:
+            variants[key] = {key: value}
+    variants["all"] = full
+    out: dict[str, Any] = {}
+    for name, spec in variants.items():
+        logs = _run(
+            "RX150Waypoints-v0",
+            {"mission": "seed", "randomize": spec},
+            lambda e: ScriptedBaseline(e, COMPENSATED),
+            seeds,
+        )
+        out[name] = _summary(logs)
+        out[name]["worst_waypoint_mm"] = cell(
+            [1e3 * max(log.score.waypoint_errors_m) for log in logs if log.score is not None]
+        )
+        if progress is not None:
+            progress(f"{name}: success {out[name]['success']['mean']:.2f}")
+    return out
 
 
 def _fmt(c: dict[str, float] | None, scale: float = 1.0, unit: str = "", pct: bool = False) -> str:
