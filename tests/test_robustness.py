@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from rx150_env.evaluation import EpisodeLog
-from rx150_env.robustness import cell, episode_figures, evaluate_robustness, markdown_table
+from rx150_env.robustness import (
+    ablate_recipe,
+    cell,
+    episode_figures,
+    evaluate_robustness,
+    markdown_table,
+)
 
 
 def test_cells_are_mean_and_spread() -> None:
@@ -46,3 +52,13 @@ def test_a_small_run_pairs_the_conditions_on_the_same_episodes(tmp_path) -> None
     assert reach["nominal"]["final_mm"]["mean"] < reach["randomized"]["final_mm"]["mean"]
     table = markdown_table(result)
     assert table.count("\n") == 2 + len(rows) - 1 and "`reach_baseline` | 3 |" in table
+
+
+def test_ablation_applies_one_key_at_a_time() -> None:
+    out = ablate_recipe({"command_delay": 0.01, "payload_mass": 0.1}, episodes=1)
+    assert list(out) == ["none", "payload_mass", "command_delay", "all"]
+    # A 10 ms delay on the seed mission's fast last waypoint costs millimetres; none costs none.
+    assert out["none"]["worst_waypoint_mm"]["mean"] < 5.0
+    assert (
+        out["command_delay"]["worst_waypoint_mm"]["mean"] > out["none"]["worst_waypoint_mm"]["mean"]
+    )
