@@ -1,5 +1,5 @@
 """Fine-tune a trained PPO run on a (new) config: ``python agents/finetune_ppo.py --config FILE
---init-from RUN [--out runs] [--timesteps N]``.
+--init-from RUN [--out runs] [--timesteps N] [--name NAME]``.
 
 The config is an ``rx150 train`` config (validated the same way); the policy weights, optimiser
 state and observation/return normalisation statistics start from ``RUN`` instead of from
@@ -34,6 +34,7 @@ def main() -> None:
     ap.add_argument("--init-from", required=True, help="a run folder (model.zip, vecnormalize.pkl)")
     ap.add_argument("--out", default="runs")
     ap.add_argument("--timesteps", type=int, default=None)
+    ap.add_argument("--name", default=None, help="run folder name (default: the config's)")
     args = ap.parse_args()
 
     import torch
@@ -44,6 +45,8 @@ def main() -> None:
     cfg = load_config(args.config)
     if args.timesteps is not None:
         cfg["total_timesteps"] = args.timesteps
+    if args.name is not None:
+        cfg["name"] = args.name
     init = Path(args.init_from)
     for f in ("model.zip", "vecnormalize.pkl"):
         if not (init / f).is_file():
