@@ -541,17 +541,13 @@ def _add_point_mass(
     rot = np.empty(9)
     mujoco.mju_quat2Mat(rot, iquat)
     r = rot.reshape(3, 3)
-    full = r @ np.diag(inertia) @ r.T  # about the old com, body axes
-
-    def shift(m: float, d: NDArray) -> NDArray:
-        return m * (float(d @ d) * np.eye(3) - np.outer(d, d))
-
-    full = full + shift(mass, ipos - com) + shift(m_add, p_add - com)
-    principal, axes = np.linalg.eigh(full)
-    if np.linalg.det(axes) < 0:  # a rotation, not a reflection
-        axes[:, 0] = -axes[:, 0]
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, axes.reshape(-1))
+    full = (r * inertia) @ r.T  # about the old com, body axes
+    for m, d in ((mass, ipos - com), (m_add, p_add - com)):  # parallel-axis theorem
+        full -= m * np.outer(d, d)
+        full[np.diag_indices(3)] += m * float(d @ d)
+    # MuJoCo's own 3x3 eigensolver gives the principal moments and the frame as a quaternion.
+    principal, axes, quat = np.empty(3), np.empty(9), np.empty(4)
+    mujoco.mju_eig3(principal, axes, quat, full.reshape(-1))
     return total, com, quat, principal
 
 
@@ -564,10 +560,15 @@ def _tilt(gravity: NDArray, tilt_deg: float, azimuth_deg: float) -> NDArray:
     if tilt_deg == 0.0:
         return gravity.copy()
     theta, phi = math.radians(tilt_deg), math.radians(azimuth_deg - 90.0)
-    k = np.array([math.cos(phi), math.sin(phi), 0.0])
-    # Rodrigues' rotation formula.
-    return (
-        gravity * math.cos(theta)
-        + np.cross(k, gravity) * math.sin(theta)
-        + k * float(k @ gravity) * (1.0 - math.cos(theta))
+    kx, ky = math.cos(phi), math.sin(phi)  # the horizontal rotation axis (kz = 0)
+    gx, gy, gz = (float(v) for v in gravity)
+    c, s = math.cos(theta), math.sin(theta)
+    kg = (kx * gx + ky * gy) * (1.0 - c)
+    # Rodrigues' rotation formula, k x g written out (scalar math: np.cross costs ~50 us).
+    return np.array(
+        [
+            gx * c + ky * gz * s + kx * kg,
+            gy * c - kx * gz * s + ky * kg,
+            gz * c + (kx * gy - ky * gx) * s,
+        ]
     )

@@ -293,7 +293,7 @@ def test_payload_changes_the_static_torque_by_m_g_r() -> None:
         return d.qfrc_bias.copy(), d, m
 
     tau0, d, m = gravity_torque(0.0)
-    tau1, _, _ = gravity_torque(payload)
+    tau1, d1, m1 = gravity_torque(payload)
     site = m.site("ee_gripper").id
     # Shoulder: m g times the horizontal lever from the shoulder axis to the payload.
     axis = d.xaxis[m.joint("shoulder").id]
@@ -304,6 +304,12 @@ def test_payload_changes_the_static_torque_by_m_g_r() -> None:
     jacp = np.zeros((3, m.nv))
     mujoco.mj_jacSite(m, d, jacp, None, site)
     assert np.allclose(tau1 - tau0, -jacp.T @ (payload * m.opt.gravity), atol=1e-12)
+    # And its inertia: a point mass adds m Jp^T Jp to the joint-space mass matrix (this checks
+    # the re-diagonalised body inertia and its frame, not only the mass and centre of mass).
+    full0, full1 = np.zeros((m.nv, m.nv)), np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full0)
+    mujoco.mj_fullM(m1, d1, full1)
+    assert np.allclose(full1 - full0, payload * jacp.T @ jacp, atol=1e-12)
 
 
 def test_link_mass_scale_scales_gravity_and_inertia() -> None:
