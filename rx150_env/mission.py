@@ -11,9 +11,15 @@ YAML schema (all keys other than ``description`` required unless noted; unknown 
     times: [t0, t1, ...]        # P strictly increasing seconds, t0 = 0
     velocities: [[vx, vy, vz], ...]  # optional, P rows, m/s (default all zero)
 
-Every waypoint, and the whole cubic path between them (sampled at 100 Hz), must be reachable
-by the arm within its joint limits; otherwise ``load_mission`` raises a ``ValueError`` naming the
-waypoint (or time) and how far it lies outside the workspace.
+Every waypoint, and the whole cubic path between them, must be reachable by the arm within its
+joint limits and stay above the floor (z >= 0); otherwise ``load_mission`` raises a
+``ConfigError`` (a ``ValueError``) naming the waypoint (or time) and how far it lies outside. The
+floor is checked exactly (the lowest point of each cubic segment, from its coefficients); the
+reach on at least ``MIN_SAMPLES_PER_SEGMENT`` samples per segment and at 100 Hz, so no segment,
+however short, escapes the check.
+
+Limits, checked before any work that grows with them: ``MAX_WAYPOINTS`` waypoints,
+``MAX_DURATION_S`` seconds, and YAML files of ``MAX_MISSION_BYTES`` (``rx150_env.yaml_io``).
 """
 
 from __future__ import annotations
@@ -23,18 +29,38 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
+from rx150_env.errors import ConfigError, LoadError
 from rx150_env.ik import solve_ik_batch
 from rx150_env.kinematics import RX150_DH
 from rx150_env.trajectory import CubicTrajectory
+from rx150_env.yaml_io import load_yaml
 
-__all__ = ["Mission", "load_mission", "random_mission", "mission_from_dict", "MISSION_NAMES"]
+__all__ = [
+    "Mission",
+    "load_mission",
+    "random_mission",
+    "mission_from_dict",
+    "check_reachable",
+    "MISSION_NAMES",
+    "MAX_WAYPOINTS",
+    "MAX_DURATION_S",
+    "MAX_MISSION_BYTES",
+    "MIN_SAMPLES_PER_SEGMENT",
+]
 
 _REQUIRED = ("name", "waypoints", "times")
 _OPTIONAL = ("description", "velocities")
 _CHECK_RATE_HZ = 100.0
+#: Most waypoints a mission may have.
+MAX_WAYPOINTS = 1000
+#: Longest mission (s); the envs' time limit is far shorter (60 s).
+MAX_DURATION_S = 3600.0
+#: Largest mission file read (bytes).
+MAX_MISSION_BYTES = 256 * 1024
+#: Reach samples in every segment, however short (plus the 100 Hz grid and the lowest point).
+MIN_SAMPLES_PER_SEGMENT = 8
 #: Named missions shipped with the package.
 MISSION_NAMES = ("seed",)
 
@@ -112,41 +138,112 @@ class Mission:
         return hash((self.name, self.waypoints.tobytes(), self.times.tobytes()))
 
 
-def _matrix(value: Any, key: str, rows: int | None) -> NDArray[np.float64]:
+def _matrix(value: Any, key: str, rows: int | None, source: str) -> NDArray[np.float64]:
     try:
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"mission field '{key}' must be a list of [x, y, z] numbers") from exc
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"{source}: mission field '{key}' must be a list of [x, y, z] numbers"
+        ) from None
     if arr.ndim != 2 or arr.shape[1] != 3 or (rows is not None and arr.shape[0] != rows):
         want = f"({rows}, 3)" if rows is not None else "(P, 3)"
-        raise ValueError(f"mission field '{key}' must have shape {want}; got {arr.shape}")
+        raise ConfigError(
+            f"{source}: mission field '{key}' must have shape {want}; got {arr.shape}"
+        )
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"mission field '{key}' contains NaN or inf")
+        raise ConfigError(f"{source}: mission field '{key}' contains NaN or inf")
     return arr
 
 
+def _check_size(waypoints: int, duration: float, name: str) -> None:
+    """The limits that bound the work of every later check (cheap: no arrays are built)."""
+    if waypoints > MAX_WAYPOINTS:
+        raise ConfigError(
+            f"mission '{name}' has {waypoints} waypoints; the limit is MAX_WAYPOINTS = "
+            f"{MAX_WAYPOINTS}"
+        )
+    if not duration <= MAX_DURATION_S:
+        raise ConfigError(
+            f"mission '{name}' lasts {duration:g} s; the limit is MAX_DURATION_S = "
+            f"{MAX_DURATION_S:g} s"
+        )
+
+
+def _lowest_points(coef: NDArray, h: NDArray) -> tuple[NDArray, NDArray]:
+    """Exact minimum of each cubic segment on ``[0, h]``: ``(value, tau)`` per segment.
+
+    ``coef`` is (S, 4), ascending powers of tau. Candidates are both ends and the real roots of
+    the derivative ``c1 + 2 c2 tau + 3 c3 tau^2`` inside the segment.
+    """
+    c0, c1, c2, c3 = coef.T
+    a, b, c = 3.0 * c3, 2.0 * c2, c1
+    disc = b * b - 4.0 * a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Numerically stable quadratic roots; a == 0 falls back to the linear root -c / b.
+        q = -0.5 * (b + np.copysign(root, b))
+        r1 = np.where(a != 0.0, q / a, np.where(b != 0.0, -c / b, np.nan))
+        r2 = np.where(q != 0.0, c / q, np.nan)
+    cands = np.stack([np.zeros_like(h), h, r1, r2], axis=1)
+    valid = np.isfinite(cands) & (cands >= 0.0) & (cands <= h[:, None])
+    valid[:, 2:] &= (disc >= 0.0)[:, None]
+    tau = np.where(valid, cands, 0.0)
+    values = c0[:, None] + tau * (c1[:, None] + tau * (c2[:, None] + tau * c3[:, None]))
+    values = np.where(valid, values, np.inf)
+    k = np.argmin(values, axis=1)
+    rows = np.arange(len(h))
+    return values[rows, k], tau[rows, k]
+
+
+def _sample_times(times: NDArray) -> NDArray:
+    """The 100 Hz grid plus ``MIN_SAMPLES_PER_SEGMENT`` evenly spaced samples per segment."""
+    per_segment = (
+        times[:-1, None]
+        + np.diff(times)[:, None] * np.linspace(0.0, 1.0, MIN_SAMPLES_PER_SEGMENT)[None, :]
+    )
+    grid = np.arange(0.0, times[-1], 1.0 / _CHECK_RATE_HZ)
+    return np.unique(np.concatenate([grid, per_segment.ravel(), times]))
+
+
 def check_reachable(mission: Mission) -> None:
-    """Raise ``ValueError`` if a waypoint or any point of the path is outside the workspace."""
+    """Raise ``ConfigError`` if a waypoint or any point of the path is outside the workspace.
+
+    Checks, in order: the size limits; every waypoint above the floor and reachable; the
+    lowest point of every segment (exactly) above the floor; the path reachable on the samples
+    of ``_sample_times`` and at each segment's lowest point.
+    """
+    _check_size(mission.num_waypoints, mission.duration, mission.name)
     for i, p in enumerate(mission.waypoints):
         if p[2] < 0.0:
-            raise ValueError(
+            raise ConfigError(
                 f"mission '{mission.name}' waypoint {i + 1} {p.tolist()}: z = {p[2]:.4f} m is "
                 "below the mounting plane (z must be >= 0)"
             )
     res = solve_ik_batch(mission.waypoints)
     for i in np.flatnonzero(~res.success):
         p = mission.waypoints[i]
-        raise ValueError(
+        raise ConfigError(
             f"mission '{mission.name}' waypoint {i + 1} {p.tolist()} is unreachable: "
             f"{res.position_error[i]:.4f} m outside the arm's workspace"
         )
-    t = np.arange(0.0, mission.duration, 1.0 / _CHECK_RATE_HZ)
+    times = mission.times
+    z_min, tau = _lowest_points(mission._path.coefficients[:, :, 2], np.diff(times))
+    below = np.flatnonzero(z_min < 0.0)
+    if below.size:
+        i = below[0]
+        raise ConfigError(
+            f"mission '{mission.name}': the cubic path between waypoints {i + 1} and {i + 2} "
+            f"dips below the mounting plane at t = {times[i] + tau[i]:.4f} s "
+            f"(z = {z_min[i]:.4f} m; z must be >= 0); move the waypoints or change their "
+            "velocities"
+        )
+    t = np.concatenate([_sample_times(times), times[:-1] + tau])
     path = mission.reference(t)[0]
     res = solve_ik_batch(path)
-    bad = np.flatnonzero(~res.success | (path[:, 2] < 0.0))
+    bad = np.flatnonzero(~res.success)
     if bad.size:
-        i = bad[0]
-        raise ValueError(
+        i = bad[np.argmin(t[bad])]
+        raise ConfigError(
             f"mission '{mission.name}': the cubic path leaves the workspace at t = {t[i]:.2f} s "
             f"(point {np.round(path[i], 4).tolist()}, {res.position_error[i]:.4f} m outside, "
             f"z = {path[i, 2]:.4f} m); move the waypoints or change their velocities"
@@ -157,51 +254,64 @@ def mission_from_dict(data: dict[str, Any], source: str = "<dict>") -> Mission:
     """Build and validate a mission from plain data (the YAML schema in the module docstring).
 
     Raises:
-        ValueError: unknown or missing keys, wrong shapes, bad times, unreachable points.
+        ConfigError: unknown or missing keys, wrong shapes, bad times, over a limit,
+            unreachable points.
     """
     if not isinstance(data, dict):
-        raise ValueError(f"{source}: a mission must be a mapping with keys {_REQUIRED}")
-    unknown = sorted(set(data) - set(_REQUIRED) - set(_OPTIONAL))
+        raise ConfigError(f"{source}: a mission must be a mapping with keys {_REQUIRED}")
+    unknown = sorted(str(k) for k in set(data) - set(_REQUIRED) - set(_OPTIONAL))
     if unknown:
-        raise ValueError(
+        raise ConfigError(
             f"{source}: unknown mission key(s) {unknown}; allowed: {list(_REQUIRED + _OPTIONAL)}"
         )
     missing = [k for k in _REQUIRED if k not in data]
     if missing:
-        raise ValueError(f"{source}: missing mission key(s) {missing}")
+        raise ConfigError(f"{source}: missing mission key(s) {missing}")
     name = data["name"]
     if not isinstance(name, str) or not name:
-        raise ValueError(f"{source}: mission field 'name' must be a non-empty string")
-    waypoints = _matrix(data["waypoints"], "waypoints", None)
+        raise ConfigError(f"{source}: mission field 'name' must be a non-empty string")
+    for key in ("waypoints", "times", "velocities"):
+        # Counted before any array is built from it.
+        n = len(data[key]) if isinstance(data.get(key), (list, tuple)) else 0
+        if n > MAX_WAYPOINTS:
+            raise ConfigError(
+                f"{source}: mission field '{key}' has {n} entries; the limit is "
+                f"MAX_WAYPOINTS = {MAX_WAYPOINTS}"
+            )
+    waypoints = _matrix(data["waypoints"], "waypoints", None, source)
     if waypoints.shape[0] < 2:
-        raise ValueError(f"{source}: mission field 'waypoints' needs at least 2 points")
+        raise ConfigError(f"{source}: mission field 'waypoints' needs at least 2 points")
     try:
         times = np.asarray(data["times"], dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{source}: mission field 'times' must be a list of numbers") from exc
+    except (TypeError, ValueError):
+        raise ConfigError(f"{source}: mission field 'times' must be a list of numbers") from None
     if times.shape != (waypoints.shape[0],):
-        raise ValueError(
+        raise ConfigError(
             f"{source}: mission field 'times' must have {waypoints.shape[0]} entries (one per "
             f"waypoint); got shape {times.shape}"
         )
     if not np.all(np.isfinite(times)):
-        raise ValueError(f"{source}: mission field 'times' contains NaN or inf")
+        raise ConfigError(f"{source}: mission field 'times' contains NaN or inf")
     if times[0] != 0.0:
-        raise ValueError(f"{source}: mission field 'times' must start at 0; got {times[0]}")
+        raise ConfigError(f"{source}: mission field 'times' must start at 0; got {times[0]}")
     if np.any(np.diff(times) <= 0):
         i = int(np.flatnonzero(np.diff(times) <= 0)[0])
-        raise ValueError(
+        raise ConfigError(
             f"{source}: mission field 'times' must be strictly increasing; "
             f"times[{i + 1}] = {times[i + 1]} <= times[{i}] = {times[i]}"
         )
+    try:
+        _check_size(waypoints.shape[0], float(times[-1]), name)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
     velocities = (
-        _matrix(data["velocities"], "velocities", waypoints.shape[0])
+        _matrix(data["velocities"], "velocities", waypoints.shape[0], source)
         if data.get("velocities") is not None
         else np.zeros_like(waypoints)
     )
     description = data.get("description", "") or ""
     if not isinstance(description, str):
-        raise ValueError(f"{source}: mission field 'description' must be a string")
+        raise ConfigError(f"{source}: mission field 'description' must be a string")
     mission = Mission(name, waypoints, times, velocities, description)
     check_reachable(mission)
     return mission
@@ -218,24 +328,22 @@ def _missions_dir() -> Path:
 
 
 def load_mission(name_or_path: str | Path) -> Mission:
-    """Load a named mission (``"seed"``) or a YAML file.
+    """Load a named mission (``"seed"``) or a YAML file (read with ``rx150_env.yaml_io``).
 
     Raises:
-        ValueError: unknown name, unreadable file, or an invalid mission.
+        LoadError: unknown name, missing, unreadable, oversized or unsafe file.
+        ConfigError: an invalid mission.
     """
     if isinstance(name_or_path, str) and name_or_path in MISSION_NAMES:
         path = _missions_dir() / f"{name_or_path}.yaml"
     else:
         path = Path(name_or_path)
-        if not path.is_file():
-            raise ValueError(
+        if not path.exists():
+            raise LoadError(
                 f"mission {str(name_or_path)!r} is neither a named mission {MISSION_NAMES} "
                 "nor an existing YAML file"
             )
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {exc}") from exc
+    data = load_yaml(path, "mission file", MAX_MISSION_BYTES)
     return mission_from_dict(data, source=str(path))
 
 

@@ -17,6 +17,8 @@ import yaml
 from rx150_env.ik import max_reach, solve_ik, solve_ik_batch
 from rx150_env.kinematics import RX150_DH
 from rx150_env.mission import (
+    MAX_DURATION_S,
+    MAX_WAYPOINTS,
     MISSION_NAMES,
     Mission,
     check_reachable,
@@ -314,3 +316,111 @@ def test_random_mission_bad_arguments(kwargs, word):
 def test_random_mission_rejects_a_non_generator(rng):
     with pytest.raises(ValueError, match="rng"):
         random_mission(rng)
+
+
+# --------------------------------------------------------------------------- short segments
+
+
+def _short_last_segment(velocity: list[float], h: float = 0.005) -> dict:
+    """VALID with a last segment of ``h`` s that arrives with ``velocity``: the cubic swings
+    out by about ``|velocity| * h * 4 / 27`` between two samples of a 100 Hz grid."""
+    wp = VALID["waypoints"]
+    return _with(
+        waypoints=[wp[0], wp[1], wp[1]],
+        times=[0.0, 2.0, 2.0 + h],
+        velocities=[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], velocity],
+    )
+
+
+@pytest.mark.parametrize(
+    "velocity, words",
+    [
+        ([0.0, 0.0, 2000.0], ["between waypoints 2 and 3", "below the mounting plane", "z = -"]),
+        ([-2000.0, 0.0, 0.0], ["leaves the workspace", "t = 2.00 s"]),
+    ],
+    ids=["dips-below-the-floor", "leaves-the-reach"],
+)
+def test_a_segment_shorter_than_the_sampling_step_is_checked(velocity, words):
+    data = _short_last_segment(velocity)
+    m = Mission(data["name"], data["waypoints"], data["times"], data["velocities"])
+    # The path really leaves: more than a metre below the floor, or far out of reach.
+    t = np.linspace(2.0, 2.005, 101)
+    path = m.reference(t)[0]
+    assert path[:, 2].min() < -1.0 or np.abs(path[:, 0]).max() > 1.0
+    with pytest.raises(ValueError) as exc:
+        mission_from_dict(data)
+    for word in words:
+        assert word in str(exc.value), str(exc.value)
+
+
+@pytest.mark.parametrize("h", [1e-6, 1e-3, 0.004, 0.05, 0.5])
+def test_the_lowest_point_of_a_segment_is_found_exactly(h):
+    # Dip to exactly -1 cm below z = 0.01 + ...: choose the arrival speed that makes the minimum
+    # of z0 - V tau^2 / h + V tau^3 / h^2 (at tau = 2h/3) equal to -0.01 m.
+    z0 = VALID["waypoints"][1][2]
+    speed = (z0 + 0.01) * 27 / (4 * h)
+    data = _short_last_segment([0.0, 0.0, speed], h)
+    with pytest.raises(ValueError, match=r"z = -0\.0100 m"):
+        mission_from_dict(data)
+    # Arriving a little slower keeps the path above the floor: accepted if it stays in reach.
+    ok = _short_last_segment([0.0, 0.0, 0.5 * speed], h)
+    try:
+        mission_from_dict(ok)
+    except ValueError as exc:
+        assert "mounting plane" not in str(exc)
+
+
+# --------------------------------------------------------------------------- limits
+
+
+def _timed(fn, *args):
+    import time
+
+    start = time.perf_counter()
+    with pytest.raises(ValueError) as exc:
+        fn(*args)
+    return time.perf_counter() - start, str(exc.value)
+
+
+@pytest.mark.parametrize("via", ["dict", "yaml"])
+def test_a_1e12_second_mission_is_refused_at_once_naming_the_limit(tmp_path, via):
+    data = _with(times=[0.0, 2.0, 1e12])
+    args = (data,) if via == "dict" else (_write(tmp_path, data),)
+    elapsed, msg = _timed(mission_from_dict if via == "dict" else load_mission, *args)
+    assert "MAX_DURATION_S" in msg and f"{MAX_DURATION_S:g}" in msg
+    assert elapsed < 1.0
+
+
+def test_a_200000_waypoint_file_is_refused_at_once_naming_the_limit(tmp_path):
+    n = 200_000
+    path = tmp_path / "huge.yaml"
+    path.write_text(
+        "name: huge\nwaypoints:\n"
+        + "- [0.25, -0.03, 0.25]\n" * n
+        + "times: ["
+        + ", ".join(str(i) for i in range(n))
+        + "]\n"
+    )
+    elapsed, msg = _timed(load_mission, path)
+    assert "limit" in msg and str(path) in msg
+    assert elapsed < 1.0
+
+
+def test_200000_waypoints_as_data_are_refused_before_any_array_is_built():
+    n = 200_000
+    data = {"name": "huge", "waypoints": [[0.25, -0.03, 0.25]] * n, "times": list(range(n))}
+    elapsed, msg = _timed(mission_from_dict, data)
+    assert "MAX_WAYPOINTS" in msg and "200000" in msg
+    assert elapsed < 1.0
+
+
+def test_the_largest_allowed_mission_still_loads():
+    # MAX_WAYPOINTS points on a small circle, 0.5 s apart: legal, and checked in well under
+    # the time the old 100 Hz sampling took for long missions.
+    n = MAX_WAYPOINTS
+    theta = np.linspace(0.0, 0.5, n)
+    wp = np.stack([0.25 * np.cos(theta), 0.25 * np.sin(theta), np.full(n, 0.2)], axis=1)
+    m = mission_from_dict(
+        {"name": "long", "waypoints": wp.tolist(), "times": (0.5 * np.arange(n)).tolist()}
+    )
+    assert m.num_waypoints == n and m.duration <= MAX_DURATION_S
