@@ -11,10 +11,20 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import rx150_env
+from rx150_env.errors import ConfigError, RX150Error, check_number
 
 __all__ = ["main"]
+
+#: Largest --episodes; seeds must fit numpy's 32-bit seed range.
+MAX_EPISODES = 100_000
+MAX_SEED = 2**32 - 1
+TRUST_PICKLE_HELP = (
+    "load a legacy vecnormalize.pkl: a pickle can run arbitrary code when loaded, so only "
+    "for runs you made yourself (or convert them once with rx150 convert)"
+)
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -79,28 +89,18 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
 
     config = CONTROLLERS[args.controller]
     if args.lookahead is not None:
-        try:
-            config = dataclasses.replace(config, lookahead=args.lookahead)
-        except ValueError as exc:
-            print(f"rx150 baseline: {exc}", file=sys.stderr)
-            return 2
-    if args.episodes < 1:
-        print("rx150 baseline: --episodes must be >= 1", file=sys.stderr)
-        return 2
-    try:
-        env = gym.make(
-            "RX150Waypoints-v0",
-            mission=args.mission,
-            render_mode="rgb_array" if args.video else None,
-            width=640,
-            height=480,
-        )
-    except ValueError as exc:
-        print(f"rx150 baseline: {exc}", file=sys.stderr)
-        return 2
+        config = dataclasses.replace(config, lookahead=args.lookahead)
+    check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
+    check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
+    out = _out_folder(args.out)
+    env = gym.make(
+        "RX150Waypoints-v0",
+        mission=args.mission,
+        render_mode="rgb_array" if args.video else None,
+        width=640,
+        height=480,
+    )
     policy = ScriptedBaseline(env, config)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     logs = []
     for i in _progress(range(args.episodes), args.episodes, "episodes", not args.json):
         render_every = 2 if (args.video and i == 0) else 0
@@ -158,18 +158,18 @@ def _cmd_pose(args: argparse.Namespace) -> int:
     q = np.array(args.q, dtype=float)
     for name, value, (lo, hi) in zip(ARM_JOINT_NAMES, q, ARM_JOINT_LIMITS, strict=True):
         if not lo <= value <= hi:
-            print(
-                f"rx150 pose: {name} = {value} rad is outside its range [{lo:.4f}, {hi:.4f}] rad",
-                file=sys.stderr,
-            )
-            return 2
+            raise ConfigError(f"{name} = {value} rad is outside its range [{lo:.4f}, {hi:.4f}] rad")
     if not FINGER_LIMITS[0] <= args.gripper <= FINGER_LIMITS[1]:
-        print(
-            f"rx150 pose: gripper = {args.gripper} m is outside its range "
-            f"[{FINGER_LIMITS[0]}, {FINGER_LIMITS[1]}] m",
-            file=sys.stderr,
+        raise ConfigError(
+            f"gripper = {args.gripper} m is outside its range "
+            f"[{FINGER_LIMITS[0]}, {FINGER_LIMITS[1]}] m"
         )
-        return 2
+    if args.out:
+        model = rx150_env.load_model("scene")
+        # The offscreen buffer of the model bounds the image (MuJoCo fails beyond it).
+        check_number(args.width, "--width", 1, model.vis.global_.offwidth, integer=True)
+        check_number(args.height, "--height", 1, model.vis.global_.offheight, integer=True)
+        _out_file(args.out)
     p = ee_position(q)
     print(f"ee_gripper (DH FK): x {p[0]:.6f}  y {p[1]:.6f}  z {p[2]:.6f} m")
     if args.out:
@@ -177,7 +177,6 @@ def _cmd_pose(args: argparse.Namespace) -> int:
 
         from rx150_env.envs.rx150_env import DEFAULT_CAMERA_CONFIG
 
-        model = rx150_env.load_model("scene")
         data = mujoco.MjData(model)
         data.qpos[:5] = q
         data.qpos[5:7] = (args.gripper, -args.gripper)
@@ -203,12 +202,10 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ) and sys.platform.startswith("linux"):
-        print(
-            "rx150 view: no display found (DISPLAY/WAYLAND_DISPLAY unset); the interactive "
-            "viewer needs a screen. Use `rx150 pose --out FILE.png` for headless images.",
-            file=sys.stderr,
+        raise RX150Error(
+            "no display found (DISPLAY/WAYLAND_DISPLAY unset); the interactive viewer needs a "
+            "screen. Use `rx150 pose --out FILE.png` for headless images."
         )
-        return 1
     import mujoco
     import mujoco.viewer
 
@@ -221,10 +218,22 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from rx150_env.training import load_config, train
+    from rx150_env import training
 
-    try:
-        cfg = load_config(args.config)
+    if (args.config is None) == (args.resume is None):
+        raise ConfigError("give exactly one of --config FILE (a new run) and --resume RUN_DIR")
+    if args.resume is not None:
+        given = [f for f in ("seed", "name", "timesteps") if getattr(args, f) is not None]
+        if given or args.overwrite:
+            flags = ", ".join(f"--{f}" for f in given + (["overwrite"] if args.overwrite else []))
+            raise ConfigError(f"--resume continues the run with its own config; drop {flags}")
+        run = training.resume(
+            args.resume, progress_bar=not args.no_progress, trust_pickle=args.trust_pickle
+        )
+    else:
+        if args.trust_pickle:
+            raise ConfigError("--trust-pickle only applies to --resume of a legacy run")
+        cfg = training.load_config(args.config)
         for key, value in (
             ("seed", args.seed),
             ("name", args.name),
@@ -232,14 +241,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         ):
             if value is not None:
                 cfg[key] = value
-        if args.seed is not None or args.timesteps is not None or args.name is not None:
-            from rx150_env.training import validate_config
-
-            cfg = validate_config(cfg)
-    except ValueError as exc:
-        print(f"rx150 train: {exc}", file=sys.stderr)
-        return 2
-    run = train(cfg, args.out, progress_bar=not args.no_progress)
+        cfg = training.validate_config(cfg)
+        run = training.train(
+            cfg, args.out, progress_bar=not args.no_progress, overwrite=args.overwrite
+        )
     print(f"run written to {run}")
     return 0
 
@@ -247,25 +252,57 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rx150_env.comparison import evaluate_run
 
-    try:
-        result = evaluate_run(
-            args.run_dir,
-            episodes=args.episodes,
-            seed=args.seed,
-            out=args.out,
-            video=args.video,
-            progress=not args.json,
-        )
-    except ValueError as exc:
-        print(f"rx150 evaluate: {exc}", file=sys.stderr)
-        return 2
+    result = evaluate_run(
+        args.run_dir,
+        episodes=args.episodes,
+        seed=args.seed,
+        out=args.out,
+        video=args.video,
+        progress=not args.json,
+        overwrite=args.overwrite,
+        trust_pickle=args.trust_pickle,
+    )
     if args.json:
         print(json.dumps(result))
     return 0
 
 
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from rx150_env.runs import convert_legacy_run
+
+    written = convert_legacy_run(args.run_dir, trust_pickle=args.trust_pickle)
+    print(f"converted {args.run_dir}: wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _out_folder(path: str) -> Path:
+    """An output folder: created if missing; an existing file is refused."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {path!r} is a file, not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _out_file(path: str) -> Path:
+    """An output file: its folder must exist, and it must not be a folder itself."""
+    out = Path(path)
+    if out.is_dir():
+        raise ConfigError(f"--out {path!r} is a folder, not a file name")
+    if not out.parent.is_dir():
+        raise ConfigError(f"--out {path!r}: the folder {str(out.parent)!r} does not exist")
+    return out
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line, ``rx150 <command>: message``, exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
-    parser = argparse.ArgumentParser(prog="rx150", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="rx150", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"rx150-env {rx150_env.__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     handlers: dict[str, Callable] = {}
@@ -308,34 +345,74 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     p.add_argument("--keyframe", default="home", choices=["home", "sleep", "upright"])
     handlers["view"] = _cmd_view
 
-    p = sub.add_parser("train", help="train PPO from a YAML config")
-    p.add_argument("--config", required=True, help="YAML config, e.g. configs/ppo_reach.yaml")
+    p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
+    p.add_argument("--config", help="YAML config, e.g. configs/ppo_reach.yaml")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
     p.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
     p.add_argument("--seed", type=int, help="override the config's seed")
     p.add_argument("--name", help="override the config's run name")
     p.add_argument("--timesteps", type=int, help="override total_timesteps")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--no-progress", action="store_true")
     handlers["train"] = _cmd_train
 
     p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
-    p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.pkl, config.yaml)")
+    p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.npz, config.yaml)")
     p.add_argument("--episodes", type=int, help="held-out episodes (Reach 512, Waypoints 50)")
     p.add_argument("--seed", type=int, help="first held-out seed (default 2000000)")
-    p.add_argument("--out", help="output folder (default: the run folder)")
+    p.add_argument(
+        "--out", help="output folder (default runs/evaluate/<run name>; never the run folder)"
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an evaluate.json written with other settings",
+    )
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--video", action="store_true")
     p.add_argument("--json", action="store_true")
     handlers["evaluate"] = _cmd_evaluate
+
+    p = sub.add_parser("convert", help="rewrite a run saved with pickles in the safe format")
+    p.add_argument("run_dir", help="a run folder with a legacy vecnormalize.pkl")
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
+    handlers["convert"] = _cmd_convert
     return parser, handlers
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``rx150`` console script."""
+    """Entry point of the ``rx150`` console script.
+
+    Every error a user can cause ends as one line, ``rx150 <command>: message``, and exit code
+    2; Ctrl-C as one line and 130 (training saves its latest state first).
+    """
     parser, handlers = _build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 2
-    return handlers[args.command](args)
+    prog = f"rx150 {args.command}"
+    try:
+        return handlers[args.command](args)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except RX150Error as exc:
+        from rx150_env.training import TrainingInterrupted
+
+        print(f"{prog}: {_one_line(exc)}", file=sys.stderr)
+        return 130 if isinstance(exc, TrainingInterrupted) else 2
+    except MemoryError:
+        print(f"{prog}: out of memory (an input larger than the limits allow?)", file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as exc:
+        print(f"{prog}: {_one_line(exc)}", file=sys.stderr)
+        return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":

@@ -16,19 +16,20 @@ from typing import Any
 import gymnasium as gym
 
 from rx150_env.baseline import COMPENSATED, ReachBaseline, ScriptedBaseline
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
 from rx150_env.training import TEST_SEED_BASE, is_waypoints, load_run
 
-__all__ = ["evaluate_run", "DEFAULT_EPISODES"]
+__all__ = ["evaluate_run", "default_out", "DEFAULT_EPISODES"]
 
 #: Held-out episode counts: Reach targets, Waypoints random missions (plus the seed mission).
 DEFAULT_EPISODES = {"reach": 512, "waypoints": 50}
 
 
-def _load_policy(run_dir: Path) -> tuple[Any, dict[str, Any]]:
+def _load_policy(run_dir: Path, trust_pickle: bool) -> tuple[Any, dict[str, Any]]:
     from stable_baselines3.common.vec_env import VecNormalize
 
-    model, venv, cfg = load_run(run_dir, n_envs=1)
+    model, venv, cfg = load_run(run_dir, n_envs=1, trust_pickle=trust_pickle)
     vecnorm = venv if isinstance(venv, VecNormalize) else None
     venv.close()  # only the saved statistics are needed: the episodes run on plain envs
     return NormalizedPolicy(model, vecnorm), cfg
@@ -59,6 +60,35 @@ def _run(
     return logs
 
 
+def default_out(run_dir: str | Path) -> Path:
+    """Where ``rx150 evaluate RUN`` writes by default: ``runs/evaluate/<run name>``, never the
+    run folder itself (whose committed ``evaluate.json`` a quick check would replace)."""
+    return Path("runs") / "evaluate" / Path(run_dir).resolve().name
+
+
+def _settings(result: dict[str, Any]) -> dict[str, Any]:
+    return {k: result.get(k) for k in ("run_id", "env_id", "episodes", "first_seed")}
+
+
+def _check_out(out_dir: Path, settings: dict[str, Any], overwrite: bool) -> None:
+    """Before any episode: ``out_dir`` is (or can be made) a folder, and an ``evaluate.json``
+    there was written with the same settings (or ``overwrite``)."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"--out {str(out_dir)!r} is a file, not a folder")
+    target = out_dir / "evaluate.json"
+    if target.is_file() and not overwrite:
+        try:
+            old = _settings(json.loads(target.read_text()))
+        except (OSError, ValueError):
+            old = None
+        if old != settings:
+            raise ConfigError(
+                f"{target} exists with other settings ({old}; now {settings}); pass "
+                "--overwrite to replace it, or another --out"
+            )
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+
 def evaluate_run(
     run_dir: str | Path,
     episodes: int | None = None,
@@ -66,15 +96,36 @@ def evaluate_run(
     out: str | Path | None = None,
     video: bool = False,
     progress: bool = True,
+    *,
+    overwrite: bool = False,
+    trust_pickle: bool = False,
 ) -> dict[str, Any]:
     """Evaluate a run and the baseline on the same held-out episodes; print a table.
 
+    Args:
+        run_dir: The run folder (loaded with ``training.load_run``).
+        episodes: Held-out episodes (default ``DEFAULT_EPISODES``).
+        seed: First held-out seed (default ``TEST_SEED_BASE``).
+        out: Folder of ``evaluate.json`` (default ``default_out(run_dir)``).
+        video: Also write a video of the first episode.
+        progress: Progress bar and table.
+        overwrite: Replace an ``evaluate.json`` in ``out`` written with other settings.
+        trust_pickle: Accept a legacy pickled ``vecnormalize.pkl``.
+
     Returns the dict written to ``evaluate.json``.
+
+    Raises:
+        ConfigError: bad episodes/seed/out, checked before any episode runs.
+        LoadError: the run cannot be loaded safely.
     """
+    if episodes is not None:
+        check_number(episodes, "episodes", 1, 100_000, integer=True)
+    if seed is not None:
+        check_number(seed, "seed", 0, 2**32 - 1 - (episodes or 0), integer=True)
     if video:
         import torch  # noqa: F401  (import before any GL context is created)
     run = Path(run_dir)
-    policy, cfg = _load_policy(run)
+    policy, cfg = _load_policy(run, trust_pickle)
     env_id, env_kwargs = cfg["env_id"], dict(cfg["env_kwargs"])
     waypoints = is_waypoints(env_id)
     n = (
@@ -82,10 +133,12 @@ def evaluate_run(
         if episodes is not None
         else DEFAULT_EPISODES["waypoints" if waypoints else "reach"]
     )
-    if n < 1:
-        raise ValueError(f"episodes must be >= 1; got {n}")
     first = TEST_SEED_BASE if seed is None else seed
     seeds = list(range(first, first + n))
+    out_dir = Path(out) if out is not None else default_out(run)
+    run_id = getattr(policy.model, "run_id", None)
+    settings = {"run_id": run_id, "env_id": env_id, "episodes": n, "first_seed": first}
+    _check_out(out_dir, settings, overwrite)
 
     def bar(items: list[int]) -> Any:
         if not progress:
@@ -122,10 +175,9 @@ def evaluate_run(
     for name, logs in all_logs.items():
         rows[name] = summarize(logs)
 
-    out_dir = Path(out) if out is not None else run
-    out_dir.mkdir(parents=True, exist_ok=True)
     result: dict[str, Any] = {
         "run": str(run),
+        "run_id": run_id,
         "env_id": env_id,
         "episodes": n,
         "first_seed": first,

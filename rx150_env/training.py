@@ -2,18 +2,21 @@
 
 ``load_config`` validates a config completely (unknown keys, types, ranges, env id) before
 anything is built; ``train`` then runs SB3 PPO with ``Monitor`` (``info_keywords``),
-``VecNormalize``, an ``EvalCallback`` on a fixed held-out seed set, ``CheckpointCallback``,
-TensorBoard and the progress bar, writing everything under ``runs/<name>/``.
+``VecNormalize``, an ``EvalCallback`` on a fixed held-out seed set, checkpoints, TensorBoard and
+the progress bar, writing everything under ``runs/<name>/`` (see ``rx150_env.runs`` for the
+files). An existing run folder is refused unless ``overwrite=True``; Ctrl-C saves the latest
+model and statistics (``TrainingInterrupted``) and ``resume`` continues from them.
+``load_run`` reloads a run without executing anything from its folder.
 
-Config schema (defaults in ``DEFAULTS``)::
+Config schema (defaults in ``DEFAULTS``; YAML 1.2 numbers, so ``3e-4`` is a float)::
 
-    name: ppo_reach                 # run folder name under out_dir
+    name: ppo_reach                 # run folder name under out_dir (a plain name)
     env_id: RX150Reach-v0           # a registered rx150_env id
     env_kwargs: {}                  # constructor keywords of the env
-    n_envs: 16                      # parallel envs, >= 1
+    n_envs: 16                      # parallel envs, 1-256
     vec_env: dummy                  # dummy | subproc
     total_timesteps: 3000000        # > 0
-    seed: 0                         # >= 0; env i of the run is seeded seed * 1000 + i
+    seed: 0                         # 0-999; env i of the run is seeded seed * 1000 + i
     torch_threads: 1                # >= 1 (1 is fastest for small MLPs on CPU)
     normalize: {obs: true, reward: true, clip_obs: 10.0}
     ppo: {learning_rate: 3e-4, lr_schedule: linear, n_steps: 128, batch_size: 512,
@@ -23,12 +26,15 @@ Config schema (defaults in ``DEFAULTS``)::
                     ortho_init: true}
     eval: {freq: 50000, n_episodes: 64, n_envs: 4}  # freq in total env steps
     checkpoint_freq: 500000         # total env steps between checkpoints, 0 = none
+
+A run's own ``config.yaml`` is this config resolved, plus its ``run_id``.
 """
 
 from __future__ import annotations
 
 import copy
 import json
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -38,7 +44,26 @@ import numpy as np
 import yaml
 
 import rx150_env  # noqa: F401  (registers the env ids)
+from rx150_env.errors import ConfigError, LoadError, RX150Error, check_choice, check_number
 from rx150_env.registration import ENV_SPECS
+from rx150_env.runs import (
+    CONFIG_FILE,
+    EVAL_FILE,
+    LEGACY_STATS_FILE,
+    MODEL_FILE,
+    STATS_FILE,
+    check_run_name,
+    check_same_run,
+    load_legacy_normalization,
+    load_normalization,
+    load_ppo,
+    model_run_id,
+    new_run_id,
+    read_model_data,
+    read_normalization_meta,
+    save_normalization,
+)
+from rx150_env.yaml_io import load_yaml
 
 __all__ = [
     "DEFAULTS",
@@ -48,6 +73,10 @@ __all__ = [
     "validate_config",
     "make_env_fn",
     "train",
+    "resume",
+    "TrainingInterrupted",
+    "read_run_config",
+    "model_overrides",
     "load_run",
     "monitor_keywords",
     "is_waypoints",
@@ -92,21 +121,32 @@ DEFAULTS: dict[str, Any] = {
     "checkpoint_freq": 500_000,
 }
 
+#: Largest config file read (bytes).
+MAX_CONFIG_BYTES = 64 * 1024
+#: Most environment steps in one PPO rollout (``n_steps * n_envs``): the rollout buffer holds
+#: them all (about 1 GB of observations and values at this size).
+MAX_ROLLOUT_STEPS = 1_048_576
+#: Policy and value network bounds.
+MAX_LAYERS = 8
+MAX_LAYER_SIZE = 4096
+
 _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 
 
 def _fail(field: str, why: str) -> None:
-    raise ValueError(f"config field '{field}': {why}")
+    raise ConfigError(f"config field '{field}': {why}")
 
 
-def _check_number(
-    field: str, v: Any, lo: float, hi: float, *, integer: bool = False, lo_open: bool = False
-) -> None:
-    ok_type = isinstance(v, int) if integer else isinstance(v, (int, float))
-    if isinstance(v, bool) or not ok_type:
-        _fail(field, f"must be {'an integer' if integer else 'a number'}; got {v!r}")
-    if not np.isfinite(v) or v < lo or v > hi or (lo_open and v == lo):
-        _fail(field, f"must be in {'(' if lo_open else '['}{lo}, {hi}]; got {v!r}")
+def _number(cfg: dict[str, Any], key: str, field: str, low: float, high: float, **kw: Any) -> None:
+    """``cfg[key]`` through ``check_number``, replaced by the plain Python number it returns."""
+    cfg[key] = check_number(cfg[key], f"config field '{field}'", low, high, **kw)
+
+
+def _flag(cfg: dict[str, Any], key: str, field: str) -> None:
+    value = cfg[key]
+    if not isinstance(value, (bool, np.bool_)):
+        _fail(field, f"must be true or false; got {value!r}")
+    cfg[key] = bool(value)
 
 
 def _merge(defaults: dict[str, Any], given: dict[str, Any], prefix: str) -> dict[str, Any]:
@@ -120,66 +160,80 @@ def _merge(defaults: dict[str, Any], given: dict[str, Any], prefix: str) -> dict
                 _fail(name, f"must be a mapping; got {value!r}")
             out[key] = _merge(defaults[key], value, f"{name}.")
         else:
-            out[key] = value
+            out[key] = copy.deepcopy(value)
     return out
 
 
 def validate_config(config: dict[str, Any]) -> dict[str, Any]:
-    """Fill defaults and check every field; returns the resolved config.
+    """Fill defaults and check every field; returns the resolved config (plain Python types).
+
+    Every number goes through ``rx150_env.errors.check_number`` (no bools, NaN, inf; NumPy
+    scalars become Python numbers); sizes that multiply (``n_steps * n_envs``, the network)
+    are bounded so that a huge value fails here, not as a ``MemoryError`` inside SB3.
 
     Raises:
-        ValueError: naming the first bad field and its allowed values.
+        ConfigError: naming the first bad field and its allowed values.
     """
     if not isinstance(config, dict):
-        raise ValueError("a training config must be a mapping of the keys in DEFAULTS")
+        raise ConfigError("a training config must be a mapping of the keys in DEFAULTS")
     cfg = _merge(DEFAULTS, config, "")
-    if not isinstance(cfg["name"], str) or not cfg["name"] or "/" in cfg["name"]:
-        _fail("name", f"must be a non-empty string without '/'; got {cfg['name']!r}")
-    if cfg["env_id"] not in ENV_SPECS:
+    check_run_name(cfg["name"])
+    if not isinstance(cfg["env_id"], str) or cfg["env_id"] not in ENV_SPECS:
+        # Only registered ids: gym.make("module:Class") would import any module it names.
         _fail("env_id", f"must be one of {sorted(ENV_SPECS)}; got {cfg['env_id']!r}")
-    if not isinstance(cfg["env_kwargs"], dict):
+    if not isinstance(cfg["env_kwargs"], dict) or not all(
+        isinstance(k, str) for k in cfg["env_kwargs"]
+    ):
         _fail("env_kwargs", "must be a mapping of constructor keywords")
-    _check_number("n_envs", cfg["n_envs"], 1, 256, integer=True)
-    if cfg["vec_env"] not in ("dummy", "subproc"):
-        _fail("vec_env", f"must be 'dummy' or 'subproc'; got {cfg['vec_env']!r}")
-    _check_number("total_timesteps", cfg["total_timesteps"], 0, 1e10, integer=True, lo_open=True)
-    _check_number("seed", cfg["seed"], 0, 999, integer=True)
-    _check_number("torch_threads", cfg["torch_threads"], 1, 64, integer=True)
+    _number(cfg, "n_envs", "n_envs", 1, 256, integer=True)
+    check_choice(cfg["vec_env"], "config field 'vec_env'", ("dummy", "subproc"))
+    _number(cfg, "total_timesteps", "total_timesteps", 0, 1e10, integer=True, low_open=True)
+    _number(cfg, "seed", "seed", 0, 999, integer=True)
+    _number(cfg, "torch_threads", "torch_threads", 1, 64, integer=True)
     norm = cfg["normalize"]
     for key in ("obs", "reward"):
-        if not isinstance(norm[key], bool):
-            _fail(f"normalize.{key}", f"must be true or false; got {norm[key]!r}")
-    _check_number("normalize.clip_obs", norm["clip_obs"], 0, 1e6, lo_open=True)
+        _flag(norm, key, f"normalize.{key}")
+    _number(norm, "clip_obs", "normalize.clip_obs", 0, 1e6, low_open=True)
     p = cfg["ppo"]
-    _check_number("ppo.learning_rate", p["learning_rate"], 0, 1, lo_open=True)
-    if p["lr_schedule"] not in ("constant", "linear"):
-        _fail("ppo.lr_schedule", f"must be 'constant' or 'linear'; got {p['lr_schedule']!r}")
-    _check_number("ppo.n_steps", p["n_steps"], 2, 1_000_000, integer=True)
-    _check_number("ppo.batch_size", p["batch_size"], 2, 10_000_000, integer=True)
-    if p["batch_size"] > p["n_steps"] * cfg["n_envs"]:
-        _fail("ppo.batch_size", f"must be <= n_steps * n_envs = {p['n_steps'] * cfg['n_envs']}")
-    _check_number("ppo.n_epochs", p["n_epochs"], 1, 1000, integer=True)
+    _number(p, "learning_rate", "ppo.learning_rate", 0, 1, low_open=True)
+    check_choice(p["lr_schedule"], "config field 'ppo.lr_schedule'", ("constant", "linear"))
+    _number(p, "n_steps", "ppo.n_steps", 2, 1_000_000, integer=True)
+    rollout = p["n_steps"] * cfg["n_envs"]
+    if rollout > MAX_ROLLOUT_STEPS:
+        _fail(
+            "ppo.n_steps",
+            f"n_steps * n_envs = {rollout} steps per rollout; the limit is "
+            f"MAX_ROLLOUT_STEPS = {MAX_ROLLOUT_STEPS}",
+        )
+    _number(p, "batch_size", "ppo.batch_size", 2, MAX_ROLLOUT_STEPS, integer=True)
+    if p["batch_size"] > rollout:
+        _fail("ppo.batch_size", f"must be <= n_steps * n_envs = {rollout}")
+    _number(p, "n_epochs", "ppo.n_epochs", 1, 1000, integer=True)
     for key in ("gamma", "gae_lambda"):
-        _check_number(f"ppo.{key}", p[key], 0, 1, lo_open=True)
-    _check_number("ppo.clip_range", p["clip_range"], 0, 10, lo_open=True)
+        _number(p, key, f"ppo.{key}", 0, 1, low_open=True)
+    _number(p, "clip_range", "ppo.clip_range", 0, 10, low_open=True)
     for key in ("ent_coef", "vf_coef", "max_grad_norm"):
-        _check_number(f"ppo.{key}", p[key], 0, 1e6)
+        _number(p, key, f"ppo.{key}", 0, 1e6)
     if p["target_kl"] is not None:
-        _check_number("ppo.target_kl", p["target_kl"], 0, 10, lo_open=True)
+        _number(p, "target_kl", "ppo.target_kl", 0, 10, low_open=True)
     pk = cfg["policy_kwargs"]
     arch = pk["net_arch"]
-    if not (isinstance(arch, list) and arch and all(isinstance(n, int) and n > 0 for n in arch)):
-        _fail("policy_kwargs.net_arch", f"must be a list of positive layer sizes; got {arch!r}")
-    if pk["activation_fn"] not in _ACTIVATIONS:
-        _fail("policy_kwargs.activation_fn", f"must be one of {_ACTIVATIONS}")
-    _check_number("policy_kwargs.log_std_init", pk["log_std_init"], -10, 2)
-    if not isinstance(pk["ortho_init"], bool):
-        _fail("policy_kwargs.ortho_init", "must be true or false")
+    if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS):
+        _fail("policy_kwargs.net_arch", f"must be a list of 1-{MAX_LAYERS} sizes; got {arch!r}")
+    pk["net_arch"] = [
+        check_number(
+            n, f"config field 'policy_kwargs.net_arch[{i}]'", 1, MAX_LAYER_SIZE, integer=True
+        )
+        for i, n in enumerate(arch)
+    ]
+    check_choice(pk["activation_fn"], "config field 'policy_kwargs.activation_fn'", _ACTIVATIONS)
+    _number(pk, "log_std_init", "policy_kwargs.log_std_init", -10, 2)
+    _flag(pk, "ortho_init", "policy_kwargs.ortho_init")
     ev = cfg["eval"]
-    _check_number("eval.freq", ev["freq"], 0, 1e10, integer=True)
-    _check_number("eval.n_episodes", ev["n_episodes"], 1, 100_000, integer=True)
-    _check_number("eval.n_envs", ev["n_envs"], 1, 64, integer=True)
-    _check_number("checkpoint_freq", cfg["checkpoint_freq"], 0, 1e10, integer=True)
+    _number(ev, "freq", "eval.freq", 0, 1e10, integer=True)
+    _number(ev, "n_episodes", "eval.n_episodes", 1, 100_000, integer=True)
+    _number(ev, "n_envs", "eval.n_envs", 1, 64, integer=True)
+    _number(cfg, "checkpoint_freq", "checkpoint_freq", 0, 1e10, integer=True)
     # Building one env now turns bad env_kwargs into a clear error before any training.
     try:
         gym.make(cfg["env_id"], **cfg["env_kwargs"]).close()
@@ -189,14 +243,8 @@ def validate_config(config: dict[str, Any]) -> dict[str, Any]:
 
 
 def load_config(path: str | Path) -> dict[str, Any]:
-    """Read and validate a YAML training config (see the module docstring)."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"config file {str(path)!r} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {exc}") from exc
+    """Read (``rx150_env.yaml_io``) and validate a YAML training config (module docstring)."""
+    data = load_yaml(path, "config file", MAX_CONFIG_BYTES)
     # An empty file means all defaults; any other non-mapping is an error (validate_config).
     return validate_config({} if data is None else data)
 
@@ -230,8 +278,14 @@ def monitor_keywords(env_id: str) -> tuple[str, ...]:
     return ("is_success", "distance")
 
 
-def make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | None = None):
-    """A picklable factory for SB3 vec envs: the env, score flattening, and ``Monitor``."""
+def make_env_fn(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    monitor_file: str | None = None,
+    append: bool = False,
+):
+    """A picklable factory for SB3 vec envs: the env, score flattening, and ``Monitor``
+    (``append``: continue an existing monitor file, as a resumed run does)."""
 
     def _make() -> gym.Env:
         from stable_baselines3.common.monitor import Monitor
@@ -239,12 +293,19 @@ def make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | Non
         env = gym.make(env_id, **env_kwargs)
         if is_waypoints(env_id):
             env = EpisodeScoreInfo(env)
-        return Monitor(env, monitor_file, info_keywords=monitor_keywords(env_id))
+        return Monitor(
+            env,
+            monitor_file,
+            info_keywords=monitor_keywords(env_id),
+            override_existing=not append,
+        )
 
     return _make
 
 
-def _vec_env(cfg: dict[str, Any], n: int, seed: int, monitor_dir: Path | None):
+def _vec_env(
+    cfg: dict[str, Any], n: int, seed: int, monitor_dir: Path | None, append: bool = False
+):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     fns = [
@@ -252,6 +313,7 @@ def _vec_env(cfg: dict[str, Any], n: int, seed: int, monitor_dir: Path | None):
             cfg["env_id"],
             cfg["env_kwargs"],
             None if monitor_dir is None else str(monitor_dir / f"env{i}"),
+            append,
         )
         for i in range(n)
     ]
@@ -277,38 +339,239 @@ def _seeded_eval_callback(eval_seed: int, **kwargs: Any):
     return SeededEvalCallback(**kwargs)
 
 
-def train(
-    cfg: dict[str, Any], out_dir: str | Path = "runs", progress_bar: bool = True, verbose: int = 0
-) -> Path:
-    """Train PPO as configured; returns the run directory.
+def _checkpoint_callback(freq: int, folder: Path, run_id: str):
+    from stable_baselines3.common.callbacks import BaseCallback
 
-    Writes ``model.zip``, ``vecnormalize.pkl``, ``config.yaml`` (resolved), ``eval.json``
-    (the evaluation curve and the final figures), ``evaluations.npz``, monitor CSVs,
-    checkpoints and TensorBoard events under ``out_dir/<name>/``.
+    class Checkpoint(BaseCallback):
+        """SB3's CheckpointCallback, with the statistics in the safe ``.npz`` format."""
+
+        def _on_step(self) -> bool:
+            if self.n_calls % freq == 0:
+                _save_model_and_stats(
+                    self.model,
+                    folder / f"model_{self.num_timesteps}_steps.zip",
+                    folder / f"model_vecnormalize_{self.num_timesteps}_steps.npz",
+                    run_id,
+                )
+            return True
+
+    return Checkpoint()
+
+
+class TrainingInterrupted(RX150Error):
+    """Training stopped on Ctrl-C; the latest model and statistics were saved.
+
+    Attributes:
+        run: The run folder.
+        timesteps: Environment steps done.
     """
+
+    def __init__(self, run: Path, timesteps: int) -> None:
+        self.run, self.timesteps = run, timesteps
+        super().__init__(
+            f"interrupted after {timesteps} steps; saved {run / MODEL_FILE} and "
+            f"{run / STATS_FILE}; continue with: rx150 train --resume {run}"
+        )
+
+
+def _save_model_and_stats(model: Any, model_path: Path, stats_path: Path, run_id: str) -> None:
+    model.run_id = run_id  # stored in model.zip's data, so the files of a run can be matched
+    model_path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(model_path)
+    save_normalization(model.get_vec_normalize_env(), stats_path, run_id)
+
+
+def _learning_rate(p: dict[str, Any]):
+    lr0 = p["learning_rate"]
+    return (lambda f: lr0 * f) if p["lr_schedule"] == "linear" else lr0
+
+
+def _policy_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
+    import torch
+
+    pk = dict(cfg["policy_kwargs"])
+    pk["net_arch"] = list(pk["net_arch"])
+    pk["activation_fn"] = {
+        "tanh": torch.nn.Tanh,
+        "relu": torch.nn.ReLU,
+        "elu": torch.nn.ELU,
+        "leaky_relu": torch.nn.LeakyReLU,
+    }[pk["activation_fn"]]
+    return pk
+
+
+def model_overrides(cfg: dict[str, Any], venv: Any) -> dict[str, Any]:
+    """A replacement, rebuilt from the validated config and the env, for every entry of an SB3
+    PPO ``model.zip`` that SB3 stores as a cloudpickle (``runs.load_ppo`` refuses any other).
+
+    The buffers of a rollout in progress (``_last_obs`` and friends) become ``None``: SB3
+    resets the env before it trains again.
+    """
+    from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
+
+    lr = _learning_rate(cfg["ppo"])
+    dict_obs = isinstance(venv.observation_space, gym.spaces.Dict)
+    return {
+        "policy_class": MultiInputActorCriticPolicy if dict_obs else ActorCriticPolicy,
+        "policy_kwargs": _policy_kwargs(cfg),
+        "learning_rate": lr,
+        # SB3 rebuilds lr_schedule from learning_rate on load; any callable will do here.
+        "lr_schedule": lr if callable(lr) else (lambda _: lr),
+        "clip_range": cfg["ppo"]["clip_range"],
+        "clip_range_vf": None,
+        "observation_space": venv.observation_space,
+        "action_space": venv.action_space,
+        "rollout_buffer_class": None,
+        "rollout_buffer_kwargs": {},
+        "action_noise": None,
+        "_last_obs": None,
+        "_last_episode_starts": None,
+        "_last_original_obs": None,
+        "ep_info_buffer": None,
+        "ep_success_buffer": None,
+    }
+
+
+def _check_out_dir(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} is a file, not a folder")
+
+
+def _prepare_new_run(run: Path, overwrite: bool) -> None:
+    """Refuse an existing run folder unless ``overwrite``; then clear it (only if it is a run)."""
+    if not run.exists():
+        return
+    if not run.is_dir():
+        raise ConfigError(f"run folder {str(run)!r} exists and is a file")
+    contents = list(run.iterdir())
+    if not contents:
+        return
+    if not overwrite:
+        raise ConfigError(
+            f"run folder {str(run)!r} exists; pass --overwrite to replace it, --resume "
+            f"{run} to continue it, or choose another --name"
+        )
+    if not (run / CONFIG_FILE).is_file():
+        raise ConfigError(
+            f"--overwrite: {str(run)!r} holds files but no {CONFIG_FILE}, so it is not a run "
+            "folder; refusing to delete it"
+        )
+    shutil.rmtree(run)
+
+
+def train(
+    cfg: dict[str, Any],
+    out_dir: str | Path = "runs",
+    progress_bar: bool = True,
+    verbose: int = 0,
+    *,
+    overwrite: bool = False,
+) -> Path:
+    """Train PPO as configured; returns the run directory ``out_dir/<name>``.
+
+    Writes ``model.zip``, ``vecnormalize.npz``, ``config.yaml`` (resolved), ``eval.json``
+    (the evaluation curve and the final figures), ``evaluations.npz``, monitor CSVs,
+    checkpoints and TensorBoard events, every file stamped with one new run id.
+
+    Args:
+        cfg: A config (validated here).
+        out_dir: Parent folder of the run folder.
+        progress_bar: SB3's progress bar.
+        verbose: SB3 verbosity.
+        overwrite: Replace an existing run folder of the same name (else it is refused).
+
+    Raises:
+        ConfigError: a bad config, ``out_dir`` a file, or an existing run folder.
+        TrainingInterrupted: on Ctrl-C, after saving the latest model and statistics.
+    """
+    cfg = validate_config(cfg)
+    out = Path(out_dir)
+    _check_out_dir(out)
+    run = out / cfg["name"]
+    _prepare_new_run(run, overwrite)
+    run_id = new_run_id()
+    run.mkdir(parents=True, exist_ok=True)
+    (run / CONFIG_FILE).write_text(yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
+    return _learn(run, cfg, run_id, None, progress_bar, verbose)
+
+
+def resume(
+    run_dir: str | Path, progress_bar: bool = True, verbose: int = 0, *, trust_pickle: bool = False
+) -> Path:
+    """Continue an interrupted run from its latest save (model.zip or checkpoint), with the
+    config it was started with, up to its ``total_timesteps``.
+
+    Raises:
+        LoadError: not a run, files of different runs, or nothing to resume from.
+        ConfigError: the run is already complete.
+        TrainingInterrupted: on Ctrl-C again.
+    """
+    run = Path(run_dir)
+    if not (run / CONFIG_FILE).is_file():
+        raise LoadError(f"{run} is not a training run: {CONFIG_FILE} is missing")
+    cfg, run_id = read_run_config(run)
+    summary = _read_summary(run)  # {} when the run was killed before writing it
+    if summary and summary.get("status", "complete") == "complete":
+        raise ConfigError(
+            f"{run} is complete ({summary.get('total_timesteps')} steps); nothing to resume "
+            "(train a new run, or --overwrite this one)"
+        )
+    candidates = [(run / MODEL_FILE, run / STATS_FILE)] + [
+        (z, z.with_name(z.name.replace("model_", "model_vecnormalize_")).with_suffix(".npz"))
+        for z in (run / "checkpoints").glob("model_*_steps.zip")
+    ]
+    found = [
+        (read_model_data(m).get("num_timesteps", 0), m, st)
+        for m, st in candidates
+        if m.is_file() and (st.is_file() or st.with_suffix(".pkl").is_file())
+    ]
+    if not found:
+        raise LoadError(f"{run}: no model.zip or checkpoint with its statistics to resume from")
+    steps, model_path, stats_path = max(found, key=lambda f: f[0])
+    if steps >= cfg["total_timesteps"]:
+        raise ConfigError(f"{run} already has {steps} of its {cfg['total_timesteps']} steps")
+    ids = {CONFIG_FILE: run_id, model_path.name: model_run_id(model_path)}
+    if stats_path.is_file():
+        ids[stats_path.name] = read_normalization_meta(stats_path).get("run_id")
+    check_same_run(run, ids)
+    return _learn(run, cfg, run_id, (model_path, stats_path, trust_pickle), progress_bar, verbose)
+
+
+def _read_summary(run: Path) -> dict[str, Any]:
+    path = run / EVAL_FILE
+    if not path.is_file():
+        return {}
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise LoadError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise LoadError(f"{path}: not a JSON object")
+    return data
+
+
+def _learn(
+    run: Path,
+    cfg: dict[str, Any],
+    run_id: str | None,
+    resume_from: tuple[Path, Path, bool] | None,
+    progress_bar: bool,
+    verbose: int,
+) -> Path:
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
-    cfg = validate_config(cfg)
-    run = Path(out_dir) / cfg["name"]
-    run.mkdir(parents=True, exist_ok=True)
-    (run / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     torch.set_num_threads(cfg["torch_threads"])
     seed = cfg["seed"]
     n_envs = cfg["n_envs"]
     norm = cfg["normalize"]
     p = dict(cfg["ppo"])
+    run_id = run_id or new_run_id()
 
     (run / "monitor").mkdir(exist_ok=True)
-    venv = VecNormalize(
-        _vec_env(cfg, n_envs, seed * 1000, run / "monitor"),
-        norm_obs=norm["obs"],
-        norm_reward=norm["reward"],
-        clip_obs=norm["clip_obs"],
-        gamma=p["gamma"],
-    )
+    base = _vec_env(cfg, n_envs, seed * 1000, run / "monitor", append=resume_from is not None)
     eval_env = VecNormalize(
         _vec_env(cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None),
         training=False,
@@ -316,38 +579,51 @@ def train(
         norm_reward=False,
         clip_obs=norm["clip_obs"],
     )
-    lr0 = p.pop("learning_rate")
-    schedule = p.pop("lr_schedule")
-    learning_rate = (lambda f: lr0 * f) if schedule == "linear" else lr0
-    pk = dict(cfg["policy_kwargs"])
-    pk["activation_fn"] = {
-        "tanh": torch.nn.Tanh,
-        "relu": torch.nn.ReLU,
-        "elu": torch.nn.ELU,
-        "leaky_relu": torch.nn.LeakyReLU,
-    }[pk["activation_fn"]]
-    policy = (
-        "MultiInputPolicy" if isinstance(venv.observation_space, gym.spaces.Dict) else "MlpPolicy"
-    )
-    model = PPO(
-        policy,
-        venv,
-        learning_rate=learning_rate,
-        policy_kwargs=pk,
-        seed=seed,
-        tensorboard_log=str(run / "tb"),
-        verbose=verbose,
-        device="cpu",
-        **p,
-    )
-    # PPO(seed=...) reseeds the env with seed + i; restore the documented seed * 1000 + i so that
-    # runs with neighbouring seeds never share reset seeds (applied at learn()'s first reset).
-    venv.seed(seed * 1000)
-    per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731  SB3 counts calls, not steps
-    callbacks = []
-    if cfg["eval"]["freq"] > 0:
-        callbacks.append(
-            _seeded_eval_callback(
+    try:
+        if resume_from is None:
+            venv = VecNormalize(
+                base,
+                norm_obs=norm["obs"],
+                norm_reward=norm["reward"],
+                clip_obs=norm["clip_obs"],
+                gamma=p["gamma"],
+            )
+            p.pop("learning_rate")
+            p.pop("lr_schedule")
+            policy = (
+                "MultiInputPolicy"
+                if isinstance(venv.observation_space, gym.spaces.Dict)
+                else "MlpPolicy"
+            )
+            model = PPO(
+                policy,
+                venv,
+                learning_rate=_learning_rate(cfg["ppo"]),
+                policy_kwargs=_policy_kwargs(cfg),
+                seed=seed,
+                tensorboard_log=str(run / "tb"),
+                verbose=verbose,
+                device="cpu",
+                **p,
+            )
+        else:
+            model_path, stats_path, trust_pickle = resume_from
+            if stats_path.is_file():
+                venv = load_normalization(stats_path, base)
+            else:
+                venv = load_legacy_normalization(stats_path.with_suffix(".pkl"), base, trust_pickle)
+            venv.training = True
+            venv.norm_reward = norm["reward"]
+            model = load_ppo(model_path, venv, model_overrides(cfg, venv))
+            model.tensorboard_log = str(run / "tb")
+        model.run_id = run_id
+        # PPO(seed=...) reseeds the env with seed + i; restore the documented seed * 1000 + i so
+        # that runs with neighbouring seeds never share reset seeds (applied at the next reset).
+        venv.seed(seed * 1000)
+        per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731  SB3 counts calls
+        callbacks = []
+        if cfg["eval"]["freq"] > 0:
+            eval_cb = _seeded_eval_callback(
                 EVAL_SEED_BASE,
                 eval_env=eval_env,
                 n_eval_episodes=cfg["eval"]["n_episodes"],
@@ -357,48 +633,102 @@ def train(
                 deterministic=True,
                 verbose=0,
             )
-        )
-    if cfg["checkpoint_freq"] > 0:
-        callbacks.append(
-            CheckpointCallback(
-                per_env(cfg["checkpoint_freq"]),
-                str(run / "checkpoints"),
-                name_prefix="model",
-                save_vecnormalize=True,
+            if resume_from is not None:
+                _continue_curve(eval_cb, run / "evaluations.npz")
+            callbacks.append(eval_cb)
+        if cfg["checkpoint_freq"] > 0:
+            callbacks.append(
+                _checkpoint_callback(per_env(cfg["checkpoint_freq"]), run / "checkpoints", run_id)
             )
-        )
-    start = time.perf_counter()
-    model.learn(
-        cfg["total_timesteps"],
-        callback=CallbackList(callbacks),
-        progress_bar=progress_bar,
-        tb_log_name="ppo",
-    )
-    wall = time.perf_counter() - start
-    model.save(run / "model.zip")
-    venv.save(str(run / "vecnormalize.pkl"))
+        done_before = model.num_timesteps
+        start = time.perf_counter()
+        elapsed = lambda: time.perf_counter() - start  # noqa: E731
+        try:
+            model.learn(
+                cfg["total_timesteps"] - done_before,
+                callback=CallbackList(callbacks),
+                progress_bar=progress_bar,
+                tb_log_name="ppo",
+                reset_num_timesteps=resume_from is None,
+            )
+        except KeyboardInterrupt:
+            _finish(run, cfg, model, run_id, elapsed(), done_before, "interrupted")
+            raise TrainingInterrupted(run, int(model.num_timesteps)) from None
+        _finish(run, cfg, model, run_id, elapsed(), done_before, "complete")
+    finally:
+        for env in (base, eval_env):
+            try:
+                env.close()
+            except (EOFError, OSError, BrokenPipeError):  # workers already gone after Ctrl-C
+                pass
+    return run
+
+
+def _continue_curve(eval_cb: Any, npz: Path) -> None:
+    """Start a resumed EvalCallback from the curve saved so far (it would overwrite it)."""
+    if not npz.is_file():
+        return
+    with np.load(npz, allow_pickle=False) as data:
+        eval_cb.evaluations_timesteps = data["timesteps"].tolist()
+        eval_cb.evaluations_results = data["results"].tolist()
+        eval_cb.evaluations_length = data["ep_lengths"].tolist()
+        if "successes" in data:
+            eval_cb.evaluations_successes = data["successes"].tolist()
+
+
+def _finish(
+    run: Path,
+    cfg: dict[str, Any],
+    model: Any,
+    run_id: str,
+    wall: float,
+    done_before: int,
+    status: str,
+) -> None:
+    """Save model.zip, the statistics and eval.json (with ``status``)."""
+    _save_model_and_stats(model, run / MODEL_FILE, run / STATS_FILE, run_id)
+    steps = int(model.num_timesteps) - done_before
     summary: dict[str, Any] = {
+        "run_id": run_id,
+        "status": status,
         "env_id": cfg["env_id"],
-        "seed": seed,
+        "seed": cfg["seed"],
         "total_timesteps": int(model.num_timesteps),
         "wall_time_s": round(wall, 1),
-        "fps": round(model.num_timesteps / wall, 1),
+        "fps": round(steps / wall, 1) if wall > 0 else 0.0,
         "eval_seed_base": EVAL_SEED_BASE,
     }
     npz = run / "evaluations.npz"
     if npz.is_file():
-        data = np.load(npz)
-        summary["curve"] = {
-            "timesteps": data["timesteps"].tolist(),
-            "mean_reward": data["results"].mean(axis=1).tolist(),
-            "success_rate": data["successes"].mean(axis=1).tolist()
-            if "successes" in data and data["successes"].size
-            else [],
-        }
-    (run / "eval.json").write_text(json.dumps(summary, indent=2))
-    venv.close()
-    eval_env.close()
-    return run
+        with np.load(npz, allow_pickle=False) as data:
+            summary["curve"] = {
+                "timesteps": data["timesteps"].tolist(),
+                "mean_reward": data["results"].mean(axis=1).tolist(),
+                "success_rate": data["successes"].mean(axis=1).tolist()
+                if "successes" in data and data["successes"].size
+                else [],
+            }
+    (run / EVAL_FILE).write_text(json.dumps(summary, indent=2))
+
+
+def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], str | None]:
+    """A run folder's ``config.yaml``, validated like a training config: ``(config, run_id)``.
+
+    Raises:
+        LoadError: unreadable, unsafe, or invalid (the message names the file and the field).
+    """
+    path = Path(run_dir) / CONFIG_FILE
+    data = load_yaml(path, "run config", MAX_CONFIG_BYTES)
+    if not isinstance(data, dict):
+        raise LoadError(f"{path}: a run config must be a mapping of the keys in DEFAULTS")
+    data = dict(data)
+    run_id = data.pop("run_id", None)
+    if run_id is not None and not isinstance(run_id, str):
+        raise LoadError(f"{path}: run_id must be a string; got {run_id!r}")
+    try:
+        return validate_config(data), run_id
+    except ConfigError as exc:
+        raise LoadError(f"{path}: {exc}") from None
 
 
 def load_run(
@@ -406,26 +736,56 @@ def load_run(
     n_envs: int = 1,
     seed: int = TEST_SEED_BASE,
     env_kwargs: dict[str, Any] | None = None,
+    *,
+    trust_pickle: bool = False,
 ):
     """Reload a run: ``(model, vec_env, config)``, the env normalised with the saved statistics
-    and frozen (``training=False``, raw rewards)."""
-    run = Path(run_dir)
-    for f in ("model.zip", "config.yaml"):
-        if not (run / f).is_file():
-            raise ValueError(f"{run} is not a training run: {f} is missing")
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
+    and frozen (``training=False``, raw rewards).
 
-    cfg = yaml.safe_load((run / "config.yaml").read_text())
-    cfg = {**cfg, "vec_env": "dummy"}
+    Nothing from the folder is executed: the config is validated like a training config (only
+    registered env ids), the statistics are read from ``vecnormalize.npz`` and the model with
+    every pickled entry replaced (``rx150_env.runs``). A legacy ``vecnormalize.pkl`` is read only
+    with ``trust_pickle=True``.
+
+    Raises:
+        LoadError: a missing file (named), files of different runs, an invalid config or
+            model, or a legacy pickle without ``trust_pickle``.
+    """
+    run = Path(run_dir)
+    for f in (MODEL_FILE, CONFIG_FILE):
+        if not (run / f).is_file():
+            raise LoadError(f"{run} is not a training run: {f} is missing")
+    cfg, cfg_id = read_run_config(run)
     if env_kwargs:
-        cfg["env_kwargs"] = {**cfg["env_kwargs"], **env_kwargs}
+        try:
+            cfg = validate_config({**cfg, "env_kwargs": {**cfg["env_kwargs"], **env_kwargs}})
+        except ConfigError as exc:
+            raise LoadError(f"env_kwargs for {run}: {exc}") from None
+    cfg = {**cfg, "vec_env": "dummy"}
+    ids: dict[str, str | None] = {CONFIG_FILE: cfg_id, MODEL_FILE: model_run_id(run / MODEL_FILE)}
+    stats, legacy = run / STATS_FILE, run / LEGACY_STATS_FILE
+    if stats.is_file():
+        ids[STATS_FILE] = read_normalization_meta(stats).get("run_id")
+    elif not legacy.is_file() and cfg["normalize"]["obs"]:
+        raise LoadError(
+            f"{stats} is missing: the run was trained with normalize.obs: true, and its policy "
+            "acts on normalised observations"
+        )
+    if (run / EVAL_FILE).is_file():
+        ids[EVAL_FILE] = _read_summary(run).get("run_id")
+    # A legacy pickle carries no id (it predates them); it is read only with trust_pickle.
+    check_same_run(run, ids)
+
     venv = _vec_env(cfg, n_envs, seed, None)
-    if (run / "vecnormalize.pkl").is_file():
-        venv = VecNormalize.load(str(run / "vecnormalize.pkl"), venv)
-        venv.training = False
-        venv.norm_reward = False
-    model = PPO.load(run / "model.zip", env=venv, device="cpu")
+    try:
+        if stats.is_file():
+            venv = load_normalization(stats, venv)
+        elif legacy.is_file():
+            venv = load_legacy_normalization(legacy, venv, trust_pickle)
+        model = load_ppo(run / MODEL_FILE, venv, model_overrides(cfg, venv))
+    except BaseException:
+        venv.close()
+        raise
     # PPO.load reseeds the env with the training seed: put the held-out seeds back.
     venv.seed(seed)
     return model, venv, cfg

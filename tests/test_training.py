@@ -18,7 +18,6 @@ import csv
 import importlib.util
 import json
 import math
-import pickle
 import runpy
 import subprocess
 import sys
@@ -132,10 +131,13 @@ def reach_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str,
 @needs_sb3
 def test_smoke_run_writes_model_vecnormalize_and_resolved_config(reach_run):
     run, cfg = reach_run
-    for f in ("model.zip", "vecnormalize.pkl", "config.yaml", "best/best_model.zip"):
+    for f in ("model.zip", "vecnormalize.npz", "config.yaml", "best/best_model.zip"):
         assert (run / f).is_file(), f
+    assert not list(run.rglob("*.pkl")), "a run writes no pickles"
     # The resolved config: every default filled in, equal to what validation made of it.
     saved = yaml.safe_load((run / "config.yaml").read_text())
+    run_id = saved.pop("run_id")
+    assert isinstance(run_id, str) and len(run_id) == 32
     assert saved == cfg
     assert validate_config(saved) == saved
     assert saved["policy_kwargs"] == training.DEFAULTS["policy_kwargs"]
@@ -184,7 +186,7 @@ def test_smoke_run_checkpoints_and_tensorboard(reach_run):
     ckpt = run / "checkpoints"
     for steps in (2048, 4096):
         assert (ckpt / f"model_{steps}_steps.zip").is_file()
-        assert (ckpt / f"model_vecnormalize_{steps}_steps.pkl").is_file()
+        assert (ckpt / f"model_vecnormalize_{steps}_steps.npz").is_file()
     events = sorted((run / "tb").rglob("events.out.tfevents.*"))
     assert events, "no TensorBoard event files under tb/"
     ea_mod = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
@@ -262,10 +264,9 @@ def test_same_seed_gives_the_same_first_rollout_and_update(tmp_path):
     assert pa.keys() == pb.keys()
     for key in pa:
         np.testing.assert_array_equal(pa[key], pb[key], err_msg=key)
-    na, nb = (pickle.loads((runs[k] / "vecnormalize.pkl").read_bytes()) for k in "ab")
-    np.testing.assert_array_equal(na.obs_rms.mean, nb.obs_rms.mean)
-    np.testing.assert_array_equal(na.obs_rms.var, nb.obs_rms.var)
-    np.testing.assert_array_equal(na.ret_rms.var, nb.ret_rms.var)
+    na, nb = (np.load(runs[k] / "vecnormalize.npz") for k in "ab")
+    for key in ("obs/mean", "obs/var", "obs/count", "ret/var"):
+        np.testing.assert_array_equal(na[key], nb[key], err_msg=key)
 
     # Another seed: other episodes and other weights (so the comparison above means something).
     assert episodes(runs["a"]) != episodes(runs["c"])
@@ -290,8 +291,8 @@ def test_training_envs_get_the_documented_seeds(tmp_path, monkeypatch):
     seen: list[tuple[str | None, int | None]] = []
     real_make_env_fn = training.make_env_fn
 
-    def recording_make_env_fn(env_id, env_kwargs, monitor_file=None):
-        make = real_make_env_fn(env_id, env_kwargs, monitor_file)
+    def recording_make_env_fn(env_id, env_kwargs, monitor_file=None, append=False):
+        make = real_make_env_fn(env_id, env_kwargs, monitor_file, append)
         return lambda: _RecordResetSeeds(make(), monitor_file, seen)
 
     monkeypatch.setattr(training, "make_env_fn", recording_make_env_fn)
@@ -495,9 +496,10 @@ def _pretrained_runs() -> list[Any]:
 @needs_sb3
 @pytest.mark.parametrize("run_dir", _pretrained_runs())
 def test_pretrained_run_evaluates_and_prints_the_table(run_dir, tmp_path):
-    for f in ("model.zip", "vecnormalize.pkl", "config.yaml"):
+    for f in ("model.zip", "vecnormalize.npz", "config.yaml"):
         assert (run_dir / f).is_file(), f"{run_dir} lacks {f}"
-    cfg = validate_config(yaml.safe_load((run_dir / "config.yaml").read_text()))
+    assert not list(run_dir.rglob("*.pkl")), f"{run_dir} still holds pickles"
+    cfg, _ = training.read_run_config(run_dir)
     n = PRETRAINED_EPISODES
     res = _rx150("evaluate", str(run_dir), "--episodes", str(n), "--out", str(tmp_path))
     assert res.returncode == 0, res.stderr

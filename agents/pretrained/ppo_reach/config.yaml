@@ -36,3 +36,4 @@ eval:
   n_episodes: 128
   n_envs: 4
 checkpoint_freq: 1000000
+run_id: eb178794be5745f9b723a47a98ce6d89

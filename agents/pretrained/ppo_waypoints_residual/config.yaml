@@ -37,3 +37,4 @@ eval:
   n_episodes: 16
   n_envs: 4
 checkpoint_freq: 500000
+run_id: 1033ad3b25c24683bea0f74212816d06
