@@ -349,3 +349,110 @@ def test_unknown_controller_is_an_argparse_error():
     res = rx150("baseline", "--controller", "magic")
     assert res.returncode == 2
     assert "invalid choice" in res.stderr and "Traceback" not in res.stderr
+
+
+# --- every error path: one line, exit code 2 -------------------------------------------------
+
+REACH_CONFIG = str(Path(__file__).resolve().parent.parent / "configs" / "ppo_reach.yaml")
+Q0 = ["--q", "0", "0", "0", "0", "0"]
+
+#: id -> (argv with {tmp}/{file}/{bad_utf8} placeholders, words the one line must contain)
+CLI_ERRORS = {
+    "baseline-negative-seed": (["baseline", "--seed", "-1", "--out", "{tmp}/o"], ["--seed", "-1"]),
+    "baseline-zero-episodes": (["baseline", "--episodes", "0", "--out", "{tmp}/o"], ["--episodes"]),
+    "baseline-out-is-a-file": (["baseline", "--out", "{file}"], ["--out", "is a file"]),
+    "baseline-missing-mission": (["baseline", "--mission", "{tmp}/none.yaml"], ["none.yaml"]),
+    "baseline-mission-is-a-folder": (["baseline", "--mission", "{tmp}"], ["{tmp}", "not a file"]),
+    "baseline-mission-not-utf8": (["baseline", "--mission", "{bad_utf8}"], ["{bad_utf8}", "UTF-8"]),
+    "baseline-lookahead-out-of-range": (
+        ["baseline", "--lookahead", "-5"],
+        ["lookahead", "[-1, 2]"],
+    ),
+    "baseline-seed-not-a-number": (["baseline", "--seed", "abc"], ["--seed", "abc"]),
+    "baseline-unknown-controller": (["baseline", "--controller", "magic"], ["invalid choice"]),
+    "pose-zero-width": (["pose", *Q0, "--out", "{tmp}/p.png", "--width", "0"], ["--width"]),
+    "pose-huge-width": (
+        ["pose", *Q0, "--out", "{tmp}/p.png", "--width", "100000"],
+        ["--width", "1280"],
+    ),
+    "pose-huge-height": (
+        ["pose", *Q0, "--out", "{tmp}/p.png", "--height", "100000"],
+        ["--height", "960"],
+    ),
+    "pose-out-missing-folder": (
+        ["pose", *Q0, "--out", "{tmp}/no/such/p.png"],
+        ["does not exist", "{tmp}/no/such"],
+    ),
+    "pose-out-is-a-folder": (["pose", *Q0, "--out", "{tmp}"], ["is a folder"]),
+    "pose-joint-out-of-range": (["pose", "--q", "0", "9", "0", "0", "0"], ["shoulder"]),
+    "pose-gripper-out-of-range": (["pose", *Q0, "--gripper", "1"], ["gripper"]),
+    "pose-too-few-angles": (["pose", "--q", "0"], ["--q"]),
+    "train-missing-config": (["train", "--config", "{tmp}/none.yaml"], ["none.yaml"]),
+    "train-config-not-utf8": (["train", "--config", "{bad_utf8}"], ["{bad_utf8}", "UTF-8"]),
+    "train-negative-seed": (
+        ["train", "--config", REACH_CONFIG, "--seed", "-1", "--out", "{tmp}/r"],
+        ["'seed'", "-1"],
+    ),
+    "train-name-escapes-out": (
+        ["train", "--config", REACH_CONFIG, "--name", "..", "--out", "{tmp}/r"],
+        ["'name'", "'..'"],
+    ),
+    "train-out-is-a-file": (["train", "--config", REACH_CONFIG, "--out", "{file}"], ["is a file"]),
+    "train-resume-missing": (["train", "--resume", "{tmp}/none"], ["config.yaml is missing"]),
+    "evaluate-missing-run": (["evaluate", "{tmp}/none"], ["model.zip is missing"]),
+    "evaluate-zero-episodes": (["evaluate", "{tmp}", "--episodes", "0"], ["episodes"]),
+    "evaluate-negative-seed": (["evaluate", "{tmp}", "--seed", "-1"], ["seed", "-1"]),
+    "convert-nothing-to-convert": (["convert", "{tmp}", "--trust-pickle"], ["no vecnormalize.pkl"]),
+    "convert-without-trust": (["convert", "{pickle_run}"], ["--trust-pickle", "arbitrary code"]),
+}
+
+
+@pytest.mark.parametrize("case", list(CLI_ERRORS))
+def test_every_error_path_is_one_line_and_exit_2(case, tmp_path, capsys):
+    argv, words = CLI_ERRORS[case]
+    (tmp_path / "a_file").write_text("x")
+    (tmp_path / "bad.yaml").write_bytes(b"name: \xff\xfe\n")
+    pickle_run = tmp_path / "pickle_run"
+    pickle_run.mkdir()
+    (pickle_run / "vecnormalize.pkl").write_bytes(b"not read")
+    values = {
+        "tmp": str(tmp_path),
+        "file": str(tmp_path / "a_file"),
+        "bad_utf8": str(tmp_path / "bad.yaml"),
+        "pickle_run": str(pickle_run),
+    }
+    argv = [a.format(**values) for a in argv]
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own usage errors
+        code = exc.code
+    captured = capsys.readouterr()
+    assert code == 2, captured
+    lines = captured.err.splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith(f"rx150 {argv[0]}: "), lines[0]
+    assert "Traceback" not in captured.err
+    for word in words:
+        assert word.format(**values) in lines[0], lines[0]
+
+
+def test_memory_error_is_one_line_not_a_traceback(monkeypatch, capsys):
+    import rx150_env.cli as cli
+
+    def explode(args):
+        raise MemoryError
+
+    monkeypatch.setattr(cli, "_cmd_info", explode)
+    assert main(["info"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rx150 info: out of memory") and len(err.splitlines()) == 1
+
+
+def test_view_without_a_display_is_exit_2(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if not sys.platform.startswith("linux"):
+        pytest.skip("display check is Linux-only")
+    assert main(["view"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rx150 view: no display") and len(err.splitlines()) == 1

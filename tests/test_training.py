@@ -19,6 +19,7 @@ import importlib.util
 import json
 import math
 import runpy
+import shutil
 import subprocess
 import sys
 import types
@@ -32,6 +33,7 @@ import yaml
 
 import rx150_env  # noqa: F401  (registers the env ids)
 from rx150_env import training
+from rx150_env.errors import ConfigError
 from rx150_env.registration import ENV_SPECS
 from rx150_env.training import (
     EVAL_SEED_BASE,
@@ -623,3 +625,143 @@ def test_zoo_monitor_keywords_are_in_the_raw_envs_final_info(env_id):
     assert set(keywords) <= set(info["episode"]) | set(info)
     assert len(env.get_episode_rewards()) == 1
     env.close()
+
+
+# --------------------------------------------------------------------------------------------
+# every numeric config field through check_number
+
+
+def _numeric_fields(d: dict[str, Any] = training.DEFAULTS, prefix: str = ""):
+    """(dotted field, default) for every number of DEFAULTS (target_kl: its valid 0.01)."""
+    for key, value in d.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and key != "env_kwargs":
+            yield from _numeric_fields(value, f"{name}.")
+        elif name == "ppo.target_kl":
+            yield name, 0.01 if value is None else value
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield name, value
+        elif name == "policy_kwargs.net_arch":
+            yield f"{name}[0]", value[0]
+
+
+NUMERIC_FIELDS = dict(_numeric_fields())
+
+
+def _config_with(field: str, value: Any) -> dict[str, Any]:
+    cfg: dict[str, Any] = {}
+    *sections, last = field.split(".")
+    node = cfg
+    for section in sections:
+        node = node.setdefault(section, {})
+    if last.endswith("[0]"):
+        node[last[:-3]] = [value, 256]
+    else:
+        node[last] = value
+    return cfg
+
+
+def test_the_numeric_fields_are_all_found():
+    assert len(NUMERIC_FIELDS) == 22  # a new numeric field is found (and tested) here
+    assert {"n_envs", "ppo.learning_rate", "ppo.target_kl", "eval.freq"} <= set(NUMERIC_FIELDS)
+
+
+BAD_NUMBERS = {
+    "bool": True,
+    "inf": float("inf"),
+    "nan": float("nan"),
+    "huge": 1e300,
+    "string": "3e-4",
+    "list": [1],
+    "numpy-bool": np.bool_(True),
+}
+
+
+@pytest.mark.parametrize("bad", list(BAD_NUMBERS))
+@pytest.mark.parametrize("field", list(NUMERIC_FIELDS))
+def test_every_numeric_field_refuses_a_non_number(field, bad):
+    with pytest.raises(ConfigError) as exc:
+        validate_config(_config_with(field, BAD_NUMBERS[bad]))
+    assert f"'{field}'" in str(exc.value), str(exc.value)
+
+
+@pytest.mark.parametrize("field", [f for f, v in NUMERIC_FIELDS.items() if isinstance(v, int)])
+def test_every_integer_field_refuses_a_float(field):
+    with pytest.raises(ConfigError, match="integer"):
+        validate_config(_config_with(field, float(NUMERIC_FIELDS[field])))
+
+
+def test_numpy_scalars_are_accepted_and_become_python_numbers():
+    cfg: dict[str, Any] = {}
+    for field, value in NUMERIC_FIELDS.items():
+        as_numpy = np.int64(value) if isinstance(value, int) else np.float64(value)
+        for key, v in _config_with(field, as_numpy).items():
+            if isinstance(v, dict):
+                cfg.setdefault(key, {}).update(v)
+            else:
+                cfg[key] = v
+    cfg["ppo"]["batch_size"] = np.int64(512)
+    resolved = validate_config(cfg)
+    yaml.safe_dump(resolved)  # plain Python types only, or safe_dump refuses
+    flat = dict(_numeric_fields(resolved))
+    for field, value in flat.items():
+        assert type(value) in (int, float), (field, type(value))
+
+
+def test_a_huge_rollout_is_refused_before_sb3_allocates_it():
+    with pytest.raises(ConfigError, match="MAX_ROLLOUT_STEPS"):
+        validate_config({"n_envs": 256, "ppo": {"n_steps": 1_000_000}})
+
+
+# --------------------------------------------------------------------------------------------
+# rx150 evaluate never overwrites results
+
+
+@pytest.fixture
+def no_episodes(monkeypatch):
+    """Makes running any episode an error: the checks must come first."""
+    from rx150_env import comparison
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("an episode ran before the output was checked")
+
+    monkeypatch.setattr(comparison, "run_episode", refuse)
+
+
+@needs_sb3
+def test_evaluate_writes_outside_the_run_folder_by_default(tmp_path, monkeypatch):
+    from rx150_env.comparison import default_out, evaluate_run
+
+    run = PRETRAINED / "ppo_reach"
+    committed = (run / "evaluate.json").read_bytes()
+    monkeypatch.chdir(tmp_path)
+    assert default_out(run) == Path("runs/evaluate/ppo_reach")
+    result = evaluate_run(run, episodes=1, progress=False)
+    written = json.loads((tmp_path / "runs/evaluate/ppo_reach/evaluate.json").read_text())
+    assert written == json.loads(json.dumps(result)) and written["episodes"] == 1
+    assert (run / "evaluate.json").read_bytes() == committed
+
+
+@needs_sb3
+def test_evaluate_refuses_to_replace_results_of_other_settings(tmp_path, no_episodes):
+    from rx150_env.comparison import evaluate_run
+
+    run = PRETRAINED / "ppo_reach"
+    shutil.copy(run / "evaluate.json", tmp_path / "evaluate.json")  # 512 episodes
+    with pytest.raises(ConfigError, match="exists with other settings.*--overwrite"):
+        evaluate_run(run, episodes=64, out=tmp_path, progress=False)
+    assert (tmp_path / "evaluate.json").read_bytes() == (run / "evaluate.json").read_bytes()
+
+
+@needs_sb3
+def test_evaluate_checks_out_before_any_episode(tmp_path, no_episodes, capsys):
+    from rx150_env.cli import main
+
+    target = tmp_path / "a_file"
+    target.write_text("x")
+    args = ["evaluate", str(PRETRAINED / "ppo_reach"), "--episodes", "1", "--out", str(target)]
+    assert main(args) == 2
+    assert (
+        capsys.readouterr().err
+        == f"rx150 evaluate: --out {str(target)!r} is a file, not a folder\n"
+    )
