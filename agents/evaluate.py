@@ -1,9 +1,9 @@
 """Evaluate a trained run: ``python agents/evaluate.py RUN_DIR [rx150 evaluate options]``.
 
-The same as ``rx150 evaluate RUN_DIR``: reloads ``model.zip`` with the saved ``VecNormalize``
-statistics, runs it and the scripted baseline on the same held-out episodes (reset seeds from
-``rx150_env.training.TEST_SEED_BASE``), prints the comparison table and writes
-``evaluate.json`` (into the run folder, or ``--out``).
+The same as ``rx150 evaluate RUN_DIR``: reloads ``model.zip`` with the saved normalisation
+statistics (``vecnormalize.npz``), runs it and the scripted baseline on the same held-out
+episodes (reset seeds from ``rx150_env.training.TEST_SEED_BASE``), prints the comparison table
+and writes ``evaluate.json`` (into ``runs/evaluate/<run name>/``, or ``--out``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Train PPO on an rx150_env task from a YAML config: ``python agents/train_ppo.py --config FILE``.
 
 The same as ``rx150 train`` (options ``--out``, ``--seed``, ``--name``, ``--timesteps``,
+``--overwrite``, ``--resume RUN_DIR``, ``--trust-pickle``,
 ``--no-progress``); see ``rx150_env.training`` for the config schema.
 """
 
