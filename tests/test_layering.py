@@ -21,6 +21,8 @@ PURE = {
     "rx150_env.mission": {"rx150_env.ik", "rx150_env.trajectory", "rx150_env.kinematics"},
     "rx150_env.scoring": {"rx150_env.mission", "rx150_env.kinematics"},
 }
+#: Reached from the pure modules and pure too, but with nothing numeric to do.
+NO_NUMPY = {"rx150_env.yaml_io"}
 
 
 def _imports(module: str) -> set[str]:
@@ -45,7 +47,7 @@ def test_pure_module_never_reaches_a_simulator(module: str) -> None:
             continue
         seen.add(mod)
         imports = _imports(mod)
-        assert "numpy" in imports  # the walk reads real code
+        assert "numpy" in imports or mod in NO_NUMPY  # the walk reads real code
         bad = {m for m in imports if m.split(".")[0] in FORBIDDEN or m.startswith("<")}
         assert not bad, f"{mod} imports {bad}"
         todo += [m for m in imports if m.startswith("rx150_env.")]
