@@ -35,6 +35,8 @@ from __future__ import annotations
 import copy
 import json
 import shutil
+import signal
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -306,7 +308,7 @@ def make_env_fn(
 def _vec_env(
     cfg: dict[str, Any], n: int, seed: int, monitor_dir: Path | None, append: bool = False
 ):
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     fns = [
         make_env_fn(
@@ -317,11 +319,27 @@ def _vec_env(
         )
         for i in range(n)
     ]
-    cls = SubprocVecEnv if cfg["vec_env"] == "subproc" and n > 1 else DummyVecEnv
-    kwargs = {"start_method": "spawn"} if cls is SubprocVecEnv else {}
-    venv = cls(fns, **kwargs)
+    if cfg["vec_env"] == "subproc" and n > 1:
+        venv = _subproc_ignoring_ctrl_c(fns)
+    else:
+        venv = DummyVecEnv(fns)
     venv.seed(seed)
     return venv
+
+
+def _subproc_ignoring_ctrl_c(fns: list[Any]) -> Any:
+    """A ``SubprocVecEnv`` whose workers ignore SIGINT (they inherit the ignored disposition):
+    Ctrl-C then stops only the main process, which saves the run and closes the workers,
+    instead of every worker dying with its own traceback."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    if threading.current_thread() is not threading.main_thread():
+        return SubprocVecEnv(fns, start_method="spawn")
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        return SubprocVecEnv(fns, start_method="spawn")
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _seeded_eval_callback(eval_seed: int, **kwargs: Any):
@@ -651,17 +669,38 @@ def _learn(
                 tb_log_name="ppo",
                 reset_num_timesteps=resume_from is None,
             )
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, EOFError, BrokenPipeError, ConnectionResetError):
+            # Ctrl-C reaches the subprocess workers too; the main process may see them exit
+            # (EOFError) before its own KeyboardInterrupt. Either way: save, then say where.
             _finish(run, cfg, model, run_id, elapsed(), done_before, "interrupted")
             raise TrainingInterrupted(run, int(model.num_timesteps)) from None
         _finish(run, cfg, model, run_id, elapsed(), done_before, "complete")
-    finally:
+    except BaseException:
         for env in (base, eval_env):
-            try:
-                env.close()
-            except (EOFError, OSError, BrokenPipeError):  # workers already gone after Ctrl-C
-                pass
+            _close_env(env, force=True)
+        raise
+    for env in (base, eval_env):
+        _close_env(env, force=False)
     return run
+
+
+def _close_env(env: Any, force: bool) -> None:
+    """Close a vec env. ``force`` (after Ctrl-C): terminate subprocess workers instead, since
+    an interrupted ``step_wait`` leaves some replies read and others not, and SB3's graceful
+    close would then wait forever for replies that never come."""
+    inner = getattr(env, "venv", env)  # VecNormalize wraps the vec env
+    processes = getattr(inner, "processes", None)
+    if force and processes:
+        for proc in processes:
+            proc.terminate()
+        for proc in processes:
+            proc.join(timeout=10)
+        inner.closed = True
+        return
+    try:
+        env.close()
+    except (EOFError, OSError):  # workers already gone
+        pass
 
 
 def _continue_curve(eval_cb: Any, npz: Path) -> None:
