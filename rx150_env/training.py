@@ -539,7 +539,7 @@ def resume(
         for z in (run / "checkpoints").glob("model_*_steps.zip")
     ]
     found = [
-        (read_model_data(m).get("num_timesteps", 0), m, st)
+        (_saved_steps(m), m, st)
         for m, st in candidates
         if m.is_file() and (st.is_file() or st.with_suffix(".pkl").is_file())
     ]
@@ -551,8 +551,15 @@ def resume(
     ids = {CONFIG_FILE: run_id, model_path.name: model_run_id(model_path)}
     if stats_path.is_file():
         ids[stats_path.name] = read_normalization_meta(stats_path).get("run_id")
+    if summary:
+        ids[EVAL_FILE] = summary.get("run_id")
     check_same_run(run, ids)
     return _learn(run, cfg, run_id, (model_path, stats_path, trust_pickle), progress_bar, verbose)
+
+
+def _saved_steps(model_zip: Path) -> int:
+    steps = read_model_data(model_zip).get("num_timesteps")
+    return steps if isinstance(steps, int) and not isinstance(steps, bool) else 0
 
 
 def _read_summary(run: Path) -> dict[str, Any]:
