@@ -7,6 +7,7 @@ behind ``VecNormalize``), or a random policy.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -125,6 +126,11 @@ def run_episode(
     return log
 
 
+def _mean_finite(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.mean(finite)) if finite else math.nan
+
+
 def summarize(logs: list[EpisodeLog]) -> dict[str, Any]:
     """Mean figures over episodes (Waypoints: DH scores; Reach: distances and success)."""
     out: dict[str, Any] = {"episodes": len(logs)}
@@ -140,7 +146,9 @@ def summarize(logs: list[EpisodeLog]) -> dict[str, Any]:
                 np.sum([s.waypoints_reached for s in scores])
                 / np.sum([s.num_waypoints for s in scores])
             ),
-            lag_s=float(np.mean([s.lag_s for s in scores])),
+            # A policy that does not track has no lag (NaN): average the episodes that have one.
+            lag_s=_mean_finite([s.lag_s for s in scores]),
+            lag_episodes=int(np.isfinite([s.lag_s for s in scores]).sum()),
             # An episode cut short by a physics error has no score: it counts as a failure.
             success_rate=float(
                 np.mean([log.score is not None and log.score.success for log in logs])

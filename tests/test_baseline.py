@@ -421,7 +421,7 @@ def test_summarize_waypoint_logs_is_consistent():
     assert out["max_error_m"] == pytest.approx(np.mean([s.max_error_m for s in scores]), rel=1e-12)
     assert out["worst_max_error_m"] == max(s.max_error_m for s in scores)
     assert out["worst_waypoint_error_m"] == max(max(s.waypoint_errors_m) for s in scores)
-    assert out["lag_s"] == pytest.approx(np.mean([s.lag_s for s in scores]), rel=1e-12)
+    assert out["lag_s"] == pytest.approx(np.nanmean([s.lag_s for s in scores]), rel=1e-12)
     assert out["waypoints_reached"] == pytest.approx(np.mean([s.waypoints_reached for s in scores]))
     assert out["waypoints_reached_fraction"] == pytest.approx(
         sum(s.waypoints_reached for s in scores) / sum(s.num_waypoints for s in scores)

@@ -239,15 +239,30 @@ def test_baseline_video(gl_backend, tmp_path, request):
     if "slow" not in (request.config.option.markexpr or "") and not os.environ.get(
         "RX150_RUN_SLOW"
     ):
-        pytest.skip("slow (renders 275 frames): run with -m slow or RX150_RUN_SLOW=1")
+        pytest.skip("slow (renders a video): run with -m slow or RX150_RUN_SLOW=1")
     env = {**os.environ, "MUJOCO_GL": gl_backend}
-    res = rx150("baseline", "--json", "--video", "--out", str(tmp_path), env=env, timeout=600)
+    # A 0.5 s mission: the video path end to end at a tenth of the seed mission's frames.
+    mission = tmp_path / "short.yaml"
+    mission.write_text(
+        "name: short\nwaypoints: [[0.25, -0.03, 0.25], [0.22, -0.1, 0.2]]\ntimes: [0, 0.5]\n"
+    )
+    res = rx150(
+        "baseline",
+        "--json",
+        "--video",
+        "--mission",
+        str(mission),
+        "--out",
+        str(tmp_path / "o"),
+        env=env,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stderr
     result = json.loads(res.stdout)
     video = next(f for f in result["files"] if f.startswith("episode."))
     assert video in ("episode.mp4", "episode.gif")
-    assert (tmp_path / video).stat().st_size > 0
-    assert len(imageio.mimread(tmp_path / video, memtest=False)) > 100
+    assert (tmp_path / "o" / video).stat().st_size > 0
+    assert len(imageio.mimread(tmp_path / "o" / video, memtest=False)) > 20
 
 
 # --- rx150 pose -----------------------------------------------------------------------------------

@@ -217,6 +217,7 @@ def test_gymnasium_check_env_passes_without_warnings(env_id, kwargs):
 
 @pytest.mark.parametrize(("env_id", "kwargs"), CONFIGS, ids=CONFIG_IDS)
 def test_sb3_check_env_passes_without_warnings(env_id, kwargs):
+    pytest.importorskip("stable_baselines3", reason="needs the train extra")
     from stable_baselines3.common.env_checker import check_env
 
     env = gym.make(env_id, **kwargs).unwrapped
@@ -291,6 +292,7 @@ def test_gymnasium_make_vec(env_id, mode):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_sb3_subproc_vec_env(env_id):
+    pytest.importorskip("stable_baselines3", reason="needs the train extra")
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     # The children import the package through the id's module prefix.

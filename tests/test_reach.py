@@ -257,6 +257,7 @@ def test_flatten_observation_on_the_goal_obs():
 
 
 def test_sb3_sac_with_her_on_the_goal_obs():
+    pytest.importorskip("stable_baselines3", reason="needs the train extra")
     from stable_baselines3 import SAC, HerReplayBuffer
 
     env = gym.make(REACH, obs_mode="goal")
@@ -286,6 +287,7 @@ def test_sb3_sac_with_her_on_the_goal_obs():
 
 
 def test_sb3_ppo_multi_input_policy_on_the_goal_obs():
+    pytest.importorskip("stable_baselines3", reason="needs the train extra")
     from stable_baselines3 import PPO
 
     env = gym.make(REACH, obs_mode="goal")

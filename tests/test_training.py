@@ -335,7 +335,8 @@ def test_waypoints_smoke_run_logs_the_episode_score(tmp_path, env_id, env_kwargs
     assert rows, "no episode finished within 1024 steps"
     for row in rows:
         values = {c: float(row[c]) for c in score_cols}
-        assert all(math.isfinite(v) for v in values.values()), row  # the env's own score
+        # The env's own score; an untrained policy does not track, so it has no lag (NaN).
+        assert all(math.isfinite(v) for k, v in values.items() if k != "score_lag_s"), row
         assert values["score_rms_error_m"] >= 0
         assert values["score_max_error_m"] >= values["score_rms_error_m"]
         assert values["score_waypoints_reached"] == int(values["score_waypoints_reached"]) >= 0
