@@ -15,6 +15,10 @@ CSV form (radians, metres, seconds; a header row; ``#`` comment lines allowed):
   are the profile times in force for that goal (``nan``: a bare position goal, the servo's
   own profile unknown).
 
+``read_log`` reads any of the forms: a folder or file of that CSV form (what
+``rx150 run-script --log`` writes), a ROS 1 ``.bag`` or a ROS 2 bag folder (``rx150_env.bags``,
+imported only then); ``from_episode`` turns an env episode (``evaluation.EpisodeLog``) into one.
+
 Pure NumPy: no MuJoCo, no Gymnasium.
 """
 
@@ -40,6 +44,8 @@ __all__ = [
     "MAX_LOG_BYTES",
     "write_csv",
     "read_csv",
+    "read_log",
+    "from_episode",
 ]
 
 #: Columns of ``joints.csv``, in order.
@@ -311,3 +317,61 @@ def read_csv(joints: str | Path, commands: str | Path | None = None) -> JointLog
             ),
         )
     return JointLog(t, q, gripper, fingers, cmd_log, source=str(jpath))
+
+
+def read_log(
+    path: str | Path,
+    robot_name: str = "rx150",
+    *,
+    moving_time: float = math.nan,
+    accel_time: float = math.nan,
+    stamps: str = "bag",
+) -> JointLog:
+    """Read a joint log from any supported source, chosen by what ``path`` is.
+
+    * a folder holding ``joints.csv`` (and optionally ``commands.csv``), or a ``.csv`` file
+      (a ``commands.csv`` beside a ``joints.csv`` is read with it);
+    * a ROS 1 ``.bag`` file, or a ROS 2 bag folder (``metadata.yaml``; sqlite3 or MCAP);
+    * a ``.db3``/``.mcap`` file inside a ROS 2 bag folder (the folder is read).
+
+    Args:
+        path: The log.
+        robot_name: Bags: the Interbotix namespace of the topics.
+        moving_time, accel_time: Bags: the profile times to record with every command (a
+            bag does not hold them); NaN: unknown.
+        stamps: Bags: ``"bag"`` (receive time) or ``"header"`` (joint-state header stamps).
+
+    Raises:
+        LoadError: the path does not exist or is none of the above, or the log is invalid.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise LoadError(f"log {str(p)!r} does not exist")
+    if p.is_file() and p.suffix in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
+        p = p.parent
+    if (p.is_dir() and (p / "metadata.yaml").is_file()) or (p.is_file() and p.suffix == ".bag"):
+        from rx150_env.bags import read_bag
+
+        return read_bag(
+            p, robot_name, stamps=stamps, moving_time=moving_time, accel_time=accel_time
+        )
+    if p.is_dir() and (p / "joints.csv").is_file():
+        cmds = p / "commands.csv"
+        return read_csv(p / "joints.csv", cmds if cmds.is_file() else None)
+    if p.is_file() and p.suffix == ".csv":
+        cmds = p.with_name("commands.csv")
+        return read_csv(p, cmds if p.name == "joints.csv" and cmds.is_file() else None)
+    raise LoadError(
+        f"log {str(p)!r} is not a supported log: expected a joints.csv file or folder, a ROS 1 "
+        ".bag file, or a ROS 2 bag folder (metadata.yaml with .db3 or .mcap storage)"
+    )
+
+
+def from_episode(episode: object, source: str = "<episode>") -> JointLog:
+    """A ``JointLog`` from an env episode (``rx150_env.evaluation.EpisodeLog``: ``times``,
+    ``joints``), the joint angles the env logged after every control step."""
+    times = getattr(episode, "times", None)
+    joints = getattr(episode, "joints", None)
+    if times is None or joints is None:
+        raise LoadError(f"{source}: an episode needs times and joints attributes")
+    return JointLog(np.asarray(times), np.asarray(joints), source=source)
