@@ -126,7 +126,29 @@ def excitation_goals(config: ExcitationConfig = ExcitationConfig()) -> NDArray[n
             prev = offs[i]
         goals[:, j] = center[j] + offs
     goals[-1] = center  # end at the centre, at rest
-    return _round_goal(goals)
+    # Pull a goal towards the centre until the move to it stays above the table margin.
+    prev = center
+    for i in range(m):
+        for _ in range(20):
+            goal = _round_goal(goals[i])
+            if _move_min_z(prev, goal) >= MIN_EE_HEIGHT_M + 0.005:
+                break
+            goals[i] = center + 0.8 * (goals[i] - center)
+        goals[i] = goal
+        prev = goal
+    return goals
+
+
+_CORNERS = np.array(np.meshgrid(*[[0.0, 1.0]] * _N, indexing="ij")).reshape(_N, -1).T
+_PATH = np.linspace(0.0, 1.0, 9)
+
+
+def _move_min_z(prev: NDArray, goal: NDArray) -> float:
+    """Lowest DH end-effector height over a move: its path and the corners of its joint box
+    (each joint runs its own profile, so any pose in the box is passed near)."""
+    d = goal - prev
+    poses = np.concatenate([prev + np.outer(_PATH, d), prev + _CORNERS * d])
+    return float(ee_position(poses)[:, 2].min())
 
 
 def approach_goals(start: NDArray, target: NDArray, max_step: float) -> NDArray[np.float64]:
@@ -168,22 +190,19 @@ def excitation_commands(
     )
 
 
-def check_safe(commands: CommandLog, start: NDArray, samples: int = 9) -> None:
+def check_safe(commands: CommandLog, start: NDArray) -> None:
     """Refuse a command sequence that leaves the joint limits or dips below the table margin.
 
     Each move runs every joint from its previous goal to the new one; the poses checked are
-    ``samples`` points of every move on the joint-space box it spans (its corners included),
-    against ``MIN_EE_HEIGHT_M`` (DH FK).
+    nine points along it and the corners of the joint-space box it spans, against
+    ``MIN_EE_HEIGHT_M`` (DH FK).
 
     Raises:
         ConfigError: naming the first goal that fails.
     """
     prev = np.asarray(start, dtype=np.float64).copy()
     lo, hi = ARM_JOINT_LIMITS[:, 0], ARM_JOINT_LIMITS[:, 1]
-    times = np.unique(commands.time)
-    s = np.linspace(0.0, 1.0, samples)
-    corners = np.array(np.meshgrid(*[[0.0, 1.0]] * _N, indexing="ij")).reshape(_N, -1).T
-    for t in times:
+    for t in np.unique(commands.time):
         sel = commands.time == t
         goal = prev.copy()
         goal[commands.joint[sel]] = commands.position[sel]
@@ -193,14 +212,11 @@ def check_safe(commands: CommandLog, start: NDArray, samples: int = 9) -> None:
                 f"goal at t = {t:g} s: {ARM_JOINT_NAMES[j]} = {goal[j]:.3f} rad is outside "
                 f"[{lo[j]:.3f}, {hi[j]:.3f}]"
             )
-        poses = np.concatenate(
-            [prev + np.outer(s, goal - prev), prev + corners * (goal - prev)]
-        )
-        z = ee_position(poses)[:, 2]
-        if z.min() < MIN_EE_HEIGHT_M:
+        z = _move_min_z(prev, goal)
+        if z < MIN_EE_HEIGHT_M:
             raise ConfigError(
                 f"the move to the goal at t = {t:g} s takes the end effector to "
-                f"z = {z.min():.3f} m, below MIN_EE_HEIGHT_M = {MIN_EE_HEIGHT_M} m"
+                f"z = {z:.3f} m, below MIN_EE_HEIGHT_M = {MIN_EE_HEIGHT_M} m"
             )
         prev = goal
 
