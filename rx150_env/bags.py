@@ -184,14 +184,14 @@ def read_bag(
         c_ns = np.array([r[0] for r in cmd_rows], dtype=np.int64)
         m = len(cmd_rows)
         commands = CommandLog(
-            time=(c_ns - t0) * 1e-9,
+            time=(c_ns - t0) / 1e9,
             joint=np.array([r[1] for r in cmd_rows], dtype=np.int64),
             position=np.array([r[2] for r in cmd_rows]),
             moving_time=np.full(m, float(moving_time)),
             accel_time=np.full(m, float(accel_time)),
         )
     return JointLog(
-        time=(t_ns - t0) * 1e-9,
+        time=(t_ns - t0) / 1e9,
         q=table[:, :5],
         gripper=table[:, 5],
         fingers=table[:, 6:8],
