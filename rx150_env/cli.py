@@ -346,6 +346,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             params,
             moving_time=_or_default(args.moving_time, "moving"),
             accel_time=_or_default(args.accel_time, "accel"),
+            setpoint=args.setpoint,
         )
     except (RX150Error, ValueError) as exc:
         print(f"rx150 replay: {exc}", file=sys.stderr)
@@ -492,6 +493,13 @@ def _add_log_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callab
     p.add_argument("log", help="bag, joints.csv or log folder")
     p.add_argument("--params", help="params.yaml from rx150 sysid (default: shipped model)")
     p.add_argument("--out", help="write replay.png and replay.json here")
+    p.add_argument(
+        "--setpoint",
+        default="equilibrium",
+        choices=["equilibrium", "logged"],
+        help="servo setpoints start holding the logged pose against gravity (a real arm at "
+        "rest; default) or at the logged pose (a simulation reset to a keyframe)",
+    )
     p.add_argument("--json", action="store_true")
     _log_options(p)
     handlers["replay"] = _cmd_replay

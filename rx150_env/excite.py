@@ -139,15 +139,13 @@ def excitation_goals(config: ExcitationConfig = ExcitationConfig()) -> NDArray[n
     return goals
 
 
-_CORNERS = np.array(np.meshgrid(*[[0.0, 1.0]] * _N, indexing="ij")).reshape(_N, -1).T
-_PATH = np.linspace(0.0, 1.0, 9)
+_PATH = np.linspace(0.0, 1.0, 21)
 
 
 def _move_min_z(prev: NDArray, goal: NDArray) -> float:
-    """Lowest DH end-effector height over a move: its path and the corners of its joint box
-    (each joint runs its own profile, so any pose in the box is passed near)."""
-    d = goal - prev
-    poses = np.concatenate([prev + np.outer(_PATH, d), prev + _CORNERS * d])
+    """Lowest DH end-effector height over a move. All joints get their goals at once with one
+    profile (same moving and ramp times), so the move is a straight line in joint space."""
+    poses = prev + np.outer(_PATH, goal - prev)
     return float(ee_position(poses)[:, 2].min())
 
 
@@ -191,11 +189,11 @@ def excitation_commands(
 
 
 def check_safe(commands: CommandLog, start: NDArray) -> None:
-    """Refuse a command sequence that leaves the joint limits or dips below the table margin.
+    """Refuse a command sequence that leaves the joint limits or dips below the table margin
+    (``MIN_EE_HEIGHT_M``, or for a move from or to a lower rest pose, that pose's height).
 
-    Each move runs every joint from its previous goal to the new one; the poses checked are
-    nine points along it and the corners of the joint-space box it spans, against
-    ``MIN_EE_HEIGHT_M`` (DH FK).
+    Each move runs every joint from its previous goal to the new one, all on one profile: a
+    straight joint-space line, checked at 21 points against ``MIN_EE_HEIGHT_M`` (DH FK).
 
     Raises:
         ConfigError: naming the first goal that fails.
@@ -213,10 +211,14 @@ def check_safe(commands: CommandLog, start: NDArray) -> None:
                 f"[{lo[j]:.3f}, {hi[j]:.3f}]"
             )
         z = _move_min_z(prev, goal)
-        if z < MIN_EE_HEIGHT_M:
+        # A move from or to a low rest pose (the sleep pose is at 0.073 m) may not go lower.
+        ends = ee_position(np.stack([prev, goal]))[:, 2]
+        floor = min(MIN_EE_HEIGHT_M, float(ends.min()) - 1e-3)
+        if z < floor:
             raise ConfigError(
                 f"the move to the goal at t = {t:g} s takes the end effector to "
-                f"z = {z:.3f} m, below MIN_EE_HEIGHT_M = {MIN_EE_HEIGHT_M} m"
+                f"z = {z:.3f} m, below {floor:.3f} m (MIN_EE_HEIGHT_M = {MIN_EE_HEIGHT_M} m, or "
+                "the lower end of the move if lower)"
             )
         prev = goal
 

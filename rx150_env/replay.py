@@ -35,6 +35,7 @@ from rx150_env.servo_profile import ServoProfile, effective_accel_time, time_bas
 __all__ = [
     "DEFAULT_MOVING_TIME",
     "DEFAULT_ACCEL_TIME",
+    "SETPOINTS",
     "servo_reference",
     "equilibrium_reference",
     "ReplayPlan",
@@ -47,6 +48,8 @@ __all__ = [
 #: Profile times used for goals whose times the log does not know (the Interbotix defaults).
 DEFAULT_MOVING_TIME = 2.0
 DEFAULT_ACCEL_TIME = 0.3
+#: Where a replay's servo setpoints start (see ``ReplayPlan``).
+SETPOINTS = ("equilibrium", "logged")
 _TOL = 1e-9  # s: a goal due within this of a physics step is applied at that step
 _LAG_RANGE_S = 0.5
 _N = len(ARM_JOINT_NAMES)
@@ -87,7 +90,7 @@ def servo_reference(
     for i in range(len(commands)):
         stop = int(first[i])
         if stop > done:
-            out[done:stop] = time_based_profile(q0, q1, t[done:stop, None] - t0, T, ta)[0]
+            out[done:stop] = _evaluate(q0, q1, t[done:stop], t0, T, ta)
             done = stop
         j = int(commands.joint[i])
         mt, at = commands.moving_time[i], commands.accel_time[i]
@@ -102,8 +105,14 @@ def servo_reference(
         T[j] = profile.moving_time[j]
         ta[j] = effective_accel_time(T[j], profile.accel_time[j])
     if done < t.size:
-        out[done:] = time_based_profile(q0, q1, t[done:, None] - t0, T, ta)[0]
+        out[done:] = _evaluate(q0, q1, t[done:], t0, T, ta)
     return out
+
+
+def _evaluate(q0: NDArray, q1: NDArray, t: NDArray, t0: NDArray, T: NDArray, ta: NDArray) -> NDArray:
+    # A goal applied up to _TOL before its time counts as just written (elapsed 0), as
+    # ServoProfile.position reads it.
+    return time_based_profile(q0, q1, np.maximum(t[:, None] - t0, 0.0), T, ta)[0]
 
 
 def equilibrium_reference(model: mujoco.MjModel, qpos: NDArray) -> NDArray[np.float64]:
@@ -224,6 +233,9 @@ class ReplayPlan:
         log: The joint log (its time is taken from its first sample).
         model: A compiled RX150 model (for the timestep and the state layout).
         moving_time, accel_time: Profile times for goals the log does not time.
+        setpoint: Where the servos' setpoints start: ``"equilibrium"`` (holding the logged
+            start pose against gravity, as a real arm at rest) or ``"logged"`` (at the logged
+            start pose, as a simulation reset to a keyframe with ``ctrl = qpos``).
     """
 
     def __init__(
@@ -232,7 +244,11 @@ class ReplayPlan:
         model: mujoco.MjModel,
         moving_time: float = DEFAULT_MOVING_TIME,
         accel_time: float = DEFAULT_ACCEL_TIME,
+        setpoint: str = "equilibrium",
     ) -> None:
+        if setpoint not in SETPOINTS:
+            raise ConfigError(f"setpoint must be one of {SETPOINTS}; got {setpoint!r}")
+        self.setpoint = setpoint
         self.log = log.shifted()
         self.moving_time, self.accel_time = float(moving_time), float(accel_time)
         for name, v in (("moving_time", self.moving_time), ("accel_time", self.accel_time)):
@@ -328,7 +344,10 @@ def simulate(
     starts = []
     cache: dict[tuple[float, bytes], NDArray] = {}
     for i, (m, p) in enumerate(zip(models, params, strict=True)):
-        start = equilibrium_reference(m, plan.qpos0)
+        if plan.setpoint == "equilibrium":
+            start = equilibrium_reference(m, plan.qpos0)
+        else:
+            start = plan.qpos0[:_N].copy()
         starts.append(start)
         key = (p.delay, start.tobytes())
         if key not in cache:
@@ -358,6 +377,7 @@ def replay(
     *,
     moving_time: float = DEFAULT_MOVING_TIME,
     accel_time: float = DEFAULT_ACCEL_TIME,
+    setpoint: str = "equilibrium",
     scene: str = "scene",
 ) -> ReplayResult:
     """Replay ``log`` on the shipped model (with ``params`` applied) and compare.
@@ -366,11 +386,12 @@ def replay(
         log: The joint log; its commands drive the servos (none: its own angles do).
         params: Identified parameters (None: the shipped model, no delay).
         moving_time, accel_time: Profile times for goals the log does not time.
+        setpoint: Where the servo setpoints start (``SETPOINTS``; see ``ReplayPlan``).
         scene: Which shipped model to simulate (``"scene"``: with the floor).
     """
     base = load_model(scene)
     p = params if params is not None else ModelParams.from_model(base)
-    plan = ReplayPlan(log, base, moving_time, accel_time)
+    plan = ReplayPlan(log, base, moving_time, accel_time, setpoint)
     (sim, start), = simulate(plan, base, [p])
     return ReplayResult(
         time=plan.log.time,
