@@ -307,13 +307,15 @@ class ReplayPlan:
         return np.where(f == 0.0, a, a + (b - a) * f)
 
 
-def _models_for(base: mujoco.MjModel, params: list[ModelParams]) -> list[mujoco.MjModel]:
-    out = []
-    for p in params:
-        m = copy.copy(base)
+def _models_for(
+    base: mujoco.MjModel, params: list[ModelParams], pool: list[mujoco.MjModel] | None
+) -> list[mujoco.MjModel]:
+    pool = [] if pool is None else pool
+    while len(pool) < len(params):
+        pool.append(copy.copy(base))
+    for m, p in zip(pool, params, strict=False):
         apply_model_params(m, p.replace(delay=0.0))  # the delay shifts the setpoints instead
-        out.append(m)
-    return out
+    return pool[: len(params)]
 
 
 def simulate(
@@ -321,6 +323,7 @@ def simulate(
     base: mujoco.MjModel,
     params: list[ModelParams],
     nthread: int = 1,
+    pool: list[mujoco.MjModel] | None = None,
 ) -> list[tuple[NDArray, NDArray]]:
     """Simulate one log for several parameter sets at once (threaded ``mujoco.rollout``).
 
@@ -329,12 +332,14 @@ def simulate(
         base: The compiled model the parameter sets modify (not changed).
         params: One ``ModelParams`` per simulation.
         nthread: Threads for the rollout.
+        pool: Copies of ``base`` to reuse between calls (grown as needed; each is overwritten
+            with its parameter set, so they must all be copies of ``base``).
 
     Returns:
         Per parameter set, ``(simulated, start)``: (N, 5) angles at the logged times and the
         (5,) equilibrium setpoint the simulation started from.
     """
-    models = _models_for(base, params)
+    models = _models_for(base, params, pool)
     nb = len(models)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     nstate = mujoco.mj_stateSize(base, spec)

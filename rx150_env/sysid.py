@@ -151,6 +151,7 @@ class _Problem:
         self.plans, self.base, self.nthread = plans, base, nthread
         self.x_full, self.free, self.lo, self.hi = x_full, free, lo, hi
         self.weights = [1.0 / math.sqrt(p.log.q.size) for p in plans]
+        self.pool: list[mujoco.MjModel] = []
 
     def params(self, z: NDArray) -> ModelParams:
         x = self.x_full.copy()
@@ -162,7 +163,7 @@ class _Problem:
         params = [self.params(cols[:, c]) for c in range(cols.shape[1])]
         parts = []
         for plan, w in zip(self.plans, self.weights, strict=True):
-            sims = simulate(plan, self.base, params, self.nthread)
+            sims = simulate(plan, self.base, params, self.nthread, self.pool)
             logged = np.asarray(plan.log.q)
             parts.append(np.stack([w * (s - logged).ravel() for s, _ in sims], axis=1))
         return np.concatenate(parts, axis=0)
@@ -295,14 +296,15 @@ def plot_report(result: FitResult, path: str | Path) -> Path:
     """PNG report: objective per iteration, error per log before/after, identified/initial."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(12, 9), dpi=100, layout="constrained")
+    fig = Figure(figsize=(12, 9), dpi=80)
     ax_obj, ax_err, ax_par = fig.subplots(3, 1, height_ratios=(1, 1, 1.4))
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.95, bottom=0.17, hspace=0.45)
     if result.objective:
         ax_obj.semilogy(np.arange(len(result.objective)), result.objective, marker="o")
     ax_obj.set_xlabel("iteration")
     ax_obj.set_ylabel("objective")
     ax_obj.set_title(f"sysid: {len(result.logs)} fit log(s), {result.iterations} iterations, "
-                     f"{result.wall_s:.1f} s")
+                     f"{result.wall_s:.1f} s; command delay {1e3 * result.params.delay:.1f} ms")
     labels, before, after = [], [], []
     for group, e in result.errors.items():
         for i, (b, a) in enumerate(zip(e["before"], e["after"], strict=True)):

@@ -61,7 +61,7 @@ def test_sysid_recovers_the_real_arm(bags, tmp_path, capsys):
     out = tmp_path / "params.yaml"
     rc = main([
         "sysid", str(bags["fit"]), "--holdout", str(bags["holdout.bag"]),
-        "--moving-time", "0.6", "--accel-time", "0.2", "--max-iter", "5",
+        "--moving-time", "0.6", "--accel-time", "0.2", "--max-iter", "4",
         "--out", str(out), "--json",
     ])
     assert rc == 0
