@@ -128,3 +128,28 @@ def test_excite_script_carries_the_same_goals(tmp_path):
     plan = namespace["approach"](start, consts["CENTER"])
     np.testing.assert_allclose(np.array(plan), cmds.position[: 5 * len(plan)].reshape(-1, 5),
                                atol=5e-7)
+
+
+def test_excite_script_runs_through_run_script(tmp_path, capsys):
+    """End to end on the Interbotix mirror: the script's goals are what excitation_commands
+    says, and replay (setpoints from the logged pose, as the mirror starts) reproduces the
+    mirror's motion."""
+    from rx150_env.cli import _build_parser
+
+    if "run-script" not in _build_parser()[1]:
+        pytest.skip("rx150 run-script (the Interbotix mirror) is not in this tree")
+    from rx150_env.logs import read_log
+
+    script = tmp_path / "excite.py"
+    assert main(["excite", "--out", str(script), "--duration", "3", "--seed", "1"]) == 0
+    assert main(["run-script", str(script), "--log", str(tmp_path / "log")]) == 0
+    capsys.readouterr()
+    log = read_log(tmp_path / "log")
+    sleep = log.q[0]
+    want = excitation_commands(sleep, ExcitationConfig(duration=3.0, seed=1))
+    got = log.commands
+    np.testing.assert_allclose(got.position, want.position, atol=1e-6)
+    np.testing.assert_allclose(got.time - got.time[0], want.time, atol=1e-9)
+    assert (got.moving_time == 0.6).all() and (got.accel_time == 0.2).all()
+    res = replay(log, setpoint="logged")
+    assert res.max_deg.max() < 1e-3
