@@ -41,8 +41,12 @@ MT, AT = 0.6, 0.2
 
 
 def _machine() -> dict:
-    info = {"logical_cpus": os.cpu_count(), "platform": platform.platform(),
-            "python": platform.python_version(), "mujoco": mujoco.__version__}
+    info = {
+        "logical_cpus": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+    }
     if hasattr(os, "getloadavg"):
         info["load_average_1m"] = round(os.getloadavg()[0], 2)
     return info
@@ -95,24 +99,40 @@ def main() -> None:
     simulate(plan, base, params, nthread=args.threads)
     batch = time.perf_counter() - t
 
-    result = identify(logs[:2], holdout=logs[2], moving_time=MT, accel_time=AT,
-                      max_iter=args.max_iter, nthread=args.threads)
+    result = identify(
+        logs[:2],
+        holdout=logs[2],
+        moving_time=MT,
+        accel_time=AT,
+        max_iter=args.max_iter,
+        nthread=args.threads,
+    )
     names = ModelParams.names()
     x_true, x_nom, x_fit = true.to_vector(), nominal.to_vector(), result.params.to_vector()
     recovery = {
-        n: {"true": float(a), "nominal": float(b), "identified": float(c),
-            "relative_error": float(abs(c - a) / abs(a)) if a else float(abs(c - a))}
+        n: {
+            "true": float(a),
+            "nominal": float(b),
+            "identified": float(c),
+            "relative_error": float(abs(c - a) / abs(a)) if a else float(abs(c - a)),
+        }
         for n, a, b, c in zip(names, x_true, x_nom, x_fit, strict=True)
     }
     kv_plus_b = {
-        j: {"true": true.kv[i] + true.damping[i],
-            "identified": result.params.kv[i] + result.params.damping[i]}
+        j: {
+            "true": true.kv[i] + true.damping[i],
+            "identified": result.params.kv[i] + result.params.damping[i],
+        }
         for i, j in enumerate(ARM_JOINT_NAMES)
     }
     out = {
         "machine": _machine(),
-        "logs": {"count_fit": 2, "count_holdout": 1, "duration_s": float(log.duration),
-                 "record_wall_s": record_s},
+        "logs": {
+            "count_fit": 2,
+            "count_holdout": 1,
+            "duration_s": float(log.duration),
+            "record_wall_s": record_s,
+        },
         "replay": {
             "logged_s_per_wall_s": float(log.duration / best),
             "bare_physics_steps_per_s": float(plan.nstep / bare),

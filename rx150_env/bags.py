@@ -146,7 +146,9 @@ def read_bag(
         reader = AnyReader([p], default_typestore=typestore(ros1=p.suffix == ".bag"))
         reader.open()
     except Exception as exc:  # rosbags raises several reader error types
-        raise LoadError(f"{str(p)!r} is not a readable ROS bag (corrupt or truncated?): {exc}") from exc
+        raise LoadError(
+            f"{str(p)!r} is not a readable ROS bag (corrupt or truncated?): {exc}"
+        ) from exc
     try:
         topics = {c.topic: c.msgtype for c in reader.connections}
         if topic_js not in topics:
@@ -170,7 +172,9 @@ def read_bag(
     except LoadError:
         raise
     except Exception as exc:
-        raise LoadError(f"{str(p)!r}: cannot read the bag's messages (corrupt or truncated?): {exc}") from exc
+        raise LoadError(
+            f"{str(p)!r}: cannot read the bag's messages (corrupt or truncated?): {exc}"
+        ) from exc
     finally:
         reader.close()
     if len(js_t) < 2:
@@ -353,7 +357,10 @@ def write_bag(
             ("commands/joint_single", _SINGLE),
         ):
             if any(e[2] == topic for e in events):
-                conns[topic] = (writer.add_connection(f"{ns}/{topic}", msgtype, typestore=store), msgtype)
+                conns[topic] = (
+                    writer.add_connection(f"{ns}/{topic}", msgtype, typestore=store),
+                    msgtype,
+                )
         for tn, _, topic, msg in events:
             conn, msgtype = conns[topic]
             writer.write(conn, tn, serialize(msg, msgtype))

@@ -265,7 +265,6 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-
 def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
     from rx150_env.logs import read_log
 
@@ -317,7 +316,9 @@ def _cmd_score(args: argparse.Namespace) -> int:
         plot_trajectory_3d(episode, out / "trajectory_3d.png", title)
         plot_tracking(episode, out / "tracking.png", title)
         (out / "score.json").write_text(json.dumps(result, indent=2))
-        result["files"] = [str(out / f) for f in ("trajectory_3d.png", "tracking.png", "score.json")]
+        result["files"] = [
+            str(out / f) for f in ("trajectory_3d.png", "tracking.png", "score.json")
+        ]
     if args.json:
         print(json.dumps(result))
         return 0
@@ -327,7 +328,9 @@ def _cmd_score(args: argparse.Namespace) -> int:
         f"{score.num_waypoints} within {1e3 * score.tolerance_m:g} mm, lag "
         f"{1e3 * score.lag_s:.1f} ms"
     )
-    print("  per-waypoint error (mm): " + ", ".join(f"{1e3 * e:.2f}" for e in score.waypoint_errors_m))
+    print(
+        "  per-waypoint error (mm): " + ", ".join(f"{1e3 * e:.2f}" for e in score.waypoint_errors_m)
+    )
     for f in result.get("files", []):
         print(f"wrote {f}")
     return 0
@@ -452,9 +455,11 @@ def _cmd_excite(args: argparse.Namespace) -> int:
     except (RX150Error, ValueError) as exc:
         print(f"rx150 excite: {exc}", file=sys.stderr)
         return 2
-    print(f"wrote {path}: run it on the arm while recording /{args.robot_model}/joint_states and "
-          f"/{args.robot_model}/commands/*, then\n  rx150 sysid BAG --moving-time "
-          f"{config.moving_time} --accel-time {config.accel_time} --out params.yaml")
+    print(
+        f"wrote {path}: run it on the arm while recording /{args.robot_model}/joint_states and "
+        f"/{args.robot_model}/commands/*, then\n  rx150 sysid BAG --moving-time "
+        f"{config.moving_time} --accel-time {config.accel_time} --out params.yaml"
+    )
     return 0
 
 
@@ -533,6 +538,7 @@ def _add_log_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callab
     p.add_argument("--period", type=float, default=0.75, help="time between goals (s)")
     p.add_argument("--robot-model", default="rx150")
     handlers["excite"] = _cmd_excite
+
 
 def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     parser = argparse.ArgumentParser(prog="rx150", description=__doc__.splitlines()[0])

@@ -270,7 +270,9 @@ def approach(start, target):
 
 
 def main():
-    bot = InterbotixManipulatorXS(robot_model="{robot_model}", group_name="arm", gripper_name="gripper")
+    bot = InterbotixManipulatorXS(
+        robot_model="{robot_model}", group_name="arm", gripper_name="gripper"
+    )
     try:  # ROS 2 Humble and later start the node explicitly
         from interbotix_common_modules.common_robot.robot import robot_startup
         robot_startup()

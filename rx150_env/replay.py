@@ -1,4 +1,4 @@
-"""Replay a joint log through the simulated servos and compare: "does my simulator move like my arm".
+"""Replay a joint log through the simulated servos: "does my simulator move like my arm?".
 
 The logged commands, at their logged times (plus the command delay), drive the same Dynamixel
 time-based profile as the Interbotix mirror (``rx150_env.servo_profile``); the profile position
@@ -109,7 +109,9 @@ def servo_reference(
     return out
 
 
-def _evaluate(q0: NDArray, q1: NDArray, t: NDArray, t0: NDArray, T: NDArray, ta: NDArray) -> NDArray:
+def _evaluate(
+    q0: NDArray, q1: NDArray, t: NDArray, t0: NDArray, T: NDArray, ta: NDArray
+) -> NDArray:
     # A goal applied up to _TOL before its time counts as just written (elapsed 0), as
     # ServoProfile.position reads it.
     return time_based_profile(q0, q1, np.maximum(t[:, None] - t0, 0.0), T, ta)[0]
@@ -189,18 +191,34 @@ class ReplayResult:
         fig = Figure(figsize=(10, 11), dpi=100, layout="constrained")
         axes = fig.subplots(_N, 1, sharex=True)
         for j, ax in enumerate(axes):
-            ax.plot(self.time, np.degrees(self.commanded[:, j]), color="0.6", lw=1, ls="--",
-                    label="commanded (profile)")
+            ax.plot(
+                self.time,
+                np.degrees(self.commanded[:, j]),
+                color="0.6",
+                lw=1,
+                ls="--",
+                label="commanded (profile)",
+            )
             ax.plot(self.time, np.degrees(self.logged[:, j]), color="C0", lw=1.5, label="logged")
-            ax.plot(self.time, np.degrees(self.simulated[:, j]), color="C3", lw=1,
-                    label="simulated")
+            ax.plot(
+                self.time, np.degrees(self.simulated[:, j]), color="C3", lw=1, label="simulated"
+            )
             ax.set_ylabel(f"{ARM_JOINT_NAMES[j]} (deg)")
-            ax.text(0.01, 0.92, f"rms {self.rms_deg[j]:.2f} deg  max {self.max_deg[j]:.2f} deg",
-                    transform=ax.transAxes, va="top", fontsize=8)
+            ax.text(
+                0.01,
+                0.92,
+                f"rms {self.rms_deg[j]:.2f} deg  max {self.max_deg[j]:.2f} deg",
+                transform=ax.transAxes,
+                va="top",
+                fontsize=8,
+            )
         axes[0].legend(loc="upper right", fontsize=8)
         axes[-1].set_xlabel("time (s)")
-        fig.suptitle(title or f"replay of {self.source}: ee rms {self.ee_rms_mm:.1f} mm, "
-                     f"lag {1e3 * self.lag_s:.0f} ms")
+        fig.suptitle(
+            title
+            or f"replay of {self.source}: ee rms {self.ee_rms_mm:.1f} mm, "
+            f"lag {1e3 * self.lag_s:.0f} ms"
+        )
         out = Path(path)
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out)
@@ -282,8 +300,12 @@ class ReplayPlan:
                 [np.interp(self.step_times - delay, self.log.time, q[:, j]) for j in range(_N)]
             )
         return servo_reference(
-            c, self.step_times, start, delay=delay,
-            moving_time=self.moving_time, accel_time=self.accel_time,
+            c,
+            self.step_times,
+            start,
+            delay=delay,
+            moving_time=self.moving_time,
+            accel_time=self.accel_time,
         )
 
     def commanded(self, delay: float, start: NDArray) -> NDArray[np.float64]:
@@ -291,12 +313,18 @@ class ReplayPlan:
         c = self.log.commands
         if c is None or len(c) == 0:
             return np.column_stack(
-                [np.interp(self.log.time - delay, self.log.time, self.log.q[:, j])
-                 for j in range(_N)]
+                [
+                    np.interp(self.log.time - delay, self.log.time, self.log.q[:, j])
+                    for j in range(_N)
+                ]
             )
         return servo_reference(
-            c, self.log.time, start, delay=delay,
-            moving_time=self.moving_time, accel_time=self.accel_time,
+            c,
+            self.log.time,
+            start,
+            delay=delay,
+            moving_time=self.moving_time,
+            accel_time=self.accel_time,
         )
 
     def at_samples(self, qpos_steps: NDArray) -> NDArray[np.float64]:
@@ -397,7 +425,7 @@ def replay(
     base = load_model(scene)
     p = params if params is not None else ModelParams.from_model(base)
     plan = ReplayPlan(log, base, moving_time, accel_time, setpoint)
-    (sim, start), = simulate(plan, base, [p])
+    ((sim, start),) = simulate(plan, base, [p])
     return ReplayResult(
         time=plan.log.time,
         logged=np.asarray(plan.log.q),

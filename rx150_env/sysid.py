@@ -130,8 +130,9 @@ def _check_bounds(bounds: dict[str, tuple[float, float]], x0: NDArray) -> tuple[
     hi = np.array([bounds[n][1] for n in names], dtype=np.float64)
     if not (np.isfinite(lo).all() and np.isfinite(hi).all()) or (hi <= lo).any():
         i = int(np.flatnonzero(~(hi > lo))[0]) if (hi <= lo).any() else 0
-        raise ConfigError(f"bounds of {names[i]} must be finite with low < high; got "
-                          f"[{lo[i]!r}, {hi[i]!r}]")
+        raise ConfigError(
+            f"bounds of {names[i]} must be finite with low < high; got [{lo[i]!r}, {hi[i]!r}]"
+        )
     return lo, hi
 
 
@@ -183,9 +184,16 @@ def replay_error(
     out = []
     for log in logs:
         plan = ReplayPlan(log, base, moving_time, accel_time)
-        (sim, start), = simulate(plan, base, [params], nthread)
-        out.append(ReplayResult(plan.log.time, np.asarray(plan.log.q), sim,
-                                plan.commanded(params.delay, start), log.source))
+        ((sim, start),) = simulate(plan, base, [params], nthread)
+        out.append(
+            ReplayResult(
+                plan.log.time,
+                np.asarray(plan.log.q),
+                sim,
+                plan.commanded(params.delay, start),
+                log.source,
+            )
+        )
     return out
 
 
@@ -246,8 +254,9 @@ def identify(
     outside = np.flatnonzero((x0 < lo) | (x0 > hi))
     if outside.size:
         i = int(outside[0])
-        raise ConfigError(f"initial {names[i]} = {x0[i]:g} is outside its bounds "
-                          f"[{lo[i]:g}, {hi[i]:g}]")
+        raise ConfigError(
+            f"initial {names[i]} = {x0[i]:g} is outside its bounds [{lo[i]:g}, {hi[i]:g}]"
+        )
     free = np.array([n.split(".")[0] in fit for n in names])
     plans = [ReplayPlan(log, base, moving_time, accel_time) for log in logs]
     problem = _Problem(plans, base, x0, free, lo, hi, nthread)
@@ -265,12 +274,12 @@ def identify(
     )
     wall = time.perf_counter() - t0
     params = problem.params(z)
-    kw = {"moving_time": moving_time, "accel_time": accel_time, "scene": scene,
-          "nthread": nthread}
+    kw = {"moving_time": moving_time, "accel_time": accel_time, "scene": scene, "nthread": nthread}
     before = replay_error(logs, nominal, **kw)
     after = replay_error(logs, params, **kw)
-    errors = {"fit": {"before": [r.rms_all_deg for r in before],
-                      "after": [r.rms_all_deg for r in after]}}
+    errors = {
+        "fit": {"before": [r.rms_all_deg for r in before], "after": [r.rms_all_deg for r in after]}
+    }
     replays = {"fit_before": before, "fit_after": after}
     if holdout is not None:
         hb = replay_error([holdout], nominal, **kw)
@@ -303,8 +312,10 @@ def plot_report(result: FitResult, path: str | Path) -> Path:
         ax_obj.semilogy(np.arange(len(result.objective)), result.objective, marker="o")
     ax_obj.set_xlabel("iteration")
     ax_obj.set_ylabel("objective")
-    ax_obj.set_title(f"sysid: {len(result.logs)} fit log(s), {result.iterations} iterations, "
-                     f"{result.wall_s:.1f} s; command delay {1e3 * result.params.delay:.1f} ms")
+    ax_obj.set_title(
+        f"sysid: {len(result.logs)} fit log(s), {result.iterations} iterations, "
+        f"{result.wall_s:.1f} s; command delay {1e3 * result.params.delay:.1f} ms"
+    )
     labels, before, after = [], [], []
     for group, e in result.errors.items():
         for i, (b, a) in enumerate(zip(e["before"], e["after"], strict=True)):
@@ -320,8 +331,9 @@ def plot_report(result: FitResult, path: str | Path) -> Path:
     names = ModelParams.names()
     x, x0 = result.params.to_vector(), result.initial.to_vector()
     ratio = np.where(x0 != 0, x / np.where(x0 == 0, 1, x0), np.nan)
-    ax_par.bar(np.arange(len(names)), ratio, color=["C2" if n in result.fitted else "0.7"
-                                                      for n in names])
+    ax_par.bar(
+        np.arange(len(names)), ratio, color=["C2" if n in result.fitted else "0.7" for n in names]
+    )
     ax_par.axhline(1.0, color="k", lw=0.8)
     ax_par.set_xticks(np.arange(len(names)), names, rotation=70, fontsize=7)
     ax_par.set_ylabel("identified / initial")

@@ -24,8 +24,17 @@ from rx150_env.logs import CommandLog, JointLog, read_log, write_csv  # noqa: E4
 
 T0 = 1_700_000_000_000_000_000
 # As a real driver publishes them: its own order, the gripper servo and both fingers.
-ORDER = ["elbow", "waist", "wrist_rotate", "gripper", "shoulder", "left_finger", "wrist_angle",
-         "right_finger", "some_other_joint"]
+ORDER = [
+    "elbow",
+    "waist",
+    "wrist_rotate",
+    "gripper",
+    "shoulder",
+    "left_finger",
+    "wrist_angle",
+    "right_finger",
+    "some_other_joint",
+]
 FORMATS = ("ros1", "ros2-sqlite3", "ros2-mcap")
 
 
@@ -43,8 +52,9 @@ def _open(path, fmt):
     return Writer(path, version=9, storage_plugin=plugin), typestore(), "serialize_cdr"
 
 
-def _write_raw(path, fmt, *, robot="rx150", js_topic=None, rows=None, ns=None, names=ORDER,
-               commands=True):
+def _write_raw(
+    path, fmt, *, robot="rx150", js_topic=None, rows=None, ns=None, names=ORDER, commands=True
+):
     """Write a bag the way a recording of the real arm looks, with rosbags' writers."""
     if ns is None or rows is None:
         ns, rows = _samples()
@@ -54,27 +64,40 @@ def _write_raw(path, fmt, *, robot="rx150", js_topic=None, rows=None, ns=None, n
     js_topic = js_topic or f"/{robot}/joint_states"
     with writer:
         js = writer.add_connection(js_topic, "sensor_msgs/msg/JointState", typestore=store)
-        g = writer.add_connection(f"/{robot}/commands/joint_group",
-                                  "interbotix_xs_msgs/msg/JointGroupCommand", typestore=store)
-        s = writer.add_connection(f"/{robot}/commands/joint_single",
-                                  "interbotix_xs_msgs/msg/JointSingleCommand", typestore=store)
-        tr = writer.add_connection(f"/{robot}/commands/joint_trajectory",
-                                   "interbotix_xs_msgs/msg/JointTrajectoryCommand",
-                                   typestore=store)
+        g = writer.add_connection(
+            f"/{robot}/commands/joint_group",
+            "interbotix_xs_msgs/msg/JointGroupCommand",
+            typestore=store,
+        )
+        s = writer.add_connection(
+            f"/{robot}/commands/joint_single",
+            "interbotix_xs_msgs/msg/JointSingleCommand",
+            typestore=store,
+        )
+        tr = writer.add_connection(
+            f"/{robot}/commands/joint_trajectory",
+            "interbotix_xs_msgs/msg/JointTrajectoryCommand",
+            typestore=store,
+        )
         hdr = {"seq": 0} if fmt == "ros1" else {}
         for k, (tn, row) in enumerate(zip(ns, rows, strict=True)):
-            stamp = t["builtin_interfaces/msg/Time"](sec=int(T0 + tn) // 10**9,
-                                                     nanosec=int(T0 + tn) % 10**9)
+            stamp = t["builtin_interfaces/msg/Time"](
+                sec=int(T0 + tn) // 10**9, nanosec=int(T0 + tn) % 10**9
+            )
             msg = t["sensor_msgs/msg/JointState"](
                 header=t["std_msgs/msg/Header"](stamp=stamp, frame_id="", **hdr),
-                name=list(names), position=np.asarray(row[: len(names)], dtype=np.float64),
-                velocity=np.zeros(0), effort=np.zeros(0))
+                name=list(names),
+                position=np.asarray(row[: len(names)], dtype=np.float64),
+                velocity=np.zeros(0),
+                effort=np.zeros(0),
+            )
             writer.write(js, T0 + int(tn), serialize(msg, "sensor_msgs/msg/JointState"))
             if not commands:
                 continue
             if k == 5:
                 cmd = t["interbotix_xs_msgs/msg/JointGroupCommand"](
-                    name="arm", cmd=np.array([0.1, 0.2, 0.3, 0.4, 0.5], dtype=np.float32))
+                    name="arm", cmd=np.array([0.1, 0.2, 0.3, 0.4, 0.5], dtype=np.float32)
+                )
                 writer.write(g, T0 + int(tn), serialize(cmd, cmd.__msgtype__))
             if k == 10:
                 cmd = t["interbotix_xs_msgs/msg/JointSingleCommand"](name="elbow", cmd=-0.25)
@@ -84,14 +107,24 @@ def _write_raw(path, fmt, *, robot="rx150", js_topic=None, rows=None, ns=None, n
             if k == 20:
                 pt = t["trajectory_msgs/msg/JointTrajectoryPoint"]
                 dur = t["builtin_interfaces/msg/Duration"]
-                points = [pt(positions=np.array([0.0, 0.1 * i, 0.0, 0.0, 0.0]), velocities=np.zeros(0),
-                             accelerations=np.zeros(0), effort=np.zeros(0),
-                             time_from_start=dur(sec=0, nanosec=50_000_000 * i)) for i in range(3)]
+                points = [
+                    pt(
+                        positions=np.array([0.0, 0.1 * i, 0.0, 0.0, 0.0]),
+                        velocities=np.zeros(0),
+                        accelerations=np.zeros(0),
+                        effort=np.zeros(0),
+                        time_from_start=dur(sec=0, nanosec=50_000_000 * i),
+                    )
+                    for i in range(3)
+                ]
                 traj = t["trajectory_msgs/msg/JointTrajectory"](
                     header=t["std_msgs/msg/Header"](stamp=stamp, frame_id="", **hdr),
-                    joint_names=[], points=points)
+                    joint_names=[],
+                    points=points,
+                )
                 cmd = t["interbotix_xs_msgs/msg/JointTrajectoryCommand"](
-                    cmd_type="group", name="arm", traj=traj)
+                    cmd_type="group", name="arm", traj=traj
+                )
                 writer.write(tr, T0 + int(tn), serialize(cmd, cmd.__msgtype__))
     return ns, rows
 
@@ -109,7 +142,8 @@ def test_recorded_bag_reads_by_joint_name(tmp_path, fmt):
     np.testing.assert_array_equal(log.q, rows[:, cols])
     np.testing.assert_array_equal(log.gripper, rows[:, ORDER.index("gripper")])
     np.testing.assert_array_equal(
-        log.fingers, rows[:, [ORDER.index("left_finger"), ORDER.index("right_finger")]])
+        log.fingers, rows[:, [ORDER.index("left_finger"), ORDER.index("right_finger")]]
+    )
     c = log.commands
     # group (5 goals), single elbow (the gripper's PWM command is skipped), 3 trajectory points
     assert len(c) == 5 + 1 + 15
@@ -175,14 +209,23 @@ def test_header_stamps_out_of_order_are_refused(tmp_path):
     writer, store, ser = _open(tmp_path / "h", "ros2-sqlite3")
     t = store.types
     with writer:
-        js = writer.add_connection("/rx150/joint_states", "sensor_msgs/msg/JointState",
-                                   typestore=store)
+        js = writer.add_connection(
+            "/rx150/joint_states", "sensor_msgs/msg/JointState", typestore=store
+        )
         for k, (tn, row) in enumerate(zip(ns, rows, strict=True)):
             stamp_ns = T0 + int(ns[9 - k])  # reversed
             msg = t["sensor_msgs/msg/JointState"](
-                header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](
-                    sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id=""),
-                name=ORDER, position=row, velocity=np.zeros(0), effort=np.zeros(0))
+                header=t["std_msgs/msg/Header"](
+                    stamp=t["builtin_interfaces/msg/Time"](
+                        sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9
+                    ),
+                    frame_id="",
+                ),
+                name=ORDER,
+                position=row,
+                velocity=np.zeros(0),
+                effort=np.zeros(0),
+            )
             writer.write(js, T0 + int(tn), store.serialize_cdr(msg, msg.__msgtype__))
     assert len(read_log(tmp_path / "h")) == 10
     with pytest.raises(LoadError, match="decreasing stamp at row 1"):
@@ -219,17 +262,28 @@ def test_unknown_group_is_named(tmp_path):
     ns, rows = _samples(5)
     t = store.types
     with writer:
-        js = writer.add_connection("/rx150/joint_states", "sensor_msgs/msg/JointState",
-                                   typestore=store)
-        g = writer.add_connection("/rx150/commands/joint_group",
-                                  "interbotix_xs_msgs/msg/JointGroupCommand", typestore=store)
+        js = writer.add_connection(
+            "/rx150/joint_states", "sensor_msgs/msg/JointState", typestore=store
+        )
+        g = writer.add_connection(
+            "/rx150/commands/joint_group",
+            "interbotix_xs_msgs/msg/JointGroupCommand",
+            typestore=store,
+        )
         for tn, row in zip(ns, rows, strict=True):
             msg = t["sensor_msgs/msg/JointState"](
-                header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](
-                    sec=0, nanosec=0), frame_id=""),
-                name=ORDER, position=row, velocity=np.zeros(0), effort=np.zeros(0))
+                header=t["std_msgs/msg/Header"](
+                    stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=""
+                ),
+                name=ORDER,
+                position=row,
+                velocity=np.zeros(0),
+                effort=np.zeros(0),
+            )
             writer.write(js, T0 + int(tn), store.serialize_cdr(msg, msg.__msgtype__))
-        cmd = t["interbotix_xs_msgs/msg/JointGroupCommand"](name="legs", cmd=np.zeros(2, np.float32))
+        cmd = t["interbotix_xs_msgs/msg/JointGroupCommand"](
+            name="legs", cmd=np.zeros(2, np.float32)
+        )
         writer.write(g, T0 + int(ns[2]), store.serialize_cdr(cmd, cmd.__msgtype__))
     with pytest.raises(LoadError, match="unknown group 'legs'"):
         read_log(tmp_path / "g")

@@ -71,9 +71,12 @@ def test_vector_and_yaml_round_trip_exactly(tmp_path_factory, values):
     x[-1] = x[-1] / 100.0  # the delay stays within 0.05 s
     p = ModelParams.from_vector(x)
     np.testing.assert_array_equal(p.to_vector(), x)
-    path = save_params(tmp_path_factory.mktemp("p") / "params.yaml", p,
-                       bounds={n: (0.0, 10.0) for n in ModelParams.names()},
-                       fit={"logs": ["a.bag"], "errors_rms_deg": {"fit": {"before": [1.0]}}})
+    path = save_params(
+        tmp_path_factory.mktemp("p") / "params.yaml",
+        p,
+        bounds={n: (0.0, 10.0) for n in ModelParams.names()},
+        fit={"logs": ["a.bag"], "errors_rms_deg": {"fit": {"before": [1.0]}}},
+    )
     back = load_params(path)
     assert back.params == p and back.bounds["delay"] == (0.0, 10.0)
     assert back.fit["logs"] == ["a.bag"]
@@ -86,8 +89,10 @@ def test_vector_and_yaml_round_trip_exactly(tmp_path_factory, values):
         (lambda d: d.update(version=2), "version must be 1"),
         (lambda d: d.update(format="other"), "format must be"),
         (lambda d: d["params"].update(kp=[50, 50, 50, 50]), "kp must have 5 values"),
-        (lambda d: d["params"].update(frictionloss=[0.1, -1, 0.1, 0.1, 0.1]),
-         "frictionloss of shoulder must be in"),
+        (
+            lambda d: d["params"].update(frictionloss=[0.1, -1, 0.1, 0.1, 0.1]),
+            "frictionloss of shoulder must be in",
+        ),
         (lambda d: d["params"].update(delay=0.5), r"delay must be in \[0, 0.1\] s"),
         (lambda d: d["params"].pop("armature"), r"missing \['armature'\]"),
         (lambda d: d["params"].update(stiffness=1), "unknown key 'stiffness'"),

@@ -21,7 +21,6 @@ from rx150_env.excite import (
     excitation_commands,
     excitation_goals,
     record,
-    write_script,
 )
 from rx150_env.kinematics import ee_position
 from rx150_env.logs import CommandLog, JointLog, write_csv
@@ -43,8 +42,9 @@ def test_servo_reference_is_the_profile_stepped_per_step(data, m, delay):
     joints = data.draw(st.lists(st.integers(0, 4), min_size=m, max_size=m))
     goals = data.draw(st.lists(st.floats(-1.0, 1.0), min_size=m, max_size=m))
     mts = data.draw(st.lists(st.sampled_from([np.nan, 0.0, 0.3, 1.0]), min_size=m, max_size=m))
-    cmds = CommandLog(np.array(times), np.array(joints), np.array(goals), np.array(mts),
-                      np.full(m, 0.1))
+    cmds = CommandLog(
+        np.array(times), np.array(joints), np.array(goals), np.array(mts), np.full(m, 0.1)
+    )
     start = np.linspace(-0.2, 0.2, 5)
     grid = np.arange(400) * 0.002
     got = servo_reference(cmds, grid, start, delay=delay, moving_time=2.0, accel_time=0.3)
@@ -65,8 +65,11 @@ def test_replay_of_a_shifted_copy_reports_the_lag():
     log = record(excitation_commands(None, SHORT), 1.5)
     res = replay(log)
     assert res.rms_all_deg < 1e-9  # the shipped model replays its own recording
-    late = JointLog(log.time, np.array([np.interp(log.time - 0.03, log.time, log.q[:, j])
-                                        for j in range(5)]).T, commands=log.commands)
+    late = JointLog(
+        log.time,
+        np.array([np.interp(log.time - 0.03, log.time, log.q[:, j]) for j in range(5)]).T,
+        commands=log.commands,
+    )
     assert estimate_time_lag(late.time, late.q, res.simulated) == pytest.approx(0.03, abs=1e-3)
 
 
@@ -101,8 +104,13 @@ def test_excitation_is_safe_and_within_speed():
     cmds = excitation_commands(start, config)
     check_safe(cmds, start)
     assert len(cmds) == 5 * (len(goals) + 2 * 2)
-    bad = CommandLog(np.zeros(5), np.arange(5), np.array([0.0, 1.5, 1.6, 2.0, 0.0]),
-                     np.full(5, 0.6), np.full(5, 0.2))
+    bad = CommandLog(
+        np.zeros(5),
+        np.arange(5),
+        np.array([0.0, 1.5, 1.6, 2.0, 0.0]),
+        np.full(5, 0.6),
+        np.full(5, 0.2),
+    )
     with pytest.raises(ConfigError, match=r"z = -0.053 m, below 0.080 m"):
         check_safe(bad, np.array(CENTER_POSE))
     with pytest.raises(ConfigError, match="period must be in"):
@@ -110,24 +118,35 @@ def test_excitation_is_safe_and_within_speed():
 
 
 def test_excite_script_carries_the_same_goals(tmp_path):
-    assert main(["excite", "--out", str(tmp_path / "excite.py"), "--duration", "6",
-                 "--seed", "3"]) == 0
+    assert (
+        main(["excite", "--out", str(tmp_path / "excite.py"), "--duration", "6", "--seed", "3"])
+        == 0
+    )
     tree = ast.parse((tmp_path / "excite.py").read_text())
-    consts = {t.id: ast.literal_eval(node.value) for node in tree.body
-              if isinstance(node, ast.Assign) for t in node.targets if isinstance(t, ast.Name)}
+    consts = {
+        t.id: ast.literal_eval(node.value)
+        for node in tree.body
+        if isinstance(node, ast.Assign)
+        for t in node.targets
+        if isinstance(t, ast.Name)
+    }
     config = ExcitationConfig(duration=6.0, seed=3)
     np.testing.assert_allclose(consts["GOALS"], excitation_goals(config), atol=5e-4)
     assert consts["MOVING_TIME"] == 0.6 and consts["PERIOD"] == 0.75
     # The script's own approach planner agrees with excitation_commands' (same rounding).
     namespace: dict = {}
     fn = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "approach")
-    exec(compile(ast.Module([fn], []), "excite.py", "exec"),
-         {"MAX_STEP": consts["MAX_STEP"]}, namespace)
+    exec(
+        compile(ast.Module([fn], []), "excite.py", "exec"),
+        {"MAX_STEP": consts["MAX_STEP"]},
+        namespace,
+    )
     start = [0.0, -1.8, 1.55, 0.8, 0.0]
     cmds = excitation_commands(np.array(start), config)
     plan = namespace["approach"](start, consts["CENTER"])
-    np.testing.assert_allclose(np.array(plan), cmds.position[: 5 * len(plan)].reshape(-1, 5),
-                               atol=5e-7)
+    np.testing.assert_allclose(
+        np.array(plan), cmds.position[: 5 * len(plan)].reshape(-1, 5), atol=5e-7
+    )
 
 
 def test_excite_script_runs_through_run_script(tmp_path, capsys):

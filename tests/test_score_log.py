@@ -10,8 +10,8 @@ import pytest
 
 pytest.importorskip("rosbags")
 
-from rx150_env.baseline import CONTROLLERS, ScriptedBaseline  # noqa: E402
 from rx150_env.bags import write_bag  # noqa: E402
+from rx150_env.baseline import CONTROLLERS, ScriptedBaseline  # noqa: E402
 from rx150_env.cli import main  # noqa: E402
 from rx150_env.evaluation import run_episode  # noqa: E402
 from rx150_env.logs import from_episode, read_log  # noqa: E402
@@ -32,8 +32,10 @@ def test_score_of_a_bag_of_the_seed_mission_is_the_episode_score(episode, tmp_pa
     np.testing.assert_array_equal(log.q, episode.joints)
     bag = write_bag(log, tmp_path / "seed", fmt="ros2-sqlite3")
     np.testing.assert_allclose(read_log(bag).time, episode.times, rtol=0, atol=1e-12)
-    assert main(["score", str(bag), "--mission", "seed", "--json", "--out",
-                 str(tmp_path / "out")]) == 0
+    assert (
+        main(["score", str(bag), "--mission", "seed", "--json", "--out", str(tmp_path / "out")])
+        == 0
+    )
     got = json.loads(capsys.readouterr().out)
     want = episode.score.to_dict()
     for key, value in want.items():

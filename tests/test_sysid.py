@@ -59,16 +59,31 @@ def test_true_parameters_reproduce_the_log(bags):
 
 def test_sysid_recovers_the_real_arm(bags, tmp_path, capsys):
     out = tmp_path / "params.yaml"
-    rc = main([
-        "sysid", str(bags["fit"]), "--holdout", str(bags["holdout.bag"]),
-        "--moving-time", "0.6", "--accel-time", "0.2", "--max-iter", "4",
-        "--out", str(out), "--json",
-    ])
+    rc = main(
+        [
+            "sysid",
+            str(bags["fit"]),
+            "--holdout",
+            str(bags["holdout.bag"]),
+            "--moving-time",
+            "0.6",
+            "--accel-time",
+            "0.2",
+            "--max-iter",
+            "4",
+            "--out",
+            str(out),
+            "--json",
+        ]
+    )
     assert rc == 0
     result = json.loads(capsys.readouterr().out)
     hold = result["errors_rms_deg"]["holdout"]
     assert hold["after"][0] < 0.25 * hold["before"][0]
-    assert result["errors_rms_deg"]["fit"]["after"][0] < 0.25 * result["errors_rms_deg"]["fit"]["before"][0]
+    assert (
+        result["errors_rms_deg"]["fit"]["after"][0]
+        < 0.25 * result["errors_rms_deg"]["fit"]["before"][0]
+    )
     delay = result["parameters"]["delay"]
     assert abs(delay["value"] - 0.010) <= 0.002
     assert delay["low"] == 0.0 and delay["high"] > delay["value"]
@@ -79,8 +94,19 @@ def test_sysid_recovers_the_real_arm(bags, tmp_path, capsys):
     assert identified.params.delay == pytest.approx(delay["value"])
     assert identified.fit["errors_rms_deg"] == result["errors_rms_deg"]
     assert (tmp_path / "params.png").read_bytes()[:4] == b"\x89PNG"
-    rc = main(["replay", str(bags["holdout.bag"]), "--params", str(out), "--moving-time", "0.6",
-               "--accel-time", "0.2", "--json"])
+    rc = main(
+        [
+            "replay",
+            str(bags["holdout.bag"]),
+            "--params",
+            str(out),
+            "--moving-time",
+            "0.6",
+            "--accel-time",
+            "0.2",
+            "--json",
+        ]
+    )
     assert rc == 0
     replayed = json.loads(capsys.readouterr().out)
     assert replayed["rms_all_deg"] == pytest.approx(hold["after"][0], rel=1e-9)
