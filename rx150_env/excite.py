@@ -34,7 +34,7 @@ from rx150_env.errors import ConfigError, check_number
 from rx150_env.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES, GRIPPER_HOME, ee_position
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.model import load_model
-from rx150_env.model_params import ModelParams
+from rx150_env.model_params import ModelParams, reset_ctrl_history
 from rx150_env.servo_profile import ServoProfile
 
 __all__ = [
@@ -360,7 +360,7 @@ def record(
     """
     from rx150_env.replay import DEFAULT_ACCEL_TIME, DEFAULT_MOVING_TIME, equilibrium_reference
 
-    model = load_model(scene, params=params if params is not None else None)
+    model = load_model(scene, params=params)
     dt = float(model.opt.timestep)
     every = int(round(sample_period / dt))
     if every < 1 or abs(every * dt - sample_period) > 1e-9:
@@ -374,10 +374,7 @@ def record(
     data.ctrl[:_N] = ref0
     data.ctrl[_N:] = GRIPPER_HOME
     mujoco.mj_forward(model, data)
-    for a in range(_N):
-        n = int(model.actuator_history[a, 0])
-        if n:
-            mujoco.mj_initCtrlHistory(model, data, a, None, np.full((n, 1), ref0[a]))
+    reset_ctrl_history(model, data)
     profile = ServoProfile(ref0, DEFAULT_MOVING_TIME, DEFAULT_ACCEL_TIME)
     nstep = int(round(duration / dt))
     times, rows = [0.0], [data.qpos.copy()]

@@ -34,7 +34,7 @@ __all__ = [
     "DEFAULT_BOUNDS",
     "MAX_DELAY_S",
     "apply_model_params",
-    "history_samples",
+    "reset_ctrl_history",
     "save_params",
     "load_params",
     "ParamsFile",
@@ -180,9 +180,16 @@ class ModelParams:
         return ModelParams(**values)
 
 
-def history_samples(model: mujoco.MjModel, delay: float = MAX_DELAY_S) -> int:
-    """History samples an actuator needs to carry ``delay`` at this model's timestep."""
-    return int(math.ceil(delay / model.opt.timestep - 1e-9)) + 2
+def reset_ctrl_history(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+    """Fill every delayed actuator's history with its present ``data.ctrl``.
+
+    Call it after a reset that set ``data.ctrl``: ``mj_resetData`` leaves the history at zero,
+    so a delayed servo would otherwise chase a zero setpoint for the first ``delay`` seconds.
+    """
+    for a in range(model.nu):
+        n = int(model.actuator_history[a, 0])
+        if n:
+            mujoco.mj_initCtrlHistory(model, data, a, None, np.full((n, 1), data.ctrl[a]))
 
 
 def apply_model_params(model: mujoco.MjModel, params: ModelParams) -> mujoco.MjModel:

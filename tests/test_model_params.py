@@ -15,6 +15,7 @@ from rx150_env.model_params import (
     ModelParams,
     apply_model_params,
     load_params,
+    reset_ctrl_history,
     save_params,
 )
 
@@ -45,10 +46,10 @@ def test_load_model_with_params_carries_them_and_delays_commands():
     np.testing.assert_array_equal(m.actuator_biasprm[:5, 1], -m.actuator_gainprm[:5, 0])
     # The delay is real: a step in ctrl moves the joint only 5 physics steps (10 ms) later.
     d = mujoco.MjData(m)
+    d.qpos[0] = d.ctrl[0] = 0.3
     mujoco.mj_forward(m, d)
-    for a in range(5):
-        mujoco.mj_initCtrlHistory(m, d, a, None, np.zeros((int(m.actuator_history[a, 0]), 1)))
-    d.ctrl[0] = 0.5
+    reset_ctrl_history(m, d)  # without it the servo would chase 0 for 10 ms
+    d.ctrl[0] = 0.8
     forces = []
     for _ in range(8):
         mujoco.mj_step(m, d)
