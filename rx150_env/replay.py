@@ -188,8 +188,9 @@ class ReplayResult:
         """One panel per joint: logged, simulated and commanded angle against time (PNG)."""
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=(10, 11), dpi=100, layout="constrained")
+        fig = Figure(figsize=(10, 11), dpi=80)
         axes = fig.subplots(_N, 1, sharex=True)
+        fig.subplots_adjust(left=0.09, right=0.98, top=0.95, bottom=0.06, hspace=0.12)
         for j, ax in enumerate(axes):
             ax.plot(
                 self.time,
