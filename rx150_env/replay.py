@@ -50,6 +50,7 @@ DEFAULT_MOVING_TIME = 2.0
 DEFAULT_ACCEL_TIME = 0.3
 #: Where a replay's servo setpoints start (see ``ReplayPlan``).
 SETPOINTS = ("equilibrium", "logged")
+_MAX_BATCH_STEPS = 1_000_000  # simulations x steps per rollout call (its output is ~240 B/step)
 _TOL = 1e-9  # s: a goal due within this of a physics step is applied at that step
 _LAG_RANGE_S = 0.5
 _N = len(ARM_JOINT_NAMES)
@@ -395,13 +396,17 @@ def simulate(
         mujoco.mj_forward(m, data)
         mujoco.mj_getState(m, data, init[i], spec)
     datas = [mujoco.MjData(base) for _ in range(max(1, min(nthread, nb)))]
-    state, _ = rollout.rollout(models, datas, init, ctrl)
+    # rollout returns the whole state of every step: bound its size by chunking the batch.
+    chunk = max(1, _MAX_BATCH_STEPS // max(1, plan.nstep))
     out = []
-    for i in range(nb):
-        qpos = np.empty((plan.nstep + 1, plan.nq))
-        qpos[0] = plan.qpos0
-        qpos[1:] = state[i, :, 1 : 1 + plan.nq]
-        out.append((plan.at_samples(qpos), starts[i]))
+    qpos = np.empty((plan.nstep + 1, plan.nq))
+    qpos[0] = plan.qpos0
+    for c0 in range(0, nb, chunk):
+        c1 = min(nb, c0 + chunk)
+        state, _ = rollout.rollout(models[c0:c1], datas, init[c0:c1], ctrl[c0:c1])
+        for i in range(c1 - c0):
+            qpos[1:] = state[i, :, 1 : 1 + plan.nq]
+            out.append((plan.at_samples(qpos), starts[c0 + i]))
     return out
 
 
