@@ -172,3 +172,19 @@ def test_excite_script_runs_through_run_script(tmp_path, capsys):
     assert (got.moving_time == 0.6).all() and (got.accel_time == 0.2).all()
     res = replay(log, setpoint="logged")
     assert res.max_deg.max() < 1e-3
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["replay", "missing.bag"], "does not exist"),
+        (["score", "missing", "--mission", "seed"], "does not exist"),
+        (["sysid", "missing", "--out", "p.yaml"], "does not exist"),
+        (["excite", "--out", "x.py", "--period", "0.2"], "period must be in"),
+        (["excite", "--out", "x.py", "--accel-time", "0.5"], "accel_time must be in"),
+    ],
+)
+def test_log_commands_refuse_bad_input_with_exit_2(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
