@@ -35,9 +35,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.errors import ConfigError
 
-__all__ = ["ServoProfile", "time_based_profile", "effective_accel_time"]
+__all__ = ["ServoProfile", "time_based_profile", "effective_accel_time", "MIN_TIME"]
 
 FloatArray = NDArray[np.float64]
+#: Times below this (s) count as 0: the registers hold whole milliseconds, and a subnormal
+#: moving time would only overflow the ramp formulas.
+MIN_TIME = 1e-6
 
 
 def effective_accel_time(moving_time: ArrayLike, accel_time: ArrayLike) -> FloatArray:
@@ -51,7 +54,7 @@ def _times(value: ArrayLike, name: str, n: int) -> FloatArray:
         raise ConfigError(f"{name} must be a scalar or have shape ({n},); got shape {a.shape}")
     if not np.isfinite(a).all() or (a < 0).any():
         raise ConfigError(f"{name} must be finite and >= 0 s; got {value!r}")
-    return np.broadcast_to(a, (n,)).copy()
+    return np.where(np.broadcast_to(a, (n,)) < MIN_TIME, 0.0, a).astype(np.float64)
 
 
 def _fraction(s: FloatArray, T: FloatArray, ta: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -98,8 +101,11 @@ def time_based_profile(
     q1 = np.asarray(q_goal, dtype=np.float64)
     s = np.asarray(elapsed, dtype=np.float64)
     T = np.asarray(moving_time, dtype=np.float64)
+    T = np.where(T < MIN_TIME, 0.0, T)
     ta = effective_accel_time(T, accel_time)
-    frac, rate = _fraction(s, T, ta)
+    ta = np.where(ta < MIN_TIME, 0.0, ta)
+    with np.errstate(all="ignore"):  # every branch is evaluated; only the chosen one counts
+        frac, rate = _fraction(s, T, ta)
     before = s < 0.0
     d = q1 - q0
     q = np.where(before, q0, q0 + d * frac)
@@ -216,6 +222,8 @@ class ServoProfile:
                 strict=True,
             )
         )
+        timing = {(t0, T, ta) for _, _, t0, T, ta in self._state}
+        self._shared = next(iter(timing)) if len(timing) == 1 else None
 
     def hold(self, t: float, joints: int | Sequence[int] | None, position: ArrayLike) -> None:
         """Put ``joints`` at rest at ``position`` (torque-on or reboot adopts the present angle)."""
@@ -249,6 +257,14 @@ class ServoProfile:
         return np.array(
             [q0 + d * _frac_scalar(t - t0, T, ta)[0] for q0, d, t0, T, ta in self._state]
         )
+
+    def _position_list(self, t: float) -> list[float]:
+        """``position(t)`` as a Python list (the simulated driver's per-step path)."""
+        if self._shared is not None:  # one group goal: one fraction for every joint
+            t0, T, ta = self._shared
+            f = _frac_scalar(t - t0, T, ta)[0]
+            return [q0 + d * f for q0, d, _, _, _ in self._state]
+        return [q0 + d * _frac_scalar(t - t0, T, ta)[0] for q0, d, t0, T, ta in self._state]
 
     def velocity(self, t: float) -> FloatArray:
         """(N,) profile velocities (rad/s) at time ``t``."""
