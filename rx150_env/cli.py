@@ -1,5 +1,7 @@
-"""The ``rx150`` command line: ``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``,
-``score``, ``replay``, ``sysid``, ``excite``.
+"""The ``rx150`` command line: one subcommand per task (``rx150 --help`` lists them).
+
+``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``; for joint logs ``score``,
+``replay``, ``sysid`` and ``excite``.
 
 Each subcommand imports what it needs when it runs, so ``rx150 --version`` stays instant.
 """
