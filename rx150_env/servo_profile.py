@@ -107,6 +107,25 @@ def time_based_profile(
     return q, qd
 
 
+def _frac_scalar(s: float, T: float, ta: float) -> tuple[float, float]:
+    """``_fraction`` for one joint on Python floats (the per-physics-step path)."""
+    if T <= 0.0 or s >= T:
+        return 1.0, 0.0
+    if s <= 0.0:
+        return 0.0, 0.0
+    if ta <= 0.0:
+        return s / T, 1.0 / T
+    cruise = T - ta
+    if s < ta:
+        den = ta * cruise
+        return s * s / (2.0 * den), s / den
+    if s < cruise:
+        return (s - 0.5 * ta) / cruise, 1.0 / cruise
+    rem = T - s
+    den = ta * cruise
+    return 1.0 - rem * rem / (2.0 * den), rem / den
+
+
 class ServoProfile:
     """Per-joint time-based profile state for N servos (the reference each servo's PID tracks).
 
@@ -137,6 +156,7 @@ class ServoProfile:
         self._t0 = np.zeros(n)
         self._T = np.zeros(n)
         self._ta = np.zeros(n)
+        self._sync()
         self._end = -np.inf  # after this time every joint holds its goal
 
     def _index(self, joints: int | Sequence[int] | ArrayLike | None) -> NDArray[np.intp]:
@@ -181,7 +201,21 @@ class ServoProfile:
         T = self.moving_time[idx]
         self._T[idx] = T
         self._ta[idx] = effective_accel_time(T, self.accel_time[idx])
+        self._sync()
+
+    def _sync(self) -> None:
         self._end = float(np.max(self._t0 + self._T))
+        # Python floats for the per-step evaluation (numpy scalar access costs more than math).
+        self._state = list(
+            zip(
+                self._q0.tolist(),
+                (self._q1 - self._q0).tolist(),
+                self._t0.tolist(),
+                self._T.tolist(),
+                self._ta.tolist(),
+                strict=True,
+            )
+        )
 
     def hold(self, t: float, joints: int | Sequence[int] | None, position: ArrayLike) -> None:
         """Put ``joints`` at rest at ``position`` (torque-on or reboot adopts the present angle)."""
@@ -192,7 +226,7 @@ class ServoProfile:
         self._t0[idx] = t
         self._T[idx] = 0.0
         self._ta[idx] = 0.0
-        self._end = float(np.max(self._t0 + self._T))
+        self._sync()
 
     @property
     def goal(self) -> FloatArray:
@@ -212,12 +246,12 @@ class ServoProfile:
         """(N,) profile positions of all joints at time ``t`` (s)."""
         if t >= self._end:
             return self._q1.copy()
-        frac, _ = _fraction(t - self._t0, self._T, self._ta)
-        return self._q0 + (self._q1 - self._q0) * frac
+        return np.array(
+            [q0 + d * _frac_scalar(t - t0, T, ta)[0] for q0, d, t0, T, ta in self._state]
+        )
 
     def velocity(self, t: float) -> FloatArray:
         """(N,) profile velocities (rad/s) at time ``t``."""
         if t >= self._end:
             return np.zeros(self.n)
-        _, rate = _fraction(t - self._t0, self._T, self._ta)
-        return (self._q1 - self._q0) * rate
+        return np.array([d * _frac_scalar(t - t0, T, ta)[1] for _, d, t0, T, ta in self._state])
