@@ -69,7 +69,10 @@ def fk(theta: ArrayLike, slist: NDArray = RX150_SLIST, m: NDArray = RX150_M) -> 
 
 def pose_error(t_sb: NDArray, t_sd: NDArray) -> tuple[float, float]:
     """``(|omega_s|, |v_s|)`` of the space error twist ``Ad(T_sb) log(T_sb^-1 T_sd)``."""
-    vs = mr.Adjoint(t_sb) @ mr.se3ToVec(mr.MatrixLog6(mr.TransInv(t_sb) @ t_sd))
+    # MatrixLog6 takes arccos of a trace that rounding can push past -1 near a half-turn
+    # error: NaN there (a far-off candidate, which fails the test either way), not a warning.
+    with np.errstate(invalid="ignore"):
+        vs = mr.Adjoint(t_sb) @ mr.se3ToVec(mr.MatrixLog6(mr.TransInv(t_sb) @ t_sd))
     return float(np.linalg.norm(vs[:3])), float(np.linalg.norm(vs[3:]))
 
 
@@ -114,11 +117,16 @@ def closed_form_ik(
         roll = math.atan2(-r[1, 2], r[1, 1])
         seed = g.copy()
         seed[0] = waist
-        res = solve_ik(position=(x, y, z), pitch=pitch, roll=roll, q_guess=seed)
-        theta = np.array(res.q, dtype=np.float64)
-        eomg, ev = pose_error(fk(theta, slist, m), t)
-        if eomg <= EOMG and ev <= EV:
-            return theta, True
+        # shoulder + elbow + wrist_angle spans about -5.3..5.5 rad: the same orientation is
+        # also reached with the pitch one turn either way.
+        for turn in (0.0, -2.0 * math.pi, 2.0 * math.pi):
+            res = solve_ik(position=(x, y, z), pitch=pitch + turn, roll=roll, q_guess=seed)
+            if not res.success:
+                continue
+            theta = np.array(res.q, dtype=np.float64)
+            eomg, ev = pose_error(fk(theta, slist, m), t)
+            if eomg <= EOMG and ev <= EV:
+                return theta, True
     return theta, False
 
 

@@ -45,8 +45,14 @@ class _Timer:
     def __init__(self, period: float, callback: Callable[[], Any], start: float) -> None:
         self.period = period
         self.callback = callback
-        self.next = start + period
+        self.start = start
+        self.count = 1
+        self.next = start + period  # start + count * period: no drift from repeated sums
         self.cancelled = False
+
+    def advance(self) -> None:
+        self.count += 1
+        self.next = self.start + self.count * self.period
 
     def cancel(self) -> None:
         self.cancelled = True
@@ -109,7 +115,7 @@ class SimClock:
                 return
             for t in list(self._timers):
                 if t.next <= step_to and not t.cancelled:
-                    t.next += t.period
+                    t.advance()
                     t.callback()
 
     def sleep(self, seconds: float) -> None:

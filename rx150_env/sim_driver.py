@@ -170,6 +170,9 @@ class SimulatedXSDriver:
     Args:
         robot_name: The namespace the API addresses (``robot_name`` of the constructor).
         scene: Shipped MJCF scene (``rx150_env.model.SCENES``).
+        model: A compiled model to use instead of ``scene`` (the RX150 with objects added; it
+            needs the shipped actuator, joint and keyframe names). The driver changes its
+            actuator parameters as modes switch, so give each driver its own model.
         start_pose: ``"sleep"`` (the driver's sleep positions, where the arm rests at power-on
             and where Interbotix's own simulator starts) or ``"home"``.
         record: Keep a 100 Hz joint log (``joint_log()``).
@@ -184,11 +187,12 @@ class SimulatedXSDriver:
         scene: str = "scene",
         start_pose: str = "sleep",
         record: bool = True,
+        model: mujoco.MjModel | None = None,
     ) -> None:
         if start_pose not in ("sleep", "home"):
             raise ConfigError(f"start_pose must be one of ('sleep', 'home'); got {start_pose!r}")
         self.robot_name = robot_name
-        self.model = load_model(scene)
+        self.model = load_model(scene) if model is None else model
         self.data = mujoco.MjData(self.model)
         self.lock = threading.RLock()
         m = self.model
