@@ -1,4 +1,5 @@
-"""The ``rx150`` command line: ``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``.
+"""The ``rx150`` command line: ``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``,
+``run-script``.
 
 Each subcommand imports what it needs when it runs, so ``rx150 --version`` stays instant.
 """
@@ -264,6 +265,70 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_script_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``run-script`` (accepted before the script or among its arguments)."""
+    p.add_argument("--as-model", choices=["rx150"], help="run another model's script as rx150")
+    p.add_argument("--realtime", action="store_true", help="physics at wall-clock speed")
+    p.add_argument("--log", metavar="DIR", help="write calls.jsonl and the joint log here")
+    p.add_argument("--video", metavar="FILE", help="render an mp4 (GIF without ffmpeg)")
+    p.add_argument(
+        "--max-sim-time",
+        type=float,
+        default=3600.0,
+        metavar="S",
+        help="stop the script after this much simulated time (default 3600 s)",
+    )
+    p.add_argument("--ik", choices=["modern_robotics", "closed_form"], default="modern_robotics")
+    p.add_argument(
+        "--no-startup-quirks",
+        action="store_true",
+        help="write the constructor's moving/accel time at start-up on ROS 2 too",
+    )
+    p.add_argument("--force-sim", action="store_true", help="run even if real ROS is importable")
+
+
+def _cmd_run_script(args: argparse.Namespace) -> int:
+    # Our options may also follow the script among its arguments; after "--" all are the
+    # script's own.
+    rest, tail = list(args.script_args), []
+    if "--" in rest:
+        i = rest.index("--")
+        rest, tail = rest[:i], rest[i + 1 :]
+    extra = argparse.ArgumentParser(add_help=False)
+    _run_script_options(extra)
+    defaults = vars(extra.parse_args([]))
+    ours, script_argv = extra.parse_known_args(rest)
+    for key, value in vars(ours).items():
+        if value != defaults[key]:
+            setattr(args, key, value)
+    if args.video:
+        import torch  # noqa: F401  (before any GL context: see README, "Pitfalls")
+    from rx150_env.errors import ConfigError
+    from rx150_env.script_runner import run_script
+    from rx150_env.sim_session import SimOptions
+
+    try:
+        options = SimOptions(
+            realtime=args.realtime,
+            as_model=args.as_model,
+            ik=args.ik,
+            startup_quirks=not args.no_startup_quirks,
+            max_sim_time=args.max_sim_time,
+        )
+        result = run_script(
+            args.script,
+            script_argv + tail,
+            options=options,
+            log_dir=args.log,
+            video=args.video,
+            force_sim=args.force_sim,
+        )
+    except ConfigError as exc:
+        print(f"rx150 run-script: {exc}", file=sys.stderr)
+        return 2
+    return result.exit_code
+
+
 def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     parser = argparse.ArgumentParser(prog="rx150", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"rx150-env {rx150_env.__version__}")
@@ -325,6 +390,15 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     p.add_argument("--video", action="store_true")
     p.add_argument("--json", action="store_true")
     handlers["evaluate"] = _cmd_evaluate
+
+    p = sub.add_parser(
+        "run-script",
+        help="run an Interbotix arm Python script, unchanged, against the simulated RX150",
+    )
+    _run_script_options(p)
+    p.add_argument("script", help="the script (written for the real arm's Python API)")
+    p.add_argument("script_args", nargs=argparse.REMAINDER, help="the script's own arguments")
+    handlers["run-script"] = _cmd_run_script
     return parser, handlers
 
 

@@ -116,25 +116,26 @@ class CallLog:
         return p
 
     def summary(self) -> str:
-        """A table of the calls: count, how many returned False or raised, and why."""
+        """A table of the calls: how many, how many returned False, did nothing or raised, why."""
         stats: dict[str, list[int]] = {}
         for r in self.records:
-            s = stats.setdefault(r["name"], [0, 0, 0])
+            ret = r.get("return")
+            false = ret is False or (isinstance(ret, list) and len(ret) == 2 and ret[1] is False)
+            s = stats.setdefault(r["name"], [0, 0, 0, 0])
             s[0] += 1
-            s[1] += r.get("return") is False or (
-                isinstance(r.get("return"), (list, tuple))
-                and len(r["return"]) == 2
-                and r["return"][1] is False
-            )
-            s[2] += r.get("exception") is not None
-        lines = [f"{'call':<44} {'calls':>6} {'False':>6} {'raised':>6}"]
-        for name, (n, false, raised) in stats.items():
-            lines.append(f"{name:<44} {n:>6} {false:>6} {raised:>6}")
-        failed = [r for r in self.records if r.get("why")]
-        if failed:
-            lines.append("returned False / did nothing:")
-            for r in failed:
-                lines.append(f"  t={r['t_start']:8.3f} s  {r['name']}: {r['why']}")
+            s[1] += false
+            s[2] += bool(r.get("why")) and not false and r.get("exception") is None
+            s[3] += r.get("exception") is not None
+        lines = [f"{'call':<44} {'calls':>6} {'False':>6} {'no-op':>6} {'raised':>6}"]
+        for name, (n, false, noop, raised) in stats.items():
+            lines.append(f"{name:<44} {n:>6} {false:>6} {noop:>6} {raised:>6}")
+        bad = [r for r in self.records if r.get("why") or r.get("exception")]
+        if bad:
+            lines.append("calls that returned False, did nothing or raised:")
+            for r in bad:
+                lines.append(
+                    f"  t={r['t_start']:8.3f} s  {r['name']}: {r.get('why') or r['exception']}"
+                )
         return "\n".join(lines)
 
 
