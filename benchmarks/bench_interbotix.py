@@ -4,9 +4,10 @@ Prints one JSON object:
 
 * ``lockstep``: the pick-and-place example (``examples/interbotix/pick_place.py``) through the
   runner (``rx150_env.script_runner.run_script``, lockstep, no log): simulated seconds per
-  wall-clock second (best of 3), next to raw ``mujoco.mj_step`` on the same model in the same
-  run (a bare ``nstep`` loop, and a Python loop that writes ``ctrl`` every step as the driver
-  does while a profile runs). Aim: at least 20x real time.
+  wall-clock second (best of 3), with the real API's IK and with ours, next to raw
+  ``mujoco.mj_step`` on the same model in the same run (a bare ``nstep`` loop, and a Python loop
+  that writes ``ctrl`` every step as the driver does while a profile runs). Aim: at least 20x
+  real time.
 * ``set_ee_pose_components``: wall time of one call (median over 200 reachable targets,
   ``execute=False``: IK, wrap and limit check only) with the real API's IK (modern_robotics) and
   with ours (closed form), next to one raw ``mr.IKinSpace`` from the first seed.
@@ -67,7 +68,7 @@ def _raw_step(seconds: float) -> dict:
     return {"nstep_x_realtime": seconds / bulk, "python_loop_x_realtime": seconds / loop}
 
 
-def _lockstep(repeats: int = 3) -> dict:
+def _lockstep(ik: str, repeats: int = 3) -> dict:
     best = None
     for _ in range(repeats):
         devnull = open(os.devnull, "w")  # noqa: SIM115
@@ -75,7 +76,7 @@ def _lockstep(repeats: int = 3) -> dict:
         sys.stderr = devnull
         try:
             t = time.perf_counter()
-            res = run_script(EXAMPLE, summary=False)
+            res = run_script(EXAMPLE, options=SimOptions(ik=ik), summary=False)
             wall = time.perf_counter() - t
         finally:
             sys.stderr = old
@@ -159,12 +160,16 @@ def _ik_comparison(n: int = 1000) -> dict:
 
 
 def main() -> None:
-    lock = _lockstep()
+    lock = _lockstep("modern_robotics")
+    lock_cf = _lockstep("closed_form")
     raw = _raw_step(lock["sim_seconds"])
     result = {
         "machine": _machine(),
         "lockstep": {
             **lock,
+            # The same script with our IK: what the real API's Newton-Raphson costs in lockstep
+            # (its wall time does not advance simulated time).
+            "x_realtime_with_closed_form_ik": lock_cf["x_realtime"],
             **{f"raw_mj_step_{k}": v for k, v in raw.items()},
             "fraction_of_raw_nstep": lock["x_realtime"] / raw["nstep_x_realtime"],
             "aim_x_realtime": AIM_X_REALTIME,

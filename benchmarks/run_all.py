@@ -32,8 +32,9 @@ def main() -> None:
     results = {"date": time.strftime("%Y-%m-%d %H:%M:%S")}
     for name in SCRIPTS:
         print(f"running {name} ...", file=sys.stderr)
-        proc = subprocess.run([sys.executable, str(HERE / name)], capture_output=True, text=True,
-                              check=False)
+        proc = subprocess.run(
+            [sys.executable, str(HERE / name)], capture_output=True, text=True, check=False
+        )
         results[name] = _last_json(proc.stdout) if proc.returncode == 0 else None
         if results[name] is None:
             results[name] = {"error": proc.stderr[-2000:]}

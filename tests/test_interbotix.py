@@ -242,6 +242,14 @@ def test_operating_modes_simulated_or_refused_by_name(session, bot) -> None:
     bot.core.robot_set_operating_modes("group", "arm", "position", "time", 1000, 200)
     bot.arm.capture_joint_positions()
     assert bot.arm.go_to_home_pose() is None
+    bot.core.robot_set_operating_modes("single", "waist", "velocity")
+    bot.core.robot_write_joint_command("waist", 50)  # 50 x 0.229 rpm = 1.2 rad/s
+    session.clock.sleep(0.3)
+    # A velocity servo (gain 2 N m s/rad) against the joint's damping 0.1 and friction 0.1:
+    # v = (2 x 1.2 - 0.1) / 2.1 = 1.095 rad/s.
+    assert bot.core.robot_get_single_joint_state("waist")["velocity"] == pytest.approx(
+        (2 * 50 * 0.229 * 2 * np.pi / 60 - 0.1) / 2.1, rel=0.03
+    )
 
 
 def test_torque_off_lets_gravity_act_and_capture_resyncs(session, bot) -> None:

@@ -15,7 +15,7 @@ from typing import Any
 
 from rx150_env import ros_standins as ros
 from rx150_env.errors import ConfigError
-from rx150_env.sim_session import api_call, current_session
+from rx150_env.sim_session import api_call, current_session, note
 
 __all__ = ["InterbotixRobotXSCore"]
 
@@ -184,6 +184,8 @@ class InterbotixRobotXSCore:
     @api_call("core.robot_write_joint_command")
     def robot_write_joint_command(self, joint_name: str, command: float) -> None:
         """Command one motor in its operating mode's units."""
+        if joint_name == "gripper" and self._driver.modes[5] == "pwm":
+            note(self, pwm=command)
         self.pub_single.publish(ros.JointSingleCommand(joint_name, command))
 
     @api_call("core.robot_write_trajectory")
