@@ -216,6 +216,8 @@ class ServoProfile:
                 strict=True,
             )
         )
+        timing = {(t0, T, ta) for _, _, t0, T, ta in self._state}
+        self._shared = next(iter(timing)) if len(timing) == 1 else None
 
     def hold(self, t: float, joints: int | Sequence[int] | None, position: ArrayLike) -> None:
         """Put ``joints`` at rest at ``position`` (torque-on or reboot adopts the present angle)."""
@@ -249,6 +251,14 @@ class ServoProfile:
         return np.array(
             [q0 + d * _frac_scalar(t - t0, T, ta)[0] for q0, d, t0, T, ta in self._state]
         )
+
+    def _position_list(self, t: float) -> list[float]:
+        """``position(t)`` as a Python list (the simulated driver's per-step path)."""
+        if self._shared is not None:  # one group goal: one fraction for every joint
+            t0, T, ta = self._shared
+            f = _frac_scalar(t - t0, T, ta)[0]
+            return [q0 + d * f for q0, d, _, _, _ in self._state]
+        return [q0 + d * _frac_scalar(t - t0, T, ta)[0] for q0, d, t0, T, ta in self._state]
 
     def velocity(self, t: float) -> FloatArray:
         """(N,) profile velocities (rad/s) at time ``t``."""

@@ -204,6 +204,7 @@ class SimulatedXSDriver:
             int(m.jnt_qposadr[m.joint("right_finger").id]),
         )
         self._finger_v = int(m.jnt_dofadr[m.joint("left_finger").id])
+        self._log_adr = np.array([*self._qadr, *self._finger_q])
         # The model's servo parameters are the factory (torque-on, position mode) ones.
         self._gain0 = m.actuator_gainprm[self._act].copy()
         self._bias0 = m.actuator_biasprm[self._act].copy()
@@ -240,33 +241,43 @@ class SimulatedXSDriver:
                 self._advance(target)
 
     def _advance(self, target: int) -> None:
-        m, d = self.model, self.data
-        t = self.time
-        while self._pending and self._pending[0][0] <= t + 0.5 * self.dt:
+        """Step towards ``target`` (a step count) up to the next trajectory point."""
+        m, d, dt = self.model, self.data, self.dt
+        t = self._steps * dt
+        while self._pending and self._pending[0][0] <= t + 0.5 * dt:
             _, idx, goal = self._pending.pop(0)
             self._write_goal(idx, goal, t)
-        to_sample = _LOG_EVERY - self._steps % _LOG_EVERY
-        n = min(target - self._steps, to_sample)
+        end = target
         if self._pending:
-            next_point = int(math.ceil(self._pending[0][0] / self.dt - 0.5))
-            n = max(1, min(n, next_point - self._steps))
+            next_point = int(math.ceil(self._pending[0][0] / dt - 0.5))
+            end = min(end, max(self._steps + 1, next_point))
         prof, act = self._prof_idx, self._prof_act
-        if prof.size and self.profile.moving(t):
-            ctrl, position, step = d.ctrl, self.profile.position, mujoco.mj_step
-            for k in range(n):
-                ctrl[act] = position((self._steps + k) * self.dt)[prof]
-                step(m, d)
-        else:
-            if prof.size:
-                d.ctrl[act] = self.profile.goal[prof]
-            mujoco.mj_step(m, d, nstep=n)
-        self._steps += n
-        if not np.isfinite(d.qpos).all() or not np.abs(d.qvel).max() < 1e6:
-            raise SimulationError(
-                f"physics diverged at t = {self.time:.3f} s (robot {self.robot_name!r})"
-            )
-        if self._steps % _LOG_EVERY == 0:
-            self._sample()
+        full = prof.size == 5 and self._prof_act_is_first
+        ctrl, step, profile = d.ctrl, mujoco.mj_step, self.profile
+        while self._steps < end:
+            k0 = self._steps
+            n = min(end - k0, _LOG_EVERY - k0 % _LOG_EVERY)
+            if prof.size and k0 * dt < profile.end_time:
+                if full:  # the common case: plain lists into a slice, no numpy per step
+                    position = profile._position_list
+                    for k in range(k0, k0 + n):
+                        ctrl[:5] = position(k * dt)
+                        step(m, d)
+                else:
+                    for k in range(k0, k0 + n):
+                        ctrl[act] = profile.position(k * dt)[prof]
+                        step(m, d)
+            else:
+                if prof.size:
+                    ctrl[act] = profile.goal[prof]
+                step(m, d, nstep=n)
+            self._steps = k0 + n
+            if self._steps % _LOG_EVERY == 0:
+                if not (np.isfinite(d.qpos).all() and np.abs(d.qvel).max() < 1e6):
+                    raise SimulationError(
+                        f"physics diverged at t = {self.time:.3f} s (robot {self.robot_name!r})"
+                    )
+                self._sample()
 
     # ----- registers and modes -----------------------------------------------------------
     def _motors(self, cmd_type: str, name: str) -> list[int]:
@@ -322,6 +333,7 @@ class SimulatedXSDriver:
         prof = [j for j in range(5) if self.modes[j] in _POSITION_LIKE and self._torque(j)]
         self._prof_idx = np.array(prof, dtype=np.intp)
         self._prof_act = self._act[self._prof_idx]
+        self._prof_act_is_first = bool(np.array_equal(self._prof_act, np.arange(5)))
         if mode in _POSITION_LIKE and i < 5:
             return  # ctrl comes from the profile
         if mode in _POSITION_LIKE:
@@ -593,23 +605,16 @@ class SimulatedXSDriver:
 
     # ----- log ---------------------------------------------------------------------------
     def _sample(self) -> None:
-        if not self.record:
-            return
-        d = self.data
-        x = float(d.qpos[self._finger_q[0]])
-        row = np.empty(8)
-        row[:5] = d.qpos[self._qadr]
-        row[5] = finger_to_horn(x)
-        row[6] = x
-        row[7] = d.qpos[self._finger_q[1]]
-        self._rec.time.append(self.time)
-        self._rec.rows.append(row)
+        if self.record:
+            self._rec.time.append(self._steps * self.dt)
+            self._rec.rows.append(self.data.qpos[self._log_adr])
 
     def joint_log(self, source: str = "rx150 simulated driver") -> JointLog:
         """The 100 Hz joint log so far, with every position goal sent (``rx150_env.logs``)."""
         with self.lock:
             r = self._rec
-            rows = np.array(r.rows)
+            rows = np.array(r.rows)  # arm joints, left finger, right finger
+            horn = np.array([finger_to_horn(float(x)) for x in rows[:, 5]])
             cmds = CommandLog(
                 time=np.array(r.cmd_time),
                 joint=np.array(r.cmd_joint, dtype=np.int64),
@@ -617,6 +622,4 @@ class SimulatedXSDriver:
                 moving_time=np.array(r.cmd_moving),
                 accel_time=np.array(r.cmd_accel),
             )
-            return JointLog(
-                np.array(r.time), rows[:, :5], rows[:, 5], rows[:, 6:8], cmds, source=source
-            )
+            return JointLog(np.array(r.time), rows[:, :5], horn, rows[:, 5:7], cmds, source=source)

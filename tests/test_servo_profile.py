@@ -112,3 +112,36 @@ def test_pure_math_module() -> None:
         elif isinstance(node, ast.ImportFrom) and node.module:
             names.add(node.module)
     assert "numpy" in names and not names & {"mujoco", "gymnasium", "scipy"}
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(0.0, 1.0),  # time after the previous goal
+            st.lists(st.floats(-2, 2), min_size=3, max_size=3),  # goals
+            st.floats(0.0, 2.0),  # moving time
+            st.floats(0.0, 1.5),  # accel time
+            st.booleans(),  # all joints, or only joint 1
+        ),
+        min_size=1,
+        max_size=4,
+    ),
+    st.floats(0.0, 3.0),
+)
+def test_per_step_path_matches_the_vectorised_formula(moves, dt_after) -> None:
+    p = ServoProfile(np.zeros(3))
+    t = 0.0
+    for dt, goal, T, ta, all_joints in moves:
+        t += dt
+        joints = None if all_joints else [1]
+        p.set_times(joints, T, ta)
+        p.set_goal(t, joints, goal if all_joints else goal[1])
+    t_eval = t + dt_after
+    # Reference: each joint's last move, evaluated by the pure function.
+    ref = [
+        time_based_profile(p._q0[j], p._q1[j], t_eval - p._t0[j], p._T[j], p._ta[j])[0]
+        for j in range(3)
+    ]
+    np.testing.assert_allclose(p.position(t_eval), ref, atol=1e-12)
+    np.testing.assert_allclose(p._position_list(t_eval), ref, atol=1e-12)
