@@ -35,9 +35,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.errors import ConfigError
 
-__all__ = ["ServoProfile", "time_based_profile", "effective_accel_time"]
+__all__ = ["ServoProfile", "time_based_profile", "effective_accel_time", "MIN_TIME"]
 
 FloatArray = NDArray[np.float64]
+#: Times below this (s) count as 0: the registers hold whole milliseconds, and a subnormal
+#: moving time would only overflow the ramp formulas.
+MIN_TIME = 1e-6
 
 
 def effective_accel_time(moving_time: ArrayLike, accel_time: ArrayLike) -> FloatArray:
@@ -51,7 +54,7 @@ def _times(value: ArrayLike, name: str, n: int) -> FloatArray:
         raise ConfigError(f"{name} must be a scalar or have shape ({n},); got shape {a.shape}")
     if not np.isfinite(a).all() or (a < 0).any():
         raise ConfigError(f"{name} must be finite and >= 0 s; got {value!r}")
-    return np.broadcast_to(a, (n,)).copy()
+    return np.where(np.broadcast_to(a, (n,)) < MIN_TIME, 0.0, a).astype(np.float64)
 
 
 def _fraction(s: FloatArray, T: FloatArray, ta: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -98,8 +101,11 @@ def time_based_profile(
     q1 = np.asarray(q_goal, dtype=np.float64)
     s = np.asarray(elapsed, dtype=np.float64)
     T = np.asarray(moving_time, dtype=np.float64)
+    T = np.where(T < MIN_TIME, 0.0, T)
     ta = effective_accel_time(T, accel_time)
-    frac, rate = _fraction(s, T, ta)
+    ta = np.where(ta < MIN_TIME, 0.0, ta)
+    with np.errstate(all="ignore"):  # every branch is evaluated; only the chosen one counts
+        frac, rate = _fraction(s, T, ta)
     before = s < 0.0
     d = q1 - q0
     q = np.where(before, q0, q0 + d * frac)
