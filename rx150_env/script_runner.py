@@ -390,7 +390,7 @@ def _script_context(script: Path, argv: list[str]) -> Iterator[None]:
 class _VideoRecorder:
     """Frames of the first arm at ``fps`` simulated frames per second (offscreen)."""
 
-    def __init__(self, session: SimSession, fps: int = 25, size: tuple[int, int] = (480, 360)):
+    def __init__(self, session: SimSession, fps: int = 15, size: tuple[int, int] = (480, 360)):
         self.session, self.fps, self.size = session, fps, size
         self.frames: list[Any] = []
         self._renderer: Any = None

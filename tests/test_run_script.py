@@ -6,6 +6,7 @@ Every example in examples/interbotix runs once, through the same command a user 
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -169,3 +170,22 @@ def test_never_shadows_a_real_install(capsys, tmp_path, monkeypatch) -> None:
     code, out, _ = _run(capsys, str(script), "--force-sim")
     assert code == 0 and "ran" in out
     assert "rospy" not in sys.modules or sys.modules["rospy"].__file__
+
+
+@pytest.mark.slow
+def test_video_of_a_short_script(capsys, tmp_path, gl_backend, request) -> None:
+    """Software rendering and ffmpeg take seconds: only with -m slow or RX150_RUN_SLOW=1."""
+    if "slow" not in (request.config.option.markexpr or "") and not os.environ.get(
+        "RX150_RUN_SLOW"
+    ):
+        pytest.skip("slow (offscreen rendering): run with -m slow or RX150_RUN_SLOW=1")
+    script = _script(
+        tmp_path,
+        "from interbotix_xs_modules.xs_robot.arm import InterbotixManipulatorXS\n"
+        "bot = InterbotixManipulatorXS('rx150', gripper_name=None)\n"
+        "bot.arm.set_single_joint_position('waist', 0.1, moving_time=0.1)\n",
+    )
+    code, _, err = _run(capsys, str(script), "--video", str(tmp_path / "run.mp4"))
+    assert code == 0, err
+    video = next(tmp_path.glob("run.*"))  # mp4, or GIF without ffmpeg
+    assert video.stat().st_size > 0 and f"video {video}" in err
