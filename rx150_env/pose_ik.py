@@ -5,7 +5,8 @@ The real API solves ``T_sd`` (a 4x4 pose of ``ee_gripper_link`` in ``base_link``
 ``M``), 20 iterations, success when the error twist is within 0.001 rad / 0.001 m. We call that
 same function (the ``modern-robotics`` package) rather than rewriting it. ``closed_form_ik``
 answers the same question with ``rx150_env.ik.solve_ik`` (geometric, no iterations) and accepts a
-solution only under the same error-twist test, so the two are interchangeable in the arm.
+solution only when it is within the same tolerances (0.001 rad, 0.001 m), so the two are
+interchangeable in the arm.
 
 The RX150's PoE description (``Slist`` columns, ``M``) is Interbotix's ``mr_descriptions.rx150``
 (identical in ROS 1 and ROS 2), kept here as data. Pure NumPy: no MuJoCo, no Gymnasium.
@@ -92,8 +93,8 @@ def closed_form_ik(
     A 5-joint RX150 pose is ``Rz(waist) Ry(shoulder + elbow + wrist_angle) Rx(wrist_rotate)``
     at the ``ee_gripper`` point, so the waist must point at the target (or straight away from
     it, reaching back). For each such waist the pitch and roll are read off the rotation, the
-    geometric solver places the point, and the result counts only if its error twist is within
-    the same 0.001 / 0.001 tolerances ``IKinSpace`` uses.
+    geometric solver places the point, and the result counts only if its orientation and
+    position errors are within the 0.001 rad / 0.001 m tolerances ``IKinSpace`` uses.
 
     Returns:
         ``(theta, success)``: the first candidate that passes, or the last one tried.
@@ -124,10 +125,31 @@ def closed_form_ik(
             if not res.success:
                 continue
             theta = np.array(res.q, dtype=np.float64)
-            eomg, ev = pose_error(fk(theta, slist, m), t)
-            if eomg <= EOMG and ev <= EV:
+            if _rotation_error(theta, rot) <= EOMG and res.position_error <= EV:
                 return theta, True
     return theta, False
+
+
+def _rotation_error(theta: NDArray, rot: NDArray) -> float:
+    """Angle (rad) between the RX150's gripper rotation at ``theta`` and ``rot``.
+
+    ``Rz(waist) Ry(shoulder + elbow + wrist_angle) Rx(wrist_rotate)``: the orientation part of
+    ``fk``, without the product of exponentials (a solution is exact or far off, so this and
+    IKinSpace's twist norm agree on success).
+    """
+    cz, sz = math.cos(theta[0]), math.sin(theta[0])
+    p = theta[1] + theta[2] + theta[3]
+    cy, sy = math.cos(p), math.sin(p)
+    cx, sx = math.cos(theta[4]), math.sin(theta[4])
+    r = np.array(
+        [
+            [cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
+            [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
+            [-sy, cy * sx, cy * cx],
+        ]
+    )
+    c = (float(np.sum(r * rot)) - 1.0) / 2.0  # trace(r^T rot) = 1 + 2 cos(angle)
+    return math.acos(max(-1.0, min(1.0, c)))
 
 
 def wrap_theta_list(
