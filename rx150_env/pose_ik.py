@@ -16,11 +16,18 @@ from __future__ import annotations
 
 import math
 
-import modern_robotics as mr
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.ik import solve_ik
+
+try:
+    import modern_robotics as mr
+except ImportError as exc:  # an optional extra: say how to get it
+    raise ImportError(
+        "the simulated Interbotix API needs the modern-robotics package (the real API's IK): "
+        "pip install 'rx150-env[interbotix]'"
+    ) from exc
 
 __all__ = [
     "RX150_SLIST",

@@ -130,12 +130,13 @@ class CallLog:
         for name, (n, false, noop, raised) in stats.items():
             lines.append(f"{name:<44} {n:>6} {false:>6} {noop:>6} {raised:>6}")
         bad = [r for r in self.records if r.get("why") or r.get("exception")]
+        many = len({r.get("robot") for r in self.records}) > 1
         if bad:
             lines.append("calls that returned False, did nothing or raised:")
             for r in bad:
-                lines.append(
-                    f"  t={r['t_start']:8.3f} s  {r['name']}: {r.get('why') or r['exception']}"
-                )
+                robot = f" [{r['robot']}]" if many else ""
+                why = r.get("why") or r["exception"]
+                lines.append(f"  t={r['t_start']:8.3f} s  {r['name']}{robot}: {why}")
         return "\n".join(lines)
 
 
