@@ -271,3 +271,41 @@ def test_unsupported_model_lists_the_simulated_ones(session) -> None:
     sim = open_session(SimOptions(as_model="rx150"))
     bot = InterbotixManipulatorXS("wx250")
     assert bot.arm.group_info.num_joints == 5 and sim.warnings
+
+
+# ----- generations and helpers -------------------------------------------------------------
+def test_ros1_flavour_names_and_return_types(session) -> None:
+    bot = ManipulatorROS1("rx150", "arm", "gripper", None, 1.0, 0.3, 0.5, 150, 350, False)
+    assert bot.dxl is bot.core
+    assert (
+        bot.dxl.robot_get_motor_registers("group", "arm", "Profile_Velocity").values == [1000] * 5
+    )
+    bot.dxl.robot_write_trajectory("group", "arm", "position", [{0.0: [0.0] * 5}, {0.5: [0.2] * 5}])
+    session.clock.sleep(0.6)
+    assert _driver(session).profile.goal == pytest.approx([0.2] * 5)
+    bot.gripper.open(0.5)
+    assert session.calls.records[-1]["pwm"] == 250.0
+    bot.gripper.close(delay=0.5)
+    assert session.calls.records[-1]["pwm"] == -250.0
+    assert bot.arm.check_joint_limits([0, 0, 0, 0, 0]) is True  # ROS 1 public helper names
+    assert bot.arm.set_relative_ee_position_wrt_to_base_frame(dz=-0.05, blocking=False)[1]
+
+
+@pytest.mark.parametrize("rpy", [(0.3, -0.4, 2.0), (-2.5, 1.2, -0.7), (0.0, 0.0, 3.0)])
+def test_euler_angles_are_static_xyz(rpy) -> None:
+    def rot(axis: int, a: float) -> np.ndarray:
+        c, s = math.cos(a), math.sin(a)
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]
+        m = np.identity(3)
+        m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+        return m
+
+    r = ang.euler_angles_to_rotation_matrix(rpy)
+    np.testing.assert_allclose(r, rot(2, rpy[2]) @ rot(1, rpy[1]) @ rot(0, rpy[0]), atol=1e-12)
+    np.testing.assert_allclose(ang.rotation_matrix_to_euler_angles(r), rpy, atol=1e-12)
+    assert ang.eulerAnglesToRotationMatrix is ang.euler_angles_to_rotation_matrix
+    x, y, z, w = ang.quaternion_from_euler(*rpy)  # the same rotation as a unit quaternion
+    assert w * w + x * x + y * y + z * z == pytest.approx(1.0)
+    assert 2 * math.acos(min(1.0, abs(w))) == pytest.approx(
+        math.acos(max(-1.0, (np.trace(r) - 1) / 2)), abs=1e-9
+    )
