@@ -278,7 +278,12 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="stop the script after this much simulated time (default 3600 s)",
     )
-    p.add_argument("--ik", choices=["modern_robotics", "closed_form"], default="modern_robotics")
+    p.add_argument(
+        "--ik",
+        choices=["modern_robotics", "closed_form"],
+        default="modern_robotics",
+        help="the arm's IK: the real API's Newton-Raphson (default) or our closed form",
+    )
     p.add_argument(
         "--no-startup-quirks",
         action="store_true",

@@ -196,14 +196,21 @@ class SimulatedXSDriver:
         self.data = mujoco.MjData(self.model)
         self.lock = threading.RLock()
         m = self.model
-        self._act = np.array([m.actuator(n).id for n in MOTOR_NAMES])
-        self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
-        self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
-        self._finger_q = (
-            int(m.jnt_qposadr[m.joint("left_finger").id]),
-            int(m.jnt_qposadr[m.joint("right_finger").id]),
-        )
-        self._finger_v = int(m.jnt_dofadr[m.joint("left_finger").id])
+        try:
+            self._act = np.array([m.actuator(n).id for n in MOTOR_NAMES])
+            self._qadr = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
+            self._vadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINT_NAMES])
+            self._finger_q = (
+                int(m.jnt_qposadr[m.joint("left_finger").id]),
+                int(m.jnt_qposadr[m.joint("right_finger").id]),
+            )
+            self._finger_v = int(m.jnt_dofadr[m.joint("left_finger").id])
+            key = m.key(start_pose).id
+        except KeyError as exc:
+            raise ConfigError(
+                f"model is not an RX150: it needs actuators {MOTOR_NAMES}, joints "
+                f"{ARM_JOINT_NAMES} + left_finger/right_finger and keyframe {start_pose!r} ({exc})"
+            ) from exc
         self._log_adr = np.array([*self._qadr, *self._finger_q])
         # The model's servo parameters are the factory (torque-on, position mode) ones.
         self._gain0 = m.actuator_gainprm[self._act].copy()
@@ -211,14 +218,12 @@ class SimulatedXSDriver:
         self._ctrlrange0 = m.actuator_ctrlrange[self._act].copy()
         self._force0 = m.actuator_forcerange[self._act].copy()
         self.dt = float(m.opt.timestep)
-        key = m.key(start_pose).id
         mujoco.mj_resetDataKeyframe(m, self.data, key)
         mujoco.mj_forward(m, self.data)
         self.registers = {k: np.array(v, dtype=np.int64) for k, v in _REGISTER_DEFAULTS.items()}
         self.modes = ["position"] * 5 + ["pwm"]
         self.profile = ServoProfile(self.data.qpos[self._qadr].copy(), 2.0, 0.3)
         self._goal = np.zeros(6)  # the goal register of the active mode, in SI units
-        self._goal[5] = 0.0  # gripper PWM
         self._pending: list[tuple[float, NDArray[np.intp], NDArray]] = []  # trajectory points
         self._steps = 0
         self.record = record
@@ -366,6 +371,16 @@ class SimulatedXSDriver:
                 raise ConfigError(
                     f"profile_type must be one of ('time', 'velocity'); got {profile_type!r}"
                 )
+            for reg, v in (
+                ("profile_velocity", profile_velocity),
+                ("profile_acceleration", profile_acceleration),
+            ):
+                if (
+                    isinstance(v, bool)
+                    or not isinstance(v, (int, np.integer))
+                    or not 0 <= v <= 32767
+                ):
+                    raise ConfigError(f"{reg} must be an integer in [0, 32767] ms; got {v!r}")
             for i in motors:
                 allowed = GRIPPER_MODES if i == 5 else ARM_MODES
                 if mode not in allowed:
