@@ -309,3 +309,30 @@ def test_euler_angles_are_static_xyz(rpy) -> None:
     assert 2 * math.acos(min(1.0, abs(w))) == pytest.approx(
         math.acos(max(-1.0, (np.trace(r) - 1) / 2)), abs=1e-9
     )
+
+
+def test_position_p_gain_scales_the_servo_stiffness(session, bot) -> None:
+    bot.arm.set_joint_positions([0, 0.6, 0, 0, 0], moving_time=1.0)
+    session.clock.sleep(1.0)
+    droop = bot.arm.get_joint_positions()[1] - 0.6  # gravity pulls the shoulder forward
+    bot.core.robot_set_motor_pid_gains("single", "shoulder", 400)  # half the factory 800
+    session.clock.sleep(1.5)
+    # Droop g/kp doubles, up to the friction dead band frictionloss/kp of each equilibrium.
+    m = _driver(session).model
+    friction = m.dof_frictionloss[m.jnt_dofadr[m.joint("shoulder").id]]
+    band = friction / 25.0 + friction / 50.0
+    assert abs(bot.arm.get_joint_positions()[1] - 0.6 - 2 * droop) <= band
+    assert bot.arm.get_joint_positions()[1] - 0.6 > 1.25 * droop
+    assert bot.core.robot_get_motor_registers("single", "shoulder", "Position_P_Gain") == [400]
+    bot.core.robot_reboot_motors("single", "shoulder", True)  # torque off and on: holds here
+    assert _driver(session).profile.goal[1] == pytest.approx(bot.arm.get_joint_positions()[1])
+
+
+def test_gripper_only_robot(session) -> None:
+    from rx150_env.interbotix import InterbotixGripperXS
+
+    g = InterbotixGripperXS("rx150", "gripper", gripper_pressure=1.0)
+    assert g.dxl is g.core and not hasattr(g, "arm")
+    g.gripper.grasp(1.0)
+    assert g.gripper.get_finger_position() <= 0.015
+    assert g.gripper.get_gripper_position() == pytest.approx(-0.378, abs=0.02)  # horn angle
