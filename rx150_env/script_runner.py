@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from rx150_env import ros_standins as ros
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, LoadError
 from rx150_env.logs import write_csv
 from rx150_env.sim_clock import SimTimeLimit
 from rx150_env.sim_session import SimOptions, SimSession, open_session
@@ -51,6 +51,18 @@ REAL_PACKAGES = (
     "interbotix_common_modules",
     "interbotix_xs_msgs",
 )
+# Top-level names of ROS / Interbotix packages: a missing one gets a "not simulated" hint.
+_ROS_FAMILY = {
+    *REAL_PACKAGES,
+    "interbotix_perception_modules",
+    "interbotix_moveit_interface",
+    "interbotix_sdk",
+    "interbotix_descriptions",
+    "moveit_commander",
+    "actionlib",
+    "tf2_ros",
+    "cv_bridge",
+}
 #: Exit status when the script ran past ``max_sim_time`` (as ``timeout`` does).
 EXIT_SIM_TIME = 124
 _log = logging.getLogger("rx150_env.interbotix")
@@ -480,6 +492,15 @@ def run_script(
                     code = EXIT_SIM_TIME
                 except KeyboardInterrupt:
                     code = 130
+                except ModuleNotFoundError as exc:
+                    traceback.print_exc()
+                    if exc.name and exc.name.split(".")[0] in _ROS_FAMILY:
+                        print(
+                            f"rx150 run-script: {exc.name!r} is not simulated (the simulated "
+                            "modules are listed in docs/interbotix.md)",
+                            file=sys.stderr,
+                        )
+                    code = 1
                 except BaseException:
                     traceback.print_exc()
                     code = 1
@@ -507,5 +528,10 @@ def _write_logs(session: SimSession, out: Path, script: Path) -> Path:
     many = len(session.drivers) > 1
     for name, drv in session.drivers.items():
         target = out / name.replace("/", "_") if many else out
-        write_csv(drv.joint_log(source=f"rx150 run-script {script.name} ({name})"), target)
+        try:
+            log = drv.joint_log(source=f"rx150 run-script {script.name} ({name})")
+        except LoadError:  # fewer than 2 samples: the script let no simulated time pass
+            print(f"rx150 run-script: no joint log for {name!r}: no time passed", file=sys.stderr)
+            continue
+        write_csv(log, target)
     return out

@@ -152,6 +152,9 @@ def test_exit_status_exceptions_and_max_sim_time_pass_through(capsys, tmp_path) 
     )
     code, _, err = _run(capsys, str(loop), "--max-sim-time", "5")
     assert code == 124 and "max_sim_time = 5 s" in err
+    missing = _script(tmp_path, "import interbotix_perception_modules.armtag\n")
+    code, _, err = _run(capsys, str(missing))
+    assert code == 1 and "'interbotix_perception_modules' is not simulated" in err
     # Script arguments pass through; "--" ends ours.
     echo = _script(tmp_path, "import sys\nprint(sys.argv[1:])\n")
     code, out, _ = _run(capsys, str(echo), "a", "--log", str(tmp_path / "l"), "--", "--log", "x")
