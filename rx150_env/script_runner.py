@@ -39,7 +39,13 @@ from rx150_env import ros_standins as ros
 from rx150_env.errors import ConfigError, LoadError
 from rx150_env.logs import write_csv
 from rx150_env.sim_clock import SimTimeLimit
-from rx150_env.sim_session import SimOptions, SimSession, open_session
+from rx150_env.sim_session import (
+    SimOptions,
+    SimSession,
+    close_session,
+    current_session,
+    open_session,
+)
 
 __all__ = ["RunResult", "run_script", "shim_modules", "REAL_PACKAGES", "EXIT_SIM_TIME"]
 
@@ -469,7 +475,7 @@ def run_script(
             "--force-sim to run it against the simulator anyway.",
             file=sys.stderr,
         )
-        return RunResult(2, open_session(options))
+        return RunResult(2, SimSession(options))
     session = open_session(options)
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("[%(levelname)s] %(message)s"))
@@ -505,6 +511,9 @@ def run_script(
                     traceback.print_exc()
                     code = 1
     finally:
+        # The result keeps the session; later code in this process starts from a fresh one.
+        if current_session() is session:
+            close_session()
         session.close()
         _log.removeHandler(handler)
         _log.setLevel(old_level)
