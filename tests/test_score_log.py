@@ -11,10 +11,10 @@ import pytest
 pytest.importorskip("rosbags")
 
 from rx150_env.bags import write_bag  # noqa: E402
-from rx150_env.policies import CONTROLLERS, ScriptedBaseline  # noqa: E402
 from rx150_env.cli import main  # noqa: E402
 from rx150_env.evaluation import run_episode  # noqa: E402
 from rx150_env.logs import from_episode, read_log  # noqa: E402
+from rx150_env.policies import CONTROLLERS, ScriptedBaseline  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -64,8 +64,7 @@ def _gains(value: Any, name: str) -> tuple[float, ...] | None:
     if np.ndim(value) != 1 or len(items) != _NUM_ARM:
         raise ConfigError(f"{name} must be None or {_NUM_ARM} numbers (one per arm joint)")
     return tuple(
-        check_number(v, f"{name}[{i}]", 0.0, _GAIN_MAX, low_open=True)
-        for i, v in enumerate(items)
+        check_number(v, f"{name}[{i}]", 0.0, _GAIN_MAX, low_open=True) for i, v in enumerate(items)
     )
 
 
