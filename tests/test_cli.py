@@ -1,7 +1,8 @@
 """The ``rx150`` command line: ``baseline``, ``pose``, ``view``, ``info``, ``--version``.
 
 ``rx150 baseline`` runs end to end in a subprocess (``python -m rx150_env.cli``), as a user
-would; quick checks of argument handling call ``rx150_env.cli.main`` in-process. The full
+would, once (the ``seed_run`` fixture, shared by the tests of its output); its options, argument
+handling and errors are checked by calling ``rx150_env.cli.main`` in-process. The full
 ``--video`` run renders 275 frames with a software GL (about a minute here) and is marked
 ``slow``; ``report.write_video`` itself is tested on a few small rendered frames.
 """
@@ -121,13 +122,12 @@ def test_baseline_writes_its_files(seed_run):
     assert json.loads((out / "scores.json").read_text()) == result
 
 
-def test_baseline_random_missions_several_episodes(tmp_path):
-    res = rx150(
+def test_baseline_random_missions_several_episodes(tmp_path, capsys):
+    assert main([
         "baseline", "--json", "--episodes", "2", "--mission", "random", "--seed", "5",
         "--out", str(tmp_path),
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
-    result = json.loads(res.stdout)
+    ]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
     assert result["mission"] == "random" and result["seed"] == 5
     episodes = result["episodes"]
     assert [e["seed"] for e in episodes] == [5, 6]
@@ -139,10 +139,9 @@ def test_baseline_random_missions_several_episodes(tmp_path):
     assert json.loads((tmp_path / "scores.json").read_text()) == result
 
 
-def test_baseline_table_output(tmp_path):
-    res = rx150("baseline", "--episodes", "2", "--mission", "random", "--out", str(tmp_path))
-    assert res.returncode == 0, res.stderr
-    lines = res.stdout.splitlines()
+def test_baseline_table_output(tmp_path, capsys):
+    assert main(["baseline", "--episodes", "2", "--mission", "random", "--out", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
     header = next(i for i, line in enumerate(lines) if line.split()[:2] == ["episode", "seed"])
     for column in ("rms mm", "max mm", "worst wp mm", "reached", "lag ms", "success"):
         assert column in lines[header]
@@ -156,23 +155,22 @@ def test_baseline_table_output(tmp_path):
     assert lines[-1].startswith("wrote ") and "scores.json" in lines[-1]
 
 
-def test_baseline_controller_and_lookahead_options(tmp_path):
-    res = rx150(
+def test_baseline_controller_and_lookahead_options(tmp_path, capsys):
+    assert main([
         "baseline", "--json", "--controller", "naive", "--lookahead", "0.02",
         "--out", str(tmp_path),
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
-    result = json.loads(res.stdout)
+    ]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
     assert result["controller"] == "naive"
     assert result["config"]["lookahead"] == 0.02
     assert result["config"]["warm_start"] == "sensed"
     assert result["episodes"][0]["rms_error_m"] > 0.005  # naive: no feed-forward
 
 
-def test_baseline_missing_mission_file_is_a_clean_error(tmp_path):
-    res = rx150("baseline", "--mission", "nonexistent.yaml", "--out", str(tmp_path / "o"))
-    assert_clean_error(res, "nonexistent.yaml")
-    assert len(res.stderr.strip().splitlines()) == 1
+def test_baseline_missing_mission_file_is_a_clean_error(tmp_path, capsys):
+    assert main(["baseline", "--mission", "nonexistent.yaml", "--out", str(tmp_path / "o")]) != 0
+    err = capsys.readouterr().err
+    assert "nonexistent.yaml" in err and len(err.strip().splitlines()) == 1, err
 
 
 @pytest.mark.parametrize(
@@ -233,32 +231,23 @@ def test_write_video_falls_back_to_gif(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_baseline_video(gl_backend, tmp_path, request):
-    """About a minute of software rendering: runs only when asked for, with ``-m slow`` (or
-    any ``-m`` expression naming it) or ``RX150_RUN_SLOW=1``."""
+def test_baseline_video(gl_backend, tmp_path, request, capsys):
+    """Software rendering of 640x480 frames: runs only when asked for, with ``-m slow`` (or
+    any ``-m`` expression naming it) or ``RX150_RUN_SLOW=1``. In-process (the ``rx150
+    baseline`` subprocess is ``seed_run``'s): the process already uses ``gl_backend``."""
     if "slow" not in (request.config.option.markexpr or "") and not os.environ.get(
         "RX150_RUN_SLOW"
     ):
         pytest.skip("slow (renders a video): run with -m slow or RX150_RUN_SLOW=1")
-    env = {**os.environ, "MUJOCO_GL": gl_backend}
-    # A 0.5 s mission: the video path end to end at a tenth of the seed mission's frames.
+    # A 0.1 s mission (+ 1 s of settling = 55 steps, every 2nd one rendered): the video path
+    # end to end at a twentieth of the seed mission's frames.
     mission = tmp_path / "short.yaml"
     mission.write_text(
-        "name: short\nwaypoints: [[0.25, -0.03, 0.25], [0.22, -0.1, 0.2]]\ntimes: [0, 0.5]\n"
+        "name: short\nwaypoints: [[0.25, -0.03, 0.25], [0.24, -0.05, 0.24]]\ntimes: [0, 0.1]\n"
     )
-    res = rx150(
-        "baseline",
-        "--json",
-        "--video",
-        "--mission",
-        str(mission),
-        "--out",
-        str(tmp_path / "o"),
-        env=env,
-        timeout=600,
-    )
-    assert res.returncode == 0, res.stderr
-    result = json.loads(res.stdout)
+    argv = ["baseline", "--json", "--video", "--mission", str(mission), "--out", str(tmp_path / "o")]
+    assert main(argv) == 0
+    result = json.loads(capsys.readouterr().out)
     video = next(f for f in result["files"] if f.startswith("episode."))
     assert video in ("episode.mp4", "episode.gif")
     assert (tmp_path / "o" / video).stat().st_size > 0
@@ -303,14 +292,14 @@ def test_pose_prints_the_dh_position(q, capsys):
     np.testing.assert_allclose(printed, ee_position(np.array(q, dtype=float)), atol=6e-7)
 
 
-def test_pose_writes_a_png_of_the_requested_size(gl_backend, tmp_path):
+def test_pose_writes_a_png_of_the_requested_size(gl_backend, tmp_path, capsys):
+    """In-process (``rx150 pose`` runs as a subprocess in the shoulder-out-of-range test)."""
     path = tmp_path / "pose.png"
-    env = {**os.environ, "MUJOCO_GL": gl_backend}
-    res = rx150(
+    assert main([
         "pose", "--q", "0.3", "-0.2", "0.4", "0.5", "0", "--out", str(path),
-        "--width", "120", "--height", "90", env=env,
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
+        "--width", "120", "--height", "90",
+    ]) == 0  # fmt: skip
+    assert "120x90" in capsys.readouterr().out
     assert path.is_file()
     assert_png_size(path, 120, 90)
 

@@ -50,8 +50,11 @@ REPO = Path(__file__).resolve().parent.parent
 CONFIGS = REPO / "configs"
 ZOO_FILE = REPO / "agents" / "rl_zoo3_hyperparams.yml"
 PRETRAINED = REPO / "agents" / "pretrained"
-#: held-out episodes per pretrained run (about 7 s for a Reach run, 20 s for a Waypoints one)
-PRETRAINED_EPISODES = 3
+#: held-out episodes per pretrained run: two Reach ones (so the printed seed range spans two
+#: seeds), one random Waypoints mission (each adds two long episodes, PPO and baseline)
+PRETRAINED_EPISODES = {"RX150Reach-v0": 2}
+#: training steps of the ``reach_run`` smoke run: two rollouts of 2 envs x SMOKE_STEPS / 4
+SMOKE_STEPS = 1024
 REACH = "RX150Reach-v0"
 #: env id -> the config the zoo file has to mirror
 ZOO_CONFIGS = {
@@ -116,17 +119,18 @@ def _policy_params(run: Path) -> dict[str, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def reach_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
-    """configs/ppo_reach.yaml cut down to 2048 steps on 2 subprocess envs: (run dir, config).
+    """configs/ppo_reach.yaml cut down to 1024 steps on 2 subprocess envs: (run dir, config).
 
-    Two rollouts of 2 x 512 steps, each followed by a checkpoint and a 2-episode evaluation:
+    Two rollouts of 2 x 256 steps, each followed by a checkpoint and a 2-episode evaluation:
     the least that exercises every output, the second evaluation included."""
     if importlib.util.find_spec("stable_baselines3") is None:
         pytest.skip("needs the train extra: pip install -e '.[train]'")
     cfg = load_config(CONFIGS / "ppo_reach.yaml")
-    cfg.update(name="smoke", total_timesteps=2048, n_envs=2, vec_env="subproc")
-    cfg.update(checkpoint_freq=1024)
-    cfg["eval"].update(freq=1024, n_episodes=2, n_envs=1)
-    cfg["ppo"].update(n_steps=512, batch_size=256, n_epochs=1)
+    half = SMOKE_STEPS // 2
+    cfg.update(name="smoke", total_timesteps=SMOKE_STEPS, n_envs=2, vec_env="subproc")
+    cfg.update(checkpoint_freq=half)
+    cfg["eval"].update(freq=half, n_episodes=2, n_envs=1)
+    cfg["ppo"].update(n_steps=half // 2, batch_size=256, n_epochs=1)
     out = tmp_path_factory.mktemp("runs")
     run = train(cfg, out, progress_bar=False)
     assert run == out / "smoke"
@@ -155,15 +159,15 @@ def test_smoke_run_eval_json_and_evaluations_npz(reach_run):
     assert summary["env_id"] == REACH
     assert summary["seed"] == cfg["seed"]
     assert summary["eval_seed_base"] == EVAL_SEED_BASE
-    assert summary["total_timesteps"] >= 2048
+    assert summary["total_timesteps"] >= SMOKE_STEPS
     assert summary["fps"] > 0 and summary["wall_time_s"] >= 0
     curve = summary["curve"]
-    assert curve["timesteps"] == [1024, 2048]
+    assert curve["timesteps"] == [SMOKE_STEPS // 2, SMOKE_STEPS]
     assert len(curve["mean_reward"]) == 2 and all(math.isfinite(r) for r in curve["mean_reward"])
     assert len(curve["success_rate"]) == 2 and all(0 <= s <= 1 for s in curve["success_rate"])
 
     data = np.load(run / "evaluations.npz")
-    assert data["timesteps"].tolist() == [1024, 2048]
+    assert data["timesteps"].tolist() == [SMOKE_STEPS // 2, SMOKE_STEPS]
     assert data["results"].shape == (2, 2)  # 2 evaluations x 2 episodes
     assert data["ep_lengths"].tolist() == [[100, 100], [100, 100]]
     np.testing.assert_allclose(data["results"].mean(axis=1), curve["mean_reward"], rtol=1e-6)
@@ -178,8 +182,8 @@ def test_smoke_run_monitor_csvs_have_the_info_keywords(reach_run):
         columns, rows = _read_monitor(f)
         assert columns == ["r", "l", "t", *monitor_keywords(REACH)]
         assert "is_success" in columns
-        # 2048 steps on 2 envs = 1024 steps each = 10 whole 100-step episodes.
-        assert len(rows) == 10
+        # 1024 steps on 2 envs = 512 steps each = 5 whole 100-step episodes.
+        assert len(rows) == SMOKE_STEPS // 2 // 100
         assert {row["l"] for row in rows} == {"100"}
         assert {row["is_success"] for row in rows} <= {"True", "False"}
         assert all(0 <= float(row["distance"]) < 1 for row in rows)
@@ -189,7 +193,7 @@ def test_smoke_run_monitor_csvs_have_the_info_keywords(reach_run):
 def test_smoke_run_checkpoints_and_tensorboard(reach_run):
     run, _ = reach_run
     ckpt = run / "checkpoints"
-    for steps in (1024, 2048):
+    for steps in (SMOKE_STEPS // 2, SMOKE_STEPS):
         assert (ckpt / f"model_{steps}_steps.zip").is_file()
         assert (ckpt / f"model_vecnormalize_{steps}_steps.npz").is_file()
     events = sorted((run / "tb").rglob("events.out.tfevents.*"))
@@ -212,7 +216,7 @@ def test_reload_and_evaluate_against_the_baseline(reach_run, tmp_path):
     model, venv, loaded = load_run(run, n_envs=1)
     assert loaded["env_id"] == REACH
     assert venv.training is False and venv.norm_reward is False
-    assert venv.obs_rms.count > 2048  # the saved statistics, not fresh ones
+    assert venv.obs_rms.count > SMOKE_STEPS  # the saved statistics, not fresh ones
     rewards, lengths = evaluate_policy(
         model, venv, n_eval_episodes=2, deterministic=True, return_episode_rewards=True
     )
@@ -411,20 +415,24 @@ def test_shipped_configs_validate(name):
 
 
 @pytest.mark.parametrize("text, words", BAD_PARAMS)
-def test_rx150_train_rejects_a_bad_config_before_training(tmp_path, text, words):
+def test_rx150_train_rejects_a_bad_config_before_training(tmp_path, capsys, text, words):
+    """In-process ``main`` (an escaping exception would fail the test, so no traceback check
+    is needed); the console script itself is run by the bad-override test below."""
+    from rx150_env.cli import main
+
     path = tmp_path / "bad.yaml"
     path.write_text(text)
     out = tmp_path / "runs"
-    res = _rx150("train", "--config", str(path), "--out", str(out), "--no-progress")
-    assert res.returncode == 2, res.stderr
-    assert res.stderr.startswith("rx150 train: "), res.stderr
-    assert "Traceback" not in res.stderr
+    assert main(["train", "--config", str(path), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rx150 train: "), err
     for word in words:
-        assert word in res.stderr, f"{word!r} not in {res.stderr!r}"
+        assert word in err, f"{word!r} not in {err!r}"
     assert not out.exists(), "a run directory was created for a bad config"
 
 
 def test_rx150_train_rejects_a_bad_override(tmp_path):
+    """The ``rx150`` console script in a subprocess: exit code 2 and no traceback."""
     out = tmp_path / "runs"
     res = _rx150(
         "train",
@@ -501,15 +509,17 @@ def _pretrained_runs() -> list[Any]:
 
 @needs_sb3
 @pytest.mark.parametrize("run_dir", _pretrained_runs())
-def test_pretrained_run_evaluates_and_prints_the_table(run_dir, tmp_path):
+def test_pretrained_run_evaluates_and_prints_the_table(run_dir, tmp_path, capsys):
+    """``rx150 evaluate`` in-process (its console script is run by the non-run-directory test)."""
+    from rx150_env.cli import main
+
     for f in ("model.zip", "vecnormalize.npz", "config.yaml"):
         assert (run_dir / f).is_file(), f"{run_dir} lacks {f}"
     assert not list(run_dir.rglob("*.pkl")), f"{run_dir} still holds pickles"
     cfg, _ = training.read_run_config(run_dir)
-    n = PRETRAINED_EPISODES
-    res = _rx150("evaluate", str(run_dir), "--episodes", str(n), "--out", str(tmp_path))
-    assert res.returncode == 0, res.stderr
-    lines = res.stdout.splitlines()
+    n = PRETRAINED_EPISODES.get(cfg["env_id"], 1)
+    assert main(["evaluate", str(run_dir), "--episodes", str(n), "--out", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
     last = TEST_SEED_BASE + n - 1
     assert lines[0] == f"{cfg['env_id']}: held-out seeds {TEST_SEED_BASE}..{last}"
     names = (
