@@ -245,8 +245,8 @@ def test_baseline_video(gl_backend, tmp_path, request, capsys):
     mission.write_text(
         "name: short\nwaypoints: [[0.25, -0.03, 0.25], [0.24, -0.05, 0.24]]\ntimes: [0, 0.1]\n"
     )
-    argv = ["baseline", "--json", "--video", "--mission", str(mission), "--out", str(tmp_path / "o")]
-    assert main(argv) == 0
+    out = str(tmp_path / "o")
+    assert main(["baseline", "--json", "--video", "--mission", str(mission), "--out", out]) == 0
     result = json.loads(capsys.readouterr().out)
     video = next(f for f in result["files"] if f.startswith("episode."))
     assert video in ("episode.mp4", "episode.gif")
