@@ -273,10 +273,10 @@ def test_sb3_sac_with_her_on_the_goal_obs():
         seed=0,
         device="cpu",
     )
-    model.learn(300)
-    assert model.num_timesteps == 300
+    model.learn(150)  # one whole 100-step episode for HER, then 50 gradient steps
+    assert model.num_timesteps == 150
     buffer = model.replay_buffer
-    assert buffer.size() == 300
+    assert buffer.size() == 150
     samples = buffer.sample(64, env=None)
     assert np.isfinite(samples.rewards.numpy()).all()
     assert (samples.rewards.numpy() <= 0.2 + 1e-9).all()
