@@ -2,9 +2,9 @@
 
 ``rx150 baseline`` runs end to end in a subprocess (``python -m rx150_env.cli``), as a user
 would, once (the ``seed_run`` fixture, shared by the tests of its output); its options, argument
-handling and errors are checked by calling ``rx150_env.cli.main`` in-process. The full
-``--video`` run renders 275 frames with a software GL (about a minute here) and is marked
-``slow``; ``report.write_video`` itself is tested on a few small rendered frames.
+handling and errors are checked by calling ``rx150_env.cli.main`` in-process. The ``--video``
+run (640x480 frames, software GL) uses a 0.1 s mission and is marked ``slow``;
+``report.write_video`` itself is tested on a few small rendered frames.
 """
 
 from __future__ import annotations
