@@ -822,6 +822,11 @@ def load_run(
     # A legacy pickle carries no id (it predates them); it is read only with trust_pickle.
     check_same_run(run, ids)
 
+    import torch
+
+    # Inference on a small MLP: the run's thread count (1 by default) is several times faster
+    # on CPU than torch's default of one thread per core.
+    torch.set_num_threads(cfg["torch_threads"])
     venv = _vec_env(cfg, n_envs, seed, None)
     try:
         if stats.is_file():
