@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.errors import LoadError
 from rx150_env.kinematics import ARM_JOINT_NAMES
+from rx150_env.yaml_io import read_text
 
 __all__ = [
     "JointLog",
@@ -223,22 +224,9 @@ def write_csv(log: JointLog, directory: str | Path) -> tuple[Path, Path | None]:
     return joints, commands
 
 
-def _read_text(path: Path) -> str:
-    if not path.is_file():
-        raise LoadError(f"log file {str(path)!r} does not exist")
-    size = path.stat().st_size
-    if size > MAX_LOG_BYTES:
-        raise LoadError(
-            f"log file {str(path)!r} is {size} bytes; the limit is MAX_LOG_BYTES = {MAX_LOG_BYTES}"
-        )
-    try:
-        return path.read_text()
-    except UnicodeDecodeError as exc:
-        raise LoadError(f"log file {str(path)!r} is not UTF-8 text: {exc}") from exc
-
-
 def _rows(path: Path, columns: tuple[str, ...], required: tuple[str, ...]) -> dict[str, list[str]]:
-    lines = [ln for ln in _read_text(path).splitlines() if ln.strip() and not ln.startswith("#")]
+    text = read_text(path, "log file", MAX_LOG_BYTES)
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
     if not lines:
         raise LoadError(f"{str(path)!r} is empty; expected a header row {','.join(columns)}")
     reader = csv.reader(io.StringIO("\n".join(lines)))

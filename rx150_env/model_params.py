@@ -24,8 +24,9 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError, LoadError, check_keys
+from rx150_env.errors import ConfigError, LoadError, check_keys, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES
+from rx150_env.yaml_io import load_yaml
 
 __all__ = [
     "ModelParams",
@@ -89,12 +90,10 @@ def _joint_tuple(value: Any, name: str) -> tuple[float, ...]:
             f"{name} must have {_N} values ({', '.join(ARM_JOINT_NAMES)}); got shape {a.shape}"
         )
     lo, hi = _LIMITS[name]
-    for joint, v in zip(ARM_JOINT_NAMES, a.tolist(), strict=True):
-        if not (math.isfinite(v) and lo <= v <= hi):
-            raise ConfigError(
-                f"{name} of {joint} must be in [{lo:g}, {hi:g}] {PARAM_UNITS[name]}; got {v!r}"
-            )
-    return tuple(a.tolist())
+    return tuple(
+        check_number(v, f"{name} of {joint}", lo, hi, unit=PARAM_UNITS[name])
+        for joint, v in zip(ARM_JOINT_NAMES, a.tolist(), strict=True)
+    )
 
 
 @dataclass(frozen=True)
@@ -121,12 +120,7 @@ class ModelParams:
         for name in PER_JOINT:
             object.__setattr__(self, name, _joint_tuple(getattr(self, name), name))
         lo, hi = _LIMITS["delay"]
-        if isinstance(self.delay, bool) or not isinstance(self.delay, (int, float, np.floating)):
-            raise ConfigError(f"delay must be a number in [{lo:g}, {hi:g}] s; got {self.delay!r}")
-        d = float(self.delay)
-        if not (math.isfinite(d) and lo <= d <= hi):
-            raise ConfigError(f"delay must be in [{lo:g}, {hi:g}] s; got {self.delay!r}")
-        object.__setattr__(self, "delay", d)
+        object.__setattr__(self, "delay", check_number(self.delay, "delay", lo, hi, unit="s"))
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> ModelParams:
@@ -277,22 +271,15 @@ def load_params(path: str | Path) -> ParamsFile:
     """Read a ``params.yaml`` written by ``save_params`` (or by hand).
 
     Only ``params`` is required besides ``format``/``version``; ``bounds`` and ``fit`` are kept
-    as written. The file is parsed with ``yaml.safe_load`` (no code runs) and refused above
-    1 MiB.
+    as written. The file is read with ``rx150_env.yaml_io.load_yaml`` (plain data only, no code
+    runs) and refused above 1 MiB.
 
     Raises:
-        LoadError: missing/oversized file, not YAML, wrong format or version, or a value out
-            of range (the message names the field).
+        LoadError: missing/oversized file, not YAML or an unsafe tag, wrong format or
+            version, or a value out of range (the message names the field).
     """
     p = Path(path)
-    if not p.is_file():
-        raise LoadError(f"params file {str(p)!r} does not exist")
-    if p.stat().st_size > _MAX_FILE_BYTES:
-        raise LoadError(f"params file {str(p)!r} is larger than {_MAX_FILE_BYTES} bytes")
-    try:
-        doc = yaml.safe_load(p.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise LoadError(f"params file {str(p)!r} is not valid YAML: {exc}") from exc
+    doc = load_yaml(p, "params file", _MAX_FILE_BYTES)
     if not isinstance(doc, dict):
         raise LoadError(f"params file {str(p)!r} must hold a mapping")
     if doc.get("format") != PARAMS_FORMAT:

@@ -24,7 +24,7 @@ import yaml
 
 from rx150_env.errors import LoadError
 
-__all__ = ["load_yaml", "parse_yaml", "MAX_YAML_BYTES", "MAX_EXPANDED_NODES"]
+__all__ = ["load_yaml", "parse_yaml", "read_text", "MAX_YAML_BYTES", "MAX_EXPANDED_NODES"]
 
 #: Largest YAML file read (bytes). Missions and configs are a few hundred bytes.
 MAX_YAML_BYTES = 256 * 1024
@@ -110,16 +110,19 @@ def parse_yaml(text: str, source: str = "<string>") -> Any:
         loader.dispose()
 
 
-def load_yaml(path: str | Path, what: str = "YAML file", max_bytes: int = MAX_YAML_BYTES) -> Any:
-    """Read one YAML document from ``path`` safely (see the module docstring).
+def read_text(path: str | Path, what: str, max_bytes: int) -> str:
+    """Read a UTF-8 text file of at most ``max_bytes`` (the project's one bounded file reader).
+
+    The size is checked before the file is read, and the read itself stops one byte past the
+    limit, so a file that grows after the check is still bounded.
 
     Args:
         path: The file.
-        what: What the file is, for messages ("mission file", "training config").
+        what: What the file is, for messages ("mission file", "log file").
         max_bytes: Refuse files larger than this.
 
     Raises:
-        LoadError: missing or unreadable file, too large, not UTF-8, invalid or unsafe YAML.
+        LoadError: missing or unreadable file, too large, or not UTF-8.
     """
     path = Path(path)
     source = str(path)
@@ -132,16 +135,29 @@ def load_yaml(path: str | Path, what: str = "YAML file", max_bytes: int = MAX_YA
                 f"{what} {source!r} is {size} bytes; the limit is {max_bytes} bytes (max_bytes)"
             )
         with path.open("rb") as f:
-            raw = f.read(max_bytes + 1)  # a file that grows after stat() is still bounded
+            raw = f.read(max_bytes + 1)
     except OSError as exc:
         raise LoadError(f"{what} {source!r} cannot be read: {exc.strerror or exc}") from None
     if len(raw) > max_bytes:
         raise LoadError(f"{what} {source!r} is over the limit of {max_bytes} bytes (max_bytes)")
     try:
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise LoadError(f"{what} {source!r} is not UTF-8 text: {exc.reason}") from None
-    return parse_yaml(text, source)
+
+
+def load_yaml(path: str | Path, what: str = "YAML file", max_bytes: int = MAX_YAML_BYTES) -> Any:
+    """Read one YAML document from ``path`` safely (see the module docstring).
+
+    Args:
+        path: The file.
+        what: What the file is, for messages ("mission file", "training config").
+        max_bytes: Refuse files larger than this.
+
+    Raises:
+        LoadError: missing or unreadable file, too large, not UTF-8, invalid or unsafe YAML.
+    """
+    return parse_yaml(read_text(path, what, max_bytes), str(path))
 
 
 def _one_line(exc: Exception) -> str:

@@ -112,10 +112,10 @@ def test_bad_params_file_names_the_field(tmp_path, edit, match):
 def test_params_file_runs_no_code_and_has_a_size_limit(tmp_path):
     path = tmp_path / "p.yaml"
     path.write_text("!!python/object/apply:os.system ['echo hacked']\n")
-    with pytest.raises(LoadError, match="not valid YAML"):
+    with pytest.raises(LoadError, match="tag not allowed"):
         load_params(path)
     path.write_text("#" * (1024 * 1024 + 1))
-    with pytest.raises(LoadError, match="larger than"):
+    with pytest.raises(LoadError, match=r"bytes.*limit"):
         load_params(path)
     with pytest.raises(LoadError, match="does not exist"):
         load_params(tmp_path / "none.yaml")
