@@ -26,8 +26,8 @@ from _before import BEFORE_REV, before  # noqa: E402
 
 import rx150_env  # noqa: E402,F401  (registers the ids)
 from rx150_env import scoring  # noqa: E402
-from rx150_env.policies import CONTROLLERS, ScriptedBaseline  # noqa: E402
 from rx150_env.evaluation import run_episode  # noqa: E402
+from rx150_env.policies import CONTROLLERS, ScriptedBaseline  # noqa: E402
 
 REPEATS = 30
 AIM_MS = 2.0

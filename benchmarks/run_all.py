@@ -15,14 +15,18 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SCRIPTS = (
-    "bench_kinematics.py",
-    "bench_ik.py",
-    "bench_reset.py",
-    "bench_scoring.py",
-    "bench_env.py",
-    "bench_ppo.py",
-)
+#: Each script with its arguments. bench_sysid runs on 20 s logs here (a minute or two, so that
+#: ``make bench`` stays a few minutes); its full 60 s run is in results_sysid.json.
+SCRIPTS: dict[str, tuple[str, ...]] = {
+    "bench_kinematics.py": (),
+    "bench_ik.py": (),
+    "bench_reset.py": (),
+    "bench_scoring.py": (),
+    "bench_env.py": (),
+    "bench_ppo.py": (),
+    "bench_interbotix.py": (),
+    "bench_sysid.py": ("--duration", "20"),
+}
 
 
 def _last_json(text: str) -> dict | None:
@@ -47,7 +51,10 @@ def main() -> None:
     for name in only or SCRIPTS:
         print(f"running {name} ...", file=sys.stderr)
         proc = subprocess.run(
-            [sys.executable, str(HERE / name)], capture_output=True, text=True, check=False
+            [sys.executable, str(HERE / name), *SCRIPTS[name]],
+            capture_output=True,
+            text=True,
+            check=False,
         )
         results[name] = _last_json(proc.stdout) if proc.returncode == 0 else None
         if results[name] is None:

@@ -30,7 +30,7 @@ from rx150_env.kinematics import ARM_JOINT_NAMES, GRIPPER_HOME, ee_position
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.model import load_model
 from rx150_env.model_params import ModelParams, apply_model_params
-from rx150_env.servo_profile import ServoProfile, effective_accel_time, time_based_profile
+from rx150_env.servo_profile import ServoProfile
 
 __all__ = [
     "DEFAULT_MOVING_TIME",
@@ -82,8 +82,6 @@ def servo_reference(
     """
     t = np.asarray(times, dtype=np.float64)
     profile = ServoProfile(start, moving_time, accel_time)
-    q0 = np.array(start, dtype=np.float64)
-    q1, t0, T, ta = q0.copy(), np.zeros(_N), np.zeros(_N), np.zeros(_N)
     out = np.empty((t.size, _N))
     due = commands.time + delay
     first = np.searchsorted(t, due - _TOL, side="left")  # first step at which each goal applies
@@ -91,7 +89,7 @@ def servo_reference(
     for i in range(len(commands)):
         stop = int(first[i])
         if stop > done:
-            out[done:stop] = _evaluate(q0, q1, t[done:stop], t0, T, ta)
+            out[done:stop] = profile.positions(t[done:stop])
             done = stop
         j = int(commands.joint[i])
         mt, at = commands.moving_time[i], commands.accel_time[i]
@@ -99,23 +97,10 @@ def servo_reference(
         at = accel_time if math.isnan(at) else at
         if profile.moving_time[j] != mt or profile.accel_time[j] != at:
             profile.set_times([j], mt, at)
-        tau = float(due[i])
-        q0[j] = profile.position(tau)[j]
-        profile.set_goal(tau, [j], [commands.position[i]])
-        q1[j], t0[j] = commands.position[i], tau
-        T[j] = profile.moving_time[j]
-        ta[j] = effective_accel_time(T[j], profile.accel_time[j])
+        profile.set_goal(float(due[i]), [j], [commands.position[i]])
     if done < t.size:
-        out[done:] = _evaluate(q0, q1, t[done:], t0, T, ta)
+        out[done:] = profile.positions(t[done:])
     return out
-
-
-def _evaluate(
-    q0: NDArray, q1: NDArray, t: NDArray, t0: NDArray, T: NDArray, ta: NDArray
-) -> NDArray:
-    # A goal applied up to _TOL before its time counts as just written (elapsed 0), as
-    # ServoProfile.position reads it.
-    return time_based_profile(q0, q1, np.maximum(t[:, None] - t0, 0.0), T, ta)[0]
 
 
 def equilibrium_reference(model: mujoco.MjModel, qpos: NDArray) -> NDArray[np.float64]:

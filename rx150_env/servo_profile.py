@@ -258,6 +258,17 @@ class ServoProfile:
             [q0 + d * _frac_scalar(t - t0, T, ta)[0] for q0, d, t0, T, ta in self._state]
         )
 
+    def positions(self, times: ArrayLike) -> FloatArray:
+        """(K, N) profile positions at K times at once, with the goals written so far.
+
+        The vectorised ``position``: for a block of times between two goals (replay evaluates
+        the whole step grid this way). A time before a joint's last goal counts as the moment
+        it was written, as ``position`` reads it.
+        """
+        t = np.asarray(times, dtype=np.float64).reshape(-1, 1)
+        elapsed = np.maximum(t - self._t0, 0.0)
+        return time_based_profile(self._q0, self._q1, elapsed, self._T, self._ta)[0]
+
     def _position_list(self, t: float) -> list[float]:
         """``position(t)`` as a Python list (the simulated driver's per-step path)."""
         if self._shared is not None:  # one group goal: one fraction for every joint
