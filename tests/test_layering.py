@@ -1,8 +1,8 @@
 """The architecture, checked on the source: which modules may import which.
 
 * The pure-math modules stay pure: no MuJoCo, Gymnasium or SciPy, even through each other.
-  Kinematics, trajectory, IK, missions, scoring and the observation layout work on NumPy
-  arrays only, so that they score and slice logs from a real arm and run where no simulator
+  Kinematics, trajectory, IK, missions, scoring, the observation layout, joint logs and bags,
+  the servo profile and the pose IK work on NumPy arrays only, so that they score and slice logs from a real arm and run where no simulator
   is installed. The check follows the package's own imports (not the package ``__init__``,
   which registers the environments).
 * The environments never import a policy (``rx150_env.policies``), directly or through other
@@ -26,7 +26,10 @@ PURE = {
     "rx150_env.mission": {"rx150_env.ik", "rx150_env.trajectory", "rx150_env.kinematics"},
     "rx150_env.scoring": {"rx150_env.mission", "rx150_env.kinematics"},
     "rx150_env.layout": set(),
-    "rx150_env.logs": {"rx150_env.kinematics", "rx150_env.errors"},
+    "rx150_env.logs": {"rx150_env.kinematics", "rx150_env.errors", "rx150_env.yaml_io"},
+    "rx150_env.bags": {"rx150_env.logs"},
+    "rx150_env.servo_profile": {"rx150_env.errors"},
+    "rx150_env.pose_ik": {"rx150_env.ik", "rx150_env.kinematics"},
 }
 #: Reached from the pure modules and pure too, but with nothing numeric to do.
 NO_NUMPY = {"rx150_env.yaml_io"}
