@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rx150_env.errors import check_number
 from rx150_env.kinematics import RX150_DH, DHTable, as_joint_array, ee_position
 from rx150_env.mission import Mission
 from rx150_env.trajectory import CubicTrajectory
@@ -208,6 +209,7 @@ def score_episode(
         ValueError: mismatched or non-finite inputs, fewer than 2 samples, or a log that does
             not cover the mission.
     """
+    tolerance_m = check_number(tolerance_m, "tolerance_m", 0.0, low_open=True, unit="m")
     t = np.asarray(times, dtype=np.float64)
     q = as_joint_array(joints, "joints")
     if t.ndim != 1 or q.shape != (t.size, 5) or t.size < 2:
@@ -221,8 +223,6 @@ def score_episode(
             f"the log covers t = {t[0]:.3f}..{t[-1]:.3f} s but the mission needs "
             f"0..{mission.duration} s"
         )
-    if not tolerance_m > 0:
-        raise ValueError(f"tolerance_m must be > 0; got {tolerance_m}")
     measured = ee_position(q, table)
     planned = mission.reference(t)[0]
     err = np.linalg.norm(measured - planned, axis=1)

@@ -25,7 +25,7 @@ import time as _time
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, check_number
 
 __all__ = ["SimClock", "SimTimeLimit", "REAL_SLEEP"]
 
@@ -67,8 +67,7 @@ class SimClock:
     """
 
     def __init__(self, realtime: bool = False, max_sim_time: float = 3600.0) -> None:
-        if not (isinstance(max_sim_time, (int, float)) and max_sim_time > 0):
-            raise ConfigError(f"max_sim_time must be > 0 s; got {max_sim_time!r}")
+        max_sim_time = check_number(max_sim_time, "max_sim_time", 0.0, low_open=True, unit="s")
         self.realtime = bool(realtime)
         self.max_sim_time = float(max_sim_time)
         self.drivers: list[Any] = []
@@ -95,10 +94,9 @@ class SimClock:
 
     def add_timer(self, period: float, callback: Callable[[], Any]) -> _Timer:
         """Call ``callback`` every ``period`` simulated seconds; the handle has ``cancel()``."""
-        if not period > 0:
-            raise ConfigError(f"timer period must be > 0 s; got {period!r}")
+        period = check_number(period, "timer period", 0.0, low_open=True, unit="s")
         with self._lock:
-            timer = _Timer(float(period), callback, self.now())
+            timer = _Timer(period, callback, self.now())
             self._timers.append(timer)
             return timer
 

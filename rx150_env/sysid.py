@@ -28,7 +28,7 @@ import numpy as np
 from mujoco import minimize
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES
 from rx150_env.logs import JointLog
 from rx150_env.model import load_model
@@ -241,8 +241,8 @@ def identify(
     bad = [g for g in fit if g not in FIT_GROUPS]
     if bad or not fit:
         raise ConfigError(f"fit groups must be a non-empty subset of {FIT_GROUPS}; got {list(fit)}")
-    if not (isinstance(max_iter, int) and 1 <= max_iter <= 1000):
-        raise ConfigError(f"max_iter must be an integer in [1, 1000]; got {max_iter!r}")
+    check_number(max_iter, "max_iter", 1, 1000, integer=True)
+    check_number(nthread, "nthread", 1, 1024, integer=True)
     base = load_model(scene)
     nominal = ModelParams.from_model(base)
     if initial is None:
