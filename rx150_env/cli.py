@@ -329,6 +329,7 @@ def _cmd_score(args: argparse.Namespace) -> int:
     from rx150_env.mission import load_mission
     from rx150_env.scoring import score_episode
 
+    check_number(args.start, "--start", 0.0, unit="s")
     (log,) = _read_logs(args, [args.log])
     mission = load_mission(args.mission)
     log = log.shifted(float(log.time[0]) + args.start)
@@ -345,8 +346,7 @@ def _cmd_score(args: argparse.Namespace) -> int:
     if args.out:
         from rx150_env.report import plot_tracking, plot_trajectory_3d
 
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
+        out = _out_folder(args.out)
         episode = EpisodeLog(seed=0, times=times, joints=joints, mission=mission, score=score)
         title = f"{Path(args.log).name}: mission '{mission.name}'"
         plot_trajectory_3d(episode, out / "trajectory_3d.png", title)
@@ -387,8 +387,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     )
     result = {**res.to_dict(), "params": args.params}
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
+        out = _out_folder(args.out)
         res.plot(out / "replay.png")
         (out / "replay.json").write_text(json.dumps(result, indent=2))
         result["files"] = [str(out / "replay.png"), str(out / "replay.json")]
