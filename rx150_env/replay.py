@@ -280,34 +280,22 @@ class ReplayPlan:
 
     def reference(self, delay: float, start: NDArray) -> NDArray[np.float64]:
         """(nstep, 5) setpoints per physics step for a command delay and start setpoint."""
-        c = self.log.commands
-        if c is None or len(c) == 0:
-            q = self.log.q
-            return np.column_stack(
-                [np.interp(self.step_times - delay, self.log.time, q[:, j]) for j in range(_N)]
-            )
-        return servo_reference(
-            c,
-            self.step_times,
-            start,
-            delay=delay,
-            moving_time=self.moving_time,
-            accel_time=self.accel_time,
-        )
+        return self._setpoints(self.step_times, delay, start)
 
     def commanded(self, delay: float, start: NDArray) -> NDArray[np.float64]:
         """(N, 5) setpoints at the logged sample times."""
+        return self._setpoints(self.log.time, delay, start)
+
+    def _setpoints(self, times: NDArray, delay: float, start: NDArray) -> NDArray[np.float64]:
         c = self.log.commands
-        if c is None or len(c) == 0:
+        if c is None or len(c) == 0:  # no commands: the log's own angles are the goals
+            q = self.log.q
             return np.column_stack(
-                [
-                    np.interp(self.log.time - delay, self.log.time, self.log.q[:, j])
-                    for j in range(_N)
-                ]
+                [np.interp(times - delay, self.log.time, q[:, j]) for j in range(_N)]
             )
         return servo_reference(
             c,
-            self.log.time,
+            times,
             start,
             delay=delay,
             moving_time=self.moving_time,
