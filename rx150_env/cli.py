@@ -12,9 +12,9 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import rx150_env
 from rx150_env.errors import ConfigError, RX150Error, check_number
@@ -76,7 +76,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress(iterable, total: int, desc: str, enabled: bool):
+def _progress(iterable: Iterable[Any], total: int, desc: str, enabled: bool) -> Iterable[Any]:
     try:
         from tqdm import tqdm
     except ImportError:

@@ -65,6 +65,7 @@ class NormalizedPolicy:
     def predict(
         self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[NDArray, Any]:
+        """SB3's ``predict`` on the observation normalised with the run's statistics."""
         if self.vec_normalize is not None:
             obs = self.vec_normalize.normalize_obs(obs)
         return self.model.predict(obs, state, episode_start, deterministic=deterministic)

@@ -103,6 +103,7 @@ class Mission:
 
     @property
     def num_waypoints(self) -> int:
+        """How many waypoints the mission has."""
         return int(self.waypoints.shape[0])
 
     def reference(self, t: float | NDArray) -> tuple[NDArray, NDArray, NDArray]:

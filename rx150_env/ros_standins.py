@@ -271,6 +271,8 @@ class _Parameter:
 # ----- messages ----------------------------------------------------------------------------
 @dataclass
 class Header:
+    """``std_msgs/Header``."""
+
     stamp: Any = None
     frame_id: str = ""
 
@@ -333,6 +335,8 @@ class JointState:
 
 @dataclass
 class Quaternion:
+    """``geometry_msgs/Quaternion``."""
+
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
@@ -341,12 +345,16 @@ class Quaternion:
 
 @dataclass
 class QuaternionStamped:
+    """``geometry_msgs/QuaternionStamped``."""
+
     header: Header = field(default_factory=Header)
     quaternion: Quaternion = field(default_factory=Quaternion)
 
 
 @dataclass
 class Point:
+    """``geometry_msgs/Point``."""
+
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
@@ -354,5 +362,7 @@ class Point:
 
 @dataclass
 class Pose:
+    """``geometry_msgs/Pose``."""
+
     position: Point = field(default_factory=Point)
     orientation: Quaternion = field(default_factory=Quaternion)

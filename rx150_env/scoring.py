@@ -74,6 +74,7 @@ class EpisodeScore:
     tolerance_m: float
 
     def to_dict(self) -> dict[str, float | int | bool | list[float]]:
+        """The fields as JSON-ready plain values."""
         d = asdict(self)
         d["waypoint_errors_m"] = list(self.waypoint_errors_m)
         return d

@@ -105,6 +105,7 @@ class CallLog:
     _local: threading.local = field(default_factory=threading.local, repr=False)
 
     def depth(self) -> int:
+        """How deeply API calls are nested on this thread (0: outside any call)."""
         return getattr(self._local, "depth", 0)
 
     def write_jsonl(self, path: str | Path) -> Path:

@@ -98,9 +98,11 @@ class InterbotixRobotXSCore:
         return self.robot_node
 
     def get_logger(self) -> ros.Logger:
+        """The robot node's logger."""
         return self.robot_node.get_logger()
 
     def get_clock(self) -> ros.Clock:
+        """The robot node's clock (simulated time)."""
         return self.robot_node.get_clock()
 
     @property
