@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from rx150_env.errors import LoadError
+from rx150_env.errors import ConfigError, LoadError
 from rx150_env.kinematics import ARM_JOINT_NAMES
 from rx150_env.logs import CommandLog, JointLog
 
@@ -290,7 +290,7 @@ def write_bag(
         start_ns: Bag time of the log's t = 0 (ns since the epoch).
     """
     if fmt not in BAG_FORMATS:
-        raise ValueError(f"fmt must be one of {BAG_FORMATS}; got {fmt!r}")
+        raise ConfigError(f"fmt must be one of {BAG_FORMATS}; got {fmt!r}")
     _rosbags()
     ros1 = fmt == "ros1"
     store = typestore(ros1=ros1)

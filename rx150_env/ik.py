@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rx150_env.errors import ConfigError
 from rx150_env.kinematics import ARM_JOINT_LIMITS, RX150_DH, ee_position, ee_position_single
 
 __all__ = ["IKResult", "solve_ik", "solve_ik_batch", "SUCCESS_TOLERANCE_M", "max_reach"]
@@ -94,9 +95,9 @@ def _as_float(value: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
         raw = np.asarray(value)
     except ValueError as exc:  # ragged nesting
-        raise ValueError(f"{name} must be numeric; got {value!r}") from exc
+        raise ConfigError(f"{name} must be numeric; got {value!r}") from exc
     if raw.dtype.kind not in "biuf":
-        raise ValueError(f"{name} must be numeric; got {value!r}")
+        raise ConfigError(f"{name} must be numeric; got {value!r}")
     return raw.astype(np.float64)
 
 
@@ -104,9 +105,9 @@ def _per_target(value: ArrayLike, name: str, n: int) -> NDArray[np.float64]:
     """A scalar or (N,) argument as a finite (N,) array."""
     arr = _as_float(value, name)
     if arr.shape not in ((), (n,)):
-        raise ValueError(f"{name} must be a scalar or have shape ({n},); got shape {arr.shape}")
+        raise ConfigError(f"{name} must be a scalar or have shape ({n},); got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite (rad)")
+        raise ConfigError(f"{name} must be finite (rad)")
     return np.broadcast_to(arr, (n,))
 
 
@@ -120,9 +121,9 @@ def _scalar(value: Any, name: str) -> float:
 def _as_positions(position: ArrayLike, name: str) -> NDArray[np.float64]:
     p = _as_float(position, name)
     if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (N, 3) (x, y, z in metres); got {p.shape}")
+        raise ConfigError(f"{name} must have shape (N, 3) (x, y, z in metres); got {p.shape}")
     if not np.all(np.isfinite(p)):
-        raise ValueError(f"{name} contains NaN or inf")
+        raise ConfigError(f"{name} contains NaN or inf")
     return p
 
 
@@ -447,14 +448,14 @@ def solve_ik_batch(
         IKResult with fields of leading dimension N.
 
     Raises:
-        ValueError: bad shapes or non-finite inputs.
+        ConfigError (a ValueError): bad shapes or non-finite inputs.
     """
     p = _as_positions(positions, "positions")
     n = p.shape[0]
     if q_guess is not None:
         guess = _as_float(q_guess, "q_guess")
         if guess.shape not in ((5,), (n, 5)) or not np.all(np.isfinite(guess)):
-            raise ValueError(
+            raise ConfigError(
                 f"q_guess must be finite with shape (5,) or ({n}, 5); got {guess.shape}"
             )
         guess = np.broadcast_to(guess, (n, 5))
@@ -749,12 +750,12 @@ def solve_ik(
     """
     p = _as_float(position, "position")
     if p.shape != (3,):
-        raise ValueError(f"position must have shape (3,) (x, y, z in metres); got {position!r}")
+        raise ConfigError(f"position must have shape (3,) (x, y, z in metres); got {position!r}")
     if not math.isfinite(p[0] + p[1] + p[2]):
-        raise ValueError("position contains NaN or inf")
+        raise ConfigError("position contains NaN or inf")
     guess = None if q_guess is None else _as_float(q_guess, "q_guess")
     if guess is not None and (guess.shape != (5,) or not math.isfinite(float(guess.sum()))):
-        raise ValueError(f"q_guess must be 5 finite joint angles; got {q_guess!r}")
+        raise ConfigError(f"q_guess must be 5 finite joint angles; got {q_guess!r}")
     roll = _scalar(roll, "roll")
     if pitch is not None:
         pitch = _scalar(pitch, "pitch")

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rx150_env.errors import ConfigError
+
 __all__ = ["ObsBlock", "ObsLayout"]
 
 
@@ -37,9 +39,9 @@ class ObsBlock:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.name, str) and self.name.isidentifier()):
-            raise ValueError(f"block name must be an identifier; got {self.name!r}")
+            raise ConfigError(f"block name must be an identifier; got {self.name!r}")
         if isinstance(self.size, bool) or not isinstance(self.size, int) or self.size < 1:
-            raise ValueError(
+            raise ConfigError(
                 f"block {self.name!r}: size must be an integer >= 1; got {self.size!r}"
             )
 
@@ -62,7 +64,7 @@ class ObsLayout:
         start = 0
         for b in self.blocks:
             if b.name in self._slices:
-                raise ValueError(f"observation block {b.name!r} appears twice")
+                raise ConfigError(f"observation block {b.name!r} appears twice")
             self._slices[b.name] = slice(start, start + b.size)
             start += b.size
         self.size = start
@@ -118,7 +120,7 @@ class ObsLayout:
         """``{name: obs[..., slice]}`` for every block (views, batched over leading axes)."""
         obs = np.asarray(obs)
         if obs.shape[-1] != self.size:
-            raise ValueError(f"observation has {obs.shape[-1]} entries; the layout {self.size}")
+            raise ConfigError(f"observation has {obs.shape[-1]} entries; the layout {self.size}")
         return {n: obs[..., s] for n, s in self._slices.items()}
 
     def table(self) -> list[tuple[str, str, str, str]]:

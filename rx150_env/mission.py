@@ -388,19 +388,20 @@ def random_mission(
     through-velocity. The same generator state gives the same mission.
 
     Raises:
-        ValueError: bad arguments, or no reachable mission found in ``max_tries`` draws.
+        ConfigError (a ValueError): bad arguments, or no reachable mission found in
+            ``max_tries`` draws.
     """
     if not isinstance(rng, np.random.Generator):
-        raise ValueError(
+        raise ConfigError(
             f"rng must be a numpy.random.Generator (np.random.default_rng(seed)); "
             f"got {type(rng).__name__}"
         )
     if not max_speed > 0:
-        raise ValueError(f"max_speed must be > 0 m/s; got {max_speed}")
+        raise ConfigError(f"max_speed must be > 0 m/s; got {max_speed}")
     if not wait_time > 0:
-        raise ValueError(f"wait_time must be > 0 s; got {wait_time}")
+        raise ConfigError(f"wait_time must be > 0 s; got {wait_time}")
     if not min_segment_time > 0:
-        raise ValueError(f"min_segment_time must be > 0 s; got {min_segment_time}")
+        raise ConfigError(f"min_segment_time must be > 0 s; got {min_segment_time}")
     for _ in range(max_tries):
         radius = rng.uniform(0.15, 0.38, size=3)
         azimuth = rng.uniform(-np.deg2rad(150), np.deg2rad(150), size=3)
@@ -430,4 +431,4 @@ def random_mission(
             )
         except ValueError:
             continue
-    raise ValueError(f"random_mission found no reachable mission in max_tries={max_tries} draws")
+    raise ConfigError(f"random_mission found no reachable mission in max_tries={max_tries} draws")

@@ -85,7 +85,7 @@ def compile_model(
     for name in ARM_JOINT_NAMES:
         act = spec.actuator(name)
         if act is None:
-            raise ValueError(f"{xml_file}: not an RX150 model (no actuator {name!r})")
+            raise ConfigError(f"{xml_file}: not an RX150 model (no actuator {name!r})")
         act.nsample = nsample
         act.interp = _HISTORY_INTERP
     model = spec.compile()

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.errors import check_number
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.kinematics import RX150_DH, DHTable, as_joint_array, ee_position
 from rx150_env.mission import Mission
 from rx150_env.trajectory import CubicTrajectory
@@ -207,20 +207,20 @@ def score_episode(
         table: DH table for FK (``RX150_DH``, or ``SEED_DH`` to score as the report did).
 
     Raises:
-        ValueError: mismatched or non-finite inputs, fewer than 2 samples, or a log that does
-            not cover the mission.
+        ConfigError (a ValueError): mismatched or non-finite inputs, fewer than 2 samples, or
+            a log that does not cover the mission.
     """
     tolerance_m = check_number(tolerance_m, "tolerance_m", 0.0, low_open=True, unit="m")
     t = np.asarray(times, dtype=np.float64)
     q = as_joint_array(joints, "joints")
     if t.ndim != 1 or q.shape != (t.size, 5) or t.size < 2:
-        raise ValueError(
+        raise ConfigError(
             f"times must be (N,) and joints (N, 5) with N >= 2; got {t.shape} and {q.shape}"
         )
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-        raise ValueError("times must be finite and strictly increasing")
+        raise ConfigError("times must be finite and strictly increasing")
     if t[0] > 0.0 or t[-1] < mission.duration:
-        raise ValueError(
+        raise ConfigError(
             f"the log covers t = {t[0]:.3f}..{t[-1]:.3f} s but the mission needs "
             f"0..{mission.duration} s"
         )
