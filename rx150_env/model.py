@@ -77,11 +77,11 @@ def compile_model(
     if params is None:
         return mujoco.MjModel.from_xml_path(str(xml_file))
     from rx150_env.kinematics import ARM_JOINT_NAMES
-    from rx150_env.model_params import MAX_DELAY_S, apply_model_params
+    from rx150_env.model_params import MAX_DELAY_S, apply_model_params, history_samples
 
     p = _as_params(params)
     spec = mujoco.MjSpec.from_file(str(xml_file))
-    nsample = int(round(MAX_DELAY_S / spec.option.timestep)) + 2
+    nsample = history_samples(MAX_DELAY_S, spec.option.timestep)
     for name in ARM_JOINT_NAMES:
         act = spec.actuator(name)
         if act is None:

@@ -36,6 +36,7 @@ __all__ = [
     "MAX_DELAY_S",
     "apply_model_params",
     "reset_ctrl_history",
+    "history_samples",
     "save_params",
     "load_params",
     "ParamsFile",
@@ -174,6 +175,15 @@ class ModelParams:
         return ModelParams(**values)
 
 
+def history_samples(delay: float, timestep: float) -> int:
+    """Actuator history samples MuJoCo needs to delay a command by ``delay`` s (interpolated).
+
+    The one rule for both sides: ``compile_model`` reserves this many for ``MAX_DELAY_S``,
+    and ``apply_model_params`` refuses a delay the model's history is too short for.
+    """
+    return int(math.ceil(delay / timestep - 1e-9)) + 1
+
+
 def reset_ctrl_history(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """Fill every delayed actuator's history with its present ``data.ctrl``.
 
@@ -204,7 +214,7 @@ def apply_model_params(model: mujoco.MjModel, params: ModelParams) -> mujoco.MjM
             f"model is not an RX150 model: it needs joints and actuators {ARM_JOINT_NAMES}"
         ) from exc
     if params.delay > 0:
-        need = int(math.ceil(params.delay / model.opt.timestep - 1e-9)) + 1
+        need = history_samples(params.delay, model.opt.timestep)
         have = int(model.actuator_history[act, 0].min())
         if have < need:
             raise ConfigError(
