@@ -462,11 +462,14 @@ def run_script(
         exception, ``EXIT_SIM_TIME`` past ``max_sim_time``, 2 when it could not start).
 
     Raises:
-        ConfigError: the script does not exist.
+        ConfigError: the script does not exist, or ``log_dir`` is a file (both checked before
+            the script runs).
     """
     path = Path(script)
     if not path.is_file():
         raise ConfigError(f"script {str(path)!r} does not exist")
+    if log_dir is not None and Path(log_dir).exists() and not Path(log_dir).is_dir():
+        raise ConfigError(f"log_dir {str(log_dir)!r} is a file, not a folder")
     found = real_installs()
     if found and not force_sim:
         print(

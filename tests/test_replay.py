@@ -179,6 +179,7 @@ def test_excite_script_runs_through_run_script(tmp_path, capsys):
     [
         (["replay", "missing.bag"], "does not exist"),
         (["score", "missing", "--mission", "seed"], "does not exist"),
+        (["score", "missing", "--start", "nan"], "--start must be a finite number"),
         (["sysid", "missing", "--out", "p.yaml"], "does not exist"),
         (["excite", "--out", "x.py", "--period", "0.2"], "period must be in"),
         (["excite", "--out", "x.py", "--accel-time", "0.5"], "accel_time must be in"),
