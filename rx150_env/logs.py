@@ -337,9 +337,9 @@ def read_log(
         raise LoadError(f"log {str(p)!r} does not exist")
     if p.is_file() and p.suffix in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
         p = p.parent
-    if (p.is_dir() and (p / "metadata.yaml").is_file()) or (p.is_file() and p.suffix == ".bag"):
-        from rx150_env.bags import read_bag
+    from rx150_env.bags import is_bag, read_bag  # (bags imports this module; rosbags stays lazy)
 
+    if is_bag(p):
         return read_bag(
             p, robot_name, stamps=stamps, moving_time=moving_time, accel_time=accel_time
         )
