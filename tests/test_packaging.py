@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -212,3 +213,22 @@ def test_console_script_entry_point() -> None:
     assert "actuators 6" in _run([str(script), "info"]).stdout
     bare = subprocess.run([str(script)], capture_output=True, text=True, timeout=60)
     assert bare.returncode == 2 and "info" in bare.stdout  # help, and a usage error code
+
+
+def test_pyproject_lists_every_package_and_setup_installs_every_extra() -> None:
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())
+    listed = set(project["tool"]["setuptools"]["packages"])
+    found = {
+        ".".join(p.parent.relative_to(REPO).parts)
+        for p in (REPO / "rx150_env").rglob("__init__.py")
+        if "__pycache__" not in p.parts
+    }
+    assert "rx150_env.interbotix" in found  # the walk sees the subpackages
+    assert found <= listed, f"packages missing from pyproject.toml: {sorted(found - listed)}"
+    extras = set(project["project"]["optional-dependencies"])
+    setup = (REPO / "scripts" / "setup.sh").read_text()
+    installed = re.search(r'install -e "\.\[([^\]]*)\]"', setup)
+    assert installed, "scripts/setup.sh has no pip install -e .[extras] line"
+    names = set(installed.group(1).split(","))
+    assert extras <= names, f"extras setup.sh does not install: {sorted(extras - names)}"
