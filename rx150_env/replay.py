@@ -302,6 +302,17 @@ class ReplayPlan:
             accel_time=self.accel_time,
         )
 
+    def replay(self, base: mujoco.MjModel, params: ModelParams) -> ReplayResult:
+        """Simulate the log on ``base`` with ``params`` and compare it with the logged motion."""
+        ((sim, start),) = simulate(self, base, [params])
+        return ReplayResult(
+            time=self.log.time,
+            logged=np.asarray(self.log.q),
+            simulated=sim,
+            commanded=self.commanded(params.delay, start),
+            source=self.log.source,
+        )
+
     def at_samples(self, qpos_steps: NDArray) -> NDArray[np.float64]:
         """(N, 5) arm angles at the logged times from (nstep + 1, nq) per-step positions."""
         a = qpos_steps[self.lo, :_N]
@@ -403,12 +414,4 @@ def replay(
     """
     base = load_model(scene)
     p = params if params is not None else ModelParams.from_model(base)
-    plan = ReplayPlan(log, base, moving_time, accel_time, setpoint)
-    ((sim, start),) = simulate(plan, base, [p])
-    return ReplayResult(
-        time=plan.log.time,
-        logged=np.asarray(plan.log.q),
-        simulated=sim,
-        commanded=plan.commanded(p.delay, start),
-        source=log.source,
-    )
+    return ReplayPlan(log, base, moving_time, accel_time, setpoint).replay(base, p)

@@ -177,24 +177,10 @@ def replay_error(
     moving_time: float = DEFAULT_MOVING_TIME,
     accel_time: float = DEFAULT_ACCEL_TIME,
     scene: str = "scene",
-    nthread: int = 1,
 ) -> list[ReplayResult]:
     """Replay every log with ``params``; the results carry the errors."""
     base = load_model(scene)
-    out = []
-    for log in logs:
-        plan = ReplayPlan(log, base, moving_time, accel_time)
-        ((sim, start),) = simulate(plan, base, [params], nthread)
-        out.append(
-            ReplayResult(
-                plan.log.time,
-                np.asarray(plan.log.q),
-                sim,
-                plan.commanded(params.delay, start),
-                log.source,
-            )
-        )
-    return out
+    return [ReplayPlan(log, base, moving_time, accel_time).replay(base, params) for log in logs]
 
 
 def identify(
@@ -274,7 +260,7 @@ def identify(
     )
     wall = time.perf_counter() - t0
     params = problem.params(z)
-    kw = {"moving_time": moving_time, "accel_time": accel_time, "scene": scene, "nthread": nthread}
+    kw = {"moving_time": moving_time, "accel_time": accel_time, "scene": scene}
     before = replay_error(logs, nominal, **kw)
     after = replay_error(logs, params, **kw)
     errors = {
