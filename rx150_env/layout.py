@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, check_number
 
 __all__ = ["ObsBlock", "ObsLayout"]
 
@@ -40,10 +40,8 @@ class ObsBlock:
     def __post_init__(self) -> None:
         if not (isinstance(self.name, str) and self.name.isidentifier()):
             raise ConfigError(f"block name must be an identifier; got {self.name!r}")
-        if isinstance(self.size, bool) or not isinstance(self.size, int) or self.size < 1:
-            raise ConfigError(
-                f"block {self.name!r}: size must be an integer >= 1; got {self.size!r}"
-            )
+        size = check_number(self.size, f"block {self.name!r}: size", 1, integer=True)
+        object.__setattr__(self, "size", size)  # a plain int (a NumPy integer is accepted)
 
 
 class ObsLayout:

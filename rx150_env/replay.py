@@ -25,7 +25,7 @@ import numpy as np
 from mujoco import rollout
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES, GRIPPER_HOME, ee_position
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.model import load_model
@@ -255,10 +255,8 @@ class ReplayPlan:
             raise ConfigError(f"setpoint must be one of {SETPOINTS}; got {setpoint!r}")
         self.setpoint = setpoint
         self.log = log.shifted()
-        self.moving_time, self.accel_time = float(moving_time), float(accel_time)
-        for name, v in (("moving_time", self.moving_time), ("accel_time", self.accel_time)):
-            if not (math.isfinite(v) and 0 <= v <= 60):
-                raise ConfigError(f"{name} must be in [0, 60] s; got {v!r}")
+        self.moving_time = check_number(moving_time, "moving_time", 0, 60, unit="s")
+        self.accel_time = check_number(accel_time, "accel_time", 0, 60, unit="s")
         self.dt = float(model.opt.timestep)
         t = self.log.time
         self.nstep = int(math.ceil(t[-1] / self.dt - 1e-6))

@@ -40,7 +40,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.errors import ConfigError, RX150Error
+from rx150_env.errors import ConfigError, RX150Error, check_number
 from rx150_env.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES, FINGER_LIMITS
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.model import load_model
@@ -371,16 +371,10 @@ class SimulatedXSDriver:
                 raise ConfigError(
                     f"profile_type must be one of ('time', 'velocity'); got {profile_type!r}"
                 )
-            for reg, v in (
-                ("profile_velocity", profile_velocity),
-                ("profile_acceleration", profile_acceleration),
-            ):
-                if (
-                    isinstance(v, bool)
-                    or not isinstance(v, (int, np.integer))
-                    or not 0 <= v <= 32767
-                ):
-                    raise ConfigError(f"{reg} must be an integer in [0, 32767] ms; got {v!r}")
+            check_number(profile_velocity, "profile_velocity", 0, 32767, integer=True, unit="ms")
+            check_number(
+                profile_acceleration, "profile_acceleration", 0, 32767, integer=True, unit="ms"
+            )
             for i in motors:
                 allowed = GRIPPER_MODES if i == 5 else ARM_MODES
                 if mode not in allowed:
