@@ -418,6 +418,9 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
     from rx150_env.model_params import load_params, save_params
     from rx150_env.sysid import identify, plot_report
 
+    for flag, path in (("--out", args.out), ("--report", args.report)):
+        if path and Path(path).is_dir():  # refused before the fit, not after it
+            raise ConfigError(f"{flag} {path!r} is a folder, not a file name")
     logs = _read_logs(args, args.logs)
     holdout = _read_logs(args, [args.holdout])[0] if args.holdout else None
     initial = load_params(args.initial).params if args.initial else None
@@ -467,6 +470,8 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
 def _cmd_excite(args: argparse.Namespace) -> int:
     from rx150_env.excite import ExcitationConfig, write_script
 
+    if Path(args.out).is_dir():
+        raise ConfigError(f"--out {args.out!r} is a folder, not a file name")
     config = ExcitationConfig(
         duration=args.duration,
         seed=args.seed,

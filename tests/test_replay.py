@@ -181,6 +181,8 @@ def test_excite_script_runs_through_run_script(tmp_path, capsys):
         (["score", "missing", "--mission", "seed"], "does not exist"),
         (["score", "missing", "--start", "nan"], "--start must be a finite number"),
         (["sysid", "missing", "--out", "p.yaml"], "does not exist"),
+        (["sysid", "missing", "--out", "."], "--out '.' is a folder"),
+        (["excite", "--out", "."], "--out '.' is a folder"),
         (["excite", "--out", "x.py", "--period", "0.2"], "period must be in"),
         (["excite", "--out", "x.py", "--accel-time", "0.5"], "accel_time must be in"),
     ],
