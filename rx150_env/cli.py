@@ -12,9 +12,9 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import rx150_env
 from rx150_env.errors import ConfigError, RX150Error, check_number
@@ -76,7 +76,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress(iterable, total: int, desc: str, enabled: bool):
+def _progress(iterable: Iterable[Any], total: int, desc: str, enabled: bool) -> Iterable[Any]:
     try:
         from tqdm import tqdm
     except ImportError:
@@ -329,6 +329,7 @@ def _cmd_score(args: argparse.Namespace) -> int:
     from rx150_env.mission import load_mission
     from rx150_env.scoring import score_episode
 
+    check_number(args.start, "--start", 0.0, unit="s")
     (log,) = _read_logs(args, [args.log])
     mission = load_mission(args.mission)
     log = log.shifted(float(log.time[0]) + args.start)
@@ -345,8 +346,7 @@ def _cmd_score(args: argparse.Namespace) -> int:
     if args.out:
         from rx150_env.report import plot_tracking, plot_trajectory_3d
 
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
+        out = _out_folder(args.out)
         episode = EpisodeLog(seed=0, times=times, joints=joints, mission=mission, score=score)
         title = f"{Path(args.log).name}: mission '{mission.name}'"
         plot_trajectory_3d(episode, out / "trajectory_3d.png", title)
@@ -387,8 +387,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     )
     result = {**res.to_dict(), "params": args.params}
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
+        out = _out_folder(args.out)
         res.plot(out / "replay.png")
         (out / "replay.json").write_text(json.dumps(result, indent=2))
         result["files"] = [str(out / "replay.png"), str(out / "replay.json")]
@@ -419,6 +418,9 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
     from rx150_env.model_params import load_params, save_params
     from rx150_env.sysid import identify, plot_report
 
+    for flag, path in (("--out", args.out), ("--report", args.report)):
+        if path and Path(path).is_dir():  # refused before the fit, not after it
+            raise ConfigError(f"{flag} {path!r} is a folder, not a file name")
     logs = _read_logs(args, args.logs)
     holdout = _read_logs(args, [args.holdout])[0] if args.holdout else None
     initial = load_params(args.initial).params if args.initial else None
@@ -468,6 +470,8 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
 def _cmd_excite(args: argparse.Namespace) -> int:
     from rx150_env.excite import ExcitationConfig, write_script
 
+    if Path(args.out).is_dir():
+        raise ConfigError(f"--out {args.out!r} is a folder, not a file name")
     config = ExcitationConfig(
         duration=args.duration,
         seed=args.seed,

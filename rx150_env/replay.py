@@ -25,12 +25,12 @@ import numpy as np
 from mujoco import rollout
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES, GRIPPER_HOME, ee_position
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.model import load_model
 from rx150_env.model_params import ModelParams, apply_model_params
-from rx150_env.servo_profile import ServoProfile, effective_accel_time, time_based_profile
+from rx150_env.servo_profile import ServoProfile
 
 __all__ = [
     "DEFAULT_MOVING_TIME",
@@ -82,8 +82,6 @@ def servo_reference(
     """
     t = np.asarray(times, dtype=np.float64)
     profile = ServoProfile(start, moving_time, accel_time)
-    q0 = np.array(start, dtype=np.float64)
-    q1, t0, T, ta = q0.copy(), np.zeros(_N), np.zeros(_N), np.zeros(_N)
     out = np.empty((t.size, _N))
     due = commands.time + delay
     first = np.searchsorted(t, due - _TOL, side="left")  # first step at which each goal applies
@@ -91,7 +89,7 @@ def servo_reference(
     for i in range(len(commands)):
         stop = int(first[i])
         if stop > done:
-            out[done:stop] = _evaluate(q0, q1, t[done:stop], t0, T, ta)
+            out[done:stop] = profile.positions(t[done:stop])
             done = stop
         j = int(commands.joint[i])
         mt, at = commands.moving_time[i], commands.accel_time[i]
@@ -99,23 +97,10 @@ def servo_reference(
         at = accel_time if math.isnan(at) else at
         if profile.moving_time[j] != mt or profile.accel_time[j] != at:
             profile.set_times([j], mt, at)
-        tau = float(due[i])
-        q0[j] = profile.position(tau)[j]
-        profile.set_goal(tau, [j], [commands.position[i]])
-        q1[j], t0[j] = commands.position[i], tau
-        T[j] = profile.moving_time[j]
-        ta[j] = effective_accel_time(T[j], profile.accel_time[j])
+        profile.set_goal(float(due[i]), [j], [commands.position[i]])
     if done < t.size:
-        out[done:] = _evaluate(q0, q1, t[done:], t0, T, ta)
+        out[done:] = profile.positions(t[done:])
     return out
-
-
-def _evaluate(
-    q0: NDArray, q1: NDArray, t: NDArray, t0: NDArray, T: NDArray, ta: NDArray
-) -> NDArray:
-    # A goal applied up to _TOL before its time counts as just written (elapsed 0), as
-    # ServoProfile.position reads it.
-    return time_based_profile(q0, q1, np.maximum(t[:, None] - t0, 0.0), T, ta)[0]
 
 
 def equilibrium_reference(model: mujoco.MjModel, qpos: NDArray) -> NDArray[np.float64]:
@@ -270,10 +255,8 @@ class ReplayPlan:
             raise ConfigError(f"setpoint must be one of {SETPOINTS}; got {setpoint!r}")
         self.setpoint = setpoint
         self.log = log.shifted()
-        self.moving_time, self.accel_time = float(moving_time), float(accel_time)
-        for name, v in (("moving_time", self.moving_time), ("accel_time", self.accel_time)):
-            if not (math.isfinite(v) and 0 <= v <= 60):
-                raise ConfigError(f"{name} must be in [0, 60] s; got {v!r}")
+        self.moving_time = check_number(moving_time, "moving_time", 0, 60, unit="s")
+        self.accel_time = check_number(accel_time, "accel_time", 0, 60, unit="s")
         self.dt = float(model.opt.timestep)
         t = self.log.time
         self.nstep = int(math.ceil(t[-1] / self.dt - 1e-6))
@@ -295,38 +278,37 @@ class ReplayPlan:
 
     def reference(self, delay: float, start: NDArray) -> NDArray[np.float64]:
         """(nstep, 5) setpoints per physics step for a command delay and start setpoint."""
+        return self._setpoints(self.step_times, delay, start)
+
+    def commanded(self, delay: float, start: NDArray) -> NDArray[np.float64]:
+        """(N, 5) setpoints at the logged sample times."""
+        return self._setpoints(self.log.time, delay, start)
+
+    def _setpoints(self, times: NDArray, delay: float, start: NDArray) -> NDArray[np.float64]:
         c = self.log.commands
-        if c is None or len(c) == 0:
+        if c is None or len(c) == 0:  # no commands: the log's own angles are the goals
             q = self.log.q
             return np.column_stack(
-                [np.interp(self.step_times - delay, self.log.time, q[:, j]) for j in range(_N)]
+                [np.interp(times - delay, self.log.time, q[:, j]) for j in range(_N)]
             )
         return servo_reference(
             c,
-            self.step_times,
+            times,
             start,
             delay=delay,
             moving_time=self.moving_time,
             accel_time=self.accel_time,
         )
 
-    def commanded(self, delay: float, start: NDArray) -> NDArray[np.float64]:
-        """(N, 5) setpoints at the logged sample times."""
-        c = self.log.commands
-        if c is None or len(c) == 0:
-            return np.column_stack(
-                [
-                    np.interp(self.log.time - delay, self.log.time, self.log.q[:, j])
-                    for j in range(_N)
-                ]
-            )
-        return servo_reference(
-            c,
-            self.log.time,
-            start,
-            delay=delay,
-            moving_time=self.moving_time,
-            accel_time=self.accel_time,
+    def replay(self, base: mujoco.MjModel, params: ModelParams) -> ReplayResult:
+        """Simulate the log on ``base`` with ``params`` and compare it with the logged motion."""
+        ((sim, start),) = simulate(self, base, [params])
+        return ReplayResult(
+            time=self.log.time,
+            logged=np.asarray(self.log.q),
+            simulated=sim,
+            commanded=self.commanded(params.delay, start),
+            source=self.log.source,
         )
 
     def at_samples(self, qpos_steps: NDArray) -> NDArray[np.float64]:
@@ -430,12 +412,4 @@ def replay(
     """
     base = load_model(scene)
     p = params if params is not None else ModelParams.from_model(base)
-    plan = ReplayPlan(log, base, moving_time, accel_time, setpoint)
-    ((sim, start),) = simulate(plan, base, [p])
-    return ReplayResult(
-        time=plan.log.time,
-        logged=np.asarray(plan.log.q),
-        simulated=sim,
-        commanded=plan.commanded(p.delay, start),
-        source=log.source,
-    )
+    return ReplayPlan(log, base, moving_time, accel_time, setpoint).replay(base, p)

@@ -28,7 +28,7 @@ import numpy as np
 from mujoco import minimize
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES
 from rx150_env.logs import JointLog
 from rx150_env.model import load_model
@@ -177,24 +177,10 @@ def replay_error(
     moving_time: float = DEFAULT_MOVING_TIME,
     accel_time: float = DEFAULT_ACCEL_TIME,
     scene: str = "scene",
-    nthread: int = 1,
 ) -> list[ReplayResult]:
     """Replay every log with ``params``; the results carry the errors."""
     base = load_model(scene)
-    out = []
-    for log in logs:
-        plan = ReplayPlan(log, base, moving_time, accel_time)
-        ((sim, start),) = simulate(plan, base, [params], nthread)
-        out.append(
-            ReplayResult(
-                plan.log.time,
-                np.asarray(plan.log.q),
-                sim,
-                plan.commanded(params.delay, start),
-                log.source,
-            )
-        )
-    return out
+    return [ReplayPlan(log, base, moving_time, accel_time).replay(base, params) for log in logs]
 
 
 def identify(
@@ -241,8 +227,8 @@ def identify(
     bad = [g for g in fit if g not in FIT_GROUPS]
     if bad or not fit:
         raise ConfigError(f"fit groups must be a non-empty subset of {FIT_GROUPS}; got {list(fit)}")
-    if not (isinstance(max_iter, int) and 1 <= max_iter <= 1000):
-        raise ConfigError(f"max_iter must be an integer in [1, 1000]; got {max_iter!r}")
+    check_number(max_iter, "max_iter", 1, 1000, integer=True)
+    check_number(nthread, "nthread", 1, 1024, integer=True)
     base = load_model(scene)
     nominal = ModelParams.from_model(base)
     if initial is None:
@@ -274,7 +260,7 @@ def identify(
     )
     wall = time.perf_counter() - t0
     params = problem.params(z)
-    kw = {"moving_time": moving_time, "accel_time": accel_time, "scene": scene, "nthread": nthread}
+    kw = {"moving_time": moving_time, "accel_time": accel_time, "scene": scene}
     before = replay_error(logs, nominal, **kw)
     after = replay_error(logs, params, **kw)
     errors = {
