@@ -7,6 +7,7 @@ behind ``VecNormalize``), or a random policy.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -64,6 +65,7 @@ class NormalizedPolicy:
     def predict(
         self, obs: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[NDArray, Any]:
+        """SB3's ``predict`` on the observation normalised with the run's statistics."""
         if self.vec_normalize is not None:
             obs = self.vec_normalize.normalize_obs(obs)
         return self.model.predict(obs, state, episode_start, deterministic=deterministic)
@@ -125,6 +127,11 @@ def run_episode(
     return log
 
 
+def _mean_finite(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.mean(finite)) if finite else math.nan
+
+
 def summarize(logs: list[EpisodeLog]) -> dict[str, Any]:
     """Mean figures over episodes (Waypoints: DH scores; Reach: distances and success)."""
     out: dict[str, Any] = {"episodes": len(logs)}
@@ -140,7 +147,9 @@ def summarize(logs: list[EpisodeLog]) -> dict[str, Any]:
                 np.sum([s.waypoints_reached for s in scores])
                 / np.sum([s.num_waypoints for s in scores])
             ),
-            lag_s=float(np.mean([s.lag_s for s in scores])),
+            # A policy that does not track has no lag (NaN): average the episodes that have one.
+            lag_s=_mean_finite([s.lag_s for s in scores]),
+            lag_episodes=int(np.isfinite([s.lag_s for s in scores]).sum()),
             # An episode cut short by a physics error has no score: it counts as a failure.
             success_rate=float(
                 np.mean([log.score is not None and log.score.success for log in logs])

@@ -1,9 +1,10 @@
 """The ``rx150`` command line: ``baseline``, ``pose``, ``view``, ``info``, ``--version``.
 
 ``rx150 baseline`` runs end to end in a subprocess (``python -m rx150_env.cli``), as a user
-would; quick checks of argument handling call ``rx150_env.cli.main`` in-process. The full
-``--video`` run renders 275 frames with a software GL (about a minute here) and is marked
-``slow``; ``report.write_video`` itself is tested on a few small rendered frames.
+would, once (the ``seed_run`` fixture, shared by the tests of its output); its options, argument
+handling and errors are checked by calling ``rx150_env.cli.main`` in-process. The ``--video``
+run (640x480 frames, software GL) uses a 0.1 s mission and is marked ``slow``;
+``report.write_video`` itself is tested on a few small rendered frames.
 """
 
 from __future__ import annotations
@@ -121,13 +122,12 @@ def test_baseline_writes_its_files(seed_run):
     assert json.loads((out / "scores.json").read_text()) == result
 
 
-def test_baseline_random_missions_several_episodes(tmp_path):
-    res = rx150(
+def test_baseline_random_missions_several_episodes(tmp_path, capsys):
+    assert main([
         "baseline", "--json", "--episodes", "2", "--mission", "random", "--seed", "5",
         "--out", str(tmp_path),
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
-    result = json.loads(res.stdout)
+    ]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
     assert result["mission"] == "random" and result["seed"] == 5
     episodes = result["episodes"]
     assert [e["seed"] for e in episodes] == [5, 6]
@@ -139,10 +139,9 @@ def test_baseline_random_missions_several_episodes(tmp_path):
     assert json.loads((tmp_path / "scores.json").read_text()) == result
 
 
-def test_baseline_table_output(tmp_path):
-    res = rx150("baseline", "--episodes", "2", "--mission", "random", "--out", str(tmp_path))
-    assert res.returncode == 0, res.stderr
-    lines = res.stdout.splitlines()
+def test_baseline_table_output(tmp_path, capsys):
+    assert main(["baseline", "--episodes", "2", "--mission", "random", "--out", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
     header = next(i for i, line in enumerate(lines) if line.split()[:2] == ["episode", "seed"])
     for column in ("rms mm", "max mm", "worst wp mm", "reached", "lag ms", "success"):
         assert column in lines[header]
@@ -156,23 +155,22 @@ def test_baseline_table_output(tmp_path):
     assert lines[-1].startswith("wrote ") and "scores.json" in lines[-1]
 
 
-def test_baseline_controller_and_lookahead_options(tmp_path):
-    res = rx150(
+def test_baseline_controller_and_lookahead_options(tmp_path, capsys):
+    assert main([
         "baseline", "--json", "--controller", "naive", "--lookahead", "0.02",
         "--out", str(tmp_path),
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
-    result = json.loads(res.stdout)
+    ]) == 0  # fmt: skip
+    result = json.loads(capsys.readouterr().out)
     assert result["controller"] == "naive"
     assert result["config"]["lookahead"] == 0.02
     assert result["config"]["warm_start"] == "sensed"
     assert result["episodes"][0]["rms_error_m"] > 0.005  # naive: no feed-forward
 
 
-def test_baseline_missing_mission_file_is_a_clean_error(tmp_path):
-    res = rx150("baseline", "--mission", "nonexistent.yaml", "--out", str(tmp_path / "o"))
-    assert_clean_error(res, "nonexistent.yaml")
-    assert len(res.stderr.strip().splitlines()) == 1
+def test_baseline_missing_mission_file_is_a_clean_error(tmp_path, capsys):
+    assert main(["baseline", "--mission", "nonexistent.yaml", "--out", str(tmp_path / "o")]) != 0
+    err = capsys.readouterr().err
+    assert "nonexistent.yaml" in err and len(err.strip().splitlines()) == 1, err
 
 
 @pytest.mark.parametrize(
@@ -233,21 +231,27 @@ def test_write_video_falls_back_to_gif(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_baseline_video(gl_backend, tmp_path, request):
-    """About a minute of software rendering: runs only when asked for, with ``-m slow`` (or
-    any ``-m`` expression naming it) or ``RX150_RUN_SLOW=1``."""
+def test_baseline_video(gl_backend, tmp_path, request, capsys):
+    """Software rendering of 640x480 frames: runs only when asked for, with ``-m slow`` (or
+    any ``-m`` expression naming it) or ``RX150_RUN_SLOW=1``. In-process (the ``rx150
+    baseline`` subprocess is ``seed_run``'s): the process already uses ``gl_backend``."""
     if "slow" not in (request.config.option.markexpr or "") and not os.environ.get(
         "RX150_RUN_SLOW"
     ):
-        pytest.skip("slow (renders 275 frames): run with -m slow or RX150_RUN_SLOW=1")
-    env = {**os.environ, "MUJOCO_GL": gl_backend}
-    res = rx150("baseline", "--json", "--video", "--out", str(tmp_path), env=env, timeout=600)
-    assert res.returncode == 0, res.stderr
-    result = json.loads(res.stdout)
+        pytest.skip("slow (renders a video): run with -m slow or RX150_RUN_SLOW=1")
+    # A 0.1 s mission (+ 1 s of settling = 55 steps, every 2nd one rendered): the video path
+    # end to end at a twentieth of the seed mission's frames.
+    mission = tmp_path / "short.yaml"
+    mission.write_text(
+        "name: short\nwaypoints: [[0.25, -0.03, 0.25], [0.24, -0.05, 0.24]]\ntimes: [0, 0.1]\n"
+    )
+    out = str(tmp_path / "o")
+    assert main(["baseline", "--json", "--video", "--mission", str(mission), "--out", out]) == 0
+    result = json.loads(capsys.readouterr().out)
     video = next(f for f in result["files"] if f.startswith("episode."))
     assert video in ("episode.mp4", "episode.gif")
-    assert (tmp_path / video).stat().st_size > 0
-    assert len(imageio.mimread(tmp_path / video, memtest=False)) > 100
+    assert (tmp_path / "o" / video).stat().st_size > 0
+    assert len(imageio.mimread(tmp_path / "o" / video, memtest=False)) > 20
 
 
 # --- rx150 pose -----------------------------------------------------------------------------------
@@ -288,14 +292,14 @@ def test_pose_prints_the_dh_position(q, capsys):
     np.testing.assert_allclose(printed, ee_position(np.array(q, dtype=float)), atol=6e-7)
 
 
-def test_pose_writes_a_png_of_the_requested_size(gl_backend, tmp_path):
+def test_pose_writes_a_png_of_the_requested_size(gl_backend, tmp_path, capsys):
+    """In-process (``rx150 pose`` runs as a subprocess in the shoulder-out-of-range test)."""
     path = tmp_path / "pose.png"
-    env = {**os.environ, "MUJOCO_GL": gl_backend}
-    res = rx150(
+    assert main([
         "pose", "--q", "0.3", "-0.2", "0.4", "0.5", "0", "--out", str(path),
-        "--width", "120", "--height", "90", env=env,
-    )  # fmt: skip
-    assert res.returncode == 0, res.stderr
+        "--width", "120", "--height", "90",
+    ]) == 0  # fmt: skip
+    assert "120x90" in capsys.readouterr().out
     assert path.is_file()
     assert_png_size(path, 120, 90)
 
@@ -352,3 +356,111 @@ def test_unknown_controller_is_an_argparse_error():
     res = rx150("baseline", "--controller", "magic")
     assert res.returncode == 2
     assert "invalid choice" in res.stderr and "Traceback" not in res.stderr
+
+
+# --- every error path: one line, exit code 2 -------------------------------------------------
+
+REACH_CONFIG = str(Path(__file__).resolve().parent.parent / "configs" / "ppo_reach.yaml")
+Q0 = ["--q", "0", "0", "0", "0", "0"]
+
+#: id -> (argv with {tmp}/{file}/{bad_utf8} placeholders, words the one line must contain)
+CLI_ERRORS = {
+    "baseline-negative-seed": (["baseline", "--seed", "-1", "--out", "{tmp}/o"], ["--seed", "-1"]),
+    "baseline-zero-episodes": (["baseline", "--episodes", "0", "--out", "{tmp}/o"], ["--episodes"]),
+    "baseline-out-is-a-file": (["baseline", "--out", "{file}"], ["--out", "is a file"]),
+    "baseline-missing-mission": (["baseline", "--mission", "{tmp}/none.yaml"], ["none.yaml"]),
+    "baseline-mission-is-a-folder": (["baseline", "--mission", "{tmp}"], ["{tmp}", "not a file"]),
+    "baseline-mission-not-utf8": (["baseline", "--mission", "{bad_utf8}"], ["{bad_utf8}", "UTF-8"]),
+    "baseline-lookahead-out-of-range": (
+        ["baseline", "--lookahead", "-5"],
+        ["lookahead", "[-1, 2]"],
+    ),
+    "baseline-seed-not-a-number": (["baseline", "--seed", "abc"], ["--seed", "abc"]),
+    "baseline-unknown-controller": (["baseline", "--controller", "magic"], ["invalid choice"]),
+    "pose-zero-width": (["pose", *Q0, "--out", "{tmp}/p.png", "--width", "0"], ["--width"]),
+    "pose-huge-width": (
+        ["pose", *Q0, "--out", "{tmp}/p.png", "--width", "100000"],
+        ["--width", "1280"],
+    ),
+    "pose-huge-height": (
+        ["pose", *Q0, "--out", "{tmp}/p.png", "--height", "100000"],
+        ["--height", "960"],
+    ),
+    "pose-out-missing-folder": (
+        ["pose", *Q0, "--out", "{tmp}/no/such/p.png"],
+        ["does not exist", "{tmp}/no/such"],
+    ),
+    "pose-out-is-a-folder": (["pose", *Q0, "--out", "{tmp}"], ["is a folder"]),
+    "pose-joint-out-of-range": (["pose", "--q", "0", "9", "0", "0", "0"], ["shoulder"]),
+    "pose-gripper-out-of-range": (["pose", *Q0, "--gripper", "1"], ["gripper"]),
+    "pose-too-few-angles": (["pose", "--q", "0"], ["--q"]),
+    "train-missing-config": (["train", "--config", "{tmp}/none.yaml"], ["none.yaml"]),
+    "train-config-not-utf8": (["train", "--config", "{bad_utf8}"], ["{bad_utf8}", "UTF-8"]),
+    "train-negative-seed": (
+        ["train", "--config", REACH_CONFIG, "--seed", "-1", "--out", "{tmp}/r"],
+        ["'seed'", "-1"],
+    ),
+    "train-name-escapes-out": (
+        ["train", "--config", REACH_CONFIG, "--name", "..", "--out", "{tmp}/r"],
+        ["'name'", "'..'"],
+    ),
+    "train-out-is-a-file": (["train", "--config", REACH_CONFIG, "--out", "{file}"], ["is a file"]),
+    "train-resume-missing": (["train", "--resume", "{tmp}/none"], ["config.yaml is missing"]),
+    "evaluate-missing-run": (["evaluate", "{tmp}/none"], ["model.zip is missing"]),
+    "evaluate-zero-episodes": (["evaluate", "{tmp}", "--episodes", "0"], ["episodes"]),
+    "evaluate-negative-seed": (["evaluate", "{tmp}", "--seed", "-1"], ["seed", "-1"]),
+    "convert-nothing-to-convert": (["convert", "{tmp}", "--trust-pickle"], ["no vecnormalize.pkl"]),
+    "convert-without-trust": (["convert", "{pickle_run}"], ["--trust-pickle", "arbitrary code"]),
+    "run-script-log-is-a-file": (["run-script", "{file}", "--log", "{file}"], ["is a file"]),
+}
+
+
+@pytest.mark.parametrize("case", list(CLI_ERRORS))
+def test_every_error_path_is_one_line_and_exit_2(case, tmp_path, capsys):
+    argv, words = CLI_ERRORS[case]
+    (tmp_path / "a_file").write_text("x")
+    (tmp_path / "bad.yaml").write_bytes(b"name: \xff\xfe\n")
+    pickle_run = tmp_path / "pickle_run"
+    pickle_run.mkdir()
+    (pickle_run / "vecnormalize.pkl").write_bytes(b"not read")
+    values = {
+        "tmp": str(tmp_path),
+        "file": str(tmp_path / "a_file"),
+        "bad_utf8": str(tmp_path / "bad.yaml"),
+        "pickle_run": str(pickle_run),
+    }
+    argv = [a.format(**values) for a in argv]
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own usage errors
+        code = exc.code
+    captured = capsys.readouterr()
+    assert code == 2, captured
+    lines = captured.err.splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith(f"rx150 {argv[0]}: "), lines[0]
+    assert "Traceback" not in captured.err
+    for word in words:
+        assert word.format(**values) in lines[0], lines[0]
+
+
+def test_memory_error_is_one_line_not_a_traceback(monkeypatch, capsys):
+    import rx150_env.cli as cli
+
+    def explode(args):
+        raise MemoryError
+
+    monkeypatch.setattr(cli, "_cmd_info", explode)
+    assert main(["info"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rx150 info: out of memory") and len(err.splitlines()) == 1
+
+
+def test_view_without_a_display_is_exit_2(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if not sys.platform.startswith("linux"):
+        pytest.skip("display check is Linux-only")
+    assert main(["view"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rx150 view: no display") and len(err.splitlines()) == 1

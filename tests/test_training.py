@@ -18,8 +18,8 @@ import csv
 import importlib.util
 import json
 import math
-import pickle
 import runpy
+import shutil
 import subprocess
 import sys
 import types
@@ -33,6 +33,7 @@ import yaml
 
 import rx150_env  # noqa: F401  (registers the env ids)
 from rx150_env import training
+from rx150_env.errors import ConfigError
 from rx150_env.registration import ENV_SPECS
 from rx150_env.training import (
     EVAL_SEED_BASE,
@@ -49,8 +50,11 @@ REPO = Path(__file__).resolve().parent.parent
 CONFIGS = REPO / "configs"
 ZOO_FILE = REPO / "agents" / "rl_zoo3_hyperparams.yml"
 PRETRAINED = REPO / "agents" / "pretrained"
-#: held-out episodes per pretrained run (about 7 s for a Reach run, 20 s for a Waypoints one)
-PRETRAINED_EPISODES = 3
+#: held-out episodes per pretrained run: two Reach ones (so the printed seed range spans two
+#: seeds), one random Waypoints mission (each adds two long episodes, PPO and baseline)
+PRETRAINED_EPISODES = {"RX150Reach-v0": 2}
+#: training steps of the ``reach_run`` smoke run: two rollouts of 2 envs x SMOKE_STEPS / 4
+SMOKE_STEPS = 1024
 REACH = "RX150Reach-v0"
 #: env id -> the config the zoo file has to mirror
 ZOO_CONFIGS = {
@@ -115,17 +119,18 @@ def _policy_params(run: Path) -> dict[str, np.ndarray]:
 
 @pytest.fixture(scope="module")
 def reach_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
-    """configs/ppo_reach.yaml cut down to 2048 steps on 2 subprocess envs: (run dir, config).
+    """configs/ppo_reach.yaml cut down to 1024 steps on 2 subprocess envs: (run dir, config).
 
-    Two rollouts of 2 x 512 steps, each followed by a checkpoint and a 2-episode evaluation:
+    Two rollouts of 2 x 256 steps, each followed by a checkpoint and a 2-episode evaluation:
     the least that exercises every output, the second evaluation included."""
     if importlib.util.find_spec("stable_baselines3") is None:
         pytest.skip("needs the train extra: pip install -e '.[train]'")
     cfg = load_config(CONFIGS / "ppo_reach.yaml")
-    cfg.update(name="smoke", total_timesteps=2048, n_envs=2, vec_env="subproc")
-    cfg.update(checkpoint_freq=1024)
-    cfg["eval"].update(freq=1024, n_episodes=2, n_envs=1)
-    cfg["ppo"].update(n_steps=512, batch_size=256, n_epochs=1)
+    half = SMOKE_STEPS // 2
+    cfg.update(name="smoke", total_timesteps=SMOKE_STEPS, n_envs=2, vec_env="subproc")
+    cfg.update(checkpoint_freq=half)
+    cfg["eval"].update(freq=half, n_episodes=2, n_envs=1)
+    cfg["ppo"].update(n_steps=half // 2, batch_size=256, n_epochs=1)
     out = tmp_path_factory.mktemp("runs")
     run = train(cfg, out, progress_bar=False)
     assert run == out / "smoke"
@@ -135,10 +140,13 @@ def reach_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str,
 @needs_sb3
 def test_smoke_run_writes_model_vecnormalize_and_resolved_config(reach_run):
     run, cfg = reach_run
-    for f in ("model.zip", "vecnormalize.pkl", "config.yaml", "best/best_model.zip"):
+    for f in ("model.zip", "vecnormalize.npz", "config.yaml", "best/best_model.zip"):
         assert (run / f).is_file(), f
+    assert not list(run.rglob("*.pkl")), "a run writes no pickles"
     # The resolved config: every default filled in, equal to what validation made of it.
     saved = yaml.safe_load((run / "config.yaml").read_text())
+    run_id = saved.pop("run_id")
+    assert isinstance(run_id, str) and len(run_id) == 32
     assert saved == cfg
     assert validate_config(saved) == saved
     assert saved["policy_kwargs"] == training.DEFAULTS["policy_kwargs"]
@@ -151,15 +159,15 @@ def test_smoke_run_eval_json_and_evaluations_npz(reach_run):
     assert summary["env_id"] == REACH
     assert summary["seed"] == cfg["seed"]
     assert summary["eval_seed_base"] == EVAL_SEED_BASE
-    assert summary["total_timesteps"] >= 2048
+    assert summary["total_timesteps"] >= SMOKE_STEPS
     assert summary["fps"] > 0 and summary["wall_time_s"] >= 0
     curve = summary["curve"]
-    assert curve["timesteps"] == [1024, 2048]
+    assert curve["timesteps"] == [SMOKE_STEPS // 2, SMOKE_STEPS]
     assert len(curve["mean_reward"]) == 2 and all(math.isfinite(r) for r in curve["mean_reward"])
     assert len(curve["success_rate"]) == 2 and all(0 <= s <= 1 for s in curve["success_rate"])
 
     data = np.load(run / "evaluations.npz")
-    assert data["timesteps"].tolist() == [1024, 2048]
+    assert data["timesteps"].tolist() == [SMOKE_STEPS // 2, SMOKE_STEPS]
     assert data["results"].shape == (2, 2)  # 2 evaluations x 2 episodes
     assert data["ep_lengths"].tolist() == [[100, 100], [100, 100]]
     np.testing.assert_allclose(data["results"].mean(axis=1), curve["mean_reward"], rtol=1e-6)
@@ -174,8 +182,8 @@ def test_smoke_run_monitor_csvs_have_the_info_keywords(reach_run):
         columns, rows = _read_monitor(f)
         assert columns == ["r", "l", "t", *monitor_keywords(REACH)]
         assert "is_success" in columns
-        # 2048 steps on 2 envs = 1024 steps each = 10 whole 100-step episodes.
-        assert len(rows) == 10
+        # 1024 steps on 2 envs = 512 steps each = 5 whole 100-step episodes.
+        assert len(rows) == SMOKE_STEPS // 2 // 100
         assert {row["l"] for row in rows} == {"100"}
         assert {row["is_success"] for row in rows} <= {"True", "False"}
         assert all(0 <= float(row["distance"]) < 1 for row in rows)
@@ -185,9 +193,9 @@ def test_smoke_run_monitor_csvs_have_the_info_keywords(reach_run):
 def test_smoke_run_checkpoints_and_tensorboard(reach_run):
     run, _ = reach_run
     ckpt = run / "checkpoints"
-    for steps in (1024, 2048):
+    for steps in (SMOKE_STEPS // 2, SMOKE_STEPS):
         assert (ckpt / f"model_{steps}_steps.zip").is_file()
-        assert (ckpt / f"model_vecnormalize_{steps}_steps.pkl").is_file()
+        assert (ckpt / f"model_vecnormalize_{steps}_steps.npz").is_file()
     events = sorted((run / "tb").rglob("events.out.tfevents.*"))
     assert events, "no TensorBoard event files under tb/"
     ea_mod = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
@@ -208,7 +216,7 @@ def test_reload_and_evaluate_against_the_baseline(reach_run, tmp_path):
     model, venv, loaded = load_run(run, n_envs=1)
     assert loaded["env_id"] == REACH
     assert venv.training is False and venv.norm_reward is False
-    assert venv.obs_rms.count > 2048  # the saved statistics, not fresh ones
+    assert venv.obs_rms.count > SMOKE_STEPS  # the saved statistics, not fresh ones
     rewards, lengths = evaluate_policy(
         model, venv, n_eval_episodes=2, deterministic=True, return_episode_rewards=True
     )
@@ -265,10 +273,9 @@ def test_same_seed_gives_the_same_first_rollout_and_update(tmp_path):
     assert pa.keys() == pb.keys()
     for key in pa:
         np.testing.assert_array_equal(pa[key], pb[key], err_msg=key)
-    na, nb = (pickle.loads((runs[k] / "vecnormalize.pkl").read_bytes()) for k in "ab")
-    np.testing.assert_array_equal(na.obs_rms.mean, nb.obs_rms.mean)
-    np.testing.assert_array_equal(na.obs_rms.var, nb.obs_rms.var)
-    np.testing.assert_array_equal(na.ret_rms.var, nb.ret_rms.var)
+    na, nb = (np.load(runs[k] / "vecnormalize.npz") for k in "ab")
+    for key in ("obs/mean", "obs/var", "obs/count", "ret/var"):
+        np.testing.assert_array_equal(na[key], nb[key], err_msg=key)
 
     # Another seed: other episodes and other weights (so the comparison above means something).
     assert episodes(runs["a"]) != episodes(runs["c"])
@@ -293,8 +300,8 @@ def test_training_envs_get_the_documented_seeds(tmp_path, monkeypatch):
     seen: list[tuple[str | None, int | None]] = []
     real_make_env_fn = training.make_env_fn
 
-    def recording_make_env_fn(env_id, env_kwargs, monitor_file=None):
-        make = real_make_env_fn(env_id, env_kwargs, monitor_file)
+    def recording_make_env_fn(env_id, env_kwargs, monitor_file=None, append=False):
+        make = real_make_env_fn(env_id, env_kwargs, monitor_file, append)
         return lambda: _RecordResetSeeds(make(), monitor_file, seen)
 
     monkeypatch.setattr(training, "make_env_fn", recording_make_env_fn)
@@ -332,7 +339,8 @@ def test_waypoints_smoke_run_logs_the_episode_score(tmp_path, env_id, env_kwargs
     assert rows, "no episode finished within 1024 steps"
     for row in rows:
         values = {c: float(row[c]) for c in score_cols}
-        assert all(math.isfinite(v) for v in values.values()), row  # the env's own score
+        # The env's own score; an untrained policy does not track, so it has no lag (NaN).
+        assert all(math.isfinite(v) for k, v in values.items() if k != "score_lag_s"), row
         assert values["score_rms_error_m"] >= 0
         assert values["score_max_error_m"] >= values["score_rms_error_m"]
         assert values["score_waypoints_reached"] == int(values["score_waypoints_reached"]) >= 0
@@ -407,20 +415,24 @@ def test_shipped_configs_validate(name):
 
 
 @pytest.mark.parametrize("text, words", BAD_PARAMS)
-def test_rx150_train_rejects_a_bad_config_before_training(tmp_path, text, words):
+def test_rx150_train_rejects_a_bad_config_before_training(tmp_path, capsys, text, words):
+    """In-process ``main`` (an escaping exception would fail the test, so no traceback check
+    is needed); the console script itself is run by the bad-override test below."""
+    from rx150_env.cli import main
+
     path = tmp_path / "bad.yaml"
     path.write_text(text)
     out = tmp_path / "runs"
-    res = _rx150("train", "--config", str(path), "--out", str(out), "--no-progress")
-    assert res.returncode == 2, res.stderr
-    assert res.stderr.startswith("rx150 train: "), res.stderr
-    assert "Traceback" not in res.stderr
+    assert main(["train", "--config", str(path), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rx150 train: "), err
     for word in words:
-        assert word in res.stderr, f"{word!r} not in {res.stderr!r}"
+        assert word in err, f"{word!r} not in {err!r}"
     assert not out.exists(), "a run directory was created for a bad config"
 
 
 def test_rx150_train_rejects_a_bad_override(tmp_path):
+    """The ``rx150`` console script in a subprocess: exit code 2 and no traceback."""
     out = tmp_path / "runs"
     res = _rx150(
         "train",
@@ -497,14 +509,17 @@ def _pretrained_runs() -> list[Any]:
 
 @needs_sb3
 @pytest.mark.parametrize("run_dir", _pretrained_runs())
-def test_pretrained_run_evaluates_and_prints_the_table(run_dir, tmp_path):
-    for f in ("model.zip", "vecnormalize.pkl", "config.yaml"):
+def test_pretrained_run_evaluates_and_prints_the_table(run_dir, tmp_path, capsys):
+    """``rx150 evaluate`` in-process (its console script is run by the non-run-directory test)."""
+    from rx150_env.cli import main
+
+    for f in ("model.zip", "vecnormalize.npz", "config.yaml"):
         assert (run_dir / f).is_file(), f"{run_dir} lacks {f}"
-    cfg = validate_config(yaml.safe_load((run_dir / "config.yaml").read_text()))
-    n = PRETRAINED_EPISODES
-    res = _rx150("evaluate", str(run_dir), "--episodes", str(n), "--out", str(tmp_path))
-    assert res.returncode == 0, res.stderr
-    lines = res.stdout.splitlines()
+    assert not list(run_dir.rglob("*.pkl")), f"{run_dir} still holds pickles"
+    cfg, _ = training.read_run_config(run_dir)
+    n = PRETRAINED_EPISODES.get(cfg["env_id"], 1)
+    assert main(["evaluate", str(run_dir), "--episodes", str(n), "--out", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
     last = TEST_SEED_BASE + n - 1
     assert lines[0] == f"{cfg['env_id']}: held-out seeds {TEST_SEED_BASE}..{last}"
     names = (
@@ -624,3 +639,143 @@ def test_zoo_monitor_keywords_are_in_the_raw_envs_final_info(env_id):
     assert set(keywords) <= set(info["episode"]) | set(info)
     assert len(env.get_episode_rewards()) == 1
     env.close()
+
+
+# --------------------------------------------------------------------------------------------
+# every numeric config field through check_number
+
+
+def _numeric_fields(d: dict[str, Any] = training.DEFAULTS, prefix: str = ""):
+    """(dotted field, default) for every number of DEFAULTS (target_kl: its valid 0.01)."""
+    for key, value in d.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and key != "env_kwargs":
+            yield from _numeric_fields(value, f"{name}.")
+        elif name == "ppo.target_kl":
+            yield name, 0.01 if value is None else value
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield name, value
+        elif name == "policy_kwargs.net_arch":
+            yield f"{name}[0]", value[0]
+
+
+NUMERIC_FIELDS = dict(_numeric_fields())
+
+
+def _config_with(field: str, value: Any) -> dict[str, Any]:
+    cfg: dict[str, Any] = {}
+    *sections, last = field.split(".")
+    node = cfg
+    for section in sections:
+        node = node.setdefault(section, {})
+    if last.endswith("[0]"):
+        node[last[:-3]] = [value, 256]
+    else:
+        node[last] = value
+    return cfg
+
+
+def test_the_numeric_fields_are_all_found():
+    assert len(NUMERIC_FIELDS) == 22  # a new numeric field is found (and tested) here
+    assert {"n_envs", "ppo.learning_rate", "ppo.target_kl", "eval.freq"} <= set(NUMERIC_FIELDS)
+
+
+BAD_NUMBERS = {
+    "bool": True,
+    "inf": float("inf"),
+    "nan": float("nan"),
+    "huge": 1e300,
+    "string": "3e-4",
+    "list": [1],
+    "numpy-bool": np.bool_(True),
+}
+
+
+@pytest.mark.parametrize("bad", list(BAD_NUMBERS))
+@pytest.mark.parametrize("field", list(NUMERIC_FIELDS))
+def test_every_numeric_field_refuses_a_non_number(field, bad):
+    with pytest.raises(ConfigError) as exc:
+        validate_config(_config_with(field, BAD_NUMBERS[bad]))
+    assert f"'{field}'" in str(exc.value), str(exc.value)
+
+
+@pytest.mark.parametrize("field", [f for f, v in NUMERIC_FIELDS.items() if isinstance(v, int)])
+def test_every_integer_field_refuses_a_float(field):
+    with pytest.raises(ConfigError, match="integer"):
+        validate_config(_config_with(field, float(NUMERIC_FIELDS[field])))
+
+
+def test_numpy_scalars_are_accepted_and_become_python_numbers():
+    cfg: dict[str, Any] = {}
+    for field, value in NUMERIC_FIELDS.items():
+        as_numpy = np.int64(value) if isinstance(value, int) else np.float64(value)
+        for key, v in _config_with(field, as_numpy).items():
+            if isinstance(v, dict):
+                cfg.setdefault(key, {}).update(v)
+            else:
+                cfg[key] = v
+    cfg["ppo"]["batch_size"] = np.int64(512)
+    resolved = validate_config(cfg)
+    yaml.safe_dump(resolved)  # plain Python types only, or safe_dump refuses
+    flat = dict(_numeric_fields(resolved))
+    for field, value in flat.items():
+        assert type(value) in (int, float), (field, type(value))
+
+
+def test_a_huge_rollout_is_refused_before_sb3_allocates_it():
+    with pytest.raises(ConfigError, match="MAX_ROLLOUT_STEPS"):
+        validate_config({"n_envs": 256, "ppo": {"n_steps": 1_000_000}})
+
+
+# --------------------------------------------------------------------------------------------
+# rx150 evaluate never overwrites results
+
+
+@pytest.fixture
+def no_episodes(monkeypatch):
+    """Makes running any episode an error: the checks must come first."""
+    from rx150_env import comparison
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("an episode ran before the output was checked")
+
+    monkeypatch.setattr(comparison, "run_episode", refuse)
+
+
+@needs_sb3
+def test_evaluate_writes_outside_the_run_folder_by_default(tmp_path, monkeypatch):
+    from rx150_env.comparison import default_out, evaluate_run
+
+    run = PRETRAINED / "ppo_reach"
+    committed = (run / "evaluate.json").read_bytes()
+    monkeypatch.chdir(tmp_path)
+    assert default_out(run) == Path("runs/evaluate/ppo_reach")
+    result = evaluate_run(run, episodes=1, progress=False)
+    written = json.loads((tmp_path / "runs/evaluate/ppo_reach/evaluate.json").read_text())
+    assert written == json.loads(json.dumps(result)) and written["episodes"] == 1
+    assert (run / "evaluate.json").read_bytes() == committed
+
+
+@needs_sb3
+def test_evaluate_refuses_to_replace_results_of_other_settings(tmp_path, no_episodes):
+    from rx150_env.comparison import evaluate_run
+
+    run = PRETRAINED / "ppo_reach"
+    shutil.copy(run / "evaluate.json", tmp_path / "evaluate.json")  # 512 episodes
+    with pytest.raises(ConfigError, match="exists with other settings.*--overwrite"):
+        evaluate_run(run, episodes=64, out=tmp_path, progress=False)
+    assert (tmp_path / "evaluate.json").read_bytes() == (run / "evaluate.json").read_bytes()
+
+
+@needs_sb3
+def test_evaluate_checks_out_before_any_episode(tmp_path, no_episodes, capsys):
+    from rx150_env.cli import main
+
+    target = tmp_path / "a_file"
+    target.write_text("x")
+    args = ["evaluate", str(PRETRAINED / "ppo_reach"), "--episodes", "1", "--out", str(target)]
+    assert main(args) == 2
+    assert (
+        capsys.readouterr().err
+        == f"rx150 evaluate: --out {str(target)!r} is a file, not a folder\n"
+    )
