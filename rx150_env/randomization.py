@@ -35,7 +35,8 @@ Modelling choices (why):
   buffer, declared at compile time (``add_command_history``); with the buffer and zero delay the
   physics is bit-identical to the model without one. MuJoCo reads the delayed command with a
   zero-order hold, so a delay takes effect in whole physics steps; the draw is rounded to the
-  nearest step and the value reported is the delay the servos really see.
+  nearest step, added to the model's own (identified) delay, and the value reported is the
+  extra delay the servos see.
 * Gravity tilt rotates ``opt.gravity`` by the drawn angle towards a uniformly drawn horizontal
   direction: the base mounted off level.
 * The derived constants MuJoCo computes at compile time (``mj_setConst``: constraint
@@ -57,6 +58,7 @@ import yaml
 from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError, LoadError, check_choice, check_keys, check_number
+from rx150_env.model_params import history_samples
 
 __all__ = [
     "RandomizationRecipe",
@@ -66,7 +68,6 @@ __all__ = [
     "EpisodeDraw",
     "DomainRandomizer",
     "add_command_history",
-    "init_command_history",
 ]
 
 #: Largest recipe file read (a recipe is a dozen lines).
@@ -272,26 +273,11 @@ def add_command_history(spec: mujoco.MjSpec, max_delay: float) -> None:
     """
     lo, hi, unit, _ = _RANGES["command_delay"]
     max_delay = check_number(max_delay, "max_delay", lo, hi, unit=unit)
-    # MuJoCo truncates a delay longer than the buffer: keep one sample to spare.
-    nsample = int(math.ceil(max_delay / spec.option.timestep - 1e-9)) + 1
+    # The project's one rule for the history a delay needs (model_params.history_samples).
+    nsample = history_samples(max_delay, spec.option.timestep)
     for actuator in spec.actuators:
         actuator.nsample = max(int(actuator.nsample), nsample)
         actuator.delay = 0.0
-
-
-def init_command_history(model: mujoco.MjModel, data: mujoco.MjData) -> None:
-    """Fill every actuator's control history with its current ``data.ctrl``.
-
-    ``mj_resetData`` fills the history with zeros; without this a delayed servo would chase
-    ctrl 0 for the first ``delay`` seconds of an episode. Call after setting the reset targets.
-    No-op for a model without a history buffer.
-    """
-    if model.nhistory == 0:
-        return
-    for i in range(model.nu):
-        n = int(model.actuator_history[i, 0])
-        if n:
-            mujoco.mj_initCtrlHistory(model, data, i, None, np.full((n, 1), data.ctrl[i]))
 
 
 @dataclass(frozen=True)
@@ -346,7 +332,8 @@ class DomainRandomizer:
         n_joints: Arm joints whose readings get calibration offsets and noise (the first ones).
 
     Raises:
-        ConfigError: the recipe needs a command delay the model has no history buffer for, or
+        ConfigError: the recipe needs a command delay (on top of the model's own) the model has
+            no history buffer for, or
             the model lacks ``ee_site``.
     """
 
@@ -366,9 +353,12 @@ class DomainRandomizer:
         except KeyError as exc:
             raise ConfigError(f"ee_site {ee_site!r} is not a site of the model") from exc
         self._dt = float(model.opt.timestep)
+        # The drawn delay adds to the model's own (identified) delay: both must fit the history.
+        self._steps0 = [self._ceil_steps(float(d)) for d in model.actuator_delay]
         max_steps = self._delay_steps(recipe.command_delay[1])
         if max_steps > 0:
             have = int(model.actuator_history[:, 0].min()) if model.nu else 0
+            max_steps += max(self._steps0, default=0)
             if have < max_steps:
                 raise ConfigError(
                     f"command_delay up to {recipe.command_delay[1]:g} s needs a control history "
@@ -428,6 +418,10 @@ class DomainRandomizer:
     def _delay_steps(self, delay: float) -> int:
         return int(round(delay / self._dt))
 
+    def _ceil_steps(self, delay: float) -> int:
+        # Whole steps a delay acts as (MuJoCo reads the history with a zero-order hold).
+        return int(math.ceil(delay / self._dt - 1e-9))
+
     def sample(self, rng: np.random.Generator) -> EpisodeDraw:
         """Draw one episode's values (``self._ndraw`` uniforms from ``rng``, nothing else)."""
         u = rng.random(self._ndraw)
@@ -482,9 +476,13 @@ class DomainRandomizer:
         else:
             m.body_subtreemass[:] = self._subtreemass0
         steps = self._delay_steps(draw.command_delay)
-        # MuJoCo reads the history with a zero-order hold: a delay of (k - 1/2) steps acts as
-        # exactly k steps and is safe from rounding either way.
-        m.actuator_delay[:] = self._delay0 if steps == 0 else (steps - 0.5) * self._dt
+        # Added to the model's own delay. MuJoCo reads the history with a zero-order hold: a
+        # delay of (k - 1/2) steps acts as exactly k steps and is safe from rounding either way.
+        if steps == 0:
+            m.actuator_delay[:] = self._delay0
+        else:
+            for a, k0 in enumerate(self._steps0):
+                m.actuator_delay[a] = (k0 + steps - 0.5) * self._dt
         m.opt.gravity[:] = _tilt(self._gravity0, draw.gravity_tilt, draw.gravity_azimuth)
         self.last_draw = draw
 

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from rx150_env.errors import ConfigError, LoadError
 from rx150_env.model import asset_path
+from rx150_env.model_params import reset_ctrl_history
 from rx150_env.randomization import (
     DEFAULT_RECIPE,
     MAX_RECIPE_BYTES,
@@ -24,7 +25,6 @@ from rx150_env.randomization import (
     DomainRandomizer,
     RandomizationRecipe,
     add_command_history,
-    init_command_history,
     load_recipe,
 )
 
@@ -65,7 +65,7 @@ def _settle(m: mujoco.MjModel, q: np.ndarray, seconds: float = 3.0) -> np.ndarra
     d.ctrl[:5] = q
     d.ctrl[5] = 0.0195
     mujoco.mj_forward(m, d)
-    init_command_history(m, d)
+    reset_ctrl_history(m, d)
     mujoco.mj_step(m, d, nstep=int(seconds / m.opt.timestep))
     return d.qpos[:5].copy()
 
@@ -258,7 +258,7 @@ def test_a_10_ms_delay_shifts_the_step_response_by_10_ms() -> None:
         d.qpos[5:7] = (0.0195, -0.0195)
         d.ctrl[5] = 0.0195
         mujoco.mj_forward(m, d)
-        init_command_history(m, d)
+        reset_ctrl_history(m, d)
         mujoco.mj_step(m, d, nstep=500)  # settle 1 s
         d.ctrl[0] = 0.3  # waist step
         t, q = [], []
@@ -370,3 +370,18 @@ def test_observation_noise_has_the_recipe_spread() -> None:
     assert samples[:, :5].std() == pytest.approx(0.001, rel=0.05)
     assert samples[:, 5:].std() == pytest.approx(0.02, rel=0.05)
     assert abs(samples.mean(axis=0)).max() < 0.003
+
+
+def test_the_drawn_delay_adds_to_the_models_own_delay() -> None:
+    m = _model(0.02)
+    m.actuator_delay[:] = 0.004  # an identified 2-step delay (model_params)
+    r = DomainRandomizer(m, RandomizationRecipe(command_delay=(0.006, 0.006)))
+    r.reset(np.random.default_rng(0))
+    # 2 + 3 steps, stored as 4.5 steps (a zero-order hold reads it as exactly 5).
+    assert np.allclose(m.actuator_delay, 0.009)
+    r.restore()
+    assert np.all(m.actuator_delay == 0.004)
+    tight = _model(0.01)
+    tight.actuator_delay[:] = 0.004  # 2 steps of its own leave room for 4 more, not 5
+    with pytest.raises(ConfigError, match="history"):
+        DomainRandomizer(tight, RandomizationRecipe(command_delay=(0.0, 0.01)))

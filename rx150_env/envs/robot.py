@@ -21,11 +21,11 @@ from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES, ee_position_single
 from rx150_env.layout import ObsLayout
 from rx150_env.model import SCENES, asset_path
+from rx150_env.model_params import reset_ctrl_history
 from rx150_env.profiled_servos import ProfiledServos, load_profile_settings
 from rx150_env.randomization import (
     DomainRandomizer,
     add_command_history,
-    init_command_history,
     load_recipe,
 )
 
@@ -275,7 +275,7 @@ class RX150Robot:
 
     def _start_servos(self) -> None:
         # After mj_resetData: the delayed servos' history and the profiles start on the targets.
-        init_command_history(self.model, self.data)
+        reset_ctrl_history(self.model, self.data)
         if self.servos is not None:
             self.servos.reset(self.data)
 
