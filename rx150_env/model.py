@@ -17,7 +17,14 @@ from rx150_env.errors import ConfigError
 if TYPE_CHECKING:
     from rx150_env.model_params import ModelParams
 
-__all__ = ["asset_path", "load_model", "compile_model", "SCENES"]
+__all__ = [
+    "asset_path",
+    "load_model",
+    "compile_model",
+    "reserve_delay_history",
+    "as_params",
+    "SCENES",
+]
 
 #: Scenes shipped with the package (file names in ``assets/`` without ``.xml``): the robot
 #: alone, or the robot in a scene with floor/lights. A task names one as its ``scene``; a new
@@ -61,14 +68,38 @@ def _as_params(params: ModelParams | str | Path) -> ModelParams:
     raise TypeError(f"params must be None, a ModelParams or a params.yaml path; got {params!r}")
 
 
+def as_params(params: ModelParams | str | Path) -> ModelParams:
+    """``params`` as ``ModelParams`` (a ``params.yaml`` path is loaded safely)."""
+    return _as_params(params)
+
+
+def reserve_delay_history(spec: mujoco.MjSpec, source: str | Path = "<spec>") -> None:
+    """Give the arm actuators of ``spec`` a control history for delays up to ``MAX_DELAY_S``.
+
+    MuJoCo's native ``actuator_delay`` needs the history at compile time; with it, identified
+    (or randomised) delays can be set later on the compiled model. Linear interpolation, so a
+    delay between two physics steps is honoured. Call before ``spec.compile()``.
+    """
+    from rx150_env.kinematics import ARM_JOINT_NAMES
+    from rx150_env.model_params import MAX_DELAY_S, history_samples
+
+    nsample = history_samples(MAX_DELAY_S, spec.option.timestep)
+    for name in ARM_JOINT_NAMES:
+        act = spec.actuator(name)
+        if act is None:
+            raise ConfigError(f"{source}: not an RX150 model (no actuator {name!r})")
+        act.nsample = max(int(act.nsample), nsample)
+        act.interp = _HISTORY_INTERP
+
+
 def compile_model(
     xml_file: str | Path, params: ModelParams | str | Path | None = None
 ) -> mujoco.MjModel:
     """Compile an RX150 MJCF; with ``params``, apply identified parameters.
 
     With ``params`` the arm actuators get a history buffer long enough for any command delay
-    up to ``MAX_DELAY_S`` (MuJoCo's native ``actuator_delay``), so the delay can be changed
-    later with ``apply_model_params`` on the same model.
+    up to ``MAX_DELAY_S`` (``reserve_delay_history``), so the delay can be changed later with
+    ``apply_model_params`` on the same model.
 
     Args:
         xml_file: MJCF path.
@@ -76,20 +107,12 @@ def compile_model(
     """
     if params is None:
         return mujoco.MjModel.from_xml_path(str(xml_file))
-    from rx150_env.kinematics import ARM_JOINT_NAMES
-    from rx150_env.model_params import MAX_DELAY_S, apply_model_params, history_samples
+    from rx150_env.model_params import apply_model_params
 
     p = _as_params(params)
     spec = mujoco.MjSpec.from_file(str(xml_file))
-    nsample = history_samples(MAX_DELAY_S, spec.option.timestep)
-    for name in ARM_JOINT_NAMES:
-        act = spec.actuator(name)
-        if act is None:
-            raise ConfigError(f"{xml_file}: not an RX150 model (no actuator {name!r})")
-        act.nsample = nsample
-        act.interp = _HISTORY_INTERP
-    model = spec.compile()
-    return apply_model_params(model, p)
+    reserve_delay_history(spec, xml_file)
+    return apply_model_params(spec.compile(), p)
 
 
 def load_model(

@@ -357,14 +357,15 @@ class DomainRandomizer:
         self._steps0 = [self._ceil_steps(float(d)) for d in model.actuator_delay]
         max_steps = self._delay_steps(recipe.command_delay[1])
         if max_steps > 0:
-            have = int(model.actuator_history[:, 0].min()) if model.nu else 0
-            max_steps += max(self._steps0, default=0)
-            if have < max_steps:
-                raise ConfigError(
-                    f"command_delay up to {recipe.command_delay[1]:g} s needs a control history "
-                    f"of {max_steps} samples per actuator, the model has {have}: compile it "
-                    "through add_command_history(spec, max_delay)"
-                )
+            # Per actuator: its own delay plus the largest draw must fit its history.
+            for a, k0 in enumerate(self._steps0):
+                need, have = max_steps + k0, int(model.actuator_history[a, 0])
+                if have < need:
+                    raise ConfigError(
+                        f"command_delay up to {recipe.command_delay[1]:g} s needs a control "
+                        f"history of {need} samples on actuator {a}, the model has {have}: "
+                        "compile it through add_command_history(spec, max_delay)"
+                    )
         self._payload_body = int(site.bodyid[0])
         self._payload_pos = model.site_pos[site.id].copy()  # in the body frame
         # Nominal arrays: copies, so later writes into the model never reach them.

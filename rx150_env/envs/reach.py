@@ -304,7 +304,7 @@ class RX150ReachEnv(RX150Env):
     | precision_bonus, smoothness_weight | 0.1, 0.05 |
     | reset_noise_scale | 0.05 rad |
     | failure_penalty | 100 (as being 1 m off for a whole 100-step episode) |
-    | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name, randomize, servo_profile | as ``RX150Waypoints-v0`` |
+    | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name, randomize, servo_profile, model_params | as ``RX150Waypoints-v0`` |
 
     ## Version history
     * v0: initial release. Since the foundation refactor: a physics error pays

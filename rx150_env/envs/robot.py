@@ -20,8 +20,8 @@ from numpy.typing import NDArray
 from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.kinematics import ARM_JOINT_NAMES, ee_position_single
 from rx150_env.layout import ObsLayout
-from rx150_env.model import SCENES, asset_path
-from rx150_env.model_params import reset_ctrl_history
+from rx150_env.model import SCENES, as_params, asset_path, reserve_delay_history
+from rx150_env.model_params import ModelParams, apply_model_params, reset_ctrl_history
 from rx150_env.profiled_servos import ProfiledServos, load_profile_settings
 from rx150_env.randomization import (
     DomainRandomizer,
@@ -122,6 +122,8 @@ class RX150Robot:
         servo_profile: The servo-faithful option (``rx150_env.profiled_servos``): None (step
             targets), ``"interbotix"`` or ``{"moving_time": s, "accel_time": s}``: the arm's
             targets reach the MuJoCo servos through the Dynamixel time-based profile.
+        model_params: Identified parameters (``ModelParams`` or a ``params.yaml`` path from
+            ``rx150 sysid``), applied to the compiled model; randomisation varies around them.
 
     Attributes:
         state_layout: The observation blocks the robot writes first (``ROBOT_STATE_LAYOUT``).
@@ -141,8 +143,16 @@ class RX150Robot:
         edit_scene: SceneEditor | None = None,
         randomize: Any = None,
         servo_profile: Any = None,
+        model_params: Any = None,
     ) -> None:
         self.recipe = load_recipe(randomize)
+        if model_params is not None and not isinstance(model_params, (ModelParams, str, Path)):
+            raise ConfigError(
+                f"model_params must be None, a ModelParams or a params.yaml path; got "
+                f"{model_params!r}"
+            )
+        #: Identified parameters (``rx150 sysid``) the model runs with, or None (shipped values).
+        self.model_params = None if model_params is None else as_params(model_params)
         profile = load_profile_settings(servo_profile)
         self.frame_skip = check_number(frame_skip, "frame_skip", 1, 1000, integer=True)
         self.action_mode = check_choice(action_mode, "action_mode", ACTION_MODES)
@@ -154,7 +164,9 @@ class RX150Robot:
             raise ConfigError(f"xml_file {str(path)!r} does not exist")
         self.xml_file = path
         max_delay = self.recipe.command_delay[1] if self.recipe is not None else 0.0
-        self.model = self._compile(path, edit_scene, max_delay)
+        self.model = self._compile(path, edit_scene, max_delay, self.model_params is not None)
+        if self.model_params is not None:
+            apply_model_params(self.model, self.model_params)
         self.data = mujoco.MjData(self.model)
 
         m = self.model
@@ -199,8 +211,8 @@ class RX150Robot:
         #: The end effector as the sensors see it (DH of the joint readings), set by
         #: ``observe_state``: the true ``ee`` without randomisation.
         self.ee_sensed: tuple[float, float, float] = self.ee
-        # Randomised around the model as compiled (identified parameters, when a model_params
-        # step exists, must be applied before this line: they are the nominal).
+        # Randomised around the model as compiled, identified parameters included: they are
+        # the nominal of this arm.
         self.randomizer = (
             DomainRandomizer(self.model, self.recipe, n_joints=NUM_ARM)
             if self.recipe is not None
@@ -212,7 +224,10 @@ class RX150Robot:
 
     @staticmethod
     def _compile(
-        path: Path, edit_scene: SceneEditor | None, max_delay: float = 0.0
+        path: Path,
+        edit_scene: SceneEditor | None,
+        max_delay: float = 0.0,
+        identified: bool = False,
     ) -> mujoco.MjModel:
         try:
             spec = mujoco.MjSpec.from_file(str(path))
@@ -220,6 +235,8 @@ class RX150Robot:
             raise ConfigError(f"xml_file {str(path)!r} is not a valid MJCF model: {exc}") from exc
         if edit_scene is not None:
             edit_scene(spec)
+        if identified:  # an identified delay (plus any randomised one) needs a history
+            reserve_delay_history(spec, path)
         if max_delay > 0.0:  # the command delay needs a control history, sized at compile time
             add_command_history(spec, max_delay)
         try:

@@ -130,6 +130,10 @@ class RX150Env(gym.Env):
         servo_profile: None (step targets, the default), ``"interbotix"`` or
             ``{"moving_time": s, "accel_time": s}``: the Dynamixel time-based profile between
             the action and the MuJoCo servos (``rx150_env.profiled_servos``).
+        model_params: Identified parameters of a real arm (``rx150 sysid``'s ``params.yaml``
+            or a ``ModelParams``): servo gains, joint damping/friction/armature and command
+            delay, applied to the model before anything else (randomisation varies around
+            them). None: the shipped values.
 
     ``reset(options=...)`` accepts only the keys of ``task.reset_options`` (documented per
     task); any other key raises ``ValueError``.
@@ -159,6 +163,7 @@ class RX150Env(gym.Env):
         camera_name: str | None = None,
         randomize: Any = None,
         servo_profile: Any = None,
+        model_params: Any = None,
     ) -> None:
         if not isinstance(task, Task):
             raise ConfigError(f"task must be a Task instance; got {task!r}")
@@ -181,6 +186,7 @@ class RX150Env(gym.Env):
             edit_scene=task.build_scene,
             randomize=randomize,
             servo_profile=servo_profile,
+            model_params=model_params,
         )
         task.bind(robot)
         if (

@@ -359,6 +359,7 @@ class RX150WaypointsEnv(RX150Env):
     | xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | scene.xml, 10, ..., None, 480, 480, None | as Gymnasium's MuJoCo v5 envs |
     | randomize | None | domain randomisation per episode: None, ``"default"``, a mapping or a YAML path (docs/randomization.md); the draw is in ``info["randomization"]`` at reset |
     | servo_profile | None | ``"interbotix"`` or ``{"moving_time", "accel_time"}`` (s): the Dynamixel time-based profile between the action and the servos |
+    | model_params | None | identified parameters of a real arm (``rx150 sysid``'s ``params.yaml`` or a ``ModelParams``), applied before randomisation |
 
     ## Version history
     * v0: initial release. Since the foundation refactor: a physics error pays
