@@ -590,6 +590,9 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         help="write the constructor's moving/accel time at start-up on ROS 2 too",
     )
     p.add_argument("--force-sim", action="store_true", help="run even if real ROS is importable")
+    p.add_argument(
+        "--params", metavar="P", help="identified parameters (rx150 sysid's params.yaml)"
+    )
 
 
 def _cmd_run_script(args: argparse.Namespace) -> int:
@@ -617,6 +620,7 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         ik=args.ik,
         startup_quirks=not args.no_startup_quirks,
         max_sim_time=args.max_sim_time,
+        params=args.params,
     )
     result = run_script(
         args.script,

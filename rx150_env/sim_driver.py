@@ -44,6 +44,7 @@ from rx150_env.errors import ConfigError, RX150Error, check_number
 from rx150_env.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES, FINGER_LIMITS
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.model import load_model
+from rx150_env.model_params import reset_ctrl_history
 from rx150_env.servo_profile import ServoProfile
 
 __all__ = [
@@ -219,6 +220,8 @@ class SimulatedXSDriver:
         self._force0 = m.actuator_forcerange[self._act].copy()
         self.dt = float(m.opt.timestep)
         mujoco.mj_resetDataKeyframe(m, self.data, key)
+        # A model with identified delay: its servos start on the keyframe targets, not on zero.
+        reset_ctrl_history(m, self.data)
         mujoco.mj_forward(m, self.data)
         self.registers = {k: np.array(v, dtype=np.int64) for k, v in _REGISTER_DEFAULTS.items()}
         self.modes = ["position"] * 5 + ["pwm"]

@@ -26,6 +26,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from rx150_env.errors import ConfigError, check_choice
+from rx150_env.model import as_params, load_model
 from rx150_env.pose_ik import IK_METHODS
 from rx150_env.sim_clock import SimClock
 from rx150_env.sim_driver import SimulatedXSDriver
@@ -64,6 +65,8 @@ class SimOptions:
         scene: Shipped MJCF scene.
         start_pose: Where each simulated arm starts (``"sleep"`` or ``"home"``).
         viewer: In real time, open a passive MuJoCo viewer when a display exists.
+        params: Identified parameters of a real arm (``rx150 sysid``'s ``params.yaml`` path or
+            a ``ModelParams``) the simulated arms run with; None: the shipped model.
     """
 
     realtime: bool = False
@@ -74,9 +77,12 @@ class SimOptions:
     scene: str = "scene"
     start_pose: str = "sleep"
     viewer: bool = True
+    params: Any = None
 
     def __post_init__(self) -> None:
         check_choice(self.ik, "ik", IK_METHODS)
+        if self.params is not None:  # load and validate a params.yaml before any arm starts
+            object.__setattr__(self, "params", as_params(self.params))
         if self.as_model is not None:
             check_choice(self.as_model, "as_model", SIMULATED_MODELS)
 
@@ -246,8 +252,16 @@ class SimSession:
         name = robot_model if robot_name is None else robot_name
         drv = self.drivers.get(name)
         if drv is None:
+            model = (
+                None
+                if self.options.params is None
+                else load_model(self.options.scene, params=self.options.params)
+            )
             drv = SimulatedXSDriver(
-                robot_name=name, scene=self.options.scene, start_pose=self.options.start_pose
+                robot_name=name,
+                scene=self.options.scene,
+                start_pose=self.options.start_pose,
+                model=model,
             )
             self.clock.add_driver(drv)
             self.drivers[name] = drv

@@ -192,3 +192,25 @@ def test_video_of_a_short_script(capsys, tmp_path, gl_backend, request) -> None:
     assert code == 0, err
     video = next(tmp_path.glob("run.*"))  # mp4, or GIF without ffmpeg
     assert video.stat().st_size > 0 and f"video {video}" in err
+
+
+def test_identified_parameters_drive_the_simulated_arm(capsys, tmp_path) -> None:
+    from rx150_env.model_params import ModelParams, save_params
+
+    nominal = ModelParams.nominal()
+    params = save_params(
+        tmp_path / "params.yaml",
+        nominal.replace(kp=tuple(0.85 * k for k in nominal.kp), delay=0.01),
+    )
+    script = str(EXAMPLES / "joint_moves.py")
+    assert _run(capsys, script, "--log", str(tmp_path / "shipped"))[0] == 0
+    assert _run(capsys, script, "--params", str(params), "--log", str(tmp_path / "own"))[0] == 0
+    shipped = read_csv(tmp_path / "shipped" / "joints.csv")
+    own = read_csv(tmp_path / "own" / "joints.csv")
+    # Same calls, same goals; a softer, delayed servo moves differently (and droops more).
+    assert _calls(tmp_path / "own") and len(_calls(tmp_path / "own")) == len(
+        _calls(tmp_path / "shipped")
+    )
+    assert np.abs(own.q - shipped.q).max() > 1e-3
+    code, _, err = _run(capsys, script, "--params", str(tmp_path / "missing.yaml"))
+    assert code == 2 and "missing.yaml" in err and len(err.strip().splitlines()) == 1
