@@ -30,8 +30,12 @@
            limits keep the real arm clear of itself. -->
       <default class="collision">
         <geom contype="2" conaffinity="1" group="3" density="0" condim="3" friction="1 0.005 0.0001"/>
-        <default class="finger_pad">
-          <geom condim="4" solref="0.01 1" solimp="0.9 0.95 0.001"/>
+        <!-- The hand (wrist, gripper, finger bar, fingers) also touches scene objects (contype 4). -->
+        <default class="hand">
+          <geom conaffinity="5"/>
+          <default class="finger_pad">
+            <geom condim="4" solref="0.01 1" solimp="0.9 0.95 0.001"/>
+          </default>
         </default>
       </default>
     </default>
@@ -75,13 +79,13 @@
                 fullinertia="2.822e-5 3.082e-5 3.152e-5 -1.91e-8 -2.5481e-6 2.3e-9"/>
               <joint name="wrist_angle" class="xl430" range="-1.7453292520 2.1467549800"/>
               <geom class="visual" type="box" pos="0.0308 0 0.0077" size="0.0342 0.022 0.0277"/>
-              <geom class="collision" type="box" pos="0.0308 0 0.0077" size="0.0342 0.022 0.0277"/>
+              <geom class="hand" type="box" pos="0.0308 0 0.0077" size="0.0342 0.022 0.0277"/>
               <body name="gripper_link" pos="0.065 0 0">
                 <inertial pos="0.02163 0 0.01141" mass="0.072885"
                   fullinertia="1.836e-5 2.537e-5 1.674e-5 0 -4.34e-7 0"/>
                 <joint name="wrist_rotate" class="xl430" axis="1 0 0" range="-3.1415826536 3.1415826536"/>
                 <geom class="visual" type="box" pos="0.0215 0 0.0077" size="0.0215 0.02 0.0277" material="servo"/>
-                <geom class="collision" type="box" pos="0.0215 0 0.0077" size="0.0215 0.02 0.0277"/>
+                <geom class="hand" type="box" pos="0.0215 0 0.0077" size="0.0215 0.02 0.0277"/>
                 <!-- The gripper servo horn (URDF joint "gripper") is not simulated: the finger
                      actuator stands for the horn-and-crank drive. Its mass is kept. -->
                 <body name="gripper_prop_link" pos="0.0485 0 0">
@@ -93,7 +97,7 @@
                   <inertial pos="0.009687 5.66e-7 0.004962" mass="0.034199"
                     fullinertia="2.843e-5 7.4125e-6 2.86e-5 8e-10 1.3889e-6 -6e-10"/>
                   <geom class="visual" type="box" pos="0.014 0 0.0107" size="0.014 0.0517 0.0247"/>
-                  <geom class="collision" type="box" pos="0.014 0 0.0107" size="0.014 0.0517 0.0247"/>
+                  <geom class="hand" type="box" pos="0.014 0 0.0107" size="0.014 0.0517 0.0247"/>
                   <!-- ee_gripper_link: fingers_link (0.023) + 0.027575, the Interbotix end effector. -->
                   <site name="ee_gripper" pos="0.050575 0 0" size="0.004" rgba="1 0.3 0.1 1" group="4"/>
                   <body name="left_finger_link" pos="0.023 0 0">

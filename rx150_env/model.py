@@ -13,8 +13,9 @@ import mujoco
 
 __all__ = ["asset_path", "load_model", "SCENES"]
 
-#: Scenes shipped with the package: the robot alone, or the robot in a scene with floor/lights.
-SCENES = ("rx150", "scene")
+#: Scenes shipped with the package: the robot alone, the robot on the floor with lights and
+#: cameras, or the robot on a desk with a cube and a target marker (``scene_table``).
+SCENES = ("rx150", "scene", "scene_table")
 
 
 def _assets_dir() -> Path:
@@ -45,6 +46,7 @@ def load_model(scene: str = "scene") -> mujoco.MjModel:
     """Compile a shipped MJCF into an ``mujoco.MjModel``.
 
     Args:
-        scene: ``"scene"`` (robot, floor, lights, cameras) or ``"rx150"`` (robot alone).
+        scene: ``"scene"`` (robot, floor, lights, cameras), ``"rx150"`` (robot alone) or
+            ``"scene_table"`` (robot on a desk with a cube and a target marker).
     """
     return mujoco.MjModel.from_xml_path(str(asset_path(scene)))

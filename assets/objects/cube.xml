@@ -1,0 +1,28 @@
+<!-- A 3 cm solid plastic cube (ABS, 1040 kg/m3: 28 g) on a free joint; a reusable object.
+     A scene attaches it with a prefix, once per copy (README.md, "Table scene and contacts"):
+       <asset><model name="cube" file="objects/cube.xml"/></asset>
+       <worldbody><attach model="cube" body="cube" prefix="cube0_"/></worldbody>
+     Its contact parameters win over the table's and the fingers' (solmix), so that every
+     contact of the object has the same, documented stiffness; friction mixes by the maximum. -->
+<mujoco model="cube">
+  <default>
+    <default class="object">
+      <!-- contype 4 / conaffinity 5: touches the table and floor (contype 1), other objects and
+           the hand (conaffinity 5), never the upper arm or forearm. condim 4 adds torsional
+           friction, so a cube pinched between two pads cannot spin about the pinch axis.
+           solref 0.002 s is twice the table scene's 1 ms timestep (the stiffest MuJoCo
+           allows); solimp 0.95-0.99 keeps penetration under a millimetre. -->
+      <geom type="box" density="1040" contype="4" conaffinity="5" condim="4" solmix="100"
+        friction="0.5 0.005 0.0001" solref="0.002 1" solimp="0.6 0.7 0.001"/>
+    </default>
+  </default>
+  <asset>
+    <material name="cube" rgba="0.85 0.2 0.15 1"/>
+  </asset>
+  <worldbody>
+    <body name="cube" pos="0.25 0 0.015">
+      <freejoint name="joint"/>
+      <geom name="geom" class="object" size="0.015 0.015 0.015" material="cube"/>
+    </body>
+  </worldbody>
+</mujoco>
