@@ -20,6 +20,7 @@ PURE = {
     "rx150_env.ik": {"rx150_env.kinematics"},
     "rx150_env.mission": {"rx150_env.ik", "rx150_env.trajectory", "rx150_env.kinematics"},
     "rx150_env.scoring": {"rx150_env.mission", "rx150_env.kinematics"},
+    "rx150_env.pick_place": {"rx150_env.ik", "rx150_env.kinematics", "rx150_env.errors"},
 }
 
 

@@ -14,6 +14,7 @@ import pytest
 
 from rx150_env.ik import solve_ik
 from rx150_env.model import asset_path, load_model
+from rx150_env.pick_place import grasp_ee_height, grasp_joints
 
 HAND_BODIES = (
     "wrist_link",
@@ -132,12 +133,16 @@ def _gravity_ctrl(m: mujoco.MjModel, d: mujoco.MjData, q: np.ndarray, grip: floa
     return np.append(q + scratch.qfrc_bias[:5] / KP_ARM, grip)
 
 
-def _grasp_and_lift(m: mujoco.MjModel, d: mujoco.MjData, lift: float = 0.12) -> None:
-    """Top-down grasp of the cube at (0.25, 0) and a 1 s lift to ``lift`` m."""
+def _grasp_and_lift(
+    m: mujoco.MjModel, d: mujoco.MjData, lift: float = 0.12, yaw: float = 0.0, xy=(0.25, 0.0)
+) -> None:
+    """Top-down grasp (pick_place.grasp_joints) of the cube at ``xy`` with ``yaw``, and a 1 s
+    lift to ``lift`` m."""
     half = m.geom("cube0_geom").size[0]
-    centre = np.array([0.25, 0.0, half])
+    centre = np.array([xy[0], xy[1], half])
     d.qpos[7:10] = centre
-    q = solve_ik(centre + [0, 0, 0.005], pitch=np.pi / 2).q
+    d.qpos[10:14] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+    q = grasp_joints([xy[0], xy[1], grasp_ee_height(half)], yaw).q
     d.qpos[:5] = q
     d.qpos[5:7] = (OPEN, -OPEN)
     mujoco.mj_forward(m, d)
@@ -151,6 +156,20 @@ def _grasp_and_lift(m: mujoco.MjModel, d: mujoco.MjData, lift: float = 0.12) -> 
         d.ctrl[:] = _gravity_ctrl(m, d, q, CLOSED)
         mujoco.mj_step(m, d, 20)
     mujoco.mj_step(m, d, 200)
+
+
+@pytest.mark.parametrize(
+    ("yaw", "xy"), [(0.6, (0.2, 0.1)), (-1.3, (0.15, -0.2)), (2.5, (0.27, 0.05))]
+)
+def test_yawed_cube_is_pinched_square_and_lifted(model: mujoco.MjModel, yaw: float, xy) -> None:
+    m, d = model, mujoco.MjData(model)
+    _grasp_and_lift(m, d, lift=0.1, yaw=yaw, xy=xy)
+    cube = d.body("cube0_cube")
+    assert cube.xpos[2] > 0.08  # lifted with the hand
+    closing = d.body("left_finger_link").xmat.reshape(3, 3)[:, 1]
+    faces = cube.xmat.reshape(3, 3)
+    # The closing axis is a face normal of the cube (to within 2 degrees after the lift).
+    assert np.abs(faces.T @ closing).max() > np.cos(np.radians(2))
 
 
 def _cube_in_gripper(d: mujoco.MjData) -> np.ndarray:
