@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One-time set-up on a fresh machine (idempotent): system libraries for headless rendering,
 # a virtual environment in .venv, PyTorch (the CPU build when there is no NVIDIA GPU), and the
-# project with its train, video and dev extras.
+# project with its train, video, dev and datasets extras.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -39,5 +39,5 @@ if ! "$VENV/bin/python" -c "import torch" >/dev/null 2>&1; then
   fi
 fi
 
-$PIP install -e ".[train,video,dev]"
+$PIP install -e ".[train,video,dev,datasets]"
 echo "setup: done ($("$VENV/bin/python" -c 'import rx150_env; print("rx150-env", rx150_env.__version__)'))"
