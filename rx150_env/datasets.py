@@ -10,8 +10,9 @@ type, so that every episode has the same info structure (Minari refuses anything
   (``info["episode_score"]``), NaN elsewhere.
 
 Each episode's metadata (``dataset.storage.get_episode_metadata``) holds ``success`` and
-``final_distance_m`` (both from the final step), ``dh_rms_error_m`` and ``seed``. With ``images=True`` every step's info also carries the
-rendered camera frame (``image``, uint8 H x W x 3).
+``final_distance_m`` (both from the final step), ``dh_rms_error_m`` and ``seed``. With
+``images=True`` every step's info also carries the rendered camera frame (``image``, uint8
+H x W x 3).
 
 Episodes are reset with seeds ``seed, seed + 1, ...``, so a dataset is reproducible.
 """
