@@ -20,6 +20,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from rx150_env.envs.pick_place import PICK_PLACE_MAX_EPISODE_STEPS
 from rx150_env.envs.waypoints import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.errors import ConfigError
 
@@ -48,6 +49,7 @@ TASKS: Mapping[str, tuple[str, ...]] = MappingProxyType(
             "mean_final_distance_m",
             "median_final_distance_m",
         ),
+        "pick_place": ("success_rate", "mean_final_distance_m", "median_final_distance_m"),
     }
 )
 
@@ -117,6 +119,16 @@ _ENTRIES = (
         eval_episodes=512,
         baseline_id="RX150Reach-v0",
         variants=({"action_mode": "delta"}, {"obs_mode": "goal"}),
+    ),
+    EnvEntry(
+        id="RX150PickPlace-v0",
+        entry_point="rx150_env.envs.pick_place:RX150PickPlaceEnv",
+        max_episode_steps=PICK_PLACE_MAX_EPISODE_STEPS,
+        task="pick_place",
+        success_threshold_m=0.02,
+        eval_episodes=500,
+        baseline_id="RX150PickPlace-v0",
+        variants=({"action_mode": "delta"}, {"reward_type": "dense"}),
     ),
     EnvEntry(
         id="RX150WaypointsResidual-v0",

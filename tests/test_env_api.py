@@ -82,7 +82,8 @@ def test_unwrapped_exposes_model_data_frame_skip_and_dt(env_id):
     u = env.unwrapped
     assert isinstance(u.model, mujoco.MjModel)
     assert isinstance(u.data, mujoco.MjData)
-    assert u.frame_skip == 10
+    # 10 x 2 ms on the floor scene, 20 x 1 ms on the table scene (PickPlace).
+    assert u.frame_skip == round(0.02 / u.model.opt.timestep)
     assert u.dt == pytest.approx(0.02, abs=1e-15)
     assert u.metadata["render_fps"] == 50
     assert u.fullpath.is_file()
@@ -272,11 +273,18 @@ def test_check_mujoco_reset_state(env_id, kwargs):
 def test_gymnasium_make_vec(env_id, mode):
     venv = gym.make_vec(env_id, num_envs=2, vectorization_mode=mode)
     obs, infos = venv.reset(seed=[1, 2])
-    assert obs.shape == (2, *gym.make(env_id).observation_space.shape)
-    assert not np.array_equal(obs[0], obs[1])
+    space = gym.make(env_id).observation_space
+    # Goal-conditioned ids (Dict spaces) batch each key.
+    parts = obs if isinstance(obs, dict) else {"": obs}
+    shapes = space.spaces if isinstance(space, gym.spaces.Dict) else {"": space}
+    for k, part in parts.items():
+        assert part.shape == (2, *shapes[k].shape)
+        assert not np.array_equal(part[0], part[1])
     for _ in range(5):
         obs, rewards, term, trunc, infos = venv.step(venv.action_space.sample())
-    assert np.isfinite(obs).all() and rewards.shape == (2,) and np.isfinite(rewards).all()
+    parts = obs if isinstance(obs, dict) else {"": obs}
+    assert all(np.isfinite(v).all() for v in parts.values())
+    assert rewards.shape == (2,) and np.isfinite(rewards).all()
     assert not term.any()
     venv.close()
     venv.close()
@@ -293,9 +301,13 @@ def test_sb3_subproc_vec_env(env_id):
     actions = np.stack([venv.action_space.sample() for _ in range(2)])
     for _ in range(5):
         obs, rewards, dones, infos = venv.step(actions)
-    assert obs.shape == (2, *venv.observation_space.shape) and np.isfinite(obs).all()
+    space = venv.observation_space
+    parts = obs if isinstance(obs, dict) else {"": obs}
+    shapes = space.spaces if isinstance(space, gym.spaces.Dict) else {"": space}
+    for k, part in parts.items():
+        assert part.shape == (2, *shapes[k].shape) and np.isfinite(part).all()
     assert rewards.shape == (2,) and not dones.any()
-    assert venv.get_attr("frame_skip") == [10, 10]
+    assert venv.get_attr("frame_skip") == [gym.make(env_id).unwrapped.frame_skip] * 2
     venv.close()
     venv.close()
 
@@ -339,9 +351,12 @@ def test_env_pickles_and_the_copy_continues_identically(env_id, kwargs):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_normalize_observation(env_id):
-    from gymnasium.wrappers import NormalizeObservation
+    from gymnasium.wrappers import FlattenObservation, NormalizeObservation
 
-    env = NormalizeObservation(gym.make(env_id))
+    env = gym.make(env_id)
+    if isinstance(env.observation_space, gym.spaces.Dict):  # goal-conditioned: flatten first
+        env = FlattenObservation(env)
+    env = NormalizeObservation(env)
     env.reset(seed=0)
     for _ in range(50):
         obs, r, *_ = env.step(env.action_space.sample())

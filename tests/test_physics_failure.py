@@ -87,6 +87,12 @@ DIVERGENCES = {
 }
 
 
+def _finite(obs) -> bool:
+    """Every entry finite (a goal-conditioned id's Dict observation: every key)."""
+    parts = obs.values() if isinstance(obs, dict) else [obs]
+    return all(np.isfinite(p).all() for p in parts)
+
+
 def diverge(env: gym.Env, how: str) -> tuple:
     """Three good steps, then break the state ``how`` and step until the episode ends."""
     env.reset(seed=0)
@@ -98,7 +104,7 @@ def diverge(env: gym.Env, how: str) -> tuple:
     # needs three at 1 s), and until then every observation must stay finite.
     for _ in range(10):
         obs, r, term, trunc, info = env.step(np.ones(6, dtype=np.float32))
-        assert np.isfinite(obs if not isinstance(obs, dict) else obs["observation"]).all()
+        assert _finite(obs)
         if term:
             break
     return obs, r, term, trunc, info, good_qpos
@@ -114,9 +120,9 @@ def test_forced_divergence_terminates_cleanly(env_id, how):
     assert term and not trunc
     assert isinstance(info["physics_error"], str) and "diverged" in info["physics_error"]
     assert info["is_success"] is False
-    assert np.isfinite(obs).all() and env.observation_space.contains(obs)
-    # The failure penalty, documented as the only reward term of that step.
-    assert r == -100.0 and info["reward_failure"] == r
+    assert _finite(obs) and env.observation_space.contains(obs)
+    # The failure penalty (each id's default), documented as the only reward term of that step.
+    assert r == -u.task.failure_penalty < 0 and info["reward_failure"] == r
     assert [k for k in info if k.startswith("reward_")] == ["reward_failure"]
     assert np.isfinite(u.data.qpos).all() and np.isfinite(u.data.qvel).all()
     assert not u.data.qvel.any()  # the last finite state, at rest
@@ -124,7 +130,7 @@ def test_forced_divergence_terminates_cleanly(env_id, how):
     u.model.opt.timestep = timestep
     env.reset(seed=0)
     obs, r, term, _, info = env.step(np.zeros(6, dtype=np.float32))
-    assert not term and "physics_error" not in info and np.isfinite(obs).all()
+    assert not term and "physics_error" not in info and _finite(obs)
     env.close()
 
 

@@ -3,6 +3,7 @@
 * ``ScriptedBaseline`` and its ``BaselineConfig`` presets (``waypoints.py``): the report's
   cubic path + IK controller for ``RX150Waypoints-v0``, with the servo compensations;
 * ``ReachBaseline`` (``reach.py``): IK of the target plus gravity compensation;
+* ``PickPlaceExpert`` (``pick_place.py``): the scripted pick-and-place expert;
 * ``controller_model.py``: what these controllers believe about the arm.
 
 The environments never import this package: the residual env takes its base policy as an
@@ -14,6 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 from rx150_env.policies.controller_model import ControllerModel, NominalArm, servo_torque
+from rx150_env.policies.pick_place import ExpertTiming, PickPlaceExpert
 from rx150_env.policies.reach import ReachBaseline
 from rx150_env.policies.waypoints import (
     COMPENSATED,
@@ -34,6 +36,8 @@ __all__ = [
     "INVERSE_DYNAMICS",
     "CONTROLLERS",
     "ReachBaseline",
+    "PickPlaceExpert",
+    "ExpertTiming",
     "ControllerModel",
     "NominalArm",
     "servo_torque",
