@@ -1,4 +1,5 @@
-"""The ``rx150`` command line: ``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``.
+"""The ``rx150`` command line: ``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``,
+``collect``.
 
 Each subcommand imports what it needs when it runs, so ``rx150 --version`` stays instant.
 """
@@ -74,6 +75,8 @@ def _progress(iterable, total: int, desc: str, enabled: bool):
 def _cmd_baseline(args: argparse.Namespace) -> int:
     if args.video:
         import torch  # noqa: F401  (before any GL context: see README, "Pitfalls")
+    if args.env == "RX150PickPlace-v0":
+        return _baseline_pick_place(args)
     import dataclasses
 
     import gymnasium as gym
@@ -152,6 +155,167 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
         f"{1e3 * m['lag_s']:>7.1f} {m['success_rate']:>7.0%}"
     )
     print(f"wrote {', '.join(str(out / f) for f in result['files'])}")
+    return 0
+
+
+def _baseline_pick_place(args: argparse.Namespace) -> int:
+    """``rx150 baseline --env RX150PickPlace-v0``: the scripted expert, its plots and video."""
+    import gymnasium as gym
+    import numpy as np
+
+    from rx150_env.policies import PickPlaceExpert
+    from rx150_env.report import plot_pick_place_3d, plot_pick_place_distance, write_video
+
+    if args.episodes < 1:
+        print("rx150 baseline: --episodes must be >= 1", file=sys.stderr)
+        return 2
+    env = gym.make(args.env, render_mode="rgb_array" if args.video else None, width=640, height=480)
+    expert = PickPlaceExpert(env)
+    layout = env.unwrapped.task.goal_layout
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    episodes, first = [], None
+    for i in _progress(range(args.episodes), args.episodes, "episodes", not args.json):
+        obs, _ = env.reset(seed=args.seed + i)
+        expert.reset()
+        rows, frames, done, hit = [obs], [], False, None
+        while not done:
+            action, _ = expert.predict(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            rows.append(obs)
+            if hit is None and info["is_success"]:
+                hit = (len(rows) - 1) * env.unwrapped.dt
+            if args.video and i == 0 and len(rows) % 2 == 0:
+                frames.append(env.render())
+            done = terminated or truncated
+        episodes.append(
+            {
+                "seed": args.seed + i,
+                "success": bool(info["is_success"]),
+                "final_distance_m": float(info["distance"]),
+                "first_success_s": hit,
+            }
+        )
+        if i == 0:
+            first = (rows, frames)
+    env.close()
+    rows, frames = first
+    flat = np.stack([r["observation"] for r in rows])
+    cube = np.stack([r["achieved_goal"] for r in rows])
+    target = rows[0]["desired_goal"]
+    times = np.arange(len(rows)) * env.unwrapped.dt
+    label = f"scripted expert, seed {args.seed}"
+    plot_pick_place_3d(
+        flat[:, layout["ee_pos"]],
+        cube,
+        target,
+        flat[0, layout["joint_pos"]],
+        out / "trajectory_3d.png",
+        f"{args.env}: {label}",
+    )
+    plot_pick_place_distance(
+        times,
+        np.linalg.norm(cube - target, axis=1),
+        flat[:, layout["gripper_pos"]][:, 0],
+        0.02,
+        out / "tracking.png",
+        f"{args.env}: {label}",
+    )
+    files = ["trajectory_3d.png", "tracking.png"]
+    if args.video:
+        files.append(write_video(frames, out / "episode", fps=25).name)
+    rate = sum(e["success"] for e in episodes) / len(episodes)
+    result = {
+        "env": args.env,
+        "policy": "PickPlaceExpert",
+        "seed": args.seed,
+        "episodes": episodes,
+        "success_rate": rate,
+        "files": [*files, "scores.json"],
+    }
+    (out / "scores.json").write_text(json.dumps(result, indent=2))
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"{args.env}, scripted expert: {rate:.0%} of {len(episodes)} episodes within 2 cm")
+    for e in episodes:
+        print(
+            f"  seed {e['seed']:>6}  final {1e3 * e['final_distance_m']:6.2f} mm  "
+            f"success {e['success']}"
+        )
+    print(f"wrote {', '.join(str(out / f) for f in result['files'])}")
+    return 0
+
+
+def _scripted_policy(env_id: str) -> Callable:
+    """The scripted policy of a registered id, as ``env -> policy``."""
+    from rx150_env import policies
+    from rx150_env.registration import env_entry
+
+    entry = env_entry(env_id)
+    if entry.baseline_id != env_id:
+        raise ValueError(
+            f"env {env_id!r} has no scripted policy of its own (its baseline "
+            f"runs on {entry.baseline_id})"
+        )
+    return {
+        "pick_place": policies.PickPlaceExpert,
+        "reach": policies.ReachBaseline,
+        "waypoints": policies.compensated_baseline,
+    }[entry.task]
+
+
+def _cmd_collect(args: argparse.Namespace) -> int:
+    import time
+
+    from rx150_env.datasets import collect_dataset, load_collected
+
+    try:
+        if args.policy == "scripted":
+            make_policy, name = _scripted_policy(args.env), "scripted"
+        else:
+            from rx150_env.evaluation import NormalizedPolicy
+            from rx150_env.training import load_run
+
+            model, venv, cfg = load_run(args.policy)
+            if cfg["env_id"] != args.env:
+                raise ValueError(
+                    f"--policy {args.policy} was trained on {cfg['env_id']}, not --env {args.env}"
+                )
+            norm = venv if hasattr(venv, "normalize_obs") else None
+            make_policy, name = (lambda env: NormalizedPolicy(model, norm)), "trained"
+        start = time.perf_counter()
+        path = collect_dataset(
+            args.env,
+            make_policy,
+            args.episodes,
+            args.out,
+            name=name,
+            seed=args.seed,
+            images=args.images,
+            overwrite=args.overwrite,
+        )
+        wall = time.perf_counter() - start
+    except ValueError as exc:
+        message = str(exc).replace("pass overwrite=True", "pass --overwrite")
+        print(f"rx150 collect: {message}", file=sys.stderr)
+        return 2
+    dataset = load_collected(path)
+    metas = list(dataset.storage.get_episode_metadata(range(dataset.total_episodes)))
+    summary = {
+        "dataset_id": f"{path.parent.name}/{path.name}",
+        "path": str(path),
+        "episodes": int(dataset.total_episodes),
+        "steps": int(dataset.total_steps),
+        "success_rate": sum(bool(m["success"]) for m in metas) / len(metas),
+        "wall_s": round(wall, 2),
+        "load_with": f"MINARI_DATASETS_PATH={path.parent.parent} "
+        f"minari.load_dataset('{path.parent.name}/{path.name}')",
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print("\n".join(f"{k}: {v}" for k, v in summary.items()))
     return 0
 
 
@@ -275,6 +439,13 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     handlers["info"] = _cmd_info
 
     p = sub.add_parser("baseline", help="run the scripted baseline and write its report")
+    p.add_argument(
+        "--env",
+        default="RX150Waypoints-v0",
+        choices=["RX150Waypoints-v0", "RX150PickPlace-v0"],
+        help="RX150Waypoints-v0 (default; the options below) or RX150PickPlace-v0 (the "
+        "scripted expert: --episodes, --seed, --out, --video, --json)",
+    )
     p.add_argument("--mission", default="seed", help="seed | random | FILE.yaml (default seed)")
     p.add_argument("--episodes", type=int, default=1, help="number of episodes (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
@@ -327,6 +498,17 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     p.add_argument("--video", action="store_true")
     p.add_argument("--json", action="store_true")
     handlers["evaluate"] = _cmd_evaluate
+
+    p = sub.add_parser("collect", help="record a policy's episodes as a Minari dataset")
+    p.add_argument("--env", required=True, help="a registered id, e.g. RX150PickPlace-v0")
+    p.add_argument("--policy", default="scripted", help="scripted (default) or a run folder")
+    p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
+    p.add_argument("--out", default="datasets", help="Minari datasets root (default datasets/)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    p.add_argument("--images", action="store_true", help="also store 96x96 camera frames")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    handlers["collect"] = _cmd_collect
     return parser, handlers
 
 

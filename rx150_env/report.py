@@ -23,7 +23,15 @@ from numpy.typing import NDArray
 from rx150_env.evaluation import EpisodeLog
 from rx150_env.model import load_model
 
-__all__ = ["plot_trajectory_3d", "plot_tracking", "write_video", "arm_points", "FIGURE_SIZES"]
+__all__ = [
+    "plot_trajectory_3d",
+    "plot_tracking",
+    "plot_pick_place_3d",
+    "plot_pick_place_distance",
+    "write_video",
+    "arm_points",
+    "FIGURE_SIZES",
+]
 
 #: Pixel sizes (width, height) of the figures, fixed so tests and docs can rely on them.
 FIGURE_SIZES = {"trajectory_3d": (800, 700), "tracking": (1000, 800)}
@@ -113,6 +121,59 @@ def plot_tracking(log: EpisodeLog, path: str | Path, title: str = "") -> Path:
         bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"},
     )
     fig.suptitle(title or f"Mission '{log.mission.name}': planned vs measured")
+    fig.savefig(path, dpi=_DPI)
+    return Path(path)
+
+
+def plot_pick_place_3d(
+    ee: NDArray, cube: NDArray, target: NDArray, q0: NDArray, path: str | Path, title: str = ""
+) -> Path:
+    """3-D paths of the end effector and of the cube, with the target (pick-and-place)."""
+    w, h = FIGURE_SIZES["trajectory_3d"]
+    fig = Figure(figsize=(w / _DPI, h / _DPI), dpi=_DPI)
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*ee.T, color="0.35", lw=1.5, label="end effector (DH FK)")
+    ax.plot(*cube.T, color="#d62728", lw=2.0, label="cube centre")
+    ax.scatter(*cube[0], s=60, color="#d62728", marker="s", label="cube at start")
+    ax.scatter(*target, s=120, facecolors="none", edgecolors="green", linewidths=2, label="target")
+    arm = arm_points(q0)
+    ax.plot(*arm.T, "-o", color="k", lw=3, ms=4, label="arm at start")
+    pts = np.vstack([ee, cube, target[None], arm])
+    lo, hi = pts.min(0) - 0.03, pts.max(0) + 0.03
+    span, mid = (hi - lo).max() / 2, (hi + lo) / 2
+    ax.set_xlim(mid[0] - span, mid[0] + span)
+    ax.set_ylim(mid[1] - span, mid[1] + span)
+    ax.set_zlim(0.0, 2 * span)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m] (table top = 0)")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(title or "Pick and place: paths")
+    fig.savefig(path, dpi=_DPI)
+    return Path(path)
+
+
+def plot_pick_place_distance(
+    times: NDArray,
+    distance: NDArray,
+    gripper: NDArray,
+    threshold: float,
+    path: str | Path,
+    title: str = "",
+) -> Path:
+    """Cube-to-target distance and finger opening over an episode (pick-and-place)."""
+    w, h = FIGURE_SIZES["tracking"]
+    fig = Figure(figsize=(w / _DPI, h / _DPI), dpi=_DPI)
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    top.plot(times, 1e3 * distance, color="#1f3fbf", lw=1.2)
+    top.axhline(1e3 * threshold, color="k", ls=":", lw=0.8, label="success threshold")
+    top.set_ylabel("cube to target [mm]")
+    top.set_yscale("log")
+    top.legend(loc="upper right", fontsize=8)
+    bottom.plot(times, 1e3 * gripper, color="#d62728", lw=1.2)
+    bottom.set_ylabel("finger position [mm]")
+    bottom.set_xlabel("time [s]")
+    fig.suptitle(title or "Pick and place: distance to the target")
     fig.savefig(path, dpi=_DPI)
     return Path(path)
 
