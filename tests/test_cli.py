@@ -112,6 +112,20 @@ def test_baseline_cli_score_is_the_library_score(seed_run):
     assert seed_run[1]["episodes"][0] == {"seed": 0, **log.score.to_dict()}
 
 
+def test_baseline_pick_place_runs_the_expert(tmp_path, capsys):
+    """``rx150 baseline --env RX150PickPlace-v0``: the expert's scores and the two figures."""
+    out = tmp_path / "pp"
+    argv = ["baseline", "--env", "RX150PickPlace-v0", "--episodes", "2", "--seed", "5"]
+    assert main([*argv, "--out", str(out), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["success_rate"] == 1.0 and [e["seed"] for e in result["episodes"]] == [5, 6]
+    assert all(e["final_distance_m"] < 0.02 for e in result["episodes"])
+    assert json.loads((out / "scores.json").read_text()) == result
+    for name in ("trajectory_3d", "tracking"):
+        h, w = imread(out / f"{name}.png").shape[:2]
+        assert (w, h) == FIGURE_SIZES[name]
+
+
 def test_baseline_writes_its_files(seed_run):
     out, result = seed_run
     assert result["files"] == ["trajectory_3d.png", "tracking.png", "scores.json"]
