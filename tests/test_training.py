@@ -58,6 +58,9 @@ ZOO_CONFIGS = {
     "RX150Waypoints-v0": "ppo_waypoints.yaml",
     "RX150WaypointsResidual-v0": "ppo_waypoints_residual.yaml",
 }
+#: Registered ids without a PPO config, and so without an entry in the PPO zoo file:
+#: pick-and-place is an off-policy + HER task (SAC/TQC), with no training config shipped yet.
+NO_PPO_CONFIG = {"RX150PickPlace-v0"}
 
 needs_sb3 = pytest.mark.skipif(
     importlib.util.find_spec("stable_baselines3") is None,
@@ -578,7 +581,7 @@ def _zoo_to_config(entry: dict[str, Any]) -> dict[str, Any]:
 
 def test_zoo_file_covers_every_registered_id():
     entries = _zoo_entries()
-    assert set(entries) == set(ENV_SPECS) == set(ZOO_CONFIGS)
+    assert set(entries) == set(ENV_SPECS) - NO_PPO_CONFIG == set(ZOO_CONFIGS)
     assert "python -m rl_zoo3.train --algo ppo --env RX150Reach-v0" in ZOO_FILE.read_text()
     assert "--gym-packages rx150_env" in ZOO_FILE.read_text()
 
