@@ -128,6 +128,8 @@ def test_wheel_contains_models_configs_and_model_card(installed) -> None:
         "rx150_env/layout.py",
         "rx150_env/assets/rx150.xml",
         "rx150_env/assets/scene.xml",
+        "rx150_env/assets/scene_table.xml",
+        "rx150_env/assets/objects/cube.xml",
         "rx150_env/assets/README.md",
         "rx150_env/assets/CHANGELOG.md",
         "rx150_env/configs/missions/seed.yaml",
@@ -148,11 +150,12 @@ def test_installed_wheel_works_outside_the_source_tree(installed, tmp_path: Path
         from rx150_env.mission import load_mission
         model = rx150_env.load_model("scene")
         robot = rx150_env.load_model("rx150")
+        table = rx150_env.load_model("scene_table")  # includes objects/cube.xml
         mission = load_mission("seed")
         print(json.dumps({
             "file": rx150_env.__file__,
             "asset": str(rx150_env.asset_path()),
-            "nu": model.nu, "robot_nbody": robot.nbody,
+            "nu": model.nu, "robot_nbody": robot.nbody, "table_nbody": table.nbody,
             "mission": mission.name, "waypoints": mission.num_waypoints,
             "version": rx150_env.__version__,
         }))
@@ -162,7 +165,7 @@ def test_installed_wheel_works_outside_the_source_tree(installed, tmp_path: Path
     info = json.loads(proc.stdout.strip().splitlines()[-1])
     assert Path(info["file"]).resolve().is_relative_to(site.resolve()), info["file"]
     assert Path(info["asset"]).resolve().is_relative_to(site.resolve()), info["asset"]
-    assert info["nu"] == 6 and info["robot_nbody"] == 11
+    assert info["nu"] == 6 and info["robot_nbody"] == 11 and info["table_nbody"] == 13
     assert info["mission"] == "seed" and info["waypoints"] == 5
     assert info["version"] == rx150_env.__version__
 
