@@ -4,7 +4,7 @@
 ``PickPlaceExpert`` on ``RX150PickPlace-v0`` (default keywords) for seeds first-seed,
 first-seed + 1, ... and writes ``results/pickplace_expert.json``: the success rate at the
 registered 2 cm threshold on the final step, final distances, the step at which each episode
-first succeeded, the failures' seeds, and the wall-clock time. The tests use seeds 0-19;
+first succeeded, the failures' seeds, and the wall-clock time. The tests use seeds 0-7;
 seeds from 100,000 were never used while the expert was tuned.
 """
 

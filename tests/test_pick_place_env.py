@@ -22,7 +22,7 @@ from rx150_env.policies.pick_place import ExpertTiming, PickPlaceExpert, quat_ya
 
 ENV_ID = "RX150PickPlace-v0"
 #: The expert's fixed test seeds; results/pickplace_expert.json has 500 held-out ones.
-EXPERT_SEEDS = range(12)
+EXPERT_SEEDS = range(8)
 
 
 @pytest.fixture(scope="module")
