@@ -11,10 +11,14 @@ from pathlib import Path
 
 import mujoco
 
+from rx150_env.errors import ConfigError
+
 __all__ = ["asset_path", "load_model", "SCENES"]
 
-#: Scenes shipped with the package: the robot alone, the robot on the floor with lights and
-#: cameras, or the robot on a desk with a cube and a target marker (``scene_table``).
+#: Scenes shipped with the package (file names in ``assets/`` without ``.xml``): the robot
+#: alone, the robot on the floor with lights and cameras, or the robot on a desk with a cube
+#: and a target marker (``scene_table``). A task names one as its ``scene``; a new scene is a
+#: file in ``assets/`` plus its name here.
 SCENES = ("rx150", "scene", "scene_table")
 
 
@@ -35,10 +39,10 @@ def asset_path(scene: str = "scene") -> Path:
         scene: One of ``SCENES`` (a file name without ``.xml``).
 
     Raises:
-        ValueError: unknown scene name.
+        ConfigError: unknown scene name (a ``ValueError``).
     """
     if scene not in SCENES:
-        raise ValueError(f"scene must be one of {SCENES}; got {scene!r}")
+        raise ConfigError(f"scene must be one of {SCENES}; got {scene!r}")
     return _assets_dir() / f"{scene}.xml"
 
 
