@@ -1,0 +1,173 @@
+"""SAC + HER on RX150PickPlace-v0 from a validated YAML config.
+
+``python agents/train_sac_her.py --config configs/sac_her_pickplace.yaml --out runs/sac_her``
+trains Stable-Baselines3 SAC with a ``HerReplayBuffer`` ('future' goals) and evaluates it every
+``eval.freq`` steps on fixed held-out seeds (3,000,000 on), deterministic actions, success at
+the env's 2 cm threshold. It stops at ``total_timesteps`` or after ``max_minutes`` of wall
+clock, whichever comes first, and writes ``model.zip``, ``config.yaml`` and ``progress.json``
+(one row per evaluation: steps, wall-clock seconds, success rate, mean final distance).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+import rx150_env  # noqa: F401
+from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
+
+EVAL_SEED = 3_000_000
+_SCHEMA = {
+    "env_id": None,
+    "env_kwargs": None,
+    "seed": (0, 2**31 - 1, True),
+    "total_timesteps": (1, 10**9, True),
+    "max_minutes": (0.1, 10_000, False),
+    "sac": {
+        "learning_rate": (1e-6, 1.0, False),
+        "buffer_size": (1000, 10**8, True),
+        "batch_size": (1, 65536, True),
+        "gamma": (0.0, 1.0, False),
+        "tau": (0.0, 1.0, False),
+        "learning_starts": (0, 10**7, True),
+        "train_freq": (1, 10**4, True),
+        "gradient_steps": (1, 10**4, True),
+    },
+    "her": {"n_sampled_goal": (1, 64, True), "goal_selection_strategy": None},
+    "net_arch": None,
+    "eval": {"freq": (1, 10**8, True), "n_episodes": (1, 10**4, True)},
+}
+
+
+def load_config(path: str | Path) -> dict[str, Any]:
+    """Read and validate a config (``yaml.safe_load``; every field checked, none unknown)."""
+    text = Path(path).read_text(encoding="utf-8")
+    if len(text) > 100_000:
+        raise ConfigError(f"config {path}: larger than 100 kB")
+    cfg = yaml.safe_load(text)
+    if not isinstance(cfg, dict):
+        raise ConfigError(f"config {path}: must be a mapping")
+    check_keys(cfg, _SCHEMA, "config")
+    for key, rule in _SCHEMA.items():
+        if key not in cfg:
+            raise ConfigError(f"config: missing field {key!r}")
+        if isinstance(rule, dict):
+            check_keys(cfg[key], rule, f"config.{key}")
+            for sub, r in rule.items():
+                if sub not in cfg[key]:
+                    raise ConfigError(f"config: missing field {key}.{sub}")
+                if r is not None:
+                    lo, hi, integer = r
+                    cfg[key][sub] = check_number(
+                        cfg[key][sub], f"{key}.{sub}", lo, hi, integer=integer
+                    )
+        elif rule is not None:
+            lo, hi, integer = rule
+            cfg[key] = check_number(cfg[key], key, lo, hi, integer=integer)
+    check_choice(cfg["env_id"], "env_id", ("RX150PickPlace-v0",))
+    check_choice(
+        cfg["her"]["goal_selection_strategy"],
+        "her.goal_selection_strategy",
+        ("future", "final", "episode"),
+    )
+    if not isinstance(cfg["env_kwargs"], dict):
+        raise ConfigError("env_kwargs must be a mapping")
+    arch = cfg["net_arch"]
+    if not (
+        isinstance(arch, list) and arch and all(isinstance(n, int) and 1 <= n <= 4096 for n in arch)
+    ):
+        raise ConfigError(f"net_arch must be a list of layer sizes in [1, 4096]; got {arch!r}")
+    return cfg
+
+
+def evaluate(model: Any, cfg: dict[str, Any]) -> tuple[float, float]:
+    env = gym.make(cfg["env_id"], **cfg["env_kwargs"])
+    ok, dist = [], []
+    for i in range(cfg["eval"]["n_episodes"]):
+        obs, _ = env.reset(seed=EVAL_SEED + i)
+        done = False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        ok.append(bool(info["is_success"]))
+        dist.append(float(info["distance"]))
+    env.close()
+    return float(np.mean(ok)), float(np.mean(dist))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--max-minutes", type=float, help="override max_minutes")
+    args = parser.parse_args()
+    cfg = load_config(args.config)
+    if args.max_minutes is not None:
+        cfg["max_minutes"] = check_number(args.max_minutes, "--max-minutes", 0.1, 10_000)
+    import torch
+    from stable_baselines3 import SAC, HerReplayBuffer
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    torch.set_num_threads(1)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    env = gym.make(cfg["env_id"], **cfg["env_kwargs"])
+    env.reset(seed=cfg["seed"])
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs=dict(cfg["her"]),
+        policy_kwargs={"net_arch": list(cfg["net_arch"])},
+        seed=cfg["seed"],
+        device="cpu",
+        verbose=0,
+        **cfg["sac"],
+    )
+    start = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+
+    class Progress(BaseCallback):
+        def _on_step(self) -> bool:
+            wall = time.perf_counter() - start
+            if self.num_timesteps % cfg["eval"]["freq"] == 0:
+                rate, dist = evaluate(self.model, cfg)
+                rows.append(
+                    {
+                        "steps": self.num_timesteps,
+                        "wall_s": round(wall, 1),
+                        "success_rate": rate,
+                        "mean_final_distance_m": dist,
+                    }
+                )
+                (out / "progress.json").write_text(json.dumps(rows, indent=2))
+                print(json.dumps(rows[-1]), flush=True)
+            return wall < 60.0 * cfg["max_minutes"]
+
+    model.learn(total_timesteps=cfg["total_timesteps"], callback=Progress())
+    model.save(out / "model.zip")
+    rate, dist = evaluate(model, cfg)
+    rows.append(
+        {
+            "steps": int(model.num_timesteps),
+            "wall_s": round(time.perf_counter() - start, 1),
+            "success_rate": rate,
+            "mean_final_distance_m": dist,
+            "final": True,
+        }
+    )
+    (out / "progress.json").write_text(json.dumps(rows, indent=2))
+    print(json.dumps(rows[-1]))
+
+
+if __name__ == "__main__":
+    main()
