@@ -45,6 +45,13 @@ GOAL_BLOCKS = ("target_pos",)
 REWARD_TYPES = ("sparse", "dense")
 #: The table scene steps at 1 ms (see assets/README.md): 20 physics steps per 50 Hz control.
 PICK_PLACE_FRAME_SKIP = 20
+#: The default view: closer than the other envs', on the desk in front of the arm.
+PICK_PLACE_CAMERA: dict[str, Any] = {
+    "distance": 0.75,
+    "azimuth": 150.0,
+    "elevation": -30.0,
+    "lookat": np.array([0.15, 0.0, 0.05]),
+}
 #: 3 s at 50 Hz: the scripted expert finishes in 2.2 s.
 PICK_PLACE_MAX_EPISODE_STEPS = 150
 _MAX_WEIGHT = 1e6
@@ -201,6 +208,7 @@ class PickPlaceTask(Task):
         return []  # the scene's target site is the marker
 
     def on_failure(self, robot: RX150Robot) -> tuple[float, dict[str, Any]]:
+        robot.data.mocap_pos[self._mocap] = self.target  # the recovery reset the marker
         reward, info = super().on_failure(robot)
         return reward, {**info, "distance": math.nan}
 
@@ -287,6 +295,7 @@ class RX150PickPlaceEnv(RX150Env):
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
         keywords of ``RX150Env``."""
+        kwargs.setdefault("default_camera_config", PICK_PLACE_CAMERA)
         super().__init__(
             PickPlaceTask(
                 PickPlaceConfig(
