@@ -26,6 +26,7 @@ __all__ = [
     "RX150PickPlaceEnv",
     "PICK_PLACE_TASK_LAYOUT",
     "PICK_PLACE_FRAME_SKIP",
+    "PICK_PLACE_CAMERA",
     "PICK_PLACE_MAX_EPISODE_STEPS",
 ]
 
