@@ -22,6 +22,7 @@ import yaml
 
 import rx150_env  # noqa: F401
 from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
+from rx150_env.yaml_io import load_yaml
 
 EVAL_SEED = 3_000_000
 _SCHEMA = {
@@ -47,11 +48,8 @@ _SCHEMA = {
 
 
 def load_config(path: str | Path) -> dict[str, Any]:
-    """Read and validate a config (``yaml.safe_load``; every field checked, none unknown)."""
-    text = Path(path).read_text(encoding="utf-8")
-    if len(text) > 100_000:
-        raise ConfigError(f"config {path}: larger than 100 kB")
-    cfg = yaml.safe_load(text)
+    """Read (``rx150_env.yaml_io``) and validate a config: every field checked, none unknown."""
+    cfg = load_yaml(path, "SAC+HER config")
     if not isinstance(cfg, dict):
         raise ConfigError(f"config {path}: must be a mapping")
     check_keys(cfg, _SCHEMA, "config")

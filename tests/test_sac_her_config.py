@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, LoadError
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "configs" / "sac_her_pickplace.yaml"
@@ -57,5 +57,5 @@ def test_bad_fields_are_refused_by_name(tmp_path: Path, edit, field: str) -> Non
 def test_python_tags_are_not_executed(tmp_path: Path) -> None:
     path = tmp_path / "evil.yaml"
     path.write_text("env_id: !!python/object/apply:os.system ['echo pwned']\n")
-    with pytest.raises(yaml.constructor.ConstructorError):
+    with pytest.raises(LoadError, match="evil.yaml"):
         _script().load_config(path)
