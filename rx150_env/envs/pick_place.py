@@ -166,13 +166,13 @@ class PickPlaceTask(Task):
         # qpos/qvel, not xpos: after mj_step, body positions are those of the step's start.
         d = robot.data
         a, v = self._qadr, self._vadr
-        out[0:7] = d.qpos[a : a + 7]
-        out[7:13] = d.qvel[v : v + 6]
-        ee = robot.ee
-        out[13] = d.qpos[a] - ee[0]
-        out[14] = d.qpos[a + 1] - ee[1]
-        out[15] = d.qpos[a + 2] - ee[2]
-        out[16:19] = self.target
+        L = PICK_PLACE_TASK_LAYOUT
+        out[L["object_pos"]] = d.qpos[a : a + 3]
+        out[L["object_quat"]] = d.qpos[a + 3 : a + 7]
+        out[L["object_linvel"]] = d.qvel[v : v + 3]
+        out[L["object_angvel"]] = d.qvel[v + 3 : v + 6]
+        out[L["object_minus_ee"]] = d.qpos[a : a + 3] - np.asarray(robot.ee)
+        out[L["target_pos"]] = self.target
 
     def _object32(self, robot: RX150Robot) -> NDArray:
         return robot.data.qpos[self._qadr : self._qadr + 3].astype(np.float32)
