@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -87,3 +88,17 @@ def test_rx150_collect_cli(tmp_path, capsys) -> None:
     assert main([*args, str(tmp_path)]) == 2
     assert "--overwrite" in capsys.readouterr().err
     assert main([*args, str(tmp_path), "--overwrite", "--json"]) == 0
+
+
+def test_rx150_collect_from_a_trained_run(tmp_path, capsys) -> None:
+    """``--policy RUN_DIR``: the pretrained Reach PPO policy, recorded with its success."""
+    pytest.importorskip("stable_baselines3", reason="the train extra")
+    run = Path(__file__).resolve().parents[1] / "agents" / "pretrained" / "ppo_reach"
+    argv = ["collect", "--env", "RX150Reach-v0", "--policy", str(run), "--episodes", "2"]
+    assert main([*argv, "--out", str(tmp_path), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["dataset_id"] == "rx150/reach-trained-v0" and summary["steps"] == 200
+    # The wrong env for the run is refused, naming both.
+    bad = ["collect", "--env", "RX150PickPlace-v0", "--policy", str(run), "--out", str(tmp_path)]
+    assert main(bad) == 2
+    assert "RX150Reach-v0" in capsys.readouterr().err
