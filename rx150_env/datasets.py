@@ -37,6 +37,7 @@ __all__ = ["collect_dataset", "load_collected", "DATASET_NAMESPACE"]
 #: Minari dataset ids written here are ``rx150/<name>-v0``.
 DATASET_NAMESPACE = "rx150"
 _IMAGE_SIZE = 96  # pixels, square: enough for a policy's camera input, small on disk
+_IMAGE_SHADOW_SIZE = 256
 
 
 def _info_fields(info: dict[str, Any], image: np.ndarray | None) -> dict[str, Any]:
@@ -153,6 +154,8 @@ def collect_dataset(
     if images:
         kwargs.update(render_mode="rgb_array", width=_IMAGE_SIZE, height=_IMAGE_SIZE)
     env = gym.make(env_id, **kwargs)
+    if images:  # 96-pixel frames need no 4096-texel shadow map (the cost under software GL)
+        env.unwrapped.model.vis.quality.shadowsize = _IMAGE_SHADOW_SIZE
     previous = os.environ.get("MINARI_DATASETS_PATH")
     os.environ["MINARI_DATASETS_PATH"] = str(root)  # minari reads it when it writes
     try:

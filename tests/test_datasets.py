@@ -102,3 +102,20 @@ def test_rx150_collect_from_a_trained_run(tmp_path, capsys) -> None:
     bad = ["collect", "--env", "RX150PickPlace-v0", "--policy", str(run), "--out", str(tmp_path)]
     assert main(bad) == 2
     assert "RX150Reach-v0" in capsys.readouterr().err
+
+
+def test_images_are_stored_per_step(tmp_path, gl_backend) -> None:
+    class Still:
+        def predict(self, obs, deterministic=True):
+            return np.zeros(6, np.float32), None
+
+    # A 10-step episode: software GL draws a few frames a second.
+    kwargs = {"max_episode_steps": 10}
+    path = collect_dataset(
+        "RX150Reach-v0", lambda env: Still(), 1, tmp_path, images=True, env_kwargs=kwargs
+    )
+    episode = next(load_collected(path).iterate_episodes())
+    frames = np.asarray(episode.infos["image"])
+    assert frames.shape == (11, 96, 96, 3) and frames.dtype == np.uint8
+    assert frames.std() > 10  # a rendered scene, not a blank buffer
+    assert not np.array_equal(frames[0], frames[-1])  # the arm moved to the middle pose
