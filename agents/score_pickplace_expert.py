@@ -1,7 +1,8 @@
 """The scripted pick-and-place expert's success on held-out seeds.
 
-``python agents/score_pickplace_expert.py [--episodes 500] [--first-seed 100000]`` runs
-``PickPlaceExpert`` on ``RX150PickPlace-v0`` (default keywords) for seeds first-seed,
+``python agents/score_pickplace_expert.py [--episodes 500] [--first-seed 100000]
+[--object-size 0.03] [--out FILE]`` runs ``PickPlaceExpert`` on ``RX150PickPlace-v0`` (default
+keywords but the cube's size) for seeds first-seed,
 first-seed + 1, ... and writes ``results/pickplace_expert.json``: the success rate at the
 registered 2 cm threshold on the final step, final distances, the step at which each episode
 first succeeded, the failures' seeds, and the wall-clock time. The tests use seeds 0-7;
@@ -29,11 +30,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--first-seed", type=int, default=100_000)
+    parser.add_argument("--object-size", type=float, default=0.03, help="cube edge (m)")
     parser.add_argument(
         "--out", default=str(Path(__file__).parents[1] / "results" / "pickplace_expert.json")
     )
     args = parser.parse_args()
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, object_size=args.object_size)
     expert = PickPlaceExpert(env)
     final, first, in_air, failures = [], [], [], []
     start = time.perf_counter()
@@ -69,6 +71,7 @@ def main() -> None:
     result = {
         "env": ENV_ID,
         "policy": "PickPlaceExpert (rx150_env.policies.pick_place), default ExpertTiming",
+        "object_size_m": args.object_size,
         "episodes": args.episodes,
         "seeds": [args.first_seed, args.first_seed + args.episodes - 1],
         "success_threshold_m": 0.02,
