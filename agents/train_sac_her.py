@@ -106,10 +106,17 @@ def main() -> None:
     parser.add_argument("--config", required=True)
     parser.add_argument("--out", required=True)
     parser.add_argument("--max-minutes", type=float, help="override max_minutes")
+    parser.add_argument("--eval-freq", type=int, help="override eval.freq")
+    parser.add_argument("--eval-episodes", type=int, help="override eval.n_episodes")
     args = parser.parse_args()
     cfg = load_config(args.config)
     if args.max_minutes is not None:
         cfg["max_minutes"] = check_number(args.max_minutes, "--max-minutes", 0.1, 10_000)
+    if args.eval_freq is not None:
+        cfg["eval"]["freq"] = check_number(args.eval_freq, "--eval-freq", 1, 10**8, integer=True)
+    if args.eval_episodes is not None:
+        n = check_number(args.eval_episodes, "--eval-episodes", 1, 10**4, integer=True)
+        cfg["eval"]["n_episodes"] = n
     import torch
     from stable_baselines3 import SAC, HerReplayBuffer
     from stable_baselines3.common.callbacks import BaseCallback
