@@ -27,9 +27,10 @@ __all__ = [
 ]
 
 #: Scenes shipped with the package (file names in ``assets/`` without ``.xml``): the robot
-#: alone, or the robot in a scene with floor/lights. A task names one as its ``scene``; a new
-#: scene is a file in ``assets/`` plus its name here.
-SCENES = ("rx150", "scene")
+#: alone, the robot on the floor with lights and cameras, or the robot on a desk with a cube
+#: and a target marker (``scene_table``). A task names one as its ``scene``; a new scene is a
+#: file in ``assets/`` plus its name here.
+SCENES = ("rx150", "scene", "scene_table")
 # Linear interpolation of the actuator history: a delay between two physics steps is honoured.
 _HISTORY_INTERP = 1
 
@@ -121,7 +122,8 @@ def load_model(
     """Compile a shipped MJCF into an ``mujoco.MjModel``.
 
     Args:
-        scene: ``"scene"`` (robot, floor, lights, cameras) or ``"rx150"`` (robot alone).
+        scene: ``"scene"`` (robot, floor, lights, cameras), ``"rx150"`` (robot alone) or
+            ``"scene_table"`` (robot on a desk with a cube and a target marker).
         params: Identified parameters (``ModelParams`` or a ``params.yaml`` path) to apply;
             None: the shipped values.
     """

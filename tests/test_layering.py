@@ -2,8 +2,8 @@
 
 * The pure-math modules stay pure: no MuJoCo, Gymnasium or SciPy, even through each other.
   Kinematics, trajectory, IK, missions, scoring, the observation layout, joint logs and bags,
-  the servo profile and the pose IK work on NumPy arrays only, so that they score and slice logs from a real arm and run where no simulator
-  is installed. The check follows the package's own imports (not the package ``__init__``,
+  the servo profile, the pose IK and the pick-and-place geometry work on NumPy arrays only,
+  so that they score and slice logs from a real arm and run where no simulator is installed. The check follows the package's own imports (not the package ``__init__``,
   which registers the environments).
 * The environments never import a policy (``rx150_env.policies``), directly or through other
   modules: the residual env takes its base policy as an object.
@@ -30,6 +30,7 @@ PURE = {
     "rx150_env.bags": {"rx150_env.logs"},
     "rx150_env.servo_profile": {"rx150_env.errors"},
     "rx150_env.pose_ik": {"rx150_env.ik", "rx150_env.kinematics"},
+    "rx150_env.pick_place": {"rx150_env.ik", "rx150_env.kinematics", "rx150_env.errors"},
 }
 #: Reached from the pure modules and pure too, but with nothing numeric to do.
 NO_NUMPY = {"rx150_env.yaml_io"}
