@@ -3,8 +3,9 @@
 * The pure-math modules stay pure: no MuJoCo, Gymnasium or SciPy, even through each other.
   Kinematics, trajectory, IK, missions, scoring, the observation layout, joint logs and bags,
   the servo profile, the pose IK and the pick-and-place geometry work on NumPy arrays only,
-  so that they score and slice logs from a real arm and run where no simulator is installed. The check follows the package's own imports (not the package ``__init__``,
-  which registers the environments).
+  so that they score and slice logs from a real arm and run where no simulator is installed.
+  The check follows the package's own imports (not the package ``__init__``, which registers
+  the environments).
 * The environments never import a policy (``rx150_env.policies``), directly or through other
   modules: the residual env takes its base policy as an object.
 * The robot layer knows no task.
