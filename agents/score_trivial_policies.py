@@ -47,8 +47,11 @@ class Hold:
 
 
 def main() -> None:
-    suites = [("RX150Waypoints-v0", {"mission": "random"}, 10),
-              ("RX150Waypoints-v0", {"mission": "seed"}, 1), ("RX150Reach-v0", {}, 100)]
+    suites = [
+        ("RX150Waypoints-v0", {"mission": "random"}, 10),
+        ("RX150Waypoints-v0", {"mission": "seed"}, 1),
+        ("RX150Reach-v0", {}, 100),
+    ]
     out = {}
     for env_id, kwargs, n in suites:
         for name, make in (("zero", lambda e: Zero()), ("random", Random), ("hold", Hold)):

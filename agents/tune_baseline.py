@@ -48,31 +48,49 @@ def main() -> None:
     }
     rows = []
     for name, cfg in ablation.items():
-        rows.append({"name": name, "config": asdict(cfg), "seed": score(cfg, "seed", [0]),
-                     "random": score(cfg, "random", seeds)})
+        rows.append(
+            {
+                "name": name,
+                "config": asdict(cfg),
+                "seed": score(cfg, "seed", [0]),
+                "random": score(cfg, "random", seeds),
+            }
+        )
     sweep = []
     for la in LOOKAHEADS:
         for idyn in (False, True):
-            cfg = replace(full, lookahead=la, inverse_dynamics=idyn,
-                          gravity_compensation=not idyn)
-            sweep.append({"lookahead": la, "inverse_dynamics": idyn,
-                          "seed": score(cfg, "seed", [0]), "random": score(cfg, "random", seeds)})
+            cfg = replace(full, lookahead=la, inverse_dynamics=idyn, gravity_compensation=not idyn)
+            sweep.append(
+                {
+                    "lookahead": la,
+                    "inverse_dynamics": idyn,
+                    "seed": score(cfg, "seed", [0]),
+                    "random": score(cfg, "random", seeds),
+                }
+            )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"random_seeds": seeds, "ablation": rows, "lookahead_sweep": sweep},
-                              indent=2))
-    print(f"{'configuration':<32} {'seed rms':>8} {'seed max':>8} {'seed lag':>8} "
-          f"{'rand rms':>8} {'rand wp':>8}")
+    out.write_text(
+        json.dumps({"random_seeds": seeds, "ablation": rows, "lookahead_sweep": sweep}, indent=2)
+    )
+    print(
+        f"{'configuration':<32} {'seed rms':>8} {'seed max':>8} {'seed lag':>8} "
+        f"{'rand rms':>8} {'rand wp':>8}"
+    )
     for r in rows:
         s, m = r["seed"], r["random"]
-        print(f"{r['name']:<32} {1e3 * s['rms_error_m']:>8.2f} {1e3 * s['max_error_m']:>8.2f} "
-              f"{1e3 * s['lag_s']:>8.1f} {1e3 * m['rms_error_m']:>8.2f} "
-              f"{m['waypoints_reached_fraction']:>8.0%}")
+        print(
+            f"{r['name']:<32} {1e3 * s['rms_error_m']:>8.2f} {1e3 * s['max_error_m']:>8.2f} "
+            f"{1e3 * s['lag_s']:>8.1f} {1e3 * m['rms_error_m']:>8.2f} "
+            f"{m['waypoints_reached_fraction']:>8.0%}"
+        )
     print("lookahead sweep (mm; seed rms / max | random rms):")
     for r in sweep:
-        print(f"  {1e3 * r['lookahead']:>4.0f} ms {'ID ' if r['inverse_dynamics'] else 'grav'} "
-              f"{1e3 * r['seed']['rms_error_m']:6.2f} {1e3 * r['seed']['max_error_m']:6.2f} | "
-              f"{1e3 * r['random']['rms_error_m']:6.2f}")
+        print(
+            f"  {1e3 * r['lookahead']:>4.0f} ms {'ID ' if r['inverse_dynamics'] else 'grav'} "
+            f"{1e3 * r['seed']['rms_error_m']:6.2f} {1e3 * r['seed']['max_error_m']:6.2f} | "
+            f"{1e3 * r['random']['rms_error_m']:6.2f}"
+        )
     print(f"wrote {out}")
 
 
