@@ -33,6 +33,7 @@ __all__ = [
     "dh_fk",
     "ee_position",
     "ee_position_single",
+    "ee_position_rows",
     "ee_pose",
     "seed_closed_form_position",
     "as_joint_array",
@@ -263,3 +264,19 @@ def seed_closed_form_position(q_dh: ArrayLike) -> NDArray[np.float64]:
         + 10391 / 100000
     )
     return np.stack([x, y, z], axis=-1)
+
+
+def ee_position_rows(q: NDArray[np.float64], table: DHTable = RX150_DH) -> NDArray[np.float64]:
+    """``ee_position_single`` over the rows of an (N, >= 5) array, bit for bit, unvalidated.
+
+    The same float64 operations in the same order as the scalar version (``ee_position``
+    groups the angle sums differently and can differ in the last bit), so a batch of worlds
+    reports exactly what N single environments report. Only for tables with the RX150's
+    structure. Returns (N, 3).
+    """
+    s, o = table.joint_sign, table.theta_offset
+    t2 = s[1] * q[:, 1] + o[1]
+    t23 = t2 + s[2] * q[:, 2] + o[2]
+    t234 = t23 + s[3] * q[:, 3] + o[3]
+    x, y, z = _position_from_angles(s[0] * q[:, 0] + o[0], t2, t23, t234, table, np.cos, np.sin)
+    return np.stack([x, y, z], axis=1)

@@ -1,0 +1,304 @@
+"""``RX150VectorEnv``: N worlds of one task in one process, stepped by ``mujoco.batch``.
+
+A ``gymnasium.vector.VectorEnv`` whose physics runs on a thread pool and whose observation,
+reward, termination and reset logic are the tasks' written over arrays
+(``rx150_env.vector.tasks``). For the same seeds and actions it returns what
+``SyncVectorEnv`` over the single envs returns (``gymnasium.make_vec(id, N,
+vectorization_mode="sync")``): observations, rewards, terminations, truncations and infos,
+with Gymnasium's default next-step autoreset, the registered time limit, the episode scores
+at the end of Waypoints episodes and ``info["physics_error"]`` in a world whose physics
+diverged (the other worlds carry on undisturbed).
+
+Made through ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
+nthread=T, **env_kwargs)``, or directly (``RX150ReachVectorEnv(N)``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from rx150_env.envs.reach import RX150ReachEnv
+from rx150_env.envs.robot import NUM_ACTIONS
+from rx150_env.envs.rx150_env import RX150Env
+from rx150_env.envs.waypoints import RX150WaypointsEnv
+from rx150_env.errors import ConfigError, check_number
+from rx150_env.registration import WAYPOINTS_MAX_EPISODE_STEPS
+from rx150_env.vector.batch_robot import BatchRobot
+from rx150_env.vector.info import InfoBuilder
+from rx150_env.vector.tasks import make_batch_task
+
+__all__ = [
+    "RX150VectorEnv",
+    "RX150ReachVectorEnv",
+    "RX150WaypointsVectorEnv",
+    "MAX_NUM_ENVS",
+]
+
+#: Most worlds one vector env accepts (memory: a Waypoints world logs its episode's joints).
+MAX_NUM_ENVS = 16384
+
+
+class RX150VectorEnv(VectorEnv):
+    """N worlds of one RX150 task, batched.
+
+    Args:
+        make_single: The single env class (or factory) of the task; called once with
+            ``env_kwargs`` to validate them and to supply the model, the action mapping and
+            the task parameters.
+        num_envs: Number of worlds, 1 to ``MAX_NUM_ENVS``.
+        nthread: Physics threads, 1 to 1024; None (default) for the usable cores.
+        max_episode_steps: The registered time limit (``TimeLimit``'s), or None for none.
+        **env_kwargs: The single env's keywords (task, robot; ``render_mode`` is refused).
+
+    Raises:
+        ValueError: a bad ``num_envs``, ``nthread`` or ``max_episode_steps``, a keyword the
+            single env refuses, or a task/option without a batched version.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        make_single: Callable[..., RX150Env],
+        num_envs: int,
+        *,
+        nthread: int | None = None,
+        max_episode_steps: int | None = None,
+        **env_kwargs: Any,
+    ) -> None:
+        n = check_number(num_envs, "num_envs", 1, MAX_NUM_ENVS, integer=True)
+        if max_episode_steps is not None:
+            max_episode_steps = check_number(
+                max_episode_steps, "max_episode_steps", 1, 10**9, integer=True
+            )
+        if env_kwargs.get("render_mode") is not None:
+            raise ConfigError(
+                "render_mode must be None for the batched env (render one world through "
+                "render_data(i), or use vectorization_mode='sync'); got "
+                f"{env_kwargs['render_mode']!r}"
+            )
+        single = make_single(**env_kwargs)
+        self.single_env = single
+        self.num_envs = n
+        self.robot = BatchRobot(single.robot, n, nthread)
+        self.task = make_batch_task(single.task, self.robot)
+        self.max_episode_steps = max_episode_steps
+        self.single_observation_space = single.observation_space
+        self.single_action_space = single.action_space
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.metadata = {**self.metadata, "render_fps": single.metadata["render_fps"]}
+        self.render_mode = None
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._obs = np.zeros((n, self.task.obs_size), dtype=np.float32)
+        self._action = np.zeros((n, NUM_ACTIONS))
+        self._prev_action = np.zeros((n, NUM_ACTIONS))
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._all = np.arange(n)
+        self._was_reset = False
+
+    @property
+    def nthread(self) -> int:
+        """Threads of the physics pool."""
+        return self.robot.physics.nthread
+
+    @property
+    def dt(self) -> float:
+        """Control period (s)."""
+        return self.robot.dt
+
+    def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
+        n = self.num_envs
+        if seed is None:
+            return [None] * n
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(n)]
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ConfigError(f"seed must be None, an int or a list of {n} seeds; got {seed!r}")
+        return seeds
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset every world (or those of ``options["reset_mask"]``); seeds as
+        ``SyncVectorEnv``: an int seeds world i with ``seed + i``, a list one each."""
+        seeds = self._seeds(seed)
+        ids = self._all
+        if options is not None and "reset_mask" in options:
+            mask = options["reset_mask"]
+            if not (
+                isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)
+            ) or not mask.any():
+                raise ConfigError(
+                    f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) "
+                    "with at least one True"
+                )
+            ids = np.flatnonzero(mask)
+        for i in ids.tolist():
+            if seeds[i] is not None or self._rngs[i] is None:
+                self._rngs[i] = seeding.np_random(seeds[i])[0]
+        info = InfoBuilder(self.num_envs)
+        info.add_dicts(ids, self._reset_worlds(ids))
+        self._autoreset[ids] = False
+        self._was_reset = True
+        self.task.observe(self._obs, self._action)
+        return self._obs.copy(), info.build()
+
+    def _reset_worlds(self, ids: NDArray[np.intp]) -> list[dict[str, Any]]:
+        """New episodes in the worlds ``ids``, each drawn from its own generator."""
+        nq, nu = self.robot.qpos.shape[1], self.robot.ctrl.shape[1]
+        qpos, ctrl = np.empty((len(ids), nq)), np.empty((len(ids), nu))
+        infos = []
+        for row, world in enumerate(ids.tolist()):
+            qpos[row], ctrl[row], info = self.task.reset_world(world, self._rngs[world])
+            infos.append(info)
+        self.robot.reset(ids, qpos, ctrl)
+        # The "previous action" at reset holds the start targets (see RX150Env.reset).
+        if self.robot.action_mode == "absolute":
+            self._action[ids] = self.robot.ctrl_to_action(ctrl)
+        else:
+            self._action[ids] = 0.0
+        self._prev_action[ids] = self._action[ids]
+        self._elapsed[ids] = 0
+        return infos
+
+    def _validate_actions(self, actions: Any) -> NDArray:
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.num_envs, NUM_ACTIONS):
+            raise ConfigError(
+                f"actions must have shape ({self.num_envs}, {NUM_ACTIONS}) (one row per world: "
+                "waist, shoulder, elbow, wrist_angle, wrist_rotate, gripper); got shape "
+                f"{a.shape}"
+            )
+        # A finite sum proves every entry finite (one reduction on the hot path).
+        if not math.isfinite(a.sum()):
+            bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+            if bad.size:
+                raise ConfigError(
+                    f"actions of world(s) {bad.tolist()} contain NaN or inf "
+                    f"(world {bad[0]}: {a[bad[0]].tolist()}); allowed range [-1, 1]"
+                )
+        return a.clip(-1.0, 1.0)
+
+    def step(
+        self, actions: Any
+    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        """Step every world; worlds whose episode ended on the previous step reset instead
+        (reward 0, not terminated, not truncated, the reset info)."""
+        if not self._was_reset:
+            raise ConfigError("call reset() before step()")
+        a = self._validate_actions(actions)
+        n = self.num_envs
+        rewards = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        info = InfoBuilder(n)
+        auto = self._autoreset
+        if auto.any():
+            reset_ids = np.flatnonzero(auto)
+            step_ids = np.flatnonzero(~auto)
+            info.add_dicts(reset_ids, self._reset_worlds(reset_ids))
+            sel: NDArray[np.intp] | None = step_ids
+        else:
+            step_ids, sel = self._all, None
+        if step_ids.size:
+            self._step_worlds(a, step_ids, sel, rewards, terminated, truncated, info)
+        self.task.observe(self._obs, self._action)
+        self._autoreset = terminated | truncated
+        return self._obs.copy(), rewards, terminated, truncated, info.build()
+
+    def _step_worlds(
+        self,
+        a: NDArray,
+        ids: NDArray[np.intp],
+        sel: NDArray[np.intp] | None,
+        rewards: NDArray,
+        terminated: NDArray,
+        truncated: NDArray,
+        info: InfoBuilder,
+    ) -> None:
+        robot = self.robot
+        a_ids = a if sel is None else a[ids]
+        self._prev_action[ids] = self._action[ids]
+        self._action[ids] = a_ids
+        ok = robot.step(robot.action_to_ctrl(a_ids, sel), sel)
+        if ok.all():
+            good = ids
+        else:
+            good, bad = ids[ok], ids[~ok]
+            messages = [robot.divergence_message(int(w)) for w in bad]
+            robot.recover(bad)
+            terminated[bad] = True
+            info.add_columns(bad, {"physics_error": messages, **self.task.failure_info(bad)})
+        if good.size:
+            r, te, tr, columns, ends = self.task.evaluate(
+                good, self._action[good], self._prev_action[good]
+            )
+            rewards[good], terminated[good], truncated[good] = r, te, tr
+            finals = columns.pop("__final__", None)
+            info.add_columns(good, columns)
+            if finals is not None:
+                info.add_dicts(good[ends], finals)
+        self._elapsed[ids] += 1
+        if self.max_episode_steps is not None:
+            truncated[ids] |= self._elapsed[ids] >= self.max_episode_steps
+
+    def render_data(self, world: int = 0) -> Any:
+        """World ``world`` as an ``MjData`` (kinematics computed), e.g. to render it."""
+        check_number(world, "world", 0, self.num_envs - 1, integer=True)
+        return self.robot.render_data(world)
+
+    def close(self, **kwargs: Any) -> None:
+        self.single_env.close()
+
+
+class RX150ReachVectorEnv(RX150VectorEnv):
+    """``RX150Reach-v0`` over ``num_envs`` batched worlds (keywords: ``RX150ReachEnv``'s,
+    ``obs_mode="state"`` only, plus ``nthread``)."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        nthread: int | None = None,
+        max_episode_steps: int | None = 100,
+        **env_kwargs: Any,
+    ) -> None:
+        super().__init__(
+            RX150ReachEnv,
+            num_envs,
+            nthread=nthread,
+            max_episode_steps=max_episode_steps,
+            **env_kwargs,
+        )
+
+
+class RX150WaypointsVectorEnv(RX150VectorEnv):
+    """``RX150Waypoints-v0`` over ``num_envs`` batched worlds (keywords:
+    ``RX150WaypointsEnv``'s, plus ``nthread``)."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        nthread: int | None = None,
+        max_episode_steps: int | None = WAYPOINTS_MAX_EPISODE_STEPS,
+        **env_kwargs: Any,
+    ) -> None:
+        super().__init__(
+            RX150WaypointsEnv,
+            num_envs,
+            nthread=nthread,
+            max_episode_steps=max_episode_steps,
+            **env_kwargs,
+        )
