@@ -6,8 +6,8 @@ weight or a threshold. Resets reuse the single task's ``reset`` world by world (
 draws from its own random stream, so the draws are the single env's, in its order); the
 per-step work (``observe``, ``evaluate``) is array math over all worlds at once, written with
 the single task's float64 operations in the same order, so that results match it bit for
-bit (the exceptions, which agree to about 1e-16: NumPy's ``exp`` and the BLAS dot product
-the single task uses for the smoothness term and ``**2`` where Python calls ``pow``).
+bit (the one exception: NumPy's ``exp`` and ``math.exp`` differ in the last bit now and then,
+so Waypoints' precision term and reward agree to about 1e-16).
 
 Infos are columns: ``{key: (values, mask)}`` over the worlds of a call, assembled into
 Gymnasium's vector-info dicts by ``RX150VectorEnv``.
@@ -34,12 +34,14 @@ Column = Any
 
 
 def _smoothness(da: NDArray) -> NDArray:
-    """Row-wise ``da @ da`` (summed left to right)."""
-    sq = da * da
-    out = sq[:, 0].copy()
-    for j in range(1, da.shape[1]):
-        out += sq[:, j]
-    return out
+    """Row-wise ``da @ da``: ``vecdot`` runs the same BLAS dot as the single task's ``@``."""
+    return np.vecdot(da, da)
+
+
+def _sq(x: NDArray) -> NDArray:
+    """``x ** 2`` as Python computes it for a float (C ``pow``; NumPy's ``**`` multiplies,
+    which differs in the last bit now and then)."""
+    return np.float_power(x, 2.0)
 
 
 class BatchTask:
@@ -254,7 +256,7 @@ class BatchWaypointsTask(BatchTask):
         ee = r.ee[ids]
         ex, ey, ez = ee[:, 0], ee[:, 1], ee[:, 2]
         ref = self.ref_pos[slot, k]
-        dist = np.sqrt((ex - ref[:, 0]) ** 2 + (ey - ref[:, 1]) ** 2 + (ez - ref[:, 2]) ** 2)
+        dist = np.sqrt(_sq(ex - ref[:, 0]) + _sq(ey - ref[:, 1]) + _sq(ez - ref[:, 2]))
         da = actions - prev_actions
         depth = np.where(
             q < self._margin_low, self._margin_low - q, np.where(q > self._margin_high, q - self._margin_high, 0.0)
@@ -271,7 +273,7 @@ class BatchWaypointsTask(BatchTask):
                 waypoint = waypoint + np.where(hit_step[:, j] & near[:, j], t.w_waypoint, 0.0)
         terms = {
             "reward_tracking": -t.w_tracking * dist,
-            "reward_precision": t.w_precision * np.exp(-((dist / t.waypoint_tolerance) ** 2)),
+            "reward_precision": t.w_precision * np.exp(-_sq(dist / t.waypoint_tolerance)),
             "reward_smoothness": -t.w_smoothness * _smoothness(da),
             "reward_joint_limit": -t.w_limit * into_margin / _LIMIT_MARGIN,
             "reward_waypoint": waypoint,
