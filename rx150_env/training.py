@@ -11,7 +11,7 @@ Config schema (defaults in ``DEFAULTS``)::
     env_id: RX150Reach-v0           # a registered rx150_env id
     env_kwargs: {}                  # constructor keywords of the env
     n_envs: 16                      # parallel envs, >= 1
-    vec_env: dummy                  # dummy | subproc
+    vec_env: dummy                  # dummy | subproc | batch (rx150_env.vector, one process)
     total_timesteps: 3000000        # > 0
     seed: 0                         # >= 0; env i of the run is seeded seed * 1000 + i
     torch_threads: 1                # >= 1 (1 is fastest for small MLPs on CPU)
@@ -140,8 +140,13 @@ def validate_config(config: dict[str, Any]) -> dict[str, Any]:
     if not isinstance(cfg["env_kwargs"], dict):
         _fail("env_kwargs", "must be a mapping of constructor keywords")
     _check_number("n_envs", cfg["n_envs"], 1, 256, integer=True)
-    if cfg["vec_env"] not in ("dummy", "subproc"):
-        _fail("vec_env", f"must be 'dummy' or 'subproc'; got {cfg['vec_env']!r}")
+    if cfg["vec_env"] not in ("dummy", "subproc", "batch"):
+        _fail("vec_env", f"must be 'dummy', 'subproc' or 'batch'; got {cfg['vec_env']!r}")
+    if cfg["vec_env"] == "batch":
+        from rx150_env.vector import VECTOR_ENTRY_POINTS
+
+        if cfg["env_id"] not in VECTOR_ENTRY_POINTS:
+            _fail("vec_env", f"'batch' needs an env_id in {sorted(VECTOR_ENTRY_POINTS)}")
     _check_number("total_timesteps", cfg["total_timesteps"], 0, 1e10, integer=True, lo_open=True)
     _check_number("seed", cfg["seed"], 0, 999, integer=True)
     _check_number("torch_threads", cfg["torch_threads"], 1, 64, integer=True)
@@ -246,6 +251,19 @@ def make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | Non
 
 def _vec_env(cfg: dict[str, Any], n: int, seed: int, monitor_dir: Path | None):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    if cfg["vec_env"] == "batch":  # all worlds in one batched env (rx150_env.vector.sb3)
+        from rx150_env.vector.sb3 import make_batch_vec_env
+
+        return make_batch_vec_env(
+            cfg["env_id"],
+            cfg["env_kwargs"],
+            n,
+            seed,
+            info_keywords=monitor_keywords(cfg["env_id"]),
+            flatten_score=is_waypoints(cfg["env_id"]),
+            monitor_file=None if monitor_dir is None else str(monitor_dir / "batch"),
+        )
 
     fns = [
         make_env_fn(

@@ -8,9 +8,11 @@ task-free physics layer under it.
 from rx150_env.vector.batch_physics import BatchPhysics, usable_cores
 from rx150_env.vector.vector_env import (
     MAX_NUM_ENVS,
+    VECTOR_ENTRY_POINTS,
     RX150ReachVectorEnv,
     RX150VectorEnv,
     RX150WaypointsVectorEnv,
+    make_vector_env,
 )
 
 __all__ = [
@@ -20,4 +22,6 @@ __all__ = [
     "RX150ReachVectorEnv",
     "RX150WaypointsVectorEnv",
     "MAX_NUM_ENVS",
+    "VECTOR_ENTRY_POINTS",
+    "make_vector_env",
 ]

@@ -36,6 +36,8 @@ from rx150_env.vector.info import InfoBuilder
 from rx150_env.vector.tasks import make_batch_task
 
 __all__ = [
+    "VECTOR_ENTRY_POINTS",
+    "make_vector_env",
     "RX150VectorEnv",
     "RX150ReachVectorEnv",
     "RX150WaypointsVectorEnv",
@@ -253,6 +255,17 @@ class RX150VectorEnv(VectorEnv):
         if self.max_episode_steps is not None:
             truncated[ids] |= self._elapsed[ids] >= self.max_episode_steps
 
+    def reset_now(self, ids: NDArray[np.intp]) -> tuple[NDArray[np.float32], list[dict[str, Any]]]:
+        """Start the next episode in the worlds ``ids`` at once, without a step (the
+        same-step autoreset Stable-Baselines3 expects): their new observations (n, obs) and
+        reset infos, one dict each. Each world draws from its own generator, as an
+        autoreset would."""
+        ids = np.asarray(ids, dtype=np.intp)
+        infos = self._reset_worlds(ids)
+        self._autoreset[ids] = False
+        self.task.observe(self._obs, self._action)
+        return self._obs[ids].copy(), infos
+
     def render_data(self, world: int = 0) -> Any:
         """World ``world`` as an ``MjData`` (kinematics computed), e.g. to render it."""
         check_number(world, "world", 0, self.num_envs - 1, integer=True)
@@ -302,3 +315,25 @@ class RX150WaypointsVectorEnv(RX150VectorEnv):
             max_episode_steps=max_episode_steps,
             **env_kwargs,
         )
+
+
+#: The ids with a batched version: id -> ``vector_entry_point`` (for registration).
+VECTOR_ENTRY_POINTS: dict[str, str] = {
+    "RX150Reach-v0": "rx150_env.vector.vector_env:RX150ReachVectorEnv",
+    "RX150Waypoints-v0": "rx150_env.vector.vector_env:RX150WaypointsVectorEnv",
+}
+_CLASSES = {"RX150Reach-v0": RX150ReachVectorEnv, "RX150Waypoints-v0": RX150WaypointsVectorEnv}
+
+
+def make_vector_env(env_id: str, num_envs: int, **kwargs: Any) -> RX150VectorEnv:
+    """The batched env of a registered id (what ``gymnasium.make_vec(id, num_envs,
+    vectorization_mode="vector_entry_point", **kwargs)`` returns).
+
+    Raises:
+        ValueError: an id without a batched version, or a bad keyword.
+    """
+    if env_id not in _CLASSES:
+        raise ConfigError(
+            f"env_id must be one of {sorted(_CLASSES)} for the batched env; got {env_id!r}"
+        )
+    return _CLASSES[env_id](num_envs, **kwargs)

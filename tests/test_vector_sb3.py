@@ -1,0 +1,98 @@
+"""The SB3 adapter of the batched env: DummyVecEnv + Monitor semantics, and PPO learns on it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3", reason="needs the 'train' extra")
+
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
+
+from rx150_env.training import is_waypoints, make_env_fn, monitor_keywords, validate_config  # noqa: E402
+from rx150_env.vector.sb3 import make_batch_vec_env  # noqa: E402
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "steps"),
+    [("RX150Reach-v0", {}, 205), ("RX150Waypoints-v0", {"settle_time": 0.0}, 505)],
+)
+def test_adapter_runs_the_episodes_of_dummy_vec_env_over_monitor(env_id, kwargs, steps):
+    n = 3
+    dummy = DummyVecEnv([make_env_fn(env_id, kwargs) for _ in range(n)])
+    dummy.seed(5)
+    batch = make_batch_vec_env(
+        env_id, kwargs, n, 5, monitor_keywords(env_id), is_waypoints(env_id), nthread=2
+    )
+    assert np.array_equal(dummy.reset(), batch.reset())
+    rng = np.random.default_rng(0)
+    ends = 0
+    for t in range(steps):
+        actions = rng.uniform(-1, 1, (n, 6)).astype(np.float32)
+        obs_d, rew_d, done_d, info_d = dummy.step(actions)
+        obs_b, rew_b, done_b, info_b = batch.step(actions)
+        assert np.array_equal(obs_d, obs_b), f"step {t}"
+        assert rew_b.dtype == rew_d.dtype == np.float32
+        np.testing.assert_allclose(rew_b, rew_d, rtol=0, atol=1e-6)
+        assert np.array_equal(done_d, done_b)
+        for i in np.flatnonzero(done_d):
+            ends += 1
+            d, b = info_d[i], info_b[i]
+            assert np.array_equal(d["terminal_observation"], b["terminal_observation"])
+            assert d["TimeLimit.truncated"] == b["TimeLimit.truncated"]
+            ep_d, ep_b = dict(d["episode"]), dict(b["episode"])
+            ep_d.pop("t"), ep_b.pop("t")
+            assert ep_d == pytest.approx(ep_b, abs=1e-9)
+            assert set(ep_b) == {"r", "l", *monitor_keywords(env_id)}
+    assert ends >= n
+    assert batch.env_is_wrapped(__import__("stable_baselines3").common.monitor.Monitor) == [True] * n
+
+
+def test_training_config_accepts_batch_and_refuses_ids_without_a_batched_env():
+    cfg = validate_config({"env_id": "RX150Reach-v0", "vec_env": "batch"})
+    assert cfg["vec_env"] == "batch"
+    with pytest.raises(ValueError, match=r"vec_env.*'batch' needs an env_id in"):
+        validate_config({"env_id": "RX150WaypointsResidual-v0", "vec_env": "batch"})
+    with pytest.raises(ValueError, match=r"vec_env.*'dummy', 'subproc' or 'batch'"):
+        validate_config({"vec_env": "gpu"})
+
+
+def test_ppo_return_improves_on_reach():
+    """A few thousand steps of PPO on 16 batched worlds: with n_steps equal to the episode
+    length every rollout holds exactly one episode per world, so rollouts compare directly."""
+    import torch
+
+    torch.set_num_threads(1)
+    venv = make_batch_vec_env("RX150Reach-v0", {}, 16, 0, ("is_success", "distance"), nthread=2)
+    returns: list[float] = []
+
+    class PerRollout(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            self.episodes: list[float] = []
+
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "episode" in info:
+                    self.episodes.append(info["episode"]["r"])
+            return True
+
+        def _on_rollout_end(self) -> None:
+            returns.append(float(np.mean(self.episodes)))
+
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=100,
+        batch_size=400,
+        n_epochs=5,
+        learning_rate=2e-3,
+        gamma=0.9,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"net_arch": [64, 64], "log_std_init": -1.0},
+    )
+    model.learn(5 * 1600, callback=PerRollout())
+    assert len(returns) == 5
+    assert returns[-1] > returns[0] + 3.0, returns
