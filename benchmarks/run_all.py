@@ -14,7 +14,13 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SCRIPTS = ("bench_kinematics.py", "bench_ik.py", "bench_env.py", "bench_ppo.py")
+SCRIPTS = (
+    "bench_kinematics.py",
+    "bench_ik.py",
+    "bench_env.py",
+    "bench_ppo.py",
+    "bench_vector_env.py",
+)
 
 
 def _last_json(text: str) -> dict | None:

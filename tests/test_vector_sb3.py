@@ -95,4 +95,4 @@ def test_ppo_return_improves_on_reach():
     )
     model.learn(5 * 1600, callback=PerRollout())
     assert len(returns) == 5
-    assert returns[-1] > returns[0] + 3.0, returns
+    assert np.mean(returns[-2:]) > returns[0] + 4.0, returns
