@@ -128,13 +128,13 @@ class BatchPhysics:
                 self._batch.step(sel, nstep=self.frame_skip)
         except SimulationError as exc:
             self.last_error = {int(i): self._batch.error(int(i)) for i in exc.ids}
-        rows = self._all if sel is None else sel
-        warned = self._warnings[rows][:, DIVERGENCE_WARNINGS, 1].any(axis=1)
+        rows: slice | NDArray[np.intp] = slice(None) if sel is None else sel
+        warned = self._warnings[rows, :, 1][:, DIVERGENCE_WARNINGS].any(axis=1)
         # NaN fails the comparison too, so one reduction covers both.
         finite = np.abs(self.qvel[rows]).max(axis=1) < STATE_LIMIT
         ok = ~warned & finite
         if self.last_error:
-            ok[np.isin(rows, list(self.last_error))] = False
+            ok[np.isin(self._all[rows], list(self.last_error))] = False
         return ok
 
     def reset(self, ids: ArrayLike | None, qpos: ArrayLike, ctrl: ArrayLike) -> None:

@@ -88,16 +88,18 @@ class BatchRobot:
         worlds is updated, and their state becomes the one ``recover`` puts back.
         """
         ok = self.physics.step(ctrl, ids)
-        rows = np.arange(self.num_worlds) if ids is None else ids
-        good = rows if ok.all() else rows[ok]
-        self._update(good)
+        if ok.all():
+            self._update(ids)
+        else:
+            self._update((np.arange(self.num_worlds) if ids is None else ids)[ok])
         return ok
 
-    def _update(self, ids: NDArray[np.intp]) -> None:
+    def _update(self, ids: NDArray[np.intp] | None) -> None:
         # Saved after reset and after each sound step (as RX150Env._save_good_state).
-        q = self.qpos[ids]
-        self._good_qpos[ids] = q
-        self.ee[ids] = ee_position_rows(q)
+        rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
+        q = self.qpos[rows]
+        self._good_qpos[rows] = q
+        self.ee[rows] = ee_position_rows(q)
 
     def divergence_message(self, world: int) -> str:
         """``info["physics_error"]`` of a diverged world (as ``RX150Env``), before ``recover``."""

@@ -230,9 +230,14 @@ class RX150VectorEnv(VectorEnv):
         info: InfoBuilder,
     ) -> None:
         robot = self.robot
-        a_ids = a if sel is None else a[ids]
-        self._prev_action[ids] = self._action[ids]
-        self._action[ids] = a_ids
+        if sel is None:
+            a_ids = a
+            np.copyto(self._prev_action, self._action)
+            np.copyto(self._action, a)
+        else:
+            a_ids = a[ids]
+            self._prev_action[ids] = self._action[ids]
+            self._action[ids] = a_ids
         ok = robot.step(robot.action_to_ctrl(a_ids, sel), sel)
         if ok.all():
             good = ids
