@@ -3,6 +3,8 @@ SyncVectorEnv over the single envs, determinism across thread counts, bad input.
 
 from __future__ import annotations
 
+import copy
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -83,6 +85,34 @@ def test_batch_physics_flags_only_the_diverged_world(model):
     batch.reset([1], np.zeros(model.nq), np.zeros(model.nu))
     assert batch.warnings(1) == {}
     assert batch.step(np.zeros((4, model.nu))).all()
+
+
+def test_per_world_model_fields_run_each_worlds_own_model(model):
+    """Each world with its own link masses and servo gains steps as a single MjData on a
+    model with those values does (the hook per-world domain randomisation writes through)."""
+    n, fs = 3, 10
+    batch = BatchPhysics(model, n, frame_skip=fs, nthread=2)
+    models = []
+    for i in range(n):
+        m = copy.copy(model)
+        m.body_mass[:] = model.body_mass * (1.0 + 0.3 * i)
+        m.actuator_gainprm[:, 0] = model.actuator_gainprm[:, 0] * (1.0 - 0.2 * i)
+        m.actuator_biasprm[:, 1] = -m.actuator_gainprm[:, 0]
+        batch.copy_model_fields(i, m, ["body_mass", "actuator_gainprm", "actuator_biasprm"])
+        models.append(m)
+    datas = [mujoco.MjData(m) for m in models]
+    q0 = np.zeros(model.nq)
+    batch.reset(None, q0, np.zeros(model.nu))
+    for m, d in zip(models, datas, strict=True):
+        mujoco.mj_forward(m, d)
+    ctrl = np.tile(model.actuator_ctrlrange.mean(axis=1) + 0.4, (n, 1))
+    for _ in range(10):
+        batch.step(ctrl)
+        for m, d, c in zip(models, datas, ctrl, strict=True):
+            d.ctrl[:] = c
+            mujoco.mj_step(m, d, nstep=fs)
+    assert np.array_equal(batch.qpos, np.stack([d.qpos for d in datas]))
+    assert not np.array_equal(batch.qpos[0], batch.qpos[2])  # the fields did change the physics
 
 
 @given(arrays(np.float64, (7, 5), elements=st.floats(-3.2, 3.2)))

@@ -170,6 +170,20 @@ class BatchPhysics:
         """
         return self._batch.expand(name)
 
+    def copy_model_fields(self, world: int, model: mujoco.MjModel, names: Sequence[str]) -> None:
+        """Give world ``world`` the values of ``names`` from ``model`` (a model of the same
+        layout, e.g. the single env's after its randomiser drew this world's parameters), so
+        that the world runs what the single env with that draw runs.
+
+        Args:
+            world: The world.
+            model: Source of the values.
+            names: ``MjModel`` field names; ``"opt.<name>"`` for ``MjOption`` fields.
+        """
+        for name in names:
+            source = getattr(model.opt, name[4:]) if name.startswith("opt.") else getattr(model, name)
+            self.expand(name)[world] = source
+
     def set_const(self, ids: ArrayLike | None = None) -> None:
         """Recompute each world's derived constants after ``expand``'ed writes."""
         self._batch.set_const(self._ids(ids))
