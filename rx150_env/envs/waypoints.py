@@ -7,50 +7,53 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from numpy.typing import NDArray
 
-from rx150_env.envs.robot import RX150Robot
+from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
 from rx150_env.envs.rx150_env import RX150Env
-from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
+from rx150_env.envs.task import StepResult, Task
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.ik import solve_ik
 from rx150_env.kinematics import GRIPPER_HOME
+from rx150_env.layout import ObsLayout
 from rx150_env.mission import Mission, load_mission, random_mission
-from rx150_env.registration import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
 
-__all__ = ["WaypointsTask", "RX150WaypointsEnv", "WAYPOINTS_OBS_LAYOUT"]
+__all__ = [
+    "WaypointsTask",
+    "RX150WaypointsEnv",
+    "WAYPOINTS_TASK_LAYOUT",
+    "WAYPOINTS_OBS_LAYOUT",
+    "WAYPOINTS_MAX_EPISODE_STEPS",
+]
 
-#: (name, size, unit) of each observation block, in order.
-WAYPOINTS_OBS_LAYOUT: tuple[tuple[str, int, str], ...] = (
-    ("joint_pos", 5, "rad"),
-    ("joint_vel", 5, "rad/s"),
-    ("gripper_pos", 1, "m"),
-    ("ee_pos", 3, "m"),
-    ("ref_pos", 3, "m"),
-    ("ref_vel", 3, "m/s"),
-    ("ref_minus_ee", 3, "m"),
-    ("lookahead_minus_ee", 9, "m"),
-    ("next_waypoint_minus_ee", 3, "m"),
-    ("phase", 1, "-"),
-    ("prev_action", 6, "-"),
+#: Outer time limit of the waypoint ids (60 s at 50 Hz); a longer mission is refused up front.
+WAYPOINTS_MAX_EPISODE_STEPS = 3000
+#: The task's own observation blocks (t is the time since the mission started).
+WAYPOINTS_TASK_LAYOUT = ObsLayout(
+    [
+        ("ref_pos", 3, "m", "reference position at t"),
+        ("ref_vel", 3, "m/s", "reference velocity at t"),
+        ("ref_minus_ee", 3, "m", "reference minus end effector"),
+        ("lookahead_minus_ee", 9, "m", "reference at t + 0.1, 0.2, 0.3 s, minus end effector"),
+        ("next_waypoint_minus_ee", 3, "m", "next waypoint minus end effector"),
+        ("phase", 1, "-", "mission phase t / mission duration (exceeds 1 while settling)"),
+    ]
 )
+#: The full observation in absolute mode (delta mode appends ``servo_target``).
+WAYPOINTS_OBS_LAYOUT = ROBOT_STATE_LAYOUT + WAYPOINTS_TASK_LAYOUT + COMMAND_LAYOUTS["absolute"]
 _LOOKAHEAD_S = (0.1, 0.2, 0.3)
 _LIMIT_MARGIN = 0.05  # rad: the joint-limit penalty grows inside this distance from a limit
-
-
-def _check_weight(name: str, value: float) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0; got {value!r}")
-    return float(value)
+_MAX_WEIGHT = 1e6  # reward weights above this are typos, and overflow float32 rewards
 
 
 class WaypointsTask(Task):
     """Track ``mission.reference(t)`` with the ee_gripper point; see ``RX150WaypointsEnv``."""
 
+    obs_layout = WAYPOINTS_TASK_LAYOUT
+
     def __init__(
         self,
-        dt: float,
         mission: str | Path | Mission = "seed",
         settle_time: float = 1.0,
         waypoint_tolerance: float = WAYPOINT_TOLERANCE_M,
@@ -60,40 +63,35 @@ class WaypointsTask(Task):
         joint_limit_weight: float = 1.0,
         waypoint_bonus: float = 5.0,
         reset_noise_scale: float = 0.003,
+        failure_penalty: float = 100.0,
     ) -> None:
-        if isinstance(mission, Mission) or mission == "random":
+        if isinstance(mission, Mission) or (isinstance(mission, str) and mission == "random"):
             self._fixed = mission if isinstance(mission, Mission) else None
         elif isinstance(mission, (str, Path)):
             self._fixed = load_mission(mission)
         else:
-            raise ValueError(
+            raise ConfigError(
                 f"mission must be 'seed', 'random', a YAML path or a Mission; got {mission!r}"
             )
-        if not (isinstance(settle_time, (int, float)) and 0.0 <= settle_time <= 10.0):
-            raise ValueError(f"settle_time must be in [0, 10] s; got {settle_time!r}")
-        if not (isinstance(waypoint_tolerance, (int, float)) and 0 < waypoint_tolerance <= 0.1):
-            raise ValueError(
-                f"waypoint_tolerance must be in (0, 0.1] m; got {waypoint_tolerance!r}"
-            )
-        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale <= 0.5):
-            raise ValueError(
-                f"reset_noise_scale must be in [0, 0.5] rad; got {reset_noise_scale!r}"
-            )
-        self.dt = dt
-        self.settle_time = float(settle_time)
-        self.waypoint_tolerance = float(waypoint_tolerance)
-        self.w_tracking = _check_weight("tracking_weight", tracking_weight)
-        self.w_precision = _check_weight("precision_weight", precision_weight)
-        self.w_smoothness = _check_weight("smoothness_weight", smoothness_weight)
-        self.w_limit = _check_weight("joint_limit_weight", joint_limit_weight)
-        self.w_waypoint = _check_weight("waypoint_bonus", waypoint_bonus)
-        self.reset_noise_scale = float(reset_noise_scale)
-        self._lookahead_steps = [int(round(s / dt)) for s in _LOOKAHEAD_S]
-        size = sum(n for _, n, _ in WAYPOINTS_OBS_LAYOUT)
-        self.observation_space = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (size,), np.float32)
-        self._obs = np.zeros(size, dtype=np.float32)
+        self.settle_time = check_number(settle_time, "settle_time", 0.0, 10.0, unit="s")
+        self.waypoint_tolerance = check_number(
+            waypoint_tolerance, "waypoint_tolerance", 0.0, 0.1, low_open=True, unit="m"
+        )
+        self.w_tracking = check_number(tracking_weight, "tracking_weight", 0.0, _MAX_WEIGHT)
+        self.w_precision = check_number(precision_weight, "precision_weight", 0.0, _MAX_WEIGHT)
+        self.w_smoothness = check_number(smoothness_weight, "smoothness_weight", 0.0, _MAX_WEIGHT)
+        self.w_limit = check_number(joint_limit_weight, "joint_limit_weight", 0.0, _MAX_WEIGHT)
+        self.w_waypoint = check_number(waypoint_bonus, "waypoint_bonus", 0.0, _MAX_WEIGHT)
+        self.reset_noise_scale = check_number(
+            reset_noise_scale, "reset_noise_scale", 0.0, 0.5, unit="rad"
+        )
+        self.failure_penalty = check_number(failure_penalty, "failure_penalty", 0.0, _MAX_WEIGHT)
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
         self.score: EpisodeScore | None = None
+
+    def bind(self, robot: RX150Robot) -> None:
+        self.dt = robot.dt
+        self._lookahead_steps = [int(round(s / self.dt)) for s in _LOOKAHEAD_S]
         self._plan()  # a fixed mission that cannot fit the time limit fails here, at make()
 
     def _plan(self) -> None:
@@ -101,7 +99,7 @@ class WaypointsTask(Task):
         m = self.mission
         self.num_steps = int(math.ceil((m.duration + self.settle_time) / self.dt - 1e-9))
         if self.num_steps > WAYPOINTS_MAX_EPISODE_STEPS:
-            raise ValueError(
+            raise ConfigError(
                 f"mission '{m.name}' lasts {m.duration} s + settle_time {self.settle_time} s = "
                 f"{self.num_steps} steps, beyond the registered limit of "
                 f"{WAYPOINTS_MAX_EPISODE_STEPS} steps ({WAYPOINTS_MAX_EPISODE_STEPS * self.dt:g} s)"
@@ -109,15 +107,16 @@ class WaypointsTask(Task):
         extra = max(self._lookahead_steps)
         self.times = np.arange(self.num_steps + 1 + extra) * self.dt
         self.ref_pos, self.ref_vel, _ = m.reference(self.times)
-        # Index of the next waypoint at each step, and the step at which each waypoint's time
-        # has passed (the bonus is paid there).
+        # Index of the next waypoint at each step, and the control step nearest each
+        # waypoint's time (the bonus is paid there: the sample closest to where the score
+        # measures the waypoint error).
         self.next_wp = np.minimum(
             np.searchsorted(m.times, self.times[: self.num_steps + 1], side="right"),
             m.num_waypoints - 1,
         )
-        self.wp_step = np.ceil(m.times / self.dt - 1e-9).astype(int)
+        self.wp_step = np.floor(m.times / self.dt + 0.5).astype(int)
         self.joint_log = np.zeros((self.num_steps + 1, 5))
-        # Waypoints whose time passes at each step (the bonus is paid there), looked up per step.
+        # Waypoints whose nearest step is each step, looked up per step.
         self._wp_at_step: dict[int, list[int]] = {}
         for i, s in enumerate(self.wp_step):
             self._wp_at_step.setdefault(int(s), []).append(i)
@@ -132,7 +131,9 @@ class WaypointsTask(Task):
         self._phase = self.times[:n] / m.duration
         self._ref_list = self.ref_pos[:n].tolist()  # Python floats for the per-step distance
 
-    def reset(self, robot: RX150Robot, np_random: np.random.Generator) -> tuple[NDArray, NDArray]:
+    def reset(
+        self, robot: RX150Robot, np_random: np.random.Generator, options: dict[str, Any]
+    ) -> tuple[NDArray, NDArray]:
         if self._fixed is None:
             self.mission = random_mission(np_random)
             self._plan()  # a fixed mission was planned once, in __init__
@@ -151,20 +152,11 @@ class WaypointsTask(Task):
         self.joint_log[0] = q0
         return qpos, ctrl
 
-    def observe(self, robot: RX150Robot, action: NDArray) -> NDArray:
+    def observe(self, robot: RX150Robot, out: NDArray) -> None:
         k = min(self.k, self.num_steps)
-        o = self._obs
-        d = robot.data
-        ee = robot.ee
-        o[0:5] = d.qpos[:5]
-        o[5:10] = d.qvel[:5]
-        o[10] = d.qpos[robot.finger_qpos_adr]
-        o[11:14] = ee
-        o[14:20] = self._obs_abs[k]
-        o[20:35] = (self._obs_rel[k] - ee).ravel()
-        o[35] = self._phase[k]
-        o[36:42] = action
-        return o.copy()
+        out[0:6] = self._obs_abs[k]
+        out[6:21] = (self._obs_rel[k] - robot.ee).ravel()
+        out[21] = self._phase[k]
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
         if self.k >= self.num_steps:
@@ -252,8 +244,9 @@ class WaypointsTask(Task):
         )
         return out
 
-    def failure_info(self, robot: RX150Robot) -> dict[str, Any]:
-        return {"is_success": False, "tracking_error": float("nan")}
+    def on_failure(self, robot: RX150Robot) -> tuple[float, dict[str, Any]]:
+        reward, info = super().on_failure(robot)
+        return reward, {**info, "tracking_error": float("nan")}
 
 
 class RX150WaypointsEnv(RX150Env):
@@ -269,22 +262,28 @@ class RX150WaypointsEnv(RX150Env):
     Out-of-range values are clipped; NaN/inf or a wrong shape raise ``ValueError``.
 
     ## Observation space
-    ``Box(-OBS_LIMIT, OBS_LIMIT, (42,), float32)`` (``OBS_LIMIT``: the largest finite float32);
-    t is the time since the mission started.
+    ``Box(-OBS_LIMIT, OBS_LIMIT, (42,), float32)`` (``OBS_LIMIT``: the largest finite float32;
+    48 entries in delta mode); t is the time since the mission started. Slice it by name:
+    ``obs[env.unwrapped.obs_layout["phase"]]`` (``WAYPOINTS_OBS_LAYOUT`` is the absolute-mode
+    layout).
 
-    | index | meaning | unit |
-    |---|---|---|
-    | 0-4 | joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate | rad |
-    | 5-9 | joint velocities | rad/s |
-    | 10 | left finger position (gripper opening per finger) | m |
-    | 11-13 | end-effector (ee_gripper) position, DH FK | m |
-    | 14-16 | reference position at t | m |
-    | 17-19 | reference velocity at t | m/s |
-    | 20-22 | reference minus end effector | m |
-    | 23-31 | reference at t + 0.1, 0.2, 0.3 s, minus end effector | m |
-    | 32-34 | next waypoint minus end effector | m |
-    | 35 | mission phase t / mission duration (exceeds 1 while settling) | - |
-    | 36-41 | previous action (absolute mode: the normalised servo targets) | - |
+    | index | name | meaning | unit |
+    |---|---|---|---|
+    | 0-4 | joint_pos | joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate | rad |
+    | 5-9 | joint_vel | joint velocities | rad/s |
+    | 10 | gripper_pos | left finger position (gripper opening per finger) | m |
+    | 11-13 | ee_pos | end-effector (ee_gripper) position, DH FK | m |
+    | 14-16 | ref_pos | reference position at t | m |
+    | 17-19 | ref_vel | reference velocity at t | m/s |
+    | 20-22 | ref_minus_ee | reference minus end effector | m |
+    | 23-31 | lookahead_minus_ee | reference at t + 0.1, 0.2, 0.3 s, minus end effector | m |
+    | 32-34 | next_waypoint_minus_ee | next waypoint minus end effector | m |
+    | 35 | phase | mission phase t / mission duration (exceeds 1 while settling) | - |
+    | 36-41 | prev_action | previous action (absolute mode: the normalised servo targets) | - |
+    | 42-47 | servo_target | delta mode only: the current servo targets, normalised | - |
+
+    The first four blocks come from the robot layer (``RX150Robot.state_layout``), the last
+    one or two too (``RX150Robot.command_layout``); the others are the task's.
 
     ## Rewards (each reported in ``info`` as ``reward_<name>``)
     | term | value |
@@ -293,7 +292,8 @@ class RX150WaypointsEnv(RX150Env):
     | precision | ``precision_weight * exp(-(d / waypoint_tolerance)^2)`` |
     | smoothness | ``-smoothness_weight * |a - a_prev|^2`` |
     | joint_limit | ``-joint_limit_weight * sum(depth inside a 0.05 rad margin) / 0.05`` |
-    | waypoint | ``waypoint_bonus`` at the first step at or after a waypoint's time, if d_wp <= tolerance (waypoint 1, at t = 0, pays none) |
+    | waypoint | ``waypoint_bonus`` at the control step nearest a waypoint's time (where the episode score measures it), if d_wp <= tolerance (waypoint 1, at t = 0, pays none) |
+    | failure | ``-failure_penalty`` on a step whose physics diverged, which ends the episode; that step has no other term |
 
     ``info["tracking_error"]`` (m) every step. On the final step ``info["episode_score"]``
     (``rms_error_m``, ``max_error_m``, ``waypoint_errors_m``, ``waypoints_reached``, ``lag_s``,
@@ -317,11 +317,15 @@ class RX150WaypointsEnv(RX150Env):
     | waypoint_tolerance | 0.005 | m |
     | tracking_weight, precision_weight, smoothness_weight, joint_limit_weight, waypoint_bonus | 10, 0.5, 0.1, 1, 5 | reward weights |
     | reset_noise_scale | 0.003 | rad |
+    | failure_penalty | 100 | paid on a physics error: more than the rest of a typical episode costs, so breaking the simulation never pays |
     | action_mode, max_delta | ``"absolute"``, 0.05 | see Action space |
     | xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | scene.xml, 10, ..., None, 480, 480, None | as Gymnasium's MuJoCo v5 envs |
 
     ## Version history
-    * v0: initial release.
+    * v0: initial release. Since the foundation refactor: a physics error pays
+      ``-failure_penalty`` (was 0); the waypoint bonus is paid at the step nearest the
+      waypoint's time (was the first step at or after it: the same step for missions on the
+      20 ms grid, such as the seed mission); delta mode observes the servo targets.
     """
 
     def __init__(
@@ -335,14 +339,14 @@ class RX150WaypointsEnv(RX150Env):
         joint_limit_weight: float = 1.0,
         waypoint_bonus: float = 5.0,
         reset_noise_scale: float = 0.003,
+        failure_penalty: float = 100.0,
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
         keywords of ``RX150Env`` (``action_mode``, ``max_delta``, ``xml_file``, ``frame_skip``,
         ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``)."""
         super().__init__(
-            lambda robot: WaypointsTask(
-                robot.dt,
+            WaypointsTask(
                 mission,
                 settle_time,
                 waypoint_tolerance,
@@ -352,6 +356,7 @@ class RX150WaypointsEnv(RX150Env):
                 joint_limit_weight,
                 waypoint_bonus,
                 reset_noise_scale,
+                failure_penalty,
             ),
             **kwargs,
         )
