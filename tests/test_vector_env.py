@@ -151,7 +151,9 @@ CASES = [
     (REACH, 1, {}, 210, None, 0.0, 2),
     (REACH, 5, {}, 230, 3, 0.0, 11),
     (REACH, 3, {"action_mode": "delta", "reward_type": "sparse"}, 120, 0, 0.0, 3),
+    (REACH, 2, {"obs_mode": "goal"}, 110, None, 0.0, 2),
     (WAYPOINTS, 4, {"mission": "short", "settle_time": 0.1}, 100, 2, 1e-12, 12),
+    (WAYPOINTS, 2, {"mission": "short", "settle_time": 0.1, "action_mode": "delta"}, 40, 1, 1e-12, 2),
     (WAYPOINTS, 2, {"mission": "random", "settle_time": 0.0}, 300, None, 1e-12, 2),
 ]
 
@@ -164,7 +166,7 @@ def test_matches_sync_vector_env(env_id, n, kwargs, steps, broken, tol, min_ends
     vec = VECTOR_CLASSES[env_id](n, nthread=2, **kwargs)
     obs_s, info_s = sync.reset(seed=11)
     obs_v, info_v = vec.reset(seed=11)
-    assert np.array_equal(obs_s, obs_v)
+    _compare(obs_s, obs_v, "reset obs", 0.0)
     _compare(info_s, info_v, "reset info", 0.0)
     rng = np.random.default_rng(5)
     ends = 0
@@ -175,8 +177,8 @@ def test_matches_sync_vector_env(env_id, n, kwargs, steps, broken, tol, min_ends
             vec.robot.qvel[broken] = 1e30
         obs_s, rew_s, term_s, trunc_s, info_s = sync.step(actions)
         obs_v, rew_v, term_v, trunc_v, info_v = vec.step(actions)
-        assert np.array_equal(obs_s, obs_v), f"step {t}: observations differ"
-        assert obs_v.dtype == np.float32 and rew_v.dtype == np.float64
+        _compare(obs_s, obs_v, f"step {t} obs", 0.0)
+        assert rew_v.dtype == np.float64
         np.testing.assert_allclose(rew_v, rew_s, rtol=0, atol=tol, err_msg=f"step {t}")
         assert np.array_equal(term_s, term_v) and np.array_equal(trunc_s, trunc_v), f"step {t}"
         _compare(info_s, info_v, f"step {t} info", tol)
@@ -212,7 +214,6 @@ def test_deterministic_across_nthread():
         ({"num_envs": 10**9}, r"num_envs.*\[1, 16384\]"),
         ({"num_envs": 2.0}, r"num_envs.*integer"),
         ({"num_envs": 2, "nthread": 0}, r"nthread.*\[1, 1024\]"),
-        ({"num_envs": 2, "obs_mode": "goal"}, r"obs_mode must be 'state'"),
         ({"num_envs": 2, "render_mode": "rgb_array"}, r"render_mode must be None"),
         ({"num_envs": 2, "frame_skip": 0}, r"frame_skip"),
     ],

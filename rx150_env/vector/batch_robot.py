@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.envs.robot import RX150Robot
+from rx150_env.envs.robot import NUM_ACTIONS, RX150Robot
 from rx150_env.kinematics import ee_position_rows
 from rx150_env.vector.batch_physics import BatchPhysics
 
@@ -104,15 +104,32 @@ class BatchRobot:
     def divergence_message(self, world: int) -> str:
         """``info["physics_error"]`` of a diverged world (as ``RX150Env``), before ``recover``."""
         warnings = self.physics.warnings(world)
-        message = f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})"
+        message = f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})"  # as recover()
         error = self.physics.last_error.get(world)
         return message if error is None else f"{message}; MuJoCo error: {error}"
 
     def recover(self, ids: NDArray[np.intp]) -> None:
-        """Put the diverged worlds ``ids`` back at their last sound state, at rest, with zero
-        targets (``RX150Env._physics_failure``: ``mj_resetData`` zeroes ``ctrl``)."""
-        self.physics.reset(ids, self._good_qpos[ids], 0.0)
+        """Put the diverged worlds ``ids`` back at their last sound state, at rest, keeping
+        their finite targets (``RX150Robot.recover``)."""
+        r = self.single
+        ctrl = self.ctrl[ids]
+        self.physics.reset(ids, self._good_qpos[ids], np.where(np.isfinite(ctrl), ctrl, r.ctrl_center))
         self._update(ids)
+
+    def observe_state(self, out: NDArray) -> None:
+        """Write every world's ``state_layout`` blocks into ``out`` (N, state size)."""
+        out[:, 0:5] = self.qpos[:, :5]
+        out[:, 5:10] = self.qvel[:, :5]
+        out[:, 10] = self.qpos[:, self.finger_qpos_adr]
+        out[:, 11:14] = self.ee
+
+    def observe_command(self, out: NDArray, actions: NDArray) -> None:
+        """Write every world's ``command_layout`` blocks: the latest actions (and in delta
+        mode the current targets, normalised as ``RX150Robot.observe_command`` does)."""
+        out[:, 0:NUM_ACTIONS] = actions
+        if self.action_mode == "delta":
+            r = self.single
+            out[:, NUM_ACTIONS:] = (self.ctrl - r.ctrl_center) / r.ctrl_half_range
 
     def render_data(self, world: int = 0) -> mujoco.MjData:
         """World ``world`` as an ``MjData`` with its kinematics computed (to render it)."""

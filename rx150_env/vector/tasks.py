@@ -47,19 +47,18 @@ def _sq(x: NDArray) -> NDArray:
 class BatchTask:
     """Common part: the single task, its robot, and per-world bookkeeping."""
 
-    obs_size: int
-
     def __init__(self, task: Any, robot: BatchRobot) -> None:
         self.task = task
         self.robot = robot
         self.num_worlds = robot.num_worlds
 
     def reset_world(
-        self, world: int, rng: np.random.Generator
+        self, world: int, rng: np.random.Generator, options: dict[str, Any]
     ) -> tuple[NDArray, NDArray, dict[str, Any]]:
-        """Draw world ``world``'s new episode with its generator: ``(qpos, ctrl, reset info)``."""
+        """Draw world ``world``'s new episode with its generator (and the reset ``options``,
+        already checked): ``(qpos, ctrl, reset info)``."""
         single: RX150Robot = self.robot.single
-        qpos, ctrl = self.task.reset(single, rng)
+        qpos, ctrl = self.task.reset(single, rng, dict(options))
         # The single env's reset info reads the end effector of the reset state from qpos.
         single.data.qpos[:] = qpos
         info = self.task.reset_info(single)
@@ -70,8 +69,8 @@ class BatchTask:
         """Copy what the single task drew at its reset into world ``world``'s slots."""
         raise NotImplementedError
 
-    def observe(self, out: NDArray[np.float32], actions: NDArray) -> None:
-        """Write every world's observation into ``out`` (N, obs_size)."""
+    def observe(self, out: NDArray[np.float32]) -> None:
+        """Write every world's ``obs_layout`` blocks into ``out`` (N, task block size)."""
         raise NotImplementedError
 
     def evaluate(
@@ -82,24 +81,17 @@ class BatchTask:
         positions (into ``ids``) whose episode-end infos are in the ``"__final__"`` column."""
         raise NotImplementedError
 
-    def failure_info(self, ids: NDArray[np.intp]) -> dict[str, Column]:
-        """Extra info columns for worlds ended by a physics error."""
-        single = self.task.failure_info(self.robot.single)
-        return {k: [v] * len(ids) for k, v in single.items()}
+    def on_failure(self, ids: NDArray[np.intp]) -> tuple[NDArray, dict[str, Column]]:
+        """Reward and info columns for worlds whose physics diverged (``Task.on_failure``)."""
+        reward, single = self.task.on_failure(self.robot.single)
+        return np.full(len(ids), reward), {k: [v] * len(ids) for k, v in single.items()}
 
 
 class BatchReachTask(BatchTask):
-    """``ReachTask`` over N worlds (observation mode ``"state"``)."""
+    """``ReachTask`` over N worlds."""
 
     def __init__(self, task: ReachTask, robot: BatchRobot) -> None:
-        if task.obs_mode != "state":
-            raise ValueError(
-                "obs_mode must be 'state' for the batched Reach env (the goal-mode Dict "
-                f"observation is not batched yet); got {task.obs_mode!r}. Use "
-                "vectorization_mode='sync' for obs_mode='goal'."
-            )
         super().__init__(task, robot)
-        self.obs_size = task.observation_space.shape[0]
         self.target = np.zeros((self.num_worlds, 3))
         self.target32 = np.zeros((self.num_worlds, 3), dtype=np.float32)
 
@@ -107,16 +99,9 @@ class BatchReachTask(BatchTask):
         self.target[world] = self.task.target
         self.target32[world] = self.task._target32
 
-    def observe(self, out: NDArray[np.float32], actions: NDArray) -> None:
-        r = self.robot
-        ee = r.ee
-        out[:, 0:5] = r.qpos[:, :5]
-        out[:, 5:10] = r.qvel[:, :5]
-        out[:, 10] = r.qpos[:, r.finger_qpos_adr]
-        out[:, 11:14] = ee
-        out[:, 14:17] = self.target
-        out[:, 17:20] = self.target - ee
-        out[:, 20:26] = actions
+    def observe(self, out: NDArray[np.float32]) -> None:
+        out[:, 0:3] = self.target
+        out[:, 3:6] = self.target - self.robot.ee
 
     def evaluate(
         self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
@@ -149,7 +134,6 @@ class BatchWaypointsTask(BatchTask):
 
     def __init__(self, task: WaypointsTask, robot: BatchRobot) -> None:
         super().__init__(task, robot)
-        self.obs_size = task.observation_space.shape[0]
         n = self.num_worlds
         self.random = task._fixed is None
         self._lookahead = np.array(task._lookahead_steps)
@@ -219,27 +203,21 @@ class BatchWaypointsTask(BatchTask):
         self.k[world] = 0
         self.joint_log[world, 0] = self.task.joint_log[0]
 
-    def observe(self, out: NDArray[np.float32], actions: NDArray) -> None:
-        r = self.robot
-        ee = r.ee
+    def observe(self, out: NDArray[np.float32]) -> None:
+        ee = self.robot.ee
         slot = self.plan_of
         k = np.minimum(self.k, self.num_steps[slot])
         ref = self.ref_pos[slot, k]
-        out[:, 0:5] = r.qpos[:, :5]
-        out[:, 5:10] = r.qvel[:, :5]
-        out[:, 10] = r.qpos[:, r.finger_qpos_adr]
-        out[:, 11:14] = ee
-        out[:, 14:17] = ref
-        out[:, 17:20] = self.ref_vel[slot, k]
-        out[:, 20:23] = ref - ee
+        out[:, 0:3] = ref
+        out[:, 3:6] = self.ref_vel[slot, k]
+        out[:, 6:9] = ref - ee
         for j, s in enumerate(self._lookahead):
-            out[:, 23 + 3 * j : 26 + 3 * j] = self.ref_pos[slot, k + s] - ee
+            out[:, 9 + 3 * j : 12 + 3 * j] = self.ref_pos[slot, k + s] - ee
         # Next waypoint: the first whose time is after t (searchsorted, side="right"), capped.
         t_k = k * self.task.dt
         nxt = np.minimum((self.wp_times[slot] <= t_k[:, None]).sum(axis=1), self.num_wp[slot] - 1)
-        out[:, 32:35] = self.wp[slot, nxt] - ee
-        out[:, 35] = t_k / self.duration[slot]
-        out[:, 36:42] = actions
+        out[:, 18:21] = self.wp[slot, nxt] - ee
+        out[:, 21] = t_k / self.duration[slot]
 
     def evaluate(
         self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray

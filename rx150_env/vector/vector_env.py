@@ -20,6 +20,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -29,8 +30,8 @@ from rx150_env.envs.reach import RX150ReachEnv
 from rx150_env.envs.robot import NUM_ACTIONS
 from rx150_env.envs.rx150_env import RX150Env
 from rx150_env.envs.waypoints import RX150WaypointsEnv
-from rx150_env.errors import ConfigError, check_number
-from rx150_env.registration import WAYPOINTS_MAX_EPISODE_STEPS
+from rx150_env.envs.waypoints import WAYPOINTS_MAX_EPISODE_STEPS
+from rx150_env.errors import ConfigError, check_keys, check_number
 from rx150_env.vector.batch_robot import BatchRobot
 from rx150_env.vector.info import InfoBuilder
 from rx150_env.vector.tasks import make_batch_task
@@ -100,7 +101,23 @@ class RX150VectorEnv(VectorEnv):
         self.metadata = {**self.metadata, "render_fps": single.metadata["render_fps"]}
         self.render_mode = None
         self._rngs: list[np.random.Generator | None] = [None] * n
-        self._obs = np.zeros((n, self.task.obs_size), dtype=np.float32)
+        # One float32 buffer, written block by block as RX150Env writes its observation:
+        # [robot state | task blocks | robot command].
+        self.obs_layout = single.obs_layout
+        self._obs = np.zeros((n, self.obs_layout.size), dtype=np.float32)
+        n_state, n_task = single.robot.state_layout.size, single.task.obs_layout.size
+        self._obs_state = self._obs[:, :n_state]
+        self._obs_task = self._obs[:, n_state : n_state + n_task]
+        self._obs_command = self._obs[:, n_state + n_task :]
+        self._goal_keys = None
+        if isinstance(self.single_observation_space, spaces.Dict):  # Reach's goal mode
+            names = single.task.goal_layout.names
+            self._goal_keys = (
+                self.obs_layout.indices(names),
+                self.obs_layout["ee_pos"],
+                self.obs_layout["target_pos"],
+            )
+        self._options: dict[str, Any] = {}
         self._action = np.zeros((n, NUM_ACTIONS))
         self._prev_action = np.zeros((n, NUM_ACTIONS))
         self._elapsed = np.zeros(n, dtype=np.int64)
@@ -131,12 +148,18 @@ class RX150VectorEnv(VectorEnv):
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+    ) -> tuple[Any, dict[str, Any]]:
         """Reset every world (or those of ``options["reset_mask"]``); seeds as
-        ``SyncVectorEnv``: an int seeds world i with ``seed + i``, a list one each."""
+        ``SyncVectorEnv``: an int seeds world i with ``seed + i``, a list one each. Other
+        ``options`` are the task's reset options, the same for every world."""
         seeds = self._seeds(seed)
         ids = self._all
-        if options is not None and "reset_mask" in options:
+        if options is None:
+            options = {}
+        elif not isinstance(options, dict):
+            raise ConfigError(f"reset options must be None or a dict; got {options!r}")
+        options = dict(options)
+        if "reset_mask" in options:
             mask = options["reset_mask"]
             if not (
                 isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)
@@ -145,16 +168,33 @@ class RX150VectorEnv(VectorEnv):
                     f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) "
                     "with at least one True"
                 )
-            ids = np.flatnonzero(mask)
+            ids = np.flatnonzero(options.pop("reset_mask"))
+        # Every world gets the same options, as SyncVectorEnv passes them to every env; they
+        # hold for the episodes this reset starts (autoresets draw without them, as there).
+        check_keys(options, self.single_env.task.reset_options, "reset options")
+        self._options = options
         for i in ids.tolist():
             if seeds[i] is not None or self._rngs[i] is None:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
         info = InfoBuilder(self.num_envs)
         info.add_dicts(ids, self._reset_worlds(ids))
+        self._options = {}
         self._autoreset[ids] = False
         self._was_reset = True
-        self.task.observe(self._obs, self._action)
-        return self._obs.copy(), info.build()
+        return self._observation(), info.build()
+
+    def _observation(self) -> Any:
+        self.robot.observe_state(self._obs_state)
+        self.task.observe(self._obs_task)
+        self.robot.observe_command(self._obs_command, self._action)
+        if self._goal_keys is None:
+            return self._obs.copy()
+        keep, ee, goal = self._goal_keys
+        return {
+            "observation": self._obs[:, keep],
+            "achieved_goal": self._obs[:, ee].copy(),
+            "desired_goal": self._obs[:, goal].copy(),
+        }
 
     def _reset_worlds(self, ids: NDArray[np.intp]) -> list[dict[str, Any]]:
         """New episodes in the worlds ``ids``, each drawn from its own generator."""
@@ -162,7 +202,9 @@ class RX150VectorEnv(VectorEnv):
         qpos, ctrl = np.empty((len(ids), nq)), np.empty((len(ids), nu))
         infos = []
         for row, world in enumerate(ids.tolist()):
-            qpos[row], ctrl[row], info = self.task.reset_world(world, self._rngs[world])
+            qpos[row], ctrl[row], info = self.task.reset_world(
+                world, self._rngs[world], self._options
+            )
             infos.append(info)
         self.robot.reset(ids, qpos, ctrl)
         # The "previous action" at reset holds the start targets (see RX150Env.reset).
@@ -215,9 +257,8 @@ class RX150VectorEnv(VectorEnv):
             step_ids, sel = self._all, None
         if step_ids.size:
             self._step_worlds(a, step_ids, sel, rewards, terminated, truncated, info)
-        self.task.observe(self._obs, self._action)
         self._autoreset = terminated | truncated
-        return self._obs.copy(), rewards, terminated, truncated, info.build()
+        return self._observation(), rewards, terminated, truncated, info.build()
 
     def _step_worlds(
         self,
@@ -246,7 +287,8 @@ class RX150VectorEnv(VectorEnv):
             messages = [robot.divergence_message(int(w)) for w in bad]
             robot.recover(bad)
             terminated[bad] = True
-            info.add_columns(bad, {"physics_error": messages, **self.task.failure_info(bad)})
+            rewards[bad], columns = self.task.on_failure(bad)
+            info.add_columns(bad, {"physics_error": messages, **columns})
         if good.size:
             r, te, tr, columns, ends = self.task.evaluate(
                 good, self._action[good], self._prev_action[good]
@@ -260,7 +302,7 @@ class RX150VectorEnv(VectorEnv):
         if self.max_episode_steps is not None:
             truncated[ids] |= self._elapsed[ids] >= self.max_episode_steps
 
-    def reset_now(self, ids: NDArray[np.intp]) -> tuple[NDArray[np.float32], list[dict[str, Any]]]:
+    def reset_now(self, ids: NDArray[np.intp]) -> tuple[Any, list[dict[str, Any]]]:
         """Start the next episode in the worlds ``ids`` at once, without a step (the
         same-step autoreset Stable-Baselines3 expects): their new observations (n, obs) and
         reset infos, one dict each. Each world draws from its own generator, as an
@@ -268,8 +310,10 @@ class RX150VectorEnv(VectorEnv):
         ids = np.asarray(ids, dtype=np.intp)
         infos = self._reset_worlds(ids)
         self._autoreset[ids] = False
-        self.task.observe(self._obs, self._action)
-        return self._obs[ids].copy(), infos
+        obs = self._observation()
+        if isinstance(obs, dict):
+            return {k: v[ids] for k, v in obs.items()}, infos
+        return obs[ids], infos
 
     def render_data(self, world: int = 0) -> Any:
         """World ``world`` as an ``MjData`` (kinematics computed), e.g. to render it."""
@@ -282,7 +326,7 @@ class RX150VectorEnv(VectorEnv):
 
 class RX150ReachVectorEnv(RX150VectorEnv):
     """``RX150Reach-v0`` over ``num_envs`` batched worlds (keywords: ``RX150ReachEnv``'s,
-    ``obs_mode="state"`` only, plus ``nthread``)."""
+    plus ``nthread``)."""
 
     def __init__(
         self,
