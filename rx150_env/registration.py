@@ -107,6 +107,7 @@ _ENTRIES = (
         eval_episodes=50,
         baseline_id="RX150Waypoints-v0",
         variants=({"action_mode": "delta"},),
+        vector_entry_point="rx150_env.vector.vector_env:RX150WaypointsVectorEnv",
     ),
     EnvEntry(
         id="RX150Reach-v0",
@@ -117,6 +118,7 @@ _ENTRIES = (
         eval_episodes=512,
         baseline_id="RX150Reach-v0",
         variants=({"action_mode": "delta"}, {"obs_mode": "goal"}),
+        vector_entry_point="rx150_env.vector.vector_env:RX150ReachVectorEnv",
     ),
     EnvEntry(
         id="RX150WaypointsResidual-v0",

@@ -142,11 +142,9 @@ def validate_config(config: dict[str, Any]) -> dict[str, Any]:
     _check_number("n_envs", cfg["n_envs"], 1, 256, integer=True)
     if cfg["vec_env"] not in ("dummy", "subproc", "batch"):
         _fail("vec_env", f"must be 'dummy', 'subproc' or 'batch'; got {cfg['vec_env']!r}")
-    if cfg["vec_env"] == "batch":
-        from rx150_env.vector import VECTOR_ENTRY_POINTS
-
-        if cfg["env_id"] not in VECTOR_ENTRY_POINTS:
-            _fail("vec_env", f"'batch' needs an env_id in {sorted(VECTOR_ENTRY_POINTS)}")
+    if cfg["vec_env"] == "batch" and ENV_SPECS[cfg["env_id"]].vector_entry_point is None:
+        batched = sorted(i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None)
+        _fail("vec_env", f"'batch' needs an env_id in {batched}")
     _check_number("total_timesteps", cfg["total_timesteps"], 0, 1e10, integer=True, lo_open=True)
     _check_number("seed", cfg["seed"], 0, 999, integer=True)
     _check_number("torch_threads", cfg["torch_threads"], 1, 64, integer=True)

@@ -4,6 +4,7 @@ SyncVectorEnv over the single envs, determinism across thread counts, bad input.
 from __future__ import annotations
 
 import copy
+import os
 
 import gymnasium as gym
 import mujoco
@@ -17,6 +18,7 @@ import rx150_env  # noqa: F401  (registers the ids)
 from rx150_env.kinematics import ARM_JOINT_LIMITS, ee_position_rows, ee_position_single
 from rx150_env.mission import mission_from_dict
 from rx150_env.model import asset_path
+from rx150_env.registration import ENV_SPECS
 from rx150_env.vector import BatchPhysics, RX150ReachVectorEnv, RX150WaypointsVectorEnv
 
 REACH, WAYPOINTS = "RX150Reach-v0", "RX150Waypoints-v0"
@@ -124,6 +126,11 @@ def test_ee_position_rows_equals_the_single_version_bit_for_bit(q):
 
 def _compare(a, b, path, tol):
     """Equal structure, dtypes and masks; floats within ``tol`` (0: bit for bit)."""
+    if isinstance(a, tuple):
+        assert isinstance(b, tuple) and len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _compare(x, y, f"{path}[{i}]", tol)
+        return
     if isinstance(a, dict):
         assert set(a) == set(b), f"{path}: keys differ: {sorted(set(a) ^ set(b))}"
         for k in a:
@@ -163,7 +170,8 @@ def test_matches_sync_vector_env(env_id, n, kwargs, steps, broken, tol, min_ends
     if kwargs.get("mission") == "short":
         kwargs = {**kwargs, "mission": short_mission()}
     sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs)
-    vec = VECTOR_CLASSES[env_id](n, nthread=2, **kwargs)
+    vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", nthread=2, **kwargs)
+    assert isinstance(vec, VECTOR_CLASSES[env_id])
     obs_s, info_s = sync.reset(seed=11)
     obs_v, info_v = vec.reset(seed=11)
     _compare(obs_s, obs_v, "reset obs", 0.0)
@@ -191,18 +199,32 @@ def test_matches_sync_vector_env(env_id, n, kwargs, steps, broken, tol, min_ends
     vec.close()
 
 
+@pytest.mark.parametrize(
+    "env_id", [i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None]
+)
+def test_every_batched_id_matches_sync_with_its_defaults(env_id):
+    """Each registry id with a vector_entry_point, default keywords, a short run."""
+    sync = gym.make_vec(env_id, num_envs=2, vectorization_mode="sync")
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    _compare(sync.reset(seed=3), vec.reset(seed=3), "reset", 0.0)
+    rng = np.random.default_rng(0)
+    for t in range(25):
+        a = rng.uniform(-1, 1, (2, 6))
+        _compare(sync.step(a), vec.step(a), f"step {t}", 1e-12)
+
+
 def test_deterministic_across_nthread():
     kwargs = {"mission": short_mission(), "settle_time": 0.1}
     runs = []
     for nthread in (1, 2, 3):
-        vec = RX150WaypointsVectorEnv(6, nthread=nthread, **kwargs)
+        vec = gym.make_vec(WAYPOINTS, 6, nthread=nthread, **kwargs)  # default: the batched env
         obs, _ = vec.reset(seed=7)
         rng = np.random.default_rng(1)
         chunks = [obs.tobytes()]
         for _ in range(40):
             obs, rew, term, trunc, info = vec.step(rng.uniform(-1, 1, (6, 6)))
             chunks += [obs.tobytes(), rew.tobytes(), term.tobytes(), trunc.tobytes()]
-        assert vec.nthread == nthread
+        assert isinstance(vec, RX150WaypointsVectorEnv) and vec.nthread == nthread
         runs.append(b"".join(chunks))
     assert runs[0] == runs[1] == runs[2]
 
@@ -219,8 +241,19 @@ def test_deterministic_across_nthread():
     ],
 )
 def test_bad_construction_arguments(kwargs, match):
+    n = kwargs.pop("num_envs")
     with pytest.raises(ValueError, match=match):
-        RX150ReachVectorEnv(**kwargs)
+        gym.make_vec(REACH, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def test_the_default_nthread_is_the_usable_cores_and_4096_worlds_run():
+    # Waypoints, not Reach: Reach's target sampling still hits the slow IK search now and
+    # then (about 0.2 s a time), which 4096 resets would hit dozens of times.
+    vec = RX150WaypointsVectorEnv(4096, mission=short_mission(), settle_time=0.0)
+    assert vec.nthread == len(os.sched_getaffinity(0))
+    obs, _ = vec.reset(seed=0)
+    obs, rew, term, trunc, _ = vec.step(np.zeros((4096, 6)))
+    assert obs.shape == (4096, 42) and np.isfinite(obs).all() and not (term | trunc).any()
 
 
 def test_bad_actions_name_the_shape_and_the_world():

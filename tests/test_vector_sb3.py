@@ -15,9 +15,19 @@ from rx150_env.training import is_waypoints, make_env_fn, monitor_keywords, vali
 from rx150_env.vector.sb3 import make_batch_vec_env  # noqa: E402
 
 
+def _equal(a, b):
+    if isinstance(a, dict):
+        return set(a) == set(b) and all(np.array_equal(a[k], b[k]) for k in a)
+    return np.array_equal(a, b)
+
+
 @pytest.mark.parametrize(
     ("env_id", "kwargs", "steps"),
-    [("RX150Reach-v0", {}, 205), ("RX150Waypoints-v0", {"settle_time": 0.0}, 505)],
+    [
+        ("RX150Reach-v0", {}, 205),
+        ("RX150Reach-v0", {"obs_mode": "goal"}, 105),
+        ("RX150Waypoints-v0", {"settle_time": 0.0}, 505),
+    ],
 )
 def test_adapter_runs_the_episodes_of_dummy_vec_env_over_monitor(env_id, kwargs, steps):
     n = 3
@@ -26,21 +36,21 @@ def test_adapter_runs_the_episodes_of_dummy_vec_env_over_monitor(env_id, kwargs,
     batch = make_batch_vec_env(
         env_id, kwargs, n, 5, monitor_keywords(env_id), is_waypoints(env_id), nthread=2
     )
-    assert np.array_equal(dummy.reset(), batch.reset())
+    assert _equal(dummy.reset(), batch.reset())
     rng = np.random.default_rng(0)
     ends = 0
     for t in range(steps):
         actions = rng.uniform(-1, 1, (n, 6)).astype(np.float32)
         obs_d, rew_d, done_d, info_d = dummy.step(actions)
         obs_b, rew_b, done_b, info_b = batch.step(actions)
-        assert np.array_equal(obs_d, obs_b), f"step {t}"
+        assert _equal(obs_d, obs_b), f"step {t}"
         assert rew_b.dtype == rew_d.dtype == np.float32
         np.testing.assert_allclose(rew_b, rew_d, rtol=0, atol=1e-6)
         assert np.array_equal(done_d, done_b)
         for i in np.flatnonzero(done_d):
             ends += 1
             d, b = info_d[i], info_b[i]
-            assert np.array_equal(d["terminal_observation"], b["terminal_observation"])
+            assert _equal(d["terminal_observation"], b["terminal_observation"])
             assert d["TimeLimit.truncated"] == b["TimeLimit.truncated"]
             ep_d, ep_b = dict(d["episode"]), dict(b["episode"])
             ep_d.pop("t"), ep_b.pop("t")

@@ -8,7 +8,6 @@ task-free physics layer under it.
 from rx150_env.vector.batch_physics import BatchPhysics, usable_cores
 from rx150_env.vector.vector_env import (
     MAX_NUM_ENVS,
-    VECTOR_ENTRY_POINTS,
     RX150ReachVectorEnv,
     RX150VectorEnv,
     RX150WaypointsVectorEnv,
@@ -22,6 +21,5 @@ __all__ = [
     "RX150ReachVectorEnv",
     "RX150WaypointsVectorEnv",
     "MAX_NUM_ENVS",
-    "VECTOR_ENTRY_POINTS",
     "make_vector_env",
 ]

@@ -47,6 +47,27 @@ def _world_info(info: dict[str, Any], world: int) -> dict[str, Any]:
     return out
 
 
+def _rows(obs: Any, ids: np.ndarray) -> Any:
+    """Rows ``ids`` of a batched observation (an array, or a dict of arrays), copied."""
+    if isinstance(obs, dict):
+        return {k: v[ids] for k, v in obs.items()}
+    return obs[ids]
+
+
+def _row(obs: Any, i: int) -> Any:
+    if isinstance(obs, dict):
+        return {k: v[i] for k, v in obs.items()}
+    return obs[i]
+
+
+def _set_rows(obs: Any, ids: np.ndarray, rows: Any) -> None:
+    if isinstance(obs, dict):
+        for k, v in obs.items():
+            v[ids] = rows[k]
+    else:
+        obs[ids] = rows
+
+
 class BatchVecEnv(VecEnv):
     """An SB3 ``VecEnv`` stepping every world of ``venv`` in one batched call.
 
@@ -109,14 +130,15 @@ class BatchVecEnv(VecEnv):
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         ended = np.flatnonzero(dones)
         if ended.size:
-            final_obs = obs[ended].copy()
-            obs[ended], reset_infos = self.venv.reset_now(ended)
+            final_obs = _rows(obs, ended)
+            new_obs, reset_infos = self.venv.reset_now(ended)
+            _set_rows(obs, ended, new_obs)
             now = round(time.time() - self._t_start, 6)
             for row, world in enumerate(ended.tolist()):
                 world_info = _world_info(info, world)
                 self._flatten(world_info)
                 world_info["TimeLimit.truncated"] = bool(truncated[world] and not terminated[world])
-                world_info["terminal_observation"] = final_obs[row]
+                world_info["terminal_observation"] = _row(final_obs, row)
                 episode = {
                     "r": round(float(self._returns[world]), 6),
                     "l": int(self._lengths[world]),

@@ -37,7 +37,6 @@ from rx150_env.vector.info import InfoBuilder
 from rx150_env.vector.tasks import make_batch_task
 
 __all__ = [
-    "VECTOR_ENTRY_POINTS",
     "make_vector_env",
     "RX150VectorEnv",
     "RX150ReachVectorEnv",
@@ -366,23 +365,21 @@ class RX150WaypointsVectorEnv(RX150VectorEnv):
         )
 
 
-#: The ids with a batched version: id -> ``vector_entry_point`` (for registration).
-VECTOR_ENTRY_POINTS: dict[str, str] = {
-    "RX150Reach-v0": "rx150_env.vector.vector_env:RX150ReachVectorEnv",
-    "RX150Waypoints-v0": "rx150_env.vector.vector_env:RX150WaypointsVectorEnv",
-}
-_CLASSES = {"RX150Reach-v0": RX150ReachVectorEnv, "RX150Waypoints-v0": RX150WaypointsVectorEnv}
-
-
 def make_vector_env(env_id: str, num_envs: int, **kwargs: Any) -> RX150VectorEnv:
-    """The batched env of a registered id (what ``gymnasium.make_vec(id, num_envs,
-    vectorization_mode="vector_entry_point", **kwargs)`` returns).
+    """The batched env of a registered id: ``gymnasium.make_vec(id, num_envs,
+    vectorization_mode="vector_entry_point", **kwargs)`` (the registry's ``vector_entry_point``
+    and time limit).
 
     Raises:
         ValueError: an id without a batched version, or a bad keyword.
     """
-    if env_id not in _CLASSES:
-        raise ConfigError(
-            f"env_id must be one of {sorted(_CLASSES)} for the batched env; got {env_id!r}"
-        )
-    return _CLASSES[env_id](num_envs, **kwargs)
+    import gymnasium as gym
+
+    from rx150_env.registration import ENV_SPECS, register_envs
+
+    batched = sorted(i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None)
+    if env_id not in batched:
+        raise ConfigError(f"env_id must be one of {batched} for the batched env; got {env_id!r}")
+    register_envs()
+    venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
+    return venv
