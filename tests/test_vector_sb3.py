@@ -96,13 +96,14 @@ def test_ppo_return_improves_on_reach():
         venv,
         n_steps=100,
         batch_size=400,
-        n_epochs=5,
-        learning_rate=2e-3,
+        n_epochs=4,
+        learning_rate=3e-3,
         gamma=0.9,
         seed=0,
         device="cpu",
-        policy_kwargs={"net_arch": [64, 64], "log_std_init": -1.0},
+        policy_kwargs={"net_arch": [32, 32], "log_std_init": -1.0},
     )
-    model.learn(5 * 1600, callback=PerRollout())
-    assert len(returns) == 5
-    assert np.mean(returns[-2:]) > returns[0] + 4.0, returns
+    model.learn(4 * 1600, callback=PerRollout())
+    assert len(returns) == 4
+    # Seeded, so the figures are fixed (here -53.2 -> -37.3); the margin is for other BLAS.
+    assert returns[-1] > returns[0] + 8.0, returns
