@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -107,3 +109,19 @@ def test_ppo_return_improves_on_reach():
     assert len(returns) == 4
     # Seeded, so the figures are fixed (here -53.2 -> -37.3); the margin is for other BLAS.
     assert returns[-1] > returns[0] + 8.0, returns
+
+
+def test_rx150_train_runs_on_the_batched_env(tmp_path):
+    """``vec_env: batch`` end to end through training.train: rollouts, the evaluation
+    callback, VecNormalize and a Monitor-format CSV with the info keywords."""
+    from rx150_env.training import load_config, train
+
+    cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "ppo_reach_batch.yaml")
+    cfg.update(name="batch_smoke", total_timesteps=1024, n_envs=4, checkpoint_freq=0)
+    cfg["eval"].update(freq=512, n_episodes=2, n_envs=2)
+    cfg["ppo"].update(n_steps=128, batch_size=256, n_epochs=1)
+    run = train(cfg, tmp_path, progress_bar=False)
+    assert (run / "model.zip").is_file()
+    lines = (run / "monitor" / "batch.monitor.csv").read_text().splitlines()
+    assert lines[1].split(",") == ["r", "l", "t", "is_success", "distance"]
+    assert len(lines) - 2 == 4 * (1024 // 4 // 100)  # every finished 100-step episode
