@@ -105,18 +105,20 @@ def bench_id(env_id: str, n: int, rounds: int, block_worlds: int) -> dict[str, A
     for d in datas:
         d.qpos[:] = model.key_qpos[0]
     physics.reset(None, model.key_qpos[0], model.key_ctrl[0])
-    rates: dict[str, list[float]] = {v: [] for v in ("batch", "sync", "single", "raw_batch", "raw_loop")}
+    rates: dict[str, list[float]] = {
+        v: [] for v in ("batch", "sync", "single", "raw_batch", "raw_loop")
+    }
     for r in range(rounds + 1):  # round 0 warms up and is dropped
         actions = rng.uniform(-1, 1, (k, n, 6)).astype(np.float32)
         ctrls = robot.ctrl_center + robot.ctrl_half_range * actions.astype(np.float64)
         ctrls = np.clip(ctrls, lo, hi)
         single_actions = actions.reshape(-1, 6)[: max(k * n // 4, 200)]
         jobs: list[tuple[str, Callable[[], float], int]] = [
-            ("batch", lambda: _vector_block(batch, actions), k * n),
-            ("sync", lambda: _vector_block(sync, actions), k * n),
-            ("single", lambda: _single_block(single, single_actions), len(single_actions)),
-            ("raw_batch", lambda: _raw_batch_block(physics, ctrls), k * n),
-            ("raw_loop", lambda: _raw_loop_block(model, datas, ctrls, fs), k * n),
+            ("batch", lambda a=actions: _vector_block(batch, a), k * n),
+            ("sync", lambda a=actions: _vector_block(sync, a), k * n),
+            ("single", lambda a=single_actions: _single_block(single, a), len(single_actions)),
+            ("raw_batch", lambda c=ctrls: _raw_batch_block(physics, c), k * n),
+            ("raw_loop", lambda c=ctrls: _raw_loop_block(model, datas, c, fs), k * n),
         ]
         shift = r % len(jobs)
         for name, job, steps in jobs[shift:] + jobs[:shift]:
@@ -189,9 +191,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         results[env_id] = {str(n): bench_id(env_id, n, rounds, block) for n in SIZES}
     out["env_steps_per_s"] = results
     out["meets_aims"] = {
-        env_id: {
-            n: {key: r[key] >= aim for key, aim in AIMS.items()} for n, r in per_n.items()
-        }
+        env_id: {n: {key: r[key] >= aim for key, aim in AIMS.items()} for n, r in per_n.items()}
         for env_id, per_n in results.items()
     }
     if not args.no_ppo:
@@ -201,7 +201,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "env_id": "RX150Reach-v0",
             "n_envs": 16,
             "timesteps": steps,
-            "settings": "n_steps 128, batch_size 512, n_epochs 5, net_arch [256, 256], 1 torch thread",
+            "settings": "n_steps 128, batch_size 512, n_epochs 5, net_arch [256, 256], "
+            "1 torch thread",
             "fps": fps,
             "batch_over_dummy": round(fps["batch"] / fps["dummy"], 2),
         }

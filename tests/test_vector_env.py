@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import rx150_env  # noqa: F401  (registers the ids)
-from rx150_env.kinematics import ARM_JOINT_LIMITS, ee_position_rows, ee_position_single
+from rx150_env.kinematics import ee_position_rows, ee_position_single
 from rx150_env.mission import mission_from_dict
 from rx150_env.model import asset_path
 from rx150_env.registration import ENV_SPECS
@@ -137,7 +137,9 @@ def _compare(a, b, path, tol):
             _compare(a[k], b[k], f"{path}.{k}", tol)
         return
     a, b = np.asarray(a), np.asarray(b)
-    assert a.shape == b.shape and a.dtype == b.dtype, f"{path}: {a.shape}/{a.dtype} vs {b.shape}/{b.dtype}"
+    assert a.shape == b.shape and a.dtype == b.dtype, (
+        f"{path}: {a.shape}/{a.dtype} vs {b.shape}/{b.dtype}"
+    )
     if a.dtype == object:
         for x, y in zip(a.tolist(), b.tolist(), strict=True):
             if isinstance(x, float) and np.isnan(x):
@@ -160,7 +162,15 @@ CASES = [
     (REACH, 3, {"action_mode": "delta", "reward_type": "sparse"}, 120, 0, 0.0, 3),
     (REACH, 2, {"obs_mode": "goal"}, 110, None, 0.0, 2),
     (WAYPOINTS, 4, {"mission": "short", "settle_time": 0.1}, 100, 2, 1e-12, 12),
-    (WAYPOINTS, 2, {"mission": "short", "settle_time": 0.1, "action_mode": "delta"}, 40, 1, 1e-12, 2),
+    (
+        WAYPOINTS,
+        2,
+        {"mission": "short", "settle_time": 0.1, "action_mode": "delta"},
+        40,
+        1,
+        1e-12,
+        2,
+    ),
     (WAYPOINTS, 2, {"mission": "random", "settle_time": 0.0}, 300, None, 1e-12, 2),
 ]
 
@@ -170,7 +180,9 @@ def test_matches_sync_vector_env(env_id, n, kwargs, steps, broken, tol, min_ends
     if kwargs.get("mission") == "short":
         kwargs = {**kwargs, "mission": short_mission()}
     sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs)
-    vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", nthread=2, **kwargs)
+    vec = gym.make_vec(
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", nthread=2, **kwargs
+    )
     assert isinstance(vec, VECTOR_CLASSES[env_id])
     obs_s, info_s = sync.reset(seed=11)
     obs_v, info_v = vec.reset(seed=11)

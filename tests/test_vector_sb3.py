@@ -59,7 +59,9 @@ def test_adapter_runs_the_episodes_of_dummy_vec_env_over_monitor(env_id, kwargs,
             assert ep_d == pytest.approx(ep_b, abs=1e-9)
             assert set(ep_b) == {"r", "l", *monitor_keywords(env_id)}
     assert ends >= n
-    assert batch.env_is_wrapped(__import__("stable_baselines3").common.monitor.Monitor) == [True] * n
+    assert (
+        batch.env_is_wrapped(__import__("stable_baselines3").common.monitor.Monitor) == [True] * n
+    )
 
 
 def test_training_config_accepts_batch_and_refuses_ids_without_a_batched_env():

@@ -181,7 +181,9 @@ class BatchPhysics:
             names: ``MjModel`` field names; ``"opt.<name>"`` for ``MjOption`` fields.
         """
         for name in names:
-            source = getattr(model.opt, name[4:]) if name.startswith("opt.") else getattr(model, name)
+            source = (
+                getattr(model.opt, name[4:]) if name.startswith("opt.") else getattr(model, name)
+            )
             self.expand(name)[world] = source
 
     def set_const(self, ids: ArrayLike | None = None) -> None:

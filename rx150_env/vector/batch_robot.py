@@ -113,7 +113,9 @@ class BatchRobot:
         their finite targets (``RX150Robot.recover``)."""
         r = self.single
         ctrl = self.ctrl[ids]
-        self.physics.reset(ids, self._good_qpos[ids], np.where(np.isfinite(ctrl), ctrl, r.ctrl_center))
+        self.physics.reset(
+            ids, self._good_qpos[ids], np.where(np.isfinite(ctrl), ctrl, r.ctrl_center)
+        )
         self._update(ids)
 
     def observe_state(self, out: NDArray) -> None:

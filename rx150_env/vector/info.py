@@ -72,7 +72,7 @@ class InfoBuilder:
                 dtype, shape = first[1].dtype, first[1].shape[1:]
             else:
                 dtype, shape = _dtype_of(sample)
-            if dtype == object:
+            if np.dtype(dtype).kind == "O":
                 array = np.full(n, None, dtype=object)
                 for ids, values in parts:
                     for world, value in zip(ids.tolist(), values, strict=True):

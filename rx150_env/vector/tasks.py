@@ -15,7 +15,6 @@ Gymnasium's vector-info dicts by ``RX150VectorEnv``.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -237,7 +236,9 @@ class BatchWaypointsTask(BatchTask):
         dist = np.sqrt(_sq(ex - ref[:, 0]) + _sq(ey - ref[:, 1]) + _sq(ez - ref[:, 2]))
         da = actions - prev_actions
         depth = np.where(
-            q < self._margin_low, self._margin_low - q, np.where(q > self._margin_high, q - self._margin_high, 0.0)
+            q < self._margin_low,
+            self._margin_low - q,
+            np.where(q > self._margin_high, q - self._margin_high, 0.0),
         )
         into_margin = 0.0 + depth[:, 0]
         for j in range(1, 5):

@@ -29,8 +29,7 @@ from numpy.typing import NDArray
 from rx150_env.envs.reach import RX150ReachEnv
 from rx150_env.envs.robot import NUM_ACTIONS
 from rx150_env.envs.rx150_env import RX150Env
-from rx150_env.envs.waypoints import RX150WaypointsEnv
-from rx150_env.envs.waypoints import WAYPOINTS_MAX_EPISODE_STEPS
+from rx150_env.envs.waypoints import WAYPOINTS_MAX_EPISODE_STEPS, RX150WaypointsEnv
 from rx150_env.errors import ConfigError, check_keys, check_number
 from rx150_env.vector.batch_robot import BatchRobot
 from rx150_env.vector.info import InfoBuilder
@@ -160,9 +159,14 @@ class RX150VectorEnv(VectorEnv):
         options = dict(options)
         if "reset_mask" in options:
             mask = options["reset_mask"]
-            if not (
-                isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)
-            ) or not mask.any():
+            if (
+                not (
+                    isinstance(mask, np.ndarray)
+                    and mask.dtype == np.bool_
+                    and mask.shape == (self.num_envs,)
+                )
+                or not mask.any()
+            ):
                 raise ConfigError(
                     f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) "
                     "with at least one True"
@@ -235,7 +239,13 @@ class RX150VectorEnv(VectorEnv):
 
     def step(
         self, actions: Any
-    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
         """Step every world; worlds whose episode ended on the previous step reset instead
         (reward 0, not terminated, not truncated, the reset info)."""
         if not self._was_reset:
@@ -381,5 +391,7 @@ def make_vector_env(env_id: str, num_envs: int, **kwargs: Any) -> RX150VectorEnv
     if env_id not in batched:
         raise ConfigError(f"env_id must be one of {batched} for the batched env; got {env_id!r}")
     register_envs()
-    venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
+    venv = gym.make_vec(
+        env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs
+    )
     return venv
