@@ -64,6 +64,18 @@ def test_adapter_runs_the_episodes_of_dummy_vec_env_over_monitor(env_id, kwargs,
     )
 
 
+def test_a_physics_error_ends_one_episode_with_the_failure_info():
+    batch = make_batch_vec_env("RX150Reach-v0", {}, 3, 0, monitor_keywords("RX150Reach-v0"))
+    batch.reset()
+    batch.venv.robot.qvel[1] = 1e30
+    obs, rew, done, info = batch.step(np.zeros((3, 6), dtype=np.float32))
+    assert done.tolist() == [False, True, False] and rew[1] == -100.0
+    assert "MuJoCo diverged" in info[1]["physics_error"]
+    assert info[1]["episode"]["l"] == 1 and info[1]["episode"]["is_success"] is False
+    assert np.isnan(info[1]["episode"]["distance"])  # Monitor would raise KeyError here
+    assert np.isfinite(obs).all() and info[0] == {} and info[2] == {}
+
+
 def test_training_config_accepts_batch_and_refuses_ids_without_a_batched_env():
     cfg = validate_config({"env_id": "RX150Reach-v0", "vec_env": "batch"})
     assert cfg["vec_env"] == "batch"

@@ -145,7 +145,9 @@ class BatchVecEnv(VecEnv):
                     "t": now,
                 }
                 for key in self.info_keywords:
-                    episode[key] = world_info[key]
+                    # Monitor raises KeyError here when an episode ends without the key (Reach's
+                    # "distance" after a physics error); a missing value is NaN instead.
+                    episode[key] = world_info.get(key, float("nan"))
                 world_info["episode"] = episode
                 if self._writer is not None:
                     self._writer.write_row(episode)
