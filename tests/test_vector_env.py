@@ -225,6 +225,28 @@ def test_every_batched_id_matches_sync_with_its_defaults(env_id):
         _compare(sync.step(a), vec.step(a), f"step {t}", 1e-12)
 
 
+def test_reset_options_and_reset_mask_as_sync():
+    """Options reach every world's explicit reset (not the autoresets after it), as in
+    SyncVectorEnv; reset_mask resets only the masked worlds."""
+    sync = gym.make_vec(REACH, num_envs=3, vectorization_mode="sync")
+    vec = gym.make_vec(REACH, num_envs=3, vectorization_mode="vector_entry_point")
+    options = {"target": [0.22, -0.05, 0.18]}
+    _compare(sync.reset(seed=2, options=options), vec.reset(seed=2, options=options), "reset", 0)
+    rng = np.random.default_rng(0)
+    for t in range(105):
+        a = rng.uniform(-1, 1, (3, 6))
+        _compare(sync.step(a), vec.step(a), f"step {t}", 0.0)
+    mask = np.array([False, True, False])
+    _compare(
+        sync.reset(options={"reset_mask": mask.copy()}),
+        vec.reset(options={"reset_mask": mask.copy()}),
+        "masked reset",
+        0.0,
+    )
+    with pytest.raises(ValueError, match="reset options"):
+        vec.reset(options={"tagret": [0.2, 0, 0.2]})
+
+
 def test_deterministic_across_nthread():
     kwargs = {"mission": short_mission(), "settle_time": 0.1}
     runs = []

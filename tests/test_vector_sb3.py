@@ -76,6 +76,17 @@ def test_a_physics_error_ends_one_episode_with_the_failure_info():
     assert np.isfinite(obs).all() and info[0] == {} and info[2] == {}
 
 
+def test_set_options_reaches_every_world():
+    batch = make_batch_vec_env("RX150Reach-v0", {}, 2, 0)
+    batch.set_options({"target": [0.25, 0.05, 0.2]})
+    obs = batch.reset()
+    layout = batch.venv.obs_layout
+    np.testing.assert_allclose(obs[:, layout["target_pos"]], [[0.25, 0.05, 0.2]] * 2, atol=1e-7)
+    batch.set_options([{"target": [0.25, 0.05, 0.2]}, {}])
+    with pytest.raises(ValueError, match="one options dict for every world"):
+        batch.reset()
+
+
 def test_training_config_accepts_batch_and_refuses_ids_without_a_batched_env():
     cfg = validate_config({"env_id": "RX150Reach-v0", "vec_env": "batch"})
     assert cfg["vec_env"] == "batch"

@@ -110,7 +110,13 @@ class BatchVecEnv(VecEnv):
 
     def reset(self) -> np.ndarray:
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
-        obs, info = self.venv.reset(seed=seeds)
+        options = self._options[0]
+        if any(o != options for o in self._options):
+            raise ValueError(
+                "set_options: the batched env takes one options dict for every world; got "
+                f"different ones per world: {self._options}"
+            )
+        obs, info = self.venv.reset(seed=seeds, options=dict(options) or None)
         self.reset_infos = [_world_info(info, i) for i in range(self.num_envs)]
         self._returns[:] = 0.0
         self._lengths[:] = 0
