@@ -225,6 +225,22 @@ def test_every_batched_id_matches_sync_with_its_defaults(env_id):
         _compare(sync.step(a), vec.step(a), f"step {t}", 1e-12)
 
 
+def test_random_missions_longer_than_the_plan_slots_grow_them():
+    """Per-world plans of random missions: slots sized for a 10-step plan must grow at the
+    first reset (and keep the other worlds' plans and logs) without changing any result."""
+    kwargs = {"mission": "random", "settle_time": 0.0}
+    sync = gym.make_vec(WAYPOINTS, num_envs=2, vectorization_mode="sync", **kwargs)
+    vec = gym.make_vec(WAYPOINTS, num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+    vec.task._alloc(2, 10, 2)
+    vec.task.joint_log = np.zeros((2, 11, 5))
+    _compare(sync.reset(seed=4), vec.reset(seed=4), "reset", 0.0)
+    rng = np.random.default_rng(0)
+    for t in range(40):
+        a = rng.uniform(-1, 1, (2, 6))
+        _compare(sync.step(a), vec.step(a), f"step {t}", 1e-12)
+    assert vec.task.ref_pos.shape[1] > 11
+
+
 def test_reset_options_and_reset_mask_as_sync():
     """Options reach every world's explicit reset (not the autoresets after it), as in
     SyncVectorEnv; reset_mask resets only the masked worlds."""
