@@ -1,4 +1,7 @@
-"""The ``rx150`` command line: ``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``.
+"""The ``rx150`` command line: one subcommand per task (``rx150 --help`` lists them).
+
+``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``, ``convert``; for joint logs
+``score``, ``replay``, ``sysid`` and ``excite``; for Interbotix scripts ``run-script``.
 
 Each subcommand imports what it needs when it runs, so ``rx150 --version`` stays instant.
 """
@@ -11,10 +14,20 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import rx150_env
+from rx150_env.errors import ConfigError, RX150Error, check_number
 
 __all__ = ["main"]
+
+#: Largest --episodes; seeds must fit numpy's 32-bit seed range.
+MAX_EPISODES = 100_000
+MAX_SEED = 2**32 - 1
+TRUST_PICKLE_HELP = (
+    "load a legacy vecnormalize.pkl: a pickle can run arbitrary code when loaded, so only "
+    "for runs you made yourself (or convert them once with rx150 convert)"
+)
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -84,28 +97,18 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
 
     config = CONTROLLERS[args.controller]
     if args.lookahead is not None:
-        try:
-            config = dataclasses.replace(config, lookahead=args.lookahead)
-        except ValueError as exc:
-            print(f"rx150 baseline: {exc}", file=sys.stderr)
-            return 2
-    if args.episodes < 1:
-        print("rx150 baseline: --episodes must be >= 1", file=sys.stderr)
-        return 2
-    try:
-        env = gym.make(
-            "RX150Waypoints-v0",
-            mission=args.mission,
-            render_mode="rgb_array" if args.video else None,
-            width=640,
-            height=480,
-        )
-    except ValueError as exc:
-        print(f"rx150 baseline: {exc}", file=sys.stderr)
-        return 2
+        config = dataclasses.replace(config, lookahead=args.lookahead)
+    check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
+    check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
+    out = _out_folder(args.out)
+    env = gym.make(
+        "RX150Waypoints-v0",
+        mission=args.mission,
+        render_mode="rgb_array" if args.video else None,
+        width=640,
+        height=480,
+    )
     policy = ScriptedBaseline(env, config)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     logs = []
     for i in _progress(range(args.episodes), args.episodes, "episodes", not args.json):
         render_every = 2 if (args.video and i == 0) else 0
@@ -163,18 +166,18 @@ def _cmd_pose(args: argparse.Namespace) -> int:
     q = np.array(args.q, dtype=float)
     for name, value, (lo, hi) in zip(ARM_JOINT_NAMES, q, ARM_JOINT_LIMITS, strict=True):
         if not lo <= value <= hi:
-            print(
-                f"rx150 pose: {name} = {value} rad is outside its range [{lo:.4f}, {hi:.4f}] rad",
-                file=sys.stderr,
-            )
-            return 2
+            raise ConfigError(f"{name} = {value} rad is outside its range [{lo:.4f}, {hi:.4f}] rad")
     if not FINGER_LIMITS[0] <= args.gripper <= FINGER_LIMITS[1]:
-        print(
-            f"rx150 pose: gripper = {args.gripper} m is outside its range "
-            f"[{FINGER_LIMITS[0]}, {FINGER_LIMITS[1]}] m",
-            file=sys.stderr,
+        raise ConfigError(
+            f"gripper = {args.gripper} m is outside its range "
+            f"[{FINGER_LIMITS[0]}, {FINGER_LIMITS[1]}] m"
         )
-        return 2
+    if args.out:
+        model = rx150_env.load_model("scene")
+        # The offscreen buffer of the model bounds the image (MuJoCo fails beyond it).
+        check_number(args.width, "--width", 1, model.vis.global_.offwidth, integer=True)
+        check_number(args.height, "--height", 1, model.vis.global_.offheight, integer=True)
+        _out_file(args.out)
     p = ee_position(q)
     print(f"ee_gripper (DH FK): x {p[0]:.6f}  y {p[1]:.6f}  z {p[2]:.6f} m")
     if args.out:
@@ -182,7 +185,6 @@ def _cmd_pose(args: argparse.Namespace) -> int:
 
         from rx150_env.envs.rx150_env import DEFAULT_CAMERA_CONFIG
 
-        model = rx150_env.load_model("scene")
         data = mujoco.MjData(model)
         data.qpos[:5] = q
         data.qpos[5:7] = (args.gripper, -args.gripper)
@@ -205,12 +207,10 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ) and sys.platform.startswith("linux"):
-        print(
-            "rx150 view: no display found (DISPLAY/WAYLAND_DISPLAY unset); the interactive "
-            "viewer needs a screen. Use `rx150 pose --out FILE.png` for headless images.",
-            file=sys.stderr,
+        raise RX150Error(
+            "no display found (DISPLAY/WAYLAND_DISPLAY unset); the interactive viewer needs a "
+            "screen. Use `rx150 pose --out FILE.png` for headless images."
         )
-        return 1
     import mujoco
     import mujoco.viewer
 
@@ -223,10 +223,22 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from rx150_env.training import load_config, train
+    from rx150_env import training
 
-    try:
-        cfg = load_config(args.config)
+    if (args.config is None) == (args.resume is None):
+        raise ConfigError("give exactly one of --config FILE (a new run) and --resume RUN_DIR")
+    if args.resume is not None:
+        given = [f for f in ("seed", "name", "timesteps") if getattr(args, f) is not None]
+        if given or args.overwrite:
+            flags = ", ".join(f"--{f}" for f in given + (["overwrite"] if args.overwrite else []))
+            raise ConfigError(f"--resume continues the run with its own config; drop {flags}")
+        run = training.resume(
+            args.resume, progress_bar=not args.no_progress, trust_pickle=args.trust_pickle
+        )
+    else:
+        if args.trust_pickle:
+            raise ConfigError("--trust-pickle only applies to --resume of a legacy run")
+        cfg = training.load_config(args.config)
         for key, value in (
             ("seed", args.seed),
             ("name", args.name),
@@ -234,14 +246,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         ):
             if value is not None:
                 cfg[key] = value
-        if args.seed is not None or args.timesteps is not None or args.name is not None:
-            from rx150_env.training import validate_config
-
-            cfg = validate_config(cfg)
-    except ValueError as exc:
-        print(f"rx150 train: {exc}", file=sys.stderr)
-        return 2
-    run = train(cfg, args.out, progress_bar=not args.no_progress)
+        cfg = training.validate_config(cfg)
+        run = training.train(
+            cfg, args.out, progress_bar=not args.no_progress, overwrite=args.overwrite
+        )
     print(f"run written to {run}")
     return 0
 
@@ -249,25 +257,376 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rx150_env.comparison import evaluate_run
 
-    try:
-        result = evaluate_run(
-            args.run_dir,
-            episodes=args.episodes,
-            seed=args.seed,
-            out=args.out,
-            video=args.video,
-            progress=not args.json,
-        )
-    except ValueError as exc:
-        print(f"rx150 evaluate: {exc}", file=sys.stderr)
-        return 2
+    result = evaluate_run(
+        args.run_dir,
+        episodes=args.episodes,
+        seed=args.seed,
+        out=args.out,
+        video=args.video,
+        progress=not args.json,
+        overwrite=args.overwrite,
+        trust_pickle=args.trust_pickle,
+    )
     if args.json:
         print(json.dumps(result))
     return 0
 
 
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from rx150_env.runs import convert_legacy_run
+
+    written = convert_legacy_run(args.run_dir, trust_pickle=args.trust_pickle)
+    print(f"converted {args.run_dir}: wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _out_folder(path: str) -> Path:
+    """An output folder: created if missing; an existing file is refused."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {path!r} is a file, not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _out_file(path: str) -> Path:
+    """An output file: its folder must exist, and it must not be a folder itself."""
+    out = Path(path)
+    if out.is_dir():
+        raise ConfigError(f"--out {path!r} is a folder, not a file name")
+    if not out.parent.is_dir():
+        raise ConfigError(f"--out {path!r}: the folder {str(out.parent)!r} does not exist")
+    return out
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line, ``rx150 <command>: message``, exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
+    from rx150_env.logs import read_log
+
+    return [
+        read_log(
+            p,
+            args.robot_name,
+            moving_time=args.moving_time,
+            accel_time=args.accel_time,
+            stamps=args.stamps,
+        )
+        for p in paths
+    ]
+
+
+def _cmd_score(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from rx150_env.evaluation import EpisodeLog
+    from rx150_env.kinematics import RX150_DH, SEED_DH
+    from rx150_env.mission import load_mission
+    from rx150_env.scoring import score_episode
+
+    (log,) = _read_logs(args, [args.log])
+    mission = load_mission(args.mission)
+    log = log.shifted(float(log.time[0]) + args.start)
+    keep = log.time >= 0.0
+    times, joints = log.time[keep], np.asarray(log.q)[keep]
+    score = score_episode(
+        times=times,
+        joints=joints,
+        mission=mission,
+        tolerance_m=args.tolerance,
+        table=SEED_DH if args.table == "seed" else RX150_DH,
+    )
+    result = {"log": str(args.log), "mission": args.mission, **score.to_dict()}
+    if args.out:
+        from rx150_env.report import plot_tracking, plot_trajectory_3d
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        episode = EpisodeLog(seed=0, times=times, joints=joints, mission=mission, score=score)
+        title = f"{Path(args.log).name}: mission '{mission.name}'"
+        plot_trajectory_3d(episode, out / "trajectory_3d.png", title)
+        plot_tracking(episode, out / "tracking.png", title)
+        (out / "score.json").write_text(json.dumps(result, indent=2))
+        result["files"] = [
+            str(out / f) for f in ("trajectory_3d.png", "tracking.png", "score.json")
+        ]
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(
+        f"{args.log}: mission {mission.name!r}: rms {1e3 * score.rms_error_m:.2f} mm, max "
+        f"{1e3 * score.max_error_m:.2f} mm, waypoints {score.waypoints_reached}/"
+        f"{score.num_waypoints} within {1e3 * score.tolerance_m:g} mm, lag "
+        f"{1e3 * score.lag_s:.1f} ms"
+    )
+    print(
+        "  per-waypoint error (mm): " + ", ".join(f"{1e3 * e:.2f}" for e in score.waypoint_errors_m)
+    )
+    for f in result.get("files", []):
+        print(f"wrote {f}")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from rx150_env.model_params import load_params
+    from rx150_env.replay import replay
+
+    (log,) = _read_logs(args, [args.log])
+    params = load_params(args.params).params if args.params else None
+    res = replay(
+        log,
+        params,
+        moving_time=_or_default(args.moving_time, "moving"),
+        accel_time=_or_default(args.accel_time, "accel"),
+        setpoint=args.setpoint,
+    )
+    result = {**res.to_dict(), "params": args.params}
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        res.plot(out / "replay.png")
+        (out / "replay.json").write_text(json.dumps(result, indent=2))
+        result["files"] = [str(out / "replay.png"), str(out / "replay.json")]
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"replay of {args.log} ({res.time[-1]:.1f} s) with {args.params or 'the shipped model'}:")
+    print(f"  {'joint':<13} {'rms deg':>8} {'max deg':>8}")
+    for name, r, m in zip(result["joints"], result["rms_deg"], result["max_deg"], strict=True):
+        print(f"  {name:<13} {r:>8.3f} {m:>8.3f}")
+    print(f"  end effector rms {res.ee_rms_mm:.2f} mm, lag {1e3 * result['lag_s']:.1f} ms")
+    for f in result.get("files", []):
+        print(f"wrote {f}")
+    return 0
+
+
+def _or_default(value: float, which: str) -> float:
+    import math
+
+    from rx150_env.replay import DEFAULT_ACCEL_TIME, DEFAULT_MOVING_TIME
+
+    if not math.isnan(value):
+        return value
+    return DEFAULT_MOVING_TIME if which == "moving" else DEFAULT_ACCEL_TIME
+
+
+def _cmd_sysid(args: argparse.Namespace) -> int:
+    from rx150_env.model_params import load_params, save_params
+    from rx150_env.sysid import identify, plot_report
+
+    logs = _read_logs(args, args.logs)
+    holdout = _read_logs(args, [args.holdout])[0] if args.holdout else None
+    initial = load_params(args.initial).params if args.initial else None
+    result = identify(
+        logs,
+        holdout=holdout,
+        initial=initial,
+        fit=args.fit,
+        moving_time=_or_default(args.moving_time, "moving"),
+        accel_time=_or_default(args.accel_time, "accel"),
+        max_iter=args.max_iter,
+        nthread=args.threads,
+        verbose=args.verbose,
+    )
+    summary = result.to_dict()
+    summary["logs"] = list(args.logs)
+    summary["holdout"] = args.holdout
+    out = save_params(
+        args.out,
+        result.params,
+        bounds=result.bounds,
+        fit={k: v for k, v in summary.items() if k != "parameters"}
+        | {"fitted": list(result.fitted)},
+    )
+    report = Path(args.report) if args.report else out.with_suffix(".png")
+    plot_report(result, report)
+    summary["files"] = [str(out), str(report)]
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{'parameter':<26} {'initial':>10} {'identified':>10}   bounds")
+    for name, p in summary["parameters"].items():
+        mark = "" if p["fitted"] else "  (held)"
+        print(
+            f"{name:<26} {p['initial']:>10.5g} {p['value']:>10.5g}   "
+            f"[{p['low']:.4g}, {p['high']:.4g}]{mark}"
+        )
+    for group, e in result.errors.items():
+        print(
+            f"{group} RMS (deg), shipped model -> identified: "
+            + ", ".join(f"{b:.3f} -> {a:.3f}" for b, a in zip(e["before"], e["after"], strict=True))
+        )
+    print(f"{result.iterations} iterations, {result.wall_s:.1f} s; wrote {out}, {report}")
+    return 0
+
+
+def _cmd_excite(args: argparse.Namespace) -> int:
+    from rx150_env.excite import ExcitationConfig, write_script
+
+    config = ExcitationConfig(
+        duration=args.duration,
+        seed=args.seed,
+        moving_time=args.moving_time,
+        accel_time=args.accel_time,
+        period=args.period,
+    )
+    path = write_script(args.out, config, robot_model=args.robot_model)
+    print(
+        f"wrote {path}: run it on the arm while recording /{args.robot_model}/joint_states and "
+        f"/{args.robot_model}/commands/*, then\n  rx150 sysid BAG --moving-time "
+        f"{config.moving_time} --accel-time {config.accel_time} --out params.yaml"
+    )
+    return 0
+
+
+def _log_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot-name", default="rx150", help="bag topic namespace (default rx150)")
+    p.add_argument(
+        "--moving-time",
+        type=float,
+        default=float("nan"),
+        help="profile moving time (s) of goals the log does not time (bags; default 2.0)",
+    )
+    p.add_argument(
+        "--accel-time",
+        type=float,
+        default=float("nan"),
+        help="profile acceleration time (s) of goals the log does not time (default 0.3)",
+    )
+    p.add_argument(
+        "--stamps", default="bag", choices=["bag", "header"], help="bag time stamps to use"
+    )
+
+
+def _add_log_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
+    p = sub.add_parser("score", help="DH episode score of a joint log against a mission")
+    p.add_argument("log", help="bag, joints.csv or log folder")
+    p.add_argument("--mission", default="seed", help="seed | FILE.yaml (default seed)")
+    p.add_argument("--start", type=float, default=0.0, help="mission start, s after the log's")
+    p.add_argument("--tolerance", type=float, default=0.005, help="waypoint tolerance (m)")
+    p.add_argument("--table", default="rx150", choices=["rx150", "seed"], help="DH table")
+    p.add_argument("--out", help="write trajectory_3d.png, tracking.png, score.json here")
+    p.add_argument("--json", action="store_true")
+    _log_options(p)
+    handlers["score"] = _cmd_score
+
+    p = sub.add_parser("replay", help="replay a log's commands in the simulator and compare")
+    p.add_argument("log", help="bag, joints.csv or log folder")
+    p.add_argument("--params", help="params.yaml from rx150 sysid (default: shipped model)")
+    p.add_argument("--out", help="write replay.png and replay.json here")
+    p.add_argument(
+        "--setpoint",
+        default="equilibrium",
+        choices=["equilibrium", "logged"],
+        help="servo setpoints start holding the logged pose against gravity (a real arm at "
+        "rest; default) or at the logged pose (a simulation reset to a keyframe)",
+    )
+    p.add_argument("--json", action="store_true")
+    _log_options(p)
+    handlers["replay"] = _cmd_replay
+
+    p = sub.add_parser("sysid", help="identify servo/joint parameters from logs")
+    p.add_argument("logs", nargs="+", help="fit logs (bags, CSV logs)")
+    p.add_argument("--holdout", help="a log kept out of the fit, to report the error on")
+    p.add_argument("--out", required=True, help="params.yaml to write")
+    p.add_argument("--report", help="PNG report (default: next to --out)")
+    p.add_argument("--initial", help="params.yaml to start from (default: shipped model)")
+    p.add_argument(
+        "--fit",
+        nargs="+",
+        default=["kp", "kv", "damping", "frictionloss", "armature", "delay"],
+        choices=["kp", "kv", "damping", "frictionloss", "armature", "delay"],
+        help="parameter groups to fit (default all)",
+    )
+    p.add_argument("--max-iter", type=int, default=30)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--verbose", action="store_true", help="optimiser progress on stderr")
+    p.add_argument("--json", action="store_true")
+    _log_options(p)
+    handlers["sysid"] = _cmd_sysid
+
+    p = sub.add_parser("excite", help="write an excitation script for the real arm")
+    p.add_argument("--out", required=True, help="script to write (e.g. excite.py)")
+    p.add_argument("--duration", type=float, default=60.0, help="excitation length (s)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--moving-time", type=float, default=0.6)
+    p.add_argument("--accel-time", type=float, default=0.2)
+    p.add_argument("--period", type=float, default=0.75, help="time between goals (s)")
+    p.add_argument("--robot-model", default="rx150")
+    handlers["excite"] = _cmd_excite
+
+
+def _run_script_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``run-script`` (accepted before the script or among its arguments)."""
+    p.add_argument("--as-model", choices=["rx150"], help="run another model's script as rx150")
+    p.add_argument("--realtime", action="store_true", help="physics at wall-clock speed")
+    p.add_argument("--log", metavar="DIR", help="write calls.jsonl and the joint log here")
+    p.add_argument("--video", metavar="FILE", help="render an mp4 (GIF without ffmpeg)")
+    p.add_argument(
+        "--max-sim-time",
+        type=float,
+        default=3600.0,
+        metavar="S",
+        help="stop the script after this much simulated time (default 3600 s)",
+    )
+    p.add_argument(
+        "--ik",
+        choices=["modern_robotics", "closed_form"],
+        default="modern_robotics",
+        help="the arm's IK: the real API's Newton-Raphson (default) or our closed form",
+    )
+    p.add_argument(
+        "--no-startup-quirks",
+        action="store_true",
+        help="write the constructor's moving/accel time at start-up on ROS 2 too",
+    )
+    p.add_argument("--force-sim", action="store_true", help="run even if real ROS is importable")
+
+
+def _cmd_run_script(args: argparse.Namespace) -> int:
+    # Our options may also follow the script among its arguments; after "--" all are the
+    # script's own.
+    rest, tail = list(args.script_args), []
+    if "--" in rest:
+        i = rest.index("--")
+        rest, tail = rest[:i], rest[i + 1 :]
+    extra = argparse.ArgumentParser(add_help=False)
+    _run_script_options(extra)
+    defaults = vars(extra.parse_args([]))
+    ours, script_argv = extra.parse_known_args(rest)
+    for key, value in vars(ours).items():
+        if value != defaults[key]:
+            setattr(args, key, value)
+    if args.video:
+        import torch  # noqa: F401  (before any GL context: see README, "Pitfalls")
+    from rx150_env.script_runner import run_script
+    from rx150_env.sim_session import SimOptions
+
+    options = SimOptions(
+        realtime=args.realtime,
+        as_model=args.as_model,
+        ik=args.ik,
+        startup_quirks=not args.no_startup_quirks,
+        max_sim_time=args.max_sim_time,
+    )
+    result = run_script(
+        args.script,
+        script_argv + tail,
+        options=options,
+        log_dir=args.log,
+        video=args.video,
+        force_sim=args.force_sim,
+    )
+    return result.exit_code
+
+
 def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
-    parser = argparse.ArgumentParser(prog="rx150", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="rx150", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"rx150-env {rx150_env.__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     handlers: dict[str, Callable] = {}
@@ -310,34 +669,83 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     p.add_argument("--keyframe", default="home", choices=["home", "sleep", "upright"])
     handlers["view"] = _cmd_view
 
-    p = sub.add_parser("train", help="train PPO from a YAML config")
-    p.add_argument("--config", required=True, help="YAML config, e.g. configs/ppo_reach.yaml")
+    p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
+    p.add_argument("--config", help="YAML config, e.g. configs/ppo_reach.yaml")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
     p.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
     p.add_argument("--seed", type=int, help="override the config's seed")
     p.add_argument("--name", help="override the config's run name")
     p.add_argument("--timesteps", type=int, help="override total_timesteps")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--no-progress", action="store_true")
     handlers["train"] = _cmd_train
 
     p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
-    p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.pkl, config.yaml)")
+    p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.npz, config.yaml)")
     p.add_argument("--episodes", type=int, help="held-out episodes (Reach 512, Waypoints 50)")
     p.add_argument("--seed", type=int, help="first held-out seed (default 2000000)")
-    p.add_argument("--out", help="output folder (default: the run folder)")
+    p.add_argument(
+        "--out", help="output folder (default runs/evaluate/<run name>; never the run folder)"
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an evaluate.json written with other settings",
+    )
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--video", action="store_true")
     p.add_argument("--json", action="store_true")
     handlers["evaluate"] = _cmd_evaluate
+
+    p = sub.add_parser("convert", help="rewrite a run saved with pickles in the safe format")
+    p.add_argument("run_dir", help="a run folder with a legacy vecnormalize.pkl")
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
+    handlers["convert"] = _cmd_convert
+    _add_log_parsers(sub, handlers)
+    p = sub.add_parser(
+        "run-script",
+        help="run an Interbotix arm Python script, unchanged, against the simulated RX150",
+    )
+    _run_script_options(p)
+    p.add_argument("script", help="the script (written for the real arm's Python API)")
+    p.add_argument("script_args", nargs=argparse.REMAINDER, help="the script's own arguments")
+    handlers["run-script"] = _cmd_run_script
     return parser, handlers
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``rx150`` console script."""
+    """Entry point of the ``rx150`` console script.
+
+    Every error a user can cause ends as one line, ``rx150 <command>: message``, and exit code
+    2; Ctrl-C as one line and 130 (training saves its latest state first).
+    """
     parser, handlers = _build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 2
-    return handlers[args.command](args)
+    prog = f"rx150 {args.command}"
+    try:
+        return handlers[args.command](args)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except RX150Error as exc:
+        from rx150_env.training import TrainingInterrupted
+
+        print(f"{prog}: {_one_line(exc)}", file=sys.stderr)
+        return 130 if isinstance(exc, TrainingInterrupted) else 2
+    except MemoryError:
+        print(f"{prog}: out of memory (an input larger than the limits allow?)", file=sys.stderr)
+        return 2
+    except (ValueError, OSError) as exc:
+        print(f"{prog}: {_one_line(exc)}", file=sys.stderr)
+        return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":

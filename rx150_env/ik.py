@@ -9,12 +9,18 @@ and so missed waypoint 2. Here the pitch is chosen per target:
 2. for a given pitch, the wrist point follows, and a planar two-link solve (elbow up or down)
    gives shoulder and elbow; wrist_angle closes the pitch.
 3. With ``pitch=None`` the pitch is the one nearest to ``q_guess``'s pitch among those that keep
-   every joint inside its limits: a coarse grid of pitches finds the feasible set, a bisection
-   pushes the answer to the boundary nearest the preferred pitch. Along a path, warm-starting
-   from the previous solution therefore keeps the pitch constant while it stays feasible.
+   every joint inside its limits: the preferred pitch itself, else the nearest end of a feasible
+   interval (each end is a closed-form circle intersection, see ``_boundary_pitches``; they are
+   tested nearest first). Along a path, warm-starting from the previous solution therefore
+   keeps the pitch constant while it stays feasible.
 
 Pitch is ``shoulder + elbow + wrist_angle`` in the robot's convention (positive tips the gripper
-down, 0 is horizontal). Pure NumPy and vectorised over targets.
+down, 0 is horizontal). Pure NumPy and vectorised over targets; ``solve_ik`` runs the same
+algorithm in scalar math (tens of microseconds, where NumPy's per-call overhead would cost
+hundreds).
+
+An unreachable target fails fast (``success`` False, the stretched arm's position error); the
+nearest reachable point is an explicit, slow search (``nearest=True``).
 """
 
 from __future__ import annotations
@@ -47,12 +53,15 @@ _PITCH_MIN = float(_LO[1:4].sum())
 _PITCH_MAX = float(_HI[1:4].sum())
 _LIMIT_SLACK = 1e-12
 _FALLBACK_GRID = np.linspace(-np.pi, np.pi, 73)
+_TEST_ALL_BELOW = 4096  # candidates: below this many left, test them in one go
+_TIE_M = 1e-12  # m: stretched answers closer than this are equally near
 _NUDGE = 1e-9  # rad inside an interval end: FK stays exact, joints stay inside the limits
 # Branches: (waist reaches back over the shoulder?, elbow sign). Elbow sign -1 is "elbow up",
 # the arm's natural configuration (elbow = 0 lies on it).
 _BRANCHES = ((False, -1.0), (False, 1.0), (True, -1.0), (True, 1.0))
 # Without a guess the branches are taken in this order (the penalty dwarfs any pitch distance).
 _BRANCH_PENALTY = np.array([0.0, 100.0, 200.0, 300.0])
+_BRANCH_PENALTY_F = tuple(float(v) for v in _BRANCH_PENALTY)
 
 
 def max_reach() -> float:
@@ -65,8 +74,11 @@ class IKResult:
     """Inverse kinematics answer (fields gain a leading N dimension from ``solve_ik_batch``).
 
     Attributes:
-        q: Joint angles (..., 5) inside the limits (rad). For an unreachable target, the
-            solution whose end effector is nearest the target along the arm's stretch.
+        q: Joint angles (..., 5) inside the limits (rad). For a target no branch reaches:
+            by default the arm stretched toward it (at the requested pitch, or pointing from
+            the shoulder at the target), joints clipped to their limits, the branch landing
+            nearest; with ``nearest=True`` the joints whose end effector lands nearest the
+            target (a search, about 0.2 s per target).
         success: True where FK of ``q`` lies within ``SUCCESS_TOLERANCE_M`` of the target.
         position_error: Distance (m) from FK of ``q`` to the target.
         pitch: Gripper pitch of ``q`` (rad), shoulder + elbow + wrist_angle.
@@ -140,13 +152,28 @@ def _feasible(r: NDArray, h: NDArray, pitch: NDArray, elbow: float) -> NDArray[n
     return ok
 
 
-def _circle_roots(tx: NDArray, ty: NDArray, k: NDArray) -> tuple[NDArray, NDArray]:
-    """The two angles a with tx cos(a) + ty sin(a) = k (NaN where none exists)."""
+def _circle_roots(tx: NDArray, ty: NDArray, k: NDArray, out: NDArray) -> None:
+    """The two angles a with tx cos(a) + ty sin(a) = k (NaN where none exists), negated,
+    written to ``out`` (..., 2 K): the K "+" roots, then the K "-" roots."""
     rho = np.hypot(tx, ty)
     with np.errstate(invalid="ignore", divide="ignore"):
         c = np.arccos(np.where(np.abs(k) <= rho, k / rho, np.nan))
     base = np.arctan2(ty, tx)
-    return base + c, base - c
+    n = c.shape[-1]
+    np.subtract(-base, c, out=out[:, :n])
+    np.add(-base, c, out=out[:, n:])
+
+
+# Reach / elbow limits as circles of the wrist point: |W|^2 = D^2 at full stretch and at both
+# elbow limits. (The folded arm, elbow angle pi, lies beyond both elbow limits.)
+_GAMMA_LIMITS = np.array([0.0, -_LO[2] - _BETA0, -_HI[2] - _BETA0])
+_REACH_D2_ARR = _A2 * _A2 + _A3 * _A3 + 2 * _A2 * _A3 * np.cos(_GAMMA_LIMITS)
+_SHOULDER_ANG = _BETA0 - ARM_JOINT_LIMITS[1]
+_ELBOW_X, _ELBOW_Y = _A2 * np.cos(_SHOULDER_ANG), _A2 * np.sin(_SHOULDER_ANG)
+_WRIST_CX = _A3 * np.cos(ARM_JOINT_LIMITS[3]) + _D5
+_WRIST_CY = _A3 * np.sin(ARM_JOINT_LIMITS[3])
+_WRIST_ELL, _WRIST_CHI = np.hypot(_WRIST_CX, _WRIST_CY), np.arctan2(_WRIST_CY, _WRIST_CX)
+_NUM_ROOTS = 2 * (_GAMMA_LIMITS.size + 2 + 2)
 
 
 def _boundary_pitches(r: NDArray, h: NDArray) -> NDArray:
@@ -160,49 +187,144 @@ def _boundary_pitches(r: NDArray, h: NDArray) -> NDArray:
       * wrist_angle at a limit makes forearm + gripper one rigid link of fixed length.
     Here u(p) = (cos p, -sin p), so T . u = r cos(-p) + h sin(-p).
     """
+    m = r.size
+    out = np.empty((m, 2 * _NUM_ROOTS))
     r, h = r[:, None], h[:, None]
-    roots = []
+    rr = r * r + h * h
     # Reach / elbow limits: |T - d5 u|^2 = D^2  =>  T . u = (rho^2 + d5^2 - D^2) / (2 d5).
-    gam = np.array([0.0, np.pi, -_LO[2] - _BETA0, -_HI[2] - _BETA0])
-    d_star2 = _A2 * _A2 + _A3 * _A3 + 2 * _A2 * _A3 * np.cos(gam)
-    k = (r * r + h * h + _D5 * _D5 - d_star2) / (2 * _D5)
-    roots += [-a for a in _circle_roots(r, h, k)]
+    n1 = 2 * _GAMMA_LIMITS.size
+    _circle_roots(r, h, (rr + _D5 * _D5 - _REACH_D2_ARR) / (2 * _D5), out[:, :n1])
     # Shoulder limits: elbow fixed at E, |(T - E) - d5 u|^2 = a3^2.
-    ang = _BETA0 - ARM_JOINT_LIMITS[1]
-    ex, ey = _A2 * np.cos(ang), _A2 * np.sin(ang)
-    tx, ty = r - ex, h - ey
+    tx, ty = r - _ELBOW_X, h - _ELBOW_Y
     k = (tx * tx + ty * ty + _D5 * _D5 - _A3 * _A3) / (2 * _D5)
-    roots += [-a for a in _circle_roots(tx, ty, k)]
+    _circle_roots(tx, ty, k, out[:, n1 : n1 + 4])
     # Wrist_angle limits: elbow-to-ee vector is R(-p) c, |c| = l at angle chi.
-    lim = ARM_JOINT_LIMITS[3]
-    cx, cy = _A3 * np.cos(lim) + _D5, _A3 * np.sin(lim)
-    ell, chi = np.hypot(cx, cy), np.arctan2(cy, cx)
-    k = (r * r + h * h + ell * ell - _A2 * _A2) / (2 * ell)
-    roots += [chi - a for a in _circle_roots(r, h, k)]
-    base = np.mod(np.concatenate(roots, axis=1) + np.pi, 2 * np.pi) - np.pi
+    k = (rr + _WRIST_ELL * _WRIST_ELL - _A2 * _A2) / (2 * _WRIST_ELL)
+    wrist = out[:, n1 + 4 : _NUM_ROOTS]
+    _circle_roots(r, h, k, wrist)
+    wrist += np.concatenate([_WRIST_CHI, _WRIST_CHI])
+    # Into [-pi, pi): every root lies within 3 pi of 0, so one turn at most (np.mod is ten
+    # times slower here, on the NaNs of the void roots).
+    base = out[:, :_NUM_ROOTS]
+    base[base >= np.pi] -= 2 * np.pi
+    base[base < -np.pi] += 2 * np.pi
     # The same direction as a pitch 2 pi away is a different (wrist) configuration. The pitch
     # range (-5.38 to 5.55 rad) is shorter than 4 pi, so each root has at most one such twin.
-    twin = np.where(base < _PITCH_MAX - 2 * np.pi, base + 2 * np.pi, base - 2 * np.pi)
-    return np.concatenate([base, twin], axis=1)
+    out[:, _NUM_ROOTS:] = np.where(
+        base < _PITCH_MAX - 2 * np.pi, base + 2 * np.pi, base - 2 * np.pi
+    )
+    return out
 
 
 def _nearest_feasible_pitch(
-    r: NDArray, h: NDArray, p0: NDArray, elbow: float, bounds: NDArray
+    r: NDArray,
+    h: NDArray,
+    p0: NDArray,
+    elbow: float,
+    bounds: NDArray,
+    p0_failed: NDArray[np.bool_] | None = None,
 ) -> tuple[NDArray, NDArray[np.bool_]]:
-    """Per target, the feasible pitch nearest to p0: p0 itself or an interval end."""
-    # Nudge each end away from p0, into the interval it may bound; p0 itself comes first so
-    # that it wins whenever it is feasible.
-    cand = np.concatenate([p0[:, None], bounds + _NUDGE * np.sign(bounds - p0[:, None])], axis=1)
-    # Most candidates are void (no circle intersection) or outside the pitch range the three
-    # pitch joints can sum to: test only the rest.
-    live = np.isfinite(cand) & (cand >= _PITCH_MIN) & (cand <= _PITCH_MAX)
-    rows, cols = np.nonzero(live)
-    ok = np.zeros(cand.shape, dtype=bool)
-    ok[rows, cols] = _feasible(r[rows], h[rows], cand[rows, cols], elbow)
-    dist = np.where(ok, np.abs(cand - p0[:, None]), np.inf)
-    best = np.argmin(dist, axis=1)
-    rows = np.arange(r.size)
-    return cand[rows, best], np.isfinite(dist[rows, best])
+    """Per target, the feasible pitch nearest to p0: p0 itself or an interval end.
+
+    ``p0_failed`` marks targets where p0 is already known to be infeasible (not retested).
+    """
+    m = r.size
+    pitch = p0.copy()
+    found = np.zeros(m, dtype=bool)
+    if m * (1 + bounds.shape[1]) <= _TEST_ALL_BELOW:
+        # Small batches: one vectorised test of every live candidate beats ~30 rounds.
+        # Nudge each end away from p0, into the interval it may bound; p0 itself comes first
+        # so that it wins whenever it is feasible.
+        cand = np.empty((m, 1 + bounds.shape[1]))
+        cand[:, 0] = p0
+        cand[:, 1:] = bounds + _NUDGE * np.sign(bounds - p0[:, None])
+        # Void candidates (no circle intersection: NaN) and those outside the pitch range the
+        # three pitch joints can sum to never win.
+        dist = np.abs(cand - p0[:, None])
+        dist[~((cand >= _PITCH_MIN) & (cand <= _PITCH_MAX))] = np.inf
+        if p0_failed is not None:
+            dist[p0_failed, 0] = np.inf
+        rows, cols = np.nonzero(np.isfinite(dist))
+        ok = np.zeros(dist.shape, dtype=bool)
+        ok[rows, cols] = _feasible(r[rows], h[rows], cand[rows, cols], elbow)
+        d = np.where(ok, dist, np.inf)
+        k = np.argmin(d, axis=1)
+        hit = np.isfinite(d[np.arange(m), k])
+        pitch[hit] = cand[hit, k[hit]]
+        found[hit] = True
+        return pitch, found
+    # Large batches: p0 first, then the interval ends nearest first, one per target per round,
+    # until each target has a feasible one or none left. Most settle within three rounds, so
+    # few of the ~30 ends are tested. The ends are ordered by their own distance to p0 (the
+    # nudge adds 1e-9 to every distance) and nudged only when tested; the stable sort keeps
+    # ties in column order, as an argmin over all feasible candidates would.
+    first = np.flatnonzero((p0 >= _PITCH_MIN) & (p0 <= _PITCH_MAX))
+    if p0_failed is not None:
+        first = first[~p0_failed[first]]
+    found[first[_feasible(r[first], h[first], p0[first], elbow)]] = True
+    active = np.flatnonzero(~found)
+    ends = bounds[active]
+    dist = np.abs(ends - p0[active, None])
+    dist[~((ends >= _PITCH_MIN - 2 * _NUDGE) & (ends <= _PITCH_MAX + 2 * _NUDGE))] = np.inf
+    order = np.argsort(dist, axis=1, kind="stable")
+    idx = np.arange(active.size)
+    for j in range(dist.shape[1]):
+        k = order[idx, j]
+        live = np.isfinite(dist[idx, k])
+        idx, k = idx[live], k[live]  # the rest have no candidate left
+        if idx.size == 0:
+            break
+        rows = active[idx]
+        b = ends[idx, k]
+        c = b + _NUDGE * np.sign(b - p0[rows])
+        ok = (c >= _PITCH_MIN) & (c <= _PITCH_MAX)
+        ok &= _feasible(r[rows], h[rows], c, elbow)
+        pitch[rows[ok]] = c[ok]
+        found[rows[ok]] = True
+        idx = idx[~ok]
+    return pitch, found
+    order = np.argsort(dist, axis=1, kind="stable")
+    active = np.arange(m)
+    for j in range(dist.shape[1]):
+        k = order[active, j]
+        live = np.isfinite(dist[active, k])
+        active, k = active[live], k[live]  # the rest have no candidate left
+        if active.size == 0:
+            break
+        c = cand[active, k]
+        ok = _feasible(r[active], h[active], c, elbow)
+        pitch[active[ok]] = c[ok]
+        found[active[ok]] = True
+        active = active[~ok]
+    return pitch, found
+
+
+def _stretched(
+    rho: NDArray, h: NDArray, az: NDArray, pitch: NDArray | None, target: NDArray
+) -> NDArray:
+    """For targets no branch reaches, the cheap answer: on each waist/elbow branch the arm at
+    the given pitch (free pitch: pointing from the shoulder at the target), its wrist pulled
+    onto the reachable annulus and its joints clipped to the limits; the branch landing
+    nearest wins. Exact along a ray the stretched arm can point along, an upper bound on the
+    distance to the workspace elsewhere (``nearest=True`` searches)."""
+    m = rho.size
+    best_q = np.zeros((m, 5))
+    best_err = np.full(m, np.inf)
+    for back, elbow in _BRANCHES:
+        q1 = np.where(az > 0, az - np.pi, az + np.pi) if back else az
+        r = -rho if back else rho
+        pb = -np.arctan2(h, r) if pitch is None else pitch
+        q = np.empty((m, 5))
+        q[:, 0] = q1
+        q[:, 1], q[:, 2], q[:, 3], _ = _planar(r, h, pb, elbow)
+        q[:, 4] = 0.0
+        np.clip(q, _LO, _HI, out=q)
+        err = np.linalg.norm(ee_position(q) - target, axis=1)
+        # Mirror configurations can land equally near: the earlier branch keeps a tie.
+        better = err < best_err - _TIE_M
+        best_q[better] = q[better]
+        best_err[better] = err[better]
+    return best_q
 
 
 def _closest_reachable(
@@ -288,11 +410,25 @@ def _wrap_distance(a: NDArray, b: NDArray) -> NDArray:
     return np.abs(np.mod(a - b + np.pi, 2.0 * np.pi) - np.pi)
 
 
+def _bounds_for(
+    cache: dict[bool, tuple[NDArray, NDArray]], back: bool, rows: NDArray, r: NDArray, h: NDArray
+) -> NDArray:
+    """``_boundary_pitches`` of ``rows`` (sorted), computed once per waist direction: the
+    elbow branches of one direction share them, and later rows are a subset of earlier."""
+    if back not in cache:
+        cache[back] = (rows, _boundary_pitches(r[rows], h[rows]))
+    cached_rows, bounds = cache[back]
+    if rows.size == cached_rows.size:
+        return bounds
+    return bounds[np.searchsorted(cached_rows, rows)]
+
+
 def solve_ik_batch(
     positions: ArrayLike,
     pitch: float | ArrayLike | None = None,
     roll: float | ArrayLike = 0.0,
     q_guess: ArrayLike | None = None,
+    nearest: bool = False,
 ) -> IKResult:
     """Vectorised inverse kinematics for N target positions.
 
@@ -303,6 +439,9 @@ def solve_ik_batch(
         roll: wrist_rotate angle (rad), scalar or (N,); clipped to its limits.
         q_guess: Joint angles (5,) or (N, 5) to stay near: decides the pitch preference and,
             among the waist/elbow branches that reach, the one nearest to it wins.
+        nearest: What to return for a target no branch reaches (``success`` False either
+            way). False (default, fast): the arm stretched toward it (see ``IKResult.q``).
+            True: search for the nearest reachable point (about 0.2 s per such target).
 
     Returns:
         IKResult with fields of leading dimension N.
@@ -337,61 +476,66 @@ def solve_ik_batch(
     h = z - _D1
 
     n_br = len(_BRANCHES)
+    idx = np.arange(n)
     q1_all = np.empty((n_br, n))
     r_all = np.empty((n_br, n))
     for b, (back, _) in enumerate(_BRANCHES):
         q1_all[b] = np.where(az > 0, az - np.pi, az + np.pi) if back else az
         r_all[b] = -rho if back else rho
     waist_ok = (q1_all >= _LO[0]) & (q1_all <= _HI[0])
+    elbows = np.array([elbow for _, elbow in _BRANCHES])
     pitch_all = np.broadcast_to(pitch_arr if fixed_pitch else p_pref, (n_br, n)).copy()
     ok_all = np.zeros((n_br, n), dtype=bool)
-    for b, (_, elbow) in enumerate(_BRANCHES):
-        ok_all[b] = _feasible(r_all[b], h, pitch_all[b], elbow) & waist_ok[b]
-    if not fixed_pitch:
-        # Where the preferred pitch fails on the preferred branch, search every branch's
-        # feasible pitches (exact interval ends) for the nearest one.
+    if fixed_pitch:
+        for b, (_, elbow) in enumerate(_BRANCHES):
+            ok_all[b] = _feasible(r_all[b], h, pitch_arr, elbow) & waist_ok[b]
+    else:
+        # The preferred pitch on the preferred branch settles most targets; where it fails,
+        # search every branch's feasible pitches (exact interval ends) for the nearest one.
         pref = _preferred_branch(q1_all, guess)
-        search = np.flatnonzero(~ok_all[pref, np.arange(n)])
-        unsolved = search.copy()
+        ok_pref = _feasible(r_all[pref, idx], h, p_pref, elbows[pref]) & waist_ok[pref, idx]
+        ok_all[pref[ok_pref], idx[ok_pref]] = True
+        search = np.flatnonzero(~ok_pref)
+        cache: dict[bool, tuple[NDArray, NDArray]] = {}
         # With a guess every branch competes (nearest in joint space wins); without one the
         # branches are tried in order, so most targets cost one branch's search.
-        for b in range(n_br):
+        for b, (back, elbow) in enumerate(_BRANCHES):
             if search.size == 0:
                 break
-            _, elbow = _BRANCHES[b]
-            rs, hs = r_all[b, search], h[search]
-            pb, found = _nearest_feasible_pitch(
-                rs, hs, p_pref[search], elbow, _boundary_pitches(rs, hs)
-            )
-            found &= waist_ok[b, search]
-            pitch_all[b, search] = pb
-            ok_all[b, search] = found
+            rows = search[waist_ok[b, search]]
+            if rows.size:
+                bounds = _bounds_for(cache, back, rows, r_all[b], h)
+                pb, found = _nearest_feasible_pitch(
+                    r_all[b, rows], h[rows], p_pref[rows], elbow, bounds, pref[rows] == b
+                )
+                pitch_all[b, rows] = pb
+                ok_all[b, rows] = found
             if guess is None:
-                search = search[~found]
-        # Targets solved on the preferred pitch and branch keep that branch.
-        done = np.ones(n, dtype=bool)
-        done[unsolved] = False
-        ok_all[:, done] = False
-        ok_all[pref[done], np.flatnonzero(done)] = True
-    q_all = np.empty((n_br, n, 5))
-    for b, (_, elbow) in enumerate(_BRANCHES):
-        q2, q3, q4, _ = _planar(r_all[b], h, pitch_all[b], elbow)
-        q_all[b] = np.stack([q1_all[b], q2, q3, q4, roll_arr], axis=1)
+                search = search[~ok_all[b, search]]
 
+    # Without a guess the first branch that reaches wins (forward before back, elbow up
+    # before down); with one, where several reach, the nearest in joint space.
+    best = np.argmax(ok_all, axis=0)
     if guess is not None:
-        cost = _wrap_distance(q_all[..., 0], guess[:, 0]) + np.abs(
-            q_all[..., 1:4] - guess[:, 1:4]
-        ).sum(axis=-1)
-    else:
-        cost = np.abs(pitch_all - p_pref) + _BRANCH_PENALTY[:, None]
-    cost = np.where(ok_all, cost, np.inf)
-    best = np.argmin(cost, axis=0)
-    idx = np.arange(n)
-    q = q_all[best, idx]
+        multi = np.flatnonzero(ok_all.sum(axis=0) > 1)
+        if multi.size:
+            g = guess[multi]
+            cost = np.full((n_br, multi.size), np.inf)
+            for b, (_, elbow) in enumerate(_BRANCHES):
+                q2, q3, q4, _ = _planar(r_all[b, multi], h[multi], pitch_all[b, multi], elbow)
+                c = _wrap_distance(q1_all[b, multi], g[:, 0]) + (
+                    np.abs(q2 - g[:, 1]) + np.abs(q3 - g[:, 2]) + np.abs(q4 - g[:, 3])
+                )
+                cost[b] = np.where(ok_all[b, multi], c, np.inf)
+            best[multi] = np.argmin(cost, axis=0)
     solved = ok_all[best, idx]
+    q = np.empty((n, 5))
+    q[:, 0] = q1_all[best, idx]
+    q[:, 1], q[:, 2], q[:, 3], _ = _planar(r_all[best, idx], h, pitch_all[best, idx], elbows[best])
 
     if not np.all(solved):
-        q[~solved] = _closest_reachable(
+        fallback = _closest_reachable if nearest else _stretched
+        q[~solved] = fallback(
             rho[~solved],
             h[~solved],
             az[~solved],
@@ -399,7 +543,7 @@ def solve_ik_batch(
             p[~solved],
         )
 
-    q = np.clip(q, _LO, _HI)
+    np.clip(q, _LO, _HI, out=q)
     q[:, 4] = np.clip(roll_arr, _LO[4], _HI[4])
     err = np.linalg.norm(ee_position(q) - p, axis=1)
     return IKResult(
@@ -410,42 +554,185 @@ def solve_ik_batch(
     )
 
 
-def _solve_fast(
-    x: float, y: float, z: float, pitch: float, roll: float, guess: NDArray | None
-) -> IKResult | None:
-    """Scalar path for the common case: the preferred branch at the preferred pitch works."""
-    az = math.atan2(y, x)
-    rho = math.hypot(x, y)
-    back, elbow = False, -1.0
-    if rho < 1e-12:
-        return None  # on the waist axis the batch solver keeps the guessed waist
-    if guess is not None:
-        flipped = az - math.pi if az > 0 else az + math.pi
-        back = abs(math.remainder(flipped - guess[0], 2 * math.pi)) < abs(
-            math.remainder(az - guess[0], 2 * math.pi)
-        )
-        elbow = 1.0 if -guess[2] - _BETA0 > 0.0 else -1.0
-        if back:
-            az, rho = flipped, -rho
-    h = z - _D1
-    rw = rho - _D5 * math.cos(pitch)
+# --------------------------------------------------------------------------- one target
+# The same algorithm as solve_ik_batch for N = 1, in scalar math: NumPy's per-call overhead
+# would dominate (a cold search is ~100 array operations).
+
+_TWO_PI = 2.0 * math.pi
+_GAMMAS = (0.0, float(-_LO[2] - _BETA0), float(-_HI[2] - _BETA0))  # as _boundary_pitches
+_REACH_D2 = tuple(_A2 * _A2 + _A3 * _A3 + 2 * _A2 * _A3 * math.cos(g) for g in _GAMMAS)
+_SHOULDER_ELBOW = tuple(
+    (_A2 * math.cos(_BETA0 - lim), _A2 * math.sin(_BETA0 - lim)) for lim in ARM_JOINT_LIMITS[1]
+)
+_WRIST_LINKS = tuple(
+    (
+        math.hypot(_A3 * math.cos(lim) + _D5, _A3 * math.sin(lim)),
+        math.atan2(_A3 * math.sin(lim), _A3 * math.cos(lim) + _D5),
+    )
+    for lim in ARM_JOINT_LIMITS[3]
+)
+_NAN = float("nan")
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+def _planar1(r: float, h: float, pitch: float, elbow: float) -> tuple[float, float, float, bool]:
+    """``_planar`` for one target."""
+    rw = r - _D5 * math.cos(pitch)
     hw = h + _D5 * math.sin(pitch)
     c = (rw * rw + hw * hw - _A2 * _A2 - _A3 * _A3) / (2.0 * _A2 * _A3)
-    if not -1.0 <= c <= 1.0 or not (_LO[4] <= roll <= _HI[4]):
-        return None
-    gamma = elbow * math.acos(c)
+    reachable = -1.0 <= c <= 1.0
+    gamma = elbow * math.acos(min(1.0, max(-1.0, c)))
     alpha1 = math.atan2(hw, rw) - math.atan2(_A3 * math.sin(gamma), _A2 + _A3 * math.cos(gamma))
-    q2 = math.remainder(_BETA0 - alpha1, 2 * math.pi)
+    q2 = _wrap(_BETA0 - alpha1)
     q3 = -gamma - _BETA0
-    q4 = pitch - q2 - q3
-    q = (az, q2, q3, q4, roll)
-    for j in range(4):
-        if not _LO_F[j] - _LIMIT_SLACK <= q[j] <= _HI_F[j] + _LIMIT_SLACK:
-            return None
-    qa = np.clip(np.array(q), _LO, _HI)
-    ex, ey, ez = ee_position_single(qa)
+    return q2, q3, pitch - q2 - q3, reachable
+
+
+def _feasible1(r: float, h: float, pitch: float, elbow: float) -> tuple[float, ...] | None:
+    """``_feasible`` for one target: (shoulder, elbow, wrist_angle) if inside the limits."""
+    q2, q3, q4, ok = _planar1(r, h, pitch, elbow)
+    if (
+        ok
+        and _LO_F[1] - _LIMIT_SLACK <= q2 <= _HI_F[1] + _LIMIT_SLACK
+        and _LO_F[2] - _LIMIT_SLACK <= q3 <= _HI_F[2] + _LIMIT_SLACK
+        and _LO_F[3] - _LIMIT_SLACK <= q4 <= _HI_F[3] + _LIMIT_SLACK
+    ):
+        return q2, q3, q4
+    return None
+
+
+def _circle_roots1(tx: float, ty: float, k: float) -> tuple[float, float]:
+    rho = math.hypot(tx, ty)
+    if not abs(k) <= rho or rho == 0.0:
+        return _NAN, _NAN
+    c = math.acos(k / rho)
+    base = math.atan2(ty, tx)
+    return base + c, base - c
+
+
+def _candidates1(r: float, h: float, p0: float) -> list[float]:
+    """p0 and ``_boundary_pitches`` as in ``_nearest_feasible_pitch`` (nudged, live), nearest
+    to p0 first, ties in the batch solver's column order."""
+    rr = r * r + h * h
+    plus, minus = [], []
+    for d2 in _REACH_D2:
+        a, b = _circle_roots1(r, h, (rr + _D5 * _D5 - d2) / (2 * _D5))
+        plus.append(-a)
+        minus.append(-b)
+    roots = plus + minus
+    plus, minus = [], []
+    for ex, ey in _SHOULDER_ELBOW:
+        tx, ty = r - ex, h - ey
+        a, b = _circle_roots1(tx, ty, (tx * tx + ty * ty + _D5 * _D5 - _A3 * _A3) / (2 * _D5))
+        plus.append(-a)
+        minus.append(-b)
+    roots += plus + minus
+    plus, minus = [], []
+    for ell, chi in _WRIST_LINKS:
+        a, b = _circle_roots1(r, h, (rr + ell * ell - _A2 * _A2) / (2 * ell))
+        plus.append(chi - a)
+        minus.append(chi - b)
+    roots += plus + minus
+    base = [v - _TWO_PI if v >= math.pi else v + _TWO_PI if v < -math.pi else v for v in roots]
+    twin = [v + _TWO_PI if v < _PITCH_MAX - _TWO_PI else v - _TWO_PI for v in base]
+    live = [(0.0, -1, p0)] if _PITCH_MIN <= p0 <= _PITCH_MAX else []  # p0 itself first
+    for i, v in enumerate(base + twin):
+        if v != v:  # NaN: no intersection
+            continue
+        c = v + _NUDGE * ((v > p0) - (v < p0))
+        if _PITCH_MIN <= c <= _PITCH_MAX:
+            live.append((abs(c - p0), i, c))
+    live.sort()
+    return [c for _, _, c in live]
+
+
+def _solve_one(
+    x: float,
+    y: float,
+    z: float,
+    pitch: float | None,
+    roll: float,
+    guess: NDArray | None,
+    nearest: bool,
+) -> IKResult | None:
+    """``solve_ik_batch`` for one target; None where the batch solver must answer (a target on
+    the waist axis, or an unreachable one with ``nearest``)."""
+    rho = math.hypot(x, y)
+    if rho < 1e-12:
+        return None
+    az = math.atan2(y, x)
+    flipped = az - math.pi if az > 0 else az + math.pi
+    h = z - _D1
+    q1s = (az, az, flipped, flipped)
+    rs = (rho, rho, -rho, -rho)
+    waist_ok = [_LO_F[0] <= q1 <= _HI_F[0] for q1 in q1s]
+    if guess is None:
+        p_pref, pref = 0.0, 0
+    else:
+        g = [float(v) for v in guess]
+        p_pref = g[1] + g[2] + g[3]
+        back = abs(_wrap(flipped - g[0])) < abs(_wrap(az - g[0]))
+        pref = 2 * back + (-g[2] - _BETA0 > 0.0)
+    # (branch, pitch, (shoulder, elbow, wrist_angle)) of the branches that reach
+    sols: list[tuple[int, float, tuple[float, ...]]] = []
+    if pitch is not None:
+        for b, (_, elbow) in enumerate(_BRANCHES):
+            qs = _feasible1(rs[b], h, pitch, elbow) if waist_ok[b] else None
+            if qs is not None:
+                sols.append((b, pitch, qs))
+    elif waist_ok[pref] and (qs := _feasible1(rs[pref], h, p_pref, _BRANCHES[pref][1])):
+        sols = [(pref, p_pref, qs)]
+    else:
+        cands: dict[bool, list[float]] = {}
+        for b, (back, elbow) in enumerate(_BRANCHES):
+            if not waist_ok[b]:
+                continue
+            if back not in cands:
+                cands[back] = _candidates1(rs[b], h, p_pref)
+            for c in cands[back]:
+                qs = _feasible1(rs[b], h, c, elbow)
+                if qs is not None:
+                    sols.append((b, c, qs))
+                    break
+            if sols and guess is None:
+                break
+    if sols:
+        best, best_cost = None, math.inf
+        for b, pb, (q2, q3, q4) in sols:
+            if guess is None:
+                cost = abs(pb - p_pref) + _BRANCH_PENALTY_F[b]
+            else:
+                cost = abs(_wrap(q1s[b] - g[0])) + (
+                    abs(q2 - g[1]) + abs(q3 - g[2]) + abs(q4 - g[3])
+                )
+            if cost < best_cost:
+                best, best_cost = (q1s[b], q2, q3, q4), cost
+        q = list(best)
+    elif nearest:
+        return None
+    else:  # _stretched
+        best_err = math.inf
+        for b, (_, elbow) in enumerate(_BRANCHES):
+            pb = -math.atan2(h, rs[b]) if pitch is None else pitch
+            q2, q3, q4, _ = _planar1(rs[b], h, pb, elbow)
+            qb = [min(_HI_F[j], max(_LO_F[j], v)) for j, v in enumerate((q1s[b], q2, q3, q4))]
+            ex, ey, ez = ee_position_single(qb + [0.0])
+            err = math.sqrt((ex - x) ** 2 + (ey - y) ** 2 + (ez - z) ** 2)
+            if err < best_err - _TIE_M:
+                q, best_err = qb, err
+    q = [min(_HI_F[j], max(_LO_F[j], v)) for j, v in enumerate(q[:4])]
+    q.append(min(_HI_F[4], max(_LO_F[4], roll)))
+    ex, ey, ez = ee_position_single(q)
     err = math.sqrt((ex - x) ** 2 + (ey - y) ** 2 + (ez - z) ** 2)
-    return IKResult(q=qa, success=err <= SUCCESS_TOLERANCE_M, position_error=err, pitch=pitch)
+    return IKResult(
+        q=np.array(q),
+        success=err <= SUCCESS_TOLERANCE_M,
+        position_error=err,
+        pitch=q[1] + q[2] + q[3],
+    )
 
 
 def solve_ik(
@@ -453,6 +740,7 @@ def solve_ik(
     pitch: float | None = None,
     roll: float = 0.0,
     q_guess: ArrayLike | None = None,
+    nearest: bool = False,
 ) -> IKResult:
     """Inverse kinematics for one target; see ``solve_ik_batch`` for the arguments.
 
@@ -470,11 +758,10 @@ def solve_ik(
     roll = _scalar(roll, "roll")
     if pitch is not None:
         pitch = _scalar(pitch, "pitch")
-    p_pref = pitch if pitch is not None else (0.0 if guess is None else float(guess[1:4].sum()))
-    fast = _solve_fast(float(p[0]), float(p[1]), float(p[2]), p_pref, float(roll), guess)
-    if fast is not None and (fast.success or pitch is not None):
-        return fast
-    res = solve_ik_batch(p[None], pitch=pitch, roll=roll, q_guess=guess)
+    one = _solve_one(float(p[0]), float(p[1]), float(p[2]), pitch, roll, guess, nearest)
+    if one is not None:
+        return one
+    res = solve_ik_batch(p[None], pitch=pitch, roll=roll, q_guess=guess, nearest=nearest)
     return IKResult(
         q=res.q[0],
         success=bool(res.success[0]),

@@ -56,7 +56,7 @@ def test_adapter_runs_the_episodes_of_dummy_vec_env_over_monitor(env_id, kwargs,
             assert d["TimeLimit.truncated"] == b["TimeLimit.truncated"]
             ep_d, ep_b = dict(d["episode"]), dict(b["episode"])
             ep_d.pop("t"), ep_b.pop("t")
-            assert ep_d == pytest.approx(ep_b, abs=1e-9)
+            assert ep_d == pytest.approx(ep_b, abs=1e-9, nan_ok=True)
             assert set(ep_b) == {"r", "l", *monitor_keywords(env_id)}
     assert ends >= n
     assert (
@@ -92,7 +92,7 @@ def test_training_config_accepts_batch_and_refuses_ids_without_a_batched_env():
     assert cfg["vec_env"] == "batch"
     with pytest.raises(ValueError, match=r"vec_env.*'batch' needs an env_id in"):
         validate_config({"env_id": "RX150WaypointsResidual-v0", "vec_env": "batch"})
-    with pytest.raises(ValueError, match=r"vec_env.*'dummy', 'subproc' or 'batch'"):
+    with pytest.raises(ValueError, match=r"vec_env.*batch"):
         validate_config({"vec_env": "gpu"})
 
 

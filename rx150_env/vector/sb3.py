@@ -79,6 +79,7 @@ class BatchVecEnv(VecEnv):
             (``<prefix>.monitor.csv``), or None for none.
         flatten_score: Copy ``info["episode_score"]`` fields to ``score_*`` keys at episode
             ends (NaN when an episode ends without a score), for the Waypoints ids.
+        append: Append to an existing monitor CSV (a resumed run) instead of replacing it.
     """
 
     def __init__(
@@ -87,6 +88,7 @@ class BatchVecEnv(VecEnv):
         info_keywords: Sequence[str] = (),
         monitor_file: str | None = None,
         flatten_score: bool = False,
+        append: bool = False,
     ) -> None:
         self.venv = venv  # before VecEnv.__init__, which reads render_mode through get_attr
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
@@ -102,6 +104,7 @@ class BatchVecEnv(VecEnv):
                 monitor_file,
                 header={"t_start": self._t_start, "env_id": str(getattr(venv.spec, "id", None))},
                 extra_keys=self.info_keywords,
+                override_existing=not append,
             )
             if monitor_file is not None
             else None
@@ -220,6 +223,7 @@ def make_batch_vec_env(
     flatten_score: bool = False,
     monitor_file: str | None = None,
     nthread: int | None = None,
+    append: bool = False,
 ) -> BatchVecEnv:
     """The ``vec_env: batch`` of the training config: ``num_envs`` batched worlds of
     ``env_id`` as an SB3 ``VecEnv``, world i seeded ``seed + i`` at the first reset."""
@@ -228,6 +232,7 @@ def make_batch_vec_env(
         info_keywords=info_keywords,
         monitor_file=monitor_file,
         flatten_score=flatten_score,
+        append=append,
     )
     venv.seed(seed)
     return venv
