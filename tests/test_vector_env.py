@@ -297,8 +297,8 @@ def test_bad_construction_arguments(kwargs, match):
 
 
 def test_the_default_nthread_is_the_usable_cores_and_4096_worlds_run():
-    # Waypoints, not Reach: Reach's target sampling still hits the slow IK search now and
-    # then (about 0.2 s a time), which 4096 resets would hit dozens of times.
+    # Waypoints with a short fixed mission: the cheapest reset (4096 Reach resets, one IK
+    # target search each, take about 2.5x as long).
     vec = RX150WaypointsVectorEnv(4096, mission=short_mission(), settle_time=0.0)
     assert vec.nthread == len(os.sched_getaffinity(0))
     obs, _ = vec.reset(seed=0)
