@@ -25,6 +25,7 @@ SCRIPTS: dict[str, tuple[str, ...]] = {
     "bench_env.py": (),
     "bench_randomization.py": (),
     "bench_ppo.py": (),
+    "bench_vector_env.py": (),
     "bench_interbotix.py": (),
     "bench_sysid.py": ("--duration", "20"),
 }

@@ -14,7 +14,7 @@ Config schema (defaults in ``DEFAULTS``; YAML 1.2 numbers, so ``3e-4`` is a floa
     env_id: RX150Reach-v0           # a registered rx150_env id
     env_kwargs: {}                  # constructor keywords of the env
     n_envs: 16                      # parallel envs, 1-256
-    vec_env: dummy                  # dummy | subproc
+    vec_env: dummy                  # dummy | subproc | batch (rx150_env.vector, one process)
     total_timesteps: 3000000        # > 0
     seed: 0                         # 0-999; env i of the run is seeded seed * 1000 + i
     torch_threads: 1                # >= 1 (1 is fastest for small MLPs on CPU)
@@ -188,7 +188,10 @@ def validate_config(config: dict[str, Any]) -> dict[str, Any]:
     ):
         _fail("env_kwargs", "must be a mapping of constructor keywords")
     _number(cfg, "n_envs", "n_envs", 1, 256, integer=True)
-    check_choice(cfg["vec_env"], "config field 'vec_env'", ("dummy", "subproc"))
+    check_choice(cfg["vec_env"], "config field 'vec_env'", ("dummy", "subproc", "batch"))
+    if cfg["vec_env"] == "batch" and ENV_SPECS[cfg["env_id"]].vector_entry_point is None:
+        batched = sorted(i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None)
+        _fail("vec_env", f"'batch' needs an env_id in {batched}")
     _number(cfg, "total_timesteps", "total_timesteps", 0, 1e10, integer=True, low_open=True)
     _number(cfg, "seed", "seed", 0, 999, integer=True)
     _number(cfg, "torch_threads", "torch_threads", 1, 64, integer=True)
@@ -310,6 +313,19 @@ def _vec_env(
 ):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    if cfg["vec_env"] == "batch":  # all worlds in one batched env (rx150_env.vector.sb3)
+        from rx150_env.vector.sb3 import make_batch_vec_env
+
+        return make_batch_vec_env(
+            cfg["env_id"],
+            cfg["env_kwargs"],
+            n,
+            seed,
+            info_keywords=monitor_keywords(cfg["env_id"]),
+            flatten_score=is_waypoints(cfg["env_id"]),
+            monitor_file=None if monitor_dir is None else str(monitor_dir / "batch"),
+            append=append,
+        )
     fns = [
         make_env_fn(
             cfg["env_id"],

@@ -144,3 +144,17 @@ def test_failure_penalty_is_a_keyword(env_id):
     *_, r, term, _, info, _ = diverge(env, "nan_qvel")
     assert term and r == 0.0
     env.close()
+
+
+def test_a_monitored_reach_episode_ended_by_a_physics_error_records_its_keywords(tmp_path):
+    # Monitor(info_keywords=...) reads the keys on the final step: a diverged episode must
+    # carry them too (it raised KeyError on "distance").
+    pytest.importorskip("stable_baselines3", reason="needs the train extra")
+    from stable_baselines3.common.monitor import Monitor
+
+    env = Monitor(
+        gym.make("RX150Reach-v0"), str(tmp_path / "m"), info_keywords=("is_success", "distance")
+    )
+    *_, term, _, info, _ = diverge(env, "nan_qvel")
+    assert term and np.isfinite(info["distance"]) and info["episode"]["r"] < 0
+    env.close()

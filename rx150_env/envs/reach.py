@@ -231,6 +231,12 @@ class ReachTask(Task):
         dist = float(np.linalg.norm(np.array(robot.ee_position()) - self.target))
         return {"distance": dist, "is_success": dist < self.distance_threshold}
 
+    def on_failure(self, robot: RX150Robot) -> tuple[float, dict[str, Any]]:
+        # The distance of the recovered (last finite) state: every final step carries the
+        # keys a Monitor(info_keywords=("is_success", "distance")) reads.
+        reward, info = super().on_failure(robot)
+        return reward, {**info, "distance": self.reset_info(robot)["distance"]}
+
     def markers(self) -> list[dict[str, Any]]:
         import mujoco
 
