@@ -72,7 +72,8 @@ def test_a_physics_error_ends_one_episode_with_the_failure_info():
     assert done.tolist() == [False, True, False] and rew[1] == -100.0
     assert "MuJoCo diverged" in info[1]["physics_error"]
     assert info[1]["episode"]["l"] == 1 and info[1]["episode"]["is_success"] is False
-    assert np.isnan(info[1]["episode"]["distance"])  # Monitor would raise KeyError here
+    # The recovered state's distance, as the single env reports it on a failure step.
+    assert np.isfinite(info[1]["episode"]["distance"]) and info[1]["episode"]["distance"] > 0
     assert np.isfinite(obs).all() and info[0] == {} and info[2] == {}
 
 

@@ -102,6 +102,15 @@ class BatchReachTask(BatchTask):
         out[:, 0:3] = self.target
         out[:, 3:6] = self.target - self.robot.ee
 
+    def on_failure(self, ids: NDArray[np.intp]) -> tuple[NDArray, dict[str, Column]]:
+        # As ReachTask.on_failure: the recovered state's distance, world by world with the
+        # single env's float64 operations (diverged worlds are rare: a loop is fine).
+        reward, columns = super().on_failure(ids)
+        columns["distance"] = [
+            float(np.linalg.norm(self.robot.ee[w] - self.target[w])) for w in ids
+        ]
+        return reward, columns
+
     def evaluate(
         self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
     ) -> tuple[NDArray, NDArray, NDArray, dict[str, Column], NDArray[np.intp]]:
