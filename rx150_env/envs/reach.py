@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
 from rx150_env.envs.rx150_env import RX150Env
-from rx150_env.envs.task import OBS_LIMIT, StepResult, Task
+from rx150_env.envs.task import StepResult, Task, goal_observation_space
 from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.ik import solve_ik_batch
 from rx150_env.kinematics import GRIPPER_HOME
@@ -138,19 +138,9 @@ class ReachTask(Task):
         if self.obs_mode == "state":
             return super().observation_space(layout)
         # "observation" is the state vector without the GOAL_BLOCKS.
-        self.goal_layout = layout.subset(n for n in layout.names if n not in GOAL_BLOCKS)
-        self._keep = layout.indices(self.goal_layout.names)
+        self.goal_layout, self._keep, space = goal_observation_space(layout, GOAL_BLOCKS)
         self._ee, self._goal = layout["ee_pos"], layout["target_pos"]
-        goal = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (3,), np.float32)
-        return spaces.Dict(
-            {
-                "observation": spaces.Box(
-                    -OBS_LIMIT, OBS_LIMIT, (self.goal_layout.size,), np.float32
-                ),
-                "achieved_goal": goal,
-                "desired_goal": goal,
-            }
-        )
+        return space
 
     def format_observation(self, flat: NDArray, layout: ObsLayout) -> Any:
         if self.obs_mode == "state":

@@ -34,13 +34,33 @@ from numpy.typing import NDArray
 from rx150_env.envs.robot import RX150Robot
 from rx150_env.layout import ObsLayout
 
-__all__ = ["Task", "StepResult", "OBS_LIMIT"]
+__all__ = ["Task", "StepResult", "OBS_LIMIT", "goal_observation_space"]
 
 StepResult = tuple[float, bool, bool, dict[str, Any]]
 #: Bound of the Box observation spaces: the largest finite float32. Unbounded in practice (any
 #: finite float32 observation lies inside), but finite, because Gymnasium's check_env warns
 #: about infinite Box bounds and the envs must pass it without warnings.
 OBS_LIMIT = float(np.finfo(np.float32).max)
+
+
+def goal_observation_space(
+    layout: ObsLayout, goal_blocks: tuple[str, ...]
+) -> tuple[ObsLayout, NDArray[np.intp], spaces.Dict]:
+    """The goal-conditioned form of a flat layout (Fetch / panda-gym style).
+
+    Returns the layout of ``observation`` (every block but ``goal_blocks``), the flat indices
+    that select it, and ``Dict(observation, achieved_goal, desired_goal)`` with 3-vector goals.
+    """
+    goal_layout = layout.subset(n for n in layout.names if n not in goal_blocks)
+    goal = spaces.Box(-OBS_LIMIT, OBS_LIMIT, (3,), np.float32)
+    space = spaces.Dict(
+        {
+            "observation": spaces.Box(-OBS_LIMIT, OBS_LIMIT, (goal_layout.size,), np.float32),
+            "achieved_goal": goal,
+            "desired_goal": goal,
+        }
+    )
+    return goal_layout, layout.indices(goal_layout.names), space
 
 
 class Task(ABC):
