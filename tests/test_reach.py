@@ -72,6 +72,37 @@ def test_state_observation_means_what_the_table_says():
 
 
 @pytest.mark.parametrize("action_mode", ["absolute", "delta"])
+def test_target_azimuth_observes_the_waist_angle_that_faces_the_target(action_mode):
+    plain = gym.make(REACH, action_mode=action_mode)
+    env = gym.make(REACH, action_mode=action_mode, target_azimuth=True)
+    L = env.unwrapped.obs_layout
+    assert L.names == (
+        *plain.unwrapped.obs_layout.names[:6],
+        "target_azimuth",
+        *plain.unwrapped.obs_layout.names[6:],
+    )
+    assert env.observation_space.shape == (plain.observation_space.shape[0] + 1,)
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        ref, _ = plain.reset(seed=seed)
+        target = env.unwrapped.target
+        az = L.split(obs)["target_azimuth"][0]
+        assert az == np.float32(np.arctan2(target[1], target[0]))
+        # Aiming the waist there puts the target in the arm's vertical plane.
+        q = solve_ik(target).q
+        assert abs(az - q[0]) < 1e-6
+        # Every other entry is the plain env's, episode for episode.
+        keep = np.delete(obs, L["target_azimuth"])
+        assert np.array_equal(keep, ref)
+        a = np.random.default_rng(seed).uniform(-1, 1, 6)
+        o1, r1, *_ = env.step(a)
+        o0, r0, *_ = plain.step(a)
+        assert r1 == r0 and np.array_equal(np.delete(o1, L["target_azimuth"]), o0)
+    env.close()
+    plain.close()
+
+
+@pytest.mark.parametrize("action_mode", ["absolute", "delta"])
 def test_goal_observation_is_the_state_vector_split_by_name(action_mode):
     state_env = gym.make(REACH, action_mode=action_mode)
     goal_env = gym.make(REACH, obs_mode="goal", action_mode=action_mode)
@@ -226,6 +257,8 @@ BAD_KWARGS = [
     ({"distance_threshold": 0.5}, r"distance_threshold.*\(0, 0.1\]"),
     ({"precision_bonus": -0.1}, r"precision_bonus.*\[0, 1e\+06\]"),
     ({"smoothness_weight": float("nan")}, r"smoothness_weight.*finite"),
+    ({"target_azimuth": 1}, r"target_azimuth must be True or False"),
+    ({"target_azimuth": True, "obs_mode": "goal"}, r"target_azimuth must be False with obs_mode"),
 ]
 
 

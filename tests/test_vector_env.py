@@ -162,6 +162,7 @@ CASES = [
     (REACH, 5, {}, 230, 3, 0.0, 11),
     (REACH, 3, {"action_mode": "delta", "reward_type": "sparse"}, 120, 0, 0.0, 3),
     (REACH, 2, {"obs_mode": "goal"}, 110, None, 0.0, 2),
+    (REACH, 3, {"target_azimuth": True}, 110, 1, 0.0, 3),
     (WAYPOINTS, 4, {"mission": "short", "settle_time": 0.1}, 100, 2, 1e-12, 12),
     (
         WAYPOINTS,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -23,6 +24,7 @@ __all__ = [
     "RX150ReachEnv",
     "REACH_TASK_LAYOUT",
     "REACH_OBS_LAYOUT",
+    "AZIMUTH_LAYOUT",
     "GOAL_BLOCKS",
     "sample_reach_targets",
 ]
@@ -33,6 +35,10 @@ REACH_TASK_LAYOUT = ObsLayout(
         ("target_pos", 3, "m", "target position"),
         ("target_minus_ee", 3, "m", "target minus end effector"),
     ]
+)
+#: The block ``target_azimuth=True`` appends to the task's blocks.
+AZIMUTH_LAYOUT = ObsLayout(
+    [("target_azimuth", 1, "rad", "target azimuth about the waist axis, atan2(y, x)")]
 )
 #: The full state observation in absolute mode (delta mode appends ``servo_target``).
 REACH_OBS_LAYOUT = ROBOT_STATE_LAYOUT + REACH_TASK_LAYOUT + COMMAND_LAYOUTS["absolute"]
@@ -89,6 +95,7 @@ class ReachConfig:
     smoothness_weight: float = 0.05
     reset_noise_scale: float = 0.05
     failure_penalty: float = 100.0
+    target_azimuth: bool = False
 
     #: field -> (low, high, low_open, unit)
     RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
@@ -102,6 +109,15 @@ class ReachConfig:
     def __post_init__(self) -> None:
         check_choice(self.reward_type, "reward_type", REWARD_TYPES)
         check_choice(self.obs_mode, "obs_mode", OBS_MODES)
+        if not isinstance(self.target_azimuth, (bool, np.bool_)):
+            raise ConfigError(f"target_azimuth must be True or False; got {self.target_azimuth!r}")
+        object.__setattr__(self, "target_azimuth", bool(self.target_azimuth))
+        if self.target_azimuth and self.obs_mode == "goal":
+            # HER relabels desired_goal; an observation derived from the goal would go stale.
+            raise ConfigError(
+                "target_azimuth must be False with obs_mode='goal' (the azimuth is a function "
+                "of desired_goal, which HER relabels)"
+            )
         for name, (low, high, low_open, unit) in self.RANGES.items():
             value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
             object.__setattr__(self, name, value)
@@ -129,8 +145,12 @@ class ReachTask(Task):
         self.w_smoothness = cfg.smoothness_weight
         self.reset_noise_scale = cfg.reset_noise_scale
         self.failure_penalty = cfg.failure_penalty
+        self.target_azimuth = cfg.target_azimuth
+        if cfg.target_azimuth:
+            self.obs_layout = REACH_TASK_LAYOUT + AZIMUTH_LAYOUT
         self.target = np.array([0.25, 0.0, 0.2])
         self._target32 = self.target.astype(np.float32)
+        self.azimuth = math.atan2(self.target[1], self.target[0])
         self.goal_layout: ObsLayout | None = None
         self._achieved = np.zeros(3, dtype=np.float32)
 
@@ -161,6 +181,7 @@ class ReachTask(Task):
             target = _check_target(options["target"])
         self.target = target
         self._target32 = self.target.astype(np.float32)
+        self.azimuth = math.atan2(target[1], target[0])
         qpos, _ = robot.keyframe("home")
         noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
         qpos[:5] = np.clip(qpos[:5] + noise, robot.joint_low, robot.joint_high)
@@ -171,6 +192,13 @@ class ReachTask(Task):
         # What the policy can know: the target relative to the end effector it senses.
         out[0:3] = self.target
         out[3:6] = self.target - robot.ee_sensed
+        if self.target_azimuth:
+            # The waist angle that faces the target, as an input: the absolute waist action is
+            # then a linear function of it. From the Cartesian target alone the policy must
+            # learn a jump of ~300 degrees across the empty wedge behind the arm (targets lie
+            # within +-150 degrees), and a smooth network blurs it, turning the waist short for
+            # targets near the wedge (the misses of the policies trained without it).
+            out[6] = self.azimuth
         # HER recomputes rewards from the achieved goal, so it is the true end effector (the
         # reward's), which only differs from the sensed one under randomisation.
         self._achieved = np.asarray(robot.ee, dtype=np.float32)
@@ -264,6 +292,11 @@ class RX150ReachEnv(RX150Env):
     | 20-25 | prev_action | previous action | - |
     | 26-31 | servo_target | delta mode only: the current servo targets, normalised | - |
 
+    ``target_azimuth=True`` inserts one entry after ``target_minus_ee``: ``target_azimuth``,
+    the target's azimuth ``atan2(y, x)`` about the waist axis (rad), so 27 entries (33 in delta
+    mode) with ``prev_action`` at 21-26. It removes the waist's seam from what the policy must
+    learn (see ``ReachTask.observe``).
+
     ``obs_mode="goal"``: ``Dict(observation=(17,) [the state vector without ee_pos, target_pos
     and target_minus_ee; 23 in delta mode; its layout is ``env.unwrapped.task.goal_layout``],
     achieved_goal=(3,) ee position, desired_goal=(3,) target)``, with a vectorised
@@ -300,12 +333,14 @@ class RX150ReachEnv(RX150Env):
     | precision_bonus, smoothness_weight | 0.1, 0.05 |
     | reset_noise_scale | 0.05 rad |
     | failure_penalty | 100 (as being 1 m off for a whole 100-step episode) |
+    | target_azimuth | ``False`` (``True``: observe the target's azimuth, see above) |
     | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name, randomize, servo_profile, model_params | as ``RX150Waypoints-v0`` |
 
     ## Version history
     * v0: initial release. Since the foundation refactor: a physics error pays
       ``-failure_penalty`` (was 0); delta mode observes the servo targets.
       ``randomize`` and ``servo_profile`` keywords (off by default: unchanged episodes).
+      ``target_azimuth`` keyword (off by default: unchanged spaces).
     """
 
     def __init__(
@@ -317,6 +352,7 @@ class RX150ReachEnv(RX150Env):
         smoothness_weight: float = 0.05,
         reset_noise_scale: float = 0.05,
         failure_penalty: float = 100.0,
+        target_azimuth: bool = False,
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
@@ -333,6 +369,7 @@ class RX150ReachEnv(RX150Env):
                     smoothness_weight=smoothness_weight,
                     reset_noise_scale=reset_noise_scale,
                     failure_penalty=failure_penalty,
+                    target_azimuth=target_azimuth,
                 )
             ),
             **kwargs,

@@ -93,14 +93,19 @@ class BatchReachTask(BatchTask):
         super().__init__(task, robot)
         self.target = np.zeros((self.num_worlds, 3))
         self.target32 = np.zeros((self.num_worlds, 3), dtype=np.float32)
+        self.azimuth = np.zeros(self.num_worlds) if task.target_azimuth else None
 
     def _store_world(self, world: int) -> None:
         self.target[world] = self.task.target
         self.target32[world] = self.task._target32
+        if self.azimuth is not None:
+            self.azimuth[world] = self.task.azimuth  # the single task's math.atan2, bit for bit
 
     def observe(self, out: NDArray[np.float32]) -> None:
         out[:, 0:3] = self.target
         out[:, 3:6] = self.target - self.robot.ee
+        if self.azimuth is not None:
+            out[:, 6] = self.azimuth
 
     def on_failure(self, ids: NDArray[np.intp]) -> tuple[NDArray, dict[str, Column]]:
         # As ReachTask.on_failure: the recovered state's distance, world by world with the
