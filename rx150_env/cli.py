@@ -756,6 +756,30 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--params", metavar="P", help="identified parameters (rx150 sysid's params.yaml)"
     )
+    p.add_argument(
+        "--scene",
+        choices=list(_RUN_SCRIPT_SCENES),
+        default="floor",
+        help="floor (default) or table: the base on a desk top (z = 0) with a 3 cm cube",
+    )
+    p.add_argument(
+        "--cube",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="with --scene table: the cube's centre on the desk (m; default 0.25 0)",
+    )
+    p.add_argument(
+        "--place",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="with --scene table: report how far from (X, Y) the cube ended (placed: < 2 cm)",
+    )
+
+
+#: ``run-script --scene`` names -> shipped scenes (``rx150_env.model.SCENES``).
+_RUN_SCRIPT_SCENES = {"floor": "scene", "table": "scene_table"}
 
 
 def _cmd_run_script(args: argparse.Namespace) -> int:
@@ -777,8 +801,16 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
     from rx150_env.script_runner import run_script
     from rx150_env.sim_session import SimOptions
 
+    for flag in ("cube", "place"):
+        if getattr(args, flag) is not None and args.scene != "table":
+            raise ConfigError(
+                f"--{flag} needs --scene table (the only scene with a cube); got --scene "
+                f"{args.scene} (allowed: {', '.join(_RUN_SCRIPT_SCENES)})"
+            )
     options = SimOptions(
         realtime=args.realtime,
+        scene=_RUN_SCRIPT_SCENES[args.scene],
+        cube=None if args.cube is None else tuple(args.cube),
         as_model=args.as_model,
         ik=args.ik,
         startup_quirks=not args.no_startup_quirks,
@@ -792,6 +824,7 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         log_dir=args.log,
         video=args.video,
         force_sim=args.force_sim,
+        place=None if args.place is None else tuple(args.place),
     )
     return result.exit_code
 

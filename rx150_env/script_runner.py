@@ -31,7 +31,9 @@ import sys
 import traceback
 import types
 from collections.abc import Iterator
-from dataclasses import dataclass
+import json
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +49,15 @@ from rx150_env.sim_session import (
     open_session,
 )
 
-__all__ = ["RunResult", "run_script", "shim_modules", "REAL_PACKAGES", "EXIT_SIM_TIME"]
+__all__ = [
+    "RunResult",
+    "run_script",
+    "object_report",
+    "shim_modules",
+    "REAL_PACKAGES",
+    "EXIT_SIM_TIME",
+    "PLACE_TOLERANCE",
+]
 
 #: Packages whose presence means a real ROS / Interbotix install: never shadowed.
 REAL_PACKAGES = (
@@ -74,13 +84,65 @@ EXIT_SIM_TIME = 124
 _log = logging.getLogger("rx150_env.interbotix")
 
 
+#: How close (m) an object must end to ``place`` to count as placed (the PickPlace task's 2 cm).
+PLACE_TOLERANCE = 0.02
+
+
 @dataclass
 class RunResult:
-    """What a run left: its exit status and the session (clock, drivers, call log)."""
+    """What a run left: its exit status, the session (clock, drivers, call log) and where the
+    scene's objects ended (``objects``: by robot name, then object body name: ``position``,
+    ``max_z`` and, given ``place``, ``place_error`` (m, horizontal) and ``placed``)."""
 
     exit_code: int
     session: SimSession
     log_dir: Path | None = None
+    objects: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+
+
+def object_report(
+    session: SimSession, place: tuple[float, float] | None = None
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """Where each free object of each simulated arm's scene is now and the highest it went.
+
+    Args:
+        session: The session after the run.
+        place: Where the script was to put the object (x, y) (m): adds ``place_error``, the
+            horizontal distance from it, and ``placed`` (within ``PLACE_TOLERANCE`` and
+            resting on the desk: centre within 5 mm of half its edge above the top).
+    """
+    from rx150_env.table_scene import CUBE_SIZE, TABLE_TOP_Z
+
+    report: dict[str, dict[str, dict[str, Any]]] = {}
+    for robot, drv in session.drivers.items():
+        objs = drv.objects()
+        for state in objs.values():
+            if place is not None:
+                x, y, z = state["position"]
+                err = math.hypot(x - place[0], y - place[1])
+                resting = abs(z - (TABLE_TOP_Z + 0.5 * CUBE_SIZE)) < 0.005
+                state["place_error"] = err
+                state["placed"] = bool(err <= PLACE_TOLERANCE and resting)
+        if objs:
+            report[robot] = objs
+    return report
+
+
+def _print_objects(report: dict[str, dict[str, dict[str, Any]]]) -> None:
+    for robot, objs in report.items():
+        for name, st in objs.items():
+            x, y, z = st["position"]
+            line = (
+                f"rx150 run-script: [{robot}] {name} ended at ({x:.4f}, {y:.4f}, {z:.4f}) m, "
+                f"highest centre z {st['max_z']:.4f} m"
+            )
+            if "place_error" in st:
+                verdict = "placed" if st["placed"] else "NOT placed"
+                line += (
+                    f"; {1000 * st['place_error']:.1f} mm from --place ({verdict}: within "
+                    f"{1000 * PLACE_TOLERANCE:.0f} mm and resting on the desk)"
+                )
+            print(line, file=sys.stderr)
 
 
 # ----- the shim modules --------------------------------------------------------------------
@@ -445,6 +507,7 @@ def run_script(
     video: str | Path | None = None,
     force_sim: bool = False,
     summary: bool = True,
+    place: tuple[float, float] | None = None,
 ) -> RunResult:
     """Run ``script`` (unchanged) against a fresh simulation session.
 
@@ -455,7 +518,9 @@ def run_script(
         log_dir: Write ``calls.jsonl`` and the joint log here.
         video: Write an mp4 (GIF without ffmpeg) of the run here.
         force_sim: Run even where a real ROS / Interbotix install is importable.
-        summary: Print the table of calls to stderr at the end.
+        summary: Print the table of calls (and where the scene's objects ended) to stderr.
+        place: Where the script puts the object (x, y) (m): the report says how far from it
+            the object ended and whether it counts as placed (``object_report``).
 
     Returns:
         ``RunResult``: the script's exit status (0, its ``sys.exit`` code, 1 for an uncaught
@@ -466,6 +531,8 @@ def run_script(
             the script runs).
     """
     path = Path(script)
+    if place is not None:
+        place = _check_place(place)
     if not path.is_file():
         raise ConfigError(f"script {str(path)!r} does not exist")
     if log_dir is not None and Path(log_dir).exists() and not Path(log_dir).is_dir():
@@ -520,18 +587,37 @@ def run_script(
         session.close()
         _log.removeHandler(handler)
         _log.setLevel(old_level)
+    objects = object_report(session, place)
     out = None
     if log_dir is not None:
         out = _write_logs(session, Path(log_dir), path)
+        if objects:
+            (out / "objects.json").write_text(json.dumps(objects, indent=1, sort_keys=True) + "\n")
     if recorder is not None:
         written = recorder.write(Path(video))
         if written:
             print(f"rx150 run-script: video {written}", file=sys.stderr)
     if summary:
         print(session.calls.summary(), file=sys.stderr)
+        _print_objects(objects)
         if out is not None:
             print(f"rx150 run-script: logs in {out}", file=sys.stderr)
-    return RunResult(code, session, out)
+    return RunResult(code, session, out, objects)
+
+
+def _check_place(place: Any) -> tuple[float, float]:
+    from rx150_env.errors import check_number
+
+    try:
+        values = tuple(place)
+    except TypeError:
+        values = ()
+    if len(values) != 2:
+        raise ConfigError(f"place must be two numbers (x, y) in m; got {place!r}")
+    return (
+        float(check_number(values[0], "place x", unit="m")),
+        float(check_number(values[1], "place y", unit="m")),
+    )
 
 
 def _write_logs(session: SimSession, out: Path, script: Path) -> Path:

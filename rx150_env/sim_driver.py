@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -213,6 +214,12 @@ class SimulatedXSDriver:
                 f"{ARM_JOINT_NAMES} + left_finger/right_finger and keyframe {start_pose!r} ({exc})"
             ) from exc
         self._log_adr = np.array([*self._qadr, *self._finger_q])
+        # Free bodies (objects on the desk): where each is now and the highest it has been
+        # (centre z, checked at every joint-log sample), so a run can say what it picked up.
+        free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        self.object_names = tuple(m.body(int(m.jnt_bodyid[j])).name for j in free)
+        self._obj_adr = np.array([int(m.jnt_qposadr[j]) for j in free], dtype=np.intp)
+        self._obj_max_z = np.full(len(free), -np.inf)
         # The model's servo parameters are the factory (torque-on, position mode) ones.
         self._gain0 = m.actuator_gainprm[self._act].copy()
         self._bias0 = m.actuator_biasprm[self._act].copy()
@@ -617,9 +624,23 @@ class SimulatedXSDriver:
 
     # ----- log ---------------------------------------------------------------------------
     def _sample(self) -> None:
+        if self._obj_adr.size:
+            np.maximum(self._obj_max_z, self.data.qpos[self._obj_adr + 2], out=self._obj_max_z)
         if self.record:
             self._rec.time.append(self._steps * self.dt)
             self._rec.rows.append(self.data.qpos[self._log_adr])
+
+    def objects(self) -> dict[str, dict[str, Any]]:
+        """Every free body of the scene (the table scene's cube): ``position`` (its centre now,
+        m) and ``max_z`` (the highest its centre has been, sampled with the joint log)."""
+        with self.lock:
+            return {
+                name: {
+                    "position": [float(v) for v in self.data.qpos[a : a + 3]],
+                    "max_z": float(max(z, self.data.qpos[a + 2])),
+                }
+                for name, a, z in zip(self.object_names, self._obj_adr, self._obj_max_z)
+            }
 
     def joint_log(self, source: str = "rx150 simulated driver") -> JointLog:
         """The 100 Hz joint log so far, with every position goal sent (``rx150_env.logs``)."""

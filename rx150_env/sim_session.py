@@ -26,10 +26,16 @@ from typing import Any, TypeVar
 import numpy as np
 
 from rx150_env.errors import ConfigError, check_choice
-from rx150_env.model import as_params, load_model
+from rx150_env.model import SCENES, as_params, load_model
 from rx150_env.pose_ik import IK_METHODS
 from rx150_env.sim_clock import SimClock
 from rx150_env.sim_driver import SimulatedXSDriver
+from rx150_env.table_scene import (
+    DEFAULT_CUBE_XY,
+    TABLE_SCENE,
+    check_cube_xy,
+    compile_table_scene,
+)
 
 __all__ = [
     "SIMULATED_MODELS",
@@ -62,7 +68,10 @@ class SimOptions:
             ROS 2 never writes the constructor's moving/accel time to the servos). False writes
             them, as ROS 1 does.
         max_sim_time: Simulated seconds after which a sleep raises ``SimTimeLimit``.
-        scene: Shipped MJCF scene.
+        scene: Shipped MJCF scene (``rx150_env.model.SCENES``): ``"scene"`` (the floor) or
+            ``"scene_table"`` (the arm's base on a desk top at z = 0, with a 3 cm cube).
+        cube: On ``"scene_table"``: the cube's centre (x, y) on the desk (m); None: the
+            documented default ``rx150_env.table_scene.DEFAULT_CUBE_XY`` (0.25, 0).
         start_pose: Where each simulated arm starts (``"sleep"`` or ``"home"``).
         viewer: In real time, open a passive MuJoCo viewer when a display exists.
         params: Identified parameters of a real arm (``rx150 sysid``'s ``params.yaml`` path or
@@ -78,9 +87,18 @@ class SimOptions:
     start_pose: str = "sleep"
     viewer: bool = True
     params: Any = None
+    cube: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         check_choice(self.ik, "ik", IK_METHODS)
+        check_choice(self.scene, "scene", SCENES)
+        if self.cube is not None:
+            if self.scene != TABLE_SCENE:
+                raise ConfigError(
+                    f"cube needs scene {TABLE_SCENE!r} (the only scene with a cube); "
+                    f"got scene {self.scene!r}"
+                )
+            object.__setattr__(self, "cube", check_cube_xy(self.cube))
         if self.params is not None:  # load and validate a params.yaml before any arm starts
             object.__setattr__(self, "params", as_params(self.params))
         if self.as_model is not None:
@@ -252,11 +270,13 @@ class SimSession:
         name = robot_model if robot_name is None else robot_name
         drv = self.drivers.get(name)
         if drv is None:
-            model = (
-                None
-                if self.options.params is None
-                else load_model(self.options.scene, params=self.options.params)
-            )
+            opts = self.options
+            if opts.scene == TABLE_SCENE:  # the cube's pose is set on the spec
+                model = compile_table_scene(opts.cube or DEFAULT_CUBE_XY, params=opts.params)
+            elif opts.params is not None:
+                model = load_model(opts.scene, params=opts.params)
+            else:
+                model = None
             drv = SimulatedXSDriver(
                 robot_name=name,
                 scene=self.options.scene,

@@ -214,3 +214,76 @@ def test_identified_parameters_drive_the_simulated_arm(capsys, tmp_path) -> None
     assert np.abs(own.q - shipped.q).max() > 1e-3
     code, _, err = _run(capsys, script, "--params", str(tmp_path / "missing.yaml"))
     assert code == 2 and "missing.yaml" in err and len(err.strip().splitlines()) == 1
+
+
+# ----- the table scene: a cube the script really picks ---------------------------------------
+PLACE = (0.20, 0.15)  # examples/interbotix/pick_place_table.py's PLACE
+
+
+def _objects(log: Path) -> dict:
+    return json.loads((log / "objects.json").read_text())["rx150"]["cube0_cube"]
+
+
+def test_table_example_lifts_the_cube_and_places_it(capsys, tmp_path) -> None:
+    from rx150_env.table_scene import CUBE_SIZE, TABLE_TOP_Z
+
+    script = EXAMPLES / "pick_place_table.py"
+    assert f"PLACE = {PLACE!r}".replace("0.2,", "0.20,") in script.read_text()
+    code, _, err = _run(
+        capsys, str(script), "--scene", "table", "--cube", "0.25", "0",
+        "--place", *map(str, PLACE), "--log", str(tmp_path),
+    )  # fmt: skip
+    assert code == 0, err
+    for c in _calls(tmp_path):
+        assert c["exception"] is None and not c.get("why"), c
+        assert c["return"] is not False and not (
+            isinstance(c["return"], list) and c["return"][-1] is False
+        )
+    cube = _objects(tmp_path)
+    half = 0.5 * CUBE_SIZE
+    # Lifted: its bottom face rose more than 3 cm above the desk top.
+    assert cube["max_z"] - half > TABLE_TOP_Z + 0.03
+    x, y, z = cube["position"]
+    assert np.hypot(x - PLACE[0], y - PLACE[1]) < 0.02
+    assert z == pytest.approx(TABLE_TOP_Z + half, abs=0.002)  # resting on the desk
+    assert cube["placed"] is True and cube["place_error"] < 0.02
+    assert "cube0_cube ended at" in err and "(placed:" in err
+
+
+def test_table_report_shows_an_untouched_cube_where_it_was(capsys, tmp_path) -> None:
+    script = _script(
+        tmp_path,
+        "import time\nfrom interbotix_xs_modules.xs_robot.arm import InterbotixManipulatorXS\n"
+        "bot = InterbotixManipulatorXS('rx150', 'arm', 'gripper')\ntime.sleep(0.5)\n",
+    )
+    code, _, err = _run(
+        capsys, str(script), "--scene", "table", "--cube", "0.3", "-0.1",
+        "--place", *map(str, PLACE), "--log", str(tmp_path / "log"),
+    )  # fmt: skip
+    assert code == 0, err
+    cube = _objects(tmp_path / "log")
+    np.testing.assert_allclose(cube["position"], [0.3, -0.1, 0.015], atol=1e-3)
+    assert cube["max_z"] == pytest.approx(0.015, abs=1e-3)
+    assert cube["placed"] is False and "NOT placed" in err
+
+
+def test_table_scene_options_are_validated(capsys, tmp_path) -> None:
+    from rx150_env.errors import ConfigError
+    from rx150_env.sim_session import SimOptions
+
+    script = str(_script(tmp_path, "pass\n"))
+    with pytest.raises(SystemExit) as exc:
+        main(["run-script", "--scene", "desk", script])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--scene" in err and "'floor'" in err and "'table'" in err
+    code, _, err = _run(capsys, "--cube", "0.25", "0", script)
+    assert code == 2 and "--cube needs --scene table" in err and "floor, table" in err
+    code, _, err = _run(capsys, "--scene", "table", "--cube", "0.05", "0", script)
+    assert code == 2 and "cube (0.05, 0)" in err and "0.13 m" in err
+    code, _, err = _run(capsys, "--scene", "table", "--cube", "0.25", "0.9", script)
+    assert code == 2 and "cube y must be in [-0.585, 0.585] m" in err
+    with pytest.raises(ConfigError, match="scene must be one of"):
+        SimOptions(scene="table")
+    with pytest.raises(ConfigError, match="cube needs scene 'scene_table'"):
+        SimOptions(cube=(0.25, 0.0))

@@ -19,6 +19,7 @@ from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.kinematics import GRIPPER_HOME
 from rx150_env.layout import ObsLayout
 from rx150_env.pick_place import sample_object_pose, sample_target
+from rx150_env.table_scene import DEFAULT_CUBE_XY, place_cube
 
 __all__ = [
     "PickPlaceConfig",
@@ -108,8 +109,7 @@ class PickPlaceTask(Task):
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:
         """Resize the scene's cube to ``object_size`` (its mass follows from its density)."""
-        spec.geom("cube0_geom").size = [self.half] * 3
-        spec.body("cube0_cube").pos = [0.25, 0.0, self.half]
+        place_cube(spec, DEFAULT_CUBE_XY, self.config.object_size)
 
     def bind(self, robot: RX150Robot) -> None:
         m = robot.model
