@@ -25,14 +25,14 @@ from __future__ import annotations
 
 import contextlib
 import importlib.util
+import json
 import logging
+import math
 import runpy
 import sys
 import traceback
 import types
 from collections.abc import Iterator
-import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
