@@ -639,7 +639,9 @@ class SimulatedXSDriver:
                     "position": [float(v) for v in self.data.qpos[a : a + 3]],
                     "max_z": float(max(z, self.data.qpos[a + 2])),
                 }
-                for name, a, z in zip(self.object_names, self._obj_adr, self._obj_max_z, strict=True)
+                for name, a, z in zip(
+                    self.object_names, self._obj_adr, self._obj_max_z, strict=True
+                )
             }
 
     def joint_log(self, source: str = "rx150 simulated driver") -> JointLog:
