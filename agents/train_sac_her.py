@@ -3,7 +3,11 @@
 ``python agents/train_sac_her.py --config configs/sac_her_pickplace.yaml --out runs/sac_her``
 trains Stable-Baselines3 SAC with a ``HerReplayBuffer`` ('future' goals) and evaluates it every
 ``eval.freq`` steps on fixed held-out seeds (3,000,000 on), deterministic actions, success at
-the env's 2 cm threshold. It stops at ``total_timesteps`` or after ``max_minutes`` of wall
+the env's 2 cm threshold. With ``demos.episodes`` > 0 the replay buffer starts with that many
+episodes of the scripted expert (``PickPlaceExpert``, reset seeds from 4,000,000, disjoint from
+the evaluation's), stored as ordinary transitions that HER relabels like the agent's own (the
+"demonstrations in the replay buffer" of Vecerik et al. 2017 and Nair et al. 2018): a sparse
+reward the agent would otherwise almost never see. It stops at ``total_timesteps`` or after ``max_minutes`` of wall
 clock, whichever comes first, and writes ``model.zip``, ``config.yaml`` and ``progress.json``
 (one row per evaluation: steps, wall-clock seconds, success rate, mean final distance).
 """
@@ -25,6 +29,7 @@ from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
 from rx150_env.yaml_io import load_yaml
 
 EVAL_SEED = 3_000_000
+DEMO_SEED = 4_000_000
 _SCHEMA = {
     "env_id": None,
     "env_kwargs": None,
@@ -44,7 +49,10 @@ _SCHEMA = {
     "her": {"n_sampled_goal": (1, 64, True), "goal_selection_strategy": None},
     "net_arch": None,
     "eval": {"freq": (1, 10**8, True), "n_episodes": (1, 10**4, True)},
+    "demos": {"episodes": (0, 10**4, True)},
 }
+#: Sections a config may leave out, and what they mean then.
+_OPTIONAL = {"demos": {"episodes": 0}}
 
 
 def load_config(path: str | Path) -> dict[str, Any]:
@@ -53,6 +61,8 @@ def load_config(path: str | Path) -> dict[str, Any]:
     if not isinstance(cfg, dict):
         raise ConfigError(f"config {path}: must be a mapping")
     check_keys(cfg, _SCHEMA, "config")
+    for key, default in _OPTIONAL.items():
+        cfg.setdefault(key, dict(default))
     for key, rule in _SCHEMA.items():
         if key not in cfg:
             raise ConfigError(f"config: missing field {key!r}")
@@ -101,6 +111,42 @@ def evaluate(model: Any, cfg: dict[str, Any]) -> tuple[float, float]:
     return float(np.mean(ok)), float(np.mean(dist))
 
 
+def add_demonstrations(model: Any, cfg: dict[str, Any]) -> dict[str, float]:
+    """Put ``cfg["demos"]["episodes"]`` scripted-expert episodes into ``model.replay_buffer``.
+
+    Each transition goes in as SB3's off-policy collection stores one (batch of one env; the
+    last step of an episode is ``done`` and, being the time limit, ``TimeLimit.truncated``), so
+    HER samples its goals within the expert's episodes. Returns the expert's success rate.
+    """
+    from rx150_env.policies.pick_place import PickPlaceExpert
+
+    env = gym.make(cfg["env_id"], **cfg["env_kwargs"])
+    expert = PickPlaceExpert(env)
+    buffer = model.replay_buffer
+    ok = []
+    for i in range(cfg["demos"]["episodes"]):
+        obs, _ = env.reset(seed=DEMO_SEED + i)
+        expert.reset()
+        done = False
+        while not done:
+            action, _ = expert.predict(obs)
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            info = {**info, "TimeLimit.truncated": truncated and not terminated}
+            buffer.add(
+                {k: v[None] for k, v in obs.items()},
+                {k: v[None] for k, v in next_obs.items()},
+                action[None],
+                np.array([reward]),
+                np.array([done]),
+                [info],
+            )
+            obs = next_obs
+        ok.append(bool(info["is_success"]))
+    env.close()
+    return {"episodes": len(ok), "success_rate": float(np.mean(ok)) if ok else float("nan")}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", required=True)
@@ -140,6 +186,9 @@ def main() -> None:
     )
     start = time.perf_counter()
     rows: list[dict[str, Any]] = []
+    if cfg["demos"]["episodes"]:
+        demos = add_demonstrations(model, cfg)
+        print(json.dumps({"demos": demos, "wall_s": round(time.perf_counter() - start, 1)}))
 
     class Progress(BaseCallback):
         def _on_step(self) -> bool:

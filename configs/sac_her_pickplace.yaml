@@ -19,6 +19,8 @@ her:
   n_sampled_goal: 4
   goal_selection_strategy: future
 net_arch: [256, 256, 256]
+demos:
+  episodes: 0            # scripted-expert episodes put in the replay buffer first
 eval:
   freq: 10000            # env steps between evaluations
   n_episodes: 20         # held-out seeds from 3000000

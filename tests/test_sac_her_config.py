@@ -59,3 +59,51 @@ def test_python_tags_are_not_executed(tmp_path: Path) -> None:
     path.write_text("env_id: !!python/object/apply:os.system ['echo pwned']\n")
     with pytest.raises(LoadError, match="evil.yaml"):
         _script().load_config(path)
+
+
+def test_a_config_without_demos_means_none(tmp_path: Path) -> None:
+    cfg = yaml.safe_load(CONFIG.read_text())
+    cfg.pop("demos", None)
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    assert _script().load_config(path)["demos"] == {"episodes": 0}
+
+
+def test_demonstrations_fill_the_her_buffer_with_the_experts_episodes() -> None:
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    script = _script()
+    cfg = script.load_config(CONFIG)
+    cfg["demos"]["episodes"] = 2
+    env = gym.make(cfg["env_id"])
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs=dict(cfg["her"]),
+        buffer_size=1000,
+        learning_starts=0,
+        policy_kwargs={"net_arch": [8]},
+        device="cpu",
+    )
+    result = script.add_demonstrations(model, cfg)
+    buf = model.replay_buffer
+    assert result == {"episodes": 2, "success_rate": 1.0}
+    assert buf.size() == 2 * 150 and buf.dones[:300, 0].sum() == 2
+    # The expert's episodes end at the target: the stored sparse rewards include successes (0),
+    # and the last step of each is a time-limit end, not a terminal state.
+    assert (buf.rewards[:300, 0] == 0).sum() > 0 and (buf.rewards[:300, 0] == -1).sum() > 0
+    assert buf.timeouts[[149, 299], 0].all()
+    # The first stored action is what the expert did on the first demo episode.
+    replay = gym.make(cfg["env_id"])
+    obs, _ = replay.reset(seed=script.DEMO_SEED)
+    from rx150_env.policies.pick_place import PickPlaceExpert
+
+    action, _ = PickPlaceExpert(replay).predict(obs)
+    assert np.array_equal(buf.actions[0, 0], action)
+    assert np.array_equal(buf.observations["desired_goal"][0, 0], obs["desired_goal"])
+    batch = buf.sample(64)  # HER relabelling over the demo episodes works
+    assert batch.rewards.shape == (64, 1)
