@@ -7,9 +7,10 @@ the env's 2 cm threshold. With ``demos.episodes`` > 0 the replay buffer starts w
 episodes of the scripted expert (``PickPlaceExpert``, reset seeds from 4,000,000, disjoint from
 the evaluation's), stored as ordinary transitions that HER relabels like the agent's own (the
 "demonstrations in the replay buffer" of Vecerik et al. 2017 and Nair et al. 2018): a sparse
-reward the agent would otherwise almost never see. It stops at ``total_timesteps`` or after ``max_minutes`` of wall
-clock, whichever comes first, and writes ``model.zip``, ``config.yaml`` and ``progress.json``
-(one row per evaluation: steps, wall-clock seconds, success rate, mean final distance).
+reward the agent would otherwise almost never see. It stops at ``total_timesteps`` or after
+``max_minutes`` of wall clock, whichever comes first, and writes ``model.zip``, ``config.yaml``
+and ``progress.json`` (one row per evaluation: steps, wall-clock seconds, success rate, mean
+final distance).
 """
 
 from __future__ import annotations
