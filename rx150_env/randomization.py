@@ -68,6 +68,7 @@ __all__ = [
     "EpisodeDraw",
     "DomainRandomizer",
     "add_command_history",
+    "RANDOMIZED_FIELDS",
 ]
 
 #: Largest recipe file read (a recipe is a dozen lines).
@@ -99,6 +100,22 @@ RECIPE_LIMITS: dict[str, tuple[float, float, str]] = {
 }
 _BASES = ("none", "default")
 _SCALAR_KEYS = ("payload_mass", "command_delay", "gravity_tilt")
+#: The ``MjModel`` fields ``DomainRandomizer.apply`` writes (``"opt.<name>"`` for ``MjOption``
+#: fields): what a batched env copies into a world after applying its draw.
+RANDOMIZED_FIELDS = (
+    "actuator_gainprm",
+    "actuator_biasprm",
+    "dof_damping",
+    "dof_frictionloss",
+    "dof_armature",
+    "body_mass",
+    "body_inertia",
+    "body_ipos",
+    "body_iquat",
+    "body_subtreemass",
+    "actuator_delay",
+    "opt.gravity",
+)
 
 
 @dataclass(frozen=True)
@@ -446,7 +463,9 @@ class DomainRandomizer:
         )
 
     def apply(self, draw: EpisodeDraw) -> None:
-        """Write ``draw`` into the model (from the nominal arrays; nothing accumulates)."""
+        """Write ``draw`` into the model (from the nominal arrays; nothing accumulates).
+
+        Writes exactly the fields ``RANDOMIZED_FIELDS`` names."""
         m = self.model
         m.actuator_gainprm[:, 0] = self._gain0 * draw.servo_stiffness
         m.actuator_biasprm[:, 1] = self._bias1 * draw.servo_stiffness

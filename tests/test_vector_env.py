@@ -324,21 +324,19 @@ def test_bad_actions_name_the_shape_and_the_world():
         vec.reset(seed=[1, 2])
 
 
-@pytest.mark.parametrize("key", ["randomize", "servo_profile", "model_params"])
-def test_options_the_batched_worlds_do_not_run_are_refused_not_ignored(key):
-    from rx150_env.model_params import ModelParams
-
-    delayed = ModelParams.nominal().replace(delay=0.01)
-    value = {"randomize": "default", "servo_profile": "interbotix", "model_params": delayed}[key]
-    with pytest.raises(ConfigError, match=f"{key} is not supported by the batched env"):
-        gym.make_vec("RX150Reach-v0", 2, vectorization_mode="vector_entry_point", **{key: value})
+def test_the_servo_profile_the_batched_worlds_do_not_run_is_refused_not_ignored():
+    # Randomisation and identified parameters run per world (test_vector_randomization.py).
+    with pytest.raises(ConfigError, match="servo_profile is not supported by the batched env"):
+        gym.make_vec(
+            "RX150Reach-v0", 2, vectorization_mode="vector_entry_point", servo_profile="interbotix"
+        )
 
 
 def test_identified_parameters_run_in_every_world_as_in_the_single_env():
     from rx150_env.model_params import ModelParams
 
     nominal = ModelParams.nominal()
-    # Without a command delay: identified gains and friction (a delay is refused above).
+    # Identified gains and friction (with a command delay: test_vector_randomization.py).
     params = nominal.replace(
         kp=tuple(0.85 * k for k in nominal.kp),
         frictionloss=tuple(2 * f for f in nominal.frictionloss),

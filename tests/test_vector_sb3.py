@@ -28,6 +28,7 @@ def _equal(a, b):
     [
         ("RX150Reach-v0", {}, 205),
         ("RX150Reach-v0", {"obs_mode": "goal"}, 105),
+        ("RX150Reach-v0", {"randomize": "default"}, 205),
         ("RX150Waypoints-v0", {"settle_time": 0.0}, 505),
     ],
 )

@@ -84,6 +84,9 @@ class BatchPhysics:
         self.qpos: NDArray[np.float64] = b.bind("qpos")
         self.qvel: NDArray[np.float64] = b.bind("qvel")
         self.ctrl: NDArray[np.float64] = b.bind("ctrl")
+        #: (N, nhistory) actuator/sensor history (a command delay's buffer), live; None for a
+        #: model without one.
+        self.history: NDArray[np.float64] | None = b.bind("history") if model.nhistory else None
         self._warnings = b.warning  # (N, mjNWARNING, [lastinfo, number]), live
         self._all = np.arange(self.num_worlds)
         self._ok = np.ones(self.num_worlds, dtype=bool)
@@ -137,17 +140,25 @@ class BatchPhysics:
             ok[np.isin(self._all[rows], list(self.last_error))] = False
         return ok
 
-    def reset(self, ids: ArrayLike | None, qpos: ArrayLike, ctrl: ArrayLike) -> None:
+    def reset(
+        self,
+        ids: ArrayLike | None,
+        qpos: ArrayLike,
+        ctrl: ArrayLike,
+        history: ArrayLike | None = None,
+    ) -> None:
         """Put the worlds ``ids`` at rest at ``qpos`` with targets ``ctrl``, as
         ``RX150Robot.reset`` does one (``mj_resetData``, the state, ``mj_forward``).
 
         Warning counters, time, velocities, activations and the solver's warm start of those
-        worlds go back to zero.
+        worlds go back to zero (the history too, unless ``history`` is given).
 
         Args:
             ids: The worlds, or None for all.
             qpos: (n, nq) or (nq,) positions.
             ctrl: (n, nu) or (nu,) targets.
+            history: (n, nhistory) or (nhistory,) history buffers, written before
+                ``mj_forward`` (a delayed servo's force reads them), or None.
         """
         sel = self._ids(ids)
         if sel is not None and not sel.size:
@@ -157,6 +168,10 @@ class BatchPhysics:
         self.qpos[rows] = qpos
         self.qvel[rows] = 0.0
         self.ctrl[rows] = ctrl
+        if history is not None:
+            if self.history is None:
+                raise ConfigError("history given, but the model has no history buffer")
+            self.history[rows] = history
         self._batch.forward(sel)
 
     def warnings(self, world: int) -> dict[str, int]:

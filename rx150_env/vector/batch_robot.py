@@ -5,16 +5,28 @@ one ``RX150Robot`` and runs N copies of its model in a ``BatchPhysics``. It maps
 actions to servo targets, steps, reports the DH end effector of every world, keeps each
 world's last sound state and puts it back when a world's physics diverges, exactly as
 ``RX150Env`` does for one world. Like ``RX150Robot`` it knows no task.
+
+Domain randomisation runs per world: ``randomize_world`` draws one world's episode with the
+single robot's ``DomainRandomizer`` (which writes it into the single model, the scratch) and
+copies the written fields into that world (``RANDOMIZED_FIELDS``); the world's calibration
+offsets and its generator (the observation noise's) are kept, and ``observe_state`` corrupts
+the readings as ``RX150Robot.observe_state`` does, with the same float64 operations. A model
+with a control history (a command delay) gets each reset world's history filled as
+``reset_ctrl_history`` fills the single robot's.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.envs.robot import NUM_ACTIONS, RX150Robot
+from rx150_env.envs.robot import NUM_ACTIONS, NUM_ARM, RX150Robot
 from rx150_env.kinematics import ee_position_rows
+from rx150_env.model_params import reset_ctrl_history
+from rx150_env.randomization import RANDOMIZED_FIELDS
 from rx150_env.vector.batch_physics import BatchPhysics
 
 __all__ = ["BatchRobot"]
@@ -30,6 +42,9 @@ class BatchRobot:
 
     Attributes:
         ee: (N, 3) DH end-effector positions, updated by ``reset`` and ``step`` (m).
+        ee_sensed: (N, 3) the end effector as the sensors see it (DH of the joint readings),
+            set by ``observe_state``; the same array as ``ee`` without randomisation.
+        randomizer: The single robot's ``DomainRandomizer``, or None.
     """
 
     def __init__(self, robot: RX150Robot, num_worlds: int, nthread: int | None = None) -> None:
@@ -41,6 +56,17 @@ class BatchRobot:
         n = self.num_worlds
         self.ee = np.zeros((n, 3))
         self._good_qpos = np.zeros((n, robot.model.nq))
+        self.randomizer = robot.randomizer
+        self.ee_sensed = self.ee if self.randomizer is None else np.zeros((n, 3))
+        if self.randomizer is not None:
+            self._fields = {name: self.physics.expand(name) for name in RANDOMIZED_FIELDS}
+            self._offset = np.zeros((n, NUM_ARM))
+            rec = self.randomizer.recipe
+            self._noise = rec.qpos_noise > 0.0 or rec.qvel_noise > 0.0
+            self._noise_rngs: list[np.random.Generator | None] = [None] * n
+        # A history buffer (command delay, identified or drawn) is filled at every reset from
+        # a scratch MjData, by the function the single robot uses.
+        self._scratch = mujoco.MjData(robot.model) if robot.model.nhistory else None
 
     @property
     def qpos(self) -> NDArray[np.float64]:
@@ -62,9 +88,41 @@ class BatchRobot:
         """Control period (s)."""
         return self.single.dt
 
+    def randomize_world(self, world: int, rng: np.random.Generator) -> dict[str, Any]:
+        """Draw world ``world``'s episode from ``rng`` and give the world its model fields
+        (before ``reset``; ``RX150Robot.randomize_episode``). ``rng`` keeps drawing the world's
+        observation noise. Returns the draw as plain Python (``info["randomization"]``).
+        Only with a recipe (``self.randomizer`` is not None)."""
+        assert self.randomizer is not None, "randomize_world needs randomize= at construction"
+        drawn = self.randomizer.reset(rng)  # writes the draw into the single (scratch) model
+        m = self.single.model
+        for name, values in self._fields.items():
+            values[world] = getattr(m.opt, name[4:]) if name.startswith("opt.") else getattr(m, name)
+        draw = self.randomizer.last_draw
+        assert draw is not None
+        self._offset[world] = draw.calibration_offset
+        self._noise_rngs[world] = rng
+        return drawn
+
+    def _history_rows(self, ctrl: NDArray) -> NDArray | None:
+        """The history ``reset_ctrl_history`` gives a freshly reset MjData with each row of
+        ``ctrl`` (it depends on the targets and the history layout only, not on the draw)."""
+        d = self._scratch
+        if d is None:
+            return None
+        m = self.single.model
+        rows = np.empty((len(ctrl), m.nhistory))
+        for row, c in enumerate(ctrl):
+            mujoco.mj_resetData(m, d)
+            d.ctrl[:] = c
+            reset_ctrl_history(m, d)
+            rows[row] = d.history
+        return rows
+
     def reset(self, ids: NDArray[np.intp], qpos: ArrayLike, ctrl: ArrayLike) -> None:
         """Put the worlds ``ids`` at rest at ``qpos`` (n, nq) with targets ``ctrl`` (n, nu)."""
-        self.physics.reset(ids, qpos, ctrl)
+        ctrl = np.asarray(ctrl, dtype=np.float64).reshape(len(ids), -1)
+        self.physics.reset(ids, qpos, ctrl, self._history_rows(ctrl))
         self._update(ids)
 
     def action_to_ctrl(self, actions: NDArray, ids: NDArray[np.intp] | None = None) -> NDArray:
@@ -113,17 +171,43 @@ class BatchRobot:
         their finite targets (``RX150Robot.recover``)."""
         r = self.single
         ctrl = self.ctrl[ids]
-        self.physics.reset(
-            ids, self._good_qpos[ids], np.where(np.isfinite(ctrl), ctrl, r.ctrl_center)
-        )
+        ctrl = np.where(np.isfinite(ctrl), ctrl, r.ctrl_center)
+        # As RX150Robot.recover: the world keeps its draw; the history restarts on the targets.
+        self.physics.reset(ids, self._good_qpos[ids], ctrl, self._history_rows(ctrl))
         self._update(ids)
 
-    def observe_state(self, out: NDArray) -> None:
-        """Write every world's ``state_layout`` blocks into ``out`` (N, state size)."""
-        out[:, 0:5] = self.qpos[:, :5]
-        out[:, 5:10] = self.qvel[:, :5]
-        out[:, 10] = self.qpos[:, self.finger_qpos_adr]
-        out[:, 11:14] = self.ee
+    def observe_state(self, out: NDArray, ids: NDArray[np.intp] | None = None) -> None:
+        """Write the ``state_layout`` blocks of the worlds ``ids`` (None: all) into their rows
+        of ``out`` (N, state size).
+
+        With randomisation the joint blocks are the readings (calibration offsets, and noise
+        drawn from each observed world's generator, in world order) and the end-effector block
+        is ``ee_sensed``, their DH position, as ``RX150Robot.observe_state``; worlds not in
+        ``ids`` draw nothing.
+        """
+        rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
+        if self.randomizer is None:
+            out[rows, 0:5] = self.qpos[rows, :5]
+            out[rows, 5:10] = self.qvel[rows, :5]
+        else:
+            # DomainRandomizer.observe_joints over rows: the same operations in the same order.
+            q = self.qpos[rows, :NUM_ARM].copy()
+            qd = self.qvel[rows, :NUM_ARM].copy()
+            q += self._offset[rows]
+            if self._noise:
+                worlds = range(self.num_worlds) if ids is None else ids.tolist()
+                z = np.empty((len(q), 2 * NUM_ARM))
+                rngs = self._noise_rngs
+                for row, world in enumerate(worlds):
+                    z[row] = rngs[world].standard_normal(2 * NUM_ARM)  # type: ignore[union-attr]
+                rec = self.randomizer.recipe
+                q += rec.qpos_noise * z[:, :NUM_ARM]
+                qd += rec.qvel_noise * z[:, NUM_ARM:]
+            out[rows, 0:5] = q
+            out[rows, 5:10] = qd
+            self.ee_sensed[rows] = ee_position_rows(q)
+        out[rows, 10] = self.qpos[rows, self.finger_qpos_adr]
+        out[rows, 11:14] = self.ee_sensed[rows]
 
     def observe_command(self, out: NDArray, actions: NDArray) -> None:
         """Write every world's ``command_layout`` blocks: the latest actions (and in delta

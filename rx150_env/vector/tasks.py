@@ -100,7 +100,7 @@ class BatchReachTask(BatchTask):
 
     def observe(self, out: NDArray[np.float32]) -> None:
         out[:, 0:3] = self.target
-        out[:, 3:6] = self.target - self.robot.ee
+        out[:, 3:6] = self.target - self.robot.ee_sensed
 
     def on_failure(self, ids: NDArray[np.intp]) -> tuple[NDArray, dict[str, Column]]:
         # As ReachTask.on_failure: the recovered state's distance, world by world with the
@@ -212,7 +212,7 @@ class BatchWaypointsTask(BatchTask):
         self.joint_log[world, 0] = self.task.joint_log[0]
 
     def observe(self, out: NDArray[np.float32]) -> None:
-        ee = self.robot.ee
+        ee = self.robot.ee_sensed  # relative to what is sensed, as WaypointsTask
         slot = self.plan_of
         k = np.minimum(self.k, self.num_steps[slot])
         ref = self.ref_pos[slot, k]

@@ -9,6 +9,13 @@ with Gymnasium's default next-step autoreset, the registered time limit, the epi
 at the end of Waypoints episodes and ``info["physics_error"]`` in a world whose physics
 diverged (the other worlds carry on undisturbed).
 
+Domain randomisation (``randomize=``) runs per world: each world draws its episode's model
+parameters, calibration offsets and observation noise from its own generator, as its single
+env would, so the draws differ between worlds and ``info["randomization"]`` at each world's
+reset is its single env's. Identified parameters (``model_params=``, a command delay
+included) run in every world. The servo profile (``servo_profile=``) is refused: use the sync
+env for it.
+
 Made through ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
 nthread=T, **env_kwargs)``, or directly (``RX150ReachVectorEnv(N)``).
 """
@@ -57,7 +64,10 @@ class RX150VectorEnv(VectorEnv):
         num_envs: Number of worlds, 1 to ``MAX_NUM_ENVS``.
         nthread: Physics threads, 1 to 1024; None (default) for the usable cores.
         max_episode_steps: The registered time limit (``TimeLimit``'s), or None for none.
-        **env_kwargs: The single env's keywords (task, robot; ``render_mode`` is refused).
+        **env_kwargs: The single env's keywords (task, robot, ``randomize``,
+            ``model_params``; ``render_mode`` and ``servo_profile`` are refused). The single
+            env's model is the randomiser's scratch: after a reset it holds the last drawn
+            world's parameters.
 
     Raises:
         ValueError: a bad ``num_envs``, ``nthread`` or ``max_episode_steps``, a keyword the
@@ -87,21 +97,15 @@ class RX150VectorEnv(VectorEnv):
                 f"{env_kwargs['render_mode']!r}"
             )
         single = make_single(**env_kwargs)
-        # Per-episode randomisation and the servo profile live in the single robot's reset and
-        # step, which the batched worlds do not run: refuse them rather than ignore them.
-        for key, active in (
-            ("randomize", single.robot.randomizer is not None),
-            ("servo_profile", single.robot.servos is not None),
-            # The batched reset does not refill the actuator history a command delay reads.
-            ("model_params", bool(single.model.actuator_delay.any())),
-        ):
-            if active:
-                single.close()
-                raise ConfigError(
-                    f"{key} is not supported by the batched env yet; got "
-                    f"{env_kwargs[key]!r}: use gymnasium.make_vec(..., "
-                    "vectorization_mode='sync') for it"
-                )
+        # The servo profile lives in the single robot's step, which the batched worlds do not
+        # run: refuse it rather than ignore it.
+        if single.robot.servos is not None:
+            single.close()
+            raise ConfigError(
+                "servo_profile is not supported by the batched env yet; got "
+                f"{env_kwargs['servo_profile']!r}: use gymnasium.make_vec(..., "
+                "vectorization_mode='sync') for it"
+            )
         self.single_env = single
         self.num_envs = n
         self.robot = BatchRobot(single.robot, n, nthread)
@@ -199,18 +203,22 @@ class RX150VectorEnv(VectorEnv):
         self._options = {}
         self._autoreset[ids] = False
         self._was_reset = True
-        return self._observation(), info.build()
+        # A masked reset observes (draws noise for) only the reset worlds, as SyncVectorEnv.
+        return self._observation(None if ids is self._all else ids), info.build()
 
-    def _observation(self) -> Any:
-        self.robot.observe_state(self._obs_state)
+    def _observation(self, ids: NDArray[np.intp] | None = None) -> Any:
+        # Only the worlds ``ids`` (None: all) draw observation noise; the rows of the others
+        # are rewritten unchanged.
+        self.robot.observe_state(self._obs_state, ids)
         self.task.observe(self._obs_task)
         self.robot.observe_command(self._obs_command, self._action)
         if self._goal_keys is None:
             return self._obs.copy()
-        keep, ee, goal = self._goal_keys
+        keep, _, goal = self._goal_keys
         return {
             "observation": self._obs[:, keep],
-            "achieved_goal": self._obs[:, ee].copy(),
+            # The true end effector, as ReachTask (the ee_pos block is the sensed one).
+            "achieved_goal": self.robot.ee.astype(np.float32),
             "desired_goal": self._obs[:, goal].copy(),
         }
 
@@ -219,10 +227,12 @@ class RX150VectorEnv(VectorEnv):
         nq, nu = self.robot.qpos.shape[1], self.robot.ctrl.shape[1]
         qpos, ctrl = np.empty((len(ids), nq)), np.empty((len(ids), nu))
         infos = []
+        randomize = self.robot.randomizer is not None
         for row, world in enumerate(ids.tolist()):
-            qpos[row], ctrl[row], info = self.task.reset_world(
-                world, self._rngs[world], self._options
-            )
+            rng = self._rngs[world]
+            qpos[row], ctrl[row], info = self.task.reset_world(world, rng, self._options)
+            if randomize:  # after the task's draws, as RX150Env.reset
+                info["randomization"] = self.robot.randomize_world(world, rng)
             infos.append(info)
         self.robot.reset(ids, qpos, ctrl)
         # The "previous action" at reset holds the start targets (see RX150Env.reset).
@@ -334,7 +344,7 @@ class RX150VectorEnv(VectorEnv):
         ids = np.asarray(ids, dtype=np.intp)
         infos = self._reset_worlds(ids)
         self._autoreset[ids] = False
-        obs = self._observation()
+        obs = self._observation(ids)
         if isinstance(obs, dict):
             return {k: v[ids] for k, v in obs.items()}, infos
         return obs[ids], infos
