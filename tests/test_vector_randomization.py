@@ -63,6 +63,12 @@ def test_randomized_batch_matches_sync(env_id, n, kwargs, steps, broken, tol, mi
         ends += int((step_s[2] | step_s[3]).sum())
         if broken is not None and t == steps // 2:
             assert "MuJoCo diverged" in info_v["physics_error"][broken]
+            # The recovered world's whole state, its delay history refilled as recover() does.
+            history = vec.robot.physics.history
+            data = sync.envs[broken].unwrapped.data
+            if history is not None:
+                assert np.array_equal(history[broken], data.history)
+            assert np.array_equal(vec.robot.qpos[broken], data.qpos)
     assert ends >= min_ends
     sync.close()
     vec.close()
@@ -145,3 +151,20 @@ def test_randomized_worlds_are_deterministic_across_nthread():
             chunks += [obs.tobytes(), rew.tobytes(), term.tobytes(), trunc.tobytes()]
         runs.append(b"".join(chunks))
     assert runs[0] == runs[1]
+
+
+def test_recover_refills_a_delayed_worlds_history_as_the_single_robot():
+    """A forced divergence leaves zero targets (MuJoCo's own reset), so recover the worlds of
+    equal states with non-zero targets directly: the history restarts on them in both."""
+    kwargs = {"model_params": DELAYED, "randomize": "default"}
+    sync, vec = _pair(REACH, 2, kwargs)
+    sync.reset(seed=5), vec.reset(seed=5)
+    a = np.full((2, 6), 0.4)
+    for _ in range(3):
+        sync.step(a), vec.step(a)
+    single = sync.envs[1].unwrapped.robot
+    single.recover()
+    vec.robot.recover(np.array([1]))
+    assert np.abs(single.data.history).max() > 0.1
+    assert np.array_equal(vec.robot.physics.history[1], single.data.history)
+    assert np.array_equal(vec.robot.qpos[1], single.data.qpos)
