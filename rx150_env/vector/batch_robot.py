@@ -97,7 +97,9 @@ class BatchRobot:
         drawn = self.randomizer.reset(rng)  # writes the draw into the single (scratch) model
         m = self.single.model
         for name, values in self._fields.items():
-            values[world] = getattr(m.opt, name[4:]) if name.startswith("opt.") else getattr(m, name)
+            values[world] = (
+                getattr(m.opt, name[4:]) if name.startswith("opt.") else getattr(m, name)
+            )
         draw = self.randomizer.last_draw
         assert draw is not None
         self._offset[world] = draw.calibration_offset
