@@ -26,6 +26,7 @@ import numpy as np
 import yaml
 
 import rx150_env  # noqa: F401
+from rx150_env.envs.pick_place import PICK_PLACE_MAX_EPISODE_STEPS as EPISODE_STEPS
 from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
 from rx150_env.yaml_io import load_yaml
 
@@ -88,6 +89,13 @@ def load_config(path: str | Path) -> dict[str, Any]:
     )
     if not isinstance(cfg["env_kwargs"], dict):
         raise ConfigError("env_kwargs must be a mapping")
+    # Demos that overflow the buffer would be overwritten before the first update.
+    room = cfg["sac"]["buffer_size"] // EPISODE_STEPS
+    if cfg["demos"]["episodes"] > room:
+        raise ConfigError(
+            f"demos.episodes must be at most sac.buffer_size // {EPISODE_STEPS} = {room} (the "
+            f"demos must fit the replay buffer); got {cfg['demos']['episodes']}"
+        )
     arch = cfg["net_arch"]
     if not (
         isinstance(arch, list) and arch and all(isinstance(n, int) and 1 <= n <= 4096 for n in arch)
@@ -185,11 +193,15 @@ def main() -> None:
         verbose=0,
         **cfg["sac"],
     )
-    start = time.perf_counter()
     rows: list[dict[str, Any]] = []
     if cfg["demos"]["episodes"]:
+        t0 = time.perf_counter()
         demos = add_demonstrations(model, cfg)
-        print(json.dumps({"demos": demos, "wall_s": round(time.perf_counter() - start, 1)}))
+        demos["wall_s"] = round(time.perf_counter() - t0, 1)
+        (out / "demos.json").write_text(json.dumps(demos, indent=2))
+        print(json.dumps({"demos": demos}), flush=True)
+    # Training wall-clock (max_minutes, progress.json) starts after the demos are in.
+    start = time.perf_counter()
 
     class Progress(BaseCallback):
         def _on_step(self) -> bool:

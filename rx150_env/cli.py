@@ -798,7 +798,7 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
             setattr(args, key, value)
     if args.video:
         import torch  # noqa: F401  (before any GL context: see README, "Pitfalls")
-    from rx150_env.script_runner import run_script
+    from rx150_env.script_runner import check_place, run_script
     from rx150_env.sim_session import SimOptions
 
     for flag in ("cube", "place"):
@@ -807,10 +807,12 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
                 f"--{flag} needs --scene table (the only scene with a cube); got --scene "
                 f"{args.scene} (allowed: {', '.join(_RUN_SCRIPT_SCENES)})"
             )
+    from rx150_env.table_scene import check_cube_xy
+
     options = SimOptions(
         realtime=args.realtime,
         scene=_RUN_SCRIPT_SCENES[args.scene],
-        cube=None if args.cube is None else tuple(args.cube),
+        cube=None if args.cube is None else check_cube_xy(args.cube, "--cube"),
         as_model=args.as_model,
         ik=args.ik,
         startup_quirks=not args.no_startup_quirks,
@@ -824,7 +826,7 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         log_dir=args.log,
         video=args.video,
         force_sim=args.force_sim,
-        place=None if args.place is None else tuple(args.place),
+        place=None if args.place is None else check_place(args.place, "--place"),
     )
     return result.exit_code
 

@@ -48,6 +48,7 @@ from rx150_env.sim_session import (
     current_session,
     open_session,
 )
+from rx150_env.table_scene import TABLE_SCENE
 
 __all__ = [
     "RunResult",
@@ -532,7 +533,13 @@ def run_script(
     """
     path = Path(script)
     if place is not None:
-        place = _check_place(place)
+        place = check_place(place)
+        scene = (options or SimOptions()).scene
+        if scene != TABLE_SCENE:
+            raise ConfigError(
+                f"place needs scene {TABLE_SCENE!r} (the only scene with an object); got "
+                f"scene {scene!r}"
+            )
     if not path.is_file():
         raise ConfigError(f"script {str(path)!r} does not exist")
     if log_dir is not None and Path(log_dir).exists() and not Path(log_dir).is_dir():
@@ -605,7 +612,8 @@ def run_script(
     return RunResult(code, session, out, objects)
 
 
-def _check_place(place: Any) -> tuple[float, float]:
+def check_place(place: Any, name: str = "place") -> tuple[float, float]:
+    """A place point (x, y) in m: two finite numbers (``name`` is the field in messages)."""
     from rx150_env.errors import check_number
 
     try:
@@ -613,10 +621,10 @@ def _check_place(place: Any) -> tuple[float, float]:
     except TypeError:
         values = ()
     if len(values) != 2:
-        raise ConfigError(f"place must be two numbers (x, y) in m; got {place!r}")
+        raise ConfigError(f"{name} must be two numbers (x, y) in m; got {place!r}")
     return (
-        float(check_number(values[0], "place x", unit="m")),
-        float(check_number(values[1], "place y", unit="m")),
+        float(check_number(values[0], f"{name} x", unit="m")),
+        float(check_number(values[1], f"{name} y", unit="m")),
     )
 
 

@@ -5,7 +5,8 @@ and, under ``rx150 run-script``, the script's ``time.sleep``, ``rospy.sleep`` an
 clock's ``sleep_for``). A sleep of ``s`` seconds runs the physics of every driver forward by
 ``s`` as fast as the CPU allows and fires the timers that fall due (the gripper's 50 Hz limit
 check) at their simulated times. ``now()`` is the exact sum of the sleeps; the physics follows
-it to the nearest 2 ms step. Same script, same sleeps: the same bytes in every log.
+it to the nearest physics step (2 ms; 1 ms on the desk scene). Same script, same sleeps: the
+same bytes in every log.
 
 **Real time**: a background thread steps the physics at wall-clock speed (and syncs a passive
 MuJoCo viewer when one is attached); ``sleep`` is the real ``time.sleep``.

@@ -25,9 +25,10 @@ their joint states. Here the same duties act on a MuJoCo model (``rx150_env.mode
 * **Trajectories** (``write_trajectory``): each point is written as a new goal at its time, as the
   real driver does.
 
-Stepping is explicit: ``advance_to(t)`` runs physics up to simulated time ``t`` (2 ms steps);
-``rx150_env.sim_clock`` decides when (lockstep or real time). Joint states are sampled at 100 Hz
-(the motor config's ``joint_state_publisher.update_rate``) into a joint log.
+Stepping is explicit: ``advance_to(t)`` runs physics up to simulated time ``t`` (whole physics
+steps: 2 ms on the floor scene, 1 ms on the desk); ``rx150_env.sim_clock`` decides when
+(lockstep or real time). Joint states are sampled at 100 Hz on either scene (the motor config's
+``joint_state_publisher.update_rate``) into a joint log.
 """
 
 from __future__ import annotations
@@ -91,7 +92,7 @@ _VEL_GAIN = np.array([2.0, 2.0, 2.0, 0.5, 0.5, 0.5])  # N m s/rad of the velocit
 _HORN_R, _HORN_L = 0.014, 0.024  # gripper crank (motor config horn_radius, arm_length)
 _LEVER = (FINGER_LIMITS[1] - FINGER_LIMITS[0]) / (1.2680 + 0.3779)  # m of finger per rad of horn
 _FACTORY_P = np.array([800.0, 800.0, 800.0, 640.0, 640.0, 640.0])
-_LOG_EVERY = 5  # physics steps per joint-state sample (2 ms * 5 = 100 Hz)
+_LOG_PERIOD = 0.01  # s between joint-state samples (100 Hz on every scene)
 
 # Registers of the Dynamixel X control table the driver accepts, with the factory values the
 # Interbotix motor config leaves alone (per motor: XM430 x3, XL430 x3).
@@ -195,6 +196,8 @@ class SimulatedXSDriver:
             raise ConfigError(f"start_pose must be one of ('sleep', 'home'); got {start_pose!r}")
         self.robot_name = robot_name
         self.model = load_model(scene) if model is None else model
+        # Physics steps per joint-state sample: 5 on the 2 ms floor scene, 10 on the 1 ms desk.
+        self._log_every = max(1, round(_LOG_PERIOD / float(self.model.opt.timestep)))
         self.data = mujoco.MjData(self.model)
         self.lock = threading.RLock()
         m = self.model
@@ -249,7 +252,7 @@ class SimulatedXSDriver:
         return self._steps * self.dt
 
     def advance_to(self, t: float) -> None:
-        """Run physics until simulated time reaches ``t`` (to the nearest 2 ms step)."""
+        """Run physics until simulated time reaches ``t`` (to the nearest physics step)."""
         with self.lock:
             target = int(math.floor(t / self.dt + 0.5))
             while self._steps < target:
@@ -271,7 +274,7 @@ class SimulatedXSDriver:
         ctrl, step, profile = d.ctrl, mujoco.mj_step, self.profile
         while self._steps < end:
             k0 = self._steps
-            n = min(end - k0, _LOG_EVERY - k0 % _LOG_EVERY)
+            n = min(end - k0, self._log_every - k0 % self._log_every)
             if prof.size and k0 * dt < profile.end_time:
                 if full:  # the common case: plain lists into a slice, no numpy per step
                     position = profile._position_list
@@ -287,7 +290,7 @@ class SimulatedXSDriver:
                     ctrl[act] = profile.goal[prof]
                 step(m, d, nstep=n)
             self._steps = k0 + n
-            if self._steps % _LOG_EVERY == 0:
+            if self._steps % self._log_every == 0:
                 if not (np.isfinite(d.qpos).all() and np.abs(d.qvel).max() < 1e6):
                     raise SimulationError(
                         f"physics diverged at t = {self.time:.3f} s (robot {self.robot_name!r})"

@@ -280,9 +280,16 @@ def test_table_scene_options_are_validated(capsys, tmp_path) -> None:
     code, _, err = _run(capsys, "--cube", "0.25", "0", script)
     assert code == 2 and "--cube needs --scene table" in err and "floor, table" in err
     code, _, err = _run(capsys, "--scene", "table", "--cube", "0.05", "0", script)
-    assert code == 2 and "cube (0.05, 0)" in err and "0.13 m" in err
+    assert code == 2 and "--cube (0.05, 0)" in err and "0.13 m" in err
     code, _, err = _run(capsys, "--scene", "table", "--cube", "0.25", "0.9", script)
-    assert code == 2 and "cube y must be in [-0.585, 0.585] m" in err
+    assert code == 2 and "--cube y must be in [-0.585, 0.585] m" in err
+    code, _, err = _run(capsys, "--scene", "table", "--place", "0.2", "nan", script)
+    assert code == 2 and "--place y" in err and "finite" in err
+    # The Python API refuses a place point where there is no object to place, as the CLI does.
+    from rx150_env.script_runner import run_script
+
+    with pytest.raises(ConfigError, match="place needs scene 'scene_table'"):
+        run_script(script, place=(0.2, 0.1))
     with pytest.raises(ConfigError, match="scene must be one of"):
         SimOptions(scene="table")
     with pytest.raises(ConfigError, match="cube needs scene 'scene_table'"):

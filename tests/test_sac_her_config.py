@@ -43,6 +43,8 @@ def test_shipped_config_loads() -> None:
         (lambda c: c.update(net_arch=[256, -1]), "net_arch"),
         (lambda c: c.pop("eval"), "eval"),
         (lambda c: c.update(total_timesteps=0), "total_timesteps"),
+        (lambda c: c.update(demos={"episodes": -1}), "demos.episodes"),
+        (lambda c: c.update(demos={"episodes": 7000}), r"demos.episodes must be at most"),
     ],
 )
 def test_bad_fields_are_refused_by_name(tmp_path: Path, edit, field: str) -> None:

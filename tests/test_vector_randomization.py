@@ -165,6 +165,6 @@ def test_recover_refills_a_delayed_worlds_history_as_the_single_robot():
     single = sync.envs[1].unwrapped.robot
     single.recover()
     vec.robot.recover(np.array([1]))
-    assert np.abs(single.data.history).max() > 0.1
+    assert np.abs(single.data.ctrl[:5]).max() > 0.1  # non-zero targets: a zero refill would show
     assert np.array_equal(vec.robot.physics.history[1], single.data.history)
     assert np.array_equal(vec.robot.qpos[1], single.data.qpos)
