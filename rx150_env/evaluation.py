@@ -34,6 +34,7 @@ class EpisodeLog:
         mission: Waypoints: the mission flown; Reach: None.
         score: Waypoints: the DH episode score.
         final_distance: Reach: distance to the target at the last step (m).
+        target: Reach: the episode's target (m).
         success: ``info["is_success"]`` of the last step.
         total_reward: Undiscounted return.
         frames: Rendered frames when asked for.
@@ -45,6 +46,7 @@ class EpisodeLog:
     mission: Mission | None = None
     score: EpisodeScore | None = None
     final_distance: float | None = None
+    target: NDArray | None = None
     success: bool = False
     total_reward: float = 0.0
     frames: list[NDArray] = field(default_factory=list)
@@ -124,7 +126,25 @@ def run_episode(
         log.score = score
     if "distance" in info:
         log.final_distance = float(info["distance"])
+    target = getattr(unwrapped, "target", None)
+    if target is not None:
+        log.target = np.array(target, dtype=np.float64)
     return log
+
+
+def _miss(log: EpisodeLog) -> dict[str, Any]:
+    """Where a Reach episode missed: its seed, final distance, target (and its azimuth, radius
+    from the waist axis and height) and where the waist ended."""
+    out: dict[str, Any] = {"seed": log.seed, "final_distance_m": log.final_distance}
+    if log.target is not None:
+        x, y, z = (float(v) for v in log.target)
+        out.update(
+            target_m=[x, y, z],
+            target_azimuth_deg=math.degrees(math.atan2(y, x)),
+            target_radius_m=math.hypot(x, y),
+        )
+    out["final_waist_deg"] = math.degrees(float(log.joints[-1, 0]))
+    return out
 
 
 def _mean_finite(values: list[float]) -> float:
@@ -164,6 +184,7 @@ def summarize(logs: list[EpisodeLog]) -> dict[str, Any]:
             success_rate_10mm=float(np.mean(d < 0.010)),
             mean_final_distance_m=float(d.mean()),
             median_final_distance_m=float(np.median(d)),
+            misses=[_miss(log) for log in logs if not log.final_distance < 0.005],
         )
     out["mean_return"] = float(np.mean([log.total_reward for log in logs]))
     return out

@@ -445,6 +445,17 @@ def test_summarize_reach_logs_is_consistent():
     assert out["mean_return"] == pytest.approx(np.mean([log.total_reward for log in logs]))
     assert "rms_error_m" not in out
     assert all(log.mission is None and log.score is None for log in logs)
+    assert out["misses"] == []  # the baseline reaches every target
+    # A policy that holds the start pose misses, and each miss says where its target was.
+    hold = type("Hold", (), {"predict": lambda self, obs, deterministic=True: (obs[20:26], None)})
+    miss = summarize([run_episode(env, hold(), 3)])["misses"]
+    target = env.unwrapped.target
+    assert len(miss) == 1 and miss[0]["seed"] == 3
+    assert miss[0]["target_m"] == target.tolist()
+    assert miss[0]["target_azimuth_deg"] == pytest.approx(
+        np.degrees(np.arctan2(target[1], target[0]))
+    )
+    assert miss[0]["final_distance_m"] >= 5 * MM
 
 
 # --- report figures ------------------------------------------------------------------------------
