@@ -194,10 +194,9 @@ class ReachTask(Task):
         out[3:6] = self.target - robot.ee_sensed
         if self.target_azimuth:
             # The waist angle that faces the target, as an input: the absolute waist action is
-            # then a linear function of it. From the Cartesian target alone the policy must
-            # learn a jump of ~300 degrees across the empty wedge behind the arm (targets lie
-            # within +-150 degrees), and a smooth network blurs it, turning the waist short for
-            # targets near the wedge (the misses of the policies trained without it).
+            # then a linear function of it, where from the Cartesian target alone the policy
+            # must learn a jump of ~300 degrees across the empty wedge behind the arm (targets
+            # lie within +-150 degrees). What it buys is measured in the README (PPO, Reach).
             out[6] = self.azimuth
         # HER recomputes rewards from the achieved goal, so it is the true end effector (the
         # reward's), which only differs from the sensed one under randomisation.
@@ -294,8 +293,8 @@ class RX150ReachEnv(RX150Env):
 
     ``target_azimuth=True`` inserts one entry after ``target_minus_ee``: ``target_azimuth``,
     the target's azimuth ``atan2(y, x)`` about the waist axis (rad), so 27 entries (33 in delta
-    mode) with ``prev_action`` at 21-26. It removes the waist's seam from what the policy must
-    learn (see ``ReachTask.observe``).
+    mode) with ``prev_action`` at 21-26: the waist angle that faces the target is then an input,
+    not a function with a jump behind the arm that the policy must learn (``ReachTask.observe``).
 
     ``obs_mode="goal"``: ``Dict(observation=(17,) [the state vector without ee_pos, target_pos
     and target_minus_ee; 23 in delta mode; its layout is ``env.unwrapped.task.goal_layout``],
