@@ -1,0 +1,41 @@
+name: ppo_reach_randomized_batch
+env_id: RX150Reach-v0
+env_kwargs:
+  smoothness_weight: 0.2
+  target_azimuth: true
+  randomize: default
+n_envs: 16
+vec_env: batch
+total_timesteps: 4000000
+seed: 0
+torch_threads: 1
+normalize:
+  obs: true
+  reward: true
+  clip_obs: 10.0
+ppo:
+  learning_rate: 0.0003
+  lr_schedule: linear
+  n_steps: 128
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.97
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: null
+policy_kwargs:
+  net_arch:
+  - 256
+  - 256
+  activation_fn: tanh
+  log_std_init: -1.0
+  ortho_init: true
+eval:
+  freq: 100000
+  n_episodes: 128
+  n_envs: 4
+checkpoint_freq: 1000000
+run_id: 370798ab67e7486282dda01350e078c9
