@@ -39,5 +39,12 @@ if ! "$VENV/bin/python" -c "import torch" >/dev/null 2>&1; then
   fi
 fi
 
-$PIP install -e ".[train,video,interbotix,dev,logs,datasets]"
+# The editable install is redone only when what it reads changed (pyproject.toml, this script):
+# code edits need no reinstall, and a warm `make test` skips 9 s of pip.
+STAMP="$VENV/.rx150-setup"
+want=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
+if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ] || ! "$VENV/bin/python" -c "import rx150_env" 2>/dev/null; then
+  $PIP install -e ".[train,video,interbotix,dev,logs,datasets]"
+  echo "$want" > "$STAMP"
+fi
 echo "setup: done ($("$VENV/bin/python" -c 'import rx150_env; print("rx150-env", rx150_env.__version__)'))"

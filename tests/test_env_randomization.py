@@ -1,22 +1,18 @@
 """``randomize=`` and ``servo_profile=`` on every registered configuration.
 
-Off by default and then bit-identical to the envs before the keywords existed (a committed
-reference, recorded from the commit before the integration); on, the checkers still pass, the
+Off by default and then bit-identical to leaving them out (the defaults' behaviour across
+machines is pinned by ``test_fingerprints.py``); on, the checkers still pass, the
 draw is in ``info["randomization"]``, the same seed draws the same values, and the task's own
 draws (targets, missions) do not move.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import pickle
-import platform
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 import pytest
 from env_helpers import CONFIG_IDS, CONFIGS, ENV_IDS, REACH, WAYPOINTS, obs_equal, quick_kwargs
@@ -25,7 +21,6 @@ from env_helpers import run_episode as run
 from rx150_env.errors import ConfigError
 from rx150_env.kinematics import ee_position_single
 
-REFERENCE = Path(__file__).resolve().parent / "data" / "randomize_none_reference.json"
 RANDOMIZED = [(i, {**k, "randomize": "default"}) for i, k in CONFIGS]
 PROFILED = [
     (i, {**k, "servo_profile": {"moving_time": 0.1, "accel_time": 0.05}}) for i, k in CONFIGS
@@ -36,8 +31,7 @@ def _flat(o):
     return np.concatenate([o[k].ravel() for k in sorted(o)]) if isinstance(o, dict) else o
 
 
-def _record(env_id: str, kwargs: dict, steps: int) -> dict:
-    # The same episode as tests/make_randomize_reference.py.
+def _record(env_id: str, kwargs: dict, steps: int = 40) -> dict:
     env = gym.make(env_id, **quick_kwargs(env_id), **kwargs)
     actions = np.random.default_rng(0).uniform(-1, 1, (steps, 6))
     obs, _ = env.reset(seed=123)
@@ -50,26 +44,15 @@ def _record(env_id: str, kwargs: dict, steps: int) -> dict:
             obs, _ = env.reset()
             flat.append(obs)
     env.close()
-    obs_bytes = np.stack([_flat(o) for o in flat]).astype(np.float32)
-    return {
-        "obs_sha256": hashlib.sha256(obs_bytes.tobytes()).hexdigest(),
-        "reward_sha256": hashlib.sha256(np.array(rewards, np.float64).tobytes()).hexdigest(),
-        "last_obs": obs_bytes[-1].astype(float).tolist(),
-        "reward_sum": float(np.sum(rewards)),
-    }
+    return {"obs": np.stack([_flat(o) for o in flat]).tobytes(), "rewards": rewards}
 
 
 @pytest.mark.parametrize(("env_id", "kwargs"), CONFIGS, ids=CONFIG_IDS)
-def test_randomize_none_is_bit_identical_to_the_envs_before_it(env_id, kwargs):
-    ref = json.loads(REFERENCE.read_text())
-    expected = ref["episodes"][CONFIG_IDS[CONFIGS.index((env_id, kwargs))]]
-    explicit = _record(env_id, {**kwargs, "randomize": None, "servo_profile": None}, ref["steps"])
-    assert explicit == _record(env_id, kwargs, ref["steps"])  # None is the default
-    if (platform.machine(), mujoco.__version__) == (ref["machine"], ref["mujoco"]):
-        assert explicit == expected
-    else:  # another CPU family or MuJoCo build: equal to float32 rounding
-        assert np.allclose(explicit["last_obs"], expected["last_obs"], atol=1e-6)
-        assert explicit["reward_sum"] == pytest.approx(expected["reward_sum"], rel=1e-6)
+def test_randomize_none_is_bit_identical_to_the_default(env_id, kwargs):
+    # Byte for byte, within one process. What the default does across machines and releases
+    # is pinned, with a tolerance, by the id's fingerprint (tests/test_fingerprints.py).
+    explicit = _record(env_id, {**kwargs, "randomize": None, "servo_profile": None})
+    assert explicit == _record(env_id, kwargs)
 
 
 @pytest.mark.parametrize(
