@@ -2,7 +2,7 @@
 
 ``python agents/evaluate_robustness.py [--ppo NAME=RUN ...] [--no-baselines] [--out FILE]``
 (``--ablation N``: the seed-mission baseline with one recipe key at a time instead)
-runs ``rx150_env.robustness.evaluate_robustness`` and merges its suites into ``--out``
+runs ``rx150_env.rl.robustness.evaluate_robustness`` and merges its suites into ``--out``
 (default ``results/robustness.json``; suites already there and not rerun are kept), then
 prints the markdown table of everything in the file.
 """
@@ -13,7 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
-from rx150_env.robustness import ablate_recipe, evaluate_robustness, markdown_table
+from rx150_env.rl.robustness import ablate_recipe, evaluate_robustness, markdown_table
 
 
 def main() -> None:

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import yaml
 
-from rx150_env.runs import CONFIG_FILE, MODEL_FILE, STATS_FILE, load_normalization, new_run_id
-from rx150_env.training import (
+from rx150_env.rl.runs import CONFIG_FILE, MODEL_FILE, STATS_FILE, load_normalization, new_run_id
+from rx150_env.rl.training import (
     EVAL_SEED_BASE,
     _checkpoint_callback,
     _finish,

@@ -18,7 +18,7 @@
 # Like `rx150 train`, the zoo divides eval and save frequencies by n_envs and uses the agent's
 # gamma for VecNormalize. Differences: the zoo's evaluation episodes are not the fixed held-out
 # seeds of `rx150 train`; its Monitor wraps the env directly, so the Waypoints ids log
-# is_success only (the score_* columns come from rx150_env.training.EpisodeScoreInfo, which
+# is_success only (the score_* columns come from rx150_env.rl.training.EpisodeScoreInfo, which
 # `rx150 train` puts inside its Monitor); and `rx150 evaluate` reads `rx150 train` run folders
 # (model.zip, vecnormalize.pkl, config.yaml), not the zoo's logs/ layout.
 

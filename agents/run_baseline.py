@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 
-from rx150_env.cli import main
+from rx150_env.cli.app import main
 
 if __name__ == "__main__":
     sys.exit(main(["baseline", *sys.argv[1:]]))

@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 import rx150_env  # noqa: F401
-from rx150_env.evaluation import run_episode, summarize
+from rx150_env.rl.evaluation import run_episode, summarize
 
 
 class Zero:

@@ -26,7 +26,7 @@ import numpy as np
 import yaml
 
 import rx150_env  # noqa: F401
-from rx150_env.envs.pick_place import PICK_PLACE_MAX_EPISODE_STEPS as EPISODE_STEPS
+from rx150_env.envs.tasks.pick_place import PICK_PLACE_MAX_EPISODE_STEPS as EPISODE_STEPS
 from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
 from rx150_env.yaml_io import load_yaml
 

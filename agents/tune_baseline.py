@@ -15,8 +15,8 @@ from pathlib import Path
 import gymnasium as gym
 
 import rx150_env  # noqa: F401
-from rx150_env.evaluation import run_episode, summarize
 from rx150_env.policies import NAIVE, REPORT, BaselineConfig, ScriptedBaseline
+from rx150_env.rl.evaluation import run_episode, summarize
 
 LOOKAHEADS = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04)
 

@@ -1,6 +1,6 @@
 """The implementation a speed change replaced, importable next to the current one.
 
-``before("rx150_env/ik.py")`` returns the module as it was at ``BEFORE_REV`` (read with
+``before("rx150_env/arm/ik.py")`` returns the module as it was at ``BEFORE_REV`` (read with
 ``git show``, so the benchmark times old and new code in the same process, side by side), or
 None when git or the revision is not available (a source archive): the benchmarks then report
 the current code alone.

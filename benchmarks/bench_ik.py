@@ -1,4 +1,4 @@
-"""Benchmark of rx150_env.ik: single-call latency and batch throughput against batch FK.
+"""Benchmark of rx150_env.arm.ik: single-call latency and batch throughput against batch FK.
 
 Prints one JSON object. Single calls (``solve_ik``): the median (and 90th percentile) over
 individually timed calls, per case; batches (``solve_ik_batch``, 1e5 targets from random joint
@@ -33,9 +33,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _before import BEFORE_REV, before  # noqa: E402
 
-from rx150_env import ik  # noqa: E402
-from rx150_env.kinematics import ARM_JOINT_LIMITS, ee_position  # noqa: E402
-from rx150_env.mission import load_mission  # noqa: E402
+from rx150_env.arm import ik  # noqa: E402
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, ee_position  # noqa: E402
+from rx150_env.missions.mission import load_mission  # noqa: E402
 
 SINGLE_CALLS = 2000
 UNREACHABLE_CALLS_BEFORE = 5  # about 0.25 s each before
@@ -203,9 +203,9 @@ def bench_batch(rng: np.random.Generator, old) -> dict:
 def main() -> None:
     t0 = time.perf_counter()
     rng = np.random.default_rng(SEED)
-    old = before("rx150_env/ik.py")
+    old = before("rx150_env/arm/ik.py")
     result = {
-        "benchmark": "rx150_env.ik",
+        "benchmark": "rx150_env.arm.ik",
         "machine": _machine(),
         "before_rev": BEFORE_REV if old else None,
         "aims": {

@@ -3,7 +3,7 @@
 Prints one JSON object:
 
 * ``lockstep``: the pick-and-place example (``examples/interbotix/pick_place.py``) through the
-  runner (``rx150_env.script_runner.run_script``, lockstep, no log): simulated seconds per
+  runner (``rx150_env.interbotix.sim.runner.run_script``, lockstep, no log): simulated seconds per
   wall-clock second (best of 3), with the real API's IK and with ours, next to raw
   ``mujoco.mj_step`` on the same model in the same run (a bare ``nstep`` loop, and a Python loop
   that writes ``ctrl`` every step as the driver does while a profile runs). Aim: at least 20x
@@ -32,13 +32,13 @@ import modern_robotics as mr
 import mujoco
 import numpy as np
 
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS
+from rx150_env.arm.pose_ik import RX150_M, RX150_SLIST, fk, mr_ik
 from rx150_env.interbotix import InterbotixManipulatorXS
 from rx150_env.interbotix import angle_manipulation as ang
-from rx150_env.kinematics import ARM_JOINT_LIMITS
-from rx150_env.model import load_model
-from rx150_env.pose_ik import RX150_M, RX150_SLIST, fk, mr_ik
-from rx150_env.script_runner import run_script
-from rx150_env.sim_session import SimOptions, close_session, open_session
+from rx150_env.interbotix.sim.runner import run_script
+from rx150_env.interbotix.sim.session import SimOptions, close_session, open_session
+from rx150_env.sim.model import load_model
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "interbotix" / "pick_place.py"
 AIM_X_REALTIME = 20.0

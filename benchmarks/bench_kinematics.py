@@ -23,8 +23,8 @@ import time
 import mujoco
 import numpy as np
 
-from rx150_env.kinematics import ARM_JOINT_LIMITS, dh_fk, ee_position, ee_position_single
-from rx150_env.model import load_model
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, dh_fk, ee_position, ee_position_single
+from rx150_env.sim.model import load_model
 
 N_CONFIGS = 100_000
 REPEATS = 5

@@ -31,8 +31,8 @@ import mujoco
 import numpy as np
 
 import rx150_env
-from rx150_env.model import asset_path
-from rx150_env.randomization import DEFAULT_RECIPE, DomainRandomizer, add_command_history
+from rx150_env.sim.model import asset_path
+from rx150_env.sim.randomization import DEFAULT_RECIPE, DomainRandomizer, add_command_history
 
 ROUNDS = 15
 PER_ROUND = 200

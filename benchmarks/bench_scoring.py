@@ -26,8 +26,8 @@ from _before import BEFORE_REV, before  # noqa: E402
 
 import rx150_env  # noqa: E402,F401  (registers the ids)
 from rx150_env import scoring  # noqa: E402
-from rx150_env.evaluation import run_episode  # noqa: E402
 from rx150_env.policies import CONTROLLERS, ScriptedBaseline  # noqa: E402
+from rx150_env.rl.evaluation import run_episode  # noqa: E402
 
 REPEATS = 30
 AIM_MS = 2.0
@@ -45,7 +45,7 @@ def _median_ms(fn, repeats: int = REPEATS) -> float:
 
 def main() -> None:
     t0 = time.perf_counter()
-    old = before("rx150_env/scoring.py")
+    old = before("rx150_env/missions/scoring.py")
     env = gym.make("RX150Waypoints-v0")
     cases = {}
     for name, config in CONTROLLERS.items():
@@ -74,7 +74,7 @@ def main() -> None:
         cases[name] = case
     env.close()
     result = {
-        "benchmark": "rx150_env.scoring.score_episode, seed mission",
+        "benchmark": "rx150_env.missions.scoring.score_episode, seed mission",
         "before_rev": BEFORE_REV if old else None,
         "aim_ms": AIM_MS,
         "repeats": REPEATS,

@@ -30,12 +30,12 @@ import time
 import mujoco
 import numpy as np
 
-from rx150_env.excite import ExcitationConfig, excitation_commands, record
-from rx150_env.kinematics import ARM_JOINT_NAMES
-from rx150_env.model import load_model
-from rx150_env.model_params import ModelParams
-from rx150_env.replay import ReplayPlan, replay, simulate
-from rx150_env.sysid import identify
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES
+from rx150_env.sim.model import load_model
+from rx150_env.sim.params import ModelParams
+from rx150_env.twin.excite import ExcitationConfig, excitation_commands, record
+from rx150_env.twin.replay import ReplayPlan, replay, simulate
+from rx150_env.twin.sysid import identify
 
 MT, AT = 0.6, 0.2
 

@@ -3,7 +3,7 @@
 Prints one JSON object. For each id (RX150Reach-v0, RX150Waypoints-v0) and N = 16, 64, 256,
 env-steps per second (N * vector steps / s, autoreset and episode resets included) of:
 
-* ``batch``: ``RX150VectorEnv`` (``rx150_env.vector``; ``nthread`` = the usable cores);
+* ``batch``: ``RX150VectorEnv`` (``rx150_env.envs.vector_env``; ``nthread`` = the usable cores);
 * ``sync``: ``gymnasium.make_vec(id, N, vectorization_mode="sync")`` over the single envs;
 * ``single``: one ``gym.make(id)`` env (its steps per second);
 * ``raw_batch``: ``mujoco.batch`` physics alone on the same model, same N, same threads,
@@ -41,7 +41,8 @@ import mujoco
 import numpy as np
 
 import rx150_env  # noqa: F401  (registers the ids)
-from rx150_env.vector import BatchPhysics, make_vector_env, usable_cores
+from rx150_env.envs.batch_physics import BatchPhysics, usable_cores
+from rx150_env.registration import make_vector_env
 
 IDS = ("RX150Reach-v0", "RX150Waypoints-v0")
 SIZES = (16, 64, 256)
@@ -182,7 +183,7 @@ def ppo_fps(vec_env: str, n_envs: int, timesteps: int) -> float:
     import torch
     from stable_baselines3 import PPO
 
-    from rx150_env.training import _vec_env, validate_config
+    from rx150_env.rl.training import _vec_env, validate_config
 
     torch.set_num_threads(1)
     cfg = validate_config({"env_id": "RX150Reach-v0", "vec_env": vec_env, "n_envs": n_envs})

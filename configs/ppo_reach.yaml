@@ -1,4 +1,4 @@
-# PPO on RX150Reach-v0 (see rx150_env/training.py for every field).
+# PPO on RX150Reach-v0 (see rx150_env/rl/training.py for every field).
 name: ppo_reach
 env_id: RX150Reach-v0
 env_kwargs:

@@ -18,10 +18,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
-import gymnasium as gym
-
-from rx150_env.envs.pick_place import PICK_PLACE_MAX_EPISODE_STEPS
-from rx150_env.envs.waypoints import WAYPOINTS_MAX_EPISODE_STEPS
+from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS, WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.errors import ConfigError
 
 __all__ = [
@@ -31,6 +28,7 @@ __all__ = [
     "WAYPOINTS_MAX_EPISODE_STEPS",
     "env_entry",
     "register_envs",
+    "make_vector_env",
 ]
 
 #: Task families, and the summary figures ``rx150 evaluate`` reports for each.
@@ -102,29 +100,29 @@ def _compensated_baseline(env: Any) -> Any:
 _ENTRIES = (
     EnvEntry(
         id="RX150Waypoints-v0",
-        entry_point="rx150_env.envs.waypoints:RX150WaypointsEnv",
+        entry_point="rx150_env.envs.tasks.waypoints:RX150WaypointsEnv",
         max_episode_steps=WAYPOINTS_MAX_EPISODE_STEPS,
         task="waypoints",
         success_threshold_m=0.005,
         eval_episodes=50,
         baseline_id="RX150Waypoints-v0",
         variants=({"action_mode": "delta"},),
-        vector_entry_point="rx150_env.vector.vector_env:RX150WaypointsVectorEnv",
+        vector_entry_point="rx150_env.envs.vector_env:RX150WaypointsVectorEnv",
     ),
     EnvEntry(
         id="RX150Reach-v0",
-        entry_point="rx150_env.envs.reach:RX150ReachEnv",
+        entry_point="rx150_env.envs.tasks.reach:RX150ReachEnv",
         max_episode_steps=100,
         task="reach",
         success_threshold_m=0.005,
         eval_episodes=512,
         baseline_id="RX150Reach-v0",
         variants=({"action_mode": "delta"}, {"obs_mode": "goal"}),
-        vector_entry_point="rx150_env.vector.vector_env:RX150ReachVectorEnv",
+        vector_entry_point="rx150_env.envs.vector_env:RX150ReachVectorEnv",
     ),
     EnvEntry(
         id="RX150PickPlace-v0",
-        entry_point="rx150_env.envs.pick_place:RX150PickPlaceEnv",
+        entry_point="rx150_env.envs.tasks.pick_place:RX150PickPlaceEnv",
         max_episode_steps=PICK_PLACE_MAX_EPISODE_STEPS,
         task="pick_place",
         success_threshold_m=0.02,
@@ -134,7 +132,7 @@ _ENTRIES = (
     ),
     EnvEntry(
         id="RX150WaypointsResidual-v0",
-        entry_point="rx150_env.envs.residual:RX150WaypointsResidualEnv",
+        entry_point="rx150_env.envs.tasks.residual:RX150WaypointsResidualEnv",
         max_episode_steps=WAYPOINTS_MAX_EPISODE_STEPS,
         task="waypoints",
         success_threshold_m=0.005,
@@ -155,7 +153,12 @@ def env_entry(env_id: str) -> EnvEntry:
 
 
 def register_envs() -> None:
-    """Register every id in ``ENV_SPECS`` with Gymnasium (idempotent)."""
+    """Register every id in ``ENV_SPECS`` with Gymnasium (idempotent).
+
+    Entry points are strings: registering imports Gymnasium but no env module and no MuJoCo.
+    """
+    import gymnasium as gym
+
     for env_id, e in ENV_SPECS.items():
         if env_id not in gym.registry:
             gym.register(
@@ -165,3 +168,23 @@ def register_envs() -> None:
                 max_episode_steps=e.max_episode_steps,
                 kwargs=dict(e.kwargs),
             )
+
+
+def make_vector_env(env_id: str, num_envs: int, **kwargs: Any) -> Any:
+    """The batched env of a registered id: ``gymnasium.make_vec(id, num_envs,
+    vectorization_mode="vector_entry_point", **kwargs)`` (the registry's ``vector_entry_point``
+    and time limit).
+
+    Raises:
+        ValueError: an id without a batched version, or a bad keyword.
+    """
+    import gymnasium as gym
+
+    batched = sorted(i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None)
+    if env_id not in batched:
+        raise ConfigError(f"env_id must be one of {batched} for the batched env; got {env_id!r}")
+    register_envs()
+    venv = gym.make_vec(
+        env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs
+    )
+    return venv

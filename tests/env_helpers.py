@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 
 import rx150_env  # noqa: F401  (registers the ids)
-from rx150_env.ik import solve_ik
-from rx150_env.mission import Mission, mission_from_dict
+from rx150_env.arm.ik import solve_ik
+from rx150_env.missions.mission import Mission, mission_from_dict
 from rx150_env.registration import ENV_SPECS
 
 WAYPOINTS = "RX150Waypoints-v0"

@@ -123,10 +123,10 @@ def test_wheel_contains_models_configs_and_model_card(installed) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     for want in (
         "rx150_env/__init__.py",
-        "rx150_env/kinematics.py",
+        "rx150_env/arm/kinematics.py",
         "rx150_env/envs/__init__.py",
         "rx150_env/policies/__init__.py",
-        "rx150_env/layout.py",
+        "rx150_env/envs/layout.py",
         "rx150_env/assets/rx150.xml",
         "rx150_env/assets/scene.xml",
         "rx150_env/assets/scene_table.xml",
@@ -148,7 +148,7 @@ def test_installed_wheel_works_outside_the_source_tree(installed, tmp_path: Path
         import json, sys
         import mujoco
         import rx150_env
-        from rx150_env.mission import load_mission
+        from rx150_env.missions.mission import load_mission
         model = rx150_env.load_model("scene")
         robot = rx150_env.load_model("rx150")
         table = rx150_env.load_model("scene_table")  # includes objects/cube.xml

@@ -18,8 +18,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from rx150_env.errors import LoadError
-from rx150_env.mission import load_mission
-from rx150_env.training import load_config
+from rx150_env.missions.mission import load_mission
+from rx150_env.rl.training import load_config
 from rx150_env.yaml_io import MAX_EXPANDED_NODES, MAX_YAML_BYTES, load_yaml, parse_yaml
 
 #: 9 levels of 9 aliases each: 9 ** 9 (387 million) strings from under 1 KB of text.
@@ -34,7 +34,7 @@ ALIAS_BOMB = "\n".join(
 
 def _load_run_config(path: Path):
     """Load ``path`` as the ``config.yaml`` of a run directory."""
-    from rx150_env.training import read_run_config
+    from rx150_env.rl.training import read_run_config
 
     return read_run_config(path.parent)
 

@@ -17,17 +17,19 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES, ee_position_single
+from rx150_env.envs.layout import ObsLayout
 from rx150_env.errors import ConfigError, check_choice, check_number
-from rx150_env.kinematics import ARM_JOINT_NAMES, ee_position_single
-from rx150_env.layout import ObsLayout
-from rx150_env.model import SCENES, as_params, asset_path, reserve_delay_history
-from rx150_env.model_params import ModelParams, apply_model_params, reset_ctrl_history
-from rx150_env.profiled_servos import ProfiledServos, load_profile_settings
-from rx150_env.randomization import (
+from rx150_env.sim.assets import SCENES, asset_path
+from rx150_env.sim.delay import reserve_delay_history, reset_ctrl_history
+from rx150_env.sim.model import as_params
+from rx150_env.sim.params import ModelParams, apply_model_params
+from rx150_env.sim.randomization import (
     DomainRandomizer,
     add_command_history,
     load_recipe,
 )
+from rx150_env.sim.servos import ProfiledServos, load_profile_settings
 
 __all__ = [
     "RX150Robot",
@@ -114,12 +116,12 @@ class RX150Robot:
         max_delta: Largest change of a target per control step in delta mode, per actuator
             (rad for the arm joints; the gripper's is scaled to its 22 mm range).
         scene: The scene to build when ``xml_file`` is None: a shipped scene name
-            (``rx150_env.model.SCENES``) or an MJCF path. Tasks declare theirs.
+            (``rx150_env.sim.model.SCENES``) or an MJCF path. Tasks declare theirs.
         edit_scene: Called with the scene's ``mujoco.MjSpec`` before compilation (a task adds
             its objects there); None for none.
-        randomize: Domain randomisation (``rx150_env.randomization.load_recipe``): None (off),
+        randomize: Domain randomisation (``rx150_env.sim.randomization.load_recipe``): None (off),
             ``"default"``, a mapping or a YAML path. Drawn per episode by ``randomize_episode``.
-        servo_profile: The servo-faithful option (``rx150_env.profiled_servos``): None (step
+        servo_profile: The servo-faithful option (``rx150_env.sim.servos``): None (step
             targets), ``"interbotix"`` or ``{"moving_time": s, "accel_time": s}``: the arm's
             targets reach the MuJoCo servos through the Dynamixel time-based profile.
         model_params: Identified parameters (``ModelParams`` or a ``params.yaml`` path from

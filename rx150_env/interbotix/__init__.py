@@ -2,7 +2,7 @@
 
 A mirror of ``interbotix_xs_modules`` (Interbotix/interbotix_ros_toolboxes): the same class and
 method names, argument order, defaults and return values, driving the simulated RX150 of the
-current session (``rx150_env.sim_session``) instead of the ``xs_sdk`` node::
+current session (``rx150_env.interbotix.sim.session``) instead of the ``xs_sdk`` node::
 
     from rx150_env.interbotix import InterbotixManipulatorXS
 
@@ -14,6 +14,10 @@ The classes here are the current generation (ROS 2 humble+, which also accept RO
 ``rx150_env.interbotix.ros1`` has the ROS 1 flavour. ``rx150 run-script`` makes the real import
 paths (``interbotix_xs_modules.arm``, ``interbotix_xs_modules.xs_robot.arm``, ...) point here.
 Where the simulation differs on purpose, docs/interbotix.md lists it.
+
+What it runs on lives in ``interbotix.sim`` (driver, clock, session, ROS stand-ins, runner).
+May import: ``rx150_env.arm``, ``rx150_env.logs``, ``rx150_env.sim``. Never Gymnasium, a task,
+a policy or the RL layer.
 """
 
 from rx150_env.interbotix.arm import InterbotixArmXSInterface, InterbotixManipulatorXS
@@ -24,7 +28,7 @@ from rx150_env.interbotix.common_robot import (
 )
 from rx150_env.interbotix.core import InterbotixRobotXSCore
 from rx150_env.interbotix.gripper import InterbotixGripperXS, InterbotixGripperXSInterface
-from rx150_env.ros_standins import InterbotixException
+from rx150_env.interbotix.sim.ros_standins import InterbotixException
 
 __all__ = [
     "InterbotixManipulatorXS",

@@ -19,14 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from rx150_env import ros_standins as ros
+from rx150_env.arm.pose_ik import IK_METHODS, closed_form_ik, fk, mr_ik, wrap_theta_list
 from rx150_env.errors import ConfigError, check_choice
 from rx150_env.interbotix import angle_manipulation as ang
 from rx150_env.interbotix import mr_descriptions as mrd
 from rx150_env.interbotix.core import InterbotixRobotXSCore
 from rx150_env.interbotix.gripper import InterbotixGripperXSInterface
-from rx150_env.pose_ik import IK_METHODS, closed_form_ik, fk, mr_ik, wrap_theta_list
-from rx150_env.sim_session import api_call, note
+from rx150_env.interbotix.sim import ros_standins as ros
+from rx150_env.interbotix.sim.session import api_call, note
 
 __all__ = ["InterbotixManipulatorXS", "InterbotixArmXSInterface", "InterbotixGripperXSInterface"]
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from rx150_env.ros_standins import InterbotixException, Node
-from rx150_env.sim_session import current_session
+from rx150_env.interbotix.sim.ros_standins import InterbotixException, Node
+from rx150_env.interbotix.sim.session import current_session
 
 __all__ = [
     "InterbotixRobotNode",

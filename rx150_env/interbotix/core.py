@@ -3,7 +3,7 @@
 Mirrors ``interbotix_xs_modules.(xs_robot.)core``: the ``robot_*`` service and topic calls with
 the real signatures, ``joint_states`` / ``js_index_map`` / ``js_mutex``, and ``pub_group`` /
 ``pub_single`` / ``pub_traj`` publishers, all answered by the simulated driver of this robot
-name (``rx150_env.sim_driver``) instead of the ``xs_sdk`` node.
+name (``rx150_env.interbotix.sim.driver``) instead of the ``xs_sdk`` node.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import threading
 from types import SimpleNamespace
 from typing import Any
 
-from rx150_env import ros_standins as ros
 from rx150_env.errors import ConfigError
-from rx150_env.sim_session import api_call, current_session, note
+from rx150_env.interbotix.sim import ros_standins as ros
+from rx150_env.interbotix.sim.session import api_call, current_session, note
 
 __all__ = ["InterbotixRobotXSCore"]
 

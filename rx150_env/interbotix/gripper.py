@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from rx150_env import ros_standins as ros
 from rx150_env.interbotix.core import InterbotixRobotXSCore
-from rx150_env.sim_session import api_call, note
+from rx150_env.interbotix.sim import ros_standins as ros
+from rx150_env.interbotix.sim.session import api_call, note
 
 __all__ = ["InterbotixGripperXSInterface", "InterbotixGripperXS"]
 

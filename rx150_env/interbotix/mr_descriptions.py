@@ -2,14 +2,14 @@
 
 Mirrors ``interbotix_xs_modules.(xs_robot.)mr_descriptions``: one class per robot model with
 ``Slist`` (6 x n screw axes as columns) and ``M`` (``ee_gripper_link`` at q = 0). Only the
-simulated model, ``rx150``, is here; the numbers live in ``rx150_env.pose_ik``.
+simulated model, ``rx150``, is here; the numbers live in ``rx150_env.arm.pose_ik``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from rx150_env.pose_ik import RX150_M, RX150_SLIST
+from rx150_env.arm.pose_ik import RX150_M, RX150_SLIST
 
 __all__ = ["ModernRoboticsDescription", "rx150"]
 

@@ -14,7 +14,7 @@ from typing import Any
 from rx150_env.interbotix import arm as _arm
 from rx150_env.interbotix import core as _core
 from rx150_env.interbotix import gripper as _gripper
-from rx150_env.sim_session import api_call
+from rx150_env.interbotix.sim.session import api_call
 
 __all__ = [
     "InterbotixManipulatorXS",

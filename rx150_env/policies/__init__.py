@@ -8,6 +8,9 @@
 
 The environments never import this package: the residual env takes its base policy as an
 object (``compensated_baseline`` is the one its registration uses).
+
+May import: ``rx150_env.arm``, ``rx150_env.missions``, ``rx150_env.sim``. Never the envs, the RL
+layer or the CLI.
 """
 
 from __future__ import annotations

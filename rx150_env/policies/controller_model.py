@@ -22,9 +22,9 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES, GRIPPER_HOME
 from rx150_env.errors import ConfigError, check_number
-from rx150_env.kinematics import ARM_JOINT_NAMES, GRIPPER_HOME
-from rx150_env.model import asset_path
+from rx150_env.sim.model import asset_path
 
 __all__ = ["ControllerModel", "NominalArm", "servo_torque", "require_absolute"]
 

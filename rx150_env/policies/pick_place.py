@@ -21,17 +21,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError, check_number
-from rx150_env.ik import solve_ik
-from rx150_env.kinematics import FINGER_LIMITS, ee_position_single
-from rx150_env.pick_place import (
+from rx150_env.arm.grasp import (
     grasp_ee_height,
     grasp_joints,
     gripper_rotation,
     hold_ee_position,
 )
+from rx150_env.arm.ik import solve_ik
+from rx150_env.arm.kinematics import FINGER_LIMITS, ee_position_single
+from rx150_env.arm.trajectory import CubicTrajectory
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.policies.controller_model import ControllerModel, require_absolute
-from rx150_env.trajectory import CubicTrajectory
 
 __all__ = ["ExpertTiming", "PickPlaceExpert", "quat_yaw"]
 

@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.ik import solve_ik
-from rx150_env.kinematics import GRIPPER_HOME
+from rx150_env.arm.ik import solve_ik
+from rx150_env.arm.kinematics import GRIPPER_HOME
 from rx150_env.policies.controller_model import ControllerModel, require_absolute
 
 __all__ = ["ReachBaseline"]

@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rx150_env.arm.ik import solve_ik
+from rx150_env.arm.kinematics import GRIPPER_HOME
 from rx150_env.errors import ConfigError, check_choice, check_number
-from rx150_env.ik import solve_ik
-from rx150_env.kinematics import GRIPPER_HOME
-from rx150_env.mission import Mission
+from rx150_env.missions.mission import Mission
 from rx150_env.policies.controller_model import ControllerModel, require_absolute
 
 __all__ = [

@@ -1,0 +1,224 @@
+"""The robot layer over N worlds: ``RX150Robot``'s servo interface and state, as arrays.
+
+``BatchRobot`` takes its constants (servo ranges, delta scale, keyframes, joint limits) from
+one ``RX150Robot`` and runs N copies of its model in a ``BatchPhysics``. It maps (N, 6)
+actions to servo targets, steps, reports the DH end effector of every world, keeps each
+world's last sound state and puts it back when a world's physics diverges, exactly as
+``RX150Env`` does for one world. Like ``RX150Robot`` it knows no task.
+
+Domain randomisation runs per world: ``randomize_world`` draws one world's episode with the
+single robot's ``DomainRandomizer`` (which writes it into the single model, the scratch) and
+copies the written fields into that world (``RANDOMIZED_FIELDS``); the world's calibration
+offsets and its generator (the observation noise's) are kept, and ``observe_state`` corrupts
+the readings as ``RX150Robot.observe_state`` does, with the same float64 operations. A model
+with a control history (a command delay) gets each reset world's history filled as
+``reset_ctrl_history`` fills the single robot's.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rx150_env.arm.kinematics import ee_position_rows
+from rx150_env.envs.batch_physics import BatchPhysics
+from rx150_env.envs.robot import NUM_ACTIONS, NUM_ARM, RX150Robot
+from rx150_env.sim.delay import reset_ctrl_history
+from rx150_env.sim.randomization import RANDOMIZED_FIELDS
+
+__all__ = ["BatchRobot"]
+
+
+class BatchRobot:
+    """N RX150 arms of one model.
+
+    Args:
+        robot: The single robot whose model, frame skip and action mapping every world uses.
+        num_worlds: Number of worlds (see ``BatchPhysics``).
+        nthread: Threads; None for the usable cores.
+
+    Attributes:
+        ee: (N, 3) DH end-effector positions, updated by ``reset`` and ``step`` (m).
+        ee_sensed: (N, 3) the end effector as the sensors see it (DH of the joint readings),
+            set by ``observe_state``; the same array as ``ee`` without randomisation.
+        randomizer: The single robot's ``DomainRandomizer``, or None.
+    """
+
+    def __init__(self, robot: RX150Robot, num_worlds: int, nthread: int | None = None) -> None:
+        self.single = robot
+        self.physics = BatchPhysics(robot.model, num_worlds, robot.frame_skip, nthread)
+        self.num_worlds = self.physics.num_worlds
+        self.action_mode = robot.action_mode
+        self.finger_qpos_adr = robot.finger_qpos_adr
+        n = self.num_worlds
+        self.ee = np.zeros((n, 3))
+        self._good_qpos = np.zeros((n, robot.model.nq))
+        self.randomizer = robot.randomizer
+        self.ee_sensed = self.ee if self.randomizer is None else np.zeros((n, 3))
+        if self.randomizer is not None:
+            self._fields = {name: self.physics.expand(name) for name in RANDOMIZED_FIELDS}
+            self._offset = np.zeros((n, NUM_ARM))
+            rec = self.randomizer.recipe
+            self._noise = rec.qpos_noise > 0.0 or rec.qvel_noise > 0.0
+            self._noise_rngs: list[np.random.Generator | None] = [None] * n
+        # A history buffer (command delay, identified or drawn) is filled at every reset from
+        # a scratch MjData, by the function the single robot uses.
+        self._scratch = mujoco.MjData(robot.model) if robot.model.nhistory else None
+
+    @property
+    def qpos(self) -> NDArray[np.float64]:
+        """(N, nq) joint positions, live."""
+        return self.physics.qpos
+
+    @property
+    def qvel(self) -> NDArray[np.float64]:
+        """(N, nv) joint velocities, live."""
+        return self.physics.qvel
+
+    @property
+    def ctrl(self) -> NDArray[np.float64]:
+        """(N, nu) servo targets, live."""
+        return self.physics.ctrl
+
+    @property
+    def dt(self) -> float:
+        """Control period (s)."""
+        return self.single.dt
+
+    def randomize_world(self, world: int, rng: np.random.Generator) -> dict[str, Any]:
+        """Draw world ``world``'s episode from ``rng`` and give the world its model fields
+        (before ``reset``; ``RX150Robot.randomize_episode``). ``rng`` keeps drawing the world's
+        observation noise. Returns the draw as plain Python (``info["randomization"]``).
+        Only with a recipe (``self.randomizer`` is not None)."""
+        assert self.randomizer is not None, "randomize_world needs randomize= at construction"
+        drawn = self.randomizer.reset(rng)  # writes the draw into the single (scratch) model
+        m = self.single.model
+        for name, values in self._fields.items():
+            values[world] = (
+                getattr(m.opt, name[4:]) if name.startswith("opt.") else getattr(m, name)
+            )
+        draw = self.randomizer.last_draw
+        assert draw is not None
+        self._offset[world] = draw.calibration_offset
+        self._noise_rngs[world] = rng
+        return drawn
+
+    def _history_rows(self, ctrl: NDArray) -> NDArray | None:
+        """The history ``reset_ctrl_history`` gives a freshly reset MjData with each row of
+        ``ctrl`` (it depends on the targets and the history layout only, not on the draw)."""
+        d = self._scratch
+        if d is None:
+            return None
+        m = self.single.model
+        rows = np.empty((len(ctrl), m.nhistory))
+        for row, c in enumerate(ctrl):
+            mujoco.mj_resetData(m, d)
+            d.ctrl[:] = c
+            reset_ctrl_history(m, d)
+            rows[row] = d.history
+        return rows
+
+    def reset(self, ids: NDArray[np.intp], qpos: ArrayLike, ctrl: ArrayLike) -> None:
+        """Put the worlds ``ids`` at rest at ``qpos`` (n, nq) with targets ``ctrl`` (n, nu)."""
+        ctrl = np.asarray(ctrl, dtype=np.float64).reshape(len(ids), -1)
+        self.physics.reset(ids, qpos, ctrl, self._history_rows(ctrl))
+        self._update(ids)
+
+    def action_to_ctrl(self, actions: NDArray, ids: NDArray[np.intp] | None = None) -> NDArray:
+        """Servo targets for (validated, clipped) actions (n, 6) of the worlds ``ids``
+        (``RX150Robot.action_to_ctrl`` row by row: the same operations)."""
+        r = self.single
+        if self.action_mode == "absolute":
+            return r.ctrl_center + r.ctrl_half_range * actions
+        current = self.ctrl if ids is None else self.ctrl[ids]
+        target = current + r.delta_scale * actions
+        return np.clip(target, r.ctrl_low, r.ctrl_high, out=target)
+
+    def ctrl_to_action(self, ctrl: NDArray) -> NDArray:
+        """The absolute-mode actions that command ``ctrl`` (rows)."""
+        return self.single.ctrl_to_action(ctrl)
+
+    def step(self, ctrl: NDArray, ids: NDArray[np.intp] | None = None) -> NDArray[np.bool_]:
+        """Hold ``ctrl`` for ``frame_skip`` physics steps in the worlds ``ids`` (None: all).
+
+        Returns (n,) bool, False where the physics diverged; the end effector of the sound
+        worlds is updated, and their state becomes the one ``recover`` puts back.
+        """
+        ok = self.physics.step(ctrl, ids)
+        if ok.all():
+            self._update(ids)
+        else:
+            self._update((np.arange(self.num_worlds) if ids is None else ids)[ok])
+        return ok
+
+    def _update(self, ids: NDArray[np.intp] | None) -> None:
+        # Saved after reset and after each sound step (as RX150Env._save_good_state).
+        rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
+        q = self.qpos[rows]
+        self._good_qpos[rows] = q
+        self.ee[rows] = ee_position_rows(q)
+
+    def divergence_message(self, world: int) -> str:
+        """``info["physics_error"]`` of a diverged world (as ``RX150Env``), before ``recover``."""
+        warnings = self.physics.warnings(world)
+        message = f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})"  # as recover()
+        error = self.physics.last_error.get(world)
+        return message if error is None else f"{message}; MuJoCo error: {error}"
+
+    def recover(self, ids: NDArray[np.intp]) -> None:
+        """Put the diverged worlds ``ids`` back at their last sound state, at rest, keeping
+        their finite targets (``RX150Robot.recover``)."""
+        r = self.single
+        ctrl = self.ctrl[ids]
+        ctrl = np.where(np.isfinite(ctrl), ctrl, r.ctrl_center)
+        # As RX150Robot.recover: the world keeps its draw; the history restarts on the targets.
+        self.physics.reset(ids, self._good_qpos[ids], ctrl, self._history_rows(ctrl))
+        self._update(ids)
+
+    def observe_state(self, out: NDArray, ids: NDArray[np.intp] | None = None) -> None:
+        """Write the ``state_layout`` blocks of the worlds ``ids`` (None: all) into their rows
+        of ``out`` (N, state size).
+
+        With randomisation the joint blocks are the readings (calibration offsets, and noise
+        drawn from each observed world's generator, in world order) and the end-effector block
+        is ``ee_sensed``, their DH position, as ``RX150Robot.observe_state``; worlds not in
+        ``ids`` draw nothing.
+        """
+        rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
+        if self.randomizer is None:
+            out[rows, 0:5] = self.qpos[rows, :5]
+            out[rows, 5:10] = self.qvel[rows, :5]
+        else:
+            # DomainRandomizer.observe_joints over rows: the same operations in the same order.
+            q = self.qpos[rows, :NUM_ARM].copy()
+            qd = self.qvel[rows, :NUM_ARM].copy()
+            q += self._offset[rows]
+            if self._noise:
+                worlds = range(self.num_worlds) if ids is None else ids.tolist()
+                z = np.empty((len(q), 2 * NUM_ARM))
+                rngs = self._noise_rngs
+                for row, world in enumerate(worlds):
+                    z[row] = rngs[world].standard_normal(2 * NUM_ARM)  # type: ignore[union-attr]
+                rec = self.randomizer.recipe
+                q += rec.qpos_noise * z[:, :NUM_ARM]
+                qd += rec.qvel_noise * z[:, NUM_ARM:]
+            out[rows, 0:5] = q
+            out[rows, 5:10] = qd
+            self.ee_sensed[rows] = ee_position_rows(q)
+        out[rows, 10] = self.qpos[rows, self.finger_qpos_adr]
+        out[rows, 11:14] = self.ee_sensed[rows]
+
+    def observe_command(self, out: NDArray, actions: NDArray) -> None:
+        """Write every world's ``command_layout`` blocks: the latest actions (and in delta
+        mode the current targets, normalised as ``RX150Robot.observe_command`` does)."""
+        out[:, 0:NUM_ACTIONS] = actions
+        if self.action_mode == "delta":
+            r = self.single
+            out[:, NUM_ACTIONS:] = (self.ctrl - r.ctrl_center) / r.ctrl_half_range
+
+    def render_data(self, world: int = 0) -> mujoco.MjData:
+        """World ``world`` as an ``MjData`` with its kinematics computed (to render it)."""
+        return self.physics.get_data(world)

@@ -1,0 +1,308 @@
+"""The tasks' observation, reward and termination over N worlds, in NumPy.
+
+Each batch task wraps the single task object of the same keywords (``ReachTask``,
+``WaypointsTask``) and takes every parameter from it, so the two can never disagree on a
+weight or a threshold. Resets reuse the single task's ``reset`` world by world (each world
+draws from its own random stream, so the draws are the single env's, in its order); the
+per-step work (``observe``, ``evaluate``) is array math over all worlds at once, written with
+the single task's float64 operations in the same order, so that results match it bit for
+bit (the one exception: NumPy's ``exp`` and ``math.exp`` differ in the last bit now and then,
+so Waypoints' precision term and reward agree to about 1e-16).
+
+Infos are columns: ``{key: (values, mask)}`` over the worlds of a call, assembled into
+Gymnasium's vector-info dicts by ``RX150VectorEnv``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rx150_env.envs.batch_robot import BatchRobot
+from rx150_env.envs.robot import RX150Robot
+from rx150_env.envs.tasks.reach import ReachTask
+from rx150_env.envs.tasks.waypoints import _LIMIT_MARGIN, WaypointsTask
+from rx150_env.missions.scoring import score_episode
+
+__all__ = ["BatchTask", "BatchReachTask", "BatchWaypointsTask", "make_batch_task"]
+
+#: An info column: the values for the worlds of a call (an array, or a list of objects).
+Column = Any
+
+
+def _smoothness(da: NDArray) -> NDArray:
+    """Row-wise ``da @ da``: ``vecdot`` runs the same BLAS dot as the single task's ``@``."""
+    return np.vecdot(da, da)
+
+
+def _sq(x: NDArray) -> NDArray:
+    """``x ** 2`` as Python computes it for a float (C ``pow``; NumPy's ``**`` multiplies,
+    which differs in the last bit now and then)."""
+    return np.float_power(x, 2.0)
+
+
+class BatchTask:
+    """Common part: the single task, its robot, and per-world bookkeeping."""
+
+    def __init__(self, task: Any, robot: BatchRobot) -> None:
+        self.task = task
+        self.robot = robot
+        self.num_worlds = robot.num_worlds
+
+    def reset_world(
+        self, world: int, rng: np.random.Generator, options: dict[str, Any]
+    ) -> tuple[NDArray, NDArray, dict[str, Any]]:
+        """Draw world ``world``'s new episode with its generator (and the reset ``options``,
+        already checked): ``(qpos, ctrl, reset info)``."""
+        single: RX150Robot = self.robot.single
+        qpos, ctrl = self.task.reset(single, rng, dict(options))
+        # The single env's reset info reads the end effector of the reset state from qpos.
+        single.data.qpos[:] = qpos
+        info = self.task.reset_info(single)
+        self._store_world(world)
+        return qpos, ctrl, info
+
+    def _store_world(self, world: int) -> None:
+        """Copy what the single task drew at its reset into world ``world``'s slots."""
+        raise NotImplementedError
+
+    def observe(self, out: NDArray[np.float32]) -> None:
+        """Write every world's ``obs_layout`` blocks into ``out`` (N, task block size)."""
+        raise NotImplementedError
+
+    def evaluate(
+        self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
+    ) -> tuple[NDArray, NDArray, NDArray, dict[str, Column], NDArray[np.intp]]:
+        """Reward, terminated, truncated and info columns for the worlds ``ids`` just
+        stepped (``actions``, ``prev_actions``: their (n, 6) rows). The last item lists the
+        positions (into ``ids``) whose episode-end infos are in the ``"__final__"`` column."""
+        raise NotImplementedError
+
+    def on_failure(self, ids: NDArray[np.intp]) -> tuple[NDArray, dict[str, Column]]:
+        """Reward and info columns for worlds whose physics diverged (``Task.on_failure``)."""
+        reward, single = self.task.on_failure(self.robot.single)
+        return np.full(len(ids), reward), {k: [v] * len(ids) for k, v in single.items()}
+
+
+class BatchReachTask(BatchTask):
+    """``ReachTask`` over N worlds."""
+
+    def __init__(self, task: ReachTask, robot: BatchRobot) -> None:
+        super().__init__(task, robot)
+        self.target = np.zeros((self.num_worlds, 3))
+        self.target32 = np.zeros((self.num_worlds, 3), dtype=np.float32)
+        self.azimuth = np.zeros(self.num_worlds) if task.target_azimuth else None
+
+    def _store_world(self, world: int) -> None:
+        self.target[world] = self.task.target
+        self.target32[world] = self.task._target32
+        if self.azimuth is not None:
+            self.azimuth[world] = self.task.azimuth  # the single task's math.atan2, bit for bit
+
+    def observe(self, out: NDArray[np.float32]) -> None:
+        out[:, 0:3] = self.target
+        out[:, 3:6] = self.target - self.robot.ee_sensed
+        if self.azimuth is not None:
+            out[:, 6] = self.azimuth
+
+    def on_failure(self, ids: NDArray[np.intp]) -> tuple[NDArray, dict[str, Column]]:
+        # As ReachTask.on_failure: the recovered state's distance, world by world with the
+        # single env's float64 operations (diverged worlds are rare: a loop is fine).
+        reward, columns = super().on_failure(ids)
+        columns["distance"] = [
+            float(np.linalg.norm(self.robot.ee[w] - self.target[w])) for w in ids
+        ]
+        return reward, columns
+
+    def evaluate(
+        self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
+    ) -> tuple[NDArray, NDArray, NDArray, dict[str, Column], NDArray[np.intp]]:
+        t = self.task
+        ee = self.robot.ee[ids].astype(np.float32)
+        dist = np.linalg.norm(ee - self.target32[ids], axis=-1).astype(np.float64)
+        smooth = -t.w_smoothness * _smoothness(actions - prev_actions)
+        thr = t.distance_threshold
+        if t.reward_type == "sparse":
+            reward_distance = -(dist > thr).astype(np.float64)
+        else:
+            reward_distance = -dist + t.precision_bonus * (
+                (dist < 2 * thr).astype(np.float64) + (dist < thr)
+            )
+        n = len(ids)
+        info = {
+            "distance": dist,
+            "is_success": dist < thr,
+            "reward_distance": reward_distance,
+            "reward_smoothness": smooth,
+        }
+        no = np.zeros(n, dtype=bool)
+        return reward_distance + smooth, no, no.copy(), info, np.zeros(0, dtype=np.intp)
+
+
+class BatchWaypointsTask(BatchTask):
+    """``WaypointsTask`` over N worlds: one shared plan for a fixed mission, one plan per
+    world for ``mission="random"``."""
+
+    def __init__(self, task: WaypointsTask, robot: BatchRobot) -> None:
+        super().__init__(task, robot)
+        n = self.num_worlds
+        self.random = task._fixed is None
+        self._lookahead = np.array(task._lookahead_steps)
+        self._extra = int(self._lookahead.max())
+        # Plan slots: slot 0 shared by every world (fixed mission), or slot i for world i.
+        slots = n if self.random else 1
+        self.plan_of = np.arange(n) if self.random else np.zeros(n, dtype=np.intp)
+        self._alloc(slots, task.num_steps, task.mission.num_waypoints)
+        self.missions: list[Any] = [task.mission] * slots
+        if not self.random:
+            self._write_plan(0)
+        self.k = np.zeros(n, dtype=np.intp)
+        self.joint_log = np.zeros((n, self._length, 5))
+        lo, hi = robot.single.joint_low, robot.single.joint_high
+        self._margin_low = lo + _LIMIT_MARGIN
+        self._margin_high = hi - _LIMIT_MARGIN
+
+    def _alloc(self, slots: int, num_steps: int, num_wp: int) -> None:
+        self._length = num_steps + 1  # rows of a plan: steps 0..num_steps
+        rows = self._length + self._extra
+        self.ref_pos = np.zeros((slots, rows, 3))
+        self.ref_vel = np.zeros((slots, rows, 3))
+        self.wp = np.zeros((slots, num_wp, 3))
+        self.wp_times = np.full((slots, num_wp), np.inf)
+        self.wp_step = np.full((slots, num_wp), -1, dtype=np.intp)
+        self.num_wp = np.zeros(slots, dtype=np.intp)
+        self.num_steps = np.zeros(slots, dtype=np.intp)
+        self.duration = np.ones(slots)
+
+    def _grow(self, num_steps: int, num_wp: int) -> None:
+        """Make room for a longer plan (random missions differ in length)."""
+        old = (self.ref_pos, self.ref_vel, self.wp, self.wp_times, self.wp_step)
+        old_meta = (self.num_wp, self.num_steps, self.duration, self.joint_log)
+        slots = self.ref_pos.shape[0]
+        self._alloc(slots, max(num_steps, self._length - 1), max(num_wp, self.wp.shape[1]))
+        for new, prev in zip(
+            (self.ref_pos, self.ref_vel, self.wp, self.wp_times, self.wp_step), old, strict=True
+        ):
+            new[:, : prev.shape[1]] = prev
+        self.num_wp, self.num_steps, self.duration = old_meta[0], old_meta[1], old_meta[2]
+        log = np.zeros((self.num_worlds, self._length, 5))
+        log[:, : old_meta[3].shape[1]] = old_meta[3]
+        self.joint_log = log
+
+    def _write_plan(self, slot: int) -> None:
+        t = self.task
+        m = t.mission
+        if t.num_steps + 1 > self._length or m.num_waypoints > self.wp.shape[1]:
+            self._grow(t.num_steps, m.num_waypoints)
+        rows = t.num_steps + 1 + self._extra
+        self.ref_pos[slot, :rows] = t.ref_pos
+        self.ref_vel[slot, :rows] = t.ref_vel
+        w = m.num_waypoints
+        self.wp[slot, :w] = m.waypoints
+        self.wp_times[slot] = np.inf
+        self.wp_times[slot, :w] = m.times
+        self.wp_step[slot] = -1
+        self.wp_step[slot, :w] = t.wp_step
+        self.num_wp[slot] = w
+        self.num_steps[slot] = t.num_steps
+        self.duration[slot] = m.duration
+        self.missions[slot] = m
+
+    def _store_world(self, world: int) -> None:
+        if self.random:
+            self._write_plan(world)
+        self.k[world] = 0
+        self.joint_log[world, 0] = self.task.joint_log[0]
+
+    def observe(self, out: NDArray[np.float32]) -> None:
+        ee = self.robot.ee_sensed  # relative to what is sensed, as WaypointsTask
+        slot = self.plan_of
+        k = np.minimum(self.k, self.num_steps[slot])
+        ref = self.ref_pos[slot, k]
+        out[:, 0:3] = ref
+        out[:, 3:6] = self.ref_vel[slot, k]
+        out[:, 6:9] = ref - ee
+        for j, s in enumerate(self._lookahead):
+            out[:, 9 + 3 * j : 12 + 3 * j] = self.ref_pos[slot, k + s] - ee
+        # Next waypoint: the first whose time is after t (searchsorted, side="right"), capped.
+        t_k = k * self.task.dt
+        nxt = np.minimum((self.wp_times[slot] <= t_k[:, None]).sum(axis=1), self.num_wp[slot] - 1)
+        out[:, 18:21] = self.wp[slot, nxt] - ee
+        out[:, 21] = t_k / self.duration[slot]
+
+    def evaluate(
+        self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
+    ) -> tuple[NDArray, NDArray, NDArray, dict[str, Column], NDArray[np.intp]]:
+        t = self.task
+        r = self.robot
+        slot = self.plan_of[ids]
+        if (self.k[ids] >= self.num_steps[slot]).any():
+            raise RuntimeError("the mission is over (the episode was truncated): call reset()")
+        self.k[ids] += 1
+        k = self.k[ids]
+        q = r.qpos[ids, :5]
+        self.joint_log[ids, k] = q
+        ee = r.ee[ids]
+        ex, ey, ez = ee[:, 0], ee[:, 1], ee[:, 2]
+        ref = self.ref_pos[slot, k]
+        dist = np.sqrt(_sq(ex - ref[:, 0]) + _sq(ey - ref[:, 1]) + _sq(ez - ref[:, 2]))
+        da = actions - prev_actions
+        depth = np.where(
+            q < self._margin_low,
+            self._margin_low - q,
+            np.where(q > self._margin_high, q - self._margin_high, 0.0),
+        )
+        into_margin = 0.0 + depth[:, 0]
+        for j in range(1, 5):
+            into_margin = into_margin + depth[:, j]
+        waypoint = np.zeros(len(ids))
+        hit_step = self.wp_step[slot] == k[:, None]  # (n, W)
+        if hit_step.any():
+            wd = self.wp[slot] - ee[:, None, :]
+            near = np.sqrt((wd * wd).sum(axis=2)) <= t.waypoint_tolerance
+            for j in range(hit_step.shape[1]):
+                waypoint = waypoint + np.where(hit_step[:, j] & near[:, j], t.w_waypoint, 0.0)
+        terms = {
+            "reward_tracking": -t.w_tracking * dist,
+            "reward_precision": t.w_precision * np.exp(-_sq(dist / t.waypoint_tolerance)),
+            "reward_smoothness": -t.w_smoothness * _smoothness(da),
+            "reward_joint_limit": -t.w_limit * into_margin / _LIMIT_MARGIN,
+            "reward_waypoint": waypoint,
+        }
+        reward = 0.0 + terms["reward_tracking"]
+        for name in ("reward_precision", "reward_smoothness", "reward_joint_limit"):
+            reward = reward + terms[name]
+        reward = reward + waypoint
+        truncated = k >= self.num_steps[slot]
+        info: dict[str, Column] = {"tracking_error": dist, "time": k * t.dt, **terms}
+        ends = np.flatnonzero(truncated)
+        if ends.size:
+            info["__final__"] = [self._score(int(ids[e]), int(k[e])) for e in ends]
+        no = np.zeros(len(ids), dtype=bool)
+        return reward, no, truncated, info, ends
+
+    def _score(self, world: int, k: int) -> dict[str, Any]:
+        """The single task's episode-end info for world ``world`` after ``k`` steps."""
+        t = self.task
+        slot = self.plan_of[world]
+        score = score_episode(
+            times=np.arange(k + 1) * t.dt,
+            joints=self.joint_log[world, : k + 1],
+            mission=self.missions[slot],
+            tolerance_m=t.waypoint_tolerance,
+        )
+        return {"episode_score": score.to_dict(), "is_success": score.success}
+
+
+def make_batch_task(task: Any, robot: BatchRobot) -> BatchTask:
+    """The batch counterpart of a single task object."""
+    if isinstance(task, ReachTask):
+        return BatchReachTask(task, robot)
+    if isinstance(task, WaypointsTask):
+        return BatchWaypointsTask(task, robot)
+    raise ValueError(
+        f"no batched version of the task {type(task).__name__}; batched tasks: ReachTask, "
+        "WaypointsTask (use vectorization_mode='sync' for other ids)"
+    )

@@ -1,0 +1,383 @@
+"""``RX150Reach-v0``: bring the end effector to a random target and hold it there."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from rx150_env.arm.ik import solve_ik_batch
+from rx150_env.arm.kinematics import GRIPPER_HOME
+from rx150_env.envs.env import RX150Env
+from rx150_env.envs.layout import ObsLayout
+from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
+from rx150_env.envs.tasks.base import StepResult, Task, goal_observation_space
+from rx150_env.errors import ConfigError, check_choice, check_number
+
+__all__ = [
+    "ReachConfig",
+    "ReachTask",
+    "RX150ReachEnv",
+    "REACH_TASK_LAYOUT",
+    "REACH_OBS_LAYOUT",
+    "AZIMUTH_LAYOUT",
+    "GOAL_BLOCKS",
+    "sample_reach_targets",
+]
+
+#: The task's own observation blocks.
+REACH_TASK_LAYOUT = ObsLayout(
+    [
+        ("target_pos", 3, "m", "target position"),
+        ("target_minus_ee", 3, "m", "target minus end effector"),
+    ]
+)
+#: The block ``target_azimuth=True`` appends to the task's blocks.
+AZIMUTH_LAYOUT = ObsLayout(
+    [("target_azimuth", 1, "rad", "target azimuth about the waist axis, atan2(y, x)")]
+)
+#: The full state observation in absolute mode (delta mode appends ``servo_target``).
+REACH_OBS_LAYOUT = ROBOT_STATE_LAYOUT + REACH_TASK_LAYOUT + COMMAND_LAYOUTS["absolute"]
+#: Blocks that goal mode moves out of ``observation`` into ``achieved_goal``/``desired_goal``.
+GOAL_BLOCKS = ("ee_pos", "target_pos", "target_minus_ee")
+REWARD_TYPES = ("dense", "sparse")
+OBS_MODES = ("state", "goal")
+_MAX_WEIGHT = 1e6  # reward weights above this are typos, and overflow float32 rewards
+# Target region: away from the waist's +-180 degree seam, above the table, inside the reach.
+_AZIMUTH_MAX = np.deg2rad(150.0)
+_RADIUS = (0.10, 0.40)
+_HEIGHT = (0.05, 0.40)
+
+
+def sample_reach_targets(rng: np.random.Generator, n: int) -> NDArray:
+    """``n`` reachable targets (n, 3), uniform in the target region, by rejection."""
+    out = np.empty((0, 3))
+    while out.shape[0] < n:
+        m = 2 * (n - out.shape[0]) + 8
+        az = rng.uniform(-_AZIMUTH_MAX, _AZIMUTH_MAX, m)
+        # Uniform in area of the annulus, not in radius.
+        r = np.sqrt(rng.uniform(_RADIUS[0] ** 2, _RADIUS[1] ** 2, m))
+        z = rng.uniform(*_HEIGHT, m)
+        pts = np.stack([r * np.cos(az), r * np.sin(az), z], axis=1)
+        out = np.concatenate([out, pts[solve_ik_batch(pts).success]])
+    return out[:n]
+
+
+def _check_target(value: Any) -> NDArray:
+    """A reset option ``target``: a reachable (3,) point in metres."""
+    try:
+        target = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        target = np.full(1, np.nan)
+    if target.shape != (3,) or not np.isfinite(target).all():
+        raise ConfigError(f"reset option target must be 3 finite numbers (m); got {value!r}")
+    if not solve_ik_batch(target[None]).success[0]:
+        raise ConfigError(f"reset option target {target.tolist()} is out of the arm's reach")
+    return target
+
+
+@dataclass(frozen=True)
+class ReachConfig:
+    """The keywords of the Reach task (see ``RX150ReachEnv`` for each).
+
+    Validated on construction (``check_choice``, ``check_number``); numbers are stored as plain
+    Python floats.
+    """
+
+    reward_type: str = "dense"
+    obs_mode: str = "state"
+    distance_threshold: float = 0.005
+    precision_bonus: float = 0.1
+    smoothness_weight: float = 0.05
+    reset_noise_scale: float = 0.05
+    failure_penalty: float = 100.0
+    target_azimuth: bool = False
+
+    #: field -> (low, high, low_open, unit)
+    RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
+        "distance_threshold": (0.0, 0.1, True, "m"),
+        "precision_bonus": (0.0, _MAX_WEIGHT, False, ""),
+        "smoothness_weight": (0.0, _MAX_WEIGHT, False, ""),
+        "reset_noise_scale": (0.0, 0.5, False, "rad"),
+        "failure_penalty": (0.0, _MAX_WEIGHT, False, ""),
+    }
+
+    def __post_init__(self) -> None:
+        check_choice(self.reward_type, "reward_type", REWARD_TYPES)
+        check_choice(self.obs_mode, "obs_mode", OBS_MODES)
+        if not isinstance(self.target_azimuth, (bool, np.bool_)):
+            raise ConfigError(f"target_azimuth must be True or False; got {self.target_azimuth!r}")
+        object.__setattr__(self, "target_azimuth", bool(self.target_azimuth))
+        if self.target_azimuth and self.obs_mode == "goal":
+            # HER relabels desired_goal; an observation derived from the goal would go stale.
+            raise ConfigError(
+                "target_azimuth must be False with obs_mode='goal' (the azimuth is a function "
+                "of desired_goal, which HER relabels)"
+            )
+        for name, (low, high, low_open, unit) in self.RANGES.items():
+            value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
+            object.__setattr__(self, name, value)
+
+
+class ReachTask(Task):
+    """Reach a target; see ``RX150ReachEnv``.
+
+    Args:
+        config: The task's settings; defaults when None.
+    """
+
+    obs_layout = REACH_TASK_LAYOUT
+    reset_options = ("target",)
+
+    def __init__(self, config: ReachConfig | None = None) -> None:
+        cfg = ReachConfig() if config is None else config
+        if not isinstance(cfg, ReachConfig):
+            raise ConfigError(f"config must be a ReachConfig; got {config!r}")
+        self.config = cfg
+        self.reward_type = cfg.reward_type
+        self.obs_mode = cfg.obs_mode
+        self.distance_threshold = cfg.distance_threshold
+        self.precision_bonus = cfg.precision_bonus
+        self.w_smoothness = cfg.smoothness_weight
+        self.reset_noise_scale = cfg.reset_noise_scale
+        self.failure_penalty = cfg.failure_penalty
+        self.target_azimuth = cfg.target_azimuth
+        if cfg.target_azimuth:
+            self.obs_layout = REACH_TASK_LAYOUT + AZIMUTH_LAYOUT
+        self.target = np.array([0.25, 0.0, 0.2])
+        self._target32 = self.target.astype(np.float32)
+        self.azimuth = math.atan2(self.target[1], self.target[0])
+        self.goal_layout: ObsLayout | None = None
+        self._achieved = np.zeros(3, dtype=np.float32)
+
+    def observation_space(self, layout: ObsLayout) -> spaces.Space:
+        if self.obs_mode == "state":
+            return super().observation_space(layout)
+        # "observation" is the state vector without the GOAL_BLOCKS.
+        self.goal_layout, self._keep, space = goal_observation_space(layout, GOAL_BLOCKS)
+        self._ee, self._goal = layout["ee_pos"], layout["target_pos"]
+        return space
+
+    def format_observation(self, flat: NDArray, layout: ObsLayout) -> Any:
+        if self.obs_mode == "state":
+            return flat.copy()
+        return {
+            "observation": flat[self._keep],
+            "achieved_goal": self._achieved.copy(),
+            "desired_goal": flat[self._goal].copy(),
+        }
+
+    def reset(
+        self, robot: RX150Robot, np_random: np.random.Generator, options: dict[str, Any]
+    ) -> tuple[NDArray, NDArray]:
+        # The target is drawn even when options give one, so the start noise (and every later
+        # draw) is the same with and without the option.
+        target = sample_reach_targets(np_random, 1)[0]
+        if "target" in options:
+            target = _check_target(options["target"])
+        self.target = target
+        self._target32 = self.target.astype(np.float32)
+        self.azimuth = math.atan2(target[1], target[0])
+        qpos, _ = robot.keyframe("home")
+        noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
+        qpos[:5] = np.clip(qpos[:5] + noise, robot.joint_low, robot.joint_high)
+        qpos[robot.finger_qpos_adr : robot.finger_qpos_adr + 2] = (GRIPPER_HOME, -GRIPPER_HOME)
+        return qpos, np.append(qpos[:5], GRIPPER_HOME)
+
+    def observe(self, robot: RX150Robot, out: NDArray) -> None:
+        # What the policy can know: the target relative to the end effector it senses.
+        out[0:3] = self.target
+        out[3:6] = self.target - robot.ee_sensed
+        if self.target_azimuth:
+            # The waist angle that faces the target, as an input: the absolute waist action is
+            # then a linear function of it, where from the Cartesian target alone the policy
+            # must learn a jump of ~300 degrees across the empty wedge behind the arm (targets
+            # lie within +-150 degrees). What it buys is measured in the README (PPO, Reach).
+            out[6] = self.azimuth
+        # HER recomputes rewards from the achieved goal, so it is the true end effector (the
+        # reward's), which only differs from the sensed one under randomisation.
+        self._achieved = np.asarray(robot.ee, dtype=np.float32)
+
+    def _distance_reward(self, d: NDArray | float) -> NDArray | float:
+        """Distance term for a distance or an array of them (float64; equal values either way,
+        so the step reward and ``compute_reward`` agree bit for bit)."""
+        d = np.asarray(d, dtype=np.float64)
+        thr = self.distance_threshold
+        if self.reward_type == "sparse":
+            return -(d > thr).astype(np.float64)
+        # Two bonuses sharpen the gradient where plain -d is nearly flat near the target.
+        return -d + self.precision_bonus * ((d < 2 * thr).astype(np.float64) + (d < thr))
+
+    def compute_reward(self, achieved_goal: NDArray, desired_goal: NDArray, info: Any) -> NDArray:
+        """Vectorised reward for HER: distance terms of the goals plus the logged smoothness."""
+        d = np.linalg.norm(np.asarray(achieved_goal) - np.asarray(desired_goal), axis=-1)
+        if isinstance(info, dict):
+            smooth = info.get("reward_smoothness", 0.0)
+        else:
+            smooth = np.array([i.get("reward_smoothness", 0.0) for i in np.ravel(info)]).reshape(
+                np.shape(d)
+            )
+        return self._distance_reward(d) + smooth
+
+    def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
+        # The distance is taken between the float32 goals exactly as the observation reports
+        # them, so that compute_reward(obs["achieved_goal"], obs["desired_goal"], info) equals
+        # the step reward bit for bit (SB3's check_env and HER relabelling rely on it).
+        ee = np.asarray(robot.ee, dtype=np.float32)
+        dist = float(np.linalg.norm(ee - self._target32, axis=-1))
+        da = action - prev_action
+        smooth = -self.w_smoothness * float(da @ da)
+        thr = self.distance_threshold
+        if self.reward_type == "sparse":
+            reward_distance = -float(dist > thr)
+        else:  # the scalar form of _distance_reward: the same float64 operations
+            reward_distance = -dist + self.precision_bonus * (float(dist < 2 * thr) + (dist < thr))
+        info = {
+            "distance": dist,
+            "is_success": dist < thr,
+            "reward_distance": reward_distance,
+            "reward_smoothness": smooth,
+        }
+        return reward_distance + smooth, False, False, info
+
+    def reset_info(self, robot: RX150Robot) -> dict[str, Any]:
+        dist = float(np.linalg.norm(np.array(robot.ee_position()) - self.target))
+        return {"distance": dist, "is_success": dist < self.distance_threshold}
+
+    def on_failure(self, robot: RX150Robot) -> tuple[float, dict[str, Any]]:
+        # The distance of the recovered (last finite) state: every final step carries the
+        # keys a Monitor(info_keywords=("is_success", "distance")) reads.
+        reward, info = super().on_failure(robot)
+        return reward, {**info, "distance": self.reset_info(robot)["distance"]}
+
+    def markers(self) -> list[dict[str, Any]]:
+        import mujoco
+
+        return [
+            {
+                "pos": self.target,
+                "size": np.full(3, 0.01),
+                "rgba": np.array([0.1, 0.8, 0.2, 0.7]),
+                "type": mujoco.mjtGeom.mjGEOM_SPHERE,
+                "label": "",
+            }
+        ]
+
+
+class RX150ReachEnv(RX150Env):
+    """Bring the RX150's end effector to a random target and keep it there.
+
+    ## Action space
+    As ``RX150Waypoints-v0``: ``Box(-1, 1, (6,), float32)`` joint-position targets.
+
+    ## Observation space
+    ``obs_mode="state"``: ``Box(-OBS_LIMIT, OBS_LIMIT, (26,), float32)`` (``OBS_LIMIT`` is the
+    largest finite float32: unbounded in practice, but finite so that checkers do not warn)
+
+    (32 entries in delta mode). Slice it by name: ``obs[env.unwrapped.obs_layout["target_pos"]]``.
+
+    | index | name | meaning | unit |
+    |---|---|---|---|
+    | 0-4 | joint_pos | joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate | rad |
+    | 5-9 | joint_vel | joint velocities | rad/s |
+    | 10 | gripper_pos | left finger position | m |
+    | 11-13 | ee_pos | end-effector (ee_gripper) position, DH FK | m |
+    | 14-16 | target_pos | target position | m |
+    | 17-19 | target_minus_ee | target minus end effector | m |
+    | 20-25 | prev_action | previous action | - |
+    | 26-31 | servo_target | delta mode only: the current servo targets, normalised | - |
+
+    ``target_azimuth=True`` inserts one entry after ``target_minus_ee``: ``target_azimuth``,
+    the target's azimuth ``atan2(y, x)`` about the waist axis (rad), so 27 entries (33 in delta
+    mode) with ``prev_action`` at 21-26: the waist angle that faces the target is then an input,
+    not a function with a jump behind the arm that the policy must learn (``ReachTask.observe``).
+
+    ``obs_mode="goal"``: ``Dict(observation=(17,) [the state vector without ee_pos, target_pos
+    and target_minus_ee; 23 in delta mode; its layout is ``env.unwrapped.task.goal_layout``],
+    achieved_goal=(3,) ee position, desired_goal=(3,) target)``, with a vectorised
+    ``compute_reward(achieved_goal, desired_goal, info)`` for HER.
+
+    ## Rewards (``info["reward_<name>"]``)
+    | term | dense | sparse |
+    |---|---|---|
+    | distance | ``-d + precision_bonus * ([d < 2 thr] + [d < thr])`` | ``-[d > thr]`` |
+    | smoothness | ``-smoothness_weight * |a - a_prev|^2`` | same |
+    | failure | ``-failure_penalty`` on a step whose physics diverged (the episode ends; no other term) | same |
+
+    d is the distance (m) from ee_gripper to the target, thr = ``distance_threshold`` (5 mm).
+    ``info["is_success"]``: d < thr (SB3 reads it on the final step); ``info["distance"]``.
+
+    ## Starting state
+    The ``home`` keyframe plus uniform noise of ``reset_noise_scale`` rad per arm joint.
+    Targets are uniform in a region 0.10-0.40 m from the waist axis, 0.05-0.40 m high, within
+    +-150 degrees of azimuth (clear of the waist's +-180 degree seam), and reachable.
+
+    ``reset(options={"target": xyz})`` puts the target at ``xyz`` (m, reachable) instead of
+    drawing it; no other option is accepted.
+
+    ## Episode end
+    Never terminates except on a physics error (``info["physics_error"]``); truncated after
+    ``max_episode_steps=100`` (2 s) by registration.
+
+    ## Arguments
+    | keyword | default |
+    |---|---|
+    | reward_type | ``"dense"`` (or ``"sparse"``) |
+    | obs_mode | ``"state"`` (or ``"goal"``) |
+    | distance_threshold | 0.005 m |
+    | precision_bonus, smoothness_weight | 0.1, 0.05 |
+    | reset_noise_scale | 0.05 rad |
+    | failure_penalty | 100 (as being 1 m off for a whole 100-step episode) |
+    | target_azimuth | ``False`` (``True``: observe the target's azimuth, see above) |
+    | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name, randomize, servo_profile, model_params | as ``RX150Waypoints-v0`` |
+
+    ## Version history
+    * v0: initial release. Since the foundation refactor: a physics error pays
+      ``-failure_penalty`` (was 0); delta mode observes the servo targets.
+      ``randomize`` and ``servo_profile`` keywords (off by default: unchanged episodes).
+      ``target_azimuth`` keyword (off by default: unchanged spaces).
+    """
+
+    def __init__(
+        self,
+        reward_type: str = "dense",
+        obs_mode: str = "state",
+        distance_threshold: float = 0.005,
+        precision_bonus: float = 0.1,
+        smoothness_weight: float = 0.05,
+        reset_noise_scale: float = 0.05,
+        failure_penalty: float = 100.0,
+        target_azimuth: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        """Task keywords as in the table above; ``kwargs`` are the robot and rendering
+        keywords of ``RX150Env`` (``action_mode``, ``max_delta``, ``xml_file``, ``frame_skip``,
+        ``default_camera_config``, ``render_mode``, ``width``, ``height``, ``camera_name``,
+        ``randomize``, ``servo_profile``)."""
+        super().__init__(
+            ReachTask(
+                ReachConfig(
+                    reward_type=reward_type,
+                    obs_mode=obs_mode,
+                    distance_threshold=distance_threshold,
+                    precision_bonus=precision_bonus,
+                    smoothness_weight=smoothness_weight,
+                    reset_noise_scale=reset_noise_scale,
+                    failure_penalty=failure_penalty,
+                    target_azimuth=target_azimuth,
+                )
+            ),
+            **kwargs,
+        )
+        if obs_mode == "goal":
+            # Defined only here: SB3's check_env treats any env with compute_reward as a GoalEnv.
+            self.compute_reward = self.task.compute_reward
+
+    @property
+    def target(self) -> NDArray:
+        """The current target position (m)."""
+        return self.task.target

@@ -1,0 +1,399 @@
+"""``RX150VectorEnv``: N worlds of one task in one process, stepped by ``mujoco.batch``.
+
+A ``gymnasium.vector.VectorEnv`` whose physics runs on a thread pool and whose observation,
+reward, termination and reset logic are the tasks' written over arrays
+(``rx150_env.envs.tasks.batched``). For the same seeds and actions it returns what
+``SyncVectorEnv`` over the single envs returns (``gymnasium.make_vec(id, N,
+vectorization_mode="sync")``): observations, rewards, terminations, truncations and infos,
+with Gymnasium's default next-step autoreset, the registered time limit, the episode scores
+at the end of Waypoints episodes and ``info["physics_error"]`` in a world whose physics
+diverged (the other worlds carry on undisturbed).
+
+Domain randomisation (``randomize=``) runs per world: each world draws its episode's model
+parameters, calibration offsets and observation noise from its own generator, as its single
+env would, so the draws differ between worlds and ``info["randomization"]`` at each world's
+reset is its single env's. Identified parameters (``model_params=``, a command delay
+included) run in every world. The servo profile (``servo_profile=``) is refused: use the sync
+env for it.
+
+Made through ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
+nthread=T, **env_kwargs)``, or directly (``RX150ReachVectorEnv(N)``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from rx150_env.envs.batch_robot import BatchRobot
+from rx150_env.envs.env import RX150Env
+from rx150_env.envs.robot import NUM_ACTIONS
+from rx150_env.envs.tasks.batched import make_batch_task
+from rx150_env.envs.tasks.reach import RX150ReachEnv
+from rx150_env.envs.tasks.waypoints import WAYPOINTS_MAX_EPISODE_STEPS, RX150WaypointsEnv
+from rx150_env.envs.vector_info import InfoBuilder
+from rx150_env.errors import ConfigError, check_keys, check_number
+
+__all__ = [
+    "RX150VectorEnv",
+    "RX150ReachVectorEnv",
+    "RX150WaypointsVectorEnv",
+    "MAX_NUM_ENVS",
+]
+
+#: Most worlds one vector env accepts (memory: a Waypoints world logs its episode's joints).
+MAX_NUM_ENVS = 16384
+
+
+class RX150VectorEnv(VectorEnv):
+    """N worlds of one RX150 task, batched.
+
+    Args:
+        make_single: The single env class (or factory) of the task; called once with
+            ``env_kwargs`` to validate them and to supply the model, the action mapping and
+            the task parameters.
+        num_envs: Number of worlds, 1 to ``MAX_NUM_ENVS``.
+        nthread: Physics threads, 1 to 1024; None (default) for the usable cores.
+        max_episode_steps: The registered time limit (``TimeLimit``'s), or None for none.
+        **env_kwargs: The single env's keywords (task, robot, ``randomize``,
+            ``model_params``; ``render_mode`` and ``servo_profile`` are refused). The single
+            env's model is the randomiser's scratch: after a reset it holds the last drawn
+            world's parameters.
+
+    Raises:
+        ValueError: a bad ``num_envs``, ``nthread`` or ``max_episode_steps``, a keyword the
+            single env refuses, or a task/option without a batched version.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        make_single: Callable[..., RX150Env],
+        num_envs: int,
+        *,
+        nthread: int | None = None,
+        max_episode_steps: int | None = None,
+        **env_kwargs: Any,
+    ) -> None:
+        n = check_number(num_envs, "num_envs", 1, MAX_NUM_ENVS, integer=True)
+        if max_episode_steps is not None:
+            max_episode_steps = check_number(
+                max_episode_steps, "max_episode_steps", 1, 10**9, integer=True
+            )
+        if env_kwargs.get("render_mode") is not None:
+            raise ConfigError(
+                "render_mode must be None for the batched env (render one world through "
+                "render_data(i), or use vectorization_mode='sync'); got "
+                f"{env_kwargs['render_mode']!r}"
+            )
+        single = make_single(**env_kwargs)
+        # The servo profile lives in the single robot's step, which the batched worlds do not
+        # run: refuse it rather than ignore it.
+        if single.robot.servos is not None:
+            single.close()
+            raise ConfigError(
+                "servo_profile is not supported by the batched env yet; got "
+                f"{env_kwargs['servo_profile']!r}: use gymnasium.make_vec(..., "
+                "vectorization_mode='sync') for it"
+            )
+        self.single_env = single
+        self.num_envs = n
+        self.robot = BatchRobot(single.robot, n, nthread)
+        self.task = make_batch_task(single.task, self.robot)
+        self.max_episode_steps = max_episode_steps
+        self.single_observation_space = single.observation_space
+        self.single_action_space = single.action_space
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.metadata = {**self.metadata, "render_fps": single.metadata["render_fps"]}
+        self.render_mode = None
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        # One float32 buffer, written block by block as RX150Env writes its observation:
+        # [robot state | task blocks | robot command].
+        self.obs_layout = single.obs_layout
+        self._obs = np.zeros((n, self.obs_layout.size), dtype=np.float32)
+        n_state, n_task = single.robot.state_layout.size, single.task.obs_layout.size
+        self._obs_state = self._obs[:, :n_state]
+        self._obs_task = self._obs[:, n_state : n_state + n_task]
+        self._obs_command = self._obs[:, n_state + n_task :]
+        self._goal_keys = None
+        if isinstance(self.single_observation_space, spaces.Dict):  # Reach's goal mode
+            names = single.task.goal_layout.names
+            self._goal_keys = (
+                self.obs_layout.indices(names),
+                self.obs_layout["ee_pos"],
+                self.obs_layout["target_pos"],
+            )
+        self._options: dict[str, Any] = {}
+        self._action = np.zeros((n, NUM_ACTIONS))
+        self._prev_action = np.zeros((n, NUM_ACTIONS))
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._all = np.arange(n)
+        self._was_reset = False
+
+    @property
+    def nthread(self) -> int:
+        """Threads of the physics pool."""
+        return self.robot.physics.nthread
+
+    @property
+    def dt(self) -> float:
+        """Control period (s)."""
+        return self.robot.dt
+
+    def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
+        n = self.num_envs
+        if seed is None:
+            return [None] * n
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(n)]
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ConfigError(f"seed must be None, an int or a list of {n} seeds; got {seed!r}")
+        return seeds
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Reset every world (or those of ``options["reset_mask"]``); seeds as
+        ``SyncVectorEnv``: an int seeds world i with ``seed + i``, a list one each. Other
+        ``options`` are the task's reset options, the same for every world."""
+        seeds = self._seeds(seed)
+        ids = self._all
+        if options is None:
+            options = {}
+        elif not isinstance(options, dict):
+            raise ConfigError(f"reset options must be None or a dict; got {options!r}")
+        options = dict(options)
+        if "reset_mask" in options:
+            mask = options["reset_mask"]
+            if (
+                not (
+                    isinstance(mask, np.ndarray)
+                    and mask.dtype == np.bool_
+                    and mask.shape == (self.num_envs,)
+                )
+                or not mask.any()
+            ):
+                raise ConfigError(
+                    f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) "
+                    "with at least one True"
+                )
+            ids = np.flatnonzero(options.pop("reset_mask"))
+        # Every world gets the same options, as SyncVectorEnv passes them to every env; they
+        # hold for the episodes this reset starts (autoresets draw without them, as there).
+        check_keys(options, self.single_env.task.reset_options, "reset options")
+        self._options = options
+        for i in ids.tolist():
+            if seeds[i] is not None or self._rngs[i] is None:
+                self._rngs[i] = seeding.np_random(seeds[i])[0]
+        info = InfoBuilder(self.num_envs)
+        info.add_dicts(ids, self._reset_worlds(ids))
+        self._options = {}
+        self._autoreset[ids] = False
+        self._was_reset = True
+        # A masked reset observes (draws noise for) only the reset worlds, as SyncVectorEnv.
+        return self._observation(None if ids is self._all else ids), info.build()
+
+    def _observation(self, ids: NDArray[np.intp] | None = None) -> Any:
+        # Only the worlds ``ids`` (None: all) draw observation noise; the rows of the others
+        # are rewritten unchanged.
+        self.robot.observe_state(self._obs_state, ids)
+        self.task.observe(self._obs_task)
+        self.robot.observe_command(self._obs_command, self._action)
+        if self._goal_keys is None:
+            return self._obs.copy()
+        keep, _, goal = self._goal_keys
+        return {
+            "observation": self._obs[:, keep],
+            # The true end effector, as ReachTask (the ee_pos block is the sensed one).
+            "achieved_goal": self.robot.ee.astype(np.float32),
+            "desired_goal": self._obs[:, goal].copy(),
+        }
+
+    def _reset_worlds(self, ids: NDArray[np.intp]) -> list[dict[str, Any]]:
+        """New episodes in the worlds ``ids``, each drawn from its own generator."""
+        nq, nu = self.robot.qpos.shape[1], self.robot.ctrl.shape[1]
+        qpos, ctrl = np.empty((len(ids), nq)), np.empty((len(ids), nu))
+        infos = []
+        randomize = self.robot.randomizer is not None
+        for row, world in enumerate(ids.tolist()):
+            rng = self._rngs[world]
+            qpos[row], ctrl[row], info = self.task.reset_world(world, rng, self._options)
+            if randomize:  # after the task's draws, as RX150Env.reset
+                info["randomization"] = self.robot.randomize_world(world, rng)
+            infos.append(info)
+        self.robot.reset(ids, qpos, ctrl)
+        # The "previous action" at reset holds the start targets (see RX150Env.reset).
+        if self.robot.action_mode == "absolute":
+            self._action[ids] = self.robot.ctrl_to_action(ctrl)
+        else:
+            self._action[ids] = 0.0
+        self._prev_action[ids] = self._action[ids]
+        self._elapsed[ids] = 0
+        return infos
+
+    def _validate_actions(self, actions: Any) -> NDArray:
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.num_envs, NUM_ACTIONS):
+            raise ConfigError(
+                f"actions must have shape ({self.num_envs}, {NUM_ACTIONS}) (one row per world: "
+                "waist, shoulder, elbow, wrist_angle, wrist_rotate, gripper); got shape "
+                f"{a.shape}"
+            )
+        # A finite sum proves every entry finite (one reduction on the hot path).
+        if not math.isfinite(a.sum()):
+            bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+            if bad.size:
+                raise ConfigError(
+                    f"actions of world(s) {bad.tolist()} contain NaN or inf "
+                    f"(world {bad[0]}: {a[bad[0]].tolist()}); allowed range [-1, 1]"
+                )
+        return a.clip(-1.0, 1.0)
+
+    def step(
+        self, actions: Any
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        """Step every world; worlds whose episode ended on the previous step reset instead
+        (reward 0, not terminated, not truncated, the reset info)."""
+        if not self._was_reset:
+            raise ConfigError("call reset() before step()")
+        a = self._validate_actions(actions)
+        n = self.num_envs
+        rewards = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        info = InfoBuilder(n)
+        auto = self._autoreset
+        if auto.any():
+            reset_ids = np.flatnonzero(auto)
+            step_ids = np.flatnonzero(~auto)
+            info.add_dicts(reset_ids, self._reset_worlds(reset_ids))
+            sel: NDArray[np.intp] | None = step_ids
+        else:
+            step_ids, sel = self._all, None
+        if step_ids.size:
+            self._step_worlds(a, step_ids, sel, rewards, terminated, truncated, info)
+        self._autoreset = terminated | truncated
+        return self._observation(), rewards, terminated, truncated, info.build()
+
+    def _step_worlds(
+        self,
+        a: NDArray,
+        ids: NDArray[np.intp],
+        sel: NDArray[np.intp] | None,
+        rewards: NDArray,
+        terminated: NDArray,
+        truncated: NDArray,
+        info: InfoBuilder,
+    ) -> None:
+        robot = self.robot
+        if sel is None:
+            a_ids = a
+            np.copyto(self._prev_action, self._action)
+            np.copyto(self._action, a)
+        else:
+            a_ids = a[ids]
+            self._prev_action[ids] = self._action[ids]
+            self._action[ids] = a_ids
+        ok = robot.step(robot.action_to_ctrl(a_ids, sel), sel)
+        if ok.all():
+            good = ids
+        else:
+            good, bad = ids[ok], ids[~ok]
+            messages = [robot.divergence_message(int(w)) for w in bad]
+            robot.recover(bad)
+            terminated[bad] = True
+            rewards[bad], columns = self.task.on_failure(bad)
+            info.add_columns(bad, {"physics_error": messages, **columns})
+        if good.size:
+            r, te, tr, columns, ends = self.task.evaluate(
+                good, self._action[good], self._prev_action[good]
+            )
+            rewards[good], terminated[good], truncated[good] = r, te, tr
+            finals = columns.pop("__final__", None)
+            info.add_columns(good, columns)
+            if finals is not None:
+                info.add_dicts(good[ends], finals)
+        self._elapsed[ids] += 1
+        if self.max_episode_steps is not None:
+            truncated[ids] |= self._elapsed[ids] >= self.max_episode_steps
+
+    def reset_now(self, ids: NDArray[np.intp]) -> tuple[Any, list[dict[str, Any]]]:
+        """Start the next episode in the worlds ``ids`` at once, without a step (the
+        same-step autoreset Stable-Baselines3 expects): their new observations (n, obs) and
+        reset infos, one dict each. Each world draws from its own generator, as an
+        autoreset would."""
+        ids = np.asarray(ids, dtype=np.intp)
+        infos = self._reset_worlds(ids)
+        self._autoreset[ids] = False
+        obs = self._observation(ids)
+        if isinstance(obs, dict):
+            return {k: v[ids] for k, v in obs.items()}, infos
+        return obs[ids], infos
+
+    def render_data(self, world: int = 0) -> Any:
+        """World ``world`` as an ``MjData`` (kinematics computed), e.g. to render it."""
+        check_number(world, "world", 0, self.num_envs - 1, integer=True)
+        return self.robot.render_data(world)
+
+    def close(self, **kwargs: Any) -> None:
+        self.single_env.close()
+
+
+class RX150ReachVectorEnv(RX150VectorEnv):
+    """``RX150Reach-v0`` over ``num_envs`` batched worlds (keywords: ``RX150ReachEnv``'s,
+    plus ``nthread``)."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        nthread: int | None = None,
+        max_episode_steps: int | None = 100,
+        **env_kwargs: Any,
+    ) -> None:
+        super().__init__(
+            RX150ReachEnv,
+            num_envs,
+            nthread=nthread,
+            max_episode_steps=max_episode_steps,
+            **env_kwargs,
+        )
+
+
+class RX150WaypointsVectorEnv(RX150VectorEnv):
+    """``RX150Waypoints-v0`` over ``num_envs`` batched worlds (keywords:
+    ``RX150WaypointsEnv``'s, plus ``nthread``)."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        nthread: int | None = None,
+        max_episode_steps: int | None = WAYPOINTS_MAX_EPISODE_STEPS,
+        **env_kwargs: Any,
+    ) -> None:
+        super().__init__(
+            RX150WaypointsEnv,
+            num_envs,
+            nthread=nthread,
+            max_episode_steps=max_episode_steps,
+            **env_kwargs,
+        )

@@ -1,0 +1,643 @@
+"""Run an unmodified Interbotix arm script against the simulated RX150 (``rx150 run-script``).
+
+The runner makes the real import paths importable for the duration of the run and points them at
+``rx150_env.interbotix`` and ``rx150_env.interbotix.sim.ros_standins``:
+
+* ROS 1: ``interbotix_xs_modules.arm`` / ``.gripper`` / ``.core`` / ``.mr_descriptions``,
+  ``interbotix_common_modules.angle_manipulation`` (camelCase), ``rospy``, ``tf.transformations``;
+* ROS 2: ``interbotix_xs_modules.xs_robot.arm`` / ``.gripper`` / ``.core`` / ``.mr_descriptions``,
+  ``interbotix_common_modules.common_robot.robot`` (``robot_startup``, ``robot_shutdown``,
+  ``create_interbotix_global_node``), ``interbotix_common_modules.angle_manipulation``
+  (snake_case; also ``...angle_manipulation.angle_manipulation``), ``rclpy`` and friends,
+  ``tf_transformations``;
+* both: ``interbotix_xs_msgs.msg/.srv``, ``sensor_msgs.msg``, ``trajectory_msgs.msg``,
+  ``geometry_msgs.msg``, ``builtin_interfaces.msg``, ``std_msgs.msg``.
+
+It never shadows a real install: if any of those packages is importable already, it says so and
+stops (unless ``force_sim``). In lockstep the script's ``time.sleep`` (however imported) runs the
+simulation. The script's exit status and exceptions pass through; a script that runs past
+``max_sim_time`` is stopped with a message. ``log_dir`` receives ``calls.jsonl`` and the joint
+log (``joints.csv`` + ``commands.csv``, ``rx150_env.logs``; one sub-folder per robot name when
+a script drives several arms).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import json
+import logging
+import math
+import runpy
+import sys
+import traceback
+import types
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rx150_env.errors import ConfigError, LoadError
+from rx150_env.interbotix.sim import ros_standins as ros
+from rx150_env.interbotix.sim.clock import SimTimeLimit
+from rx150_env.interbotix.sim.session import (
+    SimOptions,
+    SimSession,
+    close_session,
+    current_session,
+    open_session,
+)
+from rx150_env.logs import write_csv
+from rx150_env.sim.table_scene import TABLE_SCENE
+
+__all__ = [
+    "RunResult",
+    "run_script",
+    "object_report",
+    "shim_modules",
+    "REAL_PACKAGES",
+    "EXIT_SIM_TIME",
+    "PLACE_TOLERANCE",
+]
+
+#: Packages whose presence means a real ROS / Interbotix install: never shadowed.
+REAL_PACKAGES = (
+    "rospy",
+    "rclpy",
+    "interbotix_xs_modules",
+    "interbotix_common_modules",
+    "interbotix_xs_msgs",
+)
+# Top-level names of ROS / Interbotix packages: a missing one gets a "not simulated" hint.
+_ROS_FAMILY = {
+    *REAL_PACKAGES,
+    "interbotix_perception_modules",
+    "interbotix_moveit_interface",
+    "interbotix_sdk",
+    "interbotix_descriptions",
+    "moveit_commander",
+    "actionlib",
+    "tf2_ros",
+    "cv_bridge",
+}
+#: Exit status when the script ran past ``max_sim_time`` (as ``timeout`` does).
+EXIT_SIM_TIME = 124
+_log = logging.getLogger("rx150_env.interbotix")
+
+
+#: How close (m) an object must end to ``place`` to count as placed (the PickPlace task's 2 cm).
+PLACE_TOLERANCE = 0.02
+
+
+@dataclass
+class RunResult:
+    """What a run left: its exit status, the session (clock, drivers, call log) and where the
+    scene's objects ended (``objects``: by robot name, then object body name: ``position``,
+    ``max_z`` and, given ``place``, ``place_error`` (m, horizontal) and ``placed``)."""
+
+    exit_code: int
+    session: SimSession
+    log_dir: Path | None = None
+    objects: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+
+
+def object_report(
+    session: SimSession, place: tuple[float, float] | None = None
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """Where each free object of each simulated arm's scene is now and the highest it went.
+
+    Args:
+        session: The session after the run.
+        place: Where the script was to put the object (x, y) (m): adds ``place_error``, the
+            horizontal distance from it, and ``placed`` (within ``PLACE_TOLERANCE`` and
+            resting on the desk: centre within 5 mm of half its edge above the top).
+    """
+    from rx150_env.sim.table_scene import CUBE_SIZE, TABLE_TOP_Z
+
+    report: dict[str, dict[str, dict[str, Any]]] = {}
+    for robot, drv in session.drivers.items():
+        objs = drv.objects()
+        for state in objs.values():
+            if place is not None:
+                x, y, z = state["position"]
+                err = math.hypot(x - place[0], y - place[1])
+                resting = abs(z - (TABLE_TOP_Z + 0.5 * CUBE_SIZE)) < 0.005
+                state["place_error"] = err
+                state["placed"] = bool(err <= PLACE_TOLERANCE and resting)
+        if objs:
+            report[robot] = objs
+    return report
+
+
+def _print_objects(report: dict[str, dict[str, dict[str, Any]]]) -> None:
+    for robot, objs in report.items():
+        for name, st in objs.items():
+            x, y, z = st["position"]
+            line = (
+                f"rx150 run-script: [{robot}] {name} ended at ({x:.4f}, {y:.4f}, {z:.4f}) m, "
+                f"highest centre z {st['max_z']:.4f} m"
+            )
+            if "place_error" in st:
+                verdict = "placed" if st["placed"] else "NOT placed"
+                line += (
+                    f"; {1000 * st['place_error']:.1f} mm from --place ({verdict}: within "
+                    f"{1000 * PLACE_TOLERANCE:.0f} mm and resting on the desk)"
+                )
+            print(line, file=sys.stderr)
+
+
+# ----- the shim modules --------------------------------------------------------------------
+def _module(name: str, doc: str = "", **attrs: Any) -> types.ModuleType:
+    mod = types.ModuleType(name, doc or f"rx150-env simulation stand-in for {name}")
+    mod.__dict__.update(attrs)
+    mod.__path__ = []  # importable as a package: its children are set up alongside
+    return mod
+
+
+class _ServiceStub:
+    """A ``*.srv`` type: ``Srv.Request(...)`` / ``Srv.Response`` build attribute bags."""
+
+    def __init__(self, name: str) -> None:
+        self.__name__ = name
+
+        class _Bag(types.SimpleNamespace):
+            pass
+
+        self.Request = _Bag
+        self.Response = _Bag
+
+
+def _rospy() -> types.ModuleType:
+    from rx150_env.interbotix.sim.session import current_session
+
+    def sleep(duration: Any) -> None:
+        secs = duration.to_sec() if hasattr(duration, "to_sec") else float(duration)
+        current_session().clock.sleep(secs)
+
+    class ROSException(Exception):
+        pass
+
+    class ROSInterruptException(ROSException):
+        pass
+
+    def timer(period: Any, callback: Any, *a: Any, **k: Any) -> Any:
+        secs = period.to_sec() if hasattr(period, "to_sec") else float(period)
+        return current_session().clock.add_timer(secs, lambda: callback(None))
+
+    log = ros.Logger("rospy")
+    exceptions = _module("rospy.exceptions", ROSException=ROSException,
+                         ROSInterruptException=ROSInterruptException)  # fmt: skip
+    time_now = ros.Time.now
+
+    class _Time(ros.Time):
+        @classmethod
+        def now(cls) -> ros.Time:
+            return time_now()
+
+    return _module(
+        "rospy",
+        init_node=lambda *a, **k: None,
+        sleep=sleep,
+        Rate=ros.Rate,
+        Duration=ros.RospyDuration,
+        Time=_Time,
+        Timer=timer,
+        loginfo=log.info,
+        logwarn=log.warning,
+        logerr=log.error,
+        logdebug=log.debug,
+        logfatal=log.fatal,
+        is_shutdown=lambda: False,
+        on_shutdown=lambda *a, **k: None,
+        signal_shutdown=lambda *a, **k: None,
+        spin=lambda: _spin_forever(),
+        Publisher=ros._NoOp,
+        Subscriber=ros._NoOp,
+        ServiceProxy=ros._NoOp,
+        wait_for_service=lambda *a, **k: None,
+        get_param=lambda name, default=None: default,
+        has_param=lambda name: False,
+        get_name=lambda: "/rx150_sim",
+        exceptions=exceptions,
+        ROSException=ROSException,
+        ROSInterruptException=ROSInterruptException,
+    )
+
+
+def _spin_forever() -> None:
+    """``rospy.spin()`` / ``rclpy.spin()``: wait (simulated time) until ``max_sim_time``."""
+    from rx150_env.interbotix.sim.session import current_session
+
+    clock = current_session().clock
+    while True:
+        clock.sleep(0.1)
+
+
+def _rclpy() -> dict[str, types.ModuleType]:
+    class Future:
+        def __init__(self) -> None:
+            self._result: Any = None
+            self._done = False
+
+        def done(self) -> bool:
+            return self._done
+
+        def result(self) -> Any:
+            return self._result
+
+        def set_result(self, result: Any) -> None:
+            self._result, self._done = result, True
+
+    class Executor:
+        def __init__(self, *a: Any, **k: Any) -> None:
+            self.nodes: list[Any] = []
+
+        def add_node(self, node: Any) -> None:
+            self.nodes.append(node)
+
+        def spin(self) -> None:
+            _spin_forever()
+
+        def spin_once(self, *a: Any, **k: Any) -> None:
+            pass
+
+        def shutdown(self, *a: Any, **k: Any) -> None:
+            pass
+
+    state = {"ok": True}
+
+    def init(*a: Any, **k: Any) -> None:
+        state["ok"] = True
+
+    def shutdown(*a: Any, **k: Any) -> None:
+        state["ok"] = False
+
+    logging_mod = _module(
+        "rclpy.logging",
+        LoggingSeverity=ros.LoggingSeverity,
+        set_logger_level=lambda *a, **k: None,
+        get_logger=ros.Logger,
+    )
+    mods = {
+        "rclpy": _module(
+            "rclpy",
+            init=init,
+            ok=lambda *a, **k: state["ok"],
+            shutdown=shutdown,
+            try_shutdown=shutdown,
+            spin=lambda *a, **k: _spin_forever(),
+            spin_once=lambda *a, **k: None,
+            spin_until_future_complete=lambda *a, **k: None,
+            create_node=lambda name, *a, **k: ros.Node(name),
+            logging=logging_mod,
+        ),
+        "rclpy.node": _module("rclpy.node", Node=ros.Node),
+        "rclpy.duration": _module("rclpy.duration", Duration=ros.Duration),
+        "rclpy.time": _module("rclpy.time", Time=ros.Time),
+        "rclpy.constants": _module("rclpy.constants", S_TO_NS=ros.S_TO_NS),
+        "rclpy.logging": logging_mod,
+        "rclpy.callback_groups": _module(
+            "rclpy.callback_groups",
+            ReentrantCallbackGroup=ros._NoOp,
+            MutuallyExclusiveCallbackGroup=ros._NoOp,
+        ),
+        "rclpy.executors": _module(
+            "rclpy.executors", MultiThreadedExecutor=Executor, SingleThreadedExecutor=Executor
+        ),
+        "rclpy.task": _module("rclpy.task", Future=Future),
+        "rclpy.utilities": _module(
+            "rclpy.utilities", remove_ros_args=lambda args=None: list(args or sys.argv)
+        ),
+        "rclpy.qos": _module("rclpy.qos", QoSProfile=ros._NoOp),
+    }
+    for name, mod in mods.items():
+        if name != "rclpy":
+            setattr(mods["rclpy"], name.split(".")[1], mod)
+    return mods
+
+
+def shim_modules() -> dict[str, types.ModuleType]:
+    """Every module the runner installs, by import name."""
+    from rx150_env.interbotix import angle_manipulation, arm, common_robot, core, gripper, ros1
+    from rx150_env.interbotix import mr_descriptions as mrd
+
+    def public(mod: types.ModuleType) -> dict[str, Any]:
+        return {k: v for k, v in vars(mod).items() if not k.startswith("_")}
+
+    tf_funcs = {
+        "euler_matrix": angle_manipulation.euler_matrix,
+        "euler_from_matrix": angle_manipulation.euler_from_matrix,
+        "quaternion_from_euler": angle_manipulation.quaternion_from_euler,
+    }
+    msgs = {
+        "JointGroupCommand": ros.JointGroupCommand,
+        "JointSingleCommand": ros.JointSingleCommand,
+        "JointTrajectoryCommand": ros.JointTrajectoryCommand,
+        "ArmJoy": types.SimpleNamespace,
+    }
+    srvs = {
+        n: _ServiceStub(n)
+        for n in ("OperatingModes", "MotorGains", "RegisterValues", "RobotInfo", "TorqueEnable",
+                  "Reboot")
+    }  # fmt: skip
+    am = _module("interbotix_common_modules.angle_manipulation", **public(angle_manipulation))
+    am.angle_manipulation = am
+    ros1_arm = {
+        "InterbotixManipulatorXS": ros1.InterbotixManipulatorXS,
+        "InterbotixArmXSInterface": ros1.InterbotixArmXSInterface,
+        "InterbotixGripperXSInterface": ros1.InterbotixGripperXSInterface,
+        "InterbotixRobotXSCore": ros1.InterbotixRobotXSCore,
+        "mrd": mrd,
+        "ang": am,
+    }
+    mods: dict[str, types.ModuleType] = {
+        "interbotix_xs_modules": _module("interbotix_xs_modules"),
+        "interbotix_xs_modules.arm": _module("interbotix_xs_modules.arm", **ros1_arm),
+        "interbotix_xs_modules.gripper": _module(
+            "interbotix_xs_modules.gripper",
+            InterbotixGripperXS=ros1.InterbotixGripperXS,
+            InterbotixGripperXSInterface=ros1.InterbotixGripperXSInterface,
+            InterbotixRobotXSCore=ros1.InterbotixRobotXSCore,
+        ),
+        "interbotix_xs_modules.core": _module(
+            "interbotix_xs_modules.core", InterbotixRobotXSCore=ros1.InterbotixRobotXSCore
+        ),
+        "interbotix_xs_modules.mr_descriptions": _module(
+            "interbotix_xs_modules.mr_descriptions", **public(mrd)
+        ),
+        "interbotix_xs_modules.xs_robot": _module("interbotix_xs_modules.xs_robot"),
+        "interbotix_xs_modules.xs_robot.arm": _module(
+            "interbotix_xs_modules.xs_robot.arm", **{**public(arm), "mrd": mrd, "ang": am}
+        ),
+        "interbotix_xs_modules.xs_robot.gripper": _module(
+            "interbotix_xs_modules.xs_robot.gripper", **public(gripper)
+        ),
+        "interbotix_xs_modules.xs_robot.core": _module(
+            "interbotix_xs_modules.xs_robot.core", **public(core)
+        ),
+        "interbotix_xs_modules.xs_robot.mr_descriptions": _module(
+            "interbotix_xs_modules.xs_robot.mr_descriptions", **public(mrd)
+        ),
+        "interbotix_common_modules": _module("interbotix_common_modules"),
+        "interbotix_common_modules.angle_manipulation": am,
+        "interbotix_common_modules.angle_manipulation.angle_manipulation": am,
+        "interbotix_common_modules.common_robot": _module("interbotix_common_modules.common_robot"),
+        "interbotix_common_modules.common_robot.robot": _module(
+            "interbotix_common_modules.common_robot.robot", **public(common_robot)
+        ),
+        "interbotix_common_modules.common_robot.exceptions": _module(
+            "interbotix_common_modules.common_robot.exceptions",
+            InterbotixException=ros.InterbotixException,
+        ),
+        "interbotix_xs_msgs": _module("interbotix_xs_msgs"),
+        "interbotix_xs_msgs.msg": _module("interbotix_xs_msgs.msg", **msgs),
+        "interbotix_xs_msgs.srv": _module("interbotix_xs_msgs.srv", **srvs),
+        "sensor_msgs": _module("sensor_msgs"),
+        "sensor_msgs.msg": _module("sensor_msgs.msg", JointState=ros.JointState),
+        "trajectory_msgs": _module("trajectory_msgs"),
+        "trajectory_msgs.msg": _module(
+            "trajectory_msgs.msg",
+            JointTrajectory=ros.JointTrajectory,
+            JointTrajectoryPoint=ros.JointTrajectoryPoint,
+        ),
+        "geometry_msgs": _module("geometry_msgs"),
+        "geometry_msgs.msg": _module(
+            "geometry_msgs.msg",
+            Quaternion=ros.Quaternion,
+            QuaternionStamped=ros.QuaternionStamped,
+            Point=ros.Point,
+            Pose=ros.Pose,
+        ),
+        "builtin_interfaces": _module("builtin_interfaces"),
+        "builtin_interfaces.msg": _module("builtin_interfaces.msg", Duration=ros.Duration),
+        "std_msgs": _module("std_msgs"),
+        "std_msgs.msg": _module("std_msgs.msg", Header=ros.Header),
+        "tf": _module("tf"),
+        "tf.transformations": _module("tf.transformations", **tf_funcs),
+        "tf_transformations": _module("tf_transformations", **tf_funcs),
+        "rospy": _rospy(),
+    }
+    mods.update(_rclpy())
+    # Parents expose their children as attributes (``import a.b`` then ``a.b.c``).
+    for name, mod in mods.items():
+        parent, _, child = name.rpartition(".")
+        if parent in mods and not hasattr(mods[parent], child):
+            setattr(mods[parent], child, mod)
+    mods["interbotix_xs_modules.xs_robot"].arm = mods["interbotix_xs_modules.xs_robot.arm"]
+    return mods
+
+
+def real_installs() -> list[str]:
+    """The ROS / Interbotix packages importable without the shims (found, not imported)."""
+    found = []
+    for name in REAL_PACKAGES:
+        if name in sys.modules:
+            found.append(name)
+            continue
+        try:
+            if importlib.util.find_spec(name) is not None:
+                found.append(name)
+        except (ImportError, ValueError):
+            continue
+    return found
+
+
+@contextlib.contextmanager
+def _installed(mods: dict[str, types.ModuleType]) -> Iterator[None]:
+    saved = {name: sys.modules.get(name) for name in mods}
+    sys.modules.update(mods)
+    try:
+        yield
+    finally:
+        for name, old in saved.items():
+            if old is None:
+                sys.modules.pop(name, None)
+            else:
+                sys.modules[name] = old
+
+
+@contextlib.contextmanager
+def _script_context(script: Path, argv: list[str]) -> Iterator[None]:
+    old_argv, old_path = sys.argv[:], sys.path[:]
+    sys.argv = [str(script), *argv]
+    sys.path.insert(0, str(script.parent))
+    try:
+        yield
+    finally:
+        sys.argv[:] = old_argv
+        sys.path[:] = old_path
+
+
+class _VideoRecorder:
+    """Frames of the first arm at ``fps`` simulated frames per second (offscreen)."""
+
+    def __init__(self, session: SimSession, fps: int = 15, size: tuple[int, int] = (480, 360)):
+        self.session, self.fps, self.size = session, fps, size
+        self.frames: list[Any] = []
+        self._renderer: Any = None
+        session.clock.add_timer(1.0 / fps, self.capture)
+
+    def capture(self) -> None:
+        if not self.session.drivers:
+            return
+        import mujoco
+
+        drv = next(iter(self.session.drivers.values()))
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(drv.model, self.size[1], self.size[0])
+        with drv.lock:
+            self._renderer.update_scene(drv.data, camera="front")
+            self.frames.append(self._renderer.render().copy())
+
+    def write(self, path: Path) -> Path | None:
+        if self._renderer is not None:
+            self._renderer.close()
+        if not self.frames:
+            return None
+        from rx150_env.sim.video import write_video
+
+        return write_video(self.frames, path, self.fps)
+
+
+def run_script(
+    script: str | Path,
+    argv: list[str] | None = None,
+    *,
+    options: SimOptions | None = None,
+    log_dir: str | Path | None = None,
+    video: str | Path | None = None,
+    force_sim: bool = False,
+    summary: bool = True,
+    place: tuple[float, float] | None = None,
+) -> RunResult:
+    """Run ``script`` (unchanged) against a fresh simulation session.
+
+    Args:
+        script: Path of the Python script.
+        argv: The script's own arguments (``sys.argv[1:]`` inside it).
+        options: ``SimOptions`` (real time, ``as_model``, IK, start-up quirks, max sim time).
+        log_dir: Write ``calls.jsonl`` and the joint log here.
+        video: Write an mp4 (GIF without ffmpeg) of the run here.
+        force_sim: Run even where a real ROS / Interbotix install is importable.
+        summary: Print the table of calls (and where the scene's objects ended) to stderr.
+        place: Where the script puts the object (x, y) (m): the report says how far from it
+            the object ended and whether it counts as placed (``object_report``).
+
+    Returns:
+        ``RunResult``: the script's exit status (0, its ``sys.exit`` code, 1 for an uncaught
+        exception, ``EXIT_SIM_TIME`` past ``max_sim_time``, 2 when it could not start).
+
+    Raises:
+        ConfigError: the script does not exist, or ``log_dir`` is a file (both checked before
+            the script runs).
+    """
+    path = Path(script)
+    if place is not None:
+        place = check_place(place)
+        scene = (options or SimOptions()).scene
+        if scene != TABLE_SCENE:
+            raise ConfigError(
+                f"place needs scene {TABLE_SCENE!r} (the only scene with an object); got "
+                f"scene {scene!r}"
+            )
+    if not path.is_file():
+        raise ConfigError(f"script {str(path)!r} does not exist")
+    if log_dir is not None and Path(log_dir).exists() and not Path(log_dir).is_dir():
+        raise ConfigError(f"log_dir {str(log_dir)!r} is a file, not a folder")
+    found = real_installs()
+    if found and not force_sim:
+        print(
+            f"rx150 run-script: a real ROS / Interbotix install is importable ({', '.join(found)});"
+            " the simulator will not shadow it. Run the script with your real stack, or pass "
+            "--force-sim to run it against the simulator anyway.",
+            file=sys.stderr,
+        )
+        return RunResult(2, SimSession(options))
+    session = open_session(options)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("[%(levelname)s] %(message)s"))
+    _log.addHandler(handler)
+    old_level = _log.level
+    _log.setLevel(logging.INFO)
+    recorder = _VideoRecorder(session) if video else None
+    code = 0
+    try:
+        with _installed(shim_modules()), _script_context(path, list(argv or [])):
+            with session.clock.patch_time():
+                try:
+                    runpy.run_path(str(path), run_name="__main__")
+                except SystemExit as exc:
+                    code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+                    if not isinstance(exc.code, (int, type(None))):
+                        print(exc.code, file=sys.stderr)
+                except SimTimeLimit as exc:
+                    print(f"rx150 run-script: stopped: {exc}", file=sys.stderr)
+                    code = EXIT_SIM_TIME
+                except KeyboardInterrupt:
+                    code = 130
+                except ModuleNotFoundError as exc:
+                    traceback.print_exc()
+                    if exc.name and exc.name.split(".")[0] in _ROS_FAMILY:
+                        print(
+                            f"rx150 run-script: {exc.name!r} is not simulated (the simulated "
+                            "modules are listed in docs/interbotix.md)",
+                            file=sys.stderr,
+                        )
+                    code = 1
+                except BaseException:
+                    traceback.print_exc()
+                    code = 1
+    finally:
+        # The result keeps the session; later code in this process starts from a fresh one.
+        if current_session() is session:
+            close_session()
+        session.close()
+        _log.removeHandler(handler)
+        _log.setLevel(old_level)
+    objects = object_report(session, place)
+    out = None
+    if log_dir is not None:
+        out = _write_logs(session, Path(log_dir), path)
+        if objects:
+            (out / "objects.json").write_text(json.dumps(objects, indent=1, sort_keys=True) + "\n")
+    if recorder is not None:
+        written = recorder.write(Path(video))
+        if written:
+            print(f"rx150 run-script: video {written}", file=sys.stderr)
+    if summary:
+        print(session.calls.summary(), file=sys.stderr)
+        _print_objects(objects)
+        if out is not None:
+            print(f"rx150 run-script: logs in {out}", file=sys.stderr)
+    return RunResult(code, session, out, objects)
+
+
+def check_place(place: Any, name: str = "place") -> tuple[float, float]:
+    """A place point (x, y) in m: two finite numbers (``name`` is the field in messages)."""
+    from rx150_env.errors import check_number
+
+    try:
+        values = tuple(place)
+    except TypeError:
+        values = ()
+    if len(values) != 2:
+        raise ConfigError(f"{name} must be two numbers (x, y) in m; got {place!r}")
+    return (
+        float(check_number(values[0], f"{name} x", unit="m")),
+        float(check_number(values[1], f"{name} y", unit="m")),
+    )
+
+
+def _write_logs(session: SimSession, out: Path, script: Path) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    session.calls.write_jsonl(out / "calls.jsonl")
+    many = len(session.drivers) > 1
+    for name, drv in session.drivers.items():
+        target = out / name.replace("/", "_") if many else out
+        try:
+            log = drv.joint_log(source=f"rx150 run-script {script.name} ({name})")
+        except LoadError:  # fewer than 2 samples: the script let no simulated time pass
+            print(f"rx150 run-script: no joint log for {name!r}: no time passed", file=sys.stderr)
+            continue
+        write_csv(log, target)
+    return out

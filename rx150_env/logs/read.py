@@ -1,0 +1,62 @@
+"""``read_log``: a joint log from any supported source, chosen by what the path is.
+
+Pure NumPy: no MuJoCo, no Gymnasium; ``rosbags`` is imported only when a bag is read.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from rx150_env.errors import LoadError
+from rx150_env.logs.bags import is_bag, read_bag
+from rx150_env.logs.csv import read_csv
+from rx150_env.logs.joint_log import JointLog
+
+__all__ = ["read_log"]
+
+
+def read_log(
+    path: str | Path,
+    robot_name: str = "rx150",
+    *,
+    moving_time: float = math.nan,
+    accel_time: float = math.nan,
+    stamps: str = "bag",
+) -> JointLog:
+    """Read a joint log from any supported source, chosen by what ``path`` is.
+
+    * a folder holding ``joints.csv`` (and optionally ``commands.csv``), or a ``.csv`` file
+      (a ``commands.csv`` beside a ``joints.csv`` is read with it);
+    * a ROS 1 ``.bag`` file, or a ROS 2 bag folder (``metadata.yaml``; sqlite3 or MCAP);
+    * a ``.db3``/``.mcap`` file inside a ROS 2 bag folder (the folder is read).
+
+    Args:
+        path: The log.
+        robot_name: Bags: the Interbotix namespace of the topics.
+        moving_time, accel_time: Bags: the profile times to record with every command (a
+            bag does not hold them); NaN: unknown.
+        stamps: Bags: ``"bag"`` (receive time) or ``"header"`` (joint-state header stamps).
+
+    Raises:
+        LoadError: the path does not exist or is none of the above, or the log is invalid.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise LoadError(f"log {str(p)!r} does not exist")
+    if p.is_file() and p.suffix in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
+        p = p.parent
+    if is_bag(p):
+        return read_bag(
+            p, robot_name, stamps=stamps, moving_time=moving_time, accel_time=accel_time
+        )
+    if p.is_dir() and (p / "joints.csv").is_file():
+        cmds = p / "commands.csv"
+        return read_csv(p / "joints.csv", cmds if cmds.is_file() else None)
+    if p.is_file() and p.suffix == ".csv":
+        cmds = p.with_name("commands.csv")
+        return read_csv(p, cmds if p.name == "joints.csv" and cmds.is_file() else None)
+    raise LoadError(
+        f"log {str(p)!r} is not a supported log: expected a joints.csv file or folder, a ROS 1 "
+        ".bag file, or a ROS 2 bag folder (metadata.yaml with .db3 or .mcap storage)"
+    )

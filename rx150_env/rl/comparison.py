@@ -1,0 +1,215 @@
+"""``rx150 evaluate``: a trained run against the scripted baseline on held-out episodes.
+
+Both policies act on exactly the same episodes (reset seeds from ``TEST_SEED_BASE``, disjoint
+from the training and EvalCallback seeds) and are scored the same way: Reach by the terminal
+distance (success at 5 mm), Waypoints by the DH episode score on held-out random missions plus
+the seed mission.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from rx150_env.errors import ConfigError, check_number
+from rx150_env.policies import COMPENSATED, ReachBaseline, ScriptedBaseline
+from rx150_env.registration import env_entry
+from rx150_env.rl.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
+from rx150_env.rl.training import TEST_SEED_BASE, is_waypoints, load_run
+
+__all__ = ["evaluate_run", "default_out"]
+
+
+def _load_policy(run_dir: Path, trust_pickle: bool) -> tuple[Any, dict[str, Any]]:
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    model, venv, cfg = load_run(run_dir, n_envs=1, trust_pickle=trust_pickle)
+    vecnorm = venv if isinstance(venv, VecNormalize) else None
+    venv.close()  # only the saved statistics are needed: the episodes run on plain envs
+    return NormalizedPolicy(model, vecnorm), cfg
+
+
+def _run(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    make_policy: Any,
+    seeds: list[int],
+    render_first: bool,
+    progress: Any,
+) -> list[EpisodeLog]:
+    env = gym.make(env_id, **env_kwargs, **({"render_mode": "rgb_array"} if render_first else {}))
+    policy = make_policy(env)
+    logs = []
+    for i, seed in enumerate(progress(seeds)):
+        logs.append(
+            run_episode(
+                env,
+                policy,
+                seed,
+                2 if (render_first and i == 0) else 0,
+                getattr(policy, "reset", None),
+            )
+        )
+    env.close()
+    return logs
+
+
+def default_out(run_dir: str | Path) -> Path:
+    """Where ``rx150 evaluate RUN`` writes by default: ``runs/evaluate/<run name>``, never the
+    run folder itself (whose committed ``evaluate.json`` a quick check would replace)."""
+    return Path("runs") / "evaluate" / Path(run_dir).resolve().name
+
+
+def _settings(result: dict[str, Any]) -> dict[str, Any]:
+    return {k: result.get(k) for k in ("run_id", "env_id", "episodes", "first_seed")}
+
+
+def _check_out(out_dir: Path, settings: dict[str, Any], overwrite: bool) -> None:
+    """Before any episode: ``out_dir`` is (or can be made) a folder, and an ``evaluate.json``
+    there was written with the same settings (or ``overwrite``)."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"--out {str(out_dir)!r} is a file, not a folder")
+    target = out_dir / "evaluate.json"
+    if target.is_file() and not overwrite:
+        try:
+            old = _settings(json.loads(target.read_text()))
+        except (OSError, ValueError):
+            old = None
+        if old != settings:
+            raise ConfigError(
+                f"{target} exists with other settings ({old}; now {settings}); pass "
+                "--overwrite to replace it, or another --out"
+            )
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    episodes: int | None = None,
+    seed: int | None = None,
+    out: str | Path | None = None,
+    video: bool = False,
+    progress: bool = True,
+    *,
+    overwrite: bool = False,
+    trust_pickle: bool = False,
+) -> dict[str, Any]:
+    """Evaluate a run and the baseline on the same held-out episodes; print a table.
+
+    Args:
+        run_dir: The run folder (loaded with ``training.load_run``).
+        episodes: Held-out episodes (default: the registry's ``eval_episodes`` for the id).
+        seed: First held-out seed (default ``TEST_SEED_BASE``).
+        out: Folder of ``evaluate.json`` (default ``default_out(run_dir)``).
+        video: Also write a video of the first episode.
+        progress: Progress bar and table.
+        overwrite: Replace an ``evaluate.json`` in ``out`` written with other settings.
+        trust_pickle: Accept a legacy pickled ``vecnormalize.pkl``.
+
+    Returns the dict written to ``evaluate.json``.
+
+    Raises:
+        ConfigError: bad episodes/seed/out, checked before any episode runs.
+        LoadError: the run cannot be loaded safely.
+    """
+    if episodes is not None:
+        check_number(episodes, "episodes", 1, 100_000, integer=True)
+    if seed is not None:
+        check_number(seed, "seed", 0, 2**32 - 1 - (episodes or 0), integer=True)
+    if video:
+        import torch  # noqa: F401  (import before any GL context is created)
+    run = Path(run_dir)
+    policy, cfg = _load_policy(run, trust_pickle)
+    env_id, env_kwargs = cfg["env_id"], dict(cfg["env_kwargs"])
+    entry = env_entry(env_id)
+    waypoints = entry.task == "waypoints"
+    n = episodes if episodes is not None else entry.eval_episodes
+    first = TEST_SEED_BASE if seed is None else seed
+    seeds = list(range(first, first + n))
+    out_dir = Path(out) if out is not None else default_out(run)
+    run_id = getattr(policy.model, "run_id", None)
+    settings = {"run_id": run_id, "env_id": env_id, "episodes": n, "first_seed": first}
+    _check_out(out_dir, settings, overwrite)
+
+    def bar(items: list[int]) -> Any:
+        if not progress:
+            return items
+        from tqdm import tqdm
+
+        return tqdm(items, desc="episodes", file=sys.stderr, leave=False)
+
+    rows: dict[str, dict[str, Any]] = {}
+    all_logs: dict[str, list[EpisodeLog]] = {}
+    if waypoints:
+        base_kwargs = {k: v for k, v in env_kwargs.items() if k != "residual_scale"}
+        suites = {
+            "random": {**env_kwargs, "mission": "random"},
+            "seed": {**env_kwargs, "mission": "seed"},
+        }
+        for suite, kwargs in suites.items():
+            suite_seeds = seeds if suite == "random" else [first]
+            all_logs[f"ppo/{suite}"] = _run(
+                env_id, kwargs, lambda e: policy, suite_seeds, video and suite == "seed", bar
+            )
+            bkw = {**base_kwargs, "mission": kwargs["mission"]}
+            all_logs[f"baseline/{suite}"] = _run(
+                entry.baseline_id,
+                bkw,
+                lambda e: ScriptedBaseline(e, COMPENSATED),
+                suite_seeds,
+                False,
+                bar,
+            )
+    else:
+        all_logs["ppo"] = _run(env_id, env_kwargs, lambda e: policy, seeds, video, bar)
+        all_logs["baseline"] = _run(entry.baseline_id, env_kwargs, ReachBaseline, seeds, False, bar)
+    for name, logs in all_logs.items():
+        rows[name] = summarize(logs)
+
+    result: dict[str, Any] = {
+        "run": str(run),
+        "run_id": run_id,
+        "env_id": env_id,
+        "episodes": n,
+        "first_seed": first,
+        "results": rows,
+    }
+    if video:
+        from rx150_env.sim.video import write_video
+
+        key = "ppo/seed" if waypoints else "ppo"
+        result["video"] = str(write_video(all_logs[key][0].frames, out_dir / "evaluate", fps=25))
+    (out_dir / "evaluate.json").write_text(json.dumps(result, indent=2))
+    if progress:
+        _print_table(env_id, rows, n, first)
+    return result
+
+
+def _print_table(env_id: str, rows: dict[str, dict[str, Any]], n: int, first: int) -> None:
+    print(f"{env_id}: held-out seeds {first}..{first + n - 1}")
+    if is_waypoints(env_id):
+        print(
+            f"{'policy/missions':<18} {'episodes':>8} {'rms mm':>7} {'max mm':>7} "
+            f"{'wp reached':>10} {'lag ms':>7} {'success':>7}"
+        )
+        for name, r in rows.items():
+            print(
+                f"{name:<18} {r['episodes']:>8} {1e3 * r['rms_error_m']:>7.2f} "
+                f"{1e3 * r['max_error_m']:>7.2f} {r['waypoints_reached_fraction']:>10.1%} "
+                f"{1e3 * r['lag_s']:>7.1f} {r['success_rate']:>7.1%}"
+            )
+    else:
+        print(
+            f"{'policy':<10} {'episodes':>8} {'success@5mm':>11} {'success@10mm':>12} "
+            f"{'mean mm':>8} {'median mm':>9}"
+        )
+        for name, r in rows.items():
+            print(
+                f"{name:<10} {r['episodes']:>8} {r['success_rate']:>11.1%} "
+                f"{r['success_rate_10mm']:>12.1%} {1e3 * r['mean_final_distance_m']:>8.2f} "
+                f"{1e3 * r['median_final_distance_m']:>9.2f}"
+            )

@@ -1,0 +1,858 @@
+"""PPO training from a YAML config, with Stable-Baselines3's own building blocks.
+
+``load_config`` validates a config completely (unknown keys, types, ranges, env id) before
+anything is built; ``train`` then runs SB3 PPO with ``Monitor`` (``info_keywords``),
+``VecNormalize``, an ``EvalCallback`` on a fixed held-out seed set, checkpoints, TensorBoard and
+the progress bar, writing everything under ``runs/<name>/`` (see ``rx150_env.rl.runs`` for the
+files). An existing run folder is refused unless ``overwrite=True``; Ctrl-C saves the latest
+model and statistics (``TrainingInterrupted``) and ``resume`` continues from them.
+``load_run`` reloads a run without executing anything from its folder.
+
+Config schema (defaults in ``DEFAULTS``; YAML 1.2 numbers, so ``3e-4`` is a float)::
+
+    name: ppo_reach                 # run folder name under out_dir (a plain name)
+    env_id: RX150Reach-v0           # a registered rx150_env id
+    env_kwargs: {}                  # constructor keywords of the env
+    n_envs: 16                      # parallel envs, 1-256
+    vec_env: dummy                  # dummy | subproc | batch (envs.vector_env, one process)
+    total_timesteps: 3000000        # > 0
+    seed: 0                         # 0-999; env i of the run is seeded seed * 1000 + i
+    torch_threads: 1                # >= 1 (1 is fastest for small MLPs on CPU)
+    normalize: {obs: true, reward: true, clip_obs: 10.0}
+    ppo: {learning_rate: 3e-4, lr_schedule: linear, n_steps: 128, batch_size: 512,
+          n_epochs: 10, gamma: 0.97, gae_lambda: 0.95, clip_range: 0.2, ent_coef: 0.0,
+          vf_coef: 0.5, max_grad_norm: 0.5, target_kl: null}
+    policy_kwargs: {net_arch: [256, 256], activation_fn: tanh, log_std_init: -1.0,
+                    ortho_init: true}
+    eval: {freq: 50000, n_episodes: 64, n_envs: 4}  # freq in total env steps
+    checkpoint_freq: 500000         # total env steps between checkpoints, 0 = none
+
+A run's own ``config.yaml`` is this config resolved, plus its ``run_id``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+import signal
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+import rx150_env  # noqa: F401  (registers the env ids)
+from rx150_env.errors import ConfigError, LoadError, RX150Error, check_choice, check_number
+from rx150_env.registration import ENV_SPECS
+from rx150_env.rl.runs import (
+    CONFIG_FILE,
+    EVAL_FILE,
+    LEGACY_STATS_FILE,
+    MODEL_FILE,
+    STATS_FILE,
+    check_run_name,
+    check_same_run,
+    load_legacy_normalization,
+    load_normalization,
+    load_ppo,
+    model_run_id,
+    new_run_id,
+    read_model_data,
+    read_normalization_meta,
+    save_normalization,
+)
+from rx150_env.yaml_io import load_yaml
+
+__all__ = [
+    "DEFAULTS",
+    "EVAL_SEED_BASE",
+    "TEST_SEED_BASE",
+    "load_config",
+    "validate_config",
+    "make_env_fn",
+    "train",
+    "resume",
+    "TrainingInterrupted",
+    "read_run_config",
+    "model_overrides",
+    "load_run",
+    "monitor_keywords",
+    "is_waypoints",
+]
+
+#: Held-out seeds: EvalCallback during training uses EVAL_SEED_BASE.., the final evaluation
+#: (``rx150 evaluate``) TEST_SEED_BASE..; training envs use seed * 1000 + i (< 1e6).
+EVAL_SEED_BASE = 1_000_000
+TEST_SEED_BASE = 2_000_000
+
+DEFAULTS: dict[str, Any] = {
+    "name": "ppo_run",
+    "env_id": "RX150Reach-v0",
+    "env_kwargs": {},
+    "n_envs": 16,
+    "vec_env": "dummy",
+    "total_timesteps": 3_000_000,
+    "seed": 0,
+    "torch_threads": 1,
+    "normalize": {"obs": True, "reward": True, "clip_obs": 10.0},
+    "ppo": {
+        "learning_rate": 3e-4,
+        "lr_schedule": "linear",
+        "n_steps": 128,
+        "batch_size": 512,
+        "n_epochs": 10,
+        "gamma": 0.97,
+        "gae_lambda": 0.95,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "vf_coef": 0.5,
+        "max_grad_norm": 0.5,
+        "target_kl": None,
+    },
+    "policy_kwargs": {
+        "net_arch": [256, 256],
+        "activation_fn": "tanh",
+        "log_std_init": -1.0,
+        "ortho_init": True,
+    },
+    "eval": {"freq": 50_000, "n_episodes": 64, "n_envs": 4},
+    "checkpoint_freq": 500_000,
+}
+
+#: Largest config file read (bytes).
+MAX_CONFIG_BYTES = 64 * 1024
+#: Most environment steps in one PPO rollout (``n_steps * n_envs``): the rollout buffer holds
+#: them all (about 1 GB of observations and values at this size).
+MAX_ROLLOUT_STEPS = 1_048_576
+#: Policy and value network bounds.
+MAX_LAYERS = 8
+MAX_LAYER_SIZE = 4096
+
+_ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+
+
+def _fail(field: str, why: str) -> None:
+    raise ConfigError(f"config field '{field}': {why}")
+
+
+def _number(cfg: dict[str, Any], key: str, field: str, low: float, high: float, **kw: Any) -> None:
+    """``cfg[key]`` through ``check_number``, replaced by the plain Python number it returns."""
+    cfg[key] = check_number(cfg[key], f"config field '{field}'", low, high, **kw)
+
+
+def _flag(cfg: dict[str, Any], key: str, field: str) -> None:
+    value = cfg[key]
+    if not isinstance(value, (bool, np.bool_)):
+        _fail(field, f"must be true or false; got {value!r}")
+    cfg[key] = bool(value)
+
+
+def _merge(defaults: dict[str, Any], given: dict[str, Any], prefix: str) -> dict[str, Any]:
+    out = copy.deepcopy(defaults)
+    for key, value in given.items():
+        name = f"{prefix}{key}"
+        if key not in defaults:
+            _fail(name, f"unknown key; allowed: {sorted(defaults)}")
+        if isinstance(defaults[key], dict) and key not in ("env_kwargs",):
+            if not isinstance(value, dict):
+                _fail(name, f"must be a mapping; got {value!r}")
+            out[key] = _merge(defaults[key], value, f"{name}.")
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def validate_config(config: dict[str, Any]) -> dict[str, Any]:
+    """Fill defaults and check every field; returns the resolved config (plain Python types).
+
+    Every number goes through ``rx150_env.errors.check_number`` (no bools, NaN, inf; NumPy
+    scalars become Python numbers); sizes that multiply (``n_steps * n_envs``, the network)
+    are bounded so that a huge value fails here, not as a ``MemoryError`` inside SB3.
+
+    Raises:
+        ConfigError: naming the first bad field and its allowed values.
+    """
+    if not isinstance(config, dict):
+        raise ConfigError("a training config must be a mapping of the keys in DEFAULTS")
+    cfg = _merge(DEFAULTS, config, "")
+    check_run_name(cfg["name"])
+    if not isinstance(cfg["env_id"], str) or cfg["env_id"] not in ENV_SPECS:
+        # Only registered ids: gym.make("module:Class") would import any module it names.
+        _fail("env_id", f"must be one of {sorted(ENV_SPECS)}; got {cfg['env_id']!r}")
+    if not isinstance(cfg["env_kwargs"], dict) or not all(
+        isinstance(k, str) for k in cfg["env_kwargs"]
+    ):
+        _fail("env_kwargs", "must be a mapping of constructor keywords")
+    _number(cfg, "n_envs", "n_envs", 1, 256, integer=True)
+    check_choice(cfg["vec_env"], "config field 'vec_env'", ("dummy", "subproc", "batch"))
+    if cfg["vec_env"] == "batch" and ENV_SPECS[cfg["env_id"]].vector_entry_point is None:
+        batched = sorted(i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None)
+        _fail("vec_env", f"'batch' needs an env_id in {batched}")
+    _number(cfg, "total_timesteps", "total_timesteps", 0, 1e10, integer=True, low_open=True)
+    _number(cfg, "seed", "seed", 0, 999, integer=True)
+    _number(cfg, "torch_threads", "torch_threads", 1, 64, integer=True)
+    norm = cfg["normalize"]
+    for key in ("obs", "reward"):
+        _flag(norm, key, f"normalize.{key}")
+    _number(norm, "clip_obs", "normalize.clip_obs", 0, 1e6, low_open=True)
+    p = cfg["ppo"]
+    _number(p, "learning_rate", "ppo.learning_rate", 0, 1, low_open=True)
+    check_choice(p["lr_schedule"], "config field 'ppo.lr_schedule'", ("constant", "linear"))
+    _number(p, "n_steps", "ppo.n_steps", 2, 1_000_000, integer=True)
+    rollout = p["n_steps"] * cfg["n_envs"]
+    if rollout > MAX_ROLLOUT_STEPS:
+        _fail(
+            "ppo.n_steps",
+            f"n_steps * n_envs = {rollout} steps per rollout; the limit is "
+            f"MAX_ROLLOUT_STEPS = {MAX_ROLLOUT_STEPS}",
+        )
+    _number(p, "batch_size", "ppo.batch_size", 2, MAX_ROLLOUT_STEPS, integer=True)
+    if p["batch_size"] > rollout:
+        _fail("ppo.batch_size", f"must be <= n_steps * n_envs = {rollout}")
+    _number(p, "n_epochs", "ppo.n_epochs", 1, 1000, integer=True)
+    for key in ("gamma", "gae_lambda"):
+        _number(p, key, f"ppo.{key}", 0, 1, low_open=True)
+    _number(p, "clip_range", "ppo.clip_range", 0, 10, low_open=True)
+    for key in ("ent_coef", "vf_coef", "max_grad_norm"):
+        _number(p, key, f"ppo.{key}", 0, 1e6)
+    if p["target_kl"] is not None:
+        _number(p, "target_kl", "ppo.target_kl", 0, 10, low_open=True)
+    pk = cfg["policy_kwargs"]
+    arch = pk["net_arch"]
+    if not (isinstance(arch, list) and 1 <= len(arch) <= MAX_LAYERS):
+        _fail("policy_kwargs.net_arch", f"must be a list of 1-{MAX_LAYERS} sizes; got {arch!r}")
+    pk["net_arch"] = [
+        check_number(
+            n, f"config field 'policy_kwargs.net_arch[{i}]'", 1, MAX_LAYER_SIZE, integer=True
+        )
+        for i, n in enumerate(arch)
+    ]
+    check_choice(pk["activation_fn"], "config field 'policy_kwargs.activation_fn'", _ACTIVATIONS)
+    _number(pk, "log_std_init", "policy_kwargs.log_std_init", -10, 2)
+    _flag(pk, "ortho_init", "policy_kwargs.ortho_init")
+    ev = cfg["eval"]
+    _number(ev, "freq", "eval.freq", 0, 1e10, integer=True)
+    _number(ev, "n_episodes", "eval.n_episodes", 1, 100_000, integer=True)
+    _number(ev, "n_envs", "eval.n_envs", 1, 64, integer=True)
+    _number(cfg, "checkpoint_freq", "checkpoint_freq", 0, 1e10, integer=True)
+    # Building one env now turns bad env_kwargs into a clear error before any training.
+    try:
+        gym.make(cfg["env_id"], **cfg["env_kwargs"]).close()
+    except (TypeError, ValueError) as exc:
+        _fail("env_kwargs", str(exc))
+    return cfg
+
+
+def load_config(path: str | Path) -> dict[str, Any]:
+    """Read (``rx150_env.yaml_io``) and validate a YAML training config (module docstring)."""
+    data = load_yaml(path, "config file", MAX_CONFIG_BYTES)
+    # An empty file means all defaults; any other non-mapping is an error (validate_config).
+    return validate_config({} if data is None else data)
+
+
+class EpisodeScoreInfo(gym.Wrapper):
+    """Copies the Waypoints env's ``info["episode_score"]`` fields to top-level ``score_*`` keys
+    on the final step, so SB3's ``Monitor(info_keywords=...)`` can log them."""
+
+    FIELDS = ("rms_error_m", "max_error_m", "waypoints_reached", "lag_s")
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        score = info.get("episode_score")
+        if score is not None:
+            info.update({f"score_{k}": score[k] for k in self.FIELDS})
+        elif terminated or truncated:
+            info.update({f"score_{k}": float("nan") for k in self.FIELDS})
+            info.setdefault("is_success", False)
+        return obs, reward, terminated, truncated, info
+
+
+def is_waypoints(env_id: str) -> bool:
+    """True for the waypoint-tracking ids (plain and residual): the registry's task."""
+    return ENV_SPECS[env_id].task == "waypoints"
+
+
+def monitor_keywords(env_id: str) -> tuple[str, ...]:
+    """The info keys ``Monitor`` records at the end of each episode for this env id."""
+    if is_waypoints(env_id):
+        return ("is_success", *(f"score_{k}" for k in EpisodeScoreInfo.FIELDS))
+    return ("is_success", "distance")
+
+
+def make_env_fn(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    monitor_file: str | None = None,
+    append: bool = False,
+):
+    """A picklable factory for SB3 vec envs: the env, score flattening, and ``Monitor``
+    (``append``: continue an existing monitor file, as a resumed run does)."""
+
+    def _make() -> gym.Env:
+        from stable_baselines3.common.monitor import Monitor
+
+        env = gym.make(env_id, **env_kwargs)
+        if is_waypoints(env_id):
+            env = EpisodeScoreInfo(env)
+        return Monitor(
+            env,
+            monitor_file,
+            info_keywords=monitor_keywords(env_id),
+            override_existing=not append,
+        )
+
+    return _make
+
+
+def _vec_env(
+    cfg: dict[str, Any], n: int, seed: int, monitor_dir: Path | None, append: bool = False
+):
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    if cfg["vec_env"] == "batch":  # all worlds in one batched env (rx150_env.rl.sb3_vec)
+        from rx150_env.rl.sb3_vec import make_batch_vec_env
+
+        return make_batch_vec_env(
+            cfg["env_id"],
+            cfg["env_kwargs"],
+            n,
+            seed,
+            info_keywords=monitor_keywords(cfg["env_id"]),
+            flatten_score=is_waypoints(cfg["env_id"]),
+            monitor_file=None if monitor_dir is None else str(monitor_dir / "batch"),
+            append=append,
+        )
+    fns = [
+        make_env_fn(
+            cfg["env_id"],
+            cfg["env_kwargs"],
+            None if monitor_dir is None else str(monitor_dir / f"env{i}"),
+            append,
+        )
+        for i in range(n)
+    ]
+    if cfg["vec_env"] == "subproc" and n > 1:
+        venv = _subproc_ignoring_ctrl_c(fns)
+    else:
+        venv = DummyVecEnv(fns)
+    venv.seed(seed)
+    return venv
+
+
+def _subproc_ignoring_ctrl_c(fns: list[Any]) -> Any:
+    """A ``SubprocVecEnv`` whose workers ignore SIGINT (they inherit the ignored disposition):
+    Ctrl-C then stops only the main process, which saves the run and closes the workers,
+    instead of every worker dying with its own traceback."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    if threading.current_thread() is not threading.main_thread():
+        return SubprocVecEnv(fns, start_method="spawn")
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        return SubprocVecEnv(fns, start_method="spawn")
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _seeded_eval_callback(eval_seed: int, **kwargs: Any):
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    class SeededEvalCallback(EvalCallback):
+        """EvalCallback that reseeds its envs before every evaluation, so every evaluation
+        runs the same held-out episodes and the curve compares like with like."""
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.seed(eval_seed)
+            return super()._on_step()
+
+    return SeededEvalCallback(**kwargs)
+
+
+def _checkpoint_callback(freq: int, folder: Path, run_id: str):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpoint(BaseCallback):
+        """SB3's CheckpointCallback, with the statistics in the safe ``.npz`` format."""
+
+        def _on_step(self) -> bool:
+            if self.n_calls % freq == 0:
+                _save_model_and_stats(
+                    self.model,
+                    folder / f"model_{self.num_timesteps}_steps.zip",
+                    folder / f"model_vecnormalize_{self.num_timesteps}_steps.npz",
+                    run_id,
+                )
+            return True
+
+    return Checkpoint()
+
+
+class TrainingInterrupted(RX150Error):
+    """Training stopped on Ctrl-C; the latest model and statistics were saved.
+
+    Attributes:
+        run: The run folder.
+        timesteps: Environment steps done.
+    """
+
+    def __init__(self, run: Path, timesteps: int) -> None:
+        self.run, self.timesteps = run, timesteps
+        super().__init__(
+            f"interrupted after {timesteps} steps; saved {run / MODEL_FILE} and "
+            f"{run / STATS_FILE}; continue with: rx150 train --resume {run}"
+        )
+
+
+def _save_model_and_stats(model: Any, model_path: Path, stats_path: Path, run_id: str) -> None:
+    model.run_id = run_id  # stored in model.zip's data, so the files of a run can be matched
+    model_path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(model_path)
+    save_normalization(model.get_vec_normalize_env(), stats_path, run_id)
+
+
+def _learning_rate(p: dict[str, Any]):
+    lr0 = p["learning_rate"]
+    return (lambda f: lr0 * f) if p["lr_schedule"] == "linear" else lr0
+
+
+def _policy_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
+    import torch
+
+    pk = dict(cfg["policy_kwargs"])
+    pk["net_arch"] = list(pk["net_arch"])
+    pk["activation_fn"] = {
+        "tanh": torch.nn.Tanh,
+        "relu": torch.nn.ReLU,
+        "elu": torch.nn.ELU,
+        "leaky_relu": torch.nn.LeakyReLU,
+    }[pk["activation_fn"]]
+    return pk
+
+
+def model_overrides(cfg: dict[str, Any], venv: Any) -> dict[str, Any]:
+    """A replacement, rebuilt from the validated config and the env, for every entry of an SB3
+    PPO ``model.zip`` that SB3 stores as a cloudpickle (``runs.load_ppo`` refuses any other).
+
+    The buffers of a rollout in progress (``_last_obs`` and friends) become ``None``: SB3
+    resets the env before it trains again.
+    """
+    from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
+
+    lr = _learning_rate(cfg["ppo"])
+    dict_obs = isinstance(venv.observation_space, gym.spaces.Dict)
+    return {
+        "policy_class": MultiInputActorCriticPolicy if dict_obs else ActorCriticPolicy,
+        "policy_kwargs": _policy_kwargs(cfg),
+        "learning_rate": lr,
+        # SB3 rebuilds lr_schedule from learning_rate on load; any callable will do here.
+        "lr_schedule": lr if callable(lr) else (lambda _: lr),
+        "clip_range": cfg["ppo"]["clip_range"],
+        "clip_range_vf": None,
+        "observation_space": venv.observation_space,
+        "action_space": venv.action_space,
+        "rollout_buffer_class": None,
+        "rollout_buffer_kwargs": {},
+        "action_noise": None,
+        "_last_obs": None,
+        "_last_episode_starts": None,
+        "_last_original_obs": None,
+        "ep_info_buffer": None,
+        "ep_success_buffer": None,
+    }
+
+
+def _check_out_dir(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} is a file, not a folder")
+
+
+def _prepare_new_run(run: Path, overwrite: bool) -> None:
+    """Refuse an existing run folder unless ``overwrite``; then clear it (only if it is a run)."""
+    if not run.exists():
+        return
+    if not run.is_dir():
+        raise ConfigError(f"run folder {str(run)!r} exists and is a file")
+    contents = list(run.iterdir())
+    if not contents:
+        return
+    if not overwrite:
+        raise ConfigError(
+            f"run folder {str(run)!r} exists; pass --overwrite to replace it, --resume "
+            f"{run} to continue it, or choose another --name"
+        )
+    if not (run / CONFIG_FILE).is_file():
+        raise ConfigError(
+            f"--overwrite: {str(run)!r} holds files but no {CONFIG_FILE}, so it is not a run "
+            "folder; refusing to delete it"
+        )
+    shutil.rmtree(run)
+
+
+def train(
+    cfg: dict[str, Any],
+    out_dir: str | Path = "runs",
+    progress_bar: bool = True,
+    verbose: int = 0,
+    *,
+    overwrite: bool = False,
+) -> Path:
+    """Train PPO as configured; returns the run directory ``out_dir/<name>``.
+
+    Writes ``model.zip``, ``vecnormalize.npz``, ``config.yaml`` (resolved), ``eval.json``
+    (the evaluation curve and the final figures), ``evaluations.npz``, monitor CSVs,
+    checkpoints and TensorBoard events, every file stamped with one new run id.
+
+    Args:
+        cfg: A config (validated here).
+        out_dir: Parent folder of the run folder.
+        progress_bar: SB3's progress bar.
+        verbose: SB3 verbosity.
+        overwrite: Replace an existing run folder of the same name (else it is refused).
+
+    Raises:
+        ConfigError: a bad config, ``out_dir`` a file, or an existing run folder.
+        TrainingInterrupted: on Ctrl-C, after saving the latest model and statistics.
+    """
+    cfg = validate_config(cfg)
+    out = Path(out_dir)
+    _check_out_dir(out)
+    run = out / cfg["name"]
+    _prepare_new_run(run, overwrite)
+    run_id = new_run_id()
+    run.mkdir(parents=True, exist_ok=True)
+    (run / CONFIG_FILE).write_text(yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
+    return _learn(run, cfg, run_id, None, progress_bar, verbose)
+
+
+def resume(
+    run_dir: str | Path, progress_bar: bool = True, verbose: int = 0, *, trust_pickle: bool = False
+) -> Path:
+    """Continue an interrupted run from its latest save (model.zip or checkpoint), with the
+    config it was started with, up to its ``total_timesteps``.
+
+    Raises:
+        LoadError: not a run, files of different runs, or nothing to resume from.
+        ConfigError: the run is already complete.
+        TrainingInterrupted: on Ctrl-C again.
+    """
+    run = Path(run_dir)
+    if not (run / CONFIG_FILE).is_file():
+        raise LoadError(f"{run} is not a training run: {CONFIG_FILE} is missing")
+    cfg, run_id = read_run_config(run)
+    summary = _read_summary(run)  # {} when the run was killed before writing it
+    if summary and summary.get("status", "complete") == "complete":
+        raise ConfigError(
+            f"{run} is complete ({summary.get('total_timesteps')} steps); nothing to resume "
+            "(train a new run, or --overwrite this one)"
+        )
+    candidates = [(run / MODEL_FILE, run / STATS_FILE)] + [
+        (z, z.with_name(z.name.replace("model_", "model_vecnormalize_")).with_suffix(".npz"))
+        for z in (run / "checkpoints").glob("model_*_steps.zip")
+    ]
+    found = [
+        (_saved_steps(m), m, st)
+        for m, st in candidates
+        if m.is_file() and (st.is_file() or st.with_suffix(".pkl").is_file())
+    ]
+    if not found:
+        raise LoadError(f"{run}: no model.zip or checkpoint with its statistics to resume from")
+    steps, model_path, stats_path = max(found, key=lambda f: f[0])
+    if steps >= cfg["total_timesteps"]:
+        raise ConfigError(f"{run} already has {steps} of its {cfg['total_timesteps']} steps")
+    ids = {CONFIG_FILE: run_id, model_path.name: model_run_id(model_path)}
+    if stats_path.is_file():
+        ids[stats_path.name] = read_normalization_meta(stats_path).get("run_id")
+    if summary:
+        ids[EVAL_FILE] = summary.get("run_id")
+    check_same_run(run, ids)
+    return _learn(run, cfg, run_id, (model_path, stats_path, trust_pickle), progress_bar, verbose)
+
+
+def _saved_steps(model_zip: Path) -> int:
+    steps = read_model_data(model_zip).get("num_timesteps")
+    return steps if isinstance(steps, int) and not isinstance(steps, bool) else 0
+
+
+def _read_summary(run: Path) -> dict[str, Any]:
+    path = run / EVAL_FILE
+    if not path.is_file():
+        return {}
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise LoadError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise LoadError(f"{path}: not a JSON object")
+    return data
+
+
+def _learn(
+    run: Path,
+    cfg: dict[str, Any],
+    run_id: str | None,
+    resume_from: tuple[Path, Path, bool] | None,
+    progress_bar: bool,
+    verbose: int,
+) -> Path:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(cfg["torch_threads"])
+    seed = cfg["seed"]
+    n_envs = cfg["n_envs"]
+    norm = cfg["normalize"]
+    p = dict(cfg["ppo"])
+    run_id = run_id or new_run_id()
+
+    (run / "monitor").mkdir(exist_ok=True)
+    base = _vec_env(cfg, n_envs, seed * 1000, run / "monitor", append=resume_from is not None)
+    eval_env = VecNormalize(
+        _vec_env(cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None),
+        training=False,
+        norm_obs=norm["obs"],
+        norm_reward=False,
+        clip_obs=norm["clip_obs"],
+    )
+    try:
+        if resume_from is None:
+            venv = VecNormalize(
+                base,
+                norm_obs=norm["obs"],
+                norm_reward=norm["reward"],
+                clip_obs=norm["clip_obs"],
+                gamma=p["gamma"],
+            )
+            p.pop("learning_rate")
+            p.pop("lr_schedule")
+            policy = (
+                "MultiInputPolicy"
+                if isinstance(venv.observation_space, gym.spaces.Dict)
+                else "MlpPolicy"
+            )
+            model = PPO(
+                policy,
+                venv,
+                learning_rate=_learning_rate(cfg["ppo"]),
+                policy_kwargs=_policy_kwargs(cfg),
+                seed=seed,
+                tensorboard_log=str(run / "tb"),
+                verbose=verbose,
+                device="cpu",
+                **p,
+            )
+        else:
+            model_path, stats_path, trust_pickle = resume_from
+            if stats_path.is_file():
+                venv = load_normalization(stats_path, base)
+            else:
+                venv = load_legacy_normalization(stats_path.with_suffix(".pkl"), base, trust_pickle)
+            venv.training = True
+            venv.norm_reward = norm["reward"]
+            model = load_ppo(model_path, venv, model_overrides(cfg, venv))
+            model.tensorboard_log = str(run / "tb")
+        model.run_id = run_id
+        # PPO(seed=...) reseeds the env with seed + i; restore the documented seed * 1000 + i so
+        # that runs with neighbouring seeds never share reset seeds (applied at the next reset).
+        venv.seed(seed * 1000)
+        per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731  SB3 counts calls
+        callbacks = []
+        if cfg["eval"]["freq"] > 0:
+            eval_cb = _seeded_eval_callback(
+                EVAL_SEED_BASE,
+                eval_env=eval_env,
+                n_eval_episodes=cfg["eval"]["n_episodes"],
+                eval_freq=per_env(cfg["eval"]["freq"]),
+                log_path=str(run),
+                best_model_save_path=str(run / "best"),
+                deterministic=True,
+                verbose=0,
+            )
+            if resume_from is not None:
+                _continue_curve(eval_cb, run / "evaluations.npz")
+            callbacks.append(eval_cb)
+        if cfg["checkpoint_freq"] > 0:
+            callbacks.append(
+                _checkpoint_callback(per_env(cfg["checkpoint_freq"]), run / "checkpoints", run_id)
+            )
+        done_before = model.num_timesteps
+        start = time.perf_counter()
+        elapsed = lambda: time.perf_counter() - start  # noqa: E731
+        try:
+            model.learn(
+                cfg["total_timesteps"] - done_before,
+                callback=CallbackList(callbacks),
+                progress_bar=progress_bar,
+                tb_log_name="ppo",
+                reset_num_timesteps=resume_from is None,
+            )
+        except (KeyboardInterrupt, EOFError, BrokenPipeError, ConnectionResetError):
+            # Ctrl-C reaches the subprocess workers too; the main process may see them exit
+            # (EOFError) before its own KeyboardInterrupt. Either way: save, then say where.
+            _finish(run, cfg, model, run_id, elapsed(), done_before, "interrupted")
+            raise TrainingInterrupted(run, int(model.num_timesteps)) from None
+        _finish(run, cfg, model, run_id, elapsed(), done_before, "complete")
+    except BaseException:
+        for env in (base, eval_env):
+            _close_env(env, force=True)
+        raise
+    for env in (base, eval_env):
+        _close_env(env, force=False)
+    return run
+
+
+def _close_env(env: Any, force: bool) -> None:
+    """Close a vec env. ``force`` (after Ctrl-C): terminate subprocess workers instead, since
+    an interrupted ``step_wait`` leaves some replies read and others not, and SB3's graceful
+    close would then wait forever for replies that never come."""
+    inner = getattr(env, "venv", env)  # VecNormalize wraps the vec env
+    processes = getattr(inner, "processes", None)
+    if force and processes:
+        for proc in processes:
+            proc.terminate()
+        for proc in processes:
+            proc.join(timeout=10)
+        inner.closed = True
+        return
+    try:
+        env.close()
+    except (EOFError, OSError):  # workers already gone
+        pass
+
+
+def _continue_curve(eval_cb: Any, npz: Path) -> None:
+    """Start a resumed EvalCallback from the curve saved so far (it would overwrite it)."""
+    if not npz.is_file():
+        return
+    with np.load(npz, allow_pickle=False) as data:
+        eval_cb.evaluations_timesteps = data["timesteps"].tolist()
+        eval_cb.evaluations_results = data["results"].tolist()
+        eval_cb.evaluations_length = data["ep_lengths"].tolist()
+        if "successes" in data:
+            eval_cb.evaluations_successes = data["successes"].tolist()
+
+
+def _finish(
+    run: Path,
+    cfg: dict[str, Any],
+    model: Any,
+    run_id: str,
+    wall: float,
+    done_before: int,
+    status: str,
+) -> None:
+    """Save model.zip, the statistics and eval.json (with ``status``)."""
+    _save_model_and_stats(model, run / MODEL_FILE, run / STATS_FILE, run_id)
+    steps = int(model.num_timesteps) - done_before
+    summary: dict[str, Any] = {
+        "run_id": run_id,
+        "status": status,
+        "env_id": cfg["env_id"],
+        "seed": cfg["seed"],
+        "total_timesteps": int(model.num_timesteps),
+        "wall_time_s": round(wall, 1),
+        "fps": round(steps / wall, 1) if wall > 0 else 0.0,
+        "eval_seed_base": EVAL_SEED_BASE,
+    }
+    npz = run / "evaluations.npz"
+    if npz.is_file():
+        with np.load(npz, allow_pickle=False) as data:
+            summary["curve"] = {
+                "timesteps": data["timesteps"].tolist(),
+                "mean_reward": data["results"].mean(axis=1).tolist(),
+                "success_rate": data["successes"].mean(axis=1).tolist()
+                if "successes" in data and data["successes"].size
+                else [],
+            }
+    (run / EVAL_FILE).write_text(json.dumps(summary, indent=2))
+
+
+def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], str | None]:
+    """A run folder's ``config.yaml``, validated like a training config: ``(config, run_id)``.
+
+    Raises:
+        LoadError: unreadable, unsafe, or invalid (the message names the file and the field).
+    """
+    path = Path(run_dir) / CONFIG_FILE
+    data = load_yaml(path, "run config", MAX_CONFIG_BYTES)
+    if not isinstance(data, dict):
+        raise LoadError(f"{path}: a run config must be a mapping of the keys in DEFAULTS")
+    data = dict(data)
+    run_id = data.pop("run_id", None)
+    if run_id is not None and not isinstance(run_id, str):
+        raise LoadError(f"{path}: run_id must be a string; got {run_id!r}")
+    try:
+        return validate_config(data), run_id
+    except ConfigError as exc:
+        raise LoadError(f"{path}: {exc}") from None
+
+
+def load_run(
+    run_dir: str | Path,
+    n_envs: int = 1,
+    seed: int = TEST_SEED_BASE,
+    env_kwargs: dict[str, Any] | None = None,
+    *,
+    trust_pickle: bool = False,
+):
+    """Reload a run: ``(model, vec_env, config)``, the env normalised with the saved statistics
+    and frozen (``training=False``, raw rewards).
+
+    Nothing from the folder is executed: the config is validated like a training config (only
+    registered env ids), the statistics are read from ``vecnormalize.npz`` and the model with
+    every pickled entry replaced (``rx150_env.rl.runs``). A legacy ``vecnormalize.pkl`` is read only
+    with ``trust_pickle=True``.
+
+    Raises:
+        LoadError: a missing file (named), files of different runs, an invalid config or
+            model, or a legacy pickle without ``trust_pickle``.
+    """
+    run = Path(run_dir)
+    for f in (MODEL_FILE, CONFIG_FILE):
+        if not (run / f).is_file():
+            raise LoadError(f"{run} is not a training run: {f} is missing")
+    cfg, cfg_id = read_run_config(run)
+    if env_kwargs:
+        try:
+            cfg = validate_config({**cfg, "env_kwargs": {**cfg["env_kwargs"], **env_kwargs}})
+        except ConfigError as exc:
+            raise LoadError(f"env_kwargs for {run}: {exc}") from None
+    cfg = {**cfg, "vec_env": "dummy"}
+    ids: dict[str, str | None] = {CONFIG_FILE: cfg_id, MODEL_FILE: model_run_id(run / MODEL_FILE)}
+    stats, legacy = run / STATS_FILE, run / LEGACY_STATS_FILE
+    if stats.is_file():
+        ids[STATS_FILE] = read_normalization_meta(stats).get("run_id")
+    elif not legacy.is_file() and cfg["normalize"]["obs"]:
+        raise LoadError(
+            f"{stats} is missing: the run was trained with normalize.obs: true, and its policy "
+            "acts on normalised observations"
+        )
+    if (run / EVAL_FILE).is_file():
+        ids[EVAL_FILE] = _read_summary(run).get("run_id")
+    # A legacy pickle carries no id (it predates them); it is read only with trust_pickle.
+    check_same_run(run, ids)
+
+    import torch
+
+    # Inference on a small MLP: the run's thread count (1 by default) is several times faster
+    # on CPU than torch's default of one thread per core.
+    torch.set_num_threads(cfg["torch_threads"])
+    venv = _vec_env(cfg, n_envs, seed, None)
+    try:
+        if stats.is_file():
+            venv = load_normalization(stats, venv)
+        elif legacy.is_file():
+            venv = load_legacy_normalization(legacy, venv, trust_pickle)
+        model = load_ppo(run / MODEL_FILE, venv, model_overrides(cfg, venv))
+    except BaseException:
+        venv.close()
+        raise
+    # PPO.load reseeds the env with the training seed: put the held-out seeds back.
+    venv.seed(seed)
+    return model, venv, cfg

@@ -1,0 +1,299 @@
+"""Identified model parameters: what ``rx150 sysid`` fits and every model loader can apply.
+
+``ModelParams`` holds, per arm joint (``ARM_JOINT_NAMES`` order), the servo stiffness ``kp``
+(N m/rad) and damping ``kv`` (N m s/rad) of the position actuator, the joint's viscous
+``damping`` (N m s/rad), Coulomb ``frictionloss`` (N m) and reflected rotor ``armature``
+(kg m^2), and one command ``delay`` (s) shared by all joints: a goal sent at ``t`` reaches the
+servo at ``t + delay``.
+
+``apply_model_params(model, params)`` writes them into a compiled ``MjModel`` (the delay goes
+into MuJoCo's native ``actuator_delay``, which needs a history buffer compiled in:
+``rx150_env.sim.model.load_model(params=...)`` and ``compile_model`` reserve one).
+``save_params``/``load_params`` keep them in a versioned YAML file (schema: docs/logs.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES
+from rx150_env.errors import ConfigError, LoadError, check_keys, check_number
+from rx150_env.sim.assets import asset_path
+from rx150_env.sim.delay import MAX_DELAY_S, history_samples
+from rx150_env.yaml_io import load_yaml
+
+__all__ = [
+    "ModelParams",
+    "PER_JOINT",
+    "PARAM_UNITS",
+    "DEFAULT_BOUNDS",
+    "apply_model_params",
+    "save_params",
+    "load_params",
+    "ParamsFile",
+    "PARAMS_FORMAT",
+    "PARAMS_VERSION",
+]
+
+#: The per-joint fields, in vector order.
+PER_JOINT = ("kp", "kv", "damping", "frictionloss", "armature")
+PARAM_UNITS = {
+    "kp": "N m/rad",
+    "kv": "N m s/rad",
+    "damping": "N m s/rad",
+    "frictionloss": "N m",
+    "armature": "kg m^2",
+    "delay": "s",
+}
+#: Physical limits every value must respect (loading refuses values outside them).
+_LIMITS = {
+    "kp": (1e-3, 1e4),
+    "kv": (0.0, 1e3),
+    "damping": (0.0, 1e3),
+    "frictionloss": (0.0, 100.0),
+    "armature": (0.0, 10.0),
+    "delay": (0.0, MAX_DELAY_S),
+}
+#: Default fit bounds: (low, high) as factors of the nominal value for the first three
+#: fields, absolute values for frictionloss (N m), armature (kg m^2) and delay (s).
+DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
+    "kp": (0.25, 4.0),
+    "kv": (0.2, 5.0),
+    "damping": (0.0, 10.0),
+    "frictionloss": (0.0, 1.0),
+    "armature": (0.0005, 0.05),
+    "delay": (0.0, 0.05),
+}
+PARAMS_FORMAT = "rx150-model-params"
+PARAMS_VERSION = 1
+_MAX_FILE_BYTES = 1024 * 1024
+_N = len(ARM_JOINT_NAMES)
+
+
+def _joint_tuple(value: Any, name: str) -> tuple[float, ...]:
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be {_N} numbers ({', '.join(ARM_JOINT_NAMES)})") from None
+    if a.shape != (_N,):
+        raise ConfigError(
+            f"{name} must have {_N} values ({', '.join(ARM_JOINT_NAMES)}); got shape {a.shape}"
+        )
+    lo, hi = _LIMITS[name]
+    return tuple(
+        check_number(v, f"{name} of {joint}", lo, hi, unit=PARAM_UNITS[name])
+        for joint, v in zip(ARM_JOINT_NAMES, a.tolist(), strict=True)
+    )
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Servo and joint parameters of the five arm joints, and the command delay.
+
+    Attributes:
+        kp: Servo stiffness per joint (N m/rad).
+        kv: Servo damping per joint (N m s/rad).
+        damping: Joint viscous damping (N m s/rad).
+        frictionloss: Joint Coulomb friction (N m).
+        armature: Reflected rotor inertia (kg m^2).
+        delay: Command delay (s), in [0, ``MAX_DELAY_S``].
+    """
+
+    kp: tuple[float, ...]
+    kv: tuple[float, ...]
+    damping: tuple[float, ...]
+    frictionloss: tuple[float, ...]
+    armature: tuple[float, ...]
+    delay: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in PER_JOINT:
+            object.__setattr__(self, name, _joint_tuple(getattr(self, name), name))
+        lo, hi = _LIMITS["delay"]
+        object.__setattr__(self, "delay", check_number(self.delay, "delay", lo, hi, unit="s"))
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel) -> ModelParams:
+        """The parameters a compiled RX150 model carries now (the shipped model: nominal)."""
+        act = [model.actuator(n).id for n in ARM_JOINT_NAMES]
+        dof = [int(model.jnt_dofadr[model.joint(n).id]) for n in ARM_JOINT_NAMES]
+        return cls(
+            kp=model.actuator_gainprm[act, 0],
+            kv=-model.actuator_biasprm[act, 2],
+            damping=model.dof_damping[dof],
+            frictionloss=model.dof_frictionloss[dof],
+            armature=model.dof_armature[dof],
+            delay=float(model.actuator_delay[act].max()),
+        )
+
+    @classmethod
+    def nominal(cls) -> ModelParams:
+        """The shipped model's values (delay 0)."""
+        return cls.from_model(mujoco.MjModel.from_xml_path(str(asset_path("rx150"))))
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """Vector entry names: ``kp.waist`` ... ``armature.wrist_rotate``, then ``delay``."""
+        return tuple(f"{f}.{j}" for f in PER_JOINT for j in ARM_JOINT_NAMES) + ("delay",)
+
+    def to_vector(self) -> NDArray[np.float64]:
+        """(26,) values in ``names()`` order."""
+        return np.array([v for f in PER_JOINT for v in getattr(self, f)] + [self.delay])
+
+    @classmethod
+    def from_vector(cls, x: NDArray) -> ModelParams:
+        """Inverse of ``to_vector``."""
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (len(PER_JOINT) * _N + 1,):
+            raise ConfigError(f"a parameter vector has {len(PER_JOINT) * _N + 1} entries")
+        parts = {f: x[i * _N : (i + 1) * _N] for i, f in enumerate(PER_JOINT)}
+        return cls(**parts, delay=float(x[-1]))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain lists and floats (YAML/JSON ready)."""
+        d: dict[str, Any] = {f: list(getattr(self, f)) for f in PER_JOINT}
+        d["delay"] = self.delay
+        return d
+
+    def replace(self, **changes: Any) -> ModelParams:
+        """A copy with some fields changed."""
+        values = {f.name: getattr(self, f.name) for f in fields(self) if f.init}
+        values.update(changes)
+        return ModelParams(**values)
+
+
+def apply_model_params(model: mujoco.MjModel, params: ModelParams) -> mujoco.MjModel:
+    """Write ``params`` into a compiled RX150 ``model`` in place (and return it).
+
+    Raises:
+        ConfigError: the model lacks the RX150 joints/actuators, or ``params.delay > 0`` and
+            the model was compiled without a large enough actuator history (compile it with
+            ``rx150_env.sim.model.load_model(params=...)`` or ``compile_model``).
+    """
+    if not isinstance(params, ModelParams):
+        raise ConfigError(f"params must be a ModelParams; got {type(params).__name__}")
+    try:
+        act = [model.actuator(n).id for n in ARM_JOINT_NAMES]
+        dof = [int(model.jnt_dofadr[model.joint(n).id]) for n in ARM_JOINT_NAMES]
+    except KeyError as exc:
+        raise ConfigError(
+            f"model is not an RX150 model: it needs joints and actuators {ARM_JOINT_NAMES}"
+        ) from exc
+    if params.delay > 0:
+        need = history_samples(params.delay, model.opt.timestep)
+        have = int(model.actuator_history[act, 0].min())
+        if have < need:
+            raise ConfigError(
+                f"delay {params.delay:g} s needs an actuator history of {need} samples; the "
+                f"model has {have}: compile it with rx150_env.sim.model.load_model(params=...) or "
+                "compile_model(xml, params)"
+            )
+    kp = np.array(params.kp)
+    model.actuator_gainprm[act, 0] = kp
+    model.actuator_biasprm[act, 1] = -kp
+    model.actuator_biasprm[act, 2] = -np.array(params.kv)
+    model.dof_damping[dof] = params.damping
+    model.dof_frictionloss[dof] = params.frictionloss
+    model.dof_armature[dof] = params.armature
+    model.actuator_delay[act] = params.delay
+    return model
+
+
+# ---------------------------------------------------------------------------------------------
+# params.yaml
+
+
+@dataclass(frozen=True)
+class ParamsFile:
+    """A loaded ``params.yaml``: the parameters and what the fit recorded about them.
+
+    Attributes:
+        params: The identified parameters.
+        bounds: ``name -> (low, high)`` per vector entry (``ModelParams.names()``), if recorded.
+        fit: The fit's record (logs, errors before/after, optimiser summary), as loaded.
+    """
+
+    params: ModelParams
+    bounds: dict[str, tuple[float, float]]
+    fit: dict[str, Any]
+
+
+def save_params(
+    path: str | Path,
+    params: ModelParams,
+    *,
+    bounds: dict[str, tuple[float, float]] | None = None,
+    fit: dict[str, Any] | None = None,
+) -> Path:
+    """Write a versioned ``params.yaml`` (see docs/logs.md for the schema)."""
+    doc: dict[str, Any] = {
+        "format": PARAMS_FORMAT,
+        "version": PARAMS_VERSION,
+        "joints": list(ARM_JOINT_NAMES),
+        "units": dict(PARAM_UNITS),
+        "params": params.to_dict(),
+    }
+    if bounds is not None:
+        doc["bounds"] = {k: [float(lo), float(hi)] for k, (lo, hi) in bounds.items()}
+    if fit is not None:
+        doc["fit"] = fit
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
+    return out
+
+
+def load_params(path: str | Path) -> ParamsFile:
+    """Read a ``params.yaml`` written by ``save_params`` (or by hand).
+
+    Only ``params`` is required besides ``format``/``version``; ``bounds`` and ``fit`` are kept
+    as written. The file is read with ``rx150_env.yaml_io.load_yaml`` (plain data only, no code
+    runs) and refused above 1 MiB.
+
+    Raises:
+        LoadError: missing/oversized file, not YAML or an unsafe tag, wrong format or
+            version, or a value out of range (the message names the field).
+    """
+    p = Path(path)
+    doc = load_yaml(p, "params file", _MAX_FILE_BYTES)
+    if not isinstance(doc, dict):
+        raise LoadError(f"params file {str(p)!r} must hold a mapping")
+    if doc.get("format") != PARAMS_FORMAT:
+        raise LoadError(f"{str(p)!r}: format must be {PARAMS_FORMAT!r}; got {doc.get('format')!r}")
+    if doc.get("version") != PARAMS_VERSION:
+        raise LoadError(
+            f"{str(p)!r}: version must be {PARAMS_VERSION} (this rx150-env reads version "
+            f"{PARAMS_VERSION}); got {doc.get('version')!r}"
+        )
+    try:
+        check_keys(doc, ("format", "version", "joints", "units", "params", "bounds", "fit"), "file")
+        if doc.get("joints", list(ARM_JOINT_NAMES)) != list(ARM_JOINT_NAMES):
+            raise ConfigError(f"joints must be {list(ARM_JOINT_NAMES)}; got {doc.get('joints')!r}")
+        raw = doc.get("params")
+        if not isinstance(raw, dict):
+            raise ConfigError("params must be a mapping of kp, kv, damping, frictionloss, ...")
+        check_keys(raw, (*PER_JOINT, "delay"), "params")
+        missing = [k for k in (*PER_JOINT, "delay") if k not in raw]
+        if missing:
+            raise ConfigError(f"params: missing {missing}")
+        params = ModelParams(**raw)
+        bounds: dict[str, tuple[float, float]] = {}
+        for name, pair in (doc.get("bounds") or {}).items():
+            if name not in ModelParams.names():
+                raise ConfigError(f"bounds: unknown parameter {name!r}")
+            if not (isinstance(pair, list) and len(pair) == 2):
+                raise ConfigError(f"bounds.{name} must be [low, high]; got {pair!r}")
+            bounds[name] = (float(pair[0]), float(pair[1]))
+        fit = doc.get("fit") or {}
+        if not isinstance(fit, dict):
+            raise ConfigError("fit must be a mapping")
+    except ConfigError as exc:
+        raise LoadError(f"{str(p)!r}: {exc}") from exc
+    return ParamsFile(params, bounds, fit)

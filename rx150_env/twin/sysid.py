@@ -1,0 +1,329 @@
+"""System identification: fit the servo and joint parameters to logged motion.
+
+Minimises the simulated-minus-logged joint angles, over every sample of every fit log (each
+log weighted by its number of samples, so logs count equally), with
+``mujoco.minimize.least_squares`` (MuJoCo's bounded Levenberg-Marquardt; the Jacobian by
+finite differences, every column a simulation of the whole log, all of them in one threaded
+``mujoco.rollout`` call). Parameters (``ModelParams``): per arm joint servo ``kp`` and ``kv``,
+joint ``damping``, ``frictionloss`` and ``armature``, and one command ``delay``; each has box
+bounds and is optimised in the unit interval of its bounds.
+
+The servo damping ``kv`` and the joint ``damping`` act alike (both oppose joint velocity) until
+the servo saturates, so a log determines their sum well and the split between them only
+through the force-limited moments: compare ``kv + damping`` when reading a fit.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from mujoco import minimize
+from numpy.typing import NDArray
+
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES
+from rx150_env.errors import ConfigError, check_number
+from rx150_env.logs import JointLog
+from rx150_env.sim.model import load_model
+from rx150_env.sim.params import DEFAULT_BOUNDS, PER_JOINT, ModelParams
+from rx150_env.twin.replay import (
+    DEFAULT_ACCEL_TIME,
+    DEFAULT_MOVING_TIME,
+    ReplayPlan,
+    ReplayResult,
+    simulate,
+)
+
+__all__ = ["FIT_GROUPS", "FitResult", "default_bounds", "identify", "replay_error"]
+
+#: Parameter groups that can be fitted (the rest stay at their initial values).
+FIT_GROUPS = (*PER_JOINT, "delay")
+_N = len(ARM_JOINT_NAMES)
+_FD_EPS = 1e-6  # in units of each parameter's bound span
+_INITIAL_DELAY = 0.005  # s: off the zero bound, where a one-sided difference is all there is
+
+
+def default_bounds(nominal: ModelParams) -> dict[str, tuple[float, float]]:
+    """Bounds per vector entry (``ModelParams.names()``) from ``DEFAULT_BOUNDS``."""
+    out: dict[str, tuple[float, float]] = {}
+    for f in PER_JOINT:
+        lo, hi = DEFAULT_BOUNDS[f]
+        for j, name in enumerate(ARM_JOINT_NAMES):
+            if f in ("kp", "kv", "damping"):
+                v = getattr(nominal, f)[j]
+                out[f"{f}.{name}"] = (lo * v, hi * v)
+            else:
+                out[f"{f}.{name}"] = (lo, hi)
+    out["delay"] = DEFAULT_BOUNDS["delay"]
+    return out
+
+
+@dataclass
+class FitResult:
+    """What ``identify`` found.
+
+    Attributes:
+        params: The identified parameters.
+        initial: Where the fit started.
+        bounds: ``name -> (low, high)`` of every vector entry.
+        fitted: Names of the entries that were fitted (the rest were held).
+        errors: RMS joint error (deg, all joints) per log, ``before`` (the shipped model, no
+            delay) and ``after`` (identified):
+            ``{"fit": {"before": [...], "after": [...]}, "holdout": {...}}``.
+        iterations: Optimiser iterations.
+        objective: Objective per iteration (half the sum of squared weighted residuals).
+        wall_s: Wall time of the fit (s).
+        logs: Sources of the fit logs; ``holdout``: of the held-out log (or None).
+    """
+
+    params: ModelParams
+    initial: ModelParams
+    bounds: dict[str, tuple[float, float]]
+    fitted: tuple[str, ...]
+    errors: dict[str, dict[str, list[float]]]
+    iterations: int
+    objective: list[float]
+    wall_s: float
+    logs: list[str]
+    holdout: str | None = None
+    replays: dict[str, list[ReplayResult]] = field(default_factory=dict, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON/YAML-ready summary: every parameter with its bounds, the errors, the fit."""
+        names = ModelParams.names()
+        x, x0 = self.params.to_vector(), self.initial.to_vector()
+        return {
+            "parameters": {
+                n: {
+                    "value": float(x[i]),
+                    "initial": float(x0[i]),
+                    "low": float(self.bounds[n][0]),
+                    "high": float(self.bounds[n][1]),
+                    "fitted": n in self.fitted,
+                }
+                for i, n in enumerate(names)
+            },
+            "errors_rms_deg": self.errors,
+            "logs": self.logs,
+            "holdout": self.holdout,
+            "iterations": self.iterations,
+            "wall_s": self.wall_s,
+        }
+
+
+def _check_bounds(bounds: dict[str, tuple[float, float]], x0: NDArray) -> tuple[NDArray, NDArray]:
+    names = ModelParams.names()
+    unknown = [k for k in bounds if k not in names]
+    if unknown:
+        raise ConfigError(f"bounds: unknown parameter {unknown[0]!r}; allowed: {list(names)}")
+    missing = [k for k in names if k not in bounds]
+    if missing:
+        raise ConfigError(f"bounds: missing {missing}")
+    lo = np.array([bounds[n][0] for n in names], dtype=np.float64)
+    hi = np.array([bounds[n][1] for n in names], dtype=np.float64)
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()) or (hi <= lo).any():
+        i = int(np.flatnonzero(~(hi > lo))[0]) if (hi <= lo).any() else 0
+        raise ConfigError(
+            f"bounds of {names[i]} must be finite with low < high; got [{lo[i]!r}, {hi[i]!r}]"
+        )
+    return lo, hi
+
+
+class _Problem:
+    """The residual over all fit logs, vectorised over parameter columns."""
+
+    def __init__(
+        self,
+        plans: list[ReplayPlan],
+        base: mujoco.MjModel,
+        x_full: NDArray,
+        free: NDArray,
+        lo: NDArray,
+        hi: NDArray,
+        nthread: int,
+    ) -> None:
+        self.plans, self.base, self.nthread = plans, base, nthread
+        self.x_full, self.free, self.lo, self.hi = x_full, free, lo, hi
+        self.weights = [1.0 / math.sqrt(p.log.q.size) for p in plans]
+        self.pool: list[mujoco.MjModel] = []
+
+    def params(self, z: NDArray) -> ModelParams:
+        x = self.x_full.copy()
+        x[self.free] = self.lo[self.free] + z * (self.hi[self.free] - self.lo[self.free])
+        return ModelParams.from_vector(np.clip(x, self.lo, self.hi))
+
+    def residual(self, z: NDArray) -> NDArray:
+        cols = z.reshape(z.shape[0], -1)
+        params = [self.params(cols[:, c]) for c in range(cols.shape[1])]
+        parts = []
+        for plan, w in zip(self.plans, self.weights, strict=True):
+            sims = simulate(plan, self.base, params, self.nthread, self.pool)
+            logged = np.asarray(plan.log.q)
+            parts.append(np.stack([w * (s - logged).ravel() for s, _ in sims], axis=1))
+        return np.concatenate(parts, axis=0)
+
+
+def replay_error(
+    logs: Sequence[JointLog],
+    params: ModelParams,
+    *,
+    moving_time: float = DEFAULT_MOVING_TIME,
+    accel_time: float = DEFAULT_ACCEL_TIME,
+    scene: str = "scene",
+) -> list[ReplayResult]:
+    """Replay every log with ``params``; the results carry the errors."""
+    base = load_model(scene)
+    return [ReplayPlan(log, base, moving_time, accel_time).replay(base, params) for log in logs]
+
+
+def identify(
+    logs: Sequence[JointLog],
+    *,
+    holdout: JointLog | None = None,
+    initial: ModelParams | None = None,
+    bounds: dict[str, tuple[float, float]] | None = None,
+    fit: Sequence[str] = FIT_GROUPS,
+    moving_time: float = DEFAULT_MOVING_TIME,
+    accel_time: float = DEFAULT_ACCEL_TIME,
+    max_iter: int = 30,
+    nthread: int = 2,
+    scene: str = "scene",
+    verbose: bool = False,
+) -> FitResult:
+    """Fit ``ModelParams`` to logs that carry their commands.
+
+    Args:
+        logs: Fit logs (each must have commands: sysid needs to know what the servos were told).
+        holdout: A log kept out of the fit, to report the error on.
+        initial: Starting point (default: the shipped model, delay 5 ms).
+        bounds: ``name -> (low, high)`` per entry of ``ModelParams.names()`` (default
+            ``default_bounds(nominal)``).
+        fit: Groups to fit (of ``FIT_GROUPS``); the others stay at ``initial``.
+        moving_time, accel_time: Profile times for goals the logs do not time (bags).
+        max_iter: Optimiser iteration limit.
+        nthread: Simulation threads.
+        scene: Shipped model to simulate.
+        verbose: Print the optimiser's per-iteration table to stderr.
+
+    Raises:
+        ConfigError: no logs, a log without commands, unknown group, bad bounds, or an
+            initial point outside the bounds.
+    """
+    if not logs:
+        raise ConfigError("identify needs at least one fit log")
+    for log in (*logs, *([holdout] if holdout is not None else [])):
+        if log.commands is None or len(log.commands) == 0:
+            raise ConfigError(
+                f"log {log.source!r} has no commands: identification needs the goals the "
+                "servos were sent (record the /<robot>/commands/* topics)"
+            )
+    bad = [g for g in fit if g not in FIT_GROUPS]
+    if bad or not fit:
+        raise ConfigError(f"fit groups must be a non-empty subset of {FIT_GROUPS}; got {list(fit)}")
+    check_number(max_iter, "max_iter", 1, 1000, integer=True)
+    check_number(nthread, "nthread", 1, 1024, integer=True)
+    base = load_model(scene)
+    nominal = ModelParams.from_model(base)
+    if initial is None:
+        initial = nominal.replace(delay=_INITIAL_DELAY)
+    bounds = dict(default_bounds(nominal) if bounds is None else bounds)
+    x0 = initial.to_vector()
+    lo, hi = _check_bounds(bounds, x0)
+    names = ModelParams.names()
+    outside = np.flatnonzero((x0 < lo) | (x0 > hi))
+    if outside.size:
+        i = int(outside[0])
+        raise ConfigError(
+            f"initial {names[i]} = {x0[i]:g} is outside its bounds [{lo[i]:g}, {hi[i]:g}]"
+        )
+    free = np.array([n.split(".")[0] in fit for n in names])
+    plans = [ReplayPlan(log, base, moving_time, accel_time) for log in logs]
+    problem = _Problem(plans, base, x0, free, lo, hi, nthread)
+    z0 = (x0[free] - lo[free]) / (hi[free] - lo[free])
+    t0 = time.perf_counter()
+    out = io.StringIO()
+    z, trace = minimize.least_squares(
+        z0,
+        problem.residual,
+        bounds=[np.zeros_like(z0), np.ones_like(z0)],
+        eps=_FD_EPS,
+        max_iter=max_iter,
+        verbose=minimize.Verbosity.ITER if verbose else minimize.Verbosity.SILENT,
+        output=None if verbose else out,
+    )
+    wall = time.perf_counter() - t0
+    params = problem.params(z)
+    kw = {"moving_time": moving_time, "accel_time": accel_time, "scene": scene}
+    before = replay_error(logs, nominal, **kw)
+    after = replay_error(logs, params, **kw)
+    errors = {
+        "fit": {"before": [r.rms_all_deg for r in before], "after": [r.rms_all_deg for r in after]}
+    }
+    replays = {"fit_before": before, "fit_after": after}
+    if holdout is not None:
+        hb = replay_error([holdout], nominal, **kw)
+        ha = replay_error([holdout], params, **kw)
+        errors["holdout"] = {"before": [hb[0].rms_all_deg], "after": [ha[0].rms_all_deg]}
+        replays.update(holdout_before=hb, holdout_after=ha)
+    return FitResult(
+        params=params,
+        initial=initial,
+        bounds=bounds,
+        fitted=tuple(n for n, f in zip(names, free, strict=True) if f),
+        errors=errors,
+        iterations=len(trace),
+        objective=[float(e.objective) for e in trace],
+        wall_s=wall,
+        logs=[log.source for log in logs],
+        holdout=holdout.source if holdout is not None else None,
+        replays=replays,
+    )
+
+
+def plot_report(result: FitResult, path: str | Path) -> Path:
+    """PNG report: objective per iteration, error per log before/after, identified/initial."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12, 9), dpi=80)
+    ax_obj, ax_err, ax_par = fig.subplots(3, 1, height_ratios=(1, 1, 1.4))
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.95, bottom=0.17, hspace=0.45)
+    if result.objective:
+        ax_obj.semilogy(np.arange(len(result.objective)), result.objective, marker="o")
+    ax_obj.set_xlabel("iteration")
+    ax_obj.set_ylabel("objective")
+    ax_obj.set_title(
+        f"sysid: {len(result.logs)} fit log(s), {result.iterations} iterations, "
+        f"{result.wall_s:.1f} s; command delay {1e3 * result.params.delay:.1f} ms"
+    )
+    labels, before, after = [], [], []
+    for group, e in result.errors.items():
+        for i, (b, a) in enumerate(zip(e["before"], e["after"], strict=True)):
+            labels.append(f"{group} {i}")
+            before.append(b)
+            after.append(a)
+    xs = np.arange(len(labels))
+    ax_err.bar(xs - 0.2, before, 0.4, label="shipped model")
+    ax_err.bar(xs + 0.2, after, 0.4, label="identified")
+    ax_err.set_xticks(xs, labels)
+    ax_err.set_ylabel("replay RMS (deg)")
+    ax_err.legend()
+    names = ModelParams.names()
+    x, x0 = result.params.to_vector(), result.initial.to_vector()
+    ratio = np.where(x0 != 0, x / np.where(x0 == 0, 1, x0), np.nan)
+    ax_par.bar(
+        np.arange(len(names)), ratio, color=["C2" if n in result.fitted else "0.7" for n in names]
+    )
+    ax_par.axhline(1.0, color="k", lw=0.8)
+    ax_par.set_xticks(np.arange(len(names)), names, rotation=70, fontsize=7)
+    ax_par.set_ylabel("identified / initial")
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    return out
