@@ -13,7 +13,7 @@ composed; the envs themselves never import a policy).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
@@ -29,6 +29,7 @@ __all__ = [
     "env_entry",
     "register_envs",
     "make_vector_env",
+    "scripted_policy",
 ]
 
 #: Task families, and the summary figures ``rx150 evaluate`` reports for each.
@@ -188,3 +189,20 @@ def make_vector_env(env_id: str, num_envs: int, **kwargs: Any) -> Any:
         env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs
     )
     return venv
+
+
+def scripted_policy(env_id: str) -> Callable[[Any], Any]:
+    """The scripted policy of a registered id, as ``env -> policy``."""
+    from rx150_env import policies
+
+    entry = env_entry(env_id)
+    if entry.baseline_id != env_id:
+        raise ConfigError(
+            f"--policy scripted: {env_id} has no scripted policy of its own (its baseline runs "
+            f"on {entry.baseline_id})"
+        )
+    return {
+        "pick_place": policies.PickPlaceExpert,
+        "reach": policies.ReachBaseline,
+        "waypoints": policies.compensated_baseline,
+    }[entry.task]

@@ -460,7 +460,7 @@ def test_every_error_path_is_one_line_and_exit_2(case, tmp_path, capsys):
 
 
 def test_memory_error_is_one_line_not_a_traceback(monkeypatch, capsys):
-    import rx150_env.cli.app as cli
+    import rx150_env.cli.robot as cli
 
     def explode(args):
         raise MemoryError

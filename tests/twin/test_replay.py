@@ -153,9 +153,9 @@ def test_excite_script_runs_through_run_script(tmp_path, capsys):
     """End to end on the Interbotix mirror: the script's goals are what excitation_commands
     says, and replay (setpoints from the logged pose, as the mirror starts) reproduces the
     mirror's motion."""
-    from rx150_env.cli.app import _build_parser
+    from rx150_env.cli.app import build_parser
 
-    if "run-script" not in _build_parser()[1]:
+    if "run-script" not in build_parser()[1]:
         pytest.skip("rx150 run-script (the Interbotix mirror) is not in this tree")
     from rx150_env.logs import read_log
 

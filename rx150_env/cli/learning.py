@@ -1,0 +1,172 @@
+"""``rx150 train``, ``evaluate``, ``convert`` and ``collect``: runs, evaluations, datasets."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable
+
+from rx150_env.cli.common import MAX_EPISODES, MAX_SEED, TRUST_PICKLE_HELP
+from rx150_env.errors import ConfigError, check_number
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from rx150_env.rl import training
+
+    if (args.config is None) == (args.resume is None):
+        raise ConfigError("give exactly one of --config FILE (a new run) and --resume RUN_DIR")
+    if args.resume is not None:
+        given = [f for f in ("seed", "name", "timesteps") if getattr(args, f) is not None]
+        if given or args.overwrite:
+            flags = ", ".join(f"--{f}" for f in given + (["overwrite"] if args.overwrite else []))
+            raise ConfigError(f"--resume continues the run with its own config; drop {flags}")
+        run = training.resume(
+            args.resume, progress_bar=not args.no_progress, trust_pickle=args.trust_pickle
+        )
+    else:
+        if args.trust_pickle:
+            raise ConfigError("--trust-pickle only applies to --resume of a legacy run")
+        cfg = training.load_config(args.config)
+        for key, value in (
+            ("seed", args.seed),
+            ("name", args.name),
+            ("total_timesteps", args.timesteps),
+        ):
+            if value is not None:
+                cfg[key] = value
+        cfg = training.validate_config(cfg)
+        run = training.train(
+            cfg, args.out, progress_bar=not args.no_progress, overwrite=args.overwrite
+        )
+    print(f"run written to {run}")
+    return 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from rx150_env.rl.comparison import evaluate_run
+
+    result = evaluate_run(
+        args.run_dir,
+        episodes=args.episodes,
+        seed=args.seed,
+        out=args.out,
+        video=args.video,
+        progress=not args.json,
+        overwrite=args.overwrite,
+        trust_pickle=args.trust_pickle,
+    )
+    if args.json:
+        print(json.dumps(result))
+    return 0
+
+
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from rx150_env.rl.runs import convert_legacy_run
+
+    written = convert_legacy_run(args.run_dir, trust_pickle=args.trust_pickle)
+    print(f"converted {args.run_dir}: wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _cmd_collect(args: argparse.Namespace) -> int:
+    import time
+
+    from rx150_env.rl.datasets import collect_dataset, load_collected
+
+    check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
+    check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
+    if args.policy == "scripted":
+        from rx150_env.registration import scripted_policy
+
+        make_policy, name = scripted_policy(args.env), "scripted"
+    else:
+        from rx150_env.rl.evaluation import NormalizedPolicy
+        from rx150_env.rl.training import load_run
+
+        model, venv, cfg = load_run(args.policy, trust_pickle=args.trust_pickle)
+        if cfg["env_id"] != args.env:
+            raise ConfigError(
+                f"--policy {args.policy} was trained on {cfg['env_id']}, not --env {args.env}"
+            )
+        norm = venv if hasattr(venv, "normalize_obs") else None
+        make_policy, name = (lambda env: NormalizedPolicy(model, norm)), "trained"
+    start = time.perf_counter()
+    try:
+        path = collect_dataset(
+            args.env,
+            make_policy,
+            args.episodes,
+            args.out,
+            name=name,
+            seed=args.seed,
+            images=args.images,
+            overwrite=args.overwrite,
+        )
+    except ConfigError as exc:  # name the command-line option, not the keyword
+        raise ConfigError(str(exc).replace("pass overwrite=True", "pass --overwrite")) from exc
+    wall = time.perf_counter() - start
+    dataset = load_collected(path)
+    metas = list(dataset.storage.get_episode_metadata(range(dataset.total_episodes)))
+    summary = {
+        "dataset_id": f"{path.parent.name}/{path.name}",
+        "path": str(path),
+        "episodes": int(dataset.total_episodes),
+        "steps": int(dataset.total_steps),
+        "success_rate": sum(bool(m["success"]) for m in metas) / len(metas),
+        "wall_s": round(wall, 2),
+        "load_with": f"MINARI_DATASETS_PATH={path.parent.parent} "
+        f"minari.load_dataset('{path.parent.name}/{path.name}')",
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print("\n".join(f"{k}: {v}" for k, v in summary.items()))
+    return 0
+
+
+def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
+    """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
+    p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
+    p.add_argument("--config", help="YAML config, e.g. configs/ppo_reach.yaml")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
+    p.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
+    p.add_argument("--seed", type=int, help="override the config's seed")
+    p.add_argument("--name", help="override the config's run name")
+    p.add_argument("--timesteps", type=int, help="override total_timesteps")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
+    p.add_argument("--no-progress", action="store_true")
+    handlers["train"] = _cmd_train
+
+    p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
+    p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.npz, config.yaml)")
+    p.add_argument("--episodes", type=int, help="held-out episodes (Reach 512, Waypoints 50)")
+    p.add_argument("--seed", type=int, help="first held-out seed (default 2000000)")
+    p.add_argument(
+        "--out", help="output folder (default runs/evaluate/<run name>; never the run folder)"
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an evaluate.json written with other settings",
+    )
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
+    p.add_argument("--video", action="store_true")
+    p.add_argument("--json", action="store_true")
+    handlers["evaluate"] = _cmd_evaluate
+
+    p = sub.add_parser("convert", help="rewrite a run saved with pickles in the safe format")
+    p.add_argument("run_dir", help="a run folder with a legacy vecnormalize.pkl")
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
+    handlers["convert"] = _cmd_convert
+    p = sub.add_parser("collect", help="record a policy's episodes as a Minari dataset")
+    p.add_argument("--env", required=True, help="a registered id, e.g. RX150PickPlace-v0")
+    p.add_argument("--policy", default="scripted", help="scripted (default) or a run folder")
+    p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
+    p.add_argument("--out", default="datasets", help="Minari datasets root (default datasets/)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    p.add_argument("--images", action="store_true", help="also store 96x96 camera frames")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    handlers["collect"] = _cmd_collect

@@ -1,0 +1,271 @@
+"""``rx150 score``, ``replay``, ``sysid`` and ``excite``: joint logs of a real or simulated arm."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from rx150_env.cli.common import out_folder
+from rx150_env.errors import ConfigError, check_number
+
+
+def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
+    from rx150_env.logs import read_log
+
+    return [
+        read_log(
+            p,
+            args.robot_name,
+            moving_time=args.moving_time,
+            accel_time=args.accel_time,
+            stamps=args.stamps,
+        )
+        for p in paths
+    ]
+
+
+def _cmd_score(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from rx150_env.arm.kinematics import RX150_DH, SEED_DH
+    from rx150_env.missions.mission import load_mission
+    from rx150_env.missions.scoring import score_episode
+    from rx150_env.rl.evaluation import EpisodeLog
+
+    check_number(args.start, "--start", 0.0, unit="s")
+    (log,) = _read_logs(args, [args.log])
+    mission = load_mission(args.mission)
+    log = log.shifted(float(log.time[0]) + args.start)
+    keep = log.time >= 0.0
+    times, joints = log.time[keep], np.asarray(log.q)[keep]
+    score = score_episode(
+        times=times,
+        joints=joints,
+        mission=mission,
+        tolerance_m=args.tolerance,
+        table=SEED_DH if args.table == "seed" else RX150_DH,
+    )
+    result = {"log": str(args.log), "mission": args.mission, **score.to_dict()}
+    if args.out:
+        from rx150_env.rl.report import plot_tracking, plot_trajectory_3d
+
+        out = out_folder(args.out)
+        episode = EpisodeLog(seed=0, times=times, joints=joints, mission=mission, score=score)
+        title = f"{Path(args.log).name}: mission '{mission.name}'"
+        plot_trajectory_3d(episode, out / "trajectory_3d.png", title)
+        plot_tracking(episode, out / "tracking.png", title)
+        (out / "score.json").write_text(json.dumps(result, indent=2))
+        result["files"] = [
+            str(out / f) for f in ("trajectory_3d.png", "tracking.png", "score.json")
+        ]
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(
+        f"{args.log}: mission {mission.name!r}: rms {1e3 * score.rms_error_m:.2f} mm, max "
+        f"{1e3 * score.max_error_m:.2f} mm, waypoints {score.waypoints_reached}/"
+        f"{score.num_waypoints} within {1e3 * score.tolerance_m:g} mm, lag "
+        f"{1e3 * score.lag_s:.1f} ms"
+    )
+    print(
+        "  per-waypoint error (mm): " + ", ".join(f"{1e3 * e:.2f}" for e in score.waypoint_errors_m)
+    )
+    for f in result.get("files", []):
+        print(f"wrote {f}")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from rx150_env.sim.params import load_params
+    from rx150_env.twin.replay import replay
+
+    (log,) = _read_logs(args, [args.log])
+    params = load_params(args.params).params if args.params else None
+    res = replay(
+        log,
+        params,
+        moving_time=_or_default(args.moving_time, "moving"),
+        accel_time=_or_default(args.accel_time, "accel"),
+        setpoint=args.setpoint,
+    )
+    result = {**res.to_dict(), "params": args.params}
+    if args.out:
+        out = out_folder(args.out)
+        res.plot(out / "replay.png")
+        (out / "replay.json").write_text(json.dumps(result, indent=2))
+        result["files"] = [str(out / "replay.png"), str(out / "replay.json")]
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"replay of {args.log} ({res.time[-1]:.1f} s) with {args.params or 'the shipped model'}:")
+    print(f"  {'joint':<13} {'rms deg':>8} {'max deg':>8}")
+    for name, r, m in zip(result["joints"], result["rms_deg"], result["max_deg"], strict=True):
+        print(f"  {name:<13} {r:>8.3f} {m:>8.3f}")
+    print(f"  end effector rms {res.ee_rms_mm:.2f} mm, lag {1e3 * result['lag_s']:.1f} ms")
+    for f in result.get("files", []):
+        print(f"wrote {f}")
+    return 0
+
+
+def _or_default(value: float, which: str) -> float:
+    import math
+
+    from rx150_env.twin.replay import DEFAULT_ACCEL_TIME, DEFAULT_MOVING_TIME
+
+    if not math.isnan(value):
+        return value
+    return DEFAULT_MOVING_TIME if which == "moving" else DEFAULT_ACCEL_TIME
+
+
+def _cmd_sysid(args: argparse.Namespace) -> int:
+    from rx150_env.sim.params import load_params, save_params
+    from rx150_env.twin.sysid import identify, plot_report
+
+    for flag, path in (("--out", args.out), ("--report", args.report)):
+        if path and Path(path).is_dir():  # refused before the fit, not after it
+            raise ConfigError(f"{flag} {path!r} is a folder, not a file name")
+    logs = _read_logs(args, args.logs)
+    holdout = _read_logs(args, [args.holdout])[0] if args.holdout else None
+    initial = load_params(args.initial).params if args.initial else None
+    result = identify(
+        logs,
+        holdout=holdout,
+        initial=initial,
+        fit=args.fit,
+        moving_time=_or_default(args.moving_time, "moving"),
+        accel_time=_or_default(args.accel_time, "accel"),
+        max_iter=args.max_iter,
+        nthread=args.threads,
+        verbose=args.verbose,
+    )
+    summary = result.to_dict()
+    summary["logs"] = list(args.logs)
+    summary["holdout"] = args.holdout
+    out = save_params(
+        args.out,
+        result.params,
+        bounds=result.bounds,
+        fit={k: v for k, v in summary.items() if k != "parameters"}
+        | {"fitted": list(result.fitted)},
+    )
+    report = Path(args.report) if args.report else out.with_suffix(".png")
+    plot_report(result, report)
+    summary["files"] = [str(out), str(report)]
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{'parameter':<26} {'initial':>10} {'identified':>10}   bounds")
+    for name, p in summary["parameters"].items():
+        mark = "" if p["fitted"] else "  (held)"
+        print(
+            f"{name:<26} {p['initial']:>10.5g} {p['value']:>10.5g}   "
+            f"[{p['low']:.4g}, {p['high']:.4g}]{mark}"
+        )
+    for group, e in result.errors.items():
+        print(
+            f"{group} RMS (deg), shipped model -> identified: "
+            + ", ".join(f"{b:.3f} -> {a:.3f}" for b, a in zip(e["before"], e["after"], strict=True))
+        )
+    print(f"{result.iterations} iterations, {result.wall_s:.1f} s; wrote {out}, {report}")
+    return 0
+
+
+def _cmd_excite(args: argparse.Namespace) -> int:
+    from rx150_env.twin.excite import ExcitationConfig, write_script
+
+    if Path(args.out).is_dir():
+        raise ConfigError(f"--out {args.out!r} is a folder, not a file name")
+    config = ExcitationConfig(
+        duration=args.duration,
+        seed=args.seed,
+        moving_time=args.moving_time,
+        accel_time=args.accel_time,
+        period=args.period,
+    )
+    path = write_script(args.out, config, robot_model=args.robot_model)
+    print(
+        f"wrote {path}: run it on the arm while recording /{args.robot_model}/joint_states and "
+        f"/{args.robot_model}/commands/*, then\n  rx150 sysid BAG --moving-time "
+        f"{config.moving_time} --accel-time {config.accel_time} --out params.yaml"
+    )
+    return 0
+
+
+def _log_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot-name", default="rx150", help="bag topic namespace (default rx150)")
+    p.add_argument(
+        "--moving-time",
+        type=float,
+        default=float("nan"),
+        help="profile moving time (s) of goals the log does not time (bags; default 2.0)",
+    )
+    p.add_argument(
+        "--accel-time",
+        type=float,
+        default=float("nan"),
+        help="profile acceleration time (s) of goals the log does not time (default 0.3)",
+    )
+    p.add_argument(
+        "--stamps", default="bag", choices=["bag", "header"], help="bag time stamps to use"
+    )
+
+
+def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
+    """Add the joint-log subcommands to ``sub`` and their handlers to ``handlers``."""
+    p = sub.add_parser("score", help="DH episode score of a joint log against a mission")
+    p.add_argument("log", help="bag, joints.csv or log folder")
+    p.add_argument("--mission", default="seed", help="seed | FILE.yaml (default seed)")
+    p.add_argument("--start", type=float, default=0.0, help="mission start, s after the log's")
+    p.add_argument("--tolerance", type=float, default=0.005, help="waypoint tolerance (m)")
+    p.add_argument("--table", default="rx150", choices=["rx150", "seed"], help="DH table")
+    p.add_argument("--out", help="write trajectory_3d.png, tracking.png, score.json here")
+    p.add_argument("--json", action="store_true")
+    _log_options(p)
+    handlers["score"] = _cmd_score
+
+    p = sub.add_parser("replay", help="replay a log's commands in the simulator and compare")
+    p.add_argument("log", help="bag, joints.csv or log folder")
+    p.add_argument("--params", help="params.yaml from rx150 sysid (default: shipped model)")
+    p.add_argument("--out", help="write replay.png and replay.json here")
+    p.add_argument(
+        "--setpoint",
+        default="equilibrium",
+        choices=["equilibrium", "logged"],
+        help="servo setpoints start holding the logged pose against gravity (a real arm at "
+        "rest; default) or at the logged pose (a simulation reset to a keyframe)",
+    )
+    p.add_argument("--json", action="store_true")
+    _log_options(p)
+    handlers["replay"] = _cmd_replay
+
+    p = sub.add_parser("sysid", help="identify servo/joint parameters from logs")
+    p.add_argument("logs", nargs="+", help="fit logs (bags, CSV logs)")
+    p.add_argument("--holdout", help="a log kept out of the fit, to report the error on")
+    p.add_argument("--out", required=True, help="params.yaml to write")
+    p.add_argument("--report", help="PNG report (default: next to --out)")
+    p.add_argument("--initial", help="params.yaml to start from (default: shipped model)")
+    p.add_argument(
+        "--fit",
+        nargs="+",
+        default=["kp", "kv", "damping", "frictionloss", "armature", "delay"],
+        choices=["kp", "kv", "damping", "frictionloss", "armature", "delay"],
+        help="parameter groups to fit (default all)",
+    )
+    p.add_argument("--max-iter", type=int, default=30)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--verbose", action="store_true", help="optimiser progress on stderr")
+    p.add_argument("--json", action="store_true")
+    _log_options(p)
+    handlers["sysid"] = _cmd_sysid
+
+    p = sub.add_parser("excite", help="write an excitation script for the real arm")
+    p.add_argument("--out", required=True, help="script to write (e.g. excite.py)")
+    p.add_argument("--duration", type=float, default=60.0, help="excitation length (s)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--moving-time", type=float, default=0.6)
+    p.add_argument("--accel-time", type=float, default=0.2)
+    p.add_argument("--period", type=float, default=0.75, help="time between goals (s)")
+    p.add_argument("--robot-model", default="rx150")
+    handlers["excite"] = _cmd_excite

@@ -1,0 +1,123 @@
+"""``rx150 run-script``: an unmodified Interbotix script against the simulated arm."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+from rx150_env.errors import ConfigError
+
+
+def _run_script_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``run-script`` (accepted before the script or among its arguments)."""
+    p.add_argument("--as-model", choices=["rx150"], help="run another model's script as rx150")
+    p.add_argument("--realtime", action="store_true", help="physics at wall-clock speed")
+    p.add_argument("--log", metavar="DIR", help="write calls.jsonl and the joint log here")
+    p.add_argument("--video", metavar="FILE", help="render an mp4 (GIF without ffmpeg)")
+    p.add_argument(
+        "--max-sim-time",
+        type=float,
+        default=3600.0,
+        metavar="S",
+        help="stop the script after this much simulated time (default 3600 s)",
+    )
+    p.add_argument(
+        "--ik",
+        choices=["modern_robotics", "closed_form"],
+        default="modern_robotics",
+        help="the arm's IK: the real API's Newton-Raphson (default) or our closed form",
+    )
+    p.add_argument(
+        "--no-startup-quirks",
+        action="store_true",
+        help="write the constructor's moving/accel time at start-up on ROS 2 too",
+    )
+    p.add_argument("--force-sim", action="store_true", help="run even if real ROS is importable")
+    p.add_argument(
+        "--params", metavar="P", help="identified parameters (rx150 sysid's params.yaml)"
+    )
+    p.add_argument(
+        "--scene",
+        choices=list(_RUN_SCRIPT_SCENES),
+        default="floor",
+        help="floor (default) or table: the base on a desk top (z = 0) with a 3 cm cube",
+    )
+    p.add_argument(
+        "--cube",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="with --scene table: the cube's centre on the desk (m; default 0.25 0)",
+    )
+    p.add_argument(
+        "--place",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="with --scene table: report how far from (X, Y) the cube ended (placed: < 2 cm)",
+    )
+
+
+#: ``run-script --scene`` names -> shipped scenes (``rx150_env.sim.model.SCENES``).
+_RUN_SCRIPT_SCENES = {"floor": "scene", "table": "scene_table"}
+
+
+def _cmd_run_script(args: argparse.Namespace) -> int:
+    # Our options may also follow the script among its arguments; after "--" all are the
+    # script's own.
+    rest, tail = list(args.script_args), []
+    if "--" in rest:
+        i = rest.index("--")
+        rest, tail = rest[:i], rest[i + 1 :]
+    extra = argparse.ArgumentParser(add_help=False)
+    _run_script_options(extra)
+    defaults = vars(extra.parse_args([]))
+    ours, script_argv = extra.parse_known_args(rest)
+    for key, value in vars(ours).items():
+        if value != defaults[key]:
+            setattr(args, key, value)
+    if args.video:
+        import torch  # noqa: F401  (before any GL context: see README, "Pitfalls")
+    from rx150_env.interbotix.sim.runner import check_place, run_script
+    from rx150_env.interbotix.sim.session import SimOptions
+
+    for flag in ("cube", "place"):
+        if getattr(args, flag) is not None and args.scene != "table":
+            raise ConfigError(
+                f"--{flag} needs --scene table (the only scene with a cube); got --scene "
+                f"{args.scene} (allowed: {', '.join(_RUN_SCRIPT_SCENES)})"
+            )
+    from rx150_env.sim.table_scene import check_cube_xy
+
+    options = SimOptions(
+        realtime=args.realtime,
+        scene=_RUN_SCRIPT_SCENES[args.scene],
+        cube=None if args.cube is None else check_cube_xy(args.cube, "--cube"),
+        as_model=args.as_model,
+        ik=args.ik,
+        startup_quirks=not args.no_startup_quirks,
+        max_sim_time=args.max_sim_time,
+        params=args.params,
+    )
+    result = run_script(
+        args.script,
+        script_argv + tail,
+        options=options,
+        log_dir=args.log,
+        video=args.video,
+        force_sim=args.force_sim,
+        place=None if args.place is None else check_place(args.place, "--place"),
+    )
+    return result.exit_code
+
+
+def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
+    """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
+    p = sub.add_parser(
+        "run-script",
+        help="run an Interbotix arm Python script, unchanged, against the simulated RX150",
+    )
+    _run_script_options(p)
+    p.add_argument("script", help="the script (written for the real arm's Python API)")
+    p.add_argument("script_args", nargs=argparse.REMAINDER, help="the script's own arguments")
+    handlers["run-script"] = _cmd_run_script
