@@ -1,14 +1,16 @@
 """The implementation a speed change replaced, importable next to the current one.
 
-``before("rx150_env/arm/ik.py")`` returns the module as it was at ``BEFORE_REV`` (read with
+``before("rx150_env/ik.py")`` returns the module as it was at ``BEFORE_REV`` (read with
 ``git show``, so the benchmark times old and new code in the same process, side by side), or
 None when git or the revision is not available (a source archive): the benchmarks then report
-the current code alone.
+the current code alone. The old module's imports of modules that have moved since (the
+one-house layout) are pointed at their new homes (``MOVED``).
 """
 
 from __future__ import annotations
 
 import importlib.util
+import re
 import subprocess
 import sys
 import tempfile
@@ -18,6 +20,14 @@ from types import ModuleType
 #: The commit before "Speed where users wait" (IK failure paths, lag search).
 BEFORE_REV = "36d030e"
 REPO = Path(__file__).resolve().parent.parent
+#: Modules the old sources import, and where they live now.
+MOVED = {
+    "rx150_env.kinematics": "rx150_env.arm.kinematics",
+    "rx150_env.ik": "rx150_env.arm.ik",
+    "rx150_env.trajectory": "rx150_env.arm.trajectory",
+    "rx150_env.mission": "rx150_env.missions.mission",
+    "rx150_env.scoring": "rx150_env.missions.scoring",
+}
 
 
 def before(path: str) -> ModuleType | None:
@@ -32,6 +42,8 @@ def before(path: str) -> ModuleType | None:
         ).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
+    for old, new in MOVED.items():
+        source = re.sub(rf"\b{re.escape(old)}\b", new, source)
     name = "before_" + Path(path).stem
     with tempfile.NamedTemporaryFile("w", suffix=".py", delete=False) as f:
         f.write(source)

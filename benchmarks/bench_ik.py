@@ -203,7 +203,7 @@ def bench_batch(rng: np.random.Generator, old) -> dict:
 def main() -> None:
     t0 = time.perf_counter()
     rng = np.random.default_rng(SEED)
-    old = before("rx150_env/arm/ik.py")
+    old = before("rx150_env/ik.py")
     result = {
         "benchmark": "rx150_env.arm.ik",
         "machine": _machine(),

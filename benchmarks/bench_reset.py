@@ -65,7 +65,7 @@ def main() -> None:
     t0 = time.perf_counter()
     result: dict = {"benchmark": f"{ENV_ID} reset", "resets": args.resets}
     after, targets = _resets(args.resets)
-    old = before("rx150_env/arm/ik.py")
+    old = before("rx150_env/ik.py")
     if old is not None:
         current = reach.solve_ik_batch
         reach.solve_ik_batch = old.solve_ik_batch

@@ -45,7 +45,7 @@ def _median_ms(fn, repeats: int = REPEATS) -> float:
 
 def main() -> None:
     t0 = time.perf_counter()
-    old = before("rx150_env/missions/scoring.py")
+    old = before("rx150_env/scoring.py")
     env = gym.make("RX150Waypoints-v0")
     cases = {}
     for name, config in CONTROLLERS.items():

@@ -16,9 +16,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if (args.config is None) == (args.resume is None):
         raise ConfigError("give exactly one of --config FILE (a new run) and --resume RUN_DIR")
     if args.resume is not None:
-        given = [f for f in ("seed", "name", "timesteps") if getattr(args, f) is not None]
+        given = [
+            f for f in ("seed", "name", "timesteps", "init_from") if getattr(args, f) is not None
+        ]
         if given or args.overwrite:
-            flags = ", ".join(f"--{f}" for f in given + (["overwrite"] if args.overwrite else []))
+            flags = ", ".join(
+                "--" + f.replace("_", "-")
+                for f in given + (["overwrite"] if args.overwrite else [])
+            )
             raise ConfigError(f"--resume continues the run with its own config; drop {flags}")
         run = training.resume(
             args.resume, progress_bar=not args.no_progress, trust_pickle=args.trust_pickle
@@ -36,7 +41,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
                 cfg[key] = value
         cfg = training.validate_config(cfg)
         run = training.train(
-            cfg, args.out, progress_bar=not args.no_progress, overwrite=args.overwrite
+            cfg,
+            args.out,
+            progress_bar=not args.no_progress,
+            overwrite=args.overwrite,
+            init_from=args.init_from,
         )
     print(f"run written to {run}")
     return 0
@@ -134,6 +143,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--name", help="override the config's run name")
     p.add_argument("--timesteps", type=int, help="override total_timesteps")
     p.add_argument("--overwrite", action="store_true", help="replace an existing run folder")
+    p.add_argument(
+        "--init-from",
+        metavar="RUN_DIR",
+        help="start from this run's weights and statistics (fine-tuning) instead of scratch",
+    )
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--no-progress", action="store_true")
     handlers["train"] = _cmd_train

@@ -38,6 +38,7 @@ __all__ = [
     "STATS_FILE",
     "LEGACY_STATS_FILE",
     "EVAL_FILE",
+    "FINETUNE_FILE",
     "check_run_name",
     "new_run_id",
     "save_normalization",
@@ -57,6 +58,8 @@ MODEL_FILE = "model.zip"
 STATS_FILE = "vecnormalize.npz"
 LEGACY_STATS_FILE = "vecnormalize.pkl"
 EVAL_FILE = "eval.json"
+#: Where a fine-tuned run started (``rx150 train --init-from``).
+FINETUNE_FILE = "finetune.json"
 #: ``format`` field of the statistics file.
 STATS_FORMAT = "rx150-vecnormalize-1"
 #: Largest ``data`` entry of a model.zip read (bytes); SB3 writes a few kB.

@@ -51,6 +51,7 @@ from rx150_env.registration import ENV_SPECS
 from rx150_env.rl.runs import (
     CONFIG_FILE,
     EVAL_FILE,
+    FINETUNE_FILE,
     LEGACY_STATS_FILE,
     MODEL_FILE,
     STATS_FILE,
@@ -500,8 +501,15 @@ def train(
     verbose: int = 0,
     *,
     overwrite: bool = False,
+    init_from: str | Path | None = None,
 ) -> Path:
     """Train PPO as configured; returns the run directory ``out_dir/<name>``.
+
+    With ``init_from`` (a run folder) training starts from that run's policy weights,
+    optimiser state and normalisation statistics instead of from scratch (fine-tuning); the
+    config's schedule, env keywords and budget apply. Loading is safe: the statistics from
+    ``vecnormalize.npz``, the weights through SB3's ``set_parameters`` (tensors only). Both runs
+    need the same observation layout and network; ``finetune.json`` records where it started.
 
     Writes ``model.zip``, ``vecnormalize.npz``, ``config.yaml`` (resolved), ``eval.json``
     (the evaluation curve and the final figures), ``evaluations.npz``, monitor CSVs,
@@ -513,12 +521,19 @@ def train(
         progress_bar: SB3's progress bar.
         verbose: SB3 verbosity.
         overwrite: Replace an existing run folder of the same name (else it is refused).
+        init_from: A run folder to start from (fine-tuning), or None (from scratch).
 
     Raises:
         ConfigError: a bad config, ``out_dir`` a file, or an existing run folder.
+        LoadError: ``init_from`` is not a run folder.
         TrainingInterrupted: on Ctrl-C, after saving the latest model and statistics.
     """
     cfg = validate_config(cfg)
+    init = None if init_from is None else Path(init_from)
+    if init is not None:
+        for f in (MODEL_FILE, STATS_FILE):
+            if not (init / f).is_file():
+                raise LoadError(f"--init-from {str(init)!r} is not a training run: {f} is missing")
     out = Path(out_dir)
     _check_out_dir(out)
     run = out / cfg["name"]
@@ -526,7 +541,9 @@ def train(
     run_id = new_run_id()
     run.mkdir(parents=True, exist_ok=True)
     (run / CONFIG_FILE).write_text(yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
-    return _learn(run, cfg, run_id, None, progress_bar, verbose)
+    if init is not None:
+        (run / FINETUNE_FILE).write_text(json.dumps({"init_from": str(init)}, indent=2))
+    return _learn(run, cfg, run_id, None, progress_bar, verbose, init_from=init)
 
 
 def resume(
@@ -598,6 +615,7 @@ def _learn(
     resume_from: tuple[Path, Path, bool] | None,
     progress_bar: bool,
     verbose: int,
+    init_from: Path | None = None,
 ) -> Path:
     import torch
     from stable_baselines3 import PPO
@@ -622,13 +640,17 @@ def _learn(
     )
     try:
         if resume_from is None:
-            venv = VecNormalize(
-                base,
-                norm_obs=norm["obs"],
-                norm_reward=norm["reward"],
-                clip_obs=norm["clip_obs"],
-                gamma=p["gamma"],
-            )
+            if init_from is None:
+                venv = VecNormalize(
+                    base,
+                    norm_obs=norm["obs"],
+                    norm_reward=norm["reward"],
+                    clip_obs=norm["clip_obs"],
+                    gamma=p["gamma"],
+                )
+            else:  # the statistics carry on from the initial run (and keep adapting)
+                venv = load_normalization(init_from / STATS_FILE, base)
+                venv.training, venv.norm_reward = True, norm["reward"]
             p.pop("learning_rate")
             p.pop("lr_schedule")
             policy = (
@@ -647,6 +669,8 @@ def _learn(
                 device="cpu",
                 **p,
             )
+            if init_from is not None:
+                model.set_parameters(str(init_from / MODEL_FILE), exact_match=True, device="cpu")
         else:
             model_path, stats_path, trust_pickle = resume_from
             if stats_path.is_file():

@@ -32,7 +32,7 @@ import pytest
 import yaml
 
 import rx150_env  # noqa: F401  (registers the env ids)
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, LoadError
 from rx150_env.registration import ENV_SPECS
 from rx150_env.rl import training
 from rx150_env.rl.training import (
@@ -782,3 +782,40 @@ def test_evaluate_checks_out_before_any_episode(tmp_path, no_episodes, capsys):
         capsys.readouterr().err
         == f"rx150 evaluate: --out {str(target)!r} is a file, not a folder\n"
     )
+
+
+# --------------------------------------------------------------------------------------------
+# fine-tuning: train --init-from
+
+
+def test_init_from_starts_at_the_runs_weights_and_statistics(tmp_path: Path) -> None:
+    from rx150_env.rl.runs import FINETUNE_FILE
+
+    first = training.train(_tiny_config("first"), tmp_path, progress_bar=False)
+    # A vanishing learning rate: the fine-tuned weights stay the initial run's, while a run
+    # from scratch with the same seed starts (and stays) elsewhere.
+    still = _tiny_config("still", seed=1)
+    still["ppo"].update(learning_rate=1e-12, lr_schedule="constant")
+    tuned = training.train(still, tmp_path, progress_bar=False, init_from=first)
+    scratch = training.train({**still, "name": "scratch"}, tmp_path, progress_bar=False)
+    a, b, c = (_policy_params(r) for r in (first, tuned, scratch))
+    assert all(np.allclose(a[k], b[k], atol=1e-6) for k in a)
+    assert not all(np.allclose(a[k], c[k], atol=1e-3) for k in a)
+    assert json.loads((tuned / FINETUNE_FILE).read_text()) == {"init_from": str(first)}
+    stats = np.load(first / "vecnormalize.npz")
+    tuned_stats = np.load(tuned / "vecnormalize.npz")
+    # the observation statistics carried on (one more rollout of counts on top of the first)
+    assert tuned_stats["obs/count"] > stats["obs/count"]
+
+
+def test_init_from_a_folder_that_is_not_a_run_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(LoadError, match="init-from .* is not a training run: model.zip"):
+        training.train(_tiny_config("x"), tmp_path, progress_bar=False, init_from=tmp_path)
+
+
+def test_agents_import_nothing_private() -> None:
+    for script in sorted((REPO / "agents").glob("*.py")):
+        for node in ast.walk(ast.parse(script.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("rx150_env"):
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                assert not private, f"{script.name} imports {private} from {node.module}"
