@@ -17,11 +17,13 @@ medians are reported, so machine load hits them alike; compare numbers within on
 ``randomized``: Reach at N = 64 with ``randomize="default"`` (per-world draws, calibration
 offsets, observation noise from each world's generator): the randomised batched env against
 the randomised ``SyncVectorEnv`` and against the nominal batched env, interleaved likewise.
+``profiled``: the same with ``servo_profile`` (each world's arm targets through its own
+Dynamixel time-based profile, one physics step at a time).
 
 ``ppo``: SB3 PPO frames per second on Reach with ``vec_env: batch`` against ``dummy``
 (``DummyVecEnv`` over ``Monitor``-wrapped envs), same PPO settings, one after the other.
 
-Run: ``python benchmarks/bench_vector_env.py [--quick] [--no-ppo] [--randomized-only]``.
+Run: ``python benchmarks/bench_vector_env.py [--quick] [--no-ppo] [--variants-only]``.
 """
 
 from __future__ import annotations
@@ -144,38 +146,46 @@ def bench_id(env_id: str, n: int, rounds: int, block_worlds: int) -> dict[str, A
     }
 
 
-def bench_randomized(env_id: str, n: int, rounds: int, block_worlds: int) -> dict[str, Any]:
-    """Median env-steps per second of the randomised batch and sync envs and the nominal
-    batch, for one id and N."""
+def bench_variant(
+    env_id: str, n: int, rounds: int, block_worlds: int, name: str, kwargs: dict[str, Any]
+) -> dict[str, Any]:
+    """Median env-steps per second of the batch and sync envs with ``kwargs`` (a variant:
+    randomisation, the servo profile) and of the nominal batch, for one id and N."""
     k = max(4, block_worlds // n)
     envs = {
-        "batch_randomized": make_vector_env(env_id, n, randomize="default"),
-        "sync_randomized": gym.make_vec(
-            env_id, num_envs=n, vectorization_mode="sync", randomize="default"
-        ),
+        f"batch_{name}": make_vector_env(env_id, n, **kwargs),
+        f"sync_{name}": gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs),
         "batch_nominal": make_vector_env(env_id, n),
     }
     for venv in envs.values():
         venv.reset(seed=0)
     rng = np.random.default_rng(0)
-    rates: dict[str, list[float]] = {name: [] for name in envs}
+    rates: dict[str, list[float]] = {label: [] for label in envs}
     names = list(envs)
     for r in range(rounds + 1):  # round 0 warms up and is dropped
         actions = rng.uniform(-1, 1, (k, n, 6)).astype(np.float32)
         shift = r % len(names)
-        for name in names[shift:] + names[:shift]:
-            seconds = _vector_block(envs[name], actions)
+        for label in names[shift:] + names[:shift]:
+            seconds = _vector_block(envs[label], actions)
             if r:
-                rates[name].append(k * n / seconds)
+                rates[label].append(k * n / seconds)
     for venv in envs.values():
         venv.close()
-    med = {name: statistics.median(v) for name, v in rates.items()}
+    med = {label: statistics.median(v) for label, v in rates.items()}
     return {
-        "steps_per_s": {name: round(v) for name, v in med.items()},
-        "batch_over_sync_randomized": round(med["batch_randomized"] / med["sync_randomized"], 2),
-        "randomized_over_nominal_batch": round(med["batch_randomized"] / med["batch_nominal"], 2),
+        "kwargs": kwargs,
+        "steps_per_s": {label: round(v) for label, v in med.items()},
+        f"batch_over_sync_{name}": round(med[f"batch_{name}"] / med[f"sync_{name}"], 2),
+        f"{name}_over_nominal_batch": round(med[f"batch_{name}"] / med["batch_nominal"], 2),
         "vector_steps_per_block": k,
     }
+
+
+#: The keyword variants measured at N = 64 on Reach: batch vs sync with the same keywords.
+VARIANTS = {
+    "randomized": {"randomize": "default"},
+    "profiled": {"servo_profile": {"moving_time": 0.1, "accel_time": 0.05}},
+}
 
 
 def ppo_fps(vec_env: str, n_envs: int, timesteps: int) -> float:
@@ -211,7 +221,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--quick", action="store_true", help="fewer rounds, smaller blocks")
     parser.add_argument("--no-ppo", action="store_true", help="skip the PPO fps comparison")
     parser.add_argument(
-        "--randomized-only", action="store_true", help="only the randomised Reach row (N = 64)"
+        "--variants-only",
+        action="store_true",
+        help="only the randomised and servo-profile Reach rows (N = 64)",
     )
     args = parser.parse_args(argv)
     rounds, block = (2, 1024) if args.quick else (5, 2560)
@@ -228,7 +240,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         },
         "settings": {"rounds": rounds, "env_steps_per_block": block, "aims": AIMS},
     }
-    if not args.randomized_only:
+    if not args.variants_only:
         results: dict[str, Any] = {}
         for env_id in IDS:
             results[env_id] = {str(n): bench_id(env_id, n, rounds, block) for n in SIZES}
@@ -237,10 +249,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             env_id: {n: {key: r[key] >= aim for key, aim in AIMS.items()} for n, r in per_n.items()}
             for env_id, per_n in results.items()
         }
-    out["randomized"] = {
-        "RX150Reach-v0": {"64": bench_randomized("RX150Reach-v0", 64, rounds, block)}
-    }
-    if not args.no_ppo and not args.randomized_only:
+    for name, kwargs in VARIANTS.items():
+        out[name] = {
+            "RX150Reach-v0": {"64": bench_variant("RX150Reach-v0", 64, rounds, block, name, kwargs)}
+        }
+    if not args.no_ppo and not args.variants_only:
         steps = 8192 if args.quick else 32768
         fps = {v: round(ppo_fps(v, 16, steps), 1) for v in ("batch", "dummy")}
         out["ppo"] = {

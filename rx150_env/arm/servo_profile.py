@@ -35,7 +35,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.errors import ConfigError
 
-__all__ = ["ServoProfile", "time_based_profile", "effective_accel_time", "MIN_TIME"]
+__all__ = [
+    "ServoProfile",
+    "time_based_profile",
+    "effective_accel_time",
+    "fraction_rows",
+    "MIN_TIME",
+]
 
 FloatArray = NDArray[np.float64]
 #: Times below this (s) count as 0: the registers hold whole milliseconds, and a subnormal
@@ -130,6 +136,26 @@ def _frac_scalar(s: float, T: float, ta: float) -> tuple[float, float]:
     rem = T - s
     den = ta * cruise
     return 1.0 - rem * rem / (2.0 * den), rem / den
+
+
+def fraction_rows(s: FloatArray, T: FloatArray, ta: FloatArray) -> FloatArray:
+    """``_frac_scalar``'s fraction over arrays, with the same float operations per element.
+
+    The batched servo profile uses it so that N worlds move bit for bit as N single
+    ``ServoProfile.position`` calls (whose per-joint Python floats it reproduces).
+    """
+    with np.errstate(all="ignore"):  # every branch is evaluated; only the chosen one counts
+        cruise = T - ta
+        den = ta * cruise
+        rem = T - s
+        ramp = np.where(
+            s < ta,
+            s * s / (2.0 * den),
+            np.where(s < cruise, (s - 0.5 * ta) / cruise, 1.0 - rem * rem / (2.0 * den)),
+        )
+        frac = np.where(ta <= 0.0, s / T, ramp)
+        frac = np.where(s <= 0.0, 0.0, frac)
+        return np.where((T <= 0.0) | (s >= T), 1.0, frac)
 
 
 class ServoProfile:

@@ -84,6 +84,8 @@ class BatchPhysics:
         self.qpos: NDArray[np.float64] = b.bind("qpos")
         self.qvel: NDArray[np.float64] = b.bind("qvel")
         self.ctrl: NDArray[np.float64] = b.bind("ctrl")
+        #: (N,) simulated time of each world (s), live.
+        self.time: NDArray[np.float64] = b.bind("time")
         #: (N, nhistory) actuator/sensor history (a command delay's buffer), live; None for a
         #: model without one.
         self.history: NDArray[np.float64] | None = b.bind("history") if model.nhistory else None
@@ -104,7 +106,10 @@ class BatchPhysics:
         return out
 
     def step(
-        self, ctrl: ArrayLike | None = None, ids: ArrayLike | None = None
+        self,
+        ctrl: ArrayLike | None = None,
+        ids: ArrayLike | None = None,
+        nstep: int | None = None,
     ) -> NDArray[np.bool_]:
         """Hold the servo targets for ``frame_skip`` physics steps in the worlds ``ids``.
 
@@ -112,6 +117,7 @@ class BatchPhysics:
             ctrl: (n, nu) targets for the n worlds of the call (all worlds when ``ids`` is
                 None), or None to keep ``self.ctrl`` as it is.
             ids: The worlds to step, or None for all.
+            nstep: Physics steps (None: ``frame_skip``); a servo profile steps one at a time.
 
         Returns:
             (n,) bool: True where the world's physics stayed sound. A False world holds
@@ -128,10 +134,15 @@ class BatchPhysics:
         try:
             # Empty ids means no world (mujoco.batch reads None as all).
             if sel is None or sel.size:
-                self._batch.step(sel, nstep=self.frame_skip)
+                self._batch.step(sel, nstep=self.frame_skip if nstep is None else nstep)
         except SimulationError as exc:
             self.last_error = {int(i): self._batch.error(int(i)) for i in exc.ids}
-        rows: slice | NDArray[np.intp] = slice(None) if sel is None else sel
+        return self.step_health(sel)
+
+    def step_health(self, ids: NDArray[np.intp] | None) -> NDArray[np.bool_]:
+        """(n,) bool for the worlds ``ids`` (None: all): True where the physics is sound (no
+        divergence warning since the reset, a finite state, no MuJoCo error in the last step)."""
+        rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
         warned = self._warnings[rows, :, 1][:, DIVERGENCE_WARNINGS].any(axis=1)
         # NaN fails the comparison too, so one reduction covers both.
         finite = np.abs(self.qvel[rows]).max(axis=1) < STATE_LIMIT

@@ -28,6 +28,7 @@ from rx150_env.envs.batch_physics import BatchPhysics
 from rx150_env.envs.robot import NUM_ACTIONS, NUM_ARM, RX150Robot
 from rx150_env.sim.delay import reset_ctrl_history
 from rx150_env.sim.randomization import RANDOMIZED_FIELDS
+from rx150_env.sim.servos import BatchProfiledServos
 
 __all__ = ["BatchRobot"]
 
@@ -67,6 +68,14 @@ class BatchRobot:
         # A history buffer (command delay, identified or drawn) is filled at every reset from
         # a scratch MjData, by the function the single robot uses.
         self._scratch = mujoco.MjData(robot.model) if robot.model.nhistory else None
+        # The servo profile (servo_profile=): each world's arm targets reach its servos
+        # through its own time-based profile, as the single robot's ProfiledServos.
+        self.servos = (
+            BatchProfiledServos(robot.servos.settings, n, NUM_ARM)
+            if robot.servos is not None
+            else None
+        )
+        self._all = np.arange(n)
 
     @property
     def qpos(self) -> NDArray[np.float64]:
@@ -82,6 +91,14 @@ class BatchRobot:
     def ctrl(self) -> NDArray[np.float64]:
         """(N, nu) servo targets, live."""
         return self.physics.ctrl
+
+    def targets(self, ids: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
+        """(n, nu) commanded servo targets of the worlds ``ids`` (None: all); with a servo
+        profile the arm's are its goals, not its position (``RX150Robot.targets``)."""
+        rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
+        if self.servos is None:
+            return self.ctrl[rows]
+        return np.concatenate([self.servos.goal[rows], self.ctrl[rows, NUM_ARM:]], axis=1)
 
     @property
     def dt(self) -> float:
@@ -125,6 +142,8 @@ class BatchRobot:
         """Put the worlds ``ids`` at rest at ``qpos`` (n, nq) with targets ``ctrl`` (n, nu)."""
         ctrl = np.asarray(ctrl, dtype=np.float64).reshape(len(ids), -1)
         self.physics.reset(ids, qpos, ctrl, self._history_rows(ctrl))
+        if self.servos is not None:
+            self.servos.reset(ids, self.physics.time[ids], ctrl)
         self._update(ids)
 
     def action_to_ctrl(self, actions: NDArray, ids: NDArray[np.intp] | None = None) -> NDArray:
@@ -133,8 +152,7 @@ class BatchRobot:
         r = self.single
         if self.action_mode == "absolute":
             return r.ctrl_center + r.ctrl_half_range * actions
-        current = self.ctrl if ids is None else self.ctrl[ids]
-        target = current + r.delta_scale * actions
+        target = self.targets(ids) + r.delta_scale * actions
         return np.clip(target, r.ctrl_low, r.ctrl_high, out=target)
 
     def ctrl_to_action(self, ctrl: NDArray) -> NDArray:
@@ -147,7 +165,11 @@ class BatchRobot:
         Returns (n,) bool, False where the physics diverged; the end effector of the sound
         worlds is updated, and their state becomes the one ``recover`` puts back.
         """
-        ok = self.physics.step(ctrl, ids)
+        if self.servos is None:
+            ok = self.physics.step(ctrl, ids)
+        else:
+            sel = self._all if ids is None else ids
+            ok = self.servos.step(self.physics, ctrl, sel, self.physics.frame_skip)
         if ok.all():
             self._update(ids)
         else:
@@ -172,11 +194,11 @@ class BatchRobot:
         """Put the diverged worlds ``ids`` back at their last sound state, at rest, keeping
         their finite targets (``RX150Robot.recover``)."""
         r = self.single
-        ctrl = self.ctrl[ids]
+        ctrl = self.targets(ids)
         ctrl = np.where(np.isfinite(ctrl), ctrl, r.ctrl_center)
-        # As RX150Robot.recover: the world keeps its draw; the history restarts on the targets.
-        self.physics.reset(ids, self._good_qpos[ids], ctrl, self._history_rows(ctrl))
-        self._update(ids)
+        # As RX150Robot.recover: the world keeps its draw; the history and the profile restart
+        # on the targets.
+        self.reset(ids, self._good_qpos[ids], ctrl)
 
     def observe_state(self, out: NDArray, ids: NDArray[np.intp] | None = None) -> None:
         """Write the ``state_layout`` blocks of the worlds ``ids`` (None: all) into their rows
@@ -217,7 +239,7 @@ class BatchRobot:
         out[:, 0:NUM_ACTIONS] = actions
         if self.action_mode == "delta":
             r = self.single
-            out[:, NUM_ACTIONS:] = (self.ctrl - r.ctrl_center) / r.ctrl_half_range
+            out[:, NUM_ACTIONS:] = (self.targets() - r.ctrl_center) / r.ctrl_half_range
 
     def render_data(self, world: int = 0) -> mujoco.MjData:
         """World ``world`` as an ``MjData`` with its kinematics computed (to render it)."""

@@ -21,12 +21,11 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES, ee_position_single
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.sim.assets import SCENES, asset_path
-from rx150_env.sim.delay import reserve_delay_history, reset_ctrl_history
-from rx150_env.sim.model import as_params
-from rx150_env.sim.params import ModelParams, apply_model_params
+from rx150_env.sim.delay import reset_ctrl_history
+from rx150_env.sim.model import as_params, compile_model
+from rx150_env.sim.params import ModelParams
 from rx150_env.sim.randomization import (
     DomainRandomizer,
-    add_command_history,
     load_recipe,
 )
 from rx150_env.sim.servos import ProfiledServos, load_profile_settings
@@ -166,9 +165,9 @@ class RX150Robot:
             raise ConfigError(f"xml_file {str(path)!r} does not exist")
         self.xml_file = path
         max_delay = self.recipe.command_delay[1] if self.recipe is not None else 0.0
-        self.model = self._compile(path, edit_scene, max_delay, self.model_params is not None)
-        if self.model_params is not None:
-            apply_model_params(self.model, self.model_params)
+        self.model = compile_model(
+            path, self.model_params, edit_scene=edit_scene, max_delay=max_delay
+        )
         self.data = mujoco.MjData(self.model)
 
         m = self.model
@@ -223,31 +222,6 @@ class RX150Robot:
         self.servos = ProfiledServos(profile, NUM_ARM) if profile is not None else None
         # Observation noise is drawn from the env's generator (set per episode).
         self._noise_rng = np.random.default_rng(0)
-
-    @staticmethod
-    def _compile(
-        path: Path,
-        edit_scene: SceneEditor | None,
-        max_delay: float = 0.0,
-        identified: bool = False,
-    ) -> mujoco.MjModel:
-        try:
-            spec = mujoco.MjSpec.from_file(str(path))
-        except ValueError as exc:  # MuJoCo's parse error does not name the keyword
-            raise ConfigError(f"xml_file {str(path)!r} is not a valid MJCF model: {exc}") from exc
-        if edit_scene is not None:
-            edit_scene(spec)
-        if identified:  # an identified delay (plus any randomised one) needs a history
-            reserve_delay_history(spec, path)
-        if max_delay > 0.0:  # the command delay needs a control history, sized at compile time
-            add_command_history(spec, max_delay)
-        try:
-            return spec.compile()
-        except ValueError as exc:
-            raise ConfigError(
-                f"xml_file {str(path)!r} does not compile"
-                f"{' with the task objects' if edit_scene is not None else ''}: {exc}"
-            ) from exc
 
     def _lookup_names(self) -> None:
         """Ids and addresses of the named actuators, joints and site (KeyError if missing)."""

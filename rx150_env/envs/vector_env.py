@@ -13,8 +13,8 @@ Domain randomisation (``randomize=``) runs per world: each world draws its episo
 parameters, calibration offsets and observation noise from its own generator, as its single
 env would, so the draws differ between worlds and ``info["randomization"]`` at each world's
 reset is its single env's. Identified parameters (``model_params=``, a command delay
-included) run in every world. The servo profile (``servo_profile=``) is refused: use the sync
-env for it.
+included) run in every world, and so does the servo profile (``servo_profile=``): each
+world's arm targets reach its servos through its own time-based profile.
 
 Made through ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
 nthread=T, **env_kwargs)``, or directly (``RX150ReachVectorEnv(N)``).
@@ -64,7 +64,7 @@ class RX150VectorEnv(VectorEnv):
         nthread: Physics threads, 1 to 1024; None (default) for the usable cores.
         max_episode_steps: The registered time limit (``TimeLimit``'s), or None for none.
         **env_kwargs: The single env's keywords (task, robot, ``randomize``,
-            ``model_params``; ``render_mode`` and ``servo_profile`` are refused). The single
+            ``model_params``, ``servo_profile``; ``render_mode`` is refused). The single
             env's model is the randomiser's scratch: after a reset it holds the last drawn
             world's parameters.
 
@@ -96,15 +96,6 @@ class RX150VectorEnv(VectorEnv):
                 f"{env_kwargs['render_mode']!r}"
             )
         single = make_single(**env_kwargs)
-        # The servo profile lives in the single robot's step, which the batched worlds do not
-        # run: refuse it rather than ignore it.
-        if single.robot.servos is not None:
-            single.close()
-            raise ConfigError(
-                "servo_profile is not supported by the batched env yet; got "
-                f"{env_kwargs['servo_profile']!r}: use gymnasium.make_vec(..., "
-                "vectorization_mode='sync') for it"
-            )
         self.single_env = single
         self.num_envs = n
         self.robot = BatchRobot(single.robot, n, nthread)

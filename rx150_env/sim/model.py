@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 
+from rx150_env.errors import ConfigError
 from rx150_env.sim.assets import SCENES, asset_path
 from rx150_env.sim.delay import reserve_delay_history
 from rx150_env.sim.params import ModelParams, apply_model_params, load_params
@@ -34,24 +36,49 @@ def as_params(params: ModelParams | str | Path) -> ModelParams:
 
 
 def compile_model(
-    xml_file: str | Path, params: ModelParams | str | Path | None = None
+    xml_file: str | Path,
+    params: ModelParams | str | Path | None = None,
+    *,
+    edit_scene: Callable[[mujoco.MjSpec], None] | None = None,
+    max_delay: float = 0.0,
 ) -> mujoco.MjModel:
-    """Compile an RX150 MJCF; with ``params``, apply identified parameters.
+    """Compile an RX150 MJCF: the one place a model is built, for every env, tool and driver.
 
     With ``params`` the arm actuators get a history buffer long enough for any command delay
-    up to ``MAX_DELAY_S`` (``reserve_delay_history``), so the delay can be changed later with
-    ``apply_model_params`` on the same model.
+    up to ``MAX_DELAY_S`` (``reserve_delay_history``), and the identified parameters are
+    applied, so the delay can be changed later with ``apply_model_params`` on the same model.
 
     Args:
         xml_file: MJCF path.
         params: ``ModelParams``, or a ``params.yaml`` path (``rx150 sysid`` output).
+        edit_scene: Called on the ``mujoco.MjSpec`` before compilation (a task's objects).
+        max_delay: Randomised command delays up to this (s) need a control history too
+            (``rx150_env.sim.randomization.add_command_history``).
+
+    Raises:
+        ConfigError: the file is not valid MJCF or does not compile (naming the file).
     """
-    if params is None:
-        return mujoco.MjModel.from_xml_path(str(xml_file))
-    p = _as_params(params)
-    spec = mujoco.MjSpec.from_file(str(xml_file))
-    reserve_delay_history(spec, xml_file)
-    return apply_model_params(spec.compile(), p)
+    p = None if params is None else _as_params(params)
+    try:
+        spec = mujoco.MjSpec.from_file(str(xml_file))
+    except ValueError as exc:  # MuJoCo's parse error does not name the keyword
+        raise ConfigError(f"xml_file {str(xml_file)!r} is not a valid MJCF model: {exc}") from exc
+    if edit_scene is not None:
+        edit_scene(spec)
+    if p is not None:  # an identified delay (plus any randomised one) needs a history
+        reserve_delay_history(spec, xml_file)
+    if max_delay > 0.0:  # the command delay needs a control history, sized at compile time
+        from rx150_env.sim.randomization import add_command_history
+
+        add_command_history(spec, max_delay)
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise ConfigError(
+            f"xml_file {str(xml_file)!r} does not compile"
+            f"{' with the task objects' if edit_scene is not None else ''}: {exc}"
+        ) from exc
+    return model if p is None else apply_model_params(model, p)
 
 
 def load_model(

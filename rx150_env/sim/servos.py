@@ -25,10 +25,16 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.arm.servo_profile import ServoProfile
+from rx150_env.arm.servo_profile import ServoProfile, effective_accel_time, fraction_rows
 from rx150_env.errors import ConfigError, check_keys, check_number
 
-__all__ = ["ProfileSettings", "load_profile_settings", "ProfiledServos", "INTERBOTIX_DEFAULT"]
+__all__ = [
+    "ProfileSettings",
+    "load_profile_settings",
+    "ProfiledServos",
+    "BatchProfiledServos",
+    "INTERBOTIX_DEFAULT",
+]
 
 
 @dataclass(frozen=True)
@@ -112,3 +118,85 @@ class ProfiledServos:
                 return
             data.ctrl[: self.n] = p.position(float(data.time))
             mujoco.mj_step(model, data)
+
+
+class BatchProfiledServos:
+    """``ProfiledServos`` over N worlds: the first ``n`` servos of each world behind its own
+    time-based profile, stepped one physics step at a time for all worlds together.
+
+    Each world's profile state is a row of arrays, updated with the same float operations as
+    ``ServoProfile`` (``fraction_rows``), on each world's own clock, so every world moves bit
+    for bit as a single env with ``ProfiledServos`` would.
+
+    Args:
+        settings: Profile registers (shared by every world and joint).
+        num_worlds: N.
+        n: Number of leading actuators behind the profile (the arm joints).
+    """
+
+    def __init__(self, settings: ProfileSettings, num_worlds: int, n: int = 5) -> None:
+        self.settings = settings
+        self.n = n
+        # As ServoProfile's registers: times below MIN_TIME count as 0, the ramp is capped.
+        one = ServoProfile(np.zeros(n), settings.moving_time, settings.accel_time)
+        self._move = one.moving_time.copy()
+        self._accel = effective_accel_time(self._move, one.accel_time)
+        shape = (num_worlds, n)
+        self._q0, self._q1, self._d = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+        self._t0, self._T, self._ta = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+        self._end = np.full(num_worlds, -np.inf)
+
+    @property
+    def goal(self) -> NDArray[np.float64]:
+        """(N, n) the goals last written, live (``ServoProfile.goal`` of every world)."""
+        return self._q1
+
+    def reset(self, ids: NDArray[np.intp], time: NDArray, ctrl: NDArray) -> None:
+        """Worlds ``ids`` at rest on their reset targets ``ctrl[:, :n]`` at ``time``."""
+        self._q0[ids] = self._q1[ids] = ctrl[:, : self.n]
+        self._d[ids] = 0.0
+        self._t0[ids] = time[:, None]
+        self._T[ids] = self._ta[ids] = 0.0
+        self._end[ids] = time
+
+    def position(self, ids: NDArray[np.intp], time: NDArray) -> NDArray[np.float64]:
+        """(n_ids, n) profile positions of the worlds ``ids`` at their times ``time``."""
+        s = time[:, None] - self._t0[ids]
+        q = self._q0[ids] + self._d[ids] * fraction_rows(s, self._T[ids], self._ta[ids])
+        # A world whose every joint has arrived holds its goals exactly (ServoProfile).
+        return np.where((time >= self._end[ids])[:, None], self._q1[ids], q)
+
+    def set_goal(self, ids: NDArray[np.intp], time: NDArray, goal: NDArray) -> None:
+        """Write new goals at ``time``: each joint starts a trapezoid from where it stands."""
+        now = self.position(ids, time)
+        self._q0[ids] = now
+        self._q1[ids] = goal
+        self._d[ids] = goal - now
+        self._t0[ids] = time[:, None]
+        self._T[ids] = self._move
+        self._ta[ids] = self._accel
+        self._end[ids] = np.max(self._t0[ids] + self._T[ids], axis=1)
+
+    def step(
+        self,
+        physics: Any,
+        ctrl: NDArray,
+        ids: NDArray[np.intp],
+        nstep: int,
+    ) -> NDArray[np.bool_]:
+        """Write ``ctrl`` (n_ids, nu) as the goals of the worlds ``ids`` now, then run
+        ``nstep`` physics steps of ``physics`` (a ``BatchPhysics``) on the profiles, as
+        ``ProfiledServos.step`` does for one world. Returns the worlds' soundness."""
+        time = physics.time
+        self.set_goal(ids, time[ids], ctrl[:, : self.n])
+        physics.ctrl[ids, self.n :] = ctrl[:, self.n :]
+        errors: dict[int, str] = {}
+        live = ids
+        for _ in range(nstep):
+            physics.ctrl[live, : self.n] = self.position(live, time[live])
+            physics.step(None, live, nstep=1)
+            if physics.last_error:  # a world MuJoCo stopped steps no further
+                errors.update(physics.last_error)
+                live = live[~np.isin(live, list(physics.last_error))]
+        physics.last_error = errors
+        return physics.step_health(ids)

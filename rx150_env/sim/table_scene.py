@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import mujoco
 
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.sim.assets import asset_path
-from rx150_env.sim.delay import reserve_delay_history
+from rx150_env.sim.model import compile_model
 
 __all__ = [
     "TABLE_SCENE",
@@ -127,13 +126,6 @@ def compile_table_scene(
         params: Identified parameters (``ModelParams`` or a ``params.yaml`` path) to apply, as
             ``rx150_env.sim.model.load_model`` does; None: the shipped values.
     """
-    path: Path = asset_path(TABLE_SCENE)
-    spec = mujoco.MjSpec.from_file(str(path))
-    place_cube(spec, cube_xy)
-    if params is None:
-        return spec.compile()
-    from rx150_env.sim.model import as_params
-    from rx150_env.sim.params import apply_model_params
-
-    reserve_delay_history(spec, path)
-    return apply_model_params(spec.compile(), as_params(params))
+    return compile_model(
+        asset_path(TABLE_SCENE), params, edit_scene=lambda spec: place_cube(spec, cube_xy)
+    )

@@ -18,7 +18,6 @@ import rx150_env  # noqa: F401  (registers the ids)
 from rx150_env.arm.kinematics import ee_position_rows, ee_position_single
 from rx150_env.envs.batch_physics import BatchPhysics
 from rx150_env.envs.vector_env import RX150ReachVectorEnv, RX150WaypointsVectorEnv
-from rx150_env.errors import ConfigError
 from rx150_env.missions.mission import mission_from_dict
 from rx150_env.registration import ENV_SPECS
 from rx150_env.sim.model import asset_path
@@ -175,6 +174,22 @@ CASES = [
         2,
     ),
     (WAYPOINTS, 2, {"mission": "random", "settle_time": 0.0}, 300, None, 1e-12, 2),
+    # The servo profile runs in every world, on each world's own clock.
+    (REACH, 3, {"servo_profile": {"moving_time": 0.1, "accel_time": 0.05}}, 230, 1, 0.0, 6),
+    (REACH, 2, {"servo_profile": "interbotix", "action_mode": "delta"}, 120, None, 0.0, 2),
+    (
+        WAYPOINTS,
+        3,
+        {
+            "mission": "short",
+            "settle_time": 0.1,
+            "servo_profile": {"moving_time": 0.06, "accel_time": 0.0},
+        },
+        100,
+        2,
+        1e-12,
+        9,
+    ),
 ]
 
 
@@ -326,12 +341,19 @@ def test_bad_actions_name_the_shape_and_the_world():
         vec.reset(seed=[1, 2])
 
 
-def test_the_servo_profile_the_batched_worlds_do_not_run_is_refused_not_ignored():
-    # Randomisation and identified parameters run per world (test_vector_randomization.py).
-    with pytest.raises(ConfigError, match="servo_profile is not supported by the batched env"):
-        gym.make_vec(
-            "RX150Reach-v0", 2, vectorization_mode="vector_entry_point", servo_profile="interbotix"
-        )
+def test_the_servo_profile_moves_the_batched_worlds_through_the_profile():
+    # Not a plain step to the target: a 2 s profile barely moves the arm in one control step.
+    kw = {"servo_profile": "interbotix"}
+    vec = gym.make_vec("RX150Reach-v0", 2, vectorization_mode="vector_entry_point", **kw)
+    plain = gym.make_vec("RX150Reach-v0", 2, vectorization_mode="vector_entry_point")
+    vec.reset(seed=0)
+    plain.reset(seed=0)
+    a = np.ones((2, 6), np.float32)
+    q_prof = vec.step(a)[0][:, :5]
+    q_plain = plain.step(a)[0][:, :5]
+    start = vec.robot.servos.goal  # the goals are the commanded targets
+    assert np.allclose(start[:, :5], vec.robot.single.ctrl_high[:5])
+    assert np.abs(q_plain - q_prof).max() > 0.05
 
 
 def test_identified_parameters_run_in_every_world_as_in_the_single_env():
