@@ -53,7 +53,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         from rx150_env.rl.training import TrainingInterrupted
 
         print(f"{prog}: {one_line(exc)}", file=sys.stderr)
-        return 130 if isinstance(exc, TrainingInterrupted) else 2
+        # Interruptions that kept what was done (training, a collection) exit as Ctrl-C does.
+        interrupted = isinstance(exc, TrainingInterrupted) or getattr(exc, "exit_code", 2) == 130
+        return 130 if interrupted else 2
     except MemoryError:
         print(f"{prog}: out of memory (an input larger than the limits allow?)", file=sys.stderr)
         return 2

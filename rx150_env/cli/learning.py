@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Callable
 
 from rx150_env.cli.common import MAX_EPISODES, MAX_SEED, TRUST_PICKLE_HELP
 from rx150_env.errors import ConfigError, check_number
+from rx150_env.yaml_io import to_json
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -56,7 +56,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         trust_pickle=args.trust_pickle,
     )
     if args.json:
-        print(json.dumps(result))
+        print(to_json(result))
     return 0
 
 
@@ -71,25 +71,13 @@ def _cmd_convert(args: argparse.Namespace) -> int:
 def _cmd_collect(args: argparse.Namespace) -> int:
     import time
 
-    from rx150_env.rl.datasets import collect_dataset, load_collected
+    from rx150_env.rl.datasets import collect_dataset, dataset_policy, load_collected
 
     check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
     check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
-    if args.policy == "scripted":
-        from rx150_env.registration import scripted_policy
-
-        make_policy, name = scripted_policy(args.env), "scripted"
-    else:
-        from rx150_env.rl.evaluation import NormalizedPolicy
-        from rx150_env.rl.training import load_run
-
-        model, venv, cfg = load_run(args.policy, trust_pickle=args.trust_pickle)
-        if cfg["env_id"] != args.env:
-            raise ConfigError(
-                f"--policy {args.policy} was trained on {cfg['env_id']}, not --env {args.env}"
-            )
-        norm = venv if hasattr(venv, "normalize_obs") else None
-        make_policy, name = (lambda env: NormalizedPolicy(model, norm)), "trained"
+    make_policy, name, env_kwargs = dataset_policy(
+        args.env, args.policy, trust_pickle=args.trust_pickle
+    )
     start = time.perf_counter()
     try:
         path = collect_dataset(
@@ -100,6 +88,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
             name=name,
             seed=args.seed,
             images=args.images,
+            env_kwargs=env_kwargs,
             overwrite=args.overwrite,
         )
     except ConfigError as exc:  # name the command-line option, not the keyword
@@ -118,7 +107,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         f"minari.load_dataset('{path.parent.name}/{path.name}')",
     }
     if args.json:
-        print(json.dumps(summary))
+        print(to_json(summary))
     else:
         print("\n".join(f"{k}: {v}" for k, v in summary.items()))
     return 0

@@ -15,10 +15,24 @@ Each episode's metadata (``dataset.storage.get_episode_metadata``) holds ``succe
 H x W x 3).
 
 Episodes are reset with seeds ``seed, seed + 1, ...``, so a dataset is reproducible.
+
+Nothing is lost or mixed: the dataset is collected in a sibling staging root,
+``<out>/.<stem>-<name>-v0.partial/`` (a Minari datasets root of its own), flushed to disk every
+``chunk`` episodes, and renamed to ``<out>/rx150/<stem>-<name>-v0`` only once complete; an
+existing dataset is replaced only then. Minari cannot resume a collection, so an interrupted
+one (Ctrl-C, a crash) is kept as it stands: its completed episodes are flushed, its metadata
+says ``rx150_status: partial``, and ``load_collected`` opens it from the staging root (the
+error names the path). The next collection of the same id refuses to start over it unless
+``overwrite``.
+
+Dataset metadata is JSON: the env spec's keywords that are not plain data (the residual id's
+``base_policy`` function) are recorded by their qualified name (``"module:qualname"``).
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
 import os
 import shutil
@@ -30,9 +44,23 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from rx150_env.errors import ConfigError, check_number
+from rx150_env.errors import ConfigError, RX150Error, check_number
+from rx150_env.yaml_io import json_safe
 
-__all__ = ["collect_dataset", "load_collected", "DATASET_NAMESPACE"]
+__all__ = [
+    "collect_dataset",
+    "load_collected",
+    "dataset_policy",
+    "CollectionInterrupted",
+    "DATASET_NAMESPACE",
+]
+
+
+class CollectionInterrupted(RX150Error):
+    """Ctrl-C during ``collect_dataset``: the completed episodes are kept as a partial dataset."""
+
+    exit_code = 130
+
 
 #: Minari dataset ids written here are ``rx150/<name>-v0``.
 DATASET_NAMESPACE = "rx150"
@@ -98,6 +126,29 @@ def _run_episode(env: gym.Env, policy: Any, seed: int, images: bool) -> tuple[An
     return buffer, meta
 
 
+class _JsonSpec(gym.Wrapper):
+    """The env as Minari sees it: its spec with JSON-safe keywords (Minari writes it as JSON)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        spec = env.spec
+        self._json_spec = (
+            None
+            if spec is None
+            else dataclasses.replace(
+                spec, kwargs={k: json_safe(v) for k, v in (spec.kwargs or {}).items()}
+            )
+        )
+
+    @property
+    def spec(self) -> Any:  # type: ignore[override]
+        return self._json_spec
+
+
+def _is_dataset(path: Path) -> bool:
+    return (path / "data" / "metadata.json").is_file()
+
+
 def collect_dataset(
     env_id: str,
     make_policy: Callable[[gym.Env], Any],
@@ -109,11 +160,14 @@ def collect_dataset(
     images: bool = False,
     env_kwargs: dict[str, Any] | None = None,
     overwrite: bool = False,
+    chunk: int = 20,
 ) -> Path:
     """Run ``episodes`` episodes of a policy and write them as a Minari dataset under ``out``.
 
     The episodes are recorded by this loop (not Minari's ``DataCollector``, whose per-step
-    buffer needs JAX) and written with ``minari.create_dataset_from_buffers``.
+    buffer needs JAX) and written with ``minari.create_dataset_from_buffers``, then
+    ``update_dataset_from_buffer`` every ``chunk`` episodes, into a staging root beside the
+    target that is renamed into place when complete (see the module docstring).
 
     Args:
         env_id: A registered id (``RX150PickPlace-v0``...).
@@ -126,77 +180,186 @@ def collect_dataset(
         seed: Seed of the first episode; episode i uses ``seed + i``.
         images: Also store each step's camera frame (``info["image"]``, 96 x 96 RGB).
         env_kwargs: Keywords for ``gym.make``.
-        overwrite: Replace an existing dataset of the same id instead of refusing.
+        overwrite: Replace an existing dataset of the same id (or a partial one left by an
+            interrupted collection) instead of refusing; the old one is replaced only when
+            the new one is complete.
+        chunk: Episodes between flushes to disk, 1 to 10,000.
 
     Returns:
         The dataset's directory.
 
     Raises:
-        ConfigError: bad arguments, or the dataset exists and ``overwrite`` is False.
+        ConfigError: bad arguments, the dataset (or a partial one) exists and ``overwrite``
+            is False, or the target is not a Minari dataset.
+        CollectionInterrupted: on Ctrl-C, after flushing the completed episodes.
     """
     import minari
 
     episodes = check_number(episodes, "episodes", 1, 1_000_000, integer=True)
     seed = check_number(seed, "seed", 0, 2**31 - 1, integer=True)
+    chunk = check_number(chunk, "chunk", 1, 10_000, integer=True)
     if not (isinstance(name, str) and name.replace("_", "").isalnum()):
         raise ConfigError(f"name must be letters, digits and '_'; got {name!r}")
     if env_id not in gym.registry:
         raise ConfigError(f"env {env_id!r} is not registered; rx150 ids: see `rx150 info`")
     root = Path(out).resolve()
+    if root.exists() and not root.is_dir():
+        raise ConfigError(f"out {str(root)!r} is a file, not a folder")
     stem = env_id.removeprefix("RX150").split("-v")[0].lower()
     dataset_id = f"{DATASET_NAMESPACE}/{stem}-{name}-v0"
     target = root / dataset_id
-    if target.exists():
+    staging = root / f".{stem}-{name}-v0.partial"
+    if staging.exists():
+        if not overwrite:
+            raise ConfigError(
+                f"out: a partial collection of {dataset_id} is in {str(staging)!r} (an "
+                "interrupted run; load_collected opens it); move it away or pass overwrite=True"
+            )
+    if target.exists() and (not target.is_dir() or any(target.iterdir())):
+        if not _is_dataset(target):
+            raise ConfigError(
+                f"out: {str(target)!r} exists and is not a Minari dataset; refusing to replace it"
+            )
         if not overwrite:
             raise ConfigError(f"out: dataset {str(target)!r} exists; pass overwrite=True")
-        shutil.rmtree(target)
+    if staging.exists():  # an interrupted collection's partial dataset, replaced as asked
+        shutil.rmtree(staging)
     kwargs = dict(env_kwargs or {})
     if images:
         kwargs.update(render_mode="rgb_array", width=_IMAGE_SIZE, height=_IMAGE_SIZE)
     env = gym.make(env_id, **kwargs)
     if images:  # 96-pixel frames need no 4096-texel shadow map (the cost under software GL)
         env.unwrapped.model.vis.quality.shadowsize = _IMAGE_SHADOW_SIZE
+    from rx150_env import __version__
+
+    recorded = _JsonSpec(env)
     previous = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = str(root)  # minari reads it when it writes
+    os.environ["MINARI_DATASETS_PATH"] = str(staging)  # minari reads it when it writes
+    dataset, done = None, 0
+    buffers: list[Any] = []
+    metas: list[dict] = []
+
+    def describe(n: int) -> str:
+        return f"{n} episodes of {env_id} by the {name} policy, seeds {seed}-{seed + n - 1}." + (
+            "" if n == episodes else f" Partial: interrupted after {n} of {episodes}."
+        )
+
+    def flush() -> None:
+        nonlocal dataset, done
+        if not buffers:
+            return
+        if dataset is None:
+            staging.mkdir(parents=True, exist_ok=True)
+            with warnings.catch_warnings():
+                # The project has no contact address to give.
+                warnings.filterwarnings("ignore", message=".*author_email", category=UserWarning)
+                dataset = minari.create_dataset_from_buffers(
+                    dataset_id=dataset_id,
+                    buffer=buffers,
+                    env=recorded,
+                    eval_env=recorded.spec,
+                    algorithm_name=name,
+                    author="rx150-env",
+                    code_permalink=f"rx150-env {__version__}",
+                    description=describe(len(buffers)),
+                    data_format="hdf5",
+                )
+        else:
+            dataset.update_dataset_from_buffer(buffers)
+        dataset.storage.update_episode_metadata(metas, range(done, done + len(buffers)))
+        done += len(buffers)
+        dataset.storage.update_metadata({"description": describe(done), "rx150_status": "partial"})
+        buffers.clear()
+        metas.clear()
+
     try:
         policy = make_policy(env)
-        buffers, metas = [], []
-        for i in range(episodes):
-            buffer, meta = _run_episode(env, policy, seed + i, images)
-            buffers.append(buffer)
-            metas.append(meta)
-        from rx150_env import __version__
-
-        with warnings.catch_warnings():
-            # The project has no contact address to give.
-            warnings.filterwarnings("ignore", message=".*author_email", category=UserWarning)
-            dataset = minari.create_dataset_from_buffers(
-                dataset_id=dataset_id,
-                buffer=buffers,
-                env=env,
-                eval_env=env.spec,
-                algorithm_name=name,
-                author="rx150-env",
-                code_permalink=f"rx150-env {__version__}",
-                description=f"{episodes} episodes of {env_id} by the {name} policy, seeds "
-                f"{seed}-{seed + episodes - 1}.",
-                data_format="hdf5",
-            )
-        dataset.storage.update_episode_metadata(metas)
+        try:
+            for i in range(episodes):
+                buffer, meta = _run_episode(env, policy, seed + i, images)
+                buffers.append(buffer)
+                metas.append(meta)
+                if len(buffers) >= chunk:
+                    flush()
+        except KeyboardInterrupt:
+            flush()
+            where = staging / dataset_id
+            raise CollectionInterrupted(
+                f"interrupted after {done} of {episodes} episodes; "
+                + (
+                    f"the completed ones are kept in {str(where)!r} (partial; load_collected "
+                    "opens it)"
+                    if done
+                    else "no episode was complete, nothing was written"
+                )
+                + (f"; {str(target)!r} is unchanged" if target.exists() else "")
+            ) from None
+        except BaseException:
+            with contextlib.suppress(Exception):  # the crash is what is reported, not this
+                flush()  # a crash keeps the episodes that finished, as a partial dataset
+            raise
+        flush()
+        assert dataset is not None
+        dataset.storage.update_metadata({"rx150_status": "complete"})
     finally:
         env.close()
         if previous is None:
             os.environ.pop("MINARI_DATASETS_PATH", None)
         else:
             os.environ["MINARI_DATASETS_PATH"] = previous
+        if not done and staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+    # Complete: only now is an earlier dataset replaced.
+    target.parent.mkdir(parents=True, exist_ok=True)
+    old = None
+    if target.exists():
+        old = staging.with_name(staging.name.replace(".partial", ".old"))
+        os.replace(target, old)
+    os.replace(staging / dataset_id, target)
+    namespace = staging / DATASET_NAMESPACE / "namespace_metadata.json"
+    if namespace.is_file() and not (target.parent / namespace.name).exists():
+        os.replace(namespace, target.parent / namespace.name)
+    shutil.rmtree(staging, ignore_errors=True)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
     return target
+
+
+def dataset_policy(
+    env_id: str, policy: str, *, trust_pickle: bool = False
+) -> tuple[Callable[[gym.Env], Any], str, dict[str, Any]]:
+    """What ``rx150 collect --policy`` names: ``(make_policy, dataset name, env_kwargs)``.
+
+    Args:
+        env_id: The id to collect on.
+        policy: ``"scripted"`` (the id's scripted policy, ``registration.scripted_policy``)
+            or a run folder (its policy, on the env built with the run's own ``env_kwargs``).
+
+    Raises:
+        ConfigError: an id without a scripted policy, or a run trained on another id.
+        LoadError: not a loadable run.
+    """
+    if policy == "scripted":
+        from rx150_env.registration import scripted_policy
+
+        return scripted_policy(env_id), "scripted", {}
+    from rx150_env.rl.evaluation import NormalizedPolicy
+    from rx150_env.rl.training import load_run
+
+    model, venv, cfg = load_run(policy, trust_pickle=trust_pickle)
+    norm = venv if hasattr(venv, "normalize_obs") else None
+    if cfg["env_id"] != env_id:
+        venv.close()
+        raise ConfigError(f"--policy {policy} was trained on {cfg['env_id']}, not --env {env_id}")
+    return (lambda env: NormalizedPolicy(model, norm)), "trained", dict(cfg["env_kwargs"])
 
 
 def load_collected(path: str | Path) -> Any:
     """Open a dataset written by ``collect_dataset`` with ``minari.load_dataset``.
 
     Args:
-        path: The dataset's directory (as ``collect_dataset`` returns it).
+        path: The dataset's directory (as ``collect_dataset`` returns it, or the partial one
+            an interrupted collection names).
     """
     import minari
 

@@ -119,3 +119,151 @@ def test_images_are_stored_per_step(tmp_path, gl_backend) -> None:
     assert frames.shape == (11, 96, 96, 3) and frames.dtype == np.uint8
     assert frames.std() > 10  # a rendered scene, not a blank buffer
     assert not np.array_equal(frames[0], frames[-1])  # the arm moved to the middle pose
+
+
+# --- fail safe: every id and every shipped policy collects; nothing is lost or mixed --------
+
+from rx150_env.registration import ENV_SPECS  # noqa: E402
+from rx150_env.rl.datasets import CollectionInterrupted, dataset_policy  # noqa: E402
+
+PRETRAINED = Path(__file__).resolve().parents[2] / "agents" / "pretrained"
+SHIPPED_RUNS = sorted(p for p in PRETRAINED.iterdir() if (p / "model.zip").is_file())
+SCRIPTED_IDS = [i for i, e in ENV_SPECS.items() if e.baseline_id == i]
+
+
+def _run_env_id(run: Path) -> str:
+    from rx150_env.rl.training import read_run_config
+
+    return read_run_config(run)[0]["env_id"]
+
+
+@pytest.mark.parametrize(
+    ("env_id", "policy"),
+    [(i, "scripted") for i in SCRIPTED_IDS] + [(_run_env_id(r), str(r)) for r in SHIPPED_RUNS],
+    ids=[f"{i}-scripted" for i in SCRIPTED_IDS] + [r.name for r in SHIPPED_RUNS],
+)
+def test_every_id_and_every_shipped_policy_collects(tmp_path, env_id, policy) -> None:
+    """Short episodes (5 steps), two of them in two flushes; the spec's metadata is JSON."""
+    if policy != "scripted":
+        pytest.importorskip("stable_baselines3", reason="the train extra")
+    make_policy, name, env_kwargs = dataset_policy(env_id, policy)
+    path = collect_dataset(
+        env_id,
+        make_policy,
+        2,
+        tmp_path,
+        name=name,
+        env_kwargs={**env_kwargs, "max_episode_steps": 5},
+        chunk=1,
+    )
+    dataset = load_collected(path)
+    assert dataset.total_episodes == 2 and dataset.total_steps == 10
+    assert dataset.spec.env_spec.id == env_id
+    assert dataset.storage.metadata["rx150_status"] == "complete"
+    for key, value in env_kwargs.items():  # the run's own keywords built the env
+        assert dataset.spec.env_spec.kwargs[key] == value
+    if "base_policy" in ENV_SPECS[env_id].kwargs:  # a function, recorded by its name
+        assert dataset.spec.env_spec.kwargs["base_policy"].endswith(":_compensated_baseline")
+
+
+def test_collect_from_a_run_uses_the_runs_env_kwargs(tmp_path, capsys) -> None:
+    """The randomised Reach run observes the target's azimuth: its env_kwargs build the env."""
+    pytest.importorskip("stable_baselines3", reason="the train extra")
+    run = PRETRAINED / "ppo_reach_randomized"
+    argv = ["collect", "--env", "RX150Reach-v0", "--policy", str(run), "--episodes", "1"]
+    assert main([*argv, "--out", str(tmp_path), "--json"]) == 0, capsys.readouterr().err
+    assert json.loads(capsys.readouterr().out)["steps"] == 100
+
+
+class _StopAt:
+    """A still policy that raises ``error`` at the start of episode ``at`` (0-based)."""
+
+    def __init__(self, at: int, error: BaseException) -> None:
+        self.at, self.error, self.episode = at, error, -1
+
+    def reset(self) -> None:
+        self.episode += 1
+        if self.episode == self.at:
+            raise self.error
+
+    def predict(self, obs, deterministic=True):
+        return np.zeros(6, np.float32), None
+
+
+def _still(env):
+    return _StopAt(-1, None)
+
+
+def test_an_interrupted_collection_keeps_the_old_dataset_and_the_finished_episodes(
+    tmp_path,
+) -> None:
+    kwargs = {"max_episode_steps": 3}
+    old = collect_dataset("RX150Reach-v0", _still, 1, tmp_path, env_kwargs=kwargs)
+    with pytest.raises(CollectionInterrupted, match="3 of 5 episodes") as info:
+        collect_dataset(
+            "RX150Reach-v0",
+            lambda env: _StopAt(3, KeyboardInterrupt()),
+            5,
+            tmp_path,
+            env_kwargs=kwargs,
+            overwrite=True,
+            chunk=2,
+        )
+    # The old dataset is untouched (its one episode), ...
+    assert load_collected(old).total_episodes == 1
+    # ... and the three finished episodes are on disk, marked partial, where the error says.
+    partial = tmp_path / ".reach-scripted-v0.partial" / "rx150" / "reach-scripted-v0"
+    assert str(partial) in str(info.value)
+    dataset = load_collected(partial)
+    assert dataset.total_episodes == 3 and dataset.storage.metadata["rx150_status"] == "partial"
+    assert [m["seed"] for m in dataset.storage.get_episode_metadata(range(3))] == [0, 1, 2]
+    # A new collection neither mixes with nor silently drops the partial one.
+    with pytest.raises(ConfigError, match="partial collection"):
+        collect_dataset(
+            "RX150Reach-v0",
+            _still,
+            1,
+            tmp_path,
+            env_kwargs=kwargs,
+            name="scripted",
+        )
+    # --overwrite replaces both, once the new dataset is complete.
+    path = collect_dataset(
+        "RX150Reach-v0",
+        _still,
+        2,
+        tmp_path,
+        env_kwargs=kwargs,
+        overwrite=True,
+    )
+    assert load_collected(path).total_episodes == 2
+    assert not partial.exists()
+
+
+def test_a_crash_before_any_episode_leaves_nothing_that_blocks_a_rerun(tmp_path, capsys) -> None:
+    kwargs = {"max_episode_steps": 3}
+    with pytest.raises(RuntimeError, match="boom"):
+        collect_dataset(
+            "RX150Reach-v0",
+            lambda env: _StopAt(0, RuntimeError("boom")),
+            2,
+            tmp_path,
+            env_kwargs=kwargs,
+        )
+    assert not any(tmp_path.iterdir())
+    path = collect_dataset("RX150Reach-v0", _still, 1, tmp_path, env_kwargs=kwargs)
+    assert load_collected(path).total_episodes == 1
+
+
+def test_collect_cli_exits_130_on_ctrl_c_keeping_the_finished_episodes(
+    tmp_path, capsys, monkeypatch
+) -> None:
+    import rx150_env.registration as registration
+
+    monkeypatch.setattr(
+        registration, "scripted_policy", lambda env_id: lambda env: _StopAt(1, KeyboardInterrupt())
+    )
+    argv = ["collect", "--env", "RX150Reach-v0", "--episodes", "3", "--out", str(tmp_path)]
+    assert main(argv) == 130
+    err = capsys.readouterr().err
+    assert "interrupted after 1 of 3 episodes" in err and ".partial" in err
