@@ -9,7 +9,7 @@ the end), and detects physics divergence and puts back the last finite state.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -148,10 +148,12 @@ class RX150Robot:
         model_params: Any = None,
     ) -> None:
         self.recipe = load_recipe(randomize)
-        if model_params is not None and not isinstance(model_params, (ModelParams, str, Path)):
+        if model_params is not None and not isinstance(
+            model_params, (ModelParams, Mapping, str, Path)
+        ):
             raise ConfigError(
-                f"model_params must be None, a ModelParams or a params.yaml path; got "
-                f"{model_params!r}"
+                f"model_params must be None, a ModelParams, a mapping of its fields or a "
+                f"params.yaml path; got {model_params!r}"
             )
         #: Identified parameters (``rx150 sysid``) the model runs with, or None (shipped values).
         self.model_params = None if model_params is None else as_params(model_params)

@@ -65,7 +65,7 @@ from rx150_env.rl.runs import (
     read_normalization_meta,
     save_normalization,
 )
-from rx150_env.yaml_io import load_yaml
+from rx150_env.yaml_io import load_yaml, write_atomic, write_json
 
 __all__ = [
     "DEFAULTS",
@@ -79,6 +79,7 @@ __all__ = [
     "TrainingInterrupted",
     "read_run_config",
     "model_overrides",
+    "embed_inputs",
     "load_run",
     "monitor_keywords",
     "is_waypoints",
@@ -493,6 +494,32 @@ def _prepare_new_run(run: Path, overwrite: bool) -> None:
     shutil.rmtree(run)
 
 
+#: env_kwargs that may name a file: the run's config.yaml embeds the file's content instead.
+FILE_KWARGS = ("randomize", "model_params")
+
+
+def embed_inputs(cfg: dict[str, Any]) -> dict[str, Any]:
+    """``cfg`` with every input file its ``env_kwargs`` name embedded (a run holds all it needs).
+
+    ``randomize: FILE.yaml`` becomes the recipe mapping the file holds (``"default"`` and
+    mappings stay as they are), ``model_params: params.yaml`` the file's ``params`` mapping.
+    A run's ``config.yaml`` so evaluates the same from any folder, whatever later happens to
+    the files.
+    """
+    from rx150_env.sim.params import load_params
+    from rx150_env.sim.randomization import MAX_RECIPE_BYTES
+
+    kwargs = dict(cfg["env_kwargs"])
+    recipe = kwargs.get("randomize")
+    if isinstance(recipe, (str, Path)) and recipe != "default":
+        data = load_yaml(recipe, "randomize recipe", MAX_RECIPE_BYTES)
+        kwargs["randomize"] = dict(data) if isinstance(data, dict) else {}
+    params = kwargs.get("model_params")
+    if isinstance(params, (str, Path)):
+        kwargs["model_params"] = load_params(params).params.to_dict()
+    return {**cfg, "env_kwargs": kwargs}
+
+
 def train(
     cfg: dict[str, Any],
     out_dir: str | Path = "runs",
@@ -523,9 +550,10 @@ def train(
     _check_out_dir(out)
     run = out / cfg["name"]
     _prepare_new_run(run, overwrite)
+    cfg = embed_inputs(cfg)
     run_id = new_run_id()
     run.mkdir(parents=True, exist_ok=True)
-    (run / CONFIG_FILE).write_text(yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
+    write_atomic(run / CONFIG_FILE, yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
     return _learn(run, cfg, run_id, None, progress_bar, verbose)
 
 
@@ -770,7 +798,7 @@ def _finish(
                 if "successes" in data and data["successes"].size
                 else [],
             }
-    (run / EVAL_FILE).write_text(json.dumps(summary, indent=2))
+    write_json(run / EVAL_FILE, summary)
 
 
 def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], str | None]:

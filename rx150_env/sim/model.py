@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import mujoco
 
+from rx150_env.errors import check_keys
 from rx150_env.sim.assets import SCENES, asset_path
 from rx150_env.sim.delay import reserve_delay_history
 from rx150_env.sim.params import ModelParams, apply_model_params, load_params
@@ -20,16 +23,23 @@ __all__ = [
 ]
 
 
-def _as_params(params: ModelParams | str | Path) -> ModelParams:
+def _as_params(params: ModelParams | Mapping[str, Any] | str | Path) -> ModelParams:
     if isinstance(params, ModelParams):
         return params
     if isinstance(params, (str, Path)):
         return load_params(params).params
-    raise TypeError(f"params must be None, a ModelParams or a params.yaml path; got {params!r}")
+    if isinstance(params, Mapping):  # the ``params`` section of a params.yaml, embedded
+        check_keys(params, ModelParams.__dataclass_fields__, "model_params")
+        return ModelParams(**params)
+    raise TypeError(
+        f"params must be None, a ModelParams, a mapping of its fields or a params.yaml path; "
+        f"got {params!r}"
+    )
 
 
-def as_params(params: ModelParams | str | Path) -> ModelParams:
-    """``params`` as ``ModelParams`` (a ``params.yaml`` path is loaded safely)."""
+def as_params(params: ModelParams | Mapping[str, Any] | str | Path) -> ModelParams:
+    """``params`` as ``ModelParams`` (a ``params.yaml`` path is loaded safely; a mapping is
+    the ``params`` section of one, as a training run's ``config.yaml`` embeds it)."""
     return _as_params(params)
 
 

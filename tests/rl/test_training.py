@@ -782,3 +782,31 @@ def test_evaluate_checks_out_before_any_episode(tmp_path, no_episodes, capsys):
         capsys.readouterr().err
         == f"rx150 evaluate: --out {str(target)!r} is a file, not a folder\n"
     )
+
+
+def test_a_run_embeds_the_files_its_env_kwargs_name(tmp_path, monkeypatch):
+    """randomize: FILE and model_params: FILE, relative to where training ran: the run's
+    config.yaml holds their content, so it loads from any folder and later edits of the
+    files change nothing."""
+    from rx150_env.sim.params import ModelParams, save_params
+
+    recipe_dir = tmp_path / "recipes"
+    recipe_dir.mkdir()
+    (recipe_dir / "recipe.yaml").write_text("servo_stiffness: [0.8, 1.2]\n")
+    params = ModelParams.nominal().replace(delay=0.01)
+    save_params(recipe_dir / "params.yaml", params)
+    monkeypatch.chdir(recipe_dir)
+    kwargs = {"randomize": "recipe.yaml", "model_params": "params.yaml"}
+    run = train(_tiny_config("embedded", env_kwargs=kwargs), tmp_path / "runs", progress_bar=False)
+    # Elsewhere, with the files edited and then gone.
+    (recipe_dir / "recipe.yaml").write_text("servo_stiffness: [0.1, 10.0]\n")
+    (recipe_dir / "params.yaml").unlink()
+    monkeypatch.chdir(tmp_path)
+    model, venv, cfg = load_run(run)
+    assert cfg["env_kwargs"]["randomize"] == {"servo_stiffness": [0.8, 1.2]}
+    assert cfg["env_kwargs"]["model_params"] == params.to_dict()
+    robot = venv.venv.envs[0].unwrapped.robot if hasattr(venv, "venv") else None
+    robot = robot or venv.envs[0].unwrapped.robot
+    assert robot.model_params == params
+    assert tuple(robot.recipe.servo_stiffness) == (0.8, 1.2)
+    venv.close()
