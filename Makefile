@@ -5,7 +5,7 @@ setup:
 	bash scripts/setup.sh
 
 baseline: setup
-	MUJOCO_GL=$${MUJOCO_GL:-egl} .venv/bin/rx150 baseline
+	MUJOCO_GL=$${MUJOCO_GL:-egl} .venv/bin/rx150 baseline --overwrite
 
 # The reference and determinism tests under two OpenBLAS kernels (a fresh machine may pick either;
 # float results differ in the last bits between kernels, and these tests must hold on any), then

@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 import argparse
-import json
 from collections.abc import Callable
 from pathlib import Path
 
-from rx150_env.cli.common import MAX_EPISODES, MAX_SEED, out_folder, progress
+from rx150_env.cli.common import MAX_EPISODES, MAX_SEED, progress
 from rx150_env.errors import check_number
+from rx150_env.yaml_io import check_replaceable, staged_folder, to_json, write_json
+
+#: What ``rx150 baseline`` writes (an output folder holding only these, scores.json included,
+#: is an earlier baseline written before output markers existed).
+_BASELINE_FILES = {"trajectory_3d.png", "tracking.png", "scores.json", "episode.mp4", "episode.gif"}
+_OWNER = "rx150 baseline"
+
+
+def _is_baseline_output(folder: Path) -> bool:
+    names = {p.name for p in folder.iterdir()}
+    return "scores.json" in names and names <= _BASELINE_FILES
+
+
+def _staged(args: argparse.Namespace):
+    return staged_folder(args.out, _OWNER, overwrite=args.overwrite, recognise=_is_baseline_output)
 
 
 def _cmd_baseline(args: argparse.Namespace) -> int:
@@ -30,7 +44,6 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, lookahead=args.lookahead)
     check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
     check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
-    out = out_folder(args.out)
     env = gym.make(
         "RX150Waypoints-v0",
         mission=args.mission,
@@ -39,6 +52,9 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
         height=480,
     )
     policy = ScriptedBaseline(env, config)
+    check_replaceable(
+        args.out, _OWNER, flag="--out", overwrite=args.overwrite, recognise=_is_baseline_output
+    )
     logs = []
     for i in progress(range(args.episodes), args.episodes, "episodes", not args.json):
         render_every = 2 if (args.video and i == 0) else 0
@@ -46,24 +62,28 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
     env.close()
     first = logs[0]
     label = f"{args.controller} baseline, lookahead {1e3 * config.lookahead:.0f} ms"
-    plot_trajectory_3d(first, out / "trajectory_3d.png", f"{label}: mission '{first.mission.name}'")
-    plot_tracking(first, out / "tracking.png", f"{label}: mission '{first.mission.name}'")
-    files = ["trajectory_3d.png", "tracking.png"]
-    if args.video:
-        video = write_video(first.frames, out / "episode", fps=25)
-        files.append(video.name)
-    result = {
-        "controller": args.controller,
-        "config": dataclasses.asdict(config),
-        "mission": args.mission,
-        "seed": args.seed,
-        "episodes": [{"seed": log.seed, **log.score.to_dict()} for log in logs],
-        "mean": summarize(logs),
-        "files": files + ["scores.json"],
-    }
-    (out / "scores.json").write_text(json.dumps(result, indent=2))
+    out = Path(args.out)
+    with _staged(args) as tmp:
+        plot_trajectory_3d(
+            first, tmp / "trajectory_3d.png", f"{label}: mission '{first.mission.name}'"
+        )
+        plot_tracking(first, tmp / "tracking.png", f"{label}: mission '{first.mission.name}'")
+        files = ["trajectory_3d.png", "tracking.png"]
+        if args.video:
+            video = write_video(first.frames, tmp / "episode", fps=25)
+            files.append(video.name)
+        result = {
+            "controller": args.controller,
+            "config": dataclasses.asdict(config),
+            "mission": args.mission,
+            "seed": args.seed,
+            "episodes": [{"seed": log.seed, **log.score.to_dict()} for log in logs],
+            "mean": summarize(logs),
+            "files": files + ["scores.json"],
+        }
+        write_json(tmp / "scores.json", result)
     if args.json:
-        print(json.dumps(result))
+        print(to_json(result))
         return 0
     print(f"{label}, mission {args.mission!r}, DH episode scores:")
     print(
@@ -101,9 +121,11 @@ def _baseline_pick_place(args: argparse.Namespace) -> int:
     check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
     env = gym.make(args.env, render_mode="rgb_array" if args.video else None, width=640, height=480)
     expert = PickPlaceExpert(env)
+    check_replaceable(
+        args.out, _OWNER, flag="--out", overwrite=args.overwrite, recognise=_is_baseline_output
+    )
     layout = env.unwrapped.task.goal_layout
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     episodes, first = [], None
     for i in progress(range(args.episodes), args.episodes, "episodes", not args.json):
         obs, _ = env.reset(seed=args.seed + i)
@@ -135,37 +157,38 @@ def _baseline_pick_place(args: argparse.Namespace) -> int:
     target = rows[0]["desired_goal"]
     times = np.arange(len(rows)) * env.unwrapped.dt
     label = f"scripted expert, seed {args.seed}"
-    plot_pick_place_3d(
-        flat[:, layout["ee_pos"]],
-        cube,
-        target,
-        flat[0, layout["joint_pos"]],
-        out / "trajectory_3d.png",
-        f"{args.env}: {label}",
-    )
-    plot_pick_place_distance(
-        times,
-        np.linalg.norm(cube - target, axis=1),
-        flat[:, layout["gripper_pos"]][:, 0],
-        0.02,
-        out / "tracking.png",
-        f"{args.env}: {label}",
-    )
-    files = ["trajectory_3d.png", "tracking.png"]
-    if args.video:
-        files.append(write_video(frames, out / "episode", fps=25).name)
     rate = sum(e["success"] for e in episodes) / len(episodes)
-    result = {
-        "env": args.env,
-        "policy": "PickPlaceExpert",
-        "seed": args.seed,
-        "episodes": episodes,
-        "success_rate": rate,
-        "files": [*files, "scores.json"],
-    }
-    (out / "scores.json").write_text(json.dumps(result, indent=2))
+    with _staged(args) as tmp:
+        plot_pick_place_3d(
+            flat[:, layout["ee_pos"]],
+            cube,
+            target,
+            flat[0, layout["joint_pos"]],
+            tmp / "trajectory_3d.png",
+            f"{args.env}: {label}",
+        )
+        plot_pick_place_distance(
+            times,
+            np.linalg.norm(cube - target, axis=1),
+            flat[:, layout["gripper_pos"]][:, 0],
+            0.02,
+            tmp / "tracking.png",
+            f"{args.env}: {label}",
+        )
+        files = ["trajectory_3d.png", "tracking.png"]
+        if args.video:
+            files.append(write_video(frames, tmp / "episode", fps=25).name)
+        result = {
+            "env": args.env,
+            "policy": "PickPlaceExpert",
+            "seed": args.seed,
+            "episodes": episodes,
+            "success_rate": rate,
+            "files": [*files, "scores.json"],
+        }
+        write_json(tmp / "scores.json", result)
     if args.json:
-        print(json.dumps(result))
+        print(to_json(result))
         return 0
     print(f"{args.env}, scripted expert: {rate:.0%} of {len(episodes)} episodes within 2 cm")
     for e in episodes:
@@ -199,6 +222,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     )
     p.add_argument("--lookahead", type=float, help="override the controller's lookahead (s)")
     p.add_argument("--out", default="runs/baseline", help="output folder (default runs/baseline)")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the folder's earlier baseline output (never a folder baseline did not write)",
+    )
     p.add_argument("--video", action="store_true", help="also render episode.mp4 (or .gif)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     handlers["baseline"] = _cmd_baseline

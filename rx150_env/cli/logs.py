@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rx150_env.cli.common import out_folder
-from rx150_env.errors import ConfigError, check_number
+from rx150_env.errors import ConfigError
+from rx150_env.yaml_io import to_json, write_json
 
 
 def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
@@ -26,20 +27,27 @@ def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
     ]
 
 
-def _cmd_score(args: argparse.Namespace) -> int:
-    import numpy as np
+def _seconds(text: str, flag: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(
+            f"{flag} must be a number of seconds, 'mission' or 'log'; got {text!r}"
+        ) from None
 
+
+def _cmd_score(args: argparse.Namespace) -> int:
     from rx150_env.arm.kinematics import RX150_DH, SEED_DH
     from rx150_env.missions.mission import load_mission
-    from rx150_env.missions.scoring import score_episode
+    from rx150_env.missions.scoring import score_episode, window_log
     from rx150_env.rl.evaluation import EpisodeLog
 
-    check_number(args.start, "--start", 0.0, unit="s")
     (log,) = _read_logs(args, [args.log])
     mission = load_mission(args.mission)
-    log = log.shifted(float(log.time[0]) + args.start)
-    keep = log.time >= 0.0
-    times, joints = log.time[keep], np.asarray(log.q)[keep]
+    end = args.end if args.end in ("mission", "log") else _seconds(args.end, "--end")
+    times, joints, hints = window_log(log.time, log.q, mission, args.start, end)
+    for hint in hints:
+        print(f"rx150 score: hint: {hint}", file=sys.stderr)
     score = score_episode(
         times=times,
         joints=joints,
@@ -56,12 +64,12 @@ def _cmd_score(args: argparse.Namespace) -> int:
         title = f"{Path(args.log).name}: mission '{mission.name}'"
         plot_trajectory_3d(episode, out / "trajectory_3d.png", title)
         plot_tracking(episode, out / "tracking.png", title)
-        (out / "score.json").write_text(json.dumps(result, indent=2))
+        write_json(out / "score.json", result)
         result["files"] = [
             str(out / f) for f in ("trajectory_3d.png", "tracking.png", "score.json")
         ]
     if args.json:
-        print(json.dumps(result))
+        print(to_json(result))
         return 0
     print(
         f"{args.log}: mission {mission.name!r}: rms {1e3 * score.rms_error_m:.2f} mm, max "
@@ -94,10 +102,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     if args.out:
         out = out_folder(args.out)
         res.plot(out / "replay.png")
-        (out / "replay.json").write_text(json.dumps(result, indent=2))
+        write_json(out / "replay.json", result)
         result["files"] = [str(out / "replay.png"), str(out / "replay.json")]
     if args.json:
-        print(json.dumps(result))
+        print(to_json(result))
         return 0
     print(f"replay of {args.log} ({res.time[-1]:.1f} s) with {args.params or 'the shipped model'}:")
     print(f"  {'joint':<13} {'rms deg':>8} {'max deg':>8}")
@@ -121,11 +129,11 @@ def _or_default(value: float, which: str) -> float:
 
 def _cmd_sysid(args: argparse.Namespace) -> int:
     from rx150_env.sim.params import load_params, save_params
-    from rx150_env.twin.sysid import identify, plot_report
+    from rx150_env.twin.sysid import check_outputs, identify, plot_report
 
-    for flag, path in (("--out", args.out), ("--report", args.report)):
-        if path and Path(path).is_dir():  # refused before the fit, not after it
-            raise ConfigError(f"{flag} {path!r} is a folder, not a file name")
+    inputs = [*args.logs, *(p for p in (args.holdout, args.initial) if p)]
+    # Refused before the fit, not after it.
+    out, report = check_outputs(args.out, args.report, inputs, overwrite=args.overwrite)
     logs = _read_logs(args, args.logs)
     holdout = _read_logs(args, [args.holdout])[0] if args.holdout else None
     initial = load_params(args.initial).params if args.initial else None
@@ -144,17 +152,16 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
     summary["logs"] = list(args.logs)
     summary["holdout"] = args.holdout
     out = save_params(
-        args.out,
+        out,
         result.params,
         bounds=result.bounds,
         fit={k: v for k, v in summary.items() if k != "parameters"}
         | {"fitted": list(result.fitted)},
     )
-    report = Path(args.report) if args.report else out.with_suffix(".png")
     plot_report(result, report)
     summary["files"] = [str(out), str(report)]
     if args.json:
-        print(json.dumps(summary))
+        print(to_json(summary))
         return 0
     print(f"{'parameter':<26} {'initial':>10} {'identified':>10}   bounds")
     for name, p in summary["parameters"].items():
@@ -218,6 +225,12 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("log", help="bag, joints.csv or log folder")
     p.add_argument("--mission", default="seed", help="seed | FILE.yaml (default seed)")
     p.add_argument("--start", type=float, default=0.0, help="mission start, s after the log's")
+    p.add_argument(
+        "--end",
+        default="mission",
+        help="score up to here: s after the log's start, 'mission' (default: --start + the "
+        "mission's duration) or 'log' (every sample to the log's end)",
+    )
     p.add_argument("--tolerance", type=float, default=0.005, help="waypoint tolerance (m)")
     p.add_argument("--table", default="rx150", choices=["rx150", "seed"], help="DH table")
     p.add_argument("--out", help="write trajectory_3d.png, tracking.png, score.json here")
@@ -245,6 +258,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--holdout", help="a log kept out of the fit, to report the error on")
     p.add_argument("--out", required=True, help="params.yaml to write")
     p.add_argument("--report", help="PNG report (default: next to --out)")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an --out that is not a params file written by sysid (never an input)",
+    )
     p.add_argument("--initial", help="params.yaml to start from (default: shipped model)")
     p.add_argument(
         "--fit",

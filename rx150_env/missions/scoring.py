@@ -7,6 +7,7 @@ log (simulation or a real arm): times and joint angles in, numbers out. No MuJoC
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -20,6 +21,7 @@ from rx150_env.missions.mission import Mission
 __all__ = [
     "EpisodeScore",
     "score_episode",
+    "window_log",
     "estimate_lag",
     "WAYPOINT_TOLERANCE_M",
     "LAG_MIN_IMPROVEMENT",
@@ -240,3 +242,76 @@ def score_episode(
         success=reached == mission.num_waypoints,
         tolerance_m=float(tolerance_m),
     )
+
+
+#: ``window_log``'s start hint: the arm counts as at rest when its joints move less than
+#: ``_REST_RAD`` over ``_REST_S`` after the start, and as far from the first waypoint beyond
+#: ``_FAR_M``; motion starts where a joint has moved ``_ONSET_RAD`` from its pose at the start.
+_REST_S, _REST_RAD, _FAR_M, _ONSET_RAD = 0.25, 0.005, 0.02, 0.01
+
+
+def window_log(
+    times: ArrayLike,
+    joints: ArrayLike,
+    mission: Mission,
+    start: float = 0.0,
+    end: float | str = "mission",
+    table: DHTable = RX150_DH,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], list[str]]:
+    """The part of a joint log that a mission covers, and hints when the start looks wrong.
+
+    Args:
+        times: (N,) log times (s), any origin.
+        joints: (N, 5) joint angles (rad).
+        mission: The mission.
+        start: The mission's start, seconds after the log's first sample (>= 0).
+        end: Where scoring stops, seconds after the log's first sample (> ``start``);
+            ``"mission"`` (default) is ``start`` + the mission's duration, ``"log"`` the
+            log's last sample. The first sample at or past the end is kept, so the window
+            covers the mission whenever the log does.
+
+    Returns:
+        ``(t, q, hints)``: times since the mission start (from 0), the joints, and lines to
+        show a user (e.g. the arm at rest far from the first waypoint at ``start``).
+
+    Raises:
+        ConfigError: ``start`` or ``end`` out of range (named ``--start`` / ``--end``).
+    """
+    start = check_number(start, "--start", 0.0, unit="s")
+    t_all = np.asarray(times, dtype=np.float64)
+    q_all = as_joint_array(joints, "joints")
+    if t_all.ndim != 1 or q_all.shape != (t_all.size, 5) or t_all.size < 2:
+        raise ConfigError(
+            f"times must be (N,) and joints (N, 5) with N >= 2; got {t_all.shape} and {q_all.shape}"
+        )
+    if isinstance(end, str):
+        if end not in ("mission", "log"):
+            raise ConfigError(f"--end must be a number of seconds, 'mission' or 'log'; got {end!r}")
+        end_rel = mission.duration if end == "mission" else math.inf
+    else:
+        end_rel = check_number(end, "--end", start, low_open=True, unit="s") - start
+    t_log = t_all - t_all[0] - start
+    keep = (t_log >= 0.0) & (t_log <= end_rel)
+    past = np.flatnonzero(t_log > end_rel)
+    if past.size:
+        keep[past[0]] = True
+    t, q = t_log[keep], q_all[keep]
+    hints: list[str] = []
+    if t.size >= 2:
+        after = t_log >= 0.0
+        t_after, q_after = t_log[after], q_all[after]
+        still = float(np.max(np.abs(q_after[t_after <= _REST_S] - q[0]))) < _REST_RAD
+        far = float(np.linalg.norm(ee_position(q[0], table) - mission.waypoints[0]))
+        if still and far > _FAR_M:
+            moved = np.flatnonzero(np.max(np.abs(q_after - q[0]), axis=1) > _ONSET_RAD)
+            onset = (
+                f"; the arm starts moving {start + float(t_after[moved[0]]):.2f} s after the "
+                "log's start"
+                if moved.size
+                else ""
+            )
+            hints.append(
+                f"at --start {start:g} s the arm is at rest {1e3 * far:.0f} mm from the mission's "
+                f"first waypoint: is --start right?{onset}"
+            )
+    return t, q, hints

@@ -20,6 +20,7 @@ from rx150_env.policies import COMPENSATED, ReachBaseline, ScriptedBaseline
 from rx150_env.registration import env_entry
 from rx150_env.rl.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
 from rx150_env.rl.training import TEST_SEED_BASE, is_waypoints, load_run
+from rx150_env.yaml_io import write_json
 
 __all__ = ["evaluate_run", "default_out"]
 
@@ -183,7 +184,7 @@ def evaluate_run(
 
         key = "ppo/seed" if waypoints else "ppo"
         result["video"] = str(write_video(all_logs[key][0].frames, out_dir / "evaluate", fps=25))
-    (out_dir / "evaluate.json").write_text(json.dumps(result, indent=2))
+    write_json(out_dir / "evaluate.json", result)
     if progress:
         _print_table(env_id, rows, n, first)
     return result

@@ -13,7 +13,6 @@ and any trained Reach runs given.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -27,6 +26,7 @@ from rx150_env.policies import COMPENSATED, ReachBaseline, ScriptedBaseline
 from rx150_env.rl.evaluation import EpisodeLog, NormalizedPolicy, run_episode
 from rx150_env.rl.training import TEST_SEED_BASE, load_run
 from rx150_env.sim.randomization import RandomizationRecipe, load_recipe
+from rx150_env.yaml_io import write_json
 
 __all__ = [
     "evaluate_robustness",
@@ -171,7 +171,7 @@ def evaluate_robustness(
     }
     if out is not None:
         Path(out).parent.mkdir(parents=True, exist_ok=True)
-        Path(out).write_text(json.dumps(result, indent=2))
+        write_json(out, result)
     return result
 
 

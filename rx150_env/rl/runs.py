@@ -347,7 +347,7 @@ def convert_legacy_run(run_dir: str | Path, trust_pickle: bool = False) -> list[
     """
     import yaml
 
-    from rx150_env.yaml_io import load_yaml
+    from rx150_env.yaml_io import load_yaml, write_json
 
     run = Path(run_dir)
     legacy = run / LEGACY_STATS_FILE
@@ -380,6 +380,6 @@ def convert_legacy_run(run_dir: str | Path, trust_pickle: bool = False) -> list[
         if path.is_file():
             summary = json.loads(path.read_text())
             summary["run_id"] = run_id
-            path.write_text(json.dumps(summary, indent=2) + "\n")
+            write_json(path, summary)
             written.append(path)
     return written

@@ -27,10 +27,11 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import ConfigError, LoadError, check_keys, check_number
 from rx150_env.sim.assets import asset_path
 from rx150_env.sim.delay import MAX_DELAY_S, history_samples
-from rx150_env.yaml_io import load_yaml
+from rx150_env.yaml_io import load_yaml, write_atomic
 
 __all__ = [
     "ModelParams",
+    "is_params_file",
     "PER_JOINT",
     "PARAM_UNITS",
     "DEFAULT_BOUNDS",
@@ -246,8 +247,21 @@ def save_params(
         doc["fit"] = fit
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
-    return out
+    return write_atomic(out, yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
+
+
+def is_params_file(path: str | Path, *, fitted: bool = False) -> bool:
+    """Whether ``path`` is a params file: a YAML mapping whose ``format`` header is
+    ``PARAMS_FORMAT`` (with ``fitted``: also a ``fit`` record, as ``rx150 sysid`` writes)."""
+    try:
+        doc = load_yaml(path, "params file", _MAX_FILE_BYTES)
+    except LoadError:
+        return False
+    return (
+        isinstance(doc, dict)
+        and doc.get("format") == PARAMS_FORMAT
+        and (not fitted or isinstance(doc.get("fit"), dict))
+    )
 
 
 def load_params(path: str | Path) -> ParamsFile:

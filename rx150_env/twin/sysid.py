@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import io
 import math
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.logs import JointLog
 from rx150_env.sim.model import load_model
-from rx150_env.sim.params import DEFAULT_BOUNDS, PER_JOINT, ModelParams
+from rx150_env.sim.params import DEFAULT_BOUNDS, PER_JOINT, ModelParams, is_params_file
 from rx150_env.twin.replay import (
     DEFAULT_ACCEL_TIME,
     DEFAULT_MOVING_TIME,
@@ -40,14 +41,72 @@ from rx150_env.twin.replay import (
     ReplayResult,
     simulate,
 )
+from rx150_env.yaml_io import write_atomic
 
-__all__ = ["FIT_GROUPS", "FitResult", "default_bounds", "identify", "replay_error"]
+__all__ = [
+    "FIT_GROUPS",
+    "FitResult",
+    "check_outputs",
+    "default_bounds",
+    "identify",
+    "replay_error",
+]
 
 #: Parameter groups that can be fitted (the rest stay at their initial values).
 FIT_GROUPS = (*PER_JOINT, "delay")
 _N = len(ARM_JOINT_NAMES)
 _FD_EPS = 1e-6  # in units of each parameter's bound span
 _INITIAL_DELAY = 0.005  # s: off the zero bound, where a one-sided difference is all there is
+
+
+def check_outputs(
+    out: str | Path,
+    report: str | Path | None,
+    inputs: Sequence[str | Path],
+    *,
+    overwrite: bool = False,
+) -> tuple[Path, Path]:
+    """Check where a fit may write, before it runs: ``(params path, report path)``.
+
+    * ``out`` must end in ``.yaml`` / ``.yml`` and ``report`` (default: ``out`` with ``.png``)
+      in ``.png``; neither may be a folder, one of the ``inputs`` (fit logs, hold-out, initial
+      parameters) or the other.
+    * An existing ``out`` is replaced only if it is a params file written by a fit (its
+      ``format`` header and a ``fit`` record), or with ``overwrite``; an existing report only
+      with ``overwrite`` or when ``out`` is replaced as such (it is the fit's own report).
+
+    Raises:
+        ConfigError: naming the option (``--out``, ``--report``) and what is allowed.
+    """
+    params_path = Path(out)
+    report_path = Path(report) if report else params_path.with_suffix(".png")
+    checks = (("--out", params_path, (".yaml", ".yml")), ("--report", report_path, (".png",)))
+    for flag, path, _ in checks:
+        for given in inputs:
+            same = path.resolve() == Path(given).resolve() or (
+                path.exists() and Path(given).exists() and path.samefile(given)
+            )
+            if same:
+                raise ConfigError(f"{flag} {str(path)!r} is one of the inputs; choose another file")
+    for flag, path, suffixes in checks:
+        if path.suffix.lower() not in suffixes:
+            raise ConfigError(
+                f"{flag} {str(path)!r} must end in {' or '.join(suffixes)} (the "
+                f"{'parameters file' if flag == '--out' else 'PNG report'})"
+            )
+        if path.is_dir():
+            raise ConfigError(f"{flag} {str(path)!r} is a folder, not a file name")
+    if params_path.resolve() == report_path.resolve():
+        raise ConfigError(f"--out and --report are the same file {str(params_path)!r}")
+    ours = params_path.is_file() and is_params_file(params_path, fitted=True)
+    if params_path.exists() and not (ours or overwrite):
+        raise ConfigError(
+            f"--out {str(params_path)!r} exists and is not a params file written by sysid; pass "
+            "--overwrite to replace it"
+        )
+    if report_path.exists() and not (overwrite or ours or not params_path.exists()):
+        raise ConfigError(f"--report {str(report_path)!r} exists; pass --overwrite to replace it")
+    return params_path, report_path
 
 
 def default_bounds(nominal: ModelParams) -> dict[str, tuple[float, float]]:
@@ -256,7 +315,7 @@ def identify(
         eps=_FD_EPS,
         max_iter=max_iter,
         verbose=minimize.Verbosity.ITER if verbose else minimize.Verbosity.SILENT,
-        output=None if verbose else out,
+        output=sys.stderr if verbose else out,  # progress never on stdout (--json)
     )
     wall = time.perf_counter() - t0
     params = problem.params(z)
@@ -325,5 +384,6 @@ def plot_report(result: FitResult, path: str | Path) -> Path:
     ax_par.set_ylabel("identified / initial")
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    return out
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return write_atomic(out, buf.getvalue())

@@ -33,7 +33,19 @@ def test_score_of_a_bag_of_the_seed_mission_is_the_episode_score(episode, tmp_pa
     bag = write_bag(log, tmp_path / "seed", fmt="ros2-sqlite3")
     np.testing.assert_allclose(read_log(bag).time, episode.times, rtol=0, atol=1e-12)
     assert (
-        main(["score", str(bag), "--mission", "seed", "--json", "--out", str(tmp_path / "out")])
+        main(
+            [
+                "score",
+                str(bag),
+                "--mission",
+                "seed",
+                "--end",
+                "log",
+                "--json",
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
         == 0
     )
     got = json.loads(capsys.readouterr().out)

@@ -18,14 +18,16 @@ stops (unless ``force_sim``). In lockstep the script's ``time.sleep`` (however i
 simulation. The script's exit status and exceptions pass through; a script that runs past
 ``max_sim_time`` is stopped with a message. ``log_dir`` receives ``calls.jsonl`` and the joint
 log (``joints.csv`` + ``commands.csv``, ``rx150_env.logs``; one sub-folder per robot name when
-a script drives several arms).
+a script drives several arms). The folder is written beside its target and renamed into place
+when complete (``rx150_env.yaml_io.staged_folder``): a folder that holds an earlier run-script log
+is replaced whole, one that holds anything else is refused before the script runs, so a log
+never mixes two runs.
 """
 
 from __future__ import annotations
 
 import contextlib
 import importlib.util
-import json
 import logging
 import math
 import runpy
@@ -49,6 +51,7 @@ from rx150_env.interbotix.sim.session import (
 )
 from rx150_env.logs import write_csv
 from rx150_env.sim.table_scene import TABLE_SCENE
+from rx150_env.yaml_io import check_replaceable, staged_folder, write_json
 
 __all__ = [
     "RunResult",
@@ -542,8 +545,10 @@ def run_script(
             )
     if not path.is_file():
         raise ConfigError(f"script {str(path)!r} does not exist")
-    if log_dir is not None and Path(log_dir).exists() and not Path(log_dir).is_dir():
-        raise ConfigError(f"log_dir {str(log_dir)!r} is a file, not a folder")
+    if log_dir is not None:  # a file, or a folder of other files, is refused before the run
+        check_replaceable(
+            log_dir, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
+        )
     found = real_installs()
     if found and not force_sim:
         print(
@@ -597,9 +602,13 @@ def run_script(
     objects = object_report(session, place)
     out = None
     if log_dir is not None:
-        out = _write_logs(session, Path(log_dir), path)
-        if objects:
-            (out / "objects.json").write_text(json.dumps(objects, indent=1, sort_keys=True) + "\n")
+        out = Path(log_dir)
+        with staged_folder(
+            out, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
+        ) as tmp:
+            _write_logs(session, tmp, path)
+            if objects:
+                write_json(tmp / "objects.json", objects, indent=1, sort_keys=True)
     if recorder is not None:
         written = recorder.write(Path(video))
         if written:
@@ -626,6 +635,26 @@ def check_place(place: Any, name: str = "place") -> tuple[float, float]:
         float(check_number(values[0], f"{name} x", unit="m")),
         float(check_number(values[1], f"{name} y", unit="m")),
     )
+
+
+#: The owner recorded in a run-script log folder's marker (``rx150_env.yaml_io.OUTPUT_MARKER``).
+LOG_OWNER = "rx150 run-script"
+_LOG_FILES = {"calls.jsonl", "joints.csv", "commands.csv", "objects.json"}
+
+
+def is_run_script_log(folder: Path) -> bool:
+    """A log folder of ``run_script`` written before output markers existed: ``calls.jsonl``
+    and only the files (and per-robot sub-folders of joint logs) it writes."""
+    entries = list(folder.iterdir())
+    if not (folder / "calls.jsonl").is_file():
+        return False
+    for e in entries:
+        if e.is_dir():
+            if not {c.name for c in e.iterdir()} <= {"joints.csv", "commands.csv"}:
+                return False
+        elif e.name not in _LOG_FILES:
+            return False
+    return True
 
 
 def _write_logs(session: SimSession, out: Path, script: Path) -> Path:

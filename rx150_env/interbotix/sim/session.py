@@ -14,7 +14,6 @@ simulated time at start and end, the PWM value a gripper command sent, and why a
 from __future__ import annotations
 
 import functools
-import json
 import logging
 import math
 import threading
@@ -36,6 +35,7 @@ from rx150_env.sim.table_scene import (
     check_cube_xy,
     compile_table_scene,
 )
+from rx150_env.yaml_io import to_json
 
 __all__ = [
     "SIMULATED_MODELS",
@@ -111,7 +111,7 @@ def _jsonable(v: Any) -> Any:
     if isinstance(v, np.generic):
         return _jsonable(v.item())
     if isinstance(v, float):
-        return v if math.isfinite(v) else str(v)
+        return v if math.isfinite(v) else None  # strict JSON: NaN/inf are null
     if isinstance(v, (list, tuple)):
         return [_jsonable(x) for x in v]
     if isinstance(v, dict):
@@ -137,7 +137,7 @@ class CallLog:
         p = Path(path)
         with p.open("w") as fh:
             for r in self.records:
-                fh.write(json.dumps(_jsonable(r), sort_keys=True) + "\n")
+                fh.write(to_json(_jsonable(r), sort_keys=True) + "\n")
         return p
 
     def summary(self) -> str:
