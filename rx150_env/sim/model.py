@@ -8,7 +8,7 @@ from typing import Any
 
 import mujoco
 
-from rx150_env.errors import check_keys
+from rx150_env.errors import ConfigError, check_keys
 from rx150_env.sim.assets import SCENES, asset_path
 from rx150_env.sim.delay import reserve_delay_history
 from rx150_env.sim.params import ModelParams, apply_model_params, load_params
@@ -29,7 +29,11 @@ def _as_params(params: ModelParams | Mapping[str, Any] | str | Path) -> ModelPar
     if isinstance(params, (str, Path)):
         return load_params(params).params
     if isinstance(params, Mapping):  # the ``params`` section of a params.yaml, embedded
-        check_keys(params, ModelParams.__dataclass_fields__, "model_params")
+        fields = tuple(ModelParams.__dataclass_fields__)
+        check_keys(params, fields, "model_params")
+        missing = [k for k in fields if k not in params]
+        if missing:
+            raise ConfigError(f"model_params: missing {missing} (a mapping needs all of {fields})")
         return ModelParams(**params)
     raise TypeError(
         f"params must be None, a ModelParams, a mapping of its fields or a params.yaml path; "

@@ -131,7 +131,10 @@ def test_baseline_pick_place_runs_the_expert(tmp_path, capsys):
 def test_baseline_writes_its_files(seed_run):
     out, result = seed_run
     assert result["files"] == ["trajectory_3d.png", "tracking.png", "scores.json"]
-    assert sorted(p.name for p in out.iterdir()) == sorted(result["files"])
+    # Plus the marker that says rx150 baseline wrote the folder (rx150_env.yaml_io).
+    assert sorted(p.name for p in out.iterdir() if p.name != ".rx150-output.json") == sorted(
+        result["files"]
+    )
     for name in ("trajectory_3d", "tracking"):
         assert_png_size(out / f"{name}.png", *FIGURE_SIZES[name])
     assert json.loads((out / "scores.json").read_text()) == result

@@ -64,7 +64,15 @@ def test_randomisation_varies_around_the_identified_arm():
     env.close()
 
 
-@pytest.mark.parametrize("bad", [1, {"kp": 1}, ["params.yaml"]])
-def test_a_bad_model_params_is_a_clear_error(bad):
-    with pytest.raises(ConfigError, match="model_params must be None, a ModelParams or"):
+@pytest.mark.parametrize(
+    ("bad", "words"),
+    [
+        (1, "model_params must be None, a ModelParams, a mapping"),
+        (["params.yaml"], "model_params must be None, a ModelParams, a mapping"),
+        ({"kp": 1}, r"model_params: missing \['kv'"),  # a mapping (as a run embeds it), short
+        ({"kp": [50.0] * 5, "gain": 1}, "model_params: unknown key 'gain'"),
+    ],
+)
+def test_a_bad_model_params_is_a_clear_error(bad, words):
+    with pytest.raises(ConfigError, match=words):
         gym.make("RX150Reach-v0", model_params=bad)
