@@ -23,7 +23,9 @@ Dynamixel time-based profile, one physics step at a time).
 ``ppo``: SB3 PPO frames per second on Reach with ``vec_env: batch`` against ``dummy``
 (``DummyVecEnv`` over ``Monitor``-wrapped envs), same PPO settings, one after the other.
 
-Run: ``python benchmarks/bench_vector_env.py [--quick] [--no-ppo] [--variants-only]``.
+Run: ``python benchmarks/bench_vector_env.py [--quick] [--no-ppo] [--variants-only] [--no-variants]
+[--ids ID...]``; pick and place (20 physics steps of the desk scene per env step) runs at N = 16
+and 64.
 """
 
 from __future__ import annotations
@@ -46,8 +48,10 @@ import rx150_env  # noqa: F401  (registers the ids)
 from rx150_env.envs.batch_physics import BatchPhysics, usable_cores
 from rx150_env.registration import make_vector_env
 
-IDS = ("RX150Reach-v0", "RX150Waypoints-v0")
+IDS = ("RX150Reach-v0", "RX150Waypoints-v0", "RX150PickPlace-v0")
 SIZES = (16, 64, 256)
+#: Pick and place steps 20 physics steps of the desk scene (contacts) per env step.
+SIZES_OF = {"RX150PickPlace-v0": (16, 64)}
 AIMS = {"batch_over_sync": 3.0, "batch_over_raw_batch": 0.7}
 
 
@@ -225,6 +229,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         action="store_true",
         help="only the randomised and servo-profile Reach rows (N = 64)",
     )
+    parser.add_argument("--ids", nargs="+", choices=IDS, default=list(IDS), help="ids to measure")
+    parser.add_argument("--no-variants", action="store_true", help="skip the keyword variants")
     args = parser.parse_args(argv)
     rounds, block = (2, 1024) if args.quick else (5, 2560)
     t_start = time.perf_counter()
@@ -242,14 +248,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     if not args.variants_only:
         results: dict[str, Any] = {}
-        for env_id in IDS:
-            results[env_id] = {str(n): bench_id(env_id, n, rounds, block) for n in SIZES}
+        for env_id in args.ids:
+            sizes = SIZES_OF.get(env_id, SIZES)
+            results[env_id] = {str(n): bench_id(env_id, n, rounds, block) for n in sizes}
         out["env_steps_per_s"] = results
         out["meets_aims"] = {
             env_id: {n: {key: r[key] >= aim for key, aim in AIMS.items()} for n, r in per_n.items()}
             for env_id, per_n in results.items()
         }
-    for name, kwargs in VARIANTS.items():
+    for name, kwargs in {} if args.no_variants else VARIANTS.items():
         out[name] = {
             "RX150Reach-v0": {"64": bench_variant("RX150Reach-v0", 64, rounds, block, name, kwargs)}
         }

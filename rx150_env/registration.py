@@ -130,6 +130,7 @@ _ENTRIES = (
         eval_episodes=500,
         baseline_id="RX150PickPlace-v0",
         variants=({"action_mode": "delta"}, {"reward_type": "dense"}),
+        vector_entry_point="rx150_env.envs.vector_env:RX150PickPlaceVectorEnv",
     ),
     EnvEntry(
         id="RX150WaypointsResidual-v0",

@@ -86,6 +86,8 @@ class BatchPhysics:
         self.ctrl: NDArray[np.float64] = b.bind("ctrl")
         #: (N,) simulated time of each world (s), live.
         self.time: NDArray[np.float64] = b.bind("time")
+        #: (N, nmocap, 3) mocap body positions (markers), live; None without mocap bodies.
+        self.mocap_pos: NDArray[np.float64] | None = b.bind("mocap_pos") if model.nmocap else None
         #: (N, nhistory) actuator/sensor history (a command delay's buffer), live; None for a
         #: model without one.
         self.history: NDArray[np.float64] | None = b.bind("history") if model.nhistory else None

@@ -35,8 +35,10 @@ from numpy.typing import NDArray
 
 from rx150_env.envs.batch_robot import BatchRobot
 from rx150_env.envs.env import RX150Env
+from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import NUM_ACTIONS
 from rx150_env.envs.tasks.batched import make_batch_task
+from rx150_env.envs.tasks.pick_place import RX150PickPlaceEnv
 from rx150_env.envs.tasks.reach import RX150ReachEnv
 from rx150_env.envs.tasks.waypoints import WAYPOINTS_MAX_EPISODE_STEPS, RX150WaypointsEnv
 from rx150_env.envs.vector_info import InfoBuilder
@@ -46,6 +48,7 @@ __all__ = [
     "RX150VectorEnv",
     "RX150ReachVectorEnv",
     "RX150WaypointsVectorEnv",
+    "RX150PickPlaceVectorEnv",
     "MAX_NUM_ENVS",
 ]
 
@@ -117,13 +120,9 @@ class RX150VectorEnv(VectorEnv):
         self._obs_task = self._obs[:, n_state : n_state + n_task]
         self._obs_command = self._obs[:, n_state + n_task :]
         self._goal_keys = None
-        if isinstance(self.single_observation_space, spaces.Dict):  # Reach's goal mode
+        if isinstance(self.single_observation_space, spaces.Dict):  # goal-conditioned tasks
             names = single.task.goal_layout.names
-            self._goal_keys = (
-                self.obs_layout.indices(names),
-                self.obs_layout["ee_pos"],
-                self.obs_layout["target_pos"],
-            )
+            self._goal_keys = (self.obs_layout.indices(names), self.obs_layout["target_pos"])
         self._options: dict[str, Any] = {}
         self._action = np.zeros((n, NUM_ACTIONS))
         self._prev_action = np.zeros((n, NUM_ACTIONS))
@@ -204,11 +203,10 @@ class RX150VectorEnv(VectorEnv):
         self.robot.observe_command(self._obs_command, self._action)
         if self._goal_keys is None:
             return self._obs.copy()
-        keep, _, goal = self._goal_keys
+        keep, goal = self._goal_keys
         return {
             "observation": self._obs[:, keep],
-            # The true end effector, as ReachTask (the ee_pos block is the sensed one).
-            "achieved_goal": self.robot.ee.astype(np.float32),
+            "achieved_goal": self.task.achieved_goal(self._obs_task),
             "desired_goal": self._obs[:, goal].copy(),
         }
 
@@ -225,6 +223,7 @@ class RX150VectorEnv(VectorEnv):
                 info["randomization"] = self.robot.randomize_world(world, rng)
             infos.append(info)
         self.robot.reset(ids, qpos, ctrl)
+        self.task.after_reset(ids)
         # The "previous action" at reset holds the start targets (see RX150Env.reset).
         if self.robot.action_mode == "absolute":
             self._action[ids] = self.robot.ctrl_to_action(ctrl)
@@ -383,6 +382,27 @@ class RX150WaypointsVectorEnv(RX150VectorEnv):
     ) -> None:
         super().__init__(
             RX150WaypointsEnv,
+            num_envs,
+            nthread=nthread,
+            max_episode_steps=max_episode_steps,
+            **env_kwargs,
+        )
+
+
+class RX150PickPlaceVectorEnv(RX150VectorEnv):
+    """``RX150PickPlace-v0`` over ``num_envs`` batched worlds, contacts included (keywords:
+    ``RX150PickPlaceEnv``'s, plus ``nthread``)."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        nthread: int | None = None,
+        max_episode_steps: int | None = PICK_PLACE_MAX_EPISODE_STEPS,
+        **env_kwargs: Any,
+    ) -> None:
+        super().__init__(
+            RX150PickPlaceEnv,
             num_envs,
             nthread=nthread,
             max_episode_steps=max_episode_steps,

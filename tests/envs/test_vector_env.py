@@ -17,13 +17,21 @@ from hypothesis.extra.numpy import arrays
 import rx150_env  # noqa: F401  (registers the ids)
 from rx150_env.arm.kinematics import ee_position_rows, ee_position_single
 from rx150_env.envs.batch_physics import BatchPhysics
-from rx150_env.envs.vector_env import RX150ReachVectorEnv, RX150WaypointsVectorEnv
+from rx150_env.envs.vector_env import (
+    RX150PickPlaceVectorEnv,
+    RX150ReachVectorEnv,
+    RX150WaypointsVectorEnv,
+)
 from rx150_env.missions.mission import mission_from_dict
 from rx150_env.registration import ENV_SPECS
 from rx150_env.sim.model import asset_path
 
-REACH, WAYPOINTS = "RX150Reach-v0", "RX150Waypoints-v0"
-VECTOR_CLASSES = {REACH: RX150ReachVectorEnv, WAYPOINTS: RX150WaypointsVectorEnv}
+REACH, WAYPOINTS, PICK = "RX150Reach-v0", "RX150Waypoints-v0", "RX150PickPlace-v0"
+VECTOR_CLASSES = {
+    REACH: RX150ReachVectorEnv,
+    WAYPOINTS: RX150WaypointsVectorEnv,
+    PICK: RX150PickPlaceVectorEnv,
+}
 
 
 def short_mission():
@@ -174,6 +182,9 @@ CASES = [
         2,
     ),
     (WAYPOINTS, 2, {"mission": "random", "settle_time": 0.0}, 300, None, 1e-12, 2),
+    # Pick and place: the cube's contacts in every world, episode ends at 150 steps.
+    (PICK, 3, {}, 320, 1, 0.0, 6),
+    (PICK, 2, {"reward_type": "dense", "action_mode": "delta"}, 160, None, 0.0, 2),
     # The servo profile runs in every world, on each world's own clock.
     (REACH, 3, {"servo_profile": {"moving_time": 0.1, "accel_time": 0.05}}, 230, 1, 0.0, 6),
     (REACH, 2, {"servo_profile": "interbotix", "action_mode": "delta"}, 120, None, 0.0, 2),

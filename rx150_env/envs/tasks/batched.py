@@ -1,8 +1,9 @@
 """The tasks' observation, reward and termination over N worlds, in NumPy.
 
 Each batch task wraps the single task object of the same keywords (``ReachTask``,
-``WaypointsTask``) and takes every parameter from it, so the two can never disagree on a
-weight or a threshold. Resets reuse the single task's ``reset`` world by world (each world
+``WaypointsTask``, ``PickPlaceTask``) and takes every parameter from it, so the two can never
+disagree on a weight or a threshold; where a task writes its formulas as functions of arrays
+(``pick_place.goal_distance``, ``pick_place.distance_reward``), both call the same function. Resets reuse the single task's ``reset`` world by world (each world
 draws from its own random stream, so the draws are the single env's, in its order); the
 per-step work (``observe``, ``evaluate``) is array math over all worlds at once, written with
 the single task's float64 operations in the same order, so that results match it bit for
@@ -22,11 +23,23 @@ from numpy.typing import NDArray
 
 from rx150_env.envs.batch_robot import BatchRobot
 from rx150_env.envs.robot import RX150Robot
+from rx150_env.envs.tasks.pick_place import (
+    PICK_PLACE_TASK_LAYOUT,
+    PickPlaceTask,
+    distance_reward,
+    goal_distance,
+)
 from rx150_env.envs.tasks.reach import ReachTask
 from rx150_env.envs.tasks.waypoints import _LIMIT_MARGIN, WaypointsTask
 from rx150_env.missions.scoring import score_episode
 
-__all__ = ["BatchTask", "BatchReachTask", "BatchWaypointsTask", "make_batch_task"]
+__all__ = [
+    "BatchTask",
+    "BatchReachTask",
+    "BatchWaypointsTask",
+    "BatchPickPlaceTask",
+    "make_batch_task",
+]
 
 #: An info column: the values for the worlds of a call (an array, or a list of objects).
 Column = Any
@@ -68,6 +81,9 @@ class BatchTask:
         """Copy what the single task drew at its reset into world ``world``'s slots."""
         raise NotImplementedError
 
+    def after_reset(self, ids: NDArray[np.intp]) -> None:  # noqa: B027 (optional hook)
+        """Called after the worlds ``ids`` were reset (markers, say); default: nothing."""
+
     def observe(self, out: NDArray[np.float32]) -> None:
         """Write every world's ``obs_layout`` blocks into ``out`` (N, task block size)."""
         raise NotImplementedError
@@ -84,6 +100,12 @@ class BatchTask:
         """Reward and info columns for worlds whose physics diverged (``Task.on_failure``)."""
         reward, single = self.task.on_failure(self.robot.single)
         return np.full(len(ids), reward), {k: [v] * len(ids) for k, v in single.items()}
+
+    def achieved_goal(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Goal observations: each world's ``achieved_goal`` (N, 3), given the task blocks of
+        the float32 observation ``obs`` (N, task block size), as the single task's
+        ``format_observation`` returns it."""
+        raise NotImplementedError(f"{type(self.task).__name__} has no goal observations")
 
 
 class BatchReachTask(BatchTask):
@@ -106,6 +128,10 @@ class BatchReachTask(BatchTask):
         out[:, 3:6] = self.target - self.robot.ee_sensed
         if self.azimuth is not None:
             out[:, 6] = self.azimuth
+
+    def achieved_goal(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        # The true end effector, as ReachTask (the ee_pos block is the sensed one).
+        return self.robot.ee.astype(np.float32)
 
     def on_failure(self, ids: NDArray[np.intp]) -> tuple[NDArray, dict[str, Column]]:
         # As ReachTask.on_failure: the recovered state's distance, world by world with the
@@ -296,13 +322,72 @@ class BatchWaypointsTask(BatchTask):
         return {"episode_score": score.to_dict(), "is_success": score.success}
 
 
+class BatchPickPlaceTask(BatchTask):
+    """``PickPlaceTask`` over N worlds: the cube, its target and the distance reward, with
+    the single task's formulas (``goal_distance``, ``distance_reward``) over rows."""
+
+    def __init__(self, task: PickPlaceTask, robot: BatchRobot) -> None:
+        super().__init__(task, robot)
+        self.target = np.zeros((self.num_worlds, 3))
+        self.target32 = np.zeros((self.num_worlds, 3), dtype=np.float32)
+        self._qadr, self._vadr = task.object_qpos_adr, task.object_dof_adr
+        self._mocap = task.target_mocap
+        L = PICK_PLACE_TASK_LAYOUT
+        self._blocks = [L[name] for name in L.names]
+        self._object = L["object_pos"]
+
+    def _store_world(self, world: int) -> None:
+        self.target[world] = self.task.target
+        self.target32[world] = self.task.target32
+
+    def after_reset(self, ids: NDArray[np.intp]) -> None:
+        """Move each reset world's target marker (rendering), as ``reset_info`` does."""
+        mocap = self.robot.physics.mocap_pos
+        if mocap is not None:
+            mocap[ids, self._mocap] = self.target[ids]
+
+    def observe(self, out: NDArray[np.float32]) -> None:
+        # qpos/qvel, not xpos, as PickPlaceTask.observe (and in its block order).
+        q, v = self.robot.qpos, self.robot.qvel
+        a, b = self._qadr, self._vadr
+        pos, quat, linvel, angvel, minus_ee, target = self._blocks
+        out[:, pos] = q[:, a : a + 3]
+        out[:, quat] = q[:, a + 3 : a + 7]
+        out[:, linvel] = v[:, b : b + 3]
+        out[:, angvel] = v[:, b + 3 : b + 6]
+        out[:, minus_ee] = q[:, a : a + 3] - self.robot.ee
+        out[:, target] = self.target
+
+    def achieved_goal(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        return obs[:, self._object].copy()
+
+    def on_failure(self, ids: NDArray[np.intp]) -> tuple[NDArray, dict[str, Column]]:
+        reward, columns = super().on_failure(ids)
+        self.after_reset(ids)  # the recovery reset the marker (PickPlaceTask.on_failure)
+        return reward, columns
+
+    def evaluate(
+        self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
+    ) -> tuple[NDArray, NDArray, NDArray, dict[str, Column], NDArray[np.intp]]:
+        t = self.task
+        a = self._qadr
+        obj32 = self.robot.qpos[ids, a : a + 3].astype(np.float32)
+        dist = goal_distance(obj32, self.target32[ids])
+        reward = distance_reward(dist, t.reward_type, t.distance_threshold)
+        info = {"distance": dist, "is_success": dist < t.distance_threshold}
+        no = np.zeros(len(ids), dtype=bool)
+        return reward, no, no.copy(), info, np.zeros(0, dtype=np.intp)
+
+
 def make_batch_task(task: Any, robot: BatchRobot) -> BatchTask:
     """The batch counterpart of a single task object."""
     if isinstance(task, ReachTask):
         return BatchReachTask(task, robot)
     if isinstance(task, WaypointsTask):
         return BatchWaypointsTask(task, robot)
+    if isinstance(task, PickPlaceTask):
+        return BatchPickPlaceTask(task, robot)
     raise ValueError(
         f"no batched version of the task {type(task).__name__}; batched tasks: ReachTask, "
-        "WaypointsTask (use vectorization_mode='sync' for other ids)"
+        "WaypointsTask, PickPlaceTask (use vectorization_mode='sync' for other ids)"
     )

@@ -23,6 +23,8 @@ from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.sim.table_scene import DEFAULT_CUBE_XY, place_cube
 
 __all__ = [
+    "distance_reward",
+    "goal_distance",
     "PickPlaceConfig",
     "PickPlaceTask",
     "RX150PickPlaceEnv",
@@ -56,6 +58,21 @@ PICK_PLACE_CAMERA: dict[str, Any] = {
     "lookat": np.array([0.15, 0.0, 0.05]),
 }
 _MAX_WEIGHT = 1e6
+
+
+def goal_distance(achieved32: NDArray, desired32: NDArray) -> NDArray:
+    """Distance (m) between float32 goals, over the last axis (one world or N): the step
+    reward, ``info["distance"]`` and HER's relabelled rewards all use it."""
+    return np.linalg.norm(achieved32 - desired32, axis=-1).astype(np.float64)
+
+
+def distance_reward(dist: NDArray, reward_type: str, threshold: float) -> NDArray:
+    """The task's reward for distances ``dist`` (any shape): sparse ``-[d > threshold]`` or
+    dense ``-d``. One formula for the step, the batched worlds and ``compute_reward``."""
+    d = np.asarray(dist, dtype=np.float64)
+    if reward_type == "sparse":
+        return -(d > threshold).astype(np.float64)
+    return -d
 
 
 @dataclass(frozen=True)
@@ -163,27 +180,38 @@ class PickPlaceTask(Task):
         out[L["object_minus_ee"]] = d.qpos[a : a + 3] - np.asarray(robot.ee)
         out[L["target_pos"]] = self.target
 
+    @property
+    def target32(self) -> NDArray:
+        """The target as the observation reports it (float32): rewards are measured to it."""
+        return self._target32
+
+    @property
+    def object_qpos_adr(self) -> int:
+        """Address of the cube's free joint in ``qpos`` (position, then quaternion)."""
+        return self._qadr
+
+    @property
+    def object_dof_adr(self) -> int:
+        """Address of the cube's free joint in ``qvel`` (linear, then angular velocity)."""
+        return self._vadr
+
+    @property
+    def target_mocap(self) -> int:
+        """Mocap index of the target marker."""
+        return self._mocap
+
     def _object32(self, robot: RX150Robot) -> NDArray:
         return robot.data.qpos[self._qadr : self._qadr + 3].astype(np.float32)
-
-    def _distance_reward(self, d: NDArray | float) -> NDArray | float:
-        d = np.asarray(d, dtype=np.float64)
-        if self.reward_type == "sparse":
-            return -(d > self.distance_threshold).astype(np.float64)
-        return -d
 
     def compute_reward(self, achieved_goal: NDArray, desired_goal: NDArray, info: Any) -> NDArray:
         """Vectorised reward for HER (the step reward equals it bit for bit)."""
         d = np.linalg.norm(np.asarray(achieved_goal) - np.asarray(desired_goal), axis=-1)
-        return self._distance_reward(d)
+        return distance_reward(d, self.reward_type, self.distance_threshold)
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
         # Between the float32 goals exactly as the observation reports them (HER relabelling).
-        dist = float(np.linalg.norm(self._object32(robot) - self._target32, axis=-1))
-        if self.reward_type == "sparse":
-            reward = -float(dist > self.distance_threshold)
-        else:
-            reward = -dist
+        dist = float(goal_distance(self._object32(robot), self._target32))
+        reward = float(distance_reward(dist, self.reward_type, self.distance_threshold))
         info = {"distance": dist, "is_success": dist < self.distance_threshold}
         return reward, False, False, info
 
@@ -191,7 +219,7 @@ class PickPlaceTask(Task):
         d = robot.data
         d.mocap_pos[self._mocap] = self.target  # the marker site, for rendering
         mujoco.mj_kinematics(robot.model, d)
-        dist = float(np.linalg.norm(self._object32(robot) - self._target32))
+        dist = float(goal_distance(self._object32(robot), self._target32))
         return {"distance": dist, "is_success": dist < self.distance_threshold}
 
     def markers(self) -> list[dict[str, Any]]:
