@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rx150_env.cli.common import out_folder
-from rx150_env.errors import ConfigError
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.yaml_io import to_json, write_json
 
 
@@ -42,9 +42,11 @@ def _cmd_score(args: argparse.Namespace) -> int:
     from rx150_env.missions.scoring import score_episode, window_log
     from rx150_env.rl.evaluation import EpisodeLog
 
-    (log,) = _read_logs(args, [args.log])
-    mission = load_mission(args.mission)
+    # Arguments are checked before the log is read: a typo costs no parse of a large bag.
+    check_number(args.start, "--start", 0.0, unit="s")
     end = args.end if args.end in ("mission", "log") else _seconds(args.end, "--end")
+    mission = load_mission(args.mission)
+    (log,) = _read_logs(args, [args.log])
     times, joints, hints = window_log(log.time, log.q, mission, args.start, end)
     for hint in hints:
         print(f"rx150 score: hint: {hint}", file=sys.stderr)

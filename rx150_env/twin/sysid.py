@@ -79,6 +79,8 @@ def check_outputs(
         ConfigError: naming the option (``--out``, ``--report``) and what is allowed.
     """
     params_path = Path(out)
+    if params_path.is_dir() or not params_path.name:
+        raise ConfigError(f"--out {str(out)!r} is a folder, not a file name")
     report_path = Path(report) if report else params_path.with_suffix(".png")
     checks = (("--out", params_path, (".yaml", ".yml")), ("--report", report_path, (".png",)))
     for flag, path, _ in checks:
