@@ -22,6 +22,7 @@ import numpy as np
 
 import rx150_env  # noqa: F401
 from rx150_env.policies.pick_place import PickPlaceExpert
+from rx150_env.rl.rollout import rollout
 
 ENV_ID = "RX150PickPlace-v0"
 
@@ -41,17 +42,13 @@ def main() -> None:
     start = time.perf_counter()
     for i in range(args.episodes):
         seed = args.first_seed + i
-        obs, _ = env.reset(seed=seed)
-        expert.reset()
-        in_air.append(bool(obs["desired_goal"][2] > env.unwrapped.task.half + 1e-6))
-        hit, k, done = None, 0, False
-        while not done:
-            action, _ = expert.predict(obs)
-            obs, _, terminated, truncated, info = env.step(action)
-            k += 1
-            if hit is None and info["is_success"]:
-                hit = k
-            done = terminated or truncated
+        hit = None
+        for step in rollout(env, expert, seed):
+            if step.index == 0:
+                in_air.append(bool(step.obs["desired_goal"][2] > env.unwrapped.task.half + 1e-6))
+            elif hit is None and step.info["is_success"]:
+                hit = step.index
+            info = step.info
         final.append(info["distance"])
         first.append(hit)
         if not info["is_success"]:

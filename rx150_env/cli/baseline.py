@@ -115,6 +115,7 @@ def _baseline_pick_place(args: argparse.Namespace) -> int:
 
     from rx150_env.policies import PickPlaceExpert
     from rx150_env.rl.report import plot_pick_place_3d, plot_pick_place_distance
+    from rx150_env.rl.rollout import rollout
     from rx150_env.sim.video import write_video
 
     check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
@@ -128,18 +129,14 @@ def _baseline_pick_place(args: argparse.Namespace) -> int:
     out = Path(args.out)
     episodes, first = [], None
     for i in progress(range(args.episodes), args.episodes, "episodes", not args.json):
-        obs, _ = env.reset(seed=args.seed + i)
-        expert.reset()
-        rows, frames, done, hit = [obs], [], False, None
-        while not done:
-            action, _ = expert.predict(obs)
-            obs, _, terminated, truncated, info = env.step(action)
-            rows.append(obs)
-            if hit is None and info["is_success"]:
-                hit = (len(rows) - 1) * env.unwrapped.dt
-            if args.video and i == 0 and len(rows) % 2 == 0:
+        rows, frames, hit = [], [], None
+        for step in rollout(env, expert, args.seed + i):
+            rows.append(step.obs)
+            if hit is None and step.index and step.info["is_success"]:
+                hit = step.index * env.unwrapped.dt
+            if args.video and i == 0 and step.index % 2 == 1:
                 frames.append(env.render())
-            done = terminated or truncated
+            info = step.info
         episodes.append(
             {
                 "seed": args.seed + i,

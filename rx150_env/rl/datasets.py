@@ -45,6 +45,7 @@ import gymnasium as gym
 import numpy as np
 
 from rx150_env.errors import ConfigError, RX150Error, check_number
+from rx150_env.rl.rollout import rollout
 from rx150_env.yaml_io import json_safe
 
 __all__ = [
@@ -92,23 +93,15 @@ def _run_episode(env: gym.Env, policy: Any, seed: int, images: bool) -> tuple[An
     """One episode as a Minari ``EpisodeBuffer`` and its metadata."""
     from minari.data_collector.episode_buffer import EpisodeBuffer
 
-    obs, info = env.reset(seed=seed)
-    if hasattr(policy, "reset"):
-        policy.reset()
-    observations, actions, rewards, terms, truncs = [obs], [], [], [], []
-    infos = [_info_fields(info, env.render() if images else None)]
-    done = False
-    while not done:
-        action, _ = policy.predict(obs, deterministic=True)
-        action = np.asarray(action, dtype=np.float32)
-        obs, reward, terminated, truncated, info = env.step(action)
-        observations.append(obs)
-        actions.append(action)
-        rewards.append(float(reward))
-        terms.append(bool(terminated))
-        truncs.append(bool(truncated))
-        infos.append(_info_fields(info, env.render() if images else None))
-        done = terminated or truncated
+    observations, actions, rewards, terms, truncs, infos = [], [], [], [], [], []
+    for step in rollout(env, policy, seed, action_dtype=np.float32):
+        observations.append(step.obs)
+        infos.append(_info_fields(step.info, env.render() if images else None))
+        if step.index:
+            actions.append(step.action)
+            rewards.append(step.reward)
+            terms.append(step.terminated)
+            truncs.append(step.truncated)
     buffer = EpisodeBuffer(
         seed=seed,
         observations=_stack(observations),

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from rx150_env.arm.kinematics import ee_position
 from rx150_env.missions.mission import Mission
 from rx150_env.missions.scoring import EpisodeScore
+from rx150_env.rl.rollout import rollout
 
 __all__ = ["EpisodeLog", "run_episode", "NormalizedPolicy", "summarize"]
 
@@ -88,29 +89,22 @@ def run_episode(
         seed: Reset seed.
         render_every: Keep ``env.render()`` every this many steps (0: none; needs
             ``render_mode="rgb_array"``).
-        on_reset: Called after the reset (e.g. to reset a stateful policy).
+        on_reset: Called after the reset (None: the policy's ``reset``, if it has one).
     """
-    obs, info = env.reset(seed=seed)
-    if on_reset is not None:
-        on_reset()
     unwrapped = env.unwrapped
     frames: list[NDArray] = []
     total = 0.0
-    step = 0
-    times = [0.0]
-    joints = [unwrapped.data.qpos[:5].copy()]
-    while True:
-        if render_every and step % render_every == 0:
+    times: list[float] = []
+    joints: list[NDArray] = []
+    for step in rollout(env, policy, seed, on_reset=on_reset):
+        # A frame shows the state the policy acts on: after the reset and every render_every steps.
+        if render_every and step.index % render_every == 0:
             frames.append(env.render())
-        action, _ = policy.predict(obs, deterministic=True)
-        obs, reward, terminated, truncated, info = env.step(action)
-        total += float(reward)
-        step += 1
-        times.append(step * unwrapped.dt)
+        total += step.reward
+        times.append(step.index * unwrapped.dt)
         joints.append(unwrapped.data.qpos[:5].copy())
-        if terminated or truncated:
-            break
-    if render_every:
+        info = step.info
+    if render_every and step.index % render_every != 0:
         frames.append(env.render())
     log = EpisodeLog(
         seed=seed,
