@@ -59,6 +59,10 @@ class BatchRobot:
         self._good_qpos = np.zeros((n, robot.model.nq))
         self.randomizer = robot.randomizer
         self.ee_sensed = self.ee if self.randomizer is None else np.zeros((n, 3))
+        #: (N, 5) the joint angles as sensed (set by ``observe_state`` with randomisation).
+        self._q_sensed = np.zeros((n, NUM_ARM))
+        #: Relative mode: (N, 6) the targets a zero action commands (the task writes them).
+        self.relative_base = np.tile(robot.ctrl_center, (n, 1))
         if self.randomizer is not None:
             self._fields = {name: self.physics.expand(name) for name in RANDOMIZED_FIELDS}
             self._offset = np.zeros((n, NUM_ARM))
@@ -81,6 +85,11 @@ class BatchRobot:
     def qpos(self) -> NDArray[np.float64]:
         """(N, nq) joint positions, live."""
         return self.physics.qpos
+
+    @property
+    def q_sensed(self) -> NDArray[np.float64]:
+        """(N, 5) joint angles as the sensors see them (the true ones without randomisation)."""
+        return self.qpos[:, :NUM_ARM] if self.randomizer is None else self._q_sensed
 
     @property
     def qvel(self) -> NDArray[np.float64]:
@@ -152,6 +161,10 @@ class BatchRobot:
         r = self.single
         if self.action_mode == "absolute":
             return r.ctrl_center + r.ctrl_half_range * actions
+        if self.action_mode == "relative":
+            base = self.relative_base if ids is None else self.relative_base[ids]
+            target = base + r.delta_scale * actions
+            return np.clip(target, r.ctrl_low, r.ctrl_high, out=target)
         target = self.targets(ids) + r.delta_scale * actions
         return np.clip(target, r.ctrl_low, r.ctrl_high, out=target)
 
@@ -229,6 +242,7 @@ class BatchRobot:
                 qd += rec.qvel_noise * z[:, NUM_ARM:]
             out[rows, 0:5] = q
             out[rows, 5:10] = qd
+            self._q_sensed[rows] = q
             self.ee_sensed[rows] = ee_position_rows(q)
         out[rows, 10] = self.qpos[rows, self.finger_qpos_adr]
         out[rows, 11:14] = self.ee_sensed[rows]

@@ -188,6 +188,11 @@ class RX150Env(gym.Env):
             servo_profile=servo_profile,
             model_params=model_params,
         )
+        if robot.action_mode == "relative" and not task.supports_relative:
+            raise ConfigError(
+                f"action_mode='relative' needs a task with a joint reference (Waypoints); "
+                f"{type(task).__name__} has none: use 'absolute' or 'delta'"
+            )
         task.bind(robot)
         if (
             camera_name is not None
@@ -263,8 +268,11 @@ class RX150Env(gym.Env):
             else None
         )
         self.robot.reset(qpos, ctrl)
+        qvel = getattr(self.task, "reset_qvel", None)
+        if qvel is not None:  # the task starts the arm moving (reference state initialisation)
+            self.robot.set_arm_velocity(qvel)
         # The "previous action" at reset is the action that holds the start targets: in
-        # absolute mode the normalised targets, in delta mode zero (so the first step's
+        # absolute mode the normalised targets, in delta and relative mode zero (so the first step's
         # smoothness term compares like with like).
         if self.robot.action_mode == "absolute":
             self._action[:] = self.robot.ctrl_to_action(ctrl)

@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
-ACTION_MODES = ("absolute", "delta")
+ACTION_MODES = ("absolute", "delta", "relative")
 NUM_ACTIONS = len(ACTUATOR_NAMES)
 NUM_ARM = len(ARM_JOINT_NAMES)
 #: The robot's shared block at the start of every observation.
@@ -81,6 +81,9 @@ COMMAND_LAYOUTS = {
         ]
     ),
 }
+# Relative mode observes only the previous action (the correction): the reference it corrects
+# is the task's, and the task observes it.
+COMMAND_LAYOUTS["relative"] = ObsLayout([_PREV_ACTION])
 #: Adds objects to the scene before it is compiled (``Task.build_scene``).
 SceneEditor = Callable[[mujoco.MjSpec], None]
 # MuJoCo warnings that mean the state can no longer be trusted.
@@ -111,9 +114,12 @@ class RX150Robot:
         xml_file: MJCF path; overrides ``scene`` (Gymnasium's keyword).
         frame_skip: Physics steps per control step (2 ms each).
         action_mode: ``"absolute"`` maps [-1, 1] linearly onto each actuator's range;
-            ``"delta"`` adds ``action * max_delta`` to the current targets.
-        max_delta: Largest change of a target per control step in delta mode, per actuator
-            (rad for the arm joints; the gripper's is scaled to its 22 mm range).
+            ``"delta"`` adds ``action * max_delta`` to the current targets; ``"relative"``
+            adds it to ``relative_base``, the reference targets the task sets every step
+            (only tasks with ``supports_relative`` accept it).
+        max_delta: Largest change of a target per control step in delta mode (in relative
+            mode: largest correction around the reference), per actuator (rad for the arm
+            joints; the gripper's is scaled to its 22 mm range).
         scene: The scene to build when ``xml_file`` is None: a shipped scene name
             (``rx150_env.sim.model.SCENES``) or an MJCF path. Tasks declare theirs.
         edit_scene: Called with the scene's ``mujoco.MjSpec`` before compilation (a task adds
@@ -201,6 +207,8 @@ class RX150Robot:
         # Delta mode: the arm joints move max_delta rad; the gripper the same fraction of range.
         self.delta_scale = np.full(NUM_ACTIONS, self.max_delta)
         self.delta_scale[-1] = self.max_delta / np.pi * self.ctrl_half_range[-1] * 2
+        #: Relative mode: the targets a zero action commands (the task writes them).
+        self.relative_base = self.ctrl_center.copy()
         self.kp = m.actuator_gainprm[:, 0].copy()
         self.kv = -m.actuator_biasprm[:, 2].copy()
         self.joint_low = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 0].copy()
@@ -214,6 +222,8 @@ class RX150Robot:
         #: The end effector as the sensors see it (DH of the joint readings), set by
         #: ``observe_state``: the true ``ee`` without randomisation.
         self.ee_sensed: tuple[float, float, float] = self.ee
+        #: The joint angles as the sensors see them, set by ``observe_state``.
+        self.q_sensed: NDArray = self.data.qpos[:NUM_ARM]
         # Randomised around the model as compiled, identified parameters included: they are
         # the nominal of this arm.
         self.randomizer = (
@@ -268,6 +278,12 @@ class RX150Robot:
         self.ee = self.ee_position()
         self._save_good_state()
 
+    def set_arm_velocity(self, qvel: NDArray) -> None:
+        """Give the arm joints velocities ``qvel`` (rad/s) right after ``reset``."""
+        self.data.qvel[:NUM_ARM] = qvel
+        mujoco.mj_forward(self.model, self.data)
+        self._save_good_state()
+
     def _start_servos(self) -> None:
         # After mj_resetData: the delayed servos' history and the profiles start on the targets.
         reset_ctrl_history(self.model, self.data)
@@ -285,6 +301,9 @@ class RX150Robot:
         """Servo targets for a (validated, clipped) action in [-1, 1]^6."""
         if self.action_mode == "absolute":
             return self.ctrl_center + self.ctrl_half_range * action
+        if self.action_mode == "relative":
+            target = self.relative_base + self.delta_scale * action
+            return np.clip(target, self.ctrl_low, self.ctrl_high, out=target)
         target = self.targets + self.delta_scale * action
         return np.clip(target, self.ctrl_low, self.ctrl_high, out=target)
 
@@ -352,8 +371,10 @@ class RX150Robot:
             out[0:5] = d.qpos[:5]
             out[5:10] = d.qvel[:5]
             self.ee_sensed = self.ee
+            self.q_sensed = d.qpos[:5]
         else:
             q, qd = self.randomizer.observe_joints(d.qpos, d.qvel, self._noise_rng)
+            self.q_sensed = q
             out[0:5] = q
             out[5:10] = qd
             self.ee_sensed = ee_position_single(q)

@@ -223,6 +223,9 @@ class RX150VectorEnv(VectorEnv):
                 info["randomization"] = self.robot.randomize_world(world, rng)
             infos.append(info)
         self.robot.reset(ids, qpos, ctrl)
+        qvel = self.task.reset_velocities(ids)
+        if qvel is not None:  # reference state initialisation: the arm starts moving
+            self.robot.qvel[ids, :5] = qvel
         self.task.after_reset(ids)
         # The "previous action" at reset holds the start targets (see RX150Env.reset).
         if self.robot.action_mode == "absolute":

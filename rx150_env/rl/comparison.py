@@ -146,7 +146,9 @@ def evaluate_run(
     rows: dict[str, dict[str, Any]] = {}
     all_logs: dict[str, list[EpisodeLog]] = {}
     if waypoints:
-        base_kwargs = {k: v for k, v in env_kwargs.items() if k != "residual_scale"}
+        # The scripted baseline acts in absolute mode on the plain observation.
+        policy_keys = ("residual_scale", "action_mode", "max_delta", "joint_reference")
+        base_kwargs = {k: v for k, v in env_kwargs.items() if k not in policy_keys}
         suites = {
             "random": {**env_kwargs, "mission": "random"},
             "seed": {**env_kwargs, "mission": "seed"},

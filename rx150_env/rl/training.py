@@ -13,6 +13,11 @@ Config schema (defaults in ``DEFAULTS``; YAML 1.2 numbers, so ``3e-4`` is a floa
     name: ppo_reach                 # run folder name under out_dir (a plain name)
     env_id: RX150Reach-v0           # a registered rx150_env id
     env_kwargs: {}                  # constructor keywords of the env
+    eval_env_kwargs: {}             # overrides of env_kwargs for evaluation (the EvalCallback,
+                                    # load_run / rx150 evaluate): e.g. reference_init: 0
+    curriculum: null                # Waypoints: {start, end, fraction}: termination_error
+                                    # lowered geometrically from start to end (m) over the
+                                    # first fraction of total_timesteps
     n_envs: 16                      # parallel envs, 1-256
     vec_env: dummy                  # dummy | subproc | batch (envs.vector_env, one process)
     total_timesteps: 3000000        # > 0
@@ -84,6 +89,8 @@ __all__ = [
     "load_run",
     "monitor_keywords",
     "is_waypoints",
+    "eval_kwargs",
+    "curriculum_bound",
 ]
 
 #: Held-out seeds: EvalCallback during training uses EVAL_SEED_BASE.., the final evaluation
@@ -95,6 +102,8 @@ DEFAULTS: dict[str, Any] = {
     "name": "ppo_run",
     "env_id": "RX150Reach-v0",
     "env_kwargs": {},
+    "eval_env_kwargs": {},
+    "curriculum": None,
     "n_envs": 16,
     "vec_env": "dummy",
     "total_timesteps": 3_000_000,
@@ -159,7 +168,7 @@ def _merge(defaults: dict[str, Any], given: dict[str, Any], prefix: str) -> dict
         name = f"{prefix}{key}"
         if key not in defaults:
             _fail(name, f"unknown key; allowed: {sorted(defaults)}")
-        if isinstance(defaults[key], dict) and key not in ("env_kwargs",):
+        if isinstance(defaults[key], dict) and key not in ("env_kwargs", "eval_env_kwargs"):
             if not isinstance(value, dict):
                 _fail(name, f"must be a mapping; got {value!r}")
             out[key] = _merge(defaults[key], value, f"{name}.")
@@ -189,6 +198,21 @@ def validate_config(config: dict[str, Any]) -> dict[str, Any]:
         isinstance(k, str) for k in cfg["env_kwargs"]
     ):
         _fail("env_kwargs", "must be a mapping of constructor keywords")
+    if not isinstance(cfg["eval_env_kwargs"], dict) or not all(
+        isinstance(k, str) for k in cfg["eval_env_kwargs"]
+    ):
+        _fail("eval_env_kwargs", "must be a mapping of constructor keywords")
+    cur = cfg["curriculum"]
+    if cur is not None:
+        if not isinstance(cur, dict) or set(cur) != {"start", "end", "fraction"}:
+            _fail("curriculum", f"must be null or a mapping {{start, end, fraction}}; got {cur!r}")
+        if ENV_SPECS[cfg["env_id"]].task != "waypoints":
+            _fail("curriculum", "lowers the Waypoints termination_error: needs a Waypoints env_id")
+        for key in ("start", "end"):
+            _number(cur, key, f"curriculum.{key}", 0, 1, low_open=True)
+        _number(cur, "fraction", "curriculum.fraction", 0, 1, low_open=True)
+        if cur["end"] > cur["start"]:
+            _fail("curriculum.end", f"must be <= curriculum.start = {cur['start']}")
     _number(cfg, "n_envs", "n_envs", 1, 256, integer=True)
     check_choice(cfg["vec_env"], "config field 'vec_env'", ("dummy", "subproc", "batch"))
     if cfg["vec_env"] == "batch" and ENV_SPECS[cfg["env_id"]].vector_entry_point is None:
@@ -246,7 +270,59 @@ def validate_config(config: dict[str, Any]) -> dict[str, Any]:
         gym.make(cfg["env_id"], **cfg["env_kwargs"]).close()
     except (TypeError, ValueError) as exc:
         _fail("env_kwargs", str(exc))
+    if cfg["eval_env_kwargs"]:
+        try:
+            gym.make(cfg["env_id"], **eval_kwargs(cfg)).close()
+        except (TypeError, ValueError) as exc:
+            _fail("eval_env_kwargs", str(exc))
     return cfg
+
+
+def eval_kwargs(cfg: dict[str, Any]) -> dict[str, Any]:
+    """The env keywords evaluation runs with: ``env_kwargs`` updated by ``eval_env_kwargs``."""
+    return {**cfg["env_kwargs"], **cfg.get("eval_env_kwargs", {})}
+
+
+def _waypoint_tasks(venv: Any) -> list[Any]:
+    """The Waypoints task objects behind an SB3 vec env (batched: the one shared task)."""
+    while hasattr(venv, "venv") and not hasattr(venv, "single_env"):
+        venv = venv.venv  # VecNormalize and other wrappers
+    if hasattr(venv, "single_env"):  # BatchVecEnv: its RX150VectorEnv
+        return [venv.single_env.task]
+    inner = getattr(venv, "venv", None)
+    if inner is not None and hasattr(inner, "single_env"):
+        return [inner.single_env.task]
+    return [env.unwrapped.task for env in venv.envs]
+
+
+def curriculum_bound(cur: dict[str, Any], steps: int, total: int) -> float:
+    """The termination bound after ``steps`` of ``total``: geometric from start to end."""
+    progress = min(steps / max(cur["fraction"] * total, 1.0), 1.0)
+    return float(cur["start"] * (cur["end"] / cur["start"]) ** progress)
+
+
+def _curriculum_callback(cur: dict[str, Any], total: int):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class TerminationCurriculum(BaseCallback):
+        """Lowers the Waypoints ``termination_error`` of the training envs every rollout."""
+
+        def _apply(self) -> None:
+            bound = curriculum_bound(cur, int(self.model.num_timesteps), total)
+            for task in _waypoint_tasks(self.training_env):
+                task.set_termination_error(bound)
+            self.logger.record("curriculum/termination_error", bound)
+
+        def _on_training_start(self) -> None:
+            self._apply()
+
+        def _on_rollout_start(self) -> None:
+            self._apply()
+
+        def _on_step(self) -> bool:
+            return True
+
+    return TerminationCurriculum()
 
 
 def load_config(path: str | Path) -> dict[str, Any]:
@@ -659,8 +735,9 @@ def _learn(
 
     (run / "monitor").mkdir(exist_ok=True)
     base = _vec_env(cfg, n_envs, seed * 1000, run / "monitor", append=resume_from is not None)
+    eval_cfg = {**cfg, "env_kwargs": eval_kwargs(cfg)}
     eval_env = VecNormalize(
-        _vec_env(cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None),
+        _vec_env(eval_cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None),
         training=False,
         norm_obs=norm["obs"],
         norm_reward=False,
@@ -729,6 +806,8 @@ def _learn(
             if resume_from is not None:
                 _continue_curve(eval_cb, run / "evaluations.npz")
             callbacks.append(eval_cb)
+        if cfg["curriculum"] is not None:
+            callbacks.append(_curriculum_callback(cfg["curriculum"], cfg["total_timesteps"]))
         if cfg["checkpoint_freq"] > 0:
             callbacks.append(
                 _checkpoint_callback(per_env(cfg["checkpoint_freq"]), run / "checkpoints", run_id)
@@ -870,9 +949,14 @@ def load_run(
         if not (run / f).is_file():
             raise LoadError(f"{run} is not a training run: {f} is missing")
     cfg, cfg_id = read_run_config(run)
+    # Evaluation keywords first (a run trained with RSI or early termination is evaluated
+    # without them), then the caller's.
+    env_kwargs = {**cfg["eval_env_kwargs"], **(env_kwargs or {})}
     if env_kwargs:
         try:
-            cfg = validate_config({**cfg, "env_kwargs": {**cfg["env_kwargs"], **env_kwargs}})
+            cfg = validate_config(
+                {**cfg, "env_kwargs": {**cfg["env_kwargs"], **env_kwargs}, "eval_env_kwargs": {}}
+            )
         except ConfigError as exc:
             raise LoadError(f"env_kwargs for {run}: {exc}") from None
     cfg = {**cfg, "vec_env": "dummy"}

@@ -83,6 +83,8 @@ class Task(ABC):
     reset_options: ClassVar[tuple[str, ...]] = ()
     obs_layout: ObsLayout
     failure_penalty: float = 0.0
+    #: True for tasks that set ``robot.relative_base`` (``action_mode="relative"``).
+    supports_relative: ClassVar[bool] = False
 
     def build_scene(self, spec: mujoco.MjSpec) -> None:  # noqa: B027 (optional hook)
         """Add the task's objects to the scene before it is compiled (default: none)."""

@@ -88,6 +88,10 @@ class BatchTask:
         """Write every world's ``obs_layout`` blocks into ``out`` (N, task block size)."""
         raise NotImplementedError
 
+    def reset_velocities(self, ids: NDArray[np.intp]) -> NDArray | None:
+        """Joint velocities (n, 5) the reset worlds ``ids`` start with, or None (at rest)."""
+        return None
+
     def evaluate(
         self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
     ) -> tuple[NDArray, NDArray, NDArray, dict[str, Column], NDArray[np.intp]]:
@@ -116,18 +120,28 @@ class BatchReachTask(BatchTask):
         self.target = np.zeros((self.num_worlds, 3))
         self.target32 = np.zeros((self.num_worlds, 3), dtype=np.float32)
         self.azimuth = np.zeros(self.num_worlds) if task.target_azimuth else None
+        self.q_target = np.zeros((self.num_worlds, 5)) if task.target_joint else None
+        self.relative = robot.action_mode == "relative"
 
     def _store_world(self, world: int) -> None:
         self.target[world] = self.task.target
         self.target32[world] = self.task._target32
         if self.azimuth is not None:
             self.azimuth[world] = self.task.azimuth  # the single task's math.atan2, bit for bit
+        if self.q_target is not None:
+            self.q_target[world] = self.task.q_target
+        if self.relative:
+            self.robot.relative_base[world] = self.robot.single.relative_base
 
     def observe(self, out: NDArray[np.float32]) -> None:
         out[:, 0:3] = self.target
         out[:, 3:6] = self.target - self.robot.ee_sensed
         if self.azimuth is not None:
             out[:, 6] = self.azimuth
+        if self.q_target is not None:
+            j = self.task._tj
+            out[:, j : j + 5] = self.q_target
+            out[:, j + 5 : j + 10] = self.q_target - self.robot.q_sensed
 
     def achieved_goal(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         # The true end effector, as ReachTask (the ee_pos block is the sensed one).
@@ -180,11 +194,16 @@ class BatchWaypointsTask(BatchTask):
         # Plan slots: slot 0 shared by every world (fixed mission), or slot i for world i.
         slots = n if self.random else 1
         self.plan_of = np.arange(n) if self.random else np.zeros(n, dtype=np.intp)
+        self.joints = task.needs_joint_plan
+        self.relative = robot.action_mode == "relative"
         self._alloc(slots, task.num_steps, task.mission.num_waypoints)
         self.missions: list[Any] = [task.mission] * slots
         if not self.random:
             self._write_plan(0)
         self.k = np.zeros(n, dtype=np.intp)
+        self.k0 = np.zeros(n, dtype=np.intp)
+        self._qvel0 = np.zeros((n, 5))
+        self._moving = np.zeros(n, dtype=bool)
         self.joint_log = np.zeros((n, self._length, 5))
         lo, hi = robot.single.joint_low, robot.single.joint_high
         self._margin_low = lo + _LIMIT_MARGIN
@@ -201,16 +220,22 @@ class BatchWaypointsTask(BatchTask):
         self.num_wp = np.zeros(slots, dtype=np.intp)
         self.num_steps = np.zeros(slots, dtype=np.intp)
         self.duration = np.ones(slots)
+        if self.joints:
+            self.q_ref = np.zeros((slots, rows, 5))
+            self.qd_ref = np.zeros((slots, rows, 5))
 
     def _grow(self, num_steps: int, num_wp: int) -> None:
         """Make room for a longer plan (random missions differ in length)."""
         old = (self.ref_pos, self.ref_vel, self.wp, self.wp_times, self.wp_step)
+        if self.joints:
+            old = (*old, self.q_ref, self.qd_ref)
         old_meta = (self.num_wp, self.num_steps, self.duration, self.joint_log)
         slots = self.ref_pos.shape[0]
         self._alloc(slots, max(num_steps, self._length - 1), max(num_wp, self.wp.shape[1]))
-        for new, prev in zip(
-            (self.ref_pos, self.ref_vel, self.wp, self.wp_times, self.wp_step), old, strict=True
-        ):
+        arrays = (self.ref_pos, self.ref_vel, self.wp, self.wp_times, self.wp_step)
+        if self.joints:
+            arrays = (*arrays, self.q_ref, self.qd_ref)
+        for new, prev in zip(arrays, old, strict=True):
             new[:, : prev.shape[1]] = prev
         self.num_wp, self.num_steps, self.duration = old_meta[0], old_meta[1], old_meta[2]
         log = np.zeros((self.num_worlds, self._length, 5))
@@ -225,6 +250,9 @@ class BatchWaypointsTask(BatchTask):
         rows = t.num_steps + 1 + self._extra
         self.ref_pos[slot, :rows] = t.ref_pos
         self.ref_vel[slot, :rows] = t.ref_vel
+        if self.joints:
+            self.q_ref[slot, :rows] = t.q_ref
+            self.qd_ref[slot, :rows] = t.qd_ref
         w = m.num_waypoints
         self.wp[slot, :w] = m.waypoints
         self.wp_times[slot] = np.inf
@@ -239,8 +267,20 @@ class BatchWaypointsTask(BatchTask):
     def _store_world(self, world: int) -> None:
         if self.random:
             self._write_plan(world)
-        self.k[world] = 0
-        self.joint_log[world, 0] = self.task.joint_log[0]
+        t = self.task
+        self.k[world] = t.k
+        self.k0[world] = t.k
+        self.joint_log[world, t.k] = t.joint_log[t.k]
+        self._moving[world] = t.reset_qvel is not None
+        if t.reset_qvel is not None:
+            self._qvel0[world] = t.reset_qvel
+        if self.relative:
+            self.robot.relative_base[world] = self.robot.single.relative_base
+
+    def reset_velocities(self, ids: NDArray[np.intp]) -> NDArray | None:
+        if not self._moving[ids].any():
+            return None
+        return np.where(self._moving[ids, None], self._qvel0[ids], 0.0)
 
     def observe(self, out: NDArray[np.float32]) -> None:
         ee = self.robot.ee_sensed  # relative to what is sensed, as WaypointsTask
@@ -257,6 +297,15 @@ class BatchWaypointsTask(BatchTask):
         nxt = np.minimum((self.wp_times[slot] <= t_k[:, None]).sum(axis=1), self.num_wp[slot] - 1)
         out[:, 18:21] = self.wp[slot, nxt] - ee
         out[:, 21] = t_k / self.duration[slot]
+        if self.task.joint_reference:
+            q = self.robot.q_sensed
+            qr = self.q_ref[slot, k]
+            out[:, 22:27] = qr
+            out[:, 27:32] = self.qd_ref[slot, k]
+            out[:, 32:37] = qr - q
+            out[:, 37:42] = self.q_ref[slot, k + 1] - q
+            for j, s in enumerate(self._lookahead):
+                out[:, 42 + 5 * j : 47 + 5 * j] = self.q_ref[slot, k + s] - q
 
     def evaluate(
         self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
@@ -301,13 +350,38 @@ class BatchWaypointsTask(BatchTask):
         for name in ("reward_precision", "reward_smoothness", "reward_joint_limit"):
             reward = reward + terms[name]
         reward = reward + waypoint
-        truncated = k >= self.num_steps[slot]
+        n = len(ids)
+        if t.w_kernel > 0.0:  # as WaypointsTask: only when enabled
+            terms["reward_kernel"] = t.w_kernel * np.exp(-dist / t.kernel_scale)
+            reward = reward + terms["reward_kernel"]
+        if t.termination_error > 0.0:
+            terminated = dist > t.termination_error
+        else:
+            terminated = np.zeros(n, dtype=bool)
+        truncated = (k >= self.num_steps[slot]) & ~terminated
         info: dict[str, Column] = {"tracking_error": dist, "time": k * t.dt, **terms}
-        ends = np.flatnonzero(truncated)
+        if t.termination_penalty > 0.0 and terminated.any():
+            reward = reward - t.termination_penalty * terminated
+        if self.relative:
+            rows = self.q_ref.shape[1]
+            self.robot.relative_base[ids, :5] = self.q_ref[slot, np.minimum(k + 1, rows - 1)]
+        ends = np.flatnonzero(truncated | terminated)
         if ends.size:
-            info["__final__"] = [self._score(int(ids[e]), int(k[e])) for e in ends]
-        no = np.zeros(len(ids), dtype=bool)
-        return reward, no, truncated, info, ends
+            info["__final__"] = [
+                self._final(int(ids[e]), int(k[e]), bool(terminated[e])) for e in ends
+            ]
+        return reward, terminated, truncated, info, ends
+
+    def _final(self, world: int, k: int, terminated: bool) -> dict[str, Any]:
+        """The single task's episode-end info (early termination, RSI start, or a score)."""
+        if terminated:
+            out: dict[str, Any] = {"is_success": False, "early_termination": True}
+            if self.task.termination_penalty > 0.0:
+                out["reward_termination"] = -self.task.termination_penalty
+            return out
+        if self.k0[world] > 0:
+            return {"is_success": False}
+        return self._score(world, k)
 
     def _score(self, world: int, k: int) -> dict[str, Any]:
         """The single task's episode-end info for world ``world`` after ``k`` steps."""

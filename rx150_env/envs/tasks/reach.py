@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from rx150_env.arm.ik import solve_ik_batch
+from rx150_env.arm.ik import solve_ik, solve_ik_batch
 from rx150_env.arm.kinematics import GRIPPER_HOME
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.layout import ObsLayout
@@ -27,6 +27,7 @@ __all__ = [
     "AZIMUTH_LAYOUT",
     "GOAL_BLOCKS",
     "sample_reach_targets",
+    "TARGET_JOINT_LAYOUT",
 ]
 
 #: The task's own observation blocks.
@@ -39,6 +40,13 @@ REACH_TASK_LAYOUT = ObsLayout(
 #: The block ``target_azimuth=True`` appends to the task's blocks.
 AZIMUTH_LAYOUT = ObsLayout(
     [("target_azimuth", 1, "rad", "target azimuth about the waist axis, atan2(y, x)")]
+)
+#: The blocks ``target_joint=True`` appends to the task's blocks (after the azimuth).
+TARGET_JOINT_LAYOUT = ObsLayout(
+    [
+        ("target_joint", 5, "rad", "IK solution of the target (the relative action's base)"),
+        ("target_joint_minus_joint", 5, "rad", "IK solution of the target minus joint angles"),
+    ]
 )
 #: The full state observation in absolute mode (delta mode appends ``servo_target``).
 REACH_OBS_LAYOUT = ROBOT_STATE_LAYOUT + REACH_TASK_LAYOUT + COMMAND_LAYOUTS["absolute"]
@@ -96,6 +104,7 @@ class ReachConfig:
     reset_noise_scale: float = 0.05
     failure_penalty: float = 100.0
     target_azimuth: bool = False
+    target_joint: bool = False
 
     #: field -> (low, high, low_open, unit)
     RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
@@ -112,6 +121,14 @@ class ReachConfig:
         if not isinstance(self.target_azimuth, (bool, np.bool_)):
             raise ConfigError(f"target_azimuth must be True or False; got {self.target_azimuth!r}")
         object.__setattr__(self, "target_azimuth", bool(self.target_azimuth))
+        if not isinstance(self.target_joint, (bool, np.bool_)):
+            raise ConfigError(f"target_joint must be True or False; got {self.target_joint!r}")
+        object.__setattr__(self, "target_joint", bool(self.target_joint))
+        if self.target_joint and self.obs_mode == "goal":
+            raise ConfigError(
+                "target_joint must be False with obs_mode='goal' (the IK solution is a function "
+                "of desired_goal, which HER relabels)"
+            )
         if self.target_azimuth and self.obs_mode == "goal":
             # HER relabels desired_goal; an observation derived from the goal would go stale.
             raise ConfigError(
@@ -132,6 +149,7 @@ class ReachTask(Task):
 
     obs_layout = REACH_TASK_LAYOUT
     reset_options = ("target",)
+    supports_relative = True
 
     def __init__(self, config: ReachConfig | None = None) -> None:
         cfg = ReachConfig() if config is None else config
@@ -148,11 +166,22 @@ class ReachTask(Task):
         self.target_azimuth = cfg.target_azimuth
         if cfg.target_azimuth:
             self.obs_layout = REACH_TASK_LAYOUT + AZIMUTH_LAYOUT
+        self.target_joint = cfg.target_joint
+        if cfg.target_joint:
+            self.obs_layout = self.obs_layout + TARGET_JOINT_LAYOUT
+        self._tj = 7 if cfg.target_azimuth else 6  # where the target_joint blocks start
+        self._relative = False
         self.target = np.array([0.25, 0.0, 0.2])
         self._target32 = self.target.astype(np.float32)
         self.azimuth = math.atan2(self.target[1], self.target[0])
+        self.q_target = solve_ik(self.target).q
         self.goal_layout: ObsLayout | None = None
         self._achieved = np.zeros(3, dtype=np.float32)
+
+    def bind(self, robot: RX150Robot) -> None:
+        if robot.action_mode == "relative" and self.obs_mode == "goal":
+            raise ConfigError("action_mode='relative' needs obs_mode='state' (HER relabels goals)")
+        self._relative = robot.action_mode == "relative"
 
     def observation_space(self, layout: ObsLayout) -> spaces.Space:
         if self.obs_mode == "state":
@@ -182,6 +211,11 @@ class ReachTask(Task):
         self.target = target
         self._target32 = self.target.astype(np.float32)
         self.azimuth = math.atan2(target[1], target[0])
+        if self.target_joint or self._relative:  # deterministic: no draw
+            self.q_target = solve_ik(target).q
+            if self._relative:
+                robot.relative_base[:5] = self.q_target
+                robot.relative_base[5] = GRIPPER_HOME
         qpos, _ = robot.keyframe("home")
         noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
         qpos[:5] = np.clip(qpos[:5] + noise, robot.joint_low, robot.joint_high)
@@ -198,6 +232,10 @@ class ReachTask(Task):
             # must learn a jump of ~300 degrees across the empty wedge behind the arm (targets
             # lie within +-150 degrees). What it buys is measured in the README (PPO, Reach).
             out[6] = self.azimuth
+        if self.target_joint:
+            j = self._tj
+            out[j : j + 5] = self.q_target
+            out[j + 5 : j + 10] = self.q_target - robot.q_sensed
         # HER recomputes rewards from the achieved goal, so it is the true end effector (the
         # reward's), which only differs from the sensed one under randomisation.
         self._achieved = np.asarray(robot.ee, dtype=np.float32)
@@ -333,13 +371,19 @@ class RX150ReachEnv(RX150Env):
     | reset_noise_scale | 0.05 rad |
     | failure_penalty | 100 (as being 1 m off for a whole 100-step episode) |
     | target_azimuth | ``False`` (``True``: observe the target's azimuth, see above) |
+    | target_joint | ``False`` (``True``: observe ``target_joint``, the IK solution of the target, and ``target_joint_minus_joint``, 10 entries after the azimuth) |
     | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name, randomize, servo_profile, model_params | as ``RX150Waypoints-v0`` |
+
+    ``action_mode="relative"`` commands ``q_target + action * max_delta`` (rad; the gripper
+    around its home opening): a correction around the target's IK solution, so a zero action
+    drives the servos to it.
 
     ## Version history
     * v0: initial release. Since the foundation refactor: a physics error pays
       ``-failure_penalty`` (was 0); delta mode observes the servo targets.
       ``randomize`` and ``servo_profile`` keywords (off by default: unchanged episodes).
-      ``target_azimuth`` keyword (off by default: unchanged spaces).
+      ``target_azimuth`` keyword (off by default: unchanged spaces). ``target_joint`` and
+      ``action_mode="relative"`` (off by default).
     """
 
     def __init__(
@@ -352,6 +396,7 @@ class RX150ReachEnv(RX150Env):
         reset_noise_scale: float = 0.05,
         failure_penalty: float = 100.0,
         target_azimuth: bool = False,
+        target_joint: bool = False,
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
@@ -369,6 +414,7 @@ class RX150ReachEnv(RX150Env):
                     reset_noise_scale=reset_noise_scale,
                     failure_penalty=failure_penalty,
                     target_azimuth=target_azimuth,
+                    target_joint=target_joint,
                 )
             ),
             **kwargs,

@@ -10,7 +10,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.arm.ik import solve_ik
+from rx150_env.arm.ik import solve_ik, solve_ik_batch
 from rx150_env.arm.kinematics import GRIPPER_HOME
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.layout import ObsLayout
@@ -28,6 +28,7 @@ __all__ = [
     "WAYPOINTS_TASK_LAYOUT",
     "WAYPOINTS_OBS_LAYOUT",
     "WAYPOINTS_MAX_EPISODE_STEPS",
+    "JOINT_REFERENCE_LAYOUT",
 ]
 
 #: The task's own observation blocks (t is the time since the mission started).
@@ -41,11 +42,36 @@ WAYPOINTS_TASK_LAYOUT = ObsLayout(
         ("phase", 1, "-", "mission phase t / mission duration (exceeds 1 while settling)"),
     ]
 )
+#: The joint-space reference blocks, appended to the task's blocks with ``joint_reference=True``
+#: (the env's own IK of the reference, warm-started along the path; "joint" is what is sensed).
+JOINT_REFERENCE_LAYOUT = ObsLayout(
+    [
+        ("joint_ref", 5, "rad", "IK of the reference at t"),
+        ("joint_ref_vel", 5, "rad/s", "joint velocity of the IK reference at t"),
+        ("joint_ref_minus_joint", 5, "rad", "IK reference at t minus joint angles"),
+        (
+            "joint_next_minus_joint",
+            5,
+            "rad",
+            "IK reference at t + dt (the relative action's base) minus joint angles",
+        ),
+        (
+            "joint_lookahead_minus_joint",
+            15,
+            "rad",
+            "IK reference at t + 0.1, 0.2, 0.3 s minus joint angles",
+        ),
+    ]
+)
 #: The full observation in absolute mode (delta mode appends ``servo_target``).
 WAYPOINTS_OBS_LAYOUT = ROBOT_STATE_LAYOUT + WAYPOINTS_TASK_LAYOUT + COMMAND_LAYOUTS["absolute"]
 _LOOKAHEAD_S = (0.1, 0.2, 0.3)
 _LIMIT_MARGIN = 0.05  # rad: the joint-limit penalty grows inside this distance from a limit
 _MAX_WEIGHT = 1e6  # reward weights above this are typos, and overflow float32 rewards
+#: Reference state initialisation never starts an episode closer than this to its end (s).
+_RSI_MIN_REMAINING_S = 1.0
+_IK_JUMP_RAD = 0.1  # a step change of the IK reference larger than this is a branch switch
+_MAX_JOINT_SPEED = np.pi  # rad/s: the IK reference's joint velocity is clipped to the servos'
 
 
 @dataclass(frozen=True)
@@ -65,6 +91,11 @@ class WaypointsConfig:
     waypoint_bonus: float = 5.0
     reset_noise_scale: float = 0.003
     failure_penalty: float = 100.0
+    kernel_weight: float = 0.0
+    kernel_scale: float = 0.002
+    termination_error: float = 0.0
+    termination_penalty: float = 0.0
+    reference_init: float = 0.0
 
     #: field -> (low, high, low_open, unit)
     RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
@@ -77,6 +108,11 @@ class WaypointsConfig:
         "waypoint_bonus": (0.0, _MAX_WEIGHT, False, ""),
         "reset_noise_scale": (0.0, 0.5, False, "rad"),
         "failure_penalty": (0.0, _MAX_WEIGHT, False, ""),
+        "kernel_weight": (0.0, _MAX_WEIGHT, False, ""),
+        "kernel_scale": (0.0, 0.1, True, "m"),
+        "termination_error": (0.0, 1.0, False, "m"),
+        "termination_penalty": (0.0, _MAX_WEIGHT, False, ""),
+        "reference_init": (0.0, 1.0, False, ""),
     }
 
     def __post_init__(self) -> None:
@@ -91,12 +127,17 @@ class WaypointsTask(Task):
     Args:
         mission: ``"seed"``, ``"random"`` (a new mission per reset), a YAML path or a Mission.
         config: The numeric settings; defaults when None.
+        joint_reference: Append the joint-space reference blocks (``JOINT_REFERENCE_LAYOUT``).
     """
 
     obs_layout = WAYPOINTS_TASK_LAYOUT
+    supports_relative = True
 
     def __init__(
-        self, mission: str | Path | Mission = "seed", config: WaypointsConfig | None = None
+        self,
+        mission: str | Path | Mission = "seed",
+        config: WaypointsConfig | None = None,
+        joint_reference: bool = False,
     ) -> None:
         if isinstance(mission, Mission) or (isinstance(mission, str) and mission == "random"):
             self._fixed = mission if isinstance(mission, Mission) else None
@@ -110,6 +151,11 @@ class WaypointsTask(Task):
         if not isinstance(cfg, WaypointsConfig):
             raise ConfigError(f"config must be a WaypointsConfig; got {config!r}")
         self.config = cfg
+        if not isinstance(joint_reference, (bool, np.bool_)):
+            raise ConfigError(f"joint_reference must be True or False; got {joint_reference!r}")
+        self.joint_reference = bool(joint_reference)
+        if self.joint_reference:
+            self.obs_layout = WAYPOINTS_TASK_LAYOUT + JOINT_REFERENCE_LAYOUT
         # Plain attributes for the hot path.
         self.settle_time = cfg.settle_time
         self.waypoint_tolerance = cfg.waypoint_tolerance
@@ -120,11 +166,31 @@ class WaypointsTask(Task):
         self.w_waypoint = cfg.waypoint_bonus
         self.reset_noise_scale = cfg.reset_noise_scale
         self.failure_penalty = cfg.failure_penalty
+        self.w_kernel = cfg.kernel_weight
+        self.kernel_scale = cfg.kernel_scale
+        #: Early termination bound (m), 0 for none; a curriculum may lower it during training
+        #: (``set_termination_error``).
+        self.termination_error = cfg.termination_error
+        self.termination_penalty = cfg.termination_penalty
+        self.reference_init = cfg.reference_init
+        self.reset_qvel: NDArray | None = None
+        self.k0 = 0
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
         self.score: EpisodeScore | None = None
 
+    def set_termination_error(self, value: float) -> None:
+        """Change the early-termination bound (m; 0 for none) from the next step on."""
+        self.termination_error = check_number(value, "termination_error", 0.0, 1.0, unit="m")
+
+    @property
+    def needs_joint_plan(self) -> bool:
+        """Whether the IK reference is planned (joint blocks or relative actions or RSI)."""
+        return self.joint_reference or self._relative or self.reference_init > 0.0
+
     def bind(self, robot: RX150Robot) -> None:
         self.dt = robot.dt
+        self._relative = robot.action_mode == "relative"
+        self._gripper_home_ctrl = float(GRIPPER_HOME)
         self._lookahead_steps = [int(round(s / self.dt)) for s in _LOOKAHEAD_S]
         self._plan()  # a fixed mission that cannot fit the time limit fails here, at make()
 
@@ -164,6 +230,31 @@ class WaypointsTask(Task):
         self._obs_rel = np.stack(rel, axis=1)  # (n, 5, 3)
         self._phase = self.times[:n] / m.duration
         self._ref_list = self.ref_pos[:n].tolist()  # Python floats for the per-step distance
+        if self.needs_joint_plan:
+            self._plan_joints()
+
+    def _plan_joints(self) -> None:
+        """The IK of every reference sample, warm-started from the previous one (from the
+        start pose's IK, the one ``reset`` uses), and its joint velocity (central differences,
+        clipped to the servos' pi rad/s)."""
+        rows = self.ref_pos.shape[0]
+        start = solve_ik(self.mission.waypoints[0]).q
+        # Every sample guessed from the start pose in one vectorised call: along a smooth path
+        # this is the sequential warm start's answer (same pitch, same branch) ten times
+        # faster; where the path jumps (a branch or pitch switch) the sequential warm start,
+        # sample by sample, decides instead.
+        q = solve_ik_batch(self.ref_pos, q_guess=np.tile(start, (rows, 1))).q
+        if rows > 1 and np.abs(np.diff(q, axis=0)).max() > _IK_JUMP_RAD:
+            guess = start
+            for i in range(rows):
+                guess = solve_ik(self.ref_pos[i], q_guess=guess).q
+                q[i] = guess
+        self.q_ref = q
+        qd = np.gradient(q, self.dt, axis=0)
+        self.qd_ref = np.clip(qd, -_MAX_JOINT_SPEED, _MAX_JOINT_SPEED)
+        n = self.num_steps + 1
+        k = np.arange(n)
+        self._q_look = np.stack([q[k + s] for s in self._lookahead_steps], axis=1)  # (n, 3, 5)
 
     def reset(
         self, robot: RX150Robot, np_random: np.random.Generator, options: dict[str, Any]
@@ -175,7 +266,18 @@ class WaypointsTask(Task):
         self._margin_high = (robot.joint_high - _LIMIT_MARGIN).tolist()
         self.k = 0
         self.score = None
-        start = solve_ik(self.mission.waypoints[0]).q
+        self.reset_qvel = None
+        # Reference state initialisation: drawn only when enabled (the default draws nothing
+        # more, so the random stream is unchanged).
+        if self.reference_init > 0.0 and np_random.uniform() < self.reference_init:
+            last = max(self.num_steps - int(round(_RSI_MIN_REMAINING_S / self.dt)), 0)
+            self.k = int(np_random.integers(0, last + 1))
+        self.k0 = self.k
+        if self.k > 0:
+            start = self.q_ref[self.k]
+            self.reset_qvel = self.qd_ref[self.k].copy()
+        else:
+            start = solve_ik(self.mission.waypoints[0]).q
         noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
         q0 = np.clip(start + noise, robot.joint_low, robot.joint_high)
         qpos = np.zeros(robot.model.nq)
@@ -183,14 +285,29 @@ class WaypointsTask(Task):
         qpos[robot.finger_qpos_adr] = GRIPPER_HOME
         qpos[robot.finger_qpos_adr + 1] = -GRIPPER_HOME
         ctrl = np.append(q0, GRIPPER_HOME)
-        self.joint_log[0] = q0
+        self.joint_log[self.k] = q0
+        if self._relative:
+            self._set_base(robot)
         return qpos, ctrl
+
+    def _set_base(self, robot: RX150Robot) -> None:
+        """Relative mode: a zero action commands the IK reference of the next step."""
+        base = robot.relative_base
+        base[:5] = self.q_ref[min(self.k + 1, self.q_ref.shape[0] - 1)]
+        base[5] = self._gripper_home_ctrl
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
         k = min(self.k, self.num_steps)
         out[0:6] = self._obs_abs[k]
         out[6:21] = (self._obs_rel[k] - robot.ee_sensed).ravel()  # relative to what is sensed
         out[21] = self._phase[k]
+        if self.joint_reference:
+            q = robot.q_sensed
+            out[22:27] = self.q_ref[k]
+            out[27:32] = self.qd_ref[k]
+            out[32:37] = self.q_ref[k] - q
+            out[37:42] = self.q_ref[k + 1] - q
+            out[42:57] = (self._q_look[k] - q).ravel()
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
         if self.k >= self.num_steps:
@@ -224,22 +341,34 @@ class WaypointsTask(Task):
             "reward_joint_limit": -self.w_limit * into_margin / _LIMIT_MARGIN,
             "reward_waypoint": waypoint,
         }
+        if self.w_kernel > 0.0:  # only when enabled: the default infos keep their keys
+            terms["reward_kernel"] = self.w_kernel * math.exp(-dist / self.kernel_scale)
+        terminated = 0.0 < self.termination_error < dist
+        if terminated and self.termination_penalty > 0.0:
+            terms["reward_termination"] = -self.termination_penalty
         reward = sum(terms.values())
-        truncated = k >= self.num_steps
+        truncated = k >= self.num_steps and not terminated
         info: dict[str, Any] = {"tracking_error": dist, "time": k * self.dt, **terms}
-        if truncated:
+        if self._relative:
+            self._set_base(robot)
+        if terminated:
+            info["is_success"] = False
+            info["early_termination"] = True
+        elif truncated and self.k0 > 0:  # started along the path: no whole-mission score
+            info["is_success"] = False
+        elif truncated:
             self.score = score_episode(
                 self.times[: k + 1], self.joint_log[: k + 1], self.mission, self.waypoint_tolerance
             )
             info["episode_score"] = self.score.to_dict()
             info["is_success"] = self.score.success
-        return reward, False, truncated, info
+        return reward, terminated, truncated, info
 
     def reset_info(self, robot: RX150Robot) -> dict[str, Any]:
         return {
             "mission": self.mission.name,
             "tracking_error": float(
-                np.linalg.norm(np.array(robot.ee_position()) - self.ref_pos[0])
+                np.linalg.norm(np.array(robot.ee_position()) - self.ref_pos[self.k])
             ),
         }
 
@@ -292,7 +421,11 @@ class RX150WaypointsEnv(RX150Env):
     ## Action space
     ``Box(-1, 1, (6,), float32)``: waist, shoulder, elbow, wrist_angle, wrist_rotate, gripper.
     ``action_mode="absolute"`` maps [-1, 1] linearly onto each joint's range (gripper: 0.015 to
-    0.037 m per finger); ``"delta"`` adds ``action * max_delta`` rad to the current targets.
+    0.037 m per finger); ``"delta"`` adds ``action * max_delta`` rad to the current targets;
+    ``"relative"`` commands ``q_ref(t + dt) + action * max_delta`` rad, a correction around the
+    env's own IK of the reference at the step's end (warm-started along the path; the gripper
+    around its home opening): a zero action holds the reference. Relative mode is not
+    residual RL: nothing is added to a controller's output, the base is the reference itself.
     Out-of-range values are clipped; NaN/inf or a wrong shape raise ``ValueError``.
 
     ## Observation space
@@ -316,6 +449,12 @@ class RX150WaypointsEnv(RX150Env):
     | 36-41 | prev_action | previous action (absolute mode: the normalised servo targets) | - |
     | 42-47 | servo_target | delta mode only: the current servo targets, normalised | - |
 
+    With ``joint_reference=True`` the task blocks gain, after ``phase`` (35 more entries):
+    ``joint_ref`` (5, rad: IK of the reference at t), ``joint_ref_vel`` (5, rad/s),
+    ``joint_ref_minus_joint`` (5), ``joint_next_minus_joint`` (5: at t + dt, the relative
+    action's base) and ``joint_lookahead_minus_joint`` (15: at t + 0.1, 0.2, 0.3 s), all minus
+    the sensed joint angles (``JOINT_REFERENCE_LAYOUT``).
+
     The first four blocks come from the robot layer (``RX150Robot.state_layout``), the last
     one or two too (``RX150Robot.command_layout``); the others are the task's.
 
@@ -328,6 +467,8 @@ class RX150WaypointsEnv(RX150Env):
     | joint_limit | ``-joint_limit_weight * sum(depth inside a 0.05 rad margin) / 0.05`` |
     | waypoint | ``waypoint_bonus`` at the control step nearest a waypoint's time (where the episode score measures it), if d_wp <= tolerance (waypoint 1, at t = 0, pays none) |
     | failure | ``-failure_penalty`` on a step whose physics diverged, which ends the episode; that step has no other term |
+    | kernel | ``kernel_weight * exp(-d / kernel_scale)``: slope at the millimetre scale (only with ``kernel_weight > 0``) |
+    | termination | ``-termination_penalty`` on the step that ends the episode early (``d > termination_error``) |
 
     ``info["tracking_error"]`` (m) every step. On the final step ``info["episode_score"]``
     (``rms_error_m``, ``max_error_m``, ``waypoint_errors_m``, ``waypoints_reached``, ``lag_s``,
@@ -340,9 +481,17 @@ class RX150WaypointsEnv(RX150Env):
 
     ``reset(options=...)`` accepts no option (None or ``{}``); an unknown key raises.
 
+    With ``reference_init > 0`` (reference state initialisation), a reset starts, with that
+    probability, at a uniformly drawn step along the mission (at least 1 s before its end),
+    the arm on the IK reference there (plus the reset noise) and moving at its joint
+    velocity; such an episode ends without ``episode_score`` (it does not cover the mission).
+
     ## Episode end
     Truncated when the mission plus ``settle_time`` has elapsed (550 steps for the seed
-    mission). Terminated only by a physics error (``info["physics_error"]``). Registration sets
+    mission). Terminated by a physics error (``info["physics_error"]``), and with
+    ``termination_error > 0`` when the tracking error exceeds it (``info["early_termination"]``;
+    no ``episode_score``). ``task.set_termination_error`` changes the bound during training
+    (a curriculum). Registration sets
     ``max_episode_steps=3000`` (60 s); a mission that does not fit is refused at construction.
 
     ## Arguments
@@ -353,6 +502,10 @@ class RX150WaypointsEnv(RX150Env):
     | waypoint_tolerance | 0.005 | m |
     | tracking_weight, precision_weight, smoothness_weight, joint_limit_weight, waypoint_bonus | 10, 0.5, 0.1, 1, 5 | reward weights |
     | reset_noise_scale | 0.003 | rad |
+    | kernel_weight, kernel_scale | 0, 0.002 | the kernel reward term (m) |
+    | termination_error, termination_penalty | 0 (off), 0 | early termination bound (m) and its penalty |
+    | reference_init | 0 | probability of a reference state initialisation per reset |
+    | joint_reference | False | observe the joint-space reference blocks |
     | failure_penalty | 100 | paid on a physics error: more than the rest of a typical episode costs, so breaking the simulation never pays |
     | action_mode, max_delta | ``"absolute"``, 0.05 | see Action space |
     | xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | scene.xml, 10, ..., None, 480, 480, None | as Gymnasium's MuJoCo v5 envs |
@@ -366,6 +519,9 @@ class RX150WaypointsEnv(RX150Env):
       waypoint's time (was the first step at or after it: the same step for missions on the
       20 ms grid, such as the seed mission); delta mode observes the servo targets.
       ``randomize`` and ``servo_profile`` keywords (off by default: unchanged episodes).
+      ``joint_reference``, ``action_mode="relative"``, ``reference_init``,
+      ``termination_error``/``termination_penalty``, ``kernel_weight``/``kernel_scale``
+      (off by default: unchanged episodes).
     """
 
     def __init__(
@@ -380,6 +536,12 @@ class RX150WaypointsEnv(RX150Env):
         waypoint_bonus: float = 5.0,
         reset_noise_scale: float = 0.003,
         failure_penalty: float = 100.0,
+        kernel_weight: float = 0.0,
+        kernel_scale: float = 0.002,
+        termination_error: float = 0.0,
+        termination_penalty: float = 0.0,
+        reference_init: float = 0.0,
+        joint_reference: bool = False,
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
@@ -399,7 +561,13 @@ class RX150WaypointsEnv(RX150Env):
                     waypoint_bonus=waypoint_bonus,
                     reset_noise_scale=reset_noise_scale,
                     failure_penalty=failure_penalty,
+                    kernel_weight=kernel_weight,
+                    kernel_scale=kernel_scale,
+                    termination_error=termination_error,
+                    termination_penalty=termination_penalty,
+                    reference_init=reference_init,
                 ),
+                joint_reference=joint_reference,
             ),
             **kwargs,
         )

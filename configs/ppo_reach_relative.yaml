@@ -1,0 +1,37 @@
+# PPO on RX150Reach-v0 (nominal arm) with an action relative to the target's IK solution:
+# target_joint observes the env's IK of the target (and it minus the joints), action_mode:
+# relative commands q_target + action * max_delta (0.1 rad), so a zero action drives the servos
+# to the IK solution and the policy learns the correction (gravity droop, settling): no
+# limit cycle behind the base, where absolute actions must learn the waist's wrap-around.
+name: ppo_reach_relative
+env_id: RX150Reach-v0
+env_kwargs:
+  target_azimuth: true
+  target_joint: true
+  action_mode: relative
+  max_delta: 0.1
+n_envs: 64
+vec_env: batch
+total_timesteps: 2000000
+seed: 0
+torch_threads: 1
+normalize: {obs: true, reward: true, clip_obs: 10.0}
+ppo:
+  learning_rate: 3.0e-4
+  lr_schedule: linear
+  n_steps: 64
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.97
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+policy_kwargs:
+  net_arch: [256, 256]
+  activation_fn: tanh
+  log_std_init: -1.5
+  ortho_init: true
+eval: {freq: 250000, n_episodes: 128, n_envs: 4}
+checkpoint_freq: 1000000
