@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from typing import Any
 
 from rx150_env.cli.common import MAX_EPISODES, MAX_SEED, TRUST_PICKLE_HELP
-from rx150_env.errors import ConfigError, check_number
-from rx150_env.yaml_io import to_json
+from rx150_env.errors import ConfigError, LoadError, check_number
+from rx150_env.yaml_io import parse_yaml, to_json
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -51,11 +52,45 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+#: ``--env-kwargs`` values are YAML scalars (numbers, true/false, null, strings).
+_SCALARS = (bool, int, float, str, type(None))
+
+
+def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
+    """``KEY=VALUE`` strings -> keywords, each value parsed safely as a YAML scalar.
+
+    Raises:
+        ConfigError: no ``=``, a key that is not a Python identifier, a repeated key, or a
+            value that is not a scalar (lists and mappings belong in a config file).
+    """
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise ConfigError(f"--env-kwargs takes KEY=VALUE with KEY a keyword name; got {item!r}")
+        if key in out:
+            raise ConfigError(f"--env-kwargs gives {key!r} twice")
+        try:
+            value = parse_yaml(text, f"--env-kwargs {key}")
+        except LoadError as exc:
+            raise ConfigError(str(exc)) from None
+        if not isinstance(value, _SCALARS):
+            raise ConfigError(
+                f"--env-kwargs {key}: the value must be a number, true/false, null or a "
+                f"string; got {type(value).__name__} {value!r}"
+            )
+        out[key] = value
+    return out
+
+
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from rx150_env.rl.comparison import evaluate_run
 
+    env_kwargs = parse_env_kwargs(args.env_kwargs)  # before any model is loaded
     result = evaluate_run(
         args.run_dir,
+        env_kwargs=env_kwargs or None,
+        nominal=args.nominal,
         episodes=args.episodes,
         seed=args.seed,
         out=args.out,
@@ -154,6 +189,17 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         help="replace an evaluate.json written with other settings",
     )
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
+    p.add_argument(
+        "--nominal",
+        action="store_true",
+        help="drop the run's randomize and model_params: evaluate on the nominal arm",
+    )
+    p.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        metavar="KEY=VALUE",
+        help="replace env keywords of the run (values are YAML scalars), e.g. randomize=default",
+    )
     p.add_argument("--video", action="store_true")
     p.add_argument("--json", action="store_true")
     handlers["evaluate"] = _cmd_evaluate

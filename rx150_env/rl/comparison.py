@@ -25,10 +25,17 @@ from rx150_env.yaml_io import write_json
 __all__ = ["evaluate_run", "default_out"]
 
 
-def _load_policy(run_dir: Path, trust_pickle: bool) -> tuple[Any, dict[str, Any]]:
+def _load_policy(
+    run_dir: Path,
+    trust_pickle: bool,
+    env_kwargs: dict[str, Any] | None = None,
+    nominal: bool = False,
+) -> tuple[Any, dict[str, Any]]:
     from stable_baselines3.common.vec_env import VecNormalize
 
-    model, venv, cfg = load_run(run_dir, n_envs=1, trust_pickle=trust_pickle)
+    model, venv, cfg = load_run(
+        run_dir, n_envs=1, env_kwargs=env_kwargs, nominal=nominal, trust_pickle=trust_pickle
+    )
     vecnorm = venv if isinstance(venv, VecNormalize) else None
     venv.close()  # only the saved statistics are needed: the episodes run on plain envs
     return NormalizedPolicy(model, vecnorm), cfg
@@ -66,7 +73,8 @@ def default_out(run_dir: str | Path) -> Path:
 
 
 def _settings(result: dict[str, Any]) -> dict[str, Any]:
-    return {k: result.get(k) for k in ("run_id", "env_id", "episodes", "first_seed")}
+    keys = ("run_id", "env_id", "episodes", "first_seed", "env_overrides")
+    return {k: result.get(k) for k in keys}
 
 
 def _check_out(out_dir: Path, settings: dict[str, Any], overwrite: bool) -> None:
@@ -98,6 +106,8 @@ def evaluate_run(
     *,
     overwrite: bool = False,
     trust_pickle: bool = False,
+    env_kwargs: dict[str, Any] | None = None,
+    nominal: bool = False,
 ) -> dict[str, Any]:
     """Evaluate a run and the baseline on the same held-out episodes; print a table.
 
@@ -110,6 +120,10 @@ def evaluate_run(
         progress: Progress bar and table.
         overwrite: Replace an ``evaluate.json`` in ``out`` written with other settings.
         trust_pickle: Accept a legacy pickled ``vecnormalize.pkl``.
+        env_kwargs: Env keywords that replace the run's (``rx150 evaluate --env-kwargs``);
+            the policy and the baseline both run with them.
+        nominal: Remove the run's ``randomize`` and ``model_params`` (``--nominal``): a
+            randomised policy evaluated on the nominal arm.
 
     Returns the dict written to ``evaluate.json``.
 
@@ -124,7 +138,8 @@ def evaluate_run(
     if video:
         import torch  # noqa: F401  (import before any GL context is created)
     run = Path(run_dir)
-    policy, cfg = _load_policy(run, trust_pickle)
+    given = dict(env_kwargs or {})
+    policy, cfg = _load_policy(run, trust_pickle, given or None, nominal)
     env_id, env_kwargs = cfg["env_id"], dict(cfg["env_kwargs"])
     entry = env_entry(env_id)
     waypoints = entry.task == "waypoints"
@@ -133,7 +148,15 @@ def evaluate_run(
     seeds = list(range(first, first + n))
     out_dir = Path(out) if out is not None else default_out(run)
     run_id = getattr(policy.model, "run_id", None)
-    settings = {"run_id": run_id, "env_id": env_id, "episodes": n, "first_seed": first}
+    # What replaced the run's env keywords; None when nothing did (older files hold no key).
+    overrides = {"nominal": nominal, "env_kwargs": given} if nominal or given else None
+    settings = {
+        "run_id": run_id,
+        "env_id": env_id,
+        "episodes": n,
+        "first_seed": first,
+        "env_overrides": overrides,
+    }
     _check_out(out_dir, settings, overwrite)
 
     def bar(items: list[int]) -> Any:
@@ -145,10 +168,16 @@ def evaluate_run(
 
     rows: dict[str, dict[str, Any]] = {}
     all_logs: dict[str, list[EpisodeLog]] = {}
+    # The scripted baselines act in absolute mode on the plain observation.
+    policy_keys = (
+        "residual_scale",
+        "action_mode",
+        "max_delta",
+        "joint_reference",
+        "target_joint",
+    )
+    base_kwargs = {k: v for k, v in env_kwargs.items() if k not in policy_keys}
     if waypoints:
-        # The scripted baseline acts in absolute mode on the plain observation.
-        policy_keys = ("residual_scale", "action_mode", "max_delta", "joint_reference")
-        base_kwargs = {k: v for k, v in env_kwargs.items() if k not in policy_keys}
         suites = {
             "random": {**env_kwargs, "mission": "random"},
             "seed": {**env_kwargs, "mission": "seed"},
@@ -169,7 +198,9 @@ def evaluate_run(
             )
     else:
         all_logs["ppo"] = _run(env_id, env_kwargs, lambda e: policy, seeds, video, bar)
-        all_logs["baseline"] = _run(entry.baseline_id, env_kwargs, ReachBaseline, seeds, False, bar)
+        all_logs["baseline"] = _run(
+            entry.baseline_id, base_kwargs, ReachBaseline, seeds, False, bar
+        )
     for name, logs in all_logs.items():
         rows[name] = summarize(logs)
 
@@ -179,6 +210,8 @@ def evaluate_run(
         "env_id": env_id,
         "episodes": n,
         "first_seed": first,
+        **({"env_overrides": overrides} if overrides is not None else {}),
+        "env_kwargs": env_kwargs,  # what the policy ran with (after the overrides)
         "results": rows,
     }
     if video:

@@ -87,6 +87,7 @@ __all__ = [
     "model_overrides",
     "embed_inputs",
     "load_run",
+    "NOMINAL_DROPS",
     "monitor_keywords",
     "is_waypoints",
     "eval_kwargs",
@@ -924,12 +925,18 @@ def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], str | None]:
         raise LoadError(f"{path}: {exc}") from None
 
 
+#: What ``nominal=True`` (``rx150 evaluate --nominal``) removes from a run's env keywords: the
+#: randomisation recipe and an identified arm, so the policy acts on the shipped nominal arm.
+NOMINAL_DROPS = ("randomize", "model_params")
+
+
 def load_run(
     run_dir: str | Path,
     n_envs: int = 1,
     seed: int = TEST_SEED_BASE,
     env_kwargs: dict[str, Any] | None = None,
     *,
+    nominal: bool = False,
     trust_pickle: bool = False,
 ):
     """Reload a run: ``(model, vec_env, config)``, the env normalised with the saved statistics
@@ -940,22 +947,39 @@ def load_run(
     every pickled entry replaced (``rx150_env.rl.runs``). A legacy ``vecnormalize.pkl`` is read only
     with ``trust_pickle=True``.
 
+    The env runs with the config's ``env_kwargs``, updated by its ``eval_env_kwargs`` and then
+    by ``env_kwargs``; ``nominal=True`` first removes ``NOMINAL_DROPS`` (a randomised policy on
+    the nominal arm). The result is validated as a training config is (the env's own checks).
+
     Raises:
         LoadError: a missing file (named), files of different runs, an invalid config or
             model, or a legacy pickle without ``trust_pickle``.
+        ConfigError: ``env_kwargs`` names a keyword ``nominal`` removes.
     """
     run = Path(run_dir)
     for f in (MODEL_FILE, CONFIG_FILE):
         if not (run / f).is_file():
             raise LoadError(f"{run} is not a training run: {f} is missing")
+    if nominal and env_kwargs:
+        clash = sorted(set(env_kwargs) & set(NOMINAL_DROPS))
+        if clash:
+            raise ConfigError(
+                f"nominal evaluation removes {', '.join(clash)}: drop it from env_kwargs "
+                "(or evaluate without --nominal)"
+            )
     cfg, cfg_id = read_run_config(run)
     # Evaluation keywords first (a run trained with RSI or early termination is evaluated
     # without them), then the caller's.
-    env_kwargs = {**cfg["eval_env_kwargs"], **(env_kwargs or {})}
-    if env_kwargs:
+    base = dict(cfg["env_kwargs"])
+    overrides = {**cfg["eval_env_kwargs"], **(env_kwargs or {})}
+    if nominal:
+        for key in NOMINAL_DROPS:
+            base.pop(key, None)
+            overrides.pop(key, None)
+    if overrides or base != cfg["env_kwargs"]:
         try:
             cfg = validate_config(
-                {**cfg, "env_kwargs": {**cfg["env_kwargs"], **env_kwargs}, "eval_env_kwargs": {}}
+                {**cfg, "env_kwargs": {**base, **overrides}, "eval_env_kwargs": {}}
             )
         except ConfigError as exc:
             raise LoadError(f"env_kwargs for {run}: {exc}") from None

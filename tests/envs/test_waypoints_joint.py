@@ -10,6 +10,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from env_helpers import F32_ATOL, REACH, WAYPOINTS, short_mission
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from rx150_env.arm.ik import solve_ik
 from rx150_env.arm.kinematics import ee_position_single
@@ -245,3 +248,44 @@ def test_training_config_fields():
         validate_config({**base, "eval_env_kwargs": {"reference_init": 2.0}})
     with pytest.raises(ConfigError, match="kernel_scale"):
         validate_config({**base, "env_kwargs": {"kernel_scale": 0.0}})
+
+
+_BOUNDS_ENV: dict[str, gym.Env] = {}
+
+
+def _bounds_env(env_id: str) -> gym.Env:
+    if env_id not in _BOUNDS_ENV:  # one env for all examples (building one costs ~50 ms)
+        kw = JOINT_KW if env_id == WAYPOINTS else {"target_joint": True, "action_mode": "relative"}
+        _BOUNDS_ENV[env_id] = gym.make(env_id, **kw)
+    return _BOUNDS_ENV[env_id]
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    env_id=st.sampled_from([WAYPOINTS, REACH]),
+    seed=st.integers(0, 2**31 - 1),
+    action=arrays(np.float64, 6, elements=st.floats(-4.0, 4.0)),
+)
+def test_relative_targets_are_the_reference_plus_a_bounded_correction(env_id, seed, action):
+    env = _bounds_env(env_id)
+    obs, _ = env.reset(seed=seed)
+    u = env.unwrapped
+    r = u.robot
+    assert env.observation_space.contains(obs)
+    base = r.relative_base.copy()  # the reference the next step corrects
+    if env_id == WAYPOINTS:
+        assert np.array_equal(base[:5], u.task.q_ref[u.task.k + 1])
+    else:
+        assert np.array_equal(base[:5], solve_ik(u.target).q)
+    obs, *_ = env.step(action)
+    ctrl = u.data.ctrl
+    expected = np.clip(base + r.delta_scale * np.clip(action, -1, 1), r.ctrl_low, r.ctrl_high)
+    assert np.array_equal(ctrl, expected)
+    # Within max_delta of the reference (where the actuator range allows) and in range.
+    assert np.all(
+        np.abs(ctrl[:5] - np.clip(base[:5], r.ctrl_low[:5], r.ctrl_high[:5])) <= 0.15 + 1e-12
+    )
+    assert np.all((ctrl >= r.ctrl_low) & (ctrl <= r.ctrl_high))
+    assert env.observation_space.contains(obs)
+    prev = obs[u.obs_layout["prev_action"]]
+    assert np.allclose(prev, np.clip(action, -1, 1), atol=1e-6)  # the correction, observed
