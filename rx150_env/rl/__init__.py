@@ -2,8 +2,9 @@
 
 ``training`` (validated configs, SB3 PPO / SAC + HER training and resuming), ``runs`` (safe run
 folders), ``sb3_vec`` (the batched env as an SB3 ``VecEnv``), ``rollout`` (the one episode loop
-every caller steps a policy through), ``evaluation`` (episode logs and their summary), ``comparison`` (``rx150 evaluate``), ``robustness`` (policies under
-randomisation), ``datasets`` (Minari datasets) and ``report`` (plots and videos).
+every caller steps a policy through), ``evaluation`` (episode logs and their summary),
+``comparison`` (``rx150 evaluate``), ``robustness`` (policies under randomisation), ``datasets``
+(Minari datasets) and ``report`` (plots and videos).
 
 May import every layer below it (``arm``, ``missions``, ``logs``, ``sim``, ``envs``,
 ``policies``), Stable-Baselines3 and torch. Never the CLI.

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import rx150_env  # noqa: F401
-from rx150_env.rl.evaluation import run_episode
 from rx150_env.registration import scripted_policy
+from rx150_env.rl.evaluation import run_episode
 from rx150_env.rl.rollout import rollout
 
 
@@ -61,8 +61,12 @@ def test_rollout_equals_a_hand_written_loop_bit_for_bit(env_id: str) -> None:
     steps = list(rollout(env, scripted_policy(env_id)(env), seed=11))
     got = [s.obs for s in steps]
     assert len(got) == len(expected)
-    flat = (lambda o: np.concatenate([o[k] for k in sorted(o)])) if isinstance(obs, dict) else np.asarray
-    assert all(np.array_equal(flat(a), flat(b)) for a, b in zip(got, expected))
+    flat = (
+        (lambda o: np.concatenate([o[k] for k in sorted(o)]))
+        if isinstance(obs, dict)
+        else np.asarray
+    )
+    assert all(np.array_equal(flat(a), flat(b)) for a, b in zip(got, expected, strict=True))
     assert [s.reward for s in steps[1:]] == [float(r) for r in rewards]
 
 
