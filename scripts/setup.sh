@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One-time set-up on a fresh machine (idempotent): system libraries for headless rendering,
 # a virtual environment in .venv, PyTorch (the CPU build when there is no NVIDIA GPU), and the
-# project with its train, video, interbotix, dev, logs and datasets extras.
+# project with its train, video, interbotix, dev, logs, datasets and hardware extras.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -44,7 +44,7 @@ fi
 STAMP="$VENV/.rx150-setup"
 want=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ] || ! "$VENV/bin/python" -c "import rx150_env" 2>/dev/null; then
-  $PIP install -e ".[train,video,interbotix,dev,logs,datasets]"
+  $PIP install -e ".[train,video,interbotix,dev,logs,datasets,hardware]"
   echo "$want" > "$STAMP"
 fi
 echo "setup: done ($("$VENV/bin/python" -c 'import rx150_env; print("rx150-env", rx150_env.__version__)'))"

@@ -35,6 +35,9 @@ LAYERS: dict[str, set[str]] = {
     "policies": BASE | {"arm", "missions", "sim"},
     "twin": BASE | {"arm", "logs", "sim"},
     "interbotix": BASE | {"arm", "logs", "sim"},
+    # The real arm: the pure protocol/driver modules (HARDWARE_PURE) and the simulated chain
+    # and the mirror's hardware driver, which reach the simulator and the mirror's session.
+    "hardware": BASE | {"arm", "logs", "sim", "interbotix"},
     # The composition root: string entry points, and the residual id's base policy.
     "registration": BASE | {"envs", "policies", "arm", "missions", "sim"},
     "rl": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration"},
