@@ -23,6 +23,7 @@ __all__ = [
     "RX150Error",
     "ConfigError",
     "LoadError",
+    "ServoError",
     "check_number",
     "check_choice",
     "check_keys",
@@ -39,6 +40,28 @@ class ConfigError(RX150Error, ValueError):
 
 class LoadError(RX150Error, ValueError):
     """A file (config, mission, log, run directory) could not be loaded safely."""
+
+
+class ServoError(RX150Error, RuntimeError):
+    """A servo of the real (or simulated) arm stopped answering, garbled its replies, reported a
+    hardware error or refused an instruction. The arm's torque was switched off first (except
+    for a refused instruction, ``kind="refused"``).
+
+    Attributes:
+        servo_id: The servo's Dynamixel ID.
+        joint: Its joint name (``"shoulder"``), or None for an ID not in the arm's config.
+        kind: ``"silent"`` (no answer), ``"corrupt"`` (bad CRC or lost bytes),
+            ``"hardware"`` (Hardware Error Status bits set) or ``"refused"`` (an error number).
+        bits: The Hardware Error Status value (``"hardware"``) or the error number.
+        names: The names of the set bits (``["overload"]``) or of the error.
+    """
+
+    def __init__(self, message: str, servo_id: int, joint: str | None, kind: str, bits: int = 0,
+                 names: tuple[str, ...] = ()) -> None:  # fmt: skip
+        super().__init__(message)
+        self.servo_id, self.joint, self.kind, self.bits, self.names = (
+            servo_id, joint, kind, bits, tuple(names)
+        )  # fmt: skip
 
 
 def _describe_range(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:

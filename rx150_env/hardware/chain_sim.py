@@ -182,6 +182,7 @@ class SimulatedChain:
         self.crc_errors = 0  # of them with a bad CRC
         self.error: BaseException | None = None
         self._lock = threading.RLock()
+        self._write_lock = threading.Lock()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self._master = self._slave = -1
@@ -477,9 +478,22 @@ class SimulatedChain:
                     s.faults.remove(f)
         if not raw:
             return
-        if delay > 0:
-            time.sleep(delay)
-        os.write(self._master, bytes(raw))
+        if delay > 1e-3:  # a late reply must not hold up the other servos on the bus
+            timer = threading.Timer(delay, self._send, (bytes(raw),))
+            timer.daemon = True
+            timer.start()
+        else:
+            if delay > 0:
+                time.sleep(delay)
+            self._send(bytes(raw))
+
+    def _send(self, raw: bytes) -> None:
+        with self._write_lock:
+            if self._master >= 0 and not self._stop.is_set():
+                try:
+                    os.write(self._master, raw)
+                except OSError:
+                    pass
 
     def _handle(self, pkt: Packet) -> None:
         self.packets += 1

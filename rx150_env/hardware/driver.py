@@ -1,0 +1,630 @@
+"""``RX150Driver``: the real RX150 over its Dynamixel bus, through ``dynamixel_sdk``, without ROS.
+
+What the Interbotix ``xs_sdk`` node does at start-up and while running, for one U2D2 port:
+
+* **Start-up** (``connect``): open the port at 1 Mbps; ping every servo of the motor config and
+  refuse a chain that is not an RX150's (a missing ID, or a model number other than the
+  config's: three XM430-W350 = 1020, three XL430-W250 = 1060); torque off; write the motor
+  config (Baud_Rate, Return_Delay_Time, Drive_Mode, Velocity_Limit, Min/Max_Position_Limit,
+  Secondary_ID); the operating modes (the arm in position mode with the time-based profile,
+  Drive Mode bit 2, Profile_Velocity 2000 ms, Profile_Acceleration 300 ms; the gripper in PWM
+  mode); torque on.
+* **Running**: ``read_state`` (one Sync Read of Present Current/Load, Velocity and Position,
+  addresses 126-135, for all six servos), ``write_positions`` (one Sync Write of Goal Position),
+  ``write_gripper_pwm``, ``set_profile``, ``torque``, ``reboot`` (after a hardware error),
+  ``read_register`` / ``write_register`` by name.
+
+Units are the project's: joint angles in radians in the robot's convention (the URDF's, MuJoCo's
+qpos, the Interbotix API's; ``q = (ticks - 2048) * 2 pi / 4096`` once the drive modes are
+written), velocities in rad/s, efforts in mA (XM430-W350) or percent of maximum torque
+(XL430-W250, which has no current sensor), the gripper as its horn angle (rad) and PWM.
+
+Safety:
+
+* A goal outside the joint limits (``rx150.joint_limits``: the URDF's within the servos'
+  position limits) or one whose profile would move a joint faster than ``velocity_limit`` is
+  refused with a ``ConfigError`` naming the joint, the value and the range before any byte is
+  sent; ``velocity_limit`` is also written to every servo's Velocity_Limit.
+* Torque goes off on ``close``, at the end of a ``with`` block (exception or not), on Ctrl-C
+  and SIGTERM (``with RX150Driver(...)`` installs the handlers in the main thread) and when
+  the interpreter exits.
+* A servo that does not answer, whose replies stay corrupt after ``retries`` retries, or whose
+  status carries the Alert bit stops the arm (torque off on every servo, one broadcast write)
+  and raises ``rx150_env.errors.ServoError`` naming the servo, its joint and the Hardware
+  Error Status bits (overload, overheating, input voltage, electrical shock, motor encoder).
+  A retry that succeeds is kept in ``warnings``.
+
+Imports no simulator: the simulated chain (``chain_sim``) is only another port to open.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import logging
+import math
+import signal
+import threading
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rx150_env.errors import ConfigError, ServoError, check_number
+from rx150_env.hardware import control_table as ct
+from rx150_env.hardware.protocol import ALERT_BIT, BROADCAST_ID, ErrorNumber, hardware_error_names
+from rx150_env.hardware.rx150 import (
+    ARM_MODE,
+    GRIPPER_MODE,
+    JOINT_NAMES,
+    MOTOR_REGISTERS,
+    MOTORS,
+    Motor,
+    joint_limits,
+)
+
+__all__ = ["RX150Driver", "JointState", "ServoInfo", "scan", "DEFAULT_BAUDRATE"]
+
+_log = logging.getLogger("rx150_env.hardware")
+DEFAULT_BAUDRATE = 1_000_000
+_STATE_ADDRESS, _STATE_LENGTH = 126, 10  # Present Current/Load, Velocity, Position
+_ERROR_NAMES = {e.value: e.name.replace("_", " ").lower() + " error" for e in ErrorNumber}
+
+
+def _sdk() -> Any:
+    try:
+        import dynamixel_sdk
+    except ImportError as exc:  # the optional extra
+        raise ConfigError(
+            "the hardware driver needs dynamixel-sdk: pip install 'rx150-env[hardware]'"
+        ) from exc
+    return dynamixel_sdk
+
+
+@dataclass(frozen=True)
+class JointState:
+    """One sample of the six servos (``JOINT_NAMES`` order).
+
+    Attributes:
+        time: ``time.monotonic()`` when the reply arrived (s).
+        position: rad (the gripper: its horn angle).
+        velocity: rad/s.
+        effort: mA on the XM430-W350 joints, percent of maximum torque on the XL430-W250 ones.
+    """
+
+    time: float
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+@dataclass(frozen=True)
+class ServoInfo:
+    """What ``rx150 hw read`` shows for one servo."""
+
+    id: int
+    joint: str | None
+    model_number: int
+    model: str
+    firmware: int
+    operating_mode: str
+    torque: bool
+    position: float
+    temperature: int
+    voltage: float
+    hardware_error: tuple[str, ...]
+
+
+def scan(port: str, baudrate: int = DEFAULT_BAUDRATE) -> dict[int, tuple[int, int]]:
+    """Broadcast ping: every servo on the bus, ``id -> (model number, firmware)``."""
+    drv = RX150Driver(port, baudrate)
+    drv.open()
+    try:
+        return drv.scan()
+    finally:
+        drv.close(torque_off=False)
+
+
+class RX150Driver:
+    """The RX150's six servos on one port.
+
+    Args:
+        port: Serial port of the U2D2 (``/dev/ttyUSB0``, ``/dev/ttyDXL``, a simulated chain's
+            ``/dev/pts/N``).
+        baudrate: Bus speed (bps); the motor config's is 1 Mbps.
+        velocity_limit: Fastest joint speed a goal may ask for (rad/s); also written to the
+            servos' Velocity_Limit. Default pi rad/s (the motor config's 131 units).
+        retries: Retries of a read whose reply timed out or was corrupt before the arm stops.
+        motors: The motor config (``rx150.MOTORS``).
+    """
+
+    def __init__(
+        self,
+        port: str,
+        baudrate: int = DEFAULT_BAUDRATE,
+        *,
+        velocity_limit: float = math.pi,
+        retries: int = 1,
+        motors: Sequence[Motor] = MOTORS,
+    ) -> None:
+        if baudrate not in ct.BAUD_RATES.values():
+            raise ConfigError(f"baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {baudrate!r}")
+        vmax = 1023 * ct.VELOCITY_UNIT
+        self.velocity_limit = float(check_number(velocity_limit, "velocity_limit", 0.0, vmax,
+                                                 low_open=True, unit="rad/s"))  # fmt: skip
+        self.retries = int(check_number(retries, "retries", 0, 10, integer=True))
+        self.port_name = str(port)
+        self.baudrate = int(baudrate)
+        self.motors = tuple(motors)
+        self.ids = tuple(m.id for m in self.motors)
+        self.limits = joint_limits()
+        self.warnings: list[str] = []
+        self.lock = threading.RLock()
+        self.moving_time = np.full(5, ARM_MODE.profile_velocity / 1000.0)
+        self.accel_time = np.full(5, ARM_MODE.profile_acceleration / 1000.0)
+        self.last_state: JointState | None = None
+        self._sdk = _sdk()
+        self._port: Any = None
+        self._ph = self._sdk.PacketHandler(2.0)
+        self._old_handlers: dict[int, Any] = {}
+        self._torque_on = False
+
+    # ----- life cycle --------------------------------------------------------------------
+    def open(self) -> None:
+        """Open the port at ``baudrate`` (nothing is written to the servos)."""
+        if self._port is not None:
+            return
+        port = self._sdk.PortHandler(self.port_name)
+        try:
+            ok = port.openPort()
+        except Exception as exc:  # pyserial: no such file, permission denied
+            raise ConfigError(f"port {self.port_name!r} cannot be opened: {exc}") from exc
+        if not ok or not port.setBaudRate(self.baudrate):
+            port.closePort()
+            raise ConfigError(f"port {self.port_name!r} cannot be opened at {self.baudrate} bps")
+        self._port = port
+        self._sync_read = self._sdk.GroupSyncRead(port, self._ph, _STATE_ADDRESS, _STATE_LENGTH)
+        for i in self.ids:
+            self._sync_read.addParam(i)
+        self._sync_write = self._sdk.GroupSyncWrite(port, self._ph, 116, 4)
+        atexit.register(self._atexit)
+
+    def connect(self) -> RX150Driver:
+        """Open, check that the chain is an RX150's, write the motor config and modes, torque on."""
+        self.open()
+        self.check_chain()
+        self.configure()
+        return self
+
+    def close(self, torque_off: bool = True) -> None:
+        """Torque off (best effort) and close the port."""
+        with self.lock:
+            if self._port is None:
+                return
+            if torque_off:
+                self.stop()
+            self._port.closePort()
+            self._port = None
+        atexit.unregister(self._atexit)
+
+    def _atexit(self) -> None:
+        with contextlib.suppress(Exception):
+            self.close()
+
+    def __enter__(self) -> RX150Driver:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+        try:
+            return self.connect()
+        except BaseException:
+            self.__exit__()
+            raise
+
+    def __exit__(self, *exc: object) -> None:
+        try:
+            self.close()
+        finally:
+            for sig, old in self._old_handlers.items():
+                signal.signal(sig, old)
+            self._old_handlers.clear()
+
+    def _on_signal(self, signum: int, frame: Any) -> None:
+        self.stop()  # torque off first, then let Python unwind as it would have
+        if signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        raise SystemExit(128 + signum)
+
+    # ----- names -------------------------------------------------------------------------
+    def joint_of(self, servo_id: int) -> str | None:
+        """The joint of servo ``servo_id`` (None if the config has no such ID)."""
+        return next((m.name for m in self.motors if m.id == servo_id), None)
+
+    def motor(self, joint: str) -> Motor:
+        """The motor config entry of ``joint``."""
+        for m in self.motors:
+            if m.name == joint:
+                return m
+        raise ConfigError(f"joint must be one of {tuple(m.name for m in self.motors)}; got {joint!r}")
+
+    def _who(self, servo_id: int) -> str:
+        joint = self.joint_of(servo_id)
+        return f"servo {servo_id}" + (f" ({joint})" if joint else "")
+
+    # ----- low level ---------------------------------------------------------------------
+    def _need_port(self) -> Any:
+        if self._port is None:
+            raise ConfigError(f"port {self.port_name!r} is not open (call open() or connect())")
+        return self._port
+
+    def _fail(self, servo_id: int, result: int, what: str) -> ServoError:
+        kind = "silent" if result == self._sdk.COMM_RX_TIMEOUT else "corrupt"
+        why = (
+            "did not answer"
+            if kind == "silent"
+            else f"answered with a corrupt reply ({self._ph.getTxRxResult(result)})"
+        )
+        self.stop()
+        return ServoError(
+            f"{self._who(servo_id)} {why} to {what} after {self.retries + 1} tries; torque is off "
+            f"on every servo. Check its cable and power (port {self.port_name})",
+            servo_id, self.joint_of(servo_id), kind,
+        )  # fmt: skip
+
+    def _status(self, servo_id: int, error: int, what: str) -> None:
+        """Raise for a status packet's error byte (Alert: stop the arm and name the bits)."""
+        if error & ALERT_BIT:
+            bits = self._hardware_error_bits(servo_id)
+            names = tuple(hardware_error_names(bits))
+            self.stop()
+            raise ServoError(
+                f"{self._who(servo_id)} reports a hardware error: "
+                f"{', '.join(names) or 'alert bit without Hardware Error Status bits'} "
+                f"(Hardware Error Status 0x{bits:02X}); torque is off on every servo. "
+                f"Remove the cause, then reboot the servo (RX150Driver.reboot, rx150 hw reboot)",
+                servo_id, self.joint_of(servo_id), "hardware", bits, names,
+            )  # fmt: skip
+        if error & 0x7F:
+            number = error & 0x7F
+            name = _ERROR_NAMES.get(number, f"error {number}")
+            raise ServoError(
+                f"{self._who(servo_id)} refused {what}: {name}",
+                servo_id, self.joint_of(servo_id), "refused", number, (name,),
+            )  # fmt: skip
+
+    def _hardware_error_bits(self, servo_id: int) -> int:
+        for _ in range(self.retries + 1):
+            value, result, _ = self._ph.read1ByteTxRx(self._port, servo_id, 70)
+            if result == self._sdk.COMM_SUCCESS:
+                return int(value)
+        return 0
+
+    def read_register(self, joint: str, name: str) -> int:
+        """One register of one joint's servo, by name (``"Present_Temperature"``)."""
+        m = self.motor(joint)
+        return self._read_id(m.id, m.model_number, name)
+
+    def _read_id(self, servo_id: int, model_number: int, name: str) -> int:
+        f = self._field(model_number, name)
+        with self.lock:
+            port = self._need_port()
+            for attempt in range(self.retries + 1):
+                data, result, error = self._ph.readTxRx(port, servo_id, f.address, f.size)
+                if result == self._sdk.COMM_SUCCESS:
+                    self._status(servo_id, error, f"a read of {name}")
+                    if attempt:
+                        self._warn(f"{self._who(servo_id)}: read of {name} needed {attempt + 1} tries")
+                    return int.from_bytes(bytes(data), "little", signed=f.signed)
+            raise self._fail(servo_id, result, f"a read of {name}")
+
+    def write_register(self, joint: str, name: str, value: int) -> None:
+        """Write one register of one joint's servo by name; the servo's answer is checked."""
+        m = self.motor(joint)
+        self._write_id(m.id, m.model_number, name, value)
+
+    def _write_id(self, servo_id: int, model_number: int, name: str, value: int) -> None:
+        f = self._field(model_number, name)
+        if not f.writable:
+            raise ConfigError(f"register {name} is read-only")
+        if (f.low is not None and value < f.low) or (f.high is not None and value > f.high):
+            raise ConfigError(f"value of register {name} must be in [{f.low}, {f.high}]; got {value}")
+        data = list(int(value).to_bytes(f.size, "little", signed=value < 0))
+        with self.lock:
+            port = self._need_port()
+            for attempt in range(self.retries + 1):
+                result, error = self._ph.writeTxRx(port, servo_id, f.address, f.size, data)
+                if result == self._sdk.COMM_SUCCESS:
+                    self._status(servo_id, error, f"a write of {name} = {value}")
+                    if attempt:
+                        self._warn(f"{self._who(servo_id)}: write of {name} needed {attempt + 1} tries")
+                    return
+            raise self._fail(servo_id, result, f"a write of {name} = {value}")
+
+    @staticmethod
+    def _field(model_number: int, name: str) -> ct.Field:
+        fields = ct.table(model_number)
+        if name not in fields:
+            raise ConfigError(
+                f"register must be one of the {ct.MODEL_NAMES[model_number]}'s {sorted(fields)}; "
+                f"got {name!r}"
+            )
+        return fields[name]
+
+    def _warn(self, msg: str) -> None:
+        self.warnings.append(msg)
+        _log.warning("%s", msg)
+
+    # ----- the chain ---------------------------------------------------------------------
+    def scan(self) -> dict[int, tuple[int, int]]:
+        """Broadcast ping: ``id -> (model number, firmware)`` of every servo that answers."""
+        with self.lock:
+            found, result = self._ph.broadcastPing(self._need_port())
+        if result not in (self._sdk.COMM_SUCCESS, self._sdk.COMM_RX_TIMEOUT):
+            _log.warning("broadcast ping: %s", self._ph.getTxRxResult(result))
+        return {int(i): (int(v[0]), int(v[1])) for i, v in sorted(found.items())}
+
+    def ping(self, servo_id: int) -> tuple[int, int]:
+        """``(model number, firmware)`` of one servo (``ServoError`` if it does not answer)."""
+        with self.lock:
+            port = self._need_port()
+            for _ in range(self.retries + 1):
+                model, result, error = self._ph.ping(port, servo_id)
+                if result == self._sdk.COMM_SUCCESS:
+                    fw, _, _ = self._ph.read1ByteTxRx(port, servo_id, 6)
+                    return int(model), int(fw)
+            raise ServoError(
+                f"{self._who(servo_id)} did not answer a ping on {self.port_name} at "
+                f"{self.baudrate} bps",
+                servo_id, self.joint_of(servo_id), "silent",
+            )  # fmt: skip
+
+    def check_chain(self) -> dict[int, tuple[int, int]]:
+        """Ping every servo of the config; refuse a chain that is not an RX150's.
+
+        Raises:
+            ConfigError: a servo is missing or has another model; the message lists what
+                answered and what the RX150 needs.
+        """
+        found: dict[int, tuple[int, int]] = {}
+        problems = []
+        for m in self.motors:
+            try:
+                found[m.id] = self.ping(m.id)
+            except ServoError:
+                problems.append(f"ID {m.id} ({m.name}) does not answer")
+                continue
+            if found[m.id][0] != m.model_number:
+                got = ct.MODEL_NAMES.get(found[m.id][0], "unknown")
+                problems.append(
+                    f"ID {m.id} ({m.name}) is model {found[m.id][0]} ({got}), not "
+                    f"{m.model_number} ({ct.MODEL_NAMES[m.model_number]})"
+                )
+        if problems:
+            need = ", ".join(f"{m.id}={ct.MODEL_NAMES[m.model_number]}" for m in self.motors)
+            raise ConfigError(
+                f"the servos on {self.port_name} are not an RX150's: {'; '.join(problems)}. "
+                f"An RX150 has IDs {need} at {self.baudrate} bps (rx150 hw scan lists the bus)"
+            )
+        return found
+
+    def configure(self) -> None:
+        """Write the motor config and operating modes the Interbotix driver writes; torque on."""
+        with self.lock:
+            self.torque(False)
+            for m in self.motors:
+                for reg, attr in MOTOR_REGISTERS:
+                    value = getattr(m, attr)
+                    if reg == "Velocity_Limit":
+                        value = round(self.velocity_limit / ct.VELOCITY_UNIT)
+                    if reg == "Drive_Mode" and m.name != "gripper":
+                        value |= ct.DRIVE_TIME_PROFILE  # the arm's profile_type: time
+                    self._write_id(m.id, m.model_number, reg, value)
+            self._write_modes(self.motors)
+            self.torque(True)
+
+    def _write_modes(self, motors: Iterable[Motor]) -> None:
+        for m in motors:
+            mode = GRIPPER_MODE if m.name == "gripper" else ARM_MODE
+            self._write_id(m.id, m.model_number, "Operating_Mode", ct.MODE_CODES[mode.operating_mode])
+            if m.name != "gripper":
+                i = JOINT_NAMES.index(m.name)
+                self._write_id(m.id, m.model_number, "Profile_Velocity", round(self.moving_time[i] * 1000))
+                self._write_id(m.id, m.model_number, "Profile_Acceleration",
+                               round(self.accel_time[i] * 1000))  # fmt: skip
+
+    def torque(self, on: bool, joints: Iterable[str] | None = None) -> None:
+        """Torque on or off (all servos, or the named joints)."""
+        with self.lock:
+            for m in self.motors if joints is None else [self.motor(j) for j in joints]:
+                self._write_id(m.id, m.model_number, "Torque_Enable", int(bool(on)))
+            if joints is None:
+                self._torque_on = bool(on)
+
+    def stop(self) -> None:
+        """Torque off on every servo at once (one broadcast write; no answers, errors ignored)."""
+        with self.lock:
+            if self._port is None:
+                return
+            with contextlib.suppress(Exception):
+                self._port.is_using = False  # a read cut short by an exception keeps it set
+                self._ph.write1ByteTxOnly(self._port, BROADCAST_ID, 64, 0)
+            # Then once more to each servo, waiting for its answer: the broadcast has been
+            # processed when this returns, and a garbled broadcast is made good (a servo that
+            # does not answer costs one packet timeout).
+            for i in self.ids:
+                with contextlib.suppress(Exception):
+                    self._ph.write1ByteTxRx(self._port, i, 64, 0)
+            self._torque_on = False
+
+    def reboot(self, joints: Iterable[str], torque: bool = True, timeout: float = 2.0) -> None:
+        """Reboot servos (clears a hardware error), wait until they answer, rewrite their
+        modes and profile (RAM is reset by a reboot), then torque on if ``torque``."""
+        motors = [self.motor(j) for j in joints]
+        with self.lock:
+            port = self._need_port()
+            for m in motors:
+                self._ph.reboot(port, m.id)
+            deadline = time.monotonic() + timeout
+            for m in motors:
+                while True:
+                    _, result, _ = self._ph.ping(port, m.id)
+                    if result == self._sdk.COMM_SUCCESS:
+                        break
+                    if time.monotonic() > deadline:
+                        raise self._fail(m.id, result, "a ping after its reboot")
+                    time.sleep(0.01)
+            self._write_modes(motors)
+            if torque:
+                self.torque(True, [m.name for m in motors])
+
+    # ----- state and goals ---------------------------------------------------------------
+    def read_state(self) -> JointState:
+        """Position, velocity and effort of the six servos (one Sync Read).
+
+        A servo that does not answer or keeps answering corrupt replies, or one with the Alert
+        bit, stops the arm and raises ``ServoError``.
+        """
+        with self.lock:
+            port = self._need_port()
+            rows = self._sync_read_rows(port)
+            if rows is None:  # find who failed: read each servo on its own
+                rows = {}
+                for m in self.motors:
+                    rows[m.id] = self._read_one(port, m.id)
+                self._warn("sync read failed once; each servo answered on its own")
+            pos, vel, eff = np.zeros(6), np.zeros(6), np.zeros(6)
+            for k, m in enumerate(self.motors):
+                data, error = rows[m.id]
+                self._status(m.id, error, "a sync read")
+                raw = bytes(data)
+                load = int.from_bytes(raw[0:2], "little", signed=True)
+                eff[k] = load * (ct.CURRENT_UNIT if m.model_number == 1020 else ct.LOAD_UNIT)
+                vel[k] = int.from_bytes(raw[2:6], "little", signed=True) * ct.VELOCITY_UNIT
+                pos[k] = ct.ticks_to_rad(int.from_bytes(raw[6:10], "little", signed=True))
+            self.last_state = JointState(time.monotonic(), pos, vel, eff)
+            return self.last_state
+
+    def _sync_read_rows(self, port: Any) -> dict[int, tuple[list[int], int]] | None:
+        failed = None
+        for attempt in range(self.retries + 1):
+            rows = {}
+            if self._sync_read.txPacket() != self._sdk.COMM_SUCCESS:
+                continue
+            for i in self.ids:
+                data, result, error = self._ph.readRx(port, i, _STATE_LENGTH)
+                if result != self._sdk.COMM_SUCCESS:
+                    failed = f"{self._who(i)}: {self._ph.getTxRxResult(result)}"
+                    break
+                rows[i] = (data, error)
+            else:
+                if attempt:
+                    self._warn(f"sync read needed {attempt + 1} tries (first: {failed})")
+                return rows
+        return None
+
+    def _read_one(self, port: Any, servo_id: int) -> tuple[list[int], int]:
+        result = self._sdk.COMM_TX_FAIL
+        for _ in range(self.retries + 1):
+            data, result, error = self._ph.readTxRx(port, servo_id, _STATE_ADDRESS, _STATE_LENGTH)
+            if result == self._sdk.COMM_SUCCESS:
+                return data, error
+        raise self._fail(servo_id, result, "a read of its state")
+
+    def check_goals(self, goals: Mapping[str, float]) -> dict[str, float]:
+        """Refuse goals outside the joint limits or faster than ``velocity_limit`` (nothing is
+        sent); return them as floats."""
+        out = {}
+        for joint, value in goals.items():
+            if joint not in JOINT_NAMES[:5]:
+                raise ConfigError(f"goal joint must be one of {JOINT_NAMES[:5]}; got {joint!r}")
+            i = JOINT_NAMES.index(joint)
+            q = float(value)
+            lo, hi = self.limits[i]
+            if not (math.isfinite(q) and lo <= q <= hi):
+                raise ConfigError(
+                    f"goal of joint {joint} must be in [{lo:.4f}, {hi:.4f}] rad; got {value!r} "
+                    "(refused: nothing was sent)"
+                )
+            out[joint] = q
+        state = self.last_state
+        if state is None or time.monotonic() - state.time > 0.2:
+            state = self.read_state()
+        for joint, q in out.items():
+            i = JOINT_NAMES.index(joint)
+            T, ta = self.moving_time[i], min(self.accel_time[i], self.moving_time[i] / 2)
+            if T <= 0:
+                continue  # no profile: the servo's Velocity_Limit caps the speed
+            speed = abs(q - state.position[i]) / (T - ta)
+            if speed > self.velocity_limit + 1e-9:
+                raise ConfigError(
+                    f"goal of joint {joint} ({q:.4f} rad from {state.position[i]:.4f}) in "
+                    f"{T:g} s ({ta:g} s ramps) needs {speed:.3f} rad/s, above velocity_limit "
+                    f"{self.velocity_limit:.3f} rad/s (refused: nothing was sent)"
+                )
+        return out
+
+    def write_positions(self, goals: Mapping[str, float]) -> None:
+        """Goal positions (rad) of arm joints, in one Sync Write, after ``check_goals``."""
+        checked = self.check_goals(goals)
+        with self.lock:
+            self._need_port()
+            self._sync_write.clearParam()
+            for joint, q in checked.items():
+                m = self.motor(joint)
+                self._sync_write.addParam(m.id, list(ct.rad_to_ticks(q).to_bytes(4, "little", signed=True)))
+            result = self._sync_write.txPacket()
+            if result != self._sdk.COMM_SUCCESS:
+                raise ConfigError(f"sync write on {self.port_name}: {self._ph.getTxRxResult(result)}")
+
+    def write_gripper_pwm(self, pwm: float) -> None:
+        """The gripper's Goal PWM (-885..885; positive opens, as the Interbotix API sends it)."""
+        value = int(round(float(check_number(pwm, "gripper pwm", -885, 885))))
+        m = self.motor("gripper")
+        self._write_id(m.id, m.model_number, "Goal_PWM", value)
+
+    def set_profile(self, moving_time: float, accel_time: float, joints: Iterable[str] | None = None) -> None:
+        """The time-based profile of arm joints: Profile_Velocity / _Acceleration in ms."""
+        mt = check_number(moving_time, "moving_time", 0.0, 32.767, unit="s")
+        at = check_number(accel_time, "accel_time", 0.0, 32.767, unit="s")
+        names = JOINT_NAMES[:5] if joints is None else tuple(joints)
+        with self.lock:
+            for j in names:
+                m, i = self.motor(j), JOINT_NAMES.index(j)
+                if i >= 5:
+                    raise ConfigError("set_profile is for the arm joints; the gripper runs in PWM mode")
+                self._write_id(m.id, m.model_number, "Profile_Velocity", int(mt * 1000))
+                self._write_id(m.id, m.model_number, "Profile_Acceleration", int(at * 1000))
+                self.moving_time[i], self.accel_time[i] = int(mt * 1000) / 1000, int(at * 1000) / 1000
+
+    def info(self, servo_id: int) -> ServoInfo:
+        """Model, firmware, mode, torque, position, temperature, voltage and errors of a servo."""
+        model, fw = self.ping(servo_id)
+        if model not in ct.TABLES:
+            return ServoInfo(servo_id, self.joint_of(servo_id), model, "unknown", fw, "?", False,
+                             math.nan, 0, math.nan, ())  # fmt: skip
+        reg = lambda name: self._read_raw(servo_id, model, name)  # noqa: E731
+        bits = reg("Hardware_Error_Status")
+        return ServoInfo(
+            servo_id,
+            self.joint_of(servo_id),
+            model,
+            ct.MODEL_NAMES[model],
+            fw,
+            ct.OPERATING_MODES.get(reg("Operating_Mode"), str(reg("Operating_Mode"))),
+            bool(reg("Torque_Enable")),
+            ct.ticks_to_rad(reg("Present_Position")),
+            reg("Present_Temperature"),
+            reg("Present_Input_Voltage") * ct.VOLTAGE_UNIT,
+            tuple(hardware_error_names(bits)),
+        )
+
+    def _read_raw(self, servo_id: int, model: int, name: str) -> int:
+        # For diagnostics: an Alert bit must not stop the arm here, it is what we show.
+        f = self._field(model, name)
+        with self.lock:
+            data, result, _ = self._ph.readTxRx(self._need_port(), servo_id, f.address, f.size)
+        if result != self._sdk.COMM_SUCCESS:
+            raise self._fail(servo_id, result, f"a read of {name}")
+        return int.from_bytes(bytes(data), "little", signed=f.signed)

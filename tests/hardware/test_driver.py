@@ -1,0 +1,119 @@
+"""RX150Driver on the simulated chain: start-up config, goals, safety, every fault named."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+
+import pytest
+
+from rx150_env.errors import ConfigError, ServoError
+
+sdk = pytest.importorskip("dynamixel_sdk")
+from rx150_env.hardware.driver import RX150Driver  # noqa: E402
+
+
+def torques(chain) -> list[int]:
+    return [s.get("Torque_Enable") for s in chain.servos]
+
+
+def test_connect_checks_the_chain_and_writes_the_interbotix_config(chain) -> None:
+    with RX150Driver(chain.port) as drv:
+        assert torques(chain) == [1] * 6
+        regs = {n: [s.get(n) for s in chain.servos] for n in
+                ("Drive_Mode", "Operating_Mode", "Return_Delay_Time", "Velocity_Limit",
+                 "Min_Position_Limit", "Max_Position_Limit", "Profile_Velocity",
+                 "Profile_Acceleration")}  # fmt: skip
+        assert regs["Drive_Mode"] == [4, 5, 5, 5, 4, 0]  # reverse + time-based profile
+        assert regs["Operating_Mode"] == [3, 3, 3, 3, 3, 16]  # gripper in PWM
+        assert regs["Return_Delay_Time"] == [0] * 6 and regs["Velocity_Limit"] == [131] * 6
+        assert regs["Min_Position_Limit"] == [0, 841, 887, 910, 0, 0]
+        assert regs["Profile_Velocity"][:5] == [2000] * 5
+        assert regs["Profile_Acceleration"][:5] == [300] * 5
+        # The robot's convention: the reported angles are the MuJoCo qpos.
+        state = drv.read_state()
+        _, qpos, _, _ = chain.driver.joint_states()
+        assert state.position[:5] == pytest.approx(qpos[:5], abs=0.01)
+    assert torques(chain) == [0] * 6  # the with block switched the torque off
+
+
+def test_a_chain_that_is_not_an_rx150s_is_refused(chain) -> None:
+    chain.servo(6).set("ID", 9)  # the gripper answers on another ID
+    with pytest.raises(ConfigError, match=r"ID 6 \(gripper\) does not answer"):
+        RX150Driver(chain.port).connect()
+
+
+def test_goals_move_the_arm_and_unsafe_goals_send_nothing(chain) -> None:
+    with RX150Driver(chain.port, velocity_limit=2.0) as drv:
+        drv.set_profile(0.6, 0.1)
+        drv.write_positions({"waist": 0.4, "shoulder": -1.5})
+        time.sleep(1.5)
+        assert drv.read_state().position[:2] == pytest.approx([0.4, -1.5], abs=0.03)
+        before = chain.packets
+        with pytest.raises(ConfigError, match=r"joint elbow must be in \[-1.7802, 1.6581\]"):
+            drv.write_positions({"waist": 0.0, "elbow": 1.7})
+        with pytest.raises(ConfigError, match="above velocity_limit 2.000"):
+            drv.write_positions({"waist": -1.0})  # 1.4 rad in 0.5 s of cruise
+        assert chain.packets == before  # refused before any byte was sent
+
+
+@pytest.mark.parametrize(
+    ("fault", "kind", "names"),
+    [
+        ("silent", "silent", ()),
+        ("slow", "silent", ()),
+        ("bad_crc", "corrupt", ()),
+        ("drop_byte", "corrupt", ()),
+        ("overload", "hardware", ("overload",)),
+        ("overheating", "hardware", ("overheating",)),
+        ("voltage", "hardware", ("input voltage",)),
+    ],
+)
+def test_every_fault_stops_the_arm_and_names_the_servo(chain, fault, kind, names) -> None:
+    with RX150Driver(chain.port) as drv:
+        drv.read_state()
+        chain.inject(3, fault, delay=0.2)
+        t0 = time.monotonic()
+        with pytest.raises(ServoError) as err:
+            drv.read_state()
+        assert time.monotonic() - t0 < 3.0
+        e = err.value
+        assert (e.servo_id, e.joint, e.kind, e.names) == (3, "elbow", kind, names)
+        assert "servo 3 (elbow)" in str(e) and "torque is off" in str(e)
+        assert torques(chain) == [0] * 6
+        chain.clear_faults()
+        if kind == "hardware":
+            drv.reboot(["elbow"])  # clears the error; the servo answers again
+            assert chain.servo(3).get("Hardware_Error_Status") == 0
+            assert drv.read_state().position.shape == (6,)
+
+
+def test_a_one_off_dropped_byte_is_retried_and_reported(chain) -> None:
+    with RX150Driver(chain.port) as drv:
+        chain.inject(5, "drop_byte", count=1)
+        drv.read_state()
+        assert drv.warnings and torques(chain) == [1] * 6
+
+
+def test_ctrl_c_and_exceptions_switch_the_torque_off(chain) -> None:
+    with pytest.raises(KeyboardInterrupt):
+        with RX150Driver(chain.port):
+            assert torques(chain) == [1] * 6
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+    assert torques(chain) == [0] * 6
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with pytest.raises(RuntimeError):
+        with RX150Driver(chain.port):
+            raise RuntimeError("a bug in the user's loop")
+    assert torques(chain) == [0] * 6
+
+
+def test_velocity_limit_and_port_are_checked() -> None:
+    with pytest.raises(ConfigError, match="velocity_limit"):
+        RX150Driver("/dev/null", velocity_limit=-1.0)
+    with pytest.raises(ConfigError, match="cannot be opened"):
+        RX150Driver("/dev/no-such-port").open()
+    assert round(math.pi / (0.229 * 2 * math.pi / 60)) == 131
