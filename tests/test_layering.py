@@ -46,6 +46,8 @@ LAYERS: dict[str, set[str]] = {
 }
 LAYERS["cli"] = set(LAYERS) - {"cli", "__init__"} | {"twin", "interbotix", "rl"}
 PURE = ("arm", "missions", "logs")
+#: The hardware modules that talk to the bus: never a simulator, never the mirror.
+HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver")
 FORBIDDEN = {"mujoco", "gymnasium", "scipy", "torch"}
 
 
@@ -129,6 +131,18 @@ def test_pure_folders_never_reach_a_simulator(folder: str) -> None:
         for mod in _reachable(module):
             bad = {m for m in _imports(mod) if m.split(".")[0] in FORBIDDEN or m.startswith("<")}
             assert not bad, f"{module} reaches {mod}, which imports {bad}"
+
+
+@pytest.mark.parametrize("name", HARDWARE_PURE)
+def test_the_hardware_driver_never_reaches_a_simulator(name: str) -> None:
+    module = f"rx150_env.hardware.{name}"
+    assert module in MODULES
+    for mod in _reachable(module):
+        assert _layer(mod) in {"hardware", "arm", "errors", "yaml_io"}, f"{module} reaches {mod}"
+        if mod.startswith("rx150_env.hardware."):
+            assert mod.rsplit(".", 1)[1] in HARDWARE_PURE, f"{module} reaches {mod}"
+        bad = {m for m in _imports(mod) if m.split(".")[0] in FORBIDDEN or m.startswith("<")}
+        assert not bad, f"{module} reaches {mod}, which imports {bad}"
 
 
 def test_pure_folders_import_where_mujoco_and_gymnasium_cannot() -> None:

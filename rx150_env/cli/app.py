@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 import rx150_env
-from rx150_env.cli import baseline, learning, logs, robot, scripts
+from rx150_env.cli import baseline, hardware, learning, logs, robot, scripts
 from rx150_env.cli.common import Parser, one_line
 from rx150_env.errors import RX150Error
 
@@ -27,7 +27,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     parser.add_argument("--version", action="version", version=f"rx150-env {rx150_env.__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     handlers: dict[str, Callable] = {}
-    for group in (robot, baseline, learning, logs, scripts):
+    for group in (robot, baseline, learning, logs, scripts, hardware):
         group.add_parsers(sub, handlers)
     return parser, handlers
 

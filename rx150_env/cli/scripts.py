@@ -1,4 +1,5 @@
-"""``rx150 run-script``: an unmodified Interbotix script against the simulated arm."""
+"""``rx150 run-script``: an unmodified Interbotix script against the simulated arm (or, with
+``--hardware PORT``, the real one)."""
 
 from __future__ import annotations
 
@@ -50,6 +51,19 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         help="with --scene table: the cube's centre on the desk (m; default 0.25 0)",
     )
     p.add_argument(
+        "--hardware",
+        metavar="PORT",
+        help="run on the arm on this Dynamixel port (the real RX150, or rx150 hw simulate's): "
+        "wall-clock time, torque off at the end",
+    )
+    p.add_argument(
+        "--velocity-limit",
+        type=float,
+        default=3.141592653589793,
+        metavar="RAD_S",
+        help="with --hardware: refuse goals faster than this (default pi rad/s)",
+    )
+    p.add_argument(
         "--place",
         nargs=2,
         type=float,
@@ -89,8 +103,23 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
             )
     from rx150_env.sim.table_scene import check_cube_xy
 
+    factory = None
+    if args.hardware:
+        bad = [f for f, v in (("--video", args.video), ("--params", args.params),
+                              ("--scene table", args.scene == "table")) if v]  # fmt: skip
+        if bad:
+            raise ConfigError(
+                f"--hardware runs the real arm: {', '.join(bad)} need the simulator "
+                "(allowed with --hardware: --log, --ik, --as-model, --max-sim-time, "
+                "--velocity-limit)"
+            )
+        from rx150_env.hardware.xs_driver import hardware_factory
+
+        factory = hardware_factory(args.hardware, velocity_limit=args.velocity_limit)
     options = SimOptions(
-        realtime=args.realtime,
+        driver_factory=factory,
+        viewer=factory is None,
+        realtime=args.realtime or factory is not None,
         scene=_RUN_SCRIPT_SCENES[args.scene],
         cube=None if args.cube is None else check_cube_xy(args.cube, "--cube"),
         as_model=args.as_model,
@@ -105,7 +134,7 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         options=options,
         log_dir=args.log,
         video=args.video,
-        force_sim=args.force_sim,
+        force_sim=args.force_sim or factory is not None,
         place=None if args.place is None else check_place(args.place, "--place"),
     )
     return result.exit_code

@@ -80,7 +80,9 @@ _STALL = {1020: 4.1, 1060: 1.5}  # N m at 12 V (FACTS.md §9)
 # driver's crank model), to turn the finger force it reports into horn torque.
 _LEVER = (FINGER_LIMITS[1] - FINGER_LIMITS[0]) / (1.2680 + 0.3779)
 _TERMIOS_BAUD = {
-    getattr(termios, f"B{rate}"): rate for rate in ct.BAUD_RATES.values() if hasattr(termios, f"B{rate}")
+    getattr(termios, f"B{rate}"): rate
+    for rate in ct.BAUD_RATES.values()
+    if hasattr(termios, f"B{rate}")
 }
 
 
@@ -174,7 +176,9 @@ class SimulatedChain:
     ``start()`` and ``close()``.
     """
 
-    def __init__(self, scene: str = "scene", start_pose: str = "sleep", record: bool = True) -> None:
+    def __init__(
+        self, scene: str = "scene", start_pose: str = "sleep", record: bool = True
+    ) -> None:
         self.driver = SimulatedXSDriver(robot_name="rx150", scene=scene, start_pose=start_pose,
                                         record=record)  # fmt: skip
         self.servos = [SimulatedServo(m, i) for i, m in enumerate(MOTORS)]
@@ -208,7 +212,10 @@ class SimulatedChain:
         termios.tcsetattr(self._slave, termios.TCSANOW, attrs)
         self.port = os.ttyname(self._slave)
         self._t0 = time.monotonic()
-        for target, name in ((self._physics, "rx150-chain-physics"), (self._serve, "rx150-chain-bus")):
+        for target, name in (
+            (self._physics, "rx150-chain-physics"),
+            (self._serve, "rx150-chain-bus"),
+        ):
             t = threading.Thread(target=target, name=name, daemon=True)
             t.start()
             self._threads.append(t)
@@ -248,7 +255,9 @@ class SimulatedChain:
                 return s
         raise ConfigError(f"servo_id must be one of {[s.id for s in self.servos]}; got {servo_id}")
 
-    def inject(self, servo_id: int, fault: str, count: int | None = None, delay: float = 0.1) -> None:
+    def inject(
+        self, servo_id: int, fault: str, count: int | None = None, delay: float = 0.1
+    ) -> None:
         """Make servo ``servo_id`` misbehave: ``fault`` is one of ``FAULTS``.
 
         Args:
@@ -367,7 +376,11 @@ class SimulatedChain:
                 return ErrorNumber.DATA_LIMIT
             s.set(name, value)
             if torque and mode in ("position", "ext_position", "current_based_position"):
-                q = self._sign(s) * (value - s.get("Homing_Offset") - ct.CENTER_TICK) * ct.RAD_PER_TICK
+                q = (
+                    self._sign(s)
+                    * (value - s.get("Homing_Offset") - ct.CENTER_TICK)
+                    * ct.RAD_PER_TICK
+                )
                 if not s.get("Drive_Mode") & ct.DRIVE_TIME_PROFILE:
                     self._velocity_profile(s, abs(q - self._present_q(s)))
                 drv.write_joint_command(joint, q)
@@ -539,7 +552,9 @@ class SimulatedChain:
                 error, params = (data, b"") if isinstance(data, ErrorNumber) else (0, data)
         elif inst == Instruction.WRITE:
             old = s.get("Baud_Rate")
-            error = ErrorNumber.DATA_LENGTH if len(p) < 3 else self._write(s, from_le(p[0:2]), p[2:])
+            error = (
+                ErrorNumber.DATA_LENGTH if len(p) < 3 else self._write(s, from_le(p[0:2]), p[2:])
+            )
             if s.get("Baud_Rate") != old:
                 new_baud, _ = s.get("Baud_Rate"), s.set("Baud_Rate", old)
         elif inst == Instruction.REG_WRITE:

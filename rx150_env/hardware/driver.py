@@ -150,7 +150,9 @@ class RX150Driver:
         motors: Sequence[Motor] = MOTORS,
     ) -> None:
         if baudrate not in ct.BAUD_RATES.values():
-            raise ConfigError(f"baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {baudrate!r}")
+            raise ConfigError(
+                f"baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {baudrate!r}"
+            )
         vmax = 1023 * ct.VELOCITY_UNIT
         self.velocity_limit = float(check_number(velocity_limit, "velocity_limit", 0.0, vmax,
                                                  low_open=True, unit="rad/s"))  # fmt: skip
@@ -247,7 +249,9 @@ class RX150Driver:
         for m in self.motors:
             if m.name == joint:
                 return m
-        raise ConfigError(f"joint must be one of {tuple(m.name for m in self.motors)}; got {joint!r}")
+        raise ConfigError(
+            f"joint must be one of {tuple(m.name for m in self.motors)}; got {joint!r}"
+        )
 
     def _who(self, servo_id: int) -> str:
         joint = self.joint_of(servo_id)
@@ -315,7 +319,9 @@ class RX150Driver:
                 if result == self._sdk.COMM_SUCCESS:
                     self._status(servo_id, error, f"a read of {name}")
                     if attempt:
-                        self._warn(f"{self._who(servo_id)}: read of {name} needed {attempt + 1} tries")
+                        self._warn(
+                            f"{self._who(servo_id)}: read of {name} needed {attempt + 1} tries"
+                        )
                     return int.from_bytes(bytes(data), "little", signed=f.signed)
             raise self._fail(servo_id, result, f"a read of {name}")
 
@@ -329,7 +335,9 @@ class RX150Driver:
         if not f.writable:
             raise ConfigError(f"register {name} is read-only")
         if (f.low is not None and value < f.low) or (f.high is not None and value > f.high):
-            raise ConfigError(f"value of register {name} must be in [{f.low}, {f.high}]; got {value}")
+            raise ConfigError(
+                f"value of register {name} must be in [{f.low}, {f.high}]; got {value}"
+            )
         data = list(int(value).to_bytes(f.size, "little", signed=value < 0))
         with self.lock:
             port = self._need_port()
@@ -338,7 +346,9 @@ class RX150Driver:
                 if result == self._sdk.COMM_SUCCESS:
                     self._status(servo_id, error, f"a write of {name} = {value}")
                     if attempt:
-                        self._warn(f"{self._who(servo_id)}: write of {name} needed {attempt + 1} tries")
+                        self._warn(
+                            f"{self._who(servo_id)}: write of {name} needed {attempt + 1} tries"
+                        )
                     return
             raise self._fail(servo_id, result, f"a write of {name} = {value}")
 
@@ -427,10 +437,14 @@ class RX150Driver:
     def _write_modes(self, motors: Iterable[Motor]) -> None:
         for m in motors:
             mode = GRIPPER_MODE if m.name == "gripper" else ARM_MODE
-            self._write_id(m.id, m.model_number, "Operating_Mode", ct.MODE_CODES[mode.operating_mode])
+            self._write_id(
+                m.id, m.model_number, "Operating_Mode", ct.MODE_CODES[mode.operating_mode]
+            )
             if m.name != "gripper":
                 i = JOINT_NAMES.index(m.name)
-                self._write_id(m.id, m.model_number, "Profile_Velocity", round(self.moving_time[i] * 1000))
+                self._write_id(
+                    m.id, m.model_number, "Profile_Velocity", round(self.moving_time[i] * 1000)
+                )
                 self._write_id(m.id, m.model_number, "Profile_Acceleration",
                                round(self.accel_time[i] * 1000))  # fmt: skip
 
@@ -573,10 +587,14 @@ class RX150Driver:
             self._sync_write.clearParam()
             for joint, q in checked.items():
                 m = self.motor(joint)
-                self._sync_write.addParam(m.id, list(ct.rad_to_ticks(q).to_bytes(4, "little", signed=True)))
+                self._sync_write.addParam(
+                    m.id, list(ct.rad_to_ticks(q).to_bytes(4, "little", signed=True))
+                )
             result = self._sync_write.txPacket()
             if result != self._sdk.COMM_SUCCESS:
-                raise ConfigError(f"sync write on {self.port_name}: {self._ph.getTxRxResult(result)}")
+                raise ConfigError(
+                    f"sync write on {self.port_name}: {self._ph.getTxRxResult(result)}"
+                )
 
     def write_gripper_pwm(self, pwm: float) -> None:
         """The gripper's Goal PWM (-885..885; positive opens, as the Interbotix API sends it)."""
@@ -584,7 +602,9 @@ class RX150Driver:
         m = self.motor("gripper")
         self._write_id(m.id, m.model_number, "Goal_PWM", value)
 
-    def set_profile(self, moving_time: float, accel_time: float, joints: Iterable[str] | None = None) -> None:
+    def set_profile(
+        self, moving_time: float, accel_time: float, joints: Iterable[str] | None = None
+    ) -> None:
         """The time-based profile of arm joints: Profile_Velocity / _Acceleration in ms."""
         mt = check_number(moving_time, "moving_time", 0.0, 32.767, unit="s")
         at = check_number(accel_time, "accel_time", 0.0, 32.767, unit="s")
@@ -593,10 +613,15 @@ class RX150Driver:
             for j in names:
                 m, i = self.motor(j), JOINT_NAMES.index(j)
                 if i >= 5:
-                    raise ConfigError("set_profile is for the arm joints; the gripper runs in PWM mode")
+                    raise ConfigError(
+                        "set_profile is for the arm joints; the gripper runs in PWM mode"
+                    )
                 self._write_id(m.id, m.model_number, "Profile_Velocity", int(mt * 1000))
                 self._write_id(m.id, m.model_number, "Profile_Acceleration", int(at * 1000))
-                self.moving_time[i], self.accel_time[i] = int(mt * 1000) / 1000, int(at * 1000) / 1000
+                self.moving_time[i], self.accel_time[i] = (
+                    int(mt * 1000) / 1000,
+                    int(at * 1000) / 1000,
+                )
 
     def info(self, servo_id: int) -> ServoInfo:
         """Model, firmware, mode, torque, position, temperature, voltage and errors of a servo."""

@@ -112,7 +112,7 @@ _CRC_TABLE = _crc_table()
 
 
 def crc16(data: bytes | bytearray, crc: int = 0) -> int:
-    """The Protocol 2.0 CRC of ``data`` (everything from the header up to, not including, the CRC)."""
+    """The Protocol 2.0 CRC of ``data`` (from the header up to, not including, the CRC)."""
     for b in data:
         crc = ((crc << 8) ^ _CRC_TABLE[((crc >> 8) ^ b) & 0xFF]) & 0xFFFF
     return crc

@@ -97,6 +97,9 @@ def joint_limits() -> np.ndarray:
     ticks = np.array([[ticks_to_rad(m.min_position), ticks_to_rad(m.max_position)]
                       for m in MOTORS[:5]])  # fmt: skip
     return np.stack(
-        [np.maximum(ARM_JOINT_LIMITS[:, 0], ticks[:, 0]), np.minimum(ARM_JOINT_LIMITS[:, 1], ticks[:, 1])],
+        [
+            np.maximum(ARM_JOINT_LIMITS[:, 0], ticks[:, 0]),
+            np.minimum(ARM_JOINT_LIMITS[:, 1], ticks[:, 1]),
+        ],
         axis=1,
     )

@@ -28,7 +28,14 @@ def test_scan_finds_the_rx150s_six_servos_and_models(bus) -> None:
     port, ph = bus
     found, result = ph.broadcastPing(port)
     assert result == sdk.COMM_SUCCESS
-    assert {i: v[0] for i, v in found.items()} == {1: 1020, 2: 1020, 3: 1020, 4: 1060, 5: 1060, 6: 1060}
+    assert {i: v[0] for i, v in found.items()} == {
+        1: 1020,
+        2: 1020,
+        3: 1020,
+        4: 1060,
+        5: 1060,
+        6: 1060,
+    }
 
 
 def test_control_table_access_rules(bus, chain) -> None:
@@ -83,6 +90,7 @@ def test_crc_error_return_delay_baud_rate_and_status_return_level(bus, chain) ->
     while not got and time.monotonic() - t0 < 1.0:
         got = reader.feed(bytes(port.readPort(64)))
     assert got[0].error == ErrorNumber.CRC and chain.crc_errors == 1
+
     # Return Delay Time 250 (factory: 0.5 ms) vs 0.
     def ping_time() -> float:
         t = time.perf_counter()

@@ -59,6 +59,7 @@ __all__ = [
     "SLEEP_POSITIONS",
     "finger_to_horn",
     "horn_to_finger",
+    "robot_info",
 ]
 
 #: Motors in the motor config's ``joint_order``.
@@ -154,6 +155,44 @@ def finger_to_horn(x: float) -> float:
     """Inverse of ``horn_to_finger`` on the gripper's range."""
     s = (x * x - _HORN_L**2 + _HORN_R**2) / (2.0 * x * _HORN_R)
     return math.asin(max(-1.0, min(1.0, s)))
+
+
+def robot_info(motors: list[int], modes: list[str], name: str) -> dict:
+    """The ``get_robot_info`` service's answer for ``motors`` (indices into ``MOTOR_NAMES``) of
+    an RX150 whose motors run ``modes``, as a dict of its response fields (shared by every
+    driver behind the mirror: the simulated one and ``rx150_env.hardware.xs_driver``)."""
+    if motors == [5]:
+        # The gripper query answers for the left finger, as the real driver does.
+        return {
+            "mode": modes[5],
+            "profile_type": "velocity",
+            "joint_names": ["left_finger"],
+            "joint_ids": [6],
+            "joint_lower_limits": [FINGER_LIMITS[0]],
+            "joint_upper_limits": [FINGER_LIMITS[1]],
+            "joint_velocity_limits": [1.0],
+            "joint_sleep_positions": [horn_to_finger(0.0)],
+            "joint_state_indices": [JOINT_STATE_NAMES.index("left_finger")],
+            "num_joints": 1,
+            "name": ["gripper"],
+        }
+    lo = [float(np.float32(ARM_JOINT_LIMITS[i, 0])) if i < 5 else -math.pi for i in motors]
+    hi = [float(np.float32(ARM_JOINT_LIMITS[i, 1])) if i < 5 else math.pi for i in motors]
+    return {
+        "mode": modes[motors[0]],
+        "profile_type": "time",
+        "joint_names": [MOTOR_NAMES[i] for i in motors],
+        "joint_ids": [i + 1 for i in motors],
+        "joint_lower_limits": lo,
+        "joint_upper_limits": hi,
+        "joint_velocity_limits": [float(np.float32(math.pi))] * len(motors),
+        "joint_sleep_positions": [
+            float(np.float32(SLEEP_POSITIONS[i])) if i < 5 else 0.0 for i in motors
+        ],
+        "joint_state_indices": list(motors),
+        "num_joints": len(motors),
+        "name": [name],
+    }
 
 
 @dataclass
@@ -591,39 +630,7 @@ class SimulatedXSDriver:
     def robot_info(self, cmd_type: str, name: str) -> dict:
         """The ``get_robot_info`` service's answer, as a dict of its response fields."""
         with self.lock:
-            motors = self._motors(cmd_type, name)
-            if motors == [5]:
-                # The gripper query answers for the left finger, as the real driver does.
-                return {
-                    "mode": self.modes[5],
-                    "profile_type": "velocity",
-                    "joint_names": ["left_finger"],
-                    "joint_ids": [6],
-                    "joint_lower_limits": [FINGER_LIMITS[0]],
-                    "joint_upper_limits": [FINGER_LIMITS[1]],
-                    "joint_velocity_limits": [1.0],
-                    "joint_sleep_positions": [horn_to_finger(0.0)],
-                    "joint_state_indices": [JOINT_STATE_NAMES.index("left_finger")],
-                    "num_joints": 1,
-                    "name": ["gripper"],
-                }
-            lo = [float(np.float32(ARM_JOINT_LIMITS[i, 0])) if i < 5 else -math.pi for i in motors]
-            hi = [float(np.float32(ARM_JOINT_LIMITS[i, 1])) if i < 5 else math.pi for i in motors]
-            return {
-                "mode": self.modes[motors[0]],
-                "profile_type": "time",
-                "joint_names": [MOTOR_NAMES[i] for i in motors],
-                "joint_ids": [i + 1 for i in motors],
-                "joint_lower_limits": lo,
-                "joint_upper_limits": hi,
-                "joint_velocity_limits": [float(np.float32(math.pi))] * len(motors),
-                "joint_sleep_positions": [
-                    float(np.float32(SLEEP_POSITIONS[i])) if i < 5 else 0.0 for i in motors
-                ],
-                "joint_state_indices": list(motors),
-                "num_joints": len(motors),
-                "name": [name],
-            }
+            return robot_info(self._motors(cmd_type, name), self.modes, name)
 
     # ----- log ---------------------------------------------------------------------------
     def _sample(self) -> None:

@@ -76,6 +76,9 @@ class SimOptions:
         viewer: In real time, open a passive MuJoCo viewer when a display exists.
         params: Identified parameters of a real arm (``rx150 sysid``'s ``params.yaml`` path or
             a ``ModelParams``) the simulated arms run with; None: the shipped model.
+        driver_factory: Builds the driver of each robot name instead of a simulated one (the
+            real arm: ``rx150_env.hardware.xs_driver.hardware_factory(port)``); it needs
+            ``realtime`` (the arm keeps wall-clock time), the floor scene and no ``params``.
     """
 
     realtime: bool = False
@@ -88,8 +91,16 @@ class SimOptions:
     viewer: bool = True
     params: Any = None
     cube: tuple[float, float] | None = None
+    driver_factory: Callable[[str], Any] | None = None
 
     def __post_init__(self) -> None:
+        if self.driver_factory is not None and (
+            not self.realtime or self.scene != "scene" or self.params is not None
+        ):
+            raise ConfigError(
+                "driver_factory (a real arm) needs realtime=True, scene 'scene' and no params; "
+                f"got realtime={self.realtime}, scene={self.scene!r}, params={self.params!r}"
+            )
         check_choice(self.ik, "ik", IK_METHODS)
         check_choice(self.scene, "scene", SCENES)
         if self.cube is not None:
@@ -240,7 +251,7 @@ class SimSession:
         self.clock = SimClock(
             realtime=self.options.realtime, max_sim_time=self.options.max_sim_time
         )
-        self.drivers: dict[str, SimulatedXSDriver] = {}
+        self.drivers: dict[str, Any] = {}  # SimulatedXSDriver, or the driver_factory's
         self.calls = CallLog()
         self.warnings: list[str] = []
         self.global_node: Any = None  # ROS 2 create_interbotix_global_node()
@@ -264,11 +275,16 @@ class SimSession:
             "(or SimOptions(as_model='rx150'))."
         )
 
-    def driver(self, robot_model: str, robot_name: str | None = None) -> SimulatedXSDriver:
+    def driver(self, robot_model: str, robot_name: str | None = None) -> Any:
         """The simulated arm of ``robot_name`` (default ``robot_model``), started on first use."""
         self.resolve_model(robot_model)
         name = robot_model if robot_name is None else robot_name
         drv = self.drivers.get(name)
+        if drv is None and self.options.driver_factory is not None:
+            drv = self.options.driver_factory(name)
+            self.clock.add_driver(drv)
+            self.drivers[name] = drv
+            self.clock.start()  # wall-clock time, no viewer: there is no simulated scene
         if drv is None:
             opts = self.options
             if opts.scene == TABLE_SCENE:  # the cube's pose is set on the spec
@@ -300,8 +316,13 @@ class SimSession:
         self.clock.start()
 
     def close(self) -> None:
-        """Stop the real-time thread (if any)."""
+        """Stop the real-time thread (if any), then close drivers that own a device (the real
+        arm's torque goes off)."""
         self.clock.close()
+        for drv in self.drivers.values():
+            close = getattr(drv, "close", None)
+            if close is not None:
+                close()
 
 
 def _has_display() -> bool:
