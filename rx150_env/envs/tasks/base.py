@@ -22,7 +22,10 @@ A pick-and-place task, for example::
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -34,13 +37,66 @@ from numpy.typing import NDArray
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.robot import RX150Robot
 
-__all__ = ["Task", "StepResult", "OBS_LIMIT", "goal_observation_space"]
+__all__ = [
+    "Task",
+    "StepResult",
+    "OBS_LIMIT",
+    "goal_observation_space",
+    "goal_distance",
+    "Ops",
+    "SCALAR",
+    "ROWS",
+]
 
 StepResult = tuple[float, bool, bool, dict[str, Any]]
 #: Bound of the Box observation spaces: the largest finite float32. Unbounded in practice (any
 #: finite float32 observation lies inside), but finite, because Gymnasium's check_env warns
 #: about infinite Box bounds and the envs must pass it without warnings.
 OBS_LIMIT = float(np.finfo(np.float32).max)
+
+
+@dataclass(frozen=True)
+class Ops:
+    """The handful of numeric operations a task's formulas need, for one world or many.
+
+    A task writes its reward and termination once, as a function of distances, actions and
+    joint angles that takes an ``Ops``: the single env passes ``SCALAR`` (Python floats and
+    ``math``: a step is a few microseconds of scalar work), the batched env ``ROWS`` (NumPy over
+    (N,) columns). Both give the same float64 results bit for bit, except ``exp``: NumPy's and
+    C's differ in the last bit now and then (about 1e-16).
+    """
+
+    exp: Callable[[Any], Any]
+    sqrt: Callable[[Any], Any]
+    sq: Callable[[Any], Any]  # x ** 2 as Python computes it (C pow)
+    max0: Callable[[Any], Any]  # max(x, 0.0)
+    dot: Callable[[Any], Any]  # d @ d of an action difference (row-wise for rows)
+
+
+#: One world: Python floats.
+SCALAR = Ops(
+    exp=math.exp,
+    sqrt=math.sqrt,
+    sq=lambda x: x**2,
+    max0=lambda x: max(x, 0.0),
+    dot=lambda d: float(d @ d),
+)
+#: Many worlds: (N,) float64 columns. ``float_power`` is C ``pow`` (NumPy's ``**`` multiplies,
+#: which differs in the last bit now and then); ``vecdot`` runs the same dot as ``@``.
+ROWS = Ops(
+    exp=np.exp,
+    sqrt=np.sqrt,
+    sq=lambda x: np.float_power(x, 2.0),
+    max0=lambda x: np.maximum(x, 0.0),
+    dot=lambda d: np.vecdot(d, d),
+)
+
+
+def goal_distance(achieved32: NDArray, desired32: NDArray) -> NDArray:
+    """Distance (m) between float32 goals, over the last axis (one world or N): the step
+    reward, ``info["distance"]`` and HER's relabelled rewards all use it, so that
+    ``compute_reward(achieved_goal, desired_goal, info)`` equals the step reward bit for bit."""
+    return np.linalg.norm(achieved32 - desired32, axis=-1).astype(np.float64)
 
 
 def goal_observation_space(

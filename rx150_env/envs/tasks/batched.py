@@ -1,14 +1,18 @@
-"""The tasks' observation, reward and termination over N worlds, in NumPy.
+"""The tasks over N worlds: per-world bookkeeping around the single tasks' formulas.
 
 Each batch task wraps the single task object of the same keywords (``ReachTask``,
-``WaypointsTask``, ``PickPlaceTask``) and takes every parameter from it, so the two can never
-disagree on a weight or a threshold; where a task writes its formulas as functions of arrays
-(``pick_place.goal_distance``, ``pick_place.distance_reward``), both call the same function. Resets reuse the single task's ``reset`` world by world (each world
-draws from its own random stream, so the draws are the single env's, in its order); the
-per-step work (``observe``, ``evaluate``) is array math over all worlds at once, written with
-the single task's float64 operations in the same order, so that results match it bit for
-bit (the one exception: NumPy's ``exp`` and ``math.exp`` differ in the last bit now and then,
-so Waypoints' precision term and reward agree to about 1e-16).
+``WaypointsTask``, ``PickPlaceTask``) and takes every parameter from its public attributes, so
+the two can never disagree on a weight or a threshold. The formulas (rewards, their terms,
+success, termination, distances) are written once in each task's module as functions of
+arrays and an ``Ops`` namespace (``reach_reward``, ``waypoints_reward_terms``,
+``tracking_terminated``, ``pick_place.distance_reward``, ``base.goal_distance``): the single
+env calls them with ``SCALAR`` on floats, the batch here with ``ROWS`` on (N,) columns, and
+both get the same float64 results bit for bit (the one exception: NumPy's ``exp`` and
+``math.exp`` differ in the last bit now and then, so Waypoints' precision term and reward
+agree to about 1e-16). What stays here is what only a batch has: per-world plan slots, the
+gather of each world's reference row, and the episode-end columns. Resets reuse the single
+task's ``reset`` world by world (each world draws from its own random stream, so the draws
+are the single env's, in its order).
 
 Infos are columns: ``{key: (values, mask)}`` over the worlds of a call, assembled into
 Gymnasium's vector-info dicts by ``RX150VectorEnv``.
@@ -23,14 +27,21 @@ from numpy.typing import NDArray
 
 from rx150_env.envs.batch_robot import BatchRobot
 from rx150_env.envs.robot import RX150Robot
+from rx150_env.envs.tasks.base import ROWS, goal_distance
 from rx150_env.envs.tasks.pick_place import (
     PICK_PLACE_TASK_LAYOUT,
     PickPlaceTask,
     distance_reward,
-    goal_distance,
 )
-from rx150_env.envs.tasks.reach import ReachTask
-from rx150_env.envs.tasks.waypoints import _LIMIT_MARGIN, WaypointsTask
+from rx150_env.envs.tasks.reach import ReachTask, reach_reward
+from rx150_env.envs.tasks.waypoints import (
+    LIMIT_MARGIN,
+    WaypointsTask,
+    limit_penetration,
+    tracking_distance,
+    tracking_terminated,
+    waypoints_reward_terms,
+)
 from rx150_env.missions.scoring import score_episode
 
 __all__ = [
@@ -43,17 +54,6 @@ __all__ = [
 
 #: An info column: the values for the worlds of a call (an array, or a list of objects).
 Column = Any
-
-
-def _smoothness(da: NDArray) -> NDArray:
-    """Row-wise ``da @ da``: ``vecdot`` runs the same BLAS dot as the single task's ``@``."""
-    return np.vecdot(da, da)
-
-
-def _sq(x: NDArray) -> NDArray:
-    """``x ** 2`` as Python computes it for a float (C ``pow``; NumPy's ``**`` multiplies,
-    which differs in the last bit now and then)."""
-    return np.float_power(x, 2.0)
 
 
 class BatchTask:
@@ -125,7 +125,7 @@ class BatchReachTask(BatchTask):
 
     def _store_world(self, world: int) -> None:
         self.target[world] = self.task.target
-        self.target32[world] = self.task._target32
+        self.target32[world] = self.task.target32
         if self.azimuth is not None:
             self.azimuth[world] = self.task.azimuth  # the single task's math.atan2, bit for bit
         if self.q_target is not None:
@@ -139,7 +139,7 @@ class BatchReachTask(BatchTask):
         if self.azimuth is not None:
             out[:, 6] = self.azimuth
         if self.q_target is not None:
-            j = self.task._tj
+            j = self.task.target_joint_at
             out[:, j : j + 5] = self.q_target
             out[:, j + 5 : j + 10] = self.q_target - self.robot.q_sensed
 
@@ -159,26 +159,11 @@ class BatchReachTask(BatchTask):
     def evaluate(
         self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
     ) -> tuple[NDArray, NDArray, NDArray, dict[str, Column], NDArray[np.intp]]:
-        t = self.task
         ee = self.robot.ee[ids].astype(np.float32)
-        dist = np.linalg.norm(ee - self.target32[ids], axis=-1).astype(np.float64)
-        smooth = -t.w_smoothness * _smoothness(actions - prev_actions)
-        thr = t.distance_threshold
-        if t.reward_type == "sparse":
-            reward_distance = -(dist > thr).astype(np.float64)
-        else:
-            reward_distance = -dist + t.precision_bonus * (
-                (dist < 2 * thr).astype(np.float64) + (dist < thr)
-            )
-        n = len(ids)
-        info = {
-            "distance": dist,
-            "is_success": dist < thr,
-            "reward_distance": reward_distance,
-            "reward_smoothness": smooth,
-        }
-        no = np.zeros(n, dtype=bool)
-        return reward_distance + smooth, no, no.copy(), info, np.zeros(0, dtype=np.intp)
+        dist = goal_distance(ee, self.target32[ids])
+        reward, info = reach_reward(self.task, dist, actions - prev_actions, ROWS)
+        no = np.zeros(len(ids), dtype=bool)
+        return reward, no, no.copy(), info, np.zeros(0, dtype=np.intp)
 
 
 class BatchWaypointsTask(BatchTask):
@@ -188,8 +173,8 @@ class BatchWaypointsTask(BatchTask):
     def __init__(self, task: WaypointsTask, robot: BatchRobot) -> None:
         super().__init__(task, robot)
         n = self.num_worlds
-        self.random = task._fixed is None
-        self._lookahead = np.array(task._lookahead_steps)
+        self.random = task.random_missions
+        self._lookahead = np.array(task.lookahead_steps)
         self._extra = int(self._lookahead.max())
         # Plan slots: slot 0 shared by every world (fixed mission), or slot i for world i.
         slots = n if self.random else 1
@@ -206,8 +191,8 @@ class BatchWaypointsTask(BatchTask):
         self._moving = np.zeros(n, dtype=bool)
         self.joint_log = np.zeros((n, self._length, 5))
         lo, hi = robot.single.joint_low, robot.single.joint_high
-        self._margin_low = lo + _LIMIT_MARGIN
-        self._margin_high = hi - _LIMIT_MARGIN
+        self._margin_low = lo + LIMIT_MARGIN
+        self._margin_high = hi - LIMIT_MARGIN
 
     def _alloc(self, slots: int, num_steps: int, num_wp: int) -> None:
         self._length = num_steps + 1  # rows of a plan: steps 0..num_steps
@@ -320,18 +305,8 @@ class BatchWaypointsTask(BatchTask):
         q = r.qpos[ids, :5]
         self.joint_log[ids, k] = q
         ee = r.ee[ids]
-        ex, ey, ez = ee[:, 0], ee[:, 1], ee[:, 2]
-        ref = self.ref_pos[slot, k]
-        dist = np.sqrt(_sq(ex - ref[:, 0]) + _sq(ey - ref[:, 1]) + _sq(ez - ref[:, 2]))
-        da = actions - prev_actions
-        depth = np.where(
-            q < self._margin_low,
-            self._margin_low - q,
-            np.where(q > self._margin_high, q - self._margin_high, 0.0),
-        )
-        into_margin = 0.0 + depth[:, 0]
-        for j in range(1, 5):
-            into_margin = into_margin + depth[:, j]
+        dist = tracking_distance(ee, self.ref_pos[slot, k], ROWS)
+        into_margin = limit_penetration(q, self._margin_low, self._margin_high, ROWS)
         waypoint = np.zeros(len(ids))
         hit_step = self.wp_step[slot] == k[:, None]  # (n, W)
         if hit_step.any():
@@ -339,25 +314,9 @@ class BatchWaypointsTask(BatchTask):
             near = np.sqrt((wd * wd).sum(axis=2)) <= t.waypoint_tolerance
             for j in range(hit_step.shape[1]):
                 waypoint = waypoint + np.where(hit_step[:, j] & near[:, j], t.w_waypoint, 0.0)
-        terms = {
-            "reward_tracking": -t.w_tracking * dist,
-            "reward_precision": t.w_precision * np.exp(-_sq(dist / t.waypoint_tolerance)),
-            "reward_smoothness": -t.w_smoothness * _smoothness(da),
-            "reward_joint_limit": -t.w_limit * into_margin / _LIMIT_MARGIN,
-            "reward_waypoint": waypoint,
-        }
-        reward = 0.0 + terms["reward_tracking"]
-        for name in ("reward_precision", "reward_smoothness", "reward_joint_limit"):
-            reward = reward + terms[name]
-        reward = reward + waypoint
-        n = len(ids)
-        if t.w_kernel > 0.0:  # as WaypointsTask: only when enabled
-            terms["reward_kernel"] = t.w_kernel * np.exp(-dist / t.kernel_scale)
-            reward = reward + terms["reward_kernel"]
-        if t.termination_error > 0.0:
-            terminated = dist > t.termination_error
-        else:
-            terminated = np.zeros(n, dtype=bool)
+        terms = waypoints_reward_terms(t, dist, actions - prev_actions, into_margin, waypoint, ROWS)
+        reward = sum(terms.values())
+        terminated = tracking_terminated(t, dist)
         truncated = (k >= self.num_steps[slot]) & ~terminated
         info: dict[str, Column] = {"tracking_error": dist, "time": k * t.dt, **terms}
         if t.termination_penalty > 0.0 and terminated.any():

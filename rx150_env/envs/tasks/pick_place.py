@@ -18,7 +18,7 @@ from rx150_env.envs.env import RX150Env
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import RX150Robot
-from rx150_env.envs.tasks.base import StepResult, Task, goal_observation_space
+from rx150_env.envs.tasks.base import StepResult, Task, goal_distance, goal_observation_space
 from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.sim.table_scene import DEFAULT_CUBE_XY, place_cube
 
@@ -58,12 +58,6 @@ PICK_PLACE_CAMERA: dict[str, Any] = {
     "lookat": np.array([0.15, 0.0, 0.05]),
 }
 _MAX_WEIGHT = 1e6
-
-
-def goal_distance(achieved32: NDArray, desired32: NDArray) -> NDArray:
-    """Distance (m) between float32 goals, over the last axis (one world or N): the step
-    reward, ``info["distance"]`` and HER's relabelled rewards all use it."""
-    return np.linalg.norm(achieved32 - desired32, axis=-1).astype(np.float64)
 
 
 def distance_reward(dist: NDArray, reward_type: str, threshold: float) -> NDArray:

@@ -15,7 +15,14 @@ from rx150_env.arm.kinematics import GRIPPER_HOME
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
-from rx150_env.envs.tasks.base import StepResult, Task, goal_observation_space
+from rx150_env.envs.tasks.base import (
+    SCALAR,
+    Ops,
+    StepResult,
+    Task,
+    goal_distance,
+    goal_observation_space,
+)
 from rx150_env.errors import ConfigError, check_choice, check_number
 
 __all__ = [
@@ -28,6 +35,8 @@ __all__ = [
     "GOAL_BLOCKS",
     "sample_reach_targets",
     "TARGET_JOINT_LAYOUT",
+    "reach_reward",
+    "reach_distance_reward",
 ]
 
 #: The task's own observation blocks.
@@ -140,6 +149,30 @@ class ReachConfig:
             object.__setattr__(self, name, value)
 
 
+def reach_distance_reward(task: ReachTask, dist: Any) -> Any:
+    """Reach's distance term for a distance, or an array of them (float64, equal values
+    either way): sparse ``-[d > threshold]``, or dense ``-d`` plus two precision bonuses that
+    sharpen the gradient where plain ``-d`` is nearly flat near the target."""
+    thr = task.distance_threshold
+    if task.reward_type == "sparse":
+        return -1.0 * (dist > thr)
+    return -dist + task.precision_bonus * (1.0 * (dist < 2 * thr) + (dist < thr))
+
+
+def reach_reward(task: ReachTask, dist: Any, da: NDArray, ops: Ops) -> tuple[Any, dict[str, Any]]:
+    """Reach's step reward and info for one world (``SCALAR``: ``dist`` a float, ``da`` the
+    (6,) action difference) or many (``ROWS``: (N,) distances, (N, 6) differences)."""
+    reward_distance = reach_distance_reward(task, dist)
+    smooth = -task.w_smoothness * ops.dot(da)
+    info = {
+        "distance": dist,
+        "is_success": dist < task.distance_threshold,
+        "reward_distance": reward_distance,
+        "reward_smoothness": smooth,
+    }
+    return reward_distance + smooth, info
+
+
 class ReachTask(Task):
     """Reach a target; see ``RX150ReachEnv``.
 
@@ -169,10 +202,10 @@ class ReachTask(Task):
         self.target_joint = cfg.target_joint
         if cfg.target_joint:
             self.obs_layout = self.obs_layout + TARGET_JOINT_LAYOUT
-        self._tj = 7 if cfg.target_azimuth else 6  # where the target_joint blocks start
+        self.target_joint_at = 7 if cfg.target_azimuth else 6  # where the target_joint blocks start
         self._relative = False
         self.target = np.array([0.25, 0.0, 0.2])
-        self._target32 = self.target.astype(np.float32)
+        self.target32 = self.target.astype(np.float32)
         self.azimuth = math.atan2(self.target[1], self.target[0])
         self.q_target = solve_ik(self.target).q
         self.goal_layout: ObsLayout | None = None
@@ -209,7 +242,7 @@ class ReachTask(Task):
         if "target" in options:
             target = _check_target(options["target"])
         self.target = target
-        self._target32 = self.target.astype(np.float32)
+        self.target32 = self.target.astype(np.float32)
         self.azimuth = math.atan2(target[1], target[0])
         if self.target_joint or self._relative:  # deterministic: no draw
             self.q_target = solve_ik(target).q
@@ -233,54 +266,30 @@ class ReachTask(Task):
             # lie within +-150 degrees). What it buys is measured in the README (PPO, Reach).
             out[6] = self.azimuth
         if self.target_joint:
-            j = self._tj
+            j = self.target_joint_at
             out[j : j + 5] = self.q_target
             out[j + 5 : j + 10] = self.q_target - robot.q_sensed
         # HER recomputes rewards from the achieved goal, so it is the true end effector (the
         # reward's), which only differs from the sensed one under randomisation.
         self._achieved = np.asarray(robot.ee, dtype=np.float32)
 
-    def _distance_reward(self, d: NDArray | float) -> NDArray | float:
-        """Distance term for a distance or an array of them (float64; equal values either way,
-        so the step reward and ``compute_reward`` agree bit for bit)."""
-        d = np.asarray(d, dtype=np.float64)
-        thr = self.distance_threshold
-        if self.reward_type == "sparse":
-            return -(d > thr).astype(np.float64)
-        # Two bonuses sharpen the gradient where plain -d is nearly flat near the target.
-        return -d + self.precision_bonus * ((d < 2 * thr).astype(np.float64) + (d < thr))
-
     def compute_reward(self, achieved_goal: NDArray, desired_goal: NDArray, info: Any) -> NDArray:
         """Vectorised reward for HER: distance terms of the goals plus the logged smoothness."""
-        d = np.linalg.norm(np.asarray(achieved_goal) - np.asarray(desired_goal), axis=-1)
+        d = goal_distance(np.asarray(achieved_goal), np.asarray(desired_goal))
         if isinstance(info, dict):
             smooth = info.get("reward_smoothness", 0.0)
         else:
             smooth = np.array([i.get("reward_smoothness", 0.0) for i in np.ravel(info)]).reshape(
                 np.shape(d)
             )
-        return self._distance_reward(d) + smooth
+        return reach_distance_reward(self, d) + smooth
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
-        # The distance is taken between the float32 goals exactly as the observation reports
-        # them, so that compute_reward(obs["achieved_goal"], obs["desired_goal"], info) equals
-        # the step reward bit for bit (SB3's check_env and HER relabelling rely on it).
-        ee = np.asarray(robot.ee, dtype=np.float32)
-        dist = float(np.linalg.norm(ee - self._target32, axis=-1))
-        da = action - prev_action
-        smooth = -self.w_smoothness * float(da @ da)
-        thr = self.distance_threshold
-        if self.reward_type == "sparse":
-            reward_distance = -float(dist > thr)
-        else:  # the scalar form of _distance_reward: the same float64 operations
-            reward_distance = -dist + self.precision_bonus * (float(dist < 2 * thr) + (dist < thr))
-        info = {
-            "distance": dist,
-            "is_success": dist < thr,
-            "reward_distance": reward_distance,
-            "reward_smoothness": smooth,
-        }
-        return reward_distance + smooth, False, False, info
+        # The distance between the float32 goals exactly as the observation reports them
+        # (goal_distance): compute_reward on the observation equals the step reward bit for bit.
+        dist = float(goal_distance(np.asarray(robot.ee, dtype=np.float32), self.target32))
+        reward, info = reach_reward(self, dist, action - prev_action, SCALAR)
+        return reward, False, False, info
 
     def reset_info(self, robot: RX150Robot) -> dict[str, Any]:
         dist = float(np.linalg.norm(np.array(robot.ee_position()) - self.target))

@@ -16,7 +16,7 @@ from rx150_env.envs.env import RX150Env
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
-from rx150_env.envs.tasks.base import StepResult, Task
+from rx150_env.envs.tasks.base import SCALAR, Ops, StepResult, Task
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.missions.mission import Mission, load_mission, random_mission
 from rx150_env.missions.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
@@ -29,6 +29,11 @@ __all__ = [
     "WAYPOINTS_OBS_LAYOUT",
     "WAYPOINTS_MAX_EPISODE_STEPS",
     "JOINT_REFERENCE_LAYOUT",
+    "LIMIT_MARGIN",
+    "tracking_distance",
+    "limit_penetration",
+    "waypoints_reward_terms",
+    "tracking_terminated",
 ]
 
 #: The task's own observation blocks (t is the time since the mission started).
@@ -66,7 +71,7 @@ JOINT_REFERENCE_LAYOUT = ObsLayout(
 #: The full observation in absolute mode (delta mode appends ``servo_target``).
 WAYPOINTS_OBS_LAYOUT = ROBOT_STATE_LAYOUT + WAYPOINTS_TASK_LAYOUT + COMMAND_LAYOUTS["absolute"]
 _LOOKAHEAD_S = (0.1, 0.2, 0.3)
-_LIMIT_MARGIN = 0.05  # rad: the joint-limit penalty grows inside this distance from a limit
+LIMIT_MARGIN = 0.05  # rad: the joint-limit penalty grows inside this distance from a limit
 _MAX_WEIGHT = 1e6  # reward weights above this are typos, and overflow float32 rewards
 #: Reference state initialisation never starts an episode closer than this to its end (s).
 _RSI_MIN_REMAINING_S = 1.0
@@ -119,6 +124,50 @@ class WaypointsConfig:
         for name, (low, high, low_open, unit) in self.RANGES.items():
             value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
             object.__setattr__(self, name, value)
+
+
+def tracking_distance(ee: Any, ref: Any, ops: Ops) -> Any:
+    """Distance (m) from the end effector to the reference: ``ee`` and ``ref`` are (x, y, z)
+    floats for one world (``SCALAR``) or (N, 3) rows / (N,) columns for many (``ROWS``)."""
+    ex, ey, ez = ee if ops is SCALAR else (ee[:, 0], ee[:, 1], ee[:, 2])
+    rx, ry, rz = ref if ops is SCALAR else (ref[:, 0], ref[:, 1], ref[:, 2])
+    return ops.sqrt(ops.sq(ex - rx) + ops.sq(ey - ry) + ops.sq(ez - rz))
+
+
+def limit_penetration(q: Any, margin_low: Any, margin_high: Any, ops: Ops) -> Any:
+    """How far (rad, summed over the five arm joints) the joints are inside the margins next
+    to their limits: per joint ``max(low - q, 0) + max(q - high, 0)``. ``q`` is five floats
+    (``SCALAR``) or (N, 5) rows (``ROWS``); the margins are five values either way."""
+    cols = q if ops is SCALAR else q.T
+    total = 0.0
+    for v, lo, hi in zip(cols, margin_low, margin_high, strict=True):
+        total = total + (ops.max0(lo - v) + ops.max0(v - hi))
+    return total
+
+
+def waypoints_reward_terms(
+    task: WaypointsTask, dist: Any, da: NDArray, into_margin: Any, waypoint: Any, ops: Ops
+) -> dict[str, Any]:
+    """The reward's terms (the ``reward_*`` infos; the reward is their sum) for one world or
+    many: tracking ``-w d``, precision ``w exp(-(d / tol)^2)``, smoothness ``-w |da|^2``, the
+    joint-limit margin, the waypoint bonus and, when enabled, the kernel ``w exp(-d / scale)``
+    (slope at the millimetre scale). The early-termination penalty is added where an episode
+    ends (``tracking_terminated``)."""
+    terms = {
+        "reward_tracking": -task.w_tracking * dist,
+        "reward_precision": task.w_precision * ops.exp(-ops.sq(dist / task.waypoint_tolerance)),
+        "reward_smoothness": -task.w_smoothness * ops.dot(da),
+        "reward_joint_limit": -task.w_limit * into_margin / LIMIT_MARGIN,
+        "reward_waypoint": waypoint,
+    }
+    if task.w_kernel > 0.0:  # only when enabled: the default infos keep their keys
+        terms["reward_kernel"] = task.w_kernel * ops.exp(-dist / task.kernel_scale)
+    return terms
+
+
+def tracking_terminated(task: WaypointsTask, dist: Any) -> Any:
+    """Early termination: the tracking error beyond ``termination_error`` (0: never)."""
+    return (task.termination_error > 0.0) & (dist > task.termination_error)
 
 
 class WaypointsTask(Task):
@@ -183,6 +232,11 @@ class WaypointsTask(Task):
         self.termination_error = check_number(value, "termination_error", 0.0, 1.0, unit="m")
 
     @property
+    def random_missions(self) -> bool:
+        """True for ``mission="random"``: every reset draws a new mission."""
+        return self._fixed is None
+
+    @property
     def needs_joint_plan(self) -> bool:
         """Whether the IK reference is planned (joint blocks or relative actions or RSI)."""
         return self.joint_reference or self._relative or self.reference_init > 0.0
@@ -191,7 +245,7 @@ class WaypointsTask(Task):
         self.dt = robot.dt
         self._relative = robot.action_mode == "relative"
         self._gripper_home_ctrl = float(GRIPPER_HOME)
-        self._lookahead_steps = [int(round(s / self.dt)) for s in _LOOKAHEAD_S]
+        self.lookahead_steps = [int(round(s / self.dt)) for s in _LOOKAHEAD_S]
         self._plan()  # a fixed mission that cannot fit the time limit fails here, at make()
 
     def _plan(self) -> None:
@@ -204,7 +258,7 @@ class WaypointsTask(Task):
                 f"{self.num_steps} steps, beyond the registered limit of "
                 f"{WAYPOINTS_MAX_EPISODE_STEPS} steps ({WAYPOINTS_MAX_EPISODE_STEPS * self.dt:g} s)"
             )
-        extra = max(self._lookahead_steps)
+        extra = max(self.lookahead_steps)
         self.times = np.arange(self.num_steps + 1 + extra) * self.dt
         self.ref_pos, self.ref_vel, _ = m.reference(self.times)
         # Index of the next waypoint at each step, and the control step nearest each
@@ -225,7 +279,7 @@ class WaypointsTask(Task):
         n = self.num_steps + 1
         k = np.arange(n)
         self._obs_abs = np.concatenate([self.ref_pos[:n], self.ref_vel[:n]], axis=1)
-        rel = [self.ref_pos[:n]] + [self.ref_pos[k + s] for s in self._lookahead_steps]
+        rel = [self.ref_pos[:n]] + [self.ref_pos[k + s] for s in self.lookahead_steps]
         rel.append(m.waypoints[self.next_wp])
         self._obs_rel = np.stack(rel, axis=1)  # (n, 5, 3)
         self._phase = self.times[:n] / m.duration
@@ -254,7 +308,7 @@ class WaypointsTask(Task):
         self.qd_ref = np.clip(qd, -_MAX_JOINT_SPEED, _MAX_JOINT_SPEED)
         n = self.num_steps + 1
         k = np.arange(n)
-        self._q_look = np.stack([q[k + s] for s in self._lookahead_steps], axis=1)  # (n, 3, 5)
+        self._q_look = np.stack([q[k + s] for s in self.lookahead_steps], axis=1)  # (n, 3, 5)
 
     def reset(
         self, robot: RX150Robot, np_random: np.random.Generator, options: dict[str, Any]
@@ -262,8 +316,8 @@ class WaypointsTask(Task):
         if self._fixed is None:
             self.mission = random_mission(np_random)
             self._plan()  # a fixed mission was planned once, in __init__
-        self._margin_low = (robot.joint_low + _LIMIT_MARGIN).tolist()
-        self._margin_high = (robot.joint_high - _LIMIT_MARGIN).tolist()
+        self._margin_low = (robot.joint_low + LIMIT_MARGIN).tolist()
+        self._margin_high = (robot.joint_high - LIMIT_MARGIN).tolist()
         self.k = 0
         self.score = None
         self.reset_qvel = None
@@ -317,33 +371,18 @@ class WaypointsTask(Task):
         q = robot.data.qpos[:5]
         self.joint_log[k] = q
         ex, ey, ez = robot.ee
-        rx, ry, rz = self._ref_list[k]
-        dist = math.sqrt((ex - rx) ** 2 + (ey - ry) ** 2 + (ez - rz) ** 2)
-        da = action - prev_action
-        # Penalise only the part of each joint inside the margin next to its limits (scalar
-        # math: five joints, on the hot path).
-        into_margin = 0.0
-        for v, lo, hi in zip(q.tolist(), self._margin_low, self._margin_high, strict=True):
-            if v < lo:
-                into_margin += lo - v
-            elif v > hi:
-                into_margin += v - hi
+        dist = tracking_distance((ex, ey, ez), self._ref_list[k], SCALAR)
+        # Scalar math on the hot path: five joints as floats, not arrays.
+        into_margin = limit_penetration(q.tolist(), self._margin_low, self._margin_high, SCALAR)
         waypoint = 0.0
         for i in self._wp_at_step.get(k, ()):
             wx, wy, wz = self.mission.waypoints[i]
             if math.dist((ex, ey, ez), (wx, wy, wz)) <= self.waypoint_tolerance:
                 waypoint += self.w_waypoint
-        terms = {
-            "reward_tracking": -self.w_tracking * dist,
-            "reward_precision": self.w_precision
-            * math.exp(-((dist / self.waypoint_tolerance) ** 2)),
-            "reward_smoothness": -self.w_smoothness * float(da @ da),
-            "reward_joint_limit": -self.w_limit * into_margin / _LIMIT_MARGIN,
-            "reward_waypoint": waypoint,
-        }
-        if self.w_kernel > 0.0:  # only when enabled: the default infos keep their keys
-            terms["reward_kernel"] = self.w_kernel * math.exp(-dist / self.kernel_scale)
-        terminated = 0.0 < self.termination_error < dist
+        terms = waypoints_reward_terms(
+            self, dist, action - prev_action, into_margin, waypoint, SCALAR
+        )
+        terminated = tracking_terminated(self, dist)
         if terminated and self.termination_penalty > 0.0:
             terms["reward_termination"] = -self.termination_penalty
         reward = sum(terms.values())
