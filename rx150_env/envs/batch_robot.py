@@ -25,9 +25,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.arm.kinematics import ee_position_rows
 from rx150_env.envs.batch_physics import BatchPhysics
-from rx150_env.envs.robot import NUM_ACTIONS, NUM_ARM, RX150Robot
+from rx150_env.envs.robot import (
+    NUM_ACTIONS,
+    NUM_ARM,
+    RX150Robot,
+    action_targets,
+    finite_targets,
+)
 from rx150_env.sim.delay import reset_ctrl_history
-from rx150_env.sim.randomization import RANDOMIZED_FIELDS
+from rx150_env.sim.randomization import RANDOMIZED_FIELDS, corrupt_readings
 from rx150_env.sim.servos import BatchProfiledServos
 
 __all__ = ["BatchRobot"]
@@ -66,8 +72,7 @@ class BatchRobot:
         if self.randomizer is not None:
             self._fields = {name: self.physics.expand(name) for name in RANDOMIZED_FIELDS}
             self._offset = np.zeros((n, NUM_ARM))
-            rec = self.randomizer.recipe
-            self._noise = rec.qpos_noise > 0.0 or rec.qvel_noise > 0.0
+            self._noise = self.randomizer.has_noise
             self._noise_rngs: list[np.random.Generator | None] = [None] * n
         # A history buffer (command delay, identified or drawn) is filled at every reset from
         # a scratch MjData, by the function the single robot uses.
@@ -157,16 +162,9 @@ class BatchRobot:
 
     def action_to_ctrl(self, actions: NDArray, ids: NDArray[np.intp] | None = None) -> NDArray:
         """Servo targets for (validated, clipped) actions (n, 6) of the worlds ``ids``
-        (``RX150Robot.action_to_ctrl`` row by row: the same operations)."""
-        r = self.single
-        if self.action_mode == "absolute":
-            return r.ctrl_center + r.ctrl_half_range * actions
-        if self.action_mode == "relative":
-            base = self.relative_base if ids is None else self.relative_base[ids]
-            target = base + r.delta_scale * actions
-            return np.clip(target, r.ctrl_low, r.ctrl_high, out=target)
-        target = self.targets(ids) + r.delta_scale * actions
-        return np.clip(target, r.ctrl_low, r.ctrl_high, out=target)
+        (``action_targets`` over rows, as ``RX150Robot.action_to_ctrl``)."""
+        base = self.relative_base if ids is None else self.relative_base[ids]
+        return action_targets(self.single, actions, base, lambda: self.targets(ids))
 
     def ctrl_to_action(self, ctrl: NDArray) -> NDArray:
         """The absolute-mode actions that command ``ctrl`` (rows)."""
@@ -206,9 +204,7 @@ class BatchRobot:
     def recover(self, ids: NDArray[np.intp]) -> None:
         """Put the diverged worlds ``ids`` back at their last sound state, at rest, keeping
         their finite targets (``RX150Robot.recover``)."""
-        r = self.single
-        ctrl = self.targets(ids)
-        ctrl = np.where(np.isfinite(ctrl), ctrl, r.ctrl_center)
+        ctrl = finite_targets(self.single, self.targets(ids))
         # As RX150Robot.recover: the world keeps its draw; the history and the profile restart
         # on the targets.
         self.reset(ids, self._good_qpos[ids], ctrl)
@@ -227,19 +223,17 @@ class BatchRobot:
             out[rows, 0:5] = self.qpos[rows, :5]
             out[rows, 5:10] = self.qvel[rows, :5]
         else:
-            # DomainRandomizer.observe_joints over rows: the same operations in the same order.
+            # DomainRandomizer.observe_joints over rows: one draw per world, one formula.
             q = self.qpos[rows, :NUM_ARM].copy()
             qd = self.qvel[rows, :NUM_ARM].copy()
-            q += self._offset[rows]
+            z = None
             if self._noise:
                 worlds = range(self.num_worlds) if ids is None else ids.tolist()
                 z = np.empty((len(q), 2 * NUM_ARM))
                 rngs = self._noise_rngs
                 for row, world in enumerate(worlds):
                     z[row] = rngs[world].standard_normal(2 * NUM_ARM)  # type: ignore[union-attr]
-                rec = self.randomizer.recipe
-                q += rec.qpos_noise * z[:, :NUM_ARM]
-                qd += rec.qvel_noise * z[:, NUM_ARM:]
+            corrupt_readings(q, qd, self._offset[rows], self.randomizer.recipe, z)
             out[rows, 0:5] = q
             out[rows, 5:10] = qd
             self._q_sensed[rows] = q
@@ -252,8 +246,7 @@ class BatchRobot:
         mode the current targets, normalised as ``RX150Robot.observe_command`` does)."""
         out[:, 0:NUM_ACTIONS] = actions
         if self.action_mode == "delta":
-            r = self.single
-            out[:, NUM_ACTIONS:] = (self.targets() - r.ctrl_center) / r.ctrl_half_range
+            out[:, NUM_ACTIONS:] = self.single.ctrl_to_action(self.targets())
 
     def render_data(self, world: int = 0) -> mujoco.MjData:
         """World ``world`` as an ``MjData`` with its kinematics computed (to render it)."""

@@ -38,6 +38,8 @@ __all__ = [
     "ROBOT_STATE_LAYOUT",
     "COMMAND_LAYOUTS",
     "SceneEditor",
+    "action_targets",
+    "finite_targets",
 ]
 
 ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
@@ -96,6 +98,29 @@ _DIVERGENCE_WARNINGS = np.array(
     ]
 )
 _STATE_LIMIT = 1e6  # |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed
+
+
+def action_targets(
+    robot: RX150Robot, actions: NDArray, relative_base: NDArray, current: Callable[[], NDArray]
+) -> NDArray:
+    """Servo targets for validated, clipped actions in [-1, 1]^6: one (6,) action or (N, 6)
+    rows (the batched env), with the same float64 operations.
+
+    ``absolute``: centre + half range x action; ``relative``: ``relative_base`` (what a zero
+    action commands, set by the task) + delta scale x action; ``delta``: the ``current()``
+    targets + delta scale x action. Relative and delta targets are clipped to the servo range.
+    """
+    if robot.action_mode == "absolute":
+        return robot.ctrl_center + robot.ctrl_half_range * actions
+    base = relative_base if robot.action_mode == "relative" else current()
+    target = base + robot.delta_scale * actions
+    return np.clip(target, robot.ctrl_low, robot.ctrl_high, out=target)
+
+
+def finite_targets(robot: RX150Robot, ctrl: NDArray) -> NDArray:
+    """The targets a recovery keeps: ``ctrl`` where finite, the servo centre elsewhere (one
+    world or rows). Actions are validated, so they always are; the guard keeps it so."""
+    return np.where(np.isfinite(ctrl), ctrl, robot.ctrl_center)
 
 
 def _scene_path(scene: str | Path) -> Path:
@@ -299,13 +324,7 @@ class RX150Robot:
 
     def action_to_ctrl(self, action: NDArray) -> NDArray:
         """Servo targets for a (validated, clipped) action in [-1, 1]^6."""
-        if self.action_mode == "absolute":
-            return self.ctrl_center + self.ctrl_half_range * action
-        if self.action_mode == "relative":
-            target = self.relative_base + self.delta_scale * action
-            return np.clip(target, self.ctrl_low, self.ctrl_high, out=target)
-        target = self.targets + self.delta_scale * action
-        return np.clip(target, self.ctrl_low, self.ctrl_high, out=target)
+        return action_targets(self, action, self.relative_base, lambda: self.targets)
 
     def ctrl_to_action(self, ctrl: NDArray) -> NDArray:
         """The absolute-mode action that commands ``ctrl`` (inverse of ``action_to_ctrl``)."""
@@ -344,8 +363,7 @@ class RX150Robot:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = self._good_qpos
         self.data.qvel[:] = 0.0
-        # Keep the targets if they are finite (they always are: actions are validated).
-        self.data.ctrl[:] = np.where(np.isfinite(ctrl), ctrl, self.ctrl_center)
+        self.data.ctrl[:] = finite_targets(self, ctrl)
         self._start_servos()
         mujoco.mj_forward(self.model, self.data)
         self.ee = self.ee_position()
@@ -385,4 +403,4 @@ class RX150Robot:
         """Write the ``command_layout`` blocks: the latest action (and the targets in delta)."""
         out[0:NUM_ACTIONS] = action
         if self.action_mode == "delta":
-            out[NUM_ACTIONS:] = (self.targets - self.ctrl_center) / self.ctrl_half_range
+            out[NUM_ACTIONS:] = self.ctrl_to_action(self.targets)

@@ -62,6 +62,7 @@ from rx150_env.sim.delay import history_samples
 
 __all__ = [
     "RandomizationRecipe",
+    "corrupt_readings",
     "DEFAULT_RECIPE",
     "RECIPE_LIMITS",
     "load_recipe",
@@ -541,13 +542,30 @@ class DomainRandomizer:
         n = self.n_joints
         q = np.array(qpos[:n], dtype=np.float64)
         qd = np.array(qvel[:n], dtype=np.float64)
-        if self.last_draw is not None:
-            q += self.last_draw.calibration_offset
-        if self.recipe.qpos_noise > 0.0 or self.recipe.qvel_noise > 0.0:
-            z = rng.standard_normal(2 * n)
-            q += self.recipe.qpos_noise * z[:n]
-            qd += self.recipe.qvel_noise * z[n:]
+        offset = None if self.last_draw is None else self.last_draw.calibration_offset
+        z = rng.standard_normal(2 * n) if self.has_noise else None
+        corrupt_readings(q, qd, offset, self.recipe, z)
         return q, qd
+
+    @property
+    def has_noise(self) -> bool:
+        """Whether the recipe adds encoder noise (then every reading draws from a generator)."""
+        return self.recipe.qpos_noise > 0.0 or self.recipe.qvel_noise > 0.0
+
+
+def corrupt_readings(
+    q: NDArray, qd: NDArray, offset: NDArray | None, recipe: RandomizationRecipe, z: NDArray | None
+) -> None:
+    """Turn true joint angles and velocities into encoder readings, in place: calibration
+    ``offset`` plus ``recipe``'s noise times the standard normals ``z``. One world ((n,) rows,
+    ``z`` (2n,)) or many ((N, n), ``z`` (N, 2n)): the same float64 operations either way, so
+    the batched env's readings equal the single env's bit for bit."""
+    n = q.shape[-1]
+    if offset is not None:
+        q += offset
+    if z is not None:
+        q += recipe.qpos_noise * z[..., :n]
+        qd += recipe.qvel_noise * z[..., n:]
 
 
 def _add_point_mass(
