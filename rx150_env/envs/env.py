@@ -10,7 +10,6 @@ and ``dt``.
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 from pathlib import Path
@@ -23,7 +22,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rx150_env.envs.layout import ObsLayout
-from rx150_env.envs.robot import NUM_ACTIONS, RX150Robot
+from rx150_env.envs.robot import NUM_ACTIONS, RX150Robot, validate_actions
 from rx150_env.envs.tasks.base import Task
 from rx150_env.errors import ConfigError, check_keys, check_number
 
@@ -287,20 +286,8 @@ class RX150Env(gym.Env):
             info["randomization"] = drawn
         return obs, info
 
-    def _validate_action(self, action: Any) -> NDArray:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (NUM_ACTIONS,):
-            raise ConfigError(
-                f"action must have shape ({NUM_ACTIONS},) (waist, shoulder, elbow, wrist_angle, "
-                f"wrist_rotate, gripper); got shape {a.shape}"
-            )
-        # A finite sum proves every entry finite (one reduction instead of two on the hot path).
-        if not math.isfinite(a.sum()) and not np.isfinite(a).all():
-            raise ConfigError(f"action contains NaN or inf: {a.tolist()}; allowed range [-1, 1]")
-        return a.clip(-1.0, 1.0)
-
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        a = self._validate_action(action)
+        a = validate_actions(action)
         robot = self.robot
         self._prev_action, self._action = self._action, a
         ctrl = robot.action_to_ctrl(a)

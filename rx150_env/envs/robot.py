@@ -9,6 +9,7 @@ the end), and detects physics divergence and puts back the last finite state.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ __all__ = [
     "SceneEditor",
     "action_targets",
     "finite_targets",
+    "validate_actions",
 ]
 
 ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
@@ -98,6 +100,38 @@ _DIVERGENCE_WARNINGS = np.array(
     ]
 )
 _STATE_LIMIT = 1e6  # |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed
+
+
+def validate_actions(actions: Any, num_worlds: int | None = None) -> NDArray:
+    """Check an action ((6,), ``num_worlds`` None) or one row per world ((N, 6)) and clip it
+    to [-1, 1]: the one check the single and the batched env run before any physics.
+
+    Raises:
+        ConfigError: a wrong shape, or NaN / inf (naming the worlds that sent them).
+    """
+    a = np.asarray(actions, dtype=np.float64)
+    rows = num_worlds is not None
+    if a.shape != ((num_worlds, NUM_ACTIONS) if rows else (NUM_ACTIONS,)):
+        what = (
+            f"({num_worlds}, {NUM_ACTIONS}) (one row per world: " if rows else f"({NUM_ACTIONS},) ("
+        )
+        raise ConfigError(
+            f"action{'s' if rows else ''} must have shape {what}{', '.join(ACTUATOR_NAMES)}); "
+            f"got shape {a.shape}"
+        )
+    # A finite sum proves every entry finite (one reduction on the hot path); an infinite sum
+    # of finite entries (overflow) passes the second look.
+    if not math.isfinite(a.sum()):
+        if not rows and not np.isfinite(a).all():
+            raise ConfigError(f"action contains NaN or inf: {a.tolist()}; allowed range [-1, 1]")
+        if rows:
+            bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+            if bad.size:
+                raise ConfigError(
+                    f"actions of world(s) {bad.tolist()} contain NaN or inf "
+                    f"(world {bad[0]}: {a[bad[0]].tolist()}); allowed range [-1, 1]"
+                )
+    return a.clip(-1.0, 1.0)
 
 
 def action_targets(

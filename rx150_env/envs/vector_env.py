@@ -22,7 +22,6 @@ nthread=T, **env_kwargs)``, or directly (``RX150ReachVectorEnv(N)``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -36,7 +35,7 @@ from numpy.typing import NDArray
 from rx150_env.envs.batch_robot import BatchRobot
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
-from rx150_env.envs.robot import NUM_ACTIONS
+from rx150_env.envs.robot import NUM_ACTIONS, validate_actions
 from rx150_env.envs.tasks.batched import make_batch_task
 from rx150_env.envs.tasks.pick_place import RX150PickPlaceEnv
 from rx150_env.envs.tasks.reach import RX150ReachEnv
@@ -236,24 +235,6 @@ class RX150VectorEnv(VectorEnv):
         self._elapsed[ids] = 0
         return infos
 
-    def _validate_actions(self, actions: Any) -> NDArray:
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (self.num_envs, NUM_ACTIONS):
-            raise ConfigError(
-                f"actions must have shape ({self.num_envs}, {NUM_ACTIONS}) (one row per world: "
-                "waist, shoulder, elbow, wrist_angle, wrist_rotate, gripper); got shape "
-                f"{a.shape}"
-            )
-        # A finite sum proves every entry finite (one reduction on the hot path).
-        if not math.isfinite(a.sum()):
-            bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
-            if bad.size:
-                raise ConfigError(
-                    f"actions of world(s) {bad.tolist()} contain NaN or inf "
-                    f"(world {bad[0]}: {a[bad[0]].tolist()}); allowed range [-1, 1]"
-                )
-        return a.clip(-1.0, 1.0)
-
     def step(
         self, actions: Any
     ) -> tuple[
@@ -267,7 +248,7 @@ class RX150VectorEnv(VectorEnv):
         (reward 0, not terminated, not truncated, the reset info)."""
         if not self._was_reset:
             raise ConfigError("call reset() before step()")
-        a = self._validate_actions(actions)
+        a = validate_actions(actions, self.num_envs)
         n = self.num_envs
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)

@@ -15,7 +15,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.envs.robot import NUM_ACTIONS
+from rx150_env.envs.robot import NUM_ACTIONS, validate_actions
 from rx150_env.envs.tasks.waypoints import RX150WaypointsEnv
 from rx150_env.errors import ConfigError, check_number
 
@@ -85,7 +85,7 @@ class RX150WaypointsResidualEnv(RX150WaypointsEnv):
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        a = self._validate_action(action)
+        a = validate_actions(action)
         if self._last_obs is None:
             raise RuntimeError("call reset() before step()")
         base, _ = self.base_policy.predict(self._last_obs)
