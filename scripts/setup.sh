@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One-time set-up on a fresh machine (idempotent): system libraries for headless rendering,
 # a virtual environment in .venv, PyTorch (the CPU build when there is no NVIDIA GPU), and the
-# project with its train, video, interbotix, dev, logs, datasets and hardware extras.
+# project with its train, video, interbotix, dev, logs, datasets, hardware and warp extras, and
+# the check that mujoco-warp is of the installed MuJoCo's release series (pip does not check it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -44,7 +45,12 @@ fi
 STAMP="$VENV/.rx150-setup"
 want=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ] || ! "$VENV/bin/python" -c "import rx150_env" 2>/dev/null; then
-  $PIP install -e ".[train,video,interbotix,dev,logs,datasets,hardware]"
+  $PIP install -e ".[train,video,interbotix,dev,logs,datasets,hardware,warp]"
   echo "$want" > "$STAMP"
+fi
+# mujoco-warp reads MuJoCo's model structs: the two must be of one release series.
+if ! "$VENV/bin/python" -m rx150_env.envs.warp_setup; then
+  echo "setup: error: mujoco-warp does not match mujoco (see above); pip install -e '.[warp]'" >&2
+  exit 1
 fi
 echo "setup: done ($("$VENV/bin/python" -c 'import rx150_env; print("rx150-env", rx150_env.__version__)'))"

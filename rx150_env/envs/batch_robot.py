@@ -1,7 +1,8 @@
 """The robot layer over N worlds: ``RX150Robot``'s servo interface and state, as arrays.
 
 ``BatchRobot`` takes its constants (servo ranges, delta scale, keyframes, joint limits) from
-one ``RX150Robot`` and runs N copies of its model in a ``BatchPhysics``. It maps (N, 6)
+one ``RX150Robot`` and runs N copies of its model in a ``BatchPhysics`` (or, with
+``backend="warp"``, a ``WarpPhysics`` of the same interface on MuJoCo Warp). It maps (N, 6)
 actions to servo targets, steps, reports the DH end effector of every world, keeps each
 world's last sound state and puts it back when a world's physics diverges, exactly as
 ``RX150Env`` does for one world. Like ``RX150Robot`` it knows no task.
@@ -32,11 +33,15 @@ from rx150_env.envs.robot import (
     action_targets,
     finite_targets,
 )
+from rx150_env.errors import ConfigError, check_choice
 from rx150_env.sim.delay import reset_ctrl_history
 from rx150_env.sim.randomization import RANDOMIZED_FIELDS, corrupt_readings
 from rx150_env.sim.servos import BatchProfiledServos
 
-__all__ = ["BatchRobot"]
+__all__ = ["BatchRobot", "BACKENDS"]
+
+#: Physics backends of the batched worlds.
+BACKENDS = ("mujoco", "warp")
 
 
 class BatchRobot:
@@ -45,7 +50,10 @@ class BatchRobot:
     Args:
         robot: The single robot whose model, frame skip and action mapping every world uses.
         num_worlds: Number of worlds (see ``BatchPhysics``).
-        nthread: Threads; None for the usable cores.
+        nthread: Threads; None for the usable cores (``backend="mujoco"`` only).
+        backend: ``"mujoco"`` (``BatchPhysics``: ``mujoco.batch`` on a thread pool) or
+            ``"warp"`` (``WarpPhysics``: MuJoCo Warp, float32, on a Warp device).
+        device: The Warp device of ``backend="warp"`` (None: Warp's default).
 
     Attributes:
         ee: (N, 3) DH end-effector positions, updated by ``reset`` and ``step`` (m).
@@ -54,9 +62,30 @@ class BatchRobot:
         randomizer: The single robot's ``DomainRandomizer``, or None.
     """
 
-    def __init__(self, robot: RX150Robot, num_worlds: int, nthread: int | None = None) -> None:
+    def __init__(
+        self,
+        robot: RX150Robot,
+        num_worlds: int,
+        nthread: int | None = None,
+        backend: str = "mujoco",
+        device: str | None = None,
+    ) -> None:
         self.single = robot
-        self.physics = BatchPhysics(robot.model, num_worlds, robot.frame_skip, nthread)
+        backend = check_choice(backend, "backend", BACKENDS)
+        self.backend = backend
+        self.physics: Any
+        if backend == "mujoco":
+            if device is not None:
+                raise ConfigError(f"device is for backend='warp'; got device={device!r}")
+            self.physics = BatchPhysics(robot.model, num_worlds, robot.frame_skip, nthread)
+        else:
+            if nthread is not None:
+                raise ConfigError(
+                    f"nthread is for backend='mujoco' (Warp schedules its own); got {nthread!r}"
+                )
+            from rx150_env.envs.warp_physics import WarpPhysics  # optional: mujoco-warp
+
+            self.physics = WarpPhysics(robot.model, num_worlds, robot.frame_skip, device)
         self.num_worlds = self.physics.num_worlds
         self.action_mode = robot.action_mode
         self.finger_qpos_adr = robot.finger_qpos_adr

@@ -18,6 +18,13 @@ world's arm targets reach its servos through its own time-based profile.
 
 Made through ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
 nthread=T, **env_kwargs)``, or directly (``RX150ReachVectorEnv(N)``).
+
+``backend="warp"`` runs the physics on MuJoCo Warp instead (``WarpPhysics``: float32, on a
+GPU or Warp's CPU device, ``device=``); everything above the physics (task formulas, resets,
+randomisation, identified parameters, the servo profile, infos) is the same code. It equals
+the ``mujoco`` backend to float32 accuracy (docs/warp.md states the tolerance), not bit for
+bit. ``device_arrays=True`` returns observations, rewards, terminations and truncations as
+torch tensors on the physics device (see ``RX150VectorEnv``).
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from rx150_env.envs.batch_robot import BatchRobot
+from rx150_env.envs.batch_robot import BACKENDS, BatchRobot
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import NUM_ACTIONS, validate_actions
@@ -41,7 +48,7 @@ from rx150_env.envs.tasks.pick_place import RX150PickPlaceEnv
 from rx150_env.envs.tasks.reach import RX150ReachEnv
 from rx150_env.envs.tasks.waypoints import WAYPOINTS_MAX_EPISODE_STEPS, RX150WaypointsEnv
 from rx150_env.envs.vector_info import InfoBuilder
-from rx150_env.errors import ConfigError, check_keys, check_number
+from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
 
 __all__ = [
     "RX150VectorEnv",
@@ -49,10 +56,13 @@ __all__ = [
     "RX150WaypointsVectorEnv",
     "RX150PickPlaceVectorEnv",
     "MAX_NUM_ENVS",
+    "MAX_NUM_ENVS_WARP",
 ]
 
 #: Most worlds one vector env accepts (memory: a Waypoints world logs its episode's joints).
 MAX_NUM_ENVS = 16384
+#: Most worlds with ``backend="warp"`` (a GPU holds them; a world's state is ~20 kB there).
+MAX_NUM_ENVS_WARP = 65536
 
 
 class RX150VectorEnv(VectorEnv):
@@ -63,8 +73,19 @@ class RX150VectorEnv(VectorEnv):
             ``env_kwargs`` to validate them and to supply the model, the action mapping and
             the task parameters.
         num_envs: Number of worlds, 1 to ``MAX_NUM_ENVS``.
-        nthread: Physics threads, 1 to 1024; None (default) for the usable cores.
+        nthread: Physics threads, 1 to 1024; None (default) for the usable cores
+            (``backend="mujoco"`` only).
         max_episode_steps: The registered time limit (``TimeLimit``'s), or None for none.
+        backend: ``"mujoco"`` (default: ``mujoco.batch`` on a thread pool, bit for bit the
+            single env) or ``"warp"`` (MuJoCo Warp, float32; needs the ``warp`` extra).
+        device: Warp device for ``backend="warp"`` (``"cpu"``, ``"cuda:0"``; None: Warp's
+            default, the first GPU where there is one).
+        device_arrays: Return torch tensors on the physics device instead of NumPy arrays
+            (observations, rewards, terminated, truncated; infos stay NumPy) and accept
+            torch actions. On Warp's CPU device (and with ``backend="mujoco"``) the tensors
+            share the NumPy buffers (no copy); on a GPU each is one host-to-device copy per
+            step, as the task formulas run in NumPy. ``physics_state()`` gives the physics
+            state itself as device tensors without a copy.
         **env_kwargs: The single env's keywords (task, robot, ``randomize``,
             ``model_params``, ``servo_profile``; ``render_mode`` is refused). The single
             env's model is the randomiser's scratch: after a reset it holds the last drawn
@@ -84,9 +105,16 @@ class RX150VectorEnv(VectorEnv):
         *,
         nthread: int | None = None,
         max_episode_steps: int | None = None,
+        backend: str = "mujoco",
+        device: str | None = None,
+        device_arrays: bool = False,
         **env_kwargs: Any,
     ) -> None:
-        n = check_number(num_envs, "num_envs", 1, MAX_NUM_ENVS, integer=True)
+        backend = check_choice(backend, "backend", BACKENDS)
+        limit = MAX_NUM_ENVS if backend == "mujoco" else MAX_NUM_ENVS_WARP
+        n = check_number(num_envs, "num_envs", 1, limit, integer=True)
+        if not isinstance(device_arrays, bool):
+            raise ConfigError(f"device_arrays must be True or False; got {device_arrays!r}")
         if max_episode_steps is not None:
             max_episode_steps = check_number(
                 max_episode_steps, "max_episode_steps", 1, 10**9, integer=True
@@ -100,7 +128,15 @@ class RX150VectorEnv(VectorEnv):
         single = make_single(**env_kwargs)
         self.single_env = single
         self.num_envs = n
-        self.robot = BatchRobot(single.robot, n, nthread)
+        self.robot = BatchRobot(single.robot, n, nthread, backend, device)
+        self.backend = backend
+        self.device_arrays = device_arrays
+        self._torch_device: Any = None
+        if device_arrays:
+            import torch  # optional: the train extra
+
+            dev = getattr(self.robot.physics, "device", None)
+            self._torch_device = torch.device("cpu" if dev is None or dev.is_cpu else str(dev))
         self.task = make_batch_task(single.task, self.robot)
         self.max_episode_steps = max_episode_steps
         self.single_observation_space = single.observation_space
@@ -192,7 +228,8 @@ class RX150VectorEnv(VectorEnv):
         self._autoreset[ids] = False
         self._was_reset = True
         # A masked reset observes (draws noise for) only the reset worlds, as SyncVectorEnv.
-        return self._observation(None if ids is self._all else ids), info.build()
+        obs = self._observation(None if ids is self._all else ids)
+        return self._out(obs), info.build()
 
     def _observation(self, ids: NDArray[np.intp] | None = None) -> Any:
         # Only the worlds ``ids`` (None: all) draw observation noise; the rows of the others
@@ -248,6 +285,8 @@ class RX150VectorEnv(VectorEnv):
         (reward 0, not terminated, not truncated, the reset info)."""
         if not self._was_reset:
             raise ConfigError("call reset() before step()")
+        if self._torch_device is not None and hasattr(actions, "detach"):
+            actions = actions.detach().cpu().numpy()  # a torch tensor (one copy from a GPU)
         a = validate_actions(actions, self.num_envs)
         n = self.num_envs
         rewards = np.zeros(n)
@@ -265,7 +304,35 @@ class RX150VectorEnv(VectorEnv):
         if step_ids.size:
             self._step_worlds(a, step_ids, sel, rewards, terminated, truncated, info)
         self._autoreset = terminated | truncated
-        return self._observation(), rewards, terminated, truncated, info.build()
+        obs = self._observation()
+        if self._torch_device is None:
+            return obs, rewards, terminated, truncated, info.build()
+        out = self._out
+        return out(obs), out(rewards), out(terminated), out(truncated), info.build()
+
+    def _out(self, x: Any) -> Any:
+        """``x`` as handed to the caller: NumPy, or with ``device_arrays`` torch tensors on
+        the physics device (``torch.from_numpy``: the same buffer on the CPU)."""
+        if self._torch_device is None:
+            return x
+        import torch
+
+        if isinstance(x, dict):
+            return {k: self._out(v) for k, v in x.items()}
+        t = torch.from_numpy(x)
+        return t if self._torch_device.type == "cpu" else t.to(self._torch_device)
+
+    def physics_state(self) -> dict[str, Any]:
+        """The physics state as torch tensors without copies (``backend="warp"``: the MuJoCo
+        Warp device arrays through ``warp.to_torch``, float32; ``"mujoco"``: the live float64
+        host arrays): ``qpos``, ``qvel``, ``ctrl`` (and ``xpos``, ``sensordata`` on warp)."""
+        import torch
+
+        physics = self.robot.physics
+        if self.backend == "mujoco":
+            return {k: torch.from_numpy(getattr(physics, k)) for k in ("qpos", "qvel", "ctrl")}
+        wp = physics._wp
+        return {k: wp.to_torch(v) for k, v in physics.device_state().items()}
 
     def _step_worlds(
         self,
@@ -319,8 +386,8 @@ class RX150VectorEnv(VectorEnv):
         self._autoreset[ids] = False
         obs = self._observation(ids)
         if isinstance(obs, dict):
-            return {k: v[ids] for k, v in obs.items()}, infos
-        return obs[ids], infos
+            return self._out({k: v[ids] for k, v in obs.items()}), infos
+        return self._out(obs[ids]), infos
 
     def render_data(self, world: int = 0) -> Any:
         """World ``world`` as an ``MjData`` (kinematics computed), e.g. to render it."""
