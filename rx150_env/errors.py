@@ -4,6 +4,10 @@ Every error the project raises on purpose derives from ``RX150Error``; the ones 
 value was wrong are also ``ValueError`` (what callers caught before this module existed), so
 ``except ValueError`` keeps working. Messages name the field and the allowed range.
 
+``check_name`` is its counterpart for names that end up in file paths, topics or generated code
+(robot names, topic names): a whole-string match of a pattern, so ``..``, ``/`` runs, spaces,
+quotes and newlines never pass.
+
 ``check_number`` is the single place that decides what counts as a number: Python and NumPy
 integers/floats and 0-d arrays are accepted, ``bool`` never is (``True`` is not a frame skip),
 NaN and inf never are, and the range is checked after the conversion so ``1e308`` cannot slip
@@ -14,6 +18,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import re
 from collections.abc import Iterable
 from typing import Any
 
@@ -27,6 +32,8 @@ __all__ = [
     "check_number",
     "check_choice",
     "check_keys",
+    "check_name",
+    "ROS_NAME",
 ]
 
 
@@ -138,3 +145,32 @@ def check_keys(given: Iterable[str], allowed: Iterable[str], name: str) -> None:
     for key in given:
         if key not in allowed_set:
             raise ConfigError(f"{name}: unknown key {key!r}; allowed: {sorted(allowed_set)}")
+
+
+#: A ROS graph resource name: tokens of letters, digits and underscores, none starting with a
+#: digit, joined by ``/``, with at most one leading ``/`` (``rx150``, ``left/arm_1``,
+#: ``/rx150/joint_states``). No ``.``, ``..``, spaces or quotes: safe in a path and in code.
+ROS_NAME = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def check_name(
+    value: Any,
+    name: str,
+    *,
+    pattern: re.Pattern[str] = ROS_NAME,
+    allowed: str = "a ROS name: letters, digits and _ in tokens joined by / (e.g. left/arm_1)",
+    max_length: int = 256,
+) -> str:
+    """Return ``value`` if it is a ``str`` that ``pattern`` matches whole; else a ``ConfigError``.
+
+    Args:
+        value: The name to check.
+        name: The field's name, used in the message.
+        pattern: What a valid name looks like (default ``ROS_NAME``).
+        allowed: How the message describes ``pattern``.
+        max_length: Longest name accepted.
+    """
+    if not isinstance(value, str) or len(value) > max_length or not pattern.fullmatch(value):
+        shown = value if not isinstance(value, str) or len(value) <= 80 else value[:80] + "..."
+        raise ConfigError(f"{name} must be {allowed}; got {shown!r}")
+    return value

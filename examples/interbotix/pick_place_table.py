@@ -7,8 +7,8 @@ with the waist and only its position is placed.
 
 Real arm:   ros2 launch interbotix_xsarm_control xsarm_control.launch.py robot_model:=rx150
             (a 3 cm cube at PICK on the desk the arm stands on), then python3 pick_place_table.py
-Simulated:  rx150 run-script examples/interbotix/pick_place_table.py --scene table \\
-                --cube 0.25 0 --place 0.2 0.15
+Simulated:  rx150 run-script --scene table --cube 0.25 0 --place 0.2 0.15 \\
+                examples/interbotix/pick_place_table.py
 """
 
 import math

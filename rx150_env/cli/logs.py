@@ -193,10 +193,16 @@ def _cmd_excite(args: argparse.Namespace) -> int:
         accel_time=args.accel_time,
         period=args.period,
     )
-    path = write_script(args.out, config, robot_model=args.robot_model)
+    try:
+        path = write_script(
+            args.out, config, robot_model=args.robot_model, robot_name=args.robot_name
+        )
+    except ConfigError as exc:  # name the command-line option
+        raise ConfigError(str(exc).replace("robot_name", "--robot-name")) from None
+    ns = (args.robot_name or args.robot_model).strip("/")
     print(
-        f"wrote {path}: run it on the arm while recording /{args.robot_model}/joint_states and "
-        f"/{args.robot_model}/commands/*, then\n  rx150 sysid BAG --moving-time "
+        f"wrote {path}: run it on the arm while recording /{ns}/joint_states and "
+        f"/{ns}/commands/*, then\n  rx150 sysid BAG --moving-time "
         f"{config.moving_time} --accel-time {config.accel_time} --out params.yaml"
     )
     return 0
@@ -287,5 +293,14 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--moving-time", type=float, default=0.6)
     p.add_argument("--accel-time", type=float, default=0.2)
     p.add_argument("--period", type=float, default=0.75, help="time between goals (s)")
-    p.add_argument("--robot-model", default="rx150")
+    p.add_argument(
+        "--robot-model",
+        default="rx150",
+        choices=["rx150"],
+        help="the arm the excitation is written for (its goals are the RX150's limits)",
+    )
+    p.add_argument(
+        "--robot-name",
+        help="the arm's namespace, a ROS name such as arm_1 (default: the robot model)",
+    )
     handlers["excite"] = _cmd_excite

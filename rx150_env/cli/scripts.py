@@ -4,17 +4,22 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable
 
 from rx150_env.errors import ConfigError
 
 
 def _run_script_options(p: argparse.ArgumentParser) -> None:
-    """The options of ``run-script`` (accepted before the script or among its arguments)."""
+    """The options of ``run-script`` (before the script: what follows it is the script's)."""
     p.add_argument("--as-model", choices=["rx150"], help="run another model's script as rx150")
     p.add_argument("--realtime", action="store_true", help="physics at wall-clock speed")
     p.add_argument("--log", metavar="DIR", help="write calls.jsonl and the joint log here")
-    p.add_argument("--video", metavar="FILE", help="render an mp4 (GIF without ffmpeg)")
+    p.add_argument(
+        "--video",
+        action="store_true",
+        help="also render video.mp4 (GIF without ffmpeg) into the --log folder",
+    )
     p.add_argument(
         "--max-sim-time",
         type=float,
@@ -72,24 +77,46 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _option_strings() -> frozenset[str]:
+    p = argparse.ArgumentParser(add_help=False)
+    _run_script_options(p)
+    return frozenset(s for a in p._actions for s in a.option_strings)
+
+
 #: ``run-script --scene`` names -> shipped scenes (``rx150_env.sim.model.SCENES``).
 _RUN_SCRIPT_SCENES = {"floor": "scene", "table": "scene_table"}
 
 
+#: Suffixes that mark a video file named where the script should be (``--video FILE``, the
+#: form before ``--video`` became a flag as in ``baseline`` and ``evaluate``).
+_VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
 def _cmd_run_script(args: argparse.Namespace) -> int:
-    # Our options may also follow the script among its arguments; after "--" all are the
-    # script's own.
-    rest, tail = list(args.script_args), []
-    if "--" in rest:
-        i = rest.index("--")
-        rest, tail = rest[:i], rest[i + 1 :]
-    extra = argparse.ArgumentParser(add_help=False)
-    _run_script_options(extra)
-    defaults = vars(extra.parse_args([]))
-    ours, script_argv = extra.parse_known_args(rest)
-    for key, value in vars(ours).items():
-        if value != defaults[key]:
-            setattr(args, key, value)
+    from pathlib import Path
+
+    # Everything after the script is its own argv, untouched (one argparse.REMAINDER from the
+    # script on, no prefix matching): "--max 10", "--log x" or "--" there are the script's.
+    rest = list(args.script_args)
+    if rest[:1] == ["--"]:  # "--" before the script ends run-script's options
+        rest = rest[1:]
+    if not rest:
+        raise ConfigError("give the script to run: rx150 run-script [OPTIONS] SCRIPT [ARGS ...]")
+    args.script, script_argv = rest[0], rest[1:]
+    if Path(args.script).suffix.lower() in _VIDEO_SUFFIXES:
+        raise ConfigError(
+            f"--video is a flag (as in rx150 baseline and evaluate): it writes video.mp4 into "
+            f"the --log folder; drop the file name {args.script!r} and give --log DIR"
+        )
+    if args.video and not args.log:
+        raise ConfigError("--video writes video.mp4 into the log folder: give --log DIR too")
+    ours = sorted({a.split("=")[0] for a in script_argv} & _OPTION_STRINGS)
+    if ours:
+        print(
+            f"rx150 run-script: note: {', '.join(ours)} after the script reach(es) the script "
+            "untouched; run-script's own options go before the script",
+            file=sys.stderr,
+        )
     if args.video:
         import torch  # noqa: F401  (before any GL context: see README, "Pitfalls")
     from rx150_env.interbotix.sim.runner import check_place, run_script
@@ -130,14 +157,18 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
     )
     result = run_script(
         args.script,
-        script_argv + tail,
+        script_argv,
         options=options,
         log_dir=args.log,
-        video=args.video,
+        video=True if args.video else None,
         force_sim=args.force_sim or factory is not None,
         place=None if args.place is None else check_place(args.place, "--place"),
+        hard_exit=True,  # a script that will not stop ends with the process, logs kept
     )
     return result.exit_code
+
+
+_OPTION_STRINGS = _option_strings()
 
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
@@ -145,8 +176,14 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p = sub.add_parser(
         "run-script",
         help="run an Interbotix arm Python script, unchanged, against the simulated RX150",
+        allow_abbrev=False,  # "--max" is not "--max-sim-time"
     )
     _run_script_options(p)
-    p.add_argument("script", help="the script (written for the real arm's Python API)")
-    p.add_argument("script_args", nargs=argparse.REMAINDER, help="the script's own arguments")
+    p.add_argument(
+        "script_args",
+        nargs=argparse.REMAINDER,
+        metavar="SCRIPT [ARGS ...]",
+        help="the script (written for the real arm's Python API), then its own arguments, "
+        "passed untouched (run-script's options go before the script)",
+    )
     handlers["run-script"] = _cmd_run_script

@@ -32,13 +32,14 @@ from numpy.typing import NDArray
 
 from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES, GRIPPER_HOME, ee_position
 from rx150_env.arm.servo_profile import ServoProfile
-from rx150_env.errors import ConfigError, check_number
+from rx150_env.errors import ConfigError, check_choice, check_name, check_number
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.sim.delay import reset_ctrl_history
 from rx150_env.sim.model import load_model
 from rx150_env.sim.params import ModelParams
 
 __all__ = [
+    "EXCITE_MODELS",
     "ExcitationConfig",
     "CENTER_POSE",
     "AMPLITUDES",
@@ -252,6 +253,8 @@ try:  # ROS 2 (Galactic and later)
 except ImportError:  # ROS 1
     from interbotix_xs_modules.arm import InterbotixManipulatorXS
 
+ROBOT_MODEL = {robot_model!r}  # the excitation's goals are the RX150's joint limits
+ROBOT_NAME = {robot_name!r}  # the topic namespace
 MOVING_TIME = {moving_time!r}  # s, Profile_Velocity of every move (one profile for the whole run)
 ACCEL_TIME = {accel_time!r}  # s, Profile_Acceleration
 PERIOD = {period!r}  # s between goals (>= MOVING_TIME: every move finishes)
@@ -272,7 +275,7 @@ def approach(start, target):
 
 def main():
     bot = InterbotixManipulatorXS(
-        robot_model="{robot_model}", group_name="arm", gripper_name="gripper"
+        robot_model=ROBOT_MODEL, robot_name=ROBOT_NAME, group_name="arm", gripper_name="gripper"
     )
     try:  # ROS 2 Humble and later start the node explicitly
         from interbotix_common_modules.common_robot.robot import robot_startup
@@ -299,13 +302,30 @@ if __name__ == "__main__":
 '''
 
 
+#: Robot models the excitation is written for (its goals respect the RX150's limits).
+EXCITE_MODELS = ("rx150",)
+
+
 def write_script(
     path: str | Path,
     config: ExcitationConfig = ExcitationConfig(),
     robot_model: str = "rx150",
+    robot_name: str | None = None,
 ) -> Path:
-    """Write the excitation as an Interbotix-API Python script (see the module docstring)."""
+    """Write the excitation as an Interbotix-API Python script (see the module docstring).
+
+    ``robot_model`` must be one of ``EXCITE_MODELS`` and ``robot_name`` (default: the model)
+    a ROS name (``rx150_env.errors.check_name``); both enter the script as Python literals
+    (``repr``), after validation, so no argument text ever becomes code.
+
+    Raises:
+        ConfigError: an unknown model or a name that is not a ROS name.
+    """
     import rx150_env
+
+    check_choice(robot_model, "robot_model", EXCITE_MODELS)
+    robot_name = robot_model if robot_name is None else robot_name
+    check_name(robot_name, "robot_name")
 
     goals = excitation_goals(config)
     commands = excitation_commands(None, config)
@@ -314,8 +334,9 @@ def write_script(
     out = Path(path)
     text = _SCRIPT.format(
         version=rx150_env.__version__,
-        robot=robot_model,
+        robot=robot_name.strip("/"),
         robot_model=robot_model,
+        robot_name=robot_name,
         name=out.name,
         moving_time=config.moving_time,
         accel_time=config.accel_time,

@@ -429,7 +429,7 @@ CLI_ERRORS = {
     "evaluate-negative-seed": (["evaluate", "{tmp}", "--seed", "-1"], ["seed", "-1"]),
     "convert-nothing-to-convert": (["convert", "{tmp}", "--trust-pickle"], ["no vecnormalize.pkl"]),
     "convert-without-trust": (["convert", "{pickle_run}"], ["--trust-pickle", "arbitrary code"]),
-    "run-script-log-is-a-file": (["run-script", "{file}", "--log", "{file}"], ["is a file"]),
+    "run-script-log-is-a-file": (["run-script", "--log", "{file}", "{file}"], ["is a file"]),
 }
 
 

@@ -159,10 +159,10 @@ def _script(tmp_path: Path, name: str, body: str) -> str:
 def test_run_script_log_is_replaced_whole_never_mixed(tmp_path, capsys) -> None:
     log = tmp_path / "log"
     a = _script(tmp_path, "a.py", "print('a')\n")
-    assert main(["run-script", a, "--log", str(log)]) == 0
+    assert main(["run-script", "--log", str(log), a]) == 0
     # A stale file of an earlier run (say objects.json of a table scene) must not survive.
     (log / "objects.json").write_text("{}\n")
-    assert main(["run-script", a, "--log", str(log)]) == 0
+    assert main(["run-script", "--log", str(log), a]) == 0
     assert not (log / "objects.json").exists() and (log / "calls.jsonl").is_file()
     assert (log / OUTPUT_MARKER).is_file()
 
@@ -173,7 +173,7 @@ def test_run_script_refuses_a_log_folder_of_other_files(tmp_path, capsys) -> Non
     (log / "thesis.tex").write_text("mine")
     ran = tmp_path / "ran"
     script = _script(tmp_path, "s.py", f"open({str(ran)!r}, 'w').close()\n")
-    assert main(["run-script", script, "--log", str(log)]) == 2
+    assert main(["run-script", "--log", str(log), script]) == 2
     assert "did not write" in capsys.readouterr().err
     assert not ran.exists()  # refused before the script ran
     assert sorted(p.name for p in log.iterdir()) == ["thesis.tex"]

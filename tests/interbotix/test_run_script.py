@@ -47,7 +47,7 @@ def _script(tmp_path: Path, body: str) -> Path:
     ],
 )
 def test_examples_run_with_every_call_succeeding(capsys, tmp_path, example, expected) -> None:
-    code, out, err = _run(capsys, str(EXAMPLES / example), "--log", str(tmp_path))
+    code, out, err = _run(capsys, "--log", str(tmp_path), str(EXAMPLES / example))
     assert code == 0, err
     calls = _calls(tmp_path)
     for name, n in expected.items():
@@ -78,7 +78,7 @@ def test_examples_run_with_every_call_succeeding(capsys, tmp_path, example, expe
 
 def test_lockstep_runs_are_byte_identical(capsys, tmp_path) -> None:
     for d in ("a", "b"):
-        code, *_ = _run(capsys, str(EXAMPLES / "joint_moves.py"), "--log", str(tmp_path / d))
+        code, *_ = _run(capsys, "--log", str(tmp_path / d), str(EXAMPLES / "joint_moves.py"))
         assert code == 0
     for name in ("joints.csv", "commands.csv", "calls.jsonl"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
@@ -119,7 +119,7 @@ def test_ros2_node_clock_and_startup_shutdown(capsys, tmp_path) -> None:
         "print('dt', (node.get_clock().now().nanoseconds - t0) / 1e9)\n"
         "robot_shutdown(node)\n",
     )
-    code, out, err = _run(capsys, str(script), "--log", str(tmp_path / "log"))
+    code, out, err = _run(capsys, "--log", str(tmp_path / "log"), str(script))
     assert code == 0, err
     assert "dt 2.0" in out
     # At home, bar the gravity droop of the servos (kp 50 N m/rad: ~0.02 rad at the elbow).
@@ -135,7 +135,7 @@ def test_other_models_need_as_model(capsys, tmp_path) -> None:
     )
     code, _, err = _run(capsys, str(script))
     assert code == 1 and "'wx250s' is not simulated; simulated models: ('rx150',)" in err
-    code, _, err = _run(capsys, str(script), "--as-model", "rx150")
+    code, _, err = _run(capsys, "--as-model", "rx150", str(script))
     # Mapped (with a warning); the 6-joint list then fails before anything moves.
     assert code == 1 and "runs as the simulated 'rx150'" in err
     assert "has 6 values; group 'arm' has 5 joints ('waist'" in err
@@ -150,14 +150,14 @@ def test_exit_status_exceptions_and_max_sim_time_pass_through(capsys, tmp_path) 
         "import time\nwhile True:\n    try:\n        time.sleep(1.0)\n"
         "    except Exception:\n        pass\n",
     )
-    code, _, err = _run(capsys, str(loop), "--max-sim-time", "5")
+    code, _, err = _run(capsys, "--max-sim-time", "5", str(loop))
     assert code == 124 and "max_sim_time = 5 s" in err
     missing = _script(tmp_path, "import interbotix_perception_modules.armtag\n")
     code, _, err = _run(capsys, str(missing))
     assert code == 1 and "'interbotix_perception_modules' is not simulated" in err
-    # Script arguments pass through; "--" ends ours.
+    # Script arguments pass through untouched; ours go before the script ("--" may end them).
     echo = _script(tmp_path, "import sys\nprint(sys.argv[1:])\n")
-    code, out, _ = _run(capsys, str(echo), "a", "--log", str(tmp_path / "l"), "--", "--log", "x")
+    code, out, _ = _run(capsys, "--log", str(tmp_path / "l"), "--", str(echo), "a", "--log", "x")
     assert code == 0 and "['a', '--log', 'x']" in out and (tmp_path / "l" / "calls.jsonl").is_file()
 
 
@@ -170,7 +170,7 @@ def test_never_shadows_a_real_install(capsys, tmp_path, monkeypatch) -> None:
     code, out, err = _run(capsys, str(script))
     assert code == 2 and "real ROS / Interbotix install is importable (rospy)" in err
     assert "ran" not in out
-    code, out, _ = _run(capsys, str(script), "--force-sim")
+    code, out, _ = _run(capsys, "--force-sim", str(script))
     assert code == 0 and "ran" in out
     assert "rospy" not in sys.modules or sys.modules["rospy"].__file__
 
@@ -188,9 +188,9 @@ def test_video_of_a_short_script(capsys, tmp_path, gl_backend, request) -> None:
         "bot = InterbotixManipulatorXS('rx150', gripper_name=None)\n"
         "bot.arm.set_single_joint_position('waist', 0.1, moving_time=0.1)\n",
     )
-    code, _, err = _run(capsys, str(script), "--video", str(tmp_path / "run.mp4"))
+    code, _, err = _run(capsys, "--video", "--log", str(tmp_path / "log"), str(script))
     assert code == 0, err
-    video = next(tmp_path.glob("run.*"))  # mp4, or GIF without ffmpeg
+    video = next((tmp_path / "log").glob("video.*"))  # mp4, or GIF without ffmpeg
     assert video.stat().st_size > 0 and f"video {video}" in err
 
 
@@ -203,8 +203,8 @@ def test_identified_parameters_drive_the_simulated_arm(capsys, tmp_path) -> None
         nominal.replace(kp=tuple(0.85 * k for k in nominal.kp), delay=0.01),
     )
     script = str(EXAMPLES / "joint_moves.py")
-    assert _run(capsys, script, "--log", str(tmp_path / "shipped"))[0] == 0
-    assert _run(capsys, script, "--params", str(params), "--log", str(tmp_path / "own"))[0] == 0
+    assert _run(capsys, "--log", str(tmp_path / "shipped"), script)[0] == 0
+    assert _run(capsys, "--params", str(params), "--log", str(tmp_path / "own"), script)[0] == 0
     shipped = read_csv(tmp_path / "shipped" / "joints.csv")
     own = read_csv(tmp_path / "own" / "joints.csv")
     # Same calls, same goals; a softer, delayed servo moves differently (and droops more).
@@ -212,7 +212,7 @@ def test_identified_parameters_drive_the_simulated_arm(capsys, tmp_path) -> None
         _calls(tmp_path / "shipped")
     )
     assert np.abs(own.q - shipped.q).max() > 1e-3
-    code, _, err = _run(capsys, script, "--params", str(tmp_path / "missing.yaml"))
+    code, _, err = _run(capsys, "--params", str(tmp_path / "missing.yaml"), script)
     assert code == 2 and "missing.yaml" in err and len(err.strip().splitlines()) == 1
 
 
@@ -230,8 +230,8 @@ def test_table_example_lifts_the_cube_and_places_it(capsys, tmp_path) -> None:
     script = EXAMPLES / "pick_place_table.py"
     assert f"PLACE = {PLACE!r}".replace("0.2,", "0.20,") in script.read_text()
     code, _, err = _run(
-        capsys, str(script), "--scene", "table", "--cube", "0.25", "0",
-        "--place", *map(str, PLACE), "--log", str(tmp_path),
+        capsys, "--scene", "table", "--cube", "0.25", "0",
+        "--place", *map(str, PLACE), "--log", str(tmp_path), str(script),
     )  # fmt: skip
     assert code == 0, err
     for c in _calls(tmp_path):
@@ -257,8 +257,8 @@ def test_table_report_shows_an_untouched_cube_where_it_was(capsys, tmp_path) -> 
         "bot = InterbotixManipulatorXS('rx150', 'arm', 'gripper')\ntime.sleep(0.5)\n",
     )
     code, _, err = _run(
-        capsys, str(script), "--scene", "table", "--cube", "0.3", "-0.1",
-        "--place", *map(str, PLACE), "--log", str(tmp_path / "log"),
+        capsys, "--scene", "table", "--cube", "0.3", "-0.1",
+        "--place", *map(str, PLACE), "--log", str(tmp_path / "log"), str(script),
     )  # fmt: skip
     assert code == 0, err
     cube = _objects(tmp_path / "log")

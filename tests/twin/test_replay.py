@@ -161,7 +161,7 @@ def test_excite_script_runs_through_run_script(tmp_path, capsys):
 
     script = tmp_path / "excite.py"
     assert main(["excite", "--out", str(script), "--duration", "3", "--seed", "1"]) == 0
-    assert main(["run-script", str(script), "--log", str(tmp_path / "log")]) == 0
+    assert main(["run-script", "--log", str(tmp_path / "log"), str(script)]) == 0
     capsys.readouterr()
     log = read_log(tmp_path / "log")
     sleep = log.q[0]

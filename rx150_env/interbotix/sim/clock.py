@@ -13,6 +13,12 @@ MuJoCo viewer when one is attached); ``sleep`` is the real ``time.sleep``.
 
 ``patch_time()`` swaps ``time.sleep`` for the clock's sleep (so ``from time import sleep`` in a
 script run afterwards gets it too); ``time.time`` and ``time.monotonic`` stay the wall clock.
+Once ``max_sim_time`` is reached the clock is **stopped** for good (``stopped``): every later
+sleep raises ``SimTimeLimit`` at once without advancing anything, and the ROS stand-ins report
+shutdown (``rospy.is_shutdown()`` True, ``rclpy.ok()`` False), so a loop that catches every
+exception still cannot run the physics past the limit (``stop`` does the same on request: the
+runner stops the clock when a script's main part has ended but a thread of it runs on).
+
 Lockstep assumes one thread sleeping at a time: sleeps from several threads run one after the
 other (their simulated waits add up); use real time for threaded scripts.
 """
@@ -21,12 +27,13 @@ from __future__ import annotations
 
 import contextlib
 import math
+import numbers
 import threading
 import time as _time
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from rx150_env.errors import ConfigError, check_number
+from rx150_env.errors import check_number
 
 __all__ = ["SimClock", "SimTimeLimit", "REAL_SLEEP"]
 
@@ -40,6 +47,22 @@ class SimTimeLimit(BaseException):
     A ``BaseException`` (like ``KeyboardInterrupt``) so that a script's ``except Exception``
     cannot swallow it and loop on.
     """
+
+
+def _sleep_length(seconds: Any) -> float:
+    """A sleep length as ``time.sleep`` takes it: a real number (bool included, as Python's
+    ``time.sleep(True)``), refused with ``time.sleep``'s error types otherwise."""
+    if hasattr(seconds, "__index__") and not isinstance(seconds, numbers.Real):
+        seconds = seconds.__index__()
+    if not isinstance(seconds, numbers.Real):
+        raise TypeError(
+            f"sleep length must be a number of seconds; got {type(seconds).__name__} {seconds!r}"
+        )
+    s = float(seconds)
+    if math.isnan(s) or s < 0:
+        raise ValueError("sleep length must be non-negative")  # time.sleep's own message
+    # The project's one number check (finite): its message names the field and range.
+    return float(check_number(s, "sleep length", 0.0, unit="s"))
 
 
 class _Timer:
@@ -80,6 +103,23 @@ class SimClock:
         self._wall0 = 0.0
         self.viewer: Any = None
         self.error: BaseException | None = None
+        #: Why the clock stopped (None: running); see ``stop``.
+        self.stop_reason: str | None = None
+        #: ``time.monotonic()`` when it stopped.
+        self.stopped_at: float | None = None
+        #: Whether it stopped because a sleep reached ``max_sim_time``.
+        self.limit_reached = False
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the clock stopped (``max_sim_time`` reached, or ``stop`` called)."""
+        return self.stop_reason is not None
+
+    def stop(self, reason: str) -> None:
+        """Stop simulated time for good: every later ``sleep`` raises ``SimTimeLimit(reason)``."""
+        if self.stop_reason is None:
+            self.stop_reason = reason
+            self.stopped_at = _time.monotonic()
 
     def add_driver(self, driver: Any) -> None:
         """Step ``driver`` (anything with ``advance_to(t)``) with this clock from now on."""
@@ -118,28 +158,37 @@ class SimClock:
                     t.callback()
 
     def sleep(self, seconds: float) -> None:
-        """Wait ``seconds`` of simulated time (lockstep: run the physics; real time: sleep)."""
-        s = float(seconds)
-        if math.isnan(s) or s < 0:
-            raise ValueError("sleep length must be non-negative")  # time.sleep's own message
-        if math.isinf(s):
-            raise ConfigError(f"sleep length must be a finite number of seconds; got {seconds!r}")
+        """Wait ``seconds`` of simulated time (lockstep: run the physics; real time: sleep).
+
+        Raises:
+            TypeError: ``seconds`` is not a number (as ``time.sleep``; ``"1"`` included).
+            ValueError: negative or NaN (``time.sleep``'s message), or infinite.
+            SimTimeLimit: the sleep would pass ``max_sim_time``, or the clock has stopped.
+        """
+        s = _sleep_length(seconds)
+        if self.stop_reason is not None:  # nothing advances once stopped
+            raise SimTimeLimit(self.stop_reason)
+        limit = (
+            f"simulated time reached max_sim_time = {self.max_sim_time:g} s "
+            "(raise it with --max-sim-time)"
+        )
         if self.realtime:
             if self.error is not None:
                 raise self.error
             if self.now() + s > self.max_sim_time:
                 REAL_SLEEP(max(0.0, self.max_sim_time - self.now()))
-                raise SimTimeLimit(f"simulated time reached max_sim_time = {self.max_sim_time:g} s")
+                self.limit_reached = True
+                self.stop(limit)
+                raise SimTimeLimit(limit)
             REAL_SLEEP(s)
             return
         with self._lock:
             target = self._now + s
             if target > self.max_sim_time:
                 self._run_until(self.max_sim_time)
-                raise SimTimeLimit(
-                    f"simulated time reached max_sim_time = {self.max_sim_time:g} s "
-                    "(raise it with --max-sim-time)"
-                )
+                self.limit_reached = True
+                self.stop(limit)
+                raise SimTimeLimit(limit)
             self._run_until(target)
 
     # ----- real time ---------------------------------------------------------------------

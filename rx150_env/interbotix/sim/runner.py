@@ -30,8 +30,12 @@ import contextlib
 import importlib.util
 import logging
 import math
+import os
 import runpy
+import shutil
 import sys
+import threading
+import time
 import traceback
 import types
 from collections.abc import Iterator
@@ -41,7 +45,7 @@ from typing import Any
 
 from rx150_env.errors import ConfigError, LoadError
 from rx150_env.interbotix.sim import ros_standins as ros
-from rx150_env.interbotix.sim.clock import SimTimeLimit
+from rx150_env.interbotix.sim.clock import SimClock, SimTimeLimit
 from rx150_env.interbotix.sim.session import (
     SimOptions,
     SimSession,
@@ -102,6 +106,8 @@ class RunResult:
     session: SimSession
     log_dir: Path | None = None
     objects: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+    #: Names of threads the script started that were still running when it ended.
+    lingering: list[str] = field(default_factory=list)
 
 
 def object_report(
@@ -210,7 +216,7 @@ def _rospy() -> types.ModuleType:
         logerr=log.error,
         logdebug=log.debug,
         logfatal=log.fatal,
-        is_shutdown=lambda: False,
+        is_shutdown=lambda: current_session().clock.stopped,
         on_shutdown=lambda *a, **k: None,
         signal_shutdown=lambda *a, **k: None,
         spin=lambda: _spin_forever(),
@@ -221,6 +227,7 @@ def _rospy() -> types.ModuleType:
         get_param=lambda name, default=None: default,
         has_param=lambda name: False,
         get_name=lambda: "/rx150_sim",
+        get_time=lambda: current_session().clock.now(),
         exceptions=exceptions,
         ROSException=ROSException,
         ROSInterruptException=ROSInterruptException,
@@ -234,6 +241,12 @@ def _spin_forever() -> None:
     clock = current_session().clock
     while True:
         clock.sleep(0.1)
+
+
+def _clock_stopped() -> bool:
+    from rx150_env.interbotix.sim.session import current_session
+
+    return current_session().clock.stopped
 
 
 def _rclpy() -> dict[str, types.ModuleType]:
@@ -285,7 +298,7 @@ def _rclpy() -> dict[str, types.ModuleType]:
         "rclpy": _module(
             "rclpy",
             init=init,
-            ok=lambda *a, **k: state["ok"],
+            ok=lambda *a, **k: state["ok"] and not _clock_stopped(),
             shutdown=shutdown,
             try_shutdown=shutdown,
             spin=lambda *a, **k: _spin_forever(),
@@ -472,16 +485,21 @@ def _script_context(script: Path, argv: list[str]) -> Iterator[None]:
 
 
 class _VideoRecorder:
-    """Frames of the first arm at ``fps`` simulated frames per second (offscreen)."""
+    """Frames of the first arm at ``fps`` simulated frames per second (offscreen), each handed
+    to the encoder as it is rendered (``rx150_env.sim.video.VideoWriter``): nothing piles up."""
 
-    def __init__(self, session: SimSession, fps: int = 15, size: tuple[int, int] = (480, 360)):
+    def __init__(
+        self, session: SimSession, path: Path, fps: int = 15, size: tuple[int, int] = (480, 360)
+    ) -> None:
+        from rx150_env.sim.video import VideoWriter
+
         self.session, self.fps, self.size = session, fps, size
-        self.frames: list[Any] = []
+        self.writer = VideoWriter(path, fps)
         self._renderer: Any = None
         session.clock.add_timer(1.0 / fps, self.capture)
 
     def capture(self) -> None:
-        if not self.session.drivers:
+        if not self.session.drivers or self.writer is None:
             return
         import mujoco
 
@@ -490,16 +508,56 @@ class _VideoRecorder:
             self._renderer = mujoco.Renderer(drv.model, self.size[1], self.size[0])
         with drv.lock:
             self._renderer.update_scene(drv.data, camera="front")
-            self.frames.append(self._renderer.render().copy())
+            frame = self._renderer.render()
+        self.writer.append(frame)
 
-    def write(self, path: Path) -> Path | None:
+    def close(self) -> Path | None:
+        """Finish the file (None: no frame was rendered)."""
         if self._renderer is not None:
             self._renderer.close()
-        if not self.frames:
-            return None
-        from rx150_env.sim.video import write_video
+            self._renderer = None
+        writer, self.writer = self.writer, None
+        return writer.close() if writer is not None else None
 
-        return write_video(self.frames, path, self.fps)
+
+#: Wall-clock seconds a script gets, once simulated time has stopped (``max_sim_time``) or
+#: its threads stopped advancing it, to end by itself before the runner ends it.
+STOP_GRACE_S = 2.0
+#: The file name of ``run_script(video=True)``'s video inside ``log_dir``.
+VIDEO_NAME = "video"
+
+
+def _hard_exit(code: int) -> None:  # pragma: no cover - ends the process
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
+
+
+def _script_threads(before: set[threading.Thread]) -> list[threading.Thread]:
+    """Non-daemon threads started since ``before`` that still run (they would block exit)."""
+    return [
+        t for t in threading.enumerate()
+        if t not in before and t.is_alive() and not t.daemon and t is not threading.current_thread()
+    ]  # fmt: skip
+
+
+def _join_threads(threads: list[threading.Thread], clock: SimClock) -> list[threading.Thread]:
+    """Wait for ``threads`` while they advance simulated time; stop the clock once they stall
+    for ``STOP_GRACE_S`` of wall time (or it stopped), then give them ``STOP_GRACE_S`` more.
+    Returns those still running."""
+    last, stalled = clock.now(), time.monotonic()
+    while threads and not clock.stopped:
+        threads[0].join(0.05)
+        threads = [t for t in threads if t.is_alive()]
+        if clock.now() != last:
+            last, stalled = clock.now(), time.monotonic()
+        elif time.monotonic() - stalled > STOP_GRACE_S:
+            clock.stop("the script's main part ended and its threads stopped advancing time")
+    deadline = time.monotonic() + STOP_GRACE_S
+    for t in threads:
+        t.join(max(0.0, deadline - time.monotonic()))
+    return [t for t in threads if t.is_alive()]
 
 
 def run_script(
@@ -508,32 +566,48 @@ def run_script(
     *,
     options: SimOptions | None = None,
     log_dir: str | Path | None = None,
-    video: str | Path | None = None,
+    video: str | Path | bool | None = None,
     force_sim: bool = False,
     summary: bool = True,
     place: tuple[float, float] | None = None,
+    hard_exit: bool = False,
 ) -> RunResult:
     """Run ``script`` (unchanged) against a fresh simulation session.
 
+    Once simulated time reaches ``max_sim_time`` it stops for good: ``rospy.is_shutdown()``
+    is True, ``rclpy.ok()`` False, every sleep (the API's blocking moves included) raises
+    ``SimTimeLimit`` without advancing, so the logs never pass the limit whatever the script
+    catches. A script that still runs ``STOP_GRACE_S`` wall seconds later (it catches
+    everything in a ``while True``), or threads it started that outlive it, are ended with
+    the process when ``hard_exit`` (``rx150 run-script``): the logs and the summary are
+    written first. Without ``hard_exit`` lingering threads are only reported
+    (``RunResult.lingering``).
+
     Args:
         script: Path of the Python script.
-        argv: The script's own arguments (``sys.argv[1:]`` inside it).
+        argv: The script's own arguments (``sys.argv[1:]`` inside it), passed untouched.
         options: ``SimOptions`` (real time, ``as_model``, IK, start-up quirks, max sim time).
         log_dir: Write ``calls.jsonl`` and the joint log here.
-        video: Write an mp4 (GIF without ffmpeg) of the run here.
+        video: Write an mp4 (GIF without ffmpeg) of the run: a file path, or True for
+            ``video.mp4`` inside ``log_dir``. Frames are streamed to the encoder.
         force_sim: Run even where a real ROS / Interbotix install is importable.
         summary: Print the table of calls (and where the scene's objects ended) to stderr.
         place: Where the script puts the object (x, y) (m): the report says how far from it
             the object ended and whether it counts as placed (``object_report``).
+        hard_exit: End the process (``os._exit``, after writing the logs) when the script
+            will not stop (see above). For command-line use.
 
     Returns:
         ``RunResult``: the script's exit status (0, its ``sys.exit`` code, 1 for an uncaught
-        exception, ``EXIT_SIM_TIME`` past ``max_sim_time``, 2 when it could not start).
+        exception, ``EXIT_SIM_TIME`` when it reached ``max_sim_time``, 2 when it could not
+        start).
 
     Raises:
-        ConfigError: the script does not exist, or ``log_dir`` is a file (both checked before
-            the script runs).
+        ConfigError: the script does not exist, ``log_dir`` is a file, or ``video`` cannot be
+            written (all checked before the script runs).
     """
+    from rx150_env.sim.video import check_video_path
+
     path = Path(script)
     if place is not None:
         place = check_place(place)
@@ -549,6 +623,18 @@ def run_script(
         check_replaceable(
             log_dir, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
         )
+    video_into_log = video is True
+    if video_into_log:
+        if log_dir is None:
+            raise ConfigError("video=True writes video.mp4 into log_dir: give log_dir")
+        # Streamed beside the log folder, moved into it with the logs.
+        video_path = Path(log_dir).parent / f".{Path(log_dir).name}-{os.getpid()}-{VIDEO_NAME}"
+    elif video:
+        video_path = Path(video)
+    else:
+        video_path = None
+    if video_path is not None:
+        check_video_path(video_path, "video")
     found = real_installs()
     if found and not force_sim:
         print(
@@ -564,61 +650,119 @@ def run_script(
     _log.addHandler(handler)
     old_level = _log.level
     _log.setLevel(logging.INFO)
-    recorder = _VideoRecorder(session) if video else None
+    recorder = _VideoRecorder(session, video_path) if video_path is not None else None
+    finished: list[RunResult] = []
+    finish_lock = threading.Lock()
+
+    def finish(code: int, lingering: list[str]) -> RunResult:
+        """Write the logs, the video and the summary once (main thread or watchdog)."""
+        with finish_lock:
+            if finished:
+                return finished[0]
+            if session.clock.limit_reached and code != EXIT_SIM_TIME:  # the script caught it
+                print(f"rx150 run-script: stopped: {session.clock.stop_reason}", file=sys.stderr)
+                code = EXIT_SIM_TIME
+            objects = object_report(session, place)
+            written = recorder.close() if recorder is not None else None
+            out = None
+            if log_dir is not None:
+                out = Path(log_dir)
+                with staged_folder(
+                    out, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
+                ) as tmp:
+                    _write_logs(session, tmp, path)
+                    if objects:
+                        write_json(tmp / "objects.json", objects, indent=1, sort_keys=True)
+                    if video_into_log and written is not None:
+                        written = Path(shutil.move(written, tmp / f"{VIDEO_NAME}{written.suffix}"))
+                        written = out / written.name
+            if written is not None:
+                print(f"rx150 run-script: video {written}", file=sys.stderr)
+            if summary:
+                print(session.calls.summary(), file=sys.stderr)
+                _print_objects(objects)
+                if out is not None:
+                    print(f"rx150 run-script: logs in {out}", file=sys.stderr)
+            finished.append(RunResult(code, session, out, objects, lingering))
+            return finished[0]
+
+    done = threading.Event()
+
+    def watchdog() -> None:
+        clock = session.clock
+        while not done.wait(0.05):
+            since = clock.stopped_at
+            if since is not None and time.monotonic() - since > STOP_GRACE_S:
+                print(
+                    f"rx150 run-script: the script is still running {STOP_GRACE_S:g} s after "
+                    "simulated time stopped (it catches the stop): it is ended here, its logs "
+                    "kept",
+                    file=sys.stderr,
+                )
+                result = finish(1, [])
+                _hard_exit(result.exit_code)
+
+    if hard_exit:
+        threading.Thread(target=watchdog, name="rx150-run-script-watchdog", daemon=True).start()
+    before = set(threading.enumerate())
     code = 0
+    lingering: list[str] = []
     try:
         with _installed(shim_modules()), _script_context(path, list(argv or [])):
             with session.clock.patch_time():
-                try:
-                    runpy.run_path(str(path), run_name="__main__")
-                except SystemExit as exc:
-                    code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-                    if not isinstance(exc.code, (int, type(None))):
-                        print(exc.code, file=sys.stderr)
-                except SimTimeLimit as exc:
-                    print(f"rx150 run-script: stopped: {exc}", file=sys.stderr)
-                    code = EXIT_SIM_TIME
-                except KeyboardInterrupt:
-                    code = 130
-                except ModuleNotFoundError as exc:
-                    traceback.print_exc()
-                    if exc.name and exc.name.split(".")[0] in _ROS_FAMILY:
-                        print(
-                            f"rx150 run-script: {exc.name!r} is not simulated (the simulated "
-                            "modules are listed in docs/interbotix.md)",
-                            file=sys.stderr,
-                        )
-                    code = 1
-                except BaseException:
-                    traceback.print_exc()
-                    code = 1
+                code = _run_main(path)
+                threads = _script_threads(before)
+                if threads:  # still under the simulated clock while they finish
+                    lingering = [t.name for t in _join_threads(threads, session.clock)]
     finally:
+        done.set()
         # The result keeps the session; later code in this process starts from a fresh one.
         if current_session() is session:
             close_session()
         session.close()
         _log.removeHandler(handler)
         _log.setLevel(old_level)
-    objects = object_report(session, place)
-    out = None
-    if log_dir is not None:
-        out = Path(log_dir)
-        with staged_folder(
-            out, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
-        ) as tmp:
-            _write_logs(session, tmp, path)
-            if objects:
-                write_json(tmp / "objects.json", objects, indent=1, sort_keys=True)
-    if recorder is not None:
-        written = recorder.write(Path(video))
-        if written:
-            print(f"rx150 run-script: video {written}", file=sys.stderr)
-    if summary:
-        print(session.calls.summary(), file=sys.stderr)
-        _print_objects(objects)
-        if out is not None:
-            print(f"rx150 run-script: logs in {out}", file=sys.stderr)
-    return RunResult(code, session, out, objects)
+        if not finished and recorder is not None and sys.exc_info()[0] is not None:
+            recorder.close()
+    if lingering:
+        print(
+            f"rx150 run-script: thread(s) the script started are still running after its main "
+            f"part ended ({', '.join(lingering)}); "
+            + ("the process ends here, its logs kept" if hard_exit else "they are left running"),
+            file=sys.stderr,
+        )
+    result = finish(code, lingering)
+    if lingering and hard_exit:
+        _hard_exit(result.exit_code)
+    return result
+
+
+def _run_main(path: Path) -> int:
+    """Run the script as ``__main__``; its exit status (exceptions printed, as Python does)."""
+    try:
+        runpy.run_path(str(path), run_name="__main__")
+    except SystemExit as exc:
+        if not isinstance(exc.code, (int, type(None))):
+            print(exc.code, file=sys.stderr)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except SimTimeLimit as exc:
+        print(f"rx150 run-script: stopped: {exc}", file=sys.stderr)
+        return EXIT_SIM_TIME
+    except KeyboardInterrupt:
+        return 130
+    except ModuleNotFoundError as exc:
+        traceback.print_exc()
+        if exc.name and exc.name.split(".")[0] in _ROS_FAMILY:
+            print(
+                f"rx150 run-script: {exc.name!r} is not simulated (the simulated "
+                "modules are listed in docs/interbotix.md)",
+                file=sys.stderr,
+            )
+        return 1
+    except BaseException:
+        traceback.print_exc()
+        return 1
+    return 0
 
 
 def check_place(place: Any, name: str = "place") -> tuple[float, float]:
@@ -639,7 +783,7 @@ def check_place(place: Any, name: str = "place") -> tuple[float, float]:
 
 #: The owner recorded in a run-script log folder's marker (``rx150_env.yaml_io.OUTPUT_MARKER``).
 LOG_OWNER = "rx150 run-script"
-_LOG_FILES = {"calls.jsonl", "joints.csv", "commands.csv", "objects.json"}
+_LOG_FILES = {"calls.jsonl", "joints.csv", "commands.csv", "objects.json", "video.mp4", "video.gif"}
 
 
 def is_run_script_log(folder: Path) -> bool:
@@ -662,7 +806,9 @@ def _write_logs(session: SimSession, out: Path, script: Path) -> Path:
     session.calls.write_jsonl(out / "calls.jsonl")
     many = len(session.drivers) > 1
     for name, drv in session.drivers.items():
-        target = out / name.replace("/", "_") if many else out
+        # Robot names are ROS names (checked when the arm starts): no "." or "..", so the
+        # sub-folder stays inside ``out``.
+        target = out / name.strip("/").replace("/", "_") if many else out
         try:
             log = drv.joint_log(source=f"rx150 run-script {script.name} ({name})")
         except LoadError:  # fewer than 2 samples: the script let no simulated time pass

@@ -25,7 +25,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from rx150_env.arm.pose_ik import IK_METHODS
-from rx150_env.errors import ConfigError, check_choice
+from rx150_env.errors import ConfigError, check_choice, check_name
 from rx150_env.interbotix.sim.clock import SimClock
 from rx150_env.interbotix.sim.driver import SimulatedXSDriver
 from rx150_env.sim.model import SCENES, as_params, load_model
@@ -279,6 +279,8 @@ class SimSession:
         """The simulated arm of ``robot_name`` (default ``robot_model``), started on first use."""
         self.resolve_model(robot_model)
         name = robot_model if robot_name is None else robot_name
+        # A ROS name: it becomes a topic namespace and a log sub-folder ("..": outside --log).
+        check_name(name, "robot_name")
         drv = self.drivers.get(name)
         if drv is None and self.options.driver_factory is not None:
             drv = self.options.driver_factory(name)
