@@ -145,11 +145,15 @@ class RX150VectorEnv(VectorEnv):
         if seed is None:
             return [None] * n
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            return [int(seed) + i for i in range(n)]
-        seeds = list(seed)
-        if len(seeds) != n:
+            first = check_number(seed, "seed", 0, integer=True)
+            return [first + i for i in range(n)]
+        if not isinstance(seed, (list, tuple, np.ndarray)) or len(seed) != n:
             raise ConfigError(f"seed must be None, an int or a list of {n} seeds; got {seed!r}")
-        return seeds
+        # The project's one validator: no bools, floats, strings or negative seeds.
+        return [
+            None if s is None else check_number(s, f"seed[{i}]", 0, integer=True)
+            for i, s in enumerate(seed)
+        ]
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None

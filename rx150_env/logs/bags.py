@@ -213,6 +213,11 @@ def _joint_state_row(msg: Any, row: int, path: Path) -> list[float]:
             f"{len(pos)} positions"
         )
     index = {n: i for i, n in enumerate(names)}
+    if len(index) != len(names):
+        twice = next(n for n in names if names.count(n) > 1)
+        raise LoadError(
+            f"{str(path)!r}: joint_states message {row} names joint {twice!r} twice: {names}"
+        )
     missing = [j for j in ARM_JOINT_NAMES if j not in index]
     if missing:
         raise LoadError(

@@ -9,6 +9,7 @@ import csv
 import io
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,12 +60,24 @@ def write_csv(log: JointLog, directory: str | Path) -> tuple[Path, Path | None]:
 
 
 def _rows(path: Path, columns: tuple[str, ...], required: tuple[str, ...]) -> dict[str, list[str]]:
-    text = read_text(path, "log file", MAX_LOG_BYTES)
+    text = read_text(path, "log file", MAX_LOG_BYTES).removeprefix("\ufeff")  # Excel's BOM
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
     if not lines:
         raise LoadError(f"{str(path)!r} is empty; expected a header row {','.join(columns)}")
     reader = csv.reader(io.StringIO("\n".join(lines)))
+    try:
+        return _table(reader, path, columns, required)
+    except csv.Error as exc:  # a field over csv's limit, a stray quote: one line, with the row
+        raise LoadError(f"{str(path)!r} row {reader.line_num}: not a CSV row: {exc}") from None
+
+
+def _table(
+    reader: Any, path: Path, columns: tuple[str, ...], required: tuple[str, ...]
+) -> dict[str, list[str]]:
     header = [h.strip() for h in next(reader)]
+    dup = sorted({h for h in header if header.count(h) > 1})
+    if dup:
+        raise LoadError(f"{str(path)!r}: duplicate column(s) {dup} in the header {header}")
     unknown = [h for h in header if h not in columns]
     if unknown:
         raise LoadError(f"{str(path)!r}: unknown column(s) {unknown}; allowed: {list(columns)}")

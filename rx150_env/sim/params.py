@@ -79,18 +79,23 @@ _N = len(ARM_JOINT_NAMES)
 
 
 def _joint_tuple(value: Any, name: str) -> tuple[float, ...]:
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name} must be {_N} numbers ({', '.join(ARM_JOINT_NAMES)})") from None
-    if a.shape != (_N,):
+    # Each value goes through check_number as given: np.asarray(dtype=float) first would turn
+    # True into 1.0 and "50" into 50.0.
+    if isinstance(value, np.ndarray):
+        items = value.tolist() if value.ndim == 1 else None
+    elif isinstance(value, (list, tuple)):
+        items = list(value)
+    else:
+        items = None
+    if items is None or len(items) != _N:
         raise ConfigError(
-            f"{name} must have {_N} values ({', '.join(ARM_JOINT_NAMES)}); got shape {a.shape}"
+            f"{name} must have {_N} values, one number per joint ({', '.join(ARM_JOINT_NAMES)}); "
+            f"got {value!r}"
         )
     lo, hi = _LIMITS[name]
     return tuple(
-        check_number(v, f"{name} of {joint}", lo, hi, unit=PARAM_UNITS[name])
-        for joint, v in zip(ARM_JOINT_NAMES, a.tolist(), strict=True)
+        float(check_number(v, f"{name} of {joint}", lo, hi, unit=PARAM_UNITS[name]))
+        for joint, v in zip(ARM_JOINT_NAMES, items, strict=True)
     )
 
 

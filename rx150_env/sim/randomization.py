@@ -54,11 +54,11 @@ from typing import Any
 
 import mujoco
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError, LoadError, check_choice, check_keys, check_number
 from rx150_env.sim.delay import history_samples
+from rx150_env.yaml_io import load_yaml
 
 __all__ = [
     "RandomizationRecipe",
@@ -266,13 +266,9 @@ def load_recipe(spec: Any) -> RandomizationRecipe | None:
                 f"randomize must be None, 'default', a mapping or an existing YAML file; "
                 f"got {str(spec)!r}"
             )
-        size = path.stat().st_size
-        if size > MAX_RECIPE_BYTES:
-            raise LoadError(f"{path}: {size} bytes, a recipe may have at most {MAX_RECIPE_BYTES}")
-        try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except (yaml.YAMLError, UnicodeDecodeError) as exc:
-            raise LoadError(f"{path}: not valid YAML: {exc}") from exc
+        # The project's one YAML reader: bounded size, safe tags, bounded aliases and depth,
+        # YAML 1.2 floats ("5e-3" is a number).
+        data = load_yaml(path, "randomize recipe", MAX_RECIPE_BYTES)
         return RandomizationRecipe.from_mapping(data if data is not None else {}, source=str(path))
     raise ConfigError(
         f"randomize must be None, 'default', a mapping or a YAML path; got {type(spec).__name__}"

@@ -117,7 +117,7 @@ def test_bad_recipes_name_the_key_and_the_range(spec: object, words: list[str]) 
 def test_bad_recipe_files(tmp_path: Path) -> None:
     big = tmp_path / "big.yaml"
     big.write_text("#" * (MAX_RECIPE_BYTES + 1))
-    with pytest.raises(LoadError, match="at most"):
+    with pytest.raises(LoadError, match="the limit is"):
         load_recipe(big)
     bad = tmp_path / "bad.yaml"
     bad.write_text("servo_stiffness: [0.8,\n")
