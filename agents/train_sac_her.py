@@ -193,6 +193,10 @@ def main() -> None:
         verbose=0,
         **cfg["sac"],
     )
+    # No default SB3 logger: it would leave an empty SB3-<date> folder in the temp folder.
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))
     rows: list[dict[str, Any]] = []
     if cfg["demos"]["episodes"]:
         t0 = time.perf_counter()

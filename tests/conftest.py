@@ -12,13 +12,22 @@ This runs before any test module imports ``mujoco``, which matters twice over:
 
 Tests that render take the ``gl_backend`` fixture, which skips them with the probe's reason
 when no backend can create a context.
+
+The session works in a temporary folder of its own (removed at the end), not in the
+repository: MuJoCo writes every warning (a diverging simulation, which several tests provoke on
+purpose) to ``MUJOCO_LOG.TXT`` in the working folder, and a command run with its default
+output path would write there too. ``SB3_LOGDIR`` points Stable-Baselines3's default logger
+there as well (it otherwise leaves an empty ``SB3-<date>`` folder in the system temp folder on
+every ``learn``). Tests find the repository through ``__file__``, never the working folder.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
@@ -68,6 +77,27 @@ def _choose_backend() -> tuple[str | None, str]:
 
 
 GL_BACKEND, GL_REASON = _choose_backend()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _session_workdir():
+    """Work in a folder of the session's own (see the module docstring). A fixture, not
+    ``pytest_configure``: collection (xdist's workers too) still resolves paths from where
+    pytest was started."""
+    back = os.getcwd()
+    workdir = tempfile.mkdtemp(prefix="rx150-tests-")
+    old_sb3 = os.environ.get("SB3_LOGDIR")
+    os.environ["SB3_LOGDIR"] = os.path.join(workdir, "sb3")
+    os.chdir(workdir)
+    try:
+        yield workdir
+    finally:
+        os.chdir(back)
+        if old_sb3 is None:
+            os.environ.pop("SB3_LOGDIR", None)
+        else:
+            os.environ["SB3_LOGDIR"] = old_sb3
+        shutil.rmtree(workdir, ignore_errors=True)
 
 
 def pytest_report_header(config: pytest.Config) -> str:

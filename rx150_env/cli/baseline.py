@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Callable
 from pathlib import Path
 
-from rx150_env.cli.common import MAX_EPISODES, MAX_SEED, progress
+from rx150_env.cli.common import MAX_EPISODES, MAX_SEED, QUIET_HELP, progress, show_progress
 from rx150_env.errors import check_number
 from rx150_env.yaml_io import check_replaceable, staged_folder, to_json, write_json
 
@@ -56,7 +56,7 @@ def _cmd_baseline(args: argparse.Namespace) -> int:
         args.out, _OWNER, flag="--out", overwrite=args.overwrite, recognise=_is_baseline_output
     )
     logs = []
-    for i in progress(range(args.episodes), args.episodes, "episodes", not args.json):
+    for i in progress(range(args.episodes), args.episodes, "episodes", show_progress(args)):
         render_every = 2 if (args.video and i == 0) else 0
         logs.append(run_episode(env, policy, args.seed + i, render_every, policy.reset))
     env.close()
@@ -128,7 +128,7 @@ def _baseline_pick_place(args: argparse.Namespace) -> int:
     layout = env.unwrapped.task.goal_layout
     out = Path(args.out)
     episodes, first = [], None
-    for i in progress(range(args.episodes), args.episodes, "episodes", not args.json):
+    for i in progress(range(args.episodes), args.episodes, "episodes", show_progress(args)):
         rows, frames, hit = [], [], None
         for step in rollout(env, expert, args.seed + i):
             rows.append(step.obs)
@@ -224,6 +224,9 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         action="store_true",
         help="replace the folder's earlier baseline output (never a folder baseline did not write)",
     )
-    p.add_argument("--video", action="store_true", help="also render episode.mp4 (or .gif)")
+    p.add_argument(
+        "--video", action="store_true", help="also render episode.mp4 (or .gif) into --out"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     handlers["baseline"] = _cmd_baseline

@@ -21,7 +21,20 @@ TRUST_PICKLE_HELP = (
 )
 
 
+QUIET_HELP = "no progress on stderr (shown only when stderr is a terminal anyway)"
+
+
+def show_progress(args: Any) -> bool:
+    """The one rule for progress output: on stderr, when it is a terminal, unless ``--quiet``
+    (``--json`` output stays on stdout either way)."""
+    isatty = getattr(sys.stderr, "isatty", None)
+    return bool(isatty and isatty()) and not getattr(args, "quiet", False)
+
+
 def progress(iterable: Iterable[Any], total: int, desc: str, enabled: bool) -> Iterable[Any]:
+    """``iterable`` with a tqdm bar on stderr when ``enabled`` (``show_progress``)."""
+    if not enabled:
+        return iterable
     try:
         from tqdm import tqdm
     except ImportError:

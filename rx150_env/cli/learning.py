@@ -6,7 +6,14 @@ import argparse
 from collections.abc import Callable
 from typing import Any
 
-from rx150_env.cli.common import MAX_EPISODES, MAX_SEED, TRUST_PICKLE_HELP
+from rx150_env.cli.common import (
+    MAX_EPISODES,
+    MAX_SEED,
+    QUIET_HELP,
+    TRUST_PICKLE_HELP,
+    progress,
+    show_progress,
+)
 from rx150_env.errors import ConfigError, LoadError, check_number
 from rx150_env.yaml_io import parse_yaml, to_json
 
@@ -96,6 +103,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         out=args.out,
         video=args.video,
         progress=not args.json,
+        progress_bar=show_progress(args),
         overwrite=args.overwrite,
         trust_pickle=args.trust_pickle,
     )
@@ -134,6 +142,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
             images=args.images,
             env_kwargs=env_kwargs,
             overwrite=args.overwrite,
+            progress=lambda items: progress(items, args.episodes, "episodes", show_progress(args)),
         )
     except ConfigError as exc:  # name the command-line option, not the keyword
         raise ConfigError(str(exc).replace("pass overwrite=True", "pass --overwrite")) from exc
@@ -173,7 +182,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         help="start from this run's weights and statistics (fine-tuning) instead of scratch",
     )
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     handlers["train"] = _cmd_train
 
     p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
@@ -200,8 +209,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         metavar="KEY=VALUE",
         help="replace env keywords of the run (values are YAML scalars), e.g. randomize=default",
     )
-    p.add_argument("--video", action="store_true")
-    p.add_argument("--json", action="store_true")
+    p.add_argument(
+        "--video", action="store_true", help="also render evaluate.mp4 (or .gif) into --out"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     handlers["evaluate"] = _cmd_evaluate
 
     p = sub.add_parser("convert", help="rewrite a run saved with pickles in the safe format")
@@ -218,4 +230,5 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     handlers["collect"] = _cmd_collect

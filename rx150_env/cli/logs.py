@@ -7,8 +7,11 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from rx150_env.cli.common import out_folder
+from rx150_env.cli.common import QUIET_HELP, out_folder, show_progress
 from rx150_env.errors import ConfigError, check_number
+from rx150_env.logs.joint_log import MAX_GAP_S
+
+JSON_HELP = "print one JSON object instead of a table"
 from rx150_env.yaml_io import to_json, write_json
 
 
@@ -22,6 +25,9 @@ def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
             moving_time=args.moving_time,
             accel_time=args.accel_time,
             stamps=args.stamps,
+            max_gap=args.max_gap,
+            topic=args.topic,
+            commands=args.commands,
         )
         for p in paths
     ]
@@ -148,7 +154,7 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
         accel_time=_or_default(args.accel_time, "accel"),
         max_iter=args.max_iter,
         nthread=args.threads,
-        verbose=args.verbose,
+        verbose=args.verbose or show_progress(args),  # a line per iteration on stderr
     )
     summary = result.to_dict()
     summary["logs"] = list(args.logs)
@@ -225,6 +231,23 @@ def _log_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--stamps", default="bag", choices=["bag", "header"], help="bag time stamps to use"
     )
+    p.add_argument(
+        "--max-gap",
+        type=float,
+        default=MAX_GAP_S,
+        metavar="S",
+        help=f"refuse a log with a gap between samples over S s (default {MAX_GAP_S:g}; "
+        "'inf': any)",
+    )
+    p.add_argument(
+        "--topic",
+        help="bags: the joint-state topic (default /ROBOT_NAME/joint_states; e.g. /joint_states)",
+    )
+    p.add_argument(
+        "--commands",
+        metavar="NS",
+        help="bags: the namespace of the command topics (default /ROBOT_NAME/commands)",
+    )
 
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
@@ -242,7 +265,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--tolerance", type=float, default=0.005, help="waypoint tolerance (m)")
     p.add_argument("--table", default="rx150", choices=["rx150", "seed"], help="DH table")
     p.add_argument("--out", help="write trajectory_3d.png, tracking.png, score.json here")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     _log_options(p)
     handlers["score"] = _cmd_score
 
@@ -257,7 +280,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         help="servo setpoints start holding the logged pose against gravity (a real arm at "
         "rest; default) or at the logged pose (a simulation reset to a keyframe)",
     )
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     _log_options(p)
     handlers["replay"] = _cmd_replay
 
@@ -279,19 +302,32 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         choices=["kp", "kv", "damping", "frictionloss", "armature", "delay"],
         help="parameter groups to fit (default all)",
     )
-    p.add_argument("--max-iter", type=int, default=30)
-    p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--verbose", action="store_true", help="optimiser progress on stderr")
-    p.add_argument("--json", action="store_true")
+    p.add_argument(
+        "--max-iter", type=int, default=30, help="most optimiser iterations (default 30)"
+    )
+    p.add_argument(
+        "--threads", type=int, default=2, help="threads that replay the logs (default 2)"
+    )
+    p.add_argument(
+        "--verbose",
+        action="store_true",
+        help="optimiser progress on stderr even when it is not a terminal",
+    )
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
+    p.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     _log_options(p)
     handlers["sysid"] = _cmd_sysid
 
     p = sub.add_parser("excite", help="write an excitation script for the real arm")
     p.add_argument("--out", required=True, help="script to write (e.g. excite.py)")
     p.add_argument("--duration", type=float, default=60.0, help="excitation length (s)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--moving-time", type=float, default=0.6)
-    p.add_argument("--accel-time", type=float, default=0.2)
+    p.add_argument("--seed", type=int, default=0, help="seed of the random goals (default 0)")
+    p.add_argument(
+        "--moving-time", type=float, default=0.6, help="profile moving time (s, default 0.6)"
+    )
+    p.add_argument(
+        "--accel-time", type=float, default=0.2, help="profile acceleration time (s, default 0.2)"
+    )
     p.add_argument("--period", type=float, default=0.75, help="time between goals (s)")
     p.add_argument(
         "--robot-model",

@@ -143,10 +143,17 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     )
     p.add_argument("--gripper", type=float, default=0.0195, help="finger position (m)")
     p.add_argument("--out", help="write a rendered PNG here (headless)")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
+    p.add_argument("--width", type=int, default=640, help="image width with --out (px, default 640)")
+    p.add_argument(
+        "--height", type=int, default=480, help="image height with --out (px, default 480)"
+    )
     handlers["pose"] = _cmd_pose
 
     p = sub.add_parser("view", help="interactive MuJoCo viewer with actuator sliders")
-    p.add_argument("--keyframe", default="home", choices=["home", "sleep", "upright"])
+    p.add_argument(
+        "--keyframe",
+        default="home",
+        choices=["home", "sleep", "upright"],
+        help="the pose the viewer opens in (default home)",
+    )
     handlers["view"] = _cmd_view

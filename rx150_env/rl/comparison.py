@@ -108,6 +108,7 @@ def evaluate_run(
     trust_pickle: bool = False,
     env_kwargs: dict[str, Any] | None = None,
     nominal: bool = False,
+    progress_bar: bool | None = None,
 ) -> dict[str, Any]:
     """Evaluate a run and the baseline on the same held-out episodes; print a table.
 
@@ -117,13 +118,14 @@ def evaluate_run(
         seed: First held-out seed (default ``TEST_SEED_BASE``).
         out: Folder of ``evaluate.json`` (default ``default_out(run_dir)``).
         video: Also write a video of the first episode.
-        progress: Progress bar and table.
+        progress: Print the table (and, unless ``progress_bar`` says otherwise, a progress bar).
         overwrite: Replace an ``evaluate.json`` in ``out`` written with other settings.
         trust_pickle: Accept a legacy pickled ``vecnormalize.pkl``.
         env_kwargs: Env keywords that replace the run's (``rx150 evaluate --env-kwargs``);
             the policy and the baseline both run with them.
         nominal: Remove the run's ``randomize`` and ``model_params`` (``--nominal``): a
             randomised policy evaluated on the nominal arm.
+        progress_bar: A tqdm bar of the episodes on stderr (None: as ``progress``).
 
     Returns the dict written to ``evaluate.json``.
 
@@ -160,7 +162,7 @@ def evaluate_run(
     _check_out(out_dir, settings, overwrite)
 
     def bar(items: list[int]) -> Any:
-        if not progress:
+        if not (progress if progress_bar is None else progress_bar):
             return items
         from tqdm import tqdm
 

@@ -37,7 +37,7 @@ import math
 import os
 import shutil
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -154,6 +154,7 @@ def collect_dataset(
     env_kwargs: dict[str, Any] | None = None,
     overwrite: bool = False,
     chunk: int = 20,
+    progress: Callable[[Iterable[int]], Iterable[int]] | None = None,
 ) -> Path:
     """Run ``episodes`` episodes of a policy and write them as a Minari dataset under ``out``.
 
@@ -177,6 +178,8 @@ def collect_dataset(
             interrupted collection) instead of refusing; the old one is replaced only when
             the new one is complete.
         chunk: Episodes between flushes to disk, 1 to 10,000.
+        progress: Wraps the episode indices (``range(episodes)``) to show progress, e.g. a
+            tqdm bar; None: none.
 
     Returns:
         The dataset's directory.
@@ -268,7 +271,7 @@ def collect_dataset(
     try:
         policy = make_policy(env)
         try:
-            for i in range(episodes):
+            for i in progress(range(episodes)) if progress is not None else range(episodes):
                 buffer, meta = _run_episode(env, policy, seed + i, images)
                 buffers.append(buffer)
                 metas.append(meta)
