@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from rx150_env.arm.kinematics import ARM_JOINT_NAMES
-from rx150_env.errors import ConfigError, LoadError
+from rx150_env.errors import ConfigError, LoadError, check_name
 from rx150_env.logs.joint_log import CommandLog, JointLog
 
 __all__ = [
@@ -104,6 +104,8 @@ def read_bag(
     stamps: str = "bag",
     moving_time: float = math.nan,
     accel_time: float = math.nan,
+    topic: str | None = None,
+    commands: str | None = None,
 ) -> JointLog:
     """Read the joint states and Interbotix commands of one robot from a ROS bag.
 
@@ -114,6 +116,9 @@ def read_bag(
             commands, which have no header, keep their receive time).
         moving_time, accel_time: Profile times (s) to record with every command (a bag does
             not hold them); NaN: unknown.
+        topic: The joint-state topic (default ``/<robot_name>/joint_states``; real launches
+            also record ``/joint_states`` or ``/<robot>/joint_states_filtered``).
+        commands: The namespace of the command topics (default ``/<robot_name>/commands``).
 
     Raises:
         LoadError: not a bag, a truncated or corrupt bag, no joint-state topic (the message
@@ -132,12 +137,16 @@ def read_bag(
     _rosbags()
     from rosbags.highlevel import AnyReader
 
+    check_name(robot_name, "robot_name (--robot-name)")
     ns = f"/{robot_name.strip('/')}"
-    topic_js = f"{ns}/joint_states"
+    topic_js = f"{ns}/joint_states" if topic is None else check_name(topic, "topic (--topic)")
+    topic_js = "/" + topic_js.lstrip("/")
+    cmd_ns = f"{ns}/commands" if commands is None else check_name(commands, "commands (--commands)")
+    cmd_ns = "/" + cmd_ns.strip("/")
     cmd_topics = {
-        f"{ns}/commands/joint_group": _GROUP,
-        f"{ns}/commands/joint_single": _SINGLE,
-        f"{ns}/commands/joint_trajectory": _TRAJ,
+        f"{cmd_ns}/joint_group": _GROUP,
+        f"{cmd_ns}/joint_single": _SINGLE,
+        f"{cmd_ns}/joint_trajectory": _TRAJ,
     }
     js_t: list[int] = []
     js_rows: list[list[float]] = []
@@ -153,8 +162,8 @@ def read_bag(
         topics = {c.topic: c.msgtype for c in reader.connections}
         if topic_js not in topics:
             raise LoadError(
-                f"{str(p)!r} has no topic {topic_js!r} (robot_name={robot_name!r}); "
-                f"topics there: {sorted(topics)}"
+                f"{str(p)!r} has no topic {topic_js!r} (robot_name={robot_name!r}); name the "
+                f"joint-state topic with --topic (topic=); topics there: {sorted(topics)}"
             )
         if topics[topic_js] != _JOINT_STATE:
             raise LoadError(f"{topic_js!r} has type {topics[topic_js]!r}; expected {_JOINT_STATE}")

@@ -32,10 +32,51 @@ from numpy.typing import ArrayLike, NDArray
 from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import LoadError
 
-__all__ = ["JointLog", "CommandLog", "MAX_LOG_BYTES", "from_episode"]
+__all__ = [
+    "JointLog",
+    "CommandLog",
+    "MAX_LOG_BYTES",
+    "MAX_LOG_DURATION_S",
+    "MAX_GAP_S",
+    "check_log_times",
+    "from_episode",
+]
 
 #: Largest log file read (bytes): an hour at 1 kHz is about 400 MB of CSV; refuse more.
 MAX_LOG_BYTES = 512 * 1024 * 1024
+#: Longest log read (s): what replay and sysid simulate, at 2 ms steps, is sized by it.
+MAX_LOG_DURATION_S = 4 * 3600.0
+#: Default largest gap between two samples (s) before a log counts as having a hole (a gap must
+#: also exceed ``_GAP_FACTOR`` times the median sample period to count).
+MAX_GAP_S = 2.0
+_GAP_FACTOR = 50.0
+
+
+def check_log_times(log: JointLog, max_gap: float = MAX_GAP_S) -> JointLog:
+    """Refuse a log whose stamps span more than ``MAX_LOG_DURATION_S`` (before anything is
+    sized by them) or that has a hole: a gap over ``max_gap`` s and over 50 median sample
+    periods (a recorder that stopped, a bag of two sessions). Returns ``log``.
+
+    Raises:
+        LoadError: naming the rows, the times and the option that allows it.
+    """
+    t = log.time
+    if log.duration > MAX_LOG_DURATION_S:
+        raise LoadError(
+            f"{log.source}: the stamps span {log.duration:.6g} s; a log may span at most "
+            f"MAX_LOG_DURATION_S = {MAX_LOG_DURATION_S:g} s (wrong stamps, or split the log)"
+        )
+    gaps = np.diff(t)
+    limit = max(float(max_gap), _GAP_FACTOR * float(np.median(gaps)))
+    holes = np.flatnonzero(gaps > limit)
+    if holes.size:
+        i = int(holes[0])
+        raise LoadError(
+            f"{log.source}: a hole of {gaps[i]:.4g} s in the stamps between row {i} "
+            f"(t = {t[i]:.6g} s) and row {i + 1} (t = {t[i + 1]:.6g} s); split the log there, "
+            f"or allow gaps up to S s with --max-gap S (max_gap; now {float(max_gap):g} s)"
+        )
+    return log
 
 
 def _vector(value: ArrayLike, name: str, n: int, *, finite: bool = True) -> NDArray[np.float64]:

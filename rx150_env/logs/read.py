@@ -11,7 +11,7 @@ from pathlib import Path
 from rx150_env.errors import LoadError
 from rx150_env.logs.bags import is_bag, read_bag
 from rx150_env.logs.csv import read_csv
-from rx150_env.logs.joint_log import JointLog
+from rx150_env.logs.joint_log import MAX_GAP_S, JointLog, check_log_times
 
 __all__ = ["read_log"]
 
@@ -23,6 +23,9 @@ def read_log(
     moving_time: float = math.nan,
     accel_time: float = math.nan,
     stamps: str = "bag",
+    max_gap: float = MAX_GAP_S,
+    topic: str | None = None,
+    commands: str | None = None,
 ) -> JointLog:
     """Read a joint log from any supported source, chosen by what ``path`` is.
 
@@ -37,6 +40,11 @@ def read_log(
         moving_time, accel_time: Bags: the profile times to record with every command (a
             bag does not hold them); NaN: unknown.
         stamps: Bags: ``"bag"`` (receive time) or ``"header"`` (joint-state header stamps).
+        max_gap: Largest gap between samples (s) accepted (``check_log_times``); ``inf``:
+            any (the total span is bounded all the same).
+        topic: Bags: the joint-state topic (default ``/<robot_name>/joint_states``).
+        commands: Bags: the namespace of the command topics (default
+            ``/<robot_name>/commands``).
 
     Raises:
         LoadError: the path does not exist or is none of the above, or the log is invalid.
@@ -44,11 +52,36 @@ def read_log(
     p = Path(path)
     if not p.exists():
         raise LoadError(f"log {str(p)!r} does not exist")
+    from rx150_env.errors import check_number
+
+    max_gap = check_number(max_gap, "max_gap (--max-gap)", 0.0, low_open=True, unit="s") if (
+        max_gap != float("inf")
+    ) else max_gap
+    return check_log_times(
+        _read(p, robot_name, moving_time, accel_time, stamps, topic, commands), max_gap
+    )
+
+
+def _read(
+    p: Path,
+    robot_name: str,
+    moving_time: float,
+    accel_time: float,
+    stamps: str,
+    topic: str | None,
+    commands: str | None,
+) -> JointLog:
     if p.is_file() and p.suffix in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
         p = p.parent
     if is_bag(p):
         return read_bag(
-            p, robot_name, stamps=stamps, moving_time=moving_time, accel_time=accel_time
+            p,
+            robot_name,
+            stamps=stamps,
+            moving_time=moving_time,
+            accel_time=accel_time,
+            topic=topic,
+            commands=commands,
         )
     if p.is_dir() and (p / "joints.csv").is_file():
         cmds = p / "commands.csv"

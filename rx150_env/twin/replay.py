@@ -29,6 +29,7 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES, GRIPPER_HOME, ee_position
 from rx150_env.arm.servo_profile import ServoProfile
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.logs import CommandLog, JointLog
+from rx150_env.logs.joint_log import check_log_times
 from rx150_env.sim.model import load_model
 from rx150_env.sim.params import ModelParams, apply_model_params
 
@@ -254,6 +255,8 @@ class ReplayPlan:
         if setpoint not in SETPOINTS:
             raise ConfigError(f"setpoint must be one of {SETPOINTS}; got {setpoint!r}")
         self.setpoint = setpoint
+        # Sized by the log's span (nstep x nq arrays): bound it before allocating anything.
+        check_log_times(log, max_gap=math.inf)
         self.log = log.shifted()
         self.moving_time = check_number(moving_time, "moving_time", 0, 60, unit="s")
         self.accel_time = check_number(accel_time, "accel_time", 0, 60, unit="s")
