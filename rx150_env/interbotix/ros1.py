@@ -28,6 +28,19 @@ InterbotixArmXSInterface = _arm.InterbotixArmXSInterface
 InterbotixGripperXSInterface = _gripper.InterbotixGripperXSInterface
 
 
+class _Proxy:
+    """A ``rospy.ServiceProxy`` of the core: calling it calls the core method it stands for."""
+
+    def __init__(self, method: Any) -> None:
+        self._method = method
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self._method(*args, **kwargs)
+
+    def wait_for_service(self, timeout: Any = None) -> None:
+        """The simulated service is always there."""
+
+
 class InterbotixRobotXSCore(_core.InterbotixRobotXSCore):
     """ROS 1 core: ``(robot_model, robot_name=None, init_node=True, joint_state_topic=...)``."""
 
@@ -48,6 +61,15 @@ class InterbotixRobotXSCore(_core.InterbotixRobotXSCore):
             joint_state_topic=joint_state_topic,
             **kwargs,
         )
+        # The ROS 1 core's public service proxies (scripts call them directly): each takes
+        # the request's fields, positionally or by name, as ``rospy.ServiceProxy`` does.
+        self.srv_set_op_modes = _Proxy(self.robot_set_operating_modes)
+        self.srv_set_pids = _Proxy(self.robot_set_motor_pid_gains)
+        self.srv_set_reg = _Proxy(self.robot_set_motor_registers)
+        self.srv_get_reg = _Proxy(self.robot_get_motor_registers)
+        self.srv_get_info = _Proxy(self.robot_get_robot_info)
+        self.srv_torque = _Proxy(self.robot_torque_enable)
+        self.srv_reboot = _Proxy(self.robot_reboot_motors)
 
     @api_call("core.robot_write_trajectory")
     def robot_write_trajectory(  # type: ignore[override]

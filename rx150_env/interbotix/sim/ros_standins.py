@@ -116,22 +116,33 @@ class Logger:
     def __init__(self, name: str) -> None:
         self.name = name
 
+    # rospy's log calls take printf-style arguments (``loginfo("%d goals", n)``); rclpy's
+    # loggers take keywords only (``once=``, ``throttle_duration_sec=``), ignored here.
+    def _emit(self, level: int, msg: Any, a: tuple[Any, ...]) -> None:
+        text = str(msg)
+        if a:
+            try:
+                text = text % a
+            except (TypeError, ValueError):  # as logging does, keep the message readable
+                text = f"{text} {a!r}"
+        _log.log(level, "[%s] %s", self.name, text)
+
     def debug(self, msg: Any, *a: Any, **k: Any) -> None:
-        _log.debug("[%s] %s", self.name, msg)
+        self._emit(logging.DEBUG, msg, a)
 
     def info(self, msg: Any, *a: Any, **k: Any) -> None:
-        _log.info("[%s] %s", self.name, msg)
+        self._emit(logging.INFO, msg, a)
 
     def warning(self, msg: Any, *a: Any, **k: Any) -> None:
-        _log.warning("[%s] %s", self.name, msg)
+        self._emit(logging.WARNING, msg, a)
 
     warn = warning
 
     def error(self, msg: Any, *a: Any, **k: Any) -> None:
-        _log.error("[%s] %s", self.name, msg)
+        self._emit(logging.ERROR, msg, a)
 
     def fatal(self, msg: Any, *a: Any, **k: Any) -> None:
-        _log.critical("[%s] %s", self.name, msg)
+        self._emit(logging.CRITICAL, msg, a)
 
     def set_level(self, level: Any) -> None:
         pass
