@@ -26,8 +26,8 @@ def _header(path: Path) -> list[str]:
 
 def test_the_same_script_ends_at_the_same_joints_with_the_same_log_format(chain, tmp_path) -> None:
     sim_dir, hw_dir = tmp_path / "sim", tmp_path / "hw"
-    assert main(["run-script", str(SCRIPT), "--log", str(sim_dir)]) == 0
-    assert main(["run-script", str(SCRIPT), "--hardware", chain.port, "--log", str(hw_dir)]) == 0
+    assert main(["run-script", "--log", str(sim_dir), str(SCRIPT)]) == 0
+    assert main(["run-script", "--hardware", chain.port, "--log", str(hw_dir), str(SCRIPT)]) == 0
     assert [s.get("Torque_Enable") for s in chain.servos] == [0] * 6  # torque off at the end
     sim, hw = read_log(sim_dir), read_log(hw_dir)
     for name in ("joints.csv", "commands.csv"):
@@ -57,7 +57,7 @@ def test_a_fault_during_a_script_stops_it_names_the_servo_and_torque_goes_off(
     timer.start()
     try:
         code = main(
-            ["run-script", str(SCRIPT), "--hardware", chain.port, "--log", str(tmp_path / "l")]
+            ["run-script", "--hardware", chain.port, "--log", str(tmp_path / "l"), str(SCRIPT)]
         )
     finally:
         timer.cancel()
@@ -75,7 +75,7 @@ def test_hw_scan_ping_read_and_option_checks(chain, capsys) -> None:
     assert "model 1060 (XL430-W250)" in capsys.readouterr().out
     assert main(["hw", "read", chain.port, "2"]) == 0
     assert "shoulder" in capsys.readouterr().out
-    assert main(["run-script", str(SCRIPT), "--hardware", chain.port, "--scene", "table"]) == 2
+    assert main(["run-script", "--hardware", chain.port, "--scene", "table", str(SCRIPT)]) == 2
     assert "--scene table need the simulator" in capsys.readouterr().err
 
 
