@@ -106,7 +106,9 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     hw = sub.add_parser(
         "hw", help="the RX150's Dynamixel bus without ROS: scan, ping, read, simulate"
     )
-    hw_sub = hw.add_subparsers(dest="hw_command", metavar="HW_COMMAND", required=True)
+    hw_sub = hw.add_subparsers(
+        dest="hw_command", metavar="HW_COMMAND", required=True, help="scan, ping, read or simulate"
+    )
 
     def port_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("port", help=_PORT_HELP)

@@ -121,10 +121,18 @@ def test_evaluate_shows_progress_on_a_terminal_only(tmp_path, capsys, terminal, 
 # --- the parser ------------------------------------------------------------------------------
 
 
-def _subparsers() -> dict[str, argparse.ArgumentParser]:
-    parser, _ = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return dict(sub.choices)
+def _subparsers(
+    parser: argparse.ArgumentParser | None = None, prefix: str = ""
+) -> dict[str, argparse.ArgumentParser]:
+    """Every (sub)command's parser by its name (``hw scan``), nested ones included."""
+    parser = build_parser()[0] if parser is None else parser
+    out = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, p in action.choices.items():
+                out[prefix + name] = p
+                out.update(_subparsers(p, prefix + name + " "))
+    return out
 
 
 def test_every_option_has_help() -> None:
