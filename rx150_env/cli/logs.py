@@ -10,9 +10,9 @@ from pathlib import Path
 from rx150_env.cli.common import QUIET_HELP, out_folder, show_progress
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.logs.joint_log import MAX_GAP_S
+from rx150_env.yaml_io import to_json, write_json
 
 JSON_HELP = "print one JSON object instead of a table"
-from rx150_env.yaml_io import to_json, write_json
 
 
 def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:

@@ -143,7 +143,9 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     )
     p.add_argument("--gripper", type=float, default=0.0195, help="finger position (m)")
     p.add_argument("--out", help="write a rendered PNG here (headless)")
-    p.add_argument("--width", type=int, default=640, help="image width with --out (px, default 640)")
+    p.add_argument(
+        "--width", type=int, default=640, help="image width with --out (px, default 640)"
+    )
     p.add_argument(
         "--height", type=int, default=480, help="image height with --out (px, default 480)"
     )

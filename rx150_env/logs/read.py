@@ -54,9 +54,11 @@ def read_log(
         raise LoadError(f"log {str(p)!r} does not exist")
     from rx150_env.errors import check_number
 
-    max_gap = check_number(max_gap, "max_gap (--max-gap)", 0.0, low_open=True, unit="s") if (
-        max_gap != float("inf")
-    ) else max_gap
+    max_gap = (
+        check_number(max_gap, "max_gap (--max-gap)", 0.0, low_open=True, unit="s")
+        if (max_gap != float("inf"))
+        else max_gap
+    )
     return check_log_times(
         _read(p, robot_name, moving_time, accel_time, stamps, topic, commands), max_gap
     )

@@ -56,7 +56,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError, LoadError, check_choice, check_keys, check_number
+from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
 from rx150_env.sim.delay import history_samples
 from rx150_env.yaml_io import load_yaml
 

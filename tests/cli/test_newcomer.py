@@ -35,14 +35,18 @@ def test_tests_run_outside_the_repository(tmp_path) -> None:
 
     cwd = Path.cwd().resolve()
     assert ROOT != cwd and ROOT not in cwd.parents
-    before = (ROOT / "MUJOCO_LOG.TXT").stat().st_mtime_ns if (ROOT / "MUJOCO_LOG.TXT").exists() else None
+    before = (
+        (ROOT / "MUJOCO_LOG.TXT").stat().st_mtime_ns if (ROOT / "MUJOCO_LOG.TXT").exists() else None
+    )
     model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><freejoint/><geom size='.1'/>"
                                            "</body></worldbody></mujoco>")  # fmt: skip
     data = mujoco.MjData(model)
     data.qvel[:] = np.inf  # "Nan, Inf or huge value in QVEL": a MuJoCo warning
     mujoco.mj_step(model, data)
     assert (cwd / "MUJOCO_LOG.TXT").is_file()
-    after = (ROOT / "MUJOCO_LOG.TXT").stat().st_mtime_ns if (ROOT / "MUJOCO_LOG.TXT").exists() else None
+    after = (
+        (ROOT / "MUJOCO_LOG.TXT").stat().st_mtime_ns if (ROOT / "MUJOCO_LOG.TXT").exists() else None
+    )
     assert after == before
 
 

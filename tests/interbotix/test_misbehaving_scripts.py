@@ -87,8 +87,7 @@ RUNAWAYS = {
     "threading.Thread(target=spin).start()\n"
     "bot.arm.set_single_joint_position('waist', 0.3, moving_time=0.5)\n"
     "time.sleep(1.0)\n",
-    "thread_waits_forever": _ROS1_ARM
-    + "threading.Thread(target=threading.Event().wait).start()\n"
+    "thread_waits_forever": _ROS1_ARM + "threading.Thread(target=threading.Event().wait).start()\n"
     "bot.arm.set_single_joint_position('waist', 0.3, moving_time=0.5)\n",
 }
 
@@ -110,7 +109,9 @@ def test_max_sim_time_holds_whatever_the_script_catches(tmp_path, kind) -> None:
     # The logs up to that point are kept, and the summary was printed.
     joints = read_csv(log / "joints.csv")
     assert joints.time[-1] <= 3.0 + 1e-9
-    assert joints.time[-1] >= {"non_daemon_thread": 1.4, "thread_waits_forever": 0.49}.get(kind, 2.9)
+    assert joints.time[-1] >= {"non_daemon_thread": 1.4, "thread_waits_forever": 0.49}.get(
+        kind, 2.9
+    )
     calls = [json.loads(line) for line in (log / "calls.jsonl").read_text().splitlines()]
     assert calls and "calls" in err
 
@@ -120,8 +121,7 @@ def test_after_the_limit_shutdown_is_reported_and_time_stops(capsys, tmp_path) -
     script that catches everything ends by itself; the clock did not pass the limit."""
     script = _script(
         tmp_path,
-        _ROS1_ARM
-        + "n = 0\nwhile not rospy.is_shutdown():\n" + _BARE_EXCEPT_BODY + "    n += 1\n"
+        _ROS1_ARM + "n = 0\nwhile not rospy.is_shutdown():\n" + _BARE_EXCEPT_BODY + "    n += 1\n"
         "import rclpy\nprint('ok', rclpy.ok(), 'loops', n, 'now', rospy.get_time())\n",
     )
     code = main(["run-script", "--max-sim-time", "2.2", str(script)])

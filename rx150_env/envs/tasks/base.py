@@ -66,28 +66,28 @@ class Ops:
     C's differ in the last bit now and then (about 1e-16).
     """
 
+    rows: bool  # False: one world of Python floats; True: (N,) columns
     exp: Callable[[Any], Any]
     sqrt: Callable[[Any], Any]
     sq: Callable[[Any], Any]  # x ** 2 as Python computes it (C pow)
-    max0: Callable[[Any], Any]  # max(x, 0.0)
     dot: Callable[[Any], Any]  # d @ d of an action difference (row-wise for rows)
 
 
-#: One world: Python floats.
+#: One world: Python floats and ``math`` (a step's task arithmetic stays a few microseconds).
 SCALAR = Ops(
+    rows=False,
     exp=math.exp,
     sqrt=math.sqrt,
     sq=lambda x: x**2,
-    max0=lambda x: max(x, 0.0),
     dot=lambda d: float(d @ d),
 )
 #: Many worlds: (N,) float64 columns. ``float_power`` is C ``pow`` (NumPy's ``**`` multiplies,
 #: which differs in the last bit now and then); ``vecdot`` runs the same dot as ``@``.
 ROWS = Ops(
+    rows=True,
     exp=np.exp,
     sqrt=np.sqrt,
     sq=lambda x: np.float_power(x, 2.0),
-    max0=lambda x: np.maximum(x, 0.0),
     dot=lambda d: np.vecdot(d, d),
 )
 

@@ -129,19 +129,20 @@ class WaypointsConfig:
 def tracking_distance(ee: Any, ref: Any, ops: Ops) -> Any:
     """Distance (m) from the end effector to the reference: ``ee`` and ``ref`` are (x, y, z)
     floats for one world (``SCALAR``) or (N, 3) rows / (N,) columns for many (``ROWS``)."""
-    ex, ey, ez = ee if ops is SCALAR else (ee[:, 0], ee[:, 1], ee[:, 2])
-    rx, ry, rz = ref if ops is SCALAR else (ref[:, 0], ref[:, 1], ref[:, 2])
+    ex, ey, ez = (ee[:, 0], ee[:, 1], ee[:, 2]) if ops.rows else ee
+    rx, ry, rz = (ref[:, 0], ref[:, 1], ref[:, 2]) if ops.rows else ref
     return ops.sqrt(ops.sq(ex - rx) + ops.sq(ey - ry) + ops.sq(ez - rz))
 
 
 def limit_penetration(q: Any, margin_low: Any, margin_high: Any, ops: Ops) -> Any:
     """How far (rad, summed over the five arm joints) the joints are inside the margins next
-    to their limits: per joint ``max(low - q, 0) + max(q - high, 0)``. ``q`` is five floats
-    (``SCALAR``) or (N, 5) rows (``ROWS``); the margins are five values either way."""
-    cols = q if ops is SCALAR else q.T
+    to their limits: per joint ``low - q`` below ``low``, ``q - high`` above ``high``. ``q`` is
+    five floats (``SCALAR``) or (N, 5) rows (``ROWS``); the margins are five values either way.
+    Operators only (a float times a bool, or arrays of them): no call on the hot path."""
+    cols = q.T if ops.rows else q
     total = 0.0
     for v, lo, hi in zip(cols, margin_low, margin_high, strict=True):
-        total = total + (ops.max0(lo - v) + ops.max0(v - hi))
+        total = total + ((lo - v) * (v < lo) + (v - hi) * (v > hi))
     return total
 
 
