@@ -30,10 +30,10 @@ def main() -> None:
         steps = data["timesteps"] / 1e6
         label = Path(run).name
         if "successes" in data and data["successes"].size:
-            axes[0].plot(steps, 100 * data["successes"].mean(axis=1), label=label)
-        axes[1].plot(steps, data["results"].mean(axis=1), label=label)
+            axes[0].plot(steps, 100 * data["successes"].mean(axis=1), marker="o", label=label)
+        axes[1].plot(steps, data["results"].mean(axis=1), marker="o", label=label)
     axes[0].set_ylabel("success rate [%]")
-    axes[0].set_ylim(0, 100)
+    axes[0].set_ylim(0, 102)  # a curve at 100 % stays visible above the frame
     axes[1].set_ylabel("mean return")
     for ax in axes:
         ax.set_xlabel("environment steps [millions]")

@@ -12,7 +12,7 @@ env_kwargs:
   max_delta: 0.1
 n_envs: 64
 vec_env: batch
-total_timesteps: 2000000
+total_timesteps: 1000000
 seed: 0
 torch_threads: 1
 normalize: {obs: true, reward: true, clip_obs: 10.0}
@@ -33,5 +33,5 @@ policy_kwargs:
   activation_fn: tanh
   log_std_init: -1.5
   ortho_init: true
-eval: {freq: 250000, n_episodes: 128, n_envs: 4}
+eval: {freq: 200000, n_episodes: 128, n_envs: 4}
 checkpoint_freq: 1000000

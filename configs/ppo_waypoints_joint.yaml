@@ -6,6 +6,8 @@
 # early when the tracking error exceeds termination_error, which the curriculum lowers from
 # 5 cm to 6 mm over the first 70 % of training, and a kernel exp(-d / 2 mm) gives the reward a
 # slope at the millimetre scale. Evaluation runs without RSI and without early termination.
+# Seed 0, 1.0 M steps (29 min, 568 fps on 2 shared cores): 50 held-out random missions 0.53 mm
+# RMS, 100 % of waypoints; seed mission 0.64 mm (agents/pretrained/ppo_waypoints_joint).
 name: ppo_waypoints_joint
 env_id: RX150Waypoints-v0
 env_kwargs:
@@ -24,7 +26,7 @@ eval_env_kwargs:
 curriculum: {start: 0.05, end: 0.006, fraction: 0.7}
 n_envs: 64
 vec_env: batch
-total_timesteps: 4000000
+total_timesteps: 1000000
 seed: 0
 torch_threads: 1
 normalize: {obs: true, reward: true, clip_obs: 10.0}
@@ -45,5 +47,5 @@ policy_kwargs:
   activation_fn: tanh
   log_std_init: -1.6
   ortho_init: true
-eval: {freq: 500000, n_episodes: 16, n_envs: 4}
-checkpoint_freq: 1000000
+eval: {freq: 200000, n_episodes: 16, n_envs: 4}
+checkpoint_freq: 500000
