@@ -70,6 +70,11 @@ class BatchRobot:
         backend: str = "mujoco",
         device: str | None = None,
     ) -> None:
+        if robot.cartesian is not None:
+            raise ConfigError(
+                "the batched env runs action_mode 'absolute', 'delta' or 'relative'; for "
+                "'cartesian' use gymnasium's SyncVectorEnv (vec_env: dummy)"
+            )
         self.single = robot
         backend = check_choice(backend, "backend", BACKENDS)
         self.backend = backend

@@ -119,7 +119,7 @@ class RX150Env(gym.Env):
     Args:
         task: The task (an instance belongs to one env); its ``scene`` and ``build_scene``
             decide the model.
-        action_mode, max_delta, xml_file, frame_skip: see ``RX150Robot`` (``xml_file``
+        action_mode, max_delta, cartesian_step, xml_file, frame_skip: see ``RX150Robot`` (``xml_file``
             replaces the task's scene file; the task's objects are still added).
         default_camera_config, render_mode, width, height, camera_name: as Gymnasium's
             MuJoCo v5 environments.
@@ -163,6 +163,7 @@ class RX150Env(gym.Env):
         randomize: Any = None,
         servo_profile: Any = None,
         model_params: Any = None,
+        cartesian_step: float = 0.01,
     ) -> None:
         if not isinstance(task, Task):
             raise ConfigError(f"task must be a Task instance; got {task!r}")
@@ -186,6 +187,7 @@ class RX150Env(gym.Env):
             randomize=randomize,
             servo_profile=servo_profile,
             model_params=model_params,
+            cartesian_step=cartesian_step,
         )
         if robot.action_mode == "relative" and not task.supports_relative:
             raise ConfigError(
@@ -208,12 +210,12 @@ class RX150Env(gym.Env):
             robot.model,
         )
         self.obs_layout: ObsLayout = robot.state_layout + task.obs_layout + robot.command_layout
-        self.action_space = spaces.Box(-1.0, 1.0, (NUM_ACTIONS,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (robot.num_actions,), np.float32)
         self.observation_space = task.observation_space(self.obs_layout)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / robot.dt))}
         self._renderer: Any = None
-        self._action = np.zeros(NUM_ACTIONS)
-        self._prev_action = np.zeros(NUM_ACTIONS)
+        self._action = np.zeros(robot.num_actions)
+        self._prev_action = np.zeros(robot.num_actions)
         # One float32 buffer, written block by block through fixed views on the hot path.
         self._obs = np.zeros(self.obs_layout.size, dtype=np.float32)
         n_state, n_task = robot.state_layout.size, task.obs_layout.size
@@ -277,6 +279,8 @@ class RX150Env(gym.Env):
             self._action[:] = self.robot.ctrl_to_action(ctrl)
         else:
             self._action[:] = 0.0
+            if self.robot.cartesian is not None:  # the gripper channel is absolute
+                self._action[-1] = self.robot.ctrl_to_action(ctrl)[-1]
         self._prev_action[:] = self._action
         obs = self._observation()
         if self.render_mode == "human":
@@ -287,7 +291,7 @@ class RX150Env(gym.Env):
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        a = validate_actions(action)
+        a = validate_actions(action, names=self.robot.action_names)
         robot = self.robot
         self._prev_action, self._action = self._action, a
         ctrl = robot.action_to_ctrl(a)

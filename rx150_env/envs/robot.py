@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.arm.kinematics import ARM_JOINT_NAMES, ee_position_single
+from rx150_env.envs.cartesian import CARTESIAN_ACTIONS, CartesianCommand
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.sim.assets import SCENES, asset_path
@@ -45,7 +46,7 @@ __all__ = [
 ]
 
 ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
-ACTION_MODES = ("absolute", "delta", "relative")
+ACTION_MODES = ("absolute", "delta", "relative", "cartesian")
 NUM_ACTIONS = len(ACTUATOR_NAMES)
 NUM_ARM = len(ARM_JOINT_NAMES)
 #: The robot's shared block at the start of every observation.
@@ -84,6 +85,13 @@ COMMAND_LAYOUTS = {
             ),
         ]
     ),
+    # Cartesian mode: the deltas add to the commanded pose, observed for the same reason.
+    "cartesian": ObsLayout(
+        [
+            ("prev_action", len(CARTESIAN_ACTIONS), "-", "previous action: dx, dy, dz, dyaw, gripper"),
+            ("ee_command", 4, "m, rad", "commanded end-effector x, y, z and wrist yaw (cartesian)"),
+        ]
+    ),
 }
 # Relative mode observes only the previous action (the correction): the reference it corrects
 # is the task's, and the task observes it.
@@ -102,21 +110,23 @@ _DIVERGENCE_WARNINGS = np.array(
 _STATE_LIMIT = 1e6  # |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed
 
 
-def validate_actions(actions: Any, num_worlds: int | None = None) -> NDArray:
+def validate_actions(
+    actions: Any, num_worlds: int | None = None, names: tuple[str, ...] = ACTUATOR_NAMES
+) -> NDArray:
     """Check an action ((6,), ``num_worlds`` None) or one row per world ((N, 6)) and clip it
     to [-1, 1]: the one check the single and the batched env run before any physics.
+    ``names``: the action's channels (``RX150Robot.action_names``; 5 in cartesian mode).
 
     Raises:
         ConfigError: a wrong shape, or NaN / inf (naming the worlds that sent them).
     """
     a = np.asarray(actions, dtype=np.float64)
     rows = num_worlds is not None
-    if a.shape != ((num_worlds, NUM_ACTIONS) if rows else (NUM_ACTIONS,)):
-        what = (
-            f"({num_worlds}, {NUM_ACTIONS}) (one row per world: " if rows else f"({NUM_ACTIONS},) ("
-        )
+    n = len(names)
+    if a.shape != ((num_worlds, n) if rows else (n,)):
+        what = f"({num_worlds}, {n}) (one row per world: " if rows else f"({n},) ("
         raise ConfigError(
-            f"action{'s' if rows else ''} must have shape {what}{', '.join(ACTUATOR_NAMES)}); "
+            f"action{'s' if rows else ''} must have shape {what}{', '.join(names)}); "
             f"got shape {a.shape}"
         )
     # A finite sum proves every entry finite (one reduction on the hot path); an infinite sum
@@ -175,7 +185,9 @@ class RX150Robot:
         action_mode: ``"absolute"`` maps [-1, 1] linearly onto each actuator's range;
             ``"delta"`` adds ``action * max_delta`` to the current targets; ``"relative"``
             adds it to ``relative_base``, the reference targets the task sets every step
-            (only tasks with ``supports_relative`` accept it).
+            (only tasks with ``supports_relative`` accept it); ``"cartesian"``
+            takes 5 numbers (end-effector dx, dy, dz, wrist yaw, gripper) through the IK
+            (``rx150_env.envs.cartesian``).
         max_delta: Largest change of a target per control step in delta mode (in relative
             mode: largest correction around the reference), per actuator (rad for the arm
             joints; the gripper's is scaled to its 22 mm range).
@@ -190,8 +202,10 @@ class RX150Robot:
             targets reach the MuJoCo servos through the Dynamixel time-based profile.
         model_params: Identified parameters (``ModelParams`` or a ``params.yaml`` path from
             ``rx150 sysid``), applied to the compiled model; randomisation varies around them.
+        cartesian_step: End-effector travel (m) per unit action per step in cartesian mode.
 
     Attributes:
+        num_actions: 6 (one per actuator) in the joint modes, 5 in cartesian mode.
         state_layout: The observation blocks the robot writes first (``ROBOT_STATE_LAYOUT``).
         command_layout: The blocks it writes last: ``prev_action``, and in delta mode
             ``servo_target`` (the current targets in normalised units, so that the delta
@@ -210,6 +224,7 @@ class RX150Robot:
         randomize: Any = None,
         servo_profile: Any = None,
         model_params: Any = None,
+        cartesian_step: float = 0.01,
     ) -> None:
         self.recipe = load_recipe(randomize)
         if model_params is not None and not isinstance(
@@ -225,6 +240,12 @@ class RX150Robot:
         self.frame_skip = check_number(frame_skip, "frame_skip", 1, 1000, integer=True)
         self.action_mode = check_choice(action_mode, "action_mode", ACTION_MODES)
         self.max_delta = check_number(max_delta, "max_delta", 0.0, 1.0, low_open=True, unit="rad")
+        step = check_number(cartesian_step, "cartesian_step", 0.0, 0.05, low_open=True, unit="m")
+        #: The commanded end-effector pose (cartesian mode only, else None).
+        self.cartesian = CartesianCommand(step) if self.action_mode == "cartesian" else None
+        #: The action's channels: the actuators, or ``CARTESIAN_ACTIONS`` in cartesian mode.
+        self.action_names = CARTESIAN_ACTIONS if self.cartesian is not None else ACTUATOR_NAMES
+        self.num_actions = len(self.action_names)
         if xml_file is not None and not isinstance(xml_file, (str, Path)):
             raise ConfigError(f"xml_file must be None or a path; got {xml_file!r}")
         path = Path(xml_file) if xml_file is not None else _scene_path(scene)
@@ -336,6 +357,8 @@ class RX150Robot:
         mujoco.mj_forward(self.model, self.data)
         self.ee = self.ee_position()
         self._save_good_state()
+        if self.cartesian is not None:
+            self.cartesian.reset(ctrl)
 
     def set_arm_velocity(self, qvel: NDArray) -> None:
         """Give the arm joints velocities ``qvel`` (rad/s) right after ``reset``."""
@@ -357,7 +380,11 @@ class RX150Robot:
         return np.append(self.servos.profile.goal, self.data.ctrl[NUM_ARM:])
 
     def action_to_ctrl(self, action: NDArray) -> NDArray:
-        """Servo targets for a (validated, clipped) action in [-1, 1]^6."""
+        """Servo targets for a (validated, clipped) action in [-1, 1]^num_actions."""
+        if self.cartesian is not None:
+            q = self.cartesian.joint_targets(action)
+            grip = self.ctrl_center[-1] + self.ctrl_half_range[-1] * action[-1]
+            return np.append(q, grip)
         return action_targets(self, action, self.relative_base, lambda: self.targets)
 
     def ctrl_to_action(self, ctrl: NDArray) -> NDArray:
@@ -435,6 +462,10 @@ class RX150Robot:
 
     def observe_command(self, out: NDArray, action: NDArray) -> None:
         """Write the ``command_layout`` blocks: the latest action (and the targets in delta)."""
+        if self.cartesian is not None:
+            out[: self.num_actions] = action
+            out[self.num_actions :] = self.cartesian.pose
+            return
         out[0:NUM_ACTIONS] = action
         if self.action_mode == "delta":
             out[NUM_ACTIONS:] = self.ctrl_to_action(self.targets)

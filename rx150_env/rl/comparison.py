@@ -15,10 +15,13 @@ from typing import Any
 
 import gymnasium as gym
 
-from rx150_env.errors import ConfigError, check_number
-from rx150_env.policies import COMPENSATED, ReachBaseline, ScriptedBaseline
+from rx150_env.errors import ConfigError, LoadError, check_number
+from rx150_env.policies import COMPENSATED, PickPlaceExpert, ReachBaseline, ScriptedBaseline
+from rx150_env.policies.pick_place_cartesian import CartesianPickPlaceExpert
 from rx150_env.registration import env_entry
 from rx150_env.rl.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
+from rx150_env.rl.offpolicy import is_actor_run, load_actor_run
+
 from rx150_env.rl.training import TEST_SEED_BASE, is_waypoints, load_run
 from rx150_env.yaml_io import write_json
 
@@ -32,6 +35,12 @@ def _load_policy(
     nominal: bool = False,
 ) -> tuple[Any, dict[str, Any]]:
     from stable_baselines3.common.vec_env import VecNormalize
+
+    if is_actor_run(run_dir):  # an off-policy run: its actor as plain NumPy
+        try:
+            return load_actor_run(run_dir, env_kwargs, nominal=nominal)
+        except ConfigError as exc:
+            raise LoadError(f"{run_dir}: {exc}") from None
 
     model, venv, cfg = load_run(
         run_dir, n_envs=1, env_kwargs=env_kwargs, nominal=nominal, trust_pickle=trust_pickle
@@ -64,6 +73,18 @@ def _run(
         )
     env.close()
     return logs
+
+
+def _baseline_for(
+    task: str, env_kwargs: dict[str, Any], base_kwargs: dict[str, Any]
+) -> tuple[dict[str, Any], Any]:
+    """(env keywords, scripted policy) an id's learned policy is compared with. The baselines
+    act in absolute mode, except pick and place in Cartesian mode: its own Cartesian expert."""
+    if task == "pick_place":
+        if env_kwargs.get("action_mode") == "cartesian":
+            return {**base_kwargs, "action_mode": "cartesian"}, CartesianPickPlaceExpert
+        return base_kwargs, PickPlaceExpert
+    return base_kwargs, ReachBaseline
 
 
 def default_out(run_dir: str | Path) -> Path:
@@ -201,7 +222,7 @@ def evaluate_run(
     else:
         all_logs["ppo"] = _run(env_id, env_kwargs, lambda e: policy, seeds, video, bar)
         all_logs["baseline"] = _run(
-            entry.baseline_id, base_kwargs, ReachBaseline, seeds, False, bar
+            entry.baseline_id, *_baseline_for(entry.task, env_kwargs, base_kwargs), seeds, False, bar
         )
     for name, logs in all_logs.items():
         rows[name] = summarize(logs)

@@ -1,0 +1,456 @@
+"""Off-policy learning with demonstrations for the goal tasks: TQC + HER, demos in every batch.
+
+The pieces the pick-and-place recipe (``agents/train_tqc_her.py``) combines:
+
+* ``validate_offpolicy_config``: the config (``configs/tqc_her_pickplace.yaml``) checked
+  completely before anything trains, every bad field named with its allowed range;
+* ``DemoShareReplayBuffer``: SB3's ``HerReplayBuffer`` plus a second HER buffer of expert
+  episodes; every sampled batch holds exactly ``round(demo_fraction * batch_size)`` demo
+  transitions (RLPD's symmetric sampling, 50:50 by default), both halves relabelled by HER;
+* ``layer_norm_policy``: TQC's policy with LayerNorm after every hidden layer of each critic
+  (RLPD's fix for critic over-estimation when the actor leaves the demonstrations' support);
+* ``behaviour_clone``: regress the TQC actor's deterministic action onto expert actions
+  (the BC pre-training of the BC + RL fine-tune route), ``dagger`` to relabel its own states;
+* ``ActorPolicy`` / ``save_actor`` / ``load_actor_run``: the trained actor as a plain NumPy
+  archive (``policy.npz``: weights plus a JSON header, no pickle) that ``rx150 evaluate``
+  runs without torch or SB3.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import functools
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
+from rx150_env.registration import ENV_SPECS
+from rx150_env.yaml_io import load_yaml, write_atomic
+
+__all__ = [
+    "OFFPOLICY_DEFAULTS",
+    "ACTOR_FILE",
+    "ActorPolicy",
+    "DemoShareReplayBuffer",
+    "behaviour_clone",
+    "collect_episodes",
+    "layer_norm_policy",
+    "load_actor_run",
+    "is_actor_run",
+    "save_actor",
+    "validate_offpolicy_config",
+    "load_offpolicy_config",
+]
+
+ACTOR_FILE = "policy.npz"
+_FORMAT = "rx150-actor-mlp-v1"
+_MAX_CONFIG_BYTES = 1 << 20
+_MAX_ACTOR_BYTES = 64 << 20
+
+#: Every key of an off-policy config with its default (RL Zoo's FetchPickAndPlace TQC + HER
+#: settings where they apply: gamma 0.95, tau 0.05, 4 'future' goals; sizes per throughput).
+OFFPOLICY_DEFAULTS: dict[str, Any] = {
+    "name": "tqc_her_pickplace",
+    "algorithm": "tqc",
+    "env_id": "RX150PickPlace-v0",
+    "env_kwargs": {"action_mode": "cartesian"},
+    "seed": 0,
+    "total_timesteps": 100_000,
+    "max_minutes": 60.0,
+    "torch_threads": 1,
+    "tqc": {
+        "learning_rate": 0.001,
+        "buffer_size": 1_000_000,
+        "batch_size": 256,
+        "gamma": 0.95,
+        "tau": 0.05,
+        "learning_starts": 1000,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "n_quantiles": 25,
+        "top_quantiles_to_drop_per_net": 2,
+        "n_critics": 2,
+        "ent_coef": "auto",
+    },
+    "her": {"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+    "net_arch": [256, 256],
+    "critic_layer_norm": True,
+    "demos": {"episodes": 100, "fraction": 0.5},
+    "bc": {"epochs": 0, "dagger_rounds": 0, "dagger_episodes": 50, "batch_size": 256,
+           "learning_rate": 0.001},
+    "actor_warmup": 0,
+    "eval": {"freq": 5000, "n_episodes": 20},
+}
+_RANGES: dict[str, tuple[float, float, bool]] = {  # dotted key -> (low, high, integer)
+    "seed": (0, 2**31 - 1, True),
+    "total_timesteps": (1, 10**9, True),
+    "max_minutes": (0.1, 10_000, False),
+    "torch_threads": (1, 64, True),
+    "tqc.learning_rate": (1e-6, 1.0, False),
+    "tqc.buffer_size": (1000, 10**8, True),
+    "tqc.batch_size": (2, 65536, True),
+    "tqc.gamma": (0.0, 1.0, False),
+    "tqc.tau": (0.0, 1.0, False),
+    "tqc.learning_starts": (0, 10**7, True),
+    "tqc.train_freq": (1, 10**4, True),
+    "tqc.gradient_steps": (1, 10**4, True),
+    "tqc.n_quantiles": (1, 200, True),
+    "tqc.top_quantiles_to_drop_per_net": (0, 199, True),
+    "tqc.n_critics": (1, 10, True),
+    "her.n_sampled_goal": (1, 64, True),
+    "demos.episodes": (0, 10**4, True),
+    "demos.fraction": (0.0, 1.0, False),
+    "bc.epochs": (0, 10**4, True),
+    "bc.dagger_rounds": (0, 100, True),
+    "bc.dagger_episodes": (1, 10**4, True),
+    "bc.batch_size": (1, 65536, True),
+    "bc.learning_rate": (1e-7, 1.0, False),
+    "actor_warmup": (0, 10**8, True),
+    "eval.freq": (1, 10**8, True),
+    "eval.n_episodes": (1, 10**4, True),
+}
+
+
+def validate_offpolicy_config(config: Any) -> dict[str, Any]:
+    """Fill defaults and check every field; returns the resolved config.
+
+    Raises:
+        ConfigError: naming the first bad field and its allowed values.
+    """
+    if not isinstance(config, dict):
+        raise ConfigError("an off-policy config must be a mapping of the keys in OFFPOLICY_DEFAULTS")
+    check_keys(config, tuple(OFFPOLICY_DEFAULTS), "off-policy config")
+    cfg = copy.deepcopy(OFFPOLICY_DEFAULTS)
+    for key, value in config.items():
+        if isinstance(OFFPOLICY_DEFAULTS[key], dict) and key != "env_kwargs":
+            if not isinstance(value, dict):
+                raise ConfigError(f"config field {key!r} must be a mapping; got {value!r}")
+            check_keys(value, tuple(OFFPOLICY_DEFAULTS[key]), f"config field {key!r}")
+            cfg[key].update(value)
+        else:
+            cfg[key] = value
+    check_choice(cfg["algorithm"], "config field 'algorithm'", ("tqc",))
+    if not isinstance(cfg["env_id"], str) or cfg["env_id"] not in ENV_SPECS:
+        raise ConfigError(f"config field 'env_id' must be one of {sorted(ENV_SPECS)}; got "
+                          f"{cfg['env_id']!r}")
+    if not isinstance(cfg["env_kwargs"], dict) or not all(isinstance(k, str) for k in cfg["env_kwargs"]):
+        raise ConfigError("config field 'env_kwargs' must be a mapping of constructor keywords")
+    if not isinstance(cfg["name"], str) or not cfg["name"]:
+        raise ConfigError(f"config field 'name' must be a non-empty string; got {cfg['name']!r}")
+    for dotted, (low, high, integer) in _RANGES.items():
+        section, _, key = dotted.rpartition(".")
+        holder = cfg[section] if section else cfg
+        holder[key] = check_number(holder[key], f"config field {dotted!r}", low, high, integer=integer)
+    t = cfg["tqc"]
+    if t["top_quantiles_to_drop_per_net"] >= t["n_quantiles"]:
+        raise ConfigError("config field 'tqc.top_quantiles_to_drop_per_net' must be below "
+                          f"tqc.n_quantiles = {t['n_quantiles']}")
+    ent = t["ent_coef"]
+    if not (isinstance(ent, str) and (ent == "auto" or ent.startswith("auto_"))):
+        ent = check_number(ent, "config field 'tqc.ent_coef'", 0.0, 10.0)
+    else:
+        if ent != "auto":
+            check_number(_float(ent[5:], "tqc.ent_coef"), "config field 'tqc.ent_coef' (auto_X)",
+                         0.0, 10.0, low_open=True)
+    t["ent_coef"] = ent
+    check_choice(cfg["her"]["goal_selection_strategy"], "config field 'her.goal_selection_strategy'",
+                 ("future", "final", "episode"))
+    arch = cfg["net_arch"]
+    if not (isinstance(arch, list) and 1 <= len(arch) <= 8):
+        raise ConfigError(f"config field 'net_arch' must be a list of 1-8 layer sizes; got {arch!r}")
+    cfg["net_arch"] = [check_number(n, f"config field 'net_arch[{i}]'", 1, 4096, integer=True)
+                       for i, n in enumerate(arch)]
+    if not isinstance(cfg["critic_layer_norm"], bool):
+        raise ConfigError(f"config field 'critic_layer_norm' must be true or false; got "
+                          f"{cfg['critic_layer_norm']!r}")
+    if cfg["demos"]["fraction"] > 0 and cfg["demos"]["episodes"] == 0:
+        raise ConfigError("config field 'demos.fraction' > 0 needs demos.episodes > 0")
+    if cfg["bc"]["epochs"] > 0 and cfg["demos"]["episodes"] == 0:
+        raise ConfigError("config field 'bc.epochs' > 0 needs demos.episodes > 0")
+    try:
+        gym.make(cfg["env_id"], **cfg["env_kwargs"]).close()
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"config field 'env_kwargs': {exc}") from None
+    return cfg
+
+
+def _float(text: str, field: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise ConfigError(f"config field {field!r} must be 'auto', 'auto_X' or a number; got "
+                          f"'auto_{text}'") from None
+
+
+def load_offpolicy_config(path: str | Path) -> dict[str, Any]:
+    """Read (safe YAML, size-limited) and validate an off-policy config file."""
+    data = load_yaml(path, "off-policy config", _MAX_CONFIG_BYTES)
+    return validate_offpolicy_config({} if data is None else data)
+
+
+# Demonstrations ---------------------------------------------------------------------------
+def collect_episodes(env: gym.Env, act: Any, seeds: list[int], label: Any = None) -> dict[str, Any]:
+    """Run ``act(obs) -> action`` from each seed; returns the transitions and success.
+
+    ``label(obs) -> action`` (an expert), if given, is stored as the action instead of the one
+    taken (DAgger: the learner's states, the expert's actions). Returns a dict with
+    ``episodes`` (a list of lists of (obs, action, reward, next_obs, terminated, truncated,
+    info)) and ``success`` (per episode).
+    """
+    episodes, success = [], []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        steps = []
+        while True:
+            action = np.asarray(act(obs), dtype=np.float32)
+            stored = action if label is None else np.asarray(label(obs), dtype=np.float32)
+            nxt, reward, terminated, truncated, info = env.step(action)
+            steps.append((obs, stored, float(reward), nxt, terminated, truncated, info))
+            obs = nxt
+            if terminated or truncated:
+                break
+        episodes.append(steps)
+        success.append(bool(info.get("is_success", False)))
+    return {"episodes": episodes, "success": success}
+
+
+def add_episodes(buffer: Any, episodes: list[list[tuple]]) -> None:
+    """Put episodes into an SB3 (HER) replay buffer of one env, as its collection stores them:
+    the last step ``done``, and ``TimeLimit.truncated`` when the time limit ended it."""
+    for steps in episodes:
+        for obs, action, reward, nxt, terminated, truncated, info in steps:
+            done = terminated or truncated
+            buffer.add(
+                {k: v[None] for k, v in obs.items()},
+                {k: v[None] for k, v in nxt.items()},
+                action[None],
+                np.array([reward]),
+                np.array([done]),
+                [{**info, "TimeLimit.truncated": truncated and not terminated}],
+            )
+
+
+@functools.cache
+def _her_buffer_class() -> Any:
+    from stable_baselines3 import HerReplayBuffer
+    from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+
+    class DemoShareReplayBuffer(HerReplayBuffer):
+        """``HerReplayBuffer`` whose every batch holds a fixed share of expert transitions.
+
+        Args:
+            demo_fraction: Share of each batch drawn from the demonstrations
+                (``round(demo_fraction * batch_size)`` rows, first in the batch).
+            demo_size: Capacity (transitions) of the demonstration buffer.
+            *args, **kwargs: ``HerReplayBuffer``'s (the demonstrations are relabelled alike).
+        """
+
+        def __init__(self, *args: Any, demo_fraction: float = 0.5, demo_size: int = 100_000,
+                     **kwargs: Any) -> None:
+            self.demo_fraction = check_number(demo_fraction, "demo_fraction", 0.0, 1.0)
+            super().__init__(*args, **kwargs)
+            demo_kwargs = {**kwargs, "n_envs": 1}
+            args = list(args)
+            args[0] = check_number(demo_size, "demo_size", 150, 10**8, integer=True)
+            self.demos = HerReplayBuffer(*args, **demo_kwargs)
+
+        def add_demonstrations(self, episodes: list[list[tuple]]) -> None:
+            """Store expert episodes (``collect_episodes``' format) in the demo buffer."""
+            add_episodes(self.demos, episodes)
+
+        def demo_count(self, batch_size: int) -> int:
+            """Rows of a batch of ``batch_size`` drawn from the demonstrations."""
+            if self.demos.size() == 0:
+                return 0
+            return int(round(self.demo_fraction * batch_size))
+
+        def sample(self, batch_size: int, env: Any = None) -> DictReplayBufferSamples:
+            n_demo = self.demo_count(batch_size)
+            if n_demo == 0:
+                return super().sample(batch_size, env)
+            demo = self.demos.sample(n_demo, env)
+            # Before the agent's first finished episode HER cannot sample it: demos only.
+            if n_demo == batch_size or not np.any(self.ep_length > 0):
+                if n_demo < batch_size:
+                    demo = self.demos.sample(batch_size, env)
+                return demo
+            own = super().sample(batch_size - n_demo, env)
+            import torch
+
+            def cat(a: Any, b: Any) -> Any:
+                if a is None:  # optional fields (discounts) neither buffer fills
+                    return None
+                if isinstance(a, dict):
+                    return {k: torch.cat([a[k], b[k]]) for k in a}
+                return torch.cat([a, b])
+
+            return DictReplayBufferSamples(*(cat(x, y) for x, y in zip(demo, own)))
+
+    return DemoShareReplayBuffer
+
+
+def __getattr__(name: str) -> Any:
+    # SB3 is an optional extra: the buffer class is built on first use.
+    if name == "DemoShareReplayBuffer":
+        return _her_buffer_class()
+    raise AttributeError(name)
+
+
+def layer_norm_policy() -> Any:
+    """TQC's ``MultiInputPolicy`` with LayerNorm after every hidden Linear of each critic."""
+    from sb3_contrib.tqc.policies import MultiInputPolicy
+    from torch import nn
+
+    class LayerNormTQCPolicy(MultiInputPolicy):
+        def make_critic(self, features_extractor: Any = None) -> Any:
+            critic = super().make_critic(features_extractor)
+            for i, net in enumerate(critic.q_networks):
+                mods = list(net)
+                layers: list[Any] = []
+                for j, m in enumerate(mods):
+                    layers.append(m)
+                    if isinstance(m, nn.Linear) and j < len(mods) - 1:
+                        layers.append(nn.LayerNorm(m.out_features))
+                new = nn.Sequential(*layers).to(self.device)
+                setattr(critic, f"qf{i}", new)
+                critic.q_networks[i] = new
+            return critic
+
+    return LayerNormTQCPolicy
+
+
+# Behaviour cloning ------------------------------------------------------------------------
+def behaviour_clone(
+    model: Any, episodes: list[list[tuple]], epochs: int, batch_size: int, lr: float, seed: int
+) -> list[float]:
+    """Regress the TQC actor's deterministic action (tanh of its mean) onto the stored actions
+    by mean squared error; returns the loss per epoch. Only the actor (and its features)
+    change; ``log_std`` keeps its initialisation."""
+    import torch
+
+    obs = {k: np.stack([s[0][k] for ep in episodes for s in ep]) for k in episodes[0][0][0]}
+    act = np.stack([s[1] for ep in episodes for s in ep]).astype(np.float32)
+    act = np.clip(act, -0.999, 0.999)  # tanh's range, open
+    actor = model.policy.actor
+    opt = torch.optim.Adam([p for n, p in actor.named_parameters() if "log_std" not in n], lr=lr)
+    obs_t = {k: torch.as_tensor(v, device=model.device) for k, v in obs.items()}
+    act_t = torch.as_tensor(act, device=model.device)
+    rng = np.random.default_rng(seed)
+    n = len(act)
+    losses = []
+    actor.set_training_mode(True)
+    for _ in range(epochs):
+        order = rng.permutation(n)
+        total = 0.0
+        for start in range(0, n, batch_size):
+            idx = torch.as_tensor(order[start : start + batch_size], device=model.device)
+            batch = {k: v[idx] for k, v in obs_t.items()}
+            mean, _, _ = actor.get_action_dist_params(batch)
+            loss = ((torch.tanh(mean) - act_t[idx]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * len(idx)
+        losses.append(total / n)
+    actor.set_training_mode(False)
+    return losses
+
+
+# The shipped actor ------------------------------------------------------------------------
+def save_actor(model: Any, path: str | Path, run_id: str, extra: dict[str, Any] | None = None) -> None:
+    """Write the actor's deterministic policy as ``policy.npz`` (weights + JSON header)."""
+    from torch import nn
+
+    actor = model.policy.actor
+    keys = list(actor.features_extractor.extractors.keys())
+    linears = [m for m in actor.latent_pi if isinstance(m, nn.Linear)] + [actor.mu]
+    arrays = {}
+    for i, lin in enumerate(linears):
+        arrays[f"w{i}"] = lin.weight.detach().cpu().numpy().astype(np.float32)
+        arrays[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
+    header = {"format": _FORMAT, "keys": keys, "layers": len(linears), "activation": "relu",
+              "run_id": run_id, **(extra or {})}
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    write_atomic(Path(path), buf.getvalue())
+
+
+class ActorPolicy:
+    """A saved actor (``policy.npz``) acting through NumPy: SB3-style ``predict``.
+
+    ``model`` is the policy itself and ``run_id`` the run's id, as ``rx150 evaluate`` reads
+    them from the SB3 models.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        path = Path(path)
+        if path.stat().st_size > _MAX_ACTOR_BYTES:
+            raise ConfigError(f"{path} is larger than {_MAX_ACTOR_BYTES} bytes")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                header = json.loads(bytes(data["header"]).decode())
+                if header.get("format") != _FORMAT:
+                    raise ConfigError(f"{path}: format must be {_FORMAT!r}; got "
+                                      f"{header.get('format')!r}")
+                n = int(header["layers"])
+                self.weights = [(data[f"w{i}"].astype(np.float64), data[f"b{i}"].astype(np.float64))
+                                for i in range(n)]
+        except (KeyError, ValueError, json.JSONDecodeError) as exc:
+            raise ConfigError(f"{path} is not an actor archive ({exc})") from None
+        self.keys = list(header["keys"])
+        self.run_id = header.get("run_id")
+        self.header = header
+        self.model = self
+
+    def act(self, obs: dict[str, NDArray]) -> NDArray:
+        """Deterministic actions (n, a) for a batch of Dict observations (n, ...)."""
+        x = np.concatenate([np.asarray(obs[k], dtype=np.float64).reshape(len(obs[k]), -1)
+                            for k in self.keys], axis=1)
+        for i, (w, b) in enumerate(self.weights):
+            x = x @ w.T + b
+            if i < len(self.weights) - 1:
+                np.maximum(x, 0.0, out=x)
+        return np.tanh(x)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[NDArray, None]:
+        """The action for one Dict observation (or a batch, leading axis)."""
+        single = np.asarray(observation[self.keys[0]]).ndim == 1
+        obs = {k: np.atleast_2d(observation[k]) for k in self.keys}
+        out = self.act(obs).astype(np.float32)
+        return (out[0] if single else out), None
+
+    def reset(self) -> None:
+        """Stateless."""
+
+
+def is_actor_run(run_dir: str | Path) -> bool:
+    """Whether a folder is an off-policy run shipped as ``policy.npz``."""
+    return (Path(run_dir) / ACTOR_FILE).is_file()
+
+
+def load_actor_run(run_dir: str | Path, env_kwargs: dict[str, Any] | None = None,
+                   nominal: bool = False) -> tuple[ActorPolicy, dict[str, Any]]:
+    """``(policy, config)`` of an off-policy run folder (``config.yaml`` + ``policy.npz``):
+    its env keywords updated by ``env_kwargs``; ``nominal`` drops the randomisation and an
+    identified arm first (as ``rx150 evaluate --nominal`` does for PPO runs)."""
+    run = Path(run_dir)
+    cfg = load_offpolicy_config(run / "config.yaml")
+    if nominal:
+        kept = {k: v for k, v in cfg["env_kwargs"].items() if k not in ("randomize", "model_params")}
+        cfg = validate_offpolicy_config({**cfg, "env_kwargs": kept})
+    if env_kwargs:
+        cfg = validate_offpolicy_config({**cfg, "env_kwargs": {**cfg["env_kwargs"], **env_kwargs}})
+    policy = ActorPolicy(run / ACTOR_FILE)
+    if not math.isfinite(sum(float(np.abs(w).sum()) for w, _ in policy.weights)):
+        raise ConfigError(f"{run / ACTOR_FILE} holds non-finite weights")
+    return policy, cfg

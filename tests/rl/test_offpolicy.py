@@ -1,0 +1,144 @@
+"""Off-policy learning with demonstrations (rx150_env.rl.offpolicy): the demonstration share of
+every batch, the config's validation, the LayerNorm critic, the NumPy actor archive."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import rx150_env  # noqa: F401  (registers the ids)
+from rx150_env.errors import ConfigError
+from rx150_env.rl.offpolicy import (
+    OFFPOLICY_DEFAULTS,
+    ActorPolicy,
+    collect_episodes,
+    is_actor_run,
+    layer_norm_policy,
+    save_actor,
+    validate_offpolicy_config,
+)
+
+pytest.importorskip("sb3_contrib")
+PICK = "RX150PickPlace-v0"
+DEMO_ACTION, OWN_ACTION = 0.75, -0.25  # markers: a row's action says which buffer it came from
+
+
+def _marked(env, value: float, seeds: list[int], steps: int = 150) -> list:
+    out = collect_episodes(env, lambda o: np.full(5, value, np.float32), seeds)
+    return out["episodes"]
+
+
+@pytest.fixture(scope="module")
+def model():
+    from sb3_contrib import TQC
+
+    from rx150_env.rl.offpolicy import DemoShareReplayBuffer
+
+    env = gym.make(PICK, action_mode="cartesian")
+    m = TQC(
+        layer_norm_policy(),
+        env,
+        replay_buffer_class=DemoShareReplayBuffer,
+        replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future",
+                                  demo_fraction=0.5, demo_size=1000),
+        policy_kwargs=dict(net_arch=[32, 32]),
+        buffer_size=2000,
+        learning_starts=0,
+        seed=0,
+    )
+    m.replay_buffer.add_demonstrations(_marked(env, DEMO_ACTION, [0, 1]))
+    from rx150_env.rl.offpolicy import add_episodes
+
+    add_episodes(m.replay_buffer, _marked(env, OWN_ACTION, [2, 3]))
+    return m
+
+
+@pytest.mark.parametrize("batch", [2, 64, 255, 256])
+def test_demo_share_of_every_batch(model, batch: int) -> None:
+    for _ in range(3):
+        sample = model.replay_buffer.sample(batch)
+        actions = sample.actions.cpu().numpy()
+        n_demo = int(np.isclose(actions[:, 0], DEMO_ACTION).sum())
+        n_own = int(np.isclose(actions[:, 0], OWN_ACTION).sum())
+        assert n_demo == round(0.5 * batch) and n_demo + n_own == batch
+        assert sample.observations["observation"].shape[0] == batch
+        # HER relabels the demos too: their rewards match the relabelled goals.
+        r = model.env.env_method("compute_reward", sample.next_observations["achieved_goal"].cpu().numpy(),
+                                 sample.next_observations["desired_goal"].cpu().numpy(), None, indices=[0])[0]
+        np.testing.assert_allclose(sample.rewards.cpu().numpy()[:, 0], r)
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.25, 1.0])
+def test_demo_fraction_is_exact(model, fraction: float) -> None:
+    buf = model.replay_buffer
+    old = buf.demo_fraction
+    buf.demo_fraction = fraction
+    try:
+        a = buf.sample(100).actions.cpu().numpy()[:, 0]
+        assert int(np.isclose(a, DEMO_ACTION).sum()) == round(100 * fraction)
+    finally:
+        buf.demo_fraction = old
+
+
+def test_critic_has_layer_norm(model) -> None:
+    from torch import nn
+
+    for net in model.policy.critic.q_networks:
+        norms = [m for m in net if isinstance(m, nn.LayerNorm)]
+        assert len(norms) == 2  # one per hidden layer
+    params = {id(p) for g in model.policy.critic.optimizer.param_groups for p in g["params"]}
+    assert all(id(p) in params for p in model.policy.critic.parameters())
+
+
+def test_actor_archive_acts_like_the_actor(model, tmp_path) -> None:
+    save_actor(model, tmp_path / "policy.npz", "abc")
+    pol = ActorPolicy(tmp_path / "policy.npz")
+    assert pol.run_id == "abc"
+    env = gym.make(PICK, action_mode="cartesian")
+    obs, _ = env.reset(seed=9)
+    ours, _ = pol.predict(obs)
+    theirs, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_allclose(ours, theirs, atol=1e-5)
+    with np.load(tmp_path / "policy.npz", allow_pickle=False) as data:  # no pickle inside
+        assert "header" in data
+
+
+def test_actor_archive_bad_file(tmp_path) -> None:
+    p = tmp_path / "policy.npz"
+    np.savez(p, header=np.frombuffer(b'{"format": "other"}', dtype=np.uint8))
+    with pytest.raises(ConfigError, match="format"):
+        ActorPolicy(p)
+    assert is_actor_run(tmp_path)
+
+
+def test_config_defaults_validate() -> None:
+    cfg = validate_offpolicy_config({})
+    assert cfg["tqc"]["gamma"] == 0.95 and cfg["her"]["n_sampled_goal"] == 4
+    assert set(cfg) == set(OFFPOLICY_DEFAULTS)
+
+
+@pytest.mark.parametrize(
+    ("config", "field"),
+    [
+        ({"demos": {"fraction": 1.5}}, "demos.fraction"),
+        ({"demos": {"fractoin": 0.5}}, "fractoin"),
+        ({"tqc": {"gamma": 2}}, "tqc.gamma"),
+        ({"tqc": {"batch_size": 0}}, "tqc.batch_size"),
+        ({"tqc": {"ent_coef": "auto_x"}}, "tqc.ent_coef"),
+        ({"tqc": {"n_quantiles": 5, "top_quantiles_to_drop_per_net": 5}}, "top_quantiles"),
+        ({"her": {"goal_selection_strategy": "past"}}, "goal_selection_strategy"),
+        ({"net_arch": []}, "net_arch"),
+        ({"critic_layer_norm": "yes"}, "critic_layer_norm"),
+        ({"bc": {"epochs": -1}}, "bc.epochs"),
+        ({"actor_warmup": 1.5}, "actor_warmup"),
+        ({"demos": {"episodes": 0, "fraction": 0.5}}, "demos.fraction"),
+        ({"algorithm": "ppo"}, "algorithm"),
+        ({"env_id": "Nope-v0"}, "env_id"),
+        ({"env_kwargs": {"action_mode": "sideways"}}, "action_mode"),
+        ({"unknown": 1}, "unknown"),
+    ],
+)
+def test_config_errors_name_the_field(config, field: str) -> None:
+    with pytest.raises(ConfigError, match=field):
+        validate_offpolicy_config(config)
