@@ -39,7 +39,9 @@ from rx150_env.rl.offpolicy import (
     collect_episodes,
     layer_norm_policy,
     load_offpolicy_config,
+    normalizing_extractor,
     save_actor,
+    set_observation_stats,
 )
 from rx150_env.rl.runs import new_run_id
 import yaml
@@ -109,8 +111,12 @@ def main() -> None:
             demo_fraction=cfg["demos"]["fraction"] if n_demo else 0.0,
             demo_size=max(n_demo, 1) * EPISODE_STEPS,
         ),
-        policy_kwargs=dict(net_arch=cfg["net_arch"], n_critics=t.pop("n_critics"),
-                           n_quantiles=t.pop("n_quantiles")),
+        policy_kwargs=dict(
+            net_arch=cfg["net_arch"],
+            n_critics=t.pop("n_critics"),
+            n_quantiles=t.pop("n_quantiles"),
+            **({"features_extractor_class": normalizing_extractor()} if cfg["normalize_obs"] else {}),
+        ),
         seed=cfg["seed"],
         verbose=0,
         **t,
@@ -121,6 +127,8 @@ def main() -> None:
         demos = collect_episodes(eval_env, lambda o: expert.predict(o)[0],
                                  [DEMO_SEED + i for i in range(n_demo)])
         model.replay_buffer.add_demonstrations(demos["episodes"])
+        if cfg["normalize_obs"]:
+            set_observation_stats(model, demos["episodes"])
         summary["demos"] = {"episodes": n_demo, "success_rate": float(np.mean(demos["success"])),
                             "wall_s": time.perf_counter() - start}
         print("demos", summary["demos"], flush=True)

@@ -42,6 +42,8 @@ __all__ = [
     "behaviour_clone",
     "collect_episodes",
     "layer_norm_policy",
+    "normalizing_extractor",
+    "set_observation_stats",
     "load_actor_run",
     "is_actor_run",
     "save_actor",
@@ -82,6 +84,7 @@ OFFPOLICY_DEFAULTS: dict[str, Any] = {
     "her": {"n_sampled_goal": 4, "goal_selection_strategy": "future"},
     "net_arch": [256, 256],
     "critic_layer_norm": True,
+    "normalize_obs": True,
     "demos": {"episodes": 100, "fraction": 0.5},
     "bc": {"epochs": 0, "dagger_rounds": 0, "dagger_episodes": 50, "batch_size": 256,
            "learning_rate": 0.001},
@@ -167,6 +170,12 @@ def validate_offpolicy_config(config: Any) -> dict[str, Any]:
         raise ConfigError(f"config field 'net_arch' must be a list of 1-8 layer sizes; got {arch!r}")
     cfg["net_arch"] = [check_number(n, f"config field 'net_arch[{i}]'", 1, 4096, integer=True)
                        for i, n in enumerate(arch)]
+    if not isinstance(cfg["normalize_obs"], bool):
+        raise ConfigError(f"config field 'normalize_obs' must be true or false; got "
+                          f"{cfg['normalize_obs']!r}")
+    if cfg["normalize_obs"] and cfg["demos"]["episodes"] == 0:
+        raise ConfigError("config field 'normalize_obs' takes its statistics from the "
+                          "demonstrations: it needs demos.episodes > 0")
     if not isinstance(cfg["critic_layer_norm"], bool):
         raise ConfigError(f"config field 'critic_layer_norm' must be true or false; got "
                           f"{cfg['critic_layer_norm']!r}")
@@ -303,6 +312,42 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(name)
 
 
+@functools.cache
+def normalizing_extractor() -> Any:
+    """SB3's ``CombinedExtractor`` followed by a fixed affine map ``(x - mean) / std``.
+
+    The statistics (from the demonstrations, set once by ``set_stats``) are buffers of the
+    network, so the actor archive carries them; the positions the pick-and-place policy
+    must resolve are millimetres, far below the raw inputs' spread."""
+    import torch
+    from stable_baselines3.common.torch_layers import CombinedExtractor
+
+    class NormalizedCombinedExtractor(CombinedExtractor):
+        def __init__(self, observation_space: Any) -> None:
+            super().__init__(observation_space)
+            self.register_buffer("obs_mean", torch.zeros(self.features_dim))
+            self.register_buffer("obs_std", torch.ones(self.features_dim))
+
+        def set_stats(self, mean: NDArray, std: NDArray) -> None:
+            self.obs_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
+            self.obs_std.copy_(torch.as_tensor(std, dtype=torch.float32))
+
+        def forward(self, observations: Any) -> Any:
+            return (super().forward(observations) - self.obs_mean) / self.obs_std
+
+    return NormalizedCombinedExtractor
+
+
+def set_observation_stats(model: Any, episodes: list[list[tuple]]) -> None:
+    """Set every normalising extractor of ``model`` (actor, critic, target) from episodes."""
+    keys = list(model.policy.actor.features_extractor.extractors.keys())
+    x = np.stack([np.concatenate([np.ravel(s[0][k]) for k in keys]) for ep in episodes for s in ep])
+    mean, std = x.mean(axis=0), np.maximum(x.std(axis=0), 1e-3)
+    for net in (model.policy.actor, model.policy.critic, model.policy.critic_target):
+        if hasattr(net.features_extractor, "set_stats"):
+            net.features_extractor.set_stats(mean, std)
+
+
 def layer_norm_policy() -> Any:
     """TQC's ``MultiInputPolicy`` with LayerNorm after every hidden Linear of each critic."""
     from sb3_contrib.tqc.policies import MultiInputPolicy
@@ -372,6 +417,10 @@ def save_actor(model: Any, path: str | Path, run_id: str, extra: dict[str, Any] 
     keys = list(actor.features_extractor.extractors.keys())
     linears = [m for m in actor.latent_pi if isinstance(m, nn.Linear)] + [actor.mu]
     arrays = {}
+    fe = actor.features_extractor
+    if hasattr(fe, "obs_mean"):
+        arrays["obs_mean"] = fe.obs_mean.detach().cpu().numpy().astype(np.float64)
+        arrays["obs_std"] = fe.obs_std.detach().cpu().numpy().astype(np.float64)
     for i, lin in enumerate(linears):
         arrays[f"w{i}"] = lin.weight.detach().cpu().numpy().astype(np.float32)
         arrays[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
@@ -402,6 +451,8 @@ class ActorPolicy:
                     raise ConfigError(f"{path}: format must be {_FORMAT!r}; got "
                                       f"{header.get('format')!r}")
                 n = int(header["layers"])
+                self.mean = data["obs_mean"] if "obs_mean" in data else None
+                self.std = data["obs_std"] if "obs_std" in data else None
                 self.weights = [(data[f"w{i}"].astype(np.float64), data[f"b{i}"].astype(np.float64))
                                 for i in range(n)]
         except (KeyError, ValueError, json.JSONDecodeError) as exc:
@@ -415,6 +466,8 @@ class ActorPolicy:
         """Deterministic actions (n, a) for a batch of Dict observations (n, ...)."""
         x = np.concatenate([np.asarray(obs[k], dtype=np.float64).reshape(len(obs[k]), -1)
                             for k in self.keys], axis=1)
+        if self.mean is not None:
+            x = (x - self.mean) / self.std
         for i, (w, b) in enumerate(self.weights):
             x = x @ w.T + b
             if i < len(self.weights) - 1:
