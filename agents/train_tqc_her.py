@@ -37,6 +37,7 @@ from rx150_env.rl.offpolicy import (
     DemoShareReplayBuffer,
     behaviour_clone,
     collect_episodes,
+    grasp_yaw_index,
     layer_norm_policy,
     load_offpolicy_config,
     normalizing_extractor,
@@ -115,7 +116,16 @@ def main() -> None:
             net_arch=cfg["net_arch"],
             n_critics=t.pop("n_critics"),
             n_quantiles=t.pop("n_quantiles"),
-            **({"features_extractor_class": normalizing_extractor()} if cfg["normalize_obs"] else {}),
+            **(
+                {
+                    "features_extractor_class": normalizing_extractor(),
+                    "features_extractor_kwargs": {
+                        "yaw_index": grasp_yaw_index(env) if cfg["grasp_yaw_features"] else None
+                    },
+                }
+                if cfg["normalize_obs"]
+                else {}
+            ),
         ),
         seed=cfg["seed"],
         verbose=0,

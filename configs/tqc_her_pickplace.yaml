@@ -26,7 +26,8 @@ her: {n_sampled_goal: 4, goal_selection_strategy: future}
 net_arch: [256, 256, 256]
 critic_layer_norm: true
 normalize_obs: true
+grasp_yaw_features: true
 demos: {episodes: 200, fraction: 0.5}
-bc: {epochs: 60, dagger_rounds: 3, dagger_episodes: 100, batch_size: 256, learning_rate: 0.001}
+bc: {epochs: 60, dagger_rounds: 2, dagger_episodes: 100, batch_size: 256, learning_rate: 0.001}
 actor_warmup: 2000
 eval: {freq: 5000, n_episodes: 20}

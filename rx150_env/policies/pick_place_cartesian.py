@@ -24,6 +24,7 @@ __all__ = ["CartesianPickPlaceExpert"]
 
 _ABOVE = 0.04  # m above the grasp point to line up before descending
 _XY_TOL = 0.006  # m: close enough sideways to descend
+_YAW_TOL = 0.05  # rad: the wrist lined up with the cube's faces
 _Z_TOL = 0.004  # m: at the grasp height
 _CLOSED_FINGER = 0.0265  # m: the left finger closed on the default 3 cm cube (it stops at 0.0258)
 _HELD = 0.025  # m: cube centre this close to the grasp point counts as held
@@ -98,6 +99,8 @@ class CartesianPickPlaceExpert:
                 # Sideways first while far above, never down before lined up.
                 target[2] = max(target[2], ee[2]) if side > 3 * _XY_TOL else target[2]
                 move, grip = _arc_move(ee, target), 1.0
+            elif abs(yaw_goal - yaw_now) > _YAW_TOL:  # line the pads up before descending
+                move, grip = grasp + (0.0, 0.0, max(ee[2] - grasp[2], 0.0)) - ee, 1.0
             elif ee[2] - grasp[2] > _Z_TOL:
                 move, grip = grasp - ee, 1.0
             else:

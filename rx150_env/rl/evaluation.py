@@ -176,9 +176,12 @@ def summarize(logs: list[EpisodeLog]) -> dict[str, Any]:
         out.update(
             success_rate=float(np.mean(d < 0.005)),
             success_rate_10mm=float(np.mean(d < 0.010)),
+            success_rate_20mm=float(np.mean(d < 0.020)),  # PickPlace's threshold
             mean_final_distance_m=float(d.mean()),
             median_final_distance_m=float(np.median(d)),
             misses=[_miss(log) for log in logs if not log.final_distance < 0.005],
         )
+    # The env's own success flag at the last step (its threshold: Reach 5 mm, PickPlace 2 cm).
+    out["is_success_rate"] = float(np.mean([log.success for log in logs]))
     out["mean_return"] = float(np.mean([log.total_reward for log in logs]))
     return out

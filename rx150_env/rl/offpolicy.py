@@ -44,6 +44,8 @@ __all__ = [
     "layer_norm_policy",
     "normalizing_extractor",
     "set_observation_stats",
+    "grasp_yaw_features",
+    "grasp_yaw_index",
     "load_actor_run",
     "is_actor_run",
     "save_actor",
@@ -55,6 +57,8 @@ ACTOR_FILE = "policy.npz"
 _FORMAT = "rx150-actor-mlp-v1"
 _MAX_CONFIG_BYTES = 1 << 20
 _MAX_ACTOR_BYTES = 64 << 20
+#: m: the goal-minus-object feature of the normalising extractor, in these units.
+GOAL_DELTA_SCALE = 0.02
 
 #: Every key of an off-policy config with its default (RL Zoo's FetchPickAndPlace TQC + HER
 #: settings where they apply: gamma 0.95, tau 0.05, 4 'future' goals; sizes per throughput).
@@ -85,6 +89,7 @@ OFFPOLICY_DEFAULTS: dict[str, Any] = {
     "net_arch": [256, 256],
     "critic_layer_norm": True,
     "normalize_obs": True,
+    "grasp_yaw_features": True,
     "demos": {"episodes": 100, "fraction": 0.5},
     "bc": {"epochs": 0, "dagger_rounds": 0, "dagger_episodes": 50, "batch_size": 256,
            "learning_rate": 0.001},
@@ -170,6 +175,16 @@ def validate_offpolicy_config(config: Any) -> dict[str, Any]:
         raise ConfigError(f"config field 'net_arch' must be a list of 1-8 layer sizes; got {arch!r}")
     cfg["net_arch"] = [check_number(n, f"config field 'net_arch[{i}]'", 1, 4096, integer=True)
                        for i, n in enumerate(arch)]
+    if cfg["demos"]["fraction"] > 0 and cfg["demos"]["episodes"] == 0:
+        raise ConfigError("config field 'demos.fraction' > 0 needs demos.episodes > 0")
+    if not isinstance(cfg["grasp_yaw_features"], bool):
+        raise ConfigError(f"config field 'grasp_yaw_features' must be true or false; got "
+                          f"{cfg['grasp_yaw_features']!r}")
+    if cfg["grasp_yaw_features"] and not (
+        cfg["normalize_obs"] and cfg["env_kwargs"].get("action_mode") == "cartesian"
+    ):
+        raise ConfigError("config field 'grasp_yaw_features' needs normalize_obs: true and "
+                          "env_kwargs.action_mode: cartesian (it reads the commanded wrist yaw)")
     if not isinstance(cfg["normalize_obs"], bool):
         raise ConfigError(f"config field 'normalize_obs' must be true or false; got "
                           f"{cfg['normalize_obs']!r}")
@@ -179,8 +194,6 @@ def validate_offpolicy_config(config: Any) -> dict[str, Any]:
     if not isinstance(cfg["critic_layer_norm"], bool):
         raise ConfigError(f"config field 'critic_layer_norm' must be true or false; got "
                           f"{cfg['critic_layer_norm']!r}")
-    if cfg["demos"]["fraction"] > 0 and cfg["demos"]["episodes"] == 0:
-        raise ConfigError("config field 'demos.fraction' > 0 needs demos.episodes > 0")
     if cfg["bc"]["epochs"] > 0 and cfg["demos"]["episodes"] == 0:
         raise ConfigError("config field 'bc.epochs' > 0 needs demos.episodes > 0")
     try:
@@ -312,28 +325,69 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(name)
 
 
+def grasp_yaw_features(flat: Any, index: tuple[int, int, int], xp: Any) -> Any:
+    """(n, 3) features of the wrist's remaining turn to line the pads up with the cube.
+
+    ``e = wrap(waist - cube_yaw - wrist_yaw)`` into [-pi/4, pi/4) (the cube's faces repeat
+    every pi/2; ``rx150_env.arm.grasp.top_down_roll``), as ``e / 0.1``, ``sin 4e``, ``cos 4e``.
+    ``index``: the flat observation's indices of ``object_quat``'s first entry, the waist
+    angle and the commanded wrist yaw. ``xp`` is ``numpy`` or ``torch`` (same formula)."""
+    iq, iw, ir = index
+    w, qx, qy, qz = (flat[:, iq + k] for k in range(4))
+    yaw = xp.atan2(2.0 * (qx * qy + w * qz), 1.0 - 2.0 * (qy * qy + qz * qz)) if xp is not np else \
+        np.arctan2(2.0 * (qx * qy + w * qz), 1.0 - 2.0 * (qy * qy + qz * qz))
+    quarter = math.pi / 2
+    e = (flat[:, iw] - yaw - flat[:, ir] + math.pi / 4) % quarter - math.pi / 4
+    return xp.stack([e / 0.1, xp.sin(4 * e), xp.cos(4 * e)], 1) if xp is not np else \
+        np.stack([e / 0.1, np.sin(4 * e), np.cos(4 * e)], 1)
+
+
+def grasp_yaw_index(env: Any) -> tuple[int, int, int]:
+    """``grasp_yaw_features``' indices in a PickPlace env's flat ``observation``."""
+    layout = env.unwrapped.task.goal_layout
+    return (layout["object_quat"].start, layout["joint_pos"].start, layout["ee_command"].start + 3)
+
+
 @functools.cache
 def normalizing_extractor() -> Any:
     """SB3's ``CombinedExtractor`` followed by a fixed affine map ``(x - mean) / std``.
 
     The statistics (from the demonstrations, set once by ``set_stats``) are buffers of the
     network, so the actor archive carries them; the positions the pick-and-place policy
-    must resolve are millimetres, far below the raw inputs' spread."""
+    must resolve are millimetres, far below the raw inputs' spread. With goals in the
+    observation, ``(desired_goal - achieved_goal) / GOAL_DELTA_SCALE`` follows as 3 more
+    features (Fetch observes the object relative to the gripper; the goal relative to the
+    object is what placing needs, and HER relabels it consistently)."""
     import torch
     from stable_baselines3.common.torch_layers import CombinedExtractor
 
     class NormalizedCombinedExtractor(CombinedExtractor):
-        def __init__(self, observation_space: Any) -> None:
+        def __init__(self, observation_space: Any, yaw_index: tuple[int, int, int] | None = None
+                     ) -> None:
             super().__init__(observation_space)
-            self.register_buffer("obs_mean", torch.zeros(self.features_dim))
-            self.register_buffer("obs_std", torch.ones(self.features_dim))
+            n = self._features_dim
+            self.yaw_index = None if yaw_index is None else tuple(int(i) for i in yaw_index)
+            self.register_buffer("obs_mean", torch.zeros(n))
+            self.register_buffer("obs_std", torch.ones(n))
+            self.goal_delta = {"achieved_goal", "desired_goal"} <= set(observation_space.spaces)
+            if self.goal_delta:  # (desired - achieved) / GOAL_DELTA_SCALE as 3 more inputs
+                self._features_dim += observation_space["desired_goal"].shape[0]
+            if self.yaw_index is not None:
+                self._features_dim += 3
 
         def set_stats(self, mean: NDArray, std: NDArray) -> None:
             self.obs_mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
             self.obs_std.copy_(torch.as_tensor(std, dtype=torch.float32))
 
         def forward(self, observations: Any) -> Any:
-            return (super().forward(observations) - self.obs_mean) / self.obs_std
+            x = (super().forward(observations) - self.obs_mean) / self.obs_std
+            parts = [x]
+            if self.goal_delta:
+                delta = observations["desired_goal"] - observations["achieved_goal"]
+                parts.append(delta.float() / GOAL_DELTA_SCALE)
+            if self.yaw_index is not None:
+                parts.append(grasp_yaw_features(observations["observation"], self.yaw_index, torch))
+            return torch.cat(parts, dim=1) if len(parts) > 1 else x
 
     return NormalizedCombinedExtractor
 
@@ -341,7 +395,7 @@ def normalizing_extractor() -> Any:
 def set_observation_stats(model: Any, episodes: list[list[tuple]]) -> None:
     """Set every normalising extractor of ``model`` (actor, critic, target) from episodes."""
     keys = list(model.policy.actor.features_extractor.extractors.keys())
-    x = np.stack([np.concatenate([np.ravel(s[0][k]) for k in keys]) for ep in episodes for s in ep])
+    x = np.stack([np.concatenate([np.ravel(st[0][k]) for k in keys]) for ep in episodes for st in ep])
     mean, std = x.mean(axis=0), np.maximum(x.std(axis=0), 1e-3)
     for net in (model.policy.actor, model.policy.critic, model.policy.critic_target):
         if hasattr(net.features_extractor, "set_stats"):
@@ -425,6 +479,8 @@ def save_actor(model: Any, path: str | Path, run_id: str, extra: dict[str, Any] 
         arrays[f"w{i}"] = lin.weight.detach().cpu().numpy().astype(np.float32)
         arrays[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
     header = {"format": _FORMAT, "keys": keys, "layers": len(linears), "activation": "relu",
+              "goal_delta_scale": GOAL_DELTA_SCALE if getattr(fe, "goal_delta", False) else None,
+              "yaw_index": getattr(fe, "yaw_index", None),
               "run_id": run_id, **(extra or {})}
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
 
@@ -468,6 +524,13 @@ class ActorPolicy:
                             for k in self.keys], axis=1)
         if self.mean is not None:
             x = (x - self.mean) / self.std
+        scale = self.header.get("goal_delta_scale")
+        if scale:
+            delta = np.asarray(obs["desired_goal"], np.float64) - np.asarray(obs["achieved_goal"], np.float64)
+            x = np.concatenate([x, delta.reshape(len(x), -1) / scale], axis=1)
+        if self.header.get("yaw_index") is not None:
+            flat = np.asarray(obs["observation"], np.float64).reshape(len(x), -1)
+            x = np.concatenate([x, grasp_yaw_features(flat, tuple(self.header["yaw_index"]), np)], 1)
         for i, (w, b) in enumerate(self.weights):
             x = x @ w.T + b
             if i < len(self.weights) - 1:
@@ -478,7 +541,7 @@ class ActorPolicy:
                 deterministic: bool = True) -> tuple[NDArray, None]:
         """The action for one Dict observation (or a batch, leading axis)."""
         single = np.asarray(observation[self.keys[0]]).ndim == 1
-        obs = {k: np.atleast_2d(observation[k]) for k in self.keys}
+        obs = {k: np.atleast_2d(observation[k]) for k in observation}
         out = self.act(obs).astype(np.float32)
         return (out[0] if single else out), None
 

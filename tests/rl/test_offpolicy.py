@@ -137,8 +137,82 @@ def test_config_defaults_validate() -> None:
         ({"env_id": "Nope-v0"}, "env_id"),
         ({"env_kwargs": {"action_mode": "sideways"}}, "action_mode"),
         ({"unknown": 1}, "unknown"),
+        ({"normalize_obs": 1}, "normalize_obs"),
+        ({"demos": {"episodes": 0, "fraction": 0.0}}, "normalize_obs"),
+        ({"grasp_yaw_features": "no"}, "grasp_yaw_features"),
+        ({"env_kwargs": {}}, "grasp_yaw_features"),
+        ({"normalize_obs": False}, "grasp_yaw_features"),
     ],
 )
 def test_config_errors_name_the_field(config, field: str) -> None:
     with pytest.raises(ConfigError, match=field):
         validate_offpolicy_config(config)
+
+
+def test_rx150_evaluate_runs_an_actor_run(model, tmp_path) -> None:
+    import yaml
+
+    from rx150_env.rl.comparison import evaluate_run
+
+    run = tmp_path / "run"
+    run.mkdir()
+    cfg = validate_offpolicy_config({})
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg))
+    save_actor(model, run / "policy.npz", "rid")
+    result = evaluate_run(run, episodes=2, out=tmp_path / "eval", progress=False)
+    assert result["run_id"] == "rid" and result["env_id"] == PICK
+    assert result["results"]["ppo"]["episodes"] == 2
+    # The baseline of a Cartesian run is the Cartesian expert: it places the cube.
+    assert result["results"]["baseline"]["is_success_rate"] == 1.0
+    assert result["results"]["baseline"]["success_rate_20mm"] == 1.0
+
+
+def test_normalised_actor_with_goal_and_yaw_features(tmp_path) -> None:
+    """The extractor's statistics, goal delta and grasp-yaw features travel in policy.npz and
+    the NumPy actor computes what the torch actor does."""
+    from sb3_contrib import TQC
+
+    from rx150_env.rl.offpolicy import (
+        grasp_yaw_index,
+        normalizing_extractor,
+        set_observation_stats,
+    )
+
+    env = gym.make(PICK, action_mode="cartesian")
+    m = TQC(layer_norm_policy(), env, learning_starts=0, buffer_size=1000, seed=1,
+            policy_kwargs=dict(net_arch=[32, 32], features_extractor_class=normalizing_extractor(),
+                               features_extractor_kwargs=dict(yaw_index=grasp_yaw_index(env))))
+    rng = np.random.default_rng(0)
+    eps = collect_episodes(env, lambda o: rng.uniform(-0.1, 0.1, 5), [0, 1])["episodes"]
+    set_observation_stats(m, eps)
+    fe = m.policy.actor.features_extractor
+    assert fe.features_dim == env.observation_space["observation"].shape[0] + 3 + 3 + 3 + 3
+    assert not np.allclose(fe.obs_std.numpy(), 1.0)
+    save_actor(m, tmp_path / "policy.npz", "r")
+    pol = ActorPolicy(tmp_path / "policy.npz")
+    for seed in (3, 4):
+        obs, _ = env.reset(seed=seed)
+        np.testing.assert_allclose(pol.predict(obs)[0], m.predict(obs, deterministic=True)[0],
+                                   atol=1e-5)
+
+
+def test_grasp_yaw_feature_is_the_experts_turn() -> None:
+    """e / 0.1 is the expert's (unclipped) yaw action where the wrist targets the cube's face."""
+    import torch
+
+    from rx150_env.arm.grasp import top_down_roll
+    from rx150_env.policies.pick_place import quat_yaw
+    from rx150_env.rl.offpolicy import grasp_yaw_features, grasp_yaw_index
+
+    env = gym.make(PICK, action_mode="cartesian")
+    idx = grasp_yaw_index(env)
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        flat = obs["observation"].astype(np.float64)[None]
+        ours = grasp_yaw_features(flat, idx, np)
+        theirs = grasp_yaw_features(torch.as_tensor(flat), idx, torch).numpy()
+        np.testing.assert_allclose(ours, theirs, atol=1e-9)
+        goal = top_down_roll(flat[0, idx[1]], quat_yaw(flat[0, idx[0]: idx[0] + 4]))
+        turn = goal - flat[0, idx[2]]
+        wrapped = (turn + np.pi / 4) % (np.pi / 2) - np.pi / 4
+        assert ours[0, 0] == pytest.approx(wrapped / 0.1, abs=1e-6)
