@@ -8,7 +8,7 @@ medians reported), so machine load hits them alike:
 * ``before``: ``configs/sac_her_pickplace.yaml``'s loop: SB3 SAC, joint-position actions,
   net [256, 256, 256], one gradient step per env step;
 * ``after``: ``configs/tqc_her_pickplace.yaml``'s loop: sb3-contrib TQC with the LayerNorm
-  critic and a 50 % demonstration share of every batch, Cartesian actions, net [256, 256],
+  critic and a 50 % demonstration share of every batch, Cartesian actions, net [256, 256, 256],
   one gradient step per 2 env steps (``train_freq`` 2).
 
 ``after_over_before`` is the ratio of env steps per second.
@@ -54,7 +54,7 @@ def _after(steps: int) -> float:
     model = TQC(layer_norm_policy(), env, replay_buffer_class=DemoShareReplayBuffer,
                 replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future",
                                           demo_fraction=0.5, demo_size=3000),
-                policy_kwargs=dict(net_arch=[256, 256]), learning_rate=3e-4, batch_size=256,
+                policy_kwargs=dict(net_arch=[256, 256, 256]), learning_rate=3e-4, batch_size=256,
                 gamma=0.95, tau=0.05, learning_starts=STARTS, train_freq=2, gradient_steps=1,
                 buffer_size=100_000, seed=0)
     expert = CartesianPickPlaceExpert(env)
