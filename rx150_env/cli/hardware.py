@@ -15,7 +15,7 @@ def _cmd_scan(args: argparse.Namespace) -> int:
     from rx150_env.hardware.driver import scan
     from rx150_env.hardware.rx150 import MOTORS
 
-    found = scan(args.port, args.baudrate)
+    found = scan(args.port, args.baudrate, latency_ms=args.latency_ms)
     want = {m.id: m for m in MOTORS}
     print(f"{'id':>3}  {'model':<16} {'firmware':>8}  RX150 config")
     for sid, (model, fw) in found.items():
@@ -33,7 +33,7 @@ def _cmd_scan(args: argparse.Namespace) -> int:
 def _driver(args: argparse.Namespace):  # noqa: ANN202
     from rx150_env.hardware.driver import RX150Driver
 
-    drv = RX150Driver(args.port, args.baudrate)
+    drv = RX150Driver(args.port, args.baudrate, latency_ms=args.latency_ms)
     drv.open()
     return drv
 
@@ -84,12 +84,14 @@ def _cmd_reboot(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from rx150_env.hardware.chain_sim import SimulatedChain
+    from rx150_env.hardware.chain_sim import SIM_LATENCY_MS, SimulatedChain
 
     with SimulatedChain(record=False) as chain:
         print(chain.port, flush=True)
         print(f"rx150 hw simulate: six RX150 servos (IDs 1-6, 1 Mbps, Protocol 2.0) on "
-              f"{chain.port}; Ctrl-C stops", file=sys.stderr, flush=True)  # fmt: skip
+              f"{chain.port}; Ctrl-C stops. Its replies come from a thread: give its users "
+              f"--latency-ms {SIM_LATENCY_MS:g} (RX150Driver(latency_ms={SIM_LATENCY_MS:g})), "
+              f"or a busy CPU reads as a silent servo", file=sys.stderr, flush=True)  # fmt: skip
         try:
             deadline = None if args.seconds is None else time.monotonic() + args.seconds
             while deadline is None or time.monotonic() < deadline:
@@ -99,6 +101,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             pass
     return 0
+
+
+def latency_arg(p: argparse.ArgumentParser, prefix: str = "") -> None:
+    """The ``--latency-ms`` option (``RX150Driver``'s ``latency_ms``)."""
+    from rx150_env.hardware.driver import DEFAULT_LATENCY_MS
+
+    p.add_argument(
+        "--latency-ms", type=float, default=DEFAULT_LATENCY_MS, metavar="MS",
+        help=f"{prefix}the port's latency the reply timeouts allow for (default "
+        f"{DEFAULT_LATENCY_MS:g}: a U2D2; rx150 hw simulate's chain: 250)",
+    )  # fmt: skip
 
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
@@ -113,6 +126,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     def port_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("port", help=_PORT_HELP)
         p.add_argument("--baudrate", type=int, default=1_000_000, help="bps (default 1000000)")
+        latency_arg(p)
 
     p = hw_sub.add_parser("scan", help="broadcast ping: every servo on the bus and its model")
     port_args(p)

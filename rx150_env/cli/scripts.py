@@ -69,6 +69,14 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         help="with --hardware: refuse goals faster than this (default pi rad/s)",
     )
     p.add_argument(
+        "--latency-ms",
+        type=float,
+        default=16.0,  # rx150_env.hardware.driver.DEFAULT_LATENCY_MS: the SDK's, a U2D2's
+        metavar="MS",
+        help="with --hardware: the port's latency the reply timeouts allow for (default 16: a "
+        "U2D2; rx150 hw simulate's chain: 250)",
+    )
+    p.add_argument(
         "--place",
         nargs=2,
         type=float,
@@ -138,11 +146,13 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
             raise ConfigError(
                 f"--hardware runs the real arm: {', '.join(bad)} need the simulator "
                 "(allowed with --hardware: --log, --ik, --as-model, --max-sim-time, "
-                "--velocity-limit)"
+                "--velocity-limit, --latency-ms)"
             )
         from rx150_env.hardware.xs_driver import hardware_factory
 
-        factory = hardware_factory(args.hardware, velocity_limit=args.velocity_limit)
+        factory = hardware_factory(
+            args.hardware, velocity_limit=args.velocity_limit, latency_ms=args.latency_ms
+        )
     options = SimOptions(
         driver_factory=factory,
         viewer=factory is None,

@@ -65,7 +65,14 @@ from rx150_env.hardware.protocol import (
 from rx150_env.hardware.rx150 import MOTORS, Motor
 from rx150_env.interbotix.sim.driver import SimulatedXSDriver
 
-__all__ = ["SimulatedChain", "SimulatedServo", "FAULTS", "HARDWARE_FAULTS", "REBOOT_TIME"]
+__all__ = [
+    "SimulatedChain",
+    "SimulatedServo",
+    "FAULTS",
+    "HARDWARE_FAULTS",
+    "REBOOT_TIME",
+    "SIM_LATENCY_MS",
+]
 
 _log = logging.getLogger("rx150_env.hardware")
 #: Faults ``SimulatedChain.inject`` accepts.
@@ -74,6 +81,13 @@ FAULTS = ("silent", "bad_crc", "drop_byte", "slow", "overload", "overheating", "
 HARDWARE_FAULTS = {"voltage": 0x01, "overheating": 0x04, "overload": 0x20}
 #: Seconds a rebooted servo stays silent.
 REBOOT_TIME = 0.05
+#: The ``latency_ms`` to give ``RX150Driver`` (``open_port``) on a simulated chain: its replies
+#: come from a Python thread that a loaded machine may not run for tens of milliseconds, far
+#: past the SDK's U2D2 timeout (2 * 16 + 2 ms); 250 ms makes it about half a second.
+SIM_LATENCY_MS = 250.0
+#: Simulated seconds the physics thread steps per hold of the driver's lock, so a packet
+#: waits at most that long (a few MuJoCo steps) when the physics is catching up.
+_PHYSICS_SLICE = 0.004
 _TABLE_END = 148
 _STALL = {1020: 4.1, 1060: 1.5}  # N m at 12 V (FACTS.md §9)
 # Finger metres per radian of gripper horn (22 mm of travel over 1.646 rad; the simulated
@@ -262,7 +276,8 @@ class SimulatedChain:
 
         Args:
             count: For the reply faults, how many replies it affects (None: until cleared).
-            delay: For ``slow``: how late each reply comes (s).
+            delay: For ``slow``: how late each reply comes (s); to read as a timeout it must
+                exceed the driver's packet timeout (``RX150Driver.packet_timeout``).
         """
         check_choice(fault, "fault", FAULTS)
         if count is not None:
@@ -292,9 +307,18 @@ class SimulatedChain:
 
     # ----- physics -----------------------------------------------------------------------
     def _physics(self) -> None:
+        # The bus comes first: after a stall (a loaded machine) the physics catches up in
+        # short slices, releasing the driver's lock (and the GIL) between them, so the bus
+        # thread answers a packet within a slice instead of after the whole catch-up.
+        drv = self.driver
         try:
             while not self._stop.is_set():
-                self.driver.advance_to(self.time)
+                target = self.time
+                t = drv.time
+                while t < target - 0.5 * drv.dt and not self._stop.is_set():
+                    t = min(target, t + _PHYSICS_SLICE)
+                    drv.advance_to(t)
+                    time.sleep(0)  # let a waiting bus thread take the lock
                 self._stop.wait(0.001)
         except BaseException as exc:  # the bus goes on answering; reads show the last state
             self.error = exc

@@ -65,10 +65,21 @@ from rx150_env.hardware.rx150 import (
     joint_limits,
 )
 
-__all__ = ["RX150Driver", "JointState", "ServoInfo", "scan", "DEFAULT_BAUDRATE"]
+__all__ = [
+    "RX150Driver",
+    "JointState",
+    "ServoInfo",
+    "scan",
+    "open_port",
+    "DEFAULT_BAUDRATE",
+    "DEFAULT_LATENCY_MS",
+]
 
 _log = logging.getLogger("rx150_env.hardware")
 DEFAULT_BAUDRATE = 1_000_000
+#: The USB-serial latency the SDK's packet timeouts assume (``dynamixel_sdk.port_handler.
+#: LATENCY_TIMER``: a U2D2's FTDI chip at its default latency timer of 16 ms).
+DEFAULT_LATENCY_MS = 16.0
 _STATE_ADDRESS, _STATE_LENGTH = 126, 10  # Present Current/Load, Velocity, Position
 _ERROR_NAMES = {e.value: e.name.replace("_", " ").lower() + " error" for e in ErrorNumber}
 
@@ -117,9 +128,42 @@ class ServoInfo:
     hardware_error: tuple[str, ...]
 
 
-def scan(port: str, baudrate: int = DEFAULT_BAUDRATE) -> dict[int, tuple[int, int]]:
+def open_port(port: str, latency_ms: float = DEFAULT_LATENCY_MS) -> Any:
+    """A ``dynamixel_sdk.PortHandler`` for ``port`` (not opened) whose packet timeouts assume
+    ``latency_ms`` of latency instead of the SDK's fixed ``LATENCY_TIMER``.
+
+    The SDK waits ``2 * LATENCY_TIMER + 2`` ms plus the transfer time for a reply (a broadcast
+    ping: one ``LATENCY_TIMER`` plus 3 ms per ID). With ``latency_ms`` equal to the SDK's
+    ``LATENCY_TIMER`` (the default) the timeouts are the SDK's own; a larger value suits a
+    port with more latency (an adapter with a longer latency timer, a simulated chain
+    (``rx150_env.hardware.chain_sim``) on a loaded machine, whose replies come from a thread).
+
+    Raises:
+        ConfigError: ``latency_ms`` outside [0, 10000] ms.
+    """
+    latency = float(check_number(latency_ms, "latency_ms", 0.0, 10_000.0, unit="ms"))
+    sdk = _sdk()
+    base = float(sdk.port_handler.LATENCY_TIMER)
+
+    class _LatencyPortHandler(sdk.PortHandler):  # type: ignore[misc, name-defined]
+        latency_ms = latency
+
+        def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 (the SDK's name)
+            self.packet_start_time = self.getCurrentTime()
+            self.packet_timeout = self.tx_time_per_byte * packet_length + 2.0 * latency + 2.0
+
+        def setPacketTimeoutMillis(self, msec: float) -> None:  # noqa: N802
+            # Only broadcastPing sets one: its formula holds one LATENCY_TIMER.
+            super().setPacketTimeoutMillis(msec + latency - base)
+
+    return _LatencyPortHandler(str(port))
+
+
+def scan(
+    port: str, baudrate: int = DEFAULT_BAUDRATE, *, latency_ms: float = DEFAULT_LATENCY_MS
+) -> dict[int, tuple[int, int]]:
     """Broadcast ping: every servo on the bus, ``id -> (model number, firmware)``."""
-    drv = RX150Driver(port, baudrate)
+    drv = RX150Driver(port, baudrate, latency_ms=latency_ms)
     drv.open()
     try:
         return drv.scan()
@@ -138,6 +182,10 @@ class RX150Driver:
             servos' Velocity_Limit. Default pi rad/s (the motor config's 131 units).
         retries: Retries of a read whose reply timed out or was corrupt before the arm stops.
         motors: The motor config (``rx150.MOTORS``).
+        latency_ms: The port's latency (ms) the reply timeouts allow for (``open_port``): the
+            SDK's 16 ms (a U2D2 at its FTDI default) by default, which is what real hardware
+            needs; a simulated chain on a loaded machine needs more
+            (``chain_sim.SIM_LATENCY_MS``), or a busy CPU reads as a silent servo.
     """
 
     def __init__(
@@ -148,6 +196,7 @@ class RX150Driver:
         velocity_limit: float = math.pi,
         retries: int = 1,
         motors: Sequence[Motor] = MOTORS,
+        latency_ms: float = DEFAULT_LATENCY_MS,
     ) -> None:
         if baudrate not in ct.BAUD_RATES.values():
             raise ConfigError(
@@ -157,6 +206,7 @@ class RX150Driver:
         self.velocity_limit = float(check_number(velocity_limit, "velocity_limit", 0.0, vmax,
                                                  low_open=True, unit="rad/s"))  # fmt: skip
         self.retries = int(check_number(retries, "retries", 0, 10, integer=True))
+        self.latency_ms = float(check_number(latency_ms, "latency_ms", 0.0, 10_000.0, unit="ms"))
         self.port_name = str(port)
         self.baudrate = int(baudrate)
         self.motors = tuple(motors)
@@ -178,7 +228,7 @@ class RX150Driver:
         """Open the port at ``baudrate`` (nothing is written to the servos)."""
         if self._port is not None:
             return
-        port = self._sdk.PortHandler(self.port_name)
+        port = open_port(self.port_name, self.latency_ms)
         try:
             ok = port.openPort()
         except Exception as exc:  # pyserial: no such file, permission denied
@@ -238,6 +288,11 @@ class RX150Driver:
         if signum == signal.SIGINT:
             raise KeyboardInterrupt
         raise SystemExit(128 + signum)
+
+    @property
+    def packet_timeout(self) -> float:
+        """How long (s) a reply to a short instruction is waited for before a try fails."""
+        return (2.0 * self.latency_ms + 2.0) / 1000.0
 
     # ----- names -------------------------------------------------------------------------
     def joint_of(self, servo_id: int) -> str | None:

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 from rx150_env.arm.kinematics import FINGER_LIMITS
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.hardware import control_table as ct
-from rx150_env.hardware.driver import RX150Driver
+from rx150_env.hardware.driver import DEFAULT_LATENCY_MS, RX150Driver
 from rx150_env.hardware.rx150 import JOINT_NAMES
 from rx150_env.interbotix.sim.driver import (
     ARM_MODES,
@@ -305,10 +305,13 @@ class HardwareXSDriver:
             return JointLog(t, q[:, :5], q[:, 5], fingers, cmds, source=source)
 
 
-def hardware_factory(port: str, *, velocity_limit: float = math.pi,
-                     baudrate: int = 1_000_000) -> Callable[[str], HardwareXSDriver]:  # fmt: skip
+def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: int = 1_000_000,
+                     latency_ms: float = DEFAULT_LATENCY_MS,
+                     ) -> Callable[[str], HardwareXSDriver]:  # fmt: skip
     """A ``SimOptions.driver_factory``: each robot name connects the arm on ``port`` (one arm
-    per port; a second robot name on the same port is refused)."""
+    per port; a second robot name on the same port is refused). ``latency_ms``: see
+    ``RX150Driver``."""
+    check_number(latency_ms, "latency_ms", 0.0, 10_000.0, unit="ms")
     used: list[str] = []
 
     def factory(robot_name: str) -> HardwareXSDriver:
@@ -316,7 +319,7 @@ def hardware_factory(port: str, *, velocity_limit: float = math.pi,
             raise ConfigError(
                 f"port {port!r} drives one arm ({used[0]!r}); robot {robot_name!r} needs its own"
             )
-        drv = RX150Driver(port, baudrate, velocity_limit=velocity_limit)
+        drv = RX150Driver(port, baudrate, velocity_limit=velocity_limit, latency_ms=latency_ms)
         try:
             drv.connect()
         except BaseException:

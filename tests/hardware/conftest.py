@@ -1,4 +1,9 @@
-"""Every hardware test ends in bounded time: a test still running after ``LIMIT_S`` fails."""
+"""Every hardware test ends in bounded time: a test still running after ``LIMIT_S`` fails.
+
+The simulated chain answers from a thread, so every client of it here allows
+``chain_sim.SIM_LATENCY_MS`` of latency (a packet timeout of about half a second): with the
+SDK's U2D2 timeout (34 ms) a loaded machine (``pytest -n 2`` beside other jobs) reads as a
+silent servo."""
 
 from __future__ import annotations
 

@@ -14,11 +14,24 @@ from rx150_env.hardware.protocol import (
 )
 
 sdk = pytest.importorskip("dynamixel_sdk")
+from rx150_env.hardware.chain_sim import SIM_LATENCY_MS  # noqa: E402
+from rx150_env.hardware.driver import open_port  # noqa: E402
+
+
+def wait_until(condition, timeout: float = 10.0) -> bool:
+    """Poll ``condition`` until it holds or ``timeout`` (s) passes (a loaded machine runs the
+    chain's threads late: wait for what must happen rather than for a fixed time)."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.005)
+    return True
 
 
 @pytest.fixture
 def bus(chain):
-    port = sdk.PortHandler(chain.port)
+    port = open_port(chain.port, SIM_LATENCY_MS)
     assert port.openPort() and port.setBaudRate(1_000_000)
     yield port, sdk.PacketHandler(2.0)
     port.closePort()
@@ -64,20 +77,27 @@ def test_goal_position_moves_the_mujoco_arm_through_the_time_profile(bus, chain)
     ph.write4ByteTxRx(port, 1, 108, 100)
     ph.write1ByteTxRx(port, 1, 64, 1)
     ph.write4ByteTxRx(port, 1, 116, 2048 + 512)  # +pi/4
-    time.sleep(0.15)
-    mid = ph.read4ByteTxRx(port, 1, 132)[0]
-    time.sleep(0.6)
-    end = ph.read4ByteTxRx(port, 1, 132)[0]
-    assert 2048 + 20 < mid < 2048 + 490  # still on its way
-    assert abs(end - 2560) <= 6
+    seen: list[int] = []
+
+    def arrived() -> bool:
+        seen.append(ph.read4ByteTxRx(port, 1, 132)[0])
+        return abs(seen[-1] - 2560) <= 6
+
+    assert wait_until(arrived), seen[-5:]
+    # It went there through the 0.4 s profile, not in one step: positions on its way.
+    assert any(2048 + 20 < q < 2048 + 490 for q in seen), seen
 
 
 def test_drive_mode_reverses_positions(bus, chain) -> None:
     port, ph = bus
-    normal = ph.read4ByteTxRx(port, 3, 132)[0]
+    # Torque is off, so the elbow may still be settling: the reversed reading mirrors one
+    # between the normal readings before and after it.
+    before = ph.read4ByteTxRx(port, 3, 132)[0]
     ph.write1ByteTxRx(port, 3, 10, 1)
     reversed_ = ph.read4ByteTxRx(port, 3, 132)[0]
-    assert abs((normal - 2048) + (reversed_ - 2048)) <= 3
+    ph.write1ByteTxRx(port, 3, 10, 0)
+    after = ph.read4ByteTxRx(port, 3, 132)[0]
+    assert min(before, after) - 3 <= 4096 - reversed_ <= max(before, after) + 3
 
 
 def test_crc_error_return_delay_baud_rate_and_status_return_level(bus, chain) -> None:
@@ -87,16 +107,19 @@ def test_crc_error_return_delay_baud_rate_and_status_return_level(bus, chain) ->
     port.clearPort()
     port.writePort(bytes(bad))
     reader, got, t0 = PacketReader(), [], time.monotonic()
-    while not got and time.monotonic() - t0 < 1.0:
+    while not got and time.monotonic() - t0 < 10.0:
         got = reader.feed(bytes(port.readPort(64)))
     assert got[0].error == ErrorNumber.CRC and chain.crc_errors == 1
 
-    # Return Delay Time 250 (factory: 0.5 ms) vs 0.
+    # Return Delay Time 254 (0.508 ms) vs 0: the quickest of 30 pings (a loaded machine
+    # makes some pings slow, not the quickest one quicker).
     def ping_time() -> float:
-        t = time.perf_counter()
-        for _ in range(20):
+        times = []
+        for _ in range(30):
+            t = time.perf_counter()
             ph.ping(port, 1)
-        return (time.perf_counter() - t) / 20
+            times.append(time.perf_counter() - t)
+        return min(times)
 
     ph.write1ByteTxRx(port, 1, 9, 254)  # 0.508 ms
     slow = ping_time()
@@ -134,8 +157,7 @@ def test_sync_and_bulk_read_and_write(bus, chain) -> None:
     bw = sdk.GroupBulkWrite(port, ph)
     bw.addParam(4, 65, 1, [1])
     assert bw.txPacket() == sdk.COMM_SUCCESS
-    time.sleep(0.05)
-    assert chain.servo(4).get("LED") == 1
+    assert wait_until(lambda: chain.servo(4).get("LED") == 1)
 
 
 def test_reboot_clears_a_hardware_error(bus, chain) -> None:
@@ -147,7 +169,6 @@ def test_reboot_clears_a_hardware_error(bus, chain) -> None:
     assert ph.read1ByteTxRx(port, 2, 64)[0] == 0  # Shutdown switched the torque off
     assert ph.write1ByteTxRx(port, 2, 64, 1)[1] == 0x80 | ErrorNumber.RESULT_FAIL  # until a reboot
     assert ph.reboot(port, 2)[0] == sdk.COMM_SUCCESS
-    t0 = time.monotonic()
-    while ph.ping(port, 2)[1] != sdk.COMM_SUCCESS and time.monotonic() - t0 < 2.0:
-        time.sleep(0.01)  # a rebooting servo is silent for a moment
+    # A rebooting servo is silent for a moment.
+    assert wait_until(lambda: ph.ping(port, 2)[1] == sdk.COMM_SUCCESS)
     assert ph.read1ByteTxRx(port, 2, 70) == (0, sdk.COMM_SUCCESS, 0)

@@ -16,6 +16,7 @@ from rx150_env.cli import main
 from rx150_env.logs import read_log
 
 pytest.importorskip("dynamixel_sdk")
+LAT = ["--latency-ms", "250"]  # the simulated chain answers from a thread (conftest.py)
 SCRIPT = Path(__file__).resolve().parents[2] / "examples" / "interbotix" / "joint_moves.py"
 
 
@@ -27,7 +28,9 @@ def _header(path: Path) -> list[str]:
 def test_the_same_script_ends_at_the_same_joints_with_the_same_log_format(chain, tmp_path) -> None:
     sim_dir, hw_dir = tmp_path / "sim", tmp_path / "hw"
     assert main(["run-script", "--log", str(sim_dir), str(SCRIPT)]) == 0
-    assert main(["run-script", "--hardware", chain.port, "--log", str(hw_dir), str(SCRIPT)]) == 0
+    assert (
+        main(["run-script", "--hardware", chain.port, *LAT, "--log", str(hw_dir), str(SCRIPT)]) == 0
+    )
     assert [s.get("Torque_Enable") for s in chain.servos] == [0] * 6  # torque off at the end
     sim, hw = read_log(sim_dir), read_log(hw_dir)
     for name in ("joints.csv", "commands.csv"):
@@ -57,7 +60,15 @@ def test_a_fault_during_a_script_stops_it_names_the_servo_and_torque_goes_off(
     timer.start()
     try:
         code = main(
-            ["run-script", "--hardware", chain.port, "--log", str(tmp_path / "l"), str(SCRIPT)]
+            [
+                "run-script",
+                "--hardware",
+                chain.port,
+                *LAT,
+                "--log",
+                str(tmp_path / "l"),
+                str(SCRIPT),
+            ]
         )
     finally:
         timer.cancel()
@@ -68,14 +79,16 @@ def test_a_fault_during_a_script_stops_it_names_the_servo_and_torque_goes_off(
 
 
 def test_hw_scan_ping_read_and_option_checks(chain, capsys) -> None:
-    assert main(["hw", "scan", chain.port]) == 0
+    assert main(["hw", "scan", chain.port, *LAT]) == 0
     out = capsys.readouterr().out
     assert "6 servo(s)" in out and out.count("XM430-W350") == 3 and out.count("XL430-W250") == 3
-    assert main(["hw", "ping", chain.port, "4"]) == 0
+    assert main(["hw", "ping", chain.port, "4", *LAT]) == 0
     assert "model 1060 (XL430-W250)" in capsys.readouterr().out
-    assert main(["hw", "read", chain.port, "2"]) == 0
+    assert main(["hw", "read", chain.port, "2", *LAT]) == 0
     assert "shoulder" in capsys.readouterr().out
-    assert main(["run-script", "--hardware", chain.port, "--scene", "table", str(SCRIPT)]) == 2
+    assert (
+        main(["run-script", "--hardware", chain.port, *LAT, "--scene", "table", str(SCRIPT)]) == 2
+    )
     assert "--scene table need the simulator" in capsys.readouterr().err
 
 
@@ -87,9 +100,10 @@ def test_hw_simulate_prints_its_port_and_answers_there() -> None:
     try:
         port = proc.stdout.readline().strip()
         assert port.startswith("/dev/pts/")
-        out = subprocess.run([sys.executable, "-m", "rx150_env.cli", "hw", "ping", port, "1"],
+        out = subprocess.run([sys.executable, "-m", "rx150_env.cli", "hw", "ping", port, "1", *LAT],
                              capture_output=True, text=True, timeout=30)  # fmt: skip
         assert "model 1020 (XM430-W350)" in out.stdout, out.stderr
     finally:
         proc.terminate()
-        proc.wait(timeout=10)
+        _, err = proc.communicate(timeout=10)
+    assert "--latency-ms 250" in err  # what its users need
