@@ -23,7 +23,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out")
     parser.add_argument("runs", nargs="+", help="PROGRESS.json or LABEL=PROGRESS.json")
-    parser.add_argument("--title", default="RX150PickPlace-v0: success within 2 cm, 20 evaluation seeds (3,000,000+)")
+    parser.add_argument(
+        "--title",
+        default="RX150PickPlace-v0: success within 2 cm, 20 evaluation seeds (3,000,000+)",
+    )
     args = parser.parse_args()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     for spec in args.runs:

@@ -28,6 +28,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import yaml
 
 import rx150_env  # noqa: F401
 from rx150_env.errors import check_number
@@ -45,8 +46,6 @@ from rx150_env.rl.offpolicy import (
     set_observation_stats,
 )
 from rx150_env.rl.runs import new_run_id
-import yaml
-
 from rx150_env.yaml_io import write_atomic, write_json
 
 EVAL_SEED = 3_000_000
@@ -73,8 +72,9 @@ def main() -> None:
     if args.max_minutes is not None:
         cfg["max_minutes"] = check_number(args.max_minutes, "--max-minutes", 0.1, 10_000)
     if args.total_timesteps is not None:
-        cfg["total_timesteps"] = check_number(args.total_timesteps, "--total-timesteps", 1,
-                                              10**9, integer=True)
+        cfg["total_timesteps"] = check_number(
+            args.total_timesteps, "--total-timesteps", 1, 10**9, integer=True
+        )
     import torch
     from sb3_contrib import TQC
     from sb3_contrib.tqc.policies import MultiInputPolicy
@@ -134,13 +134,17 @@ def main() -> None:
     progress: list[dict[str, Any]] = []
     summary: dict[str, Any] = {"run_id": run_id}
     if n_demo:
-        demos = collect_episodes(eval_env, lambda o: expert.predict(o)[0],
-                                 [DEMO_SEED + i for i in range(n_demo)])
+        demos = collect_episodes(
+            eval_env, lambda o: expert.predict(o)[0], [DEMO_SEED + i for i in range(n_demo)]
+        )
         model.replay_buffer.add_demonstrations(demos["episodes"])
         if cfg["normalize_obs"]:
             set_observation_stats(model, demos["episodes"])
-        summary["demos"] = {"episodes": n_demo, "success_rate": float(np.mean(demos["success"])),
-                            "wall_s": time.perf_counter() - start}
+        summary["demos"] = {
+            "episodes": n_demo,
+            "success_rate": float(np.mean(demos["success"])),
+            "wall_s": time.perf_counter() - start,
+        }
         print("demos", summary["demos"], flush=True)
     bc = cfg["bc"]
     best = -1.0
@@ -150,8 +154,13 @@ def main() -> None:
         save_actor(model, out / "policy_last.npz", run_id, {"steps": steps, "stage": stage})
         pol = ActorPolicy(out / "policy_last.npz")
         rate, dist = evaluate(pol, eval_env, cfg["eval"]["n_episodes"])
-        row = {"steps": steps, "stage": stage, "wall_s": time.perf_counter() - start,
-               "success_rate": rate, "mean_final_distance_m": dist}
+        row = {
+            "steps": steps,
+            "stage": stage,
+            "wall_s": time.perf_counter() - start,
+            "success_rate": rate,
+            "mean_final_distance_m": dist,
+        }
         progress.append(row)
         print(json.dumps(row), flush=True)
         if rate > best:
@@ -161,18 +170,31 @@ def main() -> None:
 
     if bc["epochs"]:
         data = list(demos["episodes"])
-        losses = behaviour_clone(model, data, bc["epochs"], bc["batch_size"], bc["learning_rate"],
-                                 cfg["seed"])
+        losses = behaviour_clone(
+            model, data, bc["epochs"], bc["batch_size"], bc["learning_rate"], cfg["seed"]
+        )
         summary.setdefault("bc_loss", []).append(losses[-1])
         record(0, "bc")
         for r in range(bc["dagger_rounds"]):
             pol = ActorPolicy(out / "policy_last.npz")
-            seeds = [DAGGER_SEED + r * bc["dagger_episodes"] + i for i in range(bc["dagger_episodes"])]
-            more = collect_episodes(eval_env, lambda o: pol.predict(o)[0], seeds,
-                                    label=lambda o: expert.predict(o)[0])
+            seeds = [
+                DAGGER_SEED + r * bc["dagger_episodes"] + i for i in range(bc["dagger_episodes"])
+            ]
+            more = collect_episodes(
+                eval_env,
+                lambda o, p=pol: p.predict(o)[0],
+                seeds,
+                label=lambda o: expert.predict(o)[0],
+            )
             data += more["episodes"]
-            losses = behaviour_clone(model, data, bc["epochs"], bc["batch_size"],
-                                     bc["learning_rate"], cfg["seed"] + r + 1)
+            losses = behaviour_clone(
+                model,
+                data,
+                bc["epochs"],
+                bc["batch_size"],
+                bc["learning_rate"],
+                cfg["seed"] + r + 1,
+            )
             summary["bc_loss"].append(losses[-1])
             record(0, f"dagger{r + 1}")
     steps = 0

@@ -36,11 +36,22 @@ def _before(steps: int) -> float:
     from stable_baselines3 import SAC, HerReplayBuffer
 
     env = gym.make("RX150PickPlace-v0")
-    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
-                replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-                policy_kwargs=dict(net_arch=[256, 256, 256]), learning_rate=1e-3, batch_size=256,
-                gamma=0.95, tau=0.05, learning_starts=STARTS, train_freq=1, gradient_steps=1,
-                buffer_size=100_000, seed=0)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+        policy_kwargs=dict(net_arch=[256, 256, 256]),
+        learning_rate=1e-3,
+        batch_size=256,
+        gamma=0.95,
+        tau=0.05,
+        learning_starts=STARTS,
+        train_freq=1,
+        gradient_steps=1,
+        buffer_size=100_000,
+        seed=0,
+    )
     return _timed(model, steps)
 
 
@@ -51,12 +62,24 @@ def _after(steps: int) -> float:
     from rx150_env.rl.offpolicy import DemoShareReplayBuffer
 
     env = gym.make("RX150PickPlace-v0", action_mode="cartesian")
-    model = TQC(layer_norm_policy(), env, replay_buffer_class=DemoShareReplayBuffer,
-                replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future",
-                                          demo_fraction=0.5, demo_size=3000),
-                policy_kwargs=dict(net_arch=[256, 256, 256]), learning_rate=3e-4, batch_size=256,
-                gamma=0.95, tau=0.05, learning_starts=STARTS, train_freq=2, gradient_steps=1,
-                buffer_size=100_000, seed=0)
+    model = TQC(
+        layer_norm_policy(),
+        env,
+        replay_buffer_class=DemoShareReplayBuffer,
+        replay_buffer_kwargs=dict(
+            n_sampled_goal=4, goal_selection_strategy="future", demo_fraction=0.5, demo_size=3000
+        ),
+        policy_kwargs=dict(net_arch=[256, 256, 256]),
+        learning_rate=3e-4,
+        batch_size=256,
+        gamma=0.95,
+        tau=0.05,
+        learning_starts=STARTS,
+        train_freq=2,
+        gradient_steps=1,
+        buffer_size=100_000,
+        seed=0,
+    )
     expert = CartesianPickPlaceExpert(env)
     demos = collect_episodes(env, lambda o: expert.predict(o)[0], [0, 1])
     model.replay_buffer.add_demonstrations(demos["episodes"])
@@ -80,16 +103,27 @@ def main() -> None:
     torch.set_num_threads(1)
     before, after = [], []
     for r in range(args.rounds):
-        for name in (("before", "after") if r % 2 == 0 else ("after", "before")):
+        for name in ("before", "after") if r % 2 == 0 else ("after", "before"):
             (before if name == "before" else after).append(
-                _before(args.steps) if name == "before" else _after(args.steps))
+                _before(args.steps) if name == "before" else _after(args.steps)
+            )
     b, a = statistics.median(before), statistics.median(after)
-    print(json.dumps({
-        "benchmark": "pick-and-place off-policy training loop, env steps per second",
-        "steps": args.steps, "rounds": args.rounds, "machine": platform.processor() or platform.machine(),
-        "before_sac_joint_steps_per_s": b, "after_tqc_cartesian_steps_per_s": a,
-        "after_over_before": a / b, "before_all": before, "after_all": after,
-    }, indent=2))
+    print(
+        json.dumps(
+            {
+                "benchmark": "pick-and-place off-policy training loop, env steps per second",
+                "steps": args.steps,
+                "rounds": args.rounds,
+                "machine": platform.processor() or platform.machine(),
+                "before_sac_joint_steps_per_s": b,
+                "after_tqc_cartesian_steps_per_s": a,
+                "after_over_before": a / b,
+                "before_all": before,
+                "after_all": after,
+            },
+            indent=2,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rx150_env.envs.layout import ObsLayout
-from rx150_env.envs.robot import NUM_ACTIONS, RX150Robot, validate_actions
+from rx150_env.envs.robot import RX150Robot, validate_actions
 from rx150_env.envs.tasks.base import Task
 from rx150_env.errors import ConfigError, check_keys, check_number
 

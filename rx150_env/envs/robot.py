@@ -88,7 +88,12 @@ COMMAND_LAYOUTS = {
     # Cartesian mode: the deltas add to the commanded pose, observed for the same reason.
     "cartesian": ObsLayout(
         [
-            ("prev_action", len(CARTESIAN_ACTIONS), "-", "previous action: dx, dy, dz, dyaw, gripper"),
+            (
+                "prev_action",
+                len(CARTESIAN_ACTIONS),
+                "-",
+                "previous action: dx, dy, dz, dyaw, gripper",
+            ),
             ("ee_command", 4, "m, rad", "commanded end-effector x, y, z and wrist yaw (cartesian)"),
         ]
     ),

@@ -122,6 +122,6 @@ class CartesianPickPlaceExpert:
         flat = np.asarray(observation["observation"], dtype=np.float64)
         goal = np.asarray(observation["desired_goal"], dtype=np.float64)
         if flat.ndim == 2:
-            out = np.stack([self.act(f, g) for f, g in zip(flat, goal)])
+            out = np.stack([self.act(f, g) for f, g in zip(flat, goal, strict=True)])
             return out.astype(np.float32), None
         return self.act(flat, goal).astype(np.float32), None

@@ -21,7 +21,6 @@ from rx150_env.policies.pick_place_cartesian import CartesianPickPlaceExpert
 from rx150_env.registration import env_entry
 from rx150_env.rl.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
 from rx150_env.rl.offpolicy import is_actor_run, load_actor_run
-
 from rx150_env.rl.training import TEST_SEED_BASE, is_waypoints, load_run
 from rx150_env.yaml_io import write_json
 
@@ -222,7 +221,11 @@ def evaluate_run(
     else:
         all_logs["ppo"] = _run(env_id, env_kwargs, lambda e: policy, seeds, video, bar)
         all_logs["baseline"] = _run(
-            entry.baseline_id, *_baseline_for(entry.task, env_kwargs, base_kwargs), seeds, False, bar
+            entry.baseline_id,
+            *_baseline_for(entry.task, env_kwargs, base_kwargs),
+            seeds,
+            False,
+            bar,
         )
     for name, logs in all_logs.items():
         rows[name] = summarize(logs)

@@ -19,8 +19,8 @@ The pieces the pick-and-place recipe (``agents/train_tqc_her.py``) combines:
 from __future__ import annotations
 
 import copy
-import io
 import functools
+import io
 import json
 import math
 from pathlib import Path
@@ -38,7 +38,7 @@ __all__ = [
     "OFFPOLICY_DEFAULTS",
     "ACTOR_FILE",
     "ActorPolicy",
-    "DemoShareReplayBuffer",
+    "DemoShareReplayBuffer",  # noqa: F822 (built on first use: module __getattr__)
     "behaviour_clone",
     "collect_episodes",
     "layer_norm_policy",
@@ -91,8 +91,13 @@ OFFPOLICY_DEFAULTS: dict[str, Any] = {
     "normalize_obs": True,
     "grasp_yaw_features": True,
     "demos": {"episodes": 100, "fraction": 0.5},
-    "bc": {"epochs": 0, "dagger_rounds": 0, "dagger_episodes": 50, "batch_size": 256,
-           "learning_rate": 0.001},
+    "bc": {
+        "epochs": 0,
+        "dagger_rounds": 0,
+        "dagger_episodes": 50,
+        "batch_size": 256,
+        "learning_rate": 0.001,
+    },
     "actor_warmup": 0,
     "eval": {"freq": 5000, "n_episodes": 20},
 }
@@ -133,7 +138,9 @@ def validate_offpolicy_config(config: Any) -> dict[str, Any]:
         ConfigError: naming the first bad field and its allowed values.
     """
     if not isinstance(config, dict):
-        raise ConfigError("an off-policy config must be a mapping of the keys in OFFPOLICY_DEFAULTS")
+        raise ConfigError(
+            "an off-policy config must be a mapping of the keys in OFFPOLICY_DEFAULTS"
+        )
     check_keys(config, tuple(OFFPOLICY_DEFAULTS), "off-policy config")
     cfg = copy.deepcopy(OFFPOLICY_DEFAULTS)
     for key, value in config.items():
@@ -146,54 +153,82 @@ def validate_offpolicy_config(config: Any) -> dict[str, Any]:
             cfg[key] = value
     check_choice(cfg["algorithm"], "config field 'algorithm'", ("tqc",))
     if not isinstance(cfg["env_id"], str) or cfg["env_id"] not in ENV_SPECS:
-        raise ConfigError(f"config field 'env_id' must be one of {sorted(ENV_SPECS)}; got "
-                          f"{cfg['env_id']!r}")
-    if not isinstance(cfg["env_kwargs"], dict) or not all(isinstance(k, str) for k in cfg["env_kwargs"]):
+        raise ConfigError(
+            f"config field 'env_id' must be one of {sorted(ENV_SPECS)}; got {cfg['env_id']!r}"
+        )
+    if not isinstance(cfg["env_kwargs"], dict) or not all(
+        isinstance(k, str) for k in cfg["env_kwargs"]
+    ):
         raise ConfigError("config field 'env_kwargs' must be a mapping of constructor keywords")
     if not isinstance(cfg["name"], str) or not cfg["name"]:
         raise ConfigError(f"config field 'name' must be a non-empty string; got {cfg['name']!r}")
     for dotted, (low, high, integer) in _RANGES.items():
         section, _, key = dotted.rpartition(".")
         holder = cfg[section] if section else cfg
-        holder[key] = check_number(holder[key], f"config field {dotted!r}", low, high, integer=integer)
+        holder[key] = check_number(
+            holder[key], f"config field {dotted!r}", low, high, integer=integer
+        )
     t = cfg["tqc"]
     if t["top_quantiles_to_drop_per_net"] >= t["n_quantiles"]:
-        raise ConfigError("config field 'tqc.top_quantiles_to_drop_per_net' must be below "
-                          f"tqc.n_quantiles = {t['n_quantiles']}")
+        raise ConfigError(
+            "config field 'tqc.top_quantiles_to_drop_per_net' must be below "
+            f"tqc.n_quantiles = {t['n_quantiles']}"
+        )
     ent = t["ent_coef"]
     if not (isinstance(ent, str) and (ent == "auto" or ent.startswith("auto_"))):
         ent = check_number(ent, "config field 'tqc.ent_coef'", 0.0, 10.0)
     else:
         if ent != "auto":
-            check_number(_float(ent[5:], "tqc.ent_coef"), "config field 'tqc.ent_coef' (auto_X)",
-                         0.0, 10.0, low_open=True)
+            check_number(
+                _float(ent[5:], "tqc.ent_coef"),
+                "config field 'tqc.ent_coef' (auto_X)",
+                0.0,
+                10.0,
+                low_open=True,
+            )
     t["ent_coef"] = ent
-    check_choice(cfg["her"]["goal_selection_strategy"], "config field 'her.goal_selection_strategy'",
-                 ("future", "final", "episode"))
+    check_choice(
+        cfg["her"]["goal_selection_strategy"],
+        "config field 'her.goal_selection_strategy'",
+        ("future", "final", "episode"),
+    )
     arch = cfg["net_arch"]
     if not (isinstance(arch, list) and 1 <= len(arch) <= 8):
-        raise ConfigError(f"config field 'net_arch' must be a list of 1-8 layer sizes; got {arch!r}")
-    cfg["net_arch"] = [check_number(n, f"config field 'net_arch[{i}]'", 1, 4096, integer=True)
-                       for i, n in enumerate(arch)]
+        raise ConfigError(
+            f"config field 'net_arch' must be a list of 1-8 layer sizes; got {arch!r}"
+        )
+    cfg["net_arch"] = [
+        check_number(n, f"config field 'net_arch[{i}]'", 1, 4096, integer=True)
+        for i, n in enumerate(arch)
+    ]
     if cfg["demos"]["fraction"] > 0 and cfg["demos"]["episodes"] == 0:
         raise ConfigError("config field 'demos.fraction' > 0 needs demos.episodes > 0")
     if not isinstance(cfg["grasp_yaw_features"], bool):
-        raise ConfigError(f"config field 'grasp_yaw_features' must be true or false; got "
-                          f"{cfg['grasp_yaw_features']!r}")
+        raise ConfigError(
+            f"config field 'grasp_yaw_features' must be true or false; got "
+            f"{cfg['grasp_yaw_features']!r}"
+        )
     if cfg["grasp_yaw_features"] and not (
         cfg["normalize_obs"] and cfg["env_kwargs"].get("action_mode") == "cartesian"
     ):
-        raise ConfigError("config field 'grasp_yaw_features' needs normalize_obs: true and "
-                          "env_kwargs.action_mode: cartesian (it reads the commanded wrist yaw)")
+        raise ConfigError(
+            "config field 'grasp_yaw_features' needs normalize_obs: true and "
+            "env_kwargs.action_mode: cartesian (it reads the commanded wrist yaw)"
+        )
     if not isinstance(cfg["normalize_obs"], bool):
-        raise ConfigError(f"config field 'normalize_obs' must be true or false; got "
-                          f"{cfg['normalize_obs']!r}")
+        raise ConfigError(
+            f"config field 'normalize_obs' must be true or false; got {cfg['normalize_obs']!r}"
+        )
     if cfg["normalize_obs"] and cfg["demos"]["episodes"] == 0:
-        raise ConfigError("config field 'normalize_obs' takes its statistics from the "
-                          "demonstrations: it needs demos.episodes > 0")
+        raise ConfigError(
+            "config field 'normalize_obs' takes its statistics from the "
+            "demonstrations: it needs demos.episodes > 0"
+        )
     if not isinstance(cfg["critic_layer_norm"], bool):
-        raise ConfigError(f"config field 'critic_layer_norm' must be true or false; got "
-                          f"{cfg['critic_layer_norm']!r}")
+        raise ConfigError(
+            f"config field 'critic_layer_norm' must be true or false; got "
+            f"{cfg['critic_layer_norm']!r}"
+        )
     if cfg["bc"]["epochs"] > 0 and cfg["demos"]["episodes"] == 0:
         raise ConfigError("config field 'bc.epochs' > 0 needs demos.episodes > 0")
     try:
@@ -207,8 +242,9 @@ def _float(text: str, field: str) -> float:
     try:
         return float(text)
     except ValueError:
-        raise ConfigError(f"config field {field!r} must be 'auto', 'auto_X' or a number; got "
-                          f"'auto_{text}'") from None
+        raise ConfigError(
+            f"config field {field!r} must be 'auto', 'auto_X' or a number; got 'auto_{text}'"
+        ) from None
 
 
 def load_offpolicy_config(path: str | Path) -> dict[str, Any]:
@@ -274,8 +310,9 @@ def _her_buffer_class() -> Any:
             *args, **kwargs: ``HerReplayBuffer``'s (the demonstrations are relabelled alike).
         """
 
-        def __init__(self, *args: Any, demo_fraction: float = 0.5, demo_size: int = 100_000,
-                     **kwargs: Any) -> None:
+        def __init__(
+            self, *args: Any, demo_fraction: float = 0.5, demo_size: int = 100_000, **kwargs: Any
+        ) -> None:
             self.demo_fraction = check_number(demo_fraction, "demo_fraction", 0.0, 1.0)
             super().__init__(*args, **kwargs)
             demo_kwargs = {**kwargs, "n_envs": 1}
@@ -313,7 +350,7 @@ def _her_buffer_class() -> Any:
                     return {k: torch.cat([a[k], b[k]]) for k in a}
                 return torch.cat([a, b])
 
-            return DictReplayBufferSamples(*(cat(x, y) for x, y in zip(demo, own)))
+            return DictReplayBufferSamples(*(cat(x, y) for x, y in zip(demo, own, strict=True)))
 
     return DemoShareReplayBuffer
 
@@ -334,12 +371,18 @@ def grasp_yaw_features(flat: Any, index: tuple[int, int, int], xp: Any) -> Any:
     angle and the commanded wrist yaw. ``xp`` is ``numpy`` or ``torch`` (same formula)."""
     iq, iw, ir = index
     w, qx, qy, qz = (flat[:, iq + k] for k in range(4))
-    yaw = xp.atan2(2.0 * (qx * qy + w * qz), 1.0 - 2.0 * (qy * qy + qz * qz)) if xp is not np else \
-        np.arctan2(2.0 * (qx * qy + w * qz), 1.0 - 2.0 * (qy * qy + qz * qz))
+    yaw = (
+        xp.atan2(2.0 * (qx * qy + w * qz), 1.0 - 2.0 * (qy * qy + qz * qz))
+        if xp is not np
+        else np.arctan2(2.0 * (qx * qy + w * qz), 1.0 - 2.0 * (qy * qy + qz * qz))
+    )
     quarter = math.pi / 2
     e = (flat[:, iw] - yaw - flat[:, ir] + math.pi / 4) % quarter - math.pi / 4
-    return xp.stack([e / 0.1, xp.sin(4 * e), xp.cos(4 * e)], 1) if xp is not np else \
-        np.stack([e / 0.1, np.sin(4 * e), np.cos(4 * e)], 1)
+    return (
+        xp.stack([e / 0.1, xp.sin(4 * e), xp.cos(4 * e)], 1)
+        if xp is not np
+        else np.stack([e / 0.1, np.sin(4 * e), np.cos(4 * e)], 1)
+    )
 
 
 def grasp_yaw_index(env: Any) -> tuple[int, int, int]:
@@ -362,8 +405,9 @@ def normalizing_extractor() -> Any:
     from stable_baselines3.common.torch_layers import CombinedExtractor
 
     class NormalizedCombinedExtractor(CombinedExtractor):
-        def __init__(self, observation_space: Any, yaw_index: tuple[int, int, int] | None = None
-                     ) -> None:
+        def __init__(
+            self, observation_space: Any, yaw_index: tuple[int, int, int] | None = None
+        ) -> None:
             super().__init__(observation_space)
             n = self._features_dim
             self.yaw_index = None if yaw_index is None else tuple(int(i) for i in yaw_index)
@@ -395,7 +439,9 @@ def normalizing_extractor() -> Any:
 def set_observation_stats(model: Any, episodes: list[list[tuple]]) -> None:
     """Set every normalising extractor of ``model`` (actor, critic, target) from episodes."""
     keys = list(model.policy.actor.features_extractor.extractors.keys())
-    x = np.stack([np.concatenate([np.ravel(st[0][k]) for k in keys]) for ep in episodes for st in ep])
+    x = np.stack(
+        [np.concatenate([np.ravel(st[0][k]) for k in keys]) for ep in episodes for st in ep]
+    )
     mean, std = x.mean(axis=0), np.maximum(x.std(axis=0), 1e-3)
     for net in (model.policy.actor, model.policy.critic, model.policy.critic_target):
         if hasattr(net.features_extractor, "set_stats"):
@@ -463,7 +509,9 @@ def behaviour_clone(
 
 
 # The shipped actor ------------------------------------------------------------------------
-def save_actor(model: Any, path: str | Path, run_id: str, extra: dict[str, Any] | None = None) -> None:
+def save_actor(
+    model: Any, path: str | Path, run_id: str, extra: dict[str, Any] | None = None
+) -> None:
     """Write the actor's deterministic policy as ``policy.npz`` (weights + JSON header)."""
     from torch import nn
 
@@ -478,10 +526,16 @@ def save_actor(model: Any, path: str | Path, run_id: str, extra: dict[str, Any] 
     for i, lin in enumerate(linears):
         arrays[f"w{i}"] = lin.weight.detach().cpu().numpy().astype(np.float32)
         arrays[f"b{i}"] = lin.bias.detach().cpu().numpy().astype(np.float32)
-    header = {"format": _FORMAT, "keys": keys, "layers": len(linears), "activation": "relu",
-              "goal_delta_scale": GOAL_DELTA_SCALE if getattr(fe, "goal_delta", False) else None,
-              "yaw_index": getattr(fe, "yaw_index", None),
-              "run_id": run_id, **(extra or {})}
+    header = {
+        "format": _FORMAT,
+        "keys": keys,
+        "layers": len(linears),
+        "activation": "relu",
+        "goal_delta_scale": GOAL_DELTA_SCALE if getattr(fe, "goal_delta", False) else None,
+        "yaw_index": getattr(fe, "yaw_index", None),
+        "run_id": run_id,
+        **(extra or {}),
+    }
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
 
     buf = io.BytesIO()
@@ -504,13 +558,16 @@ class ActorPolicy:
             with np.load(path, allow_pickle=False) as data:
                 header = json.loads(bytes(data["header"]).decode())
                 if header.get("format") != _FORMAT:
-                    raise ConfigError(f"{path}: format must be {_FORMAT!r}; got "
-                                      f"{header.get('format')!r}")
+                    raise ConfigError(
+                        f"{path}: format must be {_FORMAT!r}; got {header.get('format')!r}"
+                    )
                 n = int(header["layers"])
                 self.mean = data["obs_mean"] if "obs_mean" in data else None
                 self.std = data["obs_std"] if "obs_std" in data else None
-                self.weights = [(data[f"w{i}"].astype(np.float64), data[f"b{i}"].astype(np.float64))
-                                for i in range(n)]
+                self.weights = [
+                    (data[f"w{i}"].astype(np.float64), data[f"b{i}"].astype(np.float64))
+                    for i in range(n)
+                ]
         except (KeyError, ValueError, json.JSONDecodeError) as exc:
             raise ConfigError(f"{path} is not an actor archive ({exc})") from None
         self.keys = list(header["keys"])
@@ -520,25 +577,36 @@ class ActorPolicy:
 
     def act(self, obs: dict[str, NDArray]) -> NDArray:
         """Deterministic actions (n, a) for a batch of Dict observations (n, ...)."""
-        x = np.concatenate([np.asarray(obs[k], dtype=np.float64).reshape(len(obs[k]), -1)
-                            for k in self.keys], axis=1)
+        x = np.concatenate(
+            [np.asarray(obs[k], dtype=np.float64).reshape(len(obs[k]), -1) for k in self.keys],
+            axis=1,
+        )
         if self.mean is not None:
             x = (x - self.mean) / self.std
         scale = self.header.get("goal_delta_scale")
         if scale:
-            delta = np.asarray(obs["desired_goal"], np.float64) - np.asarray(obs["achieved_goal"], np.float64)
+            delta = np.asarray(obs["desired_goal"], np.float64) - np.asarray(
+                obs["achieved_goal"], np.float64
+            )
             x = np.concatenate([x, delta.reshape(len(x), -1) / scale], axis=1)
         if self.header.get("yaw_index") is not None:
             flat = np.asarray(obs["observation"], np.float64).reshape(len(x), -1)
-            x = np.concatenate([x, grasp_yaw_features(flat, tuple(self.header["yaw_index"]), np)], 1)
+            x = np.concatenate(
+                [x, grasp_yaw_features(flat, tuple(self.header["yaw_index"]), np)], 1
+            )
         for i, (w, b) in enumerate(self.weights):
             x = x @ w.T + b
             if i < len(self.weights) - 1:
                 np.maximum(x, 0.0, out=x)
         return np.tanh(x)
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[NDArray, None]:
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray, None]:
         """The action for one Dict observation (or a batch, leading axis)."""
         single = np.asarray(observation[self.keys[0]]).ndim == 1
         obs = {k: np.atleast_2d(observation[k]) for k in observation}
@@ -554,15 +622,18 @@ def is_actor_run(run_dir: str | Path) -> bool:
     return (Path(run_dir) / ACTOR_FILE).is_file()
 
 
-def load_actor_run(run_dir: str | Path, env_kwargs: dict[str, Any] | None = None,
-                   nominal: bool = False) -> tuple[ActorPolicy, dict[str, Any]]:
+def load_actor_run(
+    run_dir: str | Path, env_kwargs: dict[str, Any] | None = None, nominal: bool = False
+) -> tuple[ActorPolicy, dict[str, Any]]:
     """``(policy, config)`` of an off-policy run folder (``config.yaml`` + ``policy.npz``):
     its env keywords updated by ``env_kwargs``; ``nominal`` drops the randomisation and an
     identified arm first (as ``rx150 evaluate --nominal`` does for PPO runs)."""
     run = Path(run_dir)
     cfg = load_offpolicy_config(run / "config.yaml")
     if nominal:
-        kept = {k: v for k, v in cfg["env_kwargs"].items() if k not in ("randomize", "model_params")}
+        kept = {
+            k: v for k, v in cfg["env_kwargs"].items() if k not in ("randomize", "model_params")
+        }
         cfg = validate_offpolicy_config({**cfg, "env_kwargs": kept})
     if env_kwargs:
         cfg = validate_offpolicy_config({**cfg, "env_kwargs": {**cfg["env_kwargs"], **env_kwargs}})

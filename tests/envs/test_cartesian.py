@@ -37,7 +37,9 @@ def test_spaces_and_layout(env) -> None:
     assert layout["ee_command"].stop - layout["ee_command"].start == 4
     assert obs["observation"].shape == env.observation_space["observation"].shape
     # The commanded pose starts on the arm's own pose: DH position of the start targets.
-    np.testing.assert_allclose(obs["observation"][layout["ee_command"]][:3], env.robot.cartesian.pose[:3], atol=1e-6)
+    np.testing.assert_allclose(
+        obs["observation"][layout["ee_command"]][:3], env.robot.cartesian.pose[:3], atol=1e-6
+    )
 
 
 def test_zero_action_holds_the_pose(env) -> None:

@@ -40,8 +40,9 @@ def model():
         layer_norm_policy(),
         env,
         replay_buffer_class=DemoShareReplayBuffer,
-        replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future",
-                                  demo_fraction=0.5, demo_size=1000),
+        replay_buffer_kwargs=dict(
+            n_sampled_goal=4, goal_selection_strategy="future", demo_fraction=0.5, demo_size=1000
+        ),
         policy_kwargs=dict(net_arch=[32, 32]),
         buffer_size=2000,
         learning_starts=0,
@@ -64,8 +65,13 @@ def test_demo_share_of_every_batch(model, batch: int) -> None:
         assert n_demo == round(0.5 * batch) and n_demo + n_own == batch
         assert sample.observations["observation"].shape[0] == batch
         # HER relabels the demos too: their rewards match the relabelled goals.
-        r = model.env.env_method("compute_reward", sample.next_observations["achieved_goal"].cpu().numpy(),
-                                 sample.next_observations["desired_goal"].cpu().numpy(), None, indices=[0])[0]
+        r = model.env.env_method(
+            "compute_reward",
+            sample.next_observations["achieved_goal"].cpu().numpy(),
+            sample.next_observations["desired_goal"].cpu().numpy(),
+            None,
+            indices=[0],
+        )[0]
         np.testing.assert_allclose(sample.rewards.cpu().numpy()[:, 0], r)
 
 
@@ -179,9 +185,18 @@ def test_normalised_actor_with_goal_and_yaw_features(tmp_path) -> None:
     )
 
     env = gym.make(PICK, action_mode="cartesian")
-    m = TQC(layer_norm_policy(), env, learning_starts=0, buffer_size=1000, seed=1,
-            policy_kwargs=dict(net_arch=[32, 32], features_extractor_class=normalizing_extractor(),
-                               features_extractor_kwargs=dict(yaw_index=grasp_yaw_index(env))))
+    m = TQC(
+        layer_norm_policy(),
+        env,
+        learning_starts=0,
+        buffer_size=1000,
+        seed=1,
+        policy_kwargs=dict(
+            net_arch=[32, 32],
+            features_extractor_class=normalizing_extractor(),
+            features_extractor_kwargs=dict(yaw_index=grasp_yaw_index(env)),
+        ),
+    )
     rng = np.random.default_rng(0)
     eps = collect_episodes(env, lambda o: rng.uniform(-0.1, 0.1, 5), [0, 1])["episodes"]
     set_observation_stats(m, eps)
@@ -192,8 +207,9 @@ def test_normalised_actor_with_goal_and_yaw_features(tmp_path) -> None:
     pol = ActorPolicy(tmp_path / "policy.npz")
     for seed in (3, 4):
         obs, _ = env.reset(seed=seed)
-        np.testing.assert_allclose(pol.predict(obs)[0], m.predict(obs, deterministic=True)[0],
-                                   atol=1e-5)
+        np.testing.assert_allclose(
+            pol.predict(obs)[0], m.predict(obs, deterministic=True)[0], atol=1e-5
+        )
 
 
 def test_grasp_yaw_feature_is_the_experts_turn() -> None:
@@ -212,7 +228,7 @@ def test_grasp_yaw_feature_is_the_experts_turn() -> None:
         ours = grasp_yaw_features(flat, idx, np)
         theirs = grasp_yaw_features(torch.as_tensor(flat), idx, torch).numpy()
         np.testing.assert_allclose(ours, theirs, atol=1e-9)
-        goal = top_down_roll(flat[0, idx[1]], quat_yaw(flat[0, idx[0]: idx[0] + 4]))
+        goal = top_down_roll(flat[0, idx[1]], quat_yaw(flat[0, idx[0] : idx[0] + 4]))
         turn = goal - flat[0, idx[2]]
         wrapped = (turn + np.pi / 4) % (np.pi / 2) - np.pi / 4
         assert ours[0, 0] == pytest.approx(wrapped / 0.1, abs=1e-6)
