@@ -10,8 +10,9 @@
 #
 # The config fields that are command-line options in the zoo, not hyperparameters, are:
 #   seed: 0                                   --seed 0
-#   vec_env: dummy                            --vec-env dummy
-#   eval: {freq, n_episodes, n_envs}          --eval-freq 100000 --eval-episodes 128
+#   vec_env: dummy                            --vec-env dummy  (Reach's config: batch, the
+#                                             batched env the zoo does not build; same episodes)
+#   eval: {freq, n_episodes, n_envs}          --eval-freq 200000 --eval-episodes 128
 #                                             --n-eval-envs 4  (Reach; Waypoints: 200000, 16, 4)
 #   checkpoint_freq                           --save-freq 1000000  (residual: 500000)
 #   torch_threads: 1                          --num-threads 1  (and --device cpu)
@@ -24,13 +25,16 @@
 
 RX150Reach-v0:
   env_kwargs:
-    smoothness_weight: 0.2
-  n_envs: 16
-  n_timesteps: 4000000
+    target_azimuth: true
+    target_joint: true
+    action_mode: relative
+    max_delta: 0.1
+  n_envs: 64
+  n_timesteps: 1000000
   policy: MlpPolicy
   normalize: "{'norm_obs': True, 'norm_reward': True, 'clip_obs': 10.0}"
-  n_steps: 128
-  batch_size: 512
+  n_steps: 64
+  batch_size: 1024
   n_epochs: 10
   gamma: 0.97
   gae_lambda: 0.95
@@ -39,7 +43,7 @@ RX150Reach-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  policy_kwargs: "dict(log_std_init=-1.0, ortho_init=True, activation_fn=nn.Tanh,
+  policy_kwargs: "dict(log_std_init=-1.5, ortho_init=True, activation_fn=nn.Tanh,
                        net_arch=dict(pi=[256, 256], vf=[256, 256]))"
   monitor_kwargs: "dict(info_keywords=('is_success', 'distance'))"
 

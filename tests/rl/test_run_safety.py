@@ -47,7 +47,8 @@ CONFIGS = REPO / "configs"
 
 def _tiny(name: str, **fields: Any) -> dict[str, Any]:
     cfg = training.load_config(CONFIGS / "ppo_reach.yaml")
-    cfg.update(name=name, n_envs=2, total_timesteps=256, checkpoint_freq=0)
+    # One env object per world (dummy), as the Ctrl-C test wraps env 0.
+    cfg.update(name=name, n_envs=2, vec_env="dummy", total_timesteps=256, checkpoint_freq=0)
     cfg["ppo"].update(n_steps=128, batch_size=128, n_epochs=1)
     cfg["eval"].update(freq=0, n_episodes=1, n_envs=1)
     cfg.update(fields)

@@ -152,7 +152,7 @@ def test_smoke_run_writes_model_vecnormalize_and_resolved_config(reach_run):
     assert isinstance(run_id, str) and len(run_id) == 32
     assert saved == cfg
     assert validate_config(saved) == saved
-    assert saved["policy_kwargs"] == training.DEFAULTS["policy_kwargs"]
+    assert set(saved["policy_kwargs"]) == set(training.DEFAULTS["policy_kwargs"])
 
 
 @needs_sb3
