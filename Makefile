@@ -1,8 +1,13 @@
 # The two commands of the README. Each runs the (idempotent) set-up first.
-.PHONY: setup baseline test bench
+.PHONY: setup setup-lerobot baseline test test-lerobot bench
 
 setup:
 	bash scripts/setup.sh
+
+# LeRobot (datasets, the lerobot_env_rx150 plugin, lerobot-train/-eval) in its own environment,
+# .venv-lerobot (Python 3.12, lerobot 0.6.1): see docs/lerobot.md.
+setup-lerobot:
+	bash scripts/setup_lerobot.sh
 
 baseline: setup
 	MUJOCO_GL=$${MUJOCO_GL:-egl} .venv/bin/rx150 baseline --overwrite
@@ -20,6 +25,13 @@ test: setup
 	done
 	MUJOCO_GL=$${MUJOCO_GL:-egl} RX150_RUN_SLOW=1 .venv/bin/python -m pytest -n 2 --dist loadgroup -q \
 	  -p no:cacheprovider
+	$(MAKE) test-lerobot
+
+# The tests that need LeRobot (marked `lerobot`; they skip in .venv), in .venv-lerobot.
+LEROBOT_TESTS = tests/rl/test_lerobot_dataset.py tests/rl/test_lerobot_env.py tests/lerobot_env_rx150
+test-lerobot: setup-lerobot
+	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \
+	  .venv-lerobot/bin/python -m pytest -n 2 -q -p no:cacheprovider -m lerobot $(LEROBOT_TESTS)
 
 bench: setup
 	.venv/bin/python benchmarks/run_all.py

@@ -34,6 +34,7 @@ BUILD_INPUTS = (
     "rx150_env",
     "assets",
     "configs",
+    "lerobot_env_rx150",
 )
 IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info", "build", "dist")
 

@@ -1,6 +1,7 @@
 """The ``rx150`` command line: one subcommand per task (``rx150 --help`` lists them).
 
-``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``, ``convert``, ``collect``;
+``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``, ``convert``, ``collect``,
+``convert-dataset``;
 for joint logs ``score``, ``replay``, ``sysid`` and ``excite``; for Interbotix scripts
 ``run-script``.
 

@@ -1,4 +1,5 @@
-"""``rx150 train``, ``evaluate``, ``convert`` and ``collect``: runs, evaluations, datasets."""
+"""``rx150 train``, ``evaluate``, ``convert``, ``collect`` and ``convert-dataset``: runs,
+evaluations, datasets (Minari, or LeRobot in ``.venv-lerobot``)."""
 
 from __future__ import annotations
 
@@ -120,6 +121,35 @@ def _cmd_convert(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cameras(args: argparse.Namespace) -> tuple[str, ...]:
+    """``--cameras a,b`` (or every scene camera with ``--images``) for a LeRobot dataset."""
+    if args.cameras:
+        return tuple(c.strip() for c in args.cameras.split(",") if c.strip())
+    return ("all",) if args.images else ()
+
+
+def _print_lerobot(path: object, wall: float, as_json: bool) -> None:
+    from rx150_env.rl.lerobot_dataset import load_lerobot, read_rx150_meta
+
+    dataset = load_lerobot(path)
+    episodes = read_rx150_meta(path)["episodes"]
+    summary = {
+        "repo_id": dataset.repo_id,
+        "path": str(path),
+        "episodes": int(dataset.num_episodes),
+        "frames": int(dataset.num_frames),
+        "fps": int(dataset.fps),
+        "cameras": list(dataset.meta.video_keys),
+        "success_rate": sum(bool(e["success"]) for e in episodes) / len(episodes),
+        "wall_s": round(wall, 2),
+        "load_with": f"LeRobotDataset('{dataset.repo_id}', root='{path}')",
+    }
+    if as_json:
+        print(to_json(summary))
+    else:
+        print("\n".join(f"{k}: {v}" for k, v in summary.items()))
+
+
 def _cmd_collect(args: argparse.Namespace) -> int:
     import time
 
@@ -127,10 +157,37 @@ def _cmd_collect(args: argparse.Namespace) -> int:
 
     check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
     check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
+    if args.format == "minari" and (args.cameras or args.image_size is not None):
+        raise ConfigError("--cameras and --image-size apply to --format lerobot only")
+    if args.format == "lerobot":
+        from rx150_env.rl.lerobot_dataset import require_lerobot
+
+        require_lerobot()  # before the policy is loaded: say where LeRobot is
     make_policy, name, env_kwargs = dataset_policy(
         args.env, args.policy, trust_pickle=args.trust_pickle
     )
     start = time.perf_counter()
+    if args.format == "lerobot":
+        from rx150_env.rl.lerobot_dataset import collect_lerobot
+
+        try:
+            path = collect_lerobot(
+                args.env,
+                make_policy,
+                args.episodes,
+                args.out or "datasets/lerobot",
+                name=name,
+                seed=args.seed,
+                cameras=_cameras(args),
+                image_size=96 if args.image_size is None else args.image_size,
+                env_kwargs=env_kwargs,
+                overwrite=args.overwrite,
+            )
+        except ConfigError as exc:
+            raise ConfigError(str(exc).replace("pass overwrite=True", "pass --overwrite")) from exc
+        _print_lerobot(path, time.perf_counter() - start, args.json)
+        return 0
+    args.out = args.out or "datasets"
     try:
         path = collect_dataset(
             args.env,
@@ -163,6 +220,28 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         print(to_json(summary))
     else:
         print("\n".join(f"{k}: {v}" for k, v in summary.items()))
+    return 0
+
+
+def _cmd_convert_dataset(args: argparse.Namespace) -> int:
+    import time
+
+    from rx150_env.rl.lerobot_dataset import convert_minari, require_lerobot
+
+    require_lerobot()
+    start = time.perf_counter()
+    try:
+        path = convert_minari(
+            args.minari_dir,
+            args.out,
+            name=args.name,
+            cameras=tuple(c.strip() for c in (args.cameras or "").split(",") if c.strip()),
+            image_size=args.image_size,
+            overwrite=args.overwrite,
+        )
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("pass overwrite=True", "pass --overwrite")) from exc
+    _print_lerobot(path, time.perf_counter() - start, args.json)
     return 0
 
 
@@ -224,11 +303,38 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--env", required=True, help="a registered id, e.g. RX150PickPlace-v0")
     p.add_argument("--policy", default="scripted", help="scripted (default) or a run folder")
     p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
-    p.add_argument("--out", default="datasets", help="Minari datasets root (default datasets/)")
+    p.add_argument(
+        "--format",
+        choices=("minari", "lerobot"),
+        default="minari",
+        help="minari (default) or lerobot (a LeRobotDataset; needs .venv-lerobot)",
+    )
+    p.add_argument(
+        "--out",
+        help="Minari datasets root (default datasets/) or LeRobot parent (datasets/lerobot/)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
-    p.add_argument("--images", action="store_true", help="also store 96x96 camera frames")
+    p.add_argument(
+        "--images",
+        action="store_true",
+        help="also store camera frames (minari: 96x96 render; lerobot: front and side videos)",
+    )
+    p.add_argument("--cameras", help="lerobot: scene cameras to record, comma-separated")
+    p.add_argument("--image-size", type=int, help="lerobot: square frame size (default 96)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     handlers["collect"] = _cmd_collect
+
+    p = sub.add_parser(
+        "convert-dataset", help="turn a Minari dataset of rx150 collect into a LeRobot one"
+    )
+    p.add_argument("minari_dir", help="the Minari dataset folder, e.g. datasets/rx150/pickplace-scripted-v0")
+    p.add_argument("--out", default="datasets/lerobot", help="LeRobot parent (default datasets/lerobot/)")
+    p.add_argument("--name", help="repo id part (default: the Minari dataset's, e.g. scripted)")
+    p.add_argument("--cameras", help="scene cameras to render by replaying each episode")
+    p.add_argument("--image-size", type=int, default=96, help="square frame size (default 96)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    handlers["convert-dataset"] = _cmd_convert_dataset

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# The shipped ACT policy (agents/pretrained/act_pick_place): LeRobot's own trainer on the scripted
+# expert's 200 pick-and-place episodes (rx150 collect --format lerobot, seeds 0-199), state-only.
+# Usage: bash configs/lerobot/act_pick_place.sh DATASET_ROOT OUTPUT_DIR [STEPS]
+set -euo pipefail
+DATA=${1:?dataset root, e.g. datasets/lerobot/rx150/pickplace-scripted}
+OUT=${2:?output folder, e.g. runs/lerobot/act_pick_place}
+STEPS=${3:-4000}
+HF_HUB_OFFLINE=1 HF_DATASETS_DISABLE_PROGRESS_BARS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+.venv-lerobot/bin/lerobot-train \
+  --dataset.repo_id=rx150/pickplace-scripted --dataset.root="$DATA" \
+  --policy.type=act --policy.device=cpu --policy.push_to_hub=false \
+  --policy.dim_model=128 --policy.n_heads=4 --policy.dim_feedforward=512 \
+  --policy.n_encoder_layers=2 --policy.n_decoder_layers=1 --policy.use_vae=false \
+  --policy.chunk_size=20 --policy.n_action_steps=10 --policy.optimizer_lr=1e-4 \
+  --batch_size=64 --steps="$STEPS" --num_workers=1 --log_freq=50 --save_freq=500 \
+  --output_dir="$OUT" --wandb.enable=false --seed=0
