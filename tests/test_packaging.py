@@ -231,8 +231,12 @@ def test_pyproject_lists_every_package_and_setup_installs_every_extra() -> None:
     assert "rx150_env.interbotix" in found  # the walk sees the subpackages
     assert found <= listed, f"packages missing from pyproject.toml: {sorted(found - listed)}"
     extras = set(project["project"]["optional-dependencies"])
-    setup = (REPO / "scripts" / "setup.sh").read_text()
-    installed = re.search(r'install -e "\.\[([^\]]*)\]"', setup)
-    assert installed, "scripts/setup.sh has no pip install -e .[extras] line"
-    names = set(installed.group(1).split(","))
-    assert extras <= names, f"extras setup.sh does not install: {sorted(extras - names)}"
+    names: set[str] = set()
+    # setup.sh builds .venv; setup_lerobot.sh builds .venv-lerobot (LeRobot needs Python 3.12).
+    for script in ("setup.sh", "setup_lerobot.sh"):
+        setup = (REPO / "scripts" / script).read_text()
+        installed = re.search(r'install -e "\.\[([^\]]*)\]"', setup)
+        assert installed, f"scripts/{script} has no pip install -e .[extras] line"
+        names |= set(installed.group(1).split(","))
+    assert extras <= names, f"extras the set-up scripts do not install: {sorted(extras - names)}"
+    assert "lerobot_env_rx150" in listed  # LeRobot's env plugin ships in this distribution

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The shipped ACT policy (agents/pretrained/act_pick_place): LeRobot's own trainer on the scripted
 # expert's 200 pick-and-place episodes (rx150 collect --format lerobot, seeds 0-199), state-only.
-# Usage: bash configs/lerobot/act_pick_place.sh DATASET_ROOT OUTPUT_DIR [STEPS]
+# Usage: bash agents/train_act_lerobot.sh DATASET_ROOT OUTPUT_DIR [STEPS]
 set -euo pipefail
 DATA=${1:?dataset root, e.g. datasets/lerobot/rx150/pickplace-scripted}
 OUT=${2:?output folder, e.g. runs/lerobot/act_pick_place}
