@@ -28,7 +28,8 @@ test: setup
 	$(MAKE) test-lerobot
 
 # The tests that need LeRobot (marked `lerobot`; they skip in .venv), in .venv-lerobot.
-LEROBOT_TESTS = tests/rl/test_lerobot_dataset.py tests/rl/test_lerobot_env.py tests/lerobot_env_rx150
+LEROBOT_TESTS = tests/rl/test_lerobot_dataset.py tests/rl/test_lerobot_env.py tests/rl/test_teleop.py \
+  tests/lerobot_env_rx150
 test-lerobot: setup-lerobot
 	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \
 	  .venv-lerobot/bin/python -m pytest -n 2 -q -p no:cacheprovider -m lerobot $(LEROBOT_TESTS)

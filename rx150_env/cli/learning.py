@@ -1,5 +1,5 @@
-"""``rx150 train``, ``evaluate``, ``convert``, ``collect`` and ``convert-dataset``: runs,
-evaluations, datasets (Minari, or LeRobot in ``.venv-lerobot``)."""
+"""``rx150 train``, ``evaluate``, ``convert``, ``collect``, ``convert-dataset`` and ``teleop``:
+runs, evaluations, datasets (Minari, or LeRobot in ``.venv-lerobot``), a person's demonstrations."""
 
 from __future__ import annotations
 
@@ -245,6 +245,47 @@ def _cmd_convert_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_teleop(args: argparse.Namespace) -> int:
+    from rx150_env.rl.lerobot_dataset import require_lerobot
+    from rx150_env.rl.teleop import TerminalKeys, read_key_script, record_teleop
+
+    require_lerobot()
+    keys = read_key_script(args.keys) if args.keys else TerminalKeys()
+    if not args.keys:
+        print(
+            "keys: w/s x, a/d y, r/f z, q/e yaw, c/o close/open, Enter save, Backspace discard, "
+            "Esc stop"
+        )
+    try:
+        result = record_teleop(
+            args.env,
+            keys,
+            args.out,
+            seed=args.seed,
+            episodes=args.episodes,
+            seconds=args.seconds,
+            realtime=not args.keys,
+            cameras=_cameras(args),
+            overwrite=args.overwrite,
+        )
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("pass overwrite=True", "pass --overwrite")) from exc
+    finally:
+        if hasattr(keys, "close"):
+            keys.close()
+    summary = {
+        "path": None if result.path is None else str(result.path),
+        "saved": result.saved,
+        "discarded": result.discarded,
+        "success": result.success,
+    }
+    if args.json:
+        print(to_json(summary))
+    else:
+        print("\n".join(f"{k}: {v}" for k, v in summary.items()))
+    return 0
+
+
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
     """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
     p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
@@ -338,3 +379,16 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     handlers["convert-dataset"] = _cmd_convert_dataset
+
+    p = sub.add_parser("teleop", help="drive the arm from the keyboard, record a LeRobot dataset")
+    p.add_argument("--env", default="RX150PickPlace-v0", help="a registered id")
+    p.add_argument("--out", default="datasets/lerobot", help="LeRobot parent (default datasets/lerobot/)")
+    p.add_argument("--episodes", type=int, default=10, help="stop after this many saved episodes")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    p.add_argument("--seconds", type=float, default=60.0, help="time limit per episode (default 60)")
+    p.add_argument("--keys", help="a key script (one line of keys per control step) instead of the keyboard")
+    p.add_argument("--images", action="store_true", help="also record the front and side cameras")
+    p.add_argument("--cameras", help="scene cameras to record, comma-separated")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    handlers["teleop"] = _cmd_teleop

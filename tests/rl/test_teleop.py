@@ -1,0 +1,126 @@
+"""Keyboard teleoperation (rx150_env.rl.teleop, ``rx150 teleop``): a scripted key stream goes
+through the same input layer as a person's keys, picks and places the cube, and is recorded
+as a LeRobot dataset that loads offline.
+
+Runs in ``.venv-lerobot`` (``make test-lerobot``); skipped where LeRobot is not installed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("lerobot", reason="LeRobot lives in .venv-lerobot (scripts/setup_lerobot.sh)")
+pytestmark = pytest.mark.lerobot
+
+from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
+
+import rx150_env  # noqa: E402, F401
+from rx150_env.arm.grasp import grasp_ee_height  # noqa: E402
+from rx150_env.cli.app import main  # noqa: E402
+from rx150_env.errors import ConfigError  # noqa: E402
+from rx150_env.rl.lerobot_dataset import episode_arrays, read_rx150_meta  # noqa: E402
+from rx150_env.rl.teleop import KEYS, ScriptedKeys, TeleopController, record_teleop  # noqa: E402
+
+ENV_ID = "RX150PickPlace-v0"
+STEP = 0.005
+
+
+def _moves(start: np.ndarray, goal: np.ndarray, wait: int = 12) -> tuple[list[list[str]], np.ndarray]:
+    """Key presses (one per axis per step) taking the gripper target from start to goal."""
+    n = np.round((goal - start) / STEP).astype(int)
+    keys = [("w", "s"), ("a", "d"), ("r", "f")]
+    steps: list[list[str]] = []
+    for i in range(int(np.abs(n).max())):
+        steps.append([keys[a][0 if n[a] > 0 else 1] for a in range(3) if abs(n[a]) > i])
+    return steps + [[]] * wait, start + STEP * n
+
+
+def person_keys(seed: int) -> list[list[str]]:
+    """What a person would type for the episode of ``seed``: over the cube, turn the wrist to
+    its faces and open the gripper, down, close, up, over the target, down, save."""
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=seed)
+    u = env.unwrapped
+    controller = TeleopController(env)
+    layout = u.task.goal_layout
+    o = obs["observation"]
+    cube = np.asarray(o[layout["object_pos"]], dtype=np.float64)
+    w, x, y, z = (float(v) for v in o[layout["object_quat"]])
+    cube_yaw = math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+    target = np.asarray(obs["desired_goal"], dtype=np.float64)
+    p = controller.target.copy()
+    env.close()
+    lift = grasp_ee_height(cube[2]) - cube[2]  # ee height above the held cube's centre
+    turn = (cube_yaw - controller.yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
+    steps: list[list[str]] = [["o"]] + [["q" if turn > 0 else "e"]] * int(round(abs(turn) / math.radians(5)))
+    for goal, extra in (
+        (np.append(cube[:2], grasp_ee_height(cube[2]) + 0.05), []),
+        (np.append(cube[:2], grasp_ee_height(cube[2])), [["c"]] + [[]] * 15),
+        (np.append(cube[:2], max(target[2] + lift, grasp_ee_height(cube[2])) + 0.05), []),
+        (target + (0, 0, lift + 0.05), []),
+        (target + (0, 0, lift), [[]] * 20),
+    ):
+        moves, p = _moves(p, goal)
+        steps += moves + extra
+    return steps + [["enter"]]
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    out = tmp_path_factory.mktemp("teleop")
+    keys = person_keys(21) + [["x"]] + person_keys(23)  # save one, discard 22, save 23
+    # Episode 22 is discarded at its first step; episode 23's keys were planned for seed 23.
+    return record_teleop(ENV_ID, ScriptedKeys(keys), out, seed=21, episodes=2), out
+
+
+def test_scripted_key_stream_records_a_successful_episode(session) -> None:
+    result, out = session
+    assert result.saved == 2 and result.discarded == 1 and result.success == [True, True]
+    dataset = LeRobotDataset("rx150/pickplace-teleop", root=result.path)
+    assert dataset.num_episodes == 2 and dataset.meta.robot_type == "rx150"
+    meta = read_rx150_meta(result.path)
+    assert [e["seed"] for e in meta["episodes"]] == [21, 23]
+    assert all(e["final_distance_m"] < 0.02 for e in meta["episodes"])
+    first = episode_arrays(dataset, 0)
+    assert bool(first["next.success"][-1]) and bool(first["next.done"][-1])
+    assert len(first["action"]) == meta["episodes"][0]["length"] > 150  # longer than 3 s
+
+
+def test_keys_move_the_gripper_target() -> None:
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    c = TeleopController(env)
+    start = c.target.copy()
+    for key, axis, sign in (("w", 0, 1), ("a", 1, 1), ("r", 2, 1), ("s", 0, -1), ("f", 2, -1)):
+        before = c.target.copy()
+        assert c.press(key) is None
+        np.testing.assert_allclose(c.target - before, sign * STEP * np.eye(3)[axis], atol=1e-12)
+    yaw = c.yaw
+    c.press("q")
+    assert c.yaw == pytest.approx(yaw + math.radians(5))
+    c.press("c")
+    assert c.action()[5] == pytest.approx(-1.0)
+    assert c.press("enter") == "save" and c.press("backspace") == "discard" and c.press("esc") == "quit"
+    with pytest.raises(ConfigError, match="key must be one of"):
+        c.press("F1")
+    for _ in range(200):  # far out of reach: the target stops where the arm can still go
+        c.press("w")
+    assert c.unreachable and np.linalg.norm(c.target - start) < 0.5
+    assert set(KEYS) >= {"w", "s", "a", "d", "r", "f", "q", "e", "c", "o", "enter", "esc"}
+
+
+def test_rx150_teleop_cli_with_a_key_script(tmp_path, capsys) -> None:
+    script = tmp_path / "keys.txt"
+    script.write_text("# a person's keys, one line per control step\n" + "\n".join(" ".join(s) for s in person_keys(5)) + "\n")
+    argv = ["teleop", "--env", ENV_ID, "--keys", str(script), "--episodes", "1", "--seed", "5"]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["saved"] == 1 and summary["success"] == [True]
+    script.write_text("w w\nzz\n")
+    assert main([*argv, "--out", str(tmp_path / "out2")]) == 2
+    assert "key script line 2" in capsys.readouterr().err
