@@ -1,5 +1,6 @@
-"""``rx150 train``, ``evaluate``, ``convert``, ``collect``, ``convert-dataset`` and ``teleop``:
-runs, evaluations, datasets (Minari, or LeRobot in ``.venv-lerobot``), a person's demonstrations."""
+"""``rx150 train``, ``evaluate``, ``convert``, ``collect``, ``convert-dataset``, ``teleop`` and
+``compare-demos``: runs, evaluations, datasets (Minari, or LeRobot in ``.venv-lerobot``) and a
+person's demonstrations."""
 
 from __future__ import annotations
 
@@ -245,6 +246,26 @@ def _cmd_convert_dataset(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare_demos(args: argparse.Namespace) -> int:
+    from rx150_env.rl.demo_comparison import compare_demos
+    from rx150_env.rl.lerobot_dataset import require_lerobot
+
+    require_lerobot()
+    result = compare_demos(args.datasets, out=args.out)
+    if args.json:
+        print(to_json({**result, "table": [{k: v for k, v in t.items() if k != "per_episode"} for t in result["table"]]}))
+        return 0
+    cols = ("success_rate", "median_time_to_place_s", "mean_path_length_m", "mean_jerk_rms", "min_ee_height_m")
+    print(f"{len(result['seeds'])} common seeds")
+    print(" | ".join(("dataset", *cols)))
+    for t in result["table"]:
+        cells = ["-" if t[c] is None else f"{t[c]:.4g}" for c in cols]
+        print(" | ".join((t["dataset"], *cells)))
+    if args.out:
+        print(f"written: {args.out}/compare_demos.json, {args.out}/compare_demos.png")
+    return 0
+
+
 def _cmd_teleop(args: argparse.Namespace) -> int:
     from rx150_env.rl.lerobot_dataset import require_lerobot
     from rx150_env.rl.teleop import TerminalKeys, read_key_script, record_teleop
@@ -342,7 +363,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     handlers["convert"] = _cmd_convert
     p = sub.add_parser("collect", help="record a policy's episodes as a Minari dataset")
     p.add_argument("--env", required=True, help="a registered id, e.g. RX150PickPlace-v0")
-    p.add_argument("--policy", default="scripted", help="scripted (default) or a run folder")
+    p.add_argument(
+        "--policy",
+        default="scripted",
+        help="scripted (default), a run folder, or lerobot:CHECKPOINT (a LeRobot policy)",
+    )
     p.add_argument("--episodes", type=int, default=100, help="number of episodes (default 100)")
     p.add_argument(
         "--format",
@@ -392,3 +417,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     handlers["teleop"] = _cmd_teleop
+
+    p = sub.add_parser(
+        "compare-demos", help="a person's episodes against the expert's and a policy's"
+    )
+    p.add_argument("datasets", nargs="+", help="LeRobot dataset folders written by rx150")
+    p.add_argument("--out", help="folder for compare_demos.json and compare_demos.png")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    handlers["compare-demos"] = _cmd_compare_demos

@@ -23,7 +23,9 @@ import rx150_env  # noqa: E402, F401
 from rx150_env.arm.grasp import grasp_ee_height  # noqa: E402
 from rx150_env.cli.app import main  # noqa: E402
 from rx150_env.errors import ConfigError  # noqa: E402
-from rx150_env.rl.lerobot_dataset import episode_arrays, read_rx150_meta  # noqa: E402
+from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
+from rx150_env.rl.demo_comparison import compare_demos  # noqa: E402
+from rx150_env.rl.lerobot_dataset import collect_lerobot, episode_arrays, read_rx150_meta  # noqa: E402
 from rx150_env.rl.teleop import KEYS, ScriptedKeys, TeleopController, record_teleop  # noqa: E402
 
 ENV_ID = "RX150PickPlace-v0"
@@ -124,3 +126,24 @@ def test_rx150_teleop_cli_with_a_key_script(tmp_path, capsys) -> None:
     script.write_text("w w\nzz\n")
     assert main([*argv, "--out", str(tmp_path / "out2")]) == 2
     assert "key script line 2" in capsys.readouterr().err
+
+
+def test_compare_demos_person_against_expert_on_the_same_seeds(session, tmp_path, capsys) -> None:
+    teleop, _ = session
+    expert = collect_lerobot(ENV_ID, PickPlaceExpert, 3, tmp_path / "expert", seed=21)
+    result = compare_demos([teleop.path, expert], out=tmp_path / "cmp")
+    assert result["seeds"] == [21, 23]  # 22 was discarded by the person
+    person, scripted = result["table"]
+    assert person["success_rate"] == scripted["success_rate"] == 1.0
+    # The expert places in 2.2 s by design; the scripted person takes longer.
+    assert 1.5 < scripted["median_time_to_place_s"] < 3.0 < person["median_time_to_place_s"]
+    for row in (person, scripted):
+        assert 0.1 < row["mean_path_length_m"] < 2.0 and row["mean_jerk_rms"] > 0
+        assert 0.0 < row["min_ee_height_m"] < 0.05  # both went down to the cube on the desk
+    assert (tmp_path / "cmp" / "compare_demos.png").stat().st_size > 10_000
+    saved = json.loads((tmp_path / "cmp" / "compare_demos.json").read_text())
+    assert [len(t["per_episode"]) for t in saved["table"]] == [2, 2]
+    assert main(["compare-demos", str(teleop.path), str(expert)]) == 0
+    assert "2 common seeds" in capsys.readouterr().out
+    with pytest.raises(ConfigError, match="at least two"):
+        compare_demos([expert])
