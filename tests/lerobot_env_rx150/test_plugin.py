@@ -27,7 +27,8 @@ import lerobot_env_rx150  # noqa: E402
 from lerobot_env_rx150 import RX150EnvConfig, make_env  # noqa: E402
 from rx150_env.errors import ConfigError  # noqa: E402
 from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
-from rx150_env.rl.lerobot_dataset import collect_lerobot  # noqa: E402
+from rx150_env.rl.datasets import dataset_policy  # noqa: E402
+from rx150_env.rl.lerobot_dataset import collect_lerobot, read_rx150_meta  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -126,3 +127,9 @@ def test_lerobot_train_and_lerobot_eval_run_on_the_plugin(tmp_path: Path, gl_bac
     videos = sorted((eval_out / "videos").rglob("*.mp4"))
     assert len(videos) == 2 and all(v.stat().st_size > 0 for v in videos)
     assert lerobot_env_rx150.PACKAGE == "lerobot_env_rx150"
+    # The same checkpoint records its own episodes (rx150 collect --policy lerobot:PATH).
+    make_policy, name, _ = dataset_policy("RX150PickPlace-v0", f"lerobot:{policy}")
+    path = collect_lerobot("RX150PickPlace-v0", make_policy, 1, tmp_path / "rec", name=name, seed=2000000)
+    assert path.name == "pickplace-lerobot" and read_rx150_meta(path)["episodes"][0]["length"] == 150
+    with pytest.raises(ConfigError, match="not a LeRobot checkpoint"):
+        dataset_policy("RX150PickPlace-v0", f"lerobot:{tmp_path}")[0](gym.make("RX150PickPlace-v0"))
