@@ -164,9 +164,14 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         from rx150_env.rl.lerobot_dataset import require_lerobot
 
         require_lerobot()  # before the policy is loaded: say where LeRobot is
-    make_policy, name, env_kwargs = dataset_policy(
-        args.env, args.policy, trust_pickle=args.trust_pickle
-    )
+    if args.policy.startswith("lerobot:"):
+        from rx150_env.rl.lerobot_policy import collect_policy
+
+        make_policy, name, env_kwargs = collect_policy(args.env, args.policy)
+    else:
+        make_policy, name, env_kwargs = dataset_policy(
+            args.env, args.policy, trust_pickle=args.trust_pickle
+        )
     start = time.perf_counter()
     if args.format == "lerobot":
         from rx150_env.rl.lerobot_dataset import collect_lerobot
@@ -253,9 +258,24 @@ def _cmd_compare_demos(args: argparse.Namespace) -> int:
     require_lerobot()
     result = compare_demos(args.datasets, out=args.out)
     if args.json:
-        print(to_json({**result, "table": [{k: v for k, v in t.items() if k != "per_episode"} for t in result["table"]]}))
+        print(
+            to_json(
+                {
+                    **result,
+                    "table": [
+                        {k: v for k, v in t.items() if k != "per_episode"} for t in result["table"]
+                    ],
+                }
+            )
+        )
         return 0
-    cols = ("success_rate", "median_time_to_place_s", "mean_path_length_m", "mean_jerk_rms", "min_ee_height_m")
+    cols = (
+        "success_rate",
+        "median_time_to_place_s",
+        "mean_path_length_m",
+        "mean_jerk_rms",
+        "min_ee_height_m",
+    )
     print(f"{len(result['seeds'])} common seeds")
     print(" | ".join(("dataset", *cols)))
     for t in result["table"]:
@@ -396,8 +416,12 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p = sub.add_parser(
         "convert-dataset", help="turn a Minari dataset of rx150 collect into a LeRobot one"
     )
-    p.add_argument("minari_dir", help="the Minari dataset folder, e.g. datasets/rx150/pickplace-scripted-v0")
-    p.add_argument("--out", default="datasets/lerobot", help="LeRobot parent (default datasets/lerobot/)")
+    p.add_argument(
+        "minari_dir", help="the Minari dataset folder, e.g. datasets/rx150/pickplace-scripted-v0"
+    )
+    p.add_argument(
+        "--out", default="datasets/lerobot", help="LeRobot parent (default datasets/lerobot/)"
+    )
     p.add_argument("--name", help="repo id part (default: the Minari dataset's, e.g. scripted)")
     p.add_argument("--cameras", help="scene cameras to render by replaying each episode")
     p.add_argument("--image-size", type=int, default=96, help="square frame size (default 96)")
@@ -407,11 +431,17 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
 
     p = sub.add_parser("teleop", help="drive the arm from the keyboard, record a LeRobot dataset")
     p.add_argument("--env", default="RX150PickPlace-v0", help="a registered id")
-    p.add_argument("--out", default="datasets/lerobot", help="LeRobot parent (default datasets/lerobot/)")
+    p.add_argument(
+        "--out", default="datasets/lerobot", help="LeRobot parent (default datasets/lerobot/)"
+    )
     p.add_argument("--episodes", type=int, default=10, help="stop after this many saved episodes")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
-    p.add_argument("--seconds", type=float, default=60.0, help="time limit per episode (default 60)")
-    p.add_argument("--keys", help="a key script (one line of keys per control step) instead of the keyboard")
+    p.add_argument(
+        "--seconds", type=float, default=60.0, help="time limit per episode (default 60)"
+    )
+    p.add_argument(
+        "--keys", help="a key script (one line of keys per control step) instead of the keyboard"
+    )
     p.add_argument("--images", action="store_true", help="also record the front and side cameras")
     p.add_argument("--cameras", help="scene cameras to record, comma-separated")
     p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")

@@ -328,9 +328,9 @@ def dataset_policy(
 
     Args:
         env_id: The id to collect on.
-        policy: ``"scripted"`` (the id's scripted policy, ``registration.scripted_policy``),
-            ``"lerobot:PATH"`` (a LeRobot checkpoint, ``rl.lerobot_policy``; needs LeRobot) or
-            a run folder (its policy, on the env built with the run's own ``env_kwargs``).
+        policy: ``"scripted"`` (the id's scripted policy, ``registration.scripted_policy``)
+            or a run folder (its policy, on the env built with the run's own ``env_kwargs``);
+            ``rl.lerobot_policy.collect_policy`` adds ``"lerobot:PATH"``.
 
     Raises:
         ConfigError: an id without a scripted policy, or a run trained on another id.
@@ -340,11 +340,6 @@ def dataset_policy(
         from rx150_env.registration import scripted_policy
 
         return scripted_policy(env_id), "scripted", {}
-    if policy.startswith("lerobot:"):
-        from rx150_env.rl.lerobot_policy import LeRobotPolicy
-
-        path = policy.removeprefix("lerobot:")
-        return (lambda env: LeRobotPolicy(env, path)), "lerobot", {}
     from rx150_env.rl.evaluation import NormalizedPolicy
     from rx150_env.rl.training import load_run
 

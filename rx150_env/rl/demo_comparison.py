@@ -1,4 +1,4 @@
-"""``rx150 compare-demos``: a person's episodes against the expert's and a policy's, on the same seeds.
+"""``rx150 compare-demos``: a person's episodes against the expert's and a policy's, same seeds.
 
 Each dataset is a LeRobot dataset written here (``rx150 collect --format lerobot``,
 ``rx150 teleop``, ...), whose ``meta/rx150.json`` gives every episode's seed. Only the seeds
@@ -57,7 +57,9 @@ def episode_metrics(root: str | Path) -> tuple[str, list[dict[str, Any]]]:
     out = []
     for i, record in enumerate(meta["episodes"]):
         cols = episode_arrays(dataset, i)
-        m = _metrics(cols["observation.state"], cols["next.success"], int(dataset.fps), record["success"])
+        m = _metrics(
+            cols["observation.state"], cols["next.success"], int(dataset.fps), record["success"]
+        )
         out.append({"seed": int(record["seed"]), **m})
     return f"{dataset.repo_id} ({meta.get('source', '?')})", out
 

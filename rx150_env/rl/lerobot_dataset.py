@@ -160,7 +160,11 @@ class _Spec:
                 "names": ["height", "width", "channels"],
             }
         out["action"] = {"dtype": "float32", "shape": (6,), "names": list(JOINT_NAMES)}
-        for key, dtype in (("next.reward", "float32"), ("next.done", "bool"), ("next.success", "bool")):
+        for key, dtype in (
+            ("next.reward", "float32"),
+            ("next.done", "bool"),
+            ("next.success", "bool"),
+        ):
             out[key] = {"dtype": dtype, "shape": (1,), "names": None}
         return out
 
@@ -212,7 +216,9 @@ class _Spec:
 
 def action_from_targets(env: gym.Env, targets: NDArray) -> NDArray:
     """The env's [-1, 1] action that commands the servo targets ``targets`` (rad, m)."""
-    return np.asarray(env.unwrapped.robot.ctrl_to_action(np.asarray(targets, np.float64)), np.float32)
+    return np.asarray(
+        env.unwrapped.robot.ctrl_to_action(np.asarray(targets, np.float64)), np.float32
+    )
 
 
 def _is_lerobot_dataset(path: Path) -> bool:
@@ -267,7 +273,13 @@ class _Writer:
             # Every finished episode's metadata reaches disk at once (an interruption keeps it).
             metadata_buffer_size=1,
         )
-        self.meta = {"format": _META_FORMAT, "version": 1, **meta, "status": "partial", "episodes": []}
+        self.meta = {
+            "format": _META_FORMAT,
+            "version": 1,
+            **meta,
+            "status": "partial",
+            "episodes": [],
+        }
         self._write_meta()
 
     def _write_meta(self) -> None:
@@ -494,12 +506,20 @@ def convert_minari(
     try:
         source = load_collected(minari_path)
     except Exception as exc:  # minari's own errors name no field
-        raise ConfigError(f"minari_path {str(minari_path)!r}: not a Minari dataset ({exc})") from None
+        raise ConfigError(
+            f"minari_path {str(minari_path)!r}: not a Minari dataset ({exc})"
+        ) from None
     env_spec = source.spec.env_spec
     if env_spec is None or not str(env_spec.id).startswith("RX150"):
-        raise ConfigError(f"minari_path {str(minari_path)!r}: not an rx150 dataset (env spec {env_spec})")
+        raise ConfigError(
+            f"minari_path {str(minari_path)!r}: not an rx150 dataset (env spec {env_spec})"
+        )
     env_id = str(env_spec.id)
-    kwargs = {k: v for k, v in (env_spec.kwargs or {}).items() if k not in ("render_mode", "width", "height")}
+    kwargs = {
+        k: v
+        for k, v in (env_spec.kwargs or {}).items()
+        if k not in ("render_mode", "width", "height")
+    }
     stem_name = Path(minari_path).resolve().name.removesuffix("-v0")
     stem, _, default_name = stem_name.partition("-")
     env = _make_env(env_id, kwargs)
@@ -507,7 +527,9 @@ def convert_minari(
     try:
         spec = _Spec(env, tuple(cameras), image_size)
         meta = _env_meta(env_id, kwargs, spec, f"minari {source.spec.dataset_id}")
-        writer = _Writer(out, stem, name or default_name or "minari", spec.fps, spec.features(), meta, overwrite)
+        writer = _Writer(
+            out, stem, name or default_name or "minari", spec.fps, spec.features(), meta, overwrite
+        )
         writer.meta["env_kwargs"] = json_safe(_copy_params(env, kwargs, writer.staging))
         metas = list(source.storage.get_episode_metadata(range(source.total_episodes)))
         with _writing(writer, source.total_episodes):
@@ -529,7 +551,9 @@ def convert_minari(
         env.close()
 
 
-def _minari_frames(env: gym.Env, spec: _Spec, ep: Any, seed: int, task: str) -> list[dict[str, Any]]:
+def _minari_frames(
+    env: gym.Env, spec: _Spec, ep: Any, seed: int, task: str
+) -> list[dict[str, Any]]:
     obs_all = ep.observations
     n = len(ep.actions)
 
@@ -605,8 +629,15 @@ def episode_arrays(dataset: Any, episode: int) -> dict[str, NDArray]:
     if idx.size == 0:
         raise ConfigError(f"episode must be one of the dataset's episodes; got {episode}")
     rows = hf.select(idx.tolist())
-    keys = [k for k, f in dataset.meta.features.items() if f["dtype"] not in ("video", "image", "string")]
-    return {k: np.stack(rows[k]) if np.asarray(rows[k]).dtype == object else np.asarray(rows[k]) for k in keys}
+    keys = [
+        k
+        for k, f in dataset.meta.features.items()
+        if f["dtype"] not in ("video", "image", "string")
+    ]
+    return {
+        k: np.stack(rows[k]) if np.asarray(rows[k]).dtype == object else np.asarray(rows[k])
+        for k in keys
+    }
 
 
 def replay_episode(root: str | Path, episode: int) -> dict[str, NDArray]:
@@ -621,7 +652,10 @@ def replay_episode(root: str | Path, episode: int) -> dict[str, NDArray]:
     if not 0 <= episode < len(records):
         raise ConfigError(f"episode must be in [0, {len(records) - 1}]; got {episode}")
     kwargs = dict(meta["env_kwargs"])
-    if isinstance(kwargs.get("model_params"), str) and not Path(kwargs["model_params"]).is_absolute():
+    if (
+        isinstance(kwargs.get("model_params"), str)
+        and not Path(kwargs["model_params"]).is_absolute()
+    ):
         kwargs["model_params"] = str(p / kwargs["model_params"])
     dataset = load_lerobot(p)
     stored = episode_arrays(dataset, episode)

@@ -93,7 +93,9 @@ class LeRobotRX150Env(gym.Env):
         self.metadata = {**self.metadata, "render_fps": self._spec.fps}
         self.task_description = TASKS[_task_name(env_id)]
         self.task = self.task_description
-        self._max_episode_steps = int(self._env.spec.max_episode_steps or 0) if self._env.spec else 0
+        self._max_episode_steps = (
+            int(self._env.spec.max_episode_steps or 0) if self._env.spec else 0
+        )
 
     @property
     def state_names(self) -> list[str]:
@@ -131,7 +133,9 @@ class LeRobotRX150Env(gym.Env):
                 f"action must have shape (6,) (servo targets of {', '.join(self.action_names)}); "
                 f"got shape {a.shape}"
             )
-        inner, reward, terminated, truncated, info = self._env.step(action_from_targets(self._env, a))
+        inner, reward, terminated, truncated, info = self._env.step(
+            action_from_targets(self._env, a)
+        )
         info = dict(info)
         ended = bool(terminated or truncated)
         if self.success_mode == "end":

@@ -20,7 +20,20 @@ from numpy.typing import NDArray
 from rx150_env.errors import ConfigError
 from rx150_env.rl.lerobot_dataset import TASKS, _Spec, _task_name, action_from_targets
 
-__all__ = ["LeRobotPolicy"]
+__all__ = ["LeRobotPolicy", "collect_policy"]
+
+
+def collect_policy(
+    env_id: str, policy: str, *, trust_pickle: bool = False
+) -> tuple[Any, str, dict[str, Any]]:
+    """``rl.datasets.dataset_policy`` plus ``"lerobot:PATH"`` (a LeRobot checkpoint, dataset
+    name ``lerobot``): ``(make_policy, dataset name, env_kwargs)``."""
+    if policy.startswith("lerobot:"):
+        path = policy.removeprefix("lerobot:")
+        return (lambda env: LeRobotPolicy(env, path)), "lerobot", {}
+    from rx150_env.rl.datasets import dataset_policy
+
+    return dataset_policy(env_id, policy, trust_pickle=trust_pickle)
 
 
 class LeRobotPolicy:
@@ -39,16 +52,23 @@ class LeRobotPolicy:
         folder = Path(path)
         if not (folder / "config.json").is_file() or not (folder / "model.safetensors").is_file():
             raise ConfigError(
-                f"policy {str(folder)!r} is not a LeRobot checkpoint (config.json, model.safetensors)"
+                f"policy {str(folder)!r} is not a LeRobot checkpoint "
+                "(config.json, model.safetensors)"
             )
         cfg = PreTrainedConfig.from_pretrained(str(folder))
         cfg.device = "cpu"
         self.policy = get_policy_class(cfg.type).from_pretrained(str(folder), config=cfg)
         self.policy.eval()
         self.pre, self.post = make_pre_post_processors(
-            cfg, pretrained_path=str(folder), preprocessor_overrides={"device_processor": {"device": "cpu"}}
+            cfg,
+            pretrained_path=str(folder),
+            preprocessor_overrides={"device_processor": {"device": "cpu"}},
         )
-        cams = [k.removeprefix("observation.images.") for k in cfg.input_features if k.startswith("observation.images.")]
+        cams = [
+            k.removeprefix("observation.images.")
+            for k in cfg.input_features
+            if k.startswith("observation.images.")
+        ]
         size = 96
         if cams:
             size = int(cfg.input_features[f"observation.images.{cams[0]}"].shape[-1])
@@ -61,7 +81,13 @@ class LeRobotPolicy:
         """A new episode: the policy's action queue is emptied."""
         self.policy.reset()
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[NDArray, None]:
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray, None]:
         """The env's action (6,) float32 for one observation."""
         from lerobot.envs.utils import preprocess_observation
 
@@ -77,7 +103,10 @@ class LeRobotPolicy:
         with self._torch.inference_mode():
             action = self.policy.select_action(batch)
         targets = self.post(action).to("cpu").numpy()[0]
-        return action_from_targets(self.env, np.clip(targets, self.env.unwrapped.robot.ctrl_low, self.env.unwrapped.robot.ctrl_high)), None
+        return action_from_targets(
+            self.env,
+            np.clip(targets, self.env.unwrapped.robot.ctrl_low, self.env.unwrapped.robot.ctrl_high),
+        ), None
 
     def close(self) -> None:
         self.spec.close()

@@ -43,7 +43,14 @@ from rx150_env.arm.kinematics import FINGER_LIMITS
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.policies.controller_model import ControllerModel
 
-__all__ = ["KEYS", "TeleopController", "ScriptedKeys", "TerminalKeys", "record_teleop", "read_key_script"]
+__all__ = [
+    "KEYS",
+    "TeleopController",
+    "ScriptedKeys",
+    "TerminalKeys",
+    "record_teleop",
+    "read_key_script",
+]
 
 #: key -> (kind, argument): the whole keyboard layout (see the module docstring).
 KEYS: dict[str, tuple[str, Any]] = {
@@ -155,7 +162,9 @@ def read_key_script(path: str | Path) -> ScriptedKeys:
         keys = line.split("#", 1)[0].split()
         for k in keys:
             if k not in KEYS:
-                raise ConfigError(f"key script line {n}: key must be one of {sorted(KEYS)}; got {k!r}")
+                raise ConfigError(
+                    f"key script line {n}: key must be one of {sorted(KEYS)}; got {k!r}"
+                )
         steps.append(keys)
     return ScriptedKeys(steps)
 

@@ -27,8 +27,8 @@ import lerobot_env_rx150  # noqa: E402
 from lerobot_env_rx150 import RX150EnvConfig, make_env  # noqa: E402
 from rx150_env.errors import ConfigError  # noqa: E402
 from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
-from rx150_env.rl.datasets import dataset_policy  # noqa: E402
 from rx150_env.rl.lerobot_dataset import collect_lerobot, read_rx150_meta  # noqa: E402
+from rx150_env.rl.lerobot_policy import collect_policy  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -43,7 +43,9 @@ def test_env_type_rx150_is_registered() -> None:
     assert cfg.features["environment_state"].shape == (10,)
     assert cfg.features["pixels/front"].shape == (48, 48, 3)
     assert cfg.features_map["pixels/front"] == "observation.images.front"
-    assert make_env_config("rx150", task="RX150Reach-v0").features["environment_state"].shape == (3,)
+    assert make_env_config("rx150", task="RX150Reach-v0").features["environment_state"].shape == (
+        3,
+    )
     with pytest.raises(ConfigError, match="task"):
         make_env_config("rx150", task="RX150Waypoints-v0")
     with pytest.raises(ConfigError, match="fps"):
@@ -66,7 +68,12 @@ def test_make_env_is_the_envhub_entry_point() -> None:
 
 
 def _run(cmd: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "HF_HUB_OFFLINE": "1", "OMP_NUM_THREADS": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    env = {
+        **os.environ,
+        "HF_HUB_OFFLINE": "1",
+        "OMP_NUM_THREADS": "1",
+        "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"),
+    }
     env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
     proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, f"{cmd[0]} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-6000:]}"
@@ -128,8 +135,12 @@ def test_lerobot_train_and_lerobot_eval_run_on_the_plugin(tmp_path: Path, gl_bac
     assert len(videos) == 2 and all(v.stat().st_size > 0 for v in videos)
     assert lerobot_env_rx150.PACKAGE == "lerobot_env_rx150"
     # The same checkpoint records its own episodes (rx150 collect --policy lerobot:PATH).
-    make_policy, name, _ = dataset_policy("RX150PickPlace-v0", f"lerobot:{policy}")
-    path = collect_lerobot("RX150PickPlace-v0", make_policy, 1, tmp_path / "rec", name=name, seed=2000000)
-    assert path.name == "pickplace-lerobot" and read_rx150_meta(path)["episodes"][0]["length"] == 150
+    make_policy, name, _ = collect_policy("RX150PickPlace-v0", f"lerobot:{policy}")
+    path = collect_lerobot(
+        "RX150PickPlace-v0", make_policy, 1, tmp_path / "rec", name=name, seed=2000000
+    )
+    assert (
+        path.name == "pickplace-lerobot" and read_rx150_meta(path)["episodes"][0]["length"] == 150
+    )
     with pytest.raises(ConfigError, match="not a LeRobot checkpoint"):
-        dataset_policy("RX150PickPlace-v0", f"lerobot:{tmp_path}")[0](gym.make("RX150PickPlace-v0"))
+        collect_policy("RX150PickPlace-v0", f"lerobot:{tmp_path}")[0](gym.make("RX150PickPlace-v0"))

@@ -85,7 +85,9 @@ def _tree_digest(path: Path) -> str:
 def collected(tmp_path_factory, gl_backend) -> Path:
     """Two expert episodes (seeds 40, 41) with the front camera as a 32-pixel video stream."""
     out = tmp_path_factory.mktemp("lerobot")
-    return collect_lerobot(ENV_ID, PickPlaceExpert, 2, out, seed=40, cameras=("front",), image_size=32)
+    return collect_lerobot(
+        ENV_ID, PickPlaceExpert, 2, out, seed=40, cameras=("front",), image_size=32
+    )
 
 
 def test_dataset_loads_offline_with_lerobot(collected: Path) -> None:
@@ -103,9 +105,12 @@ def test_dataset_loads_offline_with_lerobot(collected: Path) -> None:
     assert list(meta.tasks.index) == ["Pick up the cube and place it at the target."]
     frame = dataset[149]
     assert frame["observation.images.front"].shape == (3, 32, 32)
-    assert 0.0 <= float(frame["observation.images.front"].min()) < float(
-        frame["observation.images.front"].max()
-    ) <= 1.0  # a real picture, not a blank frame
+    assert (
+        0.0
+        <= float(frame["observation.images.front"].min())
+        < float(frame["observation.images.front"].max())
+        <= 1.0
+    )  # a real picture, not a blank frame
     assert frame["task"] == "Pick up the cube and place it at the target."
     assert bool(frame["next.done"]) and int(frame["episode_index"]) == 0
     rx = read_rx150_meta(collected)
@@ -233,7 +238,9 @@ def test_minari_dataset_converts_to_lerobot(tmp_path: Path, gl_backend) -> None:
         expected = _expert_episode(12 + i)
         np.testing.assert_array_equal(stored["action"], expected["action"])
         np.testing.assert_array_equal(stored["observation.state"], expected["observation.state"])
-        np.testing.assert_array_equal(stored["next.success"].reshape(-1), episode.infos["is_success"][1:])
+        np.testing.assert_array_equal(
+            stored["next.success"].reshape(-1), episode.infos["is_success"][1:]
+        )
     assert read_rx150_meta(path)["source"] == "minari rx150/pickplace-scripted-v0"
     with pytest.raises(ConfigError, match="exists; pass overwrite=True"):
         convert_minari(source, tmp_path / "lerobot")

@@ -31,7 +31,9 @@ def _expert_targets(seed: int) -> tuple[list[np.ndarray], list[bool]]:
     done = False
     while not done:
         action, _ = expert.predict(obs)
-        targets.append(env.unwrapped.robot.action_to_ctrl(np.clip(action, -1, 1)).astype(np.float32))
+        targets.append(
+            env.unwrapped.robot.action_to_ctrl(np.clip(action, -1, 1)).astype(np.float32)
+        )
         obs, _, terminated, truncated, info = env.step(action)
         success.append(bool(info["is_success"]))
         done = terminated or truncated

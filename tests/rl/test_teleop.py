@@ -32,7 +32,9 @@ ENV_ID = "RX150PickPlace-v0"
 STEP = 0.005
 
 
-def _moves(start: np.ndarray, goal: np.ndarray, wait: int = 12) -> tuple[list[list[str]], np.ndarray]:
+def _moves(
+    start: np.ndarray, goal: np.ndarray, wait: int = 12
+) -> tuple[list[list[str]], np.ndarray]:
     """Key presses (one per axis per step) taking the gripper target from start to goal."""
     n = np.round((goal - start) / STEP).astype(int)
     keys = [("w", "s"), ("a", "d"), ("r", "f")]
@@ -59,7 +61,9 @@ def person_keys(seed: int) -> list[list[str]]:
     env.close()
     lift = grasp_ee_height(cube[2]) - cube[2]  # ee height above the held cube's centre
     turn = (cube_yaw - controller.yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
-    steps: list[list[str]] = [["o"]] + [["q" if turn > 0 else "e"]] * int(round(abs(turn) / math.radians(5)))
+    steps: list[list[str]] = [["o"]] + [["q" if turn > 0 else "e"]] * int(
+        round(abs(turn) / math.radians(5))
+    )
     for goal, extra in (
         (np.append(cube[:2], grasp_ee_height(cube[2]) + 0.05), []),
         (np.append(cube[:2], grasp_ee_height(cube[2])), [["c"]] + [[]] * 15),
@@ -107,7 +111,11 @@ def test_keys_move_the_gripper_target() -> None:
     assert c.yaw == pytest.approx(yaw + math.radians(5))
     c.press("c")
     assert c.action()[5] == pytest.approx(-1.0)
-    assert c.press("enter") == "save" and c.press("backspace") == "discard" and c.press("esc") == "quit"
+    assert (
+        c.press("enter") == "save"
+        and c.press("backspace") == "discard"
+        and c.press("esc") == "quit"
+    )
     with pytest.raises(ConfigError, match="key must be one of"):
         c.press("F1")
     for _ in range(200):  # far out of reach: the target stops where the arm can still go
@@ -118,7 +126,11 @@ def test_keys_move_the_gripper_target() -> None:
 
 def test_rx150_teleop_cli_with_a_key_script(tmp_path, capsys) -> None:
     script = tmp_path / "keys.txt"
-    script.write_text("# a person's keys, one line per control step\n" + "\n".join(" ".join(s) for s in person_keys(5)) + "\n")
+    script.write_text(
+        "# a person's keys, one line per control step\n"
+        + "\n".join(" ".join(s) for s in person_keys(5))
+        + "\n"
+    )
     argv = ["teleop", "--env", ENV_ID, "--keys", str(script), "--episodes", "1", "--seed", "5"]
     assert main([*argv, "--out", str(tmp_path / "out"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
