@@ -144,4 +144,3 @@ def test_lerobot_train_and_lerobot_eval_run_on_the_plugin(tmp_path: Path, gl_bac
     )
     with pytest.raises(ConfigError, match="not a LeRobot checkpoint"):
         collect_policy("RX150PickPlace-v0", f"lerobot:{tmp_path}")[0](gym.make("RX150PickPlace-v0"))
-
