@@ -24,7 +24,7 @@ from rx150_env.rl.offpolicy import is_actor_run, load_actor_run
 from rx150_env.rl.training import TEST_SEED_BASE, is_waypoints, load_run
 from rx150_env.yaml_io import write_json
 
-__all__ = ["evaluate_run", "default_out"]
+__all__ = ["evaluate_run", "evaluate_policy", "default_out"]
 
 
 def _load_policy(
@@ -162,16 +162,55 @@ def evaluate_run(
     run = Path(run_dir)
     given = dict(env_kwargs or {})
     policy, cfg = _load_policy(run, trust_pickle, given or None, nominal)
-    env_id, env_kwargs = cfg["env_id"], dict(cfg["env_kwargs"])
+    # What replaced the run's env keywords; None when nothing did (older files hold no key).
+    overrides = {"nominal": nominal, "env_kwargs": given} if nominal or given else None
+    return evaluate_policy(
+        policy,
+        cfg["env_id"],
+        dict(cfg["env_kwargs"]),
+        run=run,
+        run_id=getattr(policy.model, "run_id", None),
+        episodes=episodes,
+        seed=seed,
+        out=out,
+        video=video,
+        progress=progress,
+        overwrite=overwrite,
+        overrides=overrides,
+    )
+
+
+def evaluate_policy(
+    policy: Any,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    *,
+    run: str | Path,
+    run_id: str | None,
+    episodes: int | None = None,
+    seed: int | None = None,
+    out: str | Path | None = None,
+    video: bool = False,
+    progress: bool = True,
+    overwrite: bool = False,
+    overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """``evaluate_run``'s held-out comparison for any policy with an SB3-style ``predict``
+    (an RLlib module through ``rl.rllib_ppo``, say): the same seeds, suites, baseline, figures
+    and ``evaluate.json`` (arguments as there; ``run`` names the policy's folder,
+    ``overrides`` what replaced its env keywords, recorded as ``env_overrides``)."""
+    if episodes is not None:
+        check_number(episodes, "episodes", 1, 100_000, integer=True)
+    if seed is not None:
+        check_number(seed, "seed", 0, 2**32 - 1 - (episodes or 0), integer=True)
+    run = Path(run)
+    env_kwargs = dict(env_kwargs)
     entry = env_entry(env_id)
     waypoints = entry.task == "waypoints"
     n = episodes if episodes is not None else entry.eval_episodes
     first = TEST_SEED_BASE if seed is None else seed
     seeds = list(range(first, first + n))
     out_dir = Path(out) if out is not None else default_out(run)
-    run_id = getattr(policy.model, "run_id", None)
-    # What replaced the run's env keywords; None when nothing did (older files hold no key).
-    overrides = {"nominal": nominal, "env_kwargs": given} if nominal or given else None
     settings = {
         "run_id": run_id,
         "env_id": env_id,

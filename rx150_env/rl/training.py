@@ -43,6 +43,7 @@ import shutil
 import signal
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -452,6 +453,27 @@ def _seeded_eval_callback(eval_seed: int, **kwargs: Any):
     return SeededEvalCallback(**kwargs)
 
 
+def _after_eval(on_evaluation: Callable[[dict[str, Any]], None]):
+    """An SB3 callback for ``EvalCallback(callback_after_eval=...)`` that hands the figures of
+    the evaluation just done to ``on_evaluation``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class AfterEval(BaseCallback):
+        def _on_step(self) -> bool:
+            ev = self.parent  # the EvalCallback
+            successes = ev.evaluations_successes[-1] if ev.evaluations_successes else None
+            on_evaluation(
+                {
+                    "timesteps": int(self.num_timesteps),
+                    "mean_reward": float(ev.last_mean_reward),
+                    "success_rate": float(np.mean(successes)) if successes else None,
+                }
+            )
+            return True
+
+    return AfterEval()
+
+
 def _checkpoint_callback(freq: int, folder: Path, run_id: str):
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -606,6 +628,7 @@ def train(
     *,
     overwrite: bool = False,
     init_from: str | Path | None = None,
+    on_evaluation: Callable[[dict[str, Any]], None] | None = None,
 ) -> Path:
     """Train PPO as configured; returns the run directory ``out_dir/<name>``.
 
@@ -626,6 +649,9 @@ def train(
         verbose: SB3 verbosity.
         overwrite: Replace an existing run folder of the same name (else it is refused).
         init_from: A run folder to start from (fine-tuning), or None (from scratch).
+        on_evaluation: Called after every evaluation during training with
+            ``{"timesteps", "mean_reward", "success_rate"}`` (``rx150 sweep`` reports it to
+            Ray Tune); the success rate is None for an env without ``is_success``.
 
     Raises:
         ConfigError: a bad config, ``out_dir`` a file, or an existing run folder.
@@ -648,14 +674,22 @@ def train(
     write_atomic(run / CONFIG_FILE, yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
     if init is not None:
         write_json(run / FINETUNE_FILE, {"init_from": str(init)})
-    return _learn(run, cfg, run_id, None, progress_bar, verbose, init_from=init)
+    return _learn(
+        run, cfg, run_id, None, progress_bar, verbose, init_from=init, on_evaluation=on_evaluation
+    )
 
 
 def resume(
-    run_dir: str | Path, progress_bar: bool = True, verbose: int = 0, *, trust_pickle: bool = False
+    run_dir: str | Path,
+    progress_bar: bool = True,
+    verbose: int = 0,
+    *,
+    trust_pickle: bool = False,
+    on_evaluation: Callable[[dict[str, Any]], None] | None = None,
 ) -> Path:
     """Continue an interrupted run from its latest save (model.zip or checkpoint), with the
-    config it was started with, up to its ``total_timesteps``.
+    config it was started with, up to its ``total_timesteps`` (``on_evaluation`` as in
+    ``train``).
 
     Raises:
         LoadError: not a run, files of different runs, or nothing to resume from.
@@ -692,7 +726,15 @@ def resume(
     if summary:
         ids[EVAL_FILE] = summary.get("run_id")
     check_same_run(run, ids)
-    return _learn(run, cfg, run_id, (model_path, stats_path, trust_pickle), progress_bar, verbose)
+    return _learn(
+        run,
+        cfg,
+        run_id,
+        (model_path, stats_path, trust_pickle),
+        progress_bar,
+        verbose,
+        on_evaluation=on_evaluation,
+    )
 
 
 def _saved_steps(model_zip: Path) -> int:
@@ -721,6 +763,7 @@ def _learn(
     progress_bar: bool,
     verbose: int,
     init_from: Path | None = None,
+    on_evaluation: Callable[[dict[str, Any]], None] | None = None,
 ) -> Path:
     import torch
     from stable_baselines3 import PPO
@@ -803,6 +846,7 @@ def _learn(
                 best_model_save_path=str(run / "best"),
                 deterministic=True,
                 verbose=0,
+                callback_after_eval=None if on_evaluation is None else _after_eval(on_evaluation),
             )
             if resume_from is not None:
                 _continue_curve(eval_cb, run / "evaluations.npz")
