@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # One-time set-up on a fresh machine (idempotent): system libraries for headless rendering,
 # a virtual environment in .venv, PyTorch (the CPU build when there is no NVIDIA GPU), and the
-# project with its train, offpolicy, video, interbotix, dev, logs, datasets, hardware and warp
-# extras, and the check that mujoco-warp is of the installed MuJoCo's release series (pip does not
-# check it).
+# project with its train, offpolicy, video, interbotix, dev, logs, datasets, hardware, warp
+# and ray extras, and the check that mujoco-warp is of the installed MuJoCo's release series
+# (pip does not check it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -46,7 +46,7 @@ fi
 STAMP="$VENV/.rx150-setup"
 want=$(cat pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ] || ! "$VENV/bin/python" -c "import rx150_env" 2>/dev/null; then
-  $PIP install -e ".[train,offpolicy,video,interbotix,dev,logs,datasets,hardware,warp]"
+  $PIP install -e ".[train,offpolicy,video,interbotix,dev,logs,datasets,hardware,warp,ray]"
   echo "$want" > "$STAMP"
 fi
 # mujoco-warp reads MuJoCo's model structs: the two must be of one release series.

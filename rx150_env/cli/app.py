@@ -1,9 +1,8 @@
 """The ``rx150`` command line: one subcommand per task (``rx150 --help`` lists them).
 
-``info``, ``baseline``, ``pose``, ``view``, ``train``, ``evaluate``, ``convert``, ``collect``,
-``convert-dataset``;
-for joint logs ``score``, ``replay``, ``sysid`` and ``excite``; for Interbotix scripts
-``run-script``.
+``info``, ``baseline``, ``pose``, ``view``, ``train``, ``sweep``, ``evaluate``, ``convert``,
+``collect``, ``convert-dataset``; for joint logs ``score``, ``replay``, ``sysid`` and
+``excite``; for Interbotix scripts ``run-script``.
 
 Each subcommand imports what it needs when it runs, so ``rx150 --version`` stays instant.
 """

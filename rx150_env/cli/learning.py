@@ -1,6 +1,6 @@
-"""``rx150 train``, ``evaluate``, ``convert``, ``collect``, ``convert-dataset``, ``teleop`` and
-``compare-demos``: runs, evaluations, datasets (Minari, or LeRobot in ``.venv-lerobot``) and a
-person's demonstrations."""
+"""``rx150 train``, ``sweep``, ``evaluate``, ``convert``, ``collect``, ``convert-dataset``,
+``teleop`` and ``compare-demos``: runs, sweeps, evaluations, datasets (Minari, or LeRobot in
+``.venv-lerobot``) and a person's demonstrations."""
 
 from __future__ import annotations
 
@@ -90,6 +90,40 @@ def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
             )
         out[key] = value
     return out
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from rx150_env.rl import sweep, training
+
+    grid: dict[str, list] = {}
+    for item in args.set or []:
+        key, values = sweep.parse_set(item)
+        if key in grid:
+            raise ConfigError(f"--set {key} given twice")
+        grid[key] = values
+    if args.timesteps is not None:
+        check_number(args.timesteps, "--timesteps", 1, 1e10, integer=True)
+    cfg = training.load_config(args.config)
+    if args.timesteps is not None:
+        cfg["total_timesteps"] = args.timesteps
+    table = sweep.run_sweep(
+        cfg,
+        grid,
+        sweep.parse_seeds(args.seeds),
+        args.out,
+        episodes=args.episodes,
+        address=args.address,
+        max_concurrent=args.max_concurrent,
+        num_cpus=args.num_cpus,
+        resume=args.resume,
+        overwrite=args.overwrite,
+    )
+    if args.json:
+        print(to_json(table))
+    else:
+        print(sweep.table_markdown(table), end="")
+        print(f"sweep written to {args.out} (table.md, table.json)")
+    return 0
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -345,6 +379,34 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     handlers["train"] = _cmd_train
+
+    p = sub.add_parser(
+        "sweep",
+        help="a grid of training runs over config fields and seeds, on Ray Tune",
+        description="Each trial is a normal rx150 train run plus rx150 evaluate's held-out "
+        "evaluation; trials run on a local Ray (127.0.0.1) or a cluster (--address). Writes "
+        "OUT/runs/<trial>/, OUT/table.md and OUT/table.json (needs the ray extra).",
+    )
+    p.add_argument("config", help="base YAML training config, e.g. configs/ppo_reach_batch.yaml")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=V1,V2",
+        help="a config field (dotted, e.g. ppo.learning_rate) and its values; repeat for a grid",
+    )
+    p.add_argument("--seeds", default="0,1,2", help="training seeds per setting (default 0,1,2)")
+    p.add_argument("--timesteps", type=int, help="override total_timesteps of every trial")
+    p.add_argument(
+        "--episodes", type=int, default=64, help="held-out episodes per trial (default 64)"
+    )
+    p.add_argument("--out", default="runs/sweep", help="sweep folder (default runs/sweep)")
+    p.add_argument("--address", help="a running Ray cluster (default: a local Ray on 127.0.0.1)")
+    p.add_argument("--max-concurrent", type=int, help="most trials at once (default: CPUs)")
+    p.add_argument("--num-cpus", type=int, help="CPUs of the local Ray (default: all)")
+    p.add_argument("--resume", action="store_true", help="continue the sweep in --out")
+    p.add_argument("--overwrite", action="store_true", help="replace an earlier sweep in --out")
+    p.add_argument("--json", action="store_true", help="print table.json instead of the table")
+    handlers["sweep"] = _cmd_sweep
 
     p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
     p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.npz, config.yaml)")

@@ -3,9 +3,11 @@
 ``training`` (validated configs, SB3 PPO / SAC + HER training and resuming), ``runs`` (safe run
 folders), ``sb3_vec`` (the batched env as an SB3 ``VecEnv``), ``rollout`` (the one episode loop
 every caller steps a policy through), ``evaluation`` (episode logs and their summary),
-``comparison`` (``rx150 evaluate``), ``robustness`` (policies under randomisation), ``datasets``
+``comparison`` (``rx150 evaluate``), ``sweep`` (``rx150 sweep`` on Ray Tune), ``rllib_ppo``
+(RLlib PPO on the registered ids), ``robustness`` (policies under randomisation), ``datasets``
 (Minari datasets) and ``report`` (plots and videos).
 
 May import every layer below it (``arm``, ``missions``, ``logs``, ``sim``, ``envs``,
-``policies``), Stable-Baselines3 and torch. Never the CLI.
+``policies``), Stable-Baselines3, torch and Ray (the ``ray`` extra, imported only inside the
+functions that need it). Never the CLI.
 """
