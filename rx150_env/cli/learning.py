@@ -384,7 +384,8 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         "sweep",
         help="a grid of training runs over config fields and seeds, on Ray Tune",
         description="Each trial is a normal rx150 train run plus rx150 evaluate's held-out "
-        "evaluation; trials run on a local Ray (127.0.0.1) or a cluster (--address). Writes "
+        "evaluation; trials run on a local Ray (token-authenticated) or a cluster (--address). "
+        "Writes "
         "OUT/runs/<trial>/, OUT/table.md and OUT/table.json (needs the ray extra).",
     )
     p.add_argument("config", help="base YAML training config, e.g. configs/ppo_reach_batch.yaml")
@@ -400,7 +401,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         "--episodes", type=int, default=64, help="held-out episodes per trial (default 64)"
     )
     p.add_argument("--out", default="runs/sweep", help="sweep folder (default runs/sweep)")
-    p.add_argument("--address", help="a running Ray cluster (default: a local Ray on 127.0.0.1)")
+    p.add_argument("--address", help="a running Ray cluster HOST:PORT (default: start a local Ray)")
     p.add_argument("--max-concurrent", type=int, help="most trials at once (default: CPUs)")
     p.add_argument("--num-cpus", type=int, help="CPUs of the local Ray (default: all)")
     p.add_argument("--resume", action="store_true", help="continue the sweep in --out")
