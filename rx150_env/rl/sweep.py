@@ -3,8 +3,9 @@
 Each trial is one ordinary ``training.train`` run (same validation, same run folder and files)
 followed by the held-out evaluation of ``rx150 evaluate`` (``comparison.evaluate_run``). Ray
 Tune schedules the trials: on a local Ray instance (no dashboard, token authentication) by
-default, or on a running cluster (``address``). A trial asks Ray for ``torch_threads`` CPUs and sets
-torch to that many threads, so concurrent trials never oversubscribe the cores.
+default, or on a running cluster (``address``). A trial asks Ray for ``torch_threads`` CPUs and runs
+torch and the batched physics on that many threads, so concurrent trials never oversubscribe
+the cores.
 
 The sweep folder (``out``)::
 
@@ -23,12 +24,14 @@ interrupted run folder continues from its latest save (``training.resume``).
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import itertools
 import json
 import math
 import os
 import shutil
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -284,16 +287,26 @@ def _train_or_continue(cfg: dict[str, Any], runs: Path, report: Any) -> Path:
     one continues from its latest save, anything else (nothing saved) starts again."""
     from rx150_env.rl import training
 
+    threads = cfg["torch_threads"]  # the CPUs the trial asked Ray for: torch and physics
     run = runs / cfg["name"]
     if _is_complete_run(run):
         return run
     if (run / "config.yaml").is_file():
         try:
-            return training.resume(run, progress_bar=False, on_evaluation=report)
+            return training.resume(
+                run, progress_bar=False, on_evaluation=report, physics_threads=threads
+            )
         except LoadError as exc:
             if "no model.zip or checkpoint" not in str(exc):
                 raise
-    return training.train(cfg, runs, progress_bar=False, overwrite=True, on_evaluation=report)
+    return training.train(
+        cfg,
+        runs,
+        progress_bar=False,
+        overwrite=True,
+        on_evaluation=report,
+        physics_threads=threads,
+    )
 
 
 def _trial(params: dict[str, Any]) -> None:
@@ -506,7 +519,9 @@ def _run_trials(
                 verbose=0,
             ),
         )
-        results = tuner.fit()
+        # Tune prints its banner to stdout even at verbose=0: keep stdout for the table/JSON.
+        with contextlib.redirect_stdout(sys.stderr):
+            results = tuner.fit()
         for result in results:
             # A trial stopped before it reported anything has no config here: it stays
             # without an outcome, and the table calls it interrupted.

@@ -389,7 +389,12 @@ def make_env_fn(
 
 
 def _vec_env(
-    cfg: dict[str, Any], n: int, seed: int, monitor_dir: Path | None, append: bool = False
+    cfg: dict[str, Any],
+    n: int,
+    seed: int,
+    monitor_dir: Path | None,
+    append: bool = False,
+    nthread: int | None = None,
 ):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -405,6 +410,7 @@ def _vec_env(
             flatten_score=is_waypoints(cfg["env_id"]),
             monitor_file=None if monitor_dir is None else str(monitor_dir / "batch"),
             append=append,
+            nthread=nthread,
         )
     fns = [
         make_env_fn(
@@ -629,6 +635,7 @@ def train(
     overwrite: bool = False,
     init_from: str | Path | None = None,
     on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+    physics_threads: int | None = None,
 ) -> Path:
     """Train PPO as configured; returns the run directory ``out_dir/<name>``.
 
@@ -652,6 +659,9 @@ def train(
         on_evaluation: Called after every evaluation during training with
             ``{"timesteps", "mean_reward", "success_rate"}`` (``rx150 sweep`` reports it to
             Ray Tune); the success rate is None for an env without ``is_success``.
+        physics_threads: Threads of the batched physics (``vec_env: batch``; default: the
+            usable cores). Results do not depend on it; ``rx150 sweep`` gives each trial
+            ``torch_threads``, so concurrent trials do not oversubscribe the cores.
 
     Raises:
         ConfigError: a bad config, ``out_dir`` a file, or an existing run folder.
@@ -675,7 +685,15 @@ def train(
     if init is not None:
         write_json(run / FINETUNE_FILE, {"init_from": str(init)})
     return _learn(
-        run, cfg, run_id, None, progress_bar, verbose, init_from=init, on_evaluation=on_evaluation
+        run,
+        cfg,
+        run_id,
+        None,
+        progress_bar,
+        verbose,
+        init_from=init,
+        on_evaluation=on_evaluation,
+        physics_threads=physics_threads,
     )
 
 
@@ -686,10 +704,11 @@ def resume(
     *,
     trust_pickle: bool = False,
     on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+    physics_threads: int | None = None,
 ) -> Path:
     """Continue an interrupted run from its latest save (model.zip or checkpoint), with the
-    config it was started with, up to its ``total_timesteps`` (``on_evaluation`` as in
-    ``train``).
+    config it was started with, up to its ``total_timesteps`` (``on_evaluation`` and
+    ``physics_threads`` as in ``train``).
 
     Raises:
         LoadError: not a run, files of different runs, or nothing to resume from.
@@ -734,6 +753,7 @@ def resume(
         progress_bar,
         verbose,
         on_evaluation=on_evaluation,
+        physics_threads=physics_threads,
     )
 
 
@@ -764,6 +784,7 @@ def _learn(
     verbose: int,
     init_from: Path | None = None,
     on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+    physics_threads: int | None = None,
 ) -> Path:
     import torch
     from stable_baselines3 import PPO
@@ -778,10 +799,17 @@ def _learn(
     run_id = run_id or new_run_id()
 
     (run / "monitor").mkdir(exist_ok=True)
-    base = _vec_env(cfg, n_envs, seed * 1000, run / "monitor", append=resume_from is not None)
+    base = _vec_env(
+        cfg,
+        n_envs,
+        seed * 1000,
+        run / "monitor",
+        append=resume_from is not None,
+        nthread=physics_threads,
+    )
     eval_cfg = {**cfg, "env_kwargs": eval_kwargs(cfg)}
     eval_env = VecNormalize(
-        _vec_env(eval_cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None),
+        _vec_env(eval_cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None, nthread=physics_threads),
         training=False,
         norm_obs=norm["obs"],
         norm_reward=False,

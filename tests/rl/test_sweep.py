@@ -228,7 +228,9 @@ def test_diverging_trial_is_reported_and_resume_reruns_nothing_complete(
     assert (done / "model.zip").stat().st_mtime_ns == stamp
 
 
-def test_interrupted_sweep_resumes_where_it_stopped(local_ray, tmp_path: Path) -> None:
+def test_interrupted_sweep_resumes_where_it_stopped(
+    local_ray, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
     """``rx150 sweep`` in a subprocess (its own local Ray), Ctrl-C once the first of two trials
     is done: exit 130, the table says which trial was cut short; ``--resume`` runs only it."""
     config = tmp_path / "tiny.yaml"
@@ -258,8 +260,10 @@ def test_interrupted_sweep_resumes_where_it_stopped(local_ray, tmp_path: Path) -
     run_id = yaml.safe_load((out / "runs" / "tiny_s0_seed0" / "config.yaml").read_text())["run_id"]
     done = first.read_text()
 
-    assert main([*args, "--resume"]) == 0
+    capsys.readouterr()
+    assert main([*args, "--resume", "--json"]) == 0
     table = json.loads((out / "table.json").read_text())
+    assert json.loads(capsys.readouterr().out) == table  # stdout holds the JSON alone
     assert table["resumed"] == {"skipped_complete": 1, "ran": 1}
     assert [r["status"] for r in table["trials"]] == ["complete", "complete"]
     assert first.read_text() == done
