@@ -427,7 +427,14 @@ def _init_ray(address: str | None, num_cpus: int | None) -> bool:
         return False
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     if address is not None:
-        ray.init(address=address, log_to_driver=False)
+        try:
+            ray.init(address=address, log_to_driver=False)
+        except ConnectionError as exc:
+            raise ConfigError(
+                f"--address {address}: {exc}. A cluster with token authentication (Ray 2.60's "
+                "default) needs RAY_AUTH_MODE=token in this shell's environment and the "
+                "cluster's token in ~/.ray/auth_token or RAY_AUTH_TOKEN"
+            ) from None
     else:
         # A new local cluster has token authentication on by default in Ray 2.60 (unless
         # RAY_AUTH_MODE=disabled); setting it here would leave this process's cached config
