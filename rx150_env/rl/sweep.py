@@ -257,6 +257,21 @@ def primary_figure(env_id: str) -> tuple[str, str]:
     return name, "min" if name.endswith("_m") else "max"
 
 
+def _rank(figures: dict[str, Any], names: tuple[str, ...]) -> tuple[float, ...]:
+    """A trial's rank key: its figures in the task's order, each signed so that larger is
+    better (distances and errors count down), so that ties on the first figure (every trial at
+    0 % success, say) go to the next; the lag, often undefined, is left out."""
+    key = []
+    for name in names:
+        if name == "lag_s":
+            continue
+        value = figures.get(name)
+        value = float(value) if isinstance(value, (int, float)) else math.nan
+        value = -math.inf if not math.isfinite(value) else value
+        key.append(-value if name.endswith("_m") and math.isfinite(value) else value)
+    return tuple(key)
+
+
 def _read_json(path: Path, what: str) -> dict[str, Any]:
     try:
         data = json.loads(read_text(path, what, MAX_SPEC_BYTES))
@@ -568,8 +583,9 @@ def _spread(values: list[float]) -> dict[str, Any]:
 def sweep_table(out: str | Path, shown: str | Path | None = None) -> dict[str, Any]:
     """The table of the sweep in ``out`` from its trial outcomes: per setting the primary
     figure's mean, sample standard deviation and range over the complete seeds and the mean
-    wall-clock per trial; every trial's row; the best complete run (its folder relative to
-    ``out``; the ``rx150 evaluate`` command with ``shown``, default ``out``, in front)."""
+    wall-clock per trial; every trial's row; the best complete run (by the task's figures in
+    order, ``_rank``; its folder relative to ``out``; the ``rx150 evaluate`` command with
+    ``shown``, default ``out``, in front)."""
     out = Path(out)
     shown = out if shown is None else Path(shown)
     spec = _read_json(out / SPEC_FILE, "sweep spec")
@@ -611,8 +627,7 @@ def sweep_table(out: str | Path, shown: str | Path | None = None) -> dict[str, A
     done = [r for r in rows if r["status"] == "complete"]
     best = None
     if done:
-        sign = -1.0 if mode == "min" else 1.0
-        b = max(done, key=lambda r: (sign * r["figures"][figure], -r["seed"]))
+        b = max(done, key=lambda r: _rank(r["figures"], names) + (-r["seed"],))
         best = {
             "trial": b["trial"],
             "run": b["run"],

@@ -110,6 +110,25 @@ def test_build_spec_names_and_validates_every_trial() -> None:
         sweep.build_spec(TINY, {"ppo.gamma": list(np.linspace(0.5, 0.99, 501))}, [0, 1])
 
 
+def test_best_run_ties_go_to_the_next_figure() -> None:
+    names = ("success_rate", "success_rate_10mm", "mean_final_distance_m")
+    near = {"success_rate": 0.0, "success_rate_10mm": 0.0, "mean_final_distance_m": 0.10}
+    far = {**near, "mean_final_distance_m": 0.15}
+    good = {**far, "success_rate": 0.5}
+    assert sweep._rank(near, names) > sweep._rank(far, names)
+    assert sweep._rank(good, names) > sweep._rank(near, names)
+    assert sweep._rank({**near, "mean_final_distance_m": None}, names) < sweep._rank(far, names)
+    wp = ("rms_error_m", "max_error_m", "waypoints_reached_fraction", "lag_s", "success_rate")
+    low = {
+        "rms_error_m": 0.01,
+        "max_error_m": 0.02,
+        "waypoints_reached_fraction": 1.0,
+        "lag_s": None,
+        "success_rate": 1.0,
+    }
+    assert sweep._rank(low, wp) > sweep._rank({**low, "rms_error_m": 0.02}, wp)
+
+
 def test_cli_refuses_bad_grids_before_ray(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     config = tmp_path / "tiny.yaml"
     config.write_text(yaml.safe_dump(TINY))
