@@ -365,7 +365,13 @@ def _trial(params: dict[str, Any]) -> None:
         rows = result["results"]
         figures = rows["ppo/random" if "ppo/random" in rows else "ppo"]
         figures = {k: figures.get(k) for k in TASKS[env_entry(cfg["env_id"]).task]}
-        finite = all(isinstance(v, (int, float)) and math.isfinite(v) for v in figures.values())
+        # A non-finite figure is a diverged policy; the lag is undefined whenever a policy
+        # does not track (missions.scoring), which is no divergence.
+        finite = all(
+            isinstance(v, (int, float)) and math.isfinite(v)
+            for k, v in figures.items()
+            if k != "lag_s"
+        )
         train_summary = _read_json(run / "eval.json", "eval.json")
         outcome.update(
             status="complete" if finite else "diverged",
