@@ -177,6 +177,7 @@ def evaluate_run(
         progress=progress,
         overwrite=overwrite,
         overrides=overrides,
+        progress_bar=progress_bar,
     )
 
 
@@ -194,6 +195,7 @@ def evaluate_policy(
     progress: bool = True,
     overwrite: bool = False,
     overrides: dict[str, Any] | None = None,
+    progress_bar: bool | None = None,
 ) -> dict[str, Any]:
     """``evaluate_run``'s held-out comparison for any policy with an SB3-style ``predict``
     (an RLlib module through ``rl.rllib_ppo``, say): the same seeds, suites, baseline, figures
