@@ -515,11 +515,20 @@ def _pretrained_runs() -> list[Any]:
 def test_pretrained_run_evaluates_and_prints_the_table(run_dir, tmp_path, capsys):
     """``rx150 evaluate`` in-process (its console script is run by the non-run-directory test)."""
     from rx150_env.cli.app import main
+    from rx150_env.rl.offpolicy import ACTOR_FILE, is_actor_run, load_offpolicy_config
 
-    for f in ("model.zip", "vecnormalize.npz", "config.yaml"):
+    # A PPO run (SB3 zip + normalisation statistics) or an off-policy actor (a NumPy archive).
+    actor = is_actor_run(run_dir)
+    files = (
+        (ACTOR_FILE, "config.yaml") if actor else ("model.zip", "vecnormalize.npz", "config.yaml")
+    )
+    for f in files:
         assert (run_dir / f).is_file(), f"{run_dir} lacks {f}"
     assert not list(run_dir.rglob("*.pkl")), f"{run_dir} still holds pickles"
-    cfg, _ = training.read_run_config(run_dir)
+    if actor:
+        cfg = load_offpolicy_config(run_dir / "config.yaml")
+    else:
+        cfg, _ = training.read_run_config(run_dir)
     n = PRETRAINED_EPISODES.get(cfg["env_id"], 1)
     assert main(["evaluate", str(run_dir), "--episodes", str(n), "--out", str(tmp_path)]) == 0
     lines = capsys.readouterr().out.splitlines()
