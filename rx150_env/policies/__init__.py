@@ -4,6 +4,8 @@
   cubic path + IK controller for ``RX150Waypoints-v0``, with the servo compensations;
 * ``ReachBaseline`` (``reach.py``): IK of the target plus gravity compensation;
 * ``PickPlaceExpert`` (``pick_place.py``): the scripted pick-and-place expert;
+* ``CartesianPickPlaceExpert`` (``pick_place_cartesian.py``): the same task in
+  ``action_mode="cartesian"``, a function of the observation (it labels any state: DAgger);
 * ``controller_model.py``: what these controllers believe about the arm.
 
 The environments never import this package: the residual env takes its base policy as an
