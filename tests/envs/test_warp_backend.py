@@ -17,6 +17,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -165,8 +166,8 @@ def test_the_setup_check_fails_on_a_mismatch(monkeypatch, capsys):
     )
     assert warp_setup.main() == 1
     assert "does not match mujoco 4.2.0" in capsys.readouterr().err
-    with open("scripts/setup.sh", encoding="utf-8") as f:
-        assert "-m rx150_env.envs.warp_setup" in f.read()
+    setup = Path(__file__).resolve().parents[2] / "scripts" / "setup.sh"
+    assert "-m rx150_env.envs.warp_setup" in setup.read_text(encoding="utf-8")
 
 
 def test_bad_backend_arguments_are_refused_by_name():
