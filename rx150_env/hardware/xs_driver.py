@@ -37,6 +37,7 @@ from rx150_env.interbotix.sim.driver import (
     JOINT_STATE_NAMES,
     horn_to_finger,
     robot_info,
+    trajectory_times,
 )
 from rx150_env.logs import CommandLog, JointLog
 
@@ -250,19 +251,12 @@ class HardwareXSDriver:
         with self.lock:
             motors = self._motors(cmd_type, name)
             joints = [JOINT_NAMES[i] for i in motors]
-            last = -math.inf
-            sched = []
-            for k, (tp, values) in enumerate(points):
-                tp = float(tp)
-                if not math.isfinite(tp) or tp < last or tp < 0:
-                    raise ConfigError(
-                        f"trajectory point {k}: time_from_start must be >= 0 and "
-                        f"non-decreasing; got {tp}"
-                    )
-                last = tp
-                sched.append(
-                    (self._now + tp, joints, self._values(motors, values, f"trajectory point {k}"))
+            sched = [
+                (self._now + tp, joints, self._values(motors, v, f"trajectory point {k}"))
+                for k, (tp, v) in enumerate(
+                    zip(trajectory_times(points), (p[1] for p in points), strict=True)
                 )
+            ]
             for _, j, v in sched:  # refuse the whole trajectory before any point is sent
                 self.hw.check_goals({a: b for a, b in zip(j, v, strict=True) if a != "gripper"})
             self._pending = sorted(self._pending + sched, key=lambda p: p[0])

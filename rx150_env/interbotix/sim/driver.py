@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -140,6 +141,26 @@ _MODE_CODES = {
     "pwm": 16,
     "linear_position": 3,
 }
+
+
+def trajectory_times(points: Sequence[tuple[float, Any]]) -> list[float]:
+    """The ``time_from_start`` of each ``(time, values)`` trajectory point, checked: finite,
+    >= 0 and non-decreasing (the simulated and the hardware driver both refuse the rest).
+
+    Raises:
+        ConfigError: naming the first bad point.
+    """
+    last = -math.inf
+    times = []
+    for k, (tp, _) in enumerate(points):
+        tp = float(tp)
+        if not math.isfinite(tp) or tp < last or tp < 0:
+            raise ConfigError(
+                f"trajectory point {k}: time_from_start must be >= 0 and non-decreasing; got {tp}"
+            )
+        times.append(tp)
+        last = tp
+    return times
 
 
 class SimulationError(RX150Error, RuntimeError):
@@ -587,23 +608,12 @@ class SimulatedXSDriver:
                     f"trajectory type {traj_type!r} is not simulated; only 'position' is"
                 )
             t0 = self.time
-            last = -math.inf
-            sched = []
-            for k, (tp, values) in enumerate(points):
-                tp = float(tp)
-                if not math.isfinite(tp) or tp < last or tp < 0:
-                    raise ConfigError(
-                        f"trajectory point {k}: time_from_start must be >= 0 and non-decreasing; "
-                        f"got {tp}"
-                    )
-                last = tp
-                sched.append(
-                    (
-                        t0 + tp,
-                        np.array(motors),
-                        self._check_values(motors, values, f"trajectory point {k}"),
-                    )
+            sched = [
+                (t0 + tp, np.array(motors), self._check_values(motors, v, f"trajectory point {k}"))
+                for k, (tp, v) in enumerate(
+                    zip(trajectory_times(points), (p[1] for p in points), strict=True)
                 )
+            ]
             self._pending = sorted(self._pending + sched, key=lambda p: p[0])
 
     # ----- state -------------------------------------------------------------------------
