@@ -50,6 +50,17 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
+def world_ids(ids: ArrayLike | None, num_worlds: int) -> NDArray[np.intp] | None:
+    """``ids`` as a flat index array of worlds, checked to lie in ``[0, num_worlds)`` (None:
+    all worlds). Every batch physics backend takes its world selections through it."""
+    if ids is None:
+        return None
+    out = np.asarray(ids, dtype=np.intp).reshape(-1)
+    if out.size and (out.min() < 0 or out.max() >= num_worlds):
+        raise ConfigError(f"world ids must be in [0, {num_worlds - 1}]; got {out.tolist()}")
+    return out
+
+
 class BatchPhysics:
     """``num_worlds`` simulations of one model on ``nthread`` threads.
 
@@ -98,14 +109,7 @@ class BatchPhysics:
         b.reset()
 
     def _ids(self, ids: ArrayLike | None) -> NDArray[np.intp] | None:
-        if ids is None:
-            return None
-        out = np.asarray(ids, dtype=np.intp).reshape(-1)
-        if out.size and (out.min() < 0 or out.max() >= self.num_worlds):
-            raise ConfigError(
-                f"world ids must be in [0, {self.num_worlds - 1}]; got {out.tolist()}"
-            )
-        return out
+        return world_ids(ids, self.num_worlds)
 
     def step(
         self,

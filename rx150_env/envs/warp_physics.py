@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.envs.batch_physics import MAX_WORLDS, STATE_LIMIT
+from rx150_env.envs.batch_physics import MAX_WORLDS, STATE_LIMIT, world_ids
 from rx150_env.envs.warp_setup import import_warp
 from rx150_env.errors import ConfigError, check_number
 
@@ -161,14 +161,7 @@ class WarpPhysics:
         host[rows] = src.reshape(host[rows].shape)
 
     def _ids(self, ids: ArrayLike | None) -> NDArray[np.intp] | None:
-        if ids is None:
-            return None
-        out = np.asarray(ids, dtype=np.intp).reshape(-1)
-        if out.size and (out.min() < 0 or out.max() >= self.num_worlds):
-            raise ConfigError(
-                f"world ids must be in [0, {self.num_worlds - 1}]; got {out.tolist()}"
-            )
-        return out
+        return world_ids(ids, self.num_worlds)
 
     # -- stepping -------------------------------------------------------------------------
     def _run(self, nstep: int) -> None:
