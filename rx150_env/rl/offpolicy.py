@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
 from rx150_env.registration import ENV_SPECS
+from rx150_env.rl.rollout import rollout
 from rx150_env.yaml_io import load_yaml, write_atomic
 
 __all__ = [
@@ -262,21 +263,31 @@ def collect_episodes(env: gym.Env, act: Any, seeds: list[int], label: Any = None
     ``episodes`` (a list of lists of (obs, action, reward, next_obs, terminated, truncated,
     info)) and ``success`` (per episode).
     """
+    policy = _Acting(act)
     episodes, success = [], []
     for seed in seeds:
-        obs, _ = env.reset(seed=seed)
-        steps = []
-        while True:
-            action = np.asarray(act(obs), dtype=np.float32)
-            stored = action if label is None else np.asarray(label(obs), dtype=np.float32)
-            nxt, reward, terminated, truncated, info = env.step(action)
-            steps.append((obs, stored, float(reward), nxt, terminated, truncated, info))
-            obs = nxt
-            if terminated or truncated:
-                break
+        steps, obs, info = [], None, {}
+        for step in rollout(env, policy, seed, action_dtype=np.float32):
+            if step.index:
+                # DAgger: the expert labels the state the learner acted in (a Markov expert).
+                stored = step.action if label is None else np.asarray(label(obs), np.float32)
+                steps.append(
+                    (obs, stored, step.reward, step.obs, step.terminated, step.truncated, step.info)
+                )
+            obs, info = step.obs, step.info
         episodes.append(steps)
         success.append(bool(info.get("is_success", False)))
     return {"episodes": episodes, "success": success}
+
+
+class _Acting:
+    """``act(obs) -> action`` as the ``predict`` that ``rollout`` calls (stateless)."""
+
+    def __init__(self, act: Any) -> None:
+        self.act = act
+
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[Any, None]:
+        return self.act(obs), None
 
 
 def add_episodes(buffer: Any, episodes: list[list[tuple]]) -> None:

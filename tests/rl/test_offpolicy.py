@@ -232,3 +232,26 @@ def test_grasp_yaw_feature_is_the_experts_turn() -> None:
         turn = goal - flat[0, idx[2]]
         wrapped = (turn + np.pi / 4) % (np.pi / 2) - np.pi / 4
         assert ours[0, 0] == pytest.approx(wrapped / 0.1, abs=1e-6)
+
+
+def test_dagger_stores_the_experts_label_of_the_state_the_learner_acted_in() -> None:
+    """collect_episodes(label=...): the learner's actions drive the env, the stored action is
+    the label of each transition's own (pre-step) observation, and transitions chain."""
+    env = gym.make("RX150Reach-v0")
+    seen = []
+
+    def label(obs):
+        seen.append(obs.copy())
+        return np.full(6, float(len(seen)), np.float32)
+
+    learner = lambda o: np.zeros(6, np.float32)  # noqa: E731
+    (steps,) = collect_episodes(env, learner, [4], label=label)["episodes"]
+    first, _ = env.reset(seed=4)
+    assert np.array_equal(steps[0][0], first)  # the reset observation is the first state
+    for k, (obs, stored, _, nxt, *_rest) in enumerate(steps):
+        assert np.array_equal(obs, seen[k]) and stored[0] == k + 1
+        if k + 1 < len(steps):
+            assert np.array_equal(nxt, steps[k + 1][0])
+    # The learner (zeros) drove the env, not the labels: same episode as zeros alone.
+    (plain,) = collect_episodes(env, learner, [4])["episodes"]
+    assert all(np.array_equal(a[3], b[3]) for a, b in zip(steps, plain, strict=True))
