@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError, LoadError, RX150Error, check_number
+from rx150_env.rl.rollout import rollout
 from rx150_env.yaml_io import json_safe, read_text, write_json
 
 __all__ = [
@@ -441,30 +442,35 @@ def collect_lerobot(
         env.close()
 
 
+def step_frame(
+    spec: _Spec, obs: Any, action: Any, reward: float, done: bool, info: dict, task: str
+) -> dict[str, Any]:
+    """One LeRobot frame: the observation a step acted on, its action as servo targets, and
+    what came of it (``next.*``). Collection and teleoperation both write frames through it."""
+    frame = spec.observation(obs)
+    frame.update(
+        {
+            "action": spec.targets(action),
+            "next.reward": np.array([reward], np.float32),
+            "next.done": np.array([done]),
+            "next.success": np.array([bool(info.get("is_success", False))]),
+            "task": task,
+        }
+    )
+    return frame
+
+
 def _run_episode(
     env: gym.Env, spec: _Spec, policy: Any, seed: int, task: str
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    obs, info = env.reset(seed=seed)
-    if hasattr(policy, "reset"):
-        policy.reset()
     frames: list[dict[str, Any]] = []
-    done = False
-    while not done:
-        frame = spec.observation(obs)
-        action, _ = policy.predict(obs, deterministic=True)
-        action = np.asarray(action, dtype=np.float32)
-        obs, reward, terminated, truncated, info = env.step(action)
-        done = bool(terminated or truncated)
-        frame.update(
-            {
-                "action": spec.targets(action),
-                "next.reward": np.array([reward], np.float32),
-                "next.done": np.array([done]),
-                "next.success": np.array([bool(info.get("is_success", False))]),
-                "task": task,
-            }
-        )
-        frames.append(frame)
+    obs, info = None, {}
+    for step in rollout(env, policy, seed, action_dtype=np.float32):
+        if step.index:
+            frames.append(
+                step_frame(spec, obs, step.action, step.reward, step.done, step.info, task)
+            )
+        obs, info = step.obs, step.info
     record = {
         "seed": seed,
         "length": len(frames),

@@ -240,7 +240,15 @@ def record_teleop(
         realtime: Pace the control loop to the env's rate (a person at the keyboard).
         cameras, image_size, overwrite, env_kwargs: as ``collect_lerobot``.
     """
-    from rx150_env.rl.lerobot_dataset import TASKS, _env_meta, _Spec, _task_name, _Writer, _writing
+    from rx150_env.rl.lerobot_dataset import (
+        TASKS,
+        _env_meta,
+        _Spec,
+        _task_name,
+        _Writer,
+        _writing,
+        step_frame,
+    )
 
     episodes = check_number(episodes, "episodes", 1, 10_000, integer=True)
     seconds = check_number(seconds, "seconds", 1.0, 3600.0, unit="s")
@@ -279,20 +287,11 @@ def record_teleop(
                             break
                     if verdict is not None:
                         break
-                    frame = spec.observation(obs)
                     action = controller.action()
-                    obs, reward, terminated, truncated, info = env.step(action)
+                    nxt, reward, terminated, truncated, info = env.step(action)
                     done = bool(terminated or truncated)
-                    frame.update(
-                        {
-                            "action": spec.targets(action),
-                            "next.reward": np.array([reward], np.float32),
-                            "next.done": np.array([done]),
-                            "next.success": np.array([bool(info.get("is_success", False))]),
-                            "task": task,
-                        }
-                    )
-                    frames.append(frame)
+                    frames.append(step_frame(spec, obs, action, reward, done, info, task))
+                    obs = nxt
                     if done:
                         verdict = "discard"
                     if realtime:
