@@ -22,10 +22,11 @@ import os
 import re
 import subprocess
 import sys
-import tarfile
 import tempfile
 from pathlib import Path
 from typing import Any
+
+from bench_layout import _unpack  # the same git-archive unpacking of the older tree
 
 REPO = Path(__file__).resolve().parent.parent
 IDS = ("RX150Waypoints-v0", "RX150Reach-v0")
@@ -57,15 +58,6 @@ else:
         if term or trunc:
             env.reset()
 """
-
-
-def _unpack(rev: str, into: Path) -> Path:
-    archive = into / "tree.tar"
-    with archive.open("wb") as f:
-        subprocess.run(["git", "archive", rev], cwd=REPO, stdout=f, check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(into / "tree", filter="data")
-    return into / "tree"
 
 
 def _instructions(tree: Path, kind: str, env_id: str, steps: int, tmp: Path) -> int:

@@ -36,6 +36,7 @@ from rx150_env.interbotix.sim.driver import (
     GRIPPER_MODES,
     JOINT_STATE_NAMES,
     horn_to_finger,
+    motor_indices,
     robot_info,
     trajectory_times,
 )
@@ -108,15 +109,7 @@ class HardwareXSDriver:
 
     # ----- services ----------------------------------------------------------------------
     def _motors(self, cmd_type: str, name: str) -> list[int]:
-        if cmd_type == "group":
-            if name not in ("arm", "all"):
-                raise ConfigError(f"group name must be one of ('arm', 'all'); got {name!r}")
-            return list(range(5)) if name == "arm" else list(range(6))
-        if cmd_type == "single":
-            if name not in JOINT_NAMES:
-                raise ConfigError(f"single joint name must be one of {JOINT_NAMES}; got {name!r}")
-            return [JOINT_NAMES.index(name)]
-        raise ConfigError(f"cmd_type must be one of ('group', 'single'); got {cmd_type!r}")
+        return motor_indices(cmd_type, name, JOINT_NAMES)
 
     def set_operating_modes(
         self,

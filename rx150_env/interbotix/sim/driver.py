@@ -143,6 +143,24 @@ _MODE_CODES = {
 }
 
 
+def motor_indices(cmd_type: str, name: str, names: Sequence[str]) -> list[int]:
+    """The motors an xs_sdk command addresses: group ``arm`` (five) or ``all`` (six), or one
+    ``single`` joint of ``names`` (the simulated and the hardware driver both resolve them here).
+
+    Raises:
+        ConfigError: an unknown command type, group or joint name.
+    """
+    if cmd_type == "group":
+        if name not in ("arm", "all"):
+            raise ConfigError(f"group name must be one of ('arm', 'all'); got {name!r}")
+        return list(range(5)) if name == "arm" else list(range(6))
+    if cmd_type == "single":
+        if name not in names:
+            raise ConfigError(f"single joint name must be one of {tuple(names)}; got {name!r}")
+        return [list(names).index(name)]
+    raise ConfigError(f"cmd_type must be one of ('group', 'single'); got {cmd_type!r}")
+
+
 def trajectory_times(points: Sequence[tuple[float, Any]]) -> list[float]:
     """The ``time_from_start`` of each ``(time, values)`` trajectory point, checked: finite,
     >= 0 and non-decreasing (the simulated and the hardware driver both refuse the rest).
@@ -359,15 +377,7 @@ class SimulatedXSDriver:
 
     # ----- registers and modes -----------------------------------------------------------
     def _motors(self, cmd_type: str, name: str) -> list[int]:
-        if cmd_type == "group":
-            if name not in ("arm", "all"):
-                raise ConfigError(f"group name must be one of ('arm', 'all'); got {name!r}")
-            return list(range(5)) if name == "arm" else list(range(6))
-        if cmd_type == "single":
-            if name not in MOTOR_NAMES:
-                raise ConfigError(f"single joint name must be one of {MOTOR_NAMES}; got {name!r}")
-            return [MOTOR_NAMES.index(name)]
-        raise ConfigError(f"cmd_type must be one of ('group', 'single'); got {cmd_type!r}")
+        return motor_indices(cmd_type, name, MOTOR_NAMES)
 
     def _torque(self, i: int) -> bool:
         return bool(self.registers["Torque_Enable"][i])
