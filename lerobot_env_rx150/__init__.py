@@ -26,11 +26,12 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 import rx150_env  # noqa: F401  (registers the RX150 ids)
 from rx150_env.errors import ConfigError, check_choice
+from rx150_env.rl.lerobot_dataset import ENV_STATES, env_state_size
 
 __all__ = ["RX150EnvConfig", "make_env", "TASK_IDS", "ENV_STATE_SIZE", "PACKAGE"]
 
 PACKAGE = "lerobot_env_rx150"
-#: The ids LeRobot can run, and the size of their ``environment_state``.
+#: The ids LeRobot can run, and the size of their ``environment_state`` (``env_state`` pose).
 ENV_STATE_SIZE = {"RX150PickPlace-v0": 10, "RX150Reach-v0": 3}
 TASK_IDS = tuple(ENV_STATE_SIZE)
 _ENTRY = "rx150_env.rl.lerobot_env:LeRobotRX150Env"
@@ -60,6 +61,8 @@ class RX150EnvConfig(EnvConfig):
         success: ``end`` (``is_success`` on the last step: the task's end-of-episode success)
             or ``any``.
         model_params: An identified ``params.yaml`` to run the arm with.
+        env_state: ``pose`` (cube pose and target) or ``plan`` (PickPlace: also the time and
+            the joint-space grasp and hold goals), as the policy's dataset was recorded.
     """
 
     task: str | None = "RX150PickPlace-v0"
@@ -68,20 +71,23 @@ class RX150EnvConfig(EnvConfig):
     image_size: int = 96
     success: str = "end"
     model_params: str | None = None
+    env_state: str = "pose"
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_choice(self.task, "task", TASK_IDS)
         check_choice(self.success, "success", ("end", "any"))
+        check_choice(self.env_state, "env_state", ENV_STATES)
+        state_size = env_state_size(
+            "pick_place" if self.task == "RX150PickPlace-v0" else "reach", self.env_state
+        )
         if self.fps != 50:
             raise ConfigError(f"fps must be 50 (the RX150 envs' control rate); got {self.fps}")
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(6,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(6,)),
-            "environment_state": PolicyFeature(
-                type=FeatureType.ENV, shape=(ENV_STATE_SIZE[str(self.task)],)
-            ),
+            "environment_state": PolicyFeature(type=FeatureType.ENV, shape=(state_size,)),
         }
         self.features_map = {
             ACTION: ACTION,
@@ -111,6 +117,7 @@ class RX150EnvConfig(EnvConfig):
             "image_size": self.image_size,
             "success": self.success,
             "env_kwargs": env_kwargs,
+            "env_state": self.env_state,
         }
 
 

@@ -35,6 +35,7 @@ __all__ = [
     "grasp_ee_height",
     "grasp_joints",
     "hold_ee_position",
+    "nominal_plan_joints",
     "sample_object_pose",
     "sample_target",
     "reachable_holding",
@@ -179,6 +180,38 @@ def hold_ee_position(
         if done:
             break
     return ee
+
+
+def nominal_plan_joints(
+    object_pos: ArrayLike, yaw: float, target: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The two joint-space goals of a top-down pick and place, from the cube's pose alone.
+
+    The grasp is ``grasp_joints`` at the cube; the hold puts the cube's centre on ``target``
+    with the cube where a centred grasp leaves it in the gripper (the scripted expert measures
+    that offset after the lift instead). Where the top-down hold is out of reach, the nearest
+    feasible pitch, as the expert does.
+
+    Args:
+        object_pos: The cube's centre (3,) (m).
+        yaw: The cube's yaw (rad).
+        target: Where the cube's centre should end (3,) (m).
+
+    Returns:
+        ``(grasp, hold)``: joint angles (5,) each (rad).
+    """
+    obj = np.asarray(object_pos, dtype=np.float64)
+    ee_grasp = np.array([obj[0], obj[1], grasp_ee_height(float(obj[2]))])
+    grasp = grasp_joints(ee_grasp, yaw)
+    pitch, roll = float(grasp.pitch), float(grasp.q[4])
+    offset = gripper_rotation(float(grasp.q[0]), pitch, roll).T @ (obj - ee_grasp)
+    ee_hold = hold_ee_position(target, offset, pitch, roll)
+    hold = solve_ik(ee_hold, pitch=pitch, roll=roll, q_guess=grasp.q)
+    if not hold.success:  # the nearest pitch, and the hold point for that pitch
+        hold = solve_ik(ee_hold, roll=roll, q_guess=grasp.q)
+        ee_hold = hold_ee_position(target, offset, float(hold.pitch), roll)
+        hold = solve_ik(ee_hold, roll=roll, q_guess=hold.q)
+    return np.asarray(grasp.q, dtype=np.float64), np.asarray(hold.q, dtype=np.float64)
 
 
 def sample_object_pose(

@@ -222,11 +222,14 @@ def _cmd_collect(args: argparse.Namespace) -> int:
                 image_size=96 if args.image_size is None else args.image_size,
                 env_kwargs=env_kwargs,
                 overwrite=args.overwrite,
+                env_state=args.env_state,
             )
         except ConfigError as exc:
             raise ConfigError(str(exc).replace("pass overwrite=True", "pass --overwrite")) from exc
         _print_lerobot(path, time.perf_counter() - start, args.json)
         return 0
+    if args.env_state != "pose":
+        raise ConfigError("--env-state applies to --format lerobot only")
     args.out = args.out or "datasets"
     try:
         path = collect_dataset(
@@ -470,6 +473,13 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     )
     p.add_argument("--cameras", help="lerobot: scene cameras to record, comma-separated")
     p.add_argument("--image-size", type=int, help="lerobot: square frame size (default 96)")
+    p.add_argument(
+        "--env-state",
+        choices=("pose", "plan"),
+        default="pose",
+        help="lerobot: environment_state = the cube pose and target (pose, default), or also "
+        "the time and the joint-space grasp and hold goals (plan, PickPlace)",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -47,7 +47,9 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError, LoadError, RX150Error, check_number
+from rx150_env.arm.grasp import nominal_plan_joints
+from rx150_env.errors import ConfigError, LoadError, RX150Error, check_choice, check_number
+from rx150_env.policies.pick_place import quat_yaw
 from rx150_env.rl.rollout import rollout
 from rx150_env.yaml_io import json_safe, read_text, write_json
 
@@ -58,12 +60,14 @@ __all__ = [
     "TASKS",
     "RX150_META",
     "CollectionInterrupted",
+    "ENV_STATES",
     "collect_lerobot",
     "convert_minari",
     "load_lerobot",
     "read_rx150_meta",
     "episode_arrays",
     "action_from_targets",
+    "env_state_size",
     "replay_episode",
     "require_lerobot",
 ]
@@ -84,7 +88,29 @@ _ENV_BLOCKS = {
     "object_quat": ("object_qw", "object_qx", "object_qy", "object_qz"),
     "target_pos": ("target_x", "target_y", "target_z"),
 }
+#: What ``observation.environment_state`` holds: ``pose`` the blocks above; ``plan`` adds the
+#: episode time and the joint-space goals of a top-down pick and place
+#: (``arm.grasp.nominal_plan_joints``), so that a policy maps goals to servo targets instead of
+#: learning the arm's inverse kinematics from demonstrations.
+ENV_STATES = ("pose", "plan")
+_PLAN_NAMES = (
+    ("time",)
+    + tuple(f"grasp_{j}" for j in JOINT_NAMES[:5])
+    + tuple(f"hold_{j}" for j in JOINT_NAMES[:5])
+)
 RX150_META = "rx150.json"
+
+
+def env_state_size(task: str, env_state: str = "pose") -> int:
+    """Length of ``observation.environment_state`` for a task (``pick_place``, ``reach``)."""
+    check_choice(env_state, "env_state", ENV_STATES)
+    if task == "pick_place":
+        return 10 + (len(_PLAN_NAMES) if env_state == "plan" else 0)
+    if env_state == "plan":
+        raise ConfigError(f"env_state 'plan' is for pick_place only; got task {task!r}")
+    return 3
+
+
 _META_FORMAT = "rx150-lerobot"
 _MAX_META_BYTES = 64 * 1024 * 1024
 _SHADOW_SIZE = 256  # small frames need no 4096-texel shadow map (its cost under software GL)
@@ -118,8 +144,11 @@ def _task_name(env_id: str) -> str:
 class _Spec:
     """How one env's observations become LeRobot features (layout, blocks, cameras)."""
 
-    def __init__(self, env: gym.Env, cameras: tuple[str, ...], image_size: int) -> None:
+    def __init__(
+        self, env: gym.Env, cameras: tuple[str, ...], image_size: int, env_state: str = "pose"
+    ) -> None:
         u = env.unwrapped
+        self.env_state = check_choice(env_state, "env_state", ENV_STATES)
         if getattr(u.robot, "action_mode", "absolute") != "absolute":
             raise ConfigError(
                 "action_mode must be 'absolute' for a LeRobot dataset (its action is the servo "
@@ -131,6 +160,11 @@ class _Spec:
         self.layout = u.task.goal_layout if self.dict_obs else u.obs_layout
         present = set(self.layout.names) | ({"target_pos"} if self.dict_obs else set())
         self.env_blocks = [b for b in _ENV_BLOCKS if b in present]
+        if self.env_state == "plan" and len(self.env_blocks) != len(_ENV_BLOCKS):
+            raise ConfigError(
+                "env_state 'plan' needs a cube and a target (RX150PickPlace-v0); this env "
+                f"observes {self.env_blocks}"
+            )
         model = u.model
         scene_cams = tuple(model.camera(i).name for i in range(model.ncam))
         if tuple(cameras) == ("all",):
@@ -149,6 +183,8 @@ class _Spec:
         }
         if self.env_blocks:
             names = [n for b in self.env_blocks for n in _ENV_BLOCKS[b]]
+            if self.env_state == "plan":
+                names += _PLAN_NAMES
             out["observation.environment_state"] = {
                 "dtype": "float32",
                 "shape": (len(names),),
@@ -176,18 +212,32 @@ class _Spec:
             return np.asarray(obs["observation"], dtype=np.float32)[self.layout[name]]
         return np.asarray(obs, dtype=np.float32)[self.layout[name]]
 
-    def observation(self, obs: Any, render: bool = True) -> dict[str, NDArray]:
-        """The frame's observation features from an env observation (and the scene's cameras)."""
+    def observation(
+        self, obs: Any, render: bool = True, time: float | None = None
+    ) -> dict[str, NDArray]:
+        """The frame's observation features from an env observation (and the scene's cameras).
+
+        Call it when ``obs`` arrives, before the next step: the cameras (and the ``plan``
+        state's ``time``, the episode's simulated time unless given) show the env as it is now.
+        """
         state = np.concatenate([self._block(obs, "joint_pos"), self._block(obs, "gripper_pos")])
         out = {"observation.state": state.astype(np.float32)}
         if self.env_blocks:
-            out["observation.environment_state"] = np.concatenate(
-                [self._block(obs, b) for b in self.env_blocks]
-            ).astype(np.float32)
+            blocks = [self._block(obs, b) for b in self.env_blocks]
+            if self.env_state == "plan":
+                blocks.append(self._plan(obs, time))
+            out["observation.environment_state"] = np.concatenate(blocks).astype(np.float32)
         if render:
             for cam, image in self.render().items():
                 out[f"observation.images.{cam}"] = image
         return out
+
+    def _plan(self, obs: Any, time: float | None) -> NDArray:
+        t = float(self.env.unwrapped.data.time) if time is None else float(time)
+        obj = self._block(obs, "object_pos").astype(np.float64)
+        yaw = quat_yaw(self._block(obs, "object_quat"))
+        grasp, hold = nominal_plan_joints(obj, yaw, self._block(obs, "target_pos"))
+        return np.concatenate([[t], grasp, hold])
 
     def render(self) -> dict[str, NDArray]:
         if not self.cameras:
@@ -358,6 +408,7 @@ def _env_meta(env_id: str, env_kwargs: dict[str, Any], spec: _Spec, source: str)
         "action": "servo targets (rad x 5, gripper finger target m); "
         "rx150_env.rl.lerobot_dataset.action_from_targets maps them to the env's [-1, 1] action",
         "cameras": list(spec.cameras),
+        "env_state": spec.env_state,
         "source": source,
         "rx150_env_version": __version__,
     }
@@ -392,6 +443,7 @@ def collect_lerobot(
     image_size: int = 96,
     env_kwargs: dict[str, Any] | None = None,
     overwrite: bool = False,
+    env_state: str = "pose",
 ) -> Path:
     """Run ``episodes`` episodes of a policy and write them as a LeRobotDataset under ``out``.
 
@@ -409,6 +461,8 @@ def collect_lerobot(
         env_kwargs: Keywords for ``gym.make`` (``model_params`` is copied into the dataset).
         overwrite: Replace an existing dataset (or an interrupted one) once the new one is
             complete.
+        env_state: ``pose`` or ``plan``: what ``observation.environment_state`` holds
+            (``ENV_STATES``); recorded in ``meta/rx150.json``.
 
     Returns:
         The dataset's root folder.
@@ -424,7 +478,7 @@ def collect_lerobot(
     env = _make_env(env_id, kwargs)
     spec = None
     try:
-        spec = _Spec(env, tuple(cameras), image_size)
+        spec = _Spec(env, tuple(cameras), image_size, env_state)
         stem = env_id.removeprefix("RX150").split("-v")[0].lower()
         meta = _env_meta(env_id, kwargs, spec, f"rx150 collect --policy {name}")
         writer = _Writer(out, stem, name, spec.fps, spec.features(), meta, overwrite)
@@ -443,11 +497,20 @@ def collect_lerobot(
 
 
 def step_frame(
-    spec: _Spec, obs: Any, action: Any, reward: float, done: bool, info: dict, task: str
+    observed: dict[str, Any],
+    spec: _Spec,
+    action: Any,
+    reward: float,
+    done: bool,
+    info: dict,
+    task: str,
 ) -> dict[str, Any]:
     """One LeRobot frame: the observation a step acted on, its action as servo targets, and
-    what came of it (``next.*``). Collection and teleoperation both write frames through it."""
-    frame = spec.observation(obs)
+    what came of it (``next.*``). Collection and teleoperation both write frames through it.
+
+    ``observed`` is ``spec.observation(obs)`` taken when ``obs`` arrived, before the step: the
+    cameras must show the scene the action was chosen from, not the one after it."""
+    frame = dict(observed)
     frame.update(
         {
             "action": spec.targets(action),
@@ -464,13 +527,16 @@ def _run_episode(
     env: gym.Env, spec: _Spec, policy: Any, seed: int, task: str
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     frames: list[dict[str, Any]] = []
-    obs, info = None, {}
+    observed: dict[str, Any] = {}
+    info: dict[str, Any] = {}
     for step in rollout(env, policy, seed, action_dtype=np.float32):
         if step.index:
             frames.append(
-                step_frame(spec, obs, step.action, step.reward, step.done, step.info, task)
+                step_frame(observed, spec, step.action, step.reward, step.done, step.info, task)
             )
-        obs, info = step.obs, step.info
+        if not step.done:
+            observed = spec.observation(step.obs)
+        info = step.info
     record = {
         "seed": seed,
         "length": len(frames),
@@ -667,7 +733,7 @@ def replay_episode(root: str | Path, episode: int) -> dict[str, NDArray]:
     stored = episode_arrays(dataset, episode)
     env = _make_env(meta["env_id"], kwargs)
     try:
-        spec = _Spec(env, (), 32)
+        spec = _Spec(env, (), 32, str(meta.get("env_state", "pose")))
         obs, _ = env.reset(seed=int(records[episode]["seed"]))
         states, env_states, success = [], [], []
         for targets in stored["action"]:

@@ -7,7 +7,7 @@ observation and action conventions of LeRobot's simulated envs and of the datase
 | key | space | meaning |
 |---|---|---|
 | ``agent_pos`` | ``Box(6,)`` float32 | waist, shoulder, elbow, wrist_angle, wrist_rotate (rad), gripper finger (m) |
-| ``environment_state`` | ``Box(10,)`` / ``Box(3,)`` | cube position and quaternion, target (PickPlace); target (Reach) |
+| ``environment_state`` | ``Box(10,)`` / ``Box(3,)`` | cube position and quaternion, target (PickPlace); target (Reach); ``env_state="plan"``: ``Box(21,)``, also the time and the grasp and hold joints |
 | ``pixels`` | ``Dict(<camera>: Box(H, W, 3) uint8)`` | one image per scene camera, with ``cameras`` |
 | action | ``Box(6,)`` float32 | servo targets in rad (arm) and m (gripper finger), within the actuators' ranges |
 
@@ -46,6 +46,9 @@ class LeRobotRX150Env(gym.Env):
         image_size: Square camera frames and ``render()`` frames, 32 to 480 pixels.
         success: ``"end"`` or ``"any"`` (see the module docstring).
         env_kwargs: Keywords for the wrapped id (``model_params``, ``randomize``...).
+        env_state: ``pose`` (default) or ``plan`` (PickPlace: adds the episode time and the
+            joint-space grasp and hold goals; ``rl.lerobot_dataset.ENV_STATES``), as the
+            policy's dataset was recorded.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -58,6 +61,7 @@ class LeRobotRX150Env(gym.Env):
         success: str = "end",
         render_mode: str | None = "rgb_array",
         env_kwargs: dict[str, Any] | None = None,
+        env_state: str = "pose",
     ) -> None:
         if env_id not in gym.registry or not env_id.startswith("RX150"):
             raise ConfigError(f"env_id must be a registered RX150 id; got {env_id!r}")
@@ -68,7 +72,7 @@ class LeRobotRX150Env(gym.Env):
         self.env_id = env_id
         kwargs = dict(env_kwargs or {})
         self._env = gym.make(env_id, **kwargs)
-        self._spec = _Spec(self._env, tuple(cameras), image_size)
+        self._spec = _Spec(self._env, tuple(cameras), image_size, env_state)
         self._render_spec: _Spec | None = None
         self._image_size = image_size
         robot = self._env.unwrapped.robot

@@ -18,7 +18,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError
-from rx150_env.rl.lerobot_dataset import TASKS, _Spec, _task_name, action_from_targets
+from rx150_env.rl.lerobot_dataset import (
+    TASKS,
+    _Spec,
+    _task_name,
+    action_from_targets,
+    env_state_size,
+)
 
 __all__ = ["LeRobotPolicy", "collect_policy"]
 
@@ -73,7 +79,11 @@ class LeRobotPolicy:
         if cams:
             size = int(cfg.input_features[f"observation.images.{cams[0]}"].shape[-1])
         self.env = env
-        self.spec = _Spec(env, tuple(cams), size)
+        env_state = "pose"
+        feature = cfg.input_features.get("observation.environment_state")
+        if feature is not None and int(feature.shape[0]) == env_state_size("pick_place", "plan"):
+            env_state = "plan"
+        self.spec = _Spec(env, tuple(cams), size, env_state)
         self.task = TASKS[_task_name(env.unwrapped.spec.id if env.unwrapped.spec else env.spec.id)]
         self._torch = torch
 

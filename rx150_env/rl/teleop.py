@@ -288,10 +288,10 @@ def record_teleop(
                     if verdict is not None:
                         break
                     action = controller.action()
-                    nxt, reward, terminated, truncated, info = env.step(action)
+                    observed = spec.observation(obs)  # the scene the action is taken from
+                    obs, reward, terminated, truncated, info = env.step(action)
                     done = bool(terminated or truncated)
-                    frames.append(step_frame(spec, obs, action, reward, done, info, task))
-                    obs = nxt
+                    frames.append(step_frame(observed, spec, action, reward, done, info, task))
                     if done:
                         verdict = "discard"
                     if realtime:

@@ -22,6 +22,7 @@ from rx150_env.arm.grasp import (
     grasp_joints,
     gripper_rotation,
     hold_ee_position,
+    nominal_plan_joints,
     reachable_holding,
     sample_object_pose,
     sample_target,
@@ -100,6 +101,26 @@ def test_hold_position_puts_the_held_point_on_the_target(r, az, z, pitch, roll, 
     ee = hold_ee_position(target, offset, pitch, roll)
     held = ee + gripper_rotation(math.atan2(ee[1], ee[0]), pitch, roll) @ np.array(offset)
     np.testing.assert_allclose(held, target, atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_nominal_plan_grasps_the_cube_and_holds_it_on_the_target(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    pos, yaw = sample_object_pose(rng, HALF)
+    target = sample_target(rng, pos, HALF)
+    grasp, hold = nominal_plan_joints(pos, yaw, target)
+    ee_grasp = np.array([pos[0], pos[1], grasp_ee_height(pos[2])])
+    np.testing.assert_allclose(ee_position_single(grasp), ee_grasp, atol=1e-9)
+    assert float(grasp[1:4].sum()) == pytest.approx(TOP_DOWN_PITCH)
+    # The cube, carried where a centred grasp holds it, lands on the target.
+    R = gripper_rotation(grasp[0], float(grasp[1:4].sum()), grasp[4])
+    in_gripper = R.T @ (pos - ee_grasp)
+    ee_hold = ee_position_single(hold)
+    carried = ee_hold + gripper_rotation(hold[0], float(hold[1:4].sum()), hold[4]) @ in_gripper
+    np.testing.assert_allclose(carried, target, atol=1e-6)
+    assert np.all(hold >= ARM_JOINT_LIMITS[:, 0] - 1e-9)
+    assert np.all(hold <= ARM_JOINT_LIMITS[:, 1] + 1e-9)
 
 
 def test_object_poses_lie_in_the_region_on_the_table_and_are_seeded() -> None:

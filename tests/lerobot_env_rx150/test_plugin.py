@@ -46,6 +46,11 @@ def test_env_type_rx150_is_registered() -> None:
     assert make_env_config("rx150", task="RX150Reach-v0").features["environment_state"].shape == (
         3,
     )
+    plan = make_env_config("rx150", env_state="plan")
+    assert plan.features["environment_state"].shape == (21,)
+    assert plan.gym_kwargs["env_state"] == "plan"
+    with pytest.raises(ConfigError, match="env_state"):
+        make_env_config("rx150", task="RX150Reach-v0", env_state="plan")
     with pytest.raises(ConfigError, match="task"):
         make_env_config("rx150", task="RX150Waypoints-v0")
     with pytest.raises(ConfigError, match="fps"):

@@ -23,9 +23,10 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")  # everything here is local: no net
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 
 import rx150_env  # noqa: E402, F401
+from rx150_env.arm.grasp import nominal_plan_joints  # noqa: E402
 from rx150_env.cli.app import main  # noqa: E402
 from rx150_env.errors import ConfigError  # noqa: E402
-from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
+from rx150_env.policies.pick_place import PickPlaceExpert, quat_yaw  # noqa: E402
 from rx150_env.rl.lerobot_dataset import (  # noqa: E402
     JOINT_NAMES,
     CollectionInterrupted,
@@ -144,6 +145,40 @@ def test_replaying_actions_from_the_seed_reproduces_the_episode(collected: Path)
     env = gym.make(ENV_ID)
     back = action_from_targets(env, stored["action"])
     assert back.shape == (150, 6) and np.all(np.abs(back) <= 1.0 + 1e-6)
+
+
+def test_plan_env_state_is_the_time_and_the_joint_goals_when_each_frame_was_seen(
+    tmp_path: Path,
+) -> None:
+    root = collect_lerobot(ENV_ID, PickPlaceExpert, 1, tmp_path, seed=42, env_state="plan")
+    dataset = LeRobotDataset(REPO_ID, root=root)
+    names = dataset.meta.features["observation.environment_state"]["names"]
+    assert len(names) == 21 and names[10] == "time"
+    assert names[11:16] == [f"grasp_{j}" for j in JOINT_NAMES[:5]]
+    assert names[16:] == [f"hold_{j}" for j in JOINT_NAMES[:5]]
+    assert read_rx150_meta(root)["env_state"] == "plan"
+    stored = episode_arrays(dataset, 0)
+    state = stored["observation.environment_state"]
+    expected = _expert_episode(42)  # the plan state changes nothing else
+    np.testing.assert_array_equal(stored["action"], expected["action"])
+    np.testing.assert_array_equal(state[:, :10], expected["observation.environment_state"])
+    # Each frame is observed when its observation arrives, before the step it acts on.
+    np.testing.assert_allclose(state[:, 10], stored["frame_index"] / 50.0, atol=1e-6)
+    for k in (0, 60, 149):  # before the grasp, lifting, placed
+        s = state[k].astype(np.float64)
+        grasp, hold = nominal_plan_joints(s[:3], quat_yaw(s[3:7]), s[7:10])
+        np.testing.assert_allclose(s[11:16], grasp, atol=2e-4)
+        np.testing.assert_allclose(s[16:21], hold, atol=2e-4)
+    replayed = replay_episode(root, 0)
+    np.testing.assert_allclose(replayed["observation.environment_state"], state, atol=1e-4)
+
+
+def test_plan_env_state_needs_a_cube_and_a_target(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="env_state 'plan'"):
+        collect_lerobot("RX150Reach-v0", PickPlaceExpert, 1, tmp_path, env_state="plan")
+    with pytest.raises(ConfigError, match="env_state"):
+        collect_lerobot(ENV_ID, PickPlaceExpert, 1, tmp_path, env_state="goals")
+    assert not any(tmp_path.iterdir())
 
 
 def test_an_existing_dataset_is_not_overwritten(collected: Path) -> None:

@@ -59,6 +59,18 @@ def test_passes_gymnasium_checker(env_id, cameras, n_state, gl_backend) -> None:
     env.close()
 
 
+def test_plan_env_state_passes_the_checker_and_observes_the_time() -> None:
+    env = LeRobotRX150Env("RX150PickPlace-v0", env_state="plan")
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    assert obs["environment_state"].shape == (21,) and obs["environment_state"][10] == 0.0
+    obs, *_ = env.step(env.action_space.sample())
+    assert obs["environment_state"][10] == pytest.approx(0.02)
+    env.close()
+    with pytest.raises(ConfigError, match="env_state"):
+        LeRobotRX150Env("RX150Reach-v0", env_state="plan")
+
+
 def test_rendering_contexts_are_created_at_the_first_reset(gl_backend) -> None:
     env = LeRobotRX150Env(cameras=("front",), image_size=32)
     assert env._spec._renderer is None and env._render_spec is None  # nothing at construction
