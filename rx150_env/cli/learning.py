@@ -325,11 +325,22 @@ def _cmd_compare_demos(args: argparse.Namespace) -> int:
 
 def _cmd_teleop(args: argparse.Namespace) -> int:
     from rx150_env.rl.lerobot_dataset import require_lerobot
-    from rx150_env.rl.teleop import TerminalKeys, read_key_script, record_teleop
+    from rx150_env.rl.teleop import GamepadKeys, TerminalKeys, read_key_script, record_teleop
 
     require_lerobot()
-    keys = read_key_script(args.keys) if args.keys else TerminalKeys()
-    if not args.keys:
+    if args.keys and args.gamepad:
+        raise ConfigError("--keys and --gamepad are two key sources: pass one")
+    if args.keys:
+        keys = read_key_script(args.keys)
+    elif args.gamepad:
+        keys = GamepadKeys.connect()
+        print(
+            "gamepad: left stick x/y, right stick z, LeRobot's gripper buttons close/open, "
+            "success saves, failure / rerecord discards"
+        )
+    else:
+        keys = TerminalKeys()
+    if not args.keys and not args.gamepad:
         print(
             "keys: w/s x, a/d y, r/f z, q/e yaw, c/o close/open, Enter save, Backspace discard, "
             "Esc stop"
@@ -342,7 +353,7 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
             seed=args.seed,
             episodes=args.episodes,
             seconds=args.seconds,
-            realtime=not args.keys,
+            realtime=not args.keys,  # a person at the keyboard or the gamepad
             cameras=_cameras(args),
             overwrite=args.overwrite,
         )
@@ -514,6 +525,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     )
     p.add_argument(
         "--keys", help="a key script (one line of keys per control step) instead of the keyboard"
+    )
+    p.add_argument(
+        "--gamepad",
+        action="store_true",
+        help="drive from the first gamepad (LeRobot's gamepad teleoperator) instead of keys",
     )
     p.add_argument("--images", action="store_true", help="also record the front and side cameras")
     p.add_argument("--cameras", help="scene cameras to record, comma-separated")

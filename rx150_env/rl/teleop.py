@@ -1,8 +1,8 @@
 """Demonstrations by a person: keyboard teleoperation recorded as a LeRobot dataset.
 
 A person drives the gripper in Cartesian space; every key goes through one input layer,
-``TeleopController.press``, whatever produced it (a terminal, the MuJoCo viewer's key callback,
-or a scripted key stream in the tests):
+``TeleopController.press``, whatever produced it (a terminal, a gamepad through LeRobot's
+gamepad teleoperator, or a scripted key or gamepad stream in the tests):
 
 | key | effect |
 |---|---|
@@ -48,6 +48,7 @@ __all__ = [
     "TeleopController",
     "ScriptedKeys",
     "TerminalKeys",
+    "GamepadKeys",
     "record_teleop",
     "read_key_script",
 ]
@@ -169,6 +170,75 @@ def read_key_script(path: str | Path) -> ScriptedKeys:
     return ScriptedKeys(steps)
 
 
+class GamepadKeys:
+    """Keys from a gamepad, through LeRobot's gamepad teleoperator (``GamepadTeleop``).
+
+    The left stick moves the gripper target in x and y, the right stick's vertical axis in z
+    (LeRobot's mapping); a full stick gives ``presses_per_s`` move presses a second, a
+    partial one proportionally fewer. LeRobot's close / open gripper buttons are ``c`` /
+    ``o``; its *success* button saves the episode, *failure* and *rerecord* discard it. The
+    gamepad has no yaw axis in LeRobot's mapping: turn the wrist from the keyboard
+    (``q`` / ``e``) or grasp cubes that need no turn.
+
+    Args:
+        teleop: A connected LeRobot teleoperator with ``delta_x``, ``delta_y``, ``delta_z``
+            (and ``gripper``) actions and ``get_teleop_events`` (``GamepadTeleop``).
+        dt: The control period (s): ``poll`` is called once per step (the RX150 ids: 0.02).
+        presses_per_s: Move presses a second at full stick, 1 to 100 (20: 10 cm/s at the
+            default 5 mm step).
+    """
+
+    _AXES = (("delta_x", "w", "s"), ("delta_y", "a", "d"), ("delta_z", "r", "f"))
+    _GRIP = {0: "c", 2: "o"}  # lerobot.teleoperators.gamepad.GripperAction CLOSE, OPEN
+
+    def __init__(self, teleop: Any, dt: float = 0.02, presses_per_s: float = 20.0) -> None:
+        self.teleop = teleop
+        self.dt = check_number(dt, "dt", 1e-4, 1.0, low_open=True, unit="s")
+        self.rate = check_number(presses_per_s, "presses_per_s", 1.0, 100.0)
+        self._owed = [0.0, 0.0, 0.0]
+
+    @classmethod
+    def connect(cls, dt: float = 0.02, presses_per_s: float = 20.0) -> GamepadKeys:
+        """The first gamepad on this machine (LeRobot's ``gamepad`` extra: pygame, hidapi)."""
+        from lerobot.teleoperators.gamepad import GamepadTeleop, GamepadTeleopConfig
+
+        teleop = GamepadTeleop(GamepadTeleopConfig(use_gripper=True))
+        teleop.connect()
+        if getattr(teleop.gamepad, "joystick", True) is None:
+            teleop.disconnect()
+            raise ConfigError("gamepad: none is connected (LeRobot's gamepad teleoperator)")
+        return cls(teleop, dt, presses_per_s)
+
+    def poll(self) -> list[str]:
+        from lerobot.teleoperators.utils import TeleopEvents
+
+        action = self.teleop.get_action()
+        keys: list[str] = []
+        for i, (name, plus, minus) in enumerate(self._AXES):
+            d = float(np.clip(action.get(name, 0.0), -1.0, 1.0))
+            if d == 0.0:
+                self._owed[i] = 0.0  # a released stick stops at once
+                continue
+            self._owed[i] += d * self.rate * self.dt
+            while abs(self._owed[i]) >= 1.0 - 1e-9:
+                keys.append(plus if self._owed[i] > 0 else minus)
+                self._owed[i] -= math.copysign(1.0, self._owed[i])
+        grip = self._GRIP.get(int(action.get("gripper", 1)))
+        if grip is not None:
+            keys.append(grip)
+        events = self.teleop.get_teleop_events()
+        if events.get(TeleopEvents.SUCCESS):
+            keys.append("enter")
+        elif events.get(TeleopEvents.TERMINATE_EPISODE) or events.get(
+            TeleopEvents.RERECORD_EPISODE
+        ):
+            keys.append("backspace")
+        return keys
+
+    def close(self) -> None:
+        self.teleop.disconnect()
+
+
 class TerminalKeys:
     """Keys typed in the terminal (no echo, no Enter needed), read without blocking."""
 
@@ -232,7 +302,8 @@ def record_teleop(
 
     Args:
         env_id: An RX150 id (absolute action mode).
-        keys: A key source with ``poll() -> list[str]`` (``TerminalKeys``, ``ScriptedKeys``).
+        keys: A key source with ``poll() -> list[str]`` (``TerminalKeys``, ``GamepadKeys``,
+            ``ScriptedKeys``).
         out: Parent folder of the dataset (``out/rx150/<stem>-teleop``).
         seed: Seed of the first episode; each new episode (saved or not) takes the next.
         episodes: Stop after this many saved episodes, 1 to 10,000.

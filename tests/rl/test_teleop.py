@@ -26,7 +26,13 @@ from rx150_env.errors import ConfigError  # noqa: E402
 from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
 from rx150_env.rl.demo_comparison import compare_demos  # noqa: E402
 from rx150_env.rl.lerobot_dataset import collect_lerobot, episode_arrays, read_rx150_meta  # noqa: E402
-from rx150_env.rl.teleop import KEYS, ScriptedKeys, TeleopController, record_teleop  # noqa: E402
+from rx150_env.rl.teleop import (  # noqa: E402
+    KEYS,
+    GamepadKeys,
+    ScriptedKeys,
+    TeleopController,
+    record_teleop,
+)
 
 ENV_ID = "RX150PickPlace-v0"
 STEP = 0.005
@@ -124,6 +130,92 @@ def test_keys_move_the_gripper_target() -> None:
     assert set(KEYS) >= {"w", "s", "a", "d", "r", "f", "q", "e", "c", "o", "enter", "esc"}
 
 
+class ScriptedPad:
+    """A gamepad that plays back recorded sticks and buttons, one frame per control step,
+    under LeRobot's ``GamepadTeleop`` (in place of its pygame ``GamepadController``: the same
+    ``InputController`` interface a physical gamepad is read through)."""
+
+    def __init__(self, frames: list[tuple[tuple[float, float, float], str, object]]) -> None:
+        from lerobot.teleoperators.gamepad.gamepad_utils import InputController
+
+        self._base = InputController()
+        self._frames = iter(frames)
+        self._now: tuple[tuple[float, float, float], str, object] = ((0.0, 0.0, 0.0), "stay", None)
+
+    def update(self) -> None:  # GamepadTeleop calls it twice a poll; the frame advances once
+        pass
+
+    def get_deltas(self) -> tuple[float, float, float]:
+        self._now = next(self._frames, ((0.0, 0.0, 0.0), "stay", None))
+        return self._now[0]
+
+    def gripper_command(self) -> str:
+        return self._now[1]
+
+    def should_intervene(self) -> bool:
+        return False
+
+    def get_episode_end_status(self) -> object:
+        return self._now[2]
+
+    def stop(self) -> None:
+        pass
+
+
+def _pad_frames(keys: list[list[str]]) -> list[tuple[tuple[float, float, float], str, object]]:
+    """The sticks and buttons a person holds to type ``keys`` (one frame per control step):
+    a full stick on each axis a move key names, the gripper buttons, success to save."""
+    from lerobot.teleoperators.utils import TeleopEvents
+
+    axes = {"w": (0, 1), "s": (0, -1), "a": (1, 1), "d": (1, -1), "r": (2, 1), "f": (2, -1)}
+    frames = []
+    for step in keys:
+        d = [0.0, 0.0, 0.0]
+        grip, event = "stay", None
+        for k in step:
+            if k in axes:
+                d[axes[k][0]] = float(axes[k][1])
+            elif k in ("c", "o"):
+                grip = "close" if k == "c" else "open"
+            elif k == "enter":
+                event = TeleopEvents.SUCCESS
+            else:
+                raise AssertionError(f"no gamepad input for key {k!r}")
+        frames.append(((d[0], d[1], d[2]), grip, event))
+    return frames
+
+
+def test_a_gamepad_stream_through_lerobots_teleoperator_records_a_success(tmp_path) -> None:
+    from lerobot.teleoperators.gamepad import GamepadTeleop, GamepadTeleopConfig
+
+    # LeRobot's gamepad has no yaw axis: a seed whose cube needs no wrist turn.
+    seed = next(s for s in range(100) if not {"q", "e"} & {k for st in person_keys(s) for k in st})
+    teleop = GamepadTeleop(GamepadTeleopConfig(calibration_dir=tmp_path / "calibration"))
+    teleop.gamepad = ScriptedPad(_pad_frames(person_keys(seed)))  # connected, scripted
+    keys = GamepadKeys(teleop, dt=0.02, presses_per_s=50.0)  # full stick: a press a step
+    result = record_teleop(ENV_ID, keys, tmp_path / "out", seed=seed, episodes=1)
+    assert result.saved == 1 and result.success == [True]
+    meta = read_rx150_meta(result.path)
+    assert meta["episodes"][0]["seed"] == seed and meta["episodes"][0]["final_distance_m"] < 0.02
+    keys.close()
+    assert not teleop.is_connected
+
+
+def test_gamepad_sticks_become_presses_at_the_stated_rate(tmp_path) -> None:
+    from lerobot.teleoperators.gamepad import GamepadTeleop, GamepadTeleopConfig
+    from lerobot.teleoperators.utils import TeleopEvents
+
+    half = [((0.5, -1.0, 0.0), "stay", None)] * 50 + [((0.0, 0.0, 0.0), "close", None)]
+    teleop = GamepadTeleop(GamepadTeleopConfig(calibration_dir=tmp_path / "calibration"))
+    teleop.gamepad = ScriptedPad(half + [((0.0, 0.0, 0.0), "stay", TeleopEvents.FAILURE)])
+    keys = GamepadKeys(teleop, dt=0.02, presses_per_s=20.0)
+    pressed = [k for _ in range(50) for k in keys.poll()]  # one second
+    assert pressed.count("w") == 10 and pressed.count("d") == 20 and len(pressed) == 30
+    assert keys.poll() == ["c"] and keys.poll() == ["backspace"]
+    with pytest.raises(ConfigError, match="presses_per_s"):
+        GamepadKeys(teleop, presses_per_s=0.0)
+
+
 def test_rx150_teleop_cli_with_a_key_script(tmp_path, capsys) -> None:
     script = tmp_path / "keys.txt"
     script.write_text(
@@ -138,6 +230,8 @@ def test_rx150_teleop_cli_with_a_key_script(tmp_path, capsys) -> None:
     script.write_text("w w\nzz\n")
     assert main([*argv, "--out", str(tmp_path / "out2")]) == 2
     assert "key script line 2" in capsys.readouterr().err
+    assert main([*argv, "--gamepad", "--out", str(tmp_path / "out3")]) == 2
+    assert "--keys and --gamepad" in capsys.readouterr().err
 
 
 def test_compare_demos_person_against_expert_on_the_same_seeds(session, tmp_path, capsys) -> None:
