@@ -17,8 +17,12 @@ service, which a bag does not record: commands read from a bag carry the times g
 
 Time is the bag's receive time (``stamps="bag"``, the one clock commands and joint states
 share) or the joint states' ``header.stamp`` (``stamps="header"``), in seconds from the first
-joint-state message. ``write_bag`` writes a ``JointLog`` in the same layout (used by the tests
-and to hand simulated runs to ROS tools).
+joint-state message. Commands have no header: with ``stamps="header"`` their receive times are
+mapped onto the header clock by the linear map the joint states' two stamps fit (a bag
+recorded in simulated time has header stamps near 0 s and receive stamps of 1.7e9 s); two
+clocks that do not run together are refused. Compressed bags are decompressed within
+``max_bytes`` (``rx150_env.logs.compression``). ``write_bag`` writes a ``JointLog`` in the
+same layout (used by the tests and to hand simulated runs to ROS tools).
 """
 
 from __future__ import annotations
@@ -31,12 +35,14 @@ import numpy as np
 
 from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import ConfigError, LoadError, check_name
-from rx150_env.logs.joint_log import CommandLog, JointLog
+from rx150_env.logs.compression import bounded_bag
+from rx150_env.logs.joint_log import MAX_LOG_BYTES, CommandLog, JointLog
 
 __all__ = [
     "INTERBOTIX_MSGS",
     "BAG_FORMATS",
     "STAMPS",
+    "COMPRESSIONS",
     "typestore",
     "read_bag",
     "write_bag",
@@ -53,6 +59,9 @@ INTERBOTIX_MSGS = {
 }
 #: Formats ``write_bag`` writes.
 BAG_FORMATS = ("ros1", "ros2-sqlite3", "ros2-mcap")
+#: ROS 2 compression ``write_bag`` can apply (rosbag2's zstd file / message modes, or zstd
+#: chunks inside an MCAP file).
+COMPRESSIONS = ("none", "file", "message", "chunks")
 #: Time stamp sources ``read_bag`` accepts.
 STAMPS = ("bag", "header")
 _JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -106,6 +115,7 @@ def read_bag(
     accel_time: float = math.nan,
     topic: str | None = None,
     commands: str | None = None,
+    max_bytes: int = MAX_LOG_BYTES,
 ) -> JointLog:
     """Read the joint states and Interbotix commands of one robot from a ROS bag.
 
@@ -119,11 +129,14 @@ def read_bag(
         topic: The joint-state topic (default ``/<robot_name>/joint_states``; real launches
             also record ``/joint_states`` or ``/<robot>/joint_states_filtered``).
         commands: The namespace of the command topics (default ``/<robot_name>/commands``).
+        max_bytes: Most bytes the bag's compressed parts (ROS 2 file or message compression,
+            MCAP and ROS 1 chunks) may decompress to, checked before or while decompressing
+            (``rx150_env.logs.compression``).
 
     Raises:
-        LoadError: not a bag, a truncated or corrupt bag, no joint-state topic (the message
-            lists the topics there are), a joint-state message without an arm joint (names
-            the joints it has), an unknown command group or joint, duplicate or decreasing
+        LoadError: a compressed part past ``max_bytes``; not a bag, a truncated or corrupt
+            bag, no joint-state topic (the message lists the topics there are), a joint-state
+            message without an arm joint (names the joints it has), an unknown command group or joint, duplicate or decreasing
             stamps, NaN.
     """
     p = Path(path)
@@ -135,8 +148,6 @@ def read_bag(
             "(with metadata.yaml)"
         )
     _rosbags()
-    from rosbags.highlevel import AnyReader
-
     check_name(robot_name, "robot_name (--robot-name)")
     ns = f"/{robot_name.strip('/')}"
     topic_js = f"{ns}/joint_states" if topic is None else check_name(topic, "topic (--topic)")
@@ -148,11 +159,90 @@ def read_bag(
         f"{cmd_ns}/joint_single": _SINGLE,
         f"{cmd_ns}/joint_trajectory": _TRAJ,
     }
-    js_t: list[int] = []
-    js_rows: list[list[float]] = []
+    js: tuple[list[int], list[int], list[list[float]]] = ([], [], [])  # stamp, receive, row
     cmd_rows: list[tuple[int, int, float]] = []  # (time ns, joint index, goal)
+    with bounded_bag(p, max_bytes) as (src, decode):
+        _read_messages(src, decode, p, topic_js, cmd_topics, stamps, robot_name, js, cmd_rows)
+    js_t, js_recv, js_rows = js
+    if len(js_t) < 2:
+        raise LoadError(f"{str(p)!r}: {topic_js!r} has {len(js_t)} message(s); need at least 2")
+    t_ns = np.array(js_t, dtype=np.int64)
+    t0 = int(t_ns[0])
+    table = np.array(js_rows)
+    commands = None
+    if cmd_rows:
+        cmd_rows.sort(key=lambda r: r[0])  # stable: the order within one message is kept
+        c_ns = np.array([r[0] for r in cmd_rows], dtype=np.int64)
+        if stamps == "header":  # commands have no header: bring them onto the header clock
+            c_ns = _onto_header_clock(c_ns, np.array(js_recv), np.array(js_t), p)
+        m = len(cmd_rows)
+        commands = CommandLog(
+            time=(c_ns - t0) / 1e9,
+            joint=np.array([r[1] for r in cmd_rows], dtype=np.int64),
+            position=np.array([r[2] for r in cmd_rows]),
+            moving_time=np.full(m, float(moving_time)),
+            accel_time=np.full(m, float(accel_time)),
+        )
+    return JointLog(
+        time=(t_ns - t0) / 1e9,
+        q=table[:, :5],
+        gripper=table[:, 5],
+        fingers=table[:, 6:8],
+        commands=commands,
+        source=str(p),
+    )
+
+
+#: Largest disagreement (s) between a joint state's header stamp and the header clock predicted
+#: from its receive time before ``stamps="header"`` refuses to place commands on that clock.
+_CLOCK_FIT_S = 0.1
+
+
+def _onto_header_clock(
+    c_ns: np.ndarray, recv: np.ndarray, header: np.ndarray, p: Path
+) -> np.ndarray:
+    """Command receive times mapped onto the joint states' header clock.
+
+    A bag recorded in simulated time has header stamps near 0 s and receive stamps of the wall
+    clock (1.7e9 s), or the reverse: taken as they are, every command would land 1.7e9 s away
+    from the joint states and be ignored. The joint states carry both clocks, so the map
+    ``header = a + b receive`` is fitted to them (``b`` != 1: simulated time at another rate
+    than the wall clock); a bag whose two clocks do not run together (a paused simulation)
+    is refused, naming ``--stamps`` and both time ranges.
+    """
+    r = (recv - recv[0]) / 1e9
+    h = (header - header[0]) / 1e9
+    b, a = np.polyfit(r, h, 1) if np.ptp(r) > 0 else (1.0, float(np.mean(h - r)))
+    worst = float(np.abs(a + b * r - h).max())
+    if not (worst <= _CLOCK_FIT_S and b > 0):
+        hs, rs = header / 1e9, recv / 1e9
+        raise LoadError(
+            f"{str(p)!r}: with --stamps header (stamps='header') the commands, which have no "
+            "header, must be placed on the joint states' header clock, but it does not run "
+            f"with the receive clock: header stamps span {hs[0]:.6f}..{hs[-1]:.6f} s, "
+            f"receive stamps {rs[0]:.6f}..{rs[-1]:.6f} s (off by up to {worst:.3g} s "
+            "from a linear map); use --stamps bag"
+        )
+    mapped = header[0] + np.round(1e9 * (a + b * (c_ns - recv[0]) / 1e9)).astype(np.int64)
+    return mapped
+
+
+def _read_messages(
+    src: Path,
+    decode: Any,
+    p: Path,
+    topic_js: str,
+    cmd_topics: dict[str, str],
+    stamps: str,
+    robot_name: str,
+    js: tuple[list[int], list[int], list[list[float]]],
+    cmd_rows: list[tuple[int, int, float]],
+) -> None:
+    js_t, js_recv, js_rows = js
+    from rosbags.highlevel import AnyReader
+
     try:
-        reader = AnyReader([p], default_typestore=typestore(ros1=p.suffix == ".bag"))
+        reader = AnyReader([src], default_typestore=typestore(ros1=p.suffix == ".bag"))
         reader.open()
     except Exception as exc:  # rosbags raises several reader error types
         raise LoadError(
@@ -172,9 +262,10 @@ def read_bag(
                 raise LoadError(f"{topic!r} has type {topics[topic]!r}; expected {msgtype}")
         wanted = [c for c in reader.connections if c.topic == topic_js or c.topic in cmd_topics]
         for conn, t_ns, raw in reader.messages(connections=wanted):
-            msg = reader.deserialize(raw, conn.msgtype)
+            msg = reader.deserialize(decode(raw), conn.msgtype)
             if conn.topic == topic_js:
                 js_t.append(_stamp_ns(msg.header.stamp) if stamps == "header" else int(t_ns))
+                js_recv.append(int(t_ns))
                 js_rows.append(_joint_state_row(msg, len(js_t) - 1, p))
             else:
                 cmd_rows.extend(_commands(conn.msgtype, msg, int(t_ns), p))
@@ -186,31 +277,6 @@ def read_bag(
         ) from exc
     finally:
         reader.close()
-    if len(js_t) < 2:
-        raise LoadError(f"{str(p)!r}: {topic_js!r} has {len(js_t)} message(s); need at least 2")
-    t_ns = np.array(js_t, dtype=np.int64)
-    t0 = int(t_ns[0])
-    table = np.array(js_rows)
-    commands = None
-    if cmd_rows:
-        cmd_rows.sort(key=lambda r: r[0])  # stable: the order within one message is kept
-        c_ns = np.array([r[0] for r in cmd_rows], dtype=np.int64)
-        m = len(cmd_rows)
-        commands = CommandLog(
-            time=(c_ns - t0) / 1e9,
-            joint=np.array([r[1] for r in cmd_rows], dtype=np.int64),
-            position=np.array([r[2] for r in cmd_rows]),
-            moving_time=np.full(m, float(moving_time)),
-            accel_time=np.full(m, float(accel_time)),
-        )
-    return JointLog(
-        time=(t_ns - t0) / 1e9,
-        q=table[:, :5],
-        gripper=table[:, 5],
-        fingers=table[:, 6:8],
-        commands=commands,
-        source=str(p),
-    )
 
 
 def _joint_state_row(msg: Any, row: int, path: Path) -> list[float]:
@@ -289,6 +355,7 @@ def write_bag(
     fmt: str = "ros2-sqlite3",
     robot_name: str = "rx150",
     start_ns: int = 1_700_000_000_000_000_000,
+    compression: str = "none",
 ) -> Path:
     """Write ``log`` as a ROS bag: joint states and, if any, the commands.
 
@@ -302,9 +369,16 @@ def write_bag(
         fmt: One of ``BAG_FORMATS``.
         robot_name: Topic namespace.
         start_ns: Bag time of the log's t = 0 (ns since the epoch).
+        compression: ROS 2 only, one of ``COMPRESSIONS`` (``chunks``: ``ros2-mcap`` only).
     """
     if fmt not in BAG_FORMATS:
         raise ConfigError(f"fmt must be one of {BAG_FORMATS}; got {fmt!r}")
+    if compression not in COMPRESSIONS:
+        raise ConfigError(f"compression must be one of {COMPRESSIONS}; got {compression!r}")
+    if (compression != "none" and fmt == "ros1") or (
+        compression == "chunks" and fmt != "ros2-mcap"
+    ):
+        raise ConfigError(f"compression {compression!r} is not available for fmt {fmt!r}")
     _rosbags()
     ros1 = fmt == "ros1"
     store = typestore(ros1=ros1)
@@ -319,6 +393,13 @@ def write_bag(
 
         plugin = StoragePlugin.MCAP if fmt == "ros2-mcap" else StoragePlugin.SQLITE3
         writer = Writer(out, version=9, storage_plugin=plugin)
+        if compression != "none":
+            from rosbags.rosbag2 import CompressionFormat, CompressionMode
+
+            mode = {"file": CompressionMode.FILE, "message": CompressionMode.MESSAGE}.get(
+                compression, CompressionMode.STORAGE
+            )
+            writer.set_compression(mode, CompressionFormat.ZSTD)
         serialize = store.serialize_cdr
     types = store.types
     ns = f"/{robot_name.strip('/')}"

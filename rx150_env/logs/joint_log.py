@@ -50,12 +50,15 @@ MAX_LOG_DURATION_S = 4 * 3600.0
 #: also exceed ``_GAP_FACTOR`` times the median sample period to count).
 MAX_GAP_S = 2.0
 _GAP_FACTOR = 50.0
+_CLOCK_MARGIN_S = 1.0
 
 
 def check_log_times(log: JointLog, max_gap: float = MAX_GAP_S) -> JointLog:
     """Refuse a log whose stamps span more than ``MAX_LOG_DURATION_S`` (before anything is
     sized by them) or that has a hole: a gap over ``max_gap`` s and over 50 median sample
-    periods (a recorder that stopped, a bag of two sessions). Returns ``log``.
+    periods (a recorder that stopped, a bag of two sessions); or whose commands all lie
+    outside the joint states' time range (another clock: they would never be applied).
+    Returns ``log``.
 
     Raises:
         LoadError: naming the rows, the times and the option that allows it.
@@ -76,6 +79,18 @@ def check_log_times(log: JointLog, max_gap: float = MAX_GAP_S) -> JointLog:
             f"(t = {t[i]:.6g} s) and row {i + 1} (t = {t[i + 1]:.6g} s); split the log there, "
             f"or allow gaps up to S s with --max-gap S (max_gap; now {float(max_gap):g} s)"
         )
+    c = log.commands
+    if c is not None and len(c):
+        # Commands on another clock than the joint states would all fall outside the run and
+        # never be applied: refuse rather than replay a log whose commands are silently lost.
+        near = (c.time >= t[0] - _CLOCK_MARGIN_S) & (c.time <= t[-1] + _CLOCK_MARGIN_S)
+        if not near.any():
+            raise LoadError(
+                f"{log.source}: none of the {len(c)} commands (stamps {c.time[0]:.6g}.."
+                f"{c.time[-1]:.6g} s) falls within the joint states' time range ({t[0]:.6g}.."
+                f"{t[-1]:.6g} s): the two are on different clocks (bags: --stamps bag uses the "
+                "one receive clock both share)"
+            )
     return log
 
 

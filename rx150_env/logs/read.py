@@ -11,7 +11,7 @@ from pathlib import Path
 from rx150_env.errors import LoadError
 from rx150_env.logs.bags import is_bag, read_bag
 from rx150_env.logs.csv import read_csv
-from rx150_env.logs.joint_log import MAX_GAP_S, JointLog, check_log_times
+from rx150_env.logs.joint_log import MAX_GAP_S, MAX_LOG_BYTES, JointLog, check_log_times
 
 __all__ = ["read_log"]
 
@@ -26,6 +26,7 @@ def read_log(
     max_gap: float = MAX_GAP_S,
     topic: str | None = None,
     commands: str | None = None,
+    max_bytes: int = MAX_LOG_BYTES,
 ) -> JointLog:
     """Read a joint log from any supported source, chosen by what ``path`` is.
 
@@ -45,6 +46,8 @@ def read_log(
         topic: Bags: the joint-state topic (default ``/<robot_name>/joint_states``).
         commands: Bags: the namespace of the command topics (default
             ``/<robot_name>/commands``).
+        max_bytes: Bags: most bytes a compressed bag may decompress to (checked before or
+            while decompressing; ``rx150_env.logs.compression``).
 
     Raises:
         LoadError: the path does not exist or is none of the above, or the log is invalid.
@@ -60,7 +63,7 @@ def read_log(
         else max_gap
     )
     return check_log_times(
-        _read(p, robot_name, moving_time, accel_time, stamps, topic, commands), max_gap
+        _read(p, robot_name, moving_time, accel_time, stamps, topic, commands, max_bytes), max_gap
     )
 
 
@@ -72,6 +75,7 @@ def _read(
     stamps: str,
     topic: str | None,
     commands: str | None,
+    max_bytes: int,
 ) -> JointLog:
     if p.is_file() and p.suffix in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
         p = p.parent
@@ -84,6 +88,7 @@ def _read(
             accel_time=accel_time,
             topic=topic,
             commands=commands,
+            max_bytes=max_bytes,
         )
     if p.is_dir() and (p / "joints.csv").is_file():
         cmds = p / "commands.csv"
