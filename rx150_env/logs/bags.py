@@ -136,8 +136,9 @@ def read_bag(
     Raises:
         LoadError: a compressed part past ``max_bytes``; not a bag, a truncated or corrupt
             bag, no joint-state topic (the message lists the topics there are), a joint-state
-            message without an arm joint (names the joints it has), an unknown command group or joint, duplicate or decreasing
-            stamps, NaN.
+            message without an arm joint (names the joints it has), an unknown command group
+            or joint, duplicate or decreasing stamps, NaN; with ``stamps="header"``, header and
+            receive clocks that do not run together.
     """
     p = Path(path)
     if stamps not in STAMPS:
