@@ -16,21 +16,41 @@ JSON_HELP = "print one JSON object instead of a table"
 
 
 def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
-    from rx150_env.logs import read_log
+    import warnings
 
-    return [
-        read_log(
-            p,
-            args.robot_name,
-            moving_time=args.moving_time,
-            accel_time=args.accel_time,
-            stamps=args.stamps,
-            max_gap=args.max_gap,
-            topic=args.topic,
-            commands=args.commands,
+    from rx150_env.logs import read_log
+    from rx150_env.logs.timing import ProfileWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ProfileWarning)
+        logs = [
+            read_log(
+                p,
+                args.robot_name,
+                moving_time=args.moving_time,
+                accel_time=args.accel_time,
+                stamps=args.stamps,
+                max_gap=args.max_gap,
+                topic=args.topic,
+                commands=args.commands,
+            )
+            for p in paths
+        ]
+    notes = [str(w.message) for w in caught if issubclass(w.category, ProfileWarning)]
+    for w in caught:
+        if not issubclass(w.category, ProfileWarning):
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    for note in notes[:_MAX_NOTES]:
+        print(f"rx150 {args.command}: warning: {note}", file=sys.stderr)
+    if len(notes) > _MAX_NOTES:
+        print(
+            f"rx150 {args.command}: warning: {len(notes) - _MAX_NOTES} more move(s) do not fit",
+            file=sys.stderr,
         )
-        for p in paths
-    ]
+    return logs
+
+
+_MAX_NOTES = 5
 
 
 def _seconds(text: str, flag: str) -> float:
@@ -152,6 +172,7 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
         fit=args.fit,
         moving_time=_or_default(args.moving_time, "moving"),
         accel_time=_or_default(args.accel_time, "accel"),
+        setpoint=args.setpoint,
         max_iter=args.max_iter,
         nthread=args.threads,
         verbose=args.verbose or show_progress(args),  # a line per iteration on stderr
@@ -214,22 +235,39 @@ def _cmd_excite(args: argparse.Namespace) -> int:
     return 0
 
 
+def _setpoint_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--setpoint",
+        default="equilibrium",
+        choices=["equilibrium", "logged"],
+        help="servo setpoints start holding the logged pose against gravity (a real arm at "
+        "rest; default) or at the logged pose (a simulation reset to a keyframe, as rx150 "
+        "run-script starts)",
+    )
+
+
 def _log_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot-name", default="rx150", help="bag topic namespace (default rx150)")
     p.add_argument(
         "--moving-time",
         type=float,
         default=float("nan"),
-        help="profile moving time (s) of goals the log does not time (bags; default 2.0)",
+        help="profile moving time (s) of goals the log does not time (bags; default: inferred "
+        "from the motion, or a timing.json beside the log; 2.0 where neither)",
     )
     p.add_argument(
         "--accel-time",
         type=float,
         default=float("nan"),
-        help="profile acceleration time (s) of goals the log does not time (default 0.3)",
+        help="profile acceleration time (s) of goals the log does not time (default: as "
+        "--moving-time; 0.3)",
     )
     p.add_argument(
-        "--stamps", default="bag", choices=["bag", "header"], help="bag time stamps to use"
+        "--stamps",
+        default="bag",
+        choices=["bag", "header"],
+        help="bag time stamps to use: receive time (default) or the joint states' header "
+        "stamps (commands are mapped onto that clock)",
     )
     p.add_argument(
         "--max-gap",
@@ -273,13 +311,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("log", help="bag, joints.csv or log folder")
     p.add_argument("--params", help="params.yaml from rx150 sysid (default: shipped model)")
     p.add_argument("--out", help="write replay.png and replay.json here")
-    p.add_argument(
-        "--setpoint",
-        default="equilibrium",
-        choices=["equilibrium", "logged"],
-        help="servo setpoints start holding the logged pose against gravity (a real arm at "
-        "rest; default) or at the logged pose (a simulation reset to a keyframe)",
-    )
+    _setpoint_option(p)
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     _log_options(p)
     handlers["replay"] = _cmd_replay
@@ -295,6 +327,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         help="replace an --out that is not a params file written by sysid (never an input)",
     )
     p.add_argument("--initial", help="params.yaml to start from (default: shipped model)")
+    _setpoint_option(p)
     p.add_argument(
         "--fit",
         nargs="+",

@@ -12,6 +12,7 @@ from rx150_env.errors import LoadError
 from rx150_env.logs.bags import is_bag, read_bag
 from rx150_env.logs.csv import read_csv
 from rx150_env.logs.joint_log import MAX_GAP_S, MAX_LOG_BYTES, JointLog, check_log_times
+from rx150_env.logs.timing import resolve_profiles
 
 __all__ = ["read_log"]
 
@@ -38,8 +39,11 @@ def read_log(
     Args:
         path: The log.
         robot_name: Bags: the Interbotix namespace of the topics.
-        moving_time, accel_time: Bags: the profile times to record with every command (a
-            bag does not hold them); NaN: unknown.
+        moving_time, accel_time: Profile times of the commands the log does not time (a bag
+            times none): used for those a timing file beside the log does not time, and
+            checked against the motion; NaN: inferred from the motion
+            (``rx150_env.logs.timing.resolve_profiles``; a ``ProfileWarning`` per move whose
+            motion does not fit).
         stamps: Bags: ``"bag"`` (receive time) or ``"header"`` (joint-state header stamps).
         max_gap: Largest gap between samples (s) accepted (``check_log_times``); ``inf``:
             any (the total span is bounded all the same).
@@ -62,16 +66,13 @@ def read_log(
         if (max_gap != float("inf"))
         else max_gap
     )
-    return check_log_times(
-        _read(p, robot_name, moving_time, accel_time, stamps, topic, commands, max_bytes), max_gap
-    )
+    log = check_log_times(_read(p, robot_name, stamps, topic, commands, max_bytes), max_gap)
+    return resolve_profiles(log, p, moving_time, accel_time)
 
 
 def _read(
     p: Path,
     robot_name: str,
-    moving_time: float,
-    accel_time: float,
     stamps: str,
     topic: str | None,
     commands: str | None,
@@ -84,8 +85,6 @@ def _read(
             p,
             robot_name,
             stamps=stamps,
-            moving_time=moving_time,
-            accel_time=accel_time,
             topic=topic,
             commands=commands,
             max_bytes=max_bytes,

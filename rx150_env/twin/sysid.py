@@ -237,11 +237,15 @@ def replay_error(
     *,
     moving_time: float = DEFAULT_MOVING_TIME,
     accel_time: float = DEFAULT_ACCEL_TIME,
+    setpoint: str = "equilibrium",
     scene: str = "scene",
 ) -> list[ReplayResult]:
     """Replay every log with ``params``; the results carry the errors."""
     base = load_model(scene)
-    return [ReplayPlan(log, base, moving_time, accel_time).replay(base, params) for log in logs]
+    return [
+        ReplayPlan(log, base, moving_time, accel_time, setpoint).replay(base, params)
+        for log in logs
+    ]
 
 
 def identify(
@@ -253,6 +257,7 @@ def identify(
     fit: Sequence[str] = FIT_GROUPS,
     moving_time: float = DEFAULT_MOVING_TIME,
     accel_time: float = DEFAULT_ACCEL_TIME,
+    setpoint: str = "equilibrium",
     max_iter: int = 30,
     nthread: int = 2,
     scene: str = "scene",
@@ -268,6 +273,9 @@ def identify(
             ``default_bounds(nominal)``).
         fit: Groups to fit (of ``FIT_GROUPS``); the others stay at ``initial``.
         moving_time, accel_time: Profile times for goals the logs do not time (bags).
+        setpoint: Where the servo setpoints start (``replay.SETPOINTS``): ``"equilibrium"``
+            (a real arm at rest) or ``"logged"`` (a simulation reset with ``ctrl = qpos``, as
+            ``rx150 run-script`` starts: on its logs the fit can reach zero error).
         max_iter: Optimiser iteration limit.
         nthread: Simulation threads.
         scene: Shipped model to simulate.
@@ -305,7 +313,7 @@ def identify(
             f"initial {names[i]} = {x0[i]:g} is outside its bounds [{lo[i]:g}, {hi[i]:g}]"
         )
     free = np.array([n.split(".")[0] in fit for n in names])
-    plans = [ReplayPlan(log, base, moving_time, accel_time) for log in logs]
+    plans = [ReplayPlan(log, base, moving_time, accel_time, setpoint) for log in logs]
     problem = _Problem(plans, base, x0, free, lo, hi, nthread)
     z0 = (x0[free] - lo[free]) / (hi[free] - lo[free])
     t0 = time.perf_counter()
@@ -321,7 +329,12 @@ def identify(
     )
     wall = time.perf_counter() - t0
     params = problem.params(z)
-    kw = {"moving_time": moving_time, "accel_time": accel_time, "scene": scene}
+    kw = {
+        "moving_time": moving_time,
+        "accel_time": accel_time,
+        "setpoint": setpoint,
+        "scene": scene,
+    }
     before = replay_error(logs, nominal, **kw)
     after = replay_error(logs, params, **kw)
     errors = {

@@ -17,11 +17,12 @@ It never shadows a real install: if any of those packages is importable already,
 stops (unless ``force_sim``). In lockstep the script's ``time.sleep`` (however imported) runs the
 simulation. The script's exit status and exceptions pass through; a script that runs past
 ``max_sim_time`` is stopped with a message. ``log_dir`` receives ``calls.jsonl`` and the joint
-log (``joints.csv`` + ``commands.csv``, ``rx150_env.logs``; one sub-folder per robot name when
-a script drives several arms). The folder is written beside its target and renamed into place
-when complete (``rx150_env.yaml_io.staged_folder``): a folder that holds an earlier run-script log
-is replaced whole, one that holds anything else is refused before the script runs, so a log
-never mixes two runs.
+log (``joints.csv`` + ``commands.csv``, ``rx150_env.logs``, and ``timing.json``: every
+goal's profile times, which a bag recorded of the same run lacks, ``rx150_env.logs.timing``;
+one sub-folder per robot name when a script drives several arms). The folder is written
+beside its target and renamed into place when complete (``rx150_env.yaml_io.staged_folder``):
+a folder that holds an earlier run-script log is replaced whole, one that holds anything else
+is refused before the script runs, so a log never mixes two runs.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ from rx150_env.interbotix.sim.session import (
     open_session,
 )
 from rx150_env.logs import write_csv
+from rx150_env.logs.timing import TIMING_FILE, write_timing
 from rx150_env.sim.table_scene import TABLE_SCENE
 from rx150_env.yaml_io import check_replaceable, staged_folder, write_json
 
@@ -783,7 +785,8 @@ def check_place(place: Any, name: str = "place") -> tuple[float, float]:
 
 #: The owner recorded in a run-script log folder's marker (``rx150_env.yaml_io.OUTPUT_MARKER``).
 LOG_OWNER = "rx150 run-script"
-_LOG_FILES = {"calls.jsonl", "joints.csv", "commands.csv", "objects.json", "video.mp4", "video.gif"}
+_JOINT_LOG_FILES = {"joints.csv", "commands.csv", TIMING_FILE}
+_LOG_FILES = {"calls.jsonl", "objects.json", "video.mp4", "video.gif", *_JOINT_LOG_FILES}
 
 
 def is_run_script_log(folder: Path) -> bool:
@@ -794,7 +797,7 @@ def is_run_script_log(folder: Path) -> bool:
         return False
     for e in entries:
         if e.is_dir():
-            if not {c.name for c in e.iterdir()} <= {"joints.csv", "commands.csv"}:
+            if not {c.name for c in e.iterdir()} <= _JOINT_LOG_FILES:
                 return False
         elif e.name not in _LOG_FILES:
             return False
@@ -815,4 +818,6 @@ def _write_logs(session: SimSession, out: Path, script: Path) -> Path:
             print(f"rx150 run-script: no joint log for {name!r}: no time passed", file=sys.stderr)
             continue
         write_csv(log, target)
+        if log.commands is not None:  # each goal's profile times, for a bag of the same run
+            write_timing(log.commands, target / TIMING_FILE)
     return out
