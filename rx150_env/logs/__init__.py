@@ -4,7 +4,8 @@
 ``joints.csv`` / ``commands.csv`` form), ``bags`` (ROS 1 and ROS 2 bags through ``rosbags``,
 imported only when a bag is read), ``compression`` (compressed bags decompressed within a
 byte budget), ``timing`` (each move's profile times: a ``timing.json`` or inferred from the
-motion) and ``read`` (``read_log``: any source, chosen by what the path is). The public names are re-exported here.
+motion) and ``read`` (``read_log``: any source, chosen by what the path is). The public
+names are re-exported here.
 
 May import: ``rx150_env.arm``, ``rx150_env.errors``, ``rx150_env.yaml_io``. Never MuJoCo,
 Gymnasium or torch.
