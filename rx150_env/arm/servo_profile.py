@@ -272,6 +272,16 @@ class ServoProfile:
         """Time after which every joint holds its goal (``-inf`` before any move)."""
         return self._end
 
+    def peak_speed(self, joints: int | Sequence[int] | None = None) -> FloatArray:
+        """Peak speed (rad/s) of the moves last written to ``joints`` (None: all), from rest:
+        ``|d| / (T - ta)``; ``inf`` for a step (``T = 0``) that moves, 0 where nothing moves."""
+        idx = self._index(joints)
+        d = np.abs(self._q1[idx] - self._q0[idx])
+        T, ta = self._T[idx], self._ta[idx]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.where(T > 0.0, d / (T - ta), np.inf)
+        return np.where(d > 0.0, v, 0.0)
+
     def moving(self, t: float) -> bool:
         """Whether any joint's profile is still under way at time ``t``."""
         return t < self._end

@@ -38,6 +38,12 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="write the constructor's moving/accel time at start-up on ROS 2 too",
     )
+    p.add_argument(
+        "--no-speed-limit",
+        action="store_true",
+        help="let the simulated servos follow any profile, steps included, however fast (by "
+        "default they turn no faster than their motors can)",
+    )
     p.add_argument("--force-sim", action="store_true", help="run even if real ROS is importable")
     p.add_argument(
         "--params", metavar="P", help="identified parameters (rx150 sysid's params.yaml)"
@@ -162,6 +168,7 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         as_model=args.as_model,
         ik=args.ik,
         startup_quirks=not args.no_startup_quirks,
+        speed_limit=not args.no_speed_limit,
         max_sim_time=args.max_sim_time,
         params=args.params,
     )

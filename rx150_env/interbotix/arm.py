@@ -174,12 +174,41 @@ class InterbotixArmXSInterface:
         else:
             self.moving_time, self.accel_time = moving_time, accel_time
         self.set_trajectory_time(moving_time, accel_time)
+        if self._generation == "ros2" and self._sim.options.startup_quirks:
+            self._warn_unapplied_times(moving_time, accel_time)
         logger.info(
             f"\n\tArm Group Name: {self.group_name}"
             f"\n\tMoving Time: {self.moving_time:.2f} seconds"
             f"\n\tAcceleration Time: {self.accel_time:.2f} seconds"
             "\n\tDrive Mode: Time-Based-Profile"
         )
+
+    def _warn_unapplied_times(self, moving_time: float, accel_time: float) -> None:
+        """Warn once when the ROS 2 constructor's times differ from what the servos hold
+        (API.md §4: the real constructor caches them, so they are never written)."""
+        drv = self.core._driver
+        held = [
+            drv.get_registers("group", self.group_name, reg)[0] / 1000.0
+            for reg in ("Profile_Velocity", "Profile_Acceleration")
+        ]
+        given = (moving_time, accel_time)
+        names = ("moving_time", "accel_time")
+        off = [k for k in range(2) if int(given[k] * 1000) != int(held[k] * 1000)]
+        if not off:
+            return
+        asked = " and ".join(f"{names[k]}={given[k]:g} s" for k in off)
+        kept = " and ".join(f"{held[k]:g} s" for k in off)
+        msg = (
+            f"{asked} given to the ROS 2 InterbotixManipulatorXS constructor do(es) not reach "
+            f"the servos (a quirk of the real ROS 2 API, reproduced): they keep {kept} from "
+            f"the motor config while the API waits and checks speeds with {asked}, until a "
+            f"call passes another time. Apply them with bot.arm.set_trajectory_time("
+            f"{held[0]:g}, {held[1]:g}) then bot.arm.set_trajectory_time({given[0]:g}, "
+            f"{given[1]:g}) (it writes only values that differ from the ones it holds)"
+        )
+        if msg not in self._sim.warnings:
+            self.core.get_logger().warning(msg)
+            self._sim.warn(msg, log=False)
 
     # ----- helpers of the real API --------------------------------------------------------
     def _joint_names(self) -> tuple[str, ...]:

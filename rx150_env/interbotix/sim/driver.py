@@ -16,6 +16,15 @@ their joint states. Here the same duties act on a MuJoCo model (``rx150_env.sim.
   the servo cannot run raises ``ConfigError`` naming the mode, the motor and what is allowed.
 * **Position mode**: each goal starts the servo's time-based profile (``ServoProfile``) and the
   MuJoCo position actuator tracks the profile position at every physics step.
+* **Speed and torque limits** (``speed_limit``, on by default): a profile faster than the
+  motor can turn (``Profile_Velocity`` 0 is a step; a short move over a long way) is followed at
+  no more than the motor can turn: the actuator's setpoint chases the profile along the
+  motor's torque-speed line (``NO_LOAD_SPEED`` unloaded: XM430-W350 46 rpm = 4.82 rad/s,
+  XL430-W250 61 rpm = 6.39 rad/s at 12 V, FACTS.md §4; less under load), as the real motor
+  at full PWM lags its servo's reference. The torque
+  is capped at the stall torque (4.1 / 1.5 N m, the MJCF ``forcerange``) in every mode. Moves
+  within the limits are untouched (the same physics step for step); capped ones are reported
+  (``speed_cap_report``) and ``rx150 run-script`` warns.
 * **PWM mode**: a voltage-driven DC motor, ``torque = PWM/885 * stall - k_emf * speed`` (stall
   and back-EMF constants of the XM430-W350 / XL430-W250 at 12 V, FACTS.md §9). The gripper's horn
   torque becomes finger force through the crank's mean lever arm (22 mm of finger travel over
@@ -61,6 +70,7 @@ __all__ = [
     "finger_to_horn",
     "horn_to_finger",
     "robot_info",
+    "NO_LOAD_SPEED",
 ]
 
 #: Motors in the motor config's ``joint_order``.
@@ -84,6 +94,14 @@ GRIPPER_MODES = ("pwm", "position", "linear_position")
 _POSITION_LIKE = ("position", "ext_position", "current_based_position", "linear_position")
 
 _XM430 = ("waist", "shoulder", "elbow")
+#: No-load speed (rad/s) of each arm joint's motor at 12 V (FACTS.md §4, ROBOTIS datasheets):
+#: XM430-W350 46 rpm (waist, shoulder, elbow), XL430-W250 61 rpm (wrist_angle, wrist_rotate).
+NO_LOAD_SPEED = (4.82, 4.82, 4.82, 6.39, 6.39)
+_SERVO_NAME = ("XM430-W350",) * 3 + ("XL430-W250",) * 2
+#: How fast a capped setpoint may change speed, in no-load speeds per second (reaching full
+#: speed in 1/_CAP_ACCEL s).
+_CAP_ACCEL = 10.0
+_CAP_FLOOR = 0.2
 _STALL = np.array([4.1, 4.1, 4.1, 1.5, 1.5, 1.5])  # N m at 12 V
 _K_EMF = np.array([0.85, 0.85, 0.85, 0.23, 0.23, 0.23])  # N m s/rad = stall / no-load speed
 _K_T = 4.1 / 2300.0  # XM430-W350: N m per mA
@@ -257,6 +275,8 @@ class SimulatedXSDriver:
         start_pose: ``"sleep"`` (the driver's sleep positions, where the arm rests at power-on
             and where Interbotix's own simulator starts) or ``"home"``.
         record: Keep a 100 Hz joint log (``joint_log()``).
+        speed_limit: Follow position profiles no faster than the motors' no-load speed
+            (``NO_LOAD_SPEED``); False feeds the profile to the servos however fast it is.
 
     Thread safety: every public method takes ``self.lock``; a real-time clock steps the physics
     from its own thread under the same lock.
@@ -269,6 +289,7 @@ class SimulatedXSDriver:
         start_pose: str = "sleep",
         record: bool = True,
         model: mujoco.MjModel | None = None,
+        speed_limit: bool = True,
     ) -> None:
         if start_pose not in ("sleep", "home"):
             raise ConfigError(f"start_pose must be one of ('sleep', 'home'); got {start_pose!r}")
@@ -317,6 +338,12 @@ class SimulatedXSDriver:
         self._goal = np.zeros(6)  # the goal register of the active mode, in SI units
         self._pending: list[tuple[float, NDArray[np.intp], NDArray]] = []  # trajectory points
         self._steps = 0
+        self.speed_limit = bool(speed_limit)
+        self._vmax = np.array(NO_LOAD_SPEED)
+        self._capping = False  # a profile is faster than a motor: the setpoint chases it
+        self._setpoint_vel = np.zeros(5)  # the chasing setpoints' speeds (rad/s)
+        # Per arm joint whose moves were capped: [moves, peak commanded speed, peak measured].
+        self.capped: dict[int, list[float]] = {}
         self.record = record
         self._rec = _Recorder()
         for i in range(6):
@@ -353,7 +380,9 @@ class SimulatedXSDriver:
         while self._steps < end:
             k0 = self._steps
             n = min(end - k0, self._log_every - k0 % self._log_every)
-            if prof.size and k0 * dt < profile.end_time:
+            if self._capping and prof.size:
+                self._capped_steps(k0, n)
+            elif prof.size and k0 * dt < profile.end_time:
                 if full:  # the common case: plain lists into a slice, no numpy per step
                     position = profile._position_list
                     for k in range(k0, k0 + n):
@@ -374,6 +403,72 @@ class SimulatedXSDriver:
                         f"physics diverged at t = {self.time:.3f} s (robot {self.robot_name!r})"
                     )
                 self._sample()
+
+    def _capped_steps(self, k0: int, n: int) -> None:
+        """``n`` physics steps from step ``k0`` with each profiled joint's setpoint chasing
+        its profile position at no more than the motor's no-load speed.
+
+        The chase is a second-order rate limiter: speed at most the motor's torque-speed line
+        (``NO_LOAD_SPEED`` unloaded, less under load), speed changes at most ``_CAP_ACCEL``
+        no-load speeds per second, braking in time to stop on the profile. A setpoint that
+        jumped to full speed at once would leave the position servo behind and make it
+        overshoot the speed it should hold.
+        """
+        m, d, dt, profile = self.model, self.data, self.dt, self.profile
+        prof, act = self._prof_idx, self._prof_act
+        vmax, amax = self._vmax[prof], _CAP_ACCEL * self._vmax[prof]
+        dv = amax * dt
+        capped = [i for i in prof if i in self.capped]
+        vel = self._vadr[capped]
+        sv = self._setpoint_vel[prof]
+        for k in range(k0, k0 + n):
+            target = profile.position(k * dt)[prof]
+            cur = d.ctrl[act]
+            gap = target - cur
+            # The speed that still stops on the target, at most vmax; reached at most dv a step.
+            # The motor's torque-speed line: driving a load, it turns at most
+            # no-load speed * (1 - torque / stall) (never below _CAP_FLOOR of it, so a joint
+            # pushing at stall still creeps on instead of locking the model).
+            load = np.maximum(0.0, d.actuator_force[act] * np.sign(gap)) / _STALL[prof]
+            vlim = vmax * np.maximum(_CAP_FLOOR, 1.0 - load)
+            want = np.sign(gap) * np.minimum(vlim, np.sqrt(2.0 * amax * np.abs(gap)))
+            sv = np.clip(want, sv - dv, sv + dv)
+            step_ = sv * dt
+            done = np.abs(gap) <= np.abs(step_)
+            # Where the motor keeps up, the exact profile position (no rounding added).
+            d.ctrl[act] = np.where(done, target, cur + step_)
+            sv = np.where(done, gap / dt, sv)
+            mujoco.mj_step(m, d)
+            for i, v in zip(capped, np.abs(d.qvel[vel]).tolist(), strict=True):
+                if v > self.capped[i][2]:
+                    self.capped[i][2] = v
+        self._setpoint_vel[prof] = sv
+        t = (k0 + n) * dt
+        if not profile.moving(t) and np.array_equal(d.ctrl[act], profile.goal[prof]):
+            self._capping = False  # every setpoint has caught up: plain stepping again
+            self._setpoint_vel[:] = 0.0
+
+    def speed_cap_report(self) -> str | None:
+        """One line naming the joints whose moves were capped at the motor's speed, with the
+        peak speed their profiles asked for, the limit and the peak reached; None if none."""
+        if not self.capped:
+            return None
+        parts = []
+        for i, (moves, asked, reached) in sorted(self.capped.items()):
+            what = "a step (profile velocity 0)" if math.isinf(asked) else f"{asked:.3g} rad/s"
+            parts.append(
+                f"{ARM_JOINT_NAMES[i]} commanded {what} in {int(moves)} move(s), limit "
+                f"{self._vmax[i]:.3g} rad/s ({_SERVO_NAME[i]} no-load), reached {reached:.3g} rad/s"
+            )
+        return (
+            f"robot {self.robot_name!r}: moves faster than the motors turn were capped: "
+            f"{'; '.join(parts)}. The real arm lags the same way: give them a longer moving_time"
+        )
+
+    def _hold(self, t: float, i: int, q: float) -> None:
+        """Joint ``i``'s profile and setpoint at rest at ``q`` (torque on, mode change)."""
+        self.profile.hold(t, i, q)
+        self.data.ctrl[self._act[i]] = q
 
     # ----- registers and modes -----------------------------------------------------------
     def _motors(self, cmd_type: str, name: str) -> list[int]:
@@ -482,7 +577,7 @@ class SimulatedXSDriver:
                     self.profile.set_times(
                         i, profile_velocity / 1000.0, profile_acceleration / 1000
                     )
-                    self.profile.hold(t, i, q[i])  # the servo keeps its present position
+                    self._hold(t, i, q[i])  # the servo keeps its present position
                 self._configure(i)
 
     def set_registers(self, cmd_type: str, name: str, reg: str, value: int) -> None:
@@ -540,7 +635,7 @@ class SimulatedXSDriver:
             for i in motors:
                 self.registers["Torque_Enable"][i] = int(bool(enable))
                 if i < 5:
-                    self.profile.hold(self.time, i, q[i])
+                    self._hold(self.time, i, q[i])
                 self._configure(i)
 
     def reboot(self, cmd_type: str, name: str, enable: bool, smart_reboot: bool = False) -> None:
@@ -556,6 +651,14 @@ class SimulatedXSDriver:
         if pos:
             sel = [k for k, i in enumerate(idx) if i in pos]
             self.profile.set_goal(t, pos, values[sel])
+            if self.speed_limit:
+                peak = self.profile.peak_speed(pos)
+                for i, v in zip(pos, peak.tolist(), strict=True):
+                    if v > self._vmax[i]:
+                        self._capping = True
+                        c = self.capped.setdefault(int(i), [0, 0.0, 0.0])
+                        c[0] += 1
+                        c[1] = max(c[1], v)
             if self.record:
                 for k, i in zip(sel, pos, strict=True):
                     self._rec.cmd_time.append(t)

@@ -680,6 +680,8 @@ def run_script(
                 print(f"rx150 run-script: video {written}", file=sys.stderr)
             if summary:
                 print(session.calls.summary(), file=sys.stderr)
+                for line in session.summary_warnings():
+                    print(f"rx150 run-script: warning: {line}", file=sys.stderr)
                 _print_objects(objects)
                 if out is not None:
                     print(f"rx150 run-script: logs in {out}", file=sys.stderr)

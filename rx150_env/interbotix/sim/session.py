@@ -76,6 +76,9 @@ class SimOptions:
         viewer: In real time, open a passive MuJoCo viewer when a display exists.
         params: Identified parameters of a real arm (``rx150 sysid``'s ``params.yaml`` path or
             a ``ModelParams``) the simulated arms run with; None: the shipped model.
+        speed_limit: The simulated servos follow a position profile no faster than their
+            motors can turn (``SimulatedXSDriver(speed_limit=)``); a capped run is warned
+            about in the summary. False feeds every profile (steps included) as it is.
         driver_factory: Builds the driver of each robot name instead of a simulated one (the
             real arm: ``rx150_env.hardware.xs_driver.hardware_factory(port)``); it needs
             ``realtime`` (the arm keeps wall-clock time), the floor scene and no ``params``.
@@ -92,6 +95,7 @@ class SimOptions:
     params: Any = None
     cube: tuple[float, float] | None = None
     driver_factory: Callable[[str], Any] | None = None
+    speed_limit: bool = True
 
     def __post_init__(self) -> None:
         if self.driver_factory is not None and (
@@ -256,6 +260,25 @@ class SimSession:
         self.warnings: list[str] = []
         self.global_node: Any = None  # ROS 2 create_interbotix_global_node()
 
+    def warn(self, msg: str, log: bool = True) -> None:
+        """Keep ``msg`` (once) for the run summary, and log it as a warning unless ``log`` is
+        False (the caller logged it its own way)."""
+        if msg not in self.warnings:
+            self.warnings.append(msg)
+            if log:
+                _log.warning("%s", msg)
+
+    def summary_warnings(self) -> list[str]:
+        """What the run summary warns about: the session's warnings, then each simulated
+        arm's capped moves (``SimulatedXSDriver.speed_cap_report``)."""
+        lines = list(self.warnings)
+        for drv in self.drivers.values():
+            report = getattr(drv, "speed_cap_report", None)
+            line = report() if report is not None else None
+            if line:
+                lines.append(line)
+        return lines
+
     def resolve_model(self, robot_model: str) -> str:
         """The simulated model that runs ``robot_model`` (or a ``ConfigError`` listing them)."""
         if robot_model in SIMULATED_MODELS:
@@ -265,9 +288,7 @@ class SimSession:
                 f"robot_model {robot_model!r} runs as the simulated {self.options.as_model!r} "
                 "(--as-model): joint counts, limits and reach are the RX150's"
             )
-            if msg not in self.warnings:
-                self.warnings.append(msg)
-                _log.warning("%s", msg)
+            self.warn(msg)
             return self.options.as_model
         raise ConfigError(
             f"robot_model {robot_model!r} is not simulated; simulated models: {SIMULATED_MODELS}. "
@@ -300,6 +321,7 @@ class SimSession:
                 scene=self.options.scene,
                 start_pose=self.options.start_pose,
                 model=model,
+                speed_limit=self.options.speed_limit,
             )
             self.clock.add_driver(drv)
             self.drivers[name] = drv
