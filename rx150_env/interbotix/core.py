@@ -109,7 +109,7 @@ class InterbotixRobotXSCore:
     def joint_states(self) -> ros.JointState:
         """The latest joint states (order: motors, then fingers; index with ``js_index_map``)."""
         names, pos, vel, eff = self._driver.joint_states()
-        stamp = ros.Time(int(self._sim.clock.now() * ros.S_TO_NS))
+        stamp = ros.Time(nanoseconds=int(self._sim.clock.now() * ros.S_TO_NS))
         return ros.JointState(ros.Header(stamp), list(names), pos, vel, eff)
 
     # ----- services ----------------------------------------------------------------------

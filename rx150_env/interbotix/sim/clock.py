@@ -66,20 +66,30 @@ def _sleep_length(seconds: Any) -> float:
 
 
 class _Timer:
-    def __init__(self, period: float, callback: Callable[[], Any], start: float) -> None:
+    def __init__(
+        self, period: float, callback: Callable[[], Any], start: float, oneshot: bool = False
+    ) -> None:
         self.period = period
         self.callback = callback
         self.start = start
         self.count = 1
         self.next = start + period  # start + count * period: no drift from repeated sums
         self.cancelled = False
+        self.oneshot = oneshot
 
     def advance(self) -> None:
         self.count += 1
         self.next = self.start + self.count * self.period
+        if self.oneshot:
+            self.cancelled = True
 
     def cancel(self) -> None:
         self.cancelled = True
+
+    shutdown = cancel  # rospy.Timer's name
+
+    def is_canceled(self) -> bool:
+        return self.cancelled
 
 
 class SimClock:
@@ -133,13 +143,21 @@ class SimClock:
             return min(_time.monotonic() - self._wall0, self.max_sim_time)
         return self._now
 
-    def add_timer(self, period: float, callback: Callable[[], Any]) -> _Timer:
-        """Call ``callback`` every ``period`` simulated seconds; the handle has ``cancel()``."""
+    def add_timer(
+        self, period: float, callback: Callable[[], Any], oneshot: bool = False
+    ) -> _Timer:
+        """Call ``callback`` every ``period`` simulated seconds (once if ``oneshot``); the
+        handle has ``cancel()``."""
         period = check_number(period, "timer period", 0.0, low_open=True, unit="s")
         with self._lock:
-            timer = _Timer(period, callback, self.now())
+            timer = _Timer(period, callback, self.now(), oneshot)
             self._timers.append(timer)
             return timer
+
+    def next_timer_due(self) -> float:
+        """Simulated time at which the next live timer fires (``inf`` if none)."""
+        with self._lock:
+            return min((t.next for t in self._timers if not t.cancelled), default=math.inf)
 
     def _run_until(self, target: float) -> None:
         """Advance every driver to ``target``, firing timers at their times (lockstep core)."""

@@ -11,7 +11,9 @@ does nothing or answers with defaults. ``rx150_env.interbotix.sim.runner`` insta
 from __future__ import annotations
 
 import enum
+import functools
 import logging
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,6 +39,9 @@ __all__ = [
     "QuaternionStamped",
     "Point",
     "Pose",
+    "Parameter",
+    "ParameterNotDeclaredException",
+    "ParameterAlreadyDeclaredException",
 ]
 
 S_TO_NS = 1_000_000_000
@@ -64,18 +69,60 @@ class LoggingSeverity(enum.IntEnum):
     FATAL = 50
 
 
+@functools.total_ordering
 class Duration:
-    """``rclpy.duration.Duration(seconds=..., nanoseconds=...)`` (also the message form)."""
+    """``rclpy.duration.Duration(seconds=..., nanoseconds=...)`` (also the message form), with
+    the arithmetic of the real one: ``+``/``-`` with durations, ``*`` by a number, ordering."""
 
     def __init__(self, seconds: float = 0, nanoseconds: int = 0, *, sec: int = 0, nanosec: int = 0):
         self.nanoseconds = int(seconds * S_TO_NS) + int(nanoseconds) + sec * S_TO_NS + nanosec
         self.sec, self.nanosec = divmod(self.nanoseconds, S_TO_NS)
+
+    @classmethod
+    def _ns(cls, ns: int) -> Duration:
+        return cls(nanoseconds=ns)
 
     def to_msg(self) -> Duration:
         return self
 
     def to_sec(self) -> float:
         return self.nanoseconds / S_TO_NS
+
+    def to_nsec(self) -> int:
+        return self.nanoseconds
+
+    def __add__(self, other: Any) -> Any:
+        if isinstance(other, Time):  # duration + time = time
+            return other + self
+        if not isinstance(other, Duration):
+            return NotImplemented
+        return self._ns(self.nanoseconds + other.nanoseconds)
+
+    def __sub__(self, other: Any) -> Duration:
+        if not isinstance(other, Duration):
+            return NotImplemented
+        return self._ns(self.nanoseconds - other.nanoseconds)
+
+    def __mul__(self, k: Any) -> Duration:
+        if isinstance(k, bool) or not isinstance(k, (int, float)):
+            return NotImplemented
+        return self._ns(int(self.nanoseconds * k))
+
+    __rmul__ = __mul__
+
+    def __neg__(self) -> Duration:
+        return self._ns(-self.nanoseconds)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Duration) and self.nanoseconds == other.nanoseconds
+
+    def __lt__(self, other: Duration) -> bool:
+        if not isinstance(other, Duration):
+            return NotImplemented
+        return self.nanoseconds < other.nanoseconds
+
+    def __hash__(self) -> int:
+        return hash(self.nanoseconds)
 
     def __repr__(self) -> str:
         return f"Duration(nanoseconds={self.nanoseconds})"
@@ -89,15 +136,26 @@ class RospyDuration(Duration):
         self.secs, self.nsecs = self.sec, self.nanosec
 
     @classmethod
+    def _ns(cls, ns: int) -> RospyDuration:
+        return cls(0, ns)
+
+    @classmethod
     def from_sec(cls, seconds: float) -> RospyDuration:
         return cls(seconds)
 
 
-@dataclass
+@functools.total_ordering
 class Time:
-    """A time stamp on the simulation clock."""
+    """A time stamp on the simulation clock: ``rclpy.time.Time(seconds=, nanoseconds=)`` and
+    ``rospy.Time(secs, nsecs)`` (the same positional order), with the real arithmetic:
+    ``time - time`` is a duration, ``time +/- duration`` a time, stamps compare."""
 
-    nanoseconds: int = 0
+    _duration: type[Duration] = Duration
+
+    def __init__(self, seconds: float = 0, nanoseconds: int = 0, **kwargs: Any) -> None:
+        self.nanoseconds = int(seconds * S_TO_NS) + int(nanoseconds)  # clock_type= is ignored
+        self.secs, self.nsecs = divmod(self.nanoseconds, S_TO_NS)
+        self.sec, self.nanosec = self.secs, self.nsecs  # builtin_interfaces/Time fields
 
     def to_msg(self) -> Time:
         return self
@@ -105,9 +163,48 @@ class Time:
     def to_sec(self) -> float:
         return self.nanoseconds / S_TO_NS
 
+    def to_nsec(self) -> int:
+        return self.nanoseconds
+
+    def seconds_nanoseconds(self) -> tuple[int, int]:
+        return self.secs, self.nsecs
+
+    def is_zero(self) -> bool:
+        return self.nanoseconds == 0
+
+    @classmethod
+    def from_sec(cls, seconds: float) -> Time:
+        return cls(0, int(round(seconds * S_TO_NS)))
+
     @classmethod
     def now(cls) -> Time:
-        return cls(int(_clock().now() * S_TO_NS))
+        return cls(0, int(round(_clock().now() * S_TO_NS)))
+
+    def __add__(self, other: Any) -> Time:
+        if not isinstance(other, Duration):
+            return NotImplemented
+        return type(self)(0, self.nanoseconds + other.nanoseconds)
+
+    def __sub__(self, other: Any) -> Any:
+        if isinstance(other, Time):
+            return self._duration._ns(self.nanoseconds - other.nanoseconds)
+        if isinstance(other, Duration):
+            return type(self)(0, self.nanoseconds - other.nanoseconds)
+        return NotImplemented
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Time) and self.nanoseconds == other.nanoseconds
+
+    def __lt__(self, other: Time) -> bool:
+        if not isinstance(other, Time):
+            return NotImplemented
+        return self.nanoseconds < other.nanoseconds
+
+    def __hash__(self) -> int:
+        return hash(self.nanoseconds)
+
+    def __repr__(self) -> str:
+        return f"Time(nanoseconds={self.nanoseconds})"
 
 
 class Logger:
@@ -117,7 +214,50 @@ class Logger:
         self.name = name
 
     # rospy's log calls take printf-style arguments (``loginfo("%d goals", n)``); rclpy's
-    # loggers take keywords only (``once=``, ``throttle_duration_sec=``), ignored here.
+    # loggers take ``once=``, ``throttle_duration_sec=`` and ``skip_first=``, kept per call site
+    # (file and line) as rclpy does, on simulated time.
+    @staticmethod
+    def _site(depth: int) -> tuple[str, int]:
+        f = sys._getframe(depth)
+        return f.f_code.co_filename, f.f_lineno
+
+    def _allowed(
+        self,
+        site: tuple[Any, ...],
+        once: bool = False,
+        throttle: float | None = None,
+        skip_first: bool = False,
+    ) -> bool:
+        """Whether a log call from ``site`` prints now (once / throttled / skip-first)."""
+        if not (once or throttle or skip_first):
+            return True
+        clock = _clock()
+        now = round(clock.now() * S_TO_NS)  # ROS stamps are integer ns: 10 x 0.1 s is 1 s
+        sites = clock.__dict__.setdefault("log_sites", {})  # one session's call sites
+        key = (self.name, *site)
+        last = sites.get(key)
+        sites[key] = now if last is None or throttle else last
+        if last is None:
+            return not skip_first
+        if once:
+            return False
+        if throttle:
+            if now - last >= round(throttle * S_TO_NS):
+                return True
+            sites[key] = last  # the period runs from the last line printed
+            return False
+        return True  # skip_first alone: every call after the first
+
+    def _log_kw(self, level: int, msg: Any, a: tuple[Any, ...], k: dict[str, Any]) -> None:
+        site = self._site(3)
+        if self._allowed(
+            site,
+            once=bool(k.get("once", False)),
+            throttle=k.get("throttle_duration_sec"),
+            skip_first=bool(k.get("skip_first", False)),
+        ):
+            self._emit(level, msg, a)
+
     def _emit(self, level: int, msg: Any, a: tuple[Any, ...]) -> None:
         text = str(msg)
         if a:
@@ -128,21 +268,32 @@ class Logger:
         _log.log(level, "[%s] %s", self.name, text)
 
     def debug(self, msg: Any, *a: Any, **k: Any) -> None:
-        self._emit(logging.DEBUG, msg, a)
+        self._log_kw(logging.DEBUG, msg, a, k)
 
     def info(self, msg: Any, *a: Any, **k: Any) -> None:
-        self._emit(logging.INFO, msg, a)
+        self._log_kw(logging.INFO, msg, a, k)
 
     def warning(self, msg: Any, *a: Any, **k: Any) -> None:
-        self._emit(logging.WARNING, msg, a)
+        self._log_kw(logging.WARNING, msg, a, k)
 
-    warn = warning
+    def warn(self, msg: Any, *a: Any, **k: Any) -> None:
+        self._log_kw(logging.WARNING, msg, a, k)
 
     def error(self, msg: Any, *a: Any, **k: Any) -> None:
-        self._emit(logging.ERROR, msg, a)
+        self._log_kw(logging.ERROR, msg, a, k)
 
     def fatal(self, msg: Any, *a: Any, **k: Any) -> None:
-        self._emit(logging.CRITICAL, msg, a)
+        self._log_kw(logging.CRITICAL, msg, a, k)
+
+    def throttled(self, level: int, period: float, msg: Any, *a: Any) -> None:
+        """rospy's ``log*_throttle(period, msg, *args)`` (called from its wrapper)."""
+        if self._allowed(self._site(3), throttle=float(period)):
+            self._emit(level, msg, a)
+
+    def once(self, level: int, msg: Any, *a: Any) -> None:
+        """rospy's ``log*_once(msg, *args)`` (called from its wrapper)."""
+        if self._allowed(self._site(3), once=True):
+            self._emit(level, msg, a)
 
     def set_level(self, level: Any) -> None:
         pass
@@ -210,6 +361,7 @@ class Node:
         self._logger = Logger(node_name)
         self._clock = Clock()
         self._timers: list[Any] = []
+        self._params: dict[str, Parameter] = {}
 
     def get_name(self) -> str:
         return self._name
@@ -240,11 +392,42 @@ class Node:
     def create_service(self, *a: Any, **k: Any) -> _NoOp:
         return _NoOp()
 
+    def get_namespace(self) -> str:
+        return "/"
+
     def declare_parameter(self, name: str, value: Any = None, *a: Any, **k: Any) -> Any:
-        return _Parameter(name, value)
+        """Declare ``name`` with its default (no launch file overrides it here)."""
+        if name in self._params:
+            raise ParameterAlreadyDeclaredException(f"parameter {name!r} is already declared")
+        self._params[name] = Parameter(name, value)
+        return self._params[name]
+
+    def declare_parameters(self, namespace: str, parameters: list, *a: Any, **k: Any) -> list:
+        out = []
+        for p in parameters:
+            name, value = (p[0], p[1] if len(p) > 1 else None) if isinstance(p, tuple) else (p, None)
+            out.append(self.declare_parameter(f"{namespace}.{name}" if namespace else name, value))
+        return out
+
+    def has_parameter(self, name: str) -> bool:
+        return name in self._params
 
     def get_parameter(self, name: str) -> Any:
-        return _Parameter(name, None)
+        if name not in self._params:
+            raise ParameterNotDeclaredException(f"parameter {name!r} is not declared")
+        return self._params[name]
+
+    def get_parameter_or(self, name: str, alternative_value: Any = None) -> Any:
+        if name in self._params:
+            return self._params[name]
+        return alternative_value if alternative_value is not None else Parameter(name, None)
+
+    def get_parameters(self, names: list[str]) -> list:
+        return [self.get_parameter(n) for n in names]
+
+    def destroy_timer(self, timer: Any) -> bool:
+        timer.cancel()
+        return True
 
     def destroy_node(self) -> None:
         for t in self._timers:
@@ -270,13 +453,60 @@ class Node:
         return future
 
 
+class ParameterNotDeclaredException(Exception):
+    """``rclpy.exceptions.ParameterNotDeclaredException``."""
+
+
+class ParameterAlreadyDeclaredException(Exception):
+    """``rclpy.exceptions.ParameterAlreadyDeclaredException``."""
+
+
 @dataclass
-class _Parameter:
+class Parameter:
+    """``rclpy.parameter.Parameter``: ``.value``, ``.name`` and ``get_parameter_value()``
+    (a ``ParameterValue`` whose ``bool_value`` / ``integer_value`` / ``double_value`` /
+    ``string_value`` / ``*_array_value`` field holds the value)."""
+
     name: str
     value: Any
 
     def get_parameter_value(self) -> Any:
-        return self
+        v = self.value
+        fields = {
+            "bool_value": False,
+            "integer_value": 0,
+            "double_value": 0.0,
+            "string_value": "",
+            "bool_array_value": [],
+            "integer_array_value": [],
+            "double_array_value": [],
+            "string_array_value": [],
+        }
+        if isinstance(v, bool):
+            fields["bool_value"] = v
+        elif isinstance(v, int):
+            fields["integer_value"] = v
+        elif isinstance(v, float):
+            fields["double_value"] = v
+        elif isinstance(v, str):
+            fields["string_value"] = v
+        elif isinstance(v, (list, tuple)) and v:
+            kind = {bool: "bool", int: "integer", float: "double", str: "string"}.get(type(v[0]))
+            if kind:
+                fields[f"{kind}_array_value"] = list(v)
+        return _ParameterValue(**fields)
+
+
+@dataclass
+class _ParameterValue:
+    bool_value: bool
+    integer_value: int
+    double_value: float
+    string_value: str
+    bool_array_value: list
+    integer_array_value: list
+    double_array_value: list
+    string_array_value: list
 
 
 # ----- messages ----------------------------------------------------------------------------

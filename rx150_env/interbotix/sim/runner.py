@@ -179,59 +179,222 @@ class _ServiceStub:
 def _rospy() -> types.ModuleType:
     from rx150_env.interbotix.sim.session import current_session
 
-    def sleep(duration: Any) -> None:
-        secs = duration.to_sec() if hasattr(duration, "to_sec") else float(duration)
-        current_session().clock.sleep(secs)
-
     class ROSException(Exception):
         pass
 
-    class ROSInterruptException(ROSException):
+    class ROSInterruptException(ROSException, KeyboardInterrupt):
         pass
 
-    def timer(period: Any, callback: Any, *a: Any, **k: Any) -> Any:
-        secs = period.to_sec() if hasattr(period, "to_sec") else float(period)
-        return current_session().clock.add_timer(secs, lambda: callback(None))
+    def is_shutdown() -> bool:
+        sim = current_session()
+        return sim.clock.stopped or sim.ros_shutdown is not None
 
-    log = ros.Logger("rospy")
-    exceptions = _module("rospy.exceptions", ROSException=ROSException,
-                         ROSInterruptException=ROSInterruptException)  # fmt: skip
-    time_now = ros.Time.now
+    def _check_running() -> None:
+        # rospy.sleep / Rate.sleep raise ROSInterruptException once the node shut down.
+        if current_session().ros_shutdown is not None:
+            raise ROSInterruptException("ROS shutdown request")
+
+    def sleep(duration: Any) -> None:
+        _check_running()
+        secs = duration.to_sec() if hasattr(duration, "to_sec") else duration
+        current_session().clock.sleep(secs)
+
+    class Rate(ros.Rate):
+        def sleep(self) -> None:
+            _check_running()
+            super().sleep()
 
     class _Time(ros.Time):
-        @classmethod
-        def now(cls) -> ros.Time:
-            return time_now()
+        _duration = ros.RospyDuration
 
+    class TimerEvent:
+        """What a ``rospy.Timer`` callback receives."""
+
+        def __init__(self, last_expected: Any, last_real: Any, expected: Any, real: Any) -> None:
+            self.last_expected, self.last_real = last_expected, last_real
+            self.current_expected, self.current_real = expected, real
+            self.last_duration = None
+
+    class Timer:
+        """``rospy.Timer(period, callback, oneshot=False)`` on the simulation clock."""
+
+        def __init__(self, period: Any, callback: Any, oneshot: bool = False, **k: Any) -> None:
+            secs = period.to_sec() if hasattr(period, "to_sec") else float(period)
+            self._last: Any = None
+
+            def fire() -> None:
+                now = _Time.now()
+                callback(TimerEvent(self._last, self._last, now, now))
+                self._last = now
+
+            self._timer = current_session().clock.add_timer(secs, fire, oneshot=bool(oneshot))
+
+        def shutdown(self) -> None:
+            self._timer.cancel()
+
+        def is_alive(self) -> bool:
+            return not self._timer.cancelled
+
+    def signal_shutdown(reason: str) -> None:
+        sim = current_session()
+        if sim.ros_shutdown is None:
+            sim.ros_shutdown = str(reason)
+            run_shutdown_hooks(sim)
+
+    def on_shutdown(hook: Any) -> None:
+        current_session().shutdown_hooks.append(hook)
+
+    def spin() -> None:
+        clock = current_session().clock
+        while not is_shutdown():
+            clock.sleep(0.1)
+
+    def _param(name: str) -> str:
+        name = str(name)
+        if name.startswith("~"):
+            name = "rx150_sim/" + name[1:]
+        return name.strip("/")
+
+    _unset = object()
+
+    def get_param(name: str, default: Any = _unset) -> Any:
+        params = current_session().params
+        key = _param(name)
+        if key in params:
+            return params[key]
+        nested = {k[len(key) + 1 :]: v for k, v in params.items() if k.startswith(key + "/")}
+        if nested:
+            return nested
+        if default is _unset:
+            raise KeyError(name)  # rospy: a missing parameter without a default
+        return default
+
+    def set_param(name: str, value: Any) -> None:
+        current_session().params[_param(name)] = value
+
+    def has_param(name: str) -> bool:
+        try:
+            get_param(name)
+        except KeyError:
+            return False
+        return True
+
+    def delete_param(name: str) -> None:
+        params = current_session().params
+        key = _param(name)
+        found = [k for k in params if k == key or k.startswith(key + "/")]
+        if not found:
+            raise KeyError(name)
+        for k in found:
+            del params[k]
+
+    def search_param(name: str) -> str | None:
+        return "/" + _param(name) if has_param(name) else None
+
+    def get_param_names() -> list[str]:
+        return ["/" + k for k in current_session().params]
+
+    def wait_for_message(topic: str, topic_type: Any, timeout: float | None = None) -> Any:
+        """A ``joint_states`` topic answers with the simulated arm's state; any other topic
+        has no publisher here: wait out ``timeout`` (simulated) and raise, as rospy does."""
+        sim = current_session()
+        parts = [p for p in str(topic).split("/") if p]
+        if parts and parts[-1] == "joint_states" and sim.drivers:
+            name = parts[0] if len(parts) > 1 else next(iter(sim.drivers))
+            drv = sim.drivers.get(name)
+            if drv is not None:
+                names, pos, vel, eff = drv.joint_states()
+                return ros.JointState(
+                    header=ros.Header(stamp=_Time.now()),
+                    name=list(names),
+                    position=list(pos),
+                    velocity=list(vel),
+                    effort=list(eff),
+                )
+        if timeout is None:
+            _spin_forever()
+        secs = timeout.to_sec() if hasattr(timeout, "to_sec") else float(timeout)
+        sim.clock.sleep(secs)
+        raise ROSException(f"timeout exceeded while waiting for message on topic {topic}")
+
+    log = ros.Logger("rospy")
+    levels = {
+        "debug": logging.DEBUG,
+        "info": logging.INFO,
+        "warn": logging.WARNING,
+        "err": logging.ERROR,
+        "fatal": logging.CRITICAL,
+    }
+
+    def throttled(level: int) -> Any:
+        def f(period: Any, msg: Any, *args: Any) -> None:
+            log.throttled(level, period, msg, *args)
+
+        return f
+
+    def once(level: int) -> Any:
+        def f(msg: Any, *args: Any) -> None:
+            log.once(level, msg, *args)
+
+        return f
+
+    extra_logs = {}
+    for name, level in levels.items():
+        extra_logs[f"log{name}_throttle"] = throttled(level)
+        extra_logs[f"log{name}_once"] = once(level)
+    exceptions = _module("rospy.exceptions", ROSException=ROSException,
+                         ROSInterruptException=ROSInterruptException)  # fmt: skip
     return _module(
         "rospy",
         init_node=lambda *a, **k: None,
         sleep=sleep,
-        Rate=ros.Rate,
+        Rate=Rate,
         Duration=ros.RospyDuration,
         Time=_Time,
-        Timer=timer,
+        Timer=Timer,
+        TimerEvent=TimerEvent,
+        get_rostime=_Time.now,
+        get_time=lambda: current_session().clock.now(),
         loginfo=log.info,
         logwarn=log.warning,
         logerr=log.error,
         logdebug=log.debug,
         logfatal=log.fatal,
-        is_shutdown=lambda: current_session().clock.stopped,
-        on_shutdown=lambda *a, **k: None,
-        signal_shutdown=lambda *a, **k: None,
-        spin=lambda: _spin_forever(),
+        **extra_logs,
+        is_shutdown=is_shutdown,
+        on_shutdown=on_shutdown,
+        signal_shutdown=signal_shutdown,
+        spin=spin,
         Publisher=ros._NoOp,
         Subscriber=ros._NoOp,
         ServiceProxy=ros._NoOp,
         wait_for_service=lambda *a, **k: None,
-        get_param=lambda name, default=None: default,
-        has_param=lambda name: False,
+        wait_for_message=wait_for_message,
+        get_param=get_param,
+        set_param=set_param,
+        has_param=has_param,
+        delete_param=delete_param,
+        search_param=search_param,
+        get_param_names=get_param_names,
         get_name=lambda: "/rx150_sim",
-        get_time=lambda: current_session().clock.now(),
+        get_namespace=lambda: "/",
         exceptions=exceptions,
         ROSException=ROSException,
         ROSInterruptException=ROSInterruptException,
     )
+
+
+def run_shutdown_hooks(session: Any) -> None:
+    """Call rospy's ``on_shutdown`` hooks once each (at ``signal_shutdown`` or when the
+    script ends, as the real node does at process exit)."""
+    hooks, session.shutdown_hooks = session.shutdown_hooks, []
+    for hook in hooks:
+        try:
+            hook()
+        except SimTimeLimit:
+            return
+        except Exception:  # rospy logs a failing hook and goes on
+            traceback.print_exc()
 
 
 def _spin_forever() -> None:
@@ -247,6 +410,12 @@ def _clock_stopped() -> bool:
     from rx150_env.interbotix.sim.session import current_session
 
     return current_session().clock.stopped
+
+
+def _session() -> Any:
+    from rx150_env.interbotix.sim.session import current_session
+
+    return current_session()
 
 
 def _rclpy() -> dict[str, types.ModuleType]:
@@ -272,15 +441,42 @@ def _rclpy() -> dict[str, types.ModuleType]:
             self.nodes.append(node)
 
         def spin(self) -> None:
-            _spin_forever()
+            _spin_ros2()
 
-        def spin_once(self, *a: Any, **k: Any) -> None:
-            pass
+        def spin_once(self, timeout_sec: float | None = None) -> None:
+            _spin_once(timeout_sec)
+
+        def spin_until_future_complete(
+            self, future: Any, timeout_sec: float | None = None
+        ) -> None:
+            _spin_until(future, timeout_sec)
 
         def shutdown(self, *a: Any, **k: Any) -> None:
             pass
 
     state = {"ok": True}
+
+    def _spin_ros2() -> None:
+        # rclpy.spin returns once rclpy.shutdown() is called (from a timer, say).
+        clock = _session().clock
+        while state["ok"]:
+            clock.sleep(0.1)
+
+    def _spin_once(timeout_sec: float | None) -> None:
+        """Wait (simulated) for the next timer, at most ``timeout_sec``; the timer fires."""
+        clock = _session().clock
+        wait = clock.next_timer_due() - clock.now()
+        if timeout_sec is not None and timeout_sec >= 0:
+            wait = min(wait, float(timeout_sec))
+        if wait == math.inf:
+            _spin_forever()  # nothing will ever happen: as rclpy, block (until the limit)
+        clock.sleep(max(0.0, wait))
+
+    def _spin_until(future: Any, timeout_sec: float | None) -> None:
+        clock = _session().clock
+        end = math.inf if timeout_sec is None or timeout_sec < 0 else clock.now() + timeout_sec
+        while not future.done() and clock.now() < end:
+            _spin_once(end - clock.now() if end < math.inf else None)
 
     def init(*a: Any, **k: Any) -> None:
         state["ok"] = True
@@ -301,9 +497,11 @@ def _rclpy() -> dict[str, types.ModuleType]:
             ok=lambda *a, **k: state["ok"] and not _clock_stopped(),
             shutdown=shutdown,
             try_shutdown=shutdown,
-            spin=lambda *a, **k: _spin_forever(),
-            spin_once=lambda *a, **k: None,
-            spin_until_future_complete=lambda *a, **k: None,
+            spin=lambda *a, **k: _spin_ros2(),
+            spin_once=lambda node=None, *a, timeout_sec=None, **k: _spin_once(timeout_sec),
+            spin_until_future_complete=lambda node, future, *a, timeout_sec=None, **k: (
+                _spin_until(future, timeout_sec)
+            ),
             create_node=lambda name, *a, **k: ros.Node(name),
             logging=logging_mod,
         ),
@@ -325,6 +523,12 @@ def _rclpy() -> dict[str, types.ModuleType]:
             "rclpy.utilities", remove_ros_args=lambda args=None: list(args or sys.argv)
         ),
         "rclpy.qos": _module("rclpy.qos", QoSProfile=ros._NoOp),
+        "rclpy.exceptions": _module(
+            "rclpy.exceptions",
+            ParameterNotDeclaredException=ros.ParameterNotDeclaredException,
+            ParameterAlreadyDeclaredException=ros.ParameterAlreadyDeclaredException,
+        ),
+        "rclpy.parameter": _module("rclpy.parameter", Parameter=ros.Parameter),
     }
     for name, mod in mods.items():
         if name != "rclpy":
@@ -713,6 +917,7 @@ def run_script(
         with _installed(shim_modules()), _script_context(path, list(argv or [])):
             with session.clock.patch_time():
                 code = _run_main(path)
+                run_shutdown_hooks(session)  # rospy.on_shutdown hooks, as at process exit
                 threads = _script_threads(before)
                 if threads:  # still under the simulated clock while they finish
                     lingering = [t.name for t in _join_threads(threads, session.clock)]

@@ -259,6 +259,11 @@ class SimSession:
         self.calls = CallLog()
         self.warnings: list[str] = []
         self.global_node: Any = None  # ROS 2 create_interbotix_global_node()
+        # rospy's node state: why it was shut down (signal_shutdown), its on_shutdown hooks,
+        # and the parameter server (get_param / set_param; nothing else serves parameters).
+        self.ros_shutdown: str | None = None
+        self.shutdown_hooks: list[Callable[..., Any]] = []
+        self.params: dict[str, Any] = {}
 
     def warn(self, msg: str, log: bool = True) -> None:
         """Keep ``msg`` (once) for the run summary, and log it as a warning unless ``log`` is
