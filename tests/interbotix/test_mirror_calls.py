@@ -262,4 +262,6 @@ def test_rclpy_logger_once_and_throttle(capsys, tmp_path) -> None:
     ticks = [ln.split()[-1] for ln in err.splitlines() if "tick" in ln]
     assert ticks == ["0", "3", "6", "9"]
     assert sum("only once" in ln for ln in err.splitlines()) == 1
-    assert [ln.split()[-1] for ln in err.splitlines() if "skip" in ln] == [str(i) for i in range(1, 10)]
+    assert [ln.split()[-1] for ln in err.splitlines() if "skip" in ln] == [
+        str(i) for i in range(1, 10)
+    ]

@@ -127,7 +127,10 @@ def test_ros2_constructor_times_that_never_reach_the_servos_are_warned_once(
     for lines in (logged, summary):
         assert len(lines) == 1, err
         assert "moving_time=1.5 s and accel_time=0.75 s" in lines[0]
-        assert "bot.arm.set_trajectory_time(2, 0.3) then bot.arm.set_trajectory_time(1.5, 0.75)" in lines[0]
+        assert (
+            "bot.arm.set_trajectory_time(2, 0.3) then bot.arm.set_trajectory_time(1.5, 0.75)"
+            in lines[0]
+        )
 
 
 @pytest.mark.parametrize(

@@ -405,7 +405,9 @@ class Node:
     def declare_parameters(self, namespace: str, parameters: list, *a: Any, **k: Any) -> list:
         out = []
         for p in parameters:
-            name, value = (p[0], p[1] if len(p) > 1 else None) if isinstance(p, tuple) else (p, None)
+            name, value = (
+                (p[0], p[1] if len(p) > 1 else None) if isinstance(p, tuple) else (p, None)
+            )
             out.append(self.declare_parameter(f"{namespace}.{name}" if namespace else name, value))
         return out
 

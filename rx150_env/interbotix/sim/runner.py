@@ -446,9 +446,7 @@ def _rclpy() -> dict[str, types.ModuleType]:
         def spin_once(self, timeout_sec: float | None = None) -> None:
             _spin_once(timeout_sec)
 
-        def spin_until_future_complete(
-            self, future: Any, timeout_sec: float | None = None
-        ) -> None:
+        def spin_until_future_complete(self, future: Any, timeout_sec: float | None = None) -> None:
             _spin_until(future, timeout_sec)
 
         def shutdown(self, *a: Any, **k: Any) -> None:
@@ -499,8 +497,8 @@ def _rclpy() -> dict[str, types.ModuleType]:
             try_shutdown=shutdown,
             spin=lambda *a, **k: _spin_ros2(),
             spin_once=lambda node=None, *a, timeout_sec=None, **k: _spin_once(timeout_sec),
-            spin_until_future_complete=lambda node, future, *a, timeout_sec=None, **k: (
-                _spin_until(future, timeout_sec)
+            spin_until_future_complete=lambda node, future, *a, timeout_sec=None, **k: _spin_until(
+                future, timeout_sec
             ),
             create_node=lambda name, *a, **k: ros.Node(name),
             logging=logging_mod,
