@@ -30,6 +30,8 @@ __all__ = [
     "ARM_JOINT_LIMITS",
     "FINGER_LIMITS",
     "GRIPPER_HOME",
+    "horn_to_finger",
+    "finger_to_horn",
     "dh_fk",
     "ee_position",
     "ee_position_single",
@@ -61,7 +63,21 @@ FINGER_LIMITS = (0.015, 0.037)
 
 #: left_finger position (m) of the SRDF "Home" gripper opening, where every task starts.
 GRIPPER_HOME = 0.0195
+# The gripper's crank from its servo horn to the fingers (the motor config's horn_radius and
+# arm_length, m): the simulated driver and the real arm's driver both convert with it.
+_HORN_R, _HORN_L = 0.014, 0.024
 _PHI = float(np.arctan2(0.05, 0.15))  # elbow offset angle, atan(50/150) = 18.435 deg
+
+
+def horn_to_finger(theta: float) -> float:
+    """Finger position (m) for a gripper horn angle (rad): ``r sin t + sqrt(L^2 - (r cos t)^2)``."""
+    return _HORN_R * math.sin(theta) + math.sqrt(_HORN_L**2 - (_HORN_R * math.cos(theta)) ** 2)
+
+
+def finger_to_horn(x: float) -> float:
+    """Inverse of ``horn_to_finger`` on the gripper's range."""
+    s = (x * x - _HORN_L**2 + _HORN_R**2) / (2.0 * x * _HORN_R)
+    return math.asin(max(-1.0, min(1.0, s)))
 
 
 @dataclass(frozen=True)

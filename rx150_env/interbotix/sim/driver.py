@@ -52,7 +52,13 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES, FINGER_LIMITS
+from rx150_env.arm.kinematics import (
+    ARM_JOINT_LIMITS,
+    ARM_JOINT_NAMES,
+    FINGER_LIMITS,
+    finger_to_horn,
+    horn_to_finger,
+)
 from rx150_env.arm.servo_profile import ServoProfile
 from rx150_env.errors import ConfigError, RX150Error, check_number
 from rx150_env.logs import CommandLog, JointLog
@@ -109,7 +115,6 @@ _PWM_MAX = 885
 _CURRENT_MAX = 2300.0  # mA (XM430-W350 stall current at 12 V)
 _VEL_UNIT = 0.229 * 2.0 * math.pi / 60.0  # rad/s per Goal_Velocity unit
 _VEL_GAIN = np.array([2.0, 2.0, 2.0, 0.5, 0.5, 0.5])  # N m s/rad of the velocity servo (not fitted)
-_HORN_R, _HORN_L = 0.014, 0.024  # gripper crank (motor config horn_radius, arm_length)
 _LEVER = (FINGER_LIMITS[1] - FINGER_LIMITS[0]) / (1.2680 + 0.3779)  # m of finger per rad of horn
 _FACTORY_P = np.array([800.0, 800.0, 800.0, 640.0, 640.0, 640.0])
 _LOG_PERIOD = 0.01  # s between joint-state samples (100 Hz on every scene)
@@ -201,17 +206,6 @@ def trajectory_times(points: Sequence[tuple[float, Any]]) -> list[float]:
 
 class SimulationError(RX150Error, RuntimeError):
     """The physics diverged (NaN or runaway state); the simulated arm cannot go on."""
-
-
-def horn_to_finger(theta: float) -> float:
-    """Finger position (m) for a gripper horn angle (rad): ``r sin t + sqrt(L^2 - (r cos t)^2)``."""
-    return _HORN_R * math.sin(theta) + math.sqrt(_HORN_L**2 - (_HORN_R * math.cos(theta)) ** 2)
-
-
-def finger_to_horn(x: float) -> float:
-    """Inverse of ``horn_to_finger`` on the gripper's range."""
-    s = (x * x - _HORN_L**2 + _HORN_R**2) / (2.0 * x * _HORN_R)
-    return math.asin(max(-1.0, min(1.0, s)))
 
 
 def robot_info(motors: list[int], modes: list[str], name: str) -> dict:
