@@ -4,7 +4,8 @@
 setup:
 	bash scripts/setup.sh
 
-# LeRobot (datasets, the lerobot_env_rx150 plugin, lerobot-train/-eval) in its own environment,
+# LeRobot (datasets, the lerobot_env_rx150 and lerobot_robot_rx150 plugins, lerobot-train/-eval,
+# lerobot-replay/-rollout on the real arm) in its own environment,
 # .venv-lerobot (Python 3.12, lerobot 0.6.1): see docs/lerobot.md.
 setup-lerobot:
 	bash scripts/setup_lerobot.sh
@@ -29,7 +30,7 @@ test: setup
 
 # The tests that need LeRobot (marked `lerobot`; they skip in .venv), in .venv-lerobot.
 LEROBOT_TESTS = tests/rl/test_lerobot_dataset.py tests/rl/test_lerobot_env.py tests/rl/test_teleop.py \
-  tests/lerobot_env_rx150
+  tests/lerobot_env_rx150 tests/lerobot_robot_rx150
 test-lerobot: setup-lerobot
 	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \
 	  .venv-lerobot/bin/python -m pytest -n 2 -q -p no:cacheprovider -m lerobot $(LEROBOT_TESTS)

@@ -38,7 +38,10 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ] || ! "$VENV/bin/python" -c "impo
   $PIP install --upgrade pip >/dev/null 2>&1 || true
   # The lerobot extra pins lerobot[dataset,training]==0.6.1; pip resolves it with the project
   # (mujoco 4.0, gymnasium 1.4 and minari fit its numpy 2.2). No train extra: SB3 is not used.
-  $PIP install -e ".[lerobot,video,dev,datasets]"
+  # hardware (dynamixel-sdk) for the lerobot_robot_rx150 follower; interbotix (modern-robotics)
+  # for the simulated servo chain its tests drive. Not lerobot[dynamixel]: that pins
+  # dynamixel-sdk < 3.9, the project's driver is tested with 4.1.
+  $PIP install -e ".[lerobot,video,dev,datasets,hardware,interbotix]"
   echo "$want" > "$STAMP"
 fi
 echo "setup_lerobot: done ($("$VENV/bin/python" -c 'import lerobot, torch, numpy; print("lerobot", lerobot.__version__, "torch", torch.__version__, "numpy", numpy.__version__)'))"

@@ -35,6 +35,7 @@ BUILD_INPUTS = (
     "assets",
     "configs",
     "lerobot_env_rx150",
+    "lerobot_robot_rx150",
 )
 IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info", "build", "dist")
 
@@ -240,3 +241,4 @@ def test_pyproject_lists_every_package_and_setup_installs_every_extra() -> None:
         names |= set(installed.group(1).split(","))
     assert extras <= names, f"extras the set-up scripts do not install: {sorted(extras - names)}"
     assert "lerobot_env_rx150" in listed  # LeRobot's env plugin ships in this distribution
+    assert "lerobot_robot_rx150" in listed  # and its follower plugin for the real arm

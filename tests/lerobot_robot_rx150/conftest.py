@@ -1,0 +1,38 @@
+"""The follower's tests run against the simulated servo chain on a pseudo-terminal, in bounded
+time: a test still running after ``LIMIT_S`` fails (subprocesses have their own timeouts).
+
+Every client of the chain allows ``chain_sim.SIM_LATENCY_MS`` of latency: its replies come
+from a thread, which a loaded machine may leave unscheduled past the SDK's U2D2 timeout."""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Iterator
+
+import pytest
+
+LIMIT_S = 120
+
+
+@pytest.fixture(autouse=True)
+def _bounded_time() -> Iterator[None]:
+    def expired(signum, frame):  # noqa: ANN001
+        raise TimeoutError(f"follower test ran past {LIMIT_S} s")
+
+    old = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(LIMIT_S)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.fixture
+def chain() -> Iterator:
+    """A simulated RX150 chain resting at the home pose (where the simulator's episodes
+    start), keeping its 100 Hz joint log."""
+    from rx150_env.hardware.chain_sim import SimulatedChain
+
+    with SimulatedChain(start_pose="home", record=True) as c:
+        yield c
