@@ -18,7 +18,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-STEP = re.compile(r"step:(\d+) .*? loss:([0-9.]+)")
+# lerobot-train logs every log_freq steps; it prints the step rounded past 999 ("step:6K"),
+# so the step of the i-th line is i * log_freq, log_freq read from the first (exact) line.
+STEP = re.compile(r"step:([0-9.]+)([KMB]?) .*? loss:([0-9.]+)")
 
 
 def main(out: str, logs: list[str]) -> None:
@@ -26,17 +28,26 @@ def main(out: str, logs: list[str]) -> None:
     for stage, arg in enumerate(logs):
         log, _, start = arg.partition(":")
         offset = int(start or 0)
-        for m in STEP.finditer(Path(log).read_text(errors="replace")):
-            points.append((offset + int(m.group(1)), float(m.group(2)), stage))
+        lines = list(STEP.finditer(Path(log).read_text(errors="replace")))
+        if not lines:
+            continue
+        if lines[0].group(2):
+            raise SystemExit(f"{log}: the first logged step must be below 1000 (log_freq)")
+        freq = int(lines[0].group(1))
+        for i, m in enumerate(lines, 1):
+            points.append((offset + i * freq, float(m.group(3)), stage))
     fig, ax = plt.subplots(figsize=(5, 3.2))
     for stage in sorted({p[2] for p in points}):
         xs = [p[0] for p in points if p[2] == stage]
         ys = [p[1] for p in points if p[2] == stage]
-        ax.plot(xs, ys, marker=".", label=f"stage {stage + 1}")
+        label = f"stage {stage + 1}" if len(logs) > 1 else None
+        ax.plot(xs, ys, marker=".", label=label)
     ax.set_xlabel("optimiser step (batch 64)")
     ax.set_ylabel("L1 loss (normalised actions)")
     ax.set_title("ACT on 200 expert pick-and-place episodes")
-    ax.legend()
+    ax.set_yscale("log")
+    if len(logs) > 1:
+        ax.legend()
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     Path(out).with_suffix(".json").write_text(

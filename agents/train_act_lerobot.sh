@@ -8,21 +8,28 @@
 # move between those goals, the approach and carry paths, the gravity offsets and the gripper,
 # rather than the arm's inverse kinematics from 200 examples (docs/lerobot.md has both runs).
 #
-# Usage: bash agents/train_act_lerobot.sh DATASET_ROOT OUTPUT_DIR [STEPS] [LR]
+# Usage: bash agents/train_act_lerobot.sh DATASET_ROOT OUTPUT_DIR [STEPS] [LR] [INIT_CHECKPOINT]
 #   e.g. DATASET_ROOT=datasets/lerobot/rx150/pickplace-scripted, STEPS=8000, LR=3e-4
-#   (AdamW, 200 warm-up steps, cosine annealing to 0 over the run).
+#   (AdamW, 200 warm-up steps, cosine annealing to 0 over the run). INIT_CHECKPOINT: start
+#   from a trained policy's weights (its pretrained_model folder) with a fresh optimiser;
+#   docs/lerobot.md gives the stages of the shipped policy.
 set -euo pipefail
 DATA=${1:?dataset root, e.g. datasets/lerobot/rx150/pickplace-scripted}
 OUT=${2:?output folder, e.g. runs/lerobot/act_pick_place}
 STEPS=${3:-8000}
 LR=${4:-3e-4}
+INIT=${5:-}
+ARCH=(
+  --policy.type=act
+  --policy.dim_model=128 --policy.n_heads=4 --policy.dim_feedforward=512
+  --policy.n_encoder_layers=2 --policy.n_decoder_layers=1 --policy.use_vae=false
+  --policy.chunk_size=20 --policy.n_action_steps=10
+)
+if [ -n "$INIT" ]; then ARCH=(--policy.path="$INIT"); fi
 HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
 .venv-lerobot/bin/lerobot-train \
   --dataset.repo_id=rx150/pickplace-scripted --dataset.root="$DATA" \
-  --policy.type=act \
-  --policy.dim_model=128 --policy.n_heads=4 --policy.dim_feedforward=512 \
-  --policy.n_encoder_layers=2 --policy.n_decoder_layers=1 --policy.use_vae=false \
-  --policy.chunk_size=20 --policy.n_action_steps=10 \
+  "${ARCH[@]}" \
   --policy.device=cpu --policy.push_to_hub=false \
   --use_policy_training_preset=false \
   --optimizer.type=adamw --optimizer.lr="$LR" --optimizer.weight_decay=1e-4 \
