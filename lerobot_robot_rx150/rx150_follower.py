@@ -49,7 +49,7 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
 from lerobot_robot_rx150.config_rx150_follower import ROBOT_TYPE, RX150FollowerConfig
-from rx150_env.arm.kinematics import FINGER_LIMITS, horn_to_finger
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, FINGER_LIMITS, horn_to_finger
 from rx150_env.errors import ConfigError
 from rx150_env.hardware.driver import JointState, RX150Driver
 from rx150_env.hardware.rx150 import JOINT_NAMES
@@ -250,7 +250,17 @@ class RX150Follower(Robot):
             i = JOINT_NAMES.index(joint)
             lo, hi = FINGER_LIMITS if i == 5 else drv.limits[i]
             unit = "m" if i == 5 else "rad"
-            if not (math.isfinite(q) and lo - _LIMIT_SLACK <= q <= hi + _LIMIT_SLACK):
+            # The simulator's action box is the URDF's range, up to 2 mrad wider than the
+            # servos' tick limits: a simulator policy's edge goal is the limit, not an error.
+            take_lo, take_hi = (
+                (lo, hi)
+                if i == 5
+                else (
+                    min(lo, ARM_JOINT_LIMITS[i, 0]),
+                    max(hi, ARM_JOINT_LIMITS[i, 1]),
+                )
+            )
+            if not (math.isfinite(q) and take_lo - _LIMIT_SLACK <= q <= take_hi + _LIMIT_SLACK):
                 raise ConfigError(
                     f"action {key} must be in [{lo:.4f}, {hi:.4f}] {unit}; got {q!r} "
                     "(refused: nothing was sent)"

@@ -28,7 +28,7 @@ from lerobot.robots import RobotConfig, make_robot_from_config  # noqa: E402
 from lerobot.utils.errors import DeviceNotConnectedError  # noqa: E402
 
 from lerobot_robot_rx150 import KEYS, RX150Follower, RX150FollowerConfig  # noqa: E402
-from rx150_env.arm.kinematics import FINGER_LIMITS  # noqa: E402
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, FINGER_LIMITS  # noqa: E402
 from rx150_env.errors import ConfigError, ServoError  # noqa: E402
 from rx150_env.hardware.chain_sim import SIM_LATENCY_MS  # noqa: E402
 from rx150_env.hardware.rx150 import joint_limits  # noqa: E402
@@ -189,6 +189,25 @@ def test_lerobot_replay_through_the_plugin_moves_the_simulated_chain(
     # The finger opened to the dataset's 37 mm, then closed to its 15 mm (no cube here).
     opened = int(np.argmax(finger > 0.034))
     assert finger[opened] > 0.034 and finger[opened:].min() < 0.017
+
+
+def test_the_simulators_edge_goals_are_the_servos_limits(chain, tmp_path: Path) -> None:
+    robot = follower(chain, tmp_path)
+    robot.connect()
+    try:
+        drv = robot.driver
+        arm = KEYS[:5]
+        for side in (0, 1):
+            edge = {k: float(ARM_JOINT_LIMITS[i, side]) for i, k in enumerate(arm)}
+            goals = RX150Follower._parse(edge, drv)
+            for i, j in enumerate(k.removesuffix(".pos") for k in arm):
+                lo, hi = drv.limits[i]
+                assert lo <= goals[j] <= hi
+                assert abs(goals[j] - ARM_JOINT_LIMITS[i, side]) < 2e-3  # the gap is this small
+        with pytest.raises(ConfigError, match="waist.pos must be in"):
+            RX150Follower._parse({"waist.pos": float(ARM_JOINT_LIMITS[0, 1]) + 1e-3}, drv)
+    finally:
+        robot.disconnect()
 
 
 def test_unsafe_goals_are_refused_before_any_byte_and_fast_ones_clipped(
