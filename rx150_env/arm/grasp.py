@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.arm.ik import IKResult, solve_ik, solve_ik_batch
+from rx150_env.arm.kinematics import ee_position_single
 from rx150_env.errors import ConfigError, check_number
 
 __all__ = [
@@ -35,7 +36,8 @@ __all__ = [
     "grasp_ee_height",
     "grasp_joints",
     "hold_ee_position",
-    "nominal_plan_joints",
+    "HELD_WITHIN",
+    "plan_joints",
     "sample_object_pose",
     "sample_target",
     "reachable_holding",
@@ -182,20 +184,27 @@ def hold_ee_position(
     return ee
 
 
-def nominal_plan_joints(
-    object_pos: ArrayLike, yaw: float, target: ArrayLike
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The two joint-space goals of a top-down pick and place, from the cube's pose alone.
+#: A cube whose centre lies within this of where a centred grasp holds it (m) counts as held.
+HELD_WITHIN = 0.02
 
-    The grasp is ``grasp_joints`` at the cube; the hold puts the cube's centre on ``target``
-    with the cube where a centred grasp leaves it in the gripper (the scripted expert measures
-    that offset after the lift instead). Where the top-down hold is out of reach, the nearest
-    feasible pitch, as the expert does.
+
+def plan_joints(
+    object_pos: ArrayLike, yaw: float, target: ArrayLike, q: ArrayLike | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The two joint-space goals of a top-down pick and place: grasp the cube, hold it on the
+    target.
+
+    The grasp is ``grasp_joints`` at the cube. The hold puts the cube's centre on ``target``
+    with the cube where it sits in the gripper: measured from the joints ``q`` once the cube
+    is held (within ``HELD_WITHIN`` of a centred grasp's place, as the scripted expert
+    measures it after the lift), else where a centred grasp would leave it. Where the
+    top-down hold is out of reach, the nearest feasible pitch, as the expert does.
 
     Args:
         object_pos: The cube's centre (3,) (m).
         yaw: The cube's yaw (rad).
         target: Where the cube's centre should end (3,) (m).
+        q: The arm's joints (5,) (rad), or None: the centred grasp's offset.
 
     Returns:
         ``(grasp, hold)``: joint angles (5,) each (rad).
@@ -205,6 +214,12 @@ def nominal_plan_joints(
     grasp = grasp_joints(ee_grasp, yaw)
     pitch, roll = float(grasp.pitch), float(grasp.q[4])
     offset = gripper_rotation(float(grasp.q[0]), pitch, roll).T @ (obj - ee_grasp)
+    if q is not None:
+        qa = np.asarray(q, dtype=np.float64)
+        rot = gripper_rotation(float(qa[0]), float(qa[1:4].sum()), float(qa[4]))
+        held = rot.T @ (obj - np.asarray(ee_position_single(qa)))
+        if np.linalg.norm(held - offset) < HELD_WITHIN:
+            offset = held
     ee_hold = hold_ee_position(target, offset, pitch, roll)
     hold = solve_ik(ee_hold, pitch=pitch, roll=roll, q_guess=grasp.q)
     if not hold.success:  # the nearest pitch, and the hold point for that pitch

@@ -41,9 +41,7 @@ def progress(iterable: Iterable[Any], total: int, desc: str, enabled: bool) -> I
         return iterable
     # position 0 and leave: a bar another (unclosed) bar is alive beside would otherwise
     # take position 1 and be wiped when it closes, final count included.
-    return tqdm(
-        iterable, total=total, desc=desc, file=sys.stderr, position=0, leave=True
-    )
+    return tqdm(iterable, total=total, desc=desc, file=sys.stderr, position=0, leave=True)
 
 
 def out_folder(path: str) -> Path:

@@ -47,7 +47,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.arm.grasp import nominal_plan_joints
+from rx150_env.arm.grasp import plan_joints
 from rx150_env.errors import ConfigError, LoadError, RX150Error, check_choice, check_number
 from rx150_env.policies.pick_place import quat_yaw
 from rx150_env.rl.rollout import rollout
@@ -90,7 +90,7 @@ _ENV_BLOCKS = {
 }
 #: What ``observation.environment_state`` holds: ``pose`` the blocks above; ``plan`` adds the
 #: episode time and the joint-space goals of a top-down pick and place
-#: (``arm.grasp.nominal_plan_joints``), so that a policy maps goals to servo targets instead of
+#: (``arm.grasp.plan_joints``), so that a policy maps goals to servo targets instead of
 #: learning the arm's inverse kinematics from demonstrations.
 ENV_STATES = ("pose", "plan")
 _PLAN_NAMES = (
@@ -236,7 +236,8 @@ class _Spec:
         t = float(self.env.unwrapped.data.time) if time is None else float(time)
         obj = self._block(obs, "object_pos").astype(np.float64)
         yaw = quat_yaw(self._block(obs, "object_quat"))
-        grasp, hold = nominal_plan_joints(obj, yaw, self._block(obs, "target_pos"))
+        q = self._block(obs, "joint_pos").astype(np.float64)
+        grasp, hold = plan_joints(obj, yaw, self._block(obs, "target_pos"), q)
         return np.concatenate([[t], grasp, hold])
 
     def render(self) -> dict[str, NDArray]:

@@ -22,7 +22,7 @@ from rx150_env.arm.grasp import (
     grasp_joints,
     gripper_rotation,
     hold_ee_position,
-    nominal_plan_joints,
+    plan_joints,
     reachable_holding,
     sample_object_pose,
     sample_target,
@@ -109,7 +109,7 @@ def test_nominal_plan_grasps_the_cube_and_holds_it_on_the_target(seed: int) -> N
     rng = np.random.default_rng(seed)
     pos, yaw = sample_object_pose(rng, HALF)
     target = sample_target(rng, pos, HALF)
-    grasp, hold = nominal_plan_joints(pos, yaw, target)
+    grasp, hold = plan_joints(pos, yaw, target)
     ee_grasp = np.array([pos[0], pos[1], grasp_ee_height(pos[2])])
     np.testing.assert_allclose(ee_position_single(grasp), ee_grasp, atol=1e-9)
     assert float(grasp[1:4].sum()) == pytest.approx(TOP_DOWN_PITCH)
@@ -121,6 +121,29 @@ def test_nominal_plan_grasps_the_cube_and_holds_it_on_the_target(seed: int) -> N
     np.testing.assert_allclose(carried, target, atol=1e-6)
     assert np.all(hold >= ARM_JOINT_LIMITS[:, 0] - 1e-9)
     assert np.all(hold <= ARM_JOINT_LIMITS[:, 1] + 1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.lists(st.floats(-0.008, 0.008), min_size=3, max_size=3))
+def test_plan_holds_a_slipped_cube_where_the_gripper_holds_it(seed: int, slip) -> None:
+    rng = np.random.default_rng(seed)
+    pos, yaw = sample_object_pose(rng, HALF)
+    target = sample_target(rng, pos, HALF)
+    grasp, nominal_hold = plan_joints(pos, yaw, target)
+    held = pos + np.array(slip)  # the cube slipped in the closed gripper
+    R = gripper_rotation(grasp[0], float(grasp[1:4].sum()), grasp[4])
+    in_gripper = R.T @ (held - ee_position_single(grasp))
+    _, hold = plan_joints(held, yaw, target, q=grasp)
+    carried = (
+        ee_position_single(hold)
+        + gripper_rotation(hold[0], float(hold[1:4].sum()), hold[4]) @ in_gripper
+    )
+    np.testing.assert_allclose(carried, target, atol=1e-6)
+    # A cube far from the gripper is not held: the centred grasp's offset.
+    far = pos + np.array([0.05, 0.0, 0.0])
+    np.testing.assert_array_equal(
+        plan_joints(far, yaw, target, q=grasp)[1], plan_joints(far, yaw, target)[1]
+    )
 
 
 def test_object_poses_lie_in_the_region_on_the_table_and_are_seeded() -> None:

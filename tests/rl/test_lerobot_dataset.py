@@ -23,7 +23,7 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")  # everything here is local: no net
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 
 import rx150_env  # noqa: E402, F401
-from rx150_env.arm.grasp import nominal_plan_joints  # noqa: E402
+from rx150_env.arm.grasp import plan_joints  # noqa: E402
 from rx150_env.cli.app import main  # noqa: E402
 from rx150_env.errors import ConfigError  # noqa: E402
 from rx150_env.policies.pick_place import PickPlaceExpert, quat_yaw  # noqa: E402
@@ -166,7 +166,8 @@ def test_plan_env_state_is_the_time_and_the_joint_goals_when_each_frame_was_seen
     np.testing.assert_allclose(state[:, 10], stored["frame_index"] / 50.0, atol=1e-6)
     for k in (0, 60, 149):  # before the grasp, lifting, placed
         s = state[k].astype(np.float64)
-        grasp, hold = nominal_plan_joints(s[:3], quat_yaw(s[3:7]), s[7:10])
+        q = stored["observation.state"][k, :5].astype(np.float64)
+        grasp, hold = plan_joints(s[:3], quat_yaw(s[3:7]), s[7:10], q)
         np.testing.assert_allclose(s[11:16], grasp, atol=2e-4)
         np.testing.assert_allclose(s[16:21], hold, atol=2e-4)
     replayed = replay_episode(root, 0)
