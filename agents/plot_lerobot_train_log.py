@@ -1,9 +1,9 @@
 """Plot lerobot-train's logged loss against the step (the ACT pick-and-place run's curve).
 
-Usage: python agents/plot_lerobot_train_log.py OUT.png LOG[:START] [LOG[:START]...]
+Usage: python agents/plot_lerobot_train_log.py OUT.png LOG[:START[:STEPS]] [...]
 Each LOG is lerobot-train's output; START is the step its stage began from (a stage
-initialised from an earlier stage's checkpoint at that step; default 0). Writes OUT.png and
-OUT.json.
+initialised from an earlier stage's checkpoint at that step; default 0), STEPS how many of
+its steps the next stage kept (its checkpoint; default all). Writes OUT.png and OUT.json.
 """
 
 from __future__ import annotations
@@ -26,8 +26,10 @@ STEP = re.compile(r"step:([0-9.]+)([KMB]?) .*? loss:([0-9.]+)")
 def main(out: str, logs: list[str]) -> None:
     points: list[tuple[int, float, int]] = []
     for stage, arg in enumerate(logs):
-        log, _, start = arg.partition(":")
+        log, _, rest = arg.partition(":")
+        start, _, kept = rest.partition(":")
         offset = int(start or 0)
+        last = int(kept) if kept else None
         lines = list(STEP.finditer(Path(log).read_text(errors="replace")))
         if not lines:
             continue
@@ -35,7 +37,8 @@ def main(out: str, logs: list[str]) -> None:
             raise SystemExit(f"{log}: the first logged step must be below 1000 (log_freq)")
         freq = int(lines[0].group(1))
         for i, m in enumerate(lines, 1):
-            points.append((offset + i * freq, float(m.group(3)), stage))
+            if last is None or i * freq <= last:
+                points.append((offset + i * freq, float(m.group(3)), stage))
     fig, ax = plt.subplots(figsize=(5, 3.2))
     for stage in sorted({p[2] for p in points}):
         xs = [p[0] for p in points if p[2] == stage]
@@ -44,7 +47,7 @@ def main(out: str, logs: list[str]) -> None:
         ax.plot(xs, ys, marker=".", label=label)
     ax.set_xlabel("optimiser step (batch 64)")
     ax.set_ylabel("L1 loss (normalised actions)")
-    ax.set_title("ACT on 200 expert pick-and-place episodes")
+    ax.set_title("ACT on the expert's pick-and-place episodes")
     ax.set_yscale("log")
     if len(logs) > 1:
         ax.legend()

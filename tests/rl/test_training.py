@@ -495,7 +495,13 @@ def test_agents_evaluate_script_is_rx150_evaluate(tmp_path, capsys, monkeypatch)
 
 def _pretrained_runs() -> list[Any]:
     runs = (
-        sorted(p for p in PRETRAINED.iterdir() if p.is_dir() and not p.name.startswith((".", "_")))
+        sorted(
+            p
+            for p in PRETRAINED.iterdir()
+            if p.is_dir()
+            and not p.name.startswith((".", "_"))
+            and not (p / "model.safetensors").is_file()  # a LeRobot policy: test_lerobot_policy
+        )
         if PRETRAINED.is_dir()
         else []
     )
