@@ -34,7 +34,8 @@ LEROBOT_TESTS = tests/rl/test_lerobot_dataset.py tests/rl/test_lerobot_env.py te
   tests/lerobot_env_rx150 tests/lerobot_robot_rx150
 test-lerobot: setup-lerobot
 	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \
-	  .venv-lerobot/bin/python -m pytest -n 2 -q -p no:cacheprovider -m lerobot $(LEROBOT_TESTS)
+	  .venv-lerobot/bin/python -m pytest -n 2 --dist loadgroup -q -p no:cacheprovider -m lerobot \
+	  $(LEROBOT_TESTS)
 
 bench: setup
 	.venv/bin/python benchmarks/run_all.py

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 pytest.importorskip("lerobot", reason="LeRobot lives in .venv-lerobot (scripts/setup_lerobot.sh)")
-pytestmark = pytest.mark.lerobot
+pytestmark = [pytest.mark.lerobot, pytest.mark.xdist_group("lerobot_heavy")]  # see the follower's
 
 import gymnasium as gym  # noqa: E402
 from lerobot.envs.configs import EnvConfig  # noqa: E402

@@ -22,7 +22,9 @@ import pytest
 pytest.importorskip("lerobot", reason="LeRobot lives in .venv-lerobot (scripts/setup_lerobot.sh)")
 pytest.importorskip("dynamixel_sdk", reason="the hardware extra (dynamixel-sdk)")
 pytest.importorskip("modern_robotics", reason="the interbotix extra (the simulated chain)")
-pytestmark = pytest.mark.lerobot
+# One xdist group with the plugin's lerobot-train / lerobot-eval subprocesses: the chain's
+# replies come from a thread that those, run beside it, starve past the SDK's timeout.
+pytestmark = [pytest.mark.lerobot, pytest.mark.xdist_group("lerobot_heavy")]
 
 from lerobot.robots import RobotConfig, make_robot_from_config  # noqa: E402
 from lerobot.utils.errors import DeviceNotConnectedError  # noqa: E402
