@@ -6,26 +6,18 @@ from a thread, which a loaded machine may leave unscheduled past the SDK's U2D2 
 
 from __future__ import annotations
 
-import signal
 from collections.abc import Iterator
 
 import pytest
+from time_limit import time_limit
 
 LIMIT_S = 120
 
 
 @pytest.fixture(autouse=True)
 def _bounded_time() -> Iterator[None]:
-    def expired(signum, frame):  # noqa: ANN001
-        raise TimeoutError(f"follower test ran past {LIMIT_S} s")
-
-    old = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(LIMIT_S)
-    try:
+    with time_limit(LIMIT_S, "follower test"):
         yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @pytest.fixture
