@@ -36,5 +36,5 @@ def test_the_shipped_act_policy_places_the_cube_on_held_out_seeds() -> None:
         placed += bool(info["is_success"])
     policy.close()
     env.close()
-    # lerobot-eval on the same seeds: 8 of 10 (83 of 100); a kernel's last bits may move one.
-    assert placed >= 6, f"{placed} of 10 held-out seeds placed"
+    # lerobot-eval on the same seeds: 9 of 10 (91 of 100); a kernel's last bits may move one.
+    assert placed >= 7, f"{placed} of 10 held-out seeds placed"
