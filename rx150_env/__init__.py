@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import os
 import sys
-from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 # MuJoCo picks its OpenGL backend when it is first imported. Without a display, default to EGL
@@ -28,11 +27,7 @@ if sys.platform.startswith("linux") and not (
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 from rx150_env.registration import ENV_SPECS, register_envs
-
-try:
-    __version__ = version("rx150-env")
-except PackageNotFoundError:  # a source tree that was never installed
-    __version__ = "0.0.0+unknown"
+from rx150_env.version import __version__
 
 try:
     register_envs()

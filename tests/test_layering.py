@@ -7,6 +7,12 @@
 * The environments never import a policy, the RL layer or the CLI: the residual env takes its
   base policy as an object.
 * There is no import cycle among the package's modules, function-local imports included.
+* The package face (``import rx150_env``, ``from rx150_env import __version__``) counts as the
+  ``__init__`` layer, which runs the registry: only the CLI imports it; the version string
+  comes from ``rx150_env.version``, below every layer.
+* The real bus path (``hardware.xs_driver`` and the driver it drives) reaches only the pure
+  hardware modules, ``arm``, ``logs`` and the mirror's pure ``xs_sdk`` contract, and imports
+  in a subprocess where importing modern_robotics and MuJoCo fails.
 """
 
 from __future__ import annotations
@@ -23,10 +29,11 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "rx150_env"
 #: layer -> the layers (folders or top-level modules) it may import. The top-level helpers
 #: ``errors`` and ``yaml_io`` are open to every layer.
-BASE = {"errors", "yaml_io"}
+BASE = {"errors", "yaml_io", "version"}
 LAYERS: dict[str, set[str]] = {
     "errors": set(),
     "yaml_io": {"errors"},
+    "version": set(),
     "arm": BASE,
     "missions": BASE | {"arm"},
     "logs": BASE | {"arm"},
@@ -42,12 +49,15 @@ LAYERS: dict[str, set[str]] = {
     "registration": BASE | {"envs", "policies", "arm", "missions", "sim"},
     "rl": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration"},
     "cli": set(),  # filled below: everything
-    "__init__": {"registration", "sim"},
+    "__init__": {"registration", "sim", "version"},
 }
-LAYERS["cli"] = set(LAYERS) - {"cli", "__init__"} | {"twin", "interbotix", "rl"}
+LAYERS["cli"] = set(LAYERS) - {"cli"} | {"twin", "interbotix", "rl"}
 PURE = ("arm", "missions", "logs")
 #: The hardware modules that talk to the bus: never a simulator, never the mirror.
 HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver")
+#: The mirror's driver on the real bus: it may also reach the joint logs and the mirror's pure
+#: driver contract, never the mirror's classes or its simulated driver.
+HARDWARE_BUS = {"rx150_env.hardware.xs_driver": {"rx150_env.interbotix.xs_sdk"}}
 FORBIDDEN = {"mujoco", "gymnasium", "scipy", "torch"}
 
 
@@ -118,7 +128,9 @@ def test_each_module_imports_only_the_layers_below_it(module: str) -> None:
     bad = {
         m
         for m in _imports(module)
-        if m.startswith("rx150_env.") and _layer(m) not in allowed and m in MODULES
+        if (m == "rx150_env" or m.startswith("rx150_env."))
+        and _layer(m) not in allowed
+        and m in MODULES
     }
     assert not bad, f"{module} ({layer}) imports {sorted(bad)}; {layer} may import {allowed}"
 
@@ -143,6 +155,68 @@ def test_the_hardware_driver_never_reaches_a_simulator(name: str) -> None:
             assert mod.rsplit(".", 1)[1] in HARDWARE_PURE, f"{module} reaches {mod}"
         bad = {m for m in _imports(mod) if m.split(".")[0] in FORBIDDEN or m.startswith("<")}
         assert not bad, f"{module} reaches {mod}, which imports {bad}"
+
+
+def _packages(module: str) -> set[str]:
+    """The packages whose ``__init__`` runs when ``module`` is imported."""
+    parts = module.split(".")
+    return {".".join(parts[:k]) for k in range(1, len(parts))}
+
+
+@pytest.mark.parametrize("module", sorted(HARDWARE_BUS))
+def test_the_real_bus_path_reaches_only_pure_modules(module: str) -> None:
+    allowed_layers = {"arm", "errors", "yaml_io", "version", "logs"}
+    reached = _reachable(module)
+    assert "rx150_env.hardware.driver" in reached  # the walk follows real imports
+    for mod in sorted(reached):
+        if mod in HARDWARE_BUS[module] or mod == module or _layer(mod) in allowed_layers:
+            pass
+        elif mod.startswith("rx150_env.hardware."):
+            assert mod.rsplit(".", 1)[1] in HARDWARE_PURE, f"{module} reaches {mod}"
+        else:
+            raise AssertionError(f"{module} reaches {mod}")
+        bad = {m for m in _imports(mod) if m.split(".")[0] in FORBIDDEN or m.startswith("<")}
+        assert not bad, f"{module} reaches {mod}, which imports {bad}"
+    # The packages above the modules it reaches run too: the mirror's must stay lazy.
+    for package in sorted(set().union(*map(_packages, reached)) - {"rx150_env"}):
+        imported = {m for m in _imports(package) if m.startswith("rx150_env.")}
+        assert imported <= reached, f"{package}/__init__ imports {sorted(imported - reached)}"
+
+
+def test_the_package_face_is_for_the_cli_only() -> None:
+    facing = sorted(m for m in MODULES if "rx150_env" in _imports(m))
+    assert facing, "the walk sees `import rx150_env`"
+    assert {_layer(m) for m in facing} <= {"cli"}, f"{facing} import the package face"
+    # The face runs the registry; the version string does not need it.
+    assert "rx150_env.registration" in _imports("rx150_env")
+    assert not _reachable("rx150_env.version") - {"rx150_env.version"}
+
+
+def test_the_hardware_path_imports_where_modern_robotics_and_mujoco_cannot() -> None:
+    code = textwrap.dedent(
+        """
+        import sys
+        class Refuse:
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in ("mujoco", "modern_robotics", "torch", "scipy"):
+                    raise ImportError(f"{name} is not installed here")
+        sys.meta_path.insert(0, Refuse())
+        import rx150_env.hardware.xs_driver, rx150_env.hardware.driver
+        from rx150_env.hardware.xs_driver import HardwareXSDriver, hardware_factory
+        from rx150_env import __version__
+        from rx150_env.version import __version__ as same
+        assert __version__ == same
+        import rx150_env.interbotix as mirror
+        assert "InterbotixManipulatorXS" in dir(mirror)
+        names = ("mujoco", "modern_robotics", "rx150_env.interbotix.arm", "rx150_env.sim.model")
+        print(sorted(m for m in names if m in sys.modules))
+        """
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
 
 
 def test_pure_folders_import_where_mujoco_and_gymnasium_cannot() -> None:
@@ -219,6 +293,10 @@ def test_the_checks_can_fail(monkeypatch) -> None:
     fake["rx150_env.arm.ik"] = frozenset({"rx150_env.arm.kinematics", "mujoco"})
     fake["rx150_env.arm.kinematics"] = frozenset({"rx150_env.arm.ik"})
     fake["rx150_env.envs.env"] = frozenset({"rx150_env.rl.training"})
+    fake["rx150_env.twin.excite"] = frozenset({"rx150_env"})
+    fake["rx150_env.hardware.xs_driver"] = frozenset(
+        {"rx150_env.hardware.driver", "rx150_env.interbotix.sim.driver"}
+    )
     monkeypatch.setattr(sys.modules[__name__], "_imports", fake.__getitem__)
     assert _cycle() is not None
     with pytest.raises(AssertionError):
@@ -227,3 +305,9 @@ def test_the_checks_can_fail(monkeypatch) -> None:
         test_envs_never_reach_policies_rl_or_the_cli()
     with pytest.raises(AssertionError):
         test_each_module_imports_only_the_layers_below_it("rx150_env.envs.env")
+    with pytest.raises(AssertionError):
+        test_each_module_imports_only_the_layers_below_it("rx150_env.twin.excite")
+    with pytest.raises(AssertionError):
+        test_the_package_face_is_for_the_cli_only()
+    with pytest.raises(AssertionError):
+        test_the_real_bus_path_reaches_only_pure_modules("rx150_env.hardware.xs_driver")

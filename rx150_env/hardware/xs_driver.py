@@ -26,16 +26,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rx150_env.arm.kinematics import FINGER_LIMITS
+from rx150_env.arm.kinematics import FINGER_LIMITS, horn_to_finger
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.hardware import control_table as ct
 from rx150_env.hardware.driver import DEFAULT_LATENCY_MS, RX150Driver
 from rx150_env.hardware.rx150 import JOINT_NAMES
-from rx150_env.interbotix.sim.driver import (
+from rx150_env.interbotix.xs_sdk import (
     ARM_MODES,
     GRIPPER_MODES,
     JOINT_STATE_NAMES,
-    horn_to_finger,
     motor_indices,
     robot_info,
     trajectory_times,

@@ -15,29 +15,44 @@ The classes here are the current generation (ROS 2 humble+, which also accept RO
 paths (``interbotix_xs_modules.arm``, ``interbotix_xs_modules.xs_robot.arm``, ...) point here.
 Where the simulation differs on purpose, docs/interbotix.md lists it.
 
-What it runs on lives in ``interbotix.sim`` (driver, clock, session, ROS stand-ins, runner).
+What it runs on lives in ``interbotix.sim`` (driver, clock, session, ROS stand-ins, runner);
+``interbotix.xs_sdk`` is the driver contract (names, modes, service answers) that the simulated
+driver and the real bus driver (``rx150_env.hardware.xs_driver``) share. The classes load on
+first use, so importing the contract does not import the mirror, modern_robotics or MuJoCo.
 May import: ``rx150_env.arm``, ``rx150_env.logs``, ``rx150_env.sim``. Never Gymnasium, a task,
 a policy or the RL layer.
 """
 
-from rx150_env.interbotix.arm import InterbotixArmXSInterface, InterbotixManipulatorXS
-from rx150_env.interbotix.common_robot import (
-    create_interbotix_global_node,
-    robot_shutdown,
-    robot_startup,
-)
-from rx150_env.interbotix.core import InterbotixRobotXSCore
-from rx150_env.interbotix.gripper import InterbotixGripperXS, InterbotixGripperXSInterface
-from rx150_env.interbotix.sim.ros_standins import InterbotixException
+from __future__ import annotations
 
-__all__ = [
-    "InterbotixManipulatorXS",
-    "InterbotixArmXSInterface",
-    "InterbotixGripperXSInterface",
-    "InterbotixGripperXS",
-    "InterbotixRobotXSCore",
-    "InterbotixException",
-    "create_interbotix_global_node",
-    "robot_startup",
-    "robot_shutdown",
-]
+import importlib
+from typing import Any
+
+#: Public name -> the module that defines it, imported on first use (PEP 562), so that
+#: ``rx150_env.interbotix.xs_sdk`` (the contract the real bus driver imports) loads without the
+#: mirror's classes, modern_robotics and MuJoCo.
+_LAZY = {
+    "InterbotixManipulatorXS": "rx150_env.interbotix.arm",
+    "InterbotixArmXSInterface": "rx150_env.interbotix.arm",
+    "InterbotixGripperXSInterface": "rx150_env.interbotix.gripper",
+    "InterbotixGripperXS": "rx150_env.interbotix.gripper",
+    "InterbotixRobotXSCore": "rx150_env.interbotix.core",
+    "InterbotixException": "rx150_env.interbotix.sim.ros_standins",
+    "create_interbotix_global_node": "rx150_env.interbotix.common_robot",
+    "robot_startup": "rx150_env.interbotix.common_robot",
+    "robot_shutdown": "rx150_env.interbotix.common_robot",
+}
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'rx150_env.interbotix' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # resolved once: later lookups skip this hook
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

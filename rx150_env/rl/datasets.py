@@ -226,7 +226,7 @@ def collect_dataset(
     env = gym.make(env_id, **kwargs)
     if images:  # 96-pixel frames need no 4096-texel shadow map (the cost under software GL)
         env.unwrapped.model.vis.quality.shadowsize = _IMAGE_SHADOW_SIZE
-    from rx150_env import __version__
+    from rx150_env.version import __version__
 
     recorded = _JsonSpec(env)
     previous = os.environ.get("MINARI_DATASETS_PATH")

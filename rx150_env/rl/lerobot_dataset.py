@@ -397,7 +397,7 @@ def _writing(writer: _Writer, total: int) -> Iterator[_Writer]:
 
 
 def _env_meta(env_id: str, env_kwargs: dict[str, Any], spec: _Spec, source: str) -> dict[str, Any]:
-    from rx150_env import __version__
+    from rx150_env.version import __version__
 
     return {
         "env_id": env_id,

@@ -51,7 +51,6 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-import rx150_env  # noqa: F401  (registers the env ids)
 from rx150_env.errors import ConfigError, LoadError, RX150Error, check_choice, check_number
 from rx150_env.registration import ENV_SPECS
 from rx150_env.rl.runs import (

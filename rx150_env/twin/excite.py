@@ -321,7 +321,7 @@ def write_script(
     Raises:
         ConfigError: an unknown model or a name that is not a ROS name.
     """
-    import rx150_env
+    from rx150_env.version import __version__
 
     check_choice(robot_model, "robot_model", EXCITE_MODELS)
     robot_name = robot_model if robot_name is None else robot_name
@@ -333,7 +333,7 @@ def write_script(
     rows = ",\n".join("    [" + ", ".join(f"{v:.3f}" for v in row) + "]" for row in goals)
     out = Path(path)
     text = _SCRIPT.format(
-        version=rx150_env.__version__,
+        version=__version__,
         robot=robot_name.strip("/"),
         robot_model=robot_model,
         robot_name=robot_name,

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -53,7 +52,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.arm.kinematics import (
-    ARM_JOINT_LIMITS,
     ARM_JOINT_NAMES,
     FINGER_LIMITS,
     finger_to_horn,
@@ -61,6 +59,17 @@ from rx150_env.arm.kinematics import (
 )
 from rx150_env.arm.servo_profile import ServoProfile
 from rx150_env.errors import ConfigError, RX150Error, check_number
+from rx150_env.interbotix.xs_sdk import (
+    ALL_MODES,
+    ARM_MODES,
+    GRIPPER_MODES,
+    JOINT_STATE_NAMES,
+    MOTOR_NAMES,
+    SLEEP_POSITIONS,
+    motor_indices,
+    robot_info,
+    trajectory_times,
+)
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.sim.delay import reset_ctrl_history
 from rx150_env.sim.model import load_model
@@ -79,24 +88,6 @@ __all__ = [
     "NO_LOAD_SPEED",
 ]
 
-#: Motors in the motor config's ``joint_order``.
-MOTOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
-#: Order of the published joint states: the motors, then the two fingers.
-JOINT_STATE_NAMES = (*MOTOR_NAMES, "left_finger", "right_finger")
-#: The driver's sleep positions (motor config ``sleep_positions``, arm part).
-SLEEP_POSITIONS = (0.0, -1.80, 1.55, 0.8, 0.0)
-#: Every operating mode of the real driver (``OperatingModes.srv``).
-ALL_MODES = (
-    "position",
-    "ext_position",
-    "velocity",
-    "current",
-    "current_based_position",
-    "pwm",
-    "linear_position",
-)
-ARM_MODES = ("position", "ext_position", "current_based_position", "velocity", "pwm", "current")
-GRIPPER_MODES = ("pwm", "position", "linear_position")
 _POSITION_LIKE = ("position", "ext_position", "current_based_position", "linear_position")
 
 _XM430 = ("waist", "shoulder", "elbow")
@@ -166,84 +157,8 @@ _MODE_CODES = {
 }
 
 
-def motor_indices(cmd_type: str, name: str, names: Sequence[str]) -> list[int]:
-    """The motors an xs_sdk command addresses: group ``arm`` (five) or ``all`` (six), or one
-    ``single`` joint of ``names`` (the simulated and the hardware driver both resolve them here).
-
-    Raises:
-        ConfigError: an unknown command type, group or joint name.
-    """
-    if cmd_type == "group":
-        if name not in ("arm", "all"):
-            raise ConfigError(f"group name must be one of ('arm', 'all'); got {name!r}")
-        return list(range(5)) if name == "arm" else list(range(6))
-    if cmd_type == "single":
-        if name not in names:
-            raise ConfigError(f"single joint name must be one of {tuple(names)}; got {name!r}")
-        return [list(names).index(name)]
-    raise ConfigError(f"cmd_type must be one of ('group', 'single'); got {cmd_type!r}")
-
-
-def trajectory_times(points: Sequence[tuple[float, Any]]) -> list[float]:
-    """The ``time_from_start`` of each ``(time, values)`` trajectory point, checked: finite,
-    >= 0 and non-decreasing (the simulated and the hardware driver both refuse the rest).
-
-    Raises:
-        ConfigError: naming the first bad point.
-    """
-    last = -math.inf
-    times = []
-    for k, (tp, _) in enumerate(points):
-        tp = float(tp)
-        if not math.isfinite(tp) or tp < last or tp < 0:
-            raise ConfigError(
-                f"trajectory point {k}: time_from_start must be >= 0 and non-decreasing; got {tp}"
-            )
-        times.append(tp)
-        last = tp
-    return times
-
-
 class SimulationError(RX150Error, RuntimeError):
     """The physics diverged (NaN or runaway state); the simulated arm cannot go on."""
-
-
-def robot_info(motors: list[int], modes: list[str], name: str) -> dict:
-    """The ``get_robot_info`` service's answer for ``motors`` (indices into ``MOTOR_NAMES``) of
-    an RX150 whose motors run ``modes``, as a dict of its response fields (shared by every
-    driver behind the mirror: the simulated one and ``rx150_env.hardware.xs_driver``)."""
-    if motors == [5]:
-        # The gripper query answers for the left finger, as the real driver does.
-        return {
-            "mode": modes[5],
-            "profile_type": "velocity",
-            "joint_names": ["left_finger"],
-            "joint_ids": [6],
-            "joint_lower_limits": [FINGER_LIMITS[0]],
-            "joint_upper_limits": [FINGER_LIMITS[1]],
-            "joint_velocity_limits": [1.0],
-            "joint_sleep_positions": [horn_to_finger(0.0)],
-            "joint_state_indices": [JOINT_STATE_NAMES.index("left_finger")],
-            "num_joints": 1,
-            "name": ["gripper"],
-        }
-    lo = [float(np.float32(ARM_JOINT_LIMITS[i, 0])) if i < 5 else -math.pi for i in motors]
-    hi = [float(np.float32(ARM_JOINT_LIMITS[i, 1])) if i < 5 else math.pi for i in motors]
-    return {
-        "mode": modes[motors[0]],
-        "profile_type": "time",
-        "joint_names": [MOTOR_NAMES[i] for i in motors],
-        "joint_ids": [i + 1 for i in motors],
-        "joint_lower_limits": lo,
-        "joint_upper_limits": hi,
-        "joint_velocity_limits": [float(np.float32(math.pi))] * len(motors),
-        "joint_sleep_positions": [
-            float(np.float32(SLEEP_POSITIONS[i])) if i < 5 else 0.0 for i in motors
-        ],
-        "joint_state_indices": list(motors),
-        "num_joints": len(motors),
-        "name": [name],
-    }
 
 
 @dataclass
