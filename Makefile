@@ -29,8 +29,8 @@ test: setup
 	$(MAKE) test-lerobot
 
 # The tests that need LeRobot (marked `lerobot`; they skip in .venv), in .venv-lerobot.
-LEROBOT_TESTS = tests/rl/test_lerobot_dataset.py tests/rl/test_lerobot_env.py tests/rl/test_teleop.py \
-  tests/rl/test_lerobot_policy.py \
+LEROBOT_TESTS = tests/demos/test_lerobot_dataset.py tests/demos/test_lerobot_env.py tests/demos/test_teleop.py \
+  tests/demos/test_lerobot_policy.py \
   tests/lerobot_env_rx150 tests/lerobot_robot_rx150
 test-lerobot: setup-lerobot
 	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \

@@ -2,7 +2,7 @@
 
 Prints one JSON object:
 
-* ``collect``: ``rx150_env.rl.datasets.collect_dataset`` of ``--episodes`` scripted episodes
+* ``collect``: ``rx150_env.demos.minari_datasets.collect_dataset`` of ``--episodes`` scripted episodes
   (default 1,000, no images) into a temporary folder: wall-clock seconds, episodes/s,
   env steps/s, and whether it met the aim (1,000 episodes in under 600 s on 2 cores).
 * ``rollout_only``: the same policy and env for ``--compare`` episodes (default 100, the
@@ -26,7 +26,7 @@ import gymnasium as gym
 
 import rx150_env  # noqa: F401
 from rx150_env.policies.pick_place import PickPlaceExpert
-from rx150_env.rl.datasets import collect_dataset, load_collected
+from rx150_env.demos.minari_datasets import collect_dataset, load_collected
 
 ENV_ID = "RX150PickPlace-v0"
 AIM_S = 600.0

@@ -2,7 +2,7 @@
 
 Importing this package registers ``RX150EnvConfig`` as LeRobot's env type ``rx150`` and the
 Gymnasium ids ``lerobot_env_rx150/RX150PickPlace-v0`` and ``lerobot_env_rx150/RX150Reach-v0``
-(``rx150_env.rl.lerobot_env.LeRobotRX150Env``). LeRobot imports plugins it finds by their
+(``rx150_env.demos.lerobot_env.LeRobotRX150Env``). LeRobot imports plugins it finds by their
 distribution's name; this one ships inside ``rx150-env``, so name it on the command line::
 
     lerobot-eval --env.discover_packages_path=lerobot_env_rx150 --env.type=rx150 \\
@@ -26,7 +26,7 @@ from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 import rx150_env  # noqa: F401  (registers the RX150 ids)
 from rx150_env.errors import ConfigError, check_choice
-from rx150_env.rl.lerobot_dataset import ENV_STATES, env_state_size
+from rx150_env.demos.lerobot_dataset import ENV_STATES, env_state_size
 
 __all__ = ["RX150EnvConfig", "make_env", "TASK_IDS", "ENV_STATE_SIZE", "PACKAGE"]
 
@@ -34,7 +34,7 @@ PACKAGE = "lerobot_env_rx150"
 #: The ids LeRobot can run, and the size of their ``environment_state`` (``env_state`` pose).
 ENV_STATE_SIZE = {"RX150PickPlace-v0": 10, "RX150Reach-v0": 3}
 TASK_IDS = tuple(ENV_STATE_SIZE)
-_ENTRY = "rx150_env.rl.lerobot_env:LeRobotRX150Env"
+_ENTRY = "rx150_env.demos.lerobot_env:LeRobotRX150Env"
 
 for _id in TASK_IDS:
     if f"{PACKAGE}/{_id}" not in gym.registry:

@@ -48,10 +48,12 @@ LAYERS: dict[str, set[str]] = {
     # The composition root: string entry points, and the residual id's base policy.
     "registration": BASE | {"envs", "policies", "arm", "missions", "sim"},
     "rl": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration"},
+    # Demonstrations: datasets, LeRobot's env view and policy, teleoperation; above ``rl``.
+    "demos": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration", "rl"},
     "cli": set(),  # filled below: everything
     "__init__": {"registration", "sim", "version"},
 }
-LAYERS["cli"] = set(LAYERS) - {"cli"} | {"twin", "interbotix", "rl"}
+LAYERS["cli"] = set(LAYERS) - {"cli"}
 PURE = ("arm", "missions", "logs")
 #: The hardware modules that talk to the bus: never a simulator, never the mirror.
 HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver")

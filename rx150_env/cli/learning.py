@@ -164,7 +164,7 @@ def _cameras(args: argparse.Namespace) -> tuple[str, ...]:
 
 
 def _print_lerobot(path: object, wall: float, as_json: bool) -> None:
-    from rx150_env.rl.lerobot_dataset import load_lerobot, read_rx150_meta
+    from rx150_env.demos.lerobot_dataset import load_lerobot, read_rx150_meta
 
     dataset = load_lerobot(path)
     episodes = read_rx150_meta(path)["episodes"]
@@ -188,18 +188,18 @@ def _print_lerobot(path: object, wall: float, as_json: bool) -> None:
 def _cmd_collect(args: argparse.Namespace) -> int:
     import time
 
-    from rx150_env.rl.datasets import collect_dataset, dataset_policy, load_collected
+    from rx150_env.demos.minari_datasets import collect_dataset, dataset_policy, load_collected
 
     check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
     check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
     if args.format == "minari" and (args.cameras or args.image_size is not None):
         raise ConfigError("--cameras and --image-size apply to --format lerobot only")
     if args.format == "lerobot":
-        from rx150_env.rl.lerobot_dataset import require_lerobot
+        from rx150_env.demos.lerobot_dataset import require_lerobot
 
         require_lerobot()  # before the policy is loaded: say where LeRobot is
     if args.policy.startswith("lerobot:"):
-        from rx150_env.rl.lerobot_policy import collect_policy
+        from rx150_env.demos.lerobot_policy import collect_policy
 
         make_policy, name, env_kwargs = collect_policy(args.env, args.policy)
     else:
@@ -208,7 +208,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         )
     start = time.perf_counter()
     if args.format == "lerobot":
-        from rx150_env.rl.lerobot_dataset import collect_lerobot
+        from rx150_env.demos.lerobot_dataset import collect_lerobot
 
         try:
             path = collect_lerobot(
@@ -269,7 +269,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
 def _cmd_convert_dataset(args: argparse.Namespace) -> int:
     import time
 
-    from rx150_env.rl.lerobot_dataset import convert_minari, require_lerobot
+    from rx150_env.demos.lerobot_dataset import convert_minari, require_lerobot
 
     require_lerobot()
     start = time.perf_counter()
@@ -289,8 +289,8 @@ def _cmd_convert_dataset(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare_demos(args: argparse.Namespace) -> int:
-    from rx150_env.rl.demo_comparison import compare_demos
-    from rx150_env.rl.lerobot_dataset import require_lerobot
+    from rx150_env.demos.comparison import compare_demos
+    from rx150_env.demos.lerobot_dataset import require_lerobot
 
     require_lerobot()
     result = compare_demos(args.datasets, out=args.out)
@@ -324,8 +324,8 @@ def _cmd_compare_demos(args: argparse.Namespace) -> int:
 
 
 def _cmd_teleop(args: argparse.Namespace) -> int:
-    from rx150_env.rl.lerobot_dataset import require_lerobot
-    from rx150_env.rl.teleop import GamepadKeys, TerminalKeys, read_key_script, record_teleop
+    from rx150_env.demos.lerobot_dataset import require_lerobot
+    from rx150_env.demos.teleop import GamepadKeys, TerminalKeys, read_key_script, record_teleop
 
     require_lerobot()
     if args.keys and args.gamepad:

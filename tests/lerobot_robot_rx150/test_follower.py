@@ -34,7 +34,7 @@ from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, FINGER_LIMITS  # noqa: E4
 from rx150_env.errors import ConfigError, ServoError  # noqa: E402
 from rx150_env.hardware.chain_sim import SIM_LATENCY_MS  # noqa: E402
 from rx150_env.hardware.rx150 import joint_limits  # noqa: E402
-from rx150_env.rl.lerobot_dataset import episode_arrays, load_lerobot  # noqa: E402
+from rx150_env.demos.lerobot_dataset import episode_arrays, load_lerobot  # noqa: E402
 
 BIN = Path(sys.executable).parent
 SUBPROCESS_S = 90  # lerobot-replay of a 3 s episode: ~10 s on a quiet machine

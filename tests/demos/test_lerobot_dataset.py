@@ -1,4 +1,4 @@
-"""LeRobot datasets (rx150_env.rl.lerobot_dataset, ``rx150 collect --format lerobot``,
+"""LeRobot datasets (rx150_env.demos.lerobot_dataset, ``rx150 collect --format lerobot``,
 ``rx150 convert-dataset``): written by LeRobot's writer, read back offline by LeRobot's own
 ``LeRobotDataset``, equal to the env's episodes, and never half-overwritten.
 
@@ -27,7 +27,7 @@ from rx150_env.arm.grasp import plan_joints  # noqa: E402
 from rx150_env.cli.app import main  # noqa: E402
 from rx150_env.errors import ConfigError  # noqa: E402
 from rx150_env.policies.pick_place import PickPlaceExpert, quat_yaw  # noqa: E402
-from rx150_env.rl.lerobot_dataset import (  # noqa: E402
+from rx150_env.demos.lerobot_dataset import (  # noqa: E402
     JOINT_NAMES,
     CollectionInterrupted,
     action_from_targets,
@@ -261,7 +261,7 @@ def test_identified_params_travel_with_the_dataset(tmp_path: Path) -> None:
 
 def test_minari_dataset_converts_to_lerobot(tmp_path: Path, gl_backend) -> None:
     pytest.importorskip("minari")
-    from rx150_env.rl.datasets import collect_dataset, load_collected
+    from rx150_env.demos.minari_datasets import collect_dataset, load_collected
 
     source = collect_dataset(ENV_ID, PickPlaceExpert, 2, tmp_path / "minari", seed=12)
     path = convert_minari(source, tmp_path / "lerobot", cameras=("side",), image_size=32)

@@ -407,7 +407,7 @@ def _env_meta(env_id: str, env_kwargs: dict[str, Any], spec: _Spec, source: str)
         "joint_names": list(JOINT_NAMES),
         "state_units": list(STATE_UNITS),
         "action": "servo targets (rad x 5, gripper finger target m); "
-        "rx150_env.rl.lerobot_dataset.action_from_targets maps them to the env's [-1, 1] action",
+        "rx150_env.demos.lerobot_dataset.action_from_targets maps them to the env's [-1, 1] action",
         "cameras": list(spec.cameras),
         "env_state": spec.env_state,
         "source": source,
@@ -573,7 +573,7 @@ def convert_minari(
     Raises:
         ConfigError: not an rx150 Minari dataset, bad arguments, an existing target.
     """
-    from rx150_env.rl.datasets import load_collected
+    from rx150_env.demos.minari_datasets import load_collected
 
     image_size = check_number(image_size, "image_size", 32, 480, integer=True)
     try:

@@ -2,7 +2,7 @@
 
 ``LeRobotRX150Env`` wraps a registered id (``RX150PickPlace-v0``, ``RX150Reach-v0``) in the
 observation and action conventions of LeRobot's simulated envs and of the datasets that
-``rl.lerobot_dataset`` writes, so that a policy trained on such a dataset runs here unchanged:
+``demos.lerobot_dataset`` writes, so that a policy trained on such a dataset runs here unchanged:
 
 | key | space | meaning |
 |---|---|---|
@@ -29,7 +29,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError, check_choice, check_number
-from rx150_env.rl.lerobot_dataset import TASKS, _Spec, _task_name, action_from_targets
+from rx150_env.demos.lerobot_dataset import TASKS, _Spec, _task_name, action_from_targets
 
 __all__ = ["LeRobotRX150Env", "SUCCESS_MODES"]
 
@@ -47,7 +47,7 @@ class LeRobotRX150Env(gym.Env):
         success: ``"end"`` or ``"any"`` (see the module docstring).
         env_kwargs: Keywords for the wrapped id (``model_params``, ``randomize``...).
         env_state: ``pose`` (default) or ``plan`` (PickPlace: adds the episode time and the
-            joint-space grasp and hold goals; ``rl.lerobot_dataset.ENV_STATES``), as the
+            joint-space grasp and hold goals; ``demos.lerobot_dataset.ENV_STATES``), as the
             policy's dataset was recorded.
     """
 

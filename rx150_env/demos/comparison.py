@@ -50,7 +50,7 @@ def _metrics(state: np.ndarray, success: np.ndarray, fps: int, final: bool) -> d
 
 def episode_metrics(root: str | Path) -> tuple[str, list[dict[str, Any]]]:
     """``(label, per-episode metrics with their seeds)`` of one dataset."""
-    from rx150_env.rl.lerobot_dataset import episode_arrays, load_lerobot, read_rx150_meta
+    from rx150_env.demos.lerobot_dataset import episode_arrays, load_lerobot, read_rx150_meta
 
     meta = read_rx150_meta(root)
     dataset = load_lerobot(root)

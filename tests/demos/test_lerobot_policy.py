@@ -1,5 +1,5 @@
 """The shipped ACT policy (agents/pretrained/act_pick_place) through rx150's LeRobot policy
-adapter (rx150_env.rl.lerobot_policy): it reads the ``plan`` environment state from the
+adapter (rx150_env.demos.lerobot_policy): it reads the ``plan`` environment state from the
 checkpoint's input size and places the cube on held-out seeds.
 
 Runs in ``.venv-lerobot`` (``make test-lerobot``); skipped where LeRobot is not installed.
@@ -18,7 +18,7 @@ pytestmark = pytest.mark.lerobot
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 import rx150_env  # noqa: E402, F401
-from rx150_env.rl.lerobot_policy import LeRobotPolicy  # noqa: E402
+from rx150_env.demos.lerobot_policy import LeRobotPolicy  # noqa: E402
 from rx150_env.rl.rollout import rollout  # noqa: E402
 
 SHIPPED = Path(__file__).resolve().parents[2] / "agents" / "pretrained" / "act_pick_place"

@@ -1,4 +1,4 @@
-"""The RX150 env in LeRobot's conventions (rx150_env.rl.lerobot_env): Gymnasium's checker,
+"""The RX150 env in LeRobot's conventions (rx150_env.demos.lerobot_env): Gymnasium's checker,
 LeRobot's observation keys, servo-target actions, end-of-episode success, lazy rendering.
 
 Runs in ``.venv-lerobot`` (``make test-lerobot``); skipped where LeRobot is not installed.
@@ -17,8 +17,8 @@ pytestmark = pytest.mark.lerobot
 import rx150_env  # noqa: E402, F401
 from rx150_env.errors import ConfigError  # noqa: E402
 from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
-from rx150_env.rl.lerobot_dataset import JOINT_NAMES  # noqa: E402
-from rx150_env.rl.lerobot_env import LeRobotRX150Env  # noqa: E402
+from rx150_env.demos.lerobot_dataset import JOINT_NAMES  # noqa: E402
+from rx150_env.demos.lerobot_env import LeRobotRX150Env  # noqa: E402
 
 
 def _expert_targets(seed: int) -> tuple[list[np.ndarray], list[bool]]:

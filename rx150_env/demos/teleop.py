@@ -21,7 +21,7 @@ the servo targets, so the gripper stays where the person puts it. An unreachable
 not taken (the gripper stays at the last reachable one; ``info["teleop_unreachable"]``).
 
 ``record_teleop`` runs episodes from ``seed, seed + 1, ...`` and writes the saved ones through
-``rl.lerobot_dataset`` (``rx150/<stem>-teleop``), each with its seed and the task's success
+``demos.lerobot_dataset`` (``rx150/<stem>-teleop``), each with its seed and the task's success
 when it was saved; an episode that reaches its time limit unsaved is discarded.
 """
 
@@ -311,7 +311,7 @@ def record_teleop(
         realtime: Pace the control loop to the env's rate (a person at the keyboard).
         cameras, image_size, overwrite, env_kwargs: as ``collect_lerobot``.
     """
-    from rx150_env.rl.lerobot_dataset import (
+    from rx150_env.demos.lerobot_dataset import (
         TASKS,
         _env_meta,
         _Spec,

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError
-from rx150_env.rl.lerobot_dataset import (
+from rx150_env.demos.lerobot_dataset import (
     TASKS,
     _Spec,
     _task_name,
@@ -32,12 +32,12 @@ __all__ = ["LeRobotPolicy", "collect_policy"]
 def collect_policy(
     env_id: str, policy: str, *, trust_pickle: bool = False
 ) -> tuple[Any, str, dict[str, Any]]:
-    """``rl.datasets.dataset_policy`` plus ``"lerobot:PATH"`` (a LeRobot checkpoint, dataset
+    """``demos.minari_datasets.dataset_policy`` plus ``"lerobot:PATH"`` (a LeRobot checkpoint, dataset
     name ``lerobot``): ``(make_policy, dataset name, env_kwargs)``."""
     if policy.startswith("lerobot:"):
         path = policy.removeprefix("lerobot:")
         return (lambda env: LeRobotPolicy(env, path)), "lerobot", {}
-    from rx150_env.rl.datasets import dataset_policy
+    from rx150_env.demos.minari_datasets import dataset_policy
 
     return dataset_policy(env_id, policy, trust_pickle=trust_pickle)
 

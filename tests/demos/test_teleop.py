@@ -1,4 +1,4 @@
-"""Keyboard teleoperation (rx150_env.rl.teleop, ``rx150 teleop``): a scripted key stream goes
+"""Keyboard teleoperation (rx150_env.demos.teleop, ``rx150 teleop``): a scripted key stream goes
 through the same input layer as a person's keys, picks and places the cube, and is recorded
 as a LeRobot dataset that loads offline.
 
@@ -24,9 +24,9 @@ from rx150_env.arm.grasp import grasp_ee_height  # noqa: E402
 from rx150_env.cli.app import main  # noqa: E402
 from rx150_env.errors import ConfigError  # noqa: E402
 from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
-from rx150_env.rl.demo_comparison import compare_demos  # noqa: E402
-from rx150_env.rl.lerobot_dataset import collect_lerobot, episode_arrays, read_rx150_meta  # noqa: E402
-from rx150_env.rl.teleop import (  # noqa: E402
+from rx150_env.demos.comparison import compare_demos  # noqa: E402
+from rx150_env.demos.lerobot_dataset import collect_lerobot, episode_arrays, read_rx150_meta  # noqa: E402
+from rx150_env.demos.teleop import (  # noqa: E402
     KEYS,
     GamepadKeys,
     ScriptedKeys,

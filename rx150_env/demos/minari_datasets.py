@@ -330,7 +330,7 @@ def dataset_policy(
         env_id: The id to collect on.
         policy: ``"scripted"`` (the id's scripted policy, ``registration.scripted_policy``)
             or a run folder (its policy, on the env built with the run's own ``env_kwargs``);
-            ``rl.lerobot_policy.collect_policy`` adds ``"lerobot:PATH"``.
+            ``demos.lerobot_policy.collect_policy`` adds ``"lerobot:PATH"``.
 
     Raises:
         ConfigError: an id without a scripted policy, or a run trained on another id.
