@@ -2,8 +2,8 @@
 
 Prints one JSON object:
 
-* ``collect``: ``rx150_env.demos.minari_datasets.collect_dataset`` of ``--episodes`` scripted episodes
-  (default 1,000, no images) into a temporary folder: wall-clock seconds, episodes/s,
+* ``collect``: ``rx150_env.demos.minari_datasets.collect_dataset`` of ``--episodes`` scripted
+  episodes (default 1,000, no images) into a temporary folder: wall-clock seconds, episodes/s,
   env steps/s, and whether it met the aim (1,000 episodes in under 600 s on 2 cores).
 * ``rollout_only``: the same policy and env for ``--compare`` episodes (default 100, the
   first seeds of the same set) without recording, and ``record_overhead``: the ratio of the
@@ -25,8 +25,8 @@ from pathlib import Path
 import gymnasium as gym
 
 import rx150_env  # noqa: F401
-from rx150_env.policies.pick_place import PickPlaceExpert
 from rx150_env.demos.minari_datasets import collect_dataset, load_collected
+from rx150_env.policies.pick_place import PickPlaceExpert
 
 ENV_ID = "RX150PickPlace-v0"
 AIM_S = 600.0

@@ -25,8 +25,8 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 import rx150_env  # noqa: F401  (registers the RX150 ids)
-from rx150_env.errors import ConfigError, check_choice
 from rx150_env.demos.lerobot_dataset import ENV_STATES, env_state_size
+from rx150_env.errors import ConfigError, check_choice
 
 __all__ = ["RX150EnvConfig", "make_env", "TASK_IDS", "ENV_STATE_SIZE", "PACKAGE"]
 

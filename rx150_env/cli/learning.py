@@ -197,7 +197,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
     if args.format == "lerobot":
         from rx150_env.demos.lerobot_dataset import require_lerobot
 
-        require_lerobot()  # before the policy is loaded: say where LeRobot is
+        require_lerobot("--format lerobot")  # before the policy is loaded: say where it is
     if args.policy.startswith("lerobot:"):
         from rx150_env.demos.lerobot_policy import collect_policy
 
@@ -271,7 +271,7 @@ def _cmd_convert_dataset(args: argparse.Namespace) -> int:
 
     from rx150_env.demos.lerobot_dataset import convert_minari, require_lerobot
 
-    require_lerobot()
+    require_lerobot("convert-dataset")
     start = time.perf_counter()
     try:
         path = convert_minari(
@@ -292,7 +292,7 @@ def _cmd_compare_demos(args: argparse.Namespace) -> int:
     from rx150_env.demos.comparison import compare_demos
     from rx150_env.demos.lerobot_dataset import require_lerobot
 
-    require_lerobot()
+    require_lerobot("compare-demos")
     result = compare_demos(args.datasets, out=args.out)
     if args.json:
         print(
@@ -327,7 +327,7 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
     from rx150_env.demos.lerobot_dataset import require_lerobot
     from rx150_env.demos.teleop import GamepadKeys, TerminalKeys, read_key_script, record_teleop
 
-    require_lerobot()
+    require_lerobot("teleop")
     if args.keys and args.gamepad:
         raise ConfigError("--keys and --gamepad are two key sources: pass one")
     if args.keys:

@@ -60,6 +60,10 @@ __all__ = [
     "TASKS",
     "RX150_META",
     "CollectionInterrupted",
+    "FrameSpec",
+    "DatasetWriter",
+    "task_text",
+    "step_frame",
     "ENV_STATES",
     "collect_lerobot",
     "convert_minari",
@@ -122,27 +126,40 @@ class CollectionInterrupted(RX150Error):
     exit_code = 130
 
 
-def require_lerobot() -> Any:
-    """Import LeRobot's dataset class, or say how to get it (it is not in the main venv)."""
+def require_lerobot(what: str = "a LeRobot dataset") -> Any:
+    """Import LeRobot's dataset class, or say how to get it (it is not in the main venv).
+
+    Args:
+        what: What needs it, as the error names it (the CLI names its command or option).
+    """
     try:
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
     except ImportError as exc:
         raise ConfigError(
-            "--format lerobot needs LeRobot, which lives in its own environment (Python 3.12, "
+            f"{what} needs LeRobot, which lives in its own environment (Python 3.12, "
             "lerobot 0.6.1): run `bash scripts/setup_lerobot.sh` and use "
             f".venv-lerobot/bin/rx150 (see docs/lerobot.md); import failed: {exc}"
         ) from None
     return LeRobotDataset
 
 
-def _task_name(env_id: str) -> str:
+def task_text(env_id: str) -> str:
+    """The task description LeRobot stores with every frame of ``env_id`` (``TASKS``)."""
     from rx150_env.registration import env_entry
 
-    return env_entry(env_id).task
+    return TASKS[env_entry(env_id).task]
 
 
-class _Spec:
-    """How one env's observations become LeRobot features (layout, blocks, cameras)."""
+class FrameSpec:
+    """How one env's observations become LeRobot features (layout, blocks, cameras).
+
+    Args:
+        env: An RX150 env in absolute action mode.
+        cameras: Scene cameras to render as video streams (``("all",)``: every one).
+        image_size: Square frame size in pixels.
+        env_state: ``pose`` or ``plan`` (``ENV_STATES``): what
+            ``observation.environment_state`` holds.
+    """
 
     def __init__(
         self, env: gym.Env, cameras: tuple[str, ...], image_size: int, env_state: str = "pose"
@@ -178,6 +195,7 @@ class _Spec:
         self.fps = int(round(1.0 / u.dt))
 
     def features(self) -> dict[str, dict[str, Any]]:
+        """LeRobot's feature table of the dataset (names, shapes, dtypes)."""
         out: dict[str, dict[str, Any]] = {
             "observation.state": {"dtype": "float32", "shape": (6,), "names": list(JOINT_NAMES)},
         }
@@ -241,6 +259,7 @@ class _Spec:
         return np.concatenate([[t], grasp, hold])
 
     def render(self) -> dict[str, NDArray]:
+        """One frame per camera of the scene as it is now."""
         if not self.cameras:
             return {}
         import mujoco
@@ -261,6 +280,7 @@ class _Spec:
         return self.robot.action_to_ctrl(a).astype(np.float32)
 
     def close(self) -> None:
+        """Free the renderer (if a frame was rendered)."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -277,19 +297,50 @@ def _is_lerobot_dataset(path: Path) -> bool:
     return (path / "meta" / "info.json").is_file() and (path / "meta" / RX150_META).is_file()
 
 
-class _Writer:
-    """A dataset being written in its staging folder; renamed into place by ``commit``."""
+class DatasetWriter:
+    """A dataset being written in its staging folder beside the target; renamed into place by
+    ``commit``. Collection, Minari conversion and teleoperation all write through it::
+
+        writer = DatasetWriter(out, env_id, env_kwargs, spec, name="teleop", source="...")
+        with writer.collecting(total):          # Ctrl-C or a crash: a partial dataset
+            writer.add_episode(frames, record)  # frames from ``step_frame``
+        root = writer.commit()
+
+    Args:
+        out: Parent folder; the dataset lands in ``out/rx150/<stem>-<name>``.
+        env_id: The registered id the episodes ran on.
+        env_kwargs: Its ``gym.make`` keywords; identified parameters the env runs with
+            (``model_params``) are copied to ``meta/params.yaml`` and the keywords point there.
+        spec: The env's ``FrameSpec`` (features, fps, cameras).
+        name: Part of the repo id: letters, digits and ``_``.
+        source: What recorded the episodes, for ``meta/rx150.json``.
+        overwrite: Replace an existing dataset (or an interrupted one) once this one is
+            complete.
+        stem: The repo id's first part; default the env's (``pickplace`` for
+            ``RX150PickPlace-v0``).
+        meta: More ``meta/rx150.json`` entries.
+
+    Raises:
+        ConfigError: a bad name or ``out``, or an existing dataset without ``overwrite``.
+    """
 
     def __init__(
         self,
         out: str | Path,
-        stem: str,
+        env_id: str,
+        env_kwargs: dict[str, Any],
+        spec: FrameSpec,
+        *,
         name: str,
-        fps: int,
-        features: dict[str, Any],
-        meta: dict[str, Any],
-        overwrite: bool,
+        source: str,
+        overwrite: bool = False,
+        stem: str | None = None,
+        meta: dict[str, Any] | None = None,
     ) -> None:
+        stem = env_id.removeprefix("RX150").split("-v")[0].lower() if stem is None else stem
+        fps, features = spec.fps, spec.features()
+        meta = {**_env_meta(env_id, env_kwargs, spec, source), **(meta or {})}
+        self.task: str = meta["task"]
         if not (isinstance(name, str) and name.replace("_", "").isalnum()):
             raise ConfigError(f"name must be letters, digits and '_'; got {name!r}")
         root = Path(out).resolve()
@@ -332,12 +383,14 @@ class _Writer:
             "status": "partial",
             "episodes": [],
         }
+        self.meta["env_kwargs"] = json_safe(_copy_params(spec.env, env_kwargs, self.staging))
         self._write_meta()
 
     def _write_meta(self) -> None:
         write_json(self.staging / "meta" / RX150_META, self.meta)
 
     def add_episode(self, frames: list[dict[str, Any]], record: dict[str, Any]) -> None:
+        """Save one episode's frames; ``record`` (seed, length, success...) goes to the meta."""
         for frame in frames:
             self.dataset.add_frame(frame)
         self.dataset.save_episode(parallel_encoding=False)
@@ -346,6 +399,7 @@ class _Writer:
 
     @property
     def done(self) -> int:
+        """Episodes saved so far."""
         return len(self.meta["episodes"])
 
     def abort(self) -> None:
@@ -358,6 +412,7 @@ class _Writer:
             shutil.rmtree(self.staging, ignore_errors=True)
 
     def commit(self) -> Path:
+        """Finalise the dataset and rename it into place (replacing an earlier one only now)."""
         self.dataset.finalize()
         self.meta["status"] = "complete"
         self._write_meta()
@@ -372,37 +427,41 @@ class _Writer:
             shutil.rmtree(old, ignore_errors=True)
         return self.target
 
+    @contextlib.contextmanager
+    def collecting(self, total: int) -> Iterator[DatasetWriter]:
+        """Around the episodes of a collection of ``total``: on Ctrl-C keep the finished
+        episodes as a partial dataset and raise ``CollectionInterrupted``; on any other error
+        keep them too and let the error through."""
+        try:
+            yield self
+        except KeyboardInterrupt:
+            self.abort()
+            where = self.staging
+            raise CollectionInterrupted(
+                f"interrupted after {self.done} of {total} episodes; "
+                + (
+                    f"the finished ones are kept in {str(where)!r} (partial; "
+                    f"LeRobotDataset({self.repo_id!r}, root=...) opens it)"
+                    if self.done
+                    else "no episode was finished, nothing was written"
+                )
+                + (f"; {str(self.target)!r} is unchanged" if self.target.exists() else "")
+            ) from None
+        except BaseException:
+            with contextlib.suppress(Exception):  # the crash is what is reported, not this
+                self.abort()
+            raise
 
-@contextlib.contextmanager
-def _writing(writer: _Writer, total: int) -> Iterator[_Writer]:
-    try:
-        yield writer
-    except KeyboardInterrupt:
-        writer.abort()
-        where = writer.staging
-        raise CollectionInterrupted(
-            f"interrupted after {writer.done} of {total} episodes; "
-            + (
-                f"the finished ones are kept in {str(where)!r} (partial; "
-                f"LeRobotDataset({writer.repo_id!r}, root=...) opens it)"
-                if writer.done
-                else "no episode was finished, nothing was written"
-            )
-            + (f"; {str(writer.target)!r} is unchanged" if writer.target.exists() else "")
-        ) from None
-    except BaseException:
-        with contextlib.suppress(Exception):  # the crash is what is reported, not this
-            writer.abort()
-        raise
 
-
-def _env_meta(env_id: str, env_kwargs: dict[str, Any], spec: _Spec, source: str) -> dict[str, Any]:
+def _env_meta(
+    env_id: str, env_kwargs: dict[str, Any], spec: FrameSpec, source: str
+) -> dict[str, Any]:
     from rx150_env.version import __version__
 
     return {
         "env_id": env_id,
         "env_kwargs": json_safe(env_kwargs),
-        "task": TASKS[_task_name(env_id)],
+        "task": task_text(env_id),
         "fps": spec.fps,
         "joint_names": list(JOINT_NAMES),
         "state_units": list(STATE_UNITS),
@@ -479,16 +538,20 @@ def collect_lerobot(
     env = _make_env(env_id, kwargs)
     spec = None
     try:
-        spec = _Spec(env, tuple(cameras), image_size, env_state)
-        stem = env_id.removeprefix("RX150").split("-v")[0].lower()
-        meta = _env_meta(env_id, kwargs, spec, f"rx150 collect --policy {name}")
-        writer = _Writer(out, stem, name, spec.fps, spec.features(), meta, overwrite)
-        writer.meta["env_kwargs"] = json_safe(_copy_params(env, kwargs, writer.staging))
+        spec = FrameSpec(env, tuple(cameras), image_size, env_state)
+        writer = DatasetWriter(
+            out,
+            env_id,
+            kwargs,
+            spec,
+            name=name,
+            source=f"rx150 collect --policy {name}",
+            overwrite=overwrite,
+        )
         policy = make_policy(env)
-        task = meta["task"]
-        with _writing(writer, episodes):
+        with writer.collecting(episodes):
             for i in range(episodes):
-                frames, record = _run_episode(env, spec, policy, seed + i, task)
+                frames, record = _run_episode(env, spec, policy, seed + i, writer.task)
                 writer.add_episode(frames, record)
         return writer.commit()
     finally:
@@ -499,7 +562,7 @@ def collect_lerobot(
 
 def step_frame(
     observed: dict[str, Any],
-    spec: _Spec,
+    spec: FrameSpec,
     action: Any,
     reward: float,
     done: bool,
@@ -525,7 +588,7 @@ def step_frame(
 
 
 def _run_episode(
-    env: gym.Env, spec: _Spec, policy: Any, seed: int, task: str
+    env: gym.Env, spec: FrameSpec, policy: Any, seed: int, task: str
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     frames: list[dict[str, Any]] = []
     observed: dict[str, Any] = {}
@@ -598,16 +661,21 @@ def convert_minari(
     env = _make_env(env_id, kwargs)
     spec = None
     try:
-        spec = _Spec(env, tuple(cameras), image_size)
-        meta = _env_meta(env_id, kwargs, spec, f"minari {source.spec.dataset_id}")
-        writer = _Writer(
-            out, stem, name or default_name or "minari", spec.fps, spec.features(), meta, overwrite
+        spec = FrameSpec(env, tuple(cameras), image_size)
+        writer = DatasetWriter(
+            out,
+            env_id,
+            kwargs,
+            spec,
+            name=name or default_name or "minari",
+            source=f"minari {source.spec.dataset_id}",
+            overwrite=overwrite,
+            stem=stem,
         )
-        writer.meta["env_kwargs"] = json_safe(_copy_params(env, kwargs, writer.staging))
         metas = list(source.storage.get_episode_metadata(range(source.total_episodes)))
-        with _writing(writer, source.total_episodes):
+        with writer.collecting(source.total_episodes):
             for ep, em in zip(source.iterate_episodes(), metas, strict=True):
-                frames = _minari_frames(env, spec, ep, int(em["seed"]), meta["task"])
+                frames = _minari_frames(env, spec, ep, int(em["seed"]), writer.task)
                 writer.add_episode(
                     frames,
                     {
@@ -625,7 +693,7 @@ def convert_minari(
 
 
 def _minari_frames(
-    env: gym.Env, spec: _Spec, ep: Any, seed: int, task: str
+    env: gym.Env, spec: FrameSpec, ep: Any, seed: int, task: str
 ) -> list[dict[str, Any]]:
     obs_all = ep.observations
     n = len(ep.actions)
@@ -734,7 +802,7 @@ def replay_episode(root: str | Path, episode: int) -> dict[str, NDArray]:
     stored = episode_arrays(dataset, episode)
     env = _make_env(meta["env_id"], kwargs)
     try:
-        spec = _Spec(env, (), 32, str(meta.get("env_state", "pose")))
+        spec = FrameSpec(env, (), 32, str(meta.get("env_state", "pose")))
         obs, _ = env.reset(seed=int(records[episode]["seed"]))
         states, env_states, success = [], [], []
         for targets in stored["action"]:

@@ -28,8 +28,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from rx150_env.demos.lerobot_dataset import FrameSpec, action_from_targets, task_text
 from rx150_env.errors import ConfigError, check_choice, check_number
-from rx150_env.demos.lerobot_dataset import TASKS, _Spec, _task_name, action_from_targets
 
 __all__ = ["LeRobotRX150Env", "SUCCESS_MODES"]
 
@@ -72,8 +72,8 @@ class LeRobotRX150Env(gym.Env):
         self.env_id = env_id
         kwargs = dict(env_kwargs or {})
         self._env = gym.make(env_id, **kwargs)
-        self._spec = _Spec(self._env, tuple(cameras), image_size, env_state)
-        self._render_spec: _Spec | None = None
+        self._spec = FrameSpec(self._env, tuple(cameras), image_size, env_state)
+        self._render_spec: FrameSpec | None = None
         self._image_size = image_size
         robot = self._env.unwrapped.robot
         self.action_space = spaces.Box(
@@ -95,7 +95,7 @@ class LeRobotRX150Env(gym.Env):
             )
         self.observation_space = spaces.Dict(obs)
         self.metadata = {**self.metadata, "render_fps": self._spec.fps}
-        self.task_description = TASKS[_task_name(env_id)]
+        self.task_description = task_text(env_id)
         self.task = self.task_description
         self._max_episode_steps = (
             int(self._env.spec.max_episode_steps or 0) if self._env.spec else 0
@@ -153,7 +153,7 @@ class LeRobotRX150Env(gym.Env):
         if self._render_spec is None:
             u = self._env.unwrapped
             first = u.model.camera(0).name
-            self._render_spec = _Spec(self._env, (first,), self._image_size)
+            self._render_spec = FrameSpec(self._env, (first,), self._image_size)
         return next(iter(self._render_spec.render().values()))
 
     def close(self) -> None:

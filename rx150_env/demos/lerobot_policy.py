@@ -17,14 +17,13 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError
 from rx150_env.demos.lerobot_dataset import (
-    TASKS,
-    _Spec,
-    _task_name,
+    FrameSpec,
     action_from_targets,
     env_state_size,
+    task_text,
 )
+from rx150_env.errors import ConfigError
 
 __all__ = ["LeRobotPolicy", "collect_policy"]
 
@@ -32,8 +31,8 @@ __all__ = ["LeRobotPolicy", "collect_policy"]
 def collect_policy(
     env_id: str, policy: str, *, trust_pickle: bool = False
 ) -> tuple[Any, str, dict[str, Any]]:
-    """``demos.minari_datasets.dataset_policy`` plus ``"lerobot:PATH"`` (a LeRobot checkpoint, dataset
-    name ``lerobot``): ``(make_policy, dataset name, env_kwargs)``."""
+    """``demos.minari_datasets.dataset_policy`` plus ``"lerobot:PATH"`` (a LeRobot checkpoint,
+    dataset name ``lerobot``): ``(make_policy, dataset name, env_kwargs)``."""
     if policy.startswith("lerobot:"):
         path = policy.removeprefix("lerobot:")
         return (lambda env: LeRobotPolicy(env, path)), "lerobot", {}
@@ -83,8 +82,8 @@ class LeRobotPolicy:
         feature = cfg.input_features.get("observation.environment_state")
         if feature is not None and int(feature.shape[0]) == env_state_size("pick_place", "plan"):
             env_state = "plan"
-        self.spec = _Spec(env, tuple(cams), size, env_state)
-        self.task = TASKS[_task_name(env.unwrapped.spec.id if env.unwrapped.spec else env.spec.id)]
+        self.spec = FrameSpec(env, tuple(cams), size, env_state)
+        self.task = task_text(env.unwrapped.spec.id if env.unwrapped.spec else env.spec.id)
         self._torch = torch
 
     def reset(self) -> None:

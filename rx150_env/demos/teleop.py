@@ -311,15 +311,7 @@ def record_teleop(
         realtime: Pace the control loop to the env's rate (a person at the keyboard).
         cameras, image_size, overwrite, env_kwargs: as ``collect_lerobot``.
     """
-    from rx150_env.demos.lerobot_dataset import (
-        TASKS,
-        _env_meta,
-        _Spec,
-        _task_name,
-        _Writer,
-        _writing,
-        step_frame,
-    )
+    from rx150_env.demos.lerobot_dataset import DatasetWriter, FrameSpec, step_frame
 
     episodes = check_number(episodes, "episodes", 1, 10_000, integer=True)
     seconds = check_number(seconds, "seconds", 1.0, 3600.0, unit="s")
@@ -333,18 +325,26 @@ def record_teleop(
     env = gym.make(env_id, max_episode_steps=steps, **kwargs)
     spec = None
     try:
-        spec = _Spec(env, tuple(cameras), image_size)
+        spec = FrameSpec(env, tuple(cameras), image_size)
         controller = TeleopController(env)
-        stem = env_id.removeprefix("RX150").split("-v")[0].lower()
-        meta = _env_meta(env_id, kwargs, spec, f"rx150 teleop ({type(keys).__name__})")
-        meta["episode_seconds"] = seconds
-        meta["registered_max_episode_steps"] = base.max_episode_steps
-        writer = _Writer(out, stem, "teleop", spec.fps, spec.features(), meta, overwrite)
-        task = TASKS[_task_name(env_id)]
+        writer = DatasetWriter(
+            out,
+            env_id,
+            kwargs,
+            spec,
+            name="teleop",
+            source=f"rx150 teleop ({type(keys).__name__})",
+            overwrite=overwrite,
+            meta={
+                "episode_seconds": seconds,
+                "registered_max_episode_steps": base.max_episode_steps,
+            },
+        )
+        task = writer.task
         saved, discarded, success = 0, 0, []
         ep_seed = seed
         quit_ = False
-        with _writing(writer, episodes):
+        with writer.collecting(episodes):
             while saved < episodes and not quit_:
                 obs, info = env.reset(seed=ep_seed)
                 controller.reset()

@@ -25,8 +25,6 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 import rx150_env  # noqa: E402, F401
 from rx150_env.arm.grasp import plan_joints  # noqa: E402
 from rx150_env.cli.app import main  # noqa: E402
-from rx150_env.errors import ConfigError  # noqa: E402
-from rx150_env.policies.pick_place import PickPlaceExpert, quat_yaw  # noqa: E402
 from rx150_env.demos.lerobot_dataset import (  # noqa: E402
     JOINT_NAMES,
     CollectionInterrupted,
@@ -37,6 +35,8 @@ from rx150_env.demos.lerobot_dataset import (  # noqa: E402
     read_rx150_meta,
     replay_episode,
 )
+from rx150_env.errors import ConfigError  # noqa: E402
+from rx150_env.policies.pick_place import PickPlaceExpert, quat_yaw  # noqa: E402
 from rx150_env.sim.params import ModelParams, save_params  # noqa: E402
 
 ENV_ID = "RX150PickPlace-v0"

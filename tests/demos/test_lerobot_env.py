@@ -15,10 +15,10 @@ pytest.importorskip("lerobot", reason="LeRobot lives in .venv-lerobot (scripts/s
 pytestmark = pytest.mark.lerobot
 
 import rx150_env  # noqa: E402, F401
-from rx150_env.errors import ConfigError  # noqa: E402
-from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
 from rx150_env.demos.lerobot_dataset import JOINT_NAMES  # noqa: E402
 from rx150_env.demos.lerobot_env import LeRobotRX150Env  # noqa: E402
+from rx150_env.errors import ConfigError  # noqa: E402
+from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
 
 
 def _expert_targets(seed: int) -> tuple[list[np.ndarray], list[bool]]:

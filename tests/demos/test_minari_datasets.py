@@ -1,5 +1,5 @@
-"""Demonstration datasets (rx150_env.demos.minari_datasets, ``rx150 collect``): written, then read back by
-Minari itself, with the same observations and actions as the episodes that made them."""
+"""Demonstration datasets (rx150_env.demos.minari_datasets, ``rx150 collect``): written, then read
+back by Minari itself, with the same observations and actions as the episodes that made them."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ minari = pytest.importorskip("minari", reason="the datasets extra (pip install -
 
 import rx150_env  # noqa: E402, F401
 from rx150_env.cli.app import main  # noqa: E402
+from rx150_env.demos.minari_datasets import collect_dataset, load_collected  # noqa: E402
 from rx150_env.errors import ConfigError  # noqa: E402
 from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
-from rx150_env.demos.minari_datasets import collect_dataset, load_collected  # noqa: E402
 
 ENV_ID = "RX150PickPlace-v0"
 
@@ -123,8 +123,8 @@ def test_images_are_stored_per_step(tmp_path, gl_backend) -> None:
 
 # --- fail safe: every id and every shipped policy collects; nothing is lost or mixed --------
 
-from rx150_env.registration import ENV_SPECS  # noqa: E402
 from rx150_env.demos.minari_datasets import CollectionInterrupted, dataset_policy  # noqa: E402
+from rx150_env.registration import ENV_SPECS  # noqa: E402
 
 PRETRAINED = Path(__file__).resolve().parents[2] / "agents" / "pretrained"
 SHIPPED_RUNS = sorted(p for p in PRETRAINED.iterdir() if (p / "model.zip").is_file())

@@ -22,8 +22,6 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 import rx150_env  # noqa: E402, F401
 from rx150_env.arm.grasp import grasp_ee_height  # noqa: E402
 from rx150_env.cli.app import main  # noqa: E402
-from rx150_env.errors import ConfigError  # noqa: E402
-from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
 from rx150_env.demos.comparison import compare_demos  # noqa: E402
 from rx150_env.demos.lerobot_dataset import collect_lerobot, episode_arrays, read_rx150_meta  # noqa: E402
 from rx150_env.demos.teleop import (  # noqa: E402
@@ -33,6 +31,8 @@ from rx150_env.demos.teleop import (  # noqa: E402
     TeleopController,
     record_teleop,
 )
+from rx150_env.errors import ConfigError  # noqa: E402
+from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
 
 ENV_ID = "RX150PickPlace-v0"
 STEP = 0.005

@@ -25,10 +25,10 @@ from lerobot.envs.factory import make_env_config  # noqa: E402
 
 import lerobot_env_rx150  # noqa: E402
 from lerobot_env_rx150 import RX150EnvConfig, make_env  # noqa: E402
-from rx150_env.errors import ConfigError  # noqa: E402
-from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
 from rx150_env.demos.lerobot_dataset import collect_lerobot, read_rx150_meta  # noqa: E402
 from rx150_env.demos.lerobot_policy import collect_policy  # noqa: E402
+from rx150_env.errors import ConfigError  # noqa: E402
+from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent

@@ -31,10 +31,10 @@ from lerobot.utils.errors import DeviceNotConnectedError  # noqa: E402
 
 from lerobot_robot_rx150 import KEYS, RX150Follower, RX150FollowerConfig  # noqa: E402
 from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, FINGER_LIMITS  # noqa: E402
+from rx150_env.demos.lerobot_dataset import episode_arrays, load_lerobot  # noqa: E402
 from rx150_env.errors import ConfigError, ServoError  # noqa: E402
 from rx150_env.hardware.chain_sim import SIM_LATENCY_MS  # noqa: E402
 from rx150_env.hardware.rx150 import joint_limits  # noqa: E402
-from rx150_env.demos.lerobot_dataset import episode_arrays, load_lerobot  # noqa: E402
 
 BIN = Path(sys.executable).parent
 SUBPROCESS_S = 90  # lerobot-replay of a 3 s episode: ~10 s on a quiet machine
