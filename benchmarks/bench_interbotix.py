@@ -32,7 +32,7 @@ import modern_robotics as mr
 import mujoco
 import numpy as np
 
-from rx150_env.arm.kinematics import ARM_JOINT_LIMITS
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, NUM_ARM_JOINTS
 from rx150_env.arm.pose_ik import RX150_M, RX150_SLIST, fk, mr_ik
 from rx150_env.interbotix import InterbotixManipulatorXS
 from rx150_env.interbotix import angle_manipulation as ang
@@ -62,7 +62,7 @@ def _raw_step(seconds: float) -> dict:
     bulk = time.perf_counter() - t
     t = time.perf_counter()
     for k in range(n):
-        data.ctrl[:5] = 0.001 * k
+        data.ctrl[:NUM_ARM_JOINTS] = 0.001 * k
         mujoco.mj_step(model, data)
     loop = time.perf_counter() - t
     return {"nstep_x_realtime": seconds / bulk, "python_loop_x_realtime": seconds / loop}

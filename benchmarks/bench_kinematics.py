@@ -23,7 +23,13 @@ import time
 import mujoco
 import numpy as np
 
-from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, dh_fk, ee_position, ee_position_single
+from rx150_env.arm.kinematics import (
+    ARM_JOINT_LIMITS,
+    NUM_ARM_JOINTS,
+    dh_fk,
+    ee_position,
+    ee_position_single,
+)
 from rx150_env.sim.model import load_model
 
 N_CONFIGS = 100_000
@@ -61,7 +67,7 @@ def bench_mj_kinematics_loop(q: np.ndarray) -> float:
     out = np.empty((len(q), 3))
     t0 = time.perf_counter()
     for i in range(len(q)):
-        data.qpos[:5] = q[i]
+        data.qpos[:NUM_ARM_JOINTS] = q[i]
         mujoco.mj_kinematics(model, data)
         out[i] = data.site_xpos[site]
     elapsed = time.perf_counter() - t0

@@ -49,7 +49,13 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
 from lerobot_robot_rx150.config_rx150_follower import ROBOT_TYPE, RX150FollowerConfig
-from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, FINGER_LIMITS, horn_to_finger
+from rx150_env.arm.kinematics import (
+    ARM_JOINT_LIMITS,
+    ARM_JOINT_NAMES,
+    FINGER_LIMITS,
+    NUM_ARM_JOINTS,
+    horn_to_finger,
+)
 from rx150_env.errors import ConfigError
 from rx150_env.hardware.driver import JointState, RX150Driver
 from rx150_env.hardware.rx150 import JOINT_NAMES
@@ -270,6 +276,9 @@ class RX150Follower(Robot):
 
 
 def _state_dict(state: JointState) -> dict[str, float]:
-    obs = {f"{j}.pos": float(q) for j, q in zip(JOINT_NAMES[:5], state.position[:5], strict=True)}
+    obs = {
+        f"{j}.pos": float(q)
+        for j, q in zip(ARM_JOINT_NAMES, state.position[:NUM_ARM_JOINTS], strict=True)
+    }
     obs["gripper.pos"] = horn_to_finger(float(state.position[5]))
     return obs

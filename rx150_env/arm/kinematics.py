@@ -41,10 +41,10 @@ __all__ = [
     "as_joint_array",
 ]
 
-NUM_ARM_JOINTS = 5
-
 #: Arm joint names, in qpos order.
 ARM_JOINT_NAMES = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
+#: The arm's joint count (the gripper not included): the one name for it.
+NUM_ARM_JOINTS = len(ARM_JOINT_NAMES)
 
 #: Joint limits (rad) from the Interbotix V2 URDF, shape (5, 2): lower, upper.
 ARM_JOINT_LIMITS = np.array(

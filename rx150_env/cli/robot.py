@@ -65,6 +65,7 @@ def _cmd_pose(args: argparse.Namespace) -> int:
         ARM_JOINT_LIMITS,
         ARM_JOINT_NAMES,
         FINGER_LIMITS,
+        NUM_ARM_JOINTS,
         ee_position,
     )
 
@@ -91,7 +92,7 @@ def _cmd_pose(args: argparse.Namespace) -> int:
         from rx150_env.envs.env import DEFAULT_CAMERA_CONFIG
 
         data = mujoco.MjData(model)
-        data.qpos[:5] = q
+        data.qpos[:NUM_ARM_JOINTS] = q
         data.qpos[5:7] = (args.gripper, -args.gripper)
         mujoco.mj_forward(model, data)
         cam = mujoco.MjvCamera()

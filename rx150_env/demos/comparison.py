@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from rx150_env.arm.kinematics import ee_position
+from rx150_env.arm.kinematics import NUM_ARM_JOINTS, ee_position
 from rx150_env.errors import ConfigError
 from rx150_env.yaml_io import write_json
 
@@ -31,7 +31,7 @@ METRICS = ("success", "time_to_place_s", "path_length_m", "jerk_rms", "min_ee_he
 
 
 def _metrics(state: np.ndarray, success: np.ndarray, fps: int, final: bool) -> dict[str, Any]:
-    ee = ee_position(np.asarray(state, dtype=np.float64)[:, :5])
+    ee = ee_position(np.asarray(state, dtype=np.float64)[:, :NUM_ARM_JOINTS])
     steps = np.linalg.norm(np.diff(ee, axis=0), axis=1)
     jerk = np.diff(ee, n=3, axis=0) * fps**3
     ok = np.asarray(success, dtype=bool).reshape(-1)

@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.arm.grasp import plan_joints
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import ConfigError, LoadError, RX150Error, check_choice, check_number
 from rx150_env.policies.pick_place import quat_yaw
 from rx150_env.rl.rollout import rollout
@@ -99,8 +100,8 @@ _ENV_BLOCKS = {
 ENV_STATES = ("pose", "plan")
 _PLAN_NAMES = (
     ("time",)
-    + tuple(f"grasp_{j}" for j in JOINT_NAMES[:5])
-    + tuple(f"hold_{j}" for j in JOINT_NAMES[:5])
+    + tuple(f"grasp_{j}" for j in ARM_JOINT_NAMES)
+    + tuple(f"hold_{j}" for j in ARM_JOINT_NAMES)
 )
 RX150_META = "rx150.json"
 

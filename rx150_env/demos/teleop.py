@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.arm.grasp import grasp_joints
-from rx150_env.arm.kinematics import FINGER_LIMITS
+from rx150_env.arm.kinematics import FINGER_LIMITS, NUM_ARM_JOINTS
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.policies.controller_model import ControllerModel
 
@@ -96,7 +96,7 @@ class TeleopController:
     def reset(self) -> None:
         """Start from where the arm is: its gripper position, yaw and opening."""
         d = self.robot.data
-        q = np.array(d.qpos[:5], dtype=np.float64)
+        q = np.array(d.qpos[:NUM_ARM_JOINTS], dtype=np.float64)
         self.target = np.array(self.robot.ee_position(), dtype=np.float64)
         self.yaw = float(q[0] - q[4])  # top_down_roll's inverse: roll = waist - yaw
         self.grip = float(d.ctrl[5])

@@ -24,22 +24,12 @@ from mujoco.batch import Batch, SimulationError
 from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.errors import ConfigError, check_number
+from rx150_env.sim.model import DIVERGENCE_WARNINGS, STATE_LIMIT
 
 __all__ = ["BatchPhysics", "MAX_WORLDS", "DIVERGENCE_WARNINGS", "STATE_LIMIT", "usable_cores"]
 
 #: Largest number of worlds one batch accepts (the RX150's state rows are ~1 kB each).
 MAX_WORLDS = 65536
-#: MuJoCo warnings that mean a world's state can no longer be trusted (as ``RX150Robot``).
-DIVERGENCE_WARNINGS = np.array(
-    [
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADCTRL),
-    ]
-)
-#: |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed (as ``RX150Robot``).
-STATE_LIMIT = 1e6
 
 
 def usable_cores() -> int:

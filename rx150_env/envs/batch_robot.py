@@ -24,11 +24,10 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.arm.kinematics import ee_position_rows
+from rx150_env.arm.kinematics import NUM_ARM_JOINTS, ee_position_rows
 from rx150_env.envs.batch_physics import BatchPhysics
 from rx150_env.envs.robot import (
     NUM_ACTIONS,
-    NUM_ARM,
     RX150Robot,
     action_targets,
     finite_targets,
@@ -100,12 +99,12 @@ class BatchRobot:
         self.randomizer = robot.randomizer
         self.ee_sensed = self.ee if self.randomizer is None else np.zeros((n, 3))
         #: (N, 5) the joint angles as sensed (set by ``observe_state`` with randomisation).
-        self._q_sensed = np.zeros((n, NUM_ARM))
+        self._q_sensed = np.zeros((n, NUM_ARM_JOINTS))
         #: Relative mode: (N, 6) the targets a zero action commands (the task writes them).
         self.relative_base = np.tile(robot.ctrl_center, (n, 1))
         if self.randomizer is not None:
             self._fields = {name: self.physics.expand(name) for name in RANDOMIZED_FIELDS}
-            self._offset = np.zeros((n, NUM_ARM))
+            self._offset = np.zeros((n, NUM_ARM_JOINTS))
             self._noise = self.randomizer.has_noise
             self._noise_rngs: list[np.random.Generator | None] = [None] * n
         # A history buffer (command delay, identified or drawn) is filled at every reset from
@@ -114,7 +113,7 @@ class BatchRobot:
         # The servo profile (servo_profile=): each world's arm targets reach its servos
         # through its own time-based profile, as the single robot's ProfiledServos.
         self.servos = (
-            BatchProfiledServos(robot.servos.settings, n, NUM_ARM)
+            BatchProfiledServos(robot.servos.settings, n, NUM_ARM_JOINTS)
             if robot.servos is not None
             else None
         )
@@ -128,7 +127,7 @@ class BatchRobot:
     @property
     def q_sensed(self) -> NDArray[np.float64]:
         """(N, 5) joint angles as the sensors see them (the true ones without randomisation)."""
-        return self.qpos[:, :NUM_ARM] if self.randomizer is None else self._q_sensed
+        return self.qpos[:, :NUM_ARM_JOINTS] if self.randomizer is None else self._q_sensed
 
     @property
     def qvel(self) -> NDArray[np.float64]:
@@ -146,7 +145,7 @@ class BatchRobot:
         rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
         if self.servos is None:
             return self.ctrl[rows]
-        return np.concatenate([self.servos.goal[rows], self.ctrl[rows, NUM_ARM:]], axis=1)
+        return np.concatenate([self.servos.goal[rows], self.ctrl[rows, NUM_ARM_JOINTS:]], axis=1)
 
     @property
     def dt(self) -> float:
@@ -254,22 +253,22 @@ class BatchRobot:
         """
         rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
         if self.randomizer is None:
-            out[rows, 0:5] = self.qpos[rows, :5]
-            out[rows, 5:10] = self.qvel[rows, :5]
+            out[rows, :NUM_ARM_JOINTS] = self.qpos[rows, :NUM_ARM_JOINTS]
+            out[rows, NUM_ARM_JOINTS : 2 * NUM_ARM_JOINTS] = self.qvel[rows, :NUM_ARM_JOINTS]
         else:
             # DomainRandomizer.observe_joints over rows: one draw per world, one formula.
-            q = self.qpos[rows, :NUM_ARM].copy()
-            qd = self.qvel[rows, :NUM_ARM].copy()
+            q = self.qpos[rows, :NUM_ARM_JOINTS].copy()
+            qd = self.qvel[rows, :NUM_ARM_JOINTS].copy()
             z = None
             if self._noise:
                 worlds = range(self.num_worlds) if ids is None else ids.tolist()
-                z = np.empty((len(q), 2 * NUM_ARM))
+                z = np.empty((len(q), 2 * NUM_ARM_JOINTS))
                 rngs = self._noise_rngs
                 for row, world in enumerate(worlds):
-                    z[row] = rngs[world].standard_normal(2 * NUM_ARM)  # type: ignore[union-attr]
+                    z[row] = rngs[world].standard_normal(2 * NUM_ARM_JOINTS)  # type: ignore[union-attr]
             corrupt_readings(q, qd, self._offset[rows], self.randomizer.recipe, z)
-            out[rows, 0:5] = q
-            out[rows, 5:10] = qd
+            out[rows, :NUM_ARM_JOINTS] = q
+            out[rows, NUM_ARM_JOINTS : 2 * NUM_ARM_JOINTS] = qd
             self._q_sensed[rows] = q
             self.ee_sensed[rows] = ee_position_rows(q)
         out[rows, 10] = self.qpos[rows, self.finger_qpos_adr]

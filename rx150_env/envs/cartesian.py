@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.arm.ik import solve_ik
-from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, ee_position_single
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, NUM_ARM_JOINTS, ee_position_single
 from rx150_env.errors import check_number
 
 __all__ = [
@@ -61,7 +61,7 @@ class CartesianCommand:
 
     def reset(self, q: NDArray) -> None:
         """Command the pose the arm has at joint angles ``q`` (5,): a zero action holds it."""
-        self.q = np.array(q[:5], dtype=np.float64)
+        self.q = np.array(q[:NUM_ARM_JOINTS], dtype=np.float64)
         self.pose[:3] = ee_position_single(self.q)
         self.pose[3] = self.q[4]
 

@@ -18,13 +18,13 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.arm.kinematics import ARM_JOINT_NAMES, ee_position_single
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES, NUM_ARM_JOINTS, ee_position_single
 from rx150_env.envs.cartesian import CARTESIAN_ACTIONS, CartesianCommand
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.sim.assets import SCENES, asset_path
 from rx150_env.sim.delay import reset_ctrl_history
-from rx150_env.sim.model import as_params, compile_model
+from rx150_env.sim.model import DIVERGENCE_WARNINGS, STATE_LIMIT, as_params, compile_model
 from rx150_env.sim.params import ModelParams
 from rx150_env.sim.randomization import (
     DomainRandomizer,
@@ -48,21 +48,22 @@ __all__ = [
 ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
 ACTION_MODES = ("absolute", "delta", "relative", "cartesian")
 NUM_ACTIONS = len(ACTUATOR_NAMES)
-NUM_ARM = len(ARM_JOINT_NAMES)
 #: The robot's shared block at the start of every observation.
 ROBOT_STATE_LAYOUT = ObsLayout(
     [
         (
             "joint_pos",
-            NUM_ARM,
+            NUM_ARM_JOINTS,
             "rad",
             "joint angles: waist, shoulder, elbow, wrist_angle, wrist_rotate",
         ),
-        ("joint_vel", NUM_ARM, "rad/s", "joint velocities"),
+        ("joint_vel", NUM_ARM_JOINTS, "rad/s", "joint velocities"),
         ("gripper_pos", 1, "m", "left finger position (gripper opening per finger)"),
         ("ee_pos", 3, "m", "end-effector (ee_gripper) position, DH FK"),
     ]
 )
+# Its joint blocks, written on every step (prebuilt: no lookup on the hot path).
+_JOINT_POS, _JOINT_VEL = ROBOT_STATE_LAYOUT["joint_pos"], ROBOT_STATE_LAYOUT["joint_vel"]
 _PREV_ACTION = (
     "prev_action",
     NUM_ACTIONS,
@@ -103,16 +104,6 @@ COMMAND_LAYOUTS = {
 COMMAND_LAYOUTS["relative"] = ObsLayout([_PREV_ACTION])
 #: Adds objects to the scene before it is compiled (``Task.build_scene``).
 SceneEditor = Callable[[mujoco.MjSpec], None]
-# MuJoCo warnings that mean the state can no longer be trusted.
-_DIVERGENCE_WARNINGS = np.array(
-    [
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADCTRL),
-    ]
-)
-_STATE_LIMIT = 1e6  # |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed
 
 
 def validate_actions(
@@ -276,8 +267,9 @@ class RX150Robot:
             raise ConfigError(
                 f"xml_file {str(path)!r}: actuators must be {ACTUATOR_NAMES} in this order"
             )
-        # The observation and the tasks read qpos[:5] and qvel[:5] on the hot path.
-        first = np.arange(NUM_ARM)
+        # The observation and the tasks read qpos[:NUM_ARM_JOINTS] and qvel[:NUM_ARM_JOINTS] on
+        # the hot path.
+        first = np.arange(NUM_ARM_JOINTS)
         if not (
             np.array_equal(self.arm_qpos_adr, first) and np.array_equal(self.arm_dof_adr, first)
         ):
@@ -308,15 +300,15 @@ class RX150Robot:
         #: ``observe_state``: the true ``ee`` without randomisation.
         self.ee_sensed: tuple[float, float, float] = self.ee
         #: The joint angles as the sensors see them, set by ``observe_state``.
-        self.q_sensed: NDArray = self.data.qpos[:NUM_ARM]
+        self.q_sensed: NDArray = self.data.qpos[:NUM_ARM_JOINTS]
         # Randomised around the model as compiled, identified parameters included: they are
         # the nominal of this arm.
         self.randomizer = (
-            DomainRandomizer(self.model, self.recipe, n_joints=NUM_ARM)
+            DomainRandomizer(self.model, self.recipe, n_joints=NUM_ARM_JOINTS)
             if self.recipe is not None
             else None
         )
-        self.servos = ProfiledServos(profile, NUM_ARM) if profile is not None else None
+        self.servos = ProfiledServos(profile, NUM_ARM_JOINTS) if profile is not None else None
         # Observation noise is drawn from the env's generator (set per episode).
         self._noise_rng = np.random.default_rng(0)
 
@@ -367,7 +359,7 @@ class RX150Robot:
 
     def set_arm_velocity(self, qvel: NDArray) -> None:
         """Give the arm joints velocities ``qvel`` (rad/s) right after ``reset``."""
-        self.data.qvel[:NUM_ARM] = qvel
+        self.data.qvel[:NUM_ARM_JOINTS] = qvel
         mujoco.mj_forward(self.model, self.data)
         self._save_good_state()
 
@@ -382,7 +374,7 @@ class RX150Robot:
         """The commanded servo targets (with a servo profile: its goals, not its position)."""
         if self.servos is None:
             return self.data.ctrl
-        return np.append(self.servos.profile.goal, self.data.ctrl[NUM_ARM:])
+        return np.append(self.servos.profile.goal, self.data.ctrl[NUM_ARM_JOINTS:])
 
     def action_to_ctrl(self, action: NDArray) -> NDArray:
         """Servo targets for a (validated, clipped) action in [-1, 1]^num_actions."""
@@ -408,7 +400,7 @@ class RX150Robot:
             self.servos.step(self.model, self.data, ctrl, self.frame_skip)
         warnings = self.data.warning.number
         # NaN fails the comparison too, so one reduction covers both.
-        if warnings[_DIVERGENCE_WARNINGS].any() or not np.abs(self.data.qvel).max() < _STATE_LIMIT:
+        if warnings[DIVERGENCE_WARNINGS].any() or not np.abs(self.data.qvel).max() < STATE_LIMIT:
             return False
         self.ee = self.ee_position()
         self._save_good_state()
@@ -441,7 +433,7 @@ class RX150Robot:
         ``reset`` and ``step`` store it in ``self.ee`` once per control step, which is what the
         observation and the tasks read.
         """
-        return ee_position_single(self.data.qpos[:NUM_ARM])
+        return ee_position_single(self.data.qpos[:NUM_ARM_JOINTS])
 
     def observe_state(self, out: NDArray) -> None:
         """Write the ``state_layout`` blocks into ``out`` (a float32 view of that size).
@@ -452,15 +444,15 @@ class RX150Robot:
         """
         d = self.data
         if self.randomizer is None:
-            out[0:5] = d.qpos[:5]
-            out[5:10] = d.qvel[:5]
+            out[_JOINT_POS] = d.qpos[:NUM_ARM_JOINTS]
+            out[_JOINT_VEL] = d.qvel[:NUM_ARM_JOINTS]
             self.ee_sensed = self.ee
-            self.q_sensed = d.qpos[:5]
+            self.q_sensed = d.qpos[:NUM_ARM_JOINTS]
         else:
             q, qd = self.randomizer.observe_joints(d.qpos, d.qvel, self._noise_rng)
             self.q_sensed = q
-            out[0:5] = q
-            out[5:10] = qd
+            out[_JOINT_POS] = q
+            out[_JOINT_VEL] = qd
             self.ee_sensed = ee_position_single(q)
         out[10] = d.qpos[self.finger_qpos_adr]
         out[11:14] = self.ee_sensed

@@ -39,6 +39,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from rx150_env.arm.kinematics import NUM_ARM_JOINTS
 from rx150_env.envs.batch_robot import BACKENDS, BatchRobot
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
@@ -265,7 +266,7 @@ class RX150VectorEnv(VectorEnv):
         self.robot.reset(ids, qpos, ctrl)
         qvel = self.task.reset_velocities(ids)
         if qvel is not None:  # reference state initialisation: the arm starts moving
-            self.robot.qvel[ids, :5] = qvel
+            self.robot.qvel[ids, :NUM_ARM_JOINTS] = qvel
         self.task.after_reset(ids)
         # The "previous action" at reset holds the start targets (see RX150Env.reset).
         if self.robot.action_mode == "absolute":

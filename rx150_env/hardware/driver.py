@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import ConfigError, ServoError, check_number
 from rx150_env.hardware import control_table as ct
 from rx150_env.hardware.protocol import ALERT_BIT, BROADCAST_ID, ErrorNumber, hardware_error_names
@@ -606,8 +607,8 @@ class RX150Driver:
         sent); return them as floats."""
         out = {}
         for joint, value in goals.items():
-            if joint not in JOINT_NAMES[:5]:
-                raise ConfigError(f"goal joint must be one of {JOINT_NAMES[:5]}; got {joint!r}")
+            if joint not in ARM_JOINT_NAMES:
+                raise ConfigError(f"goal joint must be one of {ARM_JOINT_NAMES}; got {joint!r}")
             i = JOINT_NAMES.index(joint)
             q = float(value)
             lo, hi = self.limits[i]
@@ -663,7 +664,7 @@ class RX150Driver:
         """The time-based profile of arm joints: Profile_Velocity / _Acceleration in ms."""
         mt = check_number(moving_time, "moving_time", 0.0, 32.767, unit="s")
         at = check_number(accel_time, "accel_time", 0.0, 32.767, unit="s")
-        names = JOINT_NAMES[:5] if joints is None else tuple(joints)
+        names = ARM_JOINT_NAMES if joints is None else tuple(joints)
         with self.lock:
             for j in names:
                 m, i = self.motor(j), JOINT_NAMES.index(j)

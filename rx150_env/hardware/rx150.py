@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, ARM_JOINT_NAMES, NUM_ARM_JOINTS
 from rx150_env.hardware.control_table import ticks_to_rad
 
 __all__ = [
@@ -95,7 +95,7 @@ def joint_limits() -> np.ndarray:
     """Goal limits (rad), shape (5, 2): the URDF's joint limits within the servos' own
     Min/Max_Position_Limit (a goal outside either is refused before it is sent)."""
     ticks = np.array([[ticks_to_rad(m.min_position), ticks_to_rad(m.max_position)]
-                      for m in MOTORS[:5]])  # fmt: skip
+                      for m in MOTORS[:NUM_ARM_JOINTS]])  # fmt: skip
     return np.stack(
         [
             np.maximum(ARM_JOINT_LIMITS[:, 0], ticks[:, 0]),

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rx150_env.arm.kinematics import FINGER_LIMITS, horn_to_finger
+from rx150_env.arm.kinematics import FINGER_LIMITS, NUM_ARM_JOINTS, horn_to_finger
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.hardware import control_table as ct
 from rx150_env.hardware.driver import DEFAULT_LATENCY_MS, RX150Driver
@@ -288,7 +288,9 @@ class HardwareXSDriver:
                 moving_time=np.array([x[3] for x in c]),
                 accel_time=np.array([x[4] for x in c]),
             )
-            return JointLog(t, q[:, :5], q[:, 5], fingers, cmds, source=source)
+            return JointLog(
+                t, q[:, :NUM_ARM_JOINTS], q[:, NUM_ARM_JOINTS], fingers, cmds, source=source
+            )
 
 
 def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: int = 1_000_000,

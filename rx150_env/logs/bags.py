@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from rx150_env.arm.kinematics import ARM_JOINT_NAMES
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES, NUM_ARM_JOINTS
 from rx150_env.errors import ConfigError, LoadError, check_name
 from rx150_env.logs.compression import bounded_bag
 from rx150_env.logs.joint_log import MAX_LOG_BYTES, CommandLog, JointLog
@@ -186,7 +186,7 @@ def read_bag(
         )
     return JointLog(
         time=(t_ns - t0) / 1e9,
-        q=table[:, :5],
+        q=table[:, :NUM_ARM_JOINTS],
         gripper=table[:, 5],
         fingers=table[:, 6:8],
         commands=commands,

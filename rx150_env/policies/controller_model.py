@@ -22,13 +22,12 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.arm.kinematics import ARM_JOINT_NAMES, GRIPPER_HOME
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES, GRIPPER_HOME, NUM_ARM_JOINTS
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.sim.model import asset_path
 
 __all__ = ["ControllerModel", "NominalArm", "servo_torque", "require_absolute"]
 
-_NUM_ARM = len(ARM_JOINT_NAMES)
 _GAIN_MAX = 1e4  # N m/rad (kp) or N m s/rad (kv): far above any hobby servo
 
 
@@ -44,14 +43,14 @@ def servo_torque(
 ) -> NDArray:
     """Arm joint torques (5,) that produce ``qdd`` at ``(q, qd)`` (``mj_inverse`` on scratch
     ``data``, gripper at home). With zero velocity and acceleration: the gravity torques."""
-    data.qpos[:5] = q
+    data.qpos[:NUM_ARM_JOINTS] = q
     data.qpos[5:7] = (GRIPPER_HOME, -GRIPPER_HOME)
     data.qvel[:] = 0.0
-    data.qvel[:5] = qd
+    data.qvel[:NUM_ARM_JOINTS] = qd
     data.qacc[:] = 0.0
-    data.qacc[:5] = qdd
+    data.qacc[:NUM_ARM_JOINTS] = qdd
     mujoco.mj_inverse(model, data)
-    return data.qfrc_inverse[:5].copy()
+    return data.qfrc_inverse[:NUM_ARM_JOINTS].copy()
 
 
 def _gains(value: Any, name: str) -> tuple[float, ...] | None:
@@ -61,8 +60,8 @@ def _gains(value: Any, name: str) -> tuple[float, ...] | None:
         items = list(np.asarray(value, dtype=object).reshape(-1))
     except (TypeError, ValueError):
         items = []
-    if np.ndim(value) != 1 or len(items) != _NUM_ARM:
-        raise ConfigError(f"{name} must be None or {_NUM_ARM} numbers (one per arm joint)")
+    if np.ndim(value) != 1 or len(items) != NUM_ARM_JOINTS:
+        raise ConfigError(f"{name} must be None or {NUM_ARM_JOINTS} numbers (one per arm joint)")
     return tuple(
         check_number(v, f"{name}[{i}]", 0.0, _GAIN_MAX, low_open=True) for i, v in enumerate(items)
     )
@@ -116,11 +115,11 @@ class NominalArm:
             joints = [m.joint(n).id for n in ARM_JOINT_NAMES]
         except KeyError as exc:
             raise ConfigError(f"model_file {str(path)!r} lacks the arm joints: {exc}") from exc
-        if not np.array_equal(m.jnt_dofadr[joints], np.arange(_NUM_ARM)):
+        if not np.array_equal(m.jnt_dofadr[joints], np.arange(NUM_ARM_JOINTS)):
             raise ConfigError(f"model_file {str(path)!r}: the arm joints must come first")
         self.data = mujoco.MjData(m)
-        nominal_kp = m.actuator_gainprm[:_NUM_ARM, 0].copy()
-        nominal_kv = -m.actuator_biasprm[:_NUM_ARM, 2].copy()
+        nominal_kp = m.actuator_gainprm[:NUM_ARM_JOINTS, 0].copy()
+        nominal_kv = -m.actuator_biasprm[:NUM_ARM_JOINTS, 2].copy()
         self.kp = np.array(config.kp) if config.kp is not None else nominal_kp
         self.kv = np.array(config.kv) if config.kv is not None else nominal_kv
         self.config = config
@@ -131,5 +130,5 @@ class NominalArm:
 
     def gravity(self, q: NDArray) -> NDArray:
         """Gravity torques (5,) at rest at ``q``."""
-        zero = np.zeros(_NUM_ARM)
+        zero = np.zeros(NUM_ARM_JOINTS)
         return servo_torque(self.model, self.data, q, zero, zero)

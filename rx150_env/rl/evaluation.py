@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.arm.kinematics import ee_position
+from rx150_env.arm.kinematics import NUM_ARM_JOINTS, ee_position
 from rx150_env.missions.mission import Mission
 from rx150_env.missions.scoring import EpisodeScore
 from rx150_env.rl.rollout import rollout
@@ -102,7 +102,7 @@ def run_episode(
             frames.append(env.render())
         total += step.reward
         times.append(step.index * unwrapped.dt)
-        joints.append(unwrapped.data.qpos[:5].copy())
+        joints.append(unwrapped.data.qpos[:NUM_ARM_JOINTS].copy())
         info = step.info
     if render_every and step.index % render_every != 0:
         frames.append(env.render())

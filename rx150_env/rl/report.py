@@ -20,6 +20,7 @@ from matplotlib.colors import LinearSegmentedColormap
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from rx150_env.arm.kinematics import NUM_ARM_JOINTS
 from rx150_env.rl.evaluation import EpisodeLog
 from rx150_env.sim.model import load_model
 
@@ -43,7 +44,7 @@ def arm_points(q: NDArray) -> NDArray:
     """(7, 3) points along the arm at joints ``q`` (5,): base, joint axes, ee_gripper."""
     model = load_model("rx150")
     data = mujoco.MjData(model)
-    data.qpos[:5] = q
+    data.qpos[:NUM_ARM_JOINTS] = q
     mujoco.mj_kinematics(model, data)
     pts = [np.zeros(3)] + [data.body(b).xpos.copy() for b in _ARM_BODIES]
     pts.append(data.site("ee_gripper").xpos.copy())

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 
 from rx150_env.errors import ConfigError, check_keys
 from rx150_env.sim.assets import SCENES, asset_path
@@ -20,7 +21,22 @@ __all__ = [
     "reserve_delay_history",
     "as_params",
     "SCENES",
+    "DIVERGENCE_WARNINGS",
+    "STATE_LIMIT",
 ]
+
+#: MuJoCo warnings that mean a state can no longer be trusted: the divergence check of the
+#: single env (``RX150Robot``), the batched physics and the mirror's simulated driver.
+DIVERGENCE_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADCTRL),
+    ]
+)
+#: |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed.
+STATE_LIMIT = 1e6
 
 
 def _as_params(params: ModelParams | Mapping[str, Any] | str | Path) -> ModelParams:

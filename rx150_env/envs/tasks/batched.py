@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rx150_env.arm.kinematics import NUM_ARM_JOINTS
 from rx150_env.envs.batch_robot import BatchRobot
 from rx150_env.envs.robot import RX150Robot
 from rx150_env.envs.tasks.base import ROWS, goal_distance
@@ -302,7 +303,7 @@ class BatchWaypointsTask(BatchTask):
             raise RuntimeError("the mission is over (the episode was truncated): call reset()")
         self.k[ids] += 1
         k = self.k[ids]
-        q = r.qpos[ids, :5]
+        q = r.qpos[ids, :NUM_ARM_JOINTS]
         self.joint_log[ids, k] = q
         ee = r.ee[ids]
         dist = tracking_distance(ee, self.ref_pos[slot, k], ROWS)
@@ -323,7 +324,9 @@ class BatchWaypointsTask(BatchTask):
             reward = reward - t.termination_penalty * terminated
         if self.relative:
             rows = self.q_ref.shape[1]
-            self.robot.relative_base[ids, :5] = self.q_ref[slot, np.minimum(k + 1, rows - 1)]
+            self.robot.relative_base[ids, :NUM_ARM_JOINTS] = self.q_ref[
+                slot, np.minimum(k + 1, rows - 1)
+            ]
         ends = np.flatnonzero(truncated | terminated)
         if ends.size:
             info["__final__"] = [

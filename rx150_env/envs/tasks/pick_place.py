@@ -13,7 +13,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rx150_env.arm.grasp import sample_object_pose, sample_target
-from rx150_env.arm.kinematics import GRIPPER_HOME
+from rx150_env.arm.kinematics import GRIPPER_HOME, NUM_ARM_JOINTS
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
@@ -146,7 +146,9 @@ class PickPlaceTask(Task):
         cfg = self.config
         qpos, _ = robot.keyframe("home")
         noise = np_random.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, 5)
-        qpos[:5] = np.clip(qpos[:5] + noise, robot.joint_low, robot.joint_high)
+        qpos[:NUM_ARM_JOINTS] = np.clip(
+            qpos[:NUM_ARM_JOINTS] + noise, robot.joint_low, robot.joint_high
+        )
         qpos[robot.finger_qpos_adr : robot.finger_qpos_adr + 2] = (GRIPPER_HOME, -GRIPPER_HOME)
         pos, yaw = sample_object_pose(np_random, self.half)
         a = self._qadr
@@ -160,7 +162,7 @@ class PickPlaceTask(Task):
             max_height=cfg.max_target_height,
         )
         self._target32 = self.target.astype(np.float32)
-        return qpos, np.append(qpos[:5], GRIPPER_HOME)
+        return qpos, np.append(qpos[:NUM_ARM_JOINTS], GRIPPER_HOME)
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
         # qpos/qvel, not xpos: after mj_step, body positions are those of the step's start.

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rx150_env.arm.ik import solve_ik, solve_ik_batch
-from rx150_env.arm.kinematics import GRIPPER_HOME
+from rx150_env.arm.kinematics import GRIPPER_HOME, NUM_ARM_JOINTS
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
@@ -247,13 +247,15 @@ class ReachTask(Task):
         if self.target_joint or self._relative:  # deterministic: no draw
             self.q_target = solve_ik(target).q
             if self._relative:
-                robot.relative_base[:5] = self.q_target
+                robot.relative_base[:NUM_ARM_JOINTS] = self.q_target
                 robot.relative_base[5] = GRIPPER_HOME
         qpos, _ = robot.keyframe("home")
         noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
-        qpos[:5] = np.clip(qpos[:5] + noise, robot.joint_low, robot.joint_high)
+        qpos[:NUM_ARM_JOINTS] = np.clip(
+            qpos[:NUM_ARM_JOINTS] + noise, robot.joint_low, robot.joint_high
+        )
         qpos[robot.finger_qpos_adr : robot.finger_qpos_adr + 2] = (GRIPPER_HOME, -GRIPPER_HOME)
-        return qpos, np.append(qpos[:5], GRIPPER_HOME)
+        return qpos, np.append(qpos[:NUM_ARM_JOINTS], GRIPPER_HOME)
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
         # What the policy can know: the target relative to the end effector it senses.

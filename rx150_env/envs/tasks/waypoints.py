@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.arm.ik import solve_ik, solve_ik_batch
-from rx150_env.arm.kinematics import GRIPPER_HOME
+from rx150_env.arm.kinematics import GRIPPER_HOME, NUM_ARM_JOINTS
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import WAYPOINTS_MAX_EPISODE_STEPS
@@ -336,7 +336,7 @@ class WaypointsTask(Task):
         noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
         q0 = np.clip(start + noise, robot.joint_low, robot.joint_high)
         qpos = np.zeros(robot.model.nq)
-        qpos[:5] = q0
+        qpos[:NUM_ARM_JOINTS] = q0
         qpos[robot.finger_qpos_adr] = GRIPPER_HOME
         qpos[robot.finger_qpos_adr + 1] = -GRIPPER_HOME
         ctrl = np.append(q0, GRIPPER_HOME)
@@ -348,7 +348,7 @@ class WaypointsTask(Task):
     def _set_base(self, robot: RX150Robot) -> None:
         """Relative mode: a zero action commands the IK reference of the next step."""
         base = robot.relative_base
-        base[:5] = self.q_ref[min(self.k + 1, self.q_ref.shape[0] - 1)]
+        base[:NUM_ARM_JOINTS] = self.q_ref[min(self.k + 1, self.q_ref.shape[0] - 1)]
         base[5] = self._gripper_home_ctrl
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
@@ -369,7 +369,7 @@ class WaypointsTask(Task):
             raise RuntimeError("the mission is over (the episode was truncated): call reset()")
         self.k += 1
         k = self.k
-        q = robot.data.qpos[:5]
+        q = robot.data.qpos[:NUM_ARM_JOINTS]
         self.joint_log[k] = q
         ex, ey, ez = robot.ee
         dist = tracking_distance((ex, ey, ez), self._ref_list[k], SCALAR)

@@ -54,6 +54,7 @@ from numpy.typing import ArrayLike, NDArray
 from rx150_env.arm.kinematics import (
     ARM_JOINT_NAMES,
     FINGER_LIMITS,
+    NUM_ARM_JOINTS,
     finger_to_horn,
     horn_to_finger,
 )
@@ -72,7 +73,7 @@ from rx150_env.interbotix.xs_sdk import (
 )
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.sim.delay import reset_ctrl_history
-from rx150_env.sim.model import load_model
+from rx150_env.sim.model import STATE_LIMIT, load_model
 
 __all__ = [
     "SimulatedXSDriver",
@@ -295,7 +296,7 @@ class SimulatedXSDriver:
                 if full:  # the common case: plain lists into a slice, no numpy per step
                     position = profile._position_list
                     for k in range(k0, k0 + n):
-                        ctrl[:5] = position(k * dt)
+                        ctrl[:NUM_ARM_JOINTS] = position(k * dt)
                         step(m, d)
                 else:
                     for k in range(k0, k0 + n):
@@ -307,7 +308,7 @@ class SimulatedXSDriver:
                 step(m, d, nstep=n)
             self._steps = k0 + n
             if self._steps % self._log_every == 0:
-                if not (np.isfinite(d.qpos).all() and np.abs(d.qvel).max() < 1e6):
+                if not (np.isfinite(d.qpos).all() and np.abs(d.qvel).max() < STATE_LIMIT):
                     raise SimulationError(
                         f"physics diverged at t = {self.time:.3f} s (robot {self.robot_name!r})"
                     )
@@ -691,7 +692,7 @@ class SimulatedXSDriver:
         with self.lock:
             r = self._rec
             rows = np.array(r.rows)  # arm joints, left finger, right finger
-            horn = np.array([finger_to_horn(float(x)) for x in rows[:, 5]])
+            horn = np.array([finger_to_horn(float(x)) for x in rows[:, NUM_ARM_JOINTS]])
             cmds = CommandLog(
                 time=np.array(r.cmd_time),
                 joint=np.array(r.cmd_joint, dtype=np.int64),
@@ -699,4 +700,5 @@ class SimulatedXSDriver:
                 moving_time=np.array(r.cmd_moving),
                 accel_time=np.array(r.cmd_accel),
             )
-            return JointLog(np.array(r.time), rows[:, :5], horn, rows[:, 5:7], cmds, source=source)
+            arm, fingers = rows[:, :NUM_ARM_JOINTS], rows[:, NUM_ARM_JOINTS:]
+            return JointLog(np.array(r.time), arm, horn, fingers, cmds, source=source)
