@@ -4,7 +4,7 @@ Prints one JSON object. Single calls (``solve_ik``): the median (and 90th percen
 individually timed calls, per case; batches (``solve_ik_batch``, 1e5 targets from random joint
 vectors): the best of 5 interleaved runs, each next to ``ee_position`` on the same joint
 vectors, so the IK/FK ratio does not depend on the machine's speed. Every case is also timed
-with the implementation before the speed work (``benchmarks/_before.py``, read from git) in
+with the implementation before the speed work (``benchmarks/before_tree.py``, read from git) in
 the same process: ``before`` / ``after`` / ``speedup``.
 
 Cases: a warm start along the seed path (the baseline controller's call), a cold random
@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _before import BEFORE_REV, before  # noqa: E402
+from before_tree import BEFORE_REV, before  # noqa: E402
 
 from rx150_env.arm import ik  # noqa: E402
-from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, ee_position  # noqa: E402
+from rx150_env.arm.kinematics import ARM_JOINT_LIMITS, RX150_DH, ee_position  # noqa: E402
 from rx150_env.missions.mission import load_mission  # noqa: E402
 
 SINGLE_CALLS = 2000
@@ -142,7 +142,7 @@ def bench_single(rng: np.random.Generator, old) -> dict:
     # Unreachable: 0.5-1.0 m from the shoulder (reach 0.46 m), random directions.
     d = rng.normal(size=(SINGLE_CALLS, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    far = d * rng.uniform(0.5, 1.0, (SINGLE_CALLS, 1)) + [0.0, 0.0, ik._D1]
+    far = d * rng.uniform(0.5, 1.0, (SINGLE_CALLS, 1)) + [0.0, 0.0, RX150_DH.d[0]]
     far_list = list(far)
     out["unreachable"] = _single_case(
         ik.solve_ik,

@@ -26,7 +26,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from bench_layout import _unpack  # the same git-archive unpacking of the older tree
+from bench_layout import unpack  # the same git-archive unpacking of the older tree
 
 REPO = Path(__file__).resolve().parent.parent
 IDS = ("RX150Waypoints-v0", "RX150Reach-v0")
@@ -102,7 +102,7 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        trees = {"before": _unpack(args.before, tmp), "after": REPO}
+        trees = {"before": unpack(args.before, tmp), "after": REPO}
         reacher = _per_step(REPO, "gym", "Reacher-v5", args.short, args.long, tmp)
         result: dict[str, Any] = {
             "benchmark": "single env step in CPU instructions (callgrind), before vs after",

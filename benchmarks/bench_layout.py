@@ -29,7 +29,8 @@ BEFORE_REV = "ca60b5d"
 IDS = ("RX150Waypoints-v0", "RX150Reach-v0")
 
 
-def _unpack(rev: str, into: Path) -> Path:
+def unpack(rev: str, into: Path) -> Path:
+    """The tree of ``rev`` (``git archive``), unpacked under ``into``."""
     archive = into / "tree.tar"
     with archive.open("wb") as f:
         subprocess.run(["git", "archive", rev], cwd=REPO, stdout=f, check=True)
@@ -78,7 +79,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = parser.parse_args(argv)
     runs: dict[str, list[dict[str, Any]]] = {"before": [], "after": []}
     with tempfile.TemporaryDirectory() as tmp:
-        trees = {"before": _unpack(args.before, Path(tmp)), "after": REPO}
+        trees = {"before": unpack(args.before, Path(tmp)), "after": REPO}
         for _ in range(args.rounds):
             for name, tree in trees.items():
                 runs[name].append(_bench(tree))

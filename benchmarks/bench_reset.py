@@ -23,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _before import BEFORE_REV, before  # noqa: E402
+from before_tree import BEFORE_REV, before  # noqa: E402
 
 import rx150_env  # noqa: E402,F401  (registers the ids)
 from rx150_env.envs import reach  # noqa: E402

@@ -50,7 +50,7 @@ def main() -> None:
     cfg = {**BASE, "total_timesteps": args.timesteps}
     grid = {"ppo.learning_rate": [3e-4, 1e-3]}
     seeds = [0, 1]
-    started = sweep._init_ray(None, args.num_cpus)
+    started = sweep.init_ray(None, args.num_cpus)
     walls: dict[int, list[float]] = {1: [], 2: []}
     trial_walls: dict[int, list[float]] = {1: [], 2: []}
     trials = len(grid["ppo.learning_rate"]) * len(seeds)

@@ -197,11 +197,11 @@ def ppo_fps(vec_env: str, n_envs: int, timesteps: int) -> float:
     import torch
     from stable_baselines3 import PPO
 
-    from rx150_env.rl.training import _vec_env, validate_config
+    from rx150_env.rl.training import make_vec_env, validate_config
 
     torch.set_num_threads(1)
     cfg = validate_config({"env_id": "RX150Reach-v0", "vec_env": vec_env, "n_envs": n_envs})
-    venv = _vec_env(cfg, n_envs, 0, None)
+    venv = make_vec_env(cfg, n_envs, 0, None)
     model = PPO(
         "MlpPolicy",
         venv,

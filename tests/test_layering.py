@@ -10,6 +10,9 @@
 * The package face (``import rx150_env``, ``from rx150_env import __version__``) counts as the
   ``__init__`` layer, which runs the registry: only the CLI imports it; the version string
   comes from ``rx150_env.version``, below every layer.
+* No private name (``_x``, not a dunder) is imported across a module boundary, or read as a
+  module's attribute (``module._x``), in the package, ``agents/``, ``benchmarks/`` and the two
+  LeRobot plugins: a name another module needs is public, with a docstring.
 * The real bus path (``hardware.xs_driver`` and the driver it drives) reaches only the pure
   hardware modules, ``arm``, ``logs`` and the mirror's pure ``xs_sdk`` contract, and imports
   in a subprocess where importing modern_robotics and MuJoCo fails.
@@ -210,6 +213,8 @@ def test_the_hardware_path_imports_where_modern_robotics_and_mujoco_cannot() -> 
         assert __version__ == same
         import rx150_env.interbotix as mirror
         assert "InterbotixManipulatorXS" in dir(mirror)
+        from rx150_env.cli.app import main  # rx150 hw: a port that cannot open is one line
+        assert main(["hw", "scan", "/dev/no-such-rx150-port"]) == 2
         names = ("mujoco", "modern_robotics", "rx150_env.interbotix.arm", "rx150_env.sim.model")
         print(sorted(m for m in names if m in sys.modules))
         """
@@ -287,6 +292,114 @@ def _cycle() -> list[str] | None:
 def test_there_is_no_import_cycle() -> None:
     cycle = _cycle()
     assert cycle is None, " -> ".join(cycle)
+
+
+REPO = PACKAGE.parent
+#: Where no private name may cross a module boundary: the package, the scripts, the benchmarks
+#: and the LeRobot plugins.
+PRIVATE_SCOPE = ("rx150_env", "agents", "benchmarks", "lerobot_env_rx150", "lerobot_robot_rx150")
+
+
+def _is_private(name: str) -> bool:
+    return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+
+
+def _ours(module: str) -> bool:
+    """A module of this repository: the three import packages, or a script beside another
+    (``benchmarks/bench_layout.py`` imported by ``bench_instructions.py``)."""
+    top = module.split(".")[0]
+    if top in ("rx150_env", "lerobot_env_rx150", "lerobot_robot_rx150"):
+        return True
+    return any((REPO / folder / f"{top}.py").is_file() for folder in ("agents", "benchmarks"))
+
+
+def _private_crossings(path: Path) -> list[str]:
+    """``from ours import _x``, ``import ours._x`` and ``ours_module._x`` in one source file."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    where = path.relative_to(REPO) if path.is_relative_to(REPO) else path
+    found, names = [], {}  # names: local name -> what of ours it is bound to
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and _ours(node.module):
+            for alias in node.names:
+                if _is_private(alias.name) or any(map(_is_private, node.module.split("."))):
+                    found.append(f"{where}:{node.lineno}: from {node.module} import {alias.name}")
+                else:
+                    names[alias.asname or alias.name] = f"{node.module}.{alias.name}"
+        elif isinstance(node, ast.Import):
+            for alias in (a for a in node.names if _ours(a.name)):
+                if any(map(_is_private, alias.name.split("."))):
+                    found.append(f"{where}:{node.lineno}: import {alias.name}")
+                names[alias.asname or alias.name.split(".")[0]] = alias.name
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and _is_private(node.attr):
+            base = node.value
+            while isinstance(base, ast.Attribute):
+                base = base.value
+            if isinstance(base, ast.Name) and base.id in names:
+                found.append(f"{where}:{node.lineno}: {ast.unparse(node)} ({names[base.id]})")
+    return found
+
+
+def test_no_private_name_crosses_a_module_boundary() -> None:
+    files = [p for folder in PRIVATE_SCOPE for p in sorted((REPO / folder).rglob("*.py"))]
+    assert len(files) > 120 and REPO / "benchmarks" / "bench_instructions.py" in files
+    found = [hit for path in files for hit in _private_crossings(path)]
+    assert not found, "private names used across modules:\n" + "\n".join(found)
+
+
+def test_the_private_name_check_can_fail(tmp_path: Path) -> None:
+    script = tmp_path / "planted.py"
+    script.write_text(
+        "from rx150_env.rl.sweep import _init_ray\n"
+        "from rx150_env.arm import ik\n"
+        "import rx150_env.interbotix.sim.ros_standins as ros\n"
+        "from bench_layout import _unpack\n"
+        "import numpy as np\n"
+        "print(ik._D1, ros._NoOp, ik.__name__, np._pytesttester)\n"
+    )
+    found = _private_crossings(script)
+    assert [hit.split(": ", 1)[1] for hit in found] == [
+        "from rx150_env.rl.sweep import _init_ray",
+        "from bench_layout import _unpack",
+        "ik._D1 (rx150_env.arm.ik)",
+        "ros._NoOp (rx150_env.interbotix.sim.ros_standins)",
+    ], found
+
+
+#: Where the divergence limits (``DIVERGENCE_WARNINGS``, ``STATE_LIMIT``) are defined.
+DIVERGENCE_HOME = "rx150_env/sim/model.py"
+
+
+def _named_once_violations(source: str, where: str) -> list[str]:
+    """Literal arm-joint slices (``[:5]``, ``[0:5]``: ``NUM_ARM_JOINTS``) and divergence limits
+    defined outside ``DIVERGENCE_HOME``, in the source of the file ``where``."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Slice) and isinstance(node.upper, ast.Constant):
+            lower = node.lower
+            if node.upper.value == 5 and (lower is None or getattr(lower, "value", None) == 0):
+                found.append(f"{where}:{node.lineno}: [{ast.unparse(node)}] (NUM_ARM_JOINTS)")
+        elif isinstance(node, ast.Assign | ast.AnnAssign) and where != DIVERGENCE_HOME:
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for name in (t.id for t in targets if isinstance(t, ast.Name)):
+                if name.lstrip("_") in ("STATE_LIMIT", "DIVERGENCE_WARNINGS"):
+                    found.append(f"{where}:{node.lineno}: {name} (defined in {DIVERGENCE_HOME})")
+    return found
+
+
+def test_the_joint_count_and_the_divergence_limits_are_named_once() -> None:
+    files = [p for folder in PRIVATE_SCOPE for p in sorted((REPO / folder).rglob("*.py"))]
+    found = [
+        hit
+        for path in files
+        for hit in _named_once_violations(
+            path.read_text(encoding="utf-8"), path.relative_to(REPO).as_posix()
+        )
+    ]
+    assert not found, "\n".join(found)
+    planted = "q = qpos[:5]\nr = qvel[0:5]\nok = x[:6], x[1:5]\n_STATE_LIMIT = 1e6\n"
+    assert len(_named_once_violations(planted, "rx150_env/envs/robot.py")) == 3
+    assert not _named_once_violations("STATE_LIMIT = 1e6\n", DIVERGENCE_HOME)
 
 
 def test_the_checks_can_fail(monkeypatch) -> None:

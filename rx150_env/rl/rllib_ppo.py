@@ -232,7 +232,7 @@ def train_rllib(
     import torch
 
     from rx150_env.rl.comparison import evaluate_policy
-    from rx150_env.rl.sweep import _init_ray, require_ray
+    from rx150_env.rl.sweep import init_ray, require_ray
 
     s = validate_settings(settings or {})
     require_ray()
@@ -240,7 +240,7 @@ def train_rllib(
     out = Path(out)
 
     check_replaceable(out, OWNER, flag="--out", overwrite=overwrite)  # before Ray starts
-    started = _init_ray(None, max(s["num_env_runners"], 1) + 1)
+    started = init_ray(None, max(s["num_env_runners"], 1) + 1)
     try:
         return _train(out, s, overwrite, progress, evaluate_policy)
     finally:

@@ -433,7 +433,7 @@ def require_ray() -> None:
         ) from None
 
 
-def _init_ray(address: str | None, num_cpus: int | None) -> bool:
+def init_ray(address: str | None, num_cpus: int | None) -> bool:
     """Connect to ``address`` or start a local Ray; True if this call started it.
 
     The local instance has no dashboard, requires Ray's token authentication (Ray's default
@@ -486,7 +486,7 @@ def run_sweep(
         out: The sweep folder (module docstring).
         episodes: Held-out episodes of each trial's final evaluation.
         address: A running Ray cluster (``ray://...`` or ``HOST:PORT``); None starts a local
-            Ray (``_init_ray``).
+            Ray (``init_ray``).
         max_concurrent: Most trials at once (default: as many as the CPUs allow).
         num_cpus: CPUs of the local Ray (default: all); ignored with ``address``.
         resume: Continue the sweep in ``out`` (same grid), rerunning nothing complete.
@@ -530,7 +530,7 @@ def _run_trials(
     import ray
     from ray import tune
 
-    started = _init_ray(address, num_cpus)
+    started = init_ray(address, num_cpus)
     try:
         cpus = max(t["config"]["torch_threads"] for t in spec.trials.values())
         tune_dir = out / "tune"

@@ -387,7 +387,7 @@ def make_env_fn(
     return _make
 
 
-def _vec_env(
+def make_vec_env(
     cfg: dict[str, Any],
     n: int,
     seed: int,
@@ -395,6 +395,8 @@ def _vec_env(
     append: bool = False,
     nthread: int | None = None,
 ):
+    """The SB3 vec env of a validated config: ``n`` envs (or one batched env of ``n`` worlds
+    with ``vec_env: batch``) seeded from ``seed``, with monitors in ``monitor_dir``."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     if cfg["vec_env"] == "batch":  # all worlds in one batched env (rx150_env.rl.sb3_vec)
@@ -798,7 +800,7 @@ def _learn(
     run_id = run_id or new_run_id()
 
     (run / "monitor").mkdir(exist_ok=True)
-    base = _vec_env(
+    base = make_vec_env(
         cfg,
         n_envs,
         seed * 1000,
@@ -808,7 +810,9 @@ def _learn(
     )
     eval_cfg = {**cfg, "env_kwargs": eval_kwargs(cfg)}
     eval_env = VecNormalize(
-        _vec_env(eval_cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None, nthread=physics_threads),
+        make_vec_env(
+            eval_cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None, nthread=physics_threads
+        ),
         training=False,
         norm_obs=norm["obs"],
         norm_reward=False,
@@ -1074,7 +1078,7 @@ def load_run(
     # Inference on a small MLP: the run's thread count (1 by default) is several times faster
     # on CPU than torch's default of one thread per core.
     torch.set_num_threads(cfg["torch_threads"])
-    venv = _vec_env(cfg, n_envs, seed, None)
+    venv = make_vec_env(cfg, n_envs, seed, None)
     try:
         if stats.is_file():
             venv = load_normalization(stats, venv)

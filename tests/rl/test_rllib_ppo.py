@@ -58,9 +58,9 @@ def test_settings_are_validated_with_the_field_named() -> None:
 )
 def test_short_rllib_run_on_the_batched_env(tmp_path: Path) -> None:
     ray = pytest.importorskip("ray", reason="the ray extra (pip install -e .[ray])")
-    from rx150_env.rl.sweep import _init_ray
+    from rx150_env.rl.sweep import init_ray
 
-    started = _init_ray(None, 2)
+    started = init_ray(None, 2)
     try:
         out = tmp_path / "rllib"
         summary = rllib_ppo.train_rllib(out, TINY, progress=False)

@@ -234,7 +234,7 @@ def test_files_of_another_run_are_detected_and_refused(run, good_run, which):
     elif which == "vecnormalize.npz":
         from rx150_env.rl.runs import load_normalization
 
-        vn = load_normalization(run / which, training._vec_env(
+        vn = load_normalization(run / which, training.make_vec_env(
             training.read_run_config(run)[0], 1, 0, None))  # fmt: skip
         save_normalization(vn, run / which, other)
         vn.close()
@@ -272,7 +272,7 @@ def test_the_saved_statistics_round_trip_exactly(good_run):
     from rx150_env.rl.runs import load_normalization
 
     cfg, _ = training.read_run_config(good_run)
-    vn = load_normalization(good_run / "vecnormalize.npz", training._vec_env(cfg, 1, 0, None))
+    vn = load_normalization(good_run / "vecnormalize.npz", training.make_vec_env(cfg, 1, 0, None))
     data = np.load(good_run / "vecnormalize.npz")
     np.testing.assert_array_equal(vn.obs_rms.mean, data["obs/mean"])
     np.testing.assert_array_equal(vn.obs_rms.var, data["obs/var"])
@@ -286,7 +286,7 @@ def test_legacy_pickle_needs_trust_and_converts_once(run):
     from rx150_env.rl.runs import load_normalization
 
     cfg, _ = training.read_run_config(run)
-    vn = load_normalization(run / "vecnormalize.npz", training._vec_env(cfg, 1, 0, None))
+    vn = load_normalization(run / "vecnormalize.npz", training.make_vec_env(cfg, 1, 0, None))
     vn.save(str(run / "vecnormalize.pkl"))  # what training wrote before this format existed
     (run / "vecnormalize.npz").unlink()
     with pytest.raises(LoadError, match="--trust-pickle"):

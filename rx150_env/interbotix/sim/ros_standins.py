@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 __all__ = [
+    "NoOp",
     "S_TO_NS",
     "Duration",
     "RospyDuration",
@@ -331,7 +332,7 @@ class Rate:
         self._last = c.now()
 
 
-class _NoOp:
+class NoOp:
     """A publisher / subscription / client / service: accepts everything, does nothing."""
 
     def __init__(self, *a: Any, **k: Any) -> None:
@@ -380,17 +381,17 @@ class Node:
     def create_rate(self, frequency: float, *a: Any, **k: Any) -> Rate:
         return Rate(frequency)
 
-    def create_publisher(self, *a: Any, **k: Any) -> _NoOp:
-        return _NoOp()
+    def create_publisher(self, *a: Any, **k: Any) -> NoOp:
+        return NoOp()
 
-    def create_subscription(self, *a: Any, **k: Any) -> _NoOp:
-        return _NoOp()
+    def create_subscription(self, *a: Any, **k: Any) -> NoOp:
+        return NoOp()
 
-    def create_client(self, *a: Any, **k: Any) -> _NoOp:
-        return _NoOp()
+    def create_client(self, *a: Any, **k: Any) -> NoOp:
+        return NoOp()
 
-    def create_service(self, *a: Any, **k: Any) -> _NoOp:
-        return _NoOp()
+    def create_service(self, *a: Any, **k: Any) -> NoOp:
+        return NoOp()
 
     def get_namespace(self) -> str:
         return "/"

@@ -367,9 +367,9 @@ def _rospy() -> types.ModuleType:
         on_shutdown=on_shutdown,
         signal_shutdown=signal_shutdown,
         spin=spin,
-        Publisher=ros._NoOp,
-        Subscriber=ros._NoOp,
-        ServiceProxy=ros._NoOp,
+        Publisher=ros.NoOp,
+        Subscriber=ros.NoOp,
+        ServiceProxy=ros.NoOp,
         wait_for_service=lambda *a, **k: None,
         wait_for_message=wait_for_message,
         get_param=get_param,
@@ -512,8 +512,8 @@ def _rclpy() -> dict[str, types.ModuleType]:
         "rclpy.logging": logging_mod,
         "rclpy.callback_groups": _module(
             "rclpy.callback_groups",
-            ReentrantCallbackGroup=ros._NoOp,
-            MutuallyExclusiveCallbackGroup=ros._NoOp,
+            ReentrantCallbackGroup=ros.NoOp,
+            MutuallyExclusiveCallbackGroup=ros.NoOp,
         ),
         "rclpy.executors": _module(
             "rclpy.executors", MultiThreadedExecutor=Executor, SingleThreadedExecutor=Executor
@@ -522,7 +522,7 @@ def _rclpy() -> dict[str, types.ModuleType]:
         "rclpy.utilities": _module(
             "rclpy.utilities", remove_ros_args=lambda args=None: list(args or sys.argv)
         ),
-        "rclpy.qos": _module("rclpy.qos", QoSProfile=ros._NoOp),
+        "rclpy.qos": _module("rclpy.qos", QoSProfile=ros.NoOp),
         "rclpy.exceptions": _module(
             "rclpy.exceptions",
             ParameterNotDeclaredException=ros.ParameterNotDeclaredException,
