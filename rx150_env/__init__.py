@@ -9,8 +9,9 @@ env module and no MuJoCo (entry points are strings), so the pure folders (``rx15
 
 The layers, bottom up (``docs/architecture.md``): ``arm`` and ``missions`` (pure NumPy),
 ``logs`` (no simulator), ``sim`` (the MuJoCo model), ``envs`` (Gymnasium), ``policies``,
-``twin`` (real-arm identification), ``interbotix`` (the API mirror), ``rl`` (training and
-evaluation) and ``cli``.
+``twin`` (real-arm identification), ``interbotix`` (the API mirror), ``hardware`` (the real
+arm's bus), ``rl`` (training and evaluation), ``demos`` (datasets, LeRobot, teleoperation) and
+``cli``. The version string is ``rx150_env.version.__version__`` (re-exported here).
 """
 
 from __future__ import annotations
