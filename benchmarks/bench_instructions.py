@@ -33,6 +33,7 @@ IDS = ("RX150Waypoints-v0", "RX150Reach-v0")
 
 #: Runs in the tree under test: make the env, step it STEPS times with a fixed action sequence.
 _STEPPER = r"""
+import gc
 import sys
 import numpy as np
 import gymnasium as gym
@@ -44,6 +45,8 @@ if kind == "raw":
     env.reset(seed=0)
     u = env.unwrapped
     model, data, skip = u.model, u.data, u.frame_skip
+    gc.collect()
+    gc.disable()  # see _per_step
     for _ in range(steps):
         mujoco.mj_step(model, data, nstep=skip)
 else:
@@ -53,6 +56,8 @@ else:
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.2, 0.2, (steps, *env.action_space.shape)).astype(np.float32)
+    gc.collect()
+    gc.disable()  # see _per_step
     for a in actions:
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
@@ -64,7 +69,13 @@ def _instructions(tree: Path, kind: str, env_id: str, steps: int, tmp: Path) -> 
     script = tmp / "stepper.py"
     script.write_text(_STEPPER)
     out = tmp / f"cg.{kind}.{steps}.out"
-    env = {**os.environ, "PYTHONPATH": str(tree), "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(tree),
+        "MUJOCO_GL": "egl",
+        "OMP_NUM_THREADS": "1",
+        "PYTHONHASHSEED": "0",
+    }
     proc = subprocess.run(
         [
             "valgrind",
@@ -89,6 +100,9 @@ def _instructions(tree: Path, kind: str, env_id: str, steps: int, tmp: Path) -> 
 
 
 def _per_step(tree: Path, kind: str, env_id: str, short: int, long: int, tmp: Path) -> float:
+    # The steps run with the garbage collector off (after one collection) and a fixed hash
+    # seed: otherwise whether a full collection falls inside the long run's extra steps moves
+    # the figure by +-1.5 % between two trees with the same step code.
     a = _instructions(tree, kind, env_id, short, tmp)
     b = _instructions(tree, kind, env_id, long, tmp)
     return (b - a) / (long - short)
