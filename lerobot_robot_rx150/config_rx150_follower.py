@@ -32,8 +32,8 @@ class RX150FollowerConfig(RobotConfig):
             at its FTDI default) is what real hardware needs; a simulated chain on a loaded
             machine needs ``rx150_env.hardware.chain_sim.SIM_LATENCY_MS`` (250).
         velocity_limit: Fastest joint speed a goal may ask for (rad/s); goals are clipped to it
-            (``send_action`` returns the clipped goal) and it is written to the servos'
-            Velocity_Limit.
+            (``send_action`` returns the clipped goal); the driver's own limit, not written
+            to the servos' Velocity_Limit (which stays the motor config's 131 = pi rad/s).
         moving_time: Duration of the servos' time-based profile for each goal (s): each action
             restarts a move of this length from where the joint is. The simulator's envs have
             no profile; 50 ms (2.5 periods at their 50 Hz) follows their targets closely.

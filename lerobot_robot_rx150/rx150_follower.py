@@ -115,7 +115,9 @@ class RX150Follower(Robot):
                           latency_ms=cfg.latency_ms)  # fmt: skip
         try:
             drv.open()
-            drv.check_chain()
+            # The driver's connect checks: chain, firmware / latency timer, EEPROM.
+            drv.check_bus_setup(drv.check_chain())
+            drv.check_eeprom(refuse=True)
             self.driver = drv
             self.configure()
             for cam in self.cameras.values():

@@ -75,6 +75,14 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         help="with --hardware: refuse goals faster than this (default pi rad/s)",
     )
     p.add_argument(
+        "--baudrate",
+        type=int,
+        default=1_000_000,
+        metavar="BPS",
+        help="with --hardware: the bus speed (default 1000000, the motor config's; servos found "
+        "at another rate are all moved to it)",
+    )
+    p.add_argument(
         "--latency-ms",
         type=float,
         default=16.0,  # rx150_env.hardware.driver.DEFAULT_LATENCY_MS: the SDK's, a U2D2's
@@ -152,12 +160,15 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
             raise ConfigError(
                 f"--hardware runs the real arm: {', '.join(bad)} need the simulator "
                 "(allowed with --hardware: --log, --ik, --as-model, --max-sim-time, "
-                "--velocity-limit, --latency-ms)"
+                "--velocity-limit, --baudrate, --latency-ms)"
             )
         from rx150_env.hardware.xs_driver import hardware_factory
 
         factory = hardware_factory(
-            args.hardware, velocity_limit=args.velocity_limit, latency_ms=args.latency_ms
+            args.hardware,
+            velocity_limit=args.velocity_limit,
+            baudrate=args.baudrate,
+            latency_ms=args.latency_ms,
         )
     options = SimOptions(
         driver_factory=factory,

@@ -27,7 +27,9 @@ XM430-W350 then three XL430-W250), byte for byte:
   three pitch joints agree with the robot's convention only once the motor config is written.
 * **Faults on request** (``inject``): ``silent`` (the servo stops answering), ``bad_crc`` (its
   replies carry a wrong CRC), ``drop_byte`` (a byte of each reply is lost), ``slow`` (replies
-  come ``delay`` s late), ``overload`` / ``overheating`` / ``voltage`` (the hardware error bit
+  come ``delay`` s late), ``short`` (a reply carries half the data asked for, with a valid
+  CRC), ``wild`` (a reply's data bytes are all 0x7F, with a valid CRC: values no servo
+  reports), ``overload`` / ``overheating`` / ``voltage`` (the hardware error bit
   is set, torque goes off as Shutdown says, and every status packet carries the Alert bit until
   a reboot). A fault lasts for ``count`` replies, or until ``clear_faults``.
 
@@ -38,6 +40,7 @@ driver writes the motor config.
 
 from __future__ import annotations
 
+import collections
 import logging
 import math
 import os
@@ -76,7 +79,8 @@ __all__ = [
 
 _log = logging.getLogger("rx150_env.hardware")
 #: Faults ``SimulatedChain.inject`` accepts.
-FAULTS = ("silent", "bad_crc", "drop_byte", "slow", "overload", "overheating", "voltage")
+FAULTS = ("silent", "bad_crc", "drop_byte", "slow", "short", "wild", "overload", "overheating",
+          "voltage")  # fmt: skip
 #: The faults that are hardware errors: fault -> Hardware Error Status bit.
 HARDWARE_FAULTS = {"voltage": 0x01, "overheating": 0x04, "overload": 0x20}
 #: Seconds a rebooted servo stays silent.
@@ -198,6 +202,8 @@ class SimulatedChain:
         self.servos = [SimulatedServo(m, i) for i, m in enumerate(MOTORS)]
         self.packets = 0  # instruction packets received
         self.crc_errors = 0  # of them with a bad CRC
+        #: Instruction code -> how many packets of it arrived (``Instruction``).
+        self.instructions: collections.Counter[int] = collections.Counter()
         self.error: BaseException | None = None
         self._lock = threading.RLock()
         self._write_lock = threading.Lock()
@@ -341,7 +347,7 @@ class SimulatedChain:
               + s.get("Homing_Offset"))  # fmt: skip
         s.set("Position_Trajectory", s.get("Present_Position"))
         s.set("Present_Velocity", round(sign * v / ct.VELOCITY_UNIT))
-        frac = max(-1.0, min(1.0, sign * tau / _STALL[s.model_number]))
+        frac = max(-1.0, min(1.0, sign * tau / _STALL.get(s.model_number, 1.5)))
         if s.model_number == 1020:
             s.set("Present_Current", round(frac * 2300.0 / ct.CURRENT_UNIT))
         else:
@@ -498,6 +504,11 @@ class SimulatedChain:
     def _reply(self, s: SimulatedServo, error: int = 0, params: bytes = b"") -> None:
         if s.get("Hardware_Error_Status"):
             error |= ALERT_BIT
+        for f in s.faults:  # replies with a valid CRC that are still wrong
+            if f.kind == "short" and params:
+                params = params[: len(params) // 2]
+            elif f.kind == "wild" and params:
+                params = b"\x7f" * len(params)
         raw = bytearray(status_packet(s.id, error, params))
         delay = s.get("Return_Delay_Time") * ct.RETURN_DELAY_UNIT
         for f in list(s.faults):
@@ -534,6 +545,7 @@ class SimulatedChain:
 
     def _handle(self, pkt: Packet) -> None:
         self.packets += 1
+        self.instructions[pkt.instruction] += 1
         with self._lock:
             servos = self._listening()
             if not pkt.crc_ok:

@@ -53,8 +53,23 @@ from typing import Any
 import numpy as np
 
 from rx150_env.errors import ConfigError, ServoError, check_number
+from rx150_env.hardware import bus_setup, eeprom, replies
 from rx150_env.hardware import control_table as ct
-from rx150_env.hardware.protocol import ALERT_BIT, BROADCAST_ID, ErrorNumber, hardware_error_names
+from rx150_env.hardware.goal_check import (
+    Cap,
+    GoalCheck,
+    check_velocity_limit,
+    fits,
+    velocity_profile,
+)
+from rx150_env.hardware.port_lock import PortLock
+from rx150_env.hardware.protocol import (
+    ALERT_BIT,
+    BROADCAST_ID,
+    MAX_ID,
+    ErrorNumber,
+    hardware_error_names,
+)
 from rx150_env.hardware.rx150 import (
     ARM_MODE,
     GRIPPER_MODE,
@@ -73,6 +88,8 @@ __all__ = [
     "open_port",
     "DEFAULT_BAUDRATE",
     "DEFAULT_LATENCY_MS",
+    "check_servo_id",
+    "scan_rates",
 ]
 
 _log = logging.getLogger("rx150_env.hardware")
@@ -92,6 +109,33 @@ def _sdk() -> Any:
             "the hardware driver needs dynamixel-sdk: pip install 'rx150-env[hardware]'"
         ) from exc
     return dynamixel_sdk
+
+
+def check_servo_id(servo_id: object, name: str = "servo ID") -> int:
+    """A servo ID in [0, 252] (254 is the broadcast ID: it addresses every servo)."""
+    return int(check_number(servo_id, name, 0, MAX_ID, integer=True))
+
+
+def _packet_handler(sdk: Any) -> Any:
+    """The SDK's Protocol 2.0 packet handler, keeping the data length of the last status packet.
+
+    The SDK's reads slice the expected number of bytes out of a reply without checking its
+    length field, so a reply cut short (with a valid CRC) passes its CRC bytes off as data;
+    ``last_data_length`` (parameters after the error byte, -1 after a failed receive) lets the
+    driver refuse it."""
+    base = type(sdk.PacketHandler(2.0))
+
+    class _Handler(base):  # type: ignore[misc, valid-type]
+        last_data_length = -1
+
+        def rxPacket(self, port: Any, *args: Any, **kwargs: Any) -> Any:  # noqa: N802
+            rxpacket, result = super().rxPacket(port, *args, **kwargs)
+            self.last_data_length = -1
+            if result == sdk.COMM_SUCCESS and len(rxpacket) >= 7:
+                self.last_data_length = (rxpacket[5] | rxpacket[6] << 8) - 4
+            return rxpacket, result
+
+    return _Handler()
 
 
 @dataclass(frozen=True)
@@ -121,11 +165,12 @@ class ServoInfo:
     model: str
     firmware: int
     operating_mode: str
-    torque: bool
+    torque: bool | None
     position: float
     temperature: int
     voltage: float
     hardware_error: tuple[str, ...]
+    homing_offset: int = 0
 
 
 def open_port(port: str, latency_ms: float = DEFAULT_LATENCY_MS) -> Any:
@@ -163,12 +208,34 @@ def scan(
     port: str, baudrate: int = DEFAULT_BAUDRATE, *, latency_ms: float = DEFAULT_LATENCY_MS
 ) -> dict[int, tuple[int, int]]:
     """Broadcast ping: every servo on the bus, ``id -> (model number, firmware)``."""
-    drv = RX150Driver(port, baudrate, latency_ms=latency_ms)
+    drv = RX150Driver(port, baudrate, latency_ms=latency_ms, read_only=True)
     drv.open()
     try:
         return drv.scan()
     finally:
         drv.close(torque_off=False)
+
+
+def scan_rates(
+    port: str, rates: Iterable[int] | None = None, *, latency_ms: float = DEFAULT_LATENCY_MS
+) -> dict[int, dict[int, tuple[int, int]]]:
+    """Broadcast ping at every standard rate (or ``rates``): ``bps -> {id: (model, firmware)}``
+    for each rate where a servo answered. Read-only; one port lock for all rates."""
+    drv = RX150Driver(port, DEFAULT_BAUDRATE, latency_ms=latency_ms, read_only=True)
+    drv.open()
+    found = {}
+    try:
+        for bps in sorted(ct.BAUD_RATES.values() if rates is None else rates, reverse=True):
+            try:
+                drv.set_port_baudrate(bps)
+            except ConfigError:  # a rate this port cannot run (a pty at 4.5 Mbps)
+                continue
+            servos = drv.scan()
+            if servos:
+                found[bps] = servos
+    finally:
+        drv.close(torque_off=False)
+    return found
 
 
 class RX150Driver:
@@ -178,14 +245,18 @@ class RX150Driver:
         port: Serial port of the U2D2 (``/dev/ttyUSB0``, ``/dev/ttyDXL``, a simulated chain's
             ``/dev/pts/N``).
         baudrate: Bus speed (bps); the motor config's is 1 Mbps.
-        velocity_limit: Fastest joint speed a goal may ask for (rad/s); also written to the
-            servos' Velocity_Limit. Default pi rad/s (the motor config's 131 units).
+        velocity_limit: Fastest joint speed a goal may ask for (rad/s): the driver's own limit
+            (``goal_check.GoalCheck``), kept apart from the servos' EEPROM Velocity_Limit,
+            which stays the motor config's 131 units (pi rad/s). Default pi rad/s.
         retries: Retries of a read whose reply timed out or was corrupt before the arm stops.
         motors: The motor config (``rx150.MOTORS``).
         latency_ms: The port's latency (ms) the reply timeouts allow for (``open_port``): the
             SDK's 16 ms (a U2D2 at its FTDI default) by default, which is what real hardware
             needs; a simulated chain on a loaded machine needs more
             (``chain_sim.SIM_LATENCY_MS``), or a busy CPU reads as a silent servo.
+        read_only: Diagnostics (``rx150 hw scan / ping / read / check``): every write is
+            refused, ``stop`` sends nothing, so a fault never switches the torque off.
+        lock: Take the port's exclusive lock (``port_lock.PortLock``) when opening.
     """
 
     def __init__(
@@ -197,21 +268,21 @@ class RX150Driver:
         retries: int = 1,
         motors: Sequence[Motor] = MOTORS,
         latency_ms: float = DEFAULT_LATENCY_MS,
+        read_only: bool = False,
+        lock: bool = True,
     ) -> None:
         if baudrate not in ct.BAUD_RATES.values():
             raise ConfigError(
                 f"baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {baudrate!r}"
             )
-        vmax = 1023 * ct.VELOCITY_UNIT
-        self.velocity_limit = float(check_number(velocity_limit, "velocity_limit", 0.0, vmax,
-                                                 low_open=True, unit="rad/s"))  # fmt: skip
+        self.limits = joint_limits()
+        self.goal_check = GoalCheck(JOINT_NAMES[:5], self.limits, velocity_limit)
         self.retries = int(check_number(retries, "retries", 0, 10, integer=True))
         self.latency_ms = float(check_number(latency_ms, "latency_ms", 0.0, 10_000.0, unit="ms"))
         self.port_name = str(port)
         self.baudrate = int(baudrate)
         self.motors = tuple(motors)
         self.ids = tuple(m.id for m in self.motors)
-        self.limits = joint_limits()
         self.warnings: list[str] = []
         self.lock = threading.RLock()
         self.moving_time = np.full(5, ARM_MODE.profile_velocity / 1000.0)
@@ -219,22 +290,43 @@ class RX150Driver:
         self.last_state: JointState | None = None
         self._sdk = _sdk()
         self._port: Any = None
-        self._ph = self._sdk.PacketHandler(2.0)
+        self._ph = _packet_handler(self._sdk)
         self._old_handlers: dict[int, Any] = {}
         self._torque_on = False
+        self.read_only = bool(read_only)
+        self.port_lock = PortLock(self.port_name) if lock else None
+        #: Homing_Offset (ticks) of each servo, as read at connect: positions include it.
+        self.homing_offsets = np.zeros(len(self.motors), dtype=np.int64)
+        #: Per arm joint: True while it runs the time-based profile (Drive Mode bit 2).
+        self.time_profile = np.ones(5, dtype=bool)
+        self.sysfs = bus_setup.SYSFS_USB_SERIAL
+        self.last_bad_reply: str | None = None
+
+    @property
+    def velocity_limit(self) -> float:
+        """The driver's speed limit (rad/s) for position goals; not the servos' EEPROM."""
+        return self.goal_check.velocity_limit
+
+    @velocity_limit.setter
+    def velocity_limit(self, value: float) -> None:
+        self.goal_check.velocity_limit = check_velocity_limit(value)
 
     # ----- life cycle --------------------------------------------------------------------
     def open(self) -> None:
         """Open the port at ``baudrate`` (nothing is written to the servos)."""
         if self._port is not None:
             return
+        if self.port_lock is not None:
+            self.port_lock.acquire()  # one process per port: refused before any byte is sent
         port = open_port(self.port_name, self.latency_ms)
         try:
             ok = port.openPort()
         except Exception as exc:  # pyserial: no such file, permission denied
+            self._release_lock()
             raise ConfigError(f"port {self.port_name!r} cannot be opened: {exc}") from exc
         if not ok or not port.setBaudRate(self.baudrate):
             port.closePort()
+            self._release_lock()
             raise ConfigError(f"port {self.port_name!r} cannot be opened at {self.baudrate} bps")
         self._port = port
         self._sync_read = self._sdk.GroupSyncRead(port, self._ph, _STATE_ADDRESS, _STATE_LENGTH)
@@ -243,12 +335,79 @@ class RX150Driver:
         self._sync_write = self._sdk.GroupSyncWrite(port, self._ph, 116, 4)
         atexit.register(self._atexit)
 
+    def _release_lock(self) -> None:
+        if self.port_lock is not None:
+            self.port_lock.release()
+
     def connect(self) -> RX150Driver:
-        """Open, check that the chain is an RX150's, write the motor config and modes, torque on."""
+        """Open, check that the chain is an RX150's (IDs, models, firmware, the EEPROM items the
+        motor config does not write), write the motor config and modes, torque on."""
         self.open()
-        self.check_chain()
+        try:  # nothing is written before configure: a refused chain is left as it was
+            found = self.check_chain()
+            self.check_bus_setup(found)
+            self.check_eeprom(refuse=True)
+        except BaseException:
+            self.close(torque_off=False)
+            raise
         self.configure()
         return self
+
+    def check_bus_setup(self, found: Mapping[int, tuple[int, int]]) -> None:
+        """Refuse servos whose firmware predates the time-based profile; warn about a USB
+        adapter whose latency timer starves the 100 Hz loop (``bus_setup``)."""
+        old = bus_setup.firmware_problems(
+            {sid: (self.joint_of(sid) or "?", fw) for sid, (_, fw) in found.items()}
+        )
+        if old:
+            raise ConfigError(
+                f"{'; '.join(old)} (Drive Mode bit 2, which the RX150's arm runs): update the "
+                "firmware with ROBOTIS DYNAMIXEL Wizard 2.0 (Tools > Firmware Update)"
+            )
+        problem = bus_setup.latency_problem(self.port_name, self.sysfs)
+        if problem:
+            self._warn(problem)
+
+    def read_eeprom(self, servo_id: int, model_number: int) -> dict[str, int]:
+        """A servo's EEPROM items (addresses 7-63, one read; ``eeprom.parse``)."""
+        f = ct.Field("EEPROM", eeprom.EEPROM_START, eeprom.EEPROM_LENGTH, False, 0)
+        with self.lock:
+            port = self._need_port()
+            result = self._sdk.COMM_TX_FAIL
+            for _ in range(self.retries + 1):
+                data, result, error = self._ph.readTxRx(port, servo_id, f.address, f.size)
+                if result == self._sdk.COMM_SUCCESS:
+                    why = replies.bad_length(self._received(data), f.size)
+                    if why is None:
+                        self._status(servo_id, error, "a read of its EEPROM")
+                        return eeprom.parse(model_number, bytes(data))
+                    result = self._sdk.COMM_RX_CORRUPT
+            raise self._fail(servo_id, result, "a read of its EEPROM")
+
+    def check_eeprom(self, refuse: bool = False) -> list[eeprom.Difference]:
+        """Every EEPROM item of the six servos that differs from the RX150's configuration
+        (``eeprom``); keeps each servo's Homing_Offset, which positions then include.
+
+        Raises:
+            ConfigError: with ``refuse``, an item that ``connect`` does not rewrite differs
+                (Homing_Offset, the current / PWM / temperature / voltage limits, Shutdown);
+                the message lists them and names ``rx150 hw restore``.
+        """
+        diffs = []
+        for k, m in enumerate(self.motors):
+            values = self.read_eeprom(m.id, m.model_number)
+            self.homing_offsets[k] = values.get("Homing_Offset", 0)
+            diffs += eeprom.compare(m, values)
+        kept = [d for d in diffs if d.kept]
+        if refuse and kept:
+            raise ConfigError(
+                f"the servos on {self.port_name} hold EEPROM settings the RX150 does not run "
+                f"with (a script wrote them; they stay after a power cycle): "
+                f"{'; '.join(map(str, kept))}. Nothing was moved: `rx150 hw check "
+                f"{self.port_name}` lists them, `rx150 hw restore {self.port_name}` writes "
+                "the RX150's values back"
+            )
+        return diffs
 
     def close(self, torque_off: bool = True) -> None:
         """Torque off (best effort) and close the port."""
@@ -259,6 +418,7 @@ class RX150Driver:
                 self.stop()
             self._port.closePort()
             self._port = None
+            self._release_lock()
         atexit.unregister(self._atexit)
 
     def _atexit(self) -> None:
@@ -320,10 +480,13 @@ class RX150Driver:
 
     def _fail(self, servo_id: int, result: int, what: str) -> ServoError:
         kind = "silent" if result == self._sdk.COMM_RX_TIMEOUT else "corrupt"
+        bad, self.last_bad_reply = self.last_bad_reply, None
         why = (
             "did not answer"
             if kind == "silent"
-            else f"answered with a corrupt reply ({self._ph.getTxRxResult(result)})"
+            else f"answered with a corrupt reply ({self._ph.getTxRxResult(result)}"
+            + (f"; {bad.split(': ', 1)[-1]}" if bad else "")
+            + ")"
         )
         self.stop()
         return ServoError(
@@ -372,27 +535,98 @@ class RX150Driver:
             for attempt in range(self.retries + 1):
                 data, result, error = self._ph.readTxRx(port, servo_id, f.address, f.size)
                 if result == self._sdk.COMM_SUCCESS:
+                    value, why = self._decode(f, data)
+                    if why is not None:  # a short or impossible reply is a bus error
+                        result = self._bad_reply(servo_id, why)
+                        continue
                     self._status(servo_id, error, f"a read of {name}")
                     if attempt:
                         self._warn(
                             f"{self._who(servo_id)}: read of {name} needed {attempt + 1} tries"
                         )
-                    return int.from_bytes(bytes(data), "little", signed=f.signed)
+                    return value
             raise self._fail(servo_id, result, f"a read of {name}")
 
+    def _decode(self, f: ct.Field, data: list[int]) -> tuple[int, str | None]:
+        why = replies.bad_length(self._received(data), f.size)
+        if why is not None:
+            return 0, why
+        value = int.from_bytes(bytes(data), "little", signed=f.signed)
+        return value, replies.bad_value(f, value)
+
+    def _received(self, data: list[int]) -> int:
+        """How many data bytes the last status packet carried (its length field)."""
+        n = getattr(self._ph, "last_data_length", -1)
+        return n if n >= 0 else len(data)
+
+    def _bad_reply(self, servo_id: int, why: str) -> int:
+        self.last_bad_reply = f"{self._who(servo_id)}: {why}"
+        return int(self._sdk.COMM_RX_CORRUPT)
+
+    def read_id(self, servo_id: int, model_number: int, name: str) -> int:
+        """One register of any servo on the bus, by ID and model (``rx150 hw restore``)."""
+        return self._read_id(check_servo_id(servo_id), model_number, name)
+
+    def write_id(self, servo_id: int, model_number: int, name: str, value: int) -> None:
+        """Write one register of any servo by ID and model, unchecked but for the register's
+        range (``rx150 hw restore``, which sets IDs and rates; scripts use
+        ``write_register``)."""
+        self._write_id(check_servo_id(servo_id), model_number, name, value)
+
+    def change_id(self, servo_id: int, model_number: int, new_id: int) -> None:
+        """Renumber a servo (torque off): the write is not waited for (a servo may answer it
+        from either ID), then the new ID must answer a ping."""
+        old, new = check_servo_id(servo_id), check_servo_id(new_id, "new servo ID")
+        if self.read_only:
+            raise ConfigError("a write of ID: this is a read-only session")
+        with self.lock:
+            port = self._need_port()
+            self._ph.write1ByteTxOnly(port, old, ct.table(model_number)["ID"].address, new)
+            time.sleep(0.01)
+            with contextlib.suppress(Exception):
+                port.clearPort()
+            self.ping(new)
+
     def write_register(self, joint: str, name: str, value: int) -> None:
-        """Write one register of one joint's servo by name; the servo's answer is checked."""
+        """Write one register of one joint's servo by name; the servo's answer is checked.
+
+        The write passes the goal check (``goal_check.GoalCheck.register``): the register's
+        range, no ID or Baud_Rate change, PWM / current / velocity goals within their limits,
+        a position goal within the joint limits and the velocity limit, and a velocity-based
+        Profile_Velocity capped at the velocity limit (and said so).
+        """
         m = self.motor(joint)
+        f = self._field(m.model_number, name)
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ConfigError(f"value of register {name} must be an integer; got {value!r}")
+        value = self.goal_check.register(name, f, int(value))
+        i = JOINT_NAMES.index(m.name)
+        if name == "Goal_Position" and i < 5:
+            q = ct.ticks_to_rad(value - int(self.homing_offsets[i]))
+            self.write_positions({m.name: q})
+            return
+        if name == "Goal_Position":  # the gripper in position mode: its position limits
+            if not m.min_position <= value <= m.max_position:
+                raise ConfigError(
+                    f"value of register Goal_Position of joint {m.name} must be in "
+                    f"[{m.min_position}, {m.max_position}]; got {value} (refused: nothing was sent)"
+                )
+        if name == "Profile_Velocity" and i < 5 and not self.time_profile[i]:
+            value, note = velocity_profile(self.goal_check, m.name, value)
+            if note:
+                self._warn(note)
         self._write_id(m.id, m.model_number, name, value)
 
     def _write_id(self, servo_id: int, model_number: int, name: str, value: int) -> None:
         f = self._field(model_number, name)
         if not f.writable:
             raise ConfigError(f"register {name} is read-only")
-        if (f.low is not None and value < f.low) or (f.high is not None and value > f.high):
+        if self.read_only:
             raise ConfigError(
-                f"value of register {name} must be in [{f.low}, {f.high}]; got {value}"
+                f"a write of {name} to {self._who(servo_id)}: this is a read-only session "
+                "(diagnostics write nothing)"
             )
+        fits(f, int(value))
         data = list(int(value).to_bytes(f.size, "little", signed=value < 0))
         with self.lock:
             port = self._need_port()
@@ -481,13 +715,64 @@ class RX150Driver:
             for m in self.motors:
                 for reg, attr in MOTOR_REGISTERS:
                     value = getattr(m, attr)
-                    if reg == "Velocity_Limit":
-                        value = round(self.velocity_limit / ct.VELOCITY_UNIT)
+                    if reg == "Baud_Rate":
+                        continue  # all servos or none, last (set_bus_baudrate)
                     if reg == "Drive_Mode" and m.name != "gripper":
                         value |= ct.DRIVE_TIME_PROFILE  # the arm's profile_type: time
                     self._write_id(m.id, m.model_number, reg, value)
+            self.time_profile[:] = True
             self._write_modes(self.motors)
+            rates = {m.baud_rate for m in self.motors}
+            if len(rates) == 1 and ct.BAUD_RATES[next(iter(rates))] != self.baudrate:
+                self.set_bus_baudrate(ct.BAUD_RATES[next(iter(rates))])
             self.torque(True)
+
+    def set_port_baudrate(self, bps: int) -> None:
+        """Switch the port (not the servos) to ``bps``."""
+        if bps not in ct.BAUD_RATES.values():
+            raise ConfigError(
+                f"baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {bps!r}"
+            )
+        with self.lock:
+            if not self._need_port().setBaudRate(bps):
+                raise ConfigError(f"port {self.port_name!r} cannot run at {bps} bps")
+            self.baudrate = int(bps)
+
+    def set_bus_baudrate(self, bps: int, ids: Sequence[int] | None = None) -> None:
+        """Move every servo (of ``ids``, default the config's) to ``bps``, then the port: all
+        or none. Each servo answers at the old rate and then changes; if one refuses or does
+        not answer, the ones already moved are moved back and ``ServoError`` names it; if one
+        is missing at the new rate, all go back."""
+        code = next((c for c, r in ct.BAUD_RATES.items() if r == bps), None)
+        if code is None:
+            raise ConfigError(
+                f"baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {bps!r}"
+            )
+        old = self.baudrate
+        targets = [m for m in self.motors if ids is None or m.id in ids]
+        with self.lock:
+            moved: list[Motor] = []
+            try:
+                for m in targets:
+                    self._write_id(m.id, m.model_number, "Baud_Rate", code)
+                    moved.append(m)
+                self.set_port_baudrate(bps)
+                for m in targets:
+                    self.ping(m.id)
+            except (ServoError, ConfigError):
+                self._move_back(moved, bps, old)
+                raise
+        self._warn(f"the servos on {self.port_name} moved from {old} to {bps} bps (all of them)")
+
+    def _move_back(self, moved: Sequence[Motor], new: int, old: int) -> None:
+        code = next(c for c, r in ct.BAUD_RATES.items() if r == old)
+        with contextlib.suppress(Exception):
+            self.set_port_baudrate(new)
+        for m in moved:
+            with contextlib.suppress(Exception):
+                self._write_id(m.id, m.model_number, "Baud_Rate", code)
+        with contextlib.suppress(Exception):
+            self.set_port_baudrate(old)
 
     def _write_modes(self, motors: Iterable[Motor]) -> None:
         for m in motors:
@@ -512,9 +797,10 @@ class RX150Driver:
                 self._torque_on = bool(on)
 
     def stop(self) -> None:
-        """Torque off on every servo at once (one broadcast write; no answers, errors ignored)."""
+        """Torque off on every servo at once (one broadcast write; no answers, errors ignored).
+        A read-only session sends nothing."""
         with self.lock:
-            if self._port is None:
+            if self._port is None or self.read_only:
                 return
             with contextlib.suppress(Exception):
                 self._port.is_using = False  # a read cut short by an exception keeps it set
@@ -567,13 +853,37 @@ class RX150Driver:
             for k, m in enumerate(self.motors):
                 data, error = rows[m.id]
                 self._status(m.id, error, "a sync read")
-                raw = bytes(data)
-                load = int.from_bytes(raw[0:2], "little", signed=True)
+                load, v, ticks = self._state_values(m, data)
                 eff[k] = load * (ct.CURRENT_UNIT if m.model_number == 1020 else ct.LOAD_UNIT)
-                vel[k] = int.from_bytes(raw[2:6], "little", signed=True) * ct.VELOCITY_UNIT
-                pos[k] = ct.ticks_to_rad(int.from_bytes(raw[6:10], "little", signed=True))
+                vel[k] = v * ct.VELOCITY_UNIT
+                pos[k] = ct.ticks_to_rad(ticks - int(self.homing_offsets[k]))
             self.last_state = JointState(time.monotonic(), pos, vel, eff)
             return self.last_state
+
+    def _state_fields(self, m: Motor) -> tuple[ct.Field, ct.Field, ct.Field]:
+        fields = ct.table(m.model_number)
+        load = fields["Present_Current" if m.model_number == 1020 else "Present_Load"]
+        return load, fields["Present_Velocity"], fields["Present_Position"]
+
+    def _state_values(self, m: Motor, data: list[int]) -> tuple[int, int, int]:
+        raw = bytes(data)
+        out = []
+        for f in self._state_fields(m):
+            lo = f.address - _STATE_ADDRESS
+            out.append(int.from_bytes(raw[lo : lo + f.size], "little", signed=f.signed))
+        return out[0], out[1], out[2]
+
+    def _bad_state(self, servo_id: int, data: list[int]) -> str | None:
+        """Why a state reply cannot be right: its length, or a value out of physical range."""
+        why = replies.bad_length(self._received(data), _STATE_LENGTH)
+        if why is not None:
+            return why
+        m = next(m for m in self.motors if m.id == servo_id)
+        for f, value in zip(self._state_fields(m), self._state_values(m, data), strict=True):
+            why = replies.bad_value(f, value)
+            if why is not None:
+                return why
+        return None
 
     def _sync_read_rows(self, port: Any) -> dict[int, tuple[list[int], int]] | None:
         failed = None
@@ -583,6 +893,9 @@ class RX150Driver:
                 continue
             for i in self.ids:
                 data, result, error = self._ph.readRx(port, i, _STATE_LENGTH)
+                if result == self._sdk.COMM_SUCCESS and self._bad_state(i, data):
+                    failed = f"{self._who(i)}: {self._bad_state(i, data)}"
+                    break
                 if result != self._sdk.COMM_SUCCESS:
                     failed = f"{self._who(i)}: {self._ph.getTxRxResult(result)}"
                     break
@@ -598,53 +911,61 @@ class RX150Driver:
         for _ in range(self.retries + 1):
             data, result, error = self._ph.readTxRx(port, servo_id, _STATE_ADDRESS, _STATE_LENGTH)
             if result == self._sdk.COMM_SUCCESS:
-                return data, error
+                why = self._bad_state(servo_id, data)
+                if why is None:
+                    return data, error
+                result = self._bad_reply(servo_id, why)
         raise self._fail(servo_id, result, "a read of its state")
 
-    def check_goals(self, goals: Mapping[str, float]) -> dict[str, float]:
-        """Refuse goals outside the joint limits or faster than ``velocity_limit`` (nothing is
-        sent); return them as floats."""
-        out = {}
-        for joint, value in goals.items():
-            if joint not in JOINT_NAMES[:5]:
-                raise ConfigError(f"goal joint must be one of {JOINT_NAMES[:5]}; got {joint!r}")
-            i = JOINT_NAMES.index(joint)
-            q = float(value)
-            lo, hi = self.limits[i]
-            if not (math.isfinite(q) and lo <= q <= hi):
-                raise ConfigError(
-                    f"goal of joint {joint} must be in [{lo:.4f}, {hi:.4f}] rad; got {value!r} "
-                    "(refused: nothing was sent)"
-                )
-            out[joint] = q
+    def check_goals(
+        self, goals: Mapping[str, float], caps: list[Cap] | None = None
+    ) -> dict[str, float]:
+        """Refuse goals outside the joint limits or faster than ``velocity_limit`` from the
+        present position (nothing is sent; ``goal_check.GoalCheck``); return them as floats.
+        A joint with no profile (moving_time 0) gets one within the limit: its ``Cap`` goes to
+        ``caps``, for the caller to write before the goal."""
+        out = {joint: self.goal_check.position(joint, value) for joint, value in goals.items()}
         state = self.last_state
         if state is None or time.monotonic() - state.time > 0.2:
             state = self.read_state()
         for joint, q in out.items():
             i = JOINT_NAMES.index(joint)
-            T, ta = self.moving_time[i], min(self.accel_time[i], self.moving_time[i] / 2)
-            if T <= 0:
-                continue  # no profile: the servo's Velocity_Limit caps the speed
-            speed = abs(q - state.position[i]) / (T - ta)
-            if speed > self.velocity_limit + 1e-9:
-                raise ConfigError(
-                    f"goal of joint {joint} ({q:.4f} rad from {state.position[i]:.4f}) in "
-                    f"{T:g} s ({ta:g} s ramps) needs {speed:.3f} rad/s, above velocity_limit "
-                    f"{self.velocity_limit:.3f} rad/s (refused: nothing was sent)"
-                )
+            if not self.time_profile[i]:
+                continue  # velocity-based: Profile_Velocity is capped when it is written
+            T, ta = float(self.moving_time[i]), float(self.accel_time[i])
+            cap = self.goal_check.speed(joint, q, float(state.position[i]), T, ta)
+            if cap is not None and caps is not None:
+                caps.append(cap)
         return out
 
-    def write_positions(self, goals: Mapping[str, float]) -> None:
-        """Goal positions (rad) of arm joints, in one Sync Write, after ``check_goals``."""
-        checked = self.check_goals(goals)
+    def write_positions(self, goals: Mapping[str, float], *, checked: bool = False) -> None:
+        """Goal positions (rad) of arm joints, in one Sync Write, after ``check_goals``
+        (``checked``: the caller checked them, as a trajectory's points are, each from the
+        point before it). A joint with no profile moves with the shortest one within
+        ``velocity_limit``, written just before the goal."""
+        caps: list[Cap] = []
+        if checked:
+            ok = {joint: self.goal_check.position(joint, v) for joint, v in goals.items()}
+            state = self.last_state or self.read_state()
+            for joint, q in ok.items():
+                i = JOINT_NAMES.index(joint)
+                if self.time_profile[i] and self.moving_time[i] <= 0:
+                    cap = self.goal_check.speed(joint, q, float(state.position[i]), 0.0, 0.0)
+                    caps += [cap] if cap is not None else []
+        else:
+            ok = self.check_goals(goals, caps)
         with self.lock:
             self._need_port()
+            for cap in caps:
+                m = self.motor(cap.joint)
+                self._write_id(m.id, m.model_number, "Profile_Acceleration", 0)
+                self._write_id(m.id, m.model_number, "Profile_Velocity",
+                               round(cap.moving_time * 1000))  # fmt: skip
             self._sync_write.clearParam()
-            for joint, q in checked.items():
+            for joint, q in ok.items():
                 m = self.motor(joint)
-                self._sync_write.addParam(
-                    m.id, list(ct.rad_to_ticks(q).to_bytes(4, "little", signed=True))
-                )
+                tick = ct.rad_to_ticks(q) + int(self.homing_offsets[JOINT_NAMES.index(joint)])
+                self._sync_write.addParam(m.id, list(tick.to_bytes(4, "little", signed=True)))
             result = self._sync_write.txPacket()
             if result != self._sdk.COMM_SUCCESS:
                 raise ConfigError(
@@ -681,11 +1002,12 @@ class RX150Driver:
     def info(self, servo_id: int) -> ServoInfo:
         """Model, firmware, mode, torque, position, temperature, voltage and errors of a servo."""
         model, fw = self.ping(servo_id)
-        if model not in ct.TABLES:
-            return ServoInfo(servo_id, self.joint_of(servo_id), model, "unknown", fw, "?", False,
+        if model not in ct.TABLES:  # nothing more can be read: torque unknown, not "off"
+            return ServoInfo(servo_id, self.joint_of(servo_id), model, "unknown", fw, "?", None,
                              math.nan, 0, math.nan, ())  # fmt: skip
         reg = lambda name: self._read_raw(servo_id, model, name)  # noqa: E731
         bits = reg("Hardware_Error_Status")
+        offset = reg("Homing_Offset")
         return ServoInfo(
             servo_id,
             self.joint_of(servo_id),
@@ -694,10 +1016,11 @@ class RX150Driver:
             fw,
             ct.OPERATING_MODES.get(reg("Operating_Mode"), str(reg("Operating_Mode"))),
             bool(reg("Torque_Enable")),
-            ct.ticks_to_rad(reg("Present_Position")),
+            ct.ticks_to_rad(reg("Present_Position") - offset),
             reg("Present_Temperature"),
             reg("Present_Input_Voltage") * ct.VOLTAGE_UNIT,
             tuple(hardware_error_names(bits)),
+            offset,
         )
 
     def _read_raw(self, servo_id: int, model: int, name: str) -> int:
@@ -705,6 +1028,9 @@ class RX150Driver:
         f = self._field(model, name)
         with self.lock:
             data, result, _ = self._ph.readTxRx(self._need_port(), servo_id, f.address, f.size)
-        if result != self._sdk.COMM_SUCCESS:
-            raise self._fail(servo_id, result, f"a read of {name}")
-        return int.from_bytes(bytes(data), "little", signed=f.signed)
+        if result == self._sdk.COMM_SUCCESS:
+            value, why = self._decode(f, data)
+            if why is None:
+                return value
+            result = self._bad_reply(servo_id, why)
+        raise self._fail(servo_id, result, f"a read of {name}")

@@ -30,6 +30,7 @@ from rx150_env.arm.kinematics import FINGER_LIMITS
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.hardware import control_table as ct
 from rx150_env.hardware.driver import DEFAULT_LATENCY_MS, RX150Driver
+from rx150_env.hardware.goal_check import check_velocity_limit
 from rx150_env.hardware.rx150 import JOINT_NAMES
 from rx150_env.interbotix.sim.driver import (
     ARM_MODES,
@@ -76,7 +77,7 @@ class HardwareXSDriver:
         self._t0 = time.monotonic()
         self._now = 0.0
         self._next_sample = 0.0
-        self._pending: list[tuple[float, list[str], list[float]]] = []
+        self._pending: list[tuple[float, list[str], list[float], bool]] = []
         self._rows: list[tuple[float, np.ndarray]] = []
         self._cmds: list[tuple[float, int, float, float, float]] = []
         self._state = driver.read_state()
@@ -93,8 +94,8 @@ class HardwareXSDriver:
         with self.lock:
             self._now = max(self._now, float(t))
             while self._pending and self._pending[0][0] <= self._now:
-                _, joints, values = self._pending.pop(0)
-                self._write(joints, values)
+                _, joints, values, checked = self._pending.pop(0)
+                self._write(joints, values, checked)
             if self._now >= self._next_sample:
                 self._state = self.hw.read_state()
                 self._sample(self._now)
@@ -144,6 +145,8 @@ class HardwareXSDriver:
                 self.hw.write_register(joint, "Operating_Mode", code)
                 bit = ct.DRIVE_TIME_PROFILE if profile_type == "time" else 0
                 self.hw.write_register(joint, "Drive_Mode", m.drive_mode | bit)
+                if i < 5:  # the goal check reads the profile registers by their type
+                    self.hw.time_profile[i] = profile_type == "time"
                 self.hw.write_register(joint, "Profile_Velocity", int(profile_velocity))
                 self.hw.write_register(joint, "Profile_Acceleration", int(profile_acceleration))
                 if i < 5:
@@ -196,7 +199,7 @@ class HardwareXSDriver:
             raise ConfigError(f"{what}: commands must be finite; got {commands!r}")
         return cmd.tolist()
 
-    def _write(self, joints: list[str], values: list[float]) -> None:
+    def _write(self, joints: list[str], values: list[float], checked: bool = False) -> None:
         positions = {}
         for joint, v in zip(joints, values, strict=True):
             i = JOINT_NAMES.index(joint)
@@ -215,7 +218,7 @@ class HardwareXSDriver:
             else:  # the gripper in position mode: its horn angle
                 self.hw.write_register(joint, "Goal_Position", ct.rad_to_ticks(v))
         if positions:
-            self.hw.write_positions(positions)
+            self.hw.write_positions(positions, checked=checked)
             for joint, v in positions.items():
                 i = JOINT_NAMES.index(joint)
                 self._cmds.append((self._now, i, v, float(self.hw.moving_time[i]),
@@ -250,8 +253,19 @@ class HardwareXSDriver:
                     zip(trajectory_times(points), (p[1] for p in points), strict=True)
                 )
             ]
-            for _, j, v in sched:  # refuse the whole trajectory before any point is sent
-                self.hw.check_goals({a: b for a, b in zip(j, v, strict=True) if a != "gripper"})
+            # Refuse the whole trajectory before any point is sent: each point's limits, and its
+            # speed from the point before it (the first from the present position).
+            arm = [k for k, j in enumerate(joints) if j != "gripper"]
+            names = [joints[k] for k in arm]
+            start = {j: float(self._state.position[JOINT_NAMES.index(j)]) for j in names}
+            self.hw.goal_check.trajectory(
+                names,
+                start,
+                [(t - self._now, [v[k] for k in arm]) for t, _, v in sched],
+                self.hw.moving_time,
+                self.hw.accel_time,
+            )
+            sched = [(t, j, v, True) for t, j, v in sched]
             self._pending = sorted(self._pending + sched, key=lambda p: p[0])
 
     # ----- state -------------------------------------------------------------------------
@@ -270,6 +284,11 @@ class HardwareXSDriver:
     def robot_info(self, cmd_type: str, name: str) -> dict:
         """The ``get_robot_info`` service's answer (the same as the simulated driver's)."""
         return robot_info(self._motors(cmd_type, name), self.modes, name)
+
+    def speed_cap_report(self) -> str | None:
+        """The goals given a profile within the velocity limit, for the run summary (the
+        simulated driver's report of moves capped at the motors' speed)."""
+        return self.hw.goal_check.report()
 
     def objects(self) -> dict[str, dict[str, Any]]:
         """No scene objects on the real arm."""
@@ -299,6 +318,12 @@ def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: in
     per port; a second robot name on the same port is refused). ``latency_ms``: see
     ``RX150Driver``."""
     check_number(latency_ms, "latency_ms", 0.0, 10_000.0, unit="ms")
+    # Checked here, before the script runs and before the port is opened.
+    check_velocity_limit(velocity_limit, "--velocity-limit")
+    if baudrate not in ct.BAUD_RATES.values():
+        raise ConfigError(
+            f"--baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {baudrate!r}"
+        )
     used: list[str] = []
 
     def factory(robot_name: str) -> HardwareXSDriver:
