@@ -47,7 +47,8 @@ LAYERS: dict[str, set[str]] = {
 LAYERS["cli"] = set(LAYERS) - {"cli", "__init__"} | {"twin", "interbotix", "rl"}
 PURE = ("arm", "missions", "logs")
 #: The hardware modules that talk to the bus: never a simulator, never the mirror.
-HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver")
+HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver", "goal_check", "port_lock",
+                 "replies", "eeprom", "bus_setup", "restore")  # fmt: skip
 FORBIDDEN = {"mujoco", "gymnasium", "scipy", "torch"}
 
 

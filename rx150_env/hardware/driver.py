@@ -741,8 +741,8 @@ class RX150Driver:
     def set_bus_baudrate(self, bps: int, ids: Sequence[int] | None = None) -> None:
         """Move every servo (of ``ids``, default the config's) to ``bps``, then the port: all
         or none. Each servo answers at the old rate and then changes; if one refuses or does
-        not answer, the ones already moved are moved back and ``ServoError`` names it; if one
-        is missing at the new rate, all go back."""
+        not answer, it and the ones already moved are moved back and ``ServoError`` names it;
+        if one is missing at the new rate, all go back."""
         code = next((c for c, r in ct.BAUD_RATES.items() if r == bps), None)
         if code is None:
             raise ConfigError(
@@ -760,7 +760,9 @@ class RX150Driver:
                 for m in targets:
                     self.ping(m.id)
             except (ServoError, ConfigError):
-                self._move_back(moved, bps, old)
+                # Every servo written to may have moved (a lost answer is not a refusal); at
+                # the new rate only the moved ones hear their rate set back.
+                self._move_back(targets[: len(moved) + 1], bps, old)
                 raise
         self._warn(f"the servos on {self.port_name} moved from {old} to {bps} bps (all of them)")
 

@@ -148,8 +148,11 @@ class PortLock:
                     self._own_file = True
                     return
                 except FileExistsError:
+                    # The device lock is ours, so the file is stale unless its pid is a tool
+                    # that takes only lock files and has the port open (minicom, picocom).
                     pid = _read_pid(self.path)
-                    if pid is not None and pid != os.getpid() and _alive(pid):
+                    if (pid is not None and pid != os.getpid() and _alive(pid)
+                            and pid in _openers(self.port)):  # fmt: skip
                         raise self._refuse(pid) from None
                     with contextlib.suppress(FileNotFoundError):
                         self.path.unlink()  # stale: its holder is gone

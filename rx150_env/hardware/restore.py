@@ -68,6 +68,13 @@ def check_chain_config(port: str, *, latency_ms: float = DEFAULT_LATENCY_MS) -> 
             report.differences += eeprom.compare(m, drv.read_eeprom(m.id, m.model_number))
             if fw < 42:
                 report.notes.append(f"ID {m.id} ({m.name}): firmware V{fw}, needs V42 or later")
+        if report.problems:  # who answers instead: a renumbered servo
+            for sid, (model, _) in drv.scan().items():
+                if sid not in {m.id for m in MOTORS}:
+                    report.problems.append(
+                        f"ID {sid} ({ct.MODEL_NAMES.get(model, f'model {model}')}) answers: not "
+                        "an RX150 ID (rx150 hw restore renumbers it where its model tells)"
+                    )
         drv.check_bus_setup({})  # the latency timer: a warning in drv.warnings
         report.notes += drv.warnings
     finally:

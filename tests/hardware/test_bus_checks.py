@@ -234,6 +234,8 @@ def test_a_renumbered_waist_is_refused_found_and_restored(chain, capsys) -> None
         _driver(chain).connect()
     assert main(["hw", "scan", chain.port, *LAT]) == 0
     assert "not an RX150 ID" in capsys.readouterr().out
+    assert main(["hw", "check", chain.port, *LAT]) == 1
+    assert "ID 7 (XM430-W350) answers: not an RX150 ID" in capsys.readouterr().out
     assert main(["hw", "restore", chain.port, *LAT]) == 0
     assert "ID 7 -> 1 (waist)" in capsys.readouterr().out
     with _driver(chain) as drv:
@@ -316,3 +318,36 @@ def test_hw_read_shows_no_torque_for_a_servo_it_could_not_read(chain, capsys) ->
     assert main(["hw", "read", chain.port, "5", *LAT]) == 1
     row = capsys.readouterr().out.splitlines()[1].split()
     assert "off" not in row and "?" in row
+
+
+def test_a_baud_change_that_one_servo_misses_puts_the_others_back(chain) -> None:
+    for s in chain.servos:
+        s.set("Baud_Rate", 1)  # all at 57600 bps
+    drv = RX150Driver(chain.port, 57600, latency_ms=SIM_LATENCY_MS)
+    drv.open()
+    try:
+        drv.check_chain()
+        drv.torque(False)
+        chain.inject(4, "silent")  # servo 4 misses the change
+        with pytest.raises(ServoError, match="servo 4"):
+            drv.set_bus_baudrate(1_000_000)
+        chain.clear_faults()
+        assert [s.get("Baud_Rate") for s in chain.servos] == [1] * 6  # none moved
+        assert drv.baudrate == 57600
+        assert drv.ping(1)[0] == 1020  # and the bus still answers at the old rate
+    finally:
+        drv.close(torque_off=False)
+
+
+def test_a_stale_lock_file_is_taken_over_and_a_live_one_named(chain, tmp_path) -> None:
+    from rx150_env.hardware.port_lock import PortLock
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    lock = PortLock(chain.port, tmp_path)
+    lock.path.write_text(f"{int(dead.stdout):>10}\n")  # its holder is gone
+    with lock:
+        assert lock.path.read_text().strip() == str(os.getpid())
+        with pytest.raises(ConfigError, match=f"in use by process {os.getpid()}"):
+            PortLock(chain.port, tmp_path).acquire()
+    assert not lock.path.exists()
