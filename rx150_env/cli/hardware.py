@@ -60,7 +60,7 @@ def _cmd_scan(args: argparse.Namespace) -> int:
     return 0 if found else 1
 
 
-def _driver(args: argparse.Namespace, read_only: bool = True):  # noqa: ANN202
+def _driver(args: argparse.Namespace, read_only: bool = False):  # noqa: ANN202
     from rx150_env.hardware.driver import RX150Driver
 
     drv = RX150Driver(args.port, args.baudrate, latency_ms=args.latency_ms, read_only=read_only)
@@ -79,7 +79,7 @@ def _cmd_ping(args: argparse.Namespace) -> int:
     from rx150_env.hardware.control_table import MODEL_NAMES
 
     ids = _ids(args)
-    drv = _driver(args)
+    drv = _driver(args, read_only=True)  # a diagnostic: nothing is written
     code = 0
     try:
         for sid in ids or list(drv.ids):
@@ -98,7 +98,7 @@ def _cmd_read(args: argparse.Namespace) -> int:
     from rx150_env.errors import ServoError
 
     ids = _ids(args)
-    drv = _driver(args)  # read-only: a fault switches nothing off, nothing is written
+    drv = _driver(args, read_only=True)  # a fault switches nothing off, nothing is written
     code = 0
     try:
         print(f"{'id':>3} {'joint':<13} {'model':<11} {'fw':>3} {'mode':<9} {'torque':<6} "
@@ -161,7 +161,7 @@ def _cmd_restore(args: argparse.Namespace) -> int:
 
 
 def _cmd_reboot(args: argparse.Namespace) -> int:
-    drv = _driver(args, read_only=False)
+    drv = _driver(args)
     try:
         drv.reboot(args.joints, torque=False)
         print(f"rebooted {', '.join(args.joints)} (torque off; errors cleared)")
