@@ -301,6 +301,9 @@ class RX150Driver:
         self.time_profile = np.ones(5, dtype=bool)
         self.sysfs = bus_setup.SYSFS_USB_SERIAL
         self.last_bad_reply: str | None = None
+        #: The last position goal sent to each arm joint (NaN: none yet), from which a
+        #: trajectory point's speed is checked.
+        self.last_goals = np.full(5, np.nan)
 
     @property
     def velocity_limit(self) -> float:
@@ -940,20 +943,27 @@ class RX150Driver:
                 caps.append(cap)
         return out
 
-    def write_positions(self, goals: Mapping[str, float], *, checked: bool = False) -> None:
-        """Goal positions (rad) of arm joints, in one Sync Write, after ``check_goals``
-        (``checked``: the caller checked them, as a trajectory's points are, each from the
-        point before it). A joint with no profile moves with the shortest one within
+    def write_positions(self, goals: Mapping[str, float], *, after: float | None = None) -> None:
+        """Goal positions (rad) of arm joints, in one Sync Write, after ``check_goals``.
+
+        ``after``: for a trajectory point, the seconds since the point before it
+        (``math.inf`` for the first): its speed is checked from the joint's last goal at the
+        points' rate, with the profile in force now, not from the present position (which
+        lags a moving trajectory). A joint with no profile moves with the shortest one within
         ``velocity_limit``, written just before the goal."""
         caps: list[Cap] = []
-        if checked:
+        if after is not None:
             ok = {joint: self.goal_check.position(joint, v) for joint, v in goals.items()}
             state = self.last_state or self.read_state()
             for joint, q in ok.items():
                 i = JOINT_NAMES.index(joint)
-                if self.time_profile[i] and self.moving_time[i] <= 0:
-                    cap = self.goal_check.speed(joint, q, float(state.position[i]), 0.0, 0.0)
-                    caps += [cap] if cap is not None else []
+                if not self.time_profile[i]:
+                    continue
+                start = self.last_goals[i]
+                start = float(state.position[i]) if not math.isfinite(start) else float(start)
+                T, ta = float(self.moving_time[i]), float(self.accel_time[i])
+                cap = self.goal_check.speed(joint, q, start, T, ta, after)
+                caps += [cap] if cap is not None else []
         else:
             ok = self.check_goals(goals, caps)
         with self.lock:
@@ -973,6 +983,8 @@ class RX150Driver:
                 raise ConfigError(
                     f"sync write on {self.port_name}: {self._ph.getTxRxResult(result)}"
                 )
+            for joint, q in ok.items():
+                self.last_goals[JOINT_NAMES.index(joint)] = q
 
     def write_gripper_pwm(self, pwm: float) -> None:
         """The gripper's Goal PWM (-885..885; positive opens, as the Interbotix API sends it)."""

@@ -145,10 +145,12 @@ class GoalCheck:
         span = moving_time - ramp
         if period is not None and period > 0.0:
             span = min(span, period)
-        need = distance / span
+        elif period is not None:  # two points at the same time: a step
+            span = 0.0
+        need = distance / span if span > 0.0 else math.inf
         if need > self.velocity_limit + 1e-9:
             what = f"{moving_time:g} s ({ramp:g} s ramps)"
-            if period is not None and period > 0.0 and period < moving_time - ramp:
+            if period is not None and period < moving_time - ramp:
                 what += f", {period:g} s after the previous point"
             raise ConfigError(
                 f"goal of joint {joint} ({goal:.4f} rad from {start:.4f}) in {what} needs "

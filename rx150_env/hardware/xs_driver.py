@@ -77,7 +77,8 @@ class HardwareXSDriver:
         self._t0 = time.monotonic()
         self._now = 0.0
         self._next_sample = 0.0
-        self._pending: list[tuple[float, list[str], list[float], bool]] = []
+        # (due time, joints, values, seconds since the trajectory's previous point)
+        self._pending: list[tuple[float, list[str], list[float], float]] = []
         self._rows: list[tuple[float, np.ndarray]] = []
         self._cmds: list[tuple[float, int, float, float, float]] = []
         self._state = driver.read_state()
@@ -94,8 +95,8 @@ class HardwareXSDriver:
         with self.lock:
             self._now = max(self._now, float(t))
             while self._pending and self._pending[0][0] <= self._now:
-                _, joints, values, checked = self._pending.pop(0)
-                self._write(joints, values, checked)
+                _, joints, values, after = self._pending.pop(0)
+                self._write(joints, values, after)
             if self._now >= self._next_sample:
                 self._state = self.hw.read_state()
                 self._sample(self._now)
@@ -199,7 +200,7 @@ class HardwareXSDriver:
             raise ConfigError(f"{what}: commands must be finite; got {commands!r}")
         return cmd.tolist()
 
-    def _write(self, joints: list[str], values: list[float], checked: bool = False) -> None:
+    def _write(self, joints: list[str], values: list[float], after: float | None = None) -> None:
         positions = {}
         for joint, v in zip(joints, values, strict=True):
             i = JOINT_NAMES.index(joint)
@@ -218,7 +219,7 @@ class HardwareXSDriver:
             else:  # the gripper in position mode: its horn angle
                 self.hw.write_register(joint, "Goal_Position", ct.rad_to_ticks(v))
         if positions:
-            self.hw.write_positions(positions, checked=checked)
+            self.hw.write_positions(positions, after=after)
             for joint, v in positions.items():
                 i = JOINT_NAMES.index(joint)
                 self._cmds.append((self._now, i, v, float(self.hw.moving_time[i]),
@@ -265,7 +266,12 @@ class HardwareXSDriver:
                 self.hw.moving_time,
                 self.hw.accel_time,
             )
-            sched = [(t, j, v, True) for t, j, v in sched]
+            # At due time each point is checked again from the point before it (the profile
+            # may have changed since), at the points' own rate.
+            sched = [
+                (t, j, v, t - sched[k - 1][0] if k else math.inf)
+                for k, (t, j, v) in enumerate(sched)
+            ]
             self._pending = sorted(self._pending + sched, key=lambda p: p[0])
 
     # ----- state -------------------------------------------------------------------------

@@ -382,3 +382,18 @@ def test_register_writes_by_name_that_cannot_fit_are_refused() -> None:
         with pytest.raises(ConfigError, match=f"register {name} must be in"):
             check.register(name, xm[name], value)
     assert check.register("Goal_Velocity", xm["Goal_Velocity"], 131) == 131  # pi rad/s
+
+
+def test_a_point_is_checked_again_when_it_falls_due_from_the_point_before_it(chain) -> None:
+    from rx150_env.hardware.xs_driver import HardwareXSDriver
+
+    with _driver(chain) as drv:
+        xs = HardwareXSDriver(drv)
+        xs.write_trajectory("single", "waist", "position", [(0.0, [0.0]), (1.0, [0.8])])
+        xs.advance_to(0.0)  # point 0 written (2 s profile)
+        # The profile becomes 0.1 s after the trajectory was accepted: point 1 would step.
+        xs.set_operating_modes("single", "waist", "position", "time", 100, 0)
+        before = chain.servo(1).get("Goal_Position")
+        with pytest.raises(ConfigError, match="waist .*above velocity_limit"):
+            xs.advance_to(1.0)
+        assert chain.servo(1).get("Goal_Position") == before
