@@ -133,10 +133,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
         print(f"{d}" + ("" if d.kept else " (connect rewrites it)"))
     for line in report.notes:
         print(f"note: {line}")
-    if report.ok:
+    kept = sum(d.kept for d in report.differences)
+    if report.configured:
         print(f"the six servos on {args.port} hold the RX150's configuration")
         return 0
-    kept = sum(d.kept for d in report.differences)
+    if report.ok:
+        print(f"{len(report.differences)} item(s) differ that connect rewrites (as Interbotix "
+              "does at every start): the chain can be connected")  # fmt: skip
+        return 0
     print(f"{len(report.problems)} missing or wrong servo(s), {len(report.differences)} EEPROM "
           f"difference(s) ({kept} that connect refuses): rx150 hw restore {args.port} writes the "
           "RX150's configuration back" + ("; rx150 hw scan PORT --all-rates finds servos at "
@@ -154,7 +158,7 @@ def _cmd_restore(args: argparse.Namespace) -> int:
         print(line)
     for d in report.differences:
         print(f"still: {d}")
-    if report.ok:
+    if report.configured:
         print(f"the six servos on {args.port} hold the RX150's configuration")
         return 0
     return 1

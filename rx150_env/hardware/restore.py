@@ -42,8 +42,14 @@ class ChainReport:
 
     @property
     def ok(self) -> bool:
-        """Nothing differs from the RX150's configuration."""
-        return not (self.problems or self.differences)
+        """``connect`` would take the chain: every servo there, no item it refuses (the items
+        it rewrites may differ, as on a servo fresh from the factory)."""
+        return not (self.problems or any(d.kept for d in self.differences))
+
+    @property
+    def configured(self) -> bool:
+        """Every item is the RX150's already (as after a run or ``restore_chain``)."""
+        return self.ok and not self.differences
 
 
 def check_chain_config(port: str, *, latency_ms: float = DEFAULT_LATENCY_MS) -> ChainReport:

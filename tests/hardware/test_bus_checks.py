@@ -397,3 +397,12 @@ def test_a_point_is_checked_again_when_it_falls_due_from_the_point_before_it(cha
         with pytest.raises(ConfigError, match="waist .*above velocity_limit"):
             xs.advance_to(1.0)
         assert chain.servo(1).get("Goal_Position") == before
+
+
+def test_hw_check_passes_a_factory_chain_that_connect_configures(chain, capsys) -> None:
+    writes = _writes(chain)
+    assert main(["hw", "check", chain.port, *LAT]) == 0  # Return_Delay_Time 250, ...: rewritten
+    out = capsys.readouterr().out
+    assert "servo 1 (waist) Return_Delay_Time is 250, not 0 (connect rewrites it)" in out
+    assert "the chain can be connected" in out
+    assert _writes(chain) == writes  # read-only
