@@ -111,8 +111,10 @@ class RX150Follower(Robot):
     def connect(self, calibrate: bool = True) -> None:
         """Open the port, check the chain is an RX150's, configure, torque on; cameras."""
         cfg = self.config
+        # LeRobot's followers switch the torque off on disconnect (its
+        # disable_torque_on_disconnect default): this one's documented end of run.
         drv = RX150Driver(cfg.port, cfg.baudrate, velocity_limit=cfg.velocity_limit,
-                          latency_ms=cfg.latency_ms)  # fmt: skip
+                          latency_ms=cfg.latency_ms, on_exit="torque-off")  # fmt: skip
         try:
             drv.open()
             drv.check_chain()

@@ -51,14 +51,16 @@ class LoadError(RX150Error, ValueError):
 
 class ServoError(RX150Error, RuntimeError):
     """A servo of the real (or simulated) arm stopped answering, garbled its replies, reported a
-    hardware error or refused an instruction. The arm's torque was switched off first (except
-    for a refused instruction, ``kind="refused"``).
+    hardware error or refused an instruction, or the port failed. The arm was stopped first
+    (``RX150Driver.halt``, under its ``on_exit`` policy; not for a refused instruction,
+    ``kind="refused"``).
 
     Attributes:
         servo_id: The servo's Dynamixel ID.
         joint: Its joint name (``"shoulder"``), or None for an ID not in the arm's config.
         kind: ``"silent"`` (no answer), ``"corrupt"`` (bad CRC or lost bytes),
-            ``"hardware"`` (Hardware Error Status bits set) or ``"refused"`` (an error number).
+            ``"hardware"`` (Hardware Error Status bits set), ``"refused"`` (an error number)
+            or ``"port"`` (the port failed: an unplugged adapter; ``servo_id`` 0).
         bits: The Hardware Error Status value (``"hardware"``) or the error number.
         names: The names of the set bits (``["overload"]``) or of the error.
     """

@@ -83,6 +83,21 @@ def _cmd_reboot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_torque(args: argparse.Namespace) -> int:
+    """``rx150 hw torque off|on PORT [JOINT ...]``: the owner's switch (a run that ended with
+    ``--on-exit hold`` leaves the torque on)."""
+    drv = _driver(args)
+    joints = args.joints or None
+    try:
+        drv.torque(args.state == "on", joints)
+        which = ", ".join(args.joints) if args.joints else "every servo"
+        note = " (the arm is no longer held: support it)" if args.state == "off" else ""
+        print(f"torque {args.state} on {which}{note}")
+    finally:
+        drv.close(torque_off=False)
+    return 0
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from rx150_env.hardware.chain_sim import SIM_LATENCY_MS, SimulatedChain
 
@@ -145,6 +160,13 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     port_args(p)
     p.add_argument("joints", nargs="+", help="joint names (waist ... gripper)")
     p.set_defaults(hw_handler=_cmd_reboot)
+    p = hw_sub.add_parser(
+        "torque", help="switch the torque off (or on) on every servo or the named joints"
+    )
+    p.add_argument("state", choices=["off", "on"], help="off: the arm falls unless supported")
+    port_args(p)
+    p.add_argument("joints", nargs="*", help="joint names (default: all six)")
+    p.set_defaults(hw_handler=_cmd_torque)
     p = hw_sub.add_parser(
         "simulate", help="a simulated RX150 servo chain on a pseudo-terminal: prints its port"
     )

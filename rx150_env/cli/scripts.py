@@ -25,7 +25,8 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         type=float,
         default=3600.0,
         metavar="S",
-        help="stop the script after this much simulated time (default 3600 s)",
+        help="stop the script after this much simulated time (default 3600 s); in real time "
+        "(--realtime, --hardware) wall-clock seconds from the start, whatever the script does",
     )
     p.add_argument(
         "--ik",
@@ -65,7 +66,7 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         "--hardware",
         metavar="PORT",
         help="run on the arm on this Dynamixel port (the real RX150, or rx150 hw simulate's): "
-        "wall-clock time, torque off at the end",
+        "wall-clock time; at the end the arm does what --on-exit says",
     )
     p.add_argument(
         "--velocity-limit",
@@ -81,6 +82,14 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         metavar="MS",
         help="with --hardware: the port's latency the reply timeouts allow for (default 16: a "
         "U2D2; rx150 hw simulate's chain: 250)",
+    )
+    p.add_argument(
+        "--on-exit",
+        choices=["hold", "sleep", "torque-off"],  # rx150_env.hardware.driver.EXIT_POLICIES
+        help="with --hardware: what the arm does when the run ends, however it ends (script "
+        "end, exception, Ctrl-C, SIGTERM, SIGHUP, time limit, fault): hold (default, as "
+        "Interbotix: torque on, the servos hold), sleep (to the sleep pose, then torque off) "
+        "or torque-off (the arm falls where it is)",
     )
     p.add_argument(
         "--place",
@@ -152,13 +161,16 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
             raise ConfigError(
                 f"--hardware runs the real arm: {', '.join(bad)} need the simulator "
                 "(allowed with --hardware: --log, --ik, --as-model, --max-sim-time, "
-                "--velocity-limit, --latency-ms)"
+                "--velocity-limit, --latency-ms, --on-exit)"
             )
         from rx150_env.hardware.xs_driver import hardware_factory
 
         factory = hardware_factory(
-            args.hardware, velocity_limit=args.velocity_limit, latency_ms=args.latency_ms
-        )
+            args.hardware, velocity_limit=args.velocity_limit, latency_ms=args.latency_ms,
+            on_exit=args.on_exit or "hold",
+        )  # fmt: skip
+    elif args.on_exit is not None:
+        raise ConfigError("--on-exit is what the real arm does at the end: it needs --hardware")
     options = SimOptions(
         driver_factory=factory,
         viewer=factory is None,

@@ -29,7 +29,8 @@ XM430-W350 then three XL430-W250), byte for byte:
   replies carry a wrong CRC), ``drop_byte`` (a byte of each reply is lost), ``slow`` (replies
   come ``delay`` s late), ``overload`` / ``overheating`` / ``voltage`` (the hardware error bit
   is set, torque goes off as Shutdown says, and every status packet carries the Alert bit until
-  a reboot). A fault lasts for ``count`` replies, or until ``clear_faults``.
+  a reboot). A fault lasts for ``count`` replies, or until ``clear_faults``. ``unplug`` makes
+  the port vanish (an unplugged adapter: every client read and write fails).
 
 Power-on state: the factory control table with the IDs and the 1 Mbps baud rate of the arm,
 torque off (the arm rests where it is), Drive Mode 0 and Return Delay Time 250 until the
@@ -199,6 +200,8 @@ class SimulatedChain:
         self.packets = 0  # instruction packets received
         self.crc_errors = 0  # of them with a bad CRC
         self.error: BaseException | None = None
+        #: Whether ``unplug`` ran.
+        self.unplugged = False
         self._lock = threading.RLock()
         self._write_lock = threading.Lock()
         self._stop = threading.Event()
@@ -248,6 +251,21 @@ class SimulatedChain:
                 except OSError:
                     pass
         self._master = self._slave = -1
+
+    def unplug(self) -> None:
+        """The adapter vanishes (a U2D2 pulled out of its USB socket): the pseudo-terminal
+        closes, and every read and write of a client that holds the port fails (EIO, as
+        pyserial reports an unplugged adapter). The servos stay as they were (their
+        registers can still be read here), moving to their last goals."""
+        self._stop.set()
+        for fd in (self._master, self._slave):
+            if fd >= 0:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        self._master = self._slave = -1
+        self.unplugged = True
 
     def __enter__(self) -> SimulatedChain:
         self.start()

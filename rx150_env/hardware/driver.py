@@ -25,13 +25,20 @@ Safety:
   position limits) or one whose profile would move a joint faster than ``velocity_limit`` is
   refused with a ``ConfigError`` naming the joint, the value and the range before any byte is
   sent; ``velocity_limit`` is also written to every servo's Velocity_Limit.
-* Torque goes off on ``close``, at the end of a ``with`` block (exception or not), on Ctrl-C
-  and SIGTERM (``with RX150Driver(...)`` installs the handlers in the main thread) and when
-  the interpreter exits.
-* A servo that does not answer, whose replies stay corrupt after ``retries`` retries, or whose
-  status carries the Alert bit stops the arm (torque off on every servo, one broadcast write)
-  and raises ``rx150_env.errors.ServoError`` naming the servo, its joint and the Hardware
-  Error Status bits (overload, overheating, input voltage, electrical shock, motor encoder).
+* **End of run** (``on_exit``, one of ``EXIT_POLICIES``): what ``close`` does, at the end of a
+  ``with`` block (exception or not), on Ctrl-C, SIGTERM and SIGHUP (``with RX150Driver(...)``
+  installs the handlers in the main thread) and when the interpreter exits: ``"hold"`` (the
+  default, as Interbotix's ``xs_sdk``: torque stays on and the servos hold their last goal),
+  ``"sleep"`` (the arm moves to the sleep pose at half ``velocity_limit`` at most, then torque
+  off) or ``"torque-off"`` (torque off where the arm is: it falls).
+* **Faults**: a servo that does not answer, whose replies stay corrupt after ``retries``
+  retries, or whose status carries the Alert bit stops the arm (``halt``: with ``"hold"`` and
+  ``"sleep"`` every answering arm servo holds where it is now, with ``"torque-off"`` the torque
+  goes off; a servo that switched its own torque off for the fault, as an overload does, stays
+  off, and one that rides through, as on a voltage error, keeps its torque) and raises
+  ``rx150_env.errors.ServoError`` naming the servo, its joint and the Hardware Error Status
+  bits (overload, overheating, input voltage, electrical shock, motor encoder) with their
+  meaning. A port that fails (an unplugged adapter) raises ``ServoError`` of kind ``"port"``.
   A retry that succeeds is kept in ``warnings``.
 
 Imports no simulator: the simulated chain (``chain_sim``) is only another port to open.
@@ -52,15 +59,22 @@ from typing import Any
 
 import numpy as np
 
-from rx150_env.errors import ConfigError, ServoError, check_number
+from rx150_env.errors import ConfigError, ServoError, check_choice, check_number
 from rx150_env.hardware import control_table as ct
-from rx150_env.hardware.protocol import ALERT_BIT, BROADCAST_ID, ErrorNumber, hardware_error_names
+from rx150_env.hardware.protocol import (
+    ALERT_BIT,
+    BROADCAST_ID,
+    ErrorNumber,
+    describe_hardware_error,
+    hardware_error_names,
+)
 from rx150_env.hardware.rx150 import (
     ARM_MODE,
     GRIPPER_MODE,
     JOINT_NAMES,
     MOTOR_REGISTERS,
     MOTORS,
+    SLEEP_POSITIONS,
     Motor,
     joint_limits,
 )
@@ -73,6 +87,8 @@ __all__ = [
     "open_port",
     "DEFAULT_BAUDRATE",
     "DEFAULT_LATENCY_MS",
+    "EXIT_POLICIES",
+    "DEFAULT_ON_EXIT",
 ]
 
 _log = logging.getLogger("rx150_env.hardware")
@@ -82,6 +98,12 @@ DEFAULT_BAUDRATE = 1_000_000
 DEFAULT_LATENCY_MS = 16.0
 _STATE_ADDRESS, _STATE_LENGTH = 126, 10  # Present Current/Load, Velocity, Position
 _ERROR_NAMES = {e.value: e.name.replace("_", " ").lower() + " error" for e in ErrorNumber}
+#: What the driver does to the arm at the end (``RX150Driver(on_exit=)``, ``--on-exit``).
+EXIT_POLICIES = ("hold", "sleep", "torque-off")
+#: Interbotix's: the servos keep their torque and hold (the arm never drops by surprise).
+DEFAULT_ON_EXIT = "hold"
+#: The signals ``with RX150Driver(...)`` ends on (SIGHUP: the terminal or SSH session closed).
+_END_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _sdk() -> Any:
@@ -156,7 +178,35 @@ def open_port(port: str, latency_ms: float = DEFAULT_LATENCY_MS) -> Any:
             # Only broadcastPing sets one: its formula holds one LATENCY_TIMER.
             super().setPacketTimeoutMillis(msec + latency - base)
 
+        # An adapter unplugged (or a port that vanished) fails every read and write with an
+        # OSError (pyserial's SerialException, termios.error): a ServoError of kind "port".
+        def readPort(self, length: int) -> Any:  # noqa: N802
+            with _port_lost(self.port_name):
+                return super().readPort(length)
+
+        def writePort(self, packet: Any) -> Any:  # noqa: N802
+            with _port_lost(self.port_name):
+                return super().writePort(packet)
+
+        def clearPort(self) -> None:  # noqa: N802
+            with _port_lost(self.port_name):
+                super().clearPort()
+
     return _LatencyPortHandler(str(port))
+
+
+@contextlib.contextmanager
+def _port_lost(port_name: str) -> Any:
+    import termios
+
+    try:
+        yield
+    except (OSError, termios.error) as exc:
+        raise ServoError(
+            f"port {port_name} failed ({exc}): the adapter was unplugged or lost power, or the "
+            "port vanished; nothing can reach the servos (they do what their last goal says)",
+            0, None, "port",
+        ) from exc  # fmt: skip
 
 
 def scan(
@@ -186,6 +236,8 @@ class RX150Driver:
             SDK's 16 ms (a U2D2 at its FTDI default) by default, which is what real hardware
             needs; a simulated chain on a loaded machine needs more
             (``chain_sim.SIM_LATENCY_MS``), or a busy CPU reads as a silent servo.
+        on_exit: What ``close`` (and a fault, a signal) does to the arm: one of
+            ``EXIT_POLICIES`` (module docstring); default ``DEFAULT_ON_EXIT`` (hold).
     """
 
     def __init__(
@@ -197,7 +249,9 @@ class RX150Driver:
         retries: int = 1,
         motors: Sequence[Motor] = MOTORS,
         latency_ms: float = DEFAULT_LATENCY_MS,
+        on_exit: str = DEFAULT_ON_EXIT,
     ) -> None:
+        self.on_exit = check_choice(on_exit, "on_exit", EXIT_POLICIES)
         if baudrate not in ct.BAUD_RATES.values():
             raise ConfigError(
                 f"baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {baudrate!r}"
@@ -222,6 +276,8 @@ class RX150Driver:
         self._ph = self._sdk.PacketHandler(2.0)
         self._old_handlers: dict[int, Any] = {}
         self._torque_on = False
+        #: What the end of the run did to the arm (``close``), for the run's report.
+        self.end_report: str | None = None
 
     # ----- life cycle --------------------------------------------------------------------
     def open(self) -> None:
@@ -250,16 +306,93 @@ class RX150Driver:
         self.configure()
         return self
 
-    def close(self, torque_off: bool = True) -> None:
-        """Torque off (best effort) and close the port."""
+    def close(self, torque_off: bool | None = None) -> None:
+        """Apply the end-of-run policy ``on_exit`` (best effort) and close the port.
+
+        Args:
+            torque_off: None: the policy; True: torque off whatever the policy; False:
+                leave the servos as they are (diagnostics that never moved the arm).
+        """
         with self.lock:
             if self._port is None:
                 return
-            if torque_off:
+            if torque_off is None:
+                self.end_report = self._end(self.on_exit)
+            elif torque_off:
                 self.stop()
-            self._port.closePort()
+                self.end_report = "torque off on every servo"
+            with contextlib.suppress(Exception):  # a lost port cannot be closed cleanly
+                self._port.closePort()
             self._port = None
         atexit.unregister(self._atexit)
+
+    def _end(self, policy: str) -> str:
+        """Do what ``policy`` says to the arm; say what was done."""
+        if policy == "torque-off":
+            self.stop()
+            return "torque-off: torque off on every servo"
+        if policy == "sleep":
+            try:
+                self._go_to_sleep()
+            except Exception as exc:  # a servo or the port failed: the arm cannot get there
+                self.stop()
+                return f"sleep: the move to the sleep pose failed ({exc}); torque off"
+            self.stop()
+            return "sleep: moved to the sleep pose, then torque off on every servo"
+        return "hold: " + self._hold_report()
+
+    def _hold_report(self) -> str:
+        off = []
+        for m in self.motors:
+            with contextlib.suppress(Exception):
+                value, result, _ = self._ph.read1ByteTxRx(self._port, m.id, 64)
+                if result == self._sdk.COMM_SUCCESS and not value:
+                    off.append(m.name)
+        if not off:
+            return "torque on, every servo holds its goal"
+        return f"torque on, the servos hold their goals; torque off on {', '.join(off)}"
+
+    def _go_to_sleep(self) -> None:
+        """The arm joints to the sleep pose at half ``velocity_limit`` at most; wait there."""
+        state = self.read_state()
+        goals = dict(zip(JOINT_NAMES[:5], SLEEP_POSITIONS[:5], strict=True))
+        far = max(abs(q - state.position[i]) for i, q in enumerate(SLEEP_POSITIONS[:5]))
+        moving = max(2.0, 3.0 * far / self.velocity_limit)  # 4/3 of the ramp-free speed
+        with contextlib.suppress(ServoError):  # a gripper at fault keeps what it has
+            self.write_gripper_pwm(0)
+        self.set_profile(moving, moving / 4)
+        self.write_positions(goals)
+        deadline = time.monotonic() + moving + 1.0
+        while time.monotonic() < deadline:
+            time.sleep(0.05)
+            q = self.read_state().position
+            if max(abs(q[i] - g) for i, g in enumerate(SLEEP_POSITIONS[:5])) < 0.05:
+                return
+
+    def halt(self) -> str:
+        """Stop the arm now (a fault, a signal, a time limit), under ``on_exit``: with
+        ``"hold"`` and ``"sleep"`` every arm servo that answers holds where it is (its goal
+        becomes its present position, a move in progress stops), with ``"torque-off"`` the
+        torque goes off. Errors are ignored (a servo at fault is what stopped the run); a
+        servo whose own shutdown switched its torque off stays off. Returns what was done."""
+        with self.lock:
+            if self._port is None:
+                return "the port is closed"
+            if self.on_exit == "torque-off":
+                self.stop()
+                return "torque off on every servo"
+            self._port.is_using = False  # a transaction cut short by an exception keeps it set
+            held = []
+            for m in self.motors[:5]:
+                with contextlib.suppress(Exception):
+                    value, result, _ = self._ph.read4ByteTxRx(self._port, m.id, 132)
+                    if result != self._sdk.COMM_SUCCESS:
+                        continue
+                    value = value - (1 << 32) if value >= 1 << 31 else value
+                    result, _ = self._ph.write4ByteTxRx(self._port, m.id, 116, value & 0xFFFFFFFF)
+                    if result == self._sdk.COMM_SUCCESS:
+                        held.append(m.name)
+            return f"held where it was: {', '.join(held) or 'no servo answered'}"
 
     def _atexit(self) -> None:
         with contextlib.suppress(Exception):
@@ -267,8 +400,9 @@ class RX150Driver:
 
     def __enter__(self) -> RX150Driver:
         if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+            for sig in _END_SIGNALS:
+                if signal.getsignal(sig) is not signal.SIG_IGN:  # nohup's SIGHUP stays ignored
+                    self._old_handlers[sig] = signal.signal(sig, self._on_signal)
         try:
             return self.connect()
         except BaseException:
@@ -284,7 +418,7 @@ class RX150Driver:
             self._old_handlers.clear()
 
     def _on_signal(self, signum: int, frame: Any) -> None:
-        self.stop()  # torque off first, then let Python unwind as it would have
+        self.halt()  # stop the arm first, then let Python unwind (``close``: the policy)
         if signum == signal.SIGINT:
             raise KeyboardInterrupt
         raise SystemExit(128 + signum)
@@ -325,10 +459,10 @@ class RX150Driver:
             if kind == "silent"
             else f"answered with a corrupt reply ({self._ph.getTxRxResult(result)})"
         )
-        self.stop()
+        done = self.halt()
         return ServoError(
-            f"{self._who(servo_id)} {why} to {what} after {self.retries + 1} tries; torque is off "
-            f"on every servo. Check its cable and power (port {self.port_name})",
+            f"{self._who(servo_id)} {why} to {what} after {self.retries + 1} tries; the arm "
+            f"stopped ({done}). Check its cable and power (port {self.port_name})",
             servo_id, self.joint_of(servo_id), kind,
         )  # fmt: skip
 
@@ -337,12 +471,13 @@ class RX150Driver:
         if error & ALERT_BIT:
             bits = self._hardware_error_bits(servo_id)
             names = tuple(hardware_error_names(bits))
-            self.stop()
+            done = self.halt()
             raise ServoError(
                 f"{self._who(servo_id)} reports a hardware error: "
                 f"{', '.join(names) or 'alert bit without Hardware Error Status bits'} "
-                f"(Hardware Error Status 0x{bits:02X}); torque is off on every servo. "
-                f"Remove the cause, then reboot the servo (RX150Driver.reboot, rx150 hw reboot)",
+                f"(Hardware Error Status 0x{bits:02X}: {describe_hardware_error(bits)}); the "
+                f"arm stopped ({done}). Remove the cause, then reboot the servo "
+                f"(RX150Driver.reboot, rx150 hw reboot)",
                 servo_id, self.joint_of(servo_id), "hardware", bits, names,
             )  # fmt: skip
         if error & 0x7F:

@@ -27,6 +27,8 @@ __all__ = [
     "ALERT_BIT",
     "HARDWARE_ERROR_BITS",
     "hardware_error_names",
+    "HARDWARE_ERROR_MEANINGS",
+    "describe_hardware_error",
     "crc16",
     "stuff",
     "unstuff",
@@ -95,6 +97,31 @@ HARDWARE_ERROR_BITS = {
 def hardware_error_names(bits: int) -> list[str]:
     """The names of the set bits of a Hardware Error Status value (unknown bits as ``bit N``)."""
     return [HARDWARE_ERROR_BITS.get(b, f"bit {b}") for b in range(8) if bits >> b & 1]
+
+
+#: What each Hardware Error Status bit means (ROBOTIS e-Manual, X series, address 70), and
+#: what the servo does about it with the factory Shutdown mask (52 = bits 2, 4 and 5).
+HARDWARE_ERROR_MEANINGS = {
+    0: "input voltage outside the configured operating voltage (the servo keeps its torque: "
+    "not in the default Shutdown mask)",
+    2: "internal temperature above the configured Temperature Limit (the servo switched its "
+    "torque off)",
+    3: "malfunction of the motor encoder",
+    4: "electrical shock on the circuit or too little power to run the motor (the servo "
+    "switched its torque off)",
+    5: "persistent load above the motor's maximum output (the servo switched its torque off)",
+}
+
+
+def describe_hardware_error(bits: int) -> str:
+    """One line for a Hardware Error Status value: each set bit, its name and meaning."""
+    parts = [
+        f"bit {b} {HARDWARE_ERROR_BITS.get(b, 'unknown')}: "
+        f"{HARDWARE_ERROR_MEANINGS.get(b, 'not defined by ROBOTIS')}"
+        for b in range(8)
+        if bits >> b & 1
+    ]
+    return "; ".join(parts) or "no bit set"
 
 
 def _crc_table() -> tuple[int, ...]:

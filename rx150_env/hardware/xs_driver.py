@@ -10,6 +10,12 @@ millisecond: trajectory points are written when they fall due and the six servos
 (``joints.csv`` + ``commands.csv``) the simulated runs write, on wall-clock time from the
 session's start.
 
+A fault stops the run: a servo error or a lost port while sampling, or a trajectory point the
+driver refuses when it falls due, halts the arm (``RX150Driver.halt``, under its ``on_exit``
+policy), drops the points still pending and is raised to the session's clock (which stops the
+script, ``rx150 run-script``); from then on every call raises that fault (``fault``). Joint
+states are never older than one sampling period: a sample that old is read again first.
+
 Joint states are the ``JOINT_STATE_NAMES`` of the simulated driver: the five arm joints and the
 gripper's horn angle (rad), then the fingers (m) from the horn through the gripper's crank. The
 effort entries are the servos' own units (mA on the XM430-W350 joints, percent of maximum torque
@@ -27,9 +33,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rx150_env.arm.kinematics import FINGER_LIMITS
-from rx150_env.errors import ConfigError, check_number
+from rx150_env.errors import ConfigError, RX150Error, check_choice, check_number
 from rx150_env.hardware import control_table as ct
-from rx150_env.hardware.driver import DEFAULT_LATENCY_MS, RX150Driver
+from rx150_env.hardware.driver import (
+    DEFAULT_LATENCY_MS,
+    DEFAULT_ON_EXIT,
+    EXIT_POLICIES,
+    RX150Driver,
+)
 from rx150_env.hardware.rx150 import JOINT_NAMES
 from rx150_env.interbotix.sim.driver import (
     ARM_MODES,
@@ -79,6 +90,8 @@ class HardwareXSDriver:
         self._pending: list[tuple[float, list[str], list[float]]] = []
         self._rows: list[tuple[float, np.ndarray]] = []
         self._cmds: list[tuple[float, int, float, float, float]] = []
+        #: The fault that stopped the run (None: none yet).
+        self.fault: BaseException | None = None
         self._state = driver.read_state()
         self._sample(0.0)
 
@@ -89,22 +102,62 @@ class HardwareXSDriver:
         return self._now
 
     def advance_to(self, t: float) -> None:
-        """Write the trajectory points due by ``t`` and sample the servos every 10 ms."""
+        """Write the trajectory points due by ``t`` and sample the servos every 10 ms.
+
+        Raises:
+            ServoError: a servo fault or a lost port; ConfigError: a point refused when it
+                fell due. Either way the arm was halted first and the run is over
+                (``fault``)."""
         with self.lock:
+            self._check_fault()
             self._now = max(self._now, float(t))
-            while self._pending and self._pending[0][0] <= self._now:
-                _, joints, values = self._pending.pop(0)
-                self._write(joints, values)
-            if self._now >= self._next_sample:
-                self._state = self.hw.read_state()
-                self._sample(self._now)
+            try:
+                while self._pending and self._pending[0][0] <= self._now:
+                    due, joints, values = self._pending.pop(0)
+                    try:
+                        self._write(joints, values)
+                    except ConfigError as exc:
+                        raise ConfigError(
+                            f"trajectory point for {', '.join(joints)} due at t = {due:.3f} s "
+                            f"was refused when it fell due ({self._now:.3f} s): {exc}"
+                        ) from exc
+                if self._now >= self._next_sample:
+                    self._state = self.hw.read_state()
+                    self._sample(self._now)
+            except BaseException as exc:
+                self._stop_at(exc)
+                raise
+
+    def _stop_at(self, exc: BaseException) -> None:
+        """The run ends at this fault: halt the arm, drop what is pending, remember it."""
+        if self.fault is None:
+            self.fault = exc
+        self._pending.clear()
+        if not isinstance(exc, RX150Error) or getattr(exc, "kind", None) != "port":
+            self.hw.halt()  # a ServoError halted already; a refused point has not
+
+    def _check_fault(self) -> None:
+        if self.fault is not None:
+            raise self.fault
+
+    def halt(self) -> str:
+        """Stop the arm where it is (``RX150Driver.halt``); pending trajectory points are
+        dropped."""
+        with self.lock:
+            self._pending.clear()
+            return self.hw.halt()
+
+    @property
+    def end_report(self) -> str | None:
+        """What the end of the run did to the arm (after ``close``)."""
+        return self.hw.end_report
 
     def _sample(self, t: float) -> None:
         self._rows.append((t, self._state.position.copy()))
         self._next_sample = (math.floor(t / _LOG_PERIOD + 1e-9) + 1) * _LOG_PERIOD
 
     def close(self) -> None:
-        """Torque off and close the port."""
+        """Apply the end-of-run policy (``RX150Driver.on_exit``) and close the port."""
         self.hw.close()
 
     # ----- services ----------------------------------------------------------------------
@@ -197,6 +250,7 @@ class HardwareXSDriver:
         return cmd.tolist()
 
     def _write(self, joints: list[str], values: list[float]) -> None:
+        self._check_fault()  # the run stopped at a fault: no goal goes out after it
         positions = {}
         for joint, v in zip(joints, values, strict=True):
             i = JOINT_NAMES.index(joint)
@@ -242,6 +296,7 @@ class HardwareXSDriver:
         if traj_type != "position":
             raise ConfigError(f"trajectory type {traj_type!r} is not supported; only 'position' is")
         with self.lock:
+            self._check_fault()
             motors = self._motors(cmd_type, name)
             joints = [JOINT_NAMES[i] for i in motors]
             sched = [
@@ -256,8 +311,19 @@ class HardwareXSDriver:
 
     # ----- state -------------------------------------------------------------------------
     def joint_states(self) -> tuple[tuple[str, ...], list[float], list[float], list[float]]:
-        """``(names, position, velocity, effort)`` in ``JOINT_STATE_NAMES`` order (last sample)."""
+        """``(names, position, velocity, effort)`` in ``JOINT_STATE_NAMES`` order: the last
+        sample, read again if it is older than one sampling period (10 ms).
+
+        Raises:
+            ServoError, ConfigError: the fault that stopped the run (``fault``)."""
         with self.lock:
+            self._check_fault()
+            if time.monotonic() - self._state.time > _LOG_PERIOD:
+                try:
+                    self._state = self.hw.read_state()
+                except BaseException as exc:
+                    self._stop_at(exc)
+                    raise
             s = self._state
             horn = float(s.position[5])
             x = horn_to_finger(horn)
@@ -293,12 +359,13 @@ class HardwareXSDriver:
 
 
 def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: int = 1_000_000,
-                     latency_ms: float = DEFAULT_LATENCY_MS,
+                     latency_ms: float = DEFAULT_LATENCY_MS, on_exit: str = DEFAULT_ON_EXIT,
                      ) -> Callable[[str], HardwareXSDriver]:  # fmt: skip
     """A ``SimOptions.driver_factory``: each robot name connects the arm on ``port`` (one arm
-    per port; a second robot name on the same port is refused). ``latency_ms``: see
-    ``RX150Driver``."""
+    per port; a second robot name on the same port is refused). ``latency_ms`` and
+    ``on_exit`` (the end-of-run policy): see ``RX150Driver``."""
     check_number(latency_ms, "latency_ms", 0.0, 10_000.0, unit="ms")
+    check_choice(on_exit, "on_exit", EXIT_POLICIES)
     used: list[str] = []
 
     def factory(robot_name: str) -> HardwareXSDriver:
@@ -306,7 +373,8 @@ def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: in
             raise ConfigError(
                 f"port {port!r} drives one arm ({used[0]!r}); robot {robot_name!r} needs its own"
             )
-        drv = RX150Driver(port, baudrate, velocity_limit=velocity_limit, latency_ms=latency_ms)
+        drv = RX150Driver(port, baudrate, velocity_limit=velocity_limit, latency_ms=latency_ms,
+                          on_exit=on_exit)  # fmt: skip
         try:
             drv.connect()
         except BaseException:

@@ -40,7 +40,7 @@ def test_connect_checks_the_chain_and_writes_the_interbotix_config(chain) -> Non
         state = drv.read_state()
         _, qpos, _, _ = chain.driver.joint_states()
         assert state.position[:5] == pytest.approx(qpos[:5], abs=0.01)
-    assert torques(chain) == [0] * 6  # the with block switched the torque off
+    assert torques(chain) == [1] * 6  # on_exit "hold" (the default): the servos hold
 
 
 def test_a_chain_that_is_not_an_rx150s_is_refused(chain) -> None:
@@ -82,7 +82,7 @@ def test_goals_move_the_arm_and_unsafe_goals_send_nothing(chain) -> None:
     ],
 )
 def test_every_fault_stops_the_arm_and_names_the_servo(chain, fault, kind, names) -> None:
-    with RX150Driver(chain.port, latency_ms=LAT) as drv:
+    with RX150Driver(chain.port, latency_ms=LAT, on_exit="torque-off") as drv:
         drv.read_state()
         # A slow reply: later than all the driver's tries together (the five timeouts below),
         # or a late reply to one try would answer the next.
@@ -95,7 +95,7 @@ def test_every_fault_stops_the_arm_and_names_the_servo(chain, fault, kind, names
         assert time.monotonic() - t0 < 5 * drv.packet_timeout + 5.0
         e = err.value
         assert (e.servo_id, e.joint, e.kind, e.names) == (3, "elbow", kind, names)
-        assert "servo 3 (elbow)" in str(e) and "torque is off" in str(e)
+        assert "servo 3 (elbow)" in str(e) and "torque off on every servo" in str(e)
         assert torques(chain) == [0] * 6
         chain.clear_faults()
         if kind == "hardware":
@@ -113,14 +113,14 @@ def test_a_one_off_dropped_byte_is_retried_and_reported(chain) -> None:
 
 def test_ctrl_c_and_exceptions_switch_the_torque_off(chain) -> None:
     with pytest.raises(KeyboardInterrupt):
-        with RX150Driver(chain.port, latency_ms=LAT):
+        with RX150Driver(chain.port, latency_ms=LAT, on_exit="torque-off"):
             assert torques(chain) == [1] * 6
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(1.0)
     assert torques(chain) == [0] * 6
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     with pytest.raises(RuntimeError):
-        with RX150Driver(chain.port, latency_ms=LAT):
+        with RX150Driver(chain.port, latency_ms=LAT, on_exit="torque-off"):
             raise RuntimeError("a bug in the user's loop")
     assert torques(chain) == [0] * 6
 

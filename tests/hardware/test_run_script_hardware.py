@@ -31,7 +31,7 @@ def test_the_same_script_ends_at_the_same_joints_with_the_same_log_format(chain,
     assert (
         main(["run-script", "--hardware", chain.port, *LAT, "--log", str(hw_dir), str(SCRIPT)]) == 0
     )
-    assert [s.get("Torque_Enable") for s in chain.servos] == [0] * 6  # torque off at the end
+    assert [s.get("Torque_Enable") for s in chain.servos] == [1] * 6  # --on-exit hold
     sim, hw = read_log(sim_dir), read_log(hw_dir)
     for name in ("joints.csv", "commands.csv"):
         assert _header(sim_dir / name) == _header(hw_dir / name)
@@ -51,7 +51,7 @@ def test_the_same_script_ends_at_the_same_joints_with_the_same_log_format(chain,
     assert calls == sim_calls
 
 
-def test_a_fault_during_a_script_stops_it_names_the_servo_and_torque_goes_off(
+def test_a_fault_during_a_script_stops_it_names_the_servo_and_the_rest_holds(
     chain, tmp_path, capsys
 ) -> None:
     import threading
@@ -72,10 +72,11 @@ def test_a_fault_during_a_script_stops_it_names_the_servo_and_torque_goes_off(
         )
     finally:
         timer.cancel()
-    assert code == 1
+    assert code == 3  # EXIT_SERVO_FAULT
     err = capsys.readouterr().err
     assert "servo 2 (shoulder) reports a hardware error: overload" in err
-    assert [s.get("Torque_Enable") for s in chain.servos] == [0] * 6
+    # The shoulder's own shutdown switched it off; --on-exit hold keeps the rest on.
+    assert [s.get("Torque_Enable") for s in chain.servos] == [1, 0, 1, 1, 1, 1]
 
 
 def test_hw_scan_ping_read_and_option_checks(chain, capsys) -> None:

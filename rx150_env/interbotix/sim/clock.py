@@ -119,6 +119,9 @@ class SimClock:
         self.stopped_at: float | None = None
         #: Whether it stopped because a sleep reached ``max_sim_time``.
         self.limit_reached = False
+        #: Called (from the real-time thread) with the error that stopped it: a driver's
+        #: fault (``rx150 run-script`` stops the script there).
+        self.on_error: Callable[[BaseException], Any] | None = None
 
     @property
     def stopped(self) -> bool:
@@ -184,6 +187,8 @@ class SimClock:
             SimTimeLimit: the sleep would pass ``max_sim_time``, or the clock has stopped.
         """
         s = _sleep_length(seconds)
+        if self.realtime and self.error is not None:  # a driver's fault stopped the clock
+            raise self.error
         if self.stop_reason is not None:  # nothing advances once stopped
             raise SimTimeLimit(self.stop_reason)
         limit = (
@@ -236,6 +241,9 @@ class SimClock:
                 REAL_SLEEP(0.001)
         except BaseException as exc:  # surfaced to the script at its next sleep
             self.error = exc
+            self.stop(f"{type(exc).__name__}: {exc}")  # nothing runs on after a fault
+            if self.on_error is not None:
+                self.on_error(exc)
 
     def close(self) -> None:
         """Stop the real-time thread and close the viewer."""

@@ -23,6 +23,18 @@ one sub-folder per robot name when a script drives several arms). The folder is 
 beside its target and renamed into place when complete (``rx150_env.yaml_io.staged_folder``):
 a folder that holds an earlier run-script log is replaced whole, one that holds anything else
 is refused before the script runs, so a log never mixes two runs.
+
+**How a run ends** (docs/hardware.md has the table): the script's own end, an exception, its
+``sys.exit``, ``max_sim_time`` (in real time, ``--realtime`` or ``--hardware``, it is
+wall-clock seconds from the start and holds whatever the script does, a plain
+``time.sleep`` loop included), SIGINT, SIGTERM and SIGHUP (each raises ``RunStopped`` in the
+script, unless the process was started with it ignored, as ``nohup`` ignores SIGHUP), or a
+driver's fault (a servo error, a lost port, a goal refused when it fell due: ``RunStopped``
+is raised in the script at once, even inside a ``time.sleep``). The arms are halted where
+they are on every stop (``halt()`` of drivers that have one: the real arm), then closed
+(``close()``: its end-of-run policy), the logs written (with ``end.json``: how the run ended,
+what the arm did) and the exit status names the path: ``EXIT_*`` below, 128 + n for
+signal n.
 """
 
 from __future__ import annotations
@@ -34,6 +46,7 @@ import math
 import os
 import runpy
 import shutil
+import signal
 import sys
 import threading
 import time
@@ -44,7 +57,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rx150_env.errors import ConfigError, LoadError
+from rx150_env.errors import ConfigError, LoadError, ServoError
 from rx150_env.interbotix.sim import ros_standins as ros
 from rx150_env.interbotix.sim.clock import SimClock, SimTimeLimit
 from rx150_env.interbotix.sim.session import (
@@ -66,6 +79,10 @@ __all__ = [
     "shim_modules",
     "REAL_PACKAGES",
     "EXIT_SIM_TIME",
+    "EXIT_SERVO_FAULT",
+    "EXIT_PORT_LOST",
+    "EXIT_REFUSED",
+    "RunStopped",
     "PLACE_TOLERANCE",
 ]
 
@@ -91,11 +108,84 @@ _ROS_FAMILY = {
 }
 #: Exit status when the script ran past ``max_sim_time`` (as ``timeout`` does).
 EXIT_SIM_TIME = 124
+#: Exit status when a servo failed: a hardware error (overload, overheating, voltage, ...),
+#: no answer, replies that stay corrupt.
+EXIT_SERVO_FAULT = 3
+#: Exit status when the port failed (the adapter unplugged or unpowered).
+EXIT_PORT_LOST = 4
+#: Exit status when a goal was refused when it fell due (a trajectory point), by the driver's
+#: checks or by the servo.
+EXIT_REFUSED = 5
+#: The signals that end a run (exit status 128 + n).
+END_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: Sent to the script's (main) thread to wake it from a sleep when a fault or the wall-clock
+#: limit stops the run from another thread.
+WAKE_SIGNAL = signal.SIGUSR1
+#: The file in a log folder that says how the run ended.
+END_FILE = "end.json"
 _log = logging.getLogger("rx150_env.interbotix")
 
 
 #: How close (m) an object must end to ``place`` to count as placed (the PickPlace task's 2 cm).
 PLACE_TOLERANCE = 0.02
+
+
+class RunStopped(BaseException):
+    """Raised in the script when the run is stopped from outside it: a signal, a driver's
+    fault, the wall-clock limit. A ``BaseException`` so that ``except Exception`` cannot
+    swallow it (and a script that catches it anyway is ended ``STOP_GRACE_S`` later)."""
+
+    def __init__(self, message: str, exit_code: int) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+class RunInterrupted(RunStopped, KeyboardInterrupt):
+    """SIGINT (Ctrl-C): also a ``KeyboardInterrupt``, as scripts expect."""
+
+
+def fault_exit_code(exc: BaseException) -> int:
+    """The exit status a fault ends a run with (``EXIT_SERVO_FAULT``, ``EXIT_PORT_LOST``,
+    ``EXIT_REFUSED``; 1 for anything else)."""
+    if isinstance(exc, ServoError):
+        return {"port": EXIT_PORT_LOST, "refused": EXIT_REFUSED}.get(exc.kind, EXIT_SERVO_FAULT)
+    if isinstance(exc, ConfigError):
+        return EXIT_REFUSED
+    return 1
+
+
+@dataclass
+class _Stop:
+    """Why the run was stopped from outside the script (the first cause wins)."""
+
+    cause: str | None = None  # "signal SIGTERM", "fault", "port lost", "time limit", ...
+    code: int | None = None
+    message: str = ""
+    time: float | None = None
+    fault: BaseException | None = None
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def set(self, cause: str, code: int, message: str, t: float, fault: Any = None) -> bool:
+        with self.lock:
+            if self.cause is not None:
+                return False
+            self.cause, self.code, self.message, self.time, self.fault = (
+                cause, code, message, t, fault
+            )  # fmt: skip
+            return True
+
+
+class _SealedRecords(list):
+    """A call log's records once the run is being ended: later calls are not kept."""
+
+    def append(self, item: Any) -> None:
+        pass
+
+
+def _say(line: str) -> None:
+    # A closed terminal (SIGHUP) must not keep the logs from being written.
+    with contextlib.suppress(OSError, ValueError):
+        print(line, file=sys.stderr, flush=True)
 
 
 @dataclass
@@ -804,7 +894,8 @@ def run_script(
     Returns:
         ``RunResult``: the script's exit status (0, its ``sys.exit`` code, 1 for an uncaught
         exception, ``EXIT_SIM_TIME`` when it reached ``max_sim_time``, 2 when it could not
-        start).
+        start, 128 + n for signal n, ``EXIT_SERVO_FAULT``, ``EXIT_PORT_LOST`` or
+        ``EXIT_REFUSED`` for a driver's fault).
 
     Raises:
         ConfigError: the script does not exist, ``log_dir`` is a file, or ``video`` cannot be
@@ -857,15 +948,20 @@ def run_script(
     recorder = _VideoRecorder(session, video_path) if video_path is not None else None
     finished: list[RunResult] = []
     finish_lock = threading.Lock()
+    stop = _Stop()
+    t_start = time.monotonic()
 
     def finish(code: int, lingering: list[str]) -> RunResult:
         """Write the logs, the video and the summary once (main thread or watchdog)."""
         with finish_lock:
             if finished:
                 return finished[0]
-            if session.clock.limit_reached and code != EXIT_SIM_TIME:  # the script caught it
-                print(f"rx150 run-script: stopped: {session.clock.stop_reason}", file=sys.stderr)
-                code = EXIT_SIM_TIME
+            if session.clock.limit_reached and code != EXIT_SIM_TIME and stop.cause is None:
+                _say(f"rx150 run-script: stopped: {session.clock.stop_reason}")
+                code = EXIT_SIM_TIME  # the script caught it
+            if stop.code is not None:  # stopped from outside the script: that path's status
+                code = stop.code
+            end = _end_record(code, stop, session)
             objects = object_report(session, place)
             written = recorder.close() if recorder is not None else None
             out = None
@@ -875,54 +971,103 @@ def run_script(
                     out, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
                 ) as tmp:
                     _write_logs(session, tmp, path)
+                    write_json(tmp / END_FILE, end, indent=1, sort_keys=True)
                     if objects:
                         write_json(tmp / "objects.json", objects, indent=1, sort_keys=True)
                     if video_into_log and written is not None:
                         written = Path(shutil.move(written, tmp / f"{VIDEO_NAME}{written.suffix}"))
                         written = out / written.name
             if written is not None:
-                print(f"rx150 run-script: video {written}", file=sys.stderr)
+                _say(f"rx150 run-script: video {written}")
             if summary:
-                print(session.calls.summary(), file=sys.stderr)
+                _say(session.calls.summary())
                 for line in session.summary_warnings():
-                    print(f"rx150 run-script: warning: {line}", file=sys.stderr)
+                    _say(f"rx150 run-script: warning: {line}")
                 _print_objects(objects)
                 if out is not None:
-                    print(f"rx150 run-script: logs in {out}", file=sys.stderr)
+                    _say(f"rx150 run-script: logs in {out}")
+            if end["ended_by"] != "end of script" or end["arms"]:
+                arms = "; ".join(f"[{k}] {v}" for k, v in end["arms"].items())
+                why = f": {end['message']}" if end["message"] else ""
+                _say(f"rx150 run-script: ended by {end['ended_by']} (exit status {code}){why}"
+                     + (f"; the arm: {arms}" if arms else ""))  # fmt: skip
             finished.append(RunResult(code, session, out, objects, lingering))
             return finished[0]
 
     done = threading.Event()
+    main = threading.current_thread() is threading.main_thread()
+
+    def wake() -> None:
+        """Raise ``RunStopped`` in the script's thread, even inside a sleep."""
+        if main and not done.is_set():  # never once the handler may be gone
+            with contextlib.suppress(Exception):
+                signal.pthread_kill(threading.main_thread().ident, WAKE_SIGNAL)
+
+    def on_fault(exc: BaseException) -> None:  # from the clock's thread: a driver's fault
+        code = fault_exit_code(exc)
+        if stop.set(_fault_cause(code), code, f"{type(exc).__name__}: {exc}",
+                    session.clock.now(), exc):  # fmt: skip
+            wake()  # the script's thread says it (RunStopped); end.json keeps it
+
+    session.clock.on_error = on_fault
 
     def watchdog() -> None:
         clock = session.clock
+        halted = False
         while not done.wait(0.05):
+            if (
+                clock.realtime
+                and not clock.stopped
+                and time.monotonic() - t_start >= clock.max_sim_time
+            ):
+                msg = (
+                    f"wall-clock time reached max_sim_time = {clock.max_sim_time:g} s (real "
+                    "time: --realtime, --hardware; raise it with --max-sim-time)"
+                )
+                clock.limit_reached = True
+                clock.stop(msg)
+                if stop.set("time limit", EXIT_SIM_TIME, msg, clock.now()):
+                    wake()
+            if clock.stopped and not halted:
+                halted = True
+                _halt_arms(session)  # the arm stops where it is, whatever the script does
             since = clock.stopped_at
-            if since is not None and time.monotonic() - since > STOP_GRACE_S:
-                print(
+            if hard_exit and since is not None and time.monotonic() - since > STOP_GRACE_S:
+                _say(
                     f"rx150 run-script: the script is still running {STOP_GRACE_S:g} s after "
                     "simulated time stopped (it catches the stop): it is ended here, its logs "
-                    "kept",
-                    file=sys.stderr,
+                    "kept"
                 )
+                # The call log ends here: a script looping on failing calls would grow it
+                # while it is written.
+                session.calls.records = _SealedRecords(session.calls.records)
+                with contextlib.suppress(Exception):
+                    session.close()  # the end-of-run policy before the process ends
                 result = finish(1, [])
                 _hard_exit(result.exit_code)
 
-    if hard_exit:
-        threading.Thread(target=watchdog, name="rx150-run-script-watchdog", daemon=True).start()
+    dog = threading.Thread(target=watchdog, name="rx150-run-script-watchdog", daemon=True)
+    dog.start()
+    old_signals = _install_signals(stop, session) if main else {}
     before = set(threading.enumerate())
     code = 0
     lingering: list[str] = []
     try:
         with _installed(shim_modules()), _script_context(path, list(argv or [])):
             with session.clock.patch_time():
-                code = _run_main(path)
+                code = _run_main(path, stop, session.clock)
                 run_shutdown_hooks(session)  # rospy.on_shutdown hooks, as at process exit
                 threads = _script_threads(before)
                 if threads:  # still under the simulated clock while they finish
                     lingering = [t.name for t in _join_threads(threads, session.clock)]
+    except RunStopped as exc:  # a signal or fault after the script's main part
+        code = exc.exit_code
     finally:
+        _defer_signals(old_signals, stop, session)
         done.set()
+        dog.join(timeout=1.0)  # no wake signal after this
+        if stop.cause is not None or session.clock.stopped:
+            _halt_arms(session)
         # The result keeps the session; later code in this process starts from a fresh one.
         if current_session() is session:
             close_session()
@@ -931,23 +1076,57 @@ def run_script(
         _log.setLevel(old_level)
         if not finished and recorder is not None and sys.exc_info()[0] is not None:
             recorder.close()
-    if lingering:
-        print(
-            f"rx150 run-script: thread(s) the script started are still running after its main "
-            f"part ended ({', '.join(lingering)}); "
-            + ("the process ends here, its logs kept" if hard_exit else "they are left running"),
-            file=sys.stderr,
-        )
-    result = finish(code, lingering)
+    try:
+        if lingering:
+            _say(
+                f"rx150 run-script: thread(s) the script started are still running after its "
+                f"main part ended ({', '.join(lingering)}); "
+                + ("the process ends here, its logs kept" if hard_exit else "they are left running")
+            )
+        result = finish(code, lingering)
+    finally:
+        _restore_signals(old_signals)
     if lingering and hard_exit:
         _hard_exit(result.exit_code)
     return result
 
 
-def _run_main(path: Path) -> int:
-    """Run the script as ``__main__``; its exit status (exceptions printed, as Python does)."""
+def _end_record(code: int, stop: _Stop, session: SimSession) -> dict[str, Any]:
+    """``end.json``: how the run ended and what each arm's end-of-run policy did."""
+    arms = {}
+    for name, drv in session.drivers.items():
+        report = getattr(drv, "end_report", None)
+        if report:
+            arms[name] = report
+    fault = stop.fault
+    record: dict[str, Any] = {
+        "exit_code": code,
+        "ended_by": _ended_by(code, stop, session.clock),
+        "message": stop.message or (session.clock.stop_reason or ""),
+        "time": stop.time,
+        "arms": arms,
+    }
+    if isinstance(fault, ServoError):
+        record["fault"] = {"servo_id": fault.servo_id, "joint": fault.joint, "kind": fault.kind,
+                           "bits": fault.bits, "names": list(fault.names)}  # fmt: skip
+    return record
+
+
+def _run_main(path: Path, stop: _Stop | None = None, clock: SimClock | None = None) -> int:
+    """Run the script as ``__main__``; its exit status (exceptions printed, as Python does;
+    a servo fault as its one line, recorded in ``stop``)."""
     try:
         runpy.run_path(str(path), run_name="__main__")
+    except RunStopped as exc:
+        _say(f"rx150 run-script: stopped: {exc}")
+        return exc.exit_code
+    except ServoError as exc:  # a fault met by the script's own call
+        code = fault_exit_code(exc)
+        _say(f"rx150 run-script: stopped by a fault: {exc}")
+        if stop is not None:
+            t = clock.now() if clock is not None else None
+            stop.set(_fault_cause(code), code, str(exc), t, exc)
+        return code
     except SystemExit as exc:
         if not isinstance(exc.code, (int, type(None))):
             print(exc.code, file=sys.stderr)
@@ -972,6 +1151,70 @@ def _run_main(path: Path) -> int:
     return 0
 
 
+def _fault_cause(code: int) -> str:
+    return {EXIT_PORT_LOST: "port lost", EXIT_REFUSED: "goal refused"}.get(code, "servo fault")
+
+
+def _ended_by(code: int, stop: _Stop, clock: SimClock) -> str:
+    if stop.cause is not None:
+        return stop.cause
+    if clock.limit_reached or code == EXIT_SIM_TIME:
+        return "time limit"
+    return {0: "end of script", 1: "exception"}.get(code, f"exit status {code}")
+
+
+def _install_signals(stop: _Stop, session: SimSession) -> dict[int, Any]:
+    """Handlers for ``END_SIGNALS`` (each not ignored) and ``WAKE_SIGNAL`` in the main
+    thread; the old ones, to restore."""
+    old: dict[int, Any] = {}
+
+    def on_signal(signum: int, frame: Any) -> None:
+        name = signal.Signals(signum).name
+        message = f"{name} received"
+        stop.set(f"signal {name}", 128 + signum, message, session.clock.now())
+        session.clock.stop(message)  # the watchdog halts the arm; nothing runs on
+        cls = RunInterrupted if signum == signal.SIGINT else RunStopped
+        raise cls(message, 128 + signum)
+
+    def on_wake(signum: int, frame: Any) -> None:
+        if stop.cause is not None:
+            raise RunStopped(stop.message, stop.code or 1)
+
+    for sig in END_SIGNALS:
+        if signal.getsignal(sig) is not signal.SIG_IGN:  # nohup's SIGHUP stays ignored
+            old[sig] = signal.signal(sig, on_signal)
+    old[WAKE_SIGNAL] = signal.signal(WAKE_SIGNAL, on_wake)
+    return old
+
+
+def _defer_signals(old: dict[int, Any], stop: _Stop, session: SimSession) -> None:
+    """After the script: a signal is recorded (exit status), the arm halted, and the logs and
+    the end-of-run policy still done."""
+
+    def record(signum: int, frame: Any) -> None:
+        name = signal.Signals(signum).name
+        stop.set(f"signal {name}", 128 + signum, f"{name} received", session.clock.now())
+
+    for sig in old:
+        signal.signal(sig, record if sig != WAKE_SIGNAL else signal.SIG_IGN)
+
+
+def _restore_signals(old: dict[int, Any]) -> None:
+    for sig, handler in old.items():
+        signal.signal(sig, handler)
+
+
+def _halt_arms(session: SimSession) -> None:
+    """Stop every arm that can be stopped where it is (the real arm's ``halt``)."""
+    for drv in list(session.drivers.values()):
+        halt = getattr(drv, "halt", None)
+        if halt is not None:
+            try:
+                halt()
+            except Exception as exc:  # the arm's own fault; its close still runs
+                _log.warning("halting %s failed: %s", getattr(drv, "robot_name", "?"), exc)
+
+
 def check_place(place: Any, name: str = "place") -> tuple[float, float]:
     """A place point (x, y) in m: two finite numbers (``name`` is the field in messages)."""
     from rx150_env.errors import check_number
@@ -991,7 +1234,8 @@ def check_place(place: Any, name: str = "place") -> tuple[float, float]:
 #: The owner recorded in a run-script log folder's marker (``rx150_env.yaml_io.OUTPUT_MARKER``).
 LOG_OWNER = "rx150 run-script"
 _JOINT_LOG_FILES = {"joints.csv", "commands.csv", TIMING_FILE}
-_LOG_FILES = {"calls.jsonl", "objects.json", "video.mp4", "video.gif", *_JOINT_LOG_FILES}
+_LOG_FILES = {"calls.jsonl", "objects.json", END_FILE, "video.mp4", "video.gif",
+              *_JOINT_LOG_FILES}  # fmt: skip
 
 
 def is_run_script_log(folder: Path) -> bool:
