@@ -90,8 +90,10 @@ class HardwareXSDriver:
         self._pending: list[tuple[float, list[str], list[float]]] = []
         self._rows: list[tuple[float, np.ndarray]] = []
         self._cmds: list[tuple[float, int, float, float, float]] = []
-        #: The fault that stopped the run (None: none yet).
+        #: The fault that stopped the run (None: none yet), and the session time of the
+        #: sample or point it was met at (s).
         self.fault: BaseException | None = None
+        self.fault_time: float | None = None
         self._state = driver.read_state()
         self._sample(0.0)
 
@@ -131,7 +133,7 @@ class HardwareXSDriver:
     def _stop_at(self, exc: BaseException) -> None:
         """The run ends at this fault: halt the arm, drop what is pending, remember it."""
         if self.fault is None:
-            self.fault = exc
+            self.fault, self.fault_time = exc, self._now
         self._pending.clear()
         if not isinstance(exc, RX150Error) or getattr(exc, "kind", None) != "port":
             self.hw.halt()  # a ServoError halted already; a refused point has not

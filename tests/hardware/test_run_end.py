@@ -175,14 +175,17 @@ def test_a_plain_time_sleep_loop_is_held_to_the_wall_clock_limit(chain, tmp_path
         if catch
         else "while True:\n    time.sleep(0.1)\n"
     )
+    # The limit counts from the start (imports and connecting the arm included): 15 s
+    # leaves the loop time to start on a loaded machine.
+    t0 = time.monotonic()
     run = Run(chain, tmp_path, HEAD + 'print("looping", flush=True)\n' + loop,
-              "--max-sim-time", "3")  # fmt: skip
-    t0 = run.wait_for("looping")
-    code, err, _ = run.end(timeout=40.0)
+              "--max-sim-time", "15")  # fmt: skip
+    run.wait_for("looping")
+    code, err, _ = run.end(timeout=60.0)
     took = time.monotonic() - t0
     assert code == 124, err[-2000:]
-    assert "wall-clock time reached max_sim_time = 3 s" in err
-    assert took < 3.0 + 2.0 + 10.0  # the limit, the grace, start-up and a loaded machine
+    assert "wall-clock time reached max_sim_time = 15 s" in err
+    assert 15.0 <= took < 15.0 + 2.0 + 20.0  # the limit, the grace and a loaded machine
     assert run.end_record()["ended_by"] == "time limit"
     assert torques(chain) == [1] * 6
 
@@ -223,8 +226,8 @@ def test_an_overload_stops_the_run_at_the_fault_and_names_it(chain, tmp_path, wh
                             "bits": 32, "names": ["overload"]}  # fmt: skip
     # The overloaded servo switched its own torque off (Shutdown); the rest holds.
     assert torques(chain) == [1, 0, 1, 1, 1, 1]
-    log = read_log(run.log)
-    assert log.time[-1] == pytest.approx(end["time"], abs=0.5)  # the log runs up to the fault
+    log = read_log(run.log)  # up to the fault: its last sample is the one before it
+    assert end["time"] - 1.0 < log.time[-1] <= end["time"], (log.time[-1], end["time"])
     if when == "moving":
         assert 0.05 < waist(chain) < 0.9  # stopped at the fault, not at the goal
 
@@ -276,7 +279,7 @@ def test_an_unplugged_adapter_stops_the_run_and_keeps_the_log(chain, tmp_path, w
     end = run.end_record()
     assert end["ended_by"] == "port lost"
     log = read_log(run.log)
-    assert log.time[-1] == pytest.approx(end["time"], abs=0.5)
+    assert end["time"] - 1.0 < log.time[-1] <= end["time"], (log.time[-1], end["time"])
 
 
 def test_hw_torque_off_switches_the_held_arm_off(chain, capsys) -> None:

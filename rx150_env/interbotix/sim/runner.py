@@ -1005,8 +1005,9 @@ def run_script(
 
     def on_fault(exc: BaseException) -> None:  # from the clock's thread: a driver's fault
         code = fault_exit_code(exc)
-        if stop.set(_fault_cause(code), code, f"{type(exc).__name__}: {exc}",
-                    session.clock.now(), exc):  # fmt: skip
+        met = [t for d in session.drivers.values() if (t := getattr(d, "fault_time", None))]
+        t = min(met) if met else session.clock.now()  # when it was met, not reported
+        if stop.set(_fault_cause(code), code, f"{type(exc).__name__}: {exc}", t, exc):
             wake()  # the script's thread says it (RunStopped); end.json keeps it
 
     session.clock.on_error = on_fault
