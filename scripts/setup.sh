@@ -10,9 +10,10 @@ cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
 VENV=.venv
 
-# Headless OpenGL for MuJoCo's offscreen renderer (MUJOCO_GL=egl or osmesa) and ffmpeg for mp4.
+# Headless OpenGL for MuJoCo's offscreen renderer (MUJOCO_GL=egl or osmesa), ffmpeg for mp4 and
+# chromium for the browser viewer's tests (rx150 view: tests/test_viewer_browser.py).
 need_apt=()
-for pkg in libegl1 libosmesa6 libgl1 ffmpeg; do
+for pkg in libegl1 libosmesa6 libgl1 ffmpeg chromium; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")
 done
 if [ ${#need_apt[@]} -gt 0 ] && command -v apt-get >/dev/null 2>&1; then

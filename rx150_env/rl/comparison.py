@@ -316,3 +316,15 @@ def _print_table(env_id: str, rows: dict[str, dict[str, Any]], n: int, first: in
                 f"{r['success_rate_10mm']:>12.1%} {1e3 * r['mean_final_distance_m']:>8.2f} "
                 f"{1e3 * r['median_final_distance_m']:>9.2f}"
             )
+
+
+def load_run_policy(
+    run_dir: str | Path,
+    *,
+    trust_pickle: bool = False,
+    env_kwargs: dict[str, Any] | None = None,
+    nominal: bool = False,
+) -> tuple[Any, dict[str, Any]]:
+    """A run's policy as ``evaluate_run`` loads it (on-policy or off-policy), with its config:
+    ``(policy, cfg)``; ``cfg["env_id"]``/``cfg["env_kwargs"]`` build the env it runs on."""
+    return _load_policy(Path(run_dir), trust_pickle, env_kwargs, nominal)
