@@ -41,10 +41,13 @@ LAYERS: dict[str, set[str]] = {
     # The composition root: string entry points, and the residual id's base policy.
     "registration": BASE | {"envs", "policies", "arm", "missions", "sim"},
     "rl": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration"},
+    # The browser viewer: every source of a run (logs, the twin, env episodes, datasets).
+    "viewer": BASE
+    | {"arm", "missions", "logs", "sim", "twin", "envs", "policies", "registration", "rl"},
     "cli": set(),  # filled below: everything
     "__init__": {"registration", "sim"},
 }
-LAYERS["cli"] = set(LAYERS) - {"cli", "__init__"} | {"twin", "interbotix", "rl"}
+LAYERS["cli"] = set(LAYERS) - {"cli", "__init__"} | {"twin", "interbotix", "rl", "viewer"}
 PURE = ("arm", "missions", "logs")
 #: The hardware modules that talk to the bus: never a simulator, never the mirror.
 HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver")

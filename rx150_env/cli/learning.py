@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from rx150_env.cli.common import (
@@ -143,9 +144,30 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         trust_pickle=args.trust_pickle,
     )
+    if args.view:
+        _view_evaluation(args, env_kwargs, result)
     if args.json:
         print(to_json(result))
     return 0
+
+
+def _view_evaluation(args: argparse.Namespace, env_kwargs: dict, result: dict) -> None:
+    """``rx150 evaluate --view``: the run's first held-out episode as a page in the output."""
+    from rx150_env.cli.viewer import write_page
+    from rx150_env.rl.comparison import default_out
+    from rx150_env.viewer import ViewPage
+    from rx150_env.viewer.sources import open_recording
+
+    rec = open_recording(
+        args.run_dir,
+        seed=int(result["first_seed"]),
+        trust_pickle=args.trust_pickle,
+        env_kwargs=env_kwargs or None,
+        nominal=args.nominal,
+    )
+    out = Path(args.out) if args.out else default_out(args.run_dir)
+    path = write_page(ViewPage(rec), out / "view.html", not args.json, announce=not args.json)
+    result.setdefault("files", []).append(str(path))
 
 
 def _cmd_convert(args: argparse.Namespace) -> int:
@@ -449,6 +471,9 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     )
     p.add_argument(
         "--video", action="store_true", help="also render evaluate.mp4 (or .gif) into --out"
+    )
+    p.add_argument(
+        "--view", action="store_true", help="also write view.html (first episode) into --out"
     )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--quiet", action="store_true", help=QUIET_HELP)

@@ -132,6 +132,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         res.plot(out / "replay.png")
         write_json(out / "replay.json", result)
         result["files"] = [str(out / "replay.png"), str(out / "replay.json")]
+    if args.view:
+        from rx150_env.cli.viewer import DEFAULT_DIR, write_page
+        from rx150_env.viewer import ViewPage
+        from rx150_env.viewer.recording import from_replay
+
+        out = out_folder(args.out) if args.out else out_folder(str(DEFAULT_DIR))
+        name = "replay.html" if args.out else f"{Path(args.log).stem}-replay.html"
+        rec = from_replay(res, log)
+        page = write_page(ViewPage(rec), out / name, open_it=not args.json, announce=False)
+        result.setdefault("files", []).append(str(page))
     if args.json:
         print(to_json(result))
         return 0
@@ -311,6 +321,12 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("log", help="bag, joints.csv or log folder")
     p.add_argument("--params", help="params.yaml from rx150 sysid (default: shipped model)")
     p.add_argument("--out", help="write replay.png and replay.json here")
+    p.add_argument(
+        "--view",
+        action="store_true",
+        help="also write the log beside its twin as a browser page (--out/replay.html, "
+        "default runs/view/<log>-replay.html)",
+    )
     _setpoint_option(p)
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     _log_options(p)

@@ -9,6 +9,7 @@ from collections.abc import Callable
 
 import rx150_env
 from rx150_env.cli.common import out_file
+from rx150_env.cli.viewer import add_view_arguments, cmd_view_source
 from rx150_env.errors import ConfigError, RX150Error, check_number
 
 
@@ -109,6 +110,8 @@ def _cmd_pose(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    if args.source is not None:
+        return cmd_view_source(args)
     if not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
     ) and sys.platform.startswith("linux"):
@@ -151,11 +154,14 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     )
     handlers["pose"] = _cmd_pose
 
-    p = sub.add_parser("view", help="interactive MuJoCo viewer with actuator sliders")
+    p = sub.add_parser(
+        "view", help="a run in the browser (rx150 view SOURCE); no SOURCE: the MuJoCo viewer"
+    )
+    add_view_arguments(p)
     p.add_argument(
         "--keyframe",
         default="home",
         choices=["home", "sleep", "upright"],
-        help="the pose the viewer opens in (default home)",
+        help="no SOURCE: the pose the MuJoCo viewer opens in (default home)",
     )
     handlers["view"] = _cmd_view

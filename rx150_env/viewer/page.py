@@ -153,7 +153,13 @@ def page_data(rec: Recording) -> dict[str, Any]:
         for s in p.series:
             idx = plot_indices(s.values)
             series.append(
-                {"name": s.name, "t": _b64(rec.time[idx]), "v": _b64(np.asarray(s.values)[idx])}
+                {
+                    "name": s.name,
+                    "t": _b64(rec.time[idx]),
+                    "v": _b64(np.asarray(s.values)[idx]),
+                    "color": s.color,
+                    "dashed": s.dashed,
+                }
             )
         plots.append({"title": p.title, "unit": p.unit, "series": series})
     return {

@@ -62,10 +62,13 @@ class Track:
 
 @dataclass(frozen=True)
 class Series:
-    """One line of a plot: ``values`` (N,) at the recording's sample times."""
+    """One line of a plot: ``values`` (N,) at the recording's sample times; ``color`` picks
+    the palette entry (None: the series' index), ``dashed`` draws it dashed (a twin's line)."""
 
     name: str
     values: NDArray[np.float64]
+    color: int | None = None
+    dashed: bool = False
 
 
 @dataclass(frozen=True)
@@ -144,9 +147,10 @@ def log_qpos(log_q: NDArray, fingers: NDArray | None, model: mujoco.MjModel) -> 
 
 def _joint_plot(title: str, tracks: dict[str, NDArray]) -> Plot:
     series = []
-    for label, q in tracks.items():
+    for k, (label, q) in enumerate(tracks.items()):
         for j, name in enumerate(ARM_JOINT_NAMES):
-            series.append(Series(f"{name}" + (f" ({label})" if label else ""), np.degrees(q[:, j])))
+            full = name + (f" ({label})" if label else "")
+            series.append(Series(full, np.degrees(q[:, j]), color=j, dashed=k > 0))
     return Plot(title, "deg", tuple(series))
 
 

@@ -176,6 +176,8 @@ def open_recording(
     params: str | None = None,
     trust_pickle: bool = False,
     log_kwargs: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    nominal: bool = False,
 ) -> Recording:
     """The recording ``source`` names (see the module docstring for what it may be).
 
@@ -188,6 +190,7 @@ def open_recording(
         replay: Logs: simulate the log on the twin and show both.
         params: Logs with ``replay``: identified parameters (``rx150 sysid`` output).
         trust_pickle: Runs: accept a legacy pickled ``vecnormalize.pkl``.
+        env_kwargs, nominal: Runs: as ``rx150 evaluate --env-kwargs`` and ``--nominal``.
         log_kwargs: Logs: keywords for ``read_log`` (``max_gap``, ``stamps``, ``topic``...).
 
     Raises:
@@ -198,7 +201,8 @@ def open_recording(
     if kind in ("env", "run") and seed is not None:
         check_number(seed, "seed (--seed)", 0, 2**31 - 1, integer=True)
     if (replay or mission or params) and kind != "log":
-        raise ConfigError(f"--replay, --mission and --params apply to joint logs, not a {kind}")
+        what = {"env": "an env id", "run": "a run folder"}.get(kind, f"a {kind} dataset")
+        raise ConfigError(f"--replay, --mission and --params apply to joint logs, not {what}")
     if kind == "env":
         from rx150_env.registration import scripted_policy
 
@@ -209,7 +213,9 @@ def open_recording(
         from rx150_env.rl.comparison import load_run_policy
         from rx150_env.rl.training import TEST_SEED_BASE
 
-        policy, cfg = load_run_policy(source, trust_pickle=trust_pickle)
+        policy, cfg = load_run_policy(
+            source, trust_pickle=trust_pickle, env_kwargs=env_kwargs, nominal=nominal
+        )
         s = TEST_SEED_BASE if seed is None else seed
         title = f"run {Path(source).name} on {cfg['env_id']}, seed {s}"
         return _env_episode(cfg["env_id"], dict(cfg["env_kwargs"]), lambda env: policy, s, title)

@@ -27,7 +27,8 @@
   const tracks = DATA.tracks.map((tr) => ({ name: tr.name, rgba: tr.rgba, qpos: f32(tr.qpos),
     ee: f32(tr.ee) }));
   const plots = DATA.plots.map((p) => ({ title: p.title, unit: p.unit,
-    series: p.series.map((s) => ({ name: s.name, t: f32(s.t), v: f32(s.v) })) }));
+    series: p.series.map((s, i) => ({ name: s.name, t: f32(s.t), v: f32(s.v), dashed: s.dashed,
+      color: COLORS[(s.color === null || s.color === undefined ? i : s.color) % COLORS.length] })) }));
   const mission = DATA.mission && { name: DATA.mission.name, waypoints: f32(DATA.mission.waypoints),
     times: f32(DATA.mission.times), planned: f32(DATA.mission.planned) };
 
@@ -293,8 +294,9 @@
       g.beginPath(); g.moveTo(0, y); g.lineTo(W, y); g.stroke();
       g.fillText(v.toPrecision(3), 3, Math.min(H - 3, Math.max(10 * dpr, y - 2)));
     }
-    view.p.series.forEach((s, i) => {
-      g.strokeStyle = COLORS[i % COLORS.length]; g.lineWidth = 1.2 * dpr; g.beginPath();
+    view.p.series.forEach((s) => {
+      g.strokeStyle = s.color; g.lineWidth = 1.2 * dpr; g.beginPath();
+      g.setLineDash(s.dashed ? [5 * dpr, 3 * dpr] : []);
       let pen = false;
       for (let k = 0; k < s.t.length; k++) {
         const v = s.v[k];
@@ -303,6 +305,7 @@
       }
       g.stroke();
     });
+    g.setLineDash([]);
     view.image = g.getImageData(0, 0, W, H);
     view.X = X;
   }
@@ -318,9 +321,9 @@
     g.putImageData(view.image, 0, 0);
     const x = view.X(t);
     g.strokeStyle = "#000"; g.lineWidth = 1; g.beginPath(); g.moveTo(x, 0); g.lineTo(x, view.canvas.height); g.stroke();
-    const parts = view.p.series.map((s, i) => {
+    const parts = view.p.series.map((s) => {
       const v = valueAt(s, t);
-      return '<span><i style="background:' + COLORS[i % COLORS.length] + '"></i>' + s.name + " " +
+      return '<span><i style="background:' + s.color + '"></i>' + s.name + " " +
         (Number.isFinite(v) ? v.toFixed(3) : "-") + "</span>";
     });
     view.readout.innerHTML = parts.join("");
