@@ -209,6 +209,7 @@
     const add = (arr, dy) => { if (arr) for (let i = 0; i + 2 < arr.length; i += 3) box.expandByPoint(new T.Vector3(arr[i], arr[i + 1] + dy, arr[i + 2])); };
     tracks.forEach((tr, i) => add(tr.ee, beside.checked ? -BESIDE_OFFSET * i : 0));
     if (mission) add(mission.waypoints, 0);
+    orbit.az = beside.checked ? -0.35 : -1.05; // side by side: the tracks left and right
     const sphere = box.getBoundingSphere(new T.Sphere());
     orbit.target.copy(sphere.center);
     const half = Math.min(camera.fov, camera.fov * camera.aspect) * Math.PI / 360;
