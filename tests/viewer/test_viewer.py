@@ -213,11 +213,7 @@ def test_rx150_evaluate_view_writes_the_first_held_out_episode(tmp_path: Path) -
         env=env,
     )
     assert proc.returncode == 0, proc.stderr
-    result = json.loads(proc.stdout)
-    assert (
-        str(tmp_path / "ev" / "view.html") in [str(tmp_path / f) for f in result["files"]]
-        or (tmp_path / "ev" / "view.html").is_file()
-    )
+    assert str(Path("ev") / "view.html") in json.loads(proc.stdout)["files"]
     html = (tmp_path / "ev" / "view.html").read_text()
     assert "seed 5" in html and "RX150Reach-v0" in html
 
