@@ -10,7 +10,8 @@ import webbrowser
 from pathlib import Path
 from typing import Any
 
-from rx150_env.cli.common import TRUST_PICKLE_HELP, out_file
+from rx150_env.cli.common import TRUST_PICKLE_HELP
+from rx150_env.errors import ConfigError
 
 __all__ = ["add_view_arguments", "cmd_view_source", "write_page"]
 
@@ -47,7 +48,9 @@ def cmd_view_source(args: argparse.Namespace) -> int:
     """``rx150 view SOURCE``: the page of a log, a replay, a run, an env id or a dataset."""
     from rx150_env.viewer import view
 
-    out = out_file(args.out) if args.out else None
+    out = Path(args.out) if args.out else None
+    if out is not None and out.is_dir():
+        raise ConfigError(f"--out {args.out!r} is a folder, not a file name")
     log_kwargs = {"max_gap": args.max_gap, "robot_name": args.robot_name}
     page = view(
         args.source,
@@ -77,7 +80,9 @@ def add_view_arguments(p: argparse.ArgumentParser) -> None:
         "(its scripted episode) or a Minari/LeRobot dataset: written as one HTML page "
         "(default: the interactive MuJoCo viewer, which needs a display)",
     )
-    p.add_argument("--out", help="the page's file (default runs/view/<source>.html)")
+    p.add_argument(
+        "--out", help="the page's file, its folder created (default runs/view/<source>.html)"
+    )
     p.add_argument("--no-open", action="store_true", help="write the page, do not open it")
     p.add_argument("--seed", type=int, help="env id or run: the episode's seed")
     p.add_argument("--episode", type=int, default=0, help="dataset: which episode (default 0)")

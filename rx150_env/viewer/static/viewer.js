@@ -11,7 +11,7 @@
   const DATA = JSON.parse(document.getElementById("rx150-data").textContent);
   const COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
     "#7f7f7f", "#bcbd22", "#17becf"];
-  const BESIDE_OFFSET = 0.5; // m along -y between tracks drawn side by side
+  const BESIDE_OFFSET = 0.45; // m along -y between tracks drawn side by side
 
   function f32(b64) {
     if (b64 === null || b64 === undefined) return null;
@@ -205,15 +205,16 @@
   const orbit = { az: -1.05, el: 0.5, dist: 1.0, target: new T.Vector3(0.1, 0, 0.12) };
   function frameAll() { // aim at the arm's reach, the paths and the waypoints
     if (!webgl) return;
-    const box = new T.Box3(new T.Vector3(-0.1, -0.3, 0), new T.Vector3(0.35, 0.3, 0.4));
+    const shift = beside.checked ? BESIDE_OFFSET * (tracks.length - 1) : 0;
+    const box = new T.Box3(new T.Vector3(-0.1, -0.25 - shift, 0), new T.Vector3(0.35, 0.25, 0.35));
     const add = (arr, dy) => { if (arr) for (let i = 0; i + 2 < arr.length; i += 3) box.expandByPoint(new T.Vector3(arr[i], arr[i + 1] + dy, arr[i + 2])); };
     tracks.forEach((tr, i) => add(tr.ee, beside.checked ? -BESIDE_OFFSET * i : 0));
     if (mission) add(mission.waypoints, 0);
-    orbit.az = beside.checked ? -0.35 : -1.05; // side by side: the tracks left and right
+    orbit.az = beside.checked ? -0.55 : -1.05; // side by side: the tracks left and right
     const sphere = box.getBoundingSphere(new T.Sphere());
     orbit.target.copy(sphere.center);
     const half = Math.min(camera.fov, camera.fov * camera.aspect) * Math.PI / 360;
-    orbit.dist = 1.05 * sphere.radius / Math.sin(half);
+    orbit.dist = 0.95 * sphere.radius / Math.sin(half);
   }
   function placeCamera() {
     if (!webgl) return;
