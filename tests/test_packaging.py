@@ -136,6 +136,13 @@ def test_wheel_contains_models_configs_and_model_card(installed) -> None:
         "rx150_env/assets/README.md",
         "rx150_env/assets/CHANGELOG.md",
         "rx150_env/configs/missions/seed.yaml",
+        # The browser viewer's page, with the vendored three.js and its licence.
+        "rx150_env/viewer/static/page.html",
+        "rx150_env/viewer/static/viewer.js",
+        "rx150_env/viewer/static/viewer.css",
+        "rx150_env/viewer/static/three.module.min.js",
+        "rx150_env/viewer/static/three.LICENSE",
+        "rx150_env/viewer/static/VENDORED.md",
     ):
         assert want in names, want
     assert not any(n.startswith(("assets/", "configs/", "tests/")) for n in names)
@@ -177,6 +184,15 @@ def test_installed_wheel_works_outside_the_source_tree(installed, tmp_path: Path
     )
     assert str(site) in cli.stdout  # the model path printed is the installed copy
     assert "actuators 6" in cli.stdout
+
+    # The browser viewer's page is built from the installed package data alone.
+    view = _run(
+        [sys.executable, "-m", "rx150_env.cli", "view", "RX150Reach-v0", "--out", "p.html"],
+        cwd=tmp_path,
+        env={**_isolated_env(site), "DISPLAY": ""},
+    )
+    assert "wrote p.html" in view.stdout
+    assert "three.js 0.170.0" in (tmp_path / "p.html").read_text()
 
 
 # --------------------------------------------------------------------------- the CLI in the venv
