@@ -41,6 +41,8 @@ __all__ = [
 ]
 
 _N = len(ARM_JOINT_NAMES)
+#: Scalar ``info`` distances (m) an episode plots over time, in mm.
+_DISTANCES = ("tracking_error", "distance")
 #: The colour a second track (the twin) is drawn in, over or beside the first.
 TWIN_RGBA = (0.2, 0.6, 1.0, 0.45)
 
@@ -166,12 +168,25 @@ def _score_summary(score: EpisodeScore | None) -> dict[str, Any]:
     }
 
 
+def _mission_error(mission: Mission, times: NDArray, joints: NDArray, n: int) -> Plot:
+    """Distance of the DH end effector from the mission's planned position at the same time
+    (mm) over the samples ``score_episode`` scores (``window_log``'s, the first ``n`` of the
+    log: the mission starts with it); NaN after them."""
+    from rx150_env.arm.kinematics import ee_position
+
+    err = np.full(n, np.nan)
+    planned = mission.reference(times)[0]
+    err[: times.size] = 1e3 * np.linalg.norm(ee_position(joints) - planned, axis=1)
+    return Plot("distance from the planned path (DH)", "mm", (Series("error", err),))
+
+
 def from_joint_log(
     log: JointLog, mission: Mission | None = None, model: mujoco.MjModel | None = None
 ) -> Recording:
-    """A joint log (bag, CSV, ``run-script --log``) as a recording; with a mission, its DH
-    score (``score_episode`` on the whole log) and its waypoints."""
-    from rx150_env.missions.scoring import score_episode
+    """A joint log (bag, CSV, ``run-script --log``) as a recording; with a mission (flown from
+    the log's start), the DH score of the part it covers (as ``rx150 score`` computes it), its
+    waypoints and planned path, and the distance from that path over time."""
+    from rx150_env.missions.scoring import score_episode, window_log
 
     log = log.shifted()
     model = load_model("scene") if model is None else model
@@ -185,8 +200,9 @@ def from_joint_log(
         "commands": 0 if log.commands is None else len(log.commands),
     }
     if mission is not None:
-        score = score_episode(times=log.time, joints=log.q, mission=mission)
-        summary.update(_score_summary(score))
+        times, joints, _ = window_log(log.time, log.q, mission)
+        summary.update(_score_summary(score_episode(times=times, joints=joints, mission=mission)))
+        plots.append(_mission_error(mission, times, joints, len(log)))
     return Recording(
         title=f"log {log.source}",
         kind="log",
@@ -292,6 +308,7 @@ def record_episode(
     u = env.unwrapped
     qpos, times, rewards = [], [], []
     terms: dict[str, list[float]] = {}
+    errors: dict[str, list[float]] = {}  # info["tracking_error"], info["distance"] (m)
     info: dict[str, Any] = {}
     for step in rollout(env, policy, seed):
         qpos.append(u.data.qpos.copy())
@@ -300,7 +317,11 @@ def record_episode(
         for k, v in step.info.items():
             if k.startswith("reward_") and np.ndim(v) == 0:
                 terms.setdefault(k[len("reward_") :], [math.nan] * step.index).append(float(v))
-        for vals in terms.values():
+        for k in _DISTANCES:
+            v = step.info.get(k)
+            if v is not None and np.ndim(v) == 0:
+                errors.setdefault(k, [math.nan] * step.index).append(1e3 * float(v))
+        for vals in (*terms.values(), *errors.values()):
             if len(vals) < len(times):
                 vals.append(math.nan)
         info = step.info
@@ -320,6 +341,9 @@ def record_episode(
         plots.append(
             Plot("reward terms", "", tuple(Series(k, np.array(v)) for k, v in terms.items()))
         )
+    if errors:
+        series = tuple(Series(k.replace("_", " "), np.array(v)) for k, v in errors.items())
+        plots.append(Plot("distance", "mm", series))
     mission = getattr(u, "mission", None)
     score = getattr(getattr(u, "task", None), "score", None)
     summary: dict[str, Any] = {

@@ -113,6 +113,27 @@ def test_a_short_log_is_shown_whole() -> None:
         np.testing.assert_allclose(_f32(series[j]["v"]), np.degrees(log.q[:, j]), rtol=1e-6)
 
 
+def test_a_log_against_a_mission_is_scored_as_rx150_score_does(tmp_path: Path) -> None:
+    from rx150_env.missions.mission import load_mission
+    from rx150_env.missions.scoring import score_episode, window_log
+    from rx150_env.viewer.recording import from_joint_log
+
+    env_id = "RX150Waypoints-v0"
+    env = gym.make(env_id)
+    rec = record_episode(env, scripted_policy(env_id)(env), seed=0)
+    env.close()
+    log = JointLog(rec.time + 5.0, rec.tracks[0].qpos[:, :5], source="episode")
+    mission = load_mission("seed")
+    shown = from_joint_log(log, mission)
+    t, q, _ = window_log(log.time, log.q, mission)
+    score = score_episode(times=t, joints=q, mission=mission)
+    assert shown.summary["DH rms error (mm)"] == 1e3 * score.rms_error_m
+    assert shown.summary["waypoints reached"] == f"{score.waypoints_reached}/5"
+    err = next(p for p in shown.plots if p.title.startswith("distance from")).series[0].values
+    assert np.nanmax(err) == pytest.approx(1e3 * score.max_error_m, rel=1e-9)
+    assert shown.mission is mission
+
+
 def test_an_episode_keeps_the_reward_terms_of_every_step_and_the_score() -> None:
     env_id = "RX150Waypoints-v0"
     env = gym.make(env_id)
@@ -130,6 +151,8 @@ def test_an_episode_keeps_the_reward_terms_of_every_step_and_the_score() -> None
     reward = next(p for p in rec.plots if p.title == "reward").series[0].values
     np.testing.assert_array_equal(reward[1:], [s.reward for s in steps[1:]])
     assert rec.mission is not None and "DH rms error (mm)" in rec.summary
+    tracking = next(p for p in rec.plots if p.title == "distance").series[0].values
+    np.testing.assert_array_equal(tracking[1:], [1e3 * s.info["tracking_error"] for s in steps[1:]])
     assert rec.tracks[0].qpos.shape == (len(steps), env.unwrapped.model.nq)
 
 

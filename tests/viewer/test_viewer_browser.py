@@ -16,8 +16,10 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.logs import JointLog
 from rx150_env.sim.model import load_model
 from rx150_env.viewer import view
-from rx150_env.viewer.recording import log_qpos
+from rx150_env.viewer.recording import Plot, Series, from_joint_log, log_qpos
 from rx150_env.viewer.scene import body_positions
+
+INJECTED = '<b id="injected">x</b>'
 
 
 def _log() -> JointLog:
@@ -33,7 +35,10 @@ def _log() -> JointLog:
 def log_page(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, JointLog]:
     log = _log()
     path = tmp_path_factory.mktemp("viewer") / "log.html"
-    view(log).save(path)
+    rec = from_joint_log(log)
+    # A name from a file (a mission's, a dataset's) is shown as text, never run as markup.
+    rec.plots.append(Plot("names", "", (Series(INJECTED, np.zeros(len(log))),)))
+    view(rec).save(path)
     return path, log
 
 
@@ -67,6 +72,7 @@ def test_the_plots_hold_the_logged_values(log_page: tuple[Path, JointLog], tmp_p
         assert f"{name} {np.degrees(log.q[row, j]):.3f}" in dom
     fingers = state["plots"][1]["values"]["left finger"]
     assert fingers == pytest.approx(1e3 * log.fingers[row, 0], abs=1e-4)
+    assert INJECTED not in dom and '&lt;b id="injected"&gt;x&lt;/b&gt; 0.000' in dom
 
 
 def test_the_arm_is_drawn_and_moves_with_the_timeline(

@@ -13,6 +13,9 @@
     "#7f7f7f", "#bcbd22", "#17becf"];
   const BESIDE_OFFSET = 0.45; // m along -y between tracks drawn side by side
 
+  function esc(text) { // names come from files (a mission's, a dataset's): never markup
+    return String(text).replace(/[&<>"']/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" })[c]);
+  }
   function f32(b64) {
     if (b64 === null || b64 === undefined) return null;
     const bin = atob(b64), bytes = new Uint8Array(bin.length);
@@ -196,9 +199,9 @@
     const legend = document.getElementById("legend3d");
     tracks.forEach((tr, i) => {
       const c = tr.rgba ? "rgba(" + tr.rgba.slice(0, 3).map((v) => Math.round(255 * v)).join(",") + ",0.8)" : "#888";
-      legend.insertAdjacentHTML("beforeend", '<span style="background:' + c + '"></span>' + tr.name);
+      legend.insertAdjacentHTML("beforeend", '<span style="background:' + c + '"></span>' + esc(tr.name));
     });
-    if (mission) legend.insertAdjacentHTML("beforeend", '<span style="background:#2ca02c"></span>mission ' + mission.name);
+    if (mission) legend.insertAdjacentHTML("beforeend", '<span style="background:#2ca02c"></span>mission ' + esc(mission.name));
   }
 
   // A small orbit camera: drag to turn, shift-drag or right-drag to pan, wheel to zoom.
@@ -325,7 +328,7 @@
     g.strokeStyle = "#000"; g.lineWidth = 1; g.beginPath(); g.moveTo(x, 0); g.lineTo(x, view.canvas.height); g.stroke();
     const parts = view.p.series.map((s) => {
       const v = valueAt(s, t);
-      return '<span><i style="background:' + s.color + '"></i>' + s.name + " " +
+      return '<span><i style="background:' + s.color + '"></i>' + esc(s.name) + " " +
         (Number.isFinite(v) ? v.toFixed(3) : "-") + "</span>";
     });
     view.readout.innerHTML = parts.join("");
