@@ -11,7 +11,7 @@ PY=${PYTHON:-python3}
 VENV=.venv
 
 # Headless OpenGL for MuJoCo's offscreen renderer (MUJOCO_GL=egl or osmesa), ffmpeg for mp4 and
-# chromium for the browser viewer's tests (rx150 view: tests/test_viewer_browser.py).
+# chromium for the browser viewer's tests (rx150 view: tests/viewer/test_viewer_browser.py).
 need_apt=()
 for pkg in libegl1 libosmesa6 libgl1 ffmpeg chromium; do
   dpkg -s "$pkg" >/dev/null 2>&1 || need_apt+=("$pkg")

@@ -246,3 +246,16 @@ def test_a_notebook_shows_the_page_inline() -> None:
     page = view(JointLog(t, np.zeros((50, 5))))
     shown = page._repr_html_()
     assert shown.startswith("<iframe srcdoc=") and "&lt;!DOCTYPE html&gt;" in shown
+
+
+def test_an_evaluation_episode_log_opens_as_it_was_scored() -> None:
+    from rx150_env.rl.evaluation import run_episode
+
+    env_id = "RX150Waypoints-v0"
+    env = gym.make(env_id)
+    episode = run_episode(env, scripted_policy(env_id)(env), seed=1)
+    env.close()
+    rec = view(episode).recording
+    assert rec.kind == "episode" and rec.mission is episode.mission
+    assert rec.summary["DH rms error (mm)"] == 1e3 * episode.score.rms_error_m
+    np.testing.assert_array_equal(rec.tracks[0].qpos[:, :5], episode.joints)
