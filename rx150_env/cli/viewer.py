@@ -12,6 +12,7 @@ from typing import Any
 
 from rx150_env.cli.common import TRUST_PICKLE_HELP
 from rx150_env.errors import ConfigError
+from rx150_env.logs.joint_log import MAX_GAP_S
 
 __all__ = ["add_view_arguments", "cmd_view_source", "write_page"]
 
@@ -90,7 +91,10 @@ def add_view_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--replay", action="store_true", help="log: show it beside its twin")
     p.add_argument("--params", help="log with --replay: identified parameters (YAML)")
     p.add_argument(
-        "--max-gap", type=float, default=2.0, help="log: largest gap between samples (s)"
+        "--max-gap",
+        type=float,
+        default=MAX_GAP_S,
+        help=f"log: largest gap between samples (s, default {MAX_GAP_S:g})",
     )
     p.add_argument("--robot-name", default="rx150", help="bag topic namespace (default rx150)")
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)

@@ -78,7 +78,9 @@ def source_kind(source: str | Path) -> str:
     return "log"
 
 
-def _env_episode(env_id: str, env_kwargs: dict[str, Any], make_policy: Any, seed: int, title: str):
+def _env_episode(
+    env_id: str, env_kwargs: dict[str, Any], make_policy: Any, seed: int, title: str
+) -> Recording:
     import gymnasium as gym
 
     env = gym.make(env_id, **env_kwargs)
