@@ -293,3 +293,12 @@ def test_hw_torque_off_switches_the_held_arm_off(chain, capsys) -> None:
     assert main(["hw", "torque", "off", chain.port, *LAT]) == 0
     assert "torque off on every servo" in capsys.readouterr().out
     assert torques(chain) == [0] * 6
+
+
+def test_on_exit_is_for_the_real_arm(tmp_path, capsys) -> None:
+    script = tmp_path / "s.py"
+    script.write_text("pass\n")
+    assert main(["run-script", "--on-exit", "sleep", str(script)]) == 2
+    assert "--on-exit is what the real arm does at the end: it needs --hardware" in (
+        capsys.readouterr().err
+    )
