@@ -31,7 +31,8 @@ XM430-W350 then three XL430-W250), byte for byte:
   CRC), ``wild`` (a reply's data bytes are all 0x7F, with a valid CRC: values no servo
   reports), ``overload`` / ``overheating`` / ``voltage`` (the hardware error bit
   is set, torque goes off as Shutdown says, and every status packet carries the Alert bit until
-  a reboot). A fault lasts for ``count`` replies, or until ``clear_faults``.
+  a reboot). A fault lasts for ``count`` replies, or until ``clear_faults``. ``unplug`` makes
+  the port vanish (an unplugged adapter: every client read and write fails).
 
 Power-on state: the factory control table with the IDs and the 1 Mbps baud rate of the arm,
 torque off (the arm rests where it is), Drive Mode 0 and Return Delay Time 250 until the
@@ -205,6 +206,8 @@ class SimulatedChain:
         #: Instruction code -> how many packets of it arrived (``Instruction``).
         self.instructions: collections.Counter[int] = collections.Counter()
         self.error: BaseException | None = None
+        #: Whether ``unplug`` ran.
+        self.unplugged = False
         self._lock = threading.RLock()
         self._write_lock = threading.Lock()
         self._stop = threading.Event()
@@ -254,6 +257,21 @@ class SimulatedChain:
                 except OSError:
                     pass
         self._master = self._slave = -1
+
+    def unplug(self) -> None:
+        """The adapter vanishes (a U2D2 pulled out of its USB socket): the pseudo-terminal
+        closes, and every read and write of a client that holds the port fails (EIO, as
+        pyserial reports an unplugged adapter). The servos stay as they were (their
+        registers can still be read here), moving to their last goals."""
+        self._stop.set()
+        for fd in (self._master, self._slave):
+            if fd >= 0:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        self._master = self._slave = -1
+        self.unplugged = True
 
     def __enter__(self) -> SimulatedChain:
         self.start()
