@@ -30,7 +30,7 @@ test: setup
 
 # The tests that need LeRobot (marked `lerobot`; they skip in .venv), in .venv-lerobot.
 LEROBOT_TESTS = tests/demos/test_lerobot_dataset.py tests/demos/test_lerobot_env.py tests/demos/test_teleop.py \
-  tests/demos/test_lerobot_policy.py \
+  tests/demos/test_lerobot_policy.py tests/viewer/test_viewer_lerobot.py \
   tests/lerobot_env_rx150 tests/lerobot_robot_rx150
 test-lerobot: setup-lerobot
 	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \

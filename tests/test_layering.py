@@ -53,13 +53,17 @@ LAYERS: dict[str, set[str]] = {
     "rl": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration"},
     # Demonstrations: datasets, LeRobot's env view and policy, teleoperation; above ``rl``.
     "demos": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration", "rl"},
+    # The browser viewer: every source of a run (logs, the twin, env episodes, datasets).
+    "viewer": BASE
+    | {"arm", "missions", "logs", "sim", "twin", "envs", "policies", "registration", "rl", "demos"},
     "cli": set(),  # filled below: everything
     "__init__": {"registration", "sim", "version"},
 }
 LAYERS["cli"] = set(LAYERS) - {"cli"}
 PURE = ("arm", "missions", "logs")
 #: The hardware modules that talk to the bus: never a simulator, never the mirror.
-HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver")
+HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver", "goal_check", "port_lock",
+                 "replies", "eeprom", "bus_setup", "restore")  # fmt: skip
 #: The mirror's driver on the real bus: it may also reach the joint logs and the mirror's pure
 #: driver contract, never the mirror's classes or its simulated driver.
 HARDWARE_BUS = {"rx150_env.hardware.xs_driver": {"rx150_env.interbotix.xs_sdk"}}
@@ -213,8 +217,10 @@ def test_the_hardware_path_imports_where_modern_robotics_and_mujoco_cannot() -> 
         assert __version__ == same
         import rx150_env.interbotix as mirror
         assert "InterbotixManipulatorXS" in dir(mirror)
+        import contextlib, io
         from rx150_env.cli.app import main  # rx150 hw: a port that cannot open is one line
-        assert main(["hw", "scan", "/dev/no-such-rx150-port"]) == 2
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert main(["hw", "scan", "/dev/no-such-rx150-port"]) == 2
         names = ("mujoco", "modern_robotics", "rx150_env.interbotix.arm", "rx150_env.sim.model")
         print(sorted(m for m in names if m in sys.modules))
         """
