@@ -31,11 +31,11 @@
     <light pos="0 0 1.5" dir="0 0 -1" directional="true"/>
     <!-- A 75 cm desk (EN 527 / common office desks: 72-76 cm), 90 x 120 cm, 25 mm top. Its top
          collides like the floor of scene.xml (contype 1): with the whole arm and with objects.
-         Laminate on plastic: friction 0.5. priority 1: its own stiff solver parameters decide
-         every contact with it (an object pressed down by the arm sinks < 1 mm), whatever the
-         object's. -->
+         Laminate on plastic: friction 0.5. priority 2 (above the objects' 1): its own stiff
+         solver parameters and friction decide every contact with it (an object pressed down by
+         the arm sinks < 1 mm), whatever the object's. -->
     <geom name="table" type="box" pos="0.15 0 -0.0125" size="0.45 0.6 0.0125" material="desk"
-      contype="1" conaffinity="1" condim="3" priority="1" friction="0.5 0.005 0.0001"
+      contype="1" conaffinity="1" condim="3" priority="2" friction="0.5 0.005 0.0001"
       solref="0.002 1" solimp="0.95 0.99 0.001"/>
     <geom name="table_leg_fl" type="box" pos="0.55 0.55 -0.3875" size="0.025 0.025 0.3625" material="desk_leg" contype="0" conaffinity="0"/>
     <geom name="table_leg_fr" type="box" pos="0.55 -0.55 -0.3875" size="0.025 0.025 0.3625" material="desk_leg" contype="0" conaffinity="0"/>

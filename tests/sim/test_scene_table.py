@@ -88,8 +88,33 @@ def test_cube_size_mass_and_contact_parameters(model: mujoco.MjModel) -> None:
     assert mass == pytest.approx(1040 * (2 * g.size[0]) ** 3)  # ABS
     assert g.condim == 4  # torsional friction resists spinning in the grip
     assert g.solref[0] == pytest.approx(2 * model.opt.timestep)
-    # The object's solver parameters win over the table's and the fingers'.
-    assert g.solmix > 10 * model.geom("table").solmix
+    # The object's solver parameters win over the fingers' and the floor's, the desk's over the
+    # object's: by priority, which every supported MuJoCo obeys (solmix is ignored from 4.2 on).
+    hand = [g for body in HAND_BODIES for g in _body_geoms(model, body)]
+    table = model.geom("table")
+    assert all(model.geom_priority[i] < g.priority[0] < table.priority[0] for i in hand)
+    assert model.geom("floor").priority[0] < g.priority[0]
+
+
+def test_the_cube_s_own_contact_parameters_decide_its_grip(model: mujoco.MjModel) -> None:
+    """Pinched and lifted, each contact of the cube with a pad has the cube's solref, solimp,
+    friction and condim, not a mix with the pads' softer ones (on every MuJoCo release)."""
+    d = mujoco.MjData(model)
+    _grasp_and_lift(model, d)
+    g = model.geom("cube0_geom")
+    pads = {model.body(f"{s}_finger_link").id for s in ("left", "right")}
+    held = [
+        c
+        for c in d.contact[: d.ncon]
+        if g.id in (c.geom1, c.geom2)
+        and pads & {model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]}
+    ]
+    assert held, "the cube is not pinched"
+    for c in held:
+        np.testing.assert_allclose(c.solref, g.solref)
+        np.testing.assert_allclose(c.solimp, g.solimp)
+        np.testing.assert_allclose(c.friction[[0, 2, 3]], g.friction)
+        assert c.dim == g.condim[0]
 
 
 def test_target_marker_never_collides(model: mujoco.MjModel) -> None:
@@ -211,7 +236,8 @@ def test_grip_holds_while_the_arm_moves_at_top_speed(model: mujoco.MjModel) -> N
 
 def test_ten_thousand_random_steps_neither_diverge_nor_tunnel(model: mujoco.MjModel) -> None:
     """10,000 control steps (frame_skip 10, 10 s of physics) of uniform random servo targets;
-    every 200 steps the cube is dropped from up to 20 cm somewhere in front of the arm."""
+    every 200 steps the cube is dropped from up to 20 cm somewhere in front of the arm. A cube
+    that the flailing knocks off the desk's edge is no longer checked until its next drop."""
     m, d = model, mujoco.MjData(model)
     rng = np.random.default_rng(0)
     lo, hi = m.actuator_ctrlrange.T
@@ -221,6 +247,7 @@ def test_ten_thousand_random_steps_neither_diverge_nor_tunnel(model: mujoco.MjMo
     mujoco.mj_resetDataKeyframe(m, d, 0)
     for step in range(10_000):
         if step % 200 == 0:
+            on_desk = True  # dropped over the desk top
             r, az = rng.uniform(0.12, 0.4), rng.uniform(-2.5, 2.5)
             d.qpos[7:10] = (r * np.cos(az), r * np.sin(az), rng.uniform(half, 0.2))
             quat = rng.normal(size=4)
@@ -230,7 +257,10 @@ def test_ten_thousand_random_steps_neither_diverge_nor_tunnel(model: mujoco.MjMo
         mujoco.mj_step(m, d, 10)
         assert np.isfinite(d.qpos).all() and np.abs(d.qvel).max() < 1e3, step
         x, y, z = d.qpos[7:10]
-        if abs(x - table.pos[0]) < table.size[0] and abs(y) < table.size[1]:  # over the desk
+        # Over the desk, and not knocked off its edge since the drop (a cube that fell past the
+        # edge can bounce back under the desk top on the floor: below it, not through it).
+        on_desk &= bool(abs(x - table.pos[0]) < table.size[0] and abs(y) < table.size[1])
+        if on_desk:
             lowest = min(lowest, z)
             assert z > half - 0.002, (step, z)  # no face of the cube sinks 2 mm into the top
     bad = [
