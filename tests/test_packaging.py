@@ -239,6 +239,8 @@ def test_pyproject_lists_every_package_and_setup_installs_every_extra() -> None:
         installed = re.search(r'install -e "\.\[([^\]]*)\]"', setup)
         assert installed, f"scripts/{script} has no pip install -e .[extras] line"
         names |= set(installed.group(1).split(","))
+    # The warp extras of the other MuJoCo series are alternatives to `warp` (tests/test_compat.py).
+    extras -= {"warp41", "warp42"}
     assert extras <= names, f"extras the set-up scripts do not install: {sorted(extras - names)}"
     assert "lerobot_env_rx150" in listed  # LeRobot's env plugin ships in this distribution
     assert "lerobot_robot_rx150" in listed  # and its follower plugin for the real arm

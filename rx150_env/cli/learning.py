@@ -377,6 +377,8 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
     """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
+    from rx150_env.rl.pretrained import shipped_policies
+
     p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
     p.add_argument("--config", help="YAML config, e.g. configs/ppo_reach.yaml")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
@@ -424,7 +426,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     handlers["sweep"] = _cmd_sweep
 
     p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
-    p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.npz, config.yaml)")
+    p.add_argument(
+        "run_dir",
+        help="a run folder (model.zip, vecnormalize.npz, config.yaml), or the name of a shipped "
+        f"policy: {', '.join(shipped_policies())}",
+    )
     p.add_argument("--episodes", type=int, help="held-out episodes (Reach 512, Waypoints 50)")
     p.add_argument("--seed", type=int, help="first held-out seed (default 2000000)")
     p.add_argument(

@@ -172,8 +172,10 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         max_sim_time=args.max_sim_time,
         params=args.params,
     )
+    from rx150_env.interbotix.examples import resolve_script
+
     result = run_script(
-        args.script,
+        resolve_script(args.script),  # a shipped example by name where no such file is here
         script_argv,
         options=options,
         log_dir=args.log,
@@ -200,7 +202,8 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         "script_args",
         nargs=argparse.REMAINDER,
         metavar="SCRIPT [ARGS ...]",
-        help="the script (written for the real arm's Python API), then its own arguments, "
-        "passed untouched (run-script's options go before the script)",
+        help="the script (written for the real arm's Python API; or a shipped example's name, "
+        "e.g. pick_place_table), then its own arguments, passed untouched (run-script's "
+        "options go before the script)",
     )
     handlers["run-script"] = _cmd_run_script

@@ -3,7 +3,9 @@
 ``mujoco-warp`` is released in step with MuJoCo and reads MuJoCo's compiled model structs, so
 the two must be of the same release series (major.minor: ``mujoco`` 4.0.x with
 ``mujoco-warp`` 4.0.x). pip does not enforce it (``mujoco-warp`` 4.0.0 accepts any
-``mujoco>=3.13``), so ``import_warp`` checks it and refuses a mismatch by name.
+``mujoco>=3.13``, 4.2.0 any ``mujoco-core>=4.1``), so each of the project's warp extras pins
+both packages to one series (``WARP_EXTRAS``), and ``import_warp`` checks the installed pair
+and refuses a mismatch by name.
 
 Warp compiles each kernel on first use (minutes on a CPU) and caches the result. The cache is
 the project's: ``$WARP_CACHE_PATH`` where set (Warp's own variable), else
@@ -22,6 +24,7 @@ from typing import Any
 
 __all__ = [
     "PINNED_MUJOCO_WARP",
+    "WARP_EXTRAS",
     "cache_dir",
     "check_versions",
     "import_warp",
@@ -29,8 +32,11 @@ __all__ = [
     "versions",
 ]
 
-#: The ``mujoco-warp`` release the ``warp`` extra pins (the installed MuJoCo's series).
+#: The ``mujoco-warp`` release the ``warp`` extra installs (the 4.0 series, with mujoco 4.0.x).
 PINNED_MUJOCO_WARP = "4.0.0"
+#: The extra of ``pyproject.toml`` that installs ``mujoco`` and ``mujoco-warp`` of each
+#: supported MuJoCo release series (major.minor) together.
+WARP_EXTRAS = {"4.0": "warp", "4.1": "warp41", "4.2": "warp42"}
 
 
 def cache_dir() -> Path:
@@ -61,9 +67,21 @@ def check_versions(mujoco_version: str, mujoco_warp_version: str) -> None:
         raise ImportError(
             f"mujoco-warp {mujoco_warp_version} does not match mujoco {mujoco_version}: the "
             "two must be of the same release series (major.minor), and pip does not check it. "
-            "Install the pair the 'warp' extra pins: pip install -e '.[warp]' (mujoco-warp=="
-            f"{PINNED_MUJOCO_WARP} for mujoco 4.0.x)"
+            f"{_install_hint(mujoco_version)}"
         )
+
+
+def _install_hint(mujoco_version: str) -> str:
+    """The pip command that installs a matching pair for ``mujoco_version``'s series."""
+    series = ".".join(str(n) for n in _series(mujoco_version))
+    extra = WARP_EXTRAS.get(series)
+    if extra is None:
+        supported = ", ".join(f"{s}.x" for s in WARP_EXTRAS)
+        return f"mujoco {mujoco_version} is outside the supported series ({supported})"
+    return (
+        f"Install the pair for mujoco {series}.x: pip install 'rx150-env[{extra}]' "
+        f"(mujoco and mujoco-warp {series}.x)"
+    )
 
 
 def versions() -> dict[str, str]:
@@ -91,14 +109,11 @@ def import_warp() -> tuple[Any, Any]:
         import warp as wp
     except ImportError as exc:
         raise ImportError(
-            "backend='warp' needs MuJoCo Warp: pip install -e '.[warp]' (mujoco-warp=="
-            f"{PINNED_MUJOCO_WARP} with warp-lang)"
+            f"backend='warp' needs MuJoCo Warp. {_install_hint(mujoco.__version__)}"
         ) from exc
     have = versions()
     if not have["mujoco-warp"]:
-        raise ImportError(
-            f"backend='warp' needs mujoco-warp=={PINNED_MUJOCO_WARP}: pip install -e '.[warp]'"
-        )
+        raise ImportError(f"backend='warp' needs mujoco-warp. {_install_hint(mujoco.__version__)}")
     check_versions(mujoco.__version__, have["mujoco-warp"])
     from warp._src import context
 
@@ -124,7 +139,7 @@ def main() -> int:
     )
     try:
         if not have["mujoco-warp"]:
-            raise ImportError(f"mujoco-warp=={PINNED_MUJOCO_WARP} is not installed")
+            raise ImportError(f"mujoco-warp is not installed. {_install_hint(have['mujoco'])}")
         check_versions(have["mujoco"], have["mujoco-warp"])
     except ImportError as exc:
         print(f"error: {exc}", file=sys.stderr)

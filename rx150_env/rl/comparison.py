@@ -15,38 +15,16 @@ from typing import Any
 
 import gymnasium as gym
 
-from rx150_env.errors import ConfigError, LoadError, check_number
+from rx150_env.errors import ConfigError, check_number
 from rx150_env.policies import COMPENSATED, PickPlaceExpert, ReachBaseline, ScriptedBaseline
 from rx150_env.policies.pick_place_cartesian import CartesianPickPlaceExpert
 from rx150_env.registration import env_entry
-from rx150_env.rl.evaluation import EpisodeLog, NormalizedPolicy, run_episode, summarize
-from rx150_env.rl.offpolicy import is_actor_run, load_actor_run
-from rx150_env.rl.training import TEST_SEED_BASE, is_waypoints, load_run
+from rx150_env.rl.evaluation import EpisodeLog, run_episode, summarize
+from rx150_env.rl.pretrained import load_policy, resolve_run
+from rx150_env.rl.training import TEST_SEED_BASE, is_waypoints
 from rx150_env.yaml_io import write_json
 
 __all__ = ["evaluate_run", "evaluate_policy", "default_out"]
-
-
-def _load_policy(
-    run_dir: Path,
-    trust_pickle: bool,
-    env_kwargs: dict[str, Any] | None = None,
-    nominal: bool = False,
-) -> tuple[Any, dict[str, Any]]:
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    if is_actor_run(run_dir):  # an off-policy run: its actor as plain NumPy
-        try:
-            return load_actor_run(run_dir, env_kwargs, nominal=nominal)
-        except ConfigError as exc:
-            raise LoadError(f"{run_dir}: {exc}") from None
-
-    model, venv, cfg = load_run(
-        run_dir, n_envs=1, env_kwargs=env_kwargs, nominal=nominal, trust_pickle=trust_pickle
-    )
-    vecnorm = venv if isinstance(venv, VecNormalize) else None
-    venv.close()  # only the saved statistics are needed: the episodes run on plain envs
-    return NormalizedPolicy(model, vecnorm), cfg
 
 
 def _run(
@@ -133,7 +111,8 @@ def evaluate_run(
     """Evaluate a run and the baseline on the same held-out episodes; print a table.
 
     Args:
-        run_dir: The run folder (loaded with ``training.load_run``).
+        run_dir: The run folder, or a shipped policy's name (``rx150_env.rl.pretrained``:
+            ``evaluate_run("ppo_reach_relative")``); loaded with ``pretrained.load_policy``.
         episodes: Held-out episodes (default: the registry's ``eval_episodes`` for the id).
         seed: First held-out seed (default ``TEST_SEED_BASE``).
         out: Folder of ``evaluate.json`` (default ``default_out(run_dir)``).
@@ -159,9 +138,11 @@ def evaluate_run(
         check_number(seed, "seed", 0, 2**32 - 1 - (episodes or 0), integer=True)
     if video:
         import torch  # noqa: F401  (import before any GL context is created)
-    run = Path(run_dir)
+    run = resolve_run(run_dir)
     given = dict(env_kwargs or {})
-    policy, cfg = _load_policy(run, trust_pickle, given or None, nominal)
+    policy, cfg = load_policy(
+        run, env_kwargs=given or None, nominal=nominal, trust_pickle=trust_pickle
+    )
     # What replaced the run's env keywords; None when nothing did (older files hold no key).
     overrides = {"nominal": nominal, "env_kwargs": given} if nominal or given else None
     return evaluate_policy(

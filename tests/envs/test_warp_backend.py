@@ -151,7 +151,10 @@ def test_versions_must_be_of_one_release_series():
         warp_setup.check_versions("4.2.0", "4.0.0")
     have = warp_setup.versions()
     warp_setup.check_versions(have["mujoco"], have["mujoco-warp"])  # what is installed
-    assert have["mujoco-warp"] == warp_setup.PINNED_MUJOCO_WARP
+    series = ".".join(have["mujoco"].split(".")[:2])
+    assert series in warp_setup.WARP_EXTRAS  # a supported series, installed by its extra
+    with pytest.raises(ImportError, match=r"rx150-env\[warp42\]"):  # the hint names the extra
+        warp_setup.check_versions("4.2.0", "4.0.0")
 
 
 def test_the_setup_check_fails_on_a_mismatch(monkeypatch, capsys):
