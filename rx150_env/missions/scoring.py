@@ -8,7 +8,7 @@ log (simulation or a real arm): times and joint angles in, numbers out. No MuJoC
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -75,11 +75,23 @@ class EpisodeScore:
     success: bool
     tolerance_m: float
 
+    def __eq__(self, other: object) -> bool:
+        # Field tuples, as every dataclass compared before Python 3.13: a tuple tests identity
+        # before ==, so two scores without a lag (the one NO_LAG object) are equal. From 3.13 on
+        # the generated __eq__ compares field by field, and NaN != NaN.
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return _field_tuple(self) == _field_tuple(other)
+
     def to_dict(self) -> dict[str, float | int | bool | list[float]]:
         """The fields as JSON-ready plain values."""
         d = asdict(self)
         d["waypoint_errors_m"] = list(self.waypoint_errors_m)
         return d
+
+
+def _field_tuple(score: EpisodeScore) -> tuple:
+    return tuple(getattr(score, f.name) for f in fields(score))
 
 
 class _ReferencePositions:

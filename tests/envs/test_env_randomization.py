@@ -62,13 +62,18 @@ def test_randomize_none_is_bit_identical_to_the_default(env_id, kwargs):
 )
 def test_checkers_pass_with_randomisation_and_the_servo_profile(env_id, kwargs):
     from gymnasium.utils.env_checker import check_env as gym_check
-    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    try:
+        from stable_baselines3.common.env_checker import check_env as sb3_check
+    except ImportError:  # no train extra (torch), as in make test-compat: Gymnasium's alone
+        sb3_check = None
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env = gym.make(env_id, **kwargs).unwrapped
         gym_check(env, skip_render_check=True)
-        sb3_check(env, warn=True)
+        if sb3_check is not None:
+            sb3_check(env, warn=True)
         env.close()
 
 
