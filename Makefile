@@ -1,5 +1,5 @@
 # The two commands of the README. Each runs the (idempotent) set-up first.
-.PHONY: setup setup-lerobot baseline test test-lerobot bench
+.PHONY: setup setup-lerobot baseline test test-lerobot test-compat bench
 
 setup:
 	bash scripts/setup.sh
@@ -26,6 +26,7 @@ test: setup
 	done
 	MUJOCO_GL=$${MUJOCO_GL:-egl} RX150_RUN_SLOW=1 .venv/bin/python -m pytest -n 2 --dist loadgroup -q \
 	  -p no:cacheprovider
+	$(MAKE) test-compat
 	$(MAKE) test-lerobot
 
 # The tests that need LeRobot (marked `lerobot`; they skip in .venv), in .venv-lerobot.
@@ -36,6 +37,12 @@ test-lerobot: setup-lerobot
 	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \
 	  .venv-lerobot/bin/python -m pytest -n 2 --dist loadgroup -q -p no:cacheprovider -m lerobot \
 	  $(LEROBOT_TESTS)
+
+# The core tests (envs, fingerprints, arm, missions, sim, logs) on the oldest and the newest
+# supported Python + MuJoCo (3.11 + 4.0.1, 3.13 + 4.2.0), each in a venv of its own under
+# .venv-compat that the script builds on a cold machine (no torch; README, "Supported versions").
+test-compat:
+	MUJOCO_GL=$${MUJOCO_GL:-egl} bash scripts/compat_check.sh
 
 bench: setup
 	.venv/bin/python benchmarks/run_all.py

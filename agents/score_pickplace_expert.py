@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 import rx150_env  # noqa: F401
@@ -91,6 +92,7 @@ def main() -> None:
         "wall_s": round(wall, 1),
         "wall_s_per_episode": round(wall / args.episodes, 4),
         "machine": f"{platform.processor() or platform.machine()}, {platform.python_version()}",
+        "mujoco": mujoco.__version__,
     }
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps({k: result[k] for k in ("success_rate", "final_distance_m", "wall_s")}))

@@ -12,6 +12,13 @@ tolerance, and the id's version must then be bumped (Gymnasium's convention) wit
 ``python tests/fingerprints.py`` records ``tests/data/fingerprints.json``. It keeps every
 entry already there and refuses to change one that no longer matches: a behaviour change is
 a new id version, not a new fingerprint under the old name.
+
+The file names the MuJoCo release its entries were recorded on (``"mujoco"``). Every supported
+release (``pyproject.toml``: 4.0.1 to 4.2) reproduces them within the tolerances today
+(``make test-compat``). Where a later release moves an id beyond them while the id's own
+behaviour did not change, ``python tests/fingerprints.py --this-mujoco`` records that
+release's fingerprints under ``"by_mujoco"`` (its major.minor) beside the common ones, and
+``stored_fingerprints`` gives each release its own.
 """
 
 from __future__ import annotations
@@ -77,6 +84,18 @@ def record(env_id: str, kwargs: dict) -> dict:
     }
 
 
+def mujoco_series(version: str) -> str:
+    """A MuJoCo version's release series, ``"4.2"`` for ``"4.2.0"``."""
+    return ".".join(version.split(".")[:2])
+
+
+def stored_fingerprints(data: dict, mujoco_version: str) -> dict:
+    """The fingerprints a MuJoCo release must reproduce: the file's ``configs``, with the
+    entries recorded for that release's series (``by_mujoco``) in their place."""
+    own = data.get("by_mujoco", {}).get(mujoco_series(mujoco_version), {})
+    return {**data["configs"], **own}
+
+
 def differences(expected: dict, got: dict) -> list[str]:
     """What differs between two fingerprints beyond the tolerances (empty when they match)."""
     out = [
@@ -98,15 +117,28 @@ def differences(expected: dict, got: dict) -> list[str]:
     return out
 
 
-def main() -> int:
-    old = json.loads(PATH.read_text())["configs"] if PATH.exists() else {}
-    new = dict(old)
+def main(argv: list[str] | None = None) -> int:
+    import mujoco
+
+    args = sys.argv[1:] if argv is None else argv
+    this_mujoco = "--this-mujoco" in args
+    version = mujoco.__version__
+    data = json.loads(PATH.read_text()) if PATH.exists() else {"configs": {}}
+    data.setdefault("mujoco", version)
+    by_mujoco = data.get("by_mujoco", {})
+    old = stored_fingerprints(data, version)
+    new, own = dict(data["configs"]), dict(by_mujoco.get(mujoco_series(version), {}))
     stale = []
     for name, (env_id, kwargs) in zip(CONFIG_IDS, CONFIGS, strict=True):
         fp = record(env_id, kwargs)
         if name in old and differences(old[name], fp):
-            stale.append(f"{name}: " + "; ".join(differences(old[name], fp)))
+            if this_mujoco and mujoco_series(version) != mujoco_series(data["mujoco"]):
+                own[name] = fp  # this release moves the id; the common entry stays
+            else:
+                stale.append(f"{name}: " + "; ".join(differences(old[name], fp)))
         new.setdefault(name, fp)
+    if own:
+        by_mujoco[mujoco_series(version)] = own
     if stale:
         print(
             "behaviour changed; bump these ids' versions and write CHANGELOG.md:",
@@ -118,7 +150,8 @@ def main() -> int:
     PATH.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=PATH.parent, suffix=".tmp")
     with os.fdopen(fd, "w") as f:
-        json.dump({"steps": STEPS, "seed": SEED, "configs": new}, f, indent=0)
+        out = {"steps": STEPS, "seed": SEED, "mujoco": data["mujoco"], "configs": new}
+        json.dump({**out, **({"by_mujoco": by_mujoco} if by_mujoco else {})}, f, indent=0)
     os.chmod(tmp, 0o644)
     os.replace(tmp, PATH)
     print(PATH)

@@ -261,6 +261,7 @@ def evaluate_policy(
         **({"env_overrides": overrides} if overrides is not None else {}),
         "env_kwargs": env_kwargs,  # what the policy ran with (after the overrides)
         "results": rows,
+        "mujoco": _mujoco_version(),  # the figures are this release's (docs/results.md)
     }
     if video:
         from rx150_env.sim.video import write_video
@@ -271,6 +272,12 @@ def evaluate_policy(
     if progress:
         _print_table(env_id, rows, n, first)
     return result
+
+
+def _mujoco_version() -> str:
+    import mujoco
+
+    return mujoco.__version__
 
 
 def _print_table(env_id: str, rows: dict[str, dict[str, Any]], n: int, first: int) -> None:
