@@ -34,6 +34,8 @@ BUILD_INPUTS = (
     "rx150_env",
     "assets",
     "configs",
+    "agents/pretrained",  # -> rx150_env.pretrained (the shipped policies)
+    "examples",  # -> rx150_env.examples
     "lerobot_env_rx150",
     "lerobot_robot_rx150",
 )
@@ -136,6 +138,13 @@ def test_wheel_contains_models_configs_and_model_card(installed) -> None:
         "rx150_env/assets/README.md",
         "rx150_env/assets/CHANGELOG.md",
         "rx150_env/configs/missions/seed.yaml",
+        "rx150_env/pretrained/README.md",
+        "rx150_env/pretrained/ppo_reach_relative/model.zip",
+        "rx150_env/pretrained/ppo_reach_relative/vecnormalize.npz",
+        "rx150_env/pretrained/ppo_reach_relative/config.yaml",
+        "rx150_env/pretrained/bc_dagger_pickplace/policy.npz",
+        "rx150_env/pretrained/act_pick_place/model.safetensors",
+        "rx150_env/examples/interbotix/pick_place_table.py",
     ):
         assert want in names, want
     assert not any(n.startswith(("assets/", "configs/", "tests/")) for n in names)
