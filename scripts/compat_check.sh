@@ -5,7 +5,9 @@
 # the project's core dependencies and its dev/logs/interbotix/hardware/video extras, read from
 # pyproject.toml, with mujoco pinned to the pair's release. No torch: the tests that need it
 # (Stable-Baselines3) skip there and run in .venv. Warm (the venv's stamp matches), a pair costs
-# only its tests.
+# only its tests. Measured cold on the shared 2-core machine (load average 11-21): Python 3.11 +
+# MuJoCo 4.0.1 set-up 349 s, tests 493 s; Python 3.13 + MuJoCo 4.2.0 set-up 198 s, tests 398 s
+# (24 min in all, 5 min 18 s of user CPU).
 #
 #   RX150_COMPAT_PAIRS   pairs to run, "PYTHON:MUJOCO ..." (default "3.11:4.0.1 3.13:4.2.0")
 #   RX150_COMPAT_STRICT  1: a Python that cannot be found fails the job (default: skipped, said)
@@ -61,7 +63,9 @@ for pair in $PAIRS; do
     rm -rf "$venv"
     "$python" -m venv "$venv"
     printf '%s\n' "$reqs" > "$venv/requirements.txt"
-    "$venv/bin/python" -m pip --disable-pip-version-check -q install -r "$venv/requirements.txt"
+    # (pip's one-line notes about this machine's local index folders are dropped, not errors)
+    "$venv/bin/python" -m pip --disable-pip-version-check -q install -r "$venv/requirements.txt" \
+      2>&1 | { grep -v "is ignored: it is neither a file nor a directory" || true; }
     echo "$want" > "$venv/.rx150-compat"
   fi
   built=$(date +%s)
