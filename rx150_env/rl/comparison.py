@@ -314,5 +314,6 @@ def load_run_policy(
     nominal: bool = False,
 ) -> tuple[Any, dict[str, Any]]:
     """A run's policy as ``evaluate_run`` loads it (on-policy or off-policy), with its config:
-    ``(policy, cfg)``; ``cfg["env_id"]``/``cfg["env_kwargs"]`` build the env it runs on."""
-    return _load_policy(Path(run_dir), trust_pickle, env_kwargs, nominal)
+    ``(policy, cfg)``; ``cfg["env_id"]``/``cfg["env_kwargs"]`` build the env it runs on.
+    ``run_dir`` may be a shipped policy's name (``rx150_env.rl.pretrained.load_policy``)."""
+    return load_policy(run_dir, env_kwargs=env_kwargs, nominal=nominal, trust_pickle=trust_pickle)
