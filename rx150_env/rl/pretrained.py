@@ -54,16 +54,18 @@ def shipped_policies() -> tuple[str, ...]:
 def resolve_run(run: str | Path) -> Path:
     """A run folder from a path or a shipped policy's name.
 
-    An existing folder is returned as it is; otherwise ``run`` must be the name of a shipped
-    policy (``shipped_policies()``).
+    An existing folder, or any path of more than one part (``runs/x``, ``/tmp/x``), is
+    returned as it is (``load_policy`` then names what is missing there); a single name must
+    be a folder here or a shipped policy (``shipped_policies()``).
 
     Raises:
-        LoadError: neither an existing folder nor a shipped name (the message lists the names).
+        LoadError: a single name that is neither a folder here nor a shipped policy (the
+            message lists the shipped names).
     """
     path = Path(run)
-    if path.is_dir():
-        return path
     name = str(run)
+    if path.is_dir() or len(path.parts) != 1 or path.is_absolute():
+        return path  # a path: the run loader names what is missing there
     if name in shipped_policies():
         return pretrained_dir() / name
     if path.exists():

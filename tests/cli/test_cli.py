@@ -424,7 +424,7 @@ CLI_ERRORS = {
     ),
     "train-out-is-a-file": (["train", "--config", REACH_CONFIG, "--out", "{file}"], ["is a file"]),
     "train-resume-missing": (["train", "--resume", "{tmp}/none"], ["config.yaml is missing"]),
-    "evaluate-missing-run": (["evaluate", "{tmp}/none"], ["neither a run folder nor a shipped"]),
+    "evaluate-missing-run": (["evaluate", "{tmp}/none"], ["model.zip is missing"]),
     "evaluate-zero-episodes": (["evaluate", "{tmp}", "--episodes", "0"], ["episodes"]),
     "evaluate-negative-seed": (["evaluate", "{tmp}", "--seed", "-1"], ["seed", "-1"]),
     "convert-nothing-to-convert": (["convert", "{tmp}", "--trust-pickle"], ["no vecnormalize.pkl"]),
