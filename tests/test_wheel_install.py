@@ -13,8 +13,10 @@ Everything then runs from a folder outside the repository with a clean environme
 * ``rx150 evaluate ppo_reach_relative`` (a shipped policy by name) and its Python equivalents,
   ``evaluate_run("ppo_reach_relative")`` and ``load_policy``.
 
-It needs pip to reach the package index (or its cache) and takes minutes (the venv, torch and
-the rest: about 2 min warm), so it runs with ``RX150_RUN_SLOW=1`` (``make test`` sets it).
+It needs pip to reach the package index (or its cache) and takes minutes, so it runs with
+``RX150_RUN_SLOW=1`` (``make test`` sets it). Measured on the shared 2-core machine at a load
+average of 11-20, pip's cache warm: 10 min 12 s, of which 8 min 2 s to build the wheel and
+install it with torch and its extras, 2 min 10 s for the checks.
 """
 
 from __future__ import annotations
