@@ -7,7 +7,7 @@
 # (Stable-Baselines3) skip there and run in .venv. Warm (the venv's stamp matches), a pair costs
 # only its tests. Measured cold on the shared 2-core machine (load average 11-21): Python 3.11 +
 # MuJoCo 4.0.1 set-up 349 s, tests 493 s; Python 3.13 + MuJoCo 4.2.0 set-up 198 s, tests 398 s
-# (24 min in all, 5 min 18 s of user CPU).
+# (24 min in all, 5 min 18 s of user CPU); warm, the tests alone: 333 s and 266 s.
 #
 #   RX150_COMPAT_PAIRS   pairs to run, "PYTHON:MUJOCO ..." (default "3.11:4.0.1 3.13:4.2.0")
 #   RX150_COMPAT_STRICT  1: a Python that cannot be found fails the job (default: skipped, said)
