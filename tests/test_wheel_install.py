@@ -16,7 +16,8 @@ Everything then runs from a folder outside the repository with a clean environme
 It needs pip to reach the package index (or its cache) and takes minutes, so it runs with
 ``RX150_RUN_SLOW=1`` (``make test`` sets it). Measured on the shared 2-core machine at a load
 average of 11-20, pip's cache warm: 10 min 12 s, of which 8 min 2 s to build the wheel and
-install it with torch and its extras, 2 min 10 s for the checks.
+install it with torch and its extras, 2 min 10 s for the checks; a second run, less loaded:
+3 min 14 s (2 min 37 s set-up).
 """
 
 from __future__ import annotations
