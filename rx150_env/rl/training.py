@@ -93,6 +93,7 @@ __all__ = [
     "is_waypoints",
     "eval_kwargs",
     "curriculum_bound",
+    "check_init_from",
 ]
 
 #: Held-out seeds: EvalCallback during training uses EVAL_SEED_BASE.., the final evaluation
@@ -578,15 +579,20 @@ def _check_out_dir(out: Path) -> None:
         raise ConfigError(f"--out {str(out)!r} is a file, not a folder")
 
 
-def _prepare_new_run(run: Path, overwrite: bool) -> None:
-    """Refuse an existing run folder unless ``overwrite``; then clear it (only if it is a run)."""
+def _prepare_new_run(run: Path, overwrite: bool) -> Path | None:
+    """Refuse an existing run folder unless ``overwrite``; with it, set the earlier run aside.
+
+    Nothing is deleted before its replacement exists: the earlier run is renamed to a hidden
+    sibling (returned), which ``train`` deletes once the new run has saved a model, and puts
+    back if the new run fails before that.
+    """
     if not run.exists():
-        return
+        return None
     if not run.is_dir():
         raise ConfigError(f"run folder {str(run)!r} exists and is a file")
     contents = list(run.iterdir())
     if not contents:
-        return
+        return None
     if not overwrite:
         raise ConfigError(
             f"run folder {str(run)!r} exists; pass --overwrite to replace it, --resume "
@@ -597,7 +603,43 @@ def _prepare_new_run(run: Path, overwrite: bool) -> None:
             f"--overwrite: {str(run)!r} holds files but no {CONFIG_FILE}, so it is not a run "
             "folder; refusing to delete it"
         )
-    shutil.rmtree(run)
+    aside = run.with_name(f".{run.name}.replaced-{new_run_id()[:8]}")
+    run.rename(aside)
+    return aside
+
+
+def _has_saved_model(run: Path) -> bool:
+    """Whether a run folder holds a model to continue from (model.zip or a checkpoint)."""
+    return (run / MODEL_FILE).is_file() or any((run / "checkpoints").glob("model_*_steps.zip"))
+
+
+def check_init_from(init: Path, cfg: dict[str, Any]) -> None:
+    """Refuse, before any folder is made, a run to fine-tune from that does not fit ``cfg``.
+
+    Raises:
+        LoadError: ``init`` is not a training run, or its env or network differs from ``cfg``'s
+            (the message names the field and both values).
+    """
+    for f in (MODEL_FILE, STATS_FILE):
+        if not (init / f).is_file():
+            raise LoadError(f"--init-from {str(init)!r} is not a training run: {f} is missing")
+    if not (init / CONFIG_FILE).is_file():
+        return  # a run of an older version: the weights' shapes are still checked on loading
+    theirs, _ = read_run_config(init)
+    for field, mine, other in (
+        ("env_id", cfg["env_id"], theirs["env_id"]),
+        (
+            "policy_kwargs.net_arch",
+            list(cfg["policy_kwargs"]["net_arch"]),
+            list(theirs["policy_kwargs"]["net_arch"]),
+        ),
+    ):
+        if mine != other:
+            raise LoadError(
+                f"--init-from {str(init)!r}: its {field} is {other!r}, the config's {mine!r}; "
+                f"fine-tuning keeps the network and the observations: set {field}: {other!r} "
+                "in the config"
+            )
 
 
 #: env_kwargs that may name a file: the run's config.yaml embeds the file's content instead.
@@ -671,30 +713,50 @@ def train(
     cfg = validate_config(cfg)
     init = None if init_from is None else Path(init_from)
     if init is not None:
-        for f in (MODEL_FILE, STATS_FILE):
-            if not (init / f).is_file():
-                raise LoadError(f"--init-from {str(init)!r} is not a training run: {f} is missing")
+        check_init_from(init, cfg)
     out = Path(out_dir)
     _check_out_dir(out)
     run = out / cfg["name"]
-    _prepare_new_run(run, overwrite)
-    cfg = embed_inputs(cfg)
-    run_id = new_run_id()
-    run.mkdir(parents=True, exist_ok=True)
-    write_atomic(run / CONFIG_FILE, yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
-    if init is not None:
-        write_json(run / FINETUNE_FILE, {"init_from": str(init)})
-    return _learn(
-        run,
-        cfg,
-        run_id,
-        None,
-        progress_bar,
-        verbose,
-        init_from=init,
-        on_evaluation=on_evaluation,
-        physics_threads=physics_threads,
-    )
+    cfg = embed_inputs(cfg)  # reads the input files before anything is moved
+    aside = _prepare_new_run(run, overwrite)
+    read_from = init
+    if init is not None and aside is not None and init.resolve() == run.resolve():
+        read_from = aside  # fine-tuning the run that --overwrite replaces: read it where it is
+    try:
+        run_id = new_run_id()
+        run.mkdir(parents=True, exist_ok=True)
+        write_atomic(run / CONFIG_FILE, yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
+        if init is not None:
+            write_json(run / FINETUNE_FILE, {"init_from": str(init)})
+        result = _learn(
+            run,
+            cfg,
+            run_id,
+            None,
+            progress_bar,
+            verbose,
+            init_from=read_from,
+            on_evaluation=on_evaluation,
+            physics_threads=physics_threads,
+        )
+    except TrainingInterrupted:  # saved, resumable: it replaces the earlier run
+        _drop(aside)
+        raise
+    except BaseException:
+        if _has_saved_model(run):
+            _drop(aside)  # a checkpoint exists: the new run can be resumed
+        else:  # nothing of the new run to keep: leave the folder as it was
+            shutil.rmtree(run, ignore_errors=True)
+            if aside is not None:
+                aside.rename(run)
+        raise
+    _drop(aside)
+    return result
+
+
+def _drop(aside: Path | None) -> None:
+    if aside is not None:
+        shutil.rmtree(aside, ignore_errors=True)
 
 
 def resume(
@@ -847,7 +909,16 @@ def _learn(
                 **p,
             )
             if init_from is not None:
-                model.set_parameters(str(init_from / MODEL_FILE), exact_match=True, device="cpu")
+                try:
+                    model.set_parameters(
+                        str(init_from / MODEL_FILE), exact_match=True, device="cpu"
+                    )
+                except (RuntimeError, ValueError, KeyError) as exc:
+                    line = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+                    raise LoadError(
+                        f"--init-from {str(init_from)!r}: its weights do not fit the config's "
+                        f"network ({line})"
+                    ) from None
         else:
             model_path, stats_path, trust_pickle = resume_from
             if stats_path.is_file():
