@@ -123,6 +123,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     else:
         print(sweep.table_markdown(table), end="")
         print(f"sweep written to {args.out} (table.md, table.json)")
+    if table["failed"]:
+        import sys
+
+        print(
+            f"rx150 sweep: {len(table['failed'])} of {len(table['trials'])} trial(s) failed: "
+            f"{', '.join(table['failed'])} (why: the note column of {args.out}/table.md)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -444,8 +453,10 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument(
         "--env-kwargs",
         nargs="+",
+        action="extend",
         metavar="KEY=VALUE",
-        help="replace env keywords of the run (values are YAML scalars), e.g. randomize=default",
+        help="replace env keywords of the run (values are YAML scalars), e.g. randomize=default; "
+        "repeating the flag adds keywords (a keyword given twice is refused)",
     )
     p.add_argument(
         "--video", action="store_true", help="also render evaluate.mp4 (or .gif) into --out"

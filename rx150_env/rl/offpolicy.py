@@ -585,6 +585,38 @@ class ActorPolicy:
         self.run_id = header.get("run_id")
         self.header = header
         self.model = self
+        self.path = path
+        self._check_layers()
+
+    def _check_layers(self) -> None:
+        """Each layer's shapes follow the previous one's, the normalisation fits the first."""
+        for i, (w, b) in enumerate(self.weights):
+            if w.ndim != 2 or b.shape != (w.shape[0],):
+                raise ConfigError(f"{self.path}: w{i} {w.shape} and b{i} {b.shape} do not fit")
+            if i and w.shape[1] != self.weights[i - 1][0].shape[0]:
+                raise ConfigError(
+                    f"{self.path}: w{i} takes {w.shape[1]} inputs; w{i - 1} gives "
+                    f"{self.weights[i - 1][0].shape[0]}"
+                )
+        if self.mean is not None and (self.std is None or self.mean.shape != self.std.shape):
+            raise ConfigError(f"{self.path}: obs_mean and obs_std must have one shape")
+        if self.std is not None and not np.all(self.std > 0):
+            raise ConfigError(f"{self.path}: obs_std must be > 0")
+
+    def _check_yaw_index(self, width: int) -> None:
+        index = self.header.get("yaw_index")
+        ok = (
+            isinstance(index, list)
+            and len(index) == 3
+            and all(isinstance(i, int) and not isinstance(i, bool) for i in index)
+            and 0 <= index[0] <= width - 4
+            and all(0 <= i < width for i in index[1:])
+        )
+        if not ok:
+            raise ConfigError(
+                f"{self.path}: header yaw_index must be 3 indices of the {width}-wide "
+                f"observation (the first at most {width - 4}); got {index!r}"
+            )
 
     def act(self, obs: dict[str, NDArray]) -> NDArray:
         """Deterministic actions (n, a) for a batch of Dict observations (n, ...)."""
@@ -593,6 +625,11 @@ class ActorPolicy:
             axis=1,
         )
         if self.mean is not None:
+            if self.mean.shape != (x.shape[1],):
+                raise ConfigError(
+                    f"{self.path}: obs_mean has shape {self.mean.shape}; the observation "
+                    f"gives {x.shape[1]} values"
+                )
             x = (x - self.mean) / self.std
         scale = self.header.get("goal_delta_scale")
         if scale:
@@ -602,8 +639,14 @@ class ActorPolicy:
             x = np.concatenate([x, delta.reshape(len(x), -1) / scale], axis=1)
         if self.header.get("yaw_index") is not None:
             flat = np.asarray(obs["observation"], np.float64).reshape(len(x), -1)
+            self._check_yaw_index(flat.shape[1])
             x = np.concatenate(
                 [x, grasp_yaw_features(flat, tuple(self.header["yaw_index"]), np)], 1
+            )
+        if x.shape[1] != self.weights[0][0].shape[1]:
+            raise ConfigError(
+                f"{self.path}: its first layer takes {self.weights[0][0].shape[1]} inputs; the "
+                f"env's observation gives {x.shape[1]} (an actor of another env or layout?)"
             )
         for i, (w, b) in enumerate(self.weights):
             x = x @ w.T + b

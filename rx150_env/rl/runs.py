@@ -21,6 +21,7 @@ Loading is safe by construction:
 from __future__ import annotations
 
 import json
+import math
 import pickle
 import re
 import uuid
@@ -171,7 +172,36 @@ def _set_rms(rms: Any, arrays: dict[str, np.ndarray], prefix: str, path: Path) -
                 f"{path}: {key} must be finite float64 of shape {want} (the env's observation "
                 f"space); got {value.dtype} {value.shape}"
             )
+        if field in ("var", "count") and np.any(value < 0):
+            raise LoadError(f"{path}: {key} must be >= 0 (a {field}); got {float(np.min(value))}")
         setattr(rms, field, value.copy() if value.ndim else float(value))
+
+
+#: The statistics' settings and their allowed ranges (low, high, low excluded).
+_STATS_SETTINGS = {
+    "clip_obs": (0.0, 1e6, True),
+    "clip_reward": (0.0, 1e6, True),
+    "gamma": (0.0, 1.0, False),
+    "epsilon": (0.0, 1.0, True),
+}
+
+
+def _check_settings(meta: dict[str, Any], path: Path) -> None:
+    for key, (low, high, low_open) in _STATS_SETTINGS.items():
+        value = meta.get(key)
+        ok = (
+            isinstance(value, (int, float))
+            and not isinstance(value, bool)
+            and math.isfinite(value)
+            and (value > low if low_open else value >= low)
+            and value <= high
+        )
+        if not ok:
+            bracket = "(" if low_open else "["
+            raise LoadError(f"{path}: {key} must be in {bracket}{low:g}, {high:g}]; got {value!r}")
+    for key in ("norm_obs", "norm_reward"):
+        if not isinstance(meta.get(key), bool):
+            raise LoadError(f"{path}: {key} must be true or false; got {meta.get(key)!r}")
 
 
 def load_normalization(path: str | Path, venv: Any) -> Any:
@@ -185,6 +215,7 @@ def load_normalization(path: str | Path, venv: Any) -> Any:
 
     path = Path(path)
     meta, arrays = _read_npz(path)
+    _check_settings(meta, path)
     try:
         vn = VecNormalize(
             venv,

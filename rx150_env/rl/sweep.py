@@ -31,6 +31,7 @@ import json
 import math
 import os
 import shutil
+import socket
 import sys
 import time
 from dataclasses import dataclass
@@ -56,6 +57,8 @@ __all__ = [
     "OWNER",
     "SweepSpec",
     "SweepInterrupted",
+    "FAILED",
+    "RAY_CONNECT_TIMEOUT_S",
     "parse_set",
     "parse_seeds",
     "build_spec",
@@ -75,6 +78,10 @@ MAX_SPEC_BYTES = 4 * 1024 * 1024
 
 #: Table statuses of trials that a ``--resume`` runs (again).
 UNFINISHED = ("interrupted", "not run")
+#: Table statuses of trials that failed: the sweep exits non-zero and names them.
+FAILED = ("error", "diverged")
+#: Seconds to wait for a ``--address`` to answer before refusing it.
+RAY_CONNECT_TIMEOUT_S = 10.0
 
 
 class SweepInterrupted(RX150Error):
@@ -214,7 +221,7 @@ def build_spec(
     """
     from rx150_env.rl.training import validate_config
 
-    base = validate_config(config)
+    base = resolve_inputs(validate_config(config))
     for key in grid:
         if key in ("seed", "name"):
             raise ConfigError(f"--set {key}: the sweep sets '{key}' itself (use --seeds)")
@@ -248,6 +255,37 @@ def build_spec(
     return SweepSpec(
         spec["config"], spec["grid"], list(seeds), int(episodes), spec["trials"], spec["settings"]
     )
+
+
+#: env keywords that may name a file of their own (besides ``training.FILE_KWARGS``, embedded).
+PATH_KWARGS = ("mission", "xml_file", "scene")
+
+
+def resolve_inputs(cfg: dict[str, Any]) -> dict[str, Any]:
+    """``cfg`` with every input file its ``env_kwargs`` name read or made absolute here.
+
+    A trial runs in a Ray worker, whose working folder is not this one (and on a cluster not
+    even this machine's): the recipe and parameter files are embedded (``training.embed_inputs``),
+    and a relative mission, model or scene file becomes an absolute path, checked to exist.
+
+    Raises:
+        LoadError: a named file that cannot be read.
+    """
+    from rx150_env.rl.training import embed_inputs
+
+    cfg = embed_inputs(cfg)
+    kwargs = dict(cfg["env_kwargs"])
+    for key in PATH_KWARGS:
+        value = kwargs.get(key)
+        if not isinstance(value, str) or not value.endswith((".yaml", ".yml", ".xml")):
+            continue  # a built-in name ("seed", "scene"), not a file
+        path = Path(value).expanduser()
+        if not path.is_file():
+            raise LoadError(
+                f"config field 'env_kwargs.{key}': no file {value!r} (from {Path.cwd()})"
+            )
+        kwargs[key] = str(path.resolve())
+    return {**cfg, "env_kwargs": kwargs}
 
 
 def primary_figure(env_id: str) -> tuple[str, str]:
@@ -417,10 +455,71 @@ def _prepare(out: Path, spec: SweepSpec, resume: bool, overwrite: bool) -> None:
         return
     if check_replaceable(out, OWNER, flag="--out", overwrite=overwrite):
         shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
+    _make_folder(out)
     # The marker first: a sweep interrupted at any point is recognised as one by --resume.
     write_json(out / OUTPUT_MARKER, {"written_by": OWNER})
     write_json(out / SPEC_FILE, spec.to_json())
+
+
+def _make_folder(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(
+            f"--out {str(out)!r}: cannot make the sweep folder there ({exc.strerror or exc})"
+        ) from None
+
+
+def _check_writable(out: Path, resume: bool, overwrite: bool) -> None:
+    """What ``_prepare`` would refuse, refused before Ray starts and before anything is deleted."""
+    if resume:
+        return  # _prepare checks the folder it continues; it deletes nothing
+    check_replaceable(out, OWNER, flag="--out", overwrite=overwrite)
+    parent = next((p for p in out.parents if p.exists()), None)
+    if (
+        parent is not None
+        and not out.exists()
+        and not (parent.is_dir() and os.access(parent, os.W_OK))
+    ):
+        raise ConfigError(
+            f"--out {str(out)!r}: cannot make the sweep folder there ({parent} is not a "
+            "writable folder)"
+        )
+
+
+def check_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """Refuse a ``--address`` where nothing answers within ``timeout_s`` (Ray would wait on).
+
+    ``HOST:PORT`` and ``ray://HOST:PORT`` are tried with a plain TCP connection; ``auto`` (Ray's
+    own discovery) is left to Ray.
+
+    Raises:
+        ConfigError: not ``HOST:PORT``, or nothing listening there.
+    """
+    if address == "auto":
+        return
+    text = address.removeprefix("ray://")
+    host, sep, port = text.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError(f"--address {address!r}: expected HOST:PORT (or ray://HOST:PORT)")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ConfigError(
+            f"--address {address}: no Ray cluster answers there within {timeout_s:g} s ({why}); "
+            "start it with `ray start --head`, or leave --address out for a local Ray"
+        ) from None
+
+
+def _check_schedulable(spec: SweepSpec, cpus: float, where: str) -> None:
+    need = max(t["config"]["torch_threads"] for t in spec.trials.values())
+    if need > cpus:
+        raise ConfigError(
+            f"config field 'torch_threads': each trial asks Ray for {need} CPUs and {where} has "
+            f"{cpus:g}, so no trial could ever start; lower torch_threads to at most {int(cpus)}"
+        )
 
 
 def require_ray() -> None:
@@ -504,11 +603,26 @@ def run_sweep(
     require_ray()
     shown = Path(out)  # as the user gave it, for the printed commands
     out = shown.resolve()
-    _prepare(out, spec, resume, overwrite)
-    todo = [t for t in spec.trials if (_outcome(out, t) or {}).get("status") != "complete"]
-    skipped = len(spec.trials) - len(todo)
-    if todo:
-        _run_trials(out, spec, todo, address, max_concurrent, num_cpus)
+    # Everything that can be refused is refused before an earlier sweep is replaced.
+    _check_writable(out, resume, overwrite)
+    if address is not None:
+        check_address(address)
+    elif num_cpus is not None:
+        _check_schedulable(spec, num_cpus, "the local Ray (--num-cpus)")
+    import ray
+
+    started = _init_ray(address, num_cpus)
+    try:
+        where = "the local Ray" if address is None else f"the cluster at {address}"
+        _check_schedulable(spec, float(ray.cluster_resources().get("CPU", 0.0)), where)
+        _prepare(out, spec, resume, overwrite)
+        todo = [t for t in spec.trials if (_outcome(out, t) or {}).get("status") != "complete"]
+        skipped = len(spec.trials) - len(todo)
+        if todo:
+            _run_trials(out, spec, todo, max_concurrent)
+    finally:
+        if started:
+            ray.shutdown()
     table = sweep_table(out, shown=shown)
     table["resumed"] = {"skipped_complete": skipped, "ran": len(todo)} if resume else None
     write_json(out / "table.json", table)
@@ -519,59 +633,47 @@ def run_sweep(
     return table
 
 
-def _run_trials(
-    out: Path,
-    spec: SweepSpec,
-    todo: list[str],
-    address: str | None,
-    max_concurrent: int | None,
-    num_cpus: int | None,
-) -> None:
-    import ray
+def _run_trials(out: Path, spec: SweepSpec, todo: list[str], max_concurrent: int | None) -> None:
+    """Run ``todo`` on the Ray this process is connected to (``_init_ray``)."""
     from ray import tune
 
-    started = _init_ray(address, num_cpus)
-    try:
-        cpus = max(t["config"]["torch_threads"] for t in spec.trials.values())
-        tune_dir = out / "tune"
-        tune_dir.mkdir(exist_ok=True)
-        run_name = f"run{sum(1 for _ in tune_dir.iterdir())}"
-        tuner = tune.Tuner(
-            tune.with_resources(_trial, {"cpu": cpus}),
-            param_space={"trial": tune.grid_search(todo), "sweep_dir": str(out)},
-            tune_config=tune.TuneConfig(max_concurrent_trials=max_concurrent),
-            run_config=tune.RunConfig(
-                name=run_name,
-                storage_path=str(tune_dir),
-                failure_config=tune.FailureConfig(max_failures=0),
-                verbose=0,
-            ),
-        )
-        # Tune prints its banner to stdout even at verbose=0: keep stdout for the table/JSON.
-        with contextlib.redirect_stdout(sys.stderr):
-            results = tuner.fit()
-        for result in results:
-            # A trial stopped before it reported anything has no config here: it stays
-            # without an outcome, and the table calls it interrupted.
-            name = (result.config or {}).get("trial")
-            if name in spec.trials and result.error is not None and _outcome(out, name) is None:
-                # The worker died without writing its outcome (a crash, a lost node).
-                text = " ".join(str(result.error).split())[:500]
-                _write_outcome(
-                    out,
-                    name,
-                    {
-                        "trial": name,
-                        "setting": spec.trials[name]["setting"],
-                        "seed": spec.trials[name]["seed"],
-                        "run": f"runs/{name}",
-                        "status": "error",
-                        "error": f"{type(result.error).__name__}: {text}",
-                    },
-                )
-    finally:
-        if started:
-            ray.shutdown()
+    cpus = max(t["config"]["torch_threads"] for t in spec.trials.values())
+    tune_dir = out / "tune"
+    tune_dir.mkdir(exist_ok=True)
+    run_name = f"run{sum(1 for _ in tune_dir.iterdir())}"
+    tuner = tune.Tuner(
+        tune.with_resources(_trial, {"cpu": cpus}),
+        param_space={"trial": tune.grid_search(todo), "sweep_dir": str(out)},
+        tune_config=tune.TuneConfig(max_concurrent_trials=max_concurrent),
+        run_config=tune.RunConfig(
+            name=run_name,
+            storage_path=str(tune_dir),
+            failure_config=tune.FailureConfig(max_failures=0),
+            verbose=0,
+        ),
+    )
+    # Tune prints its banner to stdout even at verbose=0: keep stdout for the table/JSON.
+    with contextlib.redirect_stdout(sys.stderr):
+        results = tuner.fit()
+    for result in results:
+        # A trial stopped before it reported anything has no config here: it stays
+        # without an outcome, and the table calls it interrupted.
+        name = (result.config or {}).get("trial")
+        if name in spec.trials and result.error is not None and _outcome(out, name) is None:
+            # The worker died without writing its outcome (a crash, a lost node).
+            text = " ".join(str(result.error).split())[:500]
+            _write_outcome(
+                out,
+                name,
+                {
+                    "trial": name,
+                    "setting": spec.trials[name]["setting"],
+                    "seed": spec.trials[name]["seed"],
+                    "run": f"runs/{name}",
+                    "status": "error",
+                    "error": f"{type(result.error).__name__}: {text}",
+                },
+            )
 
 
 def _spread(values: list[float]) -> dict[str, Any]:
@@ -644,6 +746,7 @@ def sweep_table(out: str | Path, shown: str | Path | None = None) -> dict[str, A
         "env_id": env_id,
         "figure": figure,
         "mode": mode,
+        "failed": [r["trial"] for r in rows if r["status"] in FAILED],
         "episodes": spec["episodes"],
         "grid": spec["grid"],
         "seeds": spec["seeds"],
@@ -682,9 +785,9 @@ def table_markdown(table: dict[str, Any]) -> str:
         f"{table['episodes']} held-out episodes per trial; mean ± sample SD over the complete "
         "seeds, and their range.",
         "",
-        "| setting | "
-        + " | ".join(f"`{k}`" for k in keys)
-        + f" | complete | {fig} mean ± sd | range |"
+        "| setting |"
+        + "".join(f" `{k}` |" for k in keys)
+        + f" complete | {fig} mean ± sd | range |"
         + (f" {extra} mean ± sd |" if extra else "")
         + " wall s / trial |",
         "|---|" + "---|" * len(keys) + "---|---|---|" + ("---|" if extra else "") + "---|",
@@ -695,9 +798,9 @@ def table_markdown(table: dict[str, Any]) -> str:
         rng = "-" if f["min"] is None else f"{_fmt(f['min'], fig)} - {_fmt(f['max'], fig)}"
         wall = "-" if s["wall_s"]["mean"] is None else f"{s['wall_s']['mean']:.0f}"
         lines.append(
-            f"| {s['setting']} | "
-            + " | ".join(str(s["values"][k]) for k in keys)
-            + f" | {s['complete']}/{s['trials']} | {_fmt(f['mean'], fig)} ± {sd} | {rng} |"
+            f"| {s['setting']} |"
+            + "".join(f" {s['values'][k]} |" for k in keys)
+            + f" {s['complete']}/{s['trials']} | {_fmt(f['mean'], fig)} ± {sd} | {rng} |"
             + (f" {_pm(s['figures'][extra], extra)} |" if extra else "")
             + f" {wall} |"
         )
@@ -717,6 +820,12 @@ def table_markdown(table: dict[str, Any]) -> str:
             + (f" {_fmt(figs.get(extra), extra)} |" if extra else "")
             + f" {wall} | {note} |"
         )
+    failed = table.get("failed") or []
+    if failed:
+        lines += [
+            "",
+            f"**{len(failed)} trial(s) failed** (the note says why): {', '.join(failed)}.",
+        ]
     if table["best"] is not None:
         lines += ["", f"Best run: `{table['best']['run']}`: `{table['best']['evaluate']}`."]
     return "\n".join(lines) + "\n"

@@ -111,8 +111,8 @@ def test_build_spec_names_and_validates_every_trial() -> None:
 
 
 def test_best_run_ties_go_to_the_next_figure() -> None:
-    names = ("success_rate", "success_rate_10mm", "mean_final_distance_m")
-    near = {"success_rate": 0.0, "success_rate_10mm": 0.0, "mean_final_distance_m": 0.10}
+    names = ("success_rate", "within_10mm_rate", "mean_final_distance_m")
+    near = {"success_rate": 0.0, "within_10mm_rate": 0.0, "mean_final_distance_m": 0.10}
     far = {**near, "mean_final_distance_m": 0.15}
     good = {**far, "success_rate": 0.5}
     assert sweep._rank(near, names) > sweep._rank(far, names)
@@ -288,3 +288,31 @@ def test_interrupted_sweep_resumes_where_it_stopped(
     assert first.read_text() == done
     cfg = yaml.safe_load((out / "runs" / "tiny_s0_seed0" / "config.yaml").read_text())
     assert cfg["run_id"] == run_id
+
+
+def test_a_failed_trial_makes_the_sweep_exit_non_zero_and_relative_inputs_reach_ray(
+    local_ray, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    """A model_params file named relative to where the sweep starts trains in every trial (a
+    Ray worker runs elsewhere); the diverging setting fails, and the command says which and
+    exits 1 (issue 30 §2)."""
+    from rx150_env.sim.params import ModelParams, save_params
+
+    save_params(tmp_path / "params.yaml", ModelParams.nominal().replace(delay=0.01))
+    base = {
+        **TINY,
+        "env_kwargs": {"model_params": "params.yaml"},
+        "ppo": {**TINY["ppo"], "learning_rate": 1.0, "lr_schedule": "constant", "n_epochs": 100},
+    }
+    (tmp_path / "tiny.yaml").write_text(yaml.safe_dump(base))
+    monkeypatch.chdir(tmp_path)
+    args = ["sweep", "tiny.yaml", "--set", "ppo.ent_coef=0.0,1e6", "--seeds", "0"]
+    assert main([*args, "--out", "sw", "--episodes", "2", "--max-concurrent", "2"]) == 1
+    err = capsys.readouterr().err
+    assert "1 of 2 trial(s) failed: tiny_s1_seed0" in err
+    table = json.loads((tmp_path / "sw" / "table.json").read_text())
+    assert {r["trial"]: r["status"] for r in table["trials"]} == {
+        "tiny_s0_seed0": "complete",
+        "tiny_s1_seed0": "diverged",
+    }
+    assert table["failed"] == ["tiny_s1_seed0"]
