@@ -44,7 +44,7 @@ TASKS: Mapping[str, tuple[str, ...]] = MappingProxyType(
         ),
         "reach": (
             "success_rate",
-            "success_rate_10mm",
+            "within_10mm_rate",
             "mean_final_distance_m",
             "median_final_distance_m",
         ),

@@ -82,6 +82,9 @@ def _cmd_score(args: argparse.Namespace) -> int:
         mission=mission,
         tolerance_m=args.tolerance,
         table=SEED_DH if args.table == "seed" else RX150_DH,
+        # --end mission is the report's score (as the env's default score_window); any other
+        # --end scores the whole window window_log cut (score_window="episode" in the env).
+        window="mission" if end == "mission" else "episode",
     )
     result = {"log": str(args.log), "mission": args.mission, **score.to_dict()}
     if args.out:
@@ -298,7 +301,9 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         "--end",
         default="mission",
         help="score up to here: s after the log's start, 'mission' (default: --start + the "
-        "mission's duration) or 'log' (every sample to the log's end)",
+        "mission's duration, the report's score, as the Waypoints env's default "
+        "score_window='mission') or 'log' (every sample to the log's end, as "
+        "score_window='episode'); the sample at the window's edges is interpolated",
     )
     p.add_argument("--tolerance", type=float, default=0.005, help="waypoint tolerance (m)")
     p.add_argument("--table", default="rx150", choices=["rx150", "seed"], help="DH table")

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.arm.kinematics import RX150_DH, DHTable, as_joint_array, ee_position
 from rx150_env.arm.trajectory import CubicTrajectory
-from rx150_env.errors import ConfigError, check_number
+from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.missions.mission import Mission
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "LAG_RANGE_S",
     "LAG_RESOLUTION_S",
     "NO_LAG",
+    "SCORE_WINDOWS",
 ]
 
 #: A waypoint counts as reached when the end effector is this close at the waypoint's time.
@@ -192,14 +193,36 @@ def estimate_lag(times: NDArray, measured: NDArray, mission: Mission) -> float:
     return n_best / _LATTICE_PER_S
 
 
+#: What a score covers: ``"mission"`` (the report's score: 0 to the mission's last waypoint,
+#: the end sample interpolated there) or ``"episode"`` (every sample given, e.g. the settle the
+#: env runs after the mission too). ``rx150 score`` (``--end mission``/``log``) and the
+#: Waypoints env (``score_window=``) take the same two.
+SCORE_WINDOWS = ("mission", "episode")
+
+
+def _cut_at(t: NDArray, q: NDArray, end: float) -> tuple[NDArray, NDArray]:
+    """Samples up to ``end``, with one interpolated at ``end`` when none lies exactly there."""
+    inside = t < end
+    if np.any(t == end):
+        inside |= t == end
+        return t[inside], q[inside]
+    at_end = np.array([np.interp(end, t, q[:, j]) for j in range(q.shape[1])])
+    return np.append(t[inside], end), np.vstack([q[inside], at_end])
+
+
 def score_episode(
     times: ArrayLike,
     joints: ArrayLike,
     mission: Mission,
     tolerance_m: float = WAYPOINT_TOLERANCE_M,
     table: DHTable = RX150_DH,
+    window: str = "mission",
 ) -> EpisodeScore:
     """Score logged joint angles against a mission.
+
+    The report's score (``window="mission"``) covers the mission from its start to its last
+    waypoint; ``window="episode"`` scores every sample given (the env's settle after the
+    mission too). The waypoint errors and the lag do not depend on the window.
 
     Args:
         times: (N,) sample times (s) since the mission start, increasing.
@@ -207,12 +230,14 @@ def score_episode(
         mission: The mission that was flown.
         tolerance_m: Waypoint tolerance (m).
         table: DH table for FK (``RX150_DH``, or ``SEED_DH`` to score as the report did).
+        window: ``"mission"`` or ``"episode"`` (``SCORE_WINDOWS``).
 
     Raises:
         ConfigError (a ValueError): mismatched or non-finite inputs, fewer than 2 samples, or
             a log that does not cover the mission.
     """
     tolerance_m = check_number(tolerance_m, "tolerance_m", 0.0, low_open=True, unit="m")
+    window = check_choice(window, "window", SCORE_WINDOWS)
     t = np.asarray(times, dtype=np.float64)
     q = as_joint_array(joints, "joints")
     if t.ndim != 1 or q.shape != (t.size, 5) or t.size < 2:
@@ -226,6 +251,8 @@ def score_episode(
             f"the log covers t = {t[0]:.3f}..{t[-1]:.3f} s but the mission needs "
             f"0..{mission.duration} s"
         )
+    if window == "mission" and t[-1] > mission.duration:
+        t, q = _cut_at(t, q, float(mission.duration))
     measured = ee_position(q, table)
     planned = mission.reference(t)[0]
     err = np.linalg.norm(measured - planned, axis=1)
@@ -291,11 +318,21 @@ def window_log(
     else:
         end_rel = check_number(end, "--end", start, low_open=True, unit="s") - start
     t_log = t_all - t_all[0] - start
+    if t_log[-1] <= 0.0:
+        raise ConfigError(
+            f"--start {start:g} s: the log ends {float(t_all[-1] - t_all[0]):.3f} s after its start"
+        )
+    # A wall-clock log has no sample exactly at the window's edges: interpolate one there, as
+    # the scorer does inside the window.
+    if not np.any(t_log == 0.0):
+        i = int(np.searchsorted(t_log, 0.0))
+        at_start = np.array([np.interp(0.0, t_log, q_all[:, j]) for j in range(5)])
+        t_log = np.insert(t_log, i, 0.0)
+        q_all = np.insert(q_all, i, at_start, axis=0)
     keep = (t_log >= 0.0) & (t_log <= end_rel)
-    past = np.flatnonzero(t_log > end_rel)
-    if past.size:
-        keep[past[0]] = True
     t, q = t_log[keep], q_all[keep]
+    if math.isfinite(end_rel) and t_log[-1] > end_rel and not np.any(t == end_rel):
+        t, q = _cut_at(t_log[t_log >= 0.0], q_all[t_log >= 0.0], end_rel)
     hints: list[str] = []
     if t.size >= 2:
         after = t_log >= 0.0

@@ -307,12 +307,12 @@ def _print_table(env_id: str, rows: dict[str, dict[str, Any]], n: int, first: in
             )
     else:
         print(
-            f"{'policy':<10} {'episodes':>8} {'success@5mm':>11} {'success@10mm':>12} "
+            f"{'policy':<10} {'episodes':>8} {'success':>11} {'within 10mm':>12} "
             f"{'mean mm':>8} {'median mm':>9}"
         )
         for name, r in rows.items():
             print(
                 f"{name:<10} {r['episodes']:>8} {r['success_rate']:>11.1%} "
-                f"{r['success_rate_10mm']:>12.1%} {1e3 * r['mean_final_distance_m']:>8.2f} "
+                f"{r['within_10mm_rate']:>12.1%} {1e3 * r['mean_final_distance_m']:>8.2f} "
                 f"{1e3 * r['median_final_distance_m']:>9.2f}"
             )

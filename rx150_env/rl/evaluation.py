@@ -173,15 +173,17 @@ def summarize(logs: list[EpisodeLog]) -> dict[str, Any]:
     dists = [log.final_distance for log in logs if log.final_distance is not None]
     if dists:
         d = np.array(dists)
+        # Distance rules other than the task's own success have names of their own.
         out.update(
-            success_rate=float(np.mean(d < 0.005)),
-            success_rate_10mm=float(np.mean(d < 0.010)),
-            success_rate_20mm=float(np.mean(d < 0.020)),  # PickPlace's threshold
+            within_5mm_rate=float(np.mean(d < 0.005)),
+            within_10mm_rate=float(np.mean(d < 0.010)),
+            within_20mm_rate=float(np.mean(d < 0.020)),
             mean_final_distance_m=float(d.mean()),
             median_final_distance_m=float(np.median(d)),
-            misses=[_miss(log) for log in logs if not log.final_distance < 0.005],
+            misses=[_miss(log) for log in logs if not log.success],
         )
-    # The env's own success flag at the last step (its threshold: Reach 5 mm, PickPlace 2 cm).
-    out["is_success_rate"] = float(np.mean([log.success for log in logs]))
+        # Success is the task's success: the env's own flag at the last step (Reach: the
+        # final distance under 5 mm; PickPlace: the cube within 2 cm of its target).
+        out["success_rate"] = float(np.mean([log.success for log in logs]))
     out["mean_return"] = float(np.mean([log.total_reward for log in logs]))
     return out

@@ -27,6 +27,44 @@ def episode():
     return out
 
 
+def test_score_and_the_env_give_one_answer_in_both_windows(episode, tmp_path, capsys):
+    """The report's score (to the mission's end) is the default of both ``rx150 score`` and
+    the env; the whole episode (the settle too) is ``--end log`` and ``score_window="episode"``
+    (issue 30 §3: 0.243 against 0.281 m before)."""
+    env = gym.make("RX150Waypoints-v0", mission="seed", score_window="episode")
+    policy = ScriptedBaseline(env, CONTROLLERS["compensated"])
+    whole = run_episode(env, policy, 0, 0, policy.reset)
+    env.close()
+    np.testing.assert_array_equal(whole.joints, episode.joints)
+    bag = write_bag(from_episode(episode), tmp_path / "seed", fmt="ros2-sqlite3")
+    for end, want in (([], episode.score), (["--end", "log"], whole.score)):
+        assert main(["score", str(bag), "--mission", "seed", *end, "--json"]) == 0
+        got = json.loads(capsys.readouterr().out)
+        for key, value in want.to_dict().items():
+            assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (end, key)
+    assert episode.score.rms_error_m != pytest.approx(whole.score.rms_error_m, rel=1e-6)
+
+
+def test_score_start_interpolates_a_wall_clock_log(episode, tmp_path, capsys):
+    """A log of a real arm has its samples where its clock put them: none at --start nor at
+    the mission's end. The window's edges are interpolated, as the scorer does inside."""
+    log = from_episode(episode)
+    rng = np.random.default_rng(3)
+    lead = 0.4123  # the mission starts this long after the log's first sample
+    t = np.arange(log.time.size) * 0.02 + rng.uniform(-0.004, 0.004, log.time.size)
+    t[0] = 0.0
+    t = np.sort(t)
+    tm = np.clip(t + 0.0031, 0.0, log.time[-1])  # mission times: none at 0 nor at the end
+    wall = np.concatenate([[0.0], lead + tm])  # one sample of the arm at rest first
+    q = np.stack([np.interp(tm, log.time, log.q[:, j]) for j in range(5)], 1)
+    q = np.vstack([log.q[:1], q])
+    bag = write_bag(type(log)(wall, q), tmp_path / "wall.bag", fmt="ros1")
+    assert main(["score", str(bag), "--mission", "seed", "--start", str(lead), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["rms_error_m"] == pytest.approx(episode.score.rms_error_m, rel=0.05)
+    assert got["waypoints_reached"] == episode.score.waypoints_reached
+
+
 def test_score_of_a_bag_of_the_seed_mission_is_the_episode_score(episode, tmp_path, capsys):
     log = from_episode(episode)
     np.testing.assert_array_equal(log.q, episode.joints)
@@ -39,8 +77,6 @@ def test_score_of_a_bag_of_the_seed_mission_is_the_episode_score(episode, tmp_pa
                 str(bag),
                 "--mission",
                 "seed",
-                "--end",
-                "log",
                 "--json",
                 "--out",
                 str(tmp_path / "out"),

@@ -439,7 +439,7 @@ def test_summarize_reach_logs_is_consistent():
     out = summarize(logs)
     assert out["episodes"] == 6
     assert out["success_rate"] == pytest.approx(np.mean(d < 5 * MM))
-    assert out["success_rate_10mm"] == pytest.approx(np.mean(d < 10 * MM))
+    assert out["within_10mm_rate"] == pytest.approx(np.mean(d < 10 * MM))
     assert out["mean_final_distance_m"] == pytest.approx(d.mean())
     assert out["median_final_distance_m"] == pytest.approx(np.median(d))
     assert out["mean_return"] == pytest.approx(np.mean([log.total_reward for log in logs]))

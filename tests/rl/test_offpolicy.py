@@ -169,8 +169,8 @@ def test_rx150_evaluate_runs_an_actor_run(model, tmp_path) -> None:
     assert result["run_id"] == "rid" and result["env_id"] == PICK
     assert result["results"]["ppo"]["episodes"] == 2
     # The baseline of a Cartesian run is the Cartesian expert: it places the cube.
-    assert result["results"]["baseline"]["is_success_rate"] == 1.0
-    assert result["results"]["baseline"]["success_rate_20mm"] == 1.0
+    assert result["results"]["baseline"]["success_rate"] == 1.0
+    assert result["results"]["baseline"]["within_20mm_rate"] == 1.0
 
 
 def test_normalised_actor_with_goal_and_yaw_features(tmp_path) -> None:

@@ -236,7 +236,7 @@ def test_reload_and_evaluate_against_the_baseline(reach_run, tmp_path):
         row = on_disk["results"][name]
         assert row["episodes"] == 3
         assert 0 <= row["success_rate"] <= 1
-        assert 0 <= row["success_rate_10mm"] <= 1
+        assert 0 <= row["within_10mm_rate"] <= 1
         assert row["mean_final_distance_m"] >= 0
     assert not (run / "evaluate.json").exists()  # --out was honoured
 

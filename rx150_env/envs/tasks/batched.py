@@ -351,6 +351,7 @@ class BatchWaypointsTask(BatchTask):
             joints=self.joint_log[world, : k + 1],
             mission=self.missions[slot],
             tolerance_m=t.waypoint_tolerance,
+            window=t.config.score_window,
         )
         return {"episode_score": score.to_dict(), "is_success": score.success}
 

@@ -17,9 +17,14 @@ from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
 from rx150_env.envs.tasks.base import SCALAR, Ops, StepResult, Task
-from rx150_env.errors import ConfigError, check_number
+from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.missions.mission import Mission, load_mission, random_mission
-from rx150_env.missions.scoring import WAYPOINT_TOLERANCE_M, EpisodeScore, score_episode
+from rx150_env.missions.scoring import (
+    SCORE_WINDOWS,
+    WAYPOINT_TOLERANCE_M,
+    EpisodeScore,
+    score_episode,
+)
 
 __all__ = [
     "WaypointsConfig",
@@ -101,6 +106,9 @@ class WaypointsConfig:
     termination_error: float = 0.0
     termination_penalty: float = 0.0
     reference_init: float = 0.0
+    #: What ``episode_score`` covers (``scoring.SCORE_WINDOWS``): the mission (default, the
+    #: report's score, as ``rx150 score``) or the whole episode (the settle too).
+    score_window: str = "mission"
 
     #: field -> (low, high, low_open, unit)
     RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
@@ -124,6 +132,7 @@ class WaypointsConfig:
         for name, (low, high, low_open, unit) in self.RANGES.items():
             value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
             object.__setattr__(self, name, value)
+        check_choice(self.score_window, "score_window", SCORE_WINDOWS)
 
 
 def tracking_distance(ee: Any, ref: Any, ops: Ops) -> Any:
@@ -398,7 +407,11 @@ class WaypointsTask(Task):
             info["is_success"] = False
         elif truncated:
             self.score = score_episode(
-                self.times[: k + 1], self.joint_log[: k + 1], self.mission, self.waypoint_tolerance
+                self.times[: k + 1],
+                self.joint_log[: k + 1],
+                self.mission,
+                self.waypoint_tolerance,
+                window=self.config.score_window,
             )
             info["episode_score"] = self.score.to_dict()
             info["is_success"] = self.score.success
@@ -546,6 +559,7 @@ class RX150WaypointsEnv(RX150Env):
     | termination_error, termination_penalty | 0 (off), 0 | early termination bound (m) and its penalty |
     | reference_init | 0 | probability of a reference state initialisation per reset |
     | joint_reference | False | observe the joint-space reference blocks |
+    | score_window | ``"mission"`` | what ``info["episode_score"]`` covers: ``"mission"`` (to the last waypoint: the report's score, as ``rx150 score``) or ``"episode"`` (the settle too, as ``rx150 score --end log``) |
     | failure_penalty | 100 | paid on a physics error: more than the rest of a typical episode costs, so breaking the simulation never pays |
     | action_mode, max_delta | ``"absolute"``, 0.05 | see Action space |
     | xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name | scene.xml, 10, ..., None, 480, 480, None | as Gymnasium's MuJoCo v5 envs |
@@ -582,6 +596,7 @@ class RX150WaypointsEnv(RX150Env):
         termination_penalty: float = 0.0,
         reference_init: float = 0.0,
         joint_reference: bool = False,
+        score_window: str = "mission",
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
@@ -606,6 +621,7 @@ class RX150WaypointsEnv(RX150Env):
                     termination_error=termination_error,
                     termination_penalty=termination_penalty,
                     reference_init=reference_init,
+                    score_window=score_window,
                 ),
                 joint_reference=joint_reference,
             ),

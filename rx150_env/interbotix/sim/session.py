@@ -298,7 +298,8 @@ class SimSession:
         raise ConfigError(
             f"robot_model {robot_model!r} is not simulated; simulated models: {SIMULATED_MODELS}. "
             "To run a script written for another arm on the RX150, pass --as-model rx150 "
-            "(or SimOptions(as_model='rx150'))."
+            "before the script (rx150 run-script --as-model rx150 SCRIPT [ARGS ...]: what "
+            "follows the script is the script's own), or SimOptions(as_model='rx150')."
         )
 
     def driver(self, robot_model: str, robot_name: str | None = None) -> Any:
