@@ -14,7 +14,9 @@ from interbotix_xs_modules.arm import InterbotixManipulatorXS
 def main():
     bot = InterbotixManipulatorXS("rx150", "arm", "gripper", moving_time=1.5, accel_time=0.3)
     bot.arm.go_to_home_pose()
-    ok = bot.arm.set_joint_positions([-1.0, 0.5, 0.5, 0.0, -0.5])
+    # Every pose keeps the gripper well above the floor (the arm stands on it): rx150
+    # run-script reports a link touching the floor or a joint short of its goal.
+    ok = bot.arm.set_joint_positions([-1.0, 0.0, 0.3, 0.0, -0.3])
     print("set_joint_positions:", ok)
     bot.arm.set_single_joint_position("wrist_angle", 0.8)
     bot.arm.set_single_joint_position("waist", 1.0, 2.0, 0.5)  # 2.0 s from now on

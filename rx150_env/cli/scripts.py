@@ -46,6 +46,12 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--force-sim", action="store_true", help="run even if real ROS is importable")
     p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 3 when the arm touched the floor or the desk or a joint missed a goal "
+        "(reported in the summary and the --log folder's checks.json either way)",
+    )
+    p.add_argument(
         "--params", metavar="P", help="identified parameters (rx150 sysid's params.yaml)"
     )
     p.add_argument(
@@ -91,10 +97,25 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _option_strings() -> frozenset[str]:
+def _option_strings(flags_only: bool = False) -> frozenset[str]:
     p = argparse.ArgumentParser(add_help=False)
     _run_script_options(p)
-    return frozenset(s for a in p._actions for s in a.option_strings)
+    return frozenset(
+        s for a in p._actions for s in a.option_strings if not flags_only or a.nargs == 0
+    )
+
+
+def _ours_after_script(argv: list[str]) -> list[str]:
+    """The run-script options (with their values) among the script's arguments."""
+    out: list[str] = []
+    for i, arg in enumerate(argv):
+        name = arg.split("=")[0]
+        if name in _OPTION_STRINGS:
+            out.append(arg)
+            takes = name not in _FLAG_STRINGS and "=" not in arg
+            if takes and i + 1 < len(argv) and not argv[i + 1].startswith("-"):
+                out.append(argv[i + 1])
+    return out
 
 
 #: ``run-script --scene`` names -> shipped scenes (``rx150_env.sim.model.SCENES``).
@@ -126,9 +147,11 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         raise ConfigError("--video writes video.mp4 into the log folder: give --log DIR too")
     ours = sorted({a.split("=")[0] for a in script_argv} & _OPTION_STRINGS)
     if ours:
+        moved = " ".join(_ours_after_script(script_argv))
         print(
-            f"rx150 run-script: note: {', '.join(ours)} after the script reach(es) the script "
-            "untouched; run-script's own options go before the script",
+            f"rx150 run-script: warning: {', '.join(ours)} after the script go(es) to the "
+            "script, not to run-script; run-script's own options go before the script, e.g. "
+            f"rx150 run-script {moved} {args.script} ...",
             file=sys.stderr,
         )
     if args.video:
@@ -181,11 +204,13 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         force_sim=args.force_sim or factory is not None,
         place=None if args.place is None else check_place(args.place, "--place"),
         hard_exit=True,  # a script that will not stop ends with the process, logs kept
+        strict=args.strict,
     )
     return result.exit_code
 
 
 _OPTION_STRINGS = _option_strings()
+_FLAG_STRINGS = _option_strings(flags_only=True)
 
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:

@@ -47,8 +47,8 @@ def _script(tmp_path: Path, body: str) -> Path:
     ],
 )
 def test_examples_run_with_every_call_succeeding(capsys, tmp_path, example, expected) -> None:
-    code, out, err = _run(capsys, "--log", str(tmp_path), str(EXAMPLES / example))
-    assert code == 0, err
+    code, out, err = _run(capsys, "--strict", "--log", str(tmp_path), str(EXAMPLES / example))
+    assert code == 0, err  # --strict: nothing touched the floor, every goal reached
     calls = _calls(tmp_path)
     for name, n in expected.items():
         assert sum(c["name"] == name for c in calls) == n

@@ -340,6 +340,9 @@ class SimulatedXSDriver:
         self.capped: dict[int, list[float]] = {}
         self.record = record
         self._rec = _Recorder()
+        from rx150_env.interbotix.sim.checks import ContactMonitor
+
+        self.contact_monitor = ContactMonitor(m)  # what the arm touched (run-script's checks)
         for i in range(6):
             self._configure(i)
         self._sample()
@@ -751,6 +754,7 @@ class SimulatedXSDriver:
 
     # ----- log ---------------------------------------------------------------------------
     def _sample(self) -> None:
+        self.contact_monitor.sample(self.data, self._steps * self.dt)
         if self._obj_adr.size:
             np.maximum(self._obj_max_z, self.data.qpos[self._obj_adr + 2], out=self._obj_max_z)
         if self.record:

@@ -46,6 +46,7 @@ from typing import Any
 
 from rx150_env.errors import ConfigError, LoadError
 from rx150_env.interbotix.sim import ros_standins as ros
+from rx150_env.interbotix.sim.checks import EXIT_CHECKS, session_checks
 from rx150_env.interbotix.sim.clock import SimClock, SimTimeLimit
 from rx150_env.interbotix.sim.session import (
     SimOptions,
@@ -775,6 +776,7 @@ def run_script(
     summary: bool = True,
     place: tuple[float, float] | None = None,
     hard_exit: bool = False,
+    strict: bool = False,
 ) -> RunResult:
     """Run ``script`` (unchanged) against a fresh simulation session.
 
@@ -800,6 +802,9 @@ def run_script(
             the object ended and whether it counts as placed (``object_report``).
         hard_exit: End the process (``os._exit``, after writing the logs) when the script
             will not stop (see above). For command-line use.
+        strict: Exit ``checks.EXIT_CHECKS`` when the script exited 0 but the arm touched the
+            floor or the desk, or a joint did not reach a goal (``checks.session_checks``:
+            reported in the summary and ``checks.json`` either way).
 
     Returns:
         ``RunResult``: the script's exit status (0, its ``sys.exit`` code, 1 for an uncaught
@@ -867,6 +872,9 @@ def run_script(
                 print(f"rx150 run-script: stopped: {session.clock.stop_reason}", file=sys.stderr)
                 code = EXIT_SIM_TIME
             objects = object_report(session, place)
+            check_warnings, checks = session_checks(session.drivers)
+            if strict and check_warnings and code == 0:
+                code = EXIT_CHECKS
             written = recorder.close() if recorder is not None else None
             out = None
             if log_dir is not None:
@@ -877,6 +885,7 @@ def run_script(
                     _write_logs(session, tmp, path)
                     if objects:
                         write_json(tmp / "objects.json", objects, indent=1, sort_keys=True)
+                    write_json(tmp / "checks.json", checks, indent=1)
                     if video_into_log and written is not None:
                         written = Path(shutil.move(written, tmp / f"{VIDEO_NAME}{written.suffix}"))
                         written = out / written.name
@@ -884,8 +893,13 @@ def run_script(
                 print(f"rx150 run-script: video {written}", file=sys.stderr)
             if summary:
                 print(session.calls.summary(), file=sys.stderr)
-                for line in session.summary_warnings():
+                for line in session.summary_warnings() + check_warnings:
                     print(f"rx150 run-script: warning: {line}", file=sys.stderr)
+                if strict and code == EXIT_CHECKS:
+                    print(
+                        f"rx150 run-script: --strict: exit {EXIT_CHECKS} (the warnings above)",
+                        file=sys.stderr,
+                    )
                 _print_objects(objects)
                 if out is not None:
                     print(f"rx150 run-script: logs in {out}", file=sys.stderr)
