@@ -16,7 +16,9 @@ imports this package.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -28,7 +30,14 @@ import rx150_env  # noqa: F401  (registers the RX150 ids)
 from rx150_env.errors import ConfigError, check_choice
 from rx150_env.rl.lerobot_dataset import ENV_STATES, env_state_size
 
-__all__ = ["RX150EnvConfig", "make_env", "TASK_IDS", "ENV_STATE_SIZE", "PACKAGE"]
+__all__ = [
+    "RX150EnvConfig",
+    "make_env",
+    "TASK_IDS",
+    "ENV_STATE_SIZE",
+    "PACKAGE",
+    "policy_env_state_size",
+]
 
 PACKAGE = "lerobot_env_rx150"
 #: The ids LeRobot can run, and the size of their ``environment_state`` (``env_state`` pose).
@@ -94,6 +103,7 @@ class RX150EnvConfig(EnvConfig):
             "agent_pos": OBS_STATE,
             "environment_state": OBS_ENV_STATE,
         }
+        _check_policy_fits(self.task, self.env_state, state_size)
         for cam in self.cameras:
             key = f"pixels/{cam}"
             self.features[key] = PolicyFeature(
@@ -119,6 +129,38 @@ class RX150EnvConfig(EnvConfig):
             "env_kwargs": env_kwargs,
             "env_state": self.env_state,
         }
+
+
+def policy_env_state_size(policy_dir: str | Path) -> int | None:
+    """The ``environment_state`` size a LeRobot policy folder observes (its ``config.json``),
+    or None when it observes none or the folder is not a local one (a Hub id)."""
+    config = Path(policy_dir) / "config.json"
+    if not config.is_file():
+        return None
+    try:
+        features = json.loads(config.read_text()).get("input_features") or {}
+        shape = features.get(OBS_ENV_STATE, {}).get("shape")
+    except (OSError, ValueError, AttributeError):
+        return None  # LeRobot itself reports a folder it cannot read
+    return int(shape[0]) if isinstance(shape, list) and len(shape) == 1 else None
+
+
+def _check_policy_fits(task: str, env_state: str, state_size: int) -> None:
+    """Refuse, in one line naming the option, a ``--policy.path`` whose environment_state does
+    not fit ``--env.env_state`` (the policy would fail on its first matrix product)."""
+    from lerobot.configs.parser import get_path_arg
+
+    path = get_path_arg("policy")  # as lerobot-eval reads it, from the command line
+    need = None if path is None else policy_env_state_size(path)
+    if need is None or need == state_size:
+        return
+    kind = "pick_place" if task == "RX150PickPlace-v0" else "reach"
+    fits = [s for s in ENV_STATES if env_state_size(kind, s) == need]
+    fix = f"pass --env.env_state={fits[0]}" if fits else f"no --env.env_state of {task} gives it"
+    raise SystemExit(
+        f"{PACKAGE}: --policy.path {path} observes a {need}-value environment_state; "
+        f"--env.env_state={env_state} gives {state_size}: {fix}"
+    )
 
 
 def make_env(

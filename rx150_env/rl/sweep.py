@@ -470,10 +470,11 @@ def _make_folder(out: Path) -> None:
         ) from None
 
 
-def _check_writable(out: Path, resume: bool, overwrite: bool) -> None:
+def _check_writable(out: Path, spec: SweepSpec, resume: bool, overwrite: bool) -> None:
     """What ``_prepare`` would refuse, refused before Ray starts and before anything is deleted."""
     if resume:
-        return  # _prepare checks the folder it continues; it deletes nothing
+        _prepare(out, spec, resume, overwrite)  # for a resume it only reads and checks
+        return
     check_replaceable(out, OWNER, flag="--out", overwrite=overwrite)
     parent = next((p for p in out.parents if p.exists()), None)
     if (
@@ -604,7 +605,7 @@ def run_sweep(
     shown = Path(out)  # as the user gave it, for the printed commands
     out = shown.resolve()
     # Everything that can be refused is refused before an earlier sweep is replaced.
-    _check_writable(out, resume, overwrite)
+    _check_writable(out, spec, resume, overwrite)
     if address is not None:
         check_address(address)
     elif num_cpus is not None:

@@ -149,3 +149,27 @@ def test_lerobot_train_and_lerobot_eval_run_on_the_plugin(tmp_path: Path, gl_bac
     )
     with pytest.raises(ConfigError, match="not a LeRobot checkpoint"):
         collect_policy("RX150PickPlace-v0", f"lerobot:{tmp_path}")[0](gym.make("RX150PickPlace-v0"))
+
+
+def test_lerobot_eval_refuses_a_policy_whose_env_state_does_not_fit(tmp_path: Path) -> None:
+    """The shipped ACT policy observes the 21-value ``plan`` state: without
+    ``--env.env_state=plan`` lerobot-eval is refused in one line naming the option (it was a
+    ``mat1 and mat2 shapes cannot be multiplied`` traceback, issue 30 §4)."""
+    policy = REPO / "agents" / "pretrained" / "act_pick_place"
+    assert lerobot_env_rx150.policy_env_state_size(policy) == 21
+    cmd = [
+        str(BIN / "lerobot-eval"),
+        "--env.discover_packages_path=lerobot_env_rx150",
+        "--env.type=rx150",
+        "--env.task=RX150PickPlace-v0",
+        f"--policy.path={policy}",
+        "--policy.device=cpu",
+        "--eval.n_episodes=1",
+        "--eval.batch_size=1",
+        f"--output_dir={tmp_path / 'eval'}",
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=REPO)
+    assert done.returncode != 0
+    assert "Traceback" not in done.stderr, done.stderr[-2000:]
+    last = done.stderr.strip().splitlines()[-1]
+    assert "observes a 21-value environment_state" in last and "--env.env_state=plan" in last
