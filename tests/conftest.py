@@ -113,3 +113,15 @@ def gl_backend() -> str:
             "(MUJOCO_GL=egl) or libosmesa6 (MUJOCO_GL=osmesa), as scripts/setup.sh does"
         )
     return GL_BACKEND
+
+
+@pytest.fixture
+def sigint_raises():
+    """SIGINT raises KeyboardInterrupt in this test however the suite was started: a shell that
+    ignores SIGINT (``nohup``, ``&`` in a script) hands the ignored signal to pytest, and Python
+    then installs no handler of its own."""
+    import signal
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)

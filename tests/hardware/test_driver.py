@@ -111,7 +111,7 @@ def test_a_one_off_dropped_byte_is_retried_and_reported(chain) -> None:
         assert drv.warnings and torques(chain) == [1] * 6
 
 
-def test_ctrl_c_and_exceptions_switch_the_torque_off(chain) -> None:
+def test_ctrl_c_and_exceptions_switch_the_torque_off(chain, sigint_raises) -> None:
     with pytest.raises(KeyboardInterrupt):
         with RX150Driver(chain.port, latency_ms=LAT):
             assert torques(chain) == [1] * 6

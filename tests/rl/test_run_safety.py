@@ -372,7 +372,7 @@ class _SigintAt(gym.Wrapper):
         return self.env.step(action)
 
 
-def test_ctrl_c_saves_the_run_and_resume_finishes_it(tmp_path, monkeypatch, capsys):
+def test_ctrl_c_saves_the_run_and_resume_finishes_it(tmp_path, monkeypatch, capsys, sigint_raises):
     from rx150_env.cli.app import main
 
     real = training.make_env_fn

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from sigint import default_sigint
 
 from rx150_env.cli.app import main
 from rx150_env.errors import ConfigError
@@ -261,6 +262,7 @@ def test_interrupted_sweep_resumes_where_it_stopped(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_sigint,  # the child gets Ctrl-C however the suite was started
     )
     first = out / "trials" / "tiny_s0_seed0.json"
     deadline = time.monotonic() + 600
