@@ -186,6 +186,8 @@ def hold_ee_position(
 
 #: A cube whose centre lies within this of where a centred grasp holds it (m) counts as held.
 HELD_WITHIN = 0.02
+#: Passes of ``plan_joints``' hold-point / nearest-pitch fixed point (one or two suffice).
+_HOLD_PASSES = 5
 
 
 def plan_joints(
@@ -221,11 +223,22 @@ def plan_joints(
         if np.linalg.norm(held - offset) < HELD_WITHIN:
             offset = held
     ee_hold = hold_ee_position(target, offset, pitch, roll)
+    target_arr = np.asarray(target, dtype=np.float64)
     hold = solve_ik(ee_hold, pitch=pitch, roll=roll, q_guess=grasp.q)
     if not hold.success:  # the nearest pitch, and the hold point for that pitch
         hold = solve_ik(ee_hold, roll=roll, q_guess=grasp.q)
-        ee_hold = hold_ee_position(target, offset, float(hold.pitch), roll)
-        hold = solve_ik(ee_hold, roll=roll, q_guess=hold.q)
+        # The hold point depends on the solution's pitch and waist, and the solution on the
+        # point: solve the point for the solution found, then hold that very pitch, until the
+        # carried cube lands on the target. (``hold_ee_position`` assumes the waist faces the
+        # point; the nearest pitch can be past vertical with the waist turned by pi, which
+        # carried the cube millimetres off the target.)
+        for _ in range(_HOLD_PASSES):
+            p, q_hold = float(hold.pitch), np.asarray(hold.q, dtype=np.float64)
+            ee_hold = target_arr - gripper_rotation(float(q_hold[0]), p, float(q_hold[4])) @ offset
+            if np.abs(np.asarray(ee_position_single(q_hold)) - ee_hold).max() < 1e-10:
+                break
+            fixed = solve_ik(ee_hold, pitch=p, roll=roll, q_guess=q_hold)
+            hold = fixed if fixed.success else solve_ik(ee_hold, roll=roll, q_guess=q_hold)
     return np.asarray(grasp.q, dtype=np.float64), np.asarray(hold.q, dtype=np.float64)
 
 

@@ -227,7 +227,10 @@ def evaluate_policy(
             return items
         from tqdm import tqdm
 
-        return tqdm(items, desc="episodes", file=sys.stderr, leave=False)
+        # leave=True: the bar's last state (every episode) is drawn when it closes; with
+        # leave=False it was drawn only if the last episode ended mininterval after the
+        # previous draw (a race with the machine's speed). position 0, as cli.common.progress.
+        return tqdm(items, desc="episodes", file=sys.stderr, position=0, leave=True)
 
     rows: dict[str, dict[str, Any]] = {}
     all_logs: dict[str, list[EpisodeLog]] = {}

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rx150_env.arm.grasp import (
@@ -105,6 +105,7 @@ def test_hold_position_puts_the_held_point_on_the_target(r, az, z, pitch, roll, 
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1))
+@example(126)  # the nearest pitch past vertical, the waist turned by pi: 2.8 mm off before
 def test_nominal_plan_grasps_the_cube_and_holds_it_on_the_target(seed: int) -> None:
     rng = np.random.default_rng(seed)
     pos, yaw = sample_object_pose(rng, HALF)
@@ -118,9 +119,7 @@ def test_nominal_plan_grasps_the_cube_and_holds_it_on_the_target(seed: int) -> N
     in_gripper = R.T @ (pos - ee_grasp)
     ee_hold = ee_position_single(hold)
     carried = ee_hold + gripper_rotation(hold[0], float(hold[1:4].sum()), hold[4]) @ in_gripper
-    np.testing.assert_allclose(
-        carried, target, atol=1e-4
-    )  # 0.1 mm: the nearest-pitch hold re-solves once
+    np.testing.assert_allclose(carried, target, atol=1e-6)  # the hold's fixed point converges
     assert np.all(hold >= ARM_JOINT_LIMITS[:, 0] - 1e-9)
     assert np.all(hold <= ARM_JOINT_LIMITS[:, 1] + 1e-9)
 
@@ -140,9 +139,7 @@ def test_plan_holds_a_slipped_cube_where_the_gripper_holds_it(seed: int, slip) -
         ee_position_single(hold)
         + gripper_rotation(hold[0], float(hold[1:4].sum()), hold[4]) @ in_gripper
     )
-    np.testing.assert_allclose(
-        carried, target, atol=1e-4
-    )  # 0.1 mm: the nearest-pitch hold re-solves once
+    np.testing.assert_allclose(carried, target, atol=1e-6)  # the hold's fixed point converges
     # A cube far from the gripper is not held: the centred grasp's offset.
     far = pos + np.array([0.05, 0.0, 0.0])
     np.testing.assert_array_equal(

@@ -122,6 +122,27 @@ def test_evaluate_shows_progress_on_a_terminal_only(tmp_path, capsys, terminal, 
     assert ("episodes" in err and "2/2" in err) == (mode == "tty"), err
 
 
+def test_evaluate_draws_its_final_count_however_fast_the_episodes(
+    tmp_path, capsys, terminal, monkeypatch
+) -> None:
+    """The tty case above raced the machine: tqdm draws at most every mininterval, and a bar
+    closed with leave=False never drew its last state when the last episode ended sooner
+    (issue 30 §7). With draws held off entirely, the final 2/2 must still be written."""
+    pytest.importorskip("stable_baselines3", reason="needs the train extra")
+    import tqdm.std
+
+    init = tqdm.std.tqdm.__init__
+
+    def slow_draws(self, *args, **kwargs):
+        init(self, *args, **{**kwargs, "mininterval": 1e9, "miniters": 10**9})
+
+    monkeypatch.setattr(tqdm.std.tqdm, "__init__", slow_draws)
+    terminal()
+    argv = ["evaluate", str(PPO_REACH), "--episodes", "2", "--out", str(tmp_path / "e")]
+    assert main(argv) == 0
+    assert "2/2" in capsys.readouterr().err
+
+
 # --- the parser ------------------------------------------------------------------------------
 
 
