@@ -18,14 +18,19 @@ baseline: setup
 # the full suite on the machine's own kernel (--dist loadgroup: the MuJoCo Warp tests, one xdist
 # group, compile their kernels in one worker).
 KERNEL_TESTS = fingerprint or identical or determinis
+#: The interpreters of the two environments (a test of this file names stand-ins).
+PY ?= .venv/bin/python
+PY_LEROBOT ?= .venv-lerobot/bin/python
+#: Said when the main suite fails: make stops there, and the LeRobot tests never run.
+NOT_RUN = echo "make test: the suite above failed, so the LeRobot tests (make test-lerobot, in .venv-lerobot) did not run; run make test-lerobot on its own" >&2; exit 1
 test: setup
 	for k in Haswell Prescott; do \
 	  echo "reference and determinism tests, OPENBLAS_CORETYPE=$$k"; \
-	  OPENBLAS_CORETYPE=$$k MUJOCO_GL=$${MUJOCO_GL:-egl} .venv/bin/python -m pytest -n 2 -q \
-	    -p no:cacheprovider -k "$(KERNEL_TESTS)" || exit 1; \
+	  OPENBLAS_CORETYPE=$$k MUJOCO_GL=$${MUJOCO_GL:-egl} $(PY) -m pytest -n 2 -q \
+	    -p no:cacheprovider -k "$(KERNEL_TESTS)" || { $(NOT_RUN); }; \
 	done
-	MUJOCO_GL=$${MUJOCO_GL:-egl} RX150_RUN_SLOW=1 .venv/bin/python -m pytest -n 2 --dist loadgroup -q \
-	  -p no:cacheprovider
+	MUJOCO_GL=$${MUJOCO_GL:-egl} RX150_RUN_SLOW=1 $(PY) -m pytest -n 2 --dist loadgroup -q \
+	  -p no:cacheprovider || { $(NOT_RUN); }
 	$(MAKE) test-lerobot
 
 # The tests that need LeRobot (marked `lerobot`; they skip in .venv), in .venv-lerobot.
@@ -34,7 +39,7 @@ LEROBOT_TESTS = tests/rl/test_lerobot_dataset.py tests/rl/test_lerobot_env.py te
   tests/lerobot_env_rx150 tests/lerobot_robot_rx150
 test-lerobot: setup-lerobot
 	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \
-	  .venv-lerobot/bin/python -m pytest -n 2 --dist loadgroup -q -p no:cacheprovider -m lerobot \
+	  $(PY_LEROBOT) -m pytest -n 2 --dist loadgroup -q -p no:cacheprovider -m lerobot \
 	  $(LEROBOT_TESTS)
 
 bench: setup
