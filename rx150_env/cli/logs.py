@@ -33,6 +33,7 @@ def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
                 max_gap=args.max_gap,
                 topic=args.topic,
                 commands=args.commands,
+                as_model=args.as_model,
             )
             for p in paths
         ]
@@ -251,6 +252,12 @@ def _setpoint_option(p: argparse.ArgumentParser) -> None:
 
 def _log_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot-name", default="rx150", help="bag topic namespace (default rx150)")
+    p.add_argument(
+        "--as-model",
+        choices=["rx150"],
+        help="take a log of another X-series arm (declared by a '# robot_model:' comment, or "
+        "said by its joints or ranges) as an RX150's, as run-script --as-model does",
+    )
     p.add_argument(
         "--moving-time",
         type=float,

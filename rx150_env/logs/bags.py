@@ -37,6 +37,7 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import ConfigError, LoadError, check_name
 from rx150_env.logs.compression import bounded_bag
 from rx150_env.logs.joint_log import MAX_LOG_BYTES, CommandLog, JointLog
+from rx150_env.logs.robot_model import check_joint_names
 
 __all__ = [
     "INTERBOTIX_MSGS",
@@ -116,8 +117,12 @@ def read_bag(
     topic: str | None = None,
     commands: str | None = None,
     max_bytes: int = MAX_LOG_BYTES,
+    as_model: str | None = None,
 ) -> JointLog:
     """Read the joint states and Interbotix commands of one robot from a ROS bag.
+
+    Joint states that name a joint the RX150 lacks (another X-series arm's) are refused unless
+    ``as_model`` (``rx150_env.logs.robot_model``).
 
     Args:
         path: A ROS 1 ``.bag`` file or a ROS 2 bag directory (sqlite3 or MCAP storage).
@@ -163,7 +168,9 @@ def read_bag(
     js: tuple[list[int], list[int], list[list[float]]] = ([], [], [])  # stamp, receive, row
     cmd_rows: list[tuple[int, int, float]] = []  # (time ns, joint index, goal)
     with bounded_bag(p, max_bytes) as (src, decode):
-        _read_messages(src, decode, p, topic_js, cmd_topics, stamps, robot_name, js, cmd_rows)
+        _read_messages(
+            src, decode, p, topic_js, cmd_topics, stamps, robot_name, js, cmd_rows, as_model
+        )
     js_t, js_recv, js_rows = js
     if len(js_t) < 2:
         raise LoadError(f"{str(p)!r}: {topic_js!r} has {len(js_t)} message(s); need at least 2")
@@ -238,6 +245,7 @@ def _read_messages(
     robot_name: str,
     js: tuple[list[int], list[int], list[list[float]]],
     cmd_rows: list[tuple[int, int, float]],
+    as_model: str | None = None,
 ) -> None:
     js_t, js_recv, js_rows = js
     from rosbags.highlevel import AnyReader
@@ -265,6 +273,8 @@ def _read_messages(
         for conn, t_ns, raw in reader.messages(connections=wanted):
             msg = reader.deserialize(decode(raw), conn.msgtype)
             if conn.topic == topic_js:
+                if not js_t:  # the first joint state names the arm's joints
+                    check_joint_names(list(msg.name), repr(str(p)), as_model)
                 js_t.append(_stamp_ns(msg.header.stamp) if stamps == "header" else int(t_ns))
                 js_recv.append(int(t_ns))
                 js_rows.append(_joint_state_row(msg, len(js_t) - 1, p))

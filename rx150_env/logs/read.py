@@ -12,6 +12,12 @@ from rx150_env.errors import LoadError
 from rx150_env.logs.bags import is_bag, read_bag
 from rx150_env.logs.csv import read_csv
 from rx150_env.logs.joint_log import MAX_GAP_S, MAX_LOG_BYTES, JointLog, check_log_times
+from rx150_env.logs.robot_model import (
+    OTHER_ARM_JOINTS,
+    check_joint_names,
+    check_model,
+    declared_model,
+)
 from rx150_env.logs.timing import resolve_profiles
 
 __all__ = ["read_log"]
@@ -28,8 +34,13 @@ def read_log(
     topic: str | None = None,
     commands: str | None = None,
     max_bytes: int = MAX_LOG_BYTES,
+    as_model: str | None = None,
 ) -> JointLog:
     """Read a joint log from any supported source, chosen by what ``path`` is.
+
+    A log of another X-series arm (declared in a CSV's ``# robot_model:`` comment, or said by
+    its joint names or ranges; ``rx150_env.logs.robot_model``) is refused unless ``as_model``
+    is ``"rx150"``: take it as an RX150's.
 
     * a folder holding ``joints.csv`` (and optionally ``commands.csv``), or a ``.csv`` file
       (a ``commands.csv`` beside a ``joints.csv`` is read with it);
@@ -52,6 +63,7 @@ def read_log(
             ``/<robot_name>/commands``).
         max_bytes: Bags: most bytes a compressed bag may decompress to (checked before or
             while decompressing; ``rx150_env.logs.compression``).
+        as_model: ``"rx150"``: read another arm's log as an RX150's (``--as-model``).
 
     Raises:
         LoadError: the path does not exist or is none of the above, or the log is invalid.
@@ -66,7 +78,12 @@ def read_log(
         if (max_gap != float("inf"))
         else max_gap
     )
-    log = check_log_times(_read(p, robot_name, stamps, topic, commands, max_bytes), max_gap)
+    log = check_log_times(
+        _read(p, robot_name, stamps, topic, commands, max_bytes, as_model), max_gap
+    )
+    csv_file = p / "joints.csv" if p.is_dir() and not is_bag(p) else p
+    declared = declared_model(csv_file) if csv_file.suffix == ".csv" else None
+    check_model(f"log {str(p)!r}", log.q, declared, as_model)
     return resolve_profiles(log, p, moving_time, accel_time)
 
 
@@ -77,6 +94,7 @@ def _read(
     topic: str | None,
     commands: str | None,
     max_bytes: int,
+    as_model: str | None = None,
 ) -> JointLog:
     if p.is_file() and p.suffix in (".db3", ".mcap") and (p.parent / "metadata.yaml").is_file():
         p = p.parent
@@ -88,14 +106,25 @@ def _read(
             topic=topic,
             commands=commands,
             max_bytes=max_bytes,
+            as_model=as_model,
         )
     if p.is_dir() and (p / "joints.csv").is_file():
         cmds = p / "commands.csv"
-        return read_csv(p / "joints.csv", cmds if cmds.is_file() else None)
+        return _read_csv(p / "joints.csv", cmds if cmds.is_file() else None)
     if p.is_file() and p.suffix == ".csv":
         cmds = p.with_name("commands.csv")
-        return read_csv(p, cmds if p.name == "joints.csv" and cmds.is_file() else None)
+        return _read_csv(p, cmds if p.name == "joints.csv" and cmds.is_file() else None)
     raise LoadError(
         f"log {str(p)!r} is not a supported log: expected a joints.csv file or folder, a ROS 1 "
         ".bag file, or a ROS 2 bag folder (metadata.yaml with .db3 or .mcap storage)"
     )
+
+
+def _read_csv(joints: Path, commands: Path | None) -> JointLog:
+    try:
+        return read_csv(joints, commands)
+    except LoadError as exc:  # a column of another arm's joint: say whose
+        other = [j for j in OTHER_ARM_JOINTS if f"'{j}'" in str(exc)]
+        if other and "unknown column" in str(exc):
+            check_joint_names(other, repr(str(joints)), None)
+        raise

@@ -298,3 +298,16 @@ def test_read_log_refuses_what_it_cannot_read(tmp_path):
     with pytest.raises(LoadError, match="stamps must be one of"):
         _write_raw(tmp_path / "b", "ros2-sqlite3", commands=False)
         read_log(tmp_path / "b", stamps="wall")
+
+
+def test_a_bag_of_a_six_joint_arm_is_refused_without_as_model(tmp_path):
+    """issue 31 §7: the joint names say another X-series arm (forearm_roll): refused, read
+    as an RX150's (its RX150 joints) only with as_model='rx150'."""
+    names = [*ORDER[:3], "forearm_roll", *ORDER[3:]]
+    ns, _ = _samples()
+    rows = np.random.default_rng(4).uniform(-1.5, 1.5, (ns.size, len(names)))
+    _write_raw(tmp_path / "b.bag", "ros1", names=names, rows=rows, ns=ns, commands=False)
+    with pytest.raises(LoadError, match=r"\['forearm_roll'\].*6-joint X-series.*--as-model rx150"):
+        read_log(tmp_path / "b.bag")
+    log = read_log(tmp_path / "b.bag", as_model="rx150")
+    np.testing.assert_array_equal(log.q[:, 3], rows[:, names.index("wrist_angle")])
