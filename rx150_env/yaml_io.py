@@ -239,11 +239,28 @@ def to_json(value: Any, *, indent: int | None = None, sort_keys: bool = False) -
     return json.dumps(json_safe(value), indent=indent, sort_keys=sort_keys, allow_nan=False)
 
 
+def _umask() -> int:
+    """The process's umask, read without setting it where the system says it (Linux): setting
+    it, even for an instant, would change what files other threads create meanwhile."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(path: str | Path, data: str | bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file beside it and ``os.replace``."""
+    """Write ``data`` to ``path`` through a temporary file beside it and ``os.replace``.
+
+    The file gets the permissions a plain ``open(path, "w")`` would (0666 less the umask: 0644
+    as a rule), not the temporary file's private 0600, so results sit beside pictures alike.
+    """
     out = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as fh:
             fh.write(data.encode("utf-8") if isinstance(data, str) else data)
             fh.flush()

@@ -148,3 +148,15 @@ def test_every_finite_float_reads_back_from_its_repr(x):
 def test_a_config_learning_rate_written_3e_4_is_a_float(tmp_path):
     cfg = load_config(_write(tmp_path, "c.yaml", "ppo: {learning_rate: 3e-4}\n"))
     assert cfg["ppo"]["learning_rate"] == 3e-4
+
+
+def test_written_results_get_the_permissions_a_plain_open_gives(tmp_path):
+    """issue 30 §7: result files were 0600 (the temporary file's) beside 0644 pictures."""
+    import os
+
+    from rx150_env.yaml_io import write_json
+
+    plain = tmp_path / "plain.png"
+    plain.write_bytes(b"x")
+    written = write_json(tmp_path / "result.json", {"a": 1})
+    assert os.stat(written).st_mode & 0o777 == os.stat(plain).st_mode & 0o777

@@ -23,13 +23,25 @@ __all__ = ["main"]
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Callable]]:
     """The ``rx150`` parser and a handler per subcommand (each group module adds its own)."""
-    parser = Parser(prog="rx150", description=__doc__.splitlines()[0])
+    # The docstring's reST markup (``rx150``) is for the API docs, not for the terminal.
+    parser = Parser(prog="rx150", description=__doc__.splitlines()[0].replace("``", ""))
     parser.add_argument("--version", action="version", version=f"rx150-env {rx150_env.__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     handlers: dict[str, Callable] = {}
     for group in (robot, baseline, learning, logs, scripts, hardware):
         group.add_parsers(sub, handlers)
+    _name_nested_commands(sub)
     return parser, handlers
+
+
+def _name_nested_commands(sub: argparse._SubParsersAction) -> None:
+    """A nested group's help (``rx150 hw --help``) names every subcommand it has, whichever
+    module added them, instead of a list written once and left behind."""
+    for p in sub.choices.values():
+        for action in p._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                names = list(action.choices)
+                action.help = ", ".join(names[:-1]) + f" or {names[-1]}" if len(names) > 1 else None
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -58,7 +58,36 @@ def _cmd_train(args: argparse.Namespace) -> int:
             init_from=args.init_from,
         )
     print(f"run written to {run}")
+    print(_train_result(run))
     return 0
+
+
+def _train_result(run: Any) -> str:
+    """One line of what the run came to: its last evaluation, or why it had none."""
+    import json
+
+    from rx150_env.rl.runs import EVAL_FILE
+    from rx150_env.rl.training import read_run_config
+
+    summary = json.loads((run / EVAL_FILE).read_text())
+    head = (
+        f"{summary.get('total_timesteps')} steps in {summary.get('wall_time_s')} s "
+        f"({summary.get('fps')} steps/s)"
+    )
+    curve = summary.get("curve") or {}
+    if curve.get("timesteps"):
+        last = curve["timesteps"][-1]
+        rate = (curve.get("success_rate") or [None])[-1]
+        success = "" if rate is None else f", success {100 * rate:.1f} %"
+        return (
+            f"{head}; last evaluation at {last} steps: mean reward "
+            f"{curve['mean_reward'][-1]:.3g}{success} (held-out: rx150 evaluate {run})"
+        )
+    freq = read_run_config(run)[0]["eval"]["freq"]
+    return (
+        f"{head}; no evaluation ran (eval.freq {freq} steps is more than the run's steps, so "
+        f"best/ holds no model): rx150 evaluate {run} gives the figures"
+    )
 
 
 #: ``--env-kwargs`` values are YAML scalars (numbers, true/false, null, strings).

@@ -129,7 +129,14 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
     """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
-    sub.add_parser("info", help="model summary, joint table and versions")
+    sub.add_parser(
+        "info",
+        help="model summary, joint table and versions",
+        description="Print the RX150 model's summary (bodies, joints, actuators, mass, "
+        "timestep), its joint table (type, limits, actuator gains and force), the registered "
+        "env ids (task, steps, success threshold, entry point) and the versions of Python, "
+        "MuJoCo, Gymnasium and NumPy. No options.",
+    )
     handlers["info"] = _cmd_info
 
     p = sub.add_parser("pose", help="show the arm at joint angles: DH position, optional image")

@@ -60,6 +60,12 @@ def _run(
     env = gym.make(env_id, **env_kwargs, **({"render_mode": "rgb_array"} if render_first else {}))
     policy = make_policy(env)
     logs = []
+    if render_first:  # offscreen rendering costs tens of times the physics: say why it waits
+        print(
+            f"{env_id}: rendering the first episode for the video (offscreen, every 2nd step; "
+            "on software GL many times slower than the episodes after it)",
+            file=sys.stderr,
+        )
     for i, seed in enumerate(progress(seeds)):
         logs.append(
             run_episode(
@@ -292,6 +298,8 @@ def evaluate_policy(
     write_json(out_dir / "evaluate.json", result)
     if progress:
         _print_table(env_id, rows, n, first)
+        written = [str(out_dir / "evaluate.json"), *([result["video"]] if video else [])]
+        print(f"written: {', '.join(written)}")
     return result
 
 

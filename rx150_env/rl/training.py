@@ -1046,6 +1046,9 @@ def _finish(
                 else [],
             }
     write_json(run / EVAL_FILE, summary)
+    best = run / "best"
+    if best.is_dir() and not any(best.iterdir()):  # no evaluation ran: no best model either
+        best.rmdir()
 
 
 def read_run_config(run_dir: str | Path) -> tuple[dict[str, Any], str | None]:
@@ -1100,6 +1103,13 @@ def load_run(
         ConfigError: ``env_kwargs`` names a keyword ``nominal`` removes.
     """
     run = Path(run_dir)
+    if not (run / MODEL_FILE).is_file() and (run / "model.safetensors").is_file():
+        raise LoadError(
+            f"{run} is a LeRobot policy, not an rx150 training run: evaluate it with "
+            f"lerobot-eval --policy.path={run} --env.discover_packages_path=lerobot_env_rx150 "
+            "--env.type=rx150 (docs/lerobot.md, 'The env plugin'), or record its episodes with "
+            f"rx150 collect --policy lerobot:{run} (both in .venv-lerobot)"
+        )
     for f in (MODEL_FILE, CONFIG_FILE):
         if not (run / f).is_file():
             raise LoadError(f"{run} is not a training run: {f} is missing")

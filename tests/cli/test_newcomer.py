@@ -171,6 +171,21 @@ def test_every_option_has_help() -> None:
     assert not missing, "options without help: " + ", ".join(missing)
 
 
+def test_help_texts_describe_without_markup_and_name_every_subcommand(capsys) -> None:
+    """issue 30 §7: ``info`` had no description, ``rx150 --help`` showed raw ``rx150`` markup
+    and ``hw --help`` left ``reboot`` out of its list."""
+    parsers = _subparsers()
+    assert parsers["info"].description
+    for name in ("", "hw"):
+        with pytest.raises(SystemExit):
+            main([*name.split(), "--help"])
+        text = capsys.readouterr().out
+        assert "``" not in text, name
+    hw_choices = [a for a in parsers["hw"]._actions if isinstance(a, argparse._SubParsersAction)]
+    (group,) = hw_choices
+    assert all(n in group.help for n in group.choices), group.help
+
+
 def test_video_is_a_flag_in_every_command() -> None:
     with_video = {}
     for name, p in _subparsers().items():

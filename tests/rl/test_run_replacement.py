@@ -82,3 +82,27 @@ def test_a_failed_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, monkeypat
         training.train(_tiny("kept", seed=3), tmp_path, progress_bar=False, overwrite=True)
     assert _files(first) == saved
     assert sorted(p.name for p in tmp_path.iterdir()) == ["kept"]
+
+
+def test_train_says_what_the_run_came_to_below_the_evaluation_interval(tmp_path, capsys):
+    """issue 30 §7: below eval.freq, train printed no result and left best/ empty."""
+    import yaml
+
+    from rx150_env.cli.app import main
+
+    cfg = _tiny("short")
+    cfg["eval"].update(freq=100_000)
+    config = tmp_path / "short.yaml"
+    config.write_text(yaml.safe_dump(cfg))
+    assert main(["train", "--config", str(config), "--out", str(tmp_path), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "256 steps in" in out and "no evaluation ran (eval.freq 100000 steps" in out
+    assert not (tmp_path / "short" / "best").exists()
+
+
+def test_evaluate_says_where_it_wrote(tmp_path, capsys):
+    from rx150_env.cli.app import main
+
+    run = REPO / "agents" / "pretrained" / "ppo_reach"
+    assert main(["evaluate", str(run), "--episodes", "1", "--out", str(tmp_path / "e")]) == 0
+    assert f"written: {tmp_path / 'e' / 'evaluate.json'}" in capsys.readouterr().out

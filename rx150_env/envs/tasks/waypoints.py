@@ -17,8 +17,8 @@ from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
 from rx150_env.envs.tasks.base import SCALAR, Ops, StepResult, Task
-from rx150_env.errors import ConfigError, check_choice, check_number
-from rx150_env.missions.mission import Mission, load_mission, random_mission
+from rx150_env.errors import ConfigError, LoadError, check_choice, check_number
+from rx150_env.missions.mission import MISSION_NAMES, Mission, load_mission, random_mission
 from rx150_env.missions.scoring import (
     SCORE_WINDOWS,
     WAYPOINT_TOLERANCE_M,
@@ -201,6 +201,12 @@ class WaypointsTask(Task):
         if isinstance(mission, Mission) or (isinstance(mission, str) and mission == "random"):
             self._fixed = mission if isinstance(mission, Mission) else None
         elif isinstance(mission, (str, Path)):
+            if not Path(mission).exists() and str(mission) not in MISSION_NAMES:
+                # load_mission knows the named missions; the task adds "random".
+                raise LoadError(
+                    f"mission {str(mission)!r} is neither 'random' (a new mission per reset), a "
+                    f"named mission {MISSION_NAMES} nor an existing YAML file"
+                )
             self._fixed = load_mission(mission)
         else:
             raise ConfigError(
