@@ -202,3 +202,10 @@ def test_every_long_command_has_quiet() -> None:
     subs = _subparsers()
     for name in ("baseline", "collect", "sysid", "evaluate"):
         assert any("--quiet" in a.option_strings for a in subs[name]._actions), name
+
+
+def test_a_bad_mission_names_every_kind_the_option_takes(capsys) -> None:
+    """issue 30 §7: ``baseline --mission foo`` listed only ('seed',); 'random' is one too."""
+    assert main(["baseline", "--mission", "foo"]) == 2
+    err = capsys.readouterr().err
+    assert "'random'" in err and "('seed',)" in err and "YAML file" in err
