@@ -31,6 +31,7 @@ from rx150_env.errors import LoadError  # noqa: E402
 from rx150_env.logs import CommandLog, JointLog, read_log, write_csv  # noqa: E402
 from rx150_env.logs.bags import typestore, write_bag  # noqa: E402
 from rx150_env.logs.joint_log import MAX_LOG_BYTES  # noqa: E402
+from rx150_env.logs.timing import ProfileWarning  # noqa: E402
 
 GIB = 1 << 30
 
@@ -170,8 +171,10 @@ def test_a_ros1_chunk_bomb_is_refused(tmp_path):
 )  # fmt: skip
 def test_compressed_bags_read_as_uncompressed_ones(tmp_path, fmt, compression):
     log = _log()
-    plain = read_log(write_bag(log, tmp_path / "plain", fmt=fmt))
-    packed = read_log(write_bag(log, tmp_path / "packed", fmt=fmt, compression=compression))
+    # A sine fits no move's profile, and the reader says so (the commands stay untimed).
+    with pytest.warns(ProfileWarning, match="fits no time-based profile"):
+        plain = read_log(write_bag(log, tmp_path / "plain", fmt=fmt))
+        packed = read_log(write_bag(log, tmp_path / "packed", fmt=fmt, compression=compression))
     np.testing.assert_array_equal(packed.q, plain.q)
     np.testing.assert_array_equal(packed.time, plain.time)
     np.testing.assert_array_equal(packed.commands.position, plain.commands.position)

@@ -21,6 +21,7 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES  # noqa: E402
 from rx150_env.errors import LoadError  # noqa: E402
 from rx150_env.logs import CommandLog, JointLog, read_log, write_csv  # noqa: E402
 from rx150_env.logs.bags import read_bag, typestore, write_bag  # noqa: E402
+from rx150_env.logs.timing import ProfileWarning  # noqa: E402
 
 T0 = 1_700_000_000_000_000_000
 # As a real driver publishes them: its own order, the gripper servo and both fingers.
@@ -169,7 +170,10 @@ def test_write_bag_round_trip_matches_csv(tmp_path, fmt):
     log = JointLog(t, rows[:, :5], rows[:, 5], rows[:, 6:8], cmds)
     write_bag(log, tmp_path / _name(fmt), fmt=fmt)
     write_csv(log, tmp_path / "csv")
-    for back in (read_log(tmp_path / _name(fmt)), read_log(tmp_path / "csv")):
+    # Random samples fit no move's profile, and the reader says so (the times stay NaN).
+    with pytest.warns(ProfileWarning, match="fits no time-based profile"):
+        backs = (read_log(tmp_path / _name(fmt)), read_log(tmp_path / "csv"))
+    for back in backs:
         for name in ("time", "q", "gripper", "fingers"):
             np.testing.assert_array_equal(getattr(back, name), getattr(log, name))
         for name in ("time", "joint", "position"):

@@ -53,7 +53,7 @@ def _holey() -> np.ndarray:
 
 @pytest.mark.parametrize("fmt", ["csv", "ros2-sqlite3"])
 def test_a_hole_in_the_stamps_is_refused(tmp_path, capsys, fmt) -> None:
-    log = _log(_holey())
+    log = _log(_holey(), commands=False)  # the stamps are the point, not a move's timing
     path = tmp_path / "log"
     if fmt == "csv":
         write_csv(log, path)
@@ -72,7 +72,7 @@ def test_ordinary_jitter_is_not_a_hole(tmp_path) -> None:
     t = np.cumsum(0.01 + rng.uniform(0, 0.02, 500))  # 10-30 ms between samples, a few at 0.2 s
     t[[50, 300]] += 0.2
     t = np.maximum.accumulate(t) + np.arange(500) * 1e-9
-    write_csv(_log(t - t[0]), tmp_path / "log")
+    write_csv(_log(t - t[0], commands=False), tmp_path / "log")
     assert len(read_log(tmp_path / "log")) == 500
 
 
