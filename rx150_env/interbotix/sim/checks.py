@@ -187,8 +187,8 @@ def check_report(contacts: list[Contact], missed: list[MissedGoal]) -> dict[str,
 
 
 #: ``rx150 run-script --strict``'s exit status when the arm touched a surface or missed a goal
-#: (and the script itself exited 0).
-EXIT_CHECKS = 3
+#: (and the script itself exited 0); 3-5 are the real arm's faults (``hardware``).
+EXIT_CHECKS = 6
 
 
 def session_checks(drivers: dict[str, Any]) -> tuple[list[str], dict[str, Any]]:
