@@ -15,7 +15,6 @@ import json
 import os
 import re
 import shlex
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -25,7 +24,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 DOCS = sorted((REPO / "docs").glob("*.md"))
 
-#: Commands run as written (in the order of their page).
+#: Commands run as written, in the order of their page (each in the folder the ones before it
+#: wrote: a replay reads the run-script log above it).
 RUN = (
     "rx150 run-script --log runs/sim examples/interbotix/joint_moves.py",
     "rx150 run-script my_script.py",
@@ -34,6 +34,12 @@ RUN = (
     "rx150 run-script --log runs/try1 my_script.py ARG1 --my-flag --log x",
     "rx150 run-script --scene table --cube 0.25 0 --place 0.2 0.15 "
     "examples/interbotix/pick_place_table.py",
+    "rx150 view RX150Waypoints-v0 --seed 0 --out runs/view/waypoints.html",
+    "rx150 run-script --log runs/square examples/interbotix/square_vertical.py",
+    "rx150 replay runs/square --view --out runs/square-replay",
+    "rx150 collect --env RX150PickPlace-v0 --episodes 2 --out datasets",
+    "rx150 view datasets/rx150/pickplace-scripted-v0 --episode 1 "
+    "--out runs/view/pickplace-ep1.html",
 )
 #: Why the others do not run here (a pattern of the command -> the reason).
 SKIP = {
@@ -124,4 +130,3 @@ def test_the_docs_commands_that_run_on_a_cpu_run_as_written(tmp_path: Path) -> N
             checks = json.loads((log / "checks.json").read_text())
             for robot, report in checks.items():
                 assert report["contacts"] == [] and report["missed_goals"] == [], (command, robot)
-        shutil.rmtree(tmp_path / "runs", ignore_errors=True)
