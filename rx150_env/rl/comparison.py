@@ -299,7 +299,7 @@ def evaluate_policy(
     if progress:
         _print_table(env_id, rows, n, first)
         written = [str(out_dir / "evaluate.json"), *([result["video"]] if video else [])]
-        print(f"written: {', '.join(written)}")
+        print(f"written: {', '.join(written)}", file=sys.stderr)  # stdout: the table only
     return result
 
 

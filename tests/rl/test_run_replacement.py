@@ -105,4 +105,4 @@ def test_evaluate_says_where_it_wrote(tmp_path, capsys):
 
     run = REPO / "agents" / "pretrained" / "ppo_reach"
     assert main(["evaluate", str(run), "--episodes", "1", "--out", str(tmp_path / "e")]) == 0
-    assert f"written: {tmp_path / 'e' / 'evaluate.json'}" in capsys.readouterr().out
+    assert f"written: {tmp_path / 'e' / 'evaluate.json'}" in capsys.readouterr().err
