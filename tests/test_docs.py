@@ -43,7 +43,9 @@ RUN = (
 )
 #: Why the others do not run here (a pattern of the command -> the reason).
 SKIP = {
-    r"--hardware /dev/ttyUSB0|--robot\.port=/dev/ttyUSB0|hw (scan|read|check) /dev/ttyUSB0": "a real arm",
+    r"--hardware /dev/ttyUSB0|--robot\.port=/dev/ttyUSB0|hw (scan|read|check) /dev/ttyUSB0": (
+        "a real arm"
+    ),
     r"/dev/pts/N|^rx150 hw simulate": "a simulated chain in the background, on a pty of its own"
     " (tests/hardware run it)",
     r"^rx150 replay runs/arm": "the log of a real arm",
