@@ -38,6 +38,12 @@ def _run(
     env = gym.make(env_id, **env_kwargs, **({"render_mode": "rgb_array"} if render_first else {}))
     policy = make_policy(env)
     logs = []
+    if render_first:  # offscreen rendering costs tens of times the physics: say why it waits
+        print(
+            f"{env_id}: rendering the first episode for the video (offscreen, every 2nd step; "
+            "on software GL many times slower than the episodes after it)",
+            file=sys.stderr,
+        )
     for i, seed in enumerate(progress(seeds)):
         logs.append(
             run_episode(
@@ -208,7 +214,10 @@ def evaluate_policy(
             return items
         from tqdm import tqdm
 
-        return tqdm(items, desc="episodes", file=sys.stderr, leave=False)
+        # leave=True: the bar's last state (every episode) is drawn when it closes; with
+        # leave=False it was drawn only if the last episode ended mininterval after the
+        # previous draw (a race with the machine's speed). position 0, as cli.common.progress.
+        return tqdm(items, desc="episodes", file=sys.stderr, position=0, leave=True)
 
     rows: dict[str, dict[str, Any]] = {}
     all_logs: dict[str, list[EpisodeLog]] = {}
@@ -271,6 +280,8 @@ def evaluate_policy(
     write_json(out_dir / "evaluate.json", result)
     if progress:
         _print_table(env_id, rows, n, first)
+        written = [str(out_dir / "evaluate.json"), *([result["video"]] if video else [])]
+        print(f"written: {', '.join(written)}", file=sys.stderr)  # stdout: the table only
     return result
 
 
@@ -295,13 +306,13 @@ def _print_table(env_id: str, rows: dict[str, dict[str, Any]], n: int, first: in
             )
     else:
         print(
-            f"{'policy':<10} {'episodes':>8} {'success@5mm':>11} {'success@10mm':>12} "
+            f"{'policy':<10} {'episodes':>8} {'success':>11} {'within 10mm':>12} "
             f"{'mean mm':>8} {'median mm':>9}"
         )
         for name, r in rows.items():
             print(
                 f"{name:<10} {r['episodes']:>8} {r['success_rate']:>11.1%} "
-                f"{r['success_rate_10mm']:>12.1%} {1e3 * r['mean_final_distance_m']:>8.2f} "
+                f"{r['within_10mm_rate']:>12.1%} {1e3 * r['mean_final_distance_m']:>8.2f} "
                 f"{1e3 * r['median_final_distance_m']:>9.2f}"
             )
 

@@ -21,6 +21,7 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES  # noqa: E402
 from rx150_env.errors import LoadError  # noqa: E402
 from rx150_env.logs import CommandLog, JointLog, read_log, write_csv  # noqa: E402
 from rx150_env.logs.bags import read_bag, typestore, write_bag  # noqa: E402
+from rx150_env.logs.timing import ProfileWarning  # noqa: E402
 
 T0 = 1_700_000_000_000_000_000
 # As a real driver publishes them: its own order, the gripper servo and both fingers.
@@ -169,7 +170,10 @@ def test_write_bag_round_trip_matches_csv(tmp_path, fmt):
     log = JointLog(t, rows[:, :5], rows[:, 5], rows[:, 6:8], cmds)
     write_bag(log, tmp_path / _name(fmt), fmt=fmt)
     write_csv(log, tmp_path / "csv")
-    for back in (read_log(tmp_path / _name(fmt)), read_log(tmp_path / "csv")):
+    # Random samples fit no move's profile, and the reader says so (the times stay NaN).
+    with pytest.warns(ProfileWarning, match="fits no time-based profile"):
+        backs = (read_log(tmp_path / _name(fmt)), read_log(tmp_path / "csv"))
+    for back in backs:
         for name in ("time", "q", "gripper", "fingers"):
             np.testing.assert_array_equal(getattr(back, name), getattr(log, name))
         for name in ("time", "joint", "position"):
@@ -298,3 +302,16 @@ def test_read_log_refuses_what_it_cannot_read(tmp_path):
     with pytest.raises(LoadError, match="stamps must be one of"):
         _write_raw(tmp_path / "b", "ros2-sqlite3", commands=False)
         read_log(tmp_path / "b", stamps="wall")
+
+
+def test_a_bag_of_a_six_joint_arm_is_refused_without_as_model(tmp_path):
+    """issue 31 §7: the joint names say another X-series arm (forearm_roll): refused, read
+    as an RX150's (its RX150 joints) only with as_model='rx150'."""
+    names = [*ORDER[:3], "forearm_roll", *ORDER[3:]]
+    ns, _ = _samples()
+    rows = np.random.default_rng(4).uniform(-1.5, 1.5, (ns.size, len(names)))
+    _write_raw(tmp_path / "b.bag", "ros1", names=names, rows=rows, ns=ns, commands=False)
+    with pytest.raises(LoadError, match=r"\['forearm_roll'\].*6-joint X-series.*--as-model rx150"):
+        read_log(tmp_path / "b.bag")
+    log = read_log(tmp_path / "b.bag", as_model="rx150")
+    np.testing.assert_array_equal(log.q[:, 3], rows[:, names.index("wrist_angle")])

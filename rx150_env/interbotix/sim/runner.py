@@ -59,6 +59,7 @@ from typing import Any
 
 from rx150_env.errors import ConfigError, LoadError, ServoError
 from rx150_env.interbotix.sim import ros_standins as ros
+from rx150_env.interbotix.sim.checks import EXIT_CHECKS, session_checks
 from rx150_env.interbotix.sim.clock import SimClock, SimTimeLimit
 from rx150_env.interbotix.sim.session import (
     SimOptions,
@@ -865,6 +866,7 @@ def run_script(
     summary: bool = True,
     place: tuple[float, float] | None = None,
     hard_exit: bool = False,
+    strict: bool = False,
 ) -> RunResult:
     """Run ``script`` (unchanged) against a fresh simulation session.
 
@@ -890,6 +892,9 @@ def run_script(
             the object ended and whether it counts as placed (``object_report``).
         hard_exit: End the process (``os._exit``, after writing the logs) when the script
             will not stop (see above). For command-line use.
+        strict: Exit ``checks.EXIT_CHECKS`` when the script exited 0 but the arm touched the
+            floor or the desk, or a joint did not reach a goal (``checks.session_checks``:
+            reported in the summary and ``checks.json`` either way).
 
     Returns:
         ``RunResult``: the script's exit status (0, its ``sys.exit`` code, 1 for an uncaught
@@ -961,6 +966,9 @@ def run_script(
                 code = EXIT_SIM_TIME  # the script caught it
             if stop.code is not None:  # stopped from outside the script: that path's status
                 code = stop.code
+            check_warnings, checks = session_checks(session.drivers)
+            if strict and check_warnings and code == 0:
+                code = EXIT_CHECKS
             end = _end_record(code, stop, session)
             objects = object_report(session, place)
             written = recorder.close() if recorder is not None else None
@@ -974,6 +982,7 @@ def run_script(
                     write_json(tmp / END_FILE, end, indent=1, sort_keys=True)
                     if objects:
                         write_json(tmp / "objects.json", objects, indent=1, sort_keys=True)
+                    write_json(tmp / "checks.json", checks, indent=1)
                     if video_into_log and written is not None:
                         written = Path(shutil.move(written, tmp / f"{VIDEO_NAME}{written.suffix}"))
                         written = out / written.name
@@ -981,8 +990,10 @@ def run_script(
                 _say(f"rx150 run-script: video {written}")
             if summary:
                 _say(session.calls.summary())
-                for line in session.summary_warnings():
+                for line in session.summary_warnings() + check_warnings:
                     _say(f"rx150 run-script: warning: {line}")
+                if strict and code == EXIT_CHECKS:
+                    _say(f"rx150 run-script: --strict: exit {EXIT_CHECKS} (the warnings above)")
                 _print_objects(objects)
                 if out is not None:
                     _say(f"rx150 run-script: logs in {out}")
