@@ -1,5 +1,5 @@
 # The two commands of the README. Each runs the (idempotent) set-up first.
-.PHONY: setup setup-lerobot baseline test test-lerobot bench
+.PHONY: setup setup-lerobot baseline test test-lerobot test-compat bench
 
 setup:
 	bash scripts/setup.sh
@@ -18,14 +18,20 @@ baseline: setup
 # the full suite on the machine's own kernel (--dist loadgroup: the MuJoCo Warp tests, one xdist
 # group, compile their kernels in one worker).
 KERNEL_TESTS = fingerprint or identical or determinis
+#: The interpreters of the two environments (a test of this file names stand-ins).
+PY ?= .venv/bin/python
+PY_LEROBOT ?= .venv-lerobot/bin/python
+#: Said when the main suite fails: make stops there, and the LeRobot tests never run.
+NOT_RUN = echo "make test: the suite above failed, so the LeRobot tests (make test-lerobot, in .venv-lerobot) and the compatibility job (make test-compat) did not run; run them on their own" >&2; exit 1
 test: setup
 	for k in Haswell Prescott; do \
 	  echo "reference and determinism tests, OPENBLAS_CORETYPE=$$k"; \
-	  OPENBLAS_CORETYPE=$$k MUJOCO_GL=$${MUJOCO_GL:-egl} .venv/bin/python -m pytest -n 2 -q \
-	    -p no:cacheprovider -k "$(KERNEL_TESTS)" || exit 1; \
+	  OPENBLAS_CORETYPE=$$k MUJOCO_GL=$${MUJOCO_GL:-egl} $(PY) -m pytest -n 2 -q \
+	    -p no:cacheprovider -k "$(KERNEL_TESTS)" || { $(NOT_RUN); }; \
 	done
-	MUJOCO_GL=$${MUJOCO_GL:-egl} RX150_RUN_SLOW=1 .venv/bin/python -m pytest -n 2 --dist loadgroup -q \
-	  -p no:cacheprovider
+	MUJOCO_GL=$${MUJOCO_GL:-egl} RX150_RUN_SLOW=1 $(PY) -m pytest -n 2 --dist loadgroup -q \
+	  -p no:cacheprovider || { $(NOT_RUN); }
+	$(MAKE) test-compat
 	$(MAKE) test-lerobot
 
 # The tests that need LeRobot (marked `lerobot`; they skip in .venv), in .venv-lerobot.
@@ -34,8 +40,14 @@ LEROBOT_TESTS = tests/demos/test_lerobot_dataset.py tests/demos/test_lerobot_env
   tests/lerobot_env_rx150 tests/lerobot_robot_rx150
 test-lerobot: setup-lerobot
 	MUJOCO_GL=$${MUJOCO_GL:-egl} HF_HUB_OFFLINE=1 \
-	  .venv-lerobot/bin/python -m pytest -n 2 --dist loadgroup -q -p no:cacheprovider -m lerobot \
+	  $(PY_LEROBOT) -m pytest -n 2 --dist loadgroup -q -p no:cacheprovider -m lerobot \
 	  $(LEROBOT_TESTS)
+
+# The core tests (envs, fingerprints, arm, missions, sim, logs) on the oldest and the newest
+# supported Python + MuJoCo (3.11 + 4.0.1, 3.13 + 4.2.0), each in a venv of its own under
+# .venv-compat that the script builds on a cold machine (no torch; README, "Supported versions").
+test-compat:
+	MUJOCO_GL=$${MUJOCO_GL:-egl} bash scripts/compat_check.sh
 
 bench: setup
 	.venv/bin/python benchmarks/run_all.py

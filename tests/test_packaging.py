@@ -34,6 +34,8 @@ BUILD_INPUTS = (
     "rx150_env",
     "assets",
     "configs",
+    "agents/pretrained",  # -> rx150_env.pretrained (the shipped policies)
+    "examples",  # -> rx150_env.examples
     "lerobot_env_rx150",
     "lerobot_robot_rx150",
 )
@@ -136,6 +138,13 @@ def test_wheel_contains_models_configs_and_model_card(installed) -> None:
         "rx150_env/assets/README.md",
         "rx150_env/assets/CHANGELOG.md",
         "rx150_env/configs/missions/seed.yaml",
+        "rx150_env/pretrained/README.md",
+        "rx150_env/pretrained/ppo_reach_relative/model.zip",
+        "rx150_env/pretrained/ppo_reach_relative/vecnormalize.npz",
+        "rx150_env/pretrained/ppo_reach_relative/config.yaml",
+        "rx150_env/pretrained/bc_dagger_pickplace/policy.npz",
+        "rx150_env/pretrained/act_pick_place/model.safetensors",
+        "rx150_env/examples/interbotix/pick_place_table.py",
         # The browser viewer's page, with the vendored three.js and its licence.
         "rx150_env/viewer/static/page.html",
         "rx150_env/viewer/static/viewer.js",
@@ -255,6 +264,8 @@ def test_pyproject_lists_every_package_and_setup_installs_every_extra() -> None:
         installed = re.search(r'install -e "\.\[([^\]]*)\]"', setup)
         assert installed, f"scripts/{script} has no pip install -e .[extras] line"
         names |= set(installed.group(1).split(","))
+    # The warp extras of the other MuJoCo series are alternatives to `warp` (tests/test_compat.py).
+    extras -= {"warp41", "warp42"}
     assert extras <= names, f"extras the set-up scripts do not install: {sorted(extras - names)}"
     assert "lerobot_env_rx150" in listed  # LeRobot's env plugin ships in this distribution
     assert "lerobot_robot_rx150" in listed  # and its follower plugin for the real arm

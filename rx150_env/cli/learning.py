@@ -59,7 +59,36 @@ def _cmd_train(args: argparse.Namespace) -> int:
             init_from=args.init_from,
         )
     print(f"run written to {run}")
+    print(_train_result(run))
     return 0
+
+
+def _train_result(run: Any) -> str:
+    """One line of what the run came to: its last evaluation, or why it had none."""
+    import json
+
+    from rx150_env.rl.runs import EVAL_FILE
+    from rx150_env.rl.training import read_run_config
+
+    summary = json.loads((run / EVAL_FILE).read_text())
+    head = (
+        f"{summary.get('total_timesteps')} steps in {summary.get('wall_time_s')} s "
+        f"({summary.get('fps')} steps/s)"
+    )
+    curve = summary.get("curve") or {}
+    if curve.get("timesteps"):
+        last = curve["timesteps"][-1]
+        rate = (curve.get("success_rate") or [None])[-1]
+        success = "" if rate is None else f", success {100 * rate:.1f} %"
+        return (
+            f"{head}; last evaluation at {last} steps: mean reward "
+            f"{curve['mean_reward'][-1]:.3g}{success} (held-out: rx150 evaluate {run})"
+        )
+    freq = read_run_config(run)[0]["eval"]["freq"]
+    return (
+        f"{head}; no evaluation ran (eval.freq {freq} steps is more than the run's steps, so "
+        f"best/ holds no model): rx150 evaluate {run} gives the figures"
+    )
 
 
 #: ``--env-kwargs`` values are YAML scalars (numbers, true/false, null, strings).
@@ -124,6 +153,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     else:
         print(sweep.table_markdown(table), end="")
         print(f"sweep written to {args.out} (table.md, table.json)")
+    if table["failed"]:
+        import sys
+
+        print(
+            f"rx150 sweep: {len(table['failed'])} of {len(table['trials'])} trial(s) failed: "
+            f"{', '.join(table['failed'])} (why: the note column of {args.out}/table.md)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -399,6 +437,8 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
     """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
+    from rx150_env.rl.pretrained import shipped_policies
+
     p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
     p.add_argument("--config", help="YAML config, e.g. configs/ppo_reach.yaml")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
@@ -446,7 +486,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     handlers["sweep"] = _cmd_sweep
 
     p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
-    p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.npz, config.yaml)")
+    p.add_argument(
+        "run_dir",
+        help="a run folder (model.zip, vecnormalize.npz, config.yaml), or the name of a shipped "
+        f"policy: {', '.join(shipped_policies())}",
+    )
     p.add_argument("--episodes", type=int, help="held-out episodes (Reach 512, Waypoints 50)")
     p.add_argument("--seed", type=int, help="first held-out seed (default 2000000)")
     p.add_argument(
@@ -466,8 +510,10 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument(
         "--env-kwargs",
         nargs="+",
+        action="extend",
         metavar="KEY=VALUE",
-        help="replace env keywords of the run (values are YAML scalars), e.g. randomize=default",
+        help="replace env keywords of the run (values are YAML scalars), e.g. randomize=default; "
+        "repeating the flag adds keywords (a keyword given twice is refused)",
     )
     p.add_argument(
         "--video", action="store_true", help="also render evaluate.mp4 (or .gif) into --out"

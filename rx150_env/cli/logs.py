@@ -33,6 +33,7 @@ def _read_logs(args: argparse.Namespace, paths: Sequence[str]) -> list:
                 max_gap=args.max_gap,
                 topic=args.topic,
                 commands=args.commands,
+                as_model=args.as_model,
             )
             for p in paths
         ]
@@ -82,6 +83,9 @@ def _cmd_score(args: argparse.Namespace) -> int:
         mission=mission,
         tolerance_m=args.tolerance,
         table=SEED_DH if args.table == "seed" else RX150_DH,
+        # --end mission is the report's score (as the env's default score_window); any other
+        # --end scores the whole window window_log cut (score_window="episode" in the env).
+        window="mission" if end == "mission" else "episode",
     )
     result = {"log": str(args.log), "mission": args.mission, **score.to_dict()}
     if args.out:
@@ -259,6 +263,12 @@ def _setpoint_option(p: argparse.ArgumentParser) -> None:
 def _log_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot-name", default="rx150", help="bag topic namespace (default rx150)")
     p.add_argument(
+        "--as-model",
+        choices=["rx150"],
+        help="take a log of another X-series arm (declared by a '# robot_model:' comment, or "
+        "said by its joints or ranges) as an RX150's, as run-script --as-model does",
+    )
+    p.add_argument(
         "--moving-time",
         type=float,
         default=float("nan"),
@@ -308,7 +318,9 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         "--end",
         default="mission",
         help="score up to here: s after the log's start, 'mission' (default: --start + the "
-        "mission's duration) or 'log' (every sample to the log's end)",
+        "mission's duration, the report's score, as the Waypoints env's default "
+        "score_window='mission') or 'log' (every sample to the log's end, as "
+        "score_window='episode'); the sample at the window's edges is interpolated",
     )
     p.add_argument("--tolerance", type=float, default=0.005, help="waypoint tolerance (m)")
     p.add_argument("--table", default="rx150", choices=["rx150", "seed"], help="DH table")
