@@ -43,9 +43,10 @@ test-lerobot: setup-lerobot
 	  $(PY_LEROBOT) -m pytest -n 2 --dist loadgroup -q -p no:cacheprovider -m lerobot \
 	  $(LEROBOT_TESTS)
 
-# The core tests (envs, fingerprints, arm, missions, sim, logs) on the oldest and the newest
-# supported Python + MuJoCo (3.11 + 4.0.1, 3.13 + 4.2.0), each in a venv of its own under
-# .venv-compat that the script builds on a cold machine (no torch; README, "Supported versions").
+# The core tests (envs, fingerprints, arm, missions, sim, logs) on the newest supported Python +
+# MuJoCo (3.13 + 4.2.0; the oldest, 3.11 + 4.0.1, is .venv, where the whole suite runs), in a
+# venv of its own under .venv-compat that the script builds on a cold machine (no torch; README,
+# "Supported versions").
 test-compat:
 	MUJOCO_GL=$${MUJOCO_GL:-egl} bash scripts/compat_check.sh
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # make test-compat: the core tests (envs, fingerprints, arm, missions, sim, logs, the window) on
-# the oldest and the newest supported pair of Python and MuJoCo (pyproject.toml), each in a
+# the newest supported pair of Python and MuJoCo (pyproject.toml; the oldest pair, Python 3.11 +
+# MuJoCo 4.0.1, is .venv itself, where make test runs the whole suite), each in a
 # virtual environment of its own under .venv-compat/ that this script builds on a cold machine:
 # the project's core dependencies and its dev/logs/interbotix/hardware/video extras, read from
 # pyproject.toml, with mujoco pinned to the pair's release. No torch: the tests that need it
@@ -9,7 +10,8 @@
 # MuJoCo 4.0.1 set-up 349 s, tests 493 s; Python 3.13 + MuJoCo 4.2.0 set-up 198 s, tests 398 s
 # (24 min in all, 5 min 18 s of user CPU); warm, the tests alone: 333 s and 266 s.
 #
-#   RX150_COMPAT_PAIRS   pairs to run, "PYTHON:MUJOCO ..." (default "3.11:4.0.1 3.13:4.2.0")
+#   RX150_COMPAT_PAIRS   pairs to run, "PYTHON:MUJOCO ..." (default "3.13:4.2.0"; add 3.11:4.0.1
+#                        for the oldest pair without torch, in a venv of its own)
 #   RX150_COMPAT_STRICT  1: a Python that cannot be found fails the job (default: skipped, said)
 #
 # A Python is looked for as ~/.pyenv/versions/X.Y.*/bin/python (the newest patch), then
@@ -17,7 +19,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-PAIRS=${RX150_COMPAT_PAIRS:-"3.11:4.0.1 3.13:4.2.0"}
+PAIRS=${RX150_COMPAT_PAIRS:-"3.13:4.2.0"}
 ROOT=.venv-compat
 CORE_TESTS=(tests/envs tests/arm tests/missions tests/sim tests/logs tests/test_compat.py)
 EXTRAS=dev,logs,interbotix,hardware,video
