@@ -9,15 +9,15 @@ env module and no MuJoCo (entry points are strings), so the pure folders (``rx15
 
 The layers, bottom up (``docs/architecture.md``): ``arm`` and ``missions`` (pure NumPy),
 ``logs`` (no simulator), ``sim`` (the MuJoCo model), ``envs`` (Gymnasium), ``policies``,
-``twin`` (real-arm identification), ``interbotix`` (the API mirror), ``rl`` (training and
-evaluation) and ``cli``.
+``twin`` (real-arm identification), ``interbotix`` (the API mirror), ``hardware`` (the real
+arm's bus), ``rl`` (training and evaluation), ``demos`` (datasets, LeRobot, teleoperation) and
+``cli``. The version string is ``rx150_env.version.__version__`` (re-exported here).
 """
 
 from __future__ import annotations
 
 import os
 import sys
-from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 # MuJoCo picks its OpenGL backend when it is first imported. Without a display, default to EGL
@@ -28,11 +28,7 @@ if sys.platform.startswith("linux") and not (
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 from rx150_env.registration import ENV_SPECS, register_envs
-
-try:
-    __version__ = version("rx150-env")
-except PackageNotFoundError:  # a source tree that was never installed
-    __version__ = "0.0.0+unknown"
+from rx150_env.version import __version__
 
 try:
     register_envs()

@@ -224,7 +224,7 @@ def _cameras(args: argparse.Namespace) -> tuple[str, ...]:
 
 
 def _print_lerobot(path: object, wall: float, as_json: bool) -> None:
-    from rx150_env.rl.lerobot_dataset import load_lerobot, read_rx150_meta
+    from rx150_env.demos.lerobot_dataset import load_lerobot, read_rx150_meta
 
     dataset = load_lerobot(path)
     episodes = read_rx150_meta(path)["episodes"]
@@ -248,18 +248,18 @@ def _print_lerobot(path: object, wall: float, as_json: bool) -> None:
 def _cmd_collect(args: argparse.Namespace) -> int:
     import time
 
-    from rx150_env.rl.datasets import collect_dataset, dataset_policy, load_collected
+    from rx150_env.demos.minari_datasets import collect_dataset, dataset_policy, load_collected
 
     check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
     check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
     if args.format == "minari" and (args.cameras or args.image_size is not None):
         raise ConfigError("--cameras and --image-size apply to --format lerobot only")
     if args.format == "lerobot":
-        from rx150_env.rl.lerobot_dataset import require_lerobot
+        from rx150_env.demos.lerobot_dataset import require_lerobot
 
-        require_lerobot()  # before the policy is loaded: say where LeRobot is
+        require_lerobot("--format lerobot")  # before the policy is loaded: say where it is
     if args.policy.startswith("lerobot:"):
-        from rx150_env.rl.lerobot_policy import collect_policy
+        from rx150_env.demos.lerobot_policy import collect_policy
 
         make_policy, name, env_kwargs = collect_policy(args.env, args.policy)
     else:
@@ -268,7 +268,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         )
     start = time.perf_counter()
     if args.format == "lerobot":
-        from rx150_env.rl.lerobot_dataset import collect_lerobot
+        from rx150_env.demos.lerobot_dataset import collect_lerobot
 
         try:
             path = collect_lerobot(
@@ -329,9 +329,9 @@ def _cmd_collect(args: argparse.Namespace) -> int:
 def _cmd_convert_dataset(args: argparse.Namespace) -> int:
     import time
 
-    from rx150_env.rl.lerobot_dataset import convert_minari, require_lerobot
+    from rx150_env.demos.lerobot_dataset import convert_minari, require_lerobot
 
-    require_lerobot()
+    require_lerobot("convert-dataset")
     start = time.perf_counter()
     try:
         path = convert_minari(
@@ -349,10 +349,10 @@ def _cmd_convert_dataset(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare_demos(args: argparse.Namespace) -> int:
-    from rx150_env.rl.demo_comparison import compare_demos
-    from rx150_env.rl.lerobot_dataset import require_lerobot
+    from rx150_env.demos.comparison import compare_demos
+    from rx150_env.demos.lerobot_dataset import require_lerobot
 
-    require_lerobot()
+    require_lerobot("compare-demos")
     result = compare_demos(args.datasets, out=args.out)
     if args.json:
         print(
@@ -384,10 +384,10 @@ def _cmd_compare_demos(args: argparse.Namespace) -> int:
 
 
 def _cmd_teleop(args: argparse.Namespace) -> int:
-    from rx150_env.rl.lerobot_dataset import require_lerobot
-    from rx150_env.rl.teleop import GamepadKeys, TerminalKeys, read_key_script, record_teleop
+    from rx150_env.demos.lerobot_dataset import require_lerobot
+    from rx150_env.demos.teleop import GamepadKeys, TerminalKeys, read_key_script, record_teleop
 
-    require_lerobot()
+    require_lerobot("teleop")
     if args.keys and args.gamepad:
         raise ConfigError("--keys and --gamepad are two key sources: pass one")
     if args.keys:

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rx150_env.arm.kinematics import FINGER_LIMITS
+from rx150_env.arm.kinematics import FINGER_LIMITS, NUM_ARM_JOINTS, horn_to_finger
 from rx150_env.errors import ConfigError, RX150Error, check_choice, check_number
 from rx150_env.hardware import control_table as ct
 from rx150_env.hardware.driver import (
@@ -43,11 +43,10 @@ from rx150_env.hardware.driver import (
 )
 from rx150_env.hardware.goal_check import check_velocity_limit
 from rx150_env.hardware.rx150 import JOINT_NAMES
-from rx150_env.interbotix.sim.driver import (
+from rx150_env.interbotix.xs_sdk import (
     ARM_MODES,
     GRIPPER_MODES,
     JOINT_STATE_NAMES,
-    horn_to_finger,
     motor_indices,
     robot_info,
     trajectory_times,
@@ -382,7 +381,9 @@ class HardwareXSDriver:
                 moving_time=np.array([x[3] for x in c]),
                 accel_time=np.array([x[4] for x in c]),
             )
-            return JointLog(t, q[:, :5], q[:, 5], fingers, cmds, source=source)
+            return JointLog(
+                t, q[:, :NUM_ARM_JOINTS], q[:, NUM_ARM_JOINTS], fingers, cmds, source=source
+            )
 
 
 def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: int = 1_000_000,

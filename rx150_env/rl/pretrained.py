@@ -26,7 +26,7 @@ __all__ = ["pretrained_dir", "shipped_policies", "resolve_run", "load_policy"]
 
 #: The file whose presence makes a shipped folder a policy: an SB3 run (``model.zip``), an
 #: off-policy NumPy actor (``policy.npz``) or a LeRobot checkpoint (``model.safetensors``,
-#: loaded by ``rx150_env.rl.lerobot_policy`` in ``.venv-lerobot``).
+#: loaded by ``rx150_env.demos.lerobot_policy`` in ``.venv-lerobot``).
 _POLICY_FILES = ("model.zip", "policy.npz", "model.safetensors")
 
 
@@ -107,7 +107,7 @@ def load_policy(
             raise LoadError(f"{folder}: {exc}") from None
     if (folder / "model.safetensors").is_file() and not (folder / "model.zip").is_file():
         raise LoadError(
-            f"{folder} is a LeRobot checkpoint: load it with rx150_env.rl.lerobot_policy "
+            f"{folder} is a LeRobot checkpoint: load it with rx150_env.demos.lerobot_policy "
             "(in .venv-lerobot, docs/lerobot.md), not as an SB3 run"
         )
     try:

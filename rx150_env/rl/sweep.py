@@ -533,7 +533,7 @@ def require_ray() -> None:
         ) from None
 
 
-def _init_ray(address: str | None, num_cpus: int | None) -> bool:
+def init_ray(address: str | None, num_cpus: int | None) -> bool:
     """Connect to ``address`` or start a local Ray; True if this call started it.
 
     The local instance has no dashboard, requires Ray's token authentication (Ray's default
@@ -586,7 +586,7 @@ def run_sweep(
         out: The sweep folder (module docstring).
         episodes: Held-out episodes of each trial's final evaluation.
         address: A running Ray cluster (``ray://...`` or ``HOST:PORT``); None starts a local
-            Ray (``_init_ray``).
+            Ray (``init_ray``).
         max_concurrent: Most trials at once (default: as many as the CPUs allow).
         num_cpus: CPUs of the local Ray (default: all); ignored with ``address``.
         resume: Continue the sweep in ``out`` (same grid), rerunning nothing complete.
@@ -612,7 +612,7 @@ def run_sweep(
         _check_schedulable(spec, num_cpus, "the local Ray (--num-cpus)")
     import ray
 
-    started = _init_ray(address, num_cpus)
+    started = init_ray(address, num_cpus)
     try:
         where = "the local Ray" if address is None else f"the cluster at {address}"
         _check_schedulable(spec, float(ray.cluster_resources().get("CPU", 0.0)), where)
@@ -635,7 +635,7 @@ def run_sweep(
 
 
 def _run_trials(out: Path, spec: SweepSpec, todo: list[str], max_concurrent: int | None) -> None:
-    """Run ``todo`` on the Ray this process is connected to (``_init_ray``)."""
+    """Run ``todo`` on the Ray this process is connected to (``init_ray``)."""
     from ray import tune
 
     cpus = max(t["config"]["torch_threads"] for t in spec.trials.values())

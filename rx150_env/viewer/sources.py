@@ -93,7 +93,7 @@ def _env_episode(
 def _minari(path: Path, episode: int) -> Recording:
     import gymnasium as gym
 
-    from rx150_env.rl.datasets import load_collected
+    from rx150_env.demos.minari_datasets import load_collected
 
     dataset = load_collected(path)
     n = int(dataset.total_episodes)
@@ -137,7 +137,7 @@ def _compare_stored(rec: Recording, stored: NDArray) -> None:
 def _lerobot(path: Path, episode: int) -> Recording:
     import gymnasium as gym
 
-    from rx150_env.rl import lerobot_dataset as lr
+    from rx150_env.demos import lerobot_dataset as lr
 
     meta = lr.read_rx150_meta(path)
     records = meta["episodes"]

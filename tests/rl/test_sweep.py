@@ -57,7 +57,7 @@ def local_ray(request: pytest.FixtureRequest):
     ray = pytest.importorskip("ray", reason="the ray extra (pip install -e .[ray])")
     from ray._private.authentication.authentication_utils import is_token_auth_enabled
 
-    started = sweep._init_ray(None, 2)
+    started = sweep.init_ray(None, 2)
     assert len(ray.nodes()) == 1 and ray.cluster_resources()["CPU"] == 2
     assert is_token_auth_enabled()  # Ray 2.60 cannot bind to loopback only: the token guards
     yield ray

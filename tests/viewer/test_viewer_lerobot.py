@@ -12,12 +12,12 @@ import pytest
 pytest.importorskip("lerobot", reason="LeRobot lives in .venv-lerobot (scripts/setup_lerobot.sh)")
 pytestmark = pytest.mark.lerobot
 
-from rx150_env.policies import PickPlaceExpert  # noqa: E402
-from rx150_env.rl.lerobot_dataset import (  # noqa: E402
+from rx150_env.demos.lerobot_dataset import (  # noqa: E402
     collect_lerobot,
     episode_arrays,
     load_lerobot,
 )
+from rx150_env.policies import PickPlaceExpert  # noqa: E402
 from rx150_env.viewer import view  # noqa: E402
 
 

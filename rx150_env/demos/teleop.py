@@ -21,7 +21,7 @@ the servo targets, so the gripper stays where the person puts it. An unreachable
 not taken (the gripper stays at the last reachable one; ``info["teleop_unreachable"]``).
 
 ``record_teleop`` runs episodes from ``seed, seed + 1, ...`` and writes the saved ones through
-``rl.lerobot_dataset`` (``rx150/<stem>-teleop``), each with its seed and the task's success
+``demos.lerobot_dataset`` (``rx150/<stem>-teleop``), each with its seed and the task's success
 when it was saved; an episode that reaches its time limit unsaved is discarded.
 """
 
@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rx150_env.arm.grasp import grasp_joints
-from rx150_env.arm.kinematics import FINGER_LIMITS
+from rx150_env.arm.kinematics import FINGER_LIMITS, NUM_ARM_JOINTS
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.policies.controller_model import ControllerModel
 
@@ -96,7 +96,7 @@ class TeleopController:
     def reset(self) -> None:
         """Start from where the arm is: its gripper position, yaw and opening."""
         d = self.robot.data
-        q = np.array(d.qpos[:5], dtype=np.float64)
+        q = np.array(d.qpos[:NUM_ARM_JOINTS], dtype=np.float64)
         self.target = np.array(self.robot.ee_position(), dtype=np.float64)
         self.yaw = float(q[0] - q[4])  # top_down_roll's inverse: roll = waist - yaw
         self.grip = float(d.ctrl[5])
@@ -311,15 +311,7 @@ def record_teleop(
         realtime: Pace the control loop to the env's rate (a person at the keyboard).
         cameras, image_size, overwrite, env_kwargs: as ``collect_lerobot``.
     """
-    from rx150_env.rl.lerobot_dataset import (
-        TASKS,
-        _env_meta,
-        _Spec,
-        _task_name,
-        _Writer,
-        _writing,
-        step_frame,
-    )
+    from rx150_env.demos.lerobot_dataset import DatasetWriter, FrameSpec, step_frame
 
     episodes = check_number(episodes, "episodes", 1, 10_000, integer=True)
     seconds = check_number(seconds, "seconds", 1.0, 3600.0, unit="s")
@@ -333,18 +325,26 @@ def record_teleop(
     env = gym.make(env_id, max_episode_steps=steps, **kwargs)
     spec = None
     try:
-        spec = _Spec(env, tuple(cameras), image_size)
+        spec = FrameSpec(env, tuple(cameras), image_size)
         controller = TeleopController(env)
-        stem = env_id.removeprefix("RX150").split("-v")[0].lower()
-        meta = _env_meta(env_id, kwargs, spec, f"rx150 teleop ({type(keys).__name__})")
-        meta["episode_seconds"] = seconds
-        meta["registered_max_episode_steps"] = base.max_episode_steps
-        writer = _Writer(out, stem, "teleop", spec.fps, spec.features(), meta, overwrite)
-        task = TASKS[_task_name(env_id)]
+        writer = DatasetWriter(
+            out,
+            env_id,
+            kwargs,
+            spec,
+            name="teleop",
+            source=f"rx150 teleop ({type(keys).__name__})",
+            overwrite=overwrite,
+            meta={
+                "episode_seconds": seconds,
+                "registered_max_episode_steps": base.max_episode_steps,
+            },
+        )
+        task = writer.task
         saved, discarded, success = 0, 0, []
         ep_seed = seed
         quit_ = False
-        with _writing(writer, episodes):
+        with writer.collecting(episodes):
             while saved < episodes and not quit_:
                 obs, info = env.reset(seed=ep_seed)
                 controller.reset()

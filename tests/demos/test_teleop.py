@@ -1,4 +1,4 @@
-"""Keyboard teleoperation (rx150_env.rl.teleop, ``rx150 teleop``): a scripted key stream goes
+"""Keyboard teleoperation (rx150_env.demos.teleop, ``rx150 teleop``): a scripted key stream goes
 through the same input layer as a person's keys, picks and places the cube, and is recorded
 as a LeRobot dataset that loads offline.
 
@@ -22,17 +22,17 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 import rx150_env  # noqa: E402, F401
 from rx150_env.arm.grasp import grasp_ee_height  # noqa: E402
 from rx150_env.cli.app import main  # noqa: E402
-from rx150_env.errors import ConfigError  # noqa: E402
-from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
-from rx150_env.rl.demo_comparison import compare_demos  # noqa: E402
-from rx150_env.rl.lerobot_dataset import collect_lerobot, episode_arrays, read_rx150_meta  # noqa: E402
-from rx150_env.rl.teleop import (  # noqa: E402
+from rx150_env.demos.comparison import compare_demos  # noqa: E402
+from rx150_env.demos.lerobot_dataset import collect_lerobot, episode_arrays, read_rx150_meta  # noqa: E402
+from rx150_env.demos.teleop import (  # noqa: E402
     KEYS,
     GamepadKeys,
     ScriptedKeys,
     TeleopController,
     record_teleop,
 )
+from rx150_env.errors import ConfigError  # noqa: E402
+from rx150_env.policies.pick_place import PickPlaceExpert  # noqa: E402
 
 ENV_ID = "RX150PickPlace-v0"
 STEP = 0.005

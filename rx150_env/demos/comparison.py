@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from rx150_env.arm.kinematics import ee_position
+from rx150_env.arm.kinematics import NUM_ARM_JOINTS, ee_position
 from rx150_env.errors import ConfigError
 from rx150_env.yaml_io import write_json
 
@@ -31,7 +31,7 @@ METRICS = ("success", "time_to_place_s", "path_length_m", "jerk_rms", "min_ee_he
 
 
 def _metrics(state: np.ndarray, success: np.ndarray, fps: int, final: bool) -> dict[str, Any]:
-    ee = ee_position(np.asarray(state, dtype=np.float64)[:, :5])
+    ee = ee_position(np.asarray(state, dtype=np.float64)[:, :NUM_ARM_JOINTS])
     steps = np.linalg.norm(np.diff(ee, axis=0), axis=1)
     jerk = np.diff(ee, n=3, axis=0) * fps**3
     ok = np.asarray(success, dtype=bool).reshape(-1)
@@ -50,7 +50,7 @@ def _metrics(state: np.ndarray, success: np.ndarray, fps: int, final: bool) -> d
 
 def episode_metrics(root: str | Path) -> tuple[str, list[dict[str, Any]]]:
     """``(label, per-episode metrics with their seeds)`` of one dataset."""
-    from rx150_env.rl.lerobot_dataset import episode_arrays, load_lerobot, read_rx150_meta
+    from rx150_env.demos.lerobot_dataset import episode_arrays, load_lerobot, read_rx150_meta
 
     meta = read_rx150_meta(root)
     dataset = load_lerobot(root)

@@ -226,7 +226,7 @@ def collect_dataset(
     env = gym.make(env_id, **kwargs)
     if images:  # 96-pixel frames need no 4096-texel shadow map (the cost under software GL)
         env.unwrapped.model.vis.quality.shadowsize = _IMAGE_SHADOW_SIZE
-    from rx150_env import __version__
+    from rx150_env.version import __version__
 
     recorded = _JsonSpec(env)
     previous = os.environ.get("MINARI_DATASETS_PATH")
@@ -330,7 +330,7 @@ def dataset_policy(
         env_id: The id to collect on.
         policy: ``"scripted"`` (the id's scripted policy, ``registration.scripted_policy``)
             or a run folder (its policy, on the env built with the run's own ``env_kwargs``);
-            ``rl.lerobot_policy.collect_policy`` adds ``"lerobot:PATH"``.
+            ``demos.lerobot_policy.collect_policy`` adds ``"lerobot:PATH"``.
 
     Raises:
         ConfigError: an id without a scripted policy, or a run trained on another id.
