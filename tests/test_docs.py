@@ -59,6 +59,9 @@ SKIP = {
     r"--realtime my_script\.py": "wall-clock speed: as long as the script's moves (tens of s)",
     r"--video --log runs/try1": "rendering a video (software GL here: minutes)",
     r"^rx150 run-script SCRIPT": "a placeholder for the owner's script",
+    r"^python3\.12 -m venv /tmp/one": "a dry run of pip resolving every extra (minutes, PyPI)",
+    r"--out runs/mujoco_versions/": "re-measuring the shipped figures on 100+ episodes (minutes; "
+    "tests/test_compat.py and the fingerprints check the versions)",
 }
 
 #: The placeholder scripts the docs name: an RX150 script and one written for a WX250.
