@@ -5,7 +5,9 @@ one ``RX150Robot`` and runs N copies of its model in a ``BatchPhysics`` (or, wit
 ``backend="warp"``, a ``WarpPhysics`` of the same interface on MuJoCo Warp). It maps (N, 6)
 actions to servo targets, steps, reports the DH end effector of every world, keeps each
 world's last sound state and puts it back when a world's physics diverges, exactly as
-``RX150Env`` does for one world. Like ``RX150Robot`` it knows no task.
+``RX150Env`` does for one world. Like ``RX150Robot`` it knows no task. In cartesian mode each
+world's commanded end-effector pose lives in a ``BatchCartesianCommand`` (the single robot's
+``CartesianCommand`` formulas over rows).
 
 Domain randomisation runs per world: ``randomize_world`` draws one world's episode with the
 single robot's ``DomainRandomizer`` (which writes it into the single model, the scratch) and
@@ -26,11 +28,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.arm.kinematics import ee_position_rows
 from rx150_env.envs.batch_physics import BatchPhysics
+from rx150_env.envs.cartesian import BatchCartesianCommand
 from rx150_env.envs.robot import (
-    NUM_ACTIONS,
     NUM_ARM,
     RX150Robot,
     action_targets,
+    cartesian_targets,
     finite_targets,
 )
 from rx150_env.errors import ConfigError, check_choice
@@ -70,11 +73,6 @@ class BatchRobot:
         backend: str = "mujoco",
         device: str | None = None,
     ) -> None:
-        if robot.cartesian is not None:
-            raise ConfigError(
-                "the batched env runs action_mode 'absolute', 'delta' or 'relative'; for "
-                "'cartesian' use gymnasium's SyncVectorEnv (vec_env: dummy)"
-            )
         self.single = robot
         backend = check_choice(backend, "backend", BACKENDS)
         self.backend = backend
@@ -93,6 +91,15 @@ class BatchRobot:
             self.physics = WarpPhysics(robot.model, num_worlds, robot.frame_skip, device)
         self.num_worlds = self.physics.num_worlds
         self.action_mode = robot.action_mode
+        #: The action's channels and their count (5 in cartesian mode, else 6).
+        self.action_names = robot.action_names
+        self.num_actions = robot.num_actions
+        #: Cartesian mode: every world's commanded end-effector pose (else None).
+        self.cartesian = (
+            BatchCartesianCommand(robot.cartesian.step, self.num_worlds)
+            if robot.cartesian is not None
+            else None
+        )
         self.finger_qpos_adr = robot.finger_qpos_adr
         n = self.num_worlds
         self.ee = np.zeros((n, 3))
@@ -187,16 +194,29 @@ class BatchRobot:
         return rows
 
     def reset(self, ids: NDArray[np.intp], qpos: ArrayLike, ctrl: ArrayLike) -> None:
-        """Put the worlds ``ids`` at rest at ``qpos`` (n, nq) with targets ``ctrl`` (n, nu)."""
+        """Put the worlds ``ids`` at rest at ``qpos`` (n, nq) with targets ``ctrl`` (n, nu); in
+        cartesian mode they command the pose of their arm targets (``RX150Robot.reset``)."""
+        ctrl = self._restart(ids, qpos, ctrl)
+        if self.cartesian is not None:
+            self.cartesian.reset(ids, ctrl)
+
+    def _restart(self, ids: NDArray[np.intp], qpos: ArrayLike, ctrl: ArrayLike) -> NDArray:
+        """The physics part of ``reset`` (a recovery keeps the commanded pose)."""
         ctrl = np.asarray(ctrl, dtype=np.float64).reshape(len(ids), -1)
         self.physics.reset(ids, qpos, ctrl, self._history_rows(ctrl))
         if self.servos is not None:
             self.servos.reset(ids, self.physics.time[ids], ctrl)
         self._update(ids)
+        return ctrl
 
     def action_to_ctrl(self, actions: NDArray, ids: NDArray[np.intp] | None = None) -> NDArray:
-        """Servo targets for (validated, clipped) actions (n, 6) of the worlds ``ids``
-        (``action_targets`` over rows, as ``RX150Robot.action_to_ctrl``)."""
+        """Servo targets for (validated, clipped) actions (n, ``num_actions``) of the worlds
+        ``ids`` (``action_targets`` over rows, or in cartesian mode ``cartesian_targets`` of
+        the commanded poses, as ``RX150Robot.action_to_ctrl``)."""
+        if self.cartesian is not None:
+            return cartesian_targets(
+                self.single, self.cartesian.joint_targets(actions, ids), actions
+            )
         base = self.relative_base if ids is None else self.relative_base[ids]
         return action_targets(self.single, actions, base, lambda: self.targets(ids))
 
@@ -239,9 +259,9 @@ class BatchRobot:
         """Put the diverged worlds ``ids`` back at their last sound state, at rest, keeping
         their finite targets (``RX150Robot.recover``)."""
         ctrl = finite_targets(self.single, self.targets(ids))
-        # As RX150Robot.recover: the world keeps its draw; the history and the profile restart
-        # on the targets.
-        self.reset(ids, self._good_qpos[ids], ctrl)
+        # As RX150Robot.recover: the world keeps its draw (and its commanded pose); the history
+        # and the profile restart on the targets.
+        self._restart(ids, self._good_qpos[ids], ctrl)
 
     def observe_state(self, out: NDArray, ids: NDArray[np.intp] | None = None) -> None:
         """Write the ``state_layout`` blocks of the worlds ``ids`` (None: all) into their rows
@@ -277,10 +297,14 @@ class BatchRobot:
 
     def observe_command(self, out: NDArray, actions: NDArray) -> None:
         """Write every world's ``command_layout`` blocks: the latest actions (and in delta
-        mode the current targets, normalised as ``RX150Robot.observe_command`` does)."""
-        out[:, 0:NUM_ACTIONS] = actions
-        if self.action_mode == "delta":
-            out[:, NUM_ACTIONS:] = self.single.ctrl_to_action(self.targets())
+        mode the current targets, normalised as ``RX150Robot.observe_command`` does; in
+        cartesian mode the commanded poses)."""
+        k = self.num_actions
+        out[:, 0:k] = actions
+        if self.cartesian is not None:
+            out[:, k:] = self.cartesian.pose
+        elif self.action_mode == "delta":
+            out[:, k:] = self.single.ctrl_to_action(self.targets())
 
     def render_data(self, world: int = 0) -> mujoco.MjData:
         """World ``world`` as an ``MjData`` with its kinematics computed (to render it)."""

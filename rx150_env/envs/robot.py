@@ -41,6 +41,7 @@ __all__ = [
     "COMMAND_LAYOUTS",
     "SceneEditor",
     "action_targets",
+    "cartesian_targets",
     "finite_targets",
     "validate_actions",
 ]
@@ -164,6 +165,13 @@ def action_targets(
     base = relative_base if robot.action_mode == "relative" else current()
     target = base + robot.delta_scale * actions
     return np.clip(target, robot.ctrl_low, robot.ctrl_high, out=target)
+
+
+def cartesian_targets(robot: RX150Robot, q: NDArray, actions: NDArray) -> NDArray:
+    """Servo targets in cartesian mode: the IK's arm joints ``q`` and the gripper channel of
+    the actions, absolute (centre + half range x action). One (5,) world or (N, 5) rows."""
+    grip = robot.ctrl_center[-1] + robot.ctrl_half_range[-1] * actions[..., -1]
+    return np.concatenate([q, np.expand_dims(grip, -1)], axis=-1)
 
 
 def finite_targets(robot: RX150Robot, ctrl: NDArray) -> NDArray:
@@ -387,9 +395,7 @@ class RX150Robot:
     def action_to_ctrl(self, action: NDArray) -> NDArray:
         """Servo targets for a (validated, clipped) action in [-1, 1]^num_actions."""
         if self.cartesian is not None:
-            q = self.cartesian.joint_targets(action)
-            grip = self.ctrl_center[-1] + self.ctrl_half_range[-1] * action[-1]
-            return np.append(q, grip)
+            return cartesian_targets(self, self.cartesian.joint_targets(action), action)
         return action_targets(self, action, self.relative_base, lambda: self.targets)
 
     def ctrl_to_action(self, ctrl: NDArray) -> NDArray:

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from rx150_env.envs.batch_robot import BACKENDS, BatchRobot
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
-from rx150_env.envs.robot import NUM_ACTIONS, validate_actions
+from rx150_env.envs.robot import validate_actions
 from rx150_env.envs.tasks.batched import make_batch_task
 from rx150_env.envs.tasks.pick_place import RX150PickPlaceEnv
 from rx150_env.envs.tasks.reach import RX150ReachEnv
@@ -159,8 +159,8 @@ class RX150VectorEnv(VectorEnv):
             names = single.task.goal_layout.names
             self._goal_keys = (self.obs_layout.indices(names), self.obs_layout["target_pos"])
         self._options: dict[str, Any] = {}
-        self._action = np.zeros((n, NUM_ACTIONS))
-        self._prev_action = np.zeros((n, NUM_ACTIONS))
+        self._action = np.zeros((n, self.robot.num_actions))
+        self._prev_action = np.zeros((n, self.robot.num_actions))
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
@@ -272,6 +272,8 @@ class RX150VectorEnv(VectorEnv):
             self._action[ids] = self.robot.ctrl_to_action(ctrl)
         else:
             self._action[ids] = 0.0
+            if self.robot.cartesian is not None:  # the gripper channel is absolute
+                self._action[ids, -1] = self.robot.ctrl_to_action(ctrl)[:, -1]
         self._prev_action[ids] = self._action[ids]
         self._elapsed[ids] = 0
         return infos
@@ -291,7 +293,7 @@ class RX150VectorEnv(VectorEnv):
             raise ConfigError("call reset() before step()")
         if self._torch_device is not None and hasattr(actions, "detach"):
             actions = actions.detach().cpu().numpy()  # a torch tensor (one copy from a GPU)
-        a = validate_actions(actions, self.num_envs)
+        a = validate_actions(actions, self.num_envs, self.robot.action_names)
         n = self.num_envs
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)

@@ -123,11 +123,107 @@ def test_bad_input() -> None:
     e.close()
 
 
-def test_batched_env_refuses_cartesian() -> None:
+#: Batched against single worlds: the same C physics and the same float64 formulas run, so
+#: the two agree bit for bit here; the bound leaves room for a BLAS or libm that differs.
+BATCH_TOLERANCE = 1e-9
+
+
+def _allclose(a, b, what: str) -> None:
+    if isinstance(a, dict):
+        for k in a:
+            _allclose(a[k], b[k], f"{what}[{k}]")
+        return
+    np.testing.assert_allclose(
+        np.asarray(b), np.asarray(a), rtol=0, atol=BATCH_TOLERANCE, err_msg=what
+    )
+
+
+def test_batched_cartesian_episodes_match_the_single_env() -> None:
+    """Three batched worlds against SyncVectorEnv over single envs, same seeds and actions: the
+    Cartesian expert with exploration noise (grasps, carries, the cube's contacts), a world
+    whose physics diverges, and autoresets over two episodes each (150 steps)."""
+    from rx150_env.envs.vector_env import RX150PickPlaceVectorEnv
+    from rx150_env.policies.pick_place_cartesian import CartesianPickPlaceExpert
+
+    n, steps = 3, 310
+    sync = gym.make_vec(PICK, num_envs=n, vectorization_mode="sync", action_mode="cartesian")
+    vec = gym.make_vec(
+        PICK,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        nthread=2,
+        action_mode="cartesian",
+    )
+    assert isinstance(vec, RX150PickPlaceVectorEnv)
+    assert vec.single_action_space.shape == (5,)
+    expert = CartesianPickPlaceExpert(sync.envs[0])
+    obs_s, info_s = sync.reset(seed=21)
+    obs_v, info_v = vec.reset(seed=21)
+    _allclose(obs_s, obs_v, "reset obs")
+    rng = np.random.default_rng(3)
+    successes = ends = 0
+    for t in range(steps):
+        action, _ = expert.predict(obs_s)
+        action = action + rng.normal(0.0, 0.3, action.shape) * (np.arange(n) == 2)[:, None]
+        if t == 200:  # world 1's physics diverges; the others carry on
+            sync.envs[1].unwrapped.data.qvel[:] = 1e30
+            vec.robot.qvel[1] = 1e30
+        obs_s, rew_s, term_s, trunc_s, info_s = sync.step(action)
+        obs_v, rew_v, term_v, trunc_v, info_v = vec.step(action)
+        _allclose(obs_s, obs_v, f"step {t} obs")
+        _allclose(rew_s, rew_v, f"step {t} reward")
+        assert np.array_equal(term_s, term_v) and np.array_equal(trunc_s, trunc_v), f"step {t}"
+        assert np.array_equal(info_s["is_success"], info_v["is_success"]), f"step {t}"
+        _allclose(info_s["distance"], info_v["distance"], f"step {t} distance")
+        if t == 200:
+            assert term_v[1] and "MuJoCo diverged" in info_v["physics_error"][1]
+        ends += int((term_s | trunc_s).sum())
+        successes += int(np.sum(info_v["is_success"] & trunc_v))
+    assert ends >= 2 * n  # every world crossed an autoreset
+    assert successes >= 2  # the expert placed cubes: grasps and carries were compared
+    sync.close()
+    vec.close()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_batch_command_equals_the_single_command_row_by_row(seed: int) -> None:
+    """``BatchCartesianCommand`` over 6 worlds against 6 ``CartesianCommand``: random starts,
+    actions past the bounds and into unreachable corners, subsets of worlds per call."""
+    from rx150_env.envs.cartesian import BatchCartesianCommand
+
+    rng = np.random.default_rng(seed)
+    n = 6
+    q0 = rng.uniform(-0.6, 0.6, (n, 5)) + (0.0, 0.0, 0.0, 1.0, 0.0)
+    singles = [CartesianCommand(0.03) for _ in range(n)]
+    batch = BatchCartesianCommand(0.03, n)
+    for w in range(n):
+        singles[w].reset(q0[w])
+    batch.reset(np.arange(n), q0)
+    np.testing.assert_array_equal(batch.pose, np.stack([c.pose for c in singles]))
+    for _ in range(60):
+        ids = np.flatnonzero(rng.random(n) < 0.7)
+        actions = rng.uniform(-1.0, 1.0, (len(ids), 5)) * (rng.random((len(ids), 1)) < 0.8)
+        got = batch.joint_targets(actions, ids)
+        want = (
+            np.stack([singles[w].joint_targets(a) for w, a in zip(ids, actions, strict=True)])
+            if len(ids)
+            else got
+        )
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(batch.pose, np.stack([c.pose for c in singles]))
+        np.testing.assert_array_equal(batch.q, np.stack([c.q for c in singles]))
+
+
+def test_batched_cartesian_refuses_bad_actions() -> None:
     from rx150_env.envs.vector_env import RX150PickPlaceVectorEnv
 
-    with pytest.raises(ConfigError, match="cartesian"):
-        RX150PickPlaceVectorEnv(2, action_mode="cartesian")
+    vec = RX150PickPlaceVectorEnv(2, action_mode="cartesian")
+    vec.reset(seed=0)
+    with pytest.raises(ConfigError, match=r"\(2, 5\).*dx, dy, dz, dyaw, gripper"):
+        vec.step(np.zeros((2, 6)))
+    with pytest.raises(ConfigError, match="world.*1.*NaN"):
+        vec.step(np.array([[0.0] * 5, [np.nan] + [0.0] * 4]))
+    vec.close()
 
 
 def test_deterministic() -> None:
