@@ -9,7 +9,9 @@
    ``bc.dagger_rounds`` times it acts on ``bc.dagger_episodes`` new seeds, the expert labels the
    states it visited, and it is cloned again on everything (DAgger);
 3. TQC (sb3-contrib) trains for ``total_timesteps`` or ``max_minutes``, the actor frozen for
-   its first ``actor_warmup`` gradient steps (the critic learns the cloned policy's values first).
+   its first ``actor_warmup`` gradient steps (the critic learns the cloned policy's values first),
+   collecting from one world (``vec_env: dummy``, ``n_envs: 1``) or from ``n_envs`` batched
+   worlds (``vec_env: batch``), ``utd_ratio`` gradient steps per env step.
 
 Every ``eval.freq`` steps (and after the BC stage, at step 0) the deterministic actor runs on
 held-out seeds from 3,000,000 (disjoint from ``rx150 evaluate``'s 2,000,000); ``progress.json``
@@ -35,15 +37,14 @@ from rx150_env.errors import check_number
 from rx150_env.rl.offpolicy import (
     ACTOR_FILE,
     ActorPolicy,
-    DemoShareReplayBuffer,
     behaviour_clone,
     collect_episodes,
-    grasp_yaw_index,
-    layer_norm_policy,
     load_offpolicy_config,
-    normalizing_extractor,
+    make_offpolicy_env,
+    make_tqc,
     save_actor,
     set_observation_stats,
+    update_to_data_ratio,
 )
 from rx150_env.rl.runs import new_run_id
 from rx150_env.yaml_io import write_atomic, write_json
@@ -76,8 +77,6 @@ def main() -> None:
             args.total_timesteps, "--total-timesteps", 1, 10**9, integer=True
         )
     import torch
-    from sb3_contrib import TQC
-    from sb3_contrib.tqc.policies import MultiInputPolicy
 
     from rx150_env.policies.pick_place_cartesian import CartesianPickPlaceExpert
 
@@ -87,52 +86,20 @@ def main() -> None:
     run_id = new_run_id()
     write_atomic(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False))
     start = time.perf_counter()
-    env = gym.make(cfg["env_id"], **cfg["env_kwargs"])
+    # vec_env: dummy with n_envs 1 is one world; vec_env: batch collects from n_envs batched
+    # worlds (HER relabels through the env's one compute_reward either way).
+    env, single = make_offpolicy_env(cfg)
     eval_env = gym.make(cfg["env_id"], **cfg["env_kwargs"])
     expert = CartesianPickPlaceExpert(eval_env)
-    t = dict(cfg["tqc"])
-    warmup = cfg["actor_warmup"]
-
-    class WarmStartTQC(TQC):
-        """TQC whose actor stays frozen (learning rate 0) for its first ``warmup`` updates."""
-
-        def _update_learning_rate(self, optimizers: Any) -> None:
-            super()._update_learning_rate(optimizers)
-            if self._n_updates < warmup:
-                for group in self.actor.optimizer.param_groups:
-                    group["lr"] = 0.0
-
     n_demo = cfg["demos"]["episodes"]
-    model = WarmStartTQC(
-        layer_norm_policy() if cfg["critic_layer_norm"] else MultiInputPolicy,
-        env,
-        replay_buffer_class=DemoShareReplayBuffer,
-        replay_buffer_kwargs=dict(
-            cfg["her"],
-            demo_fraction=cfg["demos"]["fraction"] if n_demo else 0.0,
-            demo_size=max(n_demo, 1) * EPISODE_STEPS,
-        ),
-        policy_kwargs=dict(
-            net_arch=cfg["net_arch"],
-            n_critics=t.pop("n_critics"),
-            n_quantiles=t.pop("n_quantiles"),
-            **(
-                {
-                    "features_extractor_class": normalizing_extractor(),
-                    "features_extractor_kwargs": {
-                        "yaw_index": grasp_yaw_index(env) if cfg["grasp_yaw_features"] else None
-                    },
-                }
-                if cfg["normalize_obs"]
-                else {}
-            ),
-        ),
-        seed=cfg["seed"],
-        verbose=0,
-        **t,
-    )
+    model = make_tqc(cfg, env, single)
     progress: list[dict[str, Any]] = []
-    summary: dict[str, Any] = {"run_id": run_id}
+    summary: dict[str, Any] = {
+        "run_id": run_id,
+        "vec_env": cfg["vec_env"],
+        "n_envs": cfg["n_envs"],
+        "utd_ratio": update_to_data_ratio(cfg),
+    }
     if n_demo:
         demos = collect_episodes(
             eval_env, lambda o: expert.predict(o)[0], [DEMO_SEED + i for i in range(n_demo)]

@@ -4,6 +4,11 @@ The pieces the pick-and-place recipe (``agents/train_tqc_her.py``) combines:
 
 * ``validate_offpolicy_config``: the config (``configs/tqc_her_pickplace.yaml``) checked
   completely before anything trains, every bad field named with its allowed range;
+* ``make_offpolicy_env`` / ``make_tqc``: the collection env (``vec_env: dummy``, one world per
+  env object, or ``vec_env: batch``, ``n_envs`` worlds stepped together by the batched env
+  through ``rx150_env.rl.sb3_vec``) and the TQC model on it, with the update-to-data ratio
+  ``utd_ratio`` (gradient steps per env step) turned into SB3's ``gradient_steps``; HER's
+  relabelled rewards come from the env's one ``compute_reward`` either way;
 * ``DemoShareReplayBuffer``: SB3's ``HerReplayBuffer`` plus a second HER buffer of expert
   episodes; every sampled batch holds exactly ``round(demo_fraction * batch_size)`` demo
   transitions (RLPD's symmetric sampling, 50:50 by default), both halves relabelled by HER;
@@ -52,6 +57,10 @@ __all__ = [
     "save_actor",
     "validate_offpolicy_config",
     "load_offpolicy_config",
+    "make_offpolicy_env",
+    "make_tqc",
+    "update_to_data_ratio",
+    "MAX_UTD_RATIO",
 ]
 
 ACTOR_FILE = "policy.npz"
@@ -72,6 +81,10 @@ OFFPOLICY_DEFAULTS: dict[str, Any] = {
     "total_timesteps": 100_000,
     "max_minutes": 60.0,
     "torch_threads": 1,
+    "vec_env": "dummy",
+    "n_envs": 1,
+    "physics_threads": None,
+    "utd_ratio": None,
     "tqc": {
         "learning_rate": 0.001,
         "buffer_size": 1_000_000,
@@ -107,6 +120,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {  # dotted key -> (low, high, i
     "total_timesteps": (1, 10**9, True),
     "max_minutes": (0.1, 10_000, False),
     "torch_threads": (1, 64, True),
+    "n_envs": (1, 16384, True),
     "tqc.learning_rate": (1e-6, 1.0, False),
     "tqc.buffer_size": (1000, 10**8, True),
     "tqc.batch_size": (2, 65536, True),
@@ -202,6 +216,7 @@ def validate_offpolicy_config(config: Any) -> dict[str, Any]:
         check_number(n, f"config field 'net_arch[{i}]'", 1, 4096, integer=True)
         for i, n in enumerate(arch)
     ]
+    _check_collection(cfg, config)
     if cfg["demos"]["fraction"] > 0 and cfg["demos"]["episodes"] == 0:
         raise ConfigError("config field 'demos.fraction' > 0 needs demos.episodes > 0")
     if not isinstance(cfg["grasp_yaw_features"], bool):
@@ -237,6 +252,140 @@ def validate_offpolicy_config(config: Any) -> dict[str, Any]:
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"config field 'env_kwargs': {exc}") from None
     return cfg
+
+
+#: Largest update-to-data ratio (gradient steps per env step) a config may ask for.
+MAX_UTD_RATIO = 64.0
+
+
+def _check_collection(cfg: dict[str, Any], raw: dict[str, Any]) -> None:
+    """``vec_env``, ``n_envs``, ``physics_threads`` and ``utd_ratio``; with a ratio, set
+    ``tqc.gradient_steps`` to ``utd_ratio * n_envs * tqc.train_freq`` (SB3 runs its gradient
+    steps after every ``train_freq`` steps of all ``n_envs`` envs)."""
+    check_choice(cfg["vec_env"], "config field 'vec_env'", ("dummy", "batch"))
+    if cfg["vec_env"] == "batch" and ENV_SPECS[cfg["env_id"]].vector_entry_point is None:
+        batched = sorted(i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None)
+        raise ConfigError(f"config field 'vec_env': 'batch' needs an env_id in {batched}")
+    if cfg["physics_threads"] is not None:
+        if cfg["vec_env"] != "batch":
+            raise ConfigError("config field 'physics_threads' is for vec_env: batch")
+        cfg["physics_threads"] = check_number(
+            cfg["physics_threads"], "config field 'physics_threads'", 1, 1024, integer=True
+        )
+    utd = cfg["utd_ratio"]
+    if utd is None:
+        return
+    if "gradient_steps" in raw.get("tqc", {}):
+        raise ConfigError(
+            "config field 'utd_ratio' sets tqc.gradient_steps: give one of the two, not both"
+        )
+    utd = check_number(utd, "config field 'utd_ratio'", 0.0, MAX_UTD_RATIO, low_open=True)
+    cfg["utd_ratio"] = utd
+    per_round = cfg["n_envs"] * cfg["tqc"]["train_freq"]
+    steps = utd * per_round
+    if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        raise ConfigError(
+            f"config field 'utd_ratio': utd_ratio x n_envs x tqc.train_freq = {utd} x "
+            f"{cfg['n_envs']} x {cfg['tqc']['train_freq']} = {steps:g} must be a whole number "
+            "of gradient steps >= 1 (raise tqc.train_freq, or pick a multiple of "
+            f"1/{per_round})"
+        )
+    cfg["tqc"]["gradient_steps"] = int(round(steps))
+
+
+def update_to_data_ratio(cfg: dict[str, Any]) -> float:
+    """Gradient steps per env step of a validated config (``utd_ratio`` or what
+    ``tqc.gradient_steps``, ``tqc.train_freq`` and ``n_envs`` make)."""
+    t = cfg["tqc"]
+    return t["gradient_steps"] / (t["train_freq"] * cfg["n_envs"])
+
+
+def make_offpolicy_env(cfg: dict[str, Any], seed: int | None = None) -> tuple[Any, gym.Env]:
+    """The collection env of a validated config, as an SB3 ``VecEnv``, and one registered
+    single env of the same keywords (time limit included: for demonstrations and layouts).
+
+    ``vec_env: dummy``: ``DummyVecEnv`` over ``n_envs`` single envs (``n_envs`` 1 is the
+    one-world route); ``vec_env: batch``: ``n_envs`` worlds of the batched env in one
+    ``BatchVecEnv``. World i starts from seed ``seed + i`` (default: the config's seed).
+    """
+    seed = cfg["seed"] if seed is None else seed
+    if cfg["vec_env"] == "batch":
+        from rx150_env.rl.sb3_vec import make_batch_vec_env
+
+        venv = make_batch_vec_env(
+            cfg["env_id"],
+            cfg["env_kwargs"],
+            cfg["n_envs"],
+            seed,
+            ("is_success",),
+            nthread=cfg["physics_threads"],
+        )
+        # A registered single env beside it (its time limit, for demonstrations and layouts).
+        return venv, gym.make(cfg["env_id"], **cfg["env_kwargs"])
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = make_vec_env(
+        cfg["env_id"],
+        n_envs=cfg["n_envs"],
+        seed=seed,
+        env_kwargs=cfg["env_kwargs"],
+        monitor_kwargs={"info_keywords": ("is_success",)},
+    )
+    return venv, venv.envs[0]
+
+
+def make_tqc(cfg: dict[str, Any], env: Any, single: gym.Env, demo_size: int | None = None) -> Any:
+    """The TQC model of a validated config on the collection ``env`` (``make_offpolicy_env``):
+    the demo-share HER buffer (``demo_size`` transitions of demonstrations; default: room for
+    ``demos.episodes`` episodes and one more), the LayerNorm critic, the normalising
+    extractor, and the actor frozen for its first ``actor_warmup`` updates."""
+    from sb3_contrib import TQC
+    from sb3_contrib.tqc.policies import MultiInputPolicy
+
+    warmup = cfg["actor_warmup"]
+
+    class WarmStartTQC(TQC):
+        """TQC whose actor stays frozen (learning rate 0) for its first ``warmup`` updates."""
+
+        def _update_learning_rate(self, optimizers: Any) -> None:
+            super()._update_learning_rate(optimizers)
+            if self._n_updates < warmup:
+                for group in self.actor.optimizer.param_groups:
+                    group["lr"] = 0.0
+
+    t = dict(cfg["tqc"])
+    n_demo = cfg["demos"]["episodes"]
+    steps = single.spec.max_episode_steps if single.spec is not None else None
+    if demo_size is None:
+        # One episode more than the demonstrations: HER gives the episode that ends exactly
+        # as its buffer wraps a length of 0 (it could never be sampled).
+        demo_size = (max(n_demo, 1) + 1) * (steps or 150)
+    extractor: dict[str, Any] = {}
+    if cfg["normalize_obs"]:
+        yaw = grasp_yaw_index(single) if cfg["grasp_yaw_features"] else None
+        extractor = {
+            "features_extractor_class": normalizing_extractor(),
+            "features_extractor_kwargs": {"yaw_index": yaw},
+        }
+    return WarmStartTQC(
+        layer_norm_policy() if cfg["critic_layer_norm"] else MultiInputPolicy,
+        env,
+        replay_buffer_class=_her_buffer_class(),
+        replay_buffer_kwargs=dict(
+            cfg["her"],
+            demo_fraction=cfg["demos"]["fraction"] if n_demo else 0.0,
+            demo_size=demo_size,
+        ),
+        policy_kwargs=dict(
+            net_arch=cfg["net_arch"],
+            n_critics=t.pop("n_critics"),
+            n_quantiles=t.pop("n_quantiles"),
+            **extractor,
+        ),
+        seed=cfg["seed"],
+        verbose=0,
+        **t,
+    )
 
 
 def _float(text: str, field: str) -> float:

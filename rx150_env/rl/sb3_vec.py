@@ -7,6 +7,9 @@ float32 rewards, and at each episode end ``info["episode"]`` (``r``, ``l``, ``t`
 Seeds follow ``VecEnv.seed``: world i gets ``seed + i``, as env i of a ``DummyVecEnv``, so the
 two run the same episodes.
 
+``env_method("compute_reward", ...)`` (what SB3's ``HerReplayBuffer`` calls to relabel goals)
+runs the single env's ``compute_reward``: the step reward's one formula, for every world.
+
 The infos of worlds whose episode did not end are empty dicts (SB3 reads infos only at
 episode ends; building N dicts per step would cost more than the physics). The step info of
 every world is on ``last_info``, in Gymnasium's vector form.
@@ -28,6 +31,8 @@ from rx150_env.registration import make_vector_env
 
 __all__ = ["BatchVecEnv", "SCORE_FIELDS", "make_batch_vec_env"]
 
+#: Methods ``env_method`` runs: functions of their arguments that every world shares.
+SHARED_METHODS = ("compute_reward",)
 #: ``info["episode_score"]`` fields flattened to ``score_<field>`` at episode ends (as the
 #: training module's ``EpisodeScoreInfo`` does for single envs).
 SCORE_FIELDS = ("rms_error_m", "max_error_m", "waypoints_reached", "lag_s")
@@ -203,9 +208,13 @@ class BatchVecEnv(VecEnv):
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
     ) -> list[Any]:
+        """``compute_reward`` (HER's relabelling): the single env's, one result per index."""
+        if method_name in SHARED_METHODS and hasattr(self.venv.single_env, method_name):
+            method = getattr(self.venv.single_env, method_name)
+            return [method(*method_args, **kwargs) for _ in self._indices(indices)]
         raise AttributeError(
             f"env_method({method_name!r}) is not supported by the batched env (its worlds are "
-            "not separate env objects)"
+            f"not separate env objects; it runs {list(SHARED_METHODS)})"
         )
 
     def env_is_wrapped(

@@ -255,3 +255,93 @@ def test_dagger_stores_the_experts_label_of_the_state_the_learner_acted_in() -> 
     # The learner (zeros) drove the env, not the labels: same episode as zeros alone.
     (plain,) = collect_episodes(env, learner, [4])["episodes"]
     assert all(np.array_equal(a[3], b[3]) for a, b in zip(steps, plain, strict=True))
+
+
+# Many worlds: the batched env as the collection env -------------------------------------------
+@pytest.mark.parametrize(
+    ("config", "gradient_steps", "utd"),
+    [
+        ({}, 1, 1.0),  # the defaults: one world, one update per step
+        ({"vec_env": "batch", "n_envs": 64, "utd_ratio": 1 / 64}, 1, 1 / 64),
+        ({"vec_env": "batch", "n_envs": 8, "utd_ratio": 0.5, "tqc": {"train_freq": 2}}, 8, 0.5),
+        ({"n_envs": 4, "utd_ratio": 2}, 8, 2.0),
+        ({"vec_env": "batch", "n_envs": 16, "tqc": {"gradient_steps": 4}}, 4, 0.25),
+    ],
+)
+def test_utd_ratio_sets_the_gradient_steps(config, gradient_steps: int, utd: float) -> None:
+    from rx150_env.rl.offpolicy import update_to_data_ratio
+
+    cfg = validate_offpolicy_config(config)
+    assert cfg["tqc"]["gradient_steps"] == gradient_steps
+    assert update_to_data_ratio(cfg) == pytest.approx(utd)
+
+
+@pytest.mark.parametrize(
+    ("config", "match"),
+    [
+        ({"utd_ratio": 0}, "utd_ratio.*0"),
+        ({"utd_ratio": 65}, "utd_ratio.*64"),
+        ({"utd_ratio": "1"}, "utd_ratio"),
+        ({"n_envs": 64, "utd_ratio": 0.01}, r"utd_ratio.*whole number.*1/64"),
+        ({"n_envs": 3, "utd_ratio": 0.5}, r"utd_ratio.*1\.5 must be a whole number"),
+        ({"utd_ratio": 1, "tqc": {"gradient_steps": 2}}, "utd_ratio.*not both"),
+        ({"n_envs": 0}, "n_envs"),
+        ({"vec_env": "subproc"}, "vec_env"),
+        ({"physics_threads": 2}, "physics_threads.*batch"),
+        ({"vec_env": "batch", "physics_threads": 0}, "physics_threads"),
+        (
+            {
+                "vec_env": "batch",
+                "env_id": "RX150WaypointsResidual-v0",
+                "grasp_yaw_features": False,
+            },
+            "vec_env.*batch",
+        ),
+    ],
+)
+def test_collection_fields_are_refused_by_name(config, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        validate_offpolicy_config(config)
+
+
+def test_batched_collection_relabels_through_the_envs_compute_reward() -> None:
+    """TQC + HER collecting from 3 batched worlds in Cartesian mode (through two episode ends):
+    the buffer holds every world's transitions, and each HER-relabelled reward of a sampled
+    batch is the env's ``compute_reward`` of its goals (the one reward formula)."""
+    from rx150_env.rl.offpolicy import make_offpolicy_env, make_tqc
+    from rx150_env.rl.sb3_vec import BatchVecEnv
+
+    cfg = validate_offpolicy_config(
+        {
+            "vec_env": "batch",
+            "n_envs": 3,
+            "physics_threads": 1,
+            "utd_ratio": 1 / 3,
+            "net_arch": [16],
+            "demos": {"episodes": 1},
+            "tqc": {"batch_size": 32, "learning_starts": 0, "buffer_size": 3000},
+        }
+    )
+    env, single = make_offpolicy_env(cfg)
+    assert isinstance(env, BatchVecEnv) and env.num_envs == 3
+    model = make_tqc(cfg, env, single)
+    model.replay_buffer.add_demonstrations(_marked(single, DEMO_ACTION, [0]))
+    model.learn(3 * 155)
+    buf = model.replay_buffer
+    assert buf.pos == 155 and np.all(buf.ep_length[:150] == 150)  # each world's first episode
+    assert model._n_updates == 155  # utd 1/3: one gradient step per batched step of 3 worlds
+    sample = buf.sample(64)
+    reward = single.unwrapped.compute_reward(
+        sample.next_observations["achieved_goal"].cpu().numpy(),
+        sample.next_observations["desired_goal"].cpu().numpy(),
+        None,
+    )
+    np.testing.assert_array_equal(sample.rewards.cpu().numpy()[:, 0], reward.astype(np.float32))
+    achieved, desired = np.zeros((2, 3)), np.array([[0.0, 0.0, 0.01], [0.0, 0.0, 0.03]])
+    rows = env.env_method("compute_reward", achieved, desired, None)
+    assert len(rows) == 3
+    for row in rows:
+        np.testing.assert_array_equal(row, [0.0, -1.0])
+    with pytest.raises(AttributeError, match="compute_reward"):
+        env.env_method("reset")
+    env.close()
