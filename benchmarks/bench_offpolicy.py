@@ -9,7 +9,8 @@ updates are not timed); they run one after the other in this process, alternatin
 
 * ``before``: today's route, one world (``vec_env: dummy``, ``n_envs`` 1), the shipped
   update-to-data ratio (``train_freq`` 2, ``gradient_steps`` 1: 0.5 updates per env step);
-* ``after``: ``--worlds`` batched worlds (``vec_env: batch``) at ``--utd`` updates per env step;
+* ``after``: ``--worlds`` batched worlds (``vec_env: batch``) at each ``--utd`` ratio (updates
+  per env step; ``train_freq`` rises where one batched step would need less than one update);
 * ``after_same_utd``: the batched worlds at the shipped ratio 0.5 (what the batching alone buys
   when the gradient steps stay per env step);
 * ``collect_single`` / ``collect_batch``: collection alone (random actions, no learning), one
@@ -51,9 +52,9 @@ def _config(vec_env: str, n: int, utd: float | None, starts: int) -> dict[str, A
     cfg = load_offpolicy_config(CONFIG)
     cfg.update(vec_env=vec_env, n_envs=n, demos={"episodes": 2, "fraction": 0.5})
     cfg["tqc"].update(learning_starts=starts, buffer_size=200_000)
-    if utd is not None:  # the ratio replaces the shipped gradient_steps (train_freq 1)
+    if utd is not None:  # the ratio replaces the shipped gradient_steps
         cfg["tqc"].pop("gradient_steps")
-        cfg["tqc"]["train_freq"] = 1
+        cfg["tqc"]["train_freq"] = max(1, round(1.0 / (utd * n)))
         cfg.update(utd_ratio=utd, physics_threads=min(2, os.cpu_count() or 1))
     return validate_offpolicy_config(cfg)
 
@@ -103,7 +104,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--worlds", type=int, default=64, help="batched worlds (default 64)")
     parser.add_argument(
-        "--utd", type=float, default=1 / 32, help="updates per env step, batched (1/32)"
+        "--utd",
+        type=float,
+        nargs="+",
+        default=[1 / 32, 1 / 64, 1 / 128],
+        help="updates per env step of the batched runs (default 1/32 1/64 1/128)",
     )
     parser.add_argument("--steps", type=int, default=300, help="timed env steps, one world")
     parser.add_argument("--rounds", type=int, default=1)
@@ -112,24 +117,25 @@ def main() -> None:
 
     torch.set_num_threads(1)
     n = args.worlds
-    batch_steps = max(args.steps, 8 * n)
-    runs: dict[str, list[Any]] = {k: [] for k in ("before", "after", "after_same_utd")}
+    batch_steps = max(args.steps, 16 * n)
+    ratios = {f"after_utd_{u:.6g}": u for u in args.utd}
+    ratios["after_same_utd"] = 0.5
+    runs: dict[str, list[Any]] = {k: [] for k in ("before", *ratios)}
     collect: dict[str, list[float]] = {"single": [], "batch": []}
     for r in range(args.rounds):
-        order = ["before", "after", "after_same_utd"]
+        order = list(runs)
         for name in order if r % 2 == 0 else order[::-1]:
             if name == "before":
                 runs[name].append(_learning("dummy", 1, None, args.steps))
             else:
-                utd = args.utd if name == "after" else 0.5
-                runs[name].append(_learning("batch", n, utd, batch_steps))
+                runs[name].append(_learning("batch", n, ratios[name], batch_steps))
         collect["single"].append(_collect("dummy", 1, args.steps))
         collect["batch"].append(_collect("batch", n, batch_steps))
 
     def med(name: str) -> float:
         return statistics.median(x["steps_per_s"] for x in runs[name])
 
-    b, a, same = med("before"), med("after"), med("after_same_utd")
+    b = med("before")
     cs, cb = statistics.median(collect["single"]), statistics.median(collect["batch"])
     print(
         json.dumps(
@@ -142,10 +148,8 @@ def main() -> None:
                 "rounds": args.rounds,
                 "timed_steps": {"before": args.steps, "after": batch_steps},
                 "before_one_world_steps_per_s": b,
-                "after_batched_steps_per_s": a,
-                "after_same_utd_steps_per_s": same,
-                "after_over_before": a / b,
-                "after_same_utd_over_before": same / b,
+                **{f"{k}_steps_per_s": med(k) for k in ratios},
+                **{f"{k}_over_before": med(k) / b for k in ratios},
                 "utd_ratio": {k: v[0]["utd_ratio"] for k, v in runs.items()},
                 "updates_per_s": {
                     k: statistics.median(x["updates_per_s"] for x in v) for k, v in runs.items()

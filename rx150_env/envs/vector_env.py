@@ -9,6 +9,10 @@ with Gymnasium's default next-step autoreset, the registered time limit, the epi
 at the end of Waypoints episodes and ``info["physics_error"]`` in a world whose physics
 diverged (the other worlds carry on undisturbed).
 
+Every action mode runs, ``action_mode="cartesian"`` included (PickPlace): each world's
+commanded end-effector pose moves through the single env's formulas over rows
+(``rx150_env.envs.cartesian.BatchCartesianCommand``).
+
 Domain randomisation (``randomize=``) runs per world: each world draws its episode's model
 parameters, calibration offsets and observation noise from its own generator, as its single
 env would, so the draws differ between worlds and ``info["randomization"]`` at each world's

@@ -272,6 +272,15 @@ def _check_collection(cfg: dict[str, Any], raw: dict[str, Any]) -> None:
         cfg["physics_threads"] = check_number(
             cfg["physics_threads"], "config field 'physics_threads'", 1, 1024, integer=True
         )
+    # HER samples ended episodes only: without demonstrations to sample meanwhile, the first
+    # update must wait for an episode in every env (n_envs x the time limit env steps).
+    first_end = cfg["n_envs"] * ENV_SPECS[cfg["env_id"]].max_episode_steps
+    if cfg["demos"]["episodes"] == 0 and cfg["tqc"]["learning_starts"] < first_end:
+        raise ConfigError(
+            f"config field 'tqc.learning_starts' must be >= n_envs x the episode length = "
+            f"{first_end} without demonstrations (HER samples ended episodes only); got "
+            f"{cfg['tqc']['learning_starts']}"
+        )
     utd = cfg["utd_ratio"]
     if utd is None:
         return

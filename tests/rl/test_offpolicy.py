@@ -286,6 +286,15 @@ def test_utd_ratio_sets_the_gradient_steps(config, gradient_steps: int, utd: flo
         ({"n_envs": 3, "utd_ratio": 0.5}, r"utd_ratio.*1\.5 must be a whole number"),
         ({"utd_ratio": 1, "tqc": {"gradient_steps": 2}}, "utd_ratio.*not both"),
         ({"n_envs": 0}, "n_envs"),
+        (
+            {
+                "n_envs": 4,
+                "demos": {"episodes": 0, "fraction": 0.0},
+                "normalize_obs": False,
+                "grasp_yaw_features": False,
+            },
+            r"learning_starts.*>= n_envs x the episode length = 600",
+        ),
         ({"vec_env": "subproc"}, "vec_env"),
         ({"physics_threads": 2}, "physics_threads.*batch"),
         ({"vec_env": "batch", "physics_threads": 0}, "physics_threads"),
