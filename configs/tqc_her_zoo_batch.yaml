@@ -3,7 +3,7 @@
 # behaviour cloning), collecting from 64 batched worlds of RX150PickPlace-v0 in Cartesian mode
 # (agents/train_tqc_her.py; keys and ranges: rx150_env.rl.offpolicy.OFFPOLICY_DEFAULTS).
 # RL Zoo runs one update per env step for about 1 M steps; utd_ratio trades updates for
-# wall clock here (1/16: 4 gradient steps per batched step of 64 worlds).
+# wall clock here (1/64: one gradient step per batched step of 64 worlds).
 name: tqc_her_zoo_batch
 algorithm: tqc
 env_id: RX150PickPlace-v0
@@ -15,7 +15,7 @@ torch_threads: 1
 vec_env: batch
 n_envs: 64
 physics_threads: 2
-utd_ratio: 0.0625
+utd_ratio: 0.015625
 tqc:
   learning_rate: 0.001
   buffer_size: 1000000
@@ -36,4 +36,4 @@ grasp_yaw_features: false
 demos: {episodes: 0, fraction: 0.0}
 bc: {epochs: 0}
 actor_warmup: 0
-eval: {freq: 20000, n_episodes: 20}
+eval: {freq: 10000, n_episodes: 20}
