@@ -288,12 +288,12 @@ def test_utd_ratio_sets_the_gradient_steps(config, gradient_steps: int, utd: flo
         ({"n_envs": 0}, "n_envs"),
         (
             {
-                "n_envs": 4,
+                "n_envs": 8,
                 "demos": {"episodes": 0, "fraction": 0.0},
                 "normalize_obs": False,
                 "grasp_yaw_features": False,
             },
-            r"learning_starts.*>= n_envs x the episode length = 600",
+            r"learning_starts.*>= n_envs x the episode length = 1200",
         ),
         ({"vec_env": "subproc"}, "vec_env"),
         ({"physics_threads": 2}, "physics_threads.*batch"),
