@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from before_tree import BEFORE_REV, before  # noqa: E402
 
 import rx150_env  # noqa: E402,F401  (registers the ids)
-from rx150_env.envs import reach  # noqa: E402
+from rx150_env.envs.tasks import reach  # noqa: E402
 
 ENV_ID = "RX150Reach-v0"
 

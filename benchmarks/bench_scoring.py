@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from before_tree import BEFORE_REV, before  # noqa: E402
 
 import rx150_env  # noqa: E402,F401  (registers the ids)
-from rx150_env import scoring  # noqa: E402
+from rx150_env.missions import scoring  # noqa: E402
 from rx150_env.policies import CONTROLLERS, ScriptedBaseline  # noqa: E402
 from rx150_env.rl.evaluation import run_episode  # noqa: E402
 

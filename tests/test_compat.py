@@ -1,8 +1,8 @@
 """The supported window (MuJoCo 4.0-4.2, Python 3.11-3.13) and the shipped things found by name.
 
 ``pyproject.toml`` declares the window, the README states it, ``make test-compat`` runs the core
-tests on its newest pair (``scripts/compat_check.sh``; the oldest is ``.venv``), and each warp extra installs
-``mujoco`` and ``mujoco-warp`` of one release series. The shipped policies
+tests on its newest pair (``scripts/compat_check.sh``; the oldest is ``.venv``), and each warp
+extra installs ``mujoco`` and ``mujoco-warp`` of one release series. The shipped policies
 (``agents/pretrained``) and example scripts (``examples/interbotix``) resolve by name, in the
 source tree as in a wheel (``tests/test_wheel_install.py`` installs one).
 """
