@@ -57,7 +57,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rx150_env.errors import ConfigError, LoadError, ServoError
+from rx150_env.errors import ConfigError, LoadError, RX150Error, ServoError
 from rx150_env.interbotix.sim import ros_standins as ros
 from rx150_env.interbotix.sim.checks import EXIT_CHECKS, session_checks
 from rx150_env.interbotix.sim.clock import SimClock, SimTimeLimit
@@ -1157,10 +1157,20 @@ def _run_main(path: Path, stop: _Stop | None = None, clock: SimClock | None = No
                 file=sys.stderr,
             )
         return 1
+    except RX150Error as exc:  # a goal or option refused by the mirror: where, and why
+        _say(f"rx150 run-script: {_script_line(exc, path)}refused: {exc}")
+        return 1
     except BaseException:
         traceback.print_exc()
         return 1
     return 0
+
+
+def _script_line(exc: BaseException, path: Path) -> str:
+    """``"SCRIPT:LINE: "`` of the script's last frame in ``exc``'s traceback ("" if none): a
+    refusal names the script's own call, not the mirror's frames below it."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if Path(f.filename) == path]
+    return f"{path.name}:{frames[-1].lineno}: " if frames else ""
 
 
 def _fault_cause(code: int) -> str:
