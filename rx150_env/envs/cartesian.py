@@ -140,12 +140,12 @@ class BatchCartesianCommand:
         #: (N, 4) every world's commanded (x, y, z, wrist yaw).
         self.pose = np.zeros((num_worlds, 4))
         #: (N, 5) the joint angles solving each world's commanded pose.
-        self.q = np.zeros((num_worlds, 5))
+        self.q = np.zeros((num_worlds, NUM_ARM_JOINTS))
         self._worlds = np.arange(num_worlds)
 
     def reset(self, ids: NDArray[np.intp], q: NDArray) -> None:
         """Command, in the worlds ``ids``, the poses of the arms at joint angles ``q`` (n, 5+)."""
-        q = np.array(q[:, :5], dtype=np.float64)
+        q = np.array(q[:, :NUM_ARM_JOINTS], dtype=np.float64)
         self.q[ids] = q
         self.pose[ids, :3] = ee_position_rows(q)
         self.pose[ids, 3] = q[:, 4]
