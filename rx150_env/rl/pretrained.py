@@ -98,6 +98,7 @@ def load_policy(
         LoadError: not a run folder or shipped name, or the run cannot be loaded safely.
     """
     from rx150_env.rl.offpolicy import is_actor_run, load_actor_run
+    from rx150_env.rl.runs import check_not_lerobot
 
     folder = resolve_run(run)
     if is_actor_run(folder):  # an off-policy run: its actor as plain NumPy
@@ -105,11 +106,7 @@ def load_policy(
             return load_actor_run(folder, env_kwargs, nominal=nominal)
         except ConfigError as exc:
             raise LoadError(f"{folder}: {exc}") from None
-    if (folder / "model.safetensors").is_file() and not (folder / "model.zip").is_file():
-        raise LoadError(
-            f"{folder} is a LeRobot checkpoint: load it with rx150_env.demos.lerobot_policy "
-            "(in .venv-lerobot, docs/lerobot.md), not as an SB3 run"
-        )
+    check_not_lerobot(folder)
     try:
         from stable_baselines3.common.vec_env import VecNormalize
     except ImportError as exc:

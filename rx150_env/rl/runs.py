@@ -41,6 +41,7 @@ __all__ = [
     "EVAL_FILE",
     "FINETUNE_FILE",
     "check_run_name",
+    "check_not_lerobot",
     "new_run_id",
     "save_normalization",
     "load_normalization",
@@ -417,3 +418,20 @@ def convert_legacy_run(run_dir: str | Path, trust_pickle: bool = False) -> list[
             write_json(path, summary)
             written.append(path)
     return written
+
+
+def check_not_lerobot(run: str | Path) -> None:
+    """Refuse a LeRobot policy folder (``model.safetensors``, no ``model.zip``) where an rx150
+    run is expected, naming the two routes that do evaluate one.
+
+    Raises:
+        LoadError: ``run`` is a LeRobot policy folder.
+    """
+    run = Path(run)
+    if not (run / MODEL_FILE).is_file() and (run / "model.safetensors").is_file():
+        raise LoadError(
+            f"{run} is a LeRobot policy, not an rx150 training run: evaluate it with "
+            f"lerobot-eval --policy.path={run} --env.discover_packages_path=lerobot_env_rx150 "
+            "--env.type=rx150 (docs/lerobot.md, 'The env plugin'), or record its episodes with "
+            f"rx150 collect --policy lerobot:{run} (both in .venv-lerobot)"
+        )

@@ -60,6 +60,7 @@ from rx150_env.rl.runs import (
     LEGACY_STATS_FILE,
     MODEL_FILE,
     STATS_FILE,
+    check_not_lerobot,
     check_run_name,
     check_same_run,
     load_legacy_normalization,
@@ -1106,13 +1107,7 @@ def load_run(
         ConfigError: ``env_kwargs`` names a keyword ``nominal`` removes.
     """
     run = Path(run_dir)
-    if not (run / MODEL_FILE).is_file() and (run / "model.safetensors").is_file():
-        raise LoadError(
-            f"{run} is a LeRobot policy, not an rx150 training run: evaluate it with "
-            f"lerobot-eval --policy.path={run} --env.discover_packages_path=lerobot_env_rx150 "
-            "--env.type=rx150 (docs/lerobot.md, 'The env plugin'), or record its episodes with "
-            f"rx150 collect --policy lerobot:{run} (both in .venv-lerobot)"
-        )
+    check_not_lerobot(run)
     for f in (MODEL_FILE, CONFIG_FILE):
         if not (run / f).is_file():
             raise LoadError(f"{run} is not a training run: {f} is missing")
