@@ -191,6 +191,7 @@ def read_bag(
         fingers=table[:, 6:8],
         commands=commands,
         source=str(p),
+        effort=table[:, 8:13],
     )
 
 
@@ -300,9 +301,20 @@ def _joint_state_row(msg: Any, row: int, path: Path) -> list[float]:
             f"{str(path)!r}: joint_states message {row} lacks arm joint(s) {missing}; its "
             f"joint names are {names} (expected {list(ARM_JOINT_NAMES)})"
         )
-    return [float(pos[index[j]]) for j in ARM_JOINT_NAMES] + [
-        float(pos[index[j]]) if j in index else math.nan for j in _EXTRA_JOINTS
-    ]
+    # effort is optional in a JointState (empty, or one per name): the xs_sdk fills it with
+    # Present_Current x 2.69 (mA, XM430-W350) or Present_Load x 2.69 (XL430-W250).
+    eff = np.asarray(msg.effort, dtype=np.float64)
+    if len(eff) not in (0, len(names)):
+        raise LoadError(
+            f"{str(path)!r}: joint_states message {row} has {len(names)} names but "
+            f"{len(eff)} efforts (expected none or one per name)"
+        )
+    efforts = [float(eff[index[j]]) if len(eff) else math.nan for j in ARM_JOINT_NAMES]
+    return (
+        [float(pos[index[j]]) for j in ARM_JOINT_NAMES]
+        + [float(pos[index[j]]) if j in index else math.nan for j in _EXTRA_JOINTS]
+        + efforts
+    )
 
 
 def _goals(names: tuple[str, ...] | list[str], values: Any, t_ns: int, what: str) -> list:
@@ -417,6 +429,14 @@ def write_bag(
         tn = to_ns(float(log.time[i]))
         pos = np.concatenate([log.q[i], [log.gripper[i]], log.fingers[i]])
         keep = [k for k in range(len(names)) if k < 5 or math.isfinite(pos[k])]
+        # Efforts only where every arm joint has one (the xs_sdk fills all or none); the
+        # gripper's and fingers' entries are 0, as the driver publishes them.
+        arm_eff = log.effort[i]  # type: ignore[index]
+        effort = (
+            np.array([arm_eff[k] if k < 5 else 0.0 for k in keep], dtype=np.float64)
+            if np.isfinite(arm_eff).all()
+            else np.zeros(0)
+        )
         stamp = time_t(sec=tn // 1_000_000_000, nanosec=tn % 1_000_000_000)
         kw = {"seq": i} if ros1 else {}
         msg = js_t(
@@ -424,7 +444,7 @@ def write_bag(
             name=[names[k] for k in keep],
             position=pos[keep].astype(np.float64),
             velocity=np.zeros(0),
-            effort=np.zeros(0),
+            effort=effort,
         )
         events.append((tn, 0, "joint_states", msg))
     c = log.commands

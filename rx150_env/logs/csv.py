@@ -19,10 +19,21 @@ from rx150_env.errors import LoadError
 from rx150_env.logs.joint_log import MAX_LOG_BYTES, CommandLog, JointLog
 from rx150_env.yaml_io import read_text
 
-__all__ = ["JOINT_COLUMNS", "COMMAND_COLUMNS", "write_csv", "read_csv"]
+__all__ = [
+    "JOINT_COLUMNS",
+    "EFFORT_COLUMNS",
+    "PWM_COLUMNS",
+    "COMMAND_COLUMNS",
+    "write_csv",
+    "read_csv",
+]
 
 #: Columns of ``joints.csv``, in order.
 JOINT_COLUMNS = ("time", *ARM_JOINT_NAMES, "gripper", "left_finger", "right_finger")
+#: Optional columns after them: each arm joint's effort (xs_sdk units), then its PWM.
+EFFORT_COLUMNS = tuple(f"{j}_effort" for j in ARM_JOINT_NAMES)
+PWM_COLUMNS = tuple(f"{j}_pwm" for j in ARM_JOINT_NAMES)
+_ALL_JOINT_COLUMNS = (*JOINT_COLUMNS, *EFFORT_COLUMNS, *PWM_COLUMNS)
 #: Columns of ``commands.csv``, in order.
 COMMAND_COLUMNS = ("time", "joint", "position", "moving_time", "accel_time")
 
@@ -35,14 +46,23 @@ def _fmt(x: float) -> str:
 def write_csv(log: JointLog, directory: str | Path) -> tuple[Path, Path | None]:
     """Write ``joints.csv`` (and ``commands.csv`` when the log has commands) into ``directory``.
 
-    Values round-trip exactly (``repr`` of each float64). Returns the paths written.
+    Values round-trip exactly (``repr`` of each float64). The effort and PWM columns are
+    written when the log measured any. Returns the paths written.
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     joints = out / "joints.csv"
-    table = np.column_stack([log.time, log.q, log.gripper, log.fingers])
+    parts = [log.time, log.q, log.gripper, log.fingers]
+    header = list(JOINT_COLUMNS)
+    if log.has_effort:
+        parts.append(log.effort)
+        header += EFFORT_COLUMNS
+    if log.has_pwm:
+        parts.append(log.pwm)
+        header += PWM_COLUMNS
+    table = np.column_stack(parts)
     with joints.open("w", newline="") as fh:
-        fh.write(",".join(JOINT_COLUMNS) + "\n")
+        fh.write(",".join(header) + "\n")
         for row in table:
             fh.write(",".join(_fmt(x) for x in row) + "\n")
     if log.commands is None:
@@ -115,7 +135,7 @@ def read_csv(joints: str | Path, commands: str | Path | None = None) -> JointLog
             column, or time stamps that do not increase strictly; the message names it.
     """
     jpath = Path(joints)
-    cols = _rows(jpath, JOINT_COLUMNS, ("time", *ARM_JOINT_NAMES))
+    cols = _rows(jpath, _ALL_JOINT_COLUMNS, ("time", *ARM_JOINT_NAMES))
     t = _floats(cols["time"], jpath, "time")
     q = np.column_stack([_floats(cols[n], jpath, n) for n in ARM_JOINT_NAMES])
     n = t.size
@@ -125,6 +145,8 @@ def read_csv(joints: str | Path, commands: str | Path | None = None) -> JointLog
 
     gripper = optional("gripper")
     fingers = np.column_stack([optional("left_finger"), optional("right_finger")])
+    effort = np.column_stack([optional(c) for c in EFFORT_COLUMNS])
+    pwm = np.column_stack([optional(c) for c in PWM_COLUMNS])
     cmd_log = None
     if commands is not None:
         cpath = Path(commands)
@@ -151,4 +173,4 @@ def read_csv(joints: str | Path, commands: str | Path | None = None) -> JointLog
                 else np.full(m, math.nan)
             ),
         )
-    return JointLog(t, q, gripper, fingers, cmd_log, source=str(jpath))
+    return JointLog(t, q, gripper, fingers, cmd_log, source=str(jpath), effort=effort, pwm=pwm)

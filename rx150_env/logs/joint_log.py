@@ -10,6 +10,11 @@ CSV form (radians, metres, seconds; a header row; ``#`` comment lines allowed):
 
 * ``joints.csv``: ``time,waist,shoulder,elbow,wrist_angle,wrist_rotate,gripper,left_finger,
   right_finger``. ``gripper`` and the finger columns may be empty or ``nan`` when not measured.
+  Optional ``<joint>_effort`` and ``<joint>_pwm`` columns per arm joint: the servo's effort in
+  the units the Interbotix ``xs_sdk`` publishes (Present_Current x 2.69 = mA on the XM430-W350
+  joints waist, shoulder, elbow; Present_Load x 2.69, no physical unit, on the XL430-W250
+  wrist joints; ``rx150_env.sim.motors``) and its Present_PWM (-885..885); ``nan`` where not
+  measured.
 * ``commands.csv`` (optional): ``time,joint,position,moving_time,accel_time``: one row per
   joint goal sent at ``time``; ``joint`` is an arm joint name; ``moving_time``/``accel_time``
   are the profile times in force for that goal (``nan``: a bare position goal, the servo's
@@ -173,6 +178,9 @@ class JointLog:
         fingers: (N, 2) left and right finger positions (m); NaN where not measured.
         commands: The goals sent, or None for a log of bare joint states.
         source: Where the log came from (a path or a description), for messages and reports.
+        effort: (N, 5) arm-joint efforts in xs_sdk units (mA on the XM430-W350 joints,
+            Present_Load x 2.69 on the XL430-W250 ones); NaN where not measured.
+        pwm: (N, 5) arm-joint Present_PWM (-885..885); NaN where not measured.
     """
 
     time: NDArray[np.float64]
@@ -181,6 +189,8 @@ class JointLog:
     fingers: NDArray[np.float64] | None = None
     commands: CommandLog | None = None
     source: str = "<memory>"
+    effort: NDArray[np.float64] | None = None
+    pwm: NDArray[np.float64] | None = None
     _n: int = field(init=False, repr=False, default=0)
 
     def __post_init__(self) -> None:
@@ -205,13 +215,51 @@ class JointLog:
             raise LoadError(f"{self.source}: gripper must have shape ({n},); got {g.shape}")
         if f.shape != (n, 2):
             raise LoadError(f"{self.source}: fingers must have shape ({n}, 2); got {f.shape}")
-        for name, value in (("time", t), ("q", q), ("gripper", g), ("fingers", f)):
+        arm = (n, len(ARM_JOINT_NAMES))
+        extra = {}
+        for name in ("effort", "pwm"):
+            v = getattr(self, name)
+            a = np.full(arm, np.nan) if v is None else np.array(v, dtype=np.float64)
+            if a.shape != arm:
+                raise LoadError(f"{self.source}: {name} must have shape ({n}, 5); got {a.shape}")
+            if np.isinf(a).any():
+                i, j = (int(x[0]) for x in np.nonzero(np.isinf(a)))
+                raise LoadError(
+                    f"{self.source}: {ARM_JOINT_NAMES[j]}_{name} is infinite at row {i} "
+                    "(NaN marks a value not measured)"
+                )
+            extra[name] = a
+        values = (("time", t), ("q", q), ("gripper", g), ("fingers", f), *extra.items())
+        for name, value in values:
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "_n", n)
 
     def __len__(self) -> int:
         return self._n
+
+    @property
+    def has_effort(self) -> bool:
+        """Whether any arm-joint effort was measured."""
+        return bool(np.isfinite(self.effort).any())  # type: ignore[arg-type]
+
+    @property
+    def has_pwm(self) -> bool:
+        """Whether any arm-joint PWM was measured."""
+        return bool(np.isfinite(self.pwm).any())  # type: ignore[arg-type]
+
+    def with_commands(self, commands: CommandLog | None) -> JointLog:
+        """The same joint states (efforts and PWM too) with other commands."""
+        return JointLog(
+            self.time,
+            self.q,
+            self.gripper,
+            self.fingers,
+            commands,
+            self.source,
+            self.effort,
+            self.pwm,
+        )
 
     @property
     def duration(self) -> float:
@@ -226,7 +274,16 @@ class JointLog:
             cmds = CommandLog(
                 cmds.time - t0, cmds.joint, cmds.position, cmds.moving_time, cmds.accel_time
             )
-        return JointLog(self.time - t0, self.q, self.gripper, self.fingers, cmds, self.source)
+        return JointLog(
+            self.time - t0,
+            self.q,
+            self.gripper,
+            self.fingers,
+            cmds,
+            self.source,
+            self.effort,
+            self.pwm,
+        )
 
 
 def from_episode(episode: object, source: str = "<episode>") -> JointLog:

@@ -177,7 +177,7 @@ def _with_times(log: JointLog, mt: NDArray, at: NDArray) -> JointLog:
     c = log.commands
     assert c is not None
     cmds = CommandLog(c.time, c.joint, c.position, mt, at)
-    return JointLog(log.time, log.q, log.gripper, log.fingers, cmds, log.source)
+    return log.with_commands(cmds)
 
 
 def _moves(c: CommandLog) -> list[NDArray[np.int64]]:

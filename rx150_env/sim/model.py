@@ -31,9 +31,11 @@ def _as_params(params: ModelParams | Mapping[str, Any] | str | Path) -> ModelPar
     if isinstance(params, Mapping):  # the ``params`` section of a params.yaml, embedded
         fields = tuple(ModelParams.__dataclass_fields__)
         check_keys(params, fields, "model_params")
-        missing = [k for k in fields if k not in params]
+        # gravity, payload and torque_scale may be left out: their priors (1, 0, 1).
+        required = ("kp", "kv", "damping", "frictionloss", "armature", "delay")
+        missing = [k for k in required if k not in params]
         if missing:
-            raise ConfigError(f"model_params: missing {missing} (a mapping needs all of {fields})")
+            raise ConfigError(f"model_params: missing {missing} (a mapping needs {required})")
         return ModelParams(**params)
     raise TypeError(
         f"params must be None, a ModelParams, a mapping of its fields or a params.yaml path; "

@@ -4,7 +4,13 @@
 (N m/rad) and damping ``kv`` (N m s/rad) of the position actuator, the joint's viscous
 ``damping`` (N m s/rad), Coulomb ``frictionloss`` (N m) and reflected rotor ``armature``
 (kg m^2), and one command ``delay`` (s) shared by all joints: a goal sent at ``t`` reaches the
-servo at ``t + delay``.
+servo at ``t + delay``. Then what a real arm differs in beyond its servos: ``gravity`` (one mass
+scale of every link the arm moves: mass and inertia, so the gravity torque it holds), a
+``payload`` (kg, a point mass at the ``ee_gripper`` site) and ``torque_scale`` (per motor model,
+``rx150_env.sim.motors.MOTOR_MODELS``: the factor on the datasheet constants that map current and
+PWM to torque; the simulated driver's PWM and current modes run on them, and the efforts a log
+records are converted with them). The joints' static (Coulomb) friction is ``frictionloss``.
+Each field's prior and its source are in ``PRIORS``.
 
 ``apply_model_params(model, params)`` writes them into a compiled ``MjModel`` (the delay goes
 into MuJoCo's native ``actuator_delay``, which needs a history buffer compiled in:
@@ -27,6 +33,8 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import ConfigError, LoadError, check_keys, check_number
 from rx150_env.sim.assets import asset_path
 from rx150_env.sim.delay import MAX_DELAY_S, history_samples
+from rx150_env.sim.inertia import add_point_mass, subtree_bodies, subtree_masses
+from rx150_env.sim.motors import MOTOR_MODELS
 from rx150_env.yaml_io import load_yaml, write_atomic
 
 __all__ = [
@@ -41,6 +49,8 @@ __all__ = [
     "ParamsFile",
     "PARAMS_FORMAT",
     "PARAMS_VERSION",
+    "PRIORS",
+    "PAYLOAD_SITE",
 ]
 
 #: The per-joint fields, in vector order.
@@ -52,6 +62,9 @@ PARAM_UNITS = {
     "frictionloss": "N m",
     "armature": "kg m^2",
     "delay": "s",
+    "gravity": "x",
+    "payload": "kg",
+    "torque_scale": "x",
 }
 #: Physical limits every value must respect (loading refuses values outside them).
 _LIMITS = {
@@ -61,9 +74,13 @@ _LIMITS = {
     "frictionloss": (0.0, 100.0),
     "armature": (0.0, 10.0),
     "delay": (0.0, MAX_DELAY_S),
+    "gravity": (0.1, 3.0),
+    "payload": (0.0, 1.0),
+    "torque_scale": (0.1, 5.0),
 }
 #: Default fit bounds: (low, high) as factors of the nominal value for the first three
-#: fields, absolute values for frictionloss (N m), armature (kg m^2) and delay (s).
+#: fields, absolute values for frictionloss (N m), armature (kg m^2), delay (s), gravity (x),
+#: payload (kg) and torque_scale (x).
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
     "kp": (0.25, 4.0),
     "kv": (0.2, 5.0),
@@ -71,7 +88,38 @@ DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
     "frictionloss": (0.0, 1.0),
     "armature": (0.0005, 0.05),
     "delay": (0.0, 0.05),
+    "gravity": (0.5, 1.5),
+    "payload": (0.0, 0.3),
+    "torque_scale": (0.5, 1.5),
 }
+#: The prior of every field (what a fit starts from and keeps where a log does not excite the
+#: field), with its source: written into every ``params.yaml``.
+PRIORS: dict[str, dict[str, Any]] = {
+    "kp": {"prior": "the MJCF's position-actuator kp", "source": "assets/rx150.xml"},
+    "kv": {"prior": "the MJCF's position-actuator kv", "source": "assets/rx150.xml"},
+    "damping": {"prior": "the MJCF's joint damping", "source": "assets/rx150.xml"},
+    "frictionloss": {
+        "prior": 0.1,
+        "source": "assets/rx150.xml (0.1 N m every joint); a real arm measured 0.07-0.28 N m "
+        "(half the holding-torque gap between approach directions, issue 31)",
+    },
+    "armature": {"prior": "the MJCF's armature", "source": "assets/rx150.xml (rotor inertia)"},
+    "delay": {"prior": 0.0, "source": "none: the bus and driver latency is arm-specific"},
+    "gravity": {
+        "prior": 1.0,
+        "source": "URDF masses (rx150_derived_si.yaml); a real arm held 0.76-0.85x their "
+        "gravity torque at the shoulder (issue 31)",
+    },
+    "payload": {"prior": 0.0, "source": "none: what the gripper carries"},
+    "torque_scale": {
+        "prior": 1.0,
+        "source": "ROBOTIS datasheets at 12 V: XM430-W350 4.1 N m stall, 1.783 N m/A; "
+        "XL430-W250 1.5 N m stall (FACTS.md section 9)",
+    },
+}
+#: The site the payload hangs at.
+PAYLOAD_SITE = "ee_gripper"
+_SCALARS = ("delay", "gravity", "payload")
 PARAMS_FORMAT = "rx150-model-params"
 PARAMS_VERSION = 1
 _MAX_FILE_BYTES = 1024 * 1024
@@ -110,6 +158,10 @@ class ModelParams:
         frictionloss: Joint Coulomb friction (N m).
         armature: Reflected rotor inertia (kg m^2).
         delay: Command delay (s), in [0, ``MAX_DELAY_S``].
+        gravity: Mass (and inertia) scale of every body the arm moves (x; 1: the URDF's).
+        payload: Point mass at the ``ee_gripper`` site (kg).
+        torque_scale: Per motor model (``MOTOR_MODELS``), the factor on the datasheet
+            current/PWM-to-torque constants (x; 1: the datasheet's).
     """
 
     kp: tuple[float, ...]
@@ -118,16 +170,43 @@ class ModelParams:
     frictionloss: tuple[float, ...]
     armature: tuple[float, ...]
     delay: float = 0.0
+    gravity: float = 1.0
+    payload: float = 0.0
+    torque_scale: tuple[float, ...] = (1.0, 1.0)
 
     def __post_init__(self) -> None:
         for name in PER_JOINT:
             object.__setattr__(self, name, _joint_tuple(getattr(self, name), name))
-        lo, hi = _LIMITS["delay"]
-        object.__setattr__(self, "delay", check_number(self.delay, "delay", lo, hi, unit="s"))
+        for name in _SCALARS:
+            lo, hi = _LIMITS[name]
+            value = check_number(getattr(self, name), name, lo, hi, unit=PARAM_UNITS[name])
+            object.__setattr__(self, name, float(value))
+        ts = self.torque_scale
+        if isinstance(ts, np.ndarray) and ts.ndim == 1:
+            items: list[Any] | None = ts.tolist()
+        else:
+            items = list(ts) if isinstance(ts, (list, tuple)) else None
+        if items is None or len(items) != len(MOTOR_MODELS):
+            raise ConfigError(
+                f"torque_scale must have {len(MOTOR_MODELS)} values, one per motor model "
+                f"({', '.join(MOTOR_MODELS)}); got {ts!r}"
+            )
+        lo, hi = _LIMITS["torque_scale"]
+        object.__setattr__(
+            self,
+            "torque_scale",
+            tuple(
+                float(check_number(v, f"torque_scale of {m}", lo, hi, unit="x"))
+                for m, v in zip(MOTOR_MODELS, items, strict=True)
+            ),
+        )
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> ModelParams:
-        """The parameters a compiled RX150 model carries now (the shipped model: nominal)."""
+        """The parameters a compiled RX150 model carries now (the shipped model: nominal).
+
+        ``gravity``, ``payload`` and ``torque_scale`` are relative to the model's own masses
+        and the datasheet: a model cannot tell them, so they come back at their priors."""
         act = [model.actuator(n).id for n in ARM_JOINT_NAMES]
         dof = [int(model.jnt_dofadr[model.joint(n).id]) for n in ARM_JOINT_NAMES]
         return cls(
@@ -146,26 +225,42 @@ class ModelParams:
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
-        """Vector entry names: ``kp.waist`` ... ``armature.wrist_rotate``, then ``delay``."""
-        return tuple(f"{f}.{j}" for f in PER_JOINT for j in ARM_JOINT_NAMES) + ("delay",)
+        """Vector entry names: ``kp.waist`` ... ``armature.wrist_rotate``, ``delay``,
+        ``gravity``, ``payload``, ``torque_scale.XM430-W350``, ``torque_scale.XL430-W250``."""
+        return (
+            tuple(f"{f}.{j}" for f in PER_JOINT for j in ARM_JOINT_NAMES)
+            + _SCALARS
+            + tuple(f"torque_scale.{m}" for m in MOTOR_MODELS)
+        )
 
     def to_vector(self) -> NDArray[np.float64]:
-        """(26,) values in ``names()`` order."""
-        return np.array([v for f in PER_JOINT for v in getattr(self, f)] + [self.delay])
+        """(30,) values in ``names()`` order."""
+        return np.array(
+            [v for f in PER_JOINT for v in getattr(self, f)]
+            + [getattr(self, f) for f in _SCALARS]
+            + list(self.torque_scale)
+        )
 
     @classmethod
     def from_vector(cls, x: NDArray) -> ModelParams:
         """Inverse of ``to_vector``."""
         x = np.asarray(x, dtype=np.float64)
-        if x.shape != (len(PER_JOINT) * _N + 1,):
-            raise ConfigError(f"a parameter vector has {len(PER_JOINT) * _N + 1} entries")
-        parts = {f: x[i * _N : (i + 1) * _N] for i, f in enumerate(PER_JOINT)}
-        return cls(**parts, delay=float(x[-1]))
+        n = len(cls.names())
+        if x.shape != (n,):
+            raise ConfigError(f"a parameter vector has {n} entries")
+        parts: dict[str, Any] = {f: x[i * _N : (i + 1) * _N] for i, f in enumerate(PER_JOINT)}
+        k = len(PER_JOINT) * _N
+        for i, f in enumerate(_SCALARS):
+            parts[f] = float(x[k + i])
+        parts["torque_scale"] = x[k + len(_SCALARS) :]
+        return cls(**parts)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain lists and floats (YAML/JSON ready)."""
         d: dict[str, Any] = {f: list(getattr(self, f)) for f in PER_JOINT}
-        d["delay"] = self.delay
+        for f in _SCALARS:
+            d[f] = getattr(self, f)
+        d["torque_scale"] = list(self.torque_scale)
         return d
 
     def replace(self, **changes: Any) -> ModelParams:
@@ -177,6 +272,12 @@ class ModelParams:
 
 def apply_model_params(model: mujoco.MjModel, params: ModelParams) -> mujoco.MjModel:
     """Write ``params`` into a compiled RX150 ``model`` in place (and return it).
+
+    The servo, joint and delay fields are set; ``gravity`` and ``payload`` scale and add to the
+    model's own inertials, so apply them to a freshly compiled model (or restore its inertial
+    fields, ``rx150_env.sim.inertia.INERTIAL_FIELDS``, first); at their priors (1, 0) nothing
+    of the inertials is written: the nominal model stays bit for bit. ``torque_scale`` lives
+    outside the model (the simulated driver's PWM and current modes, effort units).
 
     Raises:
         ConfigError: the model lacks the RX150 joints/actuators, or ``params.delay > 0`` and
@@ -209,7 +310,36 @@ def apply_model_params(model: mujoco.MjModel, params: ModelParams) -> mujoco.MjM
     model.dof_frictionloss[dof] = params.frictionloss
     model.dof_armature[dof] = params.armature
     model.actuator_delay[act] = params.delay
+    if params.gravity != 1.0 or params.payload > 0.0:
+        _apply_inertials(model, params.gravity, params.payload)
     return model
+
+
+def _apply_inertials(model: mujoco.MjModel, gravity: float, payload: float) -> None:
+    """Scale the arm's moving bodies by ``gravity`` and fold ``payload`` in at the gripper."""
+    try:
+        site = model.site(PAYLOAD_SITE)
+    except KeyError as exc:
+        raise ConfigError(
+            f"model is not an RX150 model: it needs the site {PAYLOAD_SITE!r}"
+        ) from exc
+    root = int(model.jnt_bodyid[model.joint(ARM_JOINT_NAMES[0]).id])
+    arm = subtree_bodies(model, root)
+    mass = model.body_mass.copy()
+    mass[arm] *= gravity
+    model.body_inertia[arm] *= gravity
+    if payload > 0.0:
+        b = int(site.bodyid[0])
+        mass[b], model.body_ipos[b], model.body_iquat[b], model.body_inertia[b] = add_point_mass(
+            mass[b],
+            model.body_ipos[b].copy(),
+            model.body_iquat[b].copy(),
+            model.body_inertia[b].copy(),
+            payload,
+            model.site_pos[site.id].copy(),
+        )
+    model.body_mass[:] = mass
+    model.body_subtreemass[:] = subtree_masses(model, mass)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -245,6 +375,7 @@ def save_params(
         "joints": list(ARM_JOINT_NAMES),
         "units": dict(PARAM_UNITS),
         "params": params.to_dict(),
+        "priors": PRIORS,
     }
     if bounds is not None:
         doc["bounds"] = {k: [float(lo), float(hi)] for k, (lo, hi) in bounds.items()}
@@ -292,13 +423,18 @@ def load_params(path: str | Path) -> ParamsFile:
             f"{PARAMS_VERSION}); got {doc.get('version')!r}"
         )
     try:
-        check_keys(doc, ("format", "version", "joints", "units", "params", "bounds", "fit"), "file")
+        check_keys(
+            doc,
+            ("format", "version", "joints", "units", "params", "priors", "bounds", "fit"),
+            "file",
+        )
         if doc.get("joints", list(ARM_JOINT_NAMES)) != list(ARM_JOINT_NAMES):
             raise ConfigError(f"joints must be {list(ARM_JOINT_NAMES)}; got {doc.get('joints')!r}")
         raw = doc.get("params")
         if not isinstance(raw, dict):
             raise ConfigError("params must be a mapping of kp, kv, damping, frictionloss, ...")
-        check_keys(raw, (*PER_JOINT, "delay"), "params")
+        check_keys(raw, (*PER_JOINT, *_SCALARS, "torque_scale"), "params")
+        # gravity, payload and torque_scale arrived later: a file without them has the priors.
         missing = [k for k in (*PER_JOINT, "delay") if k not in raw]
         if missing:
             raise ConfigError(f"params: missing {missing}")

@@ -58,6 +58,7 @@ from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
 from rx150_env.sim.delay import history_samples
+from rx150_env.sim.inertia import add_point_mass
 from rx150_env.yaml_io import load_yaml
 
 __all__ = [
@@ -478,7 +479,7 @@ class DomainRandomizer:
         m.body_iquat[:] = self._iquat0
         if draw.payload_mass > 0.0:
             b = self._payload_body
-            mass[b], m.body_ipos[b], m.body_iquat[b], inertia[b] = _add_point_mass(
+            mass[b], m.body_ipos[b], m.body_iquat[b], inertia[b] = add_point_mass(
                 mass[b],
                 self._ipos0[b],
                 self._iquat0[b],
@@ -562,25 +563,6 @@ def corrupt_readings(
     if z is not None:
         q += recipe.qpos_noise * z[..., :n]
         qd += recipe.qvel_noise * z[..., n:]
-
-
-def _add_point_mass(
-    mass: float, ipos: NDArray, iquat: NDArray, inertia: NDArray, m_add: float, p_add: NDArray
-) -> tuple[float, NDArray, NDArray, NDArray]:
-    """Body inertial after adding a point mass at ``p_add`` (body frame): mass, com, quat, I."""
-    total = mass + m_add
-    com = (mass * ipos + m_add * p_add) / total
-    rot = np.empty(9)
-    mujoco.mju_quat2Mat(rot, iquat)
-    r = rot.reshape(3, 3)
-    full = (r * inertia) @ r.T  # about the old com, body axes
-    for m, d in ((mass, ipos - com), (m_add, p_add - com)):  # parallel-axis theorem
-        full -= m * np.outer(d, d)
-        full[np.diag_indices(3)] += m * float(d @ d)
-    # MuJoCo's own 3x3 eigensolver gives the principal moments and the frame as a quaternion.
-    principal, axes, quat = np.empty(3), np.empty(9), np.empty(4)
-    mujoco.mju_eig3(principal, axes, quat, full.reshape(-1))
-    return total, com, quat, principal
 
 
 def _tilt(gravity: NDArray, tilt_deg: float, azimuth_deg: float) -> NDArray:

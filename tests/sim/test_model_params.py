@@ -66,10 +66,11 @@ def test_apply_refuses_a_delay_the_model_cannot_hold():
 
 
 @settings(max_examples=20, deadline=None)
-@given(st.lists(st.floats(0.01, 5.0), min_size=26, max_size=26))
+@given(st.lists(st.floats(0.1, 2.9), min_size=30, max_size=30))
 def test_vector_and_yaml_round_trip_exactly(tmp_path_factory, values):
     x = np.array(values)
-    x[-1] = x[-1] / 100.0  # the delay stays within 0.05 s
+    x[25] = x[25] / 100.0  # the delay stays within 0.05 s
+    x[27] = x[27] / 10.0  # payload (kg)
     p = ModelParams.from_vector(x)
     np.testing.assert_array_equal(p.to_vector(), x)
     path = save_params(
@@ -81,7 +82,9 @@ def test_vector_and_yaml_round_trip_exactly(tmp_path_factory, values):
     back = load_params(path)
     assert back.params == p and back.bounds["delay"] == (0.0, 10.0)
     assert back.fit["logs"] == ["a.bag"]
-    assert ModelParams.from_model(load_model("rx150", params=path)) == p
+    # A model cannot tell gravity, payload and torque constants: they come back at the priors.
+    priors = p.replace(gravity=1.0, payload=0.0, torque_scale=(1.0, 1.0))
+    assert ModelParams.from_model(load_model("rx150", params=path)) == priors
 
 
 @pytest.mark.parametrize(

@@ -30,7 +30,13 @@ their joint states. Here the same duties act on a MuJoCo model (``rx150_env.sim.
   torque becomes finger force through the crank's mean lever arm (22 mm of finger travel over
   1.646 rad of horn, 13.4 mm/rad), so a grasp squeezes with the PWM-limited stall force.
 * **Current mode**: ``torque = k_t * current`` (XM430: 4.1 N m at 2.3 A); **velocity mode**: a
-  velocity servo on ``Goal_Velocity`` (0.229 rpm units).
+  velocity servo on ``Goal_Velocity`` (0.229 rpm units). PWM and current modes run on the
+  torque constants of ``torque_scale`` (``ModelParams.torque_scale``, per motor model, 1: the
+  datasheet's): a PWM step is predicted with identified constants.
+* **Efforts in the log**: every joint-log sample records each arm joint's effort in the units
+  the Interbotix ``xs_sdk`` publishes (mA on the XM430-W350 joints, Present_Load x 2.69 on the
+  XL430-W250 ones) and the PWM the motor runs at (``rx150_env.sim.motors``), converted with
+  ``torque_scale``; ``joint_states()`` keeps reporting the actuator torque (N m).
 * **Trajectories** (``write_trajectory``): each point is written as a new goal at its time, as the
   real driver does.
 
@@ -64,6 +70,7 @@ from rx150_env.errors import ConfigError, RX150Error, check_number
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.sim.delay import reset_ctrl_history
 from rx150_env.sim.model import load_model
+from rx150_env.sim.motors import JOINT_MOTOR, torque_to_effort, torque_to_pwm
 
 __all__ = [
     "SimulatedXSDriver",
@@ -255,6 +262,8 @@ class _Recorder:
     cmd_position: list[float] = field(default_factory=list)
     cmd_moving: list[float] = field(default_factory=list)
     cmd_accel: list[float] = field(default_factory=list)
+    effort: list[NDArray] = field(default_factory=list)
+    pwm: list[NDArray] = field(default_factory=list)
 
 
 class SimulatedXSDriver:
@@ -271,6 +280,8 @@ class SimulatedXSDriver:
         record: Keep a 100 Hz joint log (``joint_log()``).
         speed_limit: Follow position profiles no faster than the motors' no-load speed
             (``NO_LOAD_SPEED``); False feeds the profile to the servos however fast it is.
+        torque_scale: Per motor model (XM430-W350, XL430-W250), the factor on the datasheet
+            torque constants (``ModelParams.torque_scale``): PWM and current modes, efforts.
 
     Thread safety: every public method takes ``self.lock``; a real-time clock steps the physics
     from its own thread under the same lock.
@@ -284,6 +295,7 @@ class SimulatedXSDriver:
         record: bool = True,
         model: mujoco.MjModel | None = None,
         speed_limit: bool = True,
+        torque_scale: Sequence[float] = (1.0, 1.0),
     ) -> None:
         if start_pose not in ("sleep", "home"):
             raise ConfigError(f"start_pose must be one of ('sleep', 'home'); got {start_pose!r}")
@@ -340,6 +352,15 @@ class SimulatedXSDriver:
         self.capped: dict[int, list[float]] = {}
         self.record = record
         self._rec = _Recorder()
+        ts = np.asarray(torque_scale, dtype=np.float64)
+        if ts.shape != (2,) or not (np.isfinite(ts).all() and (ts > 0).all()):
+            raise ConfigError(
+                f"torque_scale must be two positive factors (XM430-W350, XL430-W250); got "
+                f"{torque_scale!r}"
+            )
+        self.torque_scale = ts
+        # Per motor (5 arm joints, gripper): its motor model's factor.
+        self._ts6 = np.append(ts[JOINT_MOTOR], ts[1])
         for i in range(6):
             self._configure(i)
         self._sample()
@@ -492,12 +513,13 @@ class SimulatedXSDriver:
             bias[:] = self._bias0[i]
         elif mode == "pwm":
             lever = _LEVER if i == 5 else 1.0
-            gain[0] = _STALL[i] / _PWM_MAX / lever
+            stall = _STALL[i] * self._ts6[i]
+            gain[0] = stall / _PWM_MAX / lever
             bias[2] = -_K_EMF[i] / lever**2
             lo, hi = -_PWM_MAX, _PWM_MAX
-            force = np.array([-_STALL[i], _STALL[i]]) / lever
+            force = np.array([-stall, stall]) / lever
         elif mode == "current":
-            gain[0] = _K_T
+            gain[0] = _K_T * self._ts6[i]
             lo, hi = -_CURRENT_MAX, _CURRENT_MAX
         elif mode == "velocity":
             gain[0] = _VEL_GAIN[i]
@@ -754,8 +776,13 @@ class SimulatedXSDriver:
         if self._obj_adr.size:
             np.maximum(self._obj_max_z, self.data.qpos[self._obj_adr + 2], out=self._obj_max_z)
         if self.record:
+            d = self.data
             self._rec.time.append(self._steps * self.dt)
-            self._rec.rows.append(self.data.qpos[self._log_adr])
+            self._rec.rows.append(d.qpos[self._log_adr])
+            torque = d.actuator_force[self._act[:5]]
+            self._rec.effort.append(torque_to_effort(torque, self.torque_scale))
+            speed = d.qvel[self._vadr]
+            self._rec.pwm.append(torque_to_pwm(torque, speed, self.torque_scale))
 
     def objects(self) -> dict[str, dict[str, Any]]:
         """Every free body of the scene (the table scene's cube): ``position`` (its centre now,
@@ -784,4 +811,13 @@ class SimulatedXSDriver:
                 moving_time=np.array(r.cmd_moving),
                 accel_time=np.array(r.cmd_accel),
             )
-            return JointLog(np.array(r.time), rows[:, :5], horn, rows[:, 5:7], cmds, source=source)
+            return JointLog(
+                np.array(r.time),
+                rows[:, :5],
+                horn,
+                rows[:, 5:7],
+                cmds,
+                source=source,
+                effort=np.array(r.effort),
+                pwm=np.array(r.pwm),
+            )

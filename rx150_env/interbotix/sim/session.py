@@ -327,6 +327,9 @@ class SimSession:
                 start_pose=self.options.start_pose,
                 model=model,
                 speed_limit=self.options.speed_limit,
+                torque_scale=(
+                    (1.0, 1.0) if opts.params is None else as_params(opts.params).torque_scale
+                ),
             )
             self.clock.add_driver(drv)
             self.drivers[name] = drv
