@@ -11,8 +11,12 @@ Two sources fill them in, in this order (``resolve_profiles``):
    every goal; they are matched to the log's commands joint by joint in the order they were
    sent (the two clocks need not agree), and must agree on every goal's position.
 2. the motion itself (``infer_profiles``): for every move (the goals sent at one time), the
-   pair of times whose time-based profile (``rx150_env.arm.servo_profile``) best fits the
-   logged angles from the command to the next command on those joints.
+   Interbotix defaults (2.0 / 0.3 s) where they fit the logged angles from the command to the
+   next command on those joints (RMS within 8 % of the move, the servo allowed to trail its
+   profile by up to 80 ms), else the pair of times whose time-based profile
+   (``rx150_env.arm.servo_profile``) fits best. Preferring the defaults keeps a move's times
+   from absorbing the arm's own dynamics (a slow, delayed arm fits a longer profile), which
+   ``rx150 sysid`` must see and identify.
 
 Times given by the caller (``--moving-time`` / ``--accel-time``) apply to the commands the
 file does not time; a move whose motion does not fit them gets a warning (``ProfileWarning``)
@@ -271,7 +275,9 @@ def infer_profiles(
         unknown = idx[np.isnan(mt[idx]) | np.isnan(at[idx])]
         if unknown.size == 0:
             continue
-        fit = _fit_move(log, c, unknown, moving_time if given else None, acc_given)
+        # Without given times the Interbotix defaults are the candidate to beat: a move the
+        # defaults fit keeps them (its best-fitting times would absorb the arm's own lag).
+        fit = _fit_move(log, c, unknown, moving_time, acc_given)
         names = sorted({ARM_JOINT_NAMES[int(c.joint[i])] for i in unknown})
         where = f"the move at t = {c.time[unknown[0]]:.3f} s ({', '.join(names)})"
         if given:
@@ -284,7 +290,10 @@ def infer_profiles(
                     f"{fit[1]:.2f} s (--moving-time / --accel-time, or a {TIMING_FILE})"
                 )
             continue
-        if fit is not None and fit[2] <= _FIT_RMS:
+        if fit is None or fit[3] <= _FIT_RMS:
+            mt[unknown], at[unknown] = DEFAULT_MOVING_TIME, DEFAULT_ACCEL_TIME
+            continue
+        if fit[2] <= _FIT_RMS:
             mt[unknown], at[unknown] = fit[0], fit[1]
             continue
         mt[unknown], at[unknown] = DEFAULT_MOVING_TIME, DEFAULT_ACCEL_TIME

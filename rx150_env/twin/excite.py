@@ -9,7 +9,11 @@ table for every pose the motion passes through, one profile (``moving_time``/``a
 for the whole run (a bag does not record the profile registers, so replay needs to know them),
 every move finished before the next goal, and peak profile speed at most ``MAX_SPEED``.
 
-* ``excitation_goals``: the goal table (one row of five angles per goal period).
+* ``excitation_goals``: the goal table (one row of five angles per goal period): the dynamic
+  excitation (``kind="dynamic"``) or the static sweep (``kind="static"``, ``static_goals``):
+  seeded poses across the gravity-loaded joints' ranges, each approached slowly from above and
+  from below on every joint and held until settled, so the efforts at rest give the gravity
+  torque (their mean over both directions) and the static friction (half their gap).
 * ``excitation_commands``: the ``CommandLog`` a run of the script sends, from a start pose
   (first a slow approach to the centre pose, then the table, then back).
 * ``write_script``: the script in the Interbotix API's style that a user runs on the real arm
@@ -36,6 +40,7 @@ from rx150_env.errors import ConfigError, check_choice, check_name, check_number
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.sim.delay import reset_ctrl_history
 from rx150_env.sim.model import load_model
+from rx150_env.sim.motors import torque_to_effort
 from rx150_env.sim.params import ModelParams
 
 __all__ = [
@@ -46,6 +51,9 @@ __all__ = [
     "MIN_EE_HEIGHT_M",
     "MAX_SPEED",
     "excitation_goals",
+    "static_goals",
+    "EXCITATION_KINDS",
+    "STATIC_APPROACH",
     "approach_goals",
     "excitation_commands",
     "check_safe",
@@ -63,6 +71,14 @@ MIN_EE_HEIGHT_M = 0.08
 MAX_SPEED = 2.5
 _N = len(ARM_JOINT_NAMES)
 _HALF_PERIODS = (4, 3, 2, 1, 1)
+#: The excitations ``rx150 excite`` writes: ``dynamic`` (chirps and steps) or ``static``.
+EXCITATION_KINDS = ("dynamic", "static")
+#: How far (rad) the static sweep starts its approach to each pose, on every joint.
+STATIC_APPROACH = 0.08
+#: Goal periods the static sweep holds each pose (a re-sent goal: the servo rests there).
+_STATIC_HOLD = 2
+#: How far (x AMPLITUDES) the static sweep's poses range about the centre.
+_STATIC_RANGE = (0.4, 2.0, 1.8, 1.6, 0.6)
 
 
 @dataclass(frozen=True)
@@ -75,6 +91,8 @@ class ExcitationConfig:
         moving_time: Profile moving time of every move (s).
         accel_time: Profile acceleration time (s).
         period: Time between goals (s); at least ``moving_time``, so every move finishes.
+        kind: ``"dynamic"`` (chirps and steps) or ``"static"`` (held poses approached from
+            both directions; give it a slow profile: ``STATIC_APPROACH`` rad per move).
     """
 
     duration: float = 60.0
@@ -82,8 +100,10 @@ class ExcitationConfig:
     moving_time: float = 0.6
     accel_time: float = 0.2
     period: float = 0.75
+    kind: str = "dynamic"
 
     def __post_init__(self) -> None:
+        check_choice(self.kind, "kind", EXCITATION_KINDS)
         check_number(self.duration, "duration", 0.5, 3600.0, unit="s")
         check_number(self.seed, "seed", 0, 2**32 - 1, integer=True)
         check_number(self.moving_time, "moving_time", 0.1, 10.0, unit="s")
@@ -101,8 +121,46 @@ def _round_goal(q: NDArray) -> NDArray[np.float64]:
     return np.round(np.asarray(q, dtype=np.float64), 3).astype(np.float32).astype(np.float64)
 
 
+def static_goals(config: ExcitationConfig) -> NDArray[np.float64]:
+    """(M, 5) the static sweep's goal table, one row per goal period.
+
+    Per pose (seeded, inside the joint limits and above the table along every move): the pose
+    plus ``STATIC_APPROACH`` on every joint (reached through ``approach_goals`` steps from the
+    previous goal), the pose (a slow move: friction then holds the joints on the side they came
+    from), held ``_STATIC_HOLD`` periods; the same from the pose minus ``STATIC_APPROACH``.
+    """
+    rng = np.random.default_rng(config.seed)
+    center = _round_goal(CENTER_POSE)
+    span = np.array(AMPLITUDES) * np.array(_STATIC_RANGE)
+    lo = ARM_JOINT_LIMITS[:, 0] + 0.1 + STATIC_APPROACH
+    hi = ARM_JOINT_LIMITS[:, 1] - 0.1 - STATIC_APPROACH
+    per_pose = 2 * (2 + _STATIC_HOLD) * config.period
+    n_poses = max(1, int(round(config.duration / per_pose)))
+    rows: list[NDArray] = []
+    prev = center
+    d = np.full(_N, STATIC_APPROACH)
+    poses = 0
+    for _ in range(200 * n_poses):
+        if poses == n_poses:
+            break
+        pose = _round_goal(np.clip(center + span * rng.uniform(-1.0, 1.0, _N), lo, hi))
+        seq = [pose + d, pose, *[pose] * _STATIC_HOLD, pose - d, pose, *[pose] * _STATIC_HOLD]
+        path = [*approach_goals(prev, seq[0], config.max_step), *seq[1:]]
+        chain = [prev, *path]
+        lowest = min(_move_min_z(a, b) for a, b in zip(chain[:-1], chain[1:], strict=True))
+        if lowest < MIN_EE_HEIGHT_M + 0.01:
+            continue  # a pose (or the way to it) too near the table: draw another
+        rows += [_round_goal(g) for g in path]
+        prev = rows[-1]
+        poses += 1
+    rows += list(approach_goals(prev, center, config.max_step))
+    return np.array(rows) if rows else center[None, :]
+
+
 def excitation_goals(config: ExcitationConfig = ExcitationConfig()) -> NDArray[np.float64]:
     """(M, 5) goal table: row i is sent at ``i * period`` after the approach."""
+    if config.kind == "static":
+        return static_goals(config)
     rng = np.random.default_rng(config.seed)
     m = max(1, int(round(config.duration / config.period)))
     center = np.array(CENTER_POSE)
@@ -378,7 +436,8 @@ def record(
         scene: Shipped model to simulate.
 
     Returns:
-        The log (time from 0, the commands included).
+        The log (time from 0, the commands included), with the servos' efforts (xs_sdk
+        units, converted with ``params.torque_scale``).
     """
     from rx150_env.twin.replay import DEFAULT_ACCEL_TIME, DEFAULT_MOVING_TIME, equilibrium_reference
 
@@ -397,9 +456,17 @@ def record(
     data.ctrl[_N:] = GRIPPER_HOME
     mujoco.mj_forward(model, data)
     reset_ctrl_history(model, data)
+    mujoco.mj_forward(model, data)  # the start's actuator forces from the filled history
     profile = ServoProfile(ref0, DEFAULT_MOVING_TIME, DEFAULT_ACCEL_TIME)
     nstep = int(round(duration / dt))
-    times, rows = [0.0], [data.qpos.copy()]
+    act = np.arange(_N)  # the arm actuators come first, in joint order
+    ts = (1.0, 1.0) if params is None else params.torque_scale
+
+    def effort_now() -> NDArray:
+        # What the servo reports: the actuator force of the last physics step (mA).
+        return torque_to_effort(data.actuator_force[act], ts)
+
+    times, rows, efforts = [0.0], [data.qpos.copy()], [effort_now()]
     order = np.argsort(commands.time, kind="stable")
     ci = 0
     for k in range(nstep):
@@ -420,6 +487,7 @@ def record(
         if (k + 1) % every == 0:
             times.append((k + 1) * dt)
             rows.append(data.qpos.copy())
+            efforts.append(effort_now())
     q = np.array(rows)
     return JointLog(
         time=np.array(times),
@@ -427,4 +495,5 @@ def record(
         fingers=q[:, _N : _N + 2],
         commands=commands,
         source="<record>",
+        effort=np.array(efforts),
     )

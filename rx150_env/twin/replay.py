@@ -18,7 +18,7 @@ import copy
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -30,7 +30,9 @@ from rx150_env.arm.servo_profile import ServoProfile
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.logs.joint_log import check_log_times
+from rx150_env.sim.inertia import INERTIAL_FIELDS
 from rx150_env.sim.model import load_model
+from rx150_env.sim.motors import CURRENT_SENSING, torque_to_effort
 from rx150_env.sim.params import ModelParams, apply_model_params
 
 __all__ = [
@@ -41,6 +43,7 @@ __all__ = [
     "equilibrium_reference",
     "ReplayPlan",
     "ReplayResult",
+    "Simulated",
     "simulate",
     "replay",
     "estimate_time_lag",
@@ -123,6 +126,8 @@ class ReplayResult:
         simulated: (N, 5) simulated joint angles at the same times (rad).
         commanded: (N, 5) the servos' profile setpoints at those times (rad).
         source: The log's source.
+        logged_effort: (N, 5) logged efforts (xs_sdk units; NaN where not measured).
+        simulated_effort: (N, 5) the simulated servos' efforts in the same units.
     """
 
     time: NDArray[np.float64]
@@ -130,6 +135,31 @@ class ReplayResult:
     simulated: NDArray[np.float64]
     commanded: NDArray[np.float64]
     source: str = "<memory>"
+    logged_effort: NDArray[np.float64] | None = None
+    simulated_effort: NDArray[np.float64] | None = None
+
+    @property
+    def effort_rms(self) -> NDArray[np.float64]:
+        """(5,) per-joint RMS of simulated minus logged effort over the samples where the log
+        measured one (mA on the XM430-W350 joints, Present_Load x 2.69 on the XL430-W250
+        ones); NaN for a joint without logged efforts."""
+        out = np.full(_N, np.nan)
+        if self.logged_effort is None or self.simulated_effort is None:
+            return out
+        d = self.simulated_effort - self.logged_effort
+        for j in range(_N):
+            ok = np.isfinite(d[:, j])
+            if ok.any():
+                out[j] = float(np.sqrt(np.mean(d[ok, j] ** 2)))
+        return out
+
+    @property
+    def effort_rms_ma(self) -> float:
+        """RMS effort error over the current-sensing joints (waist, shoulder, elbow; mA), NaN
+        if the log has no efforts there."""
+        e = self.effort_rms[CURRENT_SENSING]
+        e = e[np.isfinite(e)]
+        return float(np.sqrt(np.mean(e**2))) if e.size else math.nan
 
     @property
     def rms_deg(self) -> NDArray[np.float64]:
@@ -169,6 +199,12 @@ class ReplayResult:
             "rms_all_deg": self.rms_all_deg,
             "ee_rms_mm": self.ee_rms_mm,
             "lag_s": self.lag_s,
+            # Effort error (simulated - logged) where the log has efforts; None where not.
+            "effort_rms": [None if math.isnan(v) else float(v) for v in self.effort_rms],
+            "effort_units": [
+                "mA" if c else "Present_Load x 2.69 (no unit)" for c in CURRENT_SENSING
+            ],
+            "effort_rms_ma": None if math.isnan(self.effort_rms_ma) else self.effort_rms_ma,
         }
 
     def plot(self, path: str | Path, title: str = "") -> Path:
@@ -305,21 +341,34 @@ class ReplayPlan:
 
     def replay(self, base: mujoco.MjModel, params: ModelParams) -> ReplayResult:
         """Simulate the log on ``base`` with ``params`` and compare it with the logged motion."""
-        ((sim, start),) = simulate(self, base, [params])
+        (sim,) = simulate(self, base, [params])
         return ReplayResult(
             time=self.log.time,
             logged=np.asarray(self.log.q),
-            simulated=sim,
-            commanded=self.commanded(params.delay, start),
+            simulated=sim.q,
+            commanded=self.commanded(params.delay, sim.start),
             source=self.log.source,
+            logged_effort=np.asarray(self.log.effort),
+            simulated_effort=sim.effort,
         )
 
     def at_samples(self, qpos_steps: NDArray) -> NDArray[np.float64]:
-        """(N, 5) arm angles at the logged times from (nstep + 1, nq) per-step positions."""
+        """(N, 5) arm angles at the logged times from (nstep + 1, >= 5) per-step values."""
         a = qpos_steps[self.lo, :_N]
         b = qpos_steps[self.hi, :_N]
         f = self.frac[:, None]
         return np.where(f == 0.0, a, a + (b - a) * f)
+
+
+class Simulated(NamedTuple):
+    """One simulation of a log: angles and efforts at the logged times, and its start."""
+
+    q: NDArray[np.float64]
+    """(N, 5) simulated arm angles (rad)."""
+    start: NDArray[np.float64]
+    """(5,) the servo setpoints it started from."""
+    effort: NDArray[np.float64]
+    """(N, 5) simulated efforts in xs_sdk units (``rx150_env.sim.motors.torque_to_effort``)."""
 
 
 def _models_for(
@@ -329,8 +378,28 @@ def _models_for(
     while len(pool) < len(params):
         pool.append(copy.copy(base))
     for m, p in zip(pool, params, strict=False):
+        # gravity and payload scale the inertials a model has: start each from the base's.
+        for name in INERTIAL_FIELDS:
+            getattr(m, name)[:] = getattr(base, name)
         apply_model_params(m, p.replace(delay=0.0))  # the delay shifts the setpoints instead
     return pool[: len(params)]
+
+
+def _actuator_torque(
+    model: mujoco.MjModel, ctrl: NDArray, qpos: NDArray, qvel: NDArray
+) -> NDArray[np.float64]:
+    """(K, 5) the arm's position-actuator torques: ``kp ctrl - kp q - kv qdot`` clamped to the
+    force range (the arm actuators drive their joints directly, gear 1)."""
+    kp = model.actuator_gainprm[:_N, 0]
+    b1, b2 = model.actuator_biasprm[:_N, 1], model.actuator_biasprm[:_N, 2]
+    lo, hi = model.actuator_forcerange[:_N, 0], model.actuator_forcerange[:_N, 1]
+    u = ctrl
+    if model.actuator_ctrllimited[:_N].any():
+        c_lo, c_hi = model.actuator_ctrlrange[:_N, 0], model.actuator_ctrlrange[:_N, 1]
+        u = np.where(model.actuator_ctrllimited[:_N] == 1, np.clip(ctrl, c_lo, c_hi), ctrl)
+    force = kp * u + b1 * qpos + b2 * qvel
+    limited = model.actuator_forcelimited[:_N] == 1
+    return np.where(limited, np.clip(force, lo, hi), force)
 
 
 def simulate(
@@ -351,8 +420,8 @@ def simulate(
             with its parameter set, so they must all be copies of ``base``).
 
     Returns:
-        Per parameter set, ``(simulated, start)``: (N, 5) angles at the logged times and the
-        (5,) equilibrium setpoint the simulation started from.
+        Per parameter set, a ``Simulated``: angles and efforts at the logged times, and the
+        (5,) setpoint the simulation started from.
     """
     models = _models_for(base, params, pool)
     nb = len(models)
@@ -386,12 +455,24 @@ def simulate(
     out = []
     qpos = np.empty((plan.nstep + 1, plan.nq))
     qpos[0] = plan.qpos0
+    qvel = np.zeros((plan.nstep + 1, base.nv))
+    nq, nv = plan.nq, base.nv
+    # The effort sampled with state k is the actuator force of the step that led there (state
+    # k - 1 under control k - 1), as MuJoCo leaves it in data.actuator_force after mj_step and
+    # as the simulated driver records it; state 0 reports its own.
+    prev = np.maximum(np.arange(plan.nstep + 1) - 1, 0)
     for c0 in range(0, nb, chunk):
         c1 = min(nb, c0 + chunk)
         state, _ = rollout.rollout(models[c0:c1], datas, init[c0:c1], ctrl[c0:c1])
         for i in range(c1 - c0):
-            qpos[1:] = state[i, :, 1 : 1 + plan.nq]
-            out.append((plan.at_samples(qpos), starts[c0 + i]))
+            b = c0 + i
+            qpos[1:] = state[i, :, 1 : 1 + nq]
+            qvel[1:] = state[i, :, 1 + nq : 1 + nq + nv]
+            torque = _actuator_torque(
+                models[b], ctrl[b, prev, :_N], qpos[prev, :_N], qvel[prev, :_N]
+            )
+            effort = torque_to_effort(plan.at_samples(torque), params[b].torque_scale)
+            out.append(Simulated(plan.at_samples(qpos), starts[b], effort))
     return out
 
 

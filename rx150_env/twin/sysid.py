@@ -11,6 +11,22 @@ bounds and is optimised in the unit interval of its bounds.
 The servo damping ``kv`` and the joint ``damping`` act alike (both oppose joint velocity) until
 the servo saturates, so a log determines their sum well and the split between them only
 through the force-limited moments: compare ``kv + damping`` when reading a fit.
+
+Efforts: where a log has them (``JointLog.effort``, the current-sensing XM430-W350 joints), the
+simulated efforts are fitted too, each effort error counted as the angle error a nominal servo
+would need to make that torque (``torque / kp``). From joint angles alone the arm's motion is
+unchanged when its masses, servo gains, damping, friction and rotor inertia all scale together:
+``gravity`` (a mass scale) is identified only with efforts, and ``torque_scale`` (the current to
+torque constant) only against a known mass: it is held unless asked for.
+
+What a log cannot tell (``FitResult.identifiability``): before the fit, the Jacobian at the start
+ranks the parameters by how much the logs say about each given the ones ranked before it
+(pivoted QR, parameters in units of their bound span); one whose conditional resolution (the
+change that moves the fit's RMS error by ``NOISE_FLOOR_DEG``, one encoder step's RMS) is over a
+half of its prior spread is held at its prior and named, with the excitation that would
+identify it. After the fit, every fitted parameter carries a 1-sigma uncertainty from the fit's
+curvature (the change, the others re-fitted, that moves the RMS error by the larger of the
+floor and the fit's remaining misfit).
 """
 
 from __future__ import annotations
@@ -33,7 +49,14 @@ from rx150_env.arm.kinematics import ARM_JOINT_NAMES
 from rx150_env.errors import ConfigError, check_number
 from rx150_env.logs import JointLog
 from rx150_env.sim.model import load_model
-from rx150_env.sim.params import DEFAULT_BOUNDS, PER_JOINT, ModelParams, is_params_file
+from rx150_env.sim.motors import CURRENT_SENSING, MOTOR_MODELS
+from rx150_env.sim.params import (
+    DEFAULT_BOUNDS,
+    PER_JOINT,
+    PRIORS,
+    ModelParams,
+    is_params_file,
+)
 from rx150_env.twin.replay import (
     DEFAULT_ACCEL_TIME,
     DEFAULT_MOVING_TIME,
@@ -45,6 +68,10 @@ from rx150_env.yaml_io import write_atomic
 
 __all__ = [
     "FIT_GROUPS",
+    "DEFAULT_FIT",
+    "NOISE_FLOOR_DEG",
+    "EFFORT_FLOOR_MA",
+    "EXCITATION",
     "FitResult",
     "check_outputs",
     "default_bounds",
@@ -53,8 +80,35 @@ __all__ = [
 ]
 
 #: Parameter groups that can be fitted (the rest stay at their initial values).
-FIT_GROUPS = (*PER_JOINT, "delay")
+FIT_GROUPS = (*PER_JOINT, "delay", "gravity", "payload", "torque_scale")
+#: What is fitted unless asked otherwise: all but the torque constants (which trade against
+#: gravity in a log's efforts; identify them against a known payload).
+DEFAULT_FIT = (*PER_JOINT, "delay", "gravity", "payload")
+#: The RMS joint error (deg) a fit cannot tell from noise: one encoder step (0.088 deg) RMS.
+NOISE_FLOOR_DEG = 0.088 / math.sqrt(12.0)
+#: The RMS effort error (mA) a fit cannot tell from noise: one Present_Current step (2.69 mA)
+#: RMS, doubled for the current's ripple.
+EFFORT_FLOOR_MA = 2.0 * 2.69 / math.sqrt(12.0)
+#: Per group: the excitation that identifies it (named when a log does not).
+EXCITATION = {
+    "kp": "steps and chirps of that joint (rx150 excite), or held poses with efforts",
+    "kv": "fast moves of that joint (rx150 excite with a shorter --moving-time)",
+    "damping": "moves fast enough to saturate the servo (kv and damping split only there)",
+    "frictionloss": "slow approaches to held poses from both directions (rx150 excite --static)",
+    "armature": "fast reversals of that joint (rx150 excite chirps, a shorter --moving-time)",
+    "delay": "sharp goal changes (rx150 excite)",
+    "gravity": "held poses across the range with efforts recorded (rx150 excite --static)",
+    "payload": "held poses with the wrist pitched across its range, efforts recorded "
+    "(rx150 excite --static)",
+    "torque_scale": "a static sweep with a known mass in the gripper, efforts recorded "
+    "(rx150 excite --static, once with and once without it)",
+}
 _N = len(ARM_JOINT_NAMES)
+# Residuals are in noise units: joint errors over NOISE_FLOOR_DEG, effort errors over
+# EFFORT_FLOOR_MA, so one unit of either is what the sensors can just tell.
+_ANGLE_UNIT = math.radians(NOISE_FLOOR_DEG)
+_IDENTIFIED = 0.5  # conditional resolution / prior spread below which a parameter is identified
+_PRIOR_WEIGHT = 0.2  # noise units per bound span: anchors only what the logs leave free
 _FD_EPS = 1e-6  # in units of each parameter's bound span
 _INITIAL_DELAY = 0.005  # s: off the zero bound, where a one-sided difference is all there is
 
@@ -122,7 +176,10 @@ def default_bounds(nominal: ModelParams) -> dict[str, tuple[float, float]]:
                 out[f"{f}.{name}"] = (lo * v, hi * v)
             else:
                 out[f"{f}.{name}"] = (lo, hi)
-    out["delay"] = DEFAULT_BOUNDS["delay"]
+    for f in ("delay", "gravity", "payload"):
+        out[f] = DEFAULT_BOUNDS[f]
+    for m in MOTOR_MODELS:
+        out[f"torque_scale.{m}"] = DEFAULT_BOUNDS["torque_scale"]
     return out
 
 
@@ -132,16 +189,21 @@ class FitResult:
 
     Attributes:
         params: The identified parameters.
-        initial: Where the fit started.
+        initial: Where the fit started (the priors).
         bounds: ``name -> (low, high)`` of every vector entry.
         fitted: Names of the entries that were fitted (the rest were held).
         errors: RMS joint error (deg, all joints) per log, ``before`` (the shipped model, no
             delay) and ``after`` (identified):
-            ``{"fit": {"before": [...], "after": [...]}, "holdout": {...}}``.
+            ``{"fit": {"before": [...], "after": [...]}, "holdout": {...}}``; and where the
+            logs have efforts, the RMS effort error (mA, current-sensing joints) under
+            ``"fit_effort"`` / ``"holdout_effort"``.
         iterations: Optimiser iterations.
         objective: Objective per iteration (half the sum of squared weighted residuals).
         wall_s: Wall time of the fit (s).
         logs: Sources of the fit logs; ``holdout``: of the held-out log (or None).
+        uncertainty: ``name -> 1-sigma`` (parameter units) of every fitted entry.
+        not_identified: ``name -> why`` of every requested entry the logs do not identify
+            (held at its prior): the sentence names the prior and the excitation that would.
     """
 
     params: ModelParams
@@ -155,6 +217,8 @@ class FitResult:
     logs: list[str]
     holdout: str | None = None
     replays: dict[str, list[ReplayResult]] = field(default_factory=dict, repr=False)
+    uncertainty: dict[str, float] = field(default_factory=dict)
+    not_identified: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON/YAML-ready summary: every parameter with its bounds, the errors, the fit."""
@@ -168,10 +232,14 @@ class FitResult:
                     "low": float(self.bounds[n][0]),
                     "high": float(self.bounds[n][1]),
                     "fitted": n in self.fitted,
+                    "std": float(self.uncertainty[n]) if n in self.uncertainty else None,
+                    "identified": n in self.fitted,
                 }
                 for i, n in enumerate(names)
             },
-            "errors_rms_deg": self.errors,
+            "not_identified": dict(self.not_identified),
+            "errors_rms_deg": {k: v for k, v in self.errors.items() if "effort" not in k},
+            "errors_effort_rms_ma": {k: v for k, v in self.errors.items() if "effort" in k},
             "logs": self.logs,
             "holdout": self.holdout,
             "iterations": self.iterations,
@@ -198,7 +266,14 @@ def _check_bounds(bounds: dict[str, tuple[float, float]], x0: NDArray) -> tuple[
 
 
 class _Problem:
-    """The residual over all fit logs, vectorised over parameter columns."""
+    """The residual over all fit logs, vectorised over parameter columns.
+
+    Per log: the joint-angle errors over ``NOISE_FLOOR_DEG`` (weight 1/sqrt(samples): logs
+    count equally) and, where the log has efforts on the current-sensing joints (and
+    ``efforts``), the effort errors over ``EFFORT_FLOOR_MA``, weighted alike; then, with
+    ``prior``, a small pull of every free parameter towards its start (``_PRIOR_WEIGHT`` per
+    bound span).
+    """
 
     def __init__(
         self,
@@ -209,26 +284,131 @@ class _Problem:
         lo: NDArray,
         hi: NDArray,
         nthread: int,
+        efforts: bool = True,
+        prior: bool = True,
     ) -> None:
         self.plans, self.base, self.nthread = plans, base, nthread
         self.x_full, self.free, self.lo, self.hi = x_full, free, lo, hi
-        self.weights = [1.0 / math.sqrt(p.log.q.size) for p in plans]
+        self.weights = [1.0 / (_ANGLE_UNIT * math.sqrt(p.log.q.size)) for p in plans]
+        self.masks: list[NDArray | None] = []
+        for p in plans:
+            eff = np.asarray(p.log.effort)
+            mask = np.isfinite(eff) & CURRENT_SENSING[None, :]
+            self.masks.append(mask if efforts and mask.any() else None)
+        self.z0 = (x_full[free] - lo[free]) / (hi[free] - lo[free])
+        self.prior = prior
         self.pool: list[mujoco.MjModel] = []
+
+    @property
+    def n_logs(self) -> int:
+        return len(self.plans)
 
     def params(self, z: NDArray) -> ModelParams:
         x = self.x_full.copy()
         x[self.free] = self.lo[self.free] + z * (self.hi[self.free] - self.lo[self.free])
         return ModelParams.from_vector(np.clip(x, self.lo, self.hi))
 
-    def residual(self, z: NDArray) -> NDArray:
+    def data_residual(self, z: NDArray) -> NDArray:
+        """The log part of the residual, (rows, columns)."""
         cols = z.reshape(z.shape[0], -1)
         params = [self.params(cols[:, c]) for c in range(cols.shape[1])]
         parts = []
-        for plan, w in zip(self.plans, self.weights, strict=True):
+        for plan, w, mask in zip(self.plans, self.weights, self.masks, strict=True):
             sims = simulate(plan, self.base, params, self.nthread, self.pool)
             logged = np.asarray(plan.log.q)
-            parts.append(np.stack([w * (s - logged).ravel() for s, _ in sims], axis=1))
+            parts.append(np.stack([w * (s.q - logged).ravel() for s in sims], axis=1))
+            if mask is not None:
+                we = 1.0 / (EFFORT_FLOOR_MA * math.sqrt(mask.sum()))
+                eff = np.asarray(plan.log.effort)[mask]
+                parts.append(np.stack([we * (s.effort[mask] - eff) for s in sims], axis=1))
         return np.concatenate(parts, axis=0)
+
+    def residual(self, z: NDArray) -> NDArray:
+        cols = z.reshape(z.shape[0], -1)
+        r = self.data_residual(cols)
+        if not self.prior:
+            return r
+        return np.concatenate([r, _PRIOR_WEIGHT * (cols - self.z0[:, None])], axis=0)
+
+    def jacobian(self, z: NDArray) -> tuple[NDArray, NDArray]:
+        """``(data residual at z, its Jacobian)`` by forward differences (one batched call)."""
+        n = z.size
+        cols = np.column_stack([z, z[:, None] + _FD_EPS * np.eye(n)])
+        # A column past the upper bound steps down instead (one-sided at the bound).
+        step = np.where(z + _FD_EPS > 1.0, -_FD_EPS, _FD_EPS)
+        cols[:, 1:] = z[:, None] + np.diag(step)
+        r = self.data_residual(cols)
+        return r[:, 0], (r[:, 1:] - r[:, :1]) / step[None, :]
+
+
+def _rms_of(r: NDArray, n_logs: int) -> float:
+    """The fit's RMS error (noise units) over the logs from a data residual."""
+    return float(np.sqrt(np.sum(r**2) / max(1, n_logs)))
+
+
+def _select_identifiable(
+    jac: NDArray, names: list[str], n_logs: int
+) -> tuple[list[int], dict[int, tuple[float, int | None]]]:
+    """Indices (into ``names``) the logs identify, and for the others ``(resolution as a
+    fraction of the prior spread, the identified parameter it moves most like)``.
+
+    Pivoted QR of the Jacobian (columns in units of each parameter's bound span): the
+    parameters in order of what the logs say about each given those before it."""
+    from scipy.linalg import qr
+
+    n = jac.shape[1]
+    if n == 0:
+        return [], {}
+    _, r, piv = qr(jac, mode="economic", pivoting=True)
+    floor = math.sqrt(n_logs)  # one noise unit RMS on every log
+    prior_spread = 1.0 / math.sqrt(12.0)  # a uniform prior over the bounds, in span units
+    diag = np.abs(np.diag(r))
+    keep: list[int] = []
+    held: dict[int, tuple[float, int | None]] = {}
+    norms = np.linalg.norm(jac, axis=0)
+    for k, i in enumerate(piv.tolist()):
+        res = floor / diag[k] / prior_spread if diag[k] > 0 else math.inf
+        if res <= _IDENTIFIED:
+            keep.append(i)
+            continue
+        like = None
+        if keep and norms[i] > 0:
+            cos = [abs(float(jac[:, i] @ jac[:, j])) / (norms[i] * norms[j] + 1e-300) for j in keep]
+            if max(cos) > 0.5:
+                like = keep[int(np.argmax(cos))]
+        held[i] = (res, like)
+    return sorted(keep), held
+
+
+def _describe_held(name: str, value: float, res: float, like: str | None) -> str:
+    group = name.split(".")[0]
+    unit = _UNITS_SHORT.get(group, "")
+    what = name.replace(".", " of ", 1) if "." in name else name
+    why = (
+        "not excited by these logs"
+        if not math.isfinite(res) or res > 1.0
+        else f"weakly excited (resolution {res:.2g} of its prior spread)"
+    )
+    if like is not None:
+        why += f"; it moves the fit as {like} does"
+    return (
+        f"the {what} is not identified by these logs ({why}): kept at {value:.4g}{unit}"
+        f" ({PRIORS[group]['source'] if group in PRIORS else 'prior'}); identify it with "
+        f"{EXCITATION[group]}"
+    )
+
+
+_UNITS_SHORT = {
+    "kp": " N m/rad",
+    "kv": " N m s/rad",
+    "damping": " N m s/rad",
+    "frictionloss": " N m",
+    "armature": " kg m^2",
+    "delay": " s",
+    "gravity": "x",
+    "payload": " kg",
+    "torque_scale": "x",
+}
 
 
 def replay_error(
@@ -254,7 +434,7 @@ def identify(
     holdout: JointLog | None = None,
     initial: ModelParams | None = None,
     bounds: dict[str, tuple[float, float]] | None = None,
-    fit: Sequence[str] = FIT_GROUPS,
+    fit: Sequence[str] = DEFAULT_FIT,
     moving_time: float = DEFAULT_MOVING_TIME,
     accel_time: float = DEFAULT_ACCEL_TIME,
     setpoint: str = "equilibrium",
@@ -262,15 +442,17 @@ def identify(
     nthread: int = 2,
     scene: str = "scene",
     verbose: bool = False,
+    efforts: bool = True,
+    select: bool = True,
 ) -> FitResult:
     """Fit ``ModelParams`` to logs that carry their commands.
 
     Args:
         logs: Fit logs (each must have commands: sysid needs to know what the servos were told).
         holdout: A log kept out of the fit, to report the error on.
-        initial: Starting point (default: the shipped model, delay 5 ms).
+        initial: Starting point and prior (default: the shipped model, delay 5 ms).
         bounds: ``name -> (low, high)`` per entry of ``ModelParams.names()`` (default
-            ``default_bounds(nominal)``).
+            ``default_bounds(nominal)``; entries left out get their defaults).
         fit: Groups to fit (of ``FIT_GROUPS``); the others stay at ``initial``.
         moving_time, accel_time: Profile times for goals the logs do not time (bags).
         setpoint: Where the servo setpoints start (``replay.SETPOINTS``): ``"equilibrium"``
@@ -280,6 +462,9 @@ def identify(
         nthread: Simulation threads.
         scene: Shipped model to simulate.
         verbose: Print the optimiser's per-iteration table to stderr.
+        efforts: Fit the logs' efforts too, where they have any.
+        select: Hold (and name) the parameters the logs do not identify; False fits every
+            entry of ``fit`` whatever the logs say (no prior pull either).
 
     Raises:
         ConfigError: no logs, a log without commands, unknown group, bad bounds, or an
@@ -300,9 +485,12 @@ def identify(
     check_number(nthread, "nthread", 1, 1024, integer=True)
     base = load_model(scene)
     nominal = ModelParams.from_model(base)
+    # The prior: the initial point given, or the shipped model, whose fit starts the delay off
+    # its zero bound (one-sided differences there) but holds it at 0 if the logs do not tell.
+    prior = nominal if initial is None else initial
     if initial is None:
         initial = nominal.replace(delay=_INITIAL_DELAY)
-    bounds = dict(default_bounds(nominal) if bounds is None else bounds)
+    bounds = default_bounds(nominal) | dict(bounds or {})
     x0 = initial.to_vector()
     lo, hi = _check_bounds(bounds, x0)
     names = ModelParams.names()
@@ -312,23 +500,52 @@ def identify(
         raise ConfigError(
             f"initial {names[i]} = {x0[i]:g} is outside its bounds [{lo[i]:g}, {hi[i]:g}]"
         )
-    free = np.array([n.split(".")[0] in fit for n in names])
+    requested = np.array([n.split(".")[0] in fit for n in names])
     plans = [ReplayPlan(log, base, moving_time, accel_time, setpoint) for log in logs]
-    problem = _Problem(plans, base, x0, free, lo, hi, nthread)
-    z0 = (x0[free] - lo[free]) / (hi[free] - lo[free])
     t0 = time.perf_counter()
+    not_identified: dict[str, str] = {}
+    free = requested.copy()
+    if select:
+        probe = _Problem(plans, base, x0, requested, lo, hi, nthread, efforts, prior=False)
+        _, jac0 = probe.jacobian(probe.z0)
+        req_names = [n for n, f in zip(names, requested, strict=True) if f]
+        keep, held = _select_identifiable(jac0, req_names, len(plans))
+        idx = np.flatnonzero(requested)
+        free = np.zeros_like(requested)
+        free[idx[keep]] = True
+        x_prior = prior.to_vector()
+        for k, (res, like) in held.items():
+            n = req_names[k]
+            x0[idx[k]] = x_prior[idx[k]]
+            not_identified[n] = _describe_held(
+                n, float(x0[idx[k]]), res, None if like is None else req_names[like]
+            )
+    problem = _Problem(plans, base, x0, free, lo, hi, nthread, efforts, prior=select)
+    z0 = problem.z0
     out = io.StringIO()
-    z, trace = minimize.least_squares(
-        z0,
-        problem.residual,
-        bounds=[np.zeros_like(z0), np.ones_like(z0)],
-        eps=_FD_EPS,
-        max_iter=max_iter,
-        verbose=minimize.Verbosity.ITER if verbose else minimize.Verbosity.SILENT,
-        output=sys.stderr if verbose else out,  # progress never on stdout (--json)
-    )
-    wall = time.perf_counter() - t0
+    trace: list = []
+    z = z0
+    if z0.size:
+        z, trace = minimize.least_squares(
+            z0,
+            problem.residual,
+            bounds=[np.zeros_like(z0), np.ones_like(z0)],
+            eps=_FD_EPS,
+            max_iter=max_iter,
+            verbose=minimize.Verbosity.ITER if verbose else minimize.Verbosity.SILENT,
+            output=sys.stderr if verbose else out,  # progress never on stdout (--json)
+        )
     params = problem.params(z)
+    uncertainty: dict[str, float] = {}
+    if z.size:
+        r, jac = problem.jacobian(np.asarray(z, dtype=np.float64))
+        sigma = max(1.0, _rms_of(r, len(plans))) * math.sqrt(len(plans))
+        cov = np.linalg.pinv(jac.T @ jac)
+        span = (hi - lo)[free]
+        std = sigma * np.sqrt(np.clip(np.diag(cov), 0.0, None)) * span
+        fitted_names = [n for n, f in zip(names, free, strict=True) if f]
+        uncertainty = {n: float(v) for n, v in zip(fitted_names, std, strict=True)}
+    wall = time.perf_counter() - t0
     kw = {
         "moving_time": moving_time,
         "accel_time": accel_time,
@@ -340,11 +557,21 @@ def identify(
     errors = {
         "fit": {"before": [r.rms_all_deg for r in before], "after": [r.rms_all_deg for r in after]}
     }
+    if any(log.has_effort for log in logs):
+        errors["fit_effort"] = {
+            "before": [r.effort_rms_ma for r in before],
+            "after": [r.effort_rms_ma for r in after],
+        }
     replays = {"fit_before": before, "fit_after": after}
     if holdout is not None:
         hb = replay_error([holdout], nominal, **kw)
         ha = replay_error([holdout], params, **kw)
         errors["holdout"] = {"before": [hb[0].rms_all_deg], "after": [ha[0].rms_all_deg]}
+        if holdout.has_effort:
+            errors["holdout_effort"] = {
+                "before": [hb[0].effort_rms_ma],
+                "after": [ha[0].effort_rms_ma],
+            }
         replays.update(holdout_before=hb, holdout_after=ha)
     return FitResult(
         params=params,
@@ -358,6 +585,8 @@ def identify(
         logs=[log.source for log in logs],
         holdout=holdout.source if holdout is not None else None,
         replays=replays,
+        uncertainty=uncertainty,
+        not_identified=not_identified,
     )
 
 
