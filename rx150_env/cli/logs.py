@@ -125,6 +125,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         moving_time=_or_default(args.moving_time, "moving"),
         accel_time=_or_default(args.accel_time, "accel"),
         setpoint=args.setpoint,
+        speed_limit=not args.no_speed_limit,
     )
     result = {**res.to_dict(), "params": args.params}
     if args.out:
@@ -140,6 +141,17 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     for name, r, m in zip(result["joints"], result["rms_deg"], result["max_deg"], strict=True):
         print(f"  {name:<13} {r:>8.3f} {m:>8.3f}")
     print(f"  end effector rms {res.ee_rms_mm:.2f} mm, lag {1e3 * result['lag_s']:.1f} ms")
+    if any(v is not None for v in result["effort_rms"]):
+        parts = [
+            f"{n} {v:.1f} {'mA' if u == 'mA' else '(load units)'}"
+            for n, v, u in zip(
+                result["joints"], result["effort_rms"], result["effort_units"], strict=True
+            )
+            if v is not None
+        ]
+        print(f"  effort rms (simulated - logged): {', '.join(parts)}")
+    else:
+        print("  effort: the log has none (no JointState.effort, no <joint>_effort columns)")
     for f in result.get("files", []):
         print(f"wrote {f}")
     return 0
@@ -176,6 +188,9 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
         max_iter=args.max_iter,
         nthread=args.threads,
         verbose=args.verbose or show_progress(args),  # a line per iteration on stderr
+        efforts=args.efforts,
+        select=args.select,
+        speed_limit=not args.no_speed_limit,
     )
     summary = result.to_dict()
     summary["logs"] = list(args.logs)
@@ -192,18 +207,22 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json(summary))
         return 0
-    print(f"{'parameter':<26} {'initial':>10} {'identified':>10}   bounds")
+    print(f"{'parameter':<26} {'initial':>10} {'identified':>10} {'1-sigma':>9}   bounds")
     for name, p in summary["parameters"].items():
         mark = "" if p["fitted"] else "  (held)"
+        std = f"{p['std']:>9.3g}" if p["std"] is not None else f"{'-':>9}"
         print(
-            f"{name:<26} {p['initial']:>10.5g} {p['value']:>10.5g}   "
+            f"{name:<26} {p['initial']:>10.5g} {p['value']:>10.5g} {std}   "
             f"[{p['low']:.4g}, {p['high']:.4g}]{mark}"
         )
     for group, e in result.errors.items():
+        unit = "effort RMS (mA)" if "effort" in group else "RMS (deg)"
         print(
-            f"{group} RMS (deg), shipped model -> identified: "
+            f"{group.removesuffix('_effort')} {unit}, shipped model -> identified: "
             + ", ".join(f"{b:.3f} -> {a:.3f}" for b, a in zip(e["before"], e["after"], strict=True))
         )
+    for why in result.not_identified.values():
+        print(f"not identified: {why}")
     print(f"{result.iterations} iterations, {result.wall_s:.1f} s; wrote {out}, {report}")
     return 0
 
@@ -213,12 +232,14 @@ def _cmd_excite(args: argparse.Namespace) -> int:
 
     if Path(args.out).is_dir():
         raise ConfigError(f"--out {args.out!r} is a folder, not a file name")
+    static = args.static
     config = ExcitationConfig(
         duration=args.duration,
         seed=args.seed,
-        moving_time=args.moving_time,
-        accel_time=args.accel_time,
-        period=args.period,
+        moving_time=(1.0 if static else 0.6) if args.moving_time is None else args.moving_time,
+        accel_time=(0.3 if static else 0.2) if args.accel_time is None else args.accel_time,
+        period=(1.0 if static else 0.75) if args.period is None else args.period,
+        kind="static" if static else "dynamic",
     )
     try:
         path = write_script(
@@ -233,6 +254,15 @@ def _cmd_excite(args: argparse.Namespace) -> int:
         f"{config.moving_time} --accel-time {config.accel_time} --out params.yaml"
     )
     return 0
+
+
+def _speed_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--no-speed-limit",
+        action="store_true",
+        help="feed profiles faster than a motor turns to the servos as they are (default: "
+        "chased at the motor's no-load speed, as rx150 run-script does)",
+    )
 
 
 def _setpoint_option(p: argparse.ArgumentParser) -> None:
@@ -314,6 +344,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     _setpoint_option(p)
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     _log_options(p)
+    _speed_option(p)
     handlers["replay"] = _cmd_replay
 
     p = sub.add_parser("sysid", help="identify servo/joint parameters from logs")
@@ -331,9 +362,33 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument(
         "--fit",
         nargs="+",
-        default=["kp", "kv", "damping", "frictionloss", "armature", "delay"],
-        choices=["kp", "kv", "damping", "frictionloss", "armature", "delay"],
-        help="parameter groups to fit (default all)",
+        default=["kp", "kv", "damping", "frictionloss", "armature", "delay", "gravity", "payload"],
+        choices=[
+            "kp",
+            "kv",
+            "damping",
+            "frictionloss",
+            "armature",
+            "delay",
+            "gravity",
+            "payload",
+            "torque_scale",
+        ],
+        help="parameter groups to fit (default all but torque_scale, which trades against "
+        "gravity unless a known mass is in the logs)",
+    )
+    p.add_argument(
+        "--no-efforts",
+        dest="efforts",
+        action="store_false",
+        help="fit the joint angles only, even where the logs have efforts",
+    )
+    p.add_argument(
+        "--fit-all",
+        dest="select",
+        action="store_false",
+        help="fit every --fit group even where the logs do not identify it (default: hold "
+        "those at the prior and name them)",
     )
     p.add_argument(
         "--max-iter", type=int, default=30, help="most optimiser iterations (default 30)"
@@ -349,6 +404,7 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     _log_options(p)
+    _speed_option(p)
     handlers["sysid"] = _cmd_sysid
 
     p = sub.add_parser("excite", help="write an excitation script for the real arm")
@@ -356,12 +412,29 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--duration", type=float, default=60.0, help="excitation length (s)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random goals (default 0)")
     p.add_argument(
-        "--moving-time", type=float, default=0.6, help="profile moving time (s, default 0.6)"
+        "--static",
+        action="store_true",
+        help="the static sweep: poses approached slowly from both directions and held, for "
+        "gravity, payload and static friction from the efforts (record JointState.effort)",
     )
     p.add_argument(
-        "--accel-time", type=float, default=0.2, help="profile acceleration time (s, default 0.2)"
+        "--moving-time",
+        type=float,
+        default=None,
+        help="profile moving time (s, default 0.6; --static 1.0)",
     )
-    p.add_argument("--period", type=float, default=0.75, help="time between goals (s)")
+    p.add_argument(
+        "--accel-time",
+        type=float,
+        default=None,
+        help="profile acceleration time (s, default 0.2; --static 0.3)",
+    )
+    p.add_argument(
+        "--period",
+        type=float,
+        default=None,
+        help="time between goals (s, default 0.75; --static 1.0)",
+    )
     p.add_argument(
         "--robot-model",
         default="rx150",

@@ -271,6 +271,7 @@ def infer_profiles(
     acc_given = accel_time if not math.isnan(accel_time) else DEFAULT_ACCEL_TIME
     mt, at = c.moving_time.copy(), c.accel_time.copy()
     notes: list[str] = []
+    streamed: list[NDArray[np.int64]] = []  # untimeable goals sent before the last could end
     for idx in _moves(c):
         unknown = idx[np.isnan(mt[idx]) | np.isnan(at[idx])]
         if unknown.size == 0:
@@ -292,6 +293,8 @@ def infer_profiles(
             continue
         if fit is None or fit[3] <= _FIT_RMS:
             mt[unknown], at[unknown] = DEFAULT_MOVING_TIME, DEFAULT_ACCEL_TIME
+            if fit is None and _streamed(c, unknown):
+                streamed.append(unknown)
             continue
         if fit[2] <= _FIT_RMS:
             mt[unknown], at[unknown] = fit[0], fit[1]
@@ -304,7 +307,30 @@ def infer_profiles(
                 f"move); using the defaults {DEFAULT_MOVING_TIME:g} / {DEFAULT_ACCEL_TIME:g} s "
                 f"(--moving-time / --accel-time, or a {TIMING_FILE})"
             )
+    if streamed:
+        goals = np.concatenate(streamed)
+        names = sorted({ARM_JOINT_NAMES[int(c.joint[i])] for i in goals})
+        t0, t1 = float(c.time[goals].min()), float(c.time[goals].max())
+        notes.append(
+            f"{log.source}: {len(streamed)} move(s) between t = {t0:.3f} and {t1:.3f} s "
+            f"({', '.join(names)}) are goals streamed closer together than a "
+            f"{DEFAULT_MOVING_TIME:g} s profile lasts and too small to time from the motion (a "
+            "joint trajectory: commands/joint_trajectory, set_ee_cartesian_trajectory or "
+            f"set_joint_positions in a loop): they get the defaults {DEFAULT_MOVING_TIME:g} / "
+            f"{DEFAULT_ACCEL_TIME:g} s, which the script may not have used; give the run's "
+            f"{TIMING_FILE} or --moving-time / --accel-time"
+        )
     return _with_times(log, mt, at), notes
+
+
+def _streamed(c: CommandLog, idx: NDArray[np.int64]) -> bool:
+    """Whether the next goal of a joint of ``idx`` comes before a default profile would end."""
+    t0 = float(c.time[idx[0]])
+    for i in idx:
+        later = np.flatnonzero((c.joint == c.joint[i]) & (c.time > t0))
+        if later.size and float(c.time[later[0]]) - t0 < DEFAULT_MOVING_TIME:
+            return True
+    return False
 
 
 def resolve_profiles(

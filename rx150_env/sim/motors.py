@@ -17,6 +17,9 @@ the stall torque), so the published number is 2.69 x 0.1 % units: no physical un
 converted with the datasheet stall torque. PWM (``torque_to_pwm``) is the Present_PWM the
 motor needs to give a torque at a speed, in -885..885.
 
+``speed_capped`` is the speed cap the simulated driver applies to a profile faster than a motor
+turns (``rx150_env.interbotix.sim.driver``), on a precomputed setpoint sequence, for replay.
+
 Pure NumPy: no MuJoCo.
 """
 
@@ -38,6 +41,9 @@ __all__ = [
     "torque_to_effort",
     "effort_to_torque",
     "torque_to_pwm",
+    "NO_LOAD_SPEED",
+    "CAP_ACCEL",
+    "speed_capped",
 ]
 
 #: Motor models, in ``ModelParams.torque_scale`` order.
@@ -58,6 +64,11 @@ CURRENT_MAX = 2300.0
 EFFORT_FACTOR = 2.69
 #: Whether each arm joint's motor senses current (its effort is mA, not a load fraction).
 CURRENT_SENSING = JOINT_MOTOR == 0
+#: No-load speed (rad/s) of each arm joint's motor at 12 V (FACTS.md section 4, ROBOTIS
+#: datasheets): XM430-W350 46 rpm, XL430-W250 61 rpm.
+NO_LOAD_SPEED = (4.82, 4.82, 4.82, 6.39, 6.39)
+#: How fast a speed-capped setpoint may change speed, in no-load speeds per second.
+CAP_ACCEL = 10.0
 # XL430-W250 Present_Load: 0.1 % of the stall torque per unit.
 _LOAD_UNIT = 0.001
 
@@ -89,3 +100,43 @@ def torque_to_pwm(
     stall = STALL_TORQUE[JOINT_MOTOR] * s
     pwm = PWM_MAX * (np.asarray(torque) + K_EMF[JOINT_MOTOR] * np.asarray(speed)) / stall
     return np.clip(pwm, -PWM_MAX, PWM_MAX)
+
+
+def speed_capped(
+    ref: NDArray, start_steps: ArrayLike, dt: float, vmax: ArrayLike = NO_LOAD_SPEED
+) -> NDArray[np.float64]:
+    """(K, 5) per-physics-step setpoints ``ref`` with each capped stretch chased as the
+    simulated driver does: from each step in ``start_steps`` (a goal whose profile is faster
+    than a motor turns) every joint's setpoint follows its profile position at no more than
+    ``vmax``, speeding up or braking at most ``CAP_ACCEL * vmax`` per second, until every
+    joint has caught up with a profile at rest. Unloaded: the driver also slows a loaded motor
+    along its torque-speed line, which needs the torque of each step.
+    """
+    out = np.array(ref, dtype=np.float64)
+    k_total = out.shape[0]
+    vmax = np.asarray(vmax, dtype=np.float64)
+    amax = CAP_ACCEL * vmax
+    dv = amax * dt
+    starts = sorted({int(k) for k in np.asarray(start_steps).ravel() if 0 <= int(k) < k_total})
+    k = 0
+    for k0 in starts:
+        if k0 < k:
+            continue  # already inside a capped stretch
+        cur = out[k0 - 1].copy() if k0 > 0 else out[0].copy()
+        sv = np.zeros_like(vmax)
+        k = k0
+        while k < k_total:
+            target = ref[k]
+            gap = target - cur
+            want = np.sign(gap) * np.minimum(vmax, np.sqrt(2.0 * amax * np.abs(gap)))
+            sv = np.clip(want, sv - dv, sv + dv)
+            step = sv * dt
+            done = np.abs(gap) <= np.abs(step)
+            cur = np.where(done, target, cur + step)
+            sv = np.where(done, gap / dt, sv)
+            out[k] = cur
+            k += 1
+            at_rest = k >= k_total or np.array_equal(ref[k], target)
+            if done.all() and at_rest and (k >= k_total or k not in starts):
+                break
+    return out

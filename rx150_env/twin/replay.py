@@ -32,7 +32,7 @@ from rx150_env.logs import CommandLog, JointLog
 from rx150_env.logs.joint_log import check_log_times
 from rx150_env.sim.inertia import INERTIAL_FIELDS
 from rx150_env.sim.model import load_model
-from rx150_env.sim.motors import CURRENT_SENSING, torque_to_effort
+from rx150_env.sim.motors import CURRENT_SENSING, NO_LOAD_SPEED, speed_capped, torque_to_effort
 from rx150_env.sim.params import ModelParams, apply_model_params
 
 __all__ = [
@@ -68,6 +68,7 @@ def servo_reference(
     delay: float = 0.0,
     moving_time: float = DEFAULT_MOVING_TIME,
     accel_time: float = DEFAULT_ACCEL_TIME,
+    capped: list[int] | None = None,
 ) -> NDArray[np.float64]:
     """The servos' profile positions at ``times`` when ``commands`` arrive ``delay`` late.
 
@@ -80,6 +81,8 @@ def servo_reference(
         start: (5,) profile position before the first goal.
         delay: Command delay (s).
         moving_time, accel_time: Profile times for goals that do not carry their own.
+        capped: If a list, the index into ``times`` at which each goal whose profile is
+            faster than its motor turns (``NO_LOAD_SPEED``) applies is appended to it.
 
     Returns:
         (K, 5) profile positions (rad).
@@ -102,6 +105,8 @@ def servo_reference(
         if profile.moving_time[j] != mt or profile.accel_time[j] != at:
             profile.set_times([j], mt, at)
         profile.set_goal(float(due[i]), [j], [commands.position[i]])
+        if capped is not None and float(profile.peak_speed([j])[0]) > NO_LOAD_SPEED[j]:
+            capped.append(stop)
     if done < t.size:
         out[done:] = profile.positions(t[done:])
     return out
@@ -278,6 +283,9 @@ class ReplayPlan:
         setpoint: Where the servos' setpoints start: ``"equilibrium"`` (holding the logged
             start pose against gravity, as a real arm at rest) or ``"logged"`` (at the logged
             start pose, as a simulation reset to a keyframe with ``ctrl = qpos``).
+        speed_limit: Chase a profile faster than a motor turns at the motor's no-load speed,
+            as ``rx150 run-script`` does (``rx150_env.sim.motors.speed_capped``); moves within
+            the limit are untouched.
     """
 
     def __init__(
@@ -287,10 +295,12 @@ class ReplayPlan:
         moving_time: float = DEFAULT_MOVING_TIME,
         accel_time: float = DEFAULT_ACCEL_TIME,
         setpoint: str = "equilibrium",
+        speed_limit: bool = True,
     ) -> None:
         if setpoint not in SETPOINTS:
             raise ConfigError(f"setpoint must be one of {SETPOINTS}; got {setpoint!r}")
         self.setpoint = setpoint
+        self.speed_limit = bool(speed_limit)
         # Sized by the log's span (nstep x nq arrays): bound it before allocating anything.
         check_log_times(log, max_gap=math.inf)
         self.log = log.shifted()
@@ -316,8 +326,22 @@ class ReplayPlan:
         self.nq, self.nu = model.nq, model.nu
 
     def reference(self, delay: float, start: NDArray) -> NDArray[np.float64]:
-        """(nstep, 5) setpoints per physics step for a command delay and start setpoint."""
-        return self._setpoints(self.step_times, delay, start)
+        """(nstep, 5) setpoints per physics step for a command delay and start setpoint
+        (with ``speed_limit``: the capped stretches chased at the motors' speed)."""
+        c = self.log.commands
+        if not self.speed_limit or c is None or len(c) == 0:
+            return self._setpoints(self.step_times, delay, start)
+        capped: list[int] = []
+        ref = servo_reference(
+            c,
+            self.step_times,
+            start,
+            delay=delay,
+            moving_time=self.moving_time,
+            accel_time=self.accel_time,
+            capped=capped,
+        )
+        return speed_capped(ref, capped, self.dt) if capped else ref
 
     def commanded(self, delay: float, start: NDArray) -> NDArray[np.float64]:
         """(N, 5) setpoints at the logged sample times."""
@@ -484,6 +508,7 @@ def replay(
     accel_time: float = DEFAULT_ACCEL_TIME,
     setpoint: str = "equilibrium",
     scene: str = "scene",
+    speed_limit: bool = True,
 ) -> ReplayResult:
     """Replay ``log`` on the shipped model (with ``params`` applied) and compare.
 
@@ -493,7 +518,8 @@ def replay(
         moving_time, accel_time: Profile times for goals the log does not time.
         setpoint: Where the servo setpoints start (``SETPOINTS``; see ``ReplayPlan``).
         scene: Which shipped model to simulate (``"scene"``: with the floor).
+        speed_limit: Cap profiles faster than a motor turns, as ``rx150 run-script`` does.
     """
     base = load_model(scene)
     p = params if params is not None else ModelParams.from_model(base)
-    return ReplayPlan(log, base, moving_time, accel_time, setpoint).replay(base, p)
+    return ReplayPlan(log, base, moving_time, accel_time, setpoint, speed_limit).replay(base, p)

@@ -346,6 +346,12 @@ def _rms_of(r: NDArray, n_logs: int) -> float:
     return float(np.sqrt(np.sum(r**2) / max(1, n_logs)))
 
 
+#: Groups ranked only after the servo and joint parameters: what the logs say about them
+#: beyond what those explain (joint angles alone cannot tell a heavier arm from stiffer,
+#: more damped servos: all of them scaled together move the arm the same).
+_SECOND_STAGE = ("gravity", "payload", "torque_scale")
+
+
 def _select_identifiable(
     jac: NDArray, names: list[str], n_logs: int
 ) -> tuple[list[int], dict[int, tuple[float, int | None]]]:
@@ -353,30 +359,43 @@ def _select_identifiable(
     fraction of the prior spread, the identified parameter it moves most like)``.
 
     Pivoted QR of the Jacobian (columns in units of each parameter's bound span): the
-    parameters in order of what the logs say about each given those before it."""
+    parameters in order of what the logs say about each given those before it; the servo and
+    joint parameters first, then ``_SECOND_STAGE`` given the ones kept of those."""
     from scipy.linalg import qr
 
-    n = jac.shape[1]
-    if n == 0:
+    if jac.shape[1] == 0:
         return [], {}
-    _, r, piv = qr(jac, mode="economic", pivoting=True)
     floor = math.sqrt(n_logs)  # one noise unit RMS on every log
     prior_spread = 1.0 / math.sqrt(12.0)  # a uniform prior over the bounds, in span units
-    diag = np.abs(np.diag(r))
+    norms = np.linalg.norm(jac, axis=0)
     keep: list[int] = []
     held: dict[int, tuple[float, int | None]] = {}
-    norms = np.linalg.norm(jac, axis=0)
-    for k, i in enumerate(piv.tolist()):
-        res = floor / diag[k] / prior_spread if diag[k] > 0 else math.inf
-        if res <= _IDENTIFIED:
-            keep.append(i)
+    second = [i for i, n in enumerate(names) if n.split(".")[0] in _SECOND_STAGE]
+    first = [i for i in range(len(names)) if i not in second]
+    for stage in (first, second):
+        if not stage:
             continue
-        like = None
-        if keep and norms[i] > 0:
-            cos = [abs(float(jac[:, i] @ jac[:, j])) / (norms[i] * norms[j] + 1e-300) for j in keep]
-            if max(cos) > 0.5:
-                like = keep[int(np.argmax(cos))]
-        held[i] = (res, like)
+        cols = jac[:, stage]
+        if keep:  # what the kept parameters cannot explain
+            q, _ = np.linalg.qr(jac[:, keep])
+            cols = cols - q @ (q.T @ cols)
+        _, r, piv = qr(cols, mode="economic", pivoting=True)
+        diag = np.zeros(len(stage))
+        diag[: min(r.shape)] = np.abs(np.diag(r))
+        for k, p in enumerate(piv.tolist()):
+            i = stage[p]
+            res = floor / diag[k] / prior_spread if diag[k] > 0 else math.inf
+            if res <= _IDENTIFIED:
+                keep.append(i)
+                continue
+            like = None
+            if keep and norms[i] > 0:
+                cos = [
+                    abs(float(jac[:, i] @ jac[:, j])) / (norms[i] * norms[j] + 1e-300) for j in keep
+                ]
+                if max(cos) > 0.5:
+                    like = keep[int(np.argmax(cos))]
+            held[i] = (res, like)
     return sorted(keep), held
 
 
@@ -419,11 +438,12 @@ def replay_error(
     accel_time: float = DEFAULT_ACCEL_TIME,
     setpoint: str = "equilibrium",
     scene: str = "scene",
+    speed_limit: bool = True,
 ) -> list[ReplayResult]:
     """Replay every log with ``params``; the results carry the errors."""
     base = load_model(scene)
     return [
-        ReplayPlan(log, base, moving_time, accel_time, setpoint).replay(base, params)
+        ReplayPlan(log, base, moving_time, accel_time, setpoint, speed_limit).replay(base, params)
         for log in logs
     ]
 
@@ -444,6 +464,7 @@ def identify(
     verbose: bool = False,
     efforts: bool = True,
     select: bool = True,
+    speed_limit: bool = True,
 ) -> FitResult:
     """Fit ``ModelParams`` to logs that carry their commands.
 
@@ -465,6 +486,7 @@ def identify(
         efforts: Fit the logs' efforts too, where they have any.
         select: Hold (and name) the parameters the logs do not identify; False fits every
             entry of ``fit`` whatever the logs say (no prior pull either).
+        speed_limit: Cap profiles faster than a motor turns, as ``rx150 run-script`` does.
 
     Raises:
         ConfigError: no logs, a log without commands, unknown group, bad bounds, or an
@@ -501,7 +523,7 @@ def identify(
             f"initial {names[i]} = {x0[i]:g} is outside its bounds [{lo[i]:g}, {hi[i]:g}]"
         )
     requested = np.array([n.split(".")[0] in fit for n in names])
-    plans = [ReplayPlan(log, base, moving_time, accel_time, setpoint) for log in logs]
+    plans = [ReplayPlan(log, base, moving_time, accel_time, setpoint, speed_limit) for log in logs]
     t0 = time.perf_counter()
     not_identified: dict[str, str] = {}
     free = requested.copy()
@@ -551,6 +573,7 @@ def identify(
         "accel_time": accel_time,
         "setpoint": setpoint,
         "scene": scene,
+        "speed_limit": speed_limit,
     }
     before = replay_error(logs, nominal, **kw)
     after = replay_error(logs, params, **kw)

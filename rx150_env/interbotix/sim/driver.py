@@ -70,7 +70,8 @@ from rx150_env.errors import ConfigError, RX150Error, check_number
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.sim.delay import reset_ctrl_history
 from rx150_env.sim.model import load_model
-from rx150_env.sim.motors import JOINT_MOTOR, torque_to_effort, torque_to_pwm
+from rx150_env.sim.motors import CAP_ACCEL, JOINT_MOTOR, torque_to_effort, torque_to_pwm
+from rx150_env.sim.motors import NO_LOAD_SPEED as MOTOR_NO_LOAD_SPEED
 
 __all__ = [
     "SimulatedXSDriver",
@@ -107,13 +108,12 @@ GRIPPER_MODES = ("pwm", "position", "linear_position")
 _POSITION_LIKE = ("position", "ext_position", "current_based_position", "linear_position")
 
 _XM430 = ("waist", "shoulder", "elbow")
-#: No-load speed (rad/s) of each arm joint's motor at 12 V (FACTS.md §4, ROBOTIS datasheets):
-#: XM430-W350 46 rpm (waist, shoulder, elbow), XL430-W250 61 rpm (wrist_angle, wrist_rotate).
-NO_LOAD_SPEED = (4.82, 4.82, 4.82, 6.39, 6.39)
+#: No-load speed (rad/s) of each arm joint's motor at 12 V (``rx150_env.sim.motors``).
+NO_LOAD_SPEED = MOTOR_NO_LOAD_SPEED
 _SERVO_NAME = ("XM430-W350",) * 3 + ("XL430-W250",) * 2
 #: How fast a capped setpoint may change speed, in no-load speeds per second (reaching full
 #: speed in 1/_CAP_ACCEL s).
-_CAP_ACCEL = 10.0
+_CAP_ACCEL = CAP_ACCEL
 _CAP_FLOOR = 0.2
 _STALL = np.array([4.1, 4.1, 4.1, 1.5, 1.5, 1.5])  # N m at 12 V
 _K_EMF = np.array([0.85, 0.85, 0.85, 0.23, 0.23, 0.23])  # N m s/rad = stall / no-load speed
