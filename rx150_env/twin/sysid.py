@@ -511,7 +511,7 @@ def identify(
     # its zero bound (one-sided differences there) but holds it at 0 if the logs do not tell.
     prior = nominal if initial is None else initial
     if initial is None:
-        initial = nominal.replace(delay=_INITIAL_DELAY)
+        initial = nominal.replace(delay=_INITIAL_DELAY if "delay" in fit else 0.0)
     bounds = default_bounds(nominal) | dict(bounds or {})
     x0 = initial.to_vector()
     lo, hi = _check_bounds(bounds, x0)
