@@ -321,8 +321,9 @@ def test_replay_caps_moves_faster_than_the_motors_as_run_script_does(tmp_path, c
         "from interbotix_xs_modules.arm import InterbotixManipulatorXS\n"
         'bot = InterbotixManipulatorXS("rx150", "arm", "gripper")\n'
         "bot.arm.go_to_home_pose(moving_time=1.5)\n"
-        "bot.arm.set_joint_positions([1.2, -0.3, 0.4, 0.2, 1.0], moving_time=0.3, accel_time=0.1)\n"
-        "bot.arm.set_joint_positions([-1.0, 0.2, -0.2, -0.3, -1.0], moving_time=0.3, accel_time=0.1)\n"
+        "fast = dict(moving_time=0.3, accel_time=0.1)\n"
+        "bot.arm.set_joint_positions([1.2, -0.3, 0.4, 0.2, 1.0], **fast)\n"
+        "bot.arm.set_joint_positions([-1.0, 0.2, -0.2, -0.3, -1.0], **fast)\n"
     )
     assert main(["run-script", "--log", str(tmp_path / "log"), str(script)]) == 0
     log = read_log(tmp_path / "log")
