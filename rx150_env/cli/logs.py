@@ -6,6 +6,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from rx150_env.cli.common import QUIET_HELP, out_folder, show_progress
 from rx150_env.errors import ConfigError, check_number
@@ -186,6 +187,8 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
     out, report = check_outputs(args.out, args.report, inputs, overwrite=args.overwrite)
     logs = _read_logs(args, args.logs)
     holdout = _read_logs(args, [args.holdout])[0] if args.holdout else None
+    for path, log in zip([*args.logs, args.holdout], [*logs, holdout], strict=True):
+        _warn_inferred_times(args, path, log)
     initial = load_params(args.initial).params if args.initial else None
     result = identify(
         logs,
@@ -235,6 +238,37 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
         print(f"not identified: {why}")
     print(f"{result.iterations} iterations, {result.wall_s:.1f} s; wrote {out}, {report}")
     return 0
+
+
+def _warn_inferred_times(args: argparse.Namespace, path: str | None, log: Any) -> None:
+    """Warn where a fit log's profile times came from its motion, off the Interbotix default:
+    times inferred from a moving arm absorb its own lag, and the fit then misreads it."""
+    import math
+
+    import numpy as np
+
+    from rx150_env.logs.bags import is_bag
+    from rx150_env.logs.timing import DEFAULT_ACCEL_TIME, DEFAULT_MOVING_TIME, find_timing
+
+    if log is None or log.commands is None or not len(log.commands):
+        return
+    if not (math.isnan(args.moving_time) and math.isnan(args.accel_time)):
+        return  # the times were given
+    if not is_bag(path) or find_timing(path) is not None:
+        return  # CSV logs carry their times; a timing file gives them
+    c = log.commands
+    off = (c.moving_time != DEFAULT_MOVING_TIME) | (c.accel_time != DEFAULT_ACCEL_TIME)
+    if not off.any():
+        return
+    print(
+        f"rx150 {args.command}: warning: {path}: {int(off.sum())} of {len(c)} goals have profile "
+        f"times inferred from the motion (median moving_time {np.median(c.moving_time[off]):.3g} "
+        f"s, accel_time {np.median(c.accel_time[off]):.3g} s), not the Interbotix default: "
+        "times fitted to a moving arm absorb its lag, and the fit then misreads its dynamics. "
+        "Pass the script's times (--moving-time / --accel-time: an rx150 excite script's "
+        "MOVING_TIME / ACCEL_TIME) or its run's timing.json",
+        file=sys.stderr,
+    )
 
 
 def _cmd_excite(args: argparse.Namespace) -> int:

@@ -331,3 +331,18 @@ def test_replay_caps_moves_faster_than_the_motors_as_run_script_does(tmp_path, c
     uncapped = replay(log, setpoint="logged", speed_limit=False)
     # 27.8 mm with the cap ignored, 6.9 mm with it (the run's cap also slows a loaded motor).
     assert uncapped.ee_rms_mm > 20.0 and capped.ee_rms_mm < 0.35 * uncapped.ee_rms_mm
+
+
+def test_sysid_warns_when_a_bags_profile_times_came_from_its_motion(tmp_path, capsys):
+    pytest.importorskip("rosbags")
+    from rx150_env.logs.bags import write_bag
+
+    cmds = excitation_commands(None, ExcitationConfig(duration=3.0, seed=1))
+    bag = write_bag(record(cmds, 4.0), tmp_path / "excite")  # an rx150 excite run, untimed
+    argv = ["sysid", str(bag), "--fit", "delay", "--max-iter", "1", "--json"]
+    assert main([*argv, "--out", str(tmp_path / "a.yaml")]) == 0
+    err = capsys.readouterr().err
+    assert "inferred from the motion" in err and "--moving-time / --accel-time" in err
+    given = ["--moving-time", "0.6", "--accel-time", "0.2", "--out", str(tmp_path / "b.yaml")]
+    assert main([*argv, *given]) == 0
+    assert "inferred from the motion" not in capsys.readouterr().err
