@@ -10,6 +10,12 @@ millisecond: trajectory points are written when they fall due and the six servos
 (``joints.csv`` + ``commands.csv``) the simulated runs write, on wall-clock time from the
 session's start.
 
+A fault stops the run: a servo error or a lost port while sampling, or a trajectory point the
+driver refuses when it falls due, halts the arm (``RX150Driver.halt``, under its ``on_exit``
+policy), drops the points still pending and is raised to the session's clock (which stops the
+script, ``rx150 run-script``); from then on every call raises that fault (``fault``). Joint
+states are never older than one sampling period: a sample that old is read again first.
+
 Joint states are the ``JOINT_STATE_NAMES`` of the simulated driver: the five arm joints and the
 gripper's horn angle (rad), then the fingers (m) from the horn through the gripper's crank. The
 effort entries are the servos' own units (mA on the XM430-W350 joints, percent of maximum torque
@@ -27,9 +33,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rx150_env.arm.kinematics import FINGER_LIMITS
-from rx150_env.errors import ConfigError, check_number
+from rx150_env.errors import ConfigError, RX150Error, check_choice, check_number
 from rx150_env.hardware import control_table as ct
-from rx150_env.hardware.driver import DEFAULT_LATENCY_MS, RX150Driver
+from rx150_env.hardware.driver import (
+    DEFAULT_LATENCY_MS,
+    DEFAULT_ON_EXIT,
+    EXIT_POLICIES,
+    RX150Driver,
+)
+from rx150_env.hardware.goal_check import check_velocity_limit
 from rx150_env.hardware.rx150 import JOINT_NAMES
 from rx150_env.interbotix.sim.driver import (
     ARM_MODES,
@@ -76,9 +88,14 @@ class HardwareXSDriver:
         self._t0 = time.monotonic()
         self._now = 0.0
         self._next_sample = 0.0
-        self._pending: list[tuple[float, list[str], list[float]]] = []
+        # (due time, joints, values, seconds since the trajectory's previous point)
+        self._pending: list[tuple[float, list[str], list[float], float]] = []
         self._rows: list[tuple[float, np.ndarray]] = []
         self._cmds: list[tuple[float, int, float, float, float]] = []
+        #: The fault that stopped the run (None: none yet), and the session time of the
+        #: sample or point it was met at (s).
+        self.fault: BaseException | None = None
+        self.fault_time: float | None = None
         self._state = driver.read_state()
         self._sample(0.0)
 
@@ -89,22 +106,62 @@ class HardwareXSDriver:
         return self._now
 
     def advance_to(self, t: float) -> None:
-        """Write the trajectory points due by ``t`` and sample the servos every 10 ms."""
+        """Write the trajectory points due by ``t`` and sample the servos every 10 ms.
+
+        Raises:
+            ServoError: a servo fault or a lost port; ConfigError: a point refused when it
+                fell due. Either way the arm was halted first and the run is over
+                (``fault``)."""
         with self.lock:
+            self._check_fault()
             self._now = max(self._now, float(t))
-            while self._pending and self._pending[0][0] <= self._now:
-                _, joints, values = self._pending.pop(0)
-                self._write(joints, values)
-            if self._now >= self._next_sample:
-                self._state = self.hw.read_state()
-                self._sample(self._now)
+            try:
+                while self._pending and self._pending[0][0] <= self._now:
+                    due, joints, values, after = self._pending.pop(0)
+                    try:
+                        self._write(joints, values, after)
+                    except ConfigError as exc:
+                        raise ConfigError(
+                            f"trajectory point for {', '.join(joints)} due at t = {due:.3f} s "
+                            f"was refused when it fell due ({self._now:.3f} s): {exc}"
+                        ) from exc
+                if self._now >= self._next_sample:
+                    self._state = self.hw.read_state()
+                    self._sample(self._now)
+            except BaseException as exc:
+                self._stop_at(exc)
+                raise
+
+    def _stop_at(self, exc: BaseException) -> None:
+        """The run ends at this fault: halt the arm, drop what is pending, remember it."""
+        if self.fault is None:
+            self.fault, self.fault_time = exc, self._now
+        self._pending.clear()
+        if not isinstance(exc, RX150Error) or getattr(exc, "kind", None) != "port":
+            self.hw.halt()  # a ServoError halted already; a refused point has not
+
+    def _check_fault(self) -> None:
+        if self.fault is not None:
+            raise self.fault
+
+    def halt(self) -> str:
+        """Stop the arm where it is (``RX150Driver.halt``); pending trajectory points are
+        dropped."""
+        with self.lock:
+            self._pending.clear()
+            return self.hw.halt()
+
+    @property
+    def end_report(self) -> str | None:
+        """What the end of the run did to the arm (after ``close``)."""
+        return self.hw.end_report
 
     def _sample(self, t: float) -> None:
         self._rows.append((t, self._state.position.copy()))
         self._next_sample = (math.floor(t / _LOG_PERIOD + 1e-9) + 1) * _LOG_PERIOD
 
     def close(self) -> None:
-        """Torque off and close the port."""
+        """Apply the end-of-run policy (``RX150Driver.on_exit``) and close the port."""
         self.hw.close()
 
     # ----- services ----------------------------------------------------------------------
@@ -144,6 +201,8 @@ class HardwareXSDriver:
                 self.hw.write_register(joint, "Operating_Mode", code)
                 bit = ct.DRIVE_TIME_PROFILE if profile_type == "time" else 0
                 self.hw.write_register(joint, "Drive_Mode", m.drive_mode | bit)
+                if i < 5:  # the goal check reads the profile registers by their type
+                    self.hw.time_profile[i] = profile_type == "time"
                 self.hw.write_register(joint, "Profile_Velocity", int(profile_velocity))
                 self.hw.write_register(joint, "Profile_Acceleration", int(profile_acceleration))
                 if i < 5:
@@ -196,7 +255,8 @@ class HardwareXSDriver:
             raise ConfigError(f"{what}: commands must be finite; got {commands!r}")
         return cmd.tolist()
 
-    def _write(self, joints: list[str], values: list[float]) -> None:
+    def _write(self, joints: list[str], values: list[float], after: float | None = None) -> None:
+        self._check_fault()  # the run stopped at a fault: no goal goes out after it
         positions = {}
         for joint, v in zip(joints, values, strict=True):
             i = JOINT_NAMES.index(joint)
@@ -215,7 +275,7 @@ class HardwareXSDriver:
             else:  # the gripper in position mode: its horn angle
                 self.hw.write_register(joint, "Goal_Position", ct.rad_to_ticks(v))
         if positions:
-            self.hw.write_positions(positions)
+            self.hw.write_positions(positions, after=after)
             for joint, v in positions.items():
                 i = JOINT_NAMES.index(joint)
                 self._cmds.append((self._now, i, v, float(self.hw.moving_time[i]),
@@ -242,6 +302,7 @@ class HardwareXSDriver:
         if traj_type != "position":
             raise ConfigError(f"trajectory type {traj_type!r} is not supported; only 'position' is")
         with self.lock:
+            self._check_fault()
             motors = self._motors(cmd_type, name)
             joints = [JOINT_NAMES[i] for i in motors]
             sched = [
@@ -250,14 +311,41 @@ class HardwareXSDriver:
                     zip(trajectory_times(points), (p[1] for p in points), strict=True)
                 )
             ]
-            for _, j, v in sched:  # refuse the whole trajectory before any point is sent
-                self.hw.check_goals({a: b for a, b in zip(j, v, strict=True) if a != "gripper"})
+            # Refuse the whole trajectory before any point is sent: each point's limits, and its
+            # speed from the point before it (the first from the present position).
+            arm = [k for k, j in enumerate(joints) if j != "gripper"]
+            names = [joints[k] for k in arm]
+            start = {j: float(self._state.position[JOINT_NAMES.index(j)]) for j in names}
+            self.hw.goal_check.trajectory(
+                names,
+                start,
+                [(t - self._now, [v[k] for k in arm]) for t, _, v in sched],
+                self.hw.moving_time,
+                self.hw.accel_time,
+            )
+            # At due time each point is checked again from the point before it (the profile
+            # may have changed since), at the points' own rate.
+            sched = [
+                (t, j, v, t - sched[k - 1][0] if k else math.inf)
+                for k, (t, j, v) in enumerate(sched)
+            ]
             self._pending = sorted(self._pending + sched, key=lambda p: p[0])
 
     # ----- state -------------------------------------------------------------------------
     def joint_states(self) -> tuple[tuple[str, ...], list[float], list[float], list[float]]:
-        """``(names, position, velocity, effort)`` in ``JOINT_STATE_NAMES`` order (last sample)."""
+        """``(names, position, velocity, effort)`` in ``JOINT_STATE_NAMES`` order: the last
+        sample, read again if it is older than one sampling period (10 ms).
+
+        Raises:
+            ServoError, ConfigError: the fault that stopped the run (``fault``)."""
         with self.lock:
+            self._check_fault()
+            if time.monotonic() - self._state.time > _LOG_PERIOD:
+                try:
+                    self._state = self.hw.read_state()
+                except BaseException as exc:
+                    self._stop_at(exc)
+                    raise
             s = self._state
             horn = float(s.position[5])
             x = horn_to_finger(horn)
@@ -270,6 +358,11 @@ class HardwareXSDriver:
     def robot_info(self, cmd_type: str, name: str) -> dict:
         """The ``get_robot_info`` service's answer (the same as the simulated driver's)."""
         return robot_info(self._motors(cmd_type, name), self.modes, name)
+
+    def speed_cap_report(self) -> str | None:
+        """The goals given a profile within the velocity limit, for the run summary (the
+        simulated driver's report of moves capped at the motors' speed)."""
+        return self.hw.goal_check.report()
 
     def objects(self) -> dict[str, dict[str, Any]]:
         """No scene objects on the real arm."""
@@ -293,12 +386,19 @@ class HardwareXSDriver:
 
 
 def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: int = 1_000_000,
-                     latency_ms: float = DEFAULT_LATENCY_MS,
+                     latency_ms: float = DEFAULT_LATENCY_MS, on_exit: str = DEFAULT_ON_EXIT,
                      ) -> Callable[[str], HardwareXSDriver]:  # fmt: skip
     """A ``SimOptions.driver_factory``: each robot name connects the arm on ``port`` (one arm
-    per port; a second robot name on the same port is refused). ``latency_ms``: see
-    ``RX150Driver``."""
+    per port; a second robot name on the same port is refused). ``latency_ms`` and
+    ``on_exit`` (the end-of-run policy): see ``RX150Driver``."""
     check_number(latency_ms, "latency_ms", 0.0, 10_000.0, unit="ms")
+    # Checked here, before the script runs and before the port is opened.
+    check_velocity_limit(velocity_limit, "--velocity-limit")
+    if baudrate not in ct.BAUD_RATES.values():
+        raise ConfigError(
+            f"--baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {baudrate!r}"
+        )
+    check_choice(on_exit, "on_exit", EXIT_POLICIES)
     used: list[str] = []
 
     def factory(robot_name: str) -> HardwareXSDriver:
@@ -306,7 +406,8 @@ def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: in
             raise ConfigError(
                 f"port {port!r} drives one arm ({used[0]!r}); robot {robot_name!r} needs its own"
             )
-        drv = RX150Driver(port, baudrate, velocity_limit=velocity_limit, latency_ms=latency_ms)
+        drv = RX150Driver(port, baudrate, velocity_limit=velocity_limit, latency_ms=latency_ms,
+                          on_exit=on_exit)  # fmt: skip
         try:
             drv.connect()
         except BaseException:
