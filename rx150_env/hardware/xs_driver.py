@@ -91,6 +91,7 @@ class HardwareXSDriver:
         # (due time, joints, values, seconds since the trajectory's previous point)
         self._pending: list[tuple[float, list[str], list[float], float]] = []
         self._rows: list[tuple[float, np.ndarray]] = []
+        self._efforts: list[np.ndarray] = []  # arm joints, as read_state gives them
         self._cmds: list[tuple[float, int, float, float, float]] = []
         #: The fault that stopped the run (None: none yet), and the session time of the
         #: sample or point it was met at (s).
@@ -158,6 +159,7 @@ class HardwareXSDriver:
 
     def _sample(self, t: float) -> None:
         self._rows.append((t, self._state.position.copy()))
+        self._efforts.append(self._state.effort[:5].copy())
         self._next_sample = (math.floor(t / _LOG_PERIOD + 1e-9) + 1) * _LOG_PERIOD
 
     def close(self) -> None:
@@ -382,7 +384,11 @@ class HardwareXSDriver:
                 moving_time=np.array([x[3] for x in c]),
                 accel_time=np.array([x[4] for x in c]),
             )
-            return JointLog(t, q[:, :5], q[:, 5], fingers, cmds, source=source)
+            # Efforts in the xs_sdk's units (rx150_env.sim.motors): mA on the XM430-W350 joints
+            # as read; the XL430-W250 joints' load percent back to Present_Load x 2.69.
+            eff = np.array(self._efforts).reshape(len(t), 5)
+            eff[:, 3:] *= ct.CURRENT_UNIT / ct.LOAD_UNIT
+            return JointLog(t, q[:, :5], q[:, 5], fingers, cmds, source=source, effort=eff)
 
 
 def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: int = 1_000_000,

@@ -47,19 +47,17 @@ def write_csv(log: JointLog, directory: str | Path) -> tuple[Path, Path | None]:
     """Write ``joints.csv`` (and ``commands.csv`` when the log has commands) into ``directory``.
 
     Values round-trip exactly (``repr`` of each float64). The effort and PWM columns are
-    written when the log measured any. Returns the paths written.
+    written (both, ``nan`` where not measured) when the log measured either. Returns the paths
+    written.
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     joints = out / "joints.csv"
     parts = [log.time, log.q, log.gripper, log.fingers]
     header = list(JOINT_COLUMNS)
-    if log.has_effort:
-        parts.append(log.effort)
-        header += EFFORT_COLUMNS
-    if log.has_pwm:
-        parts.append(log.pwm)
-        header += PWM_COLUMNS
+    if log.has_effort or log.has_pwm:  # both sets, so logs of one kind share one header
+        parts += [log.effort, log.pwm]
+        header += [*EFFORT_COLUMNS, *PWM_COLUMNS]
     table = np.column_stack(parts)
     with joints.open("w", newline="") as fh:
         fh.write(",".join(header) + "\n")

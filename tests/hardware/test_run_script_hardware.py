@@ -35,6 +35,8 @@ def test_the_same_script_ends_at_the_same_joints_with_the_same_log_format(chain,
     sim, hw = read_log(sim_dir), read_log(hw_dir)
     for name in ("joints.csv", "commands.csv"):
         assert _header(sim_dir / name) == _header(hw_dir / name)
+    # Both logs carry the servos' efforts in the xs_sdk's units (issue 31).
+    assert sim.has_effort and hw.has_effort
     # The same goals in the same order, with the same profile times.
     for field in ("joint", "position", "moving_time", "accel_time"):
         assert np.array_equal(getattr(sim.commands, field), getattr(hw.commands, field)), field
