@@ -7,6 +7,15 @@
 * The environments never import a policy, the RL layer or the CLI: the residual env takes its
   base policy as an object.
 * There is no import cycle among the package's modules, function-local imports included.
+* The package face (``import rx150_env``, ``from rx150_env import __version__``) counts as the
+  ``__init__`` layer, which runs the registry: only the CLI imports it; the version string
+  comes from ``rx150_env.version``, below every layer.
+* No private name (``_x``, not a dunder) is imported across a module boundary, or read as a
+  module's attribute (``module._x``), in the package, ``agents/``, ``benchmarks/`` and the two
+  LeRobot plugins: a name another module needs is public, with a docstring.
+* The real bus path (``hardware.xs_driver`` and the driver it drives) reaches only the pure
+  hardware modules, ``arm``, ``logs`` and the mirror's pure ``xs_sdk`` contract, and imports
+  in a subprocess where importing modern_robotics and MuJoCo fails.
 """
 
 from __future__ import annotations
@@ -23,10 +32,11 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "rx150_env"
 #: layer -> the layers (folders or top-level modules) it may import. The top-level helpers
 #: ``errors`` and ``yaml_io`` are open to every layer.
-BASE = {"errors", "yaml_io"}
+BASE = {"errors", "yaml_io", "version"}
 LAYERS: dict[str, set[str]] = {
     "errors": set(),
     "yaml_io": {"errors"},
+    "version": set(),
     "arm": BASE,
     "missions": BASE | {"arm"},
     "logs": BASE | {"arm"},
@@ -41,17 +51,22 @@ LAYERS: dict[str, set[str]] = {
     # The composition root: string entry points, and the residual id's base policy.
     "registration": BASE | {"envs", "policies", "arm", "missions", "sim"},
     "rl": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration"},
+    # Demonstrations: datasets, LeRobot's env view and policy, teleoperation; above ``rl``.
+    "demos": BASE | {"arm", "missions", "logs", "sim", "envs", "policies", "registration", "rl"},
     # The browser viewer: every source of a run (logs, the twin, env episodes, datasets).
     "viewer": BASE
-    | {"arm", "missions", "logs", "sim", "twin", "envs", "policies", "registration", "rl"},
+    | {"arm", "missions", "logs", "sim", "twin", "envs", "policies", "registration", "rl", "demos"},
     "cli": set(),  # filled below: everything
-    "__init__": {"registration", "sim"},
+    "__init__": {"registration", "sim", "version"},
 }
-LAYERS["cli"] = set(LAYERS) - {"cli", "__init__"} | {"twin", "interbotix", "rl", "viewer"}
+LAYERS["cli"] = set(LAYERS) - {"cli"}
 PURE = ("arm", "missions", "logs")
 #: The hardware modules that talk to the bus: never a simulator, never the mirror.
 HARDWARE_PURE = ("protocol", "control_table", "rx150", "driver", "goal_check", "port_lock",
                  "replies", "eeprom", "bus_setup", "restore")  # fmt: skip
+#: The mirror's driver on the real bus: it may also reach the joint logs and the mirror's pure
+#: driver contract, never the mirror's classes or its simulated driver.
+HARDWARE_BUS = {"rx150_env.hardware.xs_driver": {"rx150_env.interbotix.xs_sdk"}}
 FORBIDDEN = {"mujoco", "gymnasium", "scipy", "torch"}
 
 
@@ -122,7 +137,9 @@ def test_each_module_imports_only_the_layers_below_it(module: str) -> None:
     bad = {
         m
         for m in _imports(module)
-        if m.startswith("rx150_env.") and _layer(m) not in allowed and m in MODULES
+        if (m == "rx150_env" or m.startswith("rx150_env."))
+        and _layer(m) not in allowed
+        and m in MODULES
     }
     assert not bad, f"{module} ({layer}) imports {sorted(bad)}; {layer} may import {allowed}"
 
@@ -147,6 +164,72 @@ def test_the_hardware_driver_never_reaches_a_simulator(name: str) -> None:
             assert mod.rsplit(".", 1)[1] in HARDWARE_PURE, f"{module} reaches {mod}"
         bad = {m for m in _imports(mod) if m.split(".")[0] in FORBIDDEN or m.startswith("<")}
         assert not bad, f"{module} reaches {mod}, which imports {bad}"
+
+
+def _packages(module: str) -> set[str]:
+    """The packages whose ``__init__`` runs when ``module`` is imported."""
+    parts = module.split(".")
+    return {".".join(parts[:k]) for k in range(1, len(parts))}
+
+
+@pytest.mark.parametrize("module", sorted(HARDWARE_BUS))
+def test_the_real_bus_path_reaches_only_pure_modules(module: str) -> None:
+    allowed_layers = {"arm", "errors", "yaml_io", "version", "logs"}
+    reached = _reachable(module)
+    assert "rx150_env.hardware.driver" in reached  # the walk follows real imports
+    for mod in sorted(reached):
+        if mod in HARDWARE_BUS[module] or mod == module or _layer(mod) in allowed_layers:
+            pass
+        elif mod.startswith("rx150_env.hardware."):
+            assert mod.rsplit(".", 1)[1] in HARDWARE_PURE, f"{module} reaches {mod}"
+        else:
+            raise AssertionError(f"{module} reaches {mod}")
+        bad = {m for m in _imports(mod) if m.split(".")[0] in FORBIDDEN or m.startswith("<")}
+        assert not bad, f"{module} reaches {mod}, which imports {bad}"
+    # The packages above the modules it reaches run too: the mirror's must stay lazy.
+    for package in sorted(set().union(*map(_packages, reached)) - {"rx150_env"}):
+        imported = {m for m in _imports(package) if m.startswith("rx150_env.")}
+        assert imported <= reached, f"{package}/__init__ imports {sorted(imported - reached)}"
+
+
+def test_the_package_face_is_for_the_cli_only() -> None:
+    facing = sorted(m for m in MODULES if "rx150_env" in _imports(m))
+    assert facing, "the walk sees `import rx150_env`"
+    assert {_layer(m) for m in facing} <= {"cli"}, f"{facing} import the package face"
+    # The face runs the registry; the version string does not need it.
+    assert "rx150_env.registration" in _imports("rx150_env")
+    assert not _reachable("rx150_env.version") - {"rx150_env.version"}
+
+
+def test_the_hardware_path_imports_where_modern_robotics_and_mujoco_cannot() -> None:
+    code = textwrap.dedent(
+        """
+        import sys
+        class Refuse:
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in ("mujoco", "modern_robotics", "torch", "scipy"):
+                    raise ImportError(f"{name} is not installed here")
+        sys.meta_path.insert(0, Refuse())
+        import rx150_env.hardware.xs_driver, rx150_env.hardware.driver
+        from rx150_env.hardware.xs_driver import HardwareXSDriver, hardware_factory
+        from rx150_env import __version__
+        from rx150_env.version import __version__ as same
+        assert __version__ == same
+        import rx150_env.interbotix as mirror
+        assert "InterbotixManipulatorXS" in dir(mirror)
+        import contextlib, io
+        from rx150_env.cli.app import main  # rx150 hw: a port that cannot open is one line
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert main(["hw", "scan", "/dev/no-such-rx150-port"]) == 2
+        names = ("mujoco", "modern_robotics", "rx150_env.interbotix.arm", "rx150_env.sim.model")
+        print(sorted(m for m in names if m in sys.modules))
+        """
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
 
 
 def test_pure_folders_import_where_mujoco_and_gymnasium_cannot() -> None:
@@ -217,12 +300,124 @@ def test_there_is_no_import_cycle() -> None:
     assert cycle is None, " -> ".join(cycle)
 
 
+REPO = PACKAGE.parent
+#: Where no private name may cross a module boundary: the package, the scripts, the benchmarks
+#: and the LeRobot plugins.
+PRIVATE_SCOPE = ("rx150_env", "agents", "benchmarks", "lerobot_env_rx150", "lerobot_robot_rx150")
+
+
+def _is_private(name: str) -> bool:
+    return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+
+
+def _ours(module: str) -> bool:
+    """A module of this repository: the three import packages, or a script beside another
+    (``benchmarks/bench_layout.py`` imported by ``bench_instructions.py``)."""
+    top = module.split(".")[0]
+    if top in ("rx150_env", "lerobot_env_rx150", "lerobot_robot_rx150"):
+        return True
+    return any((REPO / folder / f"{top}.py").is_file() for folder in ("agents", "benchmarks"))
+
+
+def _private_crossings(path: Path) -> list[str]:
+    """``from ours import _x``, ``import ours._x`` and ``ours_module._x`` in one source file."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    where = path.relative_to(REPO) if path.is_relative_to(REPO) else path
+    found, names = [], {}  # names: local name -> what of ours it is bound to
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and _ours(node.module):
+            for alias in node.names:
+                if _is_private(alias.name) or any(map(_is_private, node.module.split("."))):
+                    found.append(f"{where}:{node.lineno}: from {node.module} import {alias.name}")
+                else:
+                    names[alias.asname or alias.name] = f"{node.module}.{alias.name}"
+        elif isinstance(node, ast.Import):
+            for alias in (a for a in node.names if _ours(a.name)):
+                if any(map(_is_private, alias.name.split("."))):
+                    found.append(f"{where}:{node.lineno}: import {alias.name}")
+                names[alias.asname or alias.name.split(".")[0]] = alias.name
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and _is_private(node.attr):
+            base = node.value
+            while isinstance(base, ast.Attribute):
+                base = base.value
+            if isinstance(base, ast.Name) and base.id in names:
+                found.append(f"{where}:{node.lineno}: {ast.unparse(node)} ({names[base.id]})")
+    return found
+
+
+def test_no_private_name_crosses_a_module_boundary() -> None:
+    files = [p for folder in PRIVATE_SCOPE for p in sorted((REPO / folder).rglob("*.py"))]
+    assert len(files) > 120 and REPO / "benchmarks" / "bench_instructions.py" in files
+    found = [hit for path in files for hit in _private_crossings(path)]
+    assert not found, "private names used across modules:\n" + "\n".join(found)
+
+
+def test_the_private_name_check_can_fail(tmp_path: Path) -> None:
+    script = tmp_path / "planted.py"
+    script.write_text(
+        "from rx150_env.rl.sweep import _init_ray\n"
+        "from rx150_env.arm import ik\n"
+        "import rx150_env.interbotix.sim.ros_standins as ros\n"
+        "from bench_layout import _unpack\n"
+        "import numpy as np\n"
+        "print(ik._D1, ros._NoOp, ik.__name__, np._pytesttester)\n"
+    )
+    found = _private_crossings(script)
+    assert [hit.split(": ", 1)[1] for hit in found] == [
+        "from rx150_env.rl.sweep import _init_ray",
+        "from bench_layout import _unpack",
+        "ik._D1 (rx150_env.arm.ik)",
+        "ros._NoOp (rx150_env.interbotix.sim.ros_standins)",
+    ], found
+
+
+#: Where the divergence limits (``DIVERGENCE_WARNINGS``, ``STATE_LIMIT``) are defined.
+DIVERGENCE_HOME = "rx150_env/sim/model.py"
+
+
+def _named_once_violations(source: str, where: str) -> list[str]:
+    """Literal arm-joint slices (``[:5]``, ``[0:5]``: ``NUM_ARM_JOINTS``) and divergence limits
+    defined outside ``DIVERGENCE_HOME``, in the source of the file ``where``."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Slice) and isinstance(node.upper, ast.Constant):
+            lower = node.lower
+            if node.upper.value == 5 and (lower is None or getattr(lower, "value", None) == 0):
+                found.append(f"{where}:{node.lineno}: [{ast.unparse(node)}] (NUM_ARM_JOINTS)")
+        elif isinstance(node, ast.Assign | ast.AnnAssign) and where != DIVERGENCE_HOME:
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for name in (t.id for t in targets if isinstance(t, ast.Name)):
+                if name.lstrip("_") in ("STATE_LIMIT", "DIVERGENCE_WARNINGS"):
+                    found.append(f"{where}:{node.lineno}: {name} (defined in {DIVERGENCE_HOME})")
+    return found
+
+
+def test_the_joint_count_and_the_divergence_limits_are_named_once() -> None:
+    files = [p for folder in PRIVATE_SCOPE for p in sorted((REPO / folder).rglob("*.py"))]
+    found = [
+        hit
+        for path in files
+        for hit in _named_once_violations(
+            path.read_text(encoding="utf-8"), path.relative_to(REPO).as_posix()
+        )
+    ]
+    assert not found, "\n".join(found)
+    planted = "q = qpos[:5]\nr = qvel[0:5]\nok = x[:6], x[1:5]\n_STATE_LIMIT = 1e6\n"
+    assert len(_named_once_violations(planted, "rx150_env/envs/robot.py")) == 3
+    assert not _named_once_violations("STATE_LIMIT = 1e6\n", DIVERGENCE_HOME)
+
+
 def test_the_checks_can_fail(monkeypatch) -> None:
     # A cycle and a forbidden import, planted in the parsed imports, are found.
     fake = dict.fromkeys(MODULES, frozenset())
     fake["rx150_env.arm.ik"] = frozenset({"rx150_env.arm.kinematics", "mujoco"})
     fake["rx150_env.arm.kinematics"] = frozenset({"rx150_env.arm.ik"})
     fake["rx150_env.envs.env"] = frozenset({"rx150_env.rl.training"})
+    fake["rx150_env.twin.excite"] = frozenset({"rx150_env"})
+    fake["rx150_env.hardware.xs_driver"] = frozenset(
+        {"rx150_env.hardware.driver", "rx150_env.interbotix.sim.driver"}
+    )
     monkeypatch.setattr(sys.modules[__name__], "_imports", fake.__getitem__)
     assert _cycle() is not None
     with pytest.raises(AssertionError):
@@ -231,3 +426,9 @@ def test_the_checks_can_fail(monkeypatch) -> None:
         test_envs_never_reach_policies_rl_or_the_cli()
     with pytest.raises(AssertionError):
         test_each_module_imports_only_the_layers_below_it("rx150_env.envs.env")
+    with pytest.raises(AssertionError):
+        test_each_module_imports_only_the_layers_below_it("rx150_env.twin.excite")
+    with pytest.raises(AssertionError):
+        test_the_package_face_is_for_the_cli_only()
+    with pytest.raises(AssertionError):
+        test_the_real_bus_path_reaches_only_pure_modules("rx150_env.hardware.xs_driver")

@@ -59,7 +59,36 @@ def _cmd_train(args: argparse.Namespace) -> int:
             init_from=args.init_from,
         )
     print(f"run written to {run}")
+    print(_train_result(run))
     return 0
+
+
+def _train_result(run: Any) -> str:
+    """One line of what the run came to: its last evaluation, or why it had none."""
+    import json
+
+    from rx150_env.rl.runs import EVAL_FILE
+    from rx150_env.rl.training import read_run_config
+
+    summary = json.loads((run / EVAL_FILE).read_text())
+    head = (
+        f"{summary.get('total_timesteps')} steps in {summary.get('wall_time_s')} s "
+        f"({summary.get('fps')} steps/s)"
+    )
+    curve = summary.get("curve") or {}
+    if curve.get("timesteps"):
+        last = curve["timesteps"][-1]
+        rate = (curve.get("success_rate") or [None])[-1]
+        success = "" if rate is None else f", success {100 * rate:.1f} %"
+        return (
+            f"{head}; last evaluation at {last} steps: mean reward "
+            f"{curve['mean_reward'][-1]:.3g}{success} (held-out: rx150 evaluate {run})"
+        )
+    freq = read_run_config(run)[0]["eval"]["freq"]
+    return (
+        f"{head}; no evaluation ran (eval.freq {freq} steps is more than the run's steps, so "
+        f"best/ holds no model): rx150 evaluate {run} gives the figures"
+    )
 
 
 #: ``--env-kwargs`` values are YAML scalars (numbers, true/false, null, strings).
@@ -124,6 +153,15 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     else:
         print(sweep.table_markdown(table), end="")
         print(f"sweep written to {args.out} (table.md, table.json)")
+    if table["failed"]:
+        import sys
+
+        print(
+            f"rx150 sweep: {len(table['failed'])} of {len(table['trials'])} trial(s) failed: "
+            f"{', '.join(table['failed'])} (why: the note column of {args.out}/table.md)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -186,7 +224,7 @@ def _cameras(args: argparse.Namespace) -> tuple[str, ...]:
 
 
 def _print_lerobot(path: object, wall: float, as_json: bool) -> None:
-    from rx150_env.rl.lerobot_dataset import load_lerobot, read_rx150_meta
+    from rx150_env.demos.lerobot_dataset import load_lerobot, read_rx150_meta
 
     dataset = load_lerobot(path)
     episodes = read_rx150_meta(path)["episodes"]
@@ -210,18 +248,18 @@ def _print_lerobot(path: object, wall: float, as_json: bool) -> None:
 def _cmd_collect(args: argparse.Namespace) -> int:
     import time
 
-    from rx150_env.rl.datasets import collect_dataset, dataset_policy, load_collected
+    from rx150_env.demos.minari_datasets import collect_dataset, dataset_policy, load_collected
 
     check_number(args.episodes, "--episodes", 1, MAX_EPISODES, integer=True)
     check_number(args.seed, "--seed", 0, MAX_SEED - args.episodes + 1, integer=True)
     if args.format == "minari" and (args.cameras or args.image_size is not None):
         raise ConfigError("--cameras and --image-size apply to --format lerobot only")
     if args.format == "lerobot":
-        from rx150_env.rl.lerobot_dataset import require_lerobot
+        from rx150_env.demos.lerobot_dataset import require_lerobot
 
-        require_lerobot()  # before the policy is loaded: say where LeRobot is
+        require_lerobot("--format lerobot")  # before the policy is loaded: say where it is
     if args.policy.startswith("lerobot:"):
-        from rx150_env.rl.lerobot_policy import collect_policy
+        from rx150_env.demos.lerobot_policy import collect_policy
 
         make_policy, name, env_kwargs = collect_policy(args.env, args.policy)
     else:
@@ -230,7 +268,7 @@ def _cmd_collect(args: argparse.Namespace) -> int:
         )
     start = time.perf_counter()
     if args.format == "lerobot":
-        from rx150_env.rl.lerobot_dataset import collect_lerobot
+        from rx150_env.demos.lerobot_dataset import collect_lerobot
 
         try:
             path = collect_lerobot(
@@ -291,9 +329,9 @@ def _cmd_collect(args: argparse.Namespace) -> int:
 def _cmd_convert_dataset(args: argparse.Namespace) -> int:
     import time
 
-    from rx150_env.rl.lerobot_dataset import convert_minari, require_lerobot
+    from rx150_env.demos.lerobot_dataset import convert_minari, require_lerobot
 
-    require_lerobot()
+    require_lerobot("convert-dataset")
     start = time.perf_counter()
     try:
         path = convert_minari(
@@ -311,10 +349,10 @@ def _cmd_convert_dataset(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare_demos(args: argparse.Namespace) -> int:
-    from rx150_env.rl.demo_comparison import compare_demos
-    from rx150_env.rl.lerobot_dataset import require_lerobot
+    from rx150_env.demos.comparison import compare_demos
+    from rx150_env.demos.lerobot_dataset import require_lerobot
 
-    require_lerobot()
+    require_lerobot("compare-demos")
     result = compare_demos(args.datasets, out=args.out)
     if args.json:
         print(
@@ -346,10 +384,10 @@ def _cmd_compare_demos(args: argparse.Namespace) -> int:
 
 
 def _cmd_teleop(args: argparse.Namespace) -> int:
-    from rx150_env.rl.lerobot_dataset import require_lerobot
-    from rx150_env.rl.teleop import GamepadKeys, TerminalKeys, read_key_script, record_teleop
+    from rx150_env.demos.lerobot_dataset import require_lerobot
+    from rx150_env.demos.teleop import GamepadKeys, TerminalKeys, read_key_script, record_teleop
 
-    require_lerobot()
+    require_lerobot("teleop")
     if args.keys and args.gamepad:
         raise ConfigError("--keys and --gamepad are two key sources: pass one")
     if args.keys:
@@ -399,6 +437,8 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
     """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
+    from rx150_env.rl.pretrained import shipped_policies
+
     p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
     p.add_argument("--config", help="YAML config, e.g. configs/ppo_reach.yaml")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
@@ -446,7 +486,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     handlers["sweep"] = _cmd_sweep
 
     p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
-    p.add_argument("run_dir", help="a run folder (model.zip, vecnormalize.npz, config.yaml)")
+    p.add_argument(
+        "run_dir",
+        help="a run folder (model.zip, vecnormalize.npz, config.yaml), or the name of a shipped "
+        f"policy: {', '.join(shipped_policies())}",
+    )
     p.add_argument("--episodes", type=int, help="held-out episodes (Reach 512, Waypoints 50)")
     p.add_argument("--seed", type=int, help="first held-out seed (default 2000000)")
     p.add_argument(
@@ -466,8 +510,10 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument(
         "--env-kwargs",
         nargs="+",
+        action="extend",
         metavar="KEY=VALUE",
-        help="replace env keywords of the run (values are YAML scalars), e.g. randomize=default",
+        help="replace env keywords of the run (values are YAML scalars), e.g. randomize=default; "
+        "repeating the flag adds keywords (a keyword given twice is refused)",
     )
     p.add_argument(
         "--video", action="store_true", help="also render evaluate.mp4 (or .gif) into --out"

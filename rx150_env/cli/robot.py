@@ -66,6 +66,7 @@ def _cmd_pose(args: argparse.Namespace) -> int:
         ARM_JOINT_LIMITS,
         ARM_JOINT_NAMES,
         FINGER_LIMITS,
+        NUM_ARM_JOINTS,
         ee_position,
     )
 
@@ -92,7 +93,7 @@ def _cmd_pose(args: argparse.Namespace) -> int:
         from rx150_env.envs.env import DEFAULT_CAMERA_CONFIG
 
         data = mujoco.MjData(model)
-        data.qpos[:5] = q
+        data.qpos[:NUM_ARM_JOINTS] = q
         data.qpos[5:7] = (args.gripper, -args.gripper)
         mujoco.mj_forward(model, data)
         cam = mujoco.MjvCamera()
@@ -132,7 +133,14 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
     """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
-    sub.add_parser("info", help="model summary, joint table and versions")
+    sub.add_parser(
+        "info",
+        help="model summary, joint table and versions",
+        description="Print the RX150 model's summary (bodies, joints, actuators, mass, "
+        "timestep), its joint table (type, limits, actuator gains and force), the registered "
+        "env ids (task, steps, success threshold, entry point) and the versions of Python, "
+        "MuJoCo, Gymnasium and NumPy. No options.",
+    )
     handlers["info"] = _cmd_info
 
     p = sub.add_parser("pose", help="show the arm at joint angles: DH position, optional image")

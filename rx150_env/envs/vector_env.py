@@ -9,6 +9,10 @@ with Gymnasium's default next-step autoreset, the registered time limit, the epi
 at the end of Waypoints episodes and ``info["physics_error"]`` in a world whose physics
 diverged (the other worlds carry on undisturbed).
 
+Every action mode runs, ``action_mode="cartesian"`` included (PickPlace): each world's
+commanded end-effector pose moves through the single env's formulas over rows
+(``rx150_env.envs.cartesian.BatchCartesianCommand``).
+
 Domain randomisation (``randomize=``) runs per world: each world draws its episode's model
 parameters, calibration offsets and observation noise from its own generator, as its single
 env would, so the draws differ between worlds and ``info["randomization"]`` at each world's
@@ -39,10 +43,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from rx150_env.arm.kinematics import NUM_ARM_JOINTS
 from rx150_env.envs.batch_robot import BACKENDS, BatchRobot
 from rx150_env.envs.env import RX150Env
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
-from rx150_env.envs.robot import NUM_ACTIONS, validate_actions
+from rx150_env.envs.robot import validate_actions
 from rx150_env.envs.tasks.batched import make_batch_task
 from rx150_env.envs.tasks.pick_place import RX150PickPlaceEnv
 from rx150_env.envs.tasks.reach import RX150ReachEnv
@@ -159,8 +164,8 @@ class RX150VectorEnv(VectorEnv):
             names = single.task.goal_layout.names
             self._goal_keys = (self.obs_layout.indices(names), self.obs_layout["target_pos"])
         self._options: dict[str, Any] = {}
-        self._action = np.zeros((n, NUM_ACTIONS))
-        self._prev_action = np.zeros((n, NUM_ACTIONS))
+        self._action = np.zeros((n, self.robot.num_actions))
+        self._prev_action = np.zeros((n, self.robot.num_actions))
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
@@ -265,13 +270,15 @@ class RX150VectorEnv(VectorEnv):
         self.robot.reset(ids, qpos, ctrl)
         qvel = self.task.reset_velocities(ids)
         if qvel is not None:  # reference state initialisation: the arm starts moving
-            self.robot.qvel[ids, :5] = qvel
+            self.robot.qvel[ids, :NUM_ARM_JOINTS] = qvel
         self.task.after_reset(ids)
         # The "previous action" at reset holds the start targets (see RX150Env.reset).
         if self.robot.action_mode == "absolute":
             self._action[ids] = self.robot.ctrl_to_action(ctrl)
         else:
             self._action[ids] = 0.0
+            if self.robot.cartesian is not None:  # the gripper channel is absolute
+                self._action[ids, -1] = self.robot.ctrl_to_action(ctrl)[:, -1]
         self._prev_action[ids] = self._action[ids]
         self._elapsed[ids] = 0
         return infos
@@ -291,7 +298,7 @@ class RX150VectorEnv(VectorEnv):
             raise ConfigError("call reset() before step()")
         if self._torch_device is not None and hasattr(actions, "detach"):
             actions = actions.detach().cpu().numpy()  # a torch tensor (one copy from a GPU)
-        a = validate_actions(actions, self.num_envs)
+        a = validate_actions(actions, self.num_envs, self.robot.action_names)
         n = self.num_envs
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)

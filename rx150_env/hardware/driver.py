@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from rx150_env.arm.kinematics import ARM_JOINT_NAMES, NUM_ARM_JOINTS
 from rx150_env.errors import ConfigError, ServoError, check_choice, check_number
 from rx150_env.hardware import bus_setup, eeprom, replies
 from rx150_env.hardware import control_table as ct
@@ -325,7 +326,7 @@ class RX150Driver:
                 f"baudrate must be one of {sorted(ct.BAUD_RATES.values())}; got {baudrate!r}"
             )
         self.limits = joint_limits()
-        self.goal_check = GoalCheck(JOINT_NAMES[:5], self.limits, velocity_limit)
+        self.goal_check = GoalCheck(ARM_JOINT_NAMES, self.limits, velocity_limit)
         self.retries = int(check_number(retries, "retries", 0, 10, integer=True))
         self.latency_ms = float(check_number(latency_ms, "latency_ms", 0.0, 10_000.0, unit="ms"))
         self.port_name = str(port)
@@ -513,8 +514,10 @@ class RX150Driver:
     def _go_to_sleep(self) -> None:
         """The arm joints to the sleep pose at half ``velocity_limit`` at most; wait there."""
         state = self.read_state()
-        goals = dict(zip(JOINT_NAMES[:5], SLEEP_POSITIONS[:5], strict=True))
-        far = max(abs(q - state.position[i]) for i, q in enumerate(SLEEP_POSITIONS[:5]))
+        goals = dict(zip(ARM_JOINT_NAMES, SLEEP_POSITIONS[:NUM_ARM_JOINTS], strict=True))
+        far = max(
+            abs(q - state.position[i]) for i, q in enumerate(SLEEP_POSITIONS[:NUM_ARM_JOINTS])
+        )
         moving = max(2.0, 3.0 * far / self.velocity_limit)  # 4/3 of the ramp-free speed
         with contextlib.suppress(ServoError):  # a gripper at fault keeps what it has
             self.write_gripper_pwm(0)
@@ -524,7 +527,7 @@ class RX150Driver:
         while time.monotonic() < deadline:
             time.sleep(0.05)
             q = self.read_state().position
-            if max(abs(q[i] - g) for i, g in enumerate(SLEEP_POSITIONS[:5])) < 0.05:
+            if max(abs(q[i] - g) for i, g in enumerate(SLEEP_POSITIONS[:NUM_ARM_JOINTS])) < 0.05:
                 return
 
     def halt(self) -> str:
@@ -543,7 +546,7 @@ class RX150Driver:
                 return "torque off on every servo"
             self._port.is_using = False  # a transaction cut short by an exception keeps it set
             held = []
-            for m in self.motors[:5]:
+            for m in self.motors[:NUM_ARM_JOINTS]:
                 with contextlib.suppress(Exception):
                     value, result, _ = self._ph.read4ByteTxRx(self._port, m.id, 132)
                     if result != self._sdk.COMM_SUCCESS:
@@ -1130,7 +1133,7 @@ class RX150Driver:
         """The time-based profile of arm joints: Profile_Velocity / _Acceleration in ms."""
         mt = check_number(moving_time, "moving_time", 0.0, 32.767, unit="s")
         at = check_number(accel_time, "accel_time", 0.0, 32.767, unit="s")
-        names = JOINT_NAMES[:5] if joints is None else tuple(joints)
+        names = ARM_JOINT_NAMES if joints is None else tuple(joints)
         with self.lock:
             for j in names:
                 m, i = self.motor(j), JOINT_NAMES.index(j)

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rx150_env.arm.kinematics import FINGER_LIMITS
+from rx150_env.arm.kinematics import FINGER_LIMITS, NUM_ARM_JOINTS, horn_to_finger
 from rx150_env.errors import ConfigError, RX150Error, check_choice, check_number
 from rx150_env.hardware import control_table as ct
 from rx150_env.hardware.driver import (
@@ -43,11 +43,10 @@ from rx150_env.hardware.driver import (
 )
 from rx150_env.hardware.goal_check import check_velocity_limit
 from rx150_env.hardware.rx150 import JOINT_NAMES
-from rx150_env.interbotix.sim.driver import (
+from rx150_env.interbotix.xs_sdk import (
     ARM_MODES,
     GRIPPER_MODES,
     JOINT_STATE_NAMES,
-    horn_to_finger,
     motor_indices,
     robot_info,
     trajectory_times,
@@ -159,7 +158,7 @@ class HardwareXSDriver:
 
     def _sample(self, t: float) -> None:
         self._rows.append((t, self._state.position.copy()))
-        self._efforts.append(self._state.effort[:5].copy())
+        self._efforts.append(self._state.effort[:NUM_ARM_JOINTS].copy())
         self._next_sample = (math.floor(t / _LOG_PERIOD + 1e-9) + 1) * _LOG_PERIOD
 
     def close(self) -> None:
@@ -386,9 +385,17 @@ class HardwareXSDriver:
             )
             # Efforts in the xs_sdk's units (rx150_env.sim.motors): mA on the XM430-W350 joints
             # as read; the XL430-W250 joints' load percent back to Present_Load x 2.69.
-            eff = np.array(self._efforts).reshape(len(t), 5)
+            eff = np.array(self._efforts).reshape(len(t), NUM_ARM_JOINTS)
             eff[:, 3:] *= ct.CURRENT_UNIT / ct.LOAD_UNIT
-            return JointLog(t, q[:, :5], q[:, 5], fingers, cmds, source=source, effort=eff)
+            return JointLog(
+                t,
+                q[:, :NUM_ARM_JOINTS],
+                q[:, NUM_ARM_JOINTS],
+                fingers,
+                cmds,
+                source=source,
+                effort=eff,
+            )
 
 
 def hardware_factory(port: str, *, velocity_limit: float = math.pi, baudrate: int = 1_000_000,

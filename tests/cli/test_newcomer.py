@@ -122,6 +122,27 @@ def test_evaluate_shows_progress_on_a_terminal_only(tmp_path, capsys, terminal, 
     assert ("episodes" in err and "2/2" in err) == (mode == "tty"), err
 
 
+def test_evaluate_draws_its_final_count_however_fast_the_episodes(
+    tmp_path, capsys, terminal, monkeypatch
+) -> None:
+    """The tty case above raced the machine: tqdm draws at most every mininterval, and a bar
+    closed with leave=False never drew its last state when the last episode ended sooner
+    (issue 30 §7). With draws held off entirely, the final 2/2 must still be written."""
+    pytest.importorskip("stable_baselines3", reason="needs the train extra")
+    import tqdm.std
+
+    init = tqdm.std.tqdm.__init__
+
+    def slow_draws(self, *args, **kwargs):
+        init(self, *args, **{**kwargs, "mininterval": 1e9, "miniters": 10**9})
+
+    monkeypatch.setattr(tqdm.std.tqdm, "__init__", slow_draws)
+    terminal()
+    argv = ["evaluate", str(PPO_REACH), "--episodes", "2", "--out", str(tmp_path / "e")]
+    assert main(argv) == 0
+    assert "2/2" in capsys.readouterr().err
+
+
 # --- the parser ------------------------------------------------------------------------------
 
 
@@ -150,6 +171,21 @@ def test_every_option_has_help() -> None:
     assert not missing, "options without help: " + ", ".join(missing)
 
 
+def test_help_texts_describe_without_markup_and_name_every_subcommand(capsys) -> None:
+    """issue 30 §7: ``info`` had no description, ``rx150 --help`` showed raw ``rx150`` markup
+    and ``hw --help`` left ``reboot`` out of its list."""
+    parsers = _subparsers()
+    assert parsers["info"].description
+    for name in ("", "hw"):
+        with pytest.raises(SystemExit):
+            main([*name.split(), "--help"])
+        text = capsys.readouterr().out
+        assert "``" not in text, name
+    hw_choices = [a for a in parsers["hw"]._actions if isinstance(a, argparse._SubParsersAction)]
+    (group,) = hw_choices
+    assert all(n in group.help for n in group.choices), group.help
+
+
 def test_video_is_a_flag_in_every_command() -> None:
     with_video = {}
     for name, p in _subparsers().items():
@@ -166,3 +202,10 @@ def test_every_long_command_has_quiet() -> None:
     subs = _subparsers()
     for name in ("baseline", "collect", "sysid", "evaluate"):
         assert any("--quiet" in a.option_strings for a in subs[name]._actions), name
+
+
+def test_a_bad_mission_names_every_kind_the_option_takes(capsys) -> None:
+    """issue 30 §7: ``baseline --mission foo`` listed only ('seed',); 'random' is one too."""
+    assert main(["baseline", "--mission", "foo"]) == 2
+    err = capsys.readouterr().err
+    assert "'random'" in err and "('seed',)" in err and "YAML file" in err

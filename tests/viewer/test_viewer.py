@@ -157,8 +157,8 @@ def test_an_episode_keeps_the_reward_terms_of_every_step_and_the_score() -> None
 
 
 def test_a_minari_episode_is_replayed_from_its_seed_to_its_stored_rewards(tmp_path: Path) -> None:
+    from rx150_env.demos.minari_datasets import collect_dataset, load_collected
     from rx150_env.policies import PickPlaceExpert
-    from rx150_env.rl.datasets import collect_dataset, load_collected
 
     path = collect_dataset("RX150PickPlace-v0", PickPlaceExpert, 2, tmp_path, seed=7)
     rec = open_recording(path, episode=1)
