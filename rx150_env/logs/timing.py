@@ -70,6 +70,7 @@ _FIT_RMS = 0.08  # RMS misfit (fraction of the move) below which a profile fits 
 _MT_GRID = np.geomspace(0.05, 10.0, 90)
 _AT_FRACTIONS = np.linspace(0.0, 0.5, 11)
 _LAGS = np.linspace(0.0, 0.08, 9)  # s: how far the servo may trail its profile
+_MIN_STREAMED = 3  # untimeable moves, each cut short by the next, that make a stream
 
 
 class ProfileWarning(UserWarning):
@@ -307,7 +308,7 @@ def infer_profiles(
                 f"move); using the defaults {DEFAULT_MOVING_TIME:g} / {DEFAULT_ACCEL_TIME:g} s "
                 f"(--moving-time / --accel-time, or a {TIMING_FILE})"
             )
-    if streamed:
+    if len(streamed) >= _MIN_STREAMED:
         goals = np.concatenate(streamed)
         names = sorted({ARM_JOINT_NAMES[int(c.joint[i])] for i in goals})
         t0, t1 = float(c.time[goals].min()), float(c.time[goals].max())

@@ -701,7 +701,7 @@ class SimulatedXSDriver:
             d = self.data
             self._rec.time.append(self._steps * self.dt)
             self._rec.rows.append(d.qpos[self._log_adr])
-            torque = d.actuator_force[self._act[:5]]
+            torque = d.actuator_force[self._act[:NUM_ARM_JOINTS]]
             self._rec.effort.append(torque_to_effort(torque, self.torque_scale))
             speed = d.qvel[self._vadr]
             self._rec.pwm.append(torque_to_pwm(torque, speed, self.torque_scale))
