@@ -90,6 +90,7 @@ class HardwareXSDriver:
         # (due time, joints, values, seconds since the trajectory's previous point)
         self._pending: list[tuple[float, list[str], list[float], float]] = []
         self._rows: list[tuple[float, np.ndarray]] = []
+        self._efforts: list[np.ndarray] = []  # arm joints, as read_state gives them
         self._cmds: list[tuple[float, int, float, float, float]] = []
         #: The fault that stopped the run (None: none yet), and the session time of the
         #: sample or point it was met at (s).
@@ -157,6 +158,7 @@ class HardwareXSDriver:
 
     def _sample(self, t: float) -> None:
         self._rows.append((t, self._state.position.copy()))
+        self._efforts.append(self._state.effort[:NUM_ARM_JOINTS].copy())
         self._next_sample = (math.floor(t / _LOG_PERIOD + 1e-9) + 1) * _LOG_PERIOD
 
     def close(self) -> None:
@@ -381,8 +383,18 @@ class HardwareXSDriver:
                 moving_time=np.array([x[3] for x in c]),
                 accel_time=np.array([x[4] for x in c]),
             )
+            # Efforts in the xs_sdk's units (rx150_env.sim.motors): mA on the XM430-W350 joints
+            # as read; the XL430-W250 joints' load percent back to Present_Load x 2.69.
+            eff = np.array(self._efforts).reshape(len(t), NUM_ARM_JOINTS)
+            eff[:, 3:] *= ct.CURRENT_UNIT / ct.LOAD_UNIT
             return JointLog(
-                t, q[:, :NUM_ARM_JOINTS], q[:, NUM_ARM_JOINTS], fingers, cmds, source=source
+                t,
+                q[:, :NUM_ARM_JOINTS],
+                q[:, NUM_ARM_JOINTS],
+                fingers,
+                cmds,
+                source=source,
+                effort=eff,
             )
 
 

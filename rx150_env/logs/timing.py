@@ -11,8 +11,12 @@ Two sources fill them in, in this order (``resolve_profiles``):
    every goal; they are matched to the log's commands joint by joint in the order they were
    sent (the two clocks need not agree), and must agree on every goal's position.
 2. the motion itself (``infer_profiles``): for every move (the goals sent at one time), the
-   pair of times whose time-based profile (``rx150_env.arm.servo_profile``) best fits the
-   logged angles from the command to the next command on those joints.
+   Interbotix defaults (2.0 / 0.3 s) where they fit the logged angles from the command to the
+   next command on those joints (RMS within 8 % of the move, the servo allowed to trail its
+   profile by up to 80 ms), else the pair of times whose time-based profile
+   (``rx150_env.arm.servo_profile``) fits best. Preferring the defaults keeps a move's times
+   from absorbing the arm's own dynamics (a slow, delayed arm fits a longer profile), which
+   ``rx150 sysid`` must see and identify.
 
 Times given by the caller (``--moving-time`` / ``--accel-time``) apply to the commands the
 file does not time; a move whose motion does not fit them gets a warning (``ProfileWarning``)
@@ -66,6 +70,7 @@ _FIT_RMS = 0.08  # RMS misfit (fraction of the move) below which a profile fits 
 _MT_GRID = np.geomspace(0.05, 10.0, 90)
 _AT_FRACTIONS = np.linspace(0.0, 0.5, 11)
 _LAGS = np.linspace(0.0, 0.08, 9)  # s: how far the servo may trail its profile
+_MIN_STREAMED = 3  # untimeable moves, each cut short by the next, that make a stream
 
 
 class ProfileWarning(UserWarning):
@@ -177,7 +182,7 @@ def _with_times(log: JointLog, mt: NDArray, at: NDArray) -> JointLog:
     c = log.commands
     assert c is not None
     cmds = CommandLog(c.time, c.joint, c.position, mt, at)
-    return JointLog(log.time, log.q, log.gripper, log.fingers, cmds, log.source)
+    return log.with_commands(cmds)
 
 
 def _moves(c: CommandLog) -> list[NDArray[np.int64]]:
@@ -267,11 +272,14 @@ def infer_profiles(
     acc_given = accel_time if not math.isnan(accel_time) else DEFAULT_ACCEL_TIME
     mt, at = c.moving_time.copy(), c.accel_time.copy()
     notes: list[str] = []
+    streamed: list[NDArray[np.int64]] = []  # untimeable goals sent before the last could end
     for idx in _moves(c):
         unknown = idx[np.isnan(mt[idx]) | np.isnan(at[idx])]
         if unknown.size == 0:
             continue
-        fit = _fit_move(log, c, unknown, moving_time if given else None, acc_given)
+        # Without given times the Interbotix defaults are the candidate to beat: a move the
+        # defaults fit keeps them (its best-fitting times would absorb the arm's own lag).
+        fit = _fit_move(log, c, unknown, moving_time, acc_given)
         names = sorted({ARM_JOINT_NAMES[int(c.joint[i])] for i in unknown})
         where = f"the move at t = {c.time[unknown[0]]:.3f} s ({', '.join(names)})"
         if given:
@@ -284,7 +292,12 @@ def infer_profiles(
                     f"{fit[1]:.2f} s (--moving-time / --accel-time, or a {TIMING_FILE})"
                 )
             continue
-        if fit is not None and fit[2] <= _FIT_RMS:
+        if fit is None or fit[3] <= _FIT_RMS:
+            mt[unknown], at[unknown] = DEFAULT_MOVING_TIME, DEFAULT_ACCEL_TIME
+            if fit is None and _streamed(c, unknown):
+                streamed.append(unknown)
+            continue
+        if fit[2] <= _FIT_RMS:
             mt[unknown], at[unknown] = fit[0], fit[1]
             continue
         mt[unknown], at[unknown] = DEFAULT_MOVING_TIME, DEFAULT_ACCEL_TIME
@@ -295,7 +308,30 @@ def infer_profiles(
                 f"move); using the defaults {DEFAULT_MOVING_TIME:g} / {DEFAULT_ACCEL_TIME:g} s "
                 f"(--moving-time / --accel-time, or a {TIMING_FILE})"
             )
+    if len(streamed) >= _MIN_STREAMED:
+        goals = np.concatenate(streamed)
+        names = sorted({ARM_JOINT_NAMES[int(c.joint[i])] for i in goals})
+        t0, t1 = float(c.time[goals].min()), float(c.time[goals].max())
+        notes.append(
+            f"{log.source}: {len(streamed)} move(s) between t = {t0:.3f} and {t1:.3f} s "
+            f"({', '.join(names)}) are goals streamed closer together than a "
+            f"{DEFAULT_MOVING_TIME:g} s profile lasts and too small to time from the motion (a "
+            "joint trajectory: commands/joint_trajectory, set_ee_cartesian_trajectory or "
+            f"set_joint_positions in a loop): they get the defaults {DEFAULT_MOVING_TIME:g} / "
+            f"{DEFAULT_ACCEL_TIME:g} s, which the script may not have used; give the run's "
+            f"{TIMING_FILE} or --moving-time / --accel-time"
+        )
     return _with_times(log, mt, at), notes
+
+
+def _streamed(c: CommandLog, idx: NDArray[np.int64]) -> bool:
+    """Whether the next goal of a joint of ``idx`` comes before a default profile would end."""
+    t0 = float(c.time[idx[0]])
+    for i in idx:
+        later = np.flatnonzero((c.joint == c.joint[i]) & (c.time > t0))
+        if later.size and float(c.time[later[0]]) - t0 < DEFAULT_MOVING_TIME:
+            return True
+    return False
 
 
 def resolve_profiles(

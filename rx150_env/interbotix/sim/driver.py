@@ -30,7 +30,13 @@ their joint states. Here the same duties act on a MuJoCo model (``rx150_env.sim.
   torque becomes finger force through the crank's mean lever arm (22 mm of finger travel over
   1.646 rad of horn, 13.4 mm/rad), so a grasp squeezes with the PWM-limited stall force.
 * **Current mode**: ``torque = k_t * current`` (XM430: 4.1 N m at 2.3 A); **velocity mode**: a
-  velocity servo on ``Goal_Velocity`` (0.229 rpm units).
+  velocity servo on ``Goal_Velocity`` (0.229 rpm units). PWM and current modes run on the
+  torque constants of ``torque_scale`` (``ModelParams.torque_scale``, per motor model, 1: the
+  datasheet's): a PWM step is predicted with identified constants.
+* **Efforts in the log**: every joint-log sample records each arm joint's effort in the units
+  the Interbotix ``xs_sdk`` publishes (mA on the XM430-W350 joints, Present_Load x 2.69 on the
+  XL430-W250 ones) and the PWM the motor runs at (``rx150_env.sim.motors``), converted with
+  ``torque_scale``; ``joint_states()`` keeps reporting the actuator torque (N m).
 * **Trajectories** (``write_trajectory``): each point is written as a new goal at its time, as the
   real driver does.
 
@@ -44,6 +50,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -74,6 +81,8 @@ from rx150_env.interbotix.xs_sdk import (
 from rx150_env.logs import CommandLog, JointLog
 from rx150_env.sim.delay import reset_ctrl_history
 from rx150_env.sim.model import STATE_LIMIT, load_model
+from rx150_env.sim.motors import CAP_ACCEL, JOINT_MOTOR, torque_to_effort, torque_to_pwm
+from rx150_env.sim.motors import NO_LOAD_SPEED as MOTOR_NO_LOAD_SPEED
 
 __all__ = [
     "SimulatedXSDriver",
@@ -92,13 +101,12 @@ __all__ = [
 _POSITION_LIKE = ("position", "ext_position", "current_based_position", "linear_position")
 
 _XM430 = ("waist", "shoulder", "elbow")
-#: No-load speed (rad/s) of each arm joint's motor at 12 V (FACTS.md §4, ROBOTIS datasheets):
-#: XM430-W350 46 rpm (waist, shoulder, elbow), XL430-W250 61 rpm (wrist_angle, wrist_rotate).
-NO_LOAD_SPEED = (4.82, 4.82, 4.82, 6.39, 6.39)
+#: No-load speed (rad/s) of each arm joint's motor at 12 V (``rx150_env.sim.motors``).
+NO_LOAD_SPEED = MOTOR_NO_LOAD_SPEED
 _SERVO_NAME = ("XM430-W350",) * 3 + ("XL430-W250",) * 2
 #: How fast a capped setpoint may change speed, in no-load speeds per second (reaching full
 #: speed in 1/_CAP_ACCEL s).
-_CAP_ACCEL = 10.0
+_CAP_ACCEL = CAP_ACCEL
 _CAP_FLOOR = 0.2
 _STALL = np.array([4.1, 4.1, 4.1, 1.5, 1.5, 1.5])  # N m at 12 V
 _K_EMF = np.array([0.85, 0.85, 0.85, 0.23, 0.23, 0.23])  # N m s/rad = stall / no-load speed
@@ -171,6 +179,8 @@ class _Recorder:
     cmd_position: list[float] = field(default_factory=list)
     cmd_moving: list[float] = field(default_factory=list)
     cmd_accel: list[float] = field(default_factory=list)
+    effort: list[NDArray] = field(default_factory=list)
+    pwm: list[NDArray] = field(default_factory=list)
 
 
 class SimulatedXSDriver:
@@ -187,6 +197,8 @@ class SimulatedXSDriver:
         record: Keep a 100 Hz joint log (``joint_log()``).
         speed_limit: Follow position profiles no faster than the motors' no-load speed
             (``NO_LOAD_SPEED``); False feeds the profile to the servos however fast it is.
+        torque_scale: Per motor model (XM430-W350, XL430-W250), the factor on the datasheet
+            torque constants (``ModelParams.torque_scale``): PWM and current modes, efforts.
 
     Thread safety: every public method takes ``self.lock``; a real-time clock steps the physics
     from its own thread under the same lock.
@@ -200,6 +212,7 @@ class SimulatedXSDriver:
         record: bool = True,
         model: mujoco.MjModel | None = None,
         speed_limit: bool = True,
+        torque_scale: Sequence[float] = (1.0, 1.0),
     ) -> None:
         if start_pose not in ("sleep", "home"):
             raise ConfigError(f"start_pose must be one of ('sleep', 'home'); got {start_pose!r}")
@@ -256,6 +269,16 @@ class SimulatedXSDriver:
         self.capped: dict[int, list[float]] = {}
         self.record = record
         self._rec = _Recorder()
+        ts = np.asarray(torque_scale, dtype=np.float64)
+        if ts.shape != (2,) or not (np.isfinite(ts).all() and (ts > 0).all()):
+            raise ConfigError(
+                f"torque_scale must be two positive factors (XM430-W350, XL430-W250); got "
+                f"{torque_scale!r}"
+            )
+        self.torque_scale = ts
+        # Per motor (5 arm joints, gripper): its motor model's factor.
+        self._ts6 = np.append(ts[JOINT_MOTOR], ts[1])
+
         from rx150_env.interbotix.sim.checks import ContactMonitor
 
         self.contact_monitor = ContactMonitor(m)  # what the arm touched (run-script's checks)
@@ -411,12 +434,13 @@ class SimulatedXSDriver:
             bias[:] = self._bias0[i]
         elif mode == "pwm":
             lever = _LEVER if i == 5 else 1.0
-            gain[0] = _STALL[i] / _PWM_MAX / lever
+            stall = _STALL[i] * self._ts6[i]
+            gain[0] = stall / _PWM_MAX / lever
             bias[2] = -_K_EMF[i] / lever**2
             lo, hi = -_PWM_MAX, _PWM_MAX
-            force = np.array([-_STALL[i], _STALL[i]]) / lever
+            force = np.array([-stall, stall]) / lever
         elif mode == "current":
-            gain[0] = _K_T
+            gain[0] = _K_T * self._ts6[i]
             lo, hi = -_CURRENT_MAX, _CURRENT_MAX
         elif mode == "velocity":
             gain[0] = _VEL_GAIN[i]
@@ -674,8 +698,13 @@ class SimulatedXSDriver:
         if self._obj_adr.size:
             np.maximum(self._obj_max_z, self.data.qpos[self._obj_adr + 2], out=self._obj_max_z)
         if self.record:
+            d = self.data
             self._rec.time.append(self._steps * self.dt)
-            self._rec.rows.append(self.data.qpos[self._log_adr])
+            self._rec.rows.append(d.qpos[self._log_adr])
+            torque = d.actuator_force[self._act[:NUM_ARM_JOINTS]]
+            self._rec.effort.append(torque_to_effort(torque, self.torque_scale))
+            speed = d.qvel[self._vadr]
+            self._rec.pwm.append(torque_to_pwm(torque, speed, self.torque_scale))
 
     def objects(self) -> dict[str, dict[str, Any]]:
         """Every free body of the scene (the table scene's cube): ``position`` (its centre now,
@@ -705,4 +734,13 @@ class SimulatedXSDriver:
                 accel_time=np.array(r.cmd_accel),
             )
             arm, fingers = rows[:, :NUM_ARM_JOINTS], rows[:, NUM_ARM_JOINTS:]
-            return JointLog(np.array(r.time), arm, horn, fingers, cmds, source=source)
+            return JointLog(
+                np.array(r.time),
+                arm,
+                horn,
+                fingers,
+                cmds,
+                source=source,
+                effort=np.array(r.effort),
+                pwm=np.array(r.pwm),
+            )
