@@ -192,7 +192,7 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
     logs = _read_logs(args, args.logs)
     holdout = _read_logs(args, [args.holdout])[0] if args.holdout else None
     for path, log in zip([*args.logs, args.holdout], [*logs, holdout], strict=True):
-        _warn_inferred_times(args, path, log)
+        _warn_inferred_times(args, path, log, refuse=not args.fit_inferred_times)
     initial = load_params(args.initial).params if args.initial else None
     result = identify(
         logs,
@@ -244,9 +244,13 @@ def _cmd_sysid(args: argparse.Namespace) -> int:
     return 0
 
 
-def _warn_inferred_times(args: argparse.Namespace, path: str | None, log: Any) -> None:
+def _warn_inferred_times(
+    args: argparse.Namespace, path: str | None, log: Any, refuse: bool = False
+) -> None:
     """Warn where a fit log's profile times came from its motion, off the Interbotix default:
-    times inferred from a moving arm absorb its own lag, and the fit then misreads it."""
+    times inferred from a moving arm absorb its own lag, and the fit then misreads it. With
+    ``refuse`` (sysid without --fit-inferred-times) that is a ``ConfigError``: a fit on such
+    times exits 0 with nonsense (issue 31: waist kp +170 %, friction 0, delay 0)."""
     import math
 
     import numpy as np
@@ -264,15 +268,17 @@ def _warn_inferred_times(args: argparse.Namespace, path: str | None, log: Any) -
     off = (c.moving_time != DEFAULT_MOVING_TIME) | (c.accel_time != DEFAULT_ACCEL_TIME)
     if not off.any():
         return
-    print(
-        f"rx150 {args.command}: warning: {path}: {int(off.sum())} of {len(c)} goals have profile "
+    what = (
+        f"{path}: {int(off.sum())} of {len(c)} goals have profile "
         f"times inferred from the motion (median moving_time {np.median(c.moving_time[off]):.3g} "
         f"s, accel_time {np.median(c.accel_time[off]):.3g} s), not the Interbotix default: "
         "times fitted to a moving arm absorb its lag, and the fit then misreads its dynamics. "
         "Pass the script's times (--moving-time / --accel-time: an rx150 excite script's "
-        "MOVING_TIME / ACCEL_TIME) or its run's timing.json",
-        file=sys.stderr,
+        "MOVING_TIME / ACCEL_TIME) or its run's timing.json"
     )
+    if refuse:
+        raise ConfigError(f"{what}; or fit them anyway with --fit-inferred-times")
+    print(f"rx150 {args.command}: warning: {what}", file=sys.stderr)
 
 
 def _cmd_excite(args: argparse.Namespace) -> int:
@@ -413,6 +419,13 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("logs", nargs="+", help="fit logs (bags, CSV logs)")
     p.add_argument("--holdout", help="a log kept out of the fit, to report the error on")
     p.add_argument("--out", required=True, help="params.yaml to write")
+    p.add_argument(
+        "--fit-inferred-times",
+        action="store_true",
+        help="fit a bag whose profile times were inferred from its motion, off the Interbotix "
+        "default (refused without it: such times absorb the arm's lag; give --moving-time / "
+        "--accel-time or a timing.json instead)",
+    )
     p.add_argument("--report", help="PNG report (default: next to --out)")
     p.add_argument(
         "--overwrite",

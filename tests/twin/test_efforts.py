@@ -333,16 +333,25 @@ def test_replay_caps_moves_faster_than_the_motors_as_run_script_does(tmp_path, c
     assert uncapped.ee_rms_mm > 20.0 and capped.ee_rms_mm < 0.35 * uncapped.ee_rms_mm
 
 
-def test_sysid_warns_when_a_bags_profile_times_came_from_its_motion(tmp_path, capsys):
+def test_sysid_refuses_a_bag_whose_profile_times_came_from_its_motion(tmp_path, capsys):
+    """Without the times, an excitation bag's fit was nonsense with exit 0 (issue 31): it is
+    refused in one line naming the options, fitted only when asked (with the warning)."""
     pytest.importorskip("rosbags")
     from rx150_env.logs.bags import write_bag
 
     cmds = excitation_commands(None, ExcitationConfig(duration=3.0, seed=1))
     bag = write_bag(record(cmds, 4.0), tmp_path / "excite")  # an rx150 excite run, untimed
     argv = ["sysid", str(bag), "--fit", "delay", "--max-iter", "1", "--json"]
-    assert main([*argv, "--out", str(tmp_path / "a.yaml")]) == 0
+    assert main([*argv, "--out", str(tmp_path / "a.yaml")]) == 2
     err = capsys.readouterr().err
-    assert "inferred from the motion" in err and "--moving-time / --accel-time" in err
+    last = err.strip().splitlines()[-1]  # (after a ProfileWarning of the move it could not fit)
+    assert "warning" not in last and "inferred from the motion" in last, err
+    assert "--fit-inferred-times" in last
+    assert not (tmp_path / "a.yaml").exists()
+    assert main([*argv, "--fit-inferred-times", "--out", str(tmp_path / "a.yaml")]) == 0
+    err = capsys.readouterr().err
+    assert "warning" in err and "inferred from the motion" in err
+    assert "--moving-time / --accel-time" in err
     given = ["--moving-time", "0.6", "--accel-time", "0.2", "--out", str(tmp_path / "b.yaml")]
     assert main([*argv, *given]) == 0
     assert "inferred from the motion" not in capsys.readouterr().err
