@@ -109,3 +109,18 @@ def obs_equal(a, b) -> bool:
     if isinstance(a, dict):
         return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
     return np.array_equal(a, b)
+
+
+#: A tiny PPO Reach run: two rollouts of 4 batched worlds x 32 steps, an evaluation after each
+#: (seconds). The sweep and fail-loudly tests read it, never change it.
+TINY_TRAINING = {
+    "name": "tiny",
+    "env_id": "RX150Reach-v0",
+    "n_envs": 4,
+    "vec_env": "batch",
+    "total_timesteps": 256,
+    "ppo": {"n_steps": 32, "batch_size": 64, "n_epochs": 1},
+    "policy_kwargs": {"net_arch": [16]},
+    "eval": {"freq": 128, "n_episodes": 2, "n_envs": 2},
+    "checkpoint_freq": 0,
+}

@@ -42,6 +42,7 @@ driver writes the motor config.
 from __future__ import annotations
 
 import collections
+import contextlib
 import logging
 import math
 import os
@@ -250,12 +251,13 @@ class SimulatedChain:
         for t in self._threads:
             t.join(timeout=2.0)
         self._threads = []
+        self._close_pty()
+
+    def _close_pty(self) -> None:
         for fd in (self._master, self._slave):
             if fd >= 0:
-                try:
+                with contextlib.suppress(OSError):
                     os.close(fd)
-                except OSError:
-                    pass
         self._master = self._slave = -1
 
     def unplug(self) -> None:
@@ -264,13 +266,7 @@ class SimulatedChain:
         pyserial reports an unplugged adapter). The servos stay as they were (their
         registers can still be read here), moving to their last goals."""
         self._stop.set()
-        for fd in (self._master, self._slave):
-            if fd >= 0:
-                try:
-                    os.close(fd)
-                except OSError:
-                    pass
-        self._master = self._slave = -1
+        self._close_pty()
         self.unplugged = True
 
     def __enter__(self) -> SimulatedChain:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from env_helpers import TINY_TRAINING as TINY
 
 from rx150_env.cli.app import main
 from rx150_env.errors import ConfigError, LoadError
@@ -25,17 +26,6 @@ from rx150_env.yaml_io import OUTPUT_MARKER
 
 REPO = Path(__file__).resolve().parents[2]
 PRETRAINED = REPO / "agents" / "pretrained"
-TINY = {
-    "name": "tiny",
-    "env_id": "RX150Reach-v0",
-    "n_envs": 4,
-    "vec_env": "batch",
-    "total_timesteps": 256,
-    "ppo": {"n_steps": 32, "batch_size": 64, "n_epochs": 1},
-    "policy_kwargs": {"net_arch": [16]},
-    "eval": {"freq": 128, "n_episodes": 2, "n_envs": 2},
-    "checkpoint_freq": 0,
-}
 
 
 def _earlier_sweep(out: Path) -> dict[str, bytes]:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from env_helpers import TINY_TRAINING as TINY
 from sigint import default_sigint
 
 from rx150_env.cli.app import main
@@ -31,19 +32,6 @@ from rx150_env.rl import sweep
 from rx150_env.yaml_io import OUTPUT_MARKER
 
 pytest.importorskip("stable_baselines3", reason="the train extra")
-
-#: A tiny PPO Reach run: two rollouts of 4 batched worlds x 32 steps, an evaluation after each.
-TINY = {
-    "name": "tiny",
-    "env_id": "RX150Reach-v0",
-    "n_envs": 4,
-    "vec_env": "batch",
-    "total_timesteps": 256,
-    "ppo": {"n_steps": 32, "batch_size": 64, "n_epochs": 1},
-    "policy_kwargs": {"net_arch": [16]},
-    "eval": {"freq": 128, "n_episodes": 2, "n_envs": 2},
-    "checkpoint_freq": 0,
-}
 
 
 def _slow_enabled(config: pytest.Config) -> bool:
