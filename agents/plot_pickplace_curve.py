@@ -1,10 +1,10 @@
 """Plot off-policy pick-and-place curves: ``python agents/plot_pickplace_curve.py OUT.png
 PROGRESS.json [LABEL=PROGRESS.json ...]``.
 
-Reads ``progress.json`` files (``agents/train_tqc_her.py`` / ``agents/train_sac_her.py``: one
-row per evaluation on held-out seeds) and draws the success rate against env steps and against
-wall-clock minutes, one line per file. The BC / DAgger rows (``stage`` other than ``tqc``) are
-drawn at step 0 and at the wall clock they finished.
+Reads ``progress.json`` files (``agents/train_tqc_her.py`` / ``agents/train_sac_her.py`` /
+``agents/train_residual_pickplace.py``: one row per evaluation) and draws the success rate
+against env steps and against wall-clock minutes, one line per file. The BC / DAgger rows
+(``stage`` other than ``tqc``) are drawn at step 0 and at the wall clock they finished.
 """
 
 from __future__ import annotations
@@ -31,7 +31,10 @@ def main() -> None:
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
     for spec in args.runs:
         label, _, path = spec.rpartition("=")
-        rows = json.loads(Path(path).read_text())["progress"]
+        data = json.loads(Path(path).read_text())
+        # train_tqc_her.py / train_sac_her.py write "progress", train_residual_pickplace.py
+        # "evaluations" (the same row fields).
+        rows = data["progress"] if "progress" in data else data["evaluations"]
         label = label or Path(path).parent.name
         steps = [r["steps"] for r in rows]
         rate = [100 * r["success_rate"] for r in rows]

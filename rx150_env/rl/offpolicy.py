@@ -778,6 +778,11 @@ class ActorPolicy:
 
     def act(self, obs: dict[str, NDArray]) -> NDArray:
         """Deterministic actions (n, a) for a batch of Dict observations (n, ...)."""
+        return self.forward(self.inputs(obs))
+
+    def inputs(self, obs: dict[str, NDArray]) -> NDArray:
+        """The network's input rows (n, first layer's width) for a batch of Dict observations:
+        standardised, with the goal-delta and grasp-yaw features (what a residual reads)."""
         x = np.concatenate(
             [np.asarray(obs[k], dtype=np.float64).reshape(len(obs[k]), -1) for k in self.keys],
             axis=1,
@@ -806,6 +811,10 @@ class ActorPolicy:
                 f"{self.path}: its first layer takes {self.weights[0][0].shape[1]} inputs; the "
                 f"env's observation gives {x.shape[1]} (an actor of another env or layout?)"
             )
+        return x
+
+    def forward(self, x: NDArray) -> NDArray:
+        """The network's actions (n, a) for input rows ``x`` from ``inputs``."""
         for i, (w, b) in enumerate(self.weights):
             x = x @ w.T + b
             if i < len(self.weights) - 1:

@@ -25,9 +25,10 @@ from rx150_env.errors import ConfigError, LoadError
 __all__ = ["pretrained_dir", "shipped_policies", "resolve_run", "load_policy"]
 
 #: The file whose presence makes a shipped folder a policy: an SB3 run (``model.zip``), an
-#: off-policy NumPy actor (``policy.npz``) or a LeRobot checkpoint (``model.safetensors``,
-#: loaded by ``rx150_env.demos.lerobot_policy`` in ``.venv-lerobot``).
-_POLICY_FILES = ("model.zip", "policy.npz", "model.safetensors")
+#: off-policy NumPy actor (``policy.npz``), a residual on a frozen actor (``residual.npz``,
+#: ``rx150_env.rl.residual``) or a LeRobot checkpoint (``model.safetensors``, loaded by
+#: ``rx150_env.demos.lerobot_policy`` in ``.venv-lerobot``).
+_POLICY_FILES = ("model.zip", "policy.npz", "residual.npz", "model.safetensors")
 
 
 def pretrained_dir() -> Path:
@@ -86,7 +87,7 @@ def load_policy(
     ``gymnasium.make(config["env_id"], **config["env_kwargs"])``.
 
     An SB3 run (``model.zip``) needs the ``train`` extra (Stable-Baselines3, torch); an
-    off-policy actor (``policy.npz``) runs on NumPy.
+    off-policy actor (``policy.npz``) and a residual run (``residual.npz``) run on NumPy.
 
     Args:
         run: A run folder, or a name of ``shipped_policies()``.
@@ -98,9 +99,15 @@ def load_policy(
         LoadError: not a run folder or shipped name, or the run cannot be loaded safely.
     """
     from rx150_env.rl.offpolicy import is_actor_run, load_actor_run
+    from rx150_env.rl.residual import is_residual_run, load_residual_run
     from rx150_env.rl.runs import check_not_lerobot
 
     folder = resolve_run(run)
+    if is_residual_run(folder):  # a residual on a frozen actor, as plain NumPy
+        try:
+            return load_residual_run(folder, env_kwargs, nominal=nominal)
+        except ConfigError as exc:
+            raise LoadError(f"{folder}: {exc}") from None
     if is_actor_run(folder):  # an off-policy run: its actor as plain NumPy
         try:
             return load_actor_run(folder, env_kwargs, nominal=nominal)
