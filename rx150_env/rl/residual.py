@@ -531,14 +531,18 @@ def train_residual(cfg: dict[str, Any], out_dir: str | Path, progress: bool = Tr
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from rx150_env.rl.pretrained import resolve_run
     from rx150_env.rl.sb3_vec import make_batch_vec_env
 
     cfg = validate_residual_config(cfg)
     torch.set_num_threads(cfg["torch_threads"])
     out = Path(out_dir)
+    base_dir = Path(cfg["base"])
+    if not (base_dir / ACTOR_FILE).is_file():
+        raise ConfigError(
+            f"config field 'base' must be an off-policy run folder holding {ACTOR_FILE} (the "
+            f"clone: agents/pretrained/bc_dagger_pickplace); got {cfg['base']!r}"
+        )
     (out / "last").mkdir(parents=True, exist_ok=True)
-    base_dir = resolve_run(cfg["base"])
     shutil.copyfile(base_dir / ACTOR_FILE, out / BASE_FILE)
     base = ActorPolicy(out / BASE_FILE)
     run_id = f"{cfg['name']}-seed{cfg['seed']}-{int(time.time())}"

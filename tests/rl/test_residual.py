@@ -206,3 +206,9 @@ def test_the_wrapper_pays_the_shaped_reward_and_the_final_bonus() -> None:
     assert any(plain_infos[i]["is_success"] for i in range(2))  # the bonus was paid
     for i in range(2):
         assert infos[i]["terminal_observation"].shape == venv.observation_space.shape
+
+
+def test_a_base_that_is_not_an_actor_run_is_named(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="'base'"):
+        train_residual(validate_residual_config({**TINY, "base": str(tmp_path)}), tmp_path / "r")
+    assert not (tmp_path / "r").exists()  # refused before anything is written
