@@ -42,6 +42,7 @@ def main() -> None:
         a.plot(steps, rate, "o-", label=label)
         b.plot(minutes, rate, "o-", label=label)
     a.set_xlabel("env steps (RL)")
+    a.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
     b.set_xlabel("wall clock (min, 2 shared CPU cores)")
     for ax in (a, b):
         ax.set_ylabel("success (%)")
