@@ -492,7 +492,11 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         f"policy: {', '.join(shipped_policies())}",
     )
     p.add_argument("--episodes", type=int, help="held-out episodes (Reach 512, Waypoints 50)")
-    p.add_argument("--seed", type=int, help="first held-out seed (default 2000000)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        help="first held-out seed (default 6000000, the test range; rx150_env.rl.seeds)",
+    )
     p.add_argument(
         "--out", help="output folder (default runs/evaluate/<run name>; never the run folder)"
     )

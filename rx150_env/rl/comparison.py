@@ -21,7 +21,8 @@ from rx150_env.policies.pick_place_cartesian import CartesianPickPlaceExpert
 from rx150_env.registration import env_entry
 from rx150_env.rl.evaluation import EpisodeLog, run_episode, summarize
 from rx150_env.rl.pretrained import load_policy, resolve_run
-from rx150_env.rl.training import TEST_SEED_BASE, is_waypoints
+from rx150_env.rl.seeds import TEST_SEED_BASE
+from rx150_env.rl.training import is_waypoints
 from rx150_env.yaml_io import write_json
 
 __all__ = ["evaluate_run", "evaluate_policy", "default_out"]

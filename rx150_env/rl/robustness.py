@@ -24,7 +24,8 @@ import numpy as np
 from rx150_env.errors import ConfigError
 from rx150_env.policies import COMPENSATED, ReachBaseline, ScriptedBaseline
 from rx150_env.rl.evaluation import EpisodeLog, NormalizedPolicy, run_episode
-from rx150_env.rl.training import TEST_SEED_BASE, load_run
+from rx150_env.rl.seeds import TEST_SEED_BASE
+from rx150_env.rl.training import load_run
 from rx150_env.sim.randomization import RandomizationRecipe, load_recipe
 from rx150_env.yaml_io import write_json
 

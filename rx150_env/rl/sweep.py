@@ -1,7 +1,8 @@
 """``rx150 sweep``: a grid of training runs over config fields and seeds, on Ray Tune.
 
 Each trial is one ordinary ``training.train`` run (same validation, same run folder and files)
-followed by the held-out evaluation of ``rx150 evaluate`` (``comparison.evaluate_run``). Ray
+followed by the evaluation of ``rx150 evaluate`` (``comparison.evaluate_run``) on the
+validation seeds (``rl.seeds``: the best run is a choice, so the test range stays unseen). Ray
 Tune schedules the trials: on a local Ray instance (no dashboard, token authentication) by
 default, or on a running cluster (``address``). A trial asks Ray for ``torch_threads`` CPUs and runs
 torch and the batched physics on that many threads, so concurrent trials never oversubscribe
@@ -11,7 +12,7 @@ The sweep folder (``out``)::
 
     sweep.json              the grid: base config, settings, seeds, trials (checked on resume)
     runs/<trial>/           one run folder per trial (``rx150 evaluate`` takes any of them)
-    evaluate/<trial>/       its evaluate.json (held-out seeds from TEST_SEED_BASE)
+    evaluate/<trial>/       its evaluate.json (validation seeds from VALIDATION_SEED_BASE)
     trials/<trial>.json     what came of the trial: status, figures, wall-clock, error
     table.md, table.json    mean +- spread over seeds per setting, every trial, the best run
     tune/                   Ray Tune's own experiment state
@@ -42,6 +43,7 @@ import numpy as np
 
 from rx150_env.errors import ConfigError, LoadError, RX150Error, check_number
 from rx150_env.registration import TASKS, env_entry
+from rx150_env.rl.seeds import VALIDATION_SEED_BASE
 from rx150_env.yaml_io import (
     OUTPUT_MARKER,
     check_replaceable,
@@ -396,6 +398,9 @@ def _trial(params: dict[str, Any]) -> None:
         result = evaluate_run(
             run,
             episodes=spec["episodes"],
+            # The best run is a choice: made on validation seeds, so that the test range
+            # (``rx150 evaluate RUN`` afterwards) stays unseen.
+            seed=VALIDATION_SEED_BASE,
             out=sweep / "evaluate" / name,
             progress=False,
             overwrite=True,
@@ -783,8 +788,9 @@ def table_markdown(table: dict[str, Any]) -> str:
         f"# Sweep: {table['env_id']}, {len(table['seeds'])} seeds per setting",
         "",
         f"Figure: `{fig}` ({table['mode']} is best) of `rx150 evaluate` on "
-        f"{table['episodes']} held-out episodes per trial; mean ± sample SD over the complete "
-        "seeds, and their range.",
+        f"{table['episodes']} validation episodes per trial (seeds from "
+        f"{VALIDATION_SEED_BASE}; the test range stays for the chosen run); mean ± sample SD "
+        "over the complete seeds, and their range.",
         "",
         "| setting |"
         + "".join(f" `{k}` |" for k in keys)

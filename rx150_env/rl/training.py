@@ -72,6 +72,7 @@ from rx150_env.rl.runs import (
     read_normalization_meta,
     save_normalization,
 )
+from rx150_env.rl.seeds import TEST_SEED_BASE, VALIDATION_SEED_BASE
 from rx150_env.yaml_io import load_yaml, write_atomic, write_json
 
 __all__ = [
@@ -96,10 +97,9 @@ __all__ = [
     "check_init_from",
 ]
 
-#: Held-out seeds: EvalCallback during training uses EVAL_SEED_BASE.., the final evaluation
-#: (``rx150 evaluate``) TEST_SEED_BASE..; training envs use seed * 1000 + i (< 1e6).
-EVAL_SEED_BASE = 1_000_000
-TEST_SEED_BASE = 2_000_000
+#: Held-out seeds (``rx150_env.rl.seeds``): the EvalCallback during training (every choice)
+#: uses the validation range, ``rx150 evaluate`` the test range; training envs seed * 1000 + i.
+EVAL_SEED_BASE = VALIDATION_SEED_BASE
 
 DEFAULTS: dict[str, Any] = {
     "name": "ppo_run",

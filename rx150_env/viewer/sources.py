@@ -213,7 +213,7 @@ def open_recording(
         return _env_episode(env_id, {}, scripted_policy(env_id), s, f"{env_id} scripted, seed {s}")
     if kind == "run":
         from rx150_env.rl.comparison import load_run_policy
-        from rx150_env.rl.training import TEST_SEED_BASE
+        from rx150_env.rl.seeds import TEST_SEED_BASE
 
         policy, cfg = load_run_policy(
             source, trust_pickle=trust_pickle, env_kwargs=env_kwargs, nominal=nominal

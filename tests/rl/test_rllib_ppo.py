@@ -20,6 +20,7 @@ import pytest
 from rx150_env.errors import ConfigError, LoadError
 from rx150_env.rl import rllib_ppo
 from rx150_env.rl.comparison import evaluate_policy
+from rx150_env.rl.seeds import TEST_SEED_BASE
 from rx150_env.yaml_io import OUTPUT_MARKER
 
 REPO = Path(__file__).resolve().parents[2]
@@ -75,7 +76,7 @@ def test_short_rllib_run_on_the_batched_env(tmp_path: Path) -> None:
         assert (out / f).is_file(), f
     assert not list(out.parent.glob(".rllib.*"))  # the staging folder was renamed into place
     ev = json.loads((out / "evaluate.json").read_text())
-    assert ev["episodes"] == 2 and ev["first_seed"] == 2_000_000
+    assert ev["episodes"] == 2 and ev["first_seed"] == TEST_SEED_BASE
     assert set(ev["results"]) == {"ppo", "baseline"}
     assert ev["results"]["baseline"]["success_rate"] == 1.0
     # The saved weights, reloaded without pickle, act exactly as the evaluated policy did.
