@@ -29,6 +29,7 @@ from sigint import default_sigint
 from rx150_env.cli.app import main
 from rx150_env.errors import ConfigError
 from rx150_env.rl import sweep
+from rx150_env.rl.seeds import VALIDATION_SEED_BASE
 from rx150_env.yaml_io import OUTPUT_MARKER
 
 pytest.importorskip("stable_baselines3", reason="the train extra")
@@ -162,6 +163,8 @@ def test_sweep_2_settings_x_2_seeds(local_ray, tmp_path: Path) -> None:
         assert summary["status"] == "complete" and summary["total_timesteps"] == 256
         ev = json.loads((out / "evaluate" / name / "evaluate.json").read_text())
         assert ev["run_id"] == cfg["run_id"] and ev["episodes"] == 2
+        # The best run is a choice: made on validation seeds, never on the test range.
+        assert ev["first_seed"] == VALIDATION_SEED_BASE
     assert (out / OUTPUT_MARKER).is_file()
     assert table == json.loads((out / "table.json").read_text())
     assert table["figure"] == "success_rate" and table["mode"] == "max"
