@@ -3,7 +3,10 @@
 # per world and minibatches of 256, 64 and 1024 there; the same 10 epochs and learning rate).
 # PPO's gradient epochs were 63 % of that config's learning time; the small net makes four
 # times the updates cheaper than the big net's one, and they reach the target in fewer steps.
-# benchmarks/bench_time_to_target.py races the two side by side (docs/benchmarks.md).
+# benchmarks/bench_time_to_target.py races the two side by side (docs/benchmarks.md): 99 % of
+# the validation targets in 0.50x the default's training wall clock and 0.375x its env steps.
+# Not the default: after 1 M steps (11 min) its median final distance is 2.24 mm on 512
+# validation targets, against the default's 0.89 mm.
 name: ppo_reach_fast
 env_id: RX150Reach-v0
 env_kwargs:
