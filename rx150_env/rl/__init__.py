@@ -6,7 +6,8 @@ every caller steps a policy through), ``evaluation`` (episode logs and their sum
 ``comparison`` (``rx150 evaluate``), ``sweep`` (``rx150 sweep`` on Ray Tune), ``rllib_ppo``
 (RLlib PPO on the registered ids), ``robustness`` (policies under randomisation), ``offpolicy``
 (TQC + HER with demonstrations: config, demo-share replay buffer, LayerNorm critic, BC, the
-NumPy actor archive) and ``report`` (plots and videos).
+NumPy actor archive), ``seeds`` (the training, validation and test seed ranges) and ``report``
+(plots and videos).
 
 May import every layer below it (``arm``, ``missions``, ``logs``, ``sim``, ``envs``,
 ``policies``), Stable-Baselines3, torch and Ray (the ``ray`` extra, imported only inside the
