@@ -2,7 +2,7 @@
 
 ``python agents/train_sac_her.py --config configs/sac_her_pickplace.yaml --out runs/sac_her``
 trains Stable-Baselines3 SAC with a ``HerReplayBuffer`` ('future' goals) and evaluates it every
-``eval.freq`` steps on fixed held-out seeds (3,000,000 on), deterministic actions, success at
+``eval.freq`` steps on fixed validation seeds (1,000,000 on), deterministic actions, success at
 the env's 2 cm threshold. With ``demos.episodes`` > 0 the replay buffer starts with that many
 episodes of the scripted expert (``PickPlaceExpert``, reset seeds from 4,000,000, disjoint from
 the evaluation's), stored as ordinary transitions that HER relabels like the agent's own (the
@@ -28,9 +28,10 @@ import yaml
 import rx150_env  # noqa: F401
 from rx150_env.envs.tasks.pick_place import PICK_PLACE_MAX_EPISODE_STEPS as EPISODE_STEPS
 from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
+from rx150_env.rl.seeds import VALIDATION_SEED_BASE
 from rx150_env.yaml_io import load_yaml
 
-EVAL_SEED = 3_000_000
+EVAL_SEED = VALIDATION_SEED_BASE  # every choice on validation seeds (was 3,000,000)
 DEMO_SEED = 4_000_000
 _SCHEMA = {
     "env_id": None,

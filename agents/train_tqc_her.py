@@ -14,7 +14,8 @@
    worlds (``vec_env: batch``), ``utd_ratio`` gradient steps per env step.
 
 Every ``eval.freq`` steps (and after the BC stage, at step 0) the deterministic actor runs on
-held-out seeds from 3,000,000 (disjoint from ``rx150 evaluate``'s 2,000,000); ``progress.json``
+validation seeds from 1,000,000 (``rx150_env.rl.seeds``: every choice, here the best stage, is
+made there; ``rx150 evaluate``'s test range from 6,000,000 stays unseen); ``progress.json``
 holds steps, wall-clock seconds and success. The run folder gets ``config.yaml``, ``policy.npz``
 (the best evaluation's actor, plain NumPy, what ``rx150 evaluate OUT`` runs), ``policy_last.npz``
 and ``progress.json``.
@@ -47,9 +48,10 @@ from rx150_env.rl.offpolicy import (
     update_to_data_ratio,
 )
 from rx150_env.rl.runs import new_run_id
+from rx150_env.rl.seeds import VALIDATION_SEED_BASE
 from rx150_env.yaml_io import write_atomic, write_json
 
-EVAL_SEED = 3_000_000
+EVAL_SEED = VALIDATION_SEED_BASE  # the best stage is chosen here (was 3,000,000 before issue 33)
 DEMO_SEED = 4_000_000
 DAGGER_SEED = 5_000_000
 EPISODE_STEPS = 150

@@ -10,12 +10,13 @@ range          seeds                      used by
 TRAINING       0 - 999,999                training envs: env ``i`` of a run with seed ``s``
                                           (0-999) resets from ``s * 1000 + i`` (``i`` < 1000)
 VALIDATION     1,000,000 - 1,999,999      every choice: the ``EvalCallback`` during training
-                                          (and so ``best/``), ``rx150 sweep``'s best run
+                                          (and so ``best/``), ``rx150 sweep``'s best run, the
+                                          pick-and-place agents' best stage
 RETIRED        2,000,000 - 5,999,999      the earlier "held-out" range 2,000,000.. (DAgger
                                           rounds and ACT stages were chosen on it), the
-                                          pick-and-place agents' evaluation (3,000,000..),
-                                          demonstrations (4,000,000..) and DAgger episodes
-                                          (5,000,000..): seen by training or by a choice
+                                          pick-and-place agents' earlier stage choice
+                                          (3,000,000..), demonstrations (4,000,000..), DAgger
+                                          episodes (5,000,000..): seen by training or a choice
 TEST           6,000,000 - 6,999,999      ``rx150 evaluate`` by default: the figure reported,
                                           once, after every choice was made
 =============  =========================  ====================================================

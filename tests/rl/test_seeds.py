@@ -79,14 +79,14 @@ def test_the_package_limits_fit_the_ranges() -> None:
     with pytest.raises(ConfigError, match="seed"):
         training.validate_config(dict(TINY_TRAINING, seed=1000))
     check_disjoint(256, 999, 64, 100_000)  # rx150 evaluate takes at most 100,000 episodes
-    # The pick-and-place agents' own seeds (evaluation, demonstrations, DAgger: at most 100
-    # rounds of 10,000 episodes from 5,000,000) stay below the test range.
+    # The pick-and-place agent chooses its best stage on validation seeds; its demonstrations
+    # and DAgger episodes (at most 100 rounds of 10,000 from 5,000,000) stay below the test range.
     spec = importlib.util.spec_from_file_location("tqc_agent", REPO / "agents/train_tqc_her.py")
     assert spec is not None and spec.loader is not None
     agent = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(agent)
-    for base in (agent.EVAL_SEED, agent.DEMO_SEED):
-        assert base in RETIRED_SEEDS
+    assert agent.EVAL_SEED == VALIDATION_SEED_BASE
+    assert agent.DEMO_SEED in RETIRED_SEEDS
     assert agent.DAGGER_SEED + 100 * 10_000 - 1 < TEST_SEED_BASE
 
 
