@@ -62,7 +62,7 @@ SKIP = {
     r"^python3\.12 -m venv /tmp/one": "a dry run of pip resolving every extra (minutes, PyPI)",
     r"--out runs/mujoco_versions/": "re-measuring the shipped figures on 100+ episodes (minutes; "
     "tests/test_compat.py and the fingerprints check the versions)",
-    r"--out results/validation/": "evaluating a training run of minutes (its 512 episodes: 2 min)",
+    r"--seed 1000000 --out runs/validation/": "evaluating a training run of minutes (its 512 episodes: 2 min)",
     r"--out results/test_range/": "re-measuring the shipped figures on the test range (minutes; "
     "tests/rl/test_seeds.py checks the default range)",
     r"^python benchmarks/bench_time_to_target\.py|^rx150 train --config configs/ppo_reach_fast": (
