@@ -24,6 +24,7 @@ import ast
 import subprocess
 import sys
 import textwrap
+from collections.abc import Iterable
 from functools import cache
 from pathlib import Path
 
@@ -351,6 +352,89 @@ def test_no_private_name_crosses_a_module_boundary() -> None:
     assert len(files) > 120 and REPO / "benchmarks" / "bench_instructions.py" in files
     found = [hit for path in files for hit in _private_crossings(path)]
     assert not found, "private names used across modules:\n" + "\n".join(found)
+
+
+#: Private attributes of other libraries that the package reads, each for want of a public
+#: equivalent (the attribute check below accepts these names and no others).
+THIRD_PARTY_PRIVATE = {
+    "_SubParsersAction": "argparse: the type add_subparsers() returns (annotations, isinstance)",
+    "_actions": "argparse: a parser's actions (the CLI names nested commands, lists flags)",
+    "_get_viewer": "gymnasium's MujocoRenderer: a mode's viewer, to make its context current",
+    "_viewers": "gymnasium's MujocoRenderer: its viewers, each freed in its own GL context",
+    "_getframe": "sys: CPython's documented caller frame (the rclpy logger's file and line)",
+    "_exit": "os: documented; the run-script child exits without running cleanup twice",
+}
+
+
+def _foreign_private_attributes(path: Path) -> list[str]:
+    """``obj._x`` reads in one source file of a private name the file itself never defines
+    (no ``def _x``, ``class _x``, ``_x = ...``, ``obj._x = ...`` or parameter ``_x``): the name
+    belongs to another module (``physics._wp``, ``core._driver``, ``env._obs``), whose object
+    the file reaches into. Names in ``THIRD_PARTY_PRIVATE`` are let through."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    where = path.relative_to(REPO) if path.is_relative_to(REPO) else path
+    defined = set(THIRD_PARTY_PRIVATE)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            defined.add(node.name)
+        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+            defined.add(node.attr)
+        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            defined.add(node.id)
+        elif isinstance(node, ast.arg):
+            defined.add(node.arg)
+    return [
+        f"{where}:{node.lineno}: {ast.unparse(node)}"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute) and _is_private(node.attr) and node.attr not in defined
+    ]
+
+
+def private_crossings(roots: Iterable[Path], skip: Iterable[Path] = ()) -> list[str]:
+    """Every private name that crosses a module boundary in the ``.py`` files under ``roots``
+    (folders or files), but those under ``skip``: ``from ours import _x``, ``import ours._x``,
+    ``ours_module._x`` (``_private_crossings``) and ``obj._x`` of a name the file never
+    defines (``_foreign_private_attributes``). The one scanner the checks below call, each
+    with its own roots."""
+    skipped = [Path(s) for s in skip]
+    files = sorted(
+        {
+            path
+            for root in map(Path, roots)
+            for path in ([root] if root.is_file() else root.rglob("*.py"))
+            if not any(path.is_relative_to(s) for s in skipped)
+        }
+    )
+    assert files, f"no source files under {list(roots)}"
+    return [
+        hit
+        for path in files
+        for hit in (*_private_crossings(path), *_foreign_private_attributes(path))
+    ]
+
+
+#: The package but its learning wing (``rl/``: checked with ``agents/`` and ``benchmarks/``
+#: by its own test), and the plugins.
+PACKAGE_ROOTS = (PACKAGE, REPO / "lerobot_env_rx150", REPO / "lerobot_robot_rx150")
+
+
+def test_no_private_name_or_attribute_crosses_a_module_outside_rl() -> None:
+    found = private_crossings(PACKAGE_ROOTS, skip=[PACKAGE / "rl"])
+    assert not found, "private names used across modules:\n" + "\n".join(found)
+
+
+def test_the_private_attribute_check_can_fail(tmp_path: Path) -> None:
+    script = tmp_path / "planted.py"
+    script.write_text(
+        "import argparse\n"
+        "class Env:\n"
+        "    def __init__(self, physics):\n"
+        "        self._own = physics._wp\n"
+        "    def read(self, core):\n"
+        "        return self._own, core._driver, argparse._SubParsersAction, self.__class__\n"
+    )
+    found = private_crossings([script])
+    assert [hit.split(": ", 1)[1] for hit in found] == ["physics._wp", "core._driver"], found
 
 
 def test_the_private_name_check_can_fail(tmp_path: Path) -> None:

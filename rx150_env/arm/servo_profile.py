@@ -305,7 +305,7 @@ class ServoProfile:
         elapsed = np.maximum(t - self._t0, 0.0)
         return time_based_profile(self._q0, self._q1, elapsed, self._T, self._ta)[0]
 
-    def _position_list(self, t: float) -> list[float]:
+    def position_list(self, t: float) -> list[float]:
         """``position(t)`` as a Python list (the simulated driver's per-step path)."""
         if self._shared is not None:  # one group goal: one fraction for every joint
             t0, T, ta = self._shared

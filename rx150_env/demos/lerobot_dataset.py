@@ -711,7 +711,7 @@ def _minari_frames(
     for t in range(n):
         frame = spec.observation(obs_at(t), render=False)
         if spec.cameras:
-            live = spec.observation(_current_obs(env), render=False)
+            live = spec.observation(env.unwrapped.current_observation(), render=False)
             if not np.allclose(live["observation.state"], frame["observation.state"], atol=1e-4):
                 raise ConfigError(
                     f"minari episode with seed {seed}: replaying its actions does not reproduce "
@@ -731,11 +731,6 @@ def _minari_frames(
         )
         frames.append(frame)
     return frames
-
-
-def _current_obs(env: gym.Env) -> Any:
-    u = env.unwrapped
-    return u.task.format_observation(u._obs.copy(), u.obs_layout)
 
 
 def read_rx150_meta(root: str | Path) -> dict[str, Any]:

@@ -24,9 +24,9 @@ from mujoco.batch import Batch, SimulationError
 from numpy.typing import ArrayLike, NDArray
 
 from rx150_env.errors import ConfigError, check_number
-from rx150_env.sim.model import DIVERGENCE_WARNINGS, STATE_LIMIT
+from rx150_env.sim.model import sound_state, warning_counts
 
-__all__ = ["BatchPhysics", "MAX_WORLDS", "DIVERGENCE_WARNINGS", "STATE_LIMIT", "usable_cores"]
+__all__ = ["BatchPhysics", "MAX_WORLDS", "usable_cores"]
 
 #: Largest number of worlds one batch accepts (the RX150's state rows are ~1 kB each).
 MAX_WORLDS = 65536
@@ -139,10 +139,7 @@ class BatchPhysics:
         """(n,) bool for the worlds ``ids`` (None: all): True where the physics is sound (no
         divergence warning since the reset, a finite state, no MuJoCo error in the last step)."""
         rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
-        warned = self._warnings[rows, :, 1][:, DIVERGENCE_WARNINGS].any(axis=1)
-        # NaN fails the comparison too, so one reduction covers both.
-        finite = np.abs(self.qvel[rows]).max(axis=1) < STATE_LIMIT
-        ok = ~warned & finite
+        ok = sound_state(self._warnings[rows, :, 1], self.qvel[rows])  # as RX150Robot.step
         if self.last_error:
             ok[np.isin(self._all[rows], list(self.last_error))] = False
         return ok
@@ -183,8 +180,7 @@ class BatchPhysics:
 
     def warnings(self, world: int) -> dict[str, int]:
         """Nonzero MuJoCo warning counters of one world, by name (for error messages)."""
-        counts = self._warnings[world, :, 1]
-        return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(counts) if n}
+        return warning_counts(self._warnings[world, :, 1])
 
     def expand(self, name: str) -> NDArray:
         """Per-world values of a model field, (N, ...), live: write them to randomise each

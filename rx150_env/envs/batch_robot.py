@@ -34,9 +34,11 @@ from rx150_env.envs.robot import (
     action_targets,
     cartesian_targets,
     finite_targets,
+    write_state,
 )
 from rx150_env.errors import ConfigError, check_choice
 from rx150_env.sim.delay import reset_ctrl_history
+from rx150_env.sim.model import divergence_message
 from rx150_env.sim.randomization import RANDOMIZED_FIELDS, corrupt_readings
 from rx150_env.sim.servos import BatchProfiledServos
 
@@ -249,10 +251,7 @@ class BatchRobot:
 
     def divergence_message(self, world: int) -> str:
         """``info["physics_error"]`` of a diverged world (as ``RX150Env``), before ``recover``."""
-        warnings = self.physics.warnings(world)
-        message = f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})"  # as recover()
-        error = self.physics.last_error.get(world)
-        return message if error is None else f"{message}; MuJoCo error: {error}"
+        return divergence_message(self.physics.warnings(world), self.physics.last_error.get(world))
 
     def recover(self, ids: NDArray[np.intp]) -> None:
         """Put the diverged worlds ``ids`` back at their last sound state, at rest, keeping
@@ -272,13 +271,10 @@ class BatchRobot:
         ``ids`` draw nothing.
         """
         rows: slice | NDArray[np.intp] = slice(None) if ids is None else ids
-        if self.randomizer is None:
-            out[rows, :NUM_ARM_JOINTS] = self.qpos[rows, :NUM_ARM_JOINTS]
-            out[rows, NUM_ARM_JOINTS : 2 * NUM_ARM_JOINTS] = self.qvel[rows, :NUM_ARM_JOINTS]
-        else:
+        q, qd = self.qpos[rows, :NUM_ARM_JOINTS], self.qvel[rows, :NUM_ARM_JOINTS]
+        if self.randomizer is not None:
             # DomainRandomizer.observe_joints over rows: one draw per world, one formula.
-            q = self.qpos[rows, :NUM_ARM_JOINTS].copy()
-            qd = self.qvel[rows, :NUM_ARM_JOINTS].copy()
+            q, qd = q.copy(), qd.copy()
             z = None
             if self._noise:
                 worlds = range(self.num_worlds) if ids is None else ids.tolist()
@@ -287,12 +283,15 @@ class BatchRobot:
                 for row, world in enumerate(worlds):
                     z[row] = rngs[world].standard_normal(2 * NUM_ARM_JOINTS)  # type: ignore[union-attr]
             corrupt_readings(q, qd, self._offset[rows], self.randomizer.recipe, z)
-            out[rows, :NUM_ARM_JOINTS] = q
-            out[rows, NUM_ARM_JOINTS : 2 * NUM_ARM_JOINTS] = qd
             self._q_sensed[rows] = q
             self.ee_sensed[rows] = ee_position_rows(q)
-        out[rows, 10] = self.qpos[rows, self.finger_qpos_adr]
-        out[rows, 11:14] = self.ee_sensed[rows]
+        finger, ee = self.qpos[rows, self.finger_qpos_adr], self.ee_sensed[rows]
+        if ids is None:  # the rows of ``out`` are a view: written in place
+            write_state(out, q, qd, finger, ee)
+        else:  # a fancy index copies: write the worlds' rows, then put them back
+            block = out[ids]
+            write_state(block, q, qd, finger, ee)
+            out[ids] = block
 
     def observe_command(self, out: NDArray, actions: NDArray) -> None:
         """Write every world's ``command_layout`` blocks: the latest actions (and in delta

@@ -22,11 +22,17 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from rx150_env.envs.layout import ObsLayout
-from rx150_env.envs.robot import RX150Robot, validate_actions
+from rx150_env.envs.robot import RX150Robot, reset_actions, validate_actions
 from rx150_env.envs.tasks.base import Task
 from rx150_env.errors import ConfigError, check_keys, check_number
 
-__all__ = ["RX150Env", "DEFAULT_CAMERA_CONFIG", "CAMERA_KEYS", "check_camera_config"]
+__all__ = [
+    "RX150Env",
+    "DEFAULT_CAMERA_CONFIG",
+    "CAMERA_KEYS",
+    "check_camera_config",
+    "observation_blocks",
+]
 
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "distance": 1.1,
@@ -83,6 +89,15 @@ def check_camera_config(config: Any, model: mujoco.MjModel) -> dict[str, Any]:
             count = model.ncam if key == "fixedcamid" else model.nbody
             out[key] = check_number(value, f"{name}[{key!r}]", -1, count - 1, integer=True)
     return out
+
+
+def observation_blocks(obs: NDArray, robot: Any, task: Any) -> tuple[NDArray, NDArray, NDArray]:
+    """The three views of an observation buffer that the robot, the task and the robot again
+    write, ``[state | task blocks | command]``, over its last axis: one world's (size,) buffer
+    or N worlds' (N, size) (``robot``: an ``RX150Robot`` or the single robot of a batch).
+    Written block by block on the hot path through these fixed views."""
+    n_state, n_task = robot.state_layout.size, task.obs_layout.size
+    return obs[..., :n_state], obs[..., n_state : n_state + n_task], obs[..., n_state + n_task :]
 
 
 def check_human_render() -> None:
@@ -216,12 +231,10 @@ class RX150Env(gym.Env):
         self._renderer: Any = None
         self._action = np.zeros(robot.num_actions)
         self._prev_action = np.zeros(robot.num_actions)
-        # One float32 buffer, written block by block through fixed views on the hot path.
         self._obs = np.zeros(self.obs_layout.size, dtype=np.float32)
-        n_state, n_task = robot.state_layout.size, task.obs_layout.size
-        self._obs_state = self._obs[:n_state]
-        self._obs_task = self._obs[n_state : n_state + n_task]
-        self._obs_command = self._obs[n_state + n_task :]
+        self._obs_state, self._obs_task, self._obs_command = observation_blocks(
+            self._obs, robot, task
+        )
 
     # Gymnasium MujocoEnv-compatible attributes.
     @property
@@ -251,6 +264,11 @@ class RX150Env(gym.Env):
         robot.observe_command(self._obs_command, self._action)
         return self.task.format_observation(self._obs, self.obs_layout)
 
+    def current_observation(self) -> Any:
+        """The observation the last ``reset`` or ``step`` returned (a fresh copy), without
+        observing again (no new observation noise is drawn)."""
+        return self.task.format_observation(self._obs, self.obs_layout)
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
@@ -272,15 +290,7 @@ class RX150Env(gym.Env):
         qvel = getattr(self.task, "reset_qvel", None)
         if qvel is not None:  # the task starts the arm moving (reference state initialisation)
             self.robot.set_arm_velocity(qvel)
-        # The "previous action" at reset is the action that holds the start targets: in
-        # absolute mode the normalised targets, in delta and relative mode zero (so the first step's
-        # smoothness term compares like with like).
-        if self.robot.action_mode == "absolute":
-            self._action[:] = self.robot.ctrl_to_action(ctrl)
-        else:
-            self._action[:] = 0.0
-            if self.robot.cartesian is not None:  # the gripper channel is absolute
-                self._action[-1] = self.robot.ctrl_to_action(ctrl)[-1]
+        self._action[:] = reset_actions(self.robot, ctrl)
         self._prev_action[:] = self._action
         obs = self._observation()
         if self.render_mode == "human":
@@ -360,7 +370,6 @@ class RX150Env(gym.Env):
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         # Pickle copies the buffer and its views separately: point the views at the new buffer.
-        n_state, n_task = self.robot.state_layout.size, self.task.obs_layout.size
-        self._obs_state = self._obs[:n_state]
-        self._obs_task = self._obs[n_state : n_state + n_task]
-        self._obs_command = self._obs[n_state + n_task :]
+        self._obs_state, self._obs_task, self._obs_command = observation_blocks(
+            self._obs, self.robot, self.task
+        )

@@ -24,7 +24,13 @@ from rx150_env.envs.layout import ObsLayout
 from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.sim.assets import SCENES, asset_path
 from rx150_env.sim.delay import reset_ctrl_history
-from rx150_env.sim.model import DIVERGENCE_WARNINGS, STATE_LIMIT, as_params, compile_model
+from rx150_env.sim.model import (
+    as_params,
+    compile_model,
+    divergence_message,
+    sound_state,
+    warning_counts,
+)
 from rx150_env.sim.params import ModelParams
 from rx150_env.sim.randomization import (
     DomainRandomizer,
@@ -43,7 +49,9 @@ __all__ = [
     "action_targets",
     "cartesian_targets",
     "finite_targets",
+    "reset_actions",
     "validate_actions",
+    "write_state",
 ]
 
 ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
@@ -63,8 +71,11 @@ ROBOT_STATE_LAYOUT = ObsLayout(
         ("ee_pos", 3, "m", "end-effector (ee_gripper) position, DH FK"),
     ]
 )
-# Its joint blocks, written on every step (prebuilt: no lookup on the hot path).
-_JOINT_POS, _JOINT_VEL = ROBOT_STATE_LAYOUT["joint_pos"], ROBOT_STATE_LAYOUT["joint_vel"]
+# Its blocks over the last axis, written on every step (prebuilt: no lookup on the hot path).
+_JOINT_POS, _JOINT_VEL, _EE_POS = (
+    (..., ROBOT_STATE_LAYOUT[name]) for name in ("joint_pos", "joint_vel", "ee_pos")
+)
+_GRIPPER_POS = (..., ROBOT_STATE_LAYOUT["gripper_pos"].start)  # one entry: a float per world
 _PREV_ACTION = (
     "prev_action",
     NUM_ACTIONS,
@@ -169,6 +180,32 @@ def finite_targets(robot: RX150Robot, ctrl: NDArray) -> NDArray:
     """The targets a recovery keeps: ``ctrl`` where finite, the servo centre elsewhere (one
     world or rows). Actions are validated, so they always are; the guard keeps it so."""
     return np.where(np.isfinite(ctrl), ctrl, robot.ctrl_center)
+
+
+def write_state(out: NDArray, q: Any, qd: Any, finger: Any, ee: Any) -> None:
+    """Write the robot's ``state_layout`` blocks: the one observation writer of one world
+    (``out`` (size,), ``q``/``qd`` (5,), ``finger`` a float, ``ee`` three floats) and of rows
+    (``out`` (n, size), ``q``/``qd`` (n, 5), ``finger`` (n,), ``ee`` (n, 3)). The joint
+    blocks are what the encoders report (the true angles without randomisation) and the
+    end-effector block is their DH position."""
+    out[_JOINT_POS] = q
+    out[_JOINT_VEL] = qd
+    out[_GRIPPER_POS] = finger
+    out[_EE_POS] = ee
+
+
+def reset_actions(robot: RX150Robot, ctrl: NDArray) -> NDArray:
+    """The "previous action" an episode starts with, for the start targets ``ctrl`` of one
+    world (6,) or rows (n, 6): the action that holds them. In absolute mode the normalised
+    targets; in delta and relative mode zero (so that the first step's smoothness term
+    compares like with like); in cartesian mode zero deltas and the absolute gripper channel.
+    """
+    if robot.action_mode == "absolute":
+        return robot.ctrl_to_action(ctrl)
+    out = np.zeros((*np.shape(ctrl)[:-1], robot.num_actions))
+    if robot.cartesian is not None:
+        out[..., -1] = robot.ctrl_to_action(ctrl)[..., -1]
+    return out
 
 
 def _scene_path(scene: str | Path) -> Path:
@@ -404,9 +441,7 @@ class RX150Robot:
             mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         else:
             self.servos.step(self.model, self.data, ctrl, self.frame_skip)
-        warnings = self.data.warning.number
-        # NaN fails the comparison too, so one reduction covers both.
-        if warnings[DIVERGENCE_WARNINGS].any() or not np.abs(self.data.qvel).max() < STATE_LIMIT:
+        if not sound_state(self.data.warning.number, self.data.qvel):
             return False
         self.ee = self.ee_position()
         self._save_good_state()
@@ -420,9 +455,7 @@ class RX150Robot:
 
     def recover(self) -> str:
         """Put back the last finite state, at rest; returns what went wrong (for ``info``)."""
-        warnings = {
-            mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(self.data.warning.number) if n
-        }
+        warnings = warning_counts(self.data.warning.number)
         ctrl = np.array(self.targets)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = self._good_qpos
@@ -431,7 +464,7 @@ class RX150Robot:
         self._start_servos()
         mujoco.mj_forward(self.model, self.data)
         self.ee = self.ee_position()
-        return f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})"
+        return divergence_message(warnings)
 
     def ee_position(self) -> tuple[float, float, float]:
         """DH position of the ee_gripper point from the current joint angles (m).
@@ -450,18 +483,13 @@ class RX150Robot:
         """
         d = self.data
         if self.randomizer is None:
-            out[_JOINT_POS] = d.qpos[:NUM_ARM_JOINTS]
-            out[_JOINT_VEL] = d.qvel[:NUM_ARM_JOINTS]
+            q, qd = d.qpos[:NUM_ARM_JOINTS], d.qvel[:NUM_ARM_JOINTS]
             self.ee_sensed = self.ee
-            self.q_sensed = d.qpos[:NUM_ARM_JOINTS]
         else:
             q, qd = self.randomizer.observe_joints(d.qpos, d.qvel, self._noise_rng)
-            self.q_sensed = q
-            out[_JOINT_POS] = q
-            out[_JOINT_VEL] = qd
             self.ee_sensed = ee_position_single(q)
-        out[10] = d.qpos[self.finger_qpos_adr]
-        out[11:14] = self.ee_sensed
+        self.q_sensed = q
+        write_state(out, q, qd, d.qpos[self.finger_qpos_adr], self.ee_sensed)
 
     def observe_command(self, out: NDArray, action: NDArray) -> None:
         """Write the ``command_layout`` blocks: the latest action (and the targets in delta)."""

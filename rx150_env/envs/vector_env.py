@@ -45,9 +45,9 @@ from numpy.typing import NDArray
 
 from rx150_env.arm.kinematics import NUM_ARM_JOINTS
 from rx150_env.envs.batch_robot import BACKENDS, BatchRobot
-from rx150_env.envs.env import RX150Env
+from rx150_env.envs.env import RX150Env, observation_blocks
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
-from rx150_env.envs.robot import validate_actions
+from rx150_env.envs.robot import reset_actions, validate_actions
 from rx150_env.envs.tasks.batched import make_batch_task
 from rx150_env.envs.tasks.pick_place import RX150PickPlaceEnv
 from rx150_env.envs.tasks.reach import RX150ReachEnv
@@ -155,10 +155,9 @@ class RX150VectorEnv(VectorEnv):
         # [robot state | task blocks | robot command].
         self.obs_layout = single.obs_layout
         self._obs = np.zeros((n, self.obs_layout.size), dtype=np.float32)
-        n_state, n_task = single.robot.state_layout.size, single.task.obs_layout.size
-        self._obs_state = self._obs[:, :n_state]
-        self._obs_task = self._obs[:, n_state : n_state + n_task]
-        self._obs_command = self._obs[:, n_state + n_task :]
+        self._obs_state, self._obs_task, self._obs_command = observation_blocks(
+            self._obs, single.robot, single.task
+        )
         self._goal_keys = None
         if isinstance(self.single_observation_space, spaces.Dict):  # goal-conditioned tasks
             names = single.task.goal_layout.names
@@ -272,13 +271,7 @@ class RX150VectorEnv(VectorEnv):
         if qvel is not None:  # reference state initialisation: the arm starts moving
             self.robot.qvel[ids, :NUM_ARM_JOINTS] = qvel
         self.task.after_reset(ids)
-        # The "previous action" at reset holds the start targets (see RX150Env.reset).
-        if self.robot.action_mode == "absolute":
-            self._action[ids] = self.robot.ctrl_to_action(ctrl)
-        else:
-            self._action[ids] = 0.0
-            if self.robot.cartesian is not None:  # the gripper channel is absolute
-                self._action[ids, -1] = self.robot.ctrl_to_action(ctrl)[:, -1]
+        self._action[ids] = reset_actions(self.robot, ctrl)  # as RX150Env.reset
         self._prev_action[ids] = self._action[ids]
         self._elapsed[ids] = 0
         return infos
@@ -342,8 +335,7 @@ class RX150VectorEnv(VectorEnv):
         physics = self.robot.physics
         if self.backend == "mujoco":
             return {k: torch.from_numpy(getattr(physics, k)) for k in ("qpos", "qvel", "ctrl")}
-        wp = physics._wp
-        return {k: wp.to_torch(v) for k, v in physics.device_state().items()}
+        return physics.device_tensors()
 
     def _step_worlds(
         self,

@@ -39,9 +39,10 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rx150_env.envs.batch_physics import MAX_WORLDS, STATE_LIMIT, world_ids
+from rx150_env.envs.batch_physics import MAX_WORLDS, world_ids
 from rx150_env.envs.warp_setup import import_warp
 from rx150_env.errors import ConfigError, check_number
+from rx150_env.sim.model import STATE_LIMIT
 
 __all__ = ["WarpPhysics", "batched_model_fields"]
 
@@ -389,6 +390,11 @@ class WarpPhysics:
             "xpos": d.xpos,
             "sensordata": d.sensordata,
         }
+
+    def device_tensors(self) -> dict[str, Any]:
+        """``device_state`` as torch tensors on the device, without copies
+        (``warp.to_torch``)."""
+        return {k: self._wp.to_torch(v) for k, v in self.device_state().items()}
 
     @property
     def batch(self) -> Any:

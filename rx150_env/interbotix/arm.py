@@ -23,7 +23,7 @@ from rx150_env.arm.pose_ik import IK_METHODS, closed_form_ik, fk, mr_ik, wrap_th
 from rx150_env.errors import ConfigError, check_choice
 from rx150_env.interbotix import angle_manipulation as ang
 from rx150_env.interbotix import mr_descriptions as mrd
-from rx150_env.interbotix.core import InterbotixRobotXSCore
+from rx150_env.interbotix.core import InterbotixRobotXSCore, driver_of, generation_of
 from rx150_env.interbotix.gripper import InterbotixGripperXSInterface
 from rx150_env.interbotix.sim import ros_standins as ros
 from rx150_env.interbotix.sim.session import api_call, note
@@ -145,7 +145,7 @@ class InterbotixArmXSInterface:
         self.core = core
         self._sim = core._sim
         self._robot_name = core.robot_name
-        self._generation = core._generation
+        self._generation = generation_of(core)
         self.robot_model = robot_model
         self.group_name = group_name
         self.iterative_update_fk = iterative_update_fk
@@ -186,7 +186,7 @@ class InterbotixArmXSInterface:
     def _warn_unapplied_times(self, moving_time: float, accel_time: float) -> None:
         """Warn once when the ROS 2 constructor's times differ from what the servos hold
         (API.md §4: the real constructor caches them, so they are never written)."""
-        drv = self.core._driver
+        drv = driver_of(self.core)
         held = [
             drv.get_registers("group", self.group_name, reg)[0] / 1000.0
             for reg in ("Profile_Velocity", "Profile_Acceleration")
@@ -353,12 +353,12 @@ class InterbotixArmXSInterface:
                 )
         if moving_time is not None and moving_time != self.moving_time:
             self.moving_time = moving_time
-            self.core._driver.set_registers(
+            driver_of(self.core).set_registers(
                 "group", self.group_name, "Profile_Velocity", int(moving_time * 1000)
             )
         if accel_time is not None and accel_time != self.accel_time:
             self.accel_time = accel_time
-            self.core._driver.set_registers(
+            driver_of(self.core).set_registers(
                 "group", self.group_name, "Profile_Acceleration", int(accel_time * 1000)
             )
 

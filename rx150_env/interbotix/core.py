@@ -17,7 +17,7 @@ from rx150_env.errors import ConfigError
 from rx150_env.interbotix.sim import ros_standins as ros
 from rx150_env.interbotix.sim.session import api_call, current_session, note
 
-__all__ = ["InterbotixRobotXSCore"]
+__all__ = ["InterbotixRobotXSCore", "driver_of", "generation_of"]
 
 
 class _Publisher:
@@ -234,3 +234,15 @@ class InterbotixRobotXSCore:
         js = self.joint_states
         i = self.js_index_map[name]
         return {"position": js.position[i], "velocity": js.velocity[i], "effort": js.effort[i]}
+
+
+def driver_of(core: InterbotixRobotXSCore) -> Any:
+    """The ``xs_sdk`` driver behind ``core`` (simulated, or the real bus), for the mirror's own
+    arm and gripper classes: the real core keeps it private, so the mirrored class keeps no
+    public name for it either."""
+    return core._driver
+
+
+def generation_of(core: InterbotixRobotXSCore) -> str:
+    """Which generation's API ``core`` mirrors: ``"ros1"`` or ``"ros2"``."""
+    return core._generation

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from rx150_env.interbotix.core import InterbotixRobotXSCore
+from rx150_env.interbotix.core import InterbotixRobotXSCore, generation_of
 from rx150_env.interbotix.sim import ros_standins as ros
 from rx150_env.interbotix.sim.session import api_call, note
 
@@ -59,7 +59,7 @@ class InterbotixGripperXSInterface:
                 "Please set the gripper's 'operating mode' to 'pwm' or 'current'."
             )
         self.tmr_gripper_state = core.get_node().create_timer(0.02, self.gripper_state)
-        if core._generation == "ros2":
+        if generation_of(core) == "ros2":
             core.get_clock().sleep_for(ros.Duration(seconds=0.5))
         core.get_logger().info(
             f"\n\tGripper Name: {self.gripper_name}\n\tGripper Pressure: "

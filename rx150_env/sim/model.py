@@ -23,6 +23,9 @@ __all__ = [
     "SCENES",
     "DIVERGENCE_WARNINGS",
     "STATE_LIMIT",
+    "sound_state",
+    "warning_counts",
+    "divergence_message",
 ]
 
 #: MuJoCo warnings that mean a state can no longer be trusted: the divergence check of the
@@ -37,6 +40,31 @@ DIVERGENCE_WARNINGS = np.array(
 )
 #: |qvel| beyond this (rad/s) is divergence even if MuJoCo has not noticed.
 STATE_LIMIT = 1e6
+
+
+def sound_state(counts: np.ndarray, qvel: np.ndarray) -> Any:
+    """The divergence check of the single env and the batched physics, one formula: True
+    where no divergence warning was counted and every ``|qvel|`` is below ``STATE_LIMIT``
+    (NaN fails the comparison too, so one reduction covers both).
+
+    One world: ``counts`` is ``MjData.warning.number`` (mjNWARNING,) and ``qvel`` (nv,), and
+    the answer a NumPy bool; rows: (n, mjNWARNING) and (n, nv), and an (n,) bool array.
+    """
+    warned = counts[..., DIVERGENCE_WARNINGS].any(axis=-1)
+    return ~warned & (np.abs(qvel).max(axis=-1) < STATE_LIMIT)
+
+
+def warning_counts(counts: Any) -> dict[str, int]:
+    """The nonzero MuJoCo warning counters of one world (``MjData.warning.number``), by name."""
+    return {mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(counts) if n}
+
+
+def divergence_message(warnings: Mapping[str, int], error: str | None = None) -> str:
+    """``info["physics_error"]`` of a world whose physics diverged (one world or one of many):
+    its warning counters by name (none: the state went non-finite or huge) and MuJoCo's own
+    error, where the step raised one."""
+    message = f"MuJoCo diverged (warnings: {dict(warnings) or 'non-finite state'})"
+    return message if error is None else f"{message}; MuJoCo error: {error}"
 
 
 def _as_params(params: ModelParams | Mapping[str, Any] | str | Path) -> ModelParams:

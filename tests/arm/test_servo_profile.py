@@ -144,7 +144,7 @@ def test_per_step_path_matches_the_vectorised_formula(moves, dt_after) -> None:
         for j in range(3)
     ]
     np.testing.assert_allclose(p.position(t_eval), ref, atol=1e-12)
-    np.testing.assert_allclose(p._position_list(t_eval), ref, atol=1e-12)
+    np.testing.assert_allclose(p.position_list(t_eval), ref, atol=1e-12)
     # The block evaluation replay uses, at times before, during and after the last goals.
     grid = np.linspace(0.0, t_eval, 7)
     np.testing.assert_allclose(p.positions(grid), [p.position(x) for x in grid], atol=1e-12)

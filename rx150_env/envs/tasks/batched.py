@@ -33,17 +33,19 @@ from rx150_env.envs.tasks.pick_place import (
     PICK_PLACE_TASK_LAYOUT,
     PickPlaceTask,
     distance_reward,
+    write_pick_place_blocks,
 )
-from rx150_env.envs.tasks.reach import ReachTask, reach_reward
+from rx150_env.envs.tasks.reach import ReachTask, reach_reward, write_reach_blocks
 from rx150_env.envs.tasks.waypoints import (
     LIMIT_MARGIN,
     WaypointsTask,
+    episode_end_info,
     limit_penetration,
     tracking_distance,
     tracking_terminated,
     waypoints_reward_terms,
+    write_waypoints_blocks,
 )
-from rx150_env.missions.scoring import score_episode
 
 __all__ = [
     "BatchTask",
@@ -135,14 +137,10 @@ class BatchReachTask(BatchTask):
             self.robot.relative_base[world] = self.robot.single.relative_base
 
     def observe(self, out: NDArray[np.float32]) -> None:
-        out[:, 0:3] = self.target
-        out[:, 3:6] = self.target - self.robot.ee_sensed
-        if self.azimuth is not None:
-            out[:, 6] = self.azimuth
-        if self.q_target is not None:
-            j = self.task.target_joint_at
-            out[:, j : j + 5] = self.q_target
-            out[:, j + 5 : j + 10] = self.q_target - self.robot.q_sensed
+        r = self.robot
+        write_reach_blocks(
+            self.task, out, self.target, r.ee_sensed, self.azimuth, self.q_target, r.q_sensed
+        )
 
     def achieved_goal(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         # The true end effector, as ReachTask (the ee_pos block is the sensed one).
@@ -269,29 +267,29 @@ class BatchWaypointsTask(BatchTask):
         return np.where(self._moving[ids, None], self._qvel0[ids], 0.0)
 
     def observe(self, out: NDArray[np.float32]) -> None:
-        ee = self.robot.ee_sensed  # relative to what is sensed, as WaypointsTask
+        # Each world's rows of the single task's per-step tables, gathered from its plan
+        # (the tables themselves, five points per step, would cost every random-mission
+        # world five times its plan's memory).
         slot = self.plan_of
         k = np.minimum(self.k, self.num_steps[slot])
         ref = self.ref_pos[slot, k]
-        out[:, 0:3] = ref
-        out[:, 3:6] = self.ref_vel[slot, k]
-        out[:, 6:9] = ref - ee
-        for j, s in enumerate(self._lookahead):
-            out[:, 9 + 3 * j : 12 + 3 * j] = self.ref_pos[slot, k + s] - ee
+        ref_abs = np.concatenate([ref, self.ref_vel[slot, k]], axis=1)
+        look = self._lookahead
         # Next waypoint: the first whose time is after t (searchsorted, side="right"), capped.
         t_k = k * self.task.dt
         nxt = np.minimum((self.wp_times[slot] <= t_k[:, None]).sum(axis=1), self.num_wp[slot] - 1)
-        out[:, 18:21] = self.wp[slot, nxt] - ee
-        out[:, 21] = t_k / self.duration[slot]
+        points = np.stack(
+            [ref, *(self.ref_pos[slot, k + s] for s in look), self.wp[slot, nxt]], axis=1
+        )
+        joint = None
         if self.task.joint_reference:
-            q = self.robot.q_sensed
-            qr = self.q_ref[slot, k]
-            out[:, 22:27] = qr
-            out[:, 27:32] = self.qd_ref[slot, k]
-            out[:, 32:37] = qr - q
-            out[:, 37:42] = self.q_ref[slot, k + 1] - q
-            for j, s in enumerate(self._lookahead):
-                out[:, 42 + 5 * j : 47 + 5 * j] = self.q_ref[slot, k + s] - q
+            q_ref = self.q_ref
+            q_look = np.stack([q_ref[slot, k + s] for s in look], axis=1)
+            qr = q_ref[slot, k]
+            joint = (qr, self.qd_ref[slot, k], q_ref[slot, k + 1], q_look, self.robot.q_sensed)
+        # Relative to what is sensed, as WaypointsTask.
+        ee = self.robot.ee_sensed[:, None, :]
+        write_waypoints_blocks(out, ref_abs, points, t_k / self.duration[slot], ee, joint)
 
     def evaluate(
         self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray
@@ -336,27 +334,11 @@ class BatchWaypointsTask(BatchTask):
 
     def _final(self, world: int, k: int, terminated: bool) -> dict[str, Any]:
         """The single task's episode-end info (early termination, RSI start, or a score)."""
-        if terminated:
-            out: dict[str, Any] = {"is_success": False, "early_termination": True}
-            if self.task.termination_penalty > 0.0:
-                out["reward_termination"] = -self.task.termination_penalty
-            return out
-        if self.k0[world] > 0:
-            return {"is_success": False}
-        return self._score(world, k)
-
-    def _score(self, world: int, k: int) -> dict[str, Any]:
-        """The single task's episode-end info for world ``world`` after ``k`` steps."""
-        t = self.task
-        slot = self.plan_of[world]
-        score = score_episode(
-            times=np.arange(k + 1) * t.dt,
-            joints=self.joint_log[world, : k + 1],
-            mission=self.missions[slot],
-            tolerance_m=t.waypoint_tolerance,
-            window=t.config.score_window,
+        mission = self.missions[self.plan_of[world]]
+        started_along = bool(self.k0[world] > 0)
+        return episode_end_info(
+            self.task, terminated, started_along, k, self.joint_log[world], mission
         )
-        return {"episode_score": score.to_dict(), "is_success": score.success}
 
 
 class BatchPickPlaceTask(BatchTask):
@@ -369,9 +351,7 @@ class BatchPickPlaceTask(BatchTask):
         self.target32 = np.zeros((self.num_worlds, 3), dtype=np.float32)
         self._qadr, self._vadr = task.object_qpos_adr, task.object_dof_adr
         self._mocap = task.target_mocap
-        L = PICK_PLACE_TASK_LAYOUT
-        self._blocks = [L[name] for name in L.names]
-        self._object = L["object_pos"]
+        self._object = PICK_PLACE_TASK_LAYOUT["object_pos"]
 
     def _store_world(self, world: int) -> None:
         self.target[world] = self.task.target
@@ -384,16 +364,8 @@ class BatchPickPlaceTask(BatchTask):
             mocap[ids, self._mocap] = self.target[ids]
 
     def observe(self, out: NDArray[np.float32]) -> None:
-        # qpos/qvel, not xpos, as PickPlaceTask.observe (and in its block order).
-        q, v = self.robot.qpos, self.robot.qvel
-        a, b = self._qadr, self._vadr
-        pos, quat, linvel, angvel, minus_ee, target = self._blocks
-        out[:, pos] = q[:, a : a + 3]
-        out[:, quat] = q[:, a + 3 : a + 7]
-        out[:, linvel] = v[:, b : b + 3]
-        out[:, angvel] = v[:, b + 3 : b + 6]
-        out[:, minus_ee] = q[:, a : a + 3] - self.robot.ee
-        out[:, target] = self.target
+        r = self.robot
+        write_pick_place_blocks(out, r.qpos, r.qvel, self._qadr, self._vadr, r.ee, self.target)
 
     def achieved_goal(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         return obs[:, self._object].copy()

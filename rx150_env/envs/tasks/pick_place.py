@@ -32,6 +32,7 @@ __all__ = [
     "PICK_PLACE_FRAME_SKIP",
     "PICK_PLACE_CAMERA",
     "PICK_PLACE_MAX_EPISODE_STEPS",
+    "write_pick_place_blocks",
 ]
 
 #: The task's own observation blocks (the robot's state blocks come first, prev_action last).
@@ -58,6 +59,26 @@ PICK_PLACE_CAMERA: dict[str, Any] = {
     "lookat": np.array([0.15, 0.0, 0.05]),
 }
 _MAX_WEIGHT = 1e6
+# The task's blocks over the last axis (prebuilt: no lookup on the hot path).
+_OBJECT_POS, _OBJECT_QUAT, _OBJECT_LINVEL, _OBJECT_ANGVEL, _OBJECT_MINUS_EE, _TARGET_POS = (
+    (..., PICK_PLACE_TASK_LAYOUT[name]) for name in PICK_PLACE_TASK_LAYOUT.names
+)
+
+
+def write_pick_place_blocks(
+    out: NDArray, qpos: NDArray, qvel: NDArray, qadr: int, vadr: int, ee: Any, target: NDArray
+) -> None:
+    """Write the task's observation blocks for one world (``out`` (size,), ``qpos`` (nq,),
+    ``qvel`` (nv,), ``ee`` three floats, ``target`` (3,)) or rows ((n, size), (n, nq), (n, nv),
+    (n, 3), (n, 3)); ``qadr``/``vadr``: the cube's free joint in qpos/qvel. The cube is read
+    from qpos/qvel, not xpos: after mj_step, body positions are those of the step's start."""
+    a, v = qadr, vadr
+    out[_OBJECT_POS] = qpos[..., a : a + 3]
+    out[_OBJECT_QUAT] = qpos[..., a + 3 : a + 7]
+    out[_OBJECT_LINVEL] = qvel[..., v : v + 3]
+    out[_OBJECT_ANGVEL] = qvel[..., v + 3 : v + 6]
+    out[_OBJECT_MINUS_EE] = qpos[..., a : a + 3] - ee
+    out[_TARGET_POS] = target
 
 
 def distance_reward(dist: NDArray, reward_type: str, threshold: float) -> NDArray:
@@ -165,16 +186,8 @@ class PickPlaceTask(Task):
         return qpos, np.append(qpos[:NUM_ARM_JOINTS], GRIPPER_HOME)
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
-        # qpos/qvel, not xpos: after mj_step, body positions are those of the step's start.
         d = robot.data
-        a, v = self._qadr, self._vadr
-        L = PICK_PLACE_TASK_LAYOUT
-        out[L["object_pos"]] = d.qpos[a : a + 3]
-        out[L["object_quat"]] = d.qpos[a + 3 : a + 7]
-        out[L["object_linvel"]] = d.qvel[v : v + 3]
-        out[L["object_angvel"]] = d.qvel[v + 3 : v + 6]
-        out[L["object_minus_ee"]] = d.qpos[a : a + 3] - np.asarray(robot.ee)
-        out[L["target_pos"]] = self.target
+        write_pick_place_blocks(out, d.qpos, d.qvel, self._qadr, self._vadr, robot.ee, self.target)
 
     @property
     def target32(self) -> NDArray:

@@ -37,6 +37,7 @@ __all__ = [
     "TARGET_JOINT_LAYOUT",
     "reach_reward",
     "reach_distance_reward",
+    "write_reach_blocks",
 ]
 
 #: The task's own observation blocks.
@@ -173,6 +174,33 @@ def reach_reward(task: ReachTask, dist: Any, da: NDArray, ops: Ops) -> tuple[Any
     return reward_distance + smooth, info
 
 
+def write_reach_blocks(
+    task: ReachTask,
+    out: NDArray,
+    target: NDArray,
+    ee_sensed: Any,
+    azimuth: Any,
+    q_target: NDArray | None,
+    q_sensed: NDArray,
+) -> None:
+    """Write the task's observation blocks for one world (``out`` (size,), ``target`` (3,),
+    ``ee_sensed`` three floats, ``azimuth`` a float, ``q_target`` and ``q_sensed`` (5,)) or
+    rows (``out`` (n, size), (n, 3), (n, 3), (n,), (n, 5), (n, 5)): what the policy can know,
+    the target relative to the end effector it senses."""
+    out[..., 0:3] = target
+    out[..., 3:6] = target - ee_sensed
+    if task.target_azimuth:
+        # The waist angle that faces the target, as an input: the absolute waist action is
+        # then a linear function of it, where from the Cartesian target alone the policy
+        # must learn a jump of ~300 degrees across the empty wedge behind the arm (targets
+        # lie within +-150 degrees). What it buys is measured in the README (PPO, Reach).
+        out[..., 6] = azimuth
+    if task.target_joint:
+        j = task.target_joint_at
+        out[..., j : j + NUM_ARM_JOINTS] = q_target
+        out[..., j + NUM_ARM_JOINTS : j + 2 * NUM_ARM_JOINTS] = q_target - q_sensed
+
+
 class ReachTask(Task):
     """Reach a target; see ``RX150ReachEnv``.
 
@@ -258,19 +286,9 @@ class ReachTask(Task):
         return qpos, np.append(qpos[:NUM_ARM_JOINTS], GRIPPER_HOME)
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
-        # What the policy can know: the target relative to the end effector it senses.
-        out[0:3] = self.target
-        out[3:6] = self.target - robot.ee_sensed
-        if self.target_azimuth:
-            # The waist angle that faces the target, as an input: the absolute waist action is
-            # then a linear function of it, where from the Cartesian target alone the policy
-            # must learn a jump of ~300 degrees across the empty wedge behind the arm (targets
-            # lie within +-150 degrees). What it buys is measured in the README (PPO, Reach).
-            out[6] = self.azimuth
-        if self.target_joint:
-            j = self.target_joint_at
-            out[j : j + 5] = self.q_target
-            out[j + 5 : j + 10] = self.q_target - robot.q_sensed
+        write_reach_blocks(
+            self, out, self.target, robot.ee_sensed, self.azimuth, self.q_target, robot.q_sensed
+        )
         # HER recomputes rewards from the achieved goal, so it is the true end effector (the
         # reward's), which only differs from the sensed one under randomisation.
         self._achieved = np.asarray(robot.ee, dtype=np.float32)

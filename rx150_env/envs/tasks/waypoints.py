@@ -22,7 +22,6 @@ from rx150_env.missions.mission import MISSION_NAMES, Mission, load_mission, ran
 from rx150_env.missions.scoring import (
     SCORE_WINDOWS,
     WAYPOINT_TOLERANCE_M,
-    EpisodeScore,
     score_episode,
 )
 
@@ -39,6 +38,8 @@ __all__ = [
     "limit_penetration",
     "waypoints_reward_terms",
     "tracking_terminated",
+    "episode_end_info",
+    "write_waypoints_blocks",
 ]
 
 #: The task's own observation blocks (t is the time since the mission started).
@@ -180,6 +181,71 @@ def tracking_terminated(task: WaypointsTask, dist: Any) -> Any:
     return (task.termination_error > 0.0) & (dist > task.termination_error)
 
 
+def episode_end_info(
+    task: WaypointsTask,
+    terminated: bool,
+    started_along: bool,
+    k: int,
+    joints: NDArray,
+    mission: Mission,
+) -> dict[str, Any]:
+    """The infos of the step that ends an episode, for one world (the single env and each
+    world of the batch that ended): early termination (no score), a start along the path
+    (reference state initialisation: no whole-mission score), or the episode score of the
+    ``k + 1`` logged joint rows ``joints`` against ``mission``."""
+    if terminated:
+        out: dict[str, Any] = {"is_success": False, "early_termination": True}
+        if task.termination_penalty > 0.0:
+            out["reward_termination"] = -task.termination_penalty
+        return out
+    if started_along:
+        return {"is_success": False}
+    score = score_episode(
+        np.arange(k + 1) * task.dt,
+        joints[: k + 1],
+        mission,
+        task.waypoint_tolerance,
+        window=task.config.score_window,
+    )
+    return {"episode_score": score.to_dict(), "is_success": score.success}
+
+
+def write_waypoints_blocks(
+    out: NDArray,
+    ref_abs: NDArray,
+    points: NDArray,
+    phase: Any,
+    ee: Any,
+    joint: tuple[NDArray, NDArray, NDArray, NDArray, NDArray] | None = None,
+) -> None:
+    """Write the task's observation blocks for one world (``out`` (size,)) or rows (``out``
+    (n, size)), from each world's reference at its step (gathered by the caller: the single
+    task from its per-step tables, the batch from each world's plan).
+
+    Args:
+        out: The task's blocks of the observation.
+        ref_abs: (..., 6) the reference position and velocity.
+        points: (..., 5, 3) the reference, its three lookaheads and the next waypoint, each
+            observed minus the sensed end effector.
+        phase: The mission phase (a float, or (n,)).
+        ee: The sensed end effector, broadcastable against ``points``: three floats for one
+            world, (n, 1, 3) for rows.
+        joint: With ``joint_reference``: the IK reference (..., 5), its velocity (..., 5),
+            the next step's (..., 5), the three lookaheads (..., 3, 5) and the sensed joint
+            angles (..., 5); None without.
+    """
+    out[..., 0:6] = ref_abs
+    out[..., 6:21] = (points - ee).reshape(*points.shape[:-2], 15)
+    out[..., 21] = phase
+    if joint is not None:
+        q_ref, qd_ref, q_next, q_look, q = joint
+        out[..., 22:27] = q_ref
+        out[..., 27:32] = qd_ref
+        out[..., 32:37] = q_ref - q
+        out[..., 37:42] = q_next - q
+        out[..., 42:57] = (q_look - q[..., None, :]).reshape(*q_look.shape[:-2], 15)
+
+
 class WaypointsTask(Task):
     """Track ``mission.reference(t)`` with the ee_gripper point; see ``RX150WaypointsEnv``.
 
@@ -241,7 +307,6 @@ class WaypointsTask(Task):
         self.reset_qvel: NDArray | None = None
         self.k0 = 0
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
-        self.score: EpisodeScore | None = None
 
     def set_termination_error(self, value: float) -> None:
         """Change the early-termination bound (m; 0 for none) from the next step on."""
@@ -335,7 +400,6 @@ class WaypointsTask(Task):
         self._margin_low = (robot.joint_low + LIMIT_MARGIN).tolist()
         self._margin_high = (robot.joint_high - LIMIT_MARGIN).tolist()
         self.k = 0
-        self.score = None
         self.reset_qvel = None
         # Reference state initialisation: drawn only when enabled (the default draws nothing
         # more, so the random stream is unchanged).
@@ -368,16 +432,14 @@ class WaypointsTask(Task):
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
         k = min(self.k, self.num_steps)
-        out[0:6] = self._obs_abs[k]
-        out[6:21] = (self._obs_rel[k] - robot.ee_sensed).ravel()  # relative to what is sensed
-        out[21] = self._phase[k]
+        joint = None
         if self.joint_reference:
-            q = robot.q_sensed
-            out[22:27] = self.q_ref[k]
-            out[27:32] = self.qd_ref[k]
-            out[32:37] = self.q_ref[k] - q
-            out[37:42] = self.q_ref[k + 1] - q
-            out[42:57] = (self._q_look[k] - q).ravel()
+            q_ref = self.q_ref
+            joint = (q_ref[k], self.qd_ref[k], q_ref[k + 1], self._q_look[k], robot.q_sensed)
+        # Relative to what is sensed.
+        write_waypoints_blocks(
+            out, self._obs_abs[k], self._obs_rel[k], self._phase[k], robot.ee_sensed, joint
+        )
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
         if self.k >= self.num_steps:
@@ -406,21 +468,10 @@ class WaypointsTask(Task):
         info: dict[str, Any] = {"tracking_error": dist, "time": k * self.dt, **terms}
         if self._relative:
             self._set_base(robot)
-        if terminated:
-            info["is_success"] = False
-            info["early_termination"] = True
-        elif truncated and self.k0 > 0:  # started along the path: no whole-mission score
-            info["is_success"] = False
-        elif truncated:
-            self.score = score_episode(
-                self.times[: k + 1],
-                self.joint_log[: k + 1],
-                self.mission,
-                self.waypoint_tolerance,
-                window=self.config.score_window,
+        if terminated or truncated:
+            info.update(
+                episode_end_info(self, terminated, self.k0 > 0, k, self.joint_log, self.mission)
             )
-            info["episode_score"] = self.score.to_dict()
-            info["is_success"] = self.score.success
         return reward, terminated, truncated, info
 
     def reset_info(self, robot: RX150Robot) -> dict[str, Any]:

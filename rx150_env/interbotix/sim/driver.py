@@ -320,7 +320,7 @@ class SimulatedXSDriver:
                 self._capped_steps(k0, n)
             elif prof.size and k0 * dt < profile.end_time:
                 if full:  # the common case: plain lists into a slice, no numpy per step
-                    position = profile._position_list
+                    position = profile.position_list
                     for k in range(k0, k0 + n):
                         ctrl[:NUM_ARM_JOINTS] = position(k * dt)
                         step(m, d)
