@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ __all__ = [
     "CAMERA_KEYS",
     "check_camera_config",
     "observation_blocks",
+    "draw_episode",
 ]
 
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
@@ -98,6 +100,26 @@ def observation_blocks(obs: NDArray, robot: Any, task: Any) -> tuple[NDArray, ND
     Written block by block on the hot path through these fixed views."""
     n_state, n_task = robot.state_layout.size, task.obs_layout.size
     return obs[..., :n_state], obs[..., n_state : n_state + n_task], obs[..., n_state + n_task :]
+
+
+def draw_episode(
+    task: Task,
+    robot: RX150Robot,
+    rng: np.random.Generator,
+    options: dict[str, Any],
+    randomize: Callable[[np.random.Generator], dict[str, Any]] | None,
+) -> tuple[NDArray, NDArray, dict[str, Any] | None]:
+    """A world's new episode, drawn from its generator in the one order the single env and
+    every world of the batch keep: the task's draws (goal, mission, start pose:
+    ``task.reset``), then the randomisation's (``randomize``, None without a recipe), so the
+    same seed gives the same targets and missions with and without randomisation, and
+    ``randomize=None`` draws nothing (the stream is unchanged).
+
+    Returns the start ``(qpos, ctrl)`` and the randomisation drawn (for
+    ``info["randomization"]``), or None.
+    """
+    qpos, ctrl = task.reset(robot, rng, options)
+    return qpos, ctrl, None if randomize is None else randomize(rng)
 
 
 def check_human_render() -> None:
@@ -278,14 +300,9 @@ class RX150Env(gym.Env):
         elif not isinstance(options, dict):
             raise ConfigError(f"reset options must be None or a dict; got {options!r}")
         check_keys(options, self.task.reset_options, "reset options")
-        qpos, ctrl = self.task.reset(self.robot, self.np_random, dict(options))
-        # Drawn after the task's draws: the same seed gives the same targets and missions with
-        # and without randomisation (and randomize=None draws nothing: the stream is unchanged).
-        drawn = (
-            self.robot.randomize_episode(self.np_random)
-            if self.robot.randomizer is not None
-            else None
-        )
+        robot = self.robot
+        randomize = robot.randomize_episode if robot.randomizer is not None else None
+        qpos, ctrl, drawn = draw_episode(self.task, robot, self.np_random, dict(options), randomize)
         self.robot.reset(qpos, ctrl)
         qvel = getattr(self.task, "reset_qvel", None)
         if qvel is not None:  # the task starts the arm moving (reference state initialisation)

@@ -34,6 +34,7 @@ torch tensors on the physics device (see ``RX150VectorEnv``).
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -259,12 +260,12 @@ class RX150VectorEnv(VectorEnv):
         nq, nu = self.robot.qpos.shape[1], self.robot.ctrl.shape[1]
         qpos, ctrl = np.empty((len(ids), nq)), np.empty((len(ids), nu))
         infos = []
-        randomize = self.robot.randomizer is not None
+        randomized = self.robot.randomizer is not None
         for row, world in enumerate(ids.tolist()):
-            rng = self._rngs[world]
-            qpos[row], ctrl[row], info = self.task.reset_world(world, rng, self._options)
-            if randomize:  # after the task's draws, as RX150Env.reset
-                info["randomization"] = self.robot.randomize_world(world, rng)
+            randomize = partial(self.robot.randomize_world, world) if randomized else None
+            qpos[row], ctrl[row], info = self.task.reset_world(
+                world, self._rngs[world], self._options, randomize
+            )
             infos.append(info)
         self.robot.reset(ids, qpos, ctrl)
         qvel = self.task.reset_velocities(ids)

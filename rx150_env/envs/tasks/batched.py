@@ -20,6 +20,7 @@ Gymnasium's vector-info dicts by ``RX150VectorEnv``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -27,6 +28,7 @@ from numpy.typing import NDArray
 
 from rx150_env.arm.kinematics import NUM_ARM_JOINTS
 from rx150_env.envs.batch_robot import BatchRobot
+from rx150_env.envs.env import draw_episode
 from rx150_env.envs.robot import RX150Robot
 from rx150_env.envs.tasks.base import ROWS, goal_distance
 from rx150_env.envs.tasks.pick_place import (
@@ -68,15 +70,22 @@ class BatchTask:
         self.num_worlds = robot.num_worlds
 
     def reset_world(
-        self, world: int, rng: np.random.Generator, options: dict[str, Any]
+        self,
+        world: int,
+        rng: np.random.Generator,
+        options: dict[str, Any],
+        randomize: Callable[[np.random.Generator], dict[str, Any]] | None = None,
     ) -> tuple[NDArray, NDArray, dict[str, Any]]:
         """Draw world ``world``'s new episode with its generator (and the reset ``options``,
-        already checked): ``(qpos, ctrl, reset info)``."""
+        already checked), in the single env's order (``draw_episode``; ``randomize`` draws
+        the world's randomisation): ``(qpos, ctrl, reset info)``."""
         single: RX150Robot = self.robot.single
-        qpos, ctrl = self.task.reset(single, rng, dict(options))
+        qpos, ctrl, drawn = draw_episode(self.task, single, rng, dict(options), randomize)
         # The single env's reset info reads the end effector of the reset state from qpos.
         single.data.qpos[:] = qpos
         info = self.task.reset_info(single)
+        if drawn is not None:
+            info["randomization"] = drawn
         self._store_world(world)
         return qpos, ctrl, info
 
