@@ -48,8 +48,11 @@ def sound_state(counts: np.ndarray, qvel: np.ndarray) -> Any:
     (NaN fails the comparison too, so one reduction covers both).
 
     One world: ``counts`` is ``MjData.warning.number`` (mjNWARNING,) and ``qvel`` (nv,), and
-    the answer a NumPy bool; rows: (n, mjNWARNING) and (n, nv), and an (n,) bool array.
+    the answer a bool; rows: (n, mjNWARNING) and (n, nv), and an (n,) bool array.
     """
+    if qvel.ndim == 1:  # one world, on the hot path: Python's short circuit, no array algebra
+        warned = counts.any() and counts[DIVERGENCE_WARNINGS].any()
+        return not warned and np.abs(qvel).max() < STATE_LIMIT
     warned = counts[..., DIVERGENCE_WARNINGS].any(axis=-1)
     return ~warned & (np.abs(qvel).max(axis=-1) < STATE_LIMIT)
 

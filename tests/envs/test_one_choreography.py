@@ -122,12 +122,13 @@ def test_the_waypoints_writer_gives_each_row_what_one_world_gets(
         layout = layout + JOINT_REFERENCE_LAYOUT
     joint = (q_ref, qd_ref, q_next, q_look, q) if joint_reference else None
     many = np.zeros((N, layout.size), np.float32)
-    write_waypoints_blocks(many, ref_abs, points, phase, ee[:, None, :], joint)
+    flat = points.reshape(N, 15)
+    write_waypoints_blocks(many, ref_abs, flat, phase, np.tile(ee, 5), joint)
     for i in range(N):
         one = np.zeros(layout.size, np.float32)
         joint_i = None if joint is None else tuple(x[i] for x in joint)
         write_waypoints_blocks(
-            one, ref_abs[i], points[i], float(phase[i]), _ee_floats(ee[i]), joint_i
+            one, ref_abs[i], flat[i], float(phase[i]), _ee_floats(ee[i]) * 5, joint_i
         )
         np.testing.assert_array_equal(many[i], one)
     # The blocks are the documented ones: the reference minus the end effector, by name.

@@ -287,7 +287,7 @@ class BatchWaypointsTask(BatchTask):
         # Next waypoint: the first whose time is after t (searchsorted, side="right"), capped.
         t_k = k * self.task.dt
         nxt = np.minimum((self.wp_times[slot] <= t_k[:, None]).sum(axis=1), self.num_wp[slot] - 1)
-        points = np.stack(
+        points = np.concatenate(
             [ref, *(self.ref_pos[slot, k + s] for s in look), self.wp[slot, nxt]], axis=1
         )
         joint = None
@@ -297,8 +297,8 @@ class BatchWaypointsTask(BatchTask):
             qr = q_ref[slot, k]
             joint = (qr, self.qd_ref[slot, k], q_ref[slot, k + 1], q_look, self.robot.q_sensed)
         # Relative to what is sensed, as WaypointsTask.
-        ee = self.robot.ee_sensed[:, None, :]
-        write_waypoints_blocks(out, ref_abs, points, t_k / self.duration[slot], ee, joint)
+        ee5 = np.tile(self.robot.ee_sensed, 5)
+        write_waypoints_blocks(out, ref_abs, points, t_k / self.duration[slot], ee5, joint)
 
     def evaluate(
         self, ids: NDArray[np.intp], actions: NDArray, prev_actions: NDArray

@@ -215,7 +215,7 @@ def write_waypoints_blocks(
     ref_abs: NDArray,
     points: NDArray,
     phase: Any,
-    ee: Any,
+    ee5: Any,
     joint: tuple[NDArray, NDArray, NDArray, NDArray, NDArray] | None = None,
 ) -> None:
     """Write the task's observation blocks for one world (``out`` (size,)) or rows (``out``
@@ -225,17 +225,17 @@ def write_waypoints_blocks(
     Args:
         out: The task's blocks of the observation.
         ref_abs: (..., 6) the reference position and velocity.
-        points: (..., 5, 3) the reference, its three lookaheads and the next waypoint, each
-            observed minus the sensed end effector.
+        points: (..., 15) the reference, its three lookaheads and the next waypoint (x, y, z
+            each), each observed minus the sensed end effector.
         phase: The mission phase (a float, or (n,)).
-        ee: The sensed end effector, broadcastable against ``points``: three floats for one
-            world, (n, 1, 3) for rows.
+        ee5: The sensed end effector five times over, (..., 15): one world's fifteen floats
+            (``ee_sensed * 5``), or rows.
         joint: With ``joint_reference``: the IK reference (..., 5), its velocity (..., 5),
             the next step's (..., 5), the three lookaheads (..., 3, 5) and the sensed joint
             angles (..., 5); None without.
     """
     out[..., 0:6] = ref_abs
-    out[..., 6:21] = (points - ee).reshape(*points.shape[:-2], 15)
+    out[..., 6:21] = points - ee5
     out[..., 21] = phase
     if joint is not None:
         q_ref, qd_ref, q_next, q_look, q = joint
@@ -243,7 +243,8 @@ def write_waypoints_blocks(
         out[..., 27:32] = qd_ref
         out[..., 32:37] = q_ref - q
         out[..., 37:42] = q_next - q
-        out[..., 42:57] = (q_look - q[..., None, :]).reshape(*q_look.shape[:-2], 15)
+        for j in range(q_look.shape[-2]):
+            out[..., 42 + 5 * j : 47 + 5 * j] = q_look[..., j, :] - q
 
 
 class WaypointsTask(Task):
@@ -362,7 +363,7 @@ class WaypointsTask(Task):
         self._obs_abs = np.concatenate([self.ref_pos[:n], self.ref_vel[:n]], axis=1)
         rel = [self.ref_pos[:n]] + [self.ref_pos[k + s] for s in self.lookahead_steps]
         rel.append(m.waypoints[self.next_wp])
-        self._obs_rel = np.stack(rel, axis=1)  # (n, 5, 3)
+        self._obs_rel = np.concatenate(rel, axis=1)  # (n, 15): five points, x y z each
         self._phase = self.times[:n] / m.duration
         self._ref_list = self.ref_pos[:n].tolist()  # Python floats for the per-step distance
         if self.needs_joint_plan:
@@ -438,7 +439,7 @@ class WaypointsTask(Task):
             joint = (q_ref[k], self.qd_ref[k], q_ref[k + 1], self._q_look[k], robot.q_sensed)
         # Relative to what is sensed.
         write_waypoints_blocks(
-            out, self._obs_abs[k], self._obs_rel[k], self._phase[k], robot.ee_sensed, joint
+            out, self._obs_abs[k], self._obs_rel[k], self._phase[k], robot.ee_sensed * 5, joint
         )
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
