@@ -378,8 +378,8 @@ def _log_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
-    """Add the joint-log subcommands to ``sub`` and their handlers to ``handlers``."""
+def _add_score(sub: argparse._SubParsersAction) -> None:
+    """``rx150 score``'s parser."""
     p = sub.add_parser("score", help="DH episode score of a joint log against a mission")
     p.add_argument("log", help="bag, joints.csv or log folder")
     p.add_argument("--mission", default="seed", help="seed | FILE.yaml (default seed)")
@@ -397,8 +397,10 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--out", help="write trajectory_3d.png, tracking.png, score.json here")
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     _log_options(p)
-    handlers["score"] = _cmd_score
 
+
+def _add_replay(sub: argparse._SubParsersAction) -> None:
+    """``rx150 replay``'s parser."""
     p = sub.add_parser("replay", help="replay a log's commands in the simulator and compare")
     p.add_argument("log", help="bag, joints.csv or log folder")
     p.add_argument("--params", help="params.yaml from rx150 sysid (default: shipped model)")
@@ -413,8 +415,10 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     _log_options(p)
     _speed_option(p)
-    handlers["replay"] = _cmd_replay
 
+
+def _add_sysid(sub: argparse._SubParsersAction) -> None:
+    """``rx150 sysid``'s parser."""
     p = sub.add_parser("sysid", help="identify servo/joint parameters from logs")
     p.add_argument("logs", nargs="+", help="fit logs (bags, CSV logs)")
     p.add_argument("--holdout", help="a log kept out of the fit, to report the error on")
@@ -480,8 +484,10 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     _log_options(p)
     _speed_option(p)
-    handlers["sysid"] = _cmd_sysid
 
+
+def _add_excite(sub: argparse._SubParsersAction) -> None:
+    """``rx150 excite``'s parser."""
     p = sub.add_parser("excite", help="write an excitation script for the real arm")
     p.add_argument("--out", required=True, help="script to write (e.g. excite.py)")
     p.add_argument("--duration", type=float, default=60.0, help="excitation length (s)")
@@ -520,4 +526,15 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
         "--robot-name",
         help="the arm's namespace, a ROS name such as arm_1 (default: the robot model)",
     )
+
+
+def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
+    """Add the joint-log subcommands to ``sub`` and their handlers to ``handlers``."""
+    _add_score(sub)
+    handlers["score"] = _cmd_score
+    _add_replay(sub)
+    handlers["replay"] = _cmd_replay
+    _add_sysid(sub)
+    handlers["sysid"] = _cmd_sysid
+    _add_excite(sub)
     handlers["excite"] = _cmd_excite

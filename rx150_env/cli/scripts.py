@@ -12,6 +12,19 @@ from rx150_env.errors import ConfigError
 
 def _run_script_options(p: argparse.ArgumentParser) -> None:
     """The options of ``run-script`` (before the script: what follows it is the script's)."""
+    _simulation_options(p)
+    _hardware_options(p)
+    p.add_argument(
+        "--place",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="with --scene table: report how far from (X, Y) the cube ended (placed: < 2 cm)",
+    )
+
+
+def _simulation_options(p: argparse.ArgumentParser) -> None:
+    """How the simulated run goes: model, time, IK, servos, logs, parameters, scene."""
     p.add_argument("--as-model", choices=["rx150"], help="run another model's script as rx150")
     p.add_argument("--realtime", action="store_true", help="physics at wall-clock speed")
     p.add_argument("--log", metavar="DIR", help="write calls.jsonl and the joint log here")
@@ -68,6 +81,10 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         metavar=("X", "Y"),
         help="with --scene table: the cube's centre on the desk (m; default 0.25 0)",
     )
+
+
+def _hardware_options(p: argparse.ArgumentParser) -> None:
+    """``--hardware PORT`` and what the real bus needs with it."""
     p.add_argument(
         "--hardware",
         metavar="PORT",
@@ -104,13 +121,6 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         "end, exception, Ctrl-C, SIGTERM, SIGHUP, time limit, fault): hold (default, as "
         "Interbotix: torque on, the servos hold), sleep (to the sleep pose, then torque off) "
         "or torque-off (the arm falls where it is)",
-    )
-    p.add_argument(
-        "--place",
-        nargs=2,
-        type=float,
-        metavar=("X", "Y"),
-        help="with --scene table: report how far from (X, Y) the cube ended (placed: < 2 cm)",
     )
 
 

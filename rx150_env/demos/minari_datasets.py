@@ -189,13 +189,154 @@ def collect_dataset(
             is False, or the target is not a Minari dataset.
         CollectionInterrupted: on Ctrl-C, after flushing the completed episodes.
     """
-    import minari
+    import minari  # noqa: F401 (missing Minari fails here, before any episode runs)
 
     episodes = check_number(episodes, "episodes", 1, 1_000_000, integer=True)
     seed = check_number(seed, "seed", 0, 2**31 - 1, integer=True)
     chunk = check_number(chunk, "chunk", 1, 10_000, integer=True)
     if not (isinstance(name, str) and name.replace("_", "").isalnum()):
         raise ConfigError(f"name must be letters, digits and '_'; got {name!r}")
+    dataset_id, target, staging = _collection_paths(env_id, name, out, overwrite)
+    kwargs = dict(env_kwargs or {})
+    if images:
+        kwargs.update(render_mode="rgb_array", width=_IMAGE_SIZE, height=_IMAGE_SIZE)
+    env = gym.make(env_id, **kwargs)
+    if images:  # 96-pixel frames need no 4096-texel shadow map (the cost under software GL)
+        env.unwrapped.model.vis.quality.shadowsize = _IMAGE_SHADOW_SIZE
+    writer = _StagedWriter(_JsonSpec(env), env_id, dataset_id, staging, name, (seed, episodes))
+    previous = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(staging)  # minari reads it when it writes
+    try:
+        indices = progress(range(episodes)) if progress is not None else range(episodes)
+        _record(env, make_policy(env), writer, indices, images, chunk, target)
+    finally:
+        env.close()
+        if previous is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = previous
+        if not writer.done and staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
+    _install_collected(staging, dataset_id, target)
+    return target
+
+
+def _record(
+    env: gym.Env,
+    policy: Any,
+    writer: _StagedWriter,
+    indices: Iterable[int],
+    images: bool,
+    chunk: int,
+    target: Path,
+) -> None:
+    """Run the episodes ``indices`` (seeds ``writer.seed + i``) into ``writer``; on Ctrl-C
+    or a crash the finished ones stay, as a partial dataset."""
+    try:
+        for i in indices:
+            writer.add(*_run_episode(env, policy, writer.seed + i, images), chunk)
+    except KeyboardInterrupt:
+        writer.flush()
+        done, where = writer.done, writer.staging / writer.dataset_id
+        raise CollectionInterrupted(
+            f"interrupted after {done} of {writer.episodes} episodes; "
+            + (
+                f"the completed ones are kept in {str(where)!r} (partial; load_collected opens it)"
+                if done
+                else "no episode was complete, nothing was written"
+            )
+            + (f"; {str(target)!r} is unchanged" if target.exists() else "")
+        ) from None
+    except BaseException:
+        with contextlib.suppress(Exception):  # the crash is what is reported, not this
+            writer.flush()  # a crash keeps the episodes that finished, as a partial dataset
+        raise
+    writer.complete()
+
+
+class _StagedWriter:
+    """The recorded episodes, flushed into a Minari dataset in the staging root: created by
+    ``create_dataset_from_buffers`` at the first flush, extended by
+    ``update_dataset_from_buffer`` after, marked partial until ``complete``."""
+
+    def __init__(
+        self,
+        recorded: Any,
+        env_id: str,
+        dataset_id: str,
+        staging: Path,
+        name: str,
+        seeds: tuple[int, int],
+    ) -> None:
+        self.recorded, self.env_id, self.dataset_id = recorded, env_id, dataset_id
+        self.staging, self.name = staging, name
+        self.seed, self.episodes = seeds  # the first seed, and how many episodes
+        self.dataset: Any = None
+        self.done = 0
+        self.buffers: list[Any] = []
+        self.metas: list[dict] = []
+
+    def describe(self, n: int) -> str:
+        env_id, seed, episodes = self.env_id, self.seed, self.episodes
+        return (
+            f"{n} episodes of {env_id} by the {self.name} policy, seeds {seed}-{seed + n - 1}."
+            + ("" if n == episodes else f" Partial: interrupted after {n} of {episodes}.")
+        )
+
+    def add(self, buffer: Any, meta: dict, chunk: int) -> None:
+        """One more episode; flushed every ``chunk``."""
+        self.buffers.append(buffer)
+        self.metas.append(meta)
+        if len(self.buffers) >= chunk:
+            self.flush()
+
+    def flush(self) -> None:
+        import minari
+
+        from rx150_env.version import __version__
+
+        buffers, metas, done = self.buffers, self.metas, self.done
+        if not buffers:
+            return
+        if self.dataset is None:
+            self.staging.mkdir(parents=True, exist_ok=True)
+            with warnings.catch_warnings():
+                # The project has no contact address to give.
+                warnings.filterwarnings("ignore", message=".*author_email", category=UserWarning)
+                self.dataset = minari.create_dataset_from_buffers(
+                    dataset_id=self.dataset_id,
+                    buffer=buffers,
+                    env=self.recorded,
+                    eval_env=self.recorded.spec,
+                    algorithm_name=self.name,
+                    author="rx150-env",
+                    code_permalink=f"rx150-env {__version__}",
+                    description=self.describe(len(buffers)),
+                    data_format="hdf5",
+                )
+        else:
+            self.dataset.update_dataset_from_buffer(buffers)
+        storage = self.dataset.storage
+        storage.update_episode_metadata(metas, range(done, done + len(buffers)))
+        self.done = done + len(buffers)
+        storage.update_metadata(
+            {"description": self.describe(self.done), "rx150_status": "partial"}
+        )
+        buffers.clear()
+        metas.clear()
+
+    def complete(self) -> None:
+        """Flush the last episodes and mark the dataset complete."""
+        self.flush()
+        assert self.dataset is not None
+        self.dataset.storage.update_metadata({"rx150_status": "complete"})
+
+
+def _collection_paths(
+    env_id: str, name: str, out: str | Path, overwrite: bool
+) -> tuple[str, Path, Path]:
+    """The dataset id, its target folder and the staging root beside it, checked before
+    any episode runs (an earlier partial staging root is removed when ``overwrite``)."""
     if env_id not in gym.registry:
         raise ConfigError(f"env {env_id!r} is not registered; rx150 ids: see `rx150 info`")
     root = Path(out).resolve()
@@ -220,92 +361,12 @@ def collect_dataset(
             raise ConfigError(f"out: dataset {str(target)!r} exists; pass overwrite=True")
     if staging.exists():  # an interrupted collection's partial dataset, replaced as asked
         shutil.rmtree(staging)
-    kwargs = dict(env_kwargs or {})
-    if images:
-        kwargs.update(render_mode="rgb_array", width=_IMAGE_SIZE, height=_IMAGE_SIZE)
-    env = gym.make(env_id, **kwargs)
-    if images:  # 96-pixel frames need no 4096-texel shadow map (the cost under software GL)
-        env.unwrapped.model.vis.quality.shadowsize = _IMAGE_SHADOW_SIZE
-    from rx150_env.version import __version__
+    return dataset_id, target, staging
 
-    recorded = _JsonSpec(env)
-    previous = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = str(staging)  # minari reads it when it writes
-    dataset, done = None, 0
-    buffers: list[Any] = []
-    metas: list[dict] = []
 
-    def describe(n: int) -> str:
-        return f"{n} episodes of {env_id} by the {name} policy, seeds {seed}-{seed + n - 1}." + (
-            "" if n == episodes else f" Partial: interrupted after {n} of {episodes}."
-        )
-
-    def flush() -> None:
-        nonlocal dataset, done
-        if not buffers:
-            return
-        if dataset is None:
-            staging.mkdir(parents=True, exist_ok=True)
-            with warnings.catch_warnings():
-                # The project has no contact address to give.
-                warnings.filterwarnings("ignore", message=".*author_email", category=UserWarning)
-                dataset = minari.create_dataset_from_buffers(
-                    dataset_id=dataset_id,
-                    buffer=buffers,
-                    env=recorded,
-                    eval_env=recorded.spec,
-                    algorithm_name=name,
-                    author="rx150-env",
-                    code_permalink=f"rx150-env {__version__}",
-                    description=describe(len(buffers)),
-                    data_format="hdf5",
-                )
-        else:
-            dataset.update_dataset_from_buffer(buffers)
-        dataset.storage.update_episode_metadata(metas, range(done, done + len(buffers)))
-        done += len(buffers)
-        dataset.storage.update_metadata({"description": describe(done), "rx150_status": "partial"})
-        buffers.clear()
-        metas.clear()
-
-    try:
-        policy = make_policy(env)
-        try:
-            for i in progress(range(episodes)) if progress is not None else range(episodes):
-                buffer, meta = _run_episode(env, policy, seed + i, images)
-                buffers.append(buffer)
-                metas.append(meta)
-                if len(buffers) >= chunk:
-                    flush()
-        except KeyboardInterrupt:
-            flush()
-            where = staging / dataset_id
-            raise CollectionInterrupted(
-                f"interrupted after {done} of {episodes} episodes; "
-                + (
-                    f"the completed ones are kept in {str(where)!r} (partial; load_collected "
-                    "opens it)"
-                    if done
-                    else "no episode was complete, nothing was written"
-                )
-                + (f"; {str(target)!r} is unchanged" if target.exists() else "")
-            ) from None
-        except BaseException:
-            with contextlib.suppress(Exception):  # the crash is what is reported, not this
-                flush()  # a crash keeps the episodes that finished, as a partial dataset
-            raise
-        flush()
-        assert dataset is not None
-        dataset.storage.update_metadata({"rx150_status": "complete"})
-    finally:
-        env.close()
-        if previous is None:
-            os.environ.pop("MINARI_DATASETS_PATH", None)
-        else:
-            os.environ["MINARI_DATASETS_PATH"] = previous
-        if not done and staging.exists():
-            shutil.rmtree(staging, ignore_errors=True)
-    # Complete: only now is an earlier dataset replaced.
+def _install_collected(staging: Path, dataset_id: str, target: Path) -> None:
+    """Move a complete collection from its staging root to ``target``: only now is an
+    earlier dataset replaced."""
     target.parent.mkdir(parents=True, exist_ok=True)
     old = None
     if target.exists():
@@ -318,7 +379,6 @@ def collect_dataset(
     shutil.rmtree(staging, ignore_errors=True)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
-    return target
 
 
 def dataset_policy(

@@ -298,8 +298,32 @@ class RX150Robot:
             path, self.model_params, edit_scene=edit_scene, max_delay=max_delay
         )
         self.data = mujoco.MjData(self.model)
+        self._check_rx150_model(path)
+        self._servo_constants()
+        self._keyframes = {self.model.key(i).name: i for i in range(self.model.nkey)}
+        self.state_layout = ROBOT_STATE_LAYOUT
+        self.command_layout = COMMAND_LAYOUTS[self.action_mode]
+        self._good_qpos = self.data.qpos.copy()
+        self._good_qvel = self.data.qvel.copy()
+        self.ee: tuple[float, float, float] = self.ee_position()
+        #: The end effector as the sensors see it (DH of the joint readings), set by
+        #: ``observe_state``: the true ``ee`` without randomisation.
+        self.ee_sensed: tuple[float, float, float] = self.ee
+        #: The joint angles as the sensors see them, set by ``observe_state``.
+        self.q_sensed: NDArray = self.data.qpos[:NUM_ARM_JOINTS]
+        # Randomised around the model as compiled, identified parameters included: they are
+        # the nominal of this arm.
+        self.randomizer = (
+            DomainRandomizer(self.model, self.recipe, n_joints=NUM_ARM_JOINTS)
+            if self.recipe is not None
+            else None
+        )
+        self.servos = ProfiledServos(profile, NUM_ARM_JOINTS) if profile is not None else None
+        # Observation noise is drawn from the env's generator (set per episode).
+        self._noise_rng = np.random.default_rng(0)
 
-        m = self.model
+    def _check_rx150_model(self, path: Path) -> None:
+        """Look up the RX150's named actuators, joints and site, and check their order."""
         try:
             self._lookup_names()
         except KeyError as exc:  # a model without the RX150's names
@@ -322,6 +346,11 @@ class RX150Robot:
                 f"xml_file {str(path)!r}: the arm joints must come first in qpos and qvel, in "
                 f"the order {ARM_JOINT_NAMES}"
             )
+
+    def _servo_constants(self) -> None:
+        """The action mapping's constants (servo ranges, delta scale), the servo gains and
+        the arm's joint limits, from the compiled model."""
+        m = self.model
         lo, hi = m.actuator_ctrlrange.T.copy()
         self.ctrl_low, self.ctrl_high = lo, hi
         self.ctrl_center = 0.5 * (lo + hi)
@@ -335,27 +364,6 @@ class RX150Robot:
         self.kv = -m.actuator_biasprm[:, 2].copy()
         self.joint_low = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 0].copy()
         self.joint_high = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 1].copy()
-        self._keyframes = {m.key(i).name: i for i in range(m.nkey)}
-        self.state_layout = ROBOT_STATE_LAYOUT
-        self.command_layout = COMMAND_LAYOUTS[self.action_mode]
-        self._good_qpos = self.data.qpos.copy()
-        self._good_qvel = self.data.qvel.copy()
-        self.ee: tuple[float, float, float] = self.ee_position()
-        #: The end effector as the sensors see it (DH of the joint readings), set by
-        #: ``observe_state``: the true ``ee`` without randomisation.
-        self.ee_sensed: tuple[float, float, float] = self.ee
-        #: The joint angles as the sensors see them, set by ``observe_state``.
-        self.q_sensed: NDArray = self.data.qpos[:NUM_ARM_JOINTS]
-        # Randomised around the model as compiled, identified parameters included: they are
-        # the nominal of this arm.
-        self.randomizer = (
-            DomainRandomizer(self.model, self.recipe, n_joints=NUM_ARM_JOINTS)
-            if self.recipe is not None
-            else None
-        )
-        self.servos = ProfiledServos(profile, NUM_ARM_JOINTS) if profile is not None else None
-        # Observation noise is drawn from the env's generator (set per episode).
-        self._noise_rng = np.random.default_rng(0)
 
     def _lookup_names(self) -> None:
         """Ids and addresses of the named actuators, joints and site (KeyError if missing)."""

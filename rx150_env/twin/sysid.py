@@ -448,6 +448,112 @@ def replay_error(
     ]
 
 
+def _check_fit_inputs(
+    logs: Sequence[JointLog],
+    holdout: JointLog | None,
+    fit: Sequence[str],
+    max_iter: int,
+    nthread: int,
+) -> None:
+    """``identify``'s refusals before anything is simulated."""
+    if not logs:
+        raise ConfigError("identify needs at least one fit log")
+    for log in (*logs, *([holdout] if holdout is not None else [])):
+        if log.commands is None or len(log.commands) == 0:
+            raise ConfigError(
+                f"log {log.source!r} has no commands: identification needs the goals the "
+                "servos were sent (record the /<robot>/commands/* topics)"
+            )
+    bad = [g for g in fit if g not in FIT_GROUPS]
+    if bad or not fit:
+        raise ConfigError(f"fit groups must be a non-empty subset of {FIT_GROUPS}; got {list(fit)}")
+    check_number(max_iter, "max_iter", 1, 1000, integer=True)
+    check_number(nthread, "nthread", 1, 1024, integer=True)
+
+
+def _start_point(
+    nominal: ModelParams,
+    initial: ModelParams | None,
+    bounds: dict[str, tuple[float, float]] | None,
+    fit: Sequence[str],
+) -> tuple[ModelParams, ModelParams, dict[str, tuple[float, float]]]:
+    """The prior, the initial point and the bounds of a fit. The prior is the initial point
+    given, or the shipped model, whose fit starts the delay off its zero bound (one-sided
+    differences there) but holds it at 0 if the logs do not tell."""
+    prior = nominal if initial is None else initial
+    if initial is None:
+        initial = nominal.replace(delay=_INITIAL_DELAY if "delay" in fit else 0.0)
+    return prior, initial, default_bounds(nominal) | dict(bounds or {})
+
+
+def _hold_unidentified(
+    probe: _Problem, requested: NDArray, x0: NDArray, x_prior: NDArray
+) -> tuple[NDArray, dict[str, str]]:
+    """The entries the logs identify (from the probe's Jacobian at the start), and why each
+    other requested entry is held: it goes back to its prior in ``x0`` (in place)."""
+    names = ModelParams.names()
+    _, jac0 = probe.jacobian(probe.z0)
+    req_names = [n for n, f in zip(names, requested, strict=True) if f]
+    keep, held = _select_identifiable(jac0, req_names, len(probe.plans))
+    idx = np.flatnonzero(requested)
+    free = np.zeros_like(requested)
+    free[idx[keep]] = True
+    not_identified: dict[str, str] = {}
+    for k, (res, like) in held.items():
+        n = req_names[k]
+        x0[idx[k]] = x_prior[idx[k]]
+        not_identified[n] = _describe_held(
+            n, float(x0[idx[k]]), res, None if like is None else req_names[like]
+        )
+    return free, not_identified
+
+
+def _uncertainty(
+    problem: _Problem, z: NDArray, n_logs: int, span: NDArray, free: NDArray
+) -> dict[str, float]:
+    """One standard deviation of each fitted entry, from the Jacobian at the optimum (the
+    residual's RMS, at least 1, as the noise scale)."""
+    r, jac = problem.jacobian(np.asarray(z, dtype=np.float64))
+    sigma = max(1.0, _rms_of(r, n_logs)) * math.sqrt(n_logs)
+    cov = np.linalg.pinv(jac.T @ jac)
+    std = sigma * np.sqrt(np.clip(np.diag(cov), 0.0, None)) * span
+    fitted_names = [n for n, f in zip(ModelParams.names(), free, strict=True) if f]
+    return {n: float(v) for n, v in zip(fitted_names, std, strict=True)}
+
+
+def _fit_errors(
+    logs: Sequence[JointLog],
+    holdout: JointLog | None,
+    nominal: ModelParams,
+    params: ModelParams,
+    kw: dict[str, Any],
+) -> tuple[dict[str, dict[str, list[float]]], dict[str, Any]]:
+    """The replay errors before (nominal) and after (fitted) on the fit logs and the
+    holdout, and the replays themselves."""
+    before = replay_error(logs, nominal, **kw)
+    after = replay_error(logs, params, **kw)
+    errors = {
+        "fit": {"before": [r.rms_all_deg for r in before], "after": [r.rms_all_deg for r in after]}
+    }
+    if any(log.has_effort for log in logs):
+        errors["fit_effort"] = {
+            "before": [r.effort_rms_ma for r in before],
+            "after": [r.effort_rms_ma for r in after],
+        }
+    replays: dict[str, Any] = {"fit_before": before, "fit_after": after}
+    if holdout is not None:
+        hb = replay_error([holdout], nominal, **kw)
+        ha = replay_error([holdout], params, **kw)
+        errors["holdout"] = {"before": [hb[0].rms_all_deg], "after": [ha[0].rms_all_deg]}
+        if holdout.has_effort:
+            errors["holdout_effort"] = {
+                "before": [hb[0].effort_rms_ma],
+                "after": [ha[0].effort_rms_ma],
+            }
+        replays.update(holdout_before=hb, holdout_after=ha)
+    return errors, replays
+
+
 def identify(
     logs: Sequence[JointLog],
     *,
@@ -492,27 +598,10 @@ def identify(
         ConfigError: no logs, a log without commands, unknown group, bad bounds, or an
             initial point outside the bounds.
     """
-    if not logs:
-        raise ConfigError("identify needs at least one fit log")
-    for log in (*logs, *([holdout] if holdout is not None else [])):
-        if log.commands is None or len(log.commands) == 0:
-            raise ConfigError(
-                f"log {log.source!r} has no commands: identification needs the goals the "
-                "servos were sent (record the /<robot>/commands/* topics)"
-            )
-    bad = [g for g in fit if g not in FIT_GROUPS]
-    if bad or not fit:
-        raise ConfigError(f"fit groups must be a non-empty subset of {FIT_GROUPS}; got {list(fit)}")
-    check_number(max_iter, "max_iter", 1, 1000, integer=True)
-    check_number(nthread, "nthread", 1, 1024, integer=True)
+    _check_fit_inputs(logs, holdout, fit, max_iter, nthread)
     base = load_model(scene)
     nominal = ModelParams.from_model(base)
-    # The prior: the initial point given, or the shipped model, whose fit starts the delay off
-    # its zero bound (one-sided differences there) but holds it at 0 if the logs do not tell.
-    prior = nominal if initial is None else initial
-    if initial is None:
-        initial = nominal.replace(delay=_INITIAL_DELAY if "delay" in fit else 0.0)
-    bounds = default_bounds(nominal) | dict(bounds or {})
+    prior, initial, bounds = _start_point(nominal, initial, bounds, fit)
     x0 = initial.to_vector()
     lo, hi = _check_bounds(bounds, x0)
     names = ModelParams.names()
@@ -529,19 +618,7 @@ def identify(
     free = requested.copy()
     if select:
         probe = _Problem(plans, base, x0, requested, lo, hi, nthread, efforts, prior=False)
-        _, jac0 = probe.jacobian(probe.z0)
-        req_names = [n for n, f in zip(names, requested, strict=True) if f]
-        keep, held = _select_identifiable(jac0, req_names, len(plans))
-        idx = np.flatnonzero(requested)
-        free = np.zeros_like(requested)
-        free[idx[keep]] = True
-        x_prior = prior.to_vector()
-        for k, (res, like) in held.items():
-            n = req_names[k]
-            x0[idx[k]] = x_prior[idx[k]]
-            not_identified[n] = _describe_held(
-                n, float(x0[idx[k]]), res, None if like is None else req_names[like]
-            )
+        free, not_identified = _hold_unidentified(probe, requested, x0, prior.to_vector())
     problem = _Problem(plans, base, x0, free, lo, hi, nthread, efforts, prior=select)
     z0 = problem.z0
     out = io.StringIO()
@@ -558,15 +635,7 @@ def identify(
             output=sys.stderr if verbose else out,  # progress never on stdout (--json)
         )
     params = problem.params(z)
-    uncertainty: dict[str, float] = {}
-    if z.size:
-        r, jac = problem.jacobian(np.asarray(z, dtype=np.float64))
-        sigma = max(1.0, _rms_of(r, len(plans))) * math.sqrt(len(plans))
-        cov = np.linalg.pinv(jac.T @ jac)
-        span = (hi - lo)[free]
-        std = sigma * np.sqrt(np.clip(np.diag(cov), 0.0, None)) * span
-        fitted_names = [n for n, f in zip(names, free, strict=True) if f]
-        uncertainty = {n: float(v) for n, v in zip(fitted_names, std, strict=True)}
+    uncertainty = _uncertainty(problem, z, len(plans), (hi - lo)[free], free) if z.size else {}
     wall = time.perf_counter() - t0
     kw = {
         "moving_time": moving_time,
@@ -575,27 +644,7 @@ def identify(
         "scene": scene,
         "speed_limit": speed_limit,
     }
-    before = replay_error(logs, nominal, **kw)
-    after = replay_error(logs, params, **kw)
-    errors = {
-        "fit": {"before": [r.rms_all_deg for r in before], "after": [r.rms_all_deg for r in after]}
-    }
-    if any(log.has_effort for log in logs):
-        errors["fit_effort"] = {
-            "before": [r.effort_rms_ma for r in before],
-            "after": [r.effort_rms_ma for r in after],
-        }
-    replays = {"fit_before": before, "fit_after": after}
-    if holdout is not None:
-        hb = replay_error([holdout], nominal, **kw)
-        ha = replay_error([holdout], params, **kw)
-        errors["holdout"] = {"before": [hb[0].rms_all_deg], "after": [ha[0].rms_all_deg]}
-        if holdout.has_effort:
-            errors["holdout_effort"] = {
-                "before": [hb[0].effort_rms_ma],
-                "after": [ha[0].effort_rms_ma],
-            }
-        replays.update(holdout_before=hb, holdout_after=ha)
+    errors, replays = _fit_errors(logs, holdout, nominal, params, kw)
     return FitResult(
         params=params,
         initial=initial,

@@ -345,9 +345,10 @@ class BatchWaypointsTask(BatchTask):
         """The single task's episode-end info (early termination, RSI start, or a score)."""
         mission = self.missions[self.plan_of[world]]
         started_along = bool(self.k0[world] > 0)
-        return episode_end_info(
+        info, _ = episode_end_info(
             self.task, terminated, started_along, k, self.joint_log[world], mission
         )
+        return info
 
 
 class BatchPickPlaceTask(BatchTask):

@@ -22,6 +22,7 @@ from rx150_env.missions.mission import MISSION_NAMES, Mission, load_mission, ran
 from rx150_env.missions.scoring import (
     SCORE_WINDOWS,
     WAYPOINT_TOLERANCE_M,
+    EpisodeScore,
     score_episode,
 )
 
@@ -188,18 +189,18 @@ def episode_end_info(
     k: int,
     joints: NDArray,
     mission: Mission,
-) -> dict[str, Any]:
+) -> tuple[dict[str, Any], EpisodeScore | None]:
     """The infos of the step that ends an episode, for one world (the single env and each
-    world of the batch that ended): early termination (no score), a start along the path
-    (reference state initialisation: no whole-mission score), or the episode score of the
-    ``k + 1`` logged joint rows ``joints`` against ``mission``."""
+    world of the batch that ended), and its score: early termination (no score), a start
+    along the path (reference state initialisation: no whole-mission score), or the episode
+    score of the ``k + 1`` logged joint rows ``joints`` against ``mission``."""
     if terminated:
         out: dict[str, Any] = {"is_success": False, "early_termination": True}
         if task.termination_penalty > 0.0:
             out["reward_termination"] = -task.termination_penalty
-        return out
+        return out, None
     if started_along:
-        return {"is_success": False}
+        return {"is_success": False}, None
     score = score_episode(
         np.arange(k + 1) * task.dt,
         joints[: k + 1],
@@ -207,7 +208,7 @@ def episode_end_info(
         task.waypoint_tolerance,
         window=task.config.score_window,
     )
-    return {"episode_score": score.to_dict(), "is_success": score.success}
+    return {"episode_score": score.to_dict(), "is_success": score.success}, score
 
 
 def write_waypoints_blocks(
@@ -308,6 +309,9 @@ class WaypointsTask(Task):
         self.reset_qvel: NDArray | None = None
         self.k0 = 0
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
+        #: The last episode's score (set on its final step; None while it runs, or when it
+        #: ended early or started along the path).
+        self.score: EpisodeScore | None = None
 
     def set_termination_error(self, value: float) -> None:
         """Change the early-termination bound (m; 0 for none) from the next step on."""
@@ -401,6 +405,7 @@ class WaypointsTask(Task):
         self._margin_low = (robot.joint_low + LIMIT_MARGIN).tolist()
         self._margin_high = (robot.joint_high - LIMIT_MARGIN).tolist()
         self.k = 0
+        self.score = None
         self.reset_qvel = None
         # Reference state initialisation: drawn only when enabled (the default draws nothing
         # more, so the random stream is unchanged).
@@ -470,9 +475,10 @@ class WaypointsTask(Task):
         if self._relative:
             self._set_base(robot)
         if terminated or truncated:
-            info.update(
-                episode_end_info(self, terminated, self.k0 > 0, k, self.joint_log, self.mission)
+            end, self.score = episode_end_info(
+                self, terminated, self.k0 > 0, k, self.joint_log, self.mission
             )
+            info.update(end)
         return reward, terminated, truncated, info
 
     def reset_info(self, robot: RX150Robot) -> dict[str, Any]:

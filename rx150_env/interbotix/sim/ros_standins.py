@@ -14,10 +14,13 @@ import enum
 import functools
 import logging
 import sys
+import types
 from dataclasses import dataclass, field
 from typing import Any
 
 __all__ = [
+    "module",
+    "spin_forever",
     "NoOp",
     "S_TO_NS",
     "Duration",
@@ -53,6 +56,23 @@ def _clock():
     from rx150_env.interbotix.sim.session import current_session
 
     return current_session().clock
+
+
+def spin_forever() -> None:
+    """``rospy.spin()`` / ``rclpy.spin()`` with nothing to wait for: wait (simulated time)
+    until the run's ``max_sim_time``."""
+    clock = _clock()
+    while True:
+        clock.sleep(0.1)
+
+
+def module(name: str, doc: str = "", **attrs: Any) -> types.ModuleType:
+    """A stand-in module ``name`` holding ``attrs``, importable as a package (its children
+    are installed alongside it)."""
+    mod = types.ModuleType(name, doc or f"rx150-env simulation stand-in for {name}")
+    mod.__dict__.update(attrs)
+    mod.__path__ = []
+    return mod
 
 
 class InterbotixException(Exception):

@@ -58,6 +58,7 @@ from pathlib import Path
 from typing import Any
 
 from rx150_env.errors import ConfigError, LoadError, RX150Error, ServoError
+from rx150_env.interbotix.sim import rclpy_standin, rospy_standin
 from rx150_env.interbotix.sim import ros_standins as ros
 from rx150_env.interbotix.sim.checks import EXIT_CHECKS, session_checks
 from rx150_env.interbotix.sim.clock import SimClock, SimTimeLimit
@@ -249,13 +250,6 @@ def _print_objects(report: dict[str, dict[str, dict[str, Any]]]) -> None:
 
 
 # ----- the shim modules --------------------------------------------------------------------
-def _module(name: str, doc: str = "", **attrs: Any) -> types.ModuleType:
-    mod = types.ModuleType(name, doc or f"rx150-env simulation stand-in for {name}")
-    mod.__dict__.update(attrs)
-    mod.__path__ = []  # importable as a package: its children are set up alongside
-    return mod
-
-
 class _ServiceStub:
     """A ``*.srv`` type: ``Srv.Request(...)`` / ``Srv.Response`` build attribute bags."""
 
@@ -269,372 +263,73 @@ class _ServiceStub:
         self.Response = _Bag
 
 
-def _rospy() -> types.ModuleType:
-    from rx150_env.interbotix.sim.session import current_session
+def _public(mod: types.ModuleType) -> dict[str, Any]:
+    return {k: v for k, v in vars(mod).items() if not k.startswith("_")}
 
-    class ROSException(Exception):
-        pass
 
-    class ROSInterruptException(ROSException, KeyboardInterrupt):
-        pass
-
-    def is_shutdown() -> bool:
-        sim = current_session()
-        return sim.clock.stopped or sim.ros_shutdown is not None
-
-    def _check_running() -> None:
-        # rospy.sleep / Rate.sleep raise ROSInterruptException once the node shut down.
-        if current_session().ros_shutdown is not None:
-            raise ROSInterruptException("ROS shutdown request")
-
-    def sleep(duration: Any) -> None:
-        _check_running()
-        secs = duration.to_sec() if hasattr(duration, "to_sec") else duration
-        current_session().clock.sleep(secs)
-
-    class Rate(ros.Rate):
-        def sleep(self) -> None:
-            _check_running()
-            super().sleep()
-
-    class _Time(ros.Time):
-        _duration = ros.RospyDuration
-
-    class TimerEvent:
-        """What a ``rospy.Timer`` callback receives."""
-
-        def __init__(self, last_expected: Any, last_real: Any, expected: Any, real: Any) -> None:
-            self.last_expected, self.last_real = last_expected, last_real
-            self.current_expected, self.current_real = expected, real
-            self.last_duration = None
-
-    class Timer:
-        """``rospy.Timer(period, callback, oneshot=False)`` on the simulation clock."""
-
-        def __init__(self, period: Any, callback: Any, oneshot: bool = False, **k: Any) -> None:
-            secs = period.to_sec() if hasattr(period, "to_sec") else float(period)
-            self._last: Any = None
-
-            def fire() -> None:
-                now = _Time.now()
-                callback(TimerEvent(self._last, self._last, now, now))
-                self._last = now
-
-            self._timer = current_session().clock.add_timer(secs, fire, oneshot=bool(oneshot))
-
-        def shutdown(self) -> None:
-            self._timer.cancel()
-
-        def is_alive(self) -> bool:
-            return not self._timer.cancelled
-
-    def signal_shutdown(reason: str) -> None:
-        sim = current_session()
-        if sim.ros_shutdown is None:
-            sim.ros_shutdown = str(reason)
-            run_shutdown_hooks(sim)
-
-    def on_shutdown(hook: Any) -> None:
-        current_session().shutdown_hooks.append(hook)
-
-    def spin() -> None:
-        clock = current_session().clock
-        while not is_shutdown():
-            clock.sleep(0.1)
-
-    def _param(name: str) -> str:
-        name = str(name)
-        if name.startswith("~"):
-            name = "rx150_sim/" + name[1:]
-        return name.strip("/")
-
-    _unset = object()
-
-    def get_param(name: str, default: Any = _unset) -> Any:
-        params = current_session().params
-        key = _param(name)
-        if key in params:
-            return params[key]
-        nested = {k[len(key) + 1 :]: v for k, v in params.items() if k.startswith(key + "/")}
-        if nested:
-            return nested
-        if default is _unset:
-            raise KeyError(name)  # rospy: a missing parameter without a default
-        return default
-
-    def set_param(name: str, value: Any) -> None:
-        current_session().params[_param(name)] = value
-
-    def has_param(name: str) -> bool:
-        try:
-            get_param(name)
-        except KeyError:
-            return False
-        return True
-
-    def delete_param(name: str) -> None:
-        params = current_session().params
-        key = _param(name)
-        found = [k for k in params if k == key or k.startswith(key + "/")]
-        if not found:
-            raise KeyError(name)
-        for k in found:
-            del params[k]
-
-    def search_param(name: str) -> str | None:
-        return "/" + _param(name) if has_param(name) else None
-
-    def get_param_names() -> list[str]:
-        return ["/" + k for k in current_session().params]
-
-    def wait_for_message(topic: str, topic_type: Any, timeout: float | None = None) -> Any:
-        """A ``joint_states`` topic answers with the simulated arm's state; any other topic
-        has no publisher here: wait out ``timeout`` (simulated) and raise, as rospy does."""
-        sim = current_session()
-        parts = [p for p in str(topic).split("/") if p]
-        if parts and parts[-1] == "joint_states" and sim.drivers:
-            name = parts[0] if len(parts) > 1 else next(iter(sim.drivers))
-            drv = sim.drivers.get(name)
-            if drv is not None:
-                names, pos, vel, eff = drv.joint_states()
-                return ros.JointState(
-                    header=ros.Header(stamp=_Time.now()),
-                    name=list(names),
-                    position=list(pos),
-                    velocity=list(vel),
-                    effort=list(eff),
-                )
-        if timeout is None:
-            _spin_forever()
-        secs = timeout.to_sec() if hasattr(timeout, "to_sec") else float(timeout)
-        sim.clock.sleep(secs)
-        raise ROSException(f"timeout exceeded while waiting for message on topic {topic}")
-
-    log = ros.Logger("rospy")
-    levels = {
-        "debug": logging.DEBUG,
-        "info": logging.INFO,
-        "warn": logging.WARNING,
-        "err": logging.ERROR,
-        "fatal": logging.CRITICAL,
-    }
-
-    def throttled(level: int) -> Any:
-        def f(period: Any, msg: Any, *args: Any) -> None:
-            log.throttled(level, period, msg, *args)
-
-        return f
-
-    def once(level: int) -> Any:
-        def f(msg: Any, *args: Any) -> None:
-            log.once(level, msg, *args)
-
-        return f
-
-    extra_logs = {}
-    for name, level in levels.items():
-        extra_logs[f"log{name}_throttle"] = throttled(level)
-        extra_logs[f"log{name}_once"] = once(level)
-    exceptions = _module("rospy.exceptions", ROSException=ROSException,
-                         ROSInterruptException=ROSInterruptException)  # fmt: skip
-    return _module(
-        "rospy",
-        init_node=lambda *a, **k: None,
-        sleep=sleep,
-        Rate=Rate,
-        Duration=ros.RospyDuration,
-        Time=_Time,
-        Timer=Timer,
-        TimerEvent=TimerEvent,
-        get_rostime=_Time.now,
-        get_time=lambda: current_session().clock.now(),
-        loginfo=log.info,
-        logwarn=log.warning,
-        logerr=log.error,
-        logdebug=log.debug,
-        logfatal=log.fatal,
-        **extra_logs,
-        is_shutdown=is_shutdown,
-        on_shutdown=on_shutdown,
-        signal_shutdown=signal_shutdown,
-        spin=spin,
-        Publisher=ros.NoOp,
-        Subscriber=ros.NoOp,
-        ServiceProxy=ros.NoOp,
-        wait_for_service=lambda *a, **k: None,
-        wait_for_message=wait_for_message,
-        get_param=get_param,
-        set_param=set_param,
-        has_param=has_param,
-        delete_param=delete_param,
-        search_param=search_param,
-        get_param_names=get_param_names,
-        get_name=lambda: "/rx150_sim",
-        get_namespace=lambda: "/",
-        exceptions=exceptions,
-        ROSException=ROSException,
-        ROSInterruptException=ROSInterruptException,
-    )
-
-
-def run_shutdown_hooks(session: Any) -> None:
-    """Call rospy's ``on_shutdown`` hooks once each (at ``signal_shutdown`` or when the
-    script ends, as the real node does at process exit)."""
-    hooks, session.shutdown_hooks = session.shutdown_hooks, []
-    for hook in hooks:
-        try:
-            hook()
-        except SimTimeLimit:
-            return
-        except Exception:  # rospy logs a failing hook and goes on
-            traceback.print_exc()
-
-
-def _spin_forever() -> None:
-    """``rospy.spin()`` / ``rclpy.spin()``: wait (simulated time) until ``max_sim_time``."""
-    from rx150_env.interbotix.sim.session import current_session
-
-    clock = current_session().clock
-    while True:
-        clock.sleep(0.1)
-
-
-def _clock_stopped() -> bool:
-    from rx150_env.interbotix.sim.session import current_session
-
-    return current_session().clock.stopped
-
-
-def _session() -> Any:
-    from rx150_env.interbotix.sim.session import current_session
-
-    return current_session()
-
-
-def _rclpy() -> dict[str, types.ModuleType]:
-    class Future:
-        def __init__(self) -> None:
-            self._result: Any = None
-            self._done = False
-
-        def done(self) -> bool:
-            return self._done
-
-        def result(self) -> Any:
-            return self._result
-
-        def set_result(self, result: Any) -> None:
-            self._result, self._done = result, True
-
-    class Executor:
-        def __init__(self, *a: Any, **k: Any) -> None:
-            self.nodes: list[Any] = []
-
-        def add_node(self, node: Any) -> None:
-            self.nodes.append(node)
-
-        def spin(self) -> None:
-            _spin_ros2()
-
-        def spin_once(self, timeout_sec: float | None = None) -> None:
-            _spin_once(timeout_sec)
-
-        def spin_until_future_complete(self, future: Any, timeout_sec: float | None = None) -> None:
-            _spin_until(future, timeout_sec)
-
-        def shutdown(self, *a: Any, **k: Any) -> None:
-            pass
-
-    state = {"ok": True}
-
-    def _spin_ros2() -> None:
-        # rclpy.spin returns once rclpy.shutdown() is called (from a timer, say).
-        clock = _session().clock
-        while state["ok"]:
-            clock.sleep(0.1)
-
-    def _spin_once(timeout_sec: float | None) -> None:
-        """Wait (simulated) for the next timer, at most ``timeout_sec``; the timer fires."""
-        clock = _session().clock
-        wait = clock.next_timer_due() - clock.now()
-        if timeout_sec is not None and timeout_sec >= 0:
-            wait = min(wait, float(timeout_sec))
-        if wait == math.inf:
-            _spin_forever()  # nothing will ever happen: as rclpy, block (until the limit)
-        clock.sleep(max(0.0, wait))
-
-    def _spin_until(future: Any, timeout_sec: float | None) -> None:
-        clock = _session().clock
-        end = math.inf if timeout_sec is None or timeout_sec < 0 else clock.now() + timeout_sec
-        while not future.done() and clock.now() < end:
-            _spin_once(end - clock.now() if end < math.inf else None)
-
-    def init(*a: Any, **k: Any) -> None:
-        state["ok"] = True
-
-    def shutdown(*a: Any, **k: Any) -> None:
-        state["ok"] = False
-
-    logging_mod = _module(
-        "rclpy.logging",
-        LoggingSeverity=ros.LoggingSeverity,
-        set_logger_level=lambda *a, **k: None,
-        get_logger=ros.Logger,
-    )
-    mods = {
-        "rclpy": _module(
-            "rclpy",
-            init=init,
-            ok=lambda *a, **k: state["ok"] and not _clock_stopped(),
-            shutdown=shutdown,
-            try_shutdown=shutdown,
-            spin=lambda *a, **k: _spin_ros2(),
-            spin_once=lambda node=None, *a, timeout_sec=None, **k: _spin_once(timeout_sec),
-            spin_until_future_complete=lambda node, future, *a, timeout_sec=None, **k: _spin_until(
-                future, timeout_sec
-            ),
-            create_node=lambda name, *a, **k: ros.Node(name),
-            logging=logging_mod,
-        ),
-        "rclpy.node": _module("rclpy.node", Node=ros.Node),
-        "rclpy.duration": _module("rclpy.duration", Duration=ros.Duration),
-        "rclpy.time": _module("rclpy.time", Time=ros.Time),
-        "rclpy.constants": _module("rclpy.constants", S_TO_NS=ros.S_TO_NS),
-        "rclpy.logging": logging_mod,
-        "rclpy.callback_groups": _module(
-            "rclpy.callback_groups",
-            ReentrantCallbackGroup=ros.NoOp,
-            MutuallyExclusiveCallbackGroup=ros.NoOp,
-        ),
-        "rclpy.executors": _module(
-            "rclpy.executors", MultiThreadedExecutor=Executor, SingleThreadedExecutor=Executor
-        ),
-        "rclpy.task": _module("rclpy.task", Future=Future),
-        "rclpy.utilities": _module(
-            "rclpy.utilities", remove_ros_args=lambda args=None: list(args or sys.argv)
-        ),
-        "rclpy.qos": _module("rclpy.qos", QoSProfile=ros.NoOp),
-        "rclpy.exceptions": _module(
-            "rclpy.exceptions",
-            ParameterNotDeclaredException=ros.ParameterNotDeclaredException,
-            ParameterAlreadyDeclaredException=ros.ParameterAlreadyDeclaredException,
-        ),
-        "rclpy.parameter": _module("rclpy.parameter", Parameter=ros.Parameter),
-    }
-    for name, mod in mods.items():
-        if name != "rclpy":
-            setattr(mods["rclpy"], name.split(".")[1], mod)
-    return mods
-
-
-def shim_modules() -> dict[str, types.ModuleType]:
-    """Every module the runner installs, by import name."""
+def _interbotix_modules() -> dict[str, types.ModuleType]:
+    """Both generations' Interbotix import paths, pointing at ``rx150_env.interbotix``."""
     from rx150_env.interbotix import angle_manipulation, arm, common_robot, core, gripper, ros1
     from rx150_env.interbotix import mr_descriptions as mrd
 
-    def public(mod: types.ModuleType) -> dict[str, Any]:
-        return {k: v for k, v in vars(mod).items() if not k.startswith("_")}
+    public, module = _public, ros.module
+    am = module("interbotix_common_modules.angle_manipulation", **public(angle_manipulation))
+    am.angle_manipulation = am
+    ros1_arm = {
+        "InterbotixManipulatorXS": ros1.InterbotixManipulatorXS,
+        "InterbotixArmXSInterface": ros1.InterbotixArmXSInterface,
+        "InterbotixGripperXSInterface": ros1.InterbotixGripperXSInterface,
+        "InterbotixRobotXSCore": ros1.InterbotixRobotXSCore,
+        "mrd": mrd,
+        "ang": am,
+    }
+    return {
+        "interbotix_xs_modules": module("interbotix_xs_modules"),
+        "interbotix_xs_modules.arm": module("interbotix_xs_modules.arm", **ros1_arm),
+        "interbotix_xs_modules.gripper": module(
+            "interbotix_xs_modules.gripper",
+            InterbotixGripperXS=ros1.InterbotixGripperXS,
+            InterbotixGripperXSInterface=ros1.InterbotixGripperXSInterface,
+            InterbotixRobotXSCore=ros1.InterbotixRobotXSCore,
+        ),
+        "interbotix_xs_modules.core": module(
+            "interbotix_xs_modules.core", InterbotixRobotXSCore=ros1.InterbotixRobotXSCore
+        ),
+        "interbotix_xs_modules.mr_descriptions": module(
+            "interbotix_xs_modules.mr_descriptions", **public(mrd)
+        ),
+        "interbotix_xs_modules.xs_robot": module("interbotix_xs_modules.xs_robot"),
+        "interbotix_xs_modules.xs_robot.arm": module(
+            "interbotix_xs_modules.xs_robot.arm", **{**public(arm), "mrd": mrd, "ang": am}
+        ),
+        "interbotix_xs_modules.xs_robot.gripper": module(
+            "interbotix_xs_modules.xs_robot.gripper", **public(gripper)
+        ),
+        "interbotix_xs_modules.xs_robot.core": module(
+            "interbotix_xs_modules.xs_robot.core", **public(core)
+        ),
+        "interbotix_xs_modules.xs_robot.mr_descriptions": module(
+            "interbotix_xs_modules.xs_robot.mr_descriptions", **public(mrd)
+        ),
+        "interbotix_common_modules": module("interbotix_common_modules"),
+        "interbotix_common_modules.angle_manipulation": am,
+        "interbotix_common_modules.angle_manipulation.angle_manipulation": am,
+        "interbotix_common_modules.common_robot": module("interbotix_common_modules.common_robot"),
+        "interbotix_common_modules.common_robot.robot": module(
+            "interbotix_common_modules.common_robot.robot", **public(common_robot)
+        ),
+        "interbotix_common_modules.common_robot.exceptions": module(
+            "interbotix_common_modules.common_robot.exceptions",
+            InterbotixException=ros.InterbotixException,
+        ),
+    }
 
+
+def _message_modules() -> dict[str, types.ModuleType]:
+    """The message, service and transform packages a script imports (``ros_standins``)."""
+    from rx150_env.interbotix import angle_manipulation
+
+    module = ros.module
     tf_funcs = {
         "euler_matrix": angle_manipulation.euler_matrix,
         "euler_from_matrix": angle_manipulation.euler_from_matrix,
@@ -651,84 +346,42 @@ def shim_modules() -> dict[str, types.ModuleType]:
         for n in ("OperatingModes", "MotorGains", "RegisterValues", "RobotInfo", "TorqueEnable",
                   "Reboot")
     }  # fmt: skip
-    am = _module("interbotix_common_modules.angle_manipulation", **public(angle_manipulation))
-    am.angle_manipulation = am
-    ros1_arm = {
-        "InterbotixManipulatorXS": ros1.InterbotixManipulatorXS,
-        "InterbotixArmXSInterface": ros1.InterbotixArmXSInterface,
-        "InterbotixGripperXSInterface": ros1.InterbotixGripperXSInterface,
-        "InterbotixRobotXSCore": ros1.InterbotixRobotXSCore,
-        "mrd": mrd,
-        "ang": am,
-    }
-    mods: dict[str, types.ModuleType] = {
-        "interbotix_xs_modules": _module("interbotix_xs_modules"),
-        "interbotix_xs_modules.arm": _module("interbotix_xs_modules.arm", **ros1_arm),
-        "interbotix_xs_modules.gripper": _module(
-            "interbotix_xs_modules.gripper",
-            InterbotixGripperXS=ros1.InterbotixGripperXS,
-            InterbotixGripperXSInterface=ros1.InterbotixGripperXSInterface,
-            InterbotixRobotXSCore=ros1.InterbotixRobotXSCore,
-        ),
-        "interbotix_xs_modules.core": _module(
-            "interbotix_xs_modules.core", InterbotixRobotXSCore=ros1.InterbotixRobotXSCore
-        ),
-        "interbotix_xs_modules.mr_descriptions": _module(
-            "interbotix_xs_modules.mr_descriptions", **public(mrd)
-        ),
-        "interbotix_xs_modules.xs_robot": _module("interbotix_xs_modules.xs_robot"),
-        "interbotix_xs_modules.xs_robot.arm": _module(
-            "interbotix_xs_modules.xs_robot.arm", **{**public(arm), "mrd": mrd, "ang": am}
-        ),
-        "interbotix_xs_modules.xs_robot.gripper": _module(
-            "interbotix_xs_modules.xs_robot.gripper", **public(gripper)
-        ),
-        "interbotix_xs_modules.xs_robot.core": _module(
-            "interbotix_xs_modules.xs_robot.core", **public(core)
-        ),
-        "interbotix_xs_modules.xs_robot.mr_descriptions": _module(
-            "interbotix_xs_modules.xs_robot.mr_descriptions", **public(mrd)
-        ),
-        "interbotix_common_modules": _module("interbotix_common_modules"),
-        "interbotix_common_modules.angle_manipulation": am,
-        "interbotix_common_modules.angle_manipulation.angle_manipulation": am,
-        "interbotix_common_modules.common_robot": _module("interbotix_common_modules.common_robot"),
-        "interbotix_common_modules.common_robot.robot": _module(
-            "interbotix_common_modules.common_robot.robot", **public(common_robot)
-        ),
-        "interbotix_common_modules.common_robot.exceptions": _module(
-            "interbotix_common_modules.common_robot.exceptions",
-            InterbotixException=ros.InterbotixException,
-        ),
-        "interbotix_xs_msgs": _module("interbotix_xs_msgs"),
-        "interbotix_xs_msgs.msg": _module("interbotix_xs_msgs.msg", **msgs),
-        "interbotix_xs_msgs.srv": _module("interbotix_xs_msgs.srv", **srvs),
-        "sensor_msgs": _module("sensor_msgs"),
-        "sensor_msgs.msg": _module("sensor_msgs.msg", JointState=ros.JointState),
-        "trajectory_msgs": _module("trajectory_msgs"),
-        "trajectory_msgs.msg": _module(
+    return {
+        "interbotix_xs_msgs": module("interbotix_xs_msgs"),
+        "interbotix_xs_msgs.msg": module("interbotix_xs_msgs.msg", **msgs),
+        "interbotix_xs_msgs.srv": module("interbotix_xs_msgs.srv", **srvs),
+        "sensor_msgs": module("sensor_msgs"),
+        "sensor_msgs.msg": module("sensor_msgs.msg", JointState=ros.JointState),
+        "trajectory_msgs": module("trajectory_msgs"),
+        "trajectory_msgs.msg": module(
             "trajectory_msgs.msg",
             JointTrajectory=ros.JointTrajectory,
             JointTrajectoryPoint=ros.JointTrajectoryPoint,
         ),
-        "geometry_msgs": _module("geometry_msgs"),
-        "geometry_msgs.msg": _module(
+        "geometry_msgs": module("geometry_msgs"),
+        "geometry_msgs.msg": module(
             "geometry_msgs.msg",
             Quaternion=ros.Quaternion,
             QuaternionStamped=ros.QuaternionStamped,
             Point=ros.Point,
             Pose=ros.Pose,
         ),
-        "builtin_interfaces": _module("builtin_interfaces"),
-        "builtin_interfaces.msg": _module("builtin_interfaces.msg", Duration=ros.Duration),
-        "std_msgs": _module("std_msgs"),
-        "std_msgs.msg": _module("std_msgs.msg", Header=ros.Header),
-        "tf": _module("tf"),
-        "tf.transformations": _module("tf.transformations", **tf_funcs),
-        "tf_transformations": _module("tf_transformations", **tf_funcs),
-        "rospy": _rospy(),
+        "builtin_interfaces": module("builtin_interfaces"),
+        "builtin_interfaces.msg": module("builtin_interfaces.msg", Duration=ros.Duration),
+        "std_msgs": module("std_msgs"),
+        "std_msgs.msg": module("std_msgs.msg", Header=ros.Header),
+        "tf": module("tf"),
+        "tf.transformations": module("tf.transformations", **tf_funcs),
+        "tf_transformations": module("tf_transformations", **tf_funcs),
     }
-    mods.update(_rclpy())
+
+
+def shim_modules() -> dict[str, types.ModuleType]:
+    """Every module the runner installs, by import name: the Interbotix packages, the
+    messages, ``rospy`` (``rospy_standin``) and ``rclpy`` (``rclpy_standin``), fresh for
+    each run."""
+    mods = {**_interbotix_modules(), **_message_modules(), "rospy": rospy_standin.module()}
+    mods.update(rclpy_standin.modules())
     # Parents expose their children as attributes (``import a.b`` then ``a.b.c``).
     for name, mod in mods.items():
         parent, _, child = name.rpartition(".")
@@ -906,6 +559,39 @@ def run_script(
         ConfigError: the script does not exist, ``log_dir`` is a file, or ``video`` cannot be
             written (all checked before the script runs).
     """
+    path, place, video_path = _check_run(script, options, log_dir, video, place)
+    found = real_installs()
+    if found and not force_sim:
+        print(
+            f"rx150 run-script: a real ROS / Interbotix install is importable ({', '.join(found)});"
+            " the simulator will not shadow it. Run the script with your real stack, or pass "
+            "--force-sim to run it against the simulator anyway.",
+            file=sys.stderr,
+        )
+        return RunResult(2, SimSession(options))
+    run = _Run(
+        open_session(options),
+        path,
+        log_dir=None if log_dir is None else Path(log_dir),
+        video_path=video_path,
+        video_into_log=video is True,
+        place=place,
+        summary=summary,
+        strict=strict,
+        hard_exit=hard_exit,
+    )
+    return run.execute(list(argv or []))
+
+
+def _check_run(
+    script: str | Path,
+    options: SimOptions | None,
+    log_dir: str | Path | None,
+    video: str | Path | bool | None,
+    place: tuple[float, float] | None,
+) -> tuple[Path, tuple[float, float] | None, Path | None]:
+    """``run_script``'s inputs, checked before the script runs: the script's path, the
+    place and where the video streams (None: no video)."""
     from rx150_env.sim.video import check_video_path
 
     path = Path(script)
@@ -923,8 +609,7 @@ def run_script(
         check_replaceable(
             log_dir, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
         )
-    video_into_log = video is True
-    if video_into_log:
+    if video is True:
         if log_dir is None:
             raise ConfigError("video=True writes video.mp4 into log_dir: give log_dir")
         # Streamed beside the log folder, moved into it with the logs.
@@ -935,102 +620,126 @@ def run_script(
         video_path = None
     if video_path is not None:
         check_video_path(video_path, "video")
-    found = real_installs()
-    if found and not force_sim:
-        print(
-            f"rx150 run-script: a real ROS / Interbotix install is importable ({', '.join(found)});"
-            " the simulator will not shadow it. Run the script with your real stack, or pass "
-            "--force-sim to run it against the simulator anyway.",
-            file=sys.stderr,
-        )
-        return RunResult(2, SimSession(options))
-    session = open_session(options)
-    handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("[%(levelname)s] %(message)s"))
-    _log.addHandler(handler)
-    old_level = _log.level
-    _log.setLevel(logging.INFO)
-    recorder = _VideoRecorder(session, video_path) if video_path is not None else None
-    finished: list[RunResult] = []
-    finish_lock = threading.Lock()
-    stop = _Stop()
-    t_start = time.monotonic()
+    return path, place, video_path
 
-    def finish(code: int, lingering: list[str]) -> RunResult:
+
+class _Run:
+    """One run of a script in ``session`` (``run_script``'s body): the script in the main
+    thread, a watchdog beside it, and ``finish``, which writes the logs, the video and the
+    summary once, from whichever thread ends the run."""
+
+    def __init__(
+        self,
+        session: SimSession,
+        path: Path,
+        *,
+        log_dir: Path | None,
+        video_path: Path | None,
+        video_into_log: bool,
+        place: tuple[float, float] | None,
+        summary: bool,
+        strict: bool,
+        hard_exit: bool,
+    ) -> None:
+        self.session, self.path, self.log_dir = session, path, log_dir
+        self.video_into_log, self.place = video_into_log, place
+        self.summary, self.strict, self.hard_exit = summary, strict, hard_exit
+        self.recorder = _VideoRecorder(session, video_path) if video_path is not None else None
+        self.finished: list[RunResult] = []
+        self.finish_lock = threading.Lock()
+        self.stop = _Stop()
+        self.t_start = time.monotonic()
+        self.done = threading.Event()
+        self.main = threading.current_thread() is threading.main_thread()
+
+    def finish(self, code: int, lingering: list[str]) -> RunResult:
         """Write the logs, the video and the summary once (main thread or watchdog)."""
-        with finish_lock:
-            if finished:
-                return finished[0]
+        session, stop = self.session, self.stop
+        with self.finish_lock:
+            if self.finished:
+                return self.finished[0]
             if session.clock.limit_reached and code != EXIT_SIM_TIME and stop.cause is None:
                 _say(f"rx150 run-script: stopped: {session.clock.stop_reason}")
                 code = EXIT_SIM_TIME  # the script caught it
             if stop.code is not None:  # stopped from outside the script: that path's status
                 code = stop.code
             check_warnings, checks = session_checks(session.drivers)
-            if strict and check_warnings and code == 0:
+            if self.strict and check_warnings and code == 0:
                 code = EXIT_CHECKS
             end = _end_record(code, stop, session)
-            objects = object_report(session, place)
-            written = recorder.close() if recorder is not None else None
-            out = None
-            if log_dir is not None:
-                out = Path(log_dir)
-                with staged_folder(
-                    out, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
-                ) as tmp:
-                    _write_logs(session, tmp, path)
-                    write_json(tmp / END_FILE, end, indent=1, sort_keys=True)
-                    if objects:
-                        write_json(tmp / "objects.json", objects, indent=1, sort_keys=True)
-                    write_json(tmp / "checks.json", checks, indent=1)
-                    if video_into_log and written is not None:
-                        written = Path(shutil.move(written, tmp / f"{VIDEO_NAME}{written.suffix}"))
-                        written = out / written.name
+            objects = object_report(session, self.place)
+            written = self.recorder.close() if self.recorder is not None else None
+            if self.log_dir is not None:
+                written = self._write_log_folder(end, objects, checks, written)
             if written is not None:
                 _say(f"rx150 run-script: video {written}")
-            if summary:
-                _say(session.calls.summary())
-                for line in session.summary_warnings() + check_warnings:
-                    _say(f"rx150 run-script: warning: {line}")
-                if strict and code == EXIT_CHECKS:
-                    _say(f"rx150 run-script: --strict: exit {EXIT_CHECKS} (the warnings above)")
-                _print_objects(objects)
-                if out is not None:
-                    _say(f"rx150 run-script: logs in {out}")
+            if self.summary:
+                self._say_summary(code, objects, check_warnings)
             if end["ended_by"] != "end of script" or end["arms"]:
                 arms = "; ".join(f"[{k}] {v}" for k, v in end["arms"].items())
                 why = f": {end['message']}" if end["message"] else ""
                 _say(f"rx150 run-script: ended by {end['ended_by']} (exit status {code}){why}"
                      + (f"; the arm: {arms}" if arms else ""))  # fmt: skip
-            finished.append(RunResult(code, session, out, objects, lingering))
-            return finished[0]
+            self.finished.append(RunResult(code, session, self.log_dir, objects, lingering))
+            return self.finished[0]
 
-    done = threading.Event()
-    main = threading.current_thread() is threading.main_thread()
+    def _write_log_folder(
+        self, end: dict[str, Any], objects: Any, checks: Any, written: Path | None
+    ) -> Path | None:
+        """The log folder, staged beside ``log_dir`` and renamed into place; returns where
+        the video is now (moved into the folder with ``video=True``)."""
+        out = self.log_dir
+        assert out is not None
+        with staged_folder(
+            out, LOG_OWNER, flag="log_dir", overwrite=True, recognise=is_run_script_log
+        ) as tmp:
+            _write_logs(self.session, tmp, self.path)
+            write_json(tmp / END_FILE, end, indent=1, sort_keys=True)
+            if objects:
+                write_json(tmp / "objects.json", objects, indent=1, sort_keys=True)
+            write_json(tmp / "checks.json", checks, indent=1)
+            if self.video_into_log and written is not None:
+                written = Path(shutil.move(written, tmp / f"{VIDEO_NAME}{written.suffix}"))
+                written = out / written.name
+        return written
 
-    def wake() -> None:
+    def _say_summary(self, code: int, objects: Any, check_warnings: list[str]) -> None:
+        """The table of calls, the warnings, where the objects ended and where the logs are."""
+        session = self.session
+        _say(session.calls.summary())
+        for line in session.summary_warnings() + check_warnings:
+            _say(f"rx150 run-script: warning: {line}")
+        if self.strict and code == EXIT_CHECKS:
+            _say(f"rx150 run-script: --strict: exit {EXIT_CHECKS} (the warnings above)")
+        _print_objects(objects)
+        if self.log_dir is not None:
+            _say(f"rx150 run-script: logs in {self.log_dir}")
+
+    def wake(self) -> None:
         """Raise ``RunStopped`` in the script's thread, even inside a sleep."""
-        if main and not done.is_set():  # never once the handler may be gone
+        if self.main and not self.done.is_set():  # never once the handler may be gone
             with contextlib.suppress(Exception):
                 signal.pthread_kill(threading.main_thread().ident, WAKE_SIGNAL)
 
-    def on_fault(exc: BaseException) -> None:  # from the clock's thread: a driver's fault
+    def on_fault(self, exc: BaseException) -> None:
+        """A driver's fault, from the clock's thread: the script's thread says it
+        (``RunStopped``); ``end.json`` keeps it."""
         code = fault_exit_code(exc)
-        met = [t for d in session.drivers.values() if (t := getattr(d, "fault_time", None))]
-        t = min(met) if met else session.clock.now()  # when it was met, not reported
-        if stop.set(_fault_cause(code), code, f"{type(exc).__name__}: {exc}", t, exc):
-            wake()  # the script's thread says it (RunStopped); end.json keeps it
+        met = [t for d in self.session.drivers.values() if (t := getattr(d, "fault_time", None))]
+        t = min(met) if met else self.session.clock.now()  # when it was met, not reported
+        if self.stop.set(_fault_cause(code), code, f"{type(exc).__name__}: {exc}", t, exc):
+            self.wake()
 
-    session.clock.on_error = on_fault
-
-    def watchdog() -> None:
-        clock = session.clock
+    def watchdog(self) -> None:
+        """Every 50 ms of wall time: the real-time limit, halting the arms once the clock
+        stopped, and (``hard_exit``) ending a script that will not stop."""
+        clock = self.session.clock
         halted = False
-        while not done.wait(0.05):
+        while not self.done.wait(0.05):
             if (
                 clock.realtime
                 and not clock.stopped
-                and time.monotonic() - t_start >= clock.max_sim_time
+                and time.monotonic() - self.t_start >= clock.max_sim_time
             ):
                 msg = (
                     f"wall-clock time reached max_sim_time = {clock.max_sim_time:g} s (real "
@@ -1038,69 +747,89 @@ def run_script(
                 )
                 clock.limit_reached = True
                 clock.stop(msg)
-                if stop.set("time limit", EXIT_SIM_TIME, msg, clock.now()):
-                    wake()
+                if self.stop.set("time limit", EXIT_SIM_TIME, msg, clock.now()):
+                    self.wake()
             if clock.stopped and not halted:
                 halted = True
-                _halt_arms(session)  # the arm stops where it is, whatever the script does
+                _halt_arms(self.session)  # the arm stops where it is, whatever the script does
             since = clock.stopped_at
-            if hard_exit and since is not None and time.monotonic() - since > STOP_GRACE_S:
-                _say(
-                    f"rx150 run-script: the script is still running {STOP_GRACE_S:g} s after "
-                    "simulated time stopped (it catches the stop): it is ended here, its logs "
-                    "kept"
-                )
-                # The call log ends here: a script looping on failing calls would grow it
-                # while it is written.
-                session.calls.records = _SealedRecords(session.calls.records)
-                with contextlib.suppress(Exception):
-                    session.close()  # the end-of-run policy before the process ends
-                result = finish(1, [])
-                _hard_exit(result.exit_code)
+            if self.hard_exit and since is not None and time.monotonic() - since > STOP_GRACE_S:
+                self._end_stuck_script()
 
-    dog = threading.Thread(target=watchdog, name="rx150-run-script-watchdog", daemon=True)
-    dog.start()
-    old_signals = _install_signals(stop, session) if main else {}
-    before = set(threading.enumerate())
-    code = 0
-    lingering: list[str] = []
-    try:
-        with _installed(shim_modules()), _script_context(path, list(argv or [])):
-            with session.clock.patch_time():
-                code = _run_main(path, stop, session.clock)
-                run_shutdown_hooks(session)  # rospy.on_shutdown hooks, as at process exit
-                threads = _script_threads(before)
-                if threads:  # still under the simulated clock while they finish
-                    lingering = [t.name for t in _join_threads(threads, session.clock)]
-    except RunStopped as exc:  # a signal or fault after the script's main part
-        code = exc.exit_code
-    finally:
-        _defer_signals(old_signals, stop, session)
-        done.set()
-        dog.join(timeout=1.0)  # no wake signal after this
-        if stop.cause is not None or session.clock.stopped:
-            _halt_arms(session)
-        # The result keeps the session; later code in this process starts from a fresh one.
-        if current_session() is session:
-            close_session()
-        session.close()
-        _log.removeHandler(handler)
-        _log.setLevel(old_level)
-        if not finished and recorder is not None and sys.exc_info()[0] is not None:
-            recorder.close()
-    try:
-        if lingering:
-            _say(
-                f"rx150 run-script: thread(s) the script started are still running after its "
-                f"main part ended ({', '.join(lingering)}); "
-                + ("the process ends here, its logs kept" if hard_exit else "they are left running")
-            )
-        result = finish(code, lingering)
-    finally:
-        _restore_signals(old_signals)
-    if lingering and hard_exit:
+    def _end_stuck_script(self) -> None:
+        """End the process (``hard_exit``): the logs and the summary written first."""
+        _say(
+            f"rx150 run-script: the script is still running {STOP_GRACE_S:g} s after "
+            "simulated time stopped (it catches the stop): it is ended here, its logs kept"
+        )
+        session = self.session
+        # The call log ends here: a script looping on failing calls would grow it while it is
+        # written.
+        session.calls.records = _SealedRecords(session.calls.records)
+        with contextlib.suppress(Exception):
+            session.close()  # the end-of-run policy before the process ends
+        result = self.finish(1, [])
         _hard_exit(result.exit_code)
-    return result
+
+    def execute(self, argv: list[str]) -> RunResult:
+        """Run the script to its end (or its stop) and finish: the result."""
+        session, stop = self.session, self.stop
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("[%(levelname)s] %(message)s"))
+        _log.addHandler(handler)
+        old_level = _log.level
+        _log.setLevel(logging.INFO)
+        session.clock.on_error = self.on_fault
+        dog = threading.Thread(target=self.watchdog, name="rx150-run-script-watchdog", daemon=True)
+        dog.start()
+        old_signals = _install_signals(stop, session) if self.main else {}
+        before = set(threading.enumerate())
+        code = 0
+        lingering: list[str] = []
+        try:
+            with _installed(shim_modules()), _script_context(self.path, argv):
+                with session.clock.patch_time():
+                    code = _run_main(self.path, stop, session.clock)
+                    rospy_standin.run_shutdown_hooks(session)  # as at process exit
+                    threads = _script_threads(before)
+                    if threads:  # still under the simulated clock while they finish
+                        lingering = [t.name for t in _join_threads(threads, session.clock)]
+        except RunStopped as exc:  # a signal or fault after the script's main part
+            code = exc.exit_code
+        finally:
+            _defer_signals(old_signals, stop, session)
+            self.done.set()
+            dog.join(timeout=1.0)  # no wake signal after this
+            if stop.cause is not None or session.clock.stopped:
+                _halt_arms(session)
+            # The result keeps the session; later code in this process starts from a fresh one.
+            if current_session() is session:
+                close_session()
+            session.close()
+            _log.removeHandler(handler)
+            _log.setLevel(old_level)
+            if not self.finished and self.recorder is not None and sys.exc_info()[0] is not None:
+                self.recorder.close()
+        return self._end(code, lingering, old_signals)
+
+    def _end(self, code: int, lingering: list[str], old_signals: Any) -> RunResult:
+        try:
+            if lingering:
+                _say(
+                    f"rx150 run-script: thread(s) the script started are still running after "
+                    f"its main part ended ({', '.join(lingering)}); "
+                    + (
+                        "the process ends here, its logs kept"
+                        if self.hard_exit
+                        else "they are left running"
+                    )
+                )
+            result = self.finish(code, lingering)
+        finally:
+            _restore_signals(old_signals)
+        if lingering and self.hard_exit:
+            _hard_exit(result.exit_code)
+        return result
 
 
 def _end_record(code: int, stop: _Stop, session: SimSession) -> dict[str, Any]:

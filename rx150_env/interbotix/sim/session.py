@@ -264,6 +264,8 @@ class SimSession:
         self.ros_shutdown: str | None = None
         self.shutdown_hooks: list[Callable[..., Any]] = []
         self.params: dict[str, Any] = {}
+        # rclpy's state: running from the start (init / shutdown set it; rclpy.ok() reads it).
+        self.rclpy_ok = True
 
     def warn(self, msg: str, log: bool = True) -> None:
         """Keep ``msg`` (once) for the run summary, and log it as a warning unless ``log`` is
