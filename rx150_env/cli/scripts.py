@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
+from typing import Any
 
 from rx150_env.errors import ConfigError
 
@@ -194,25 +195,7 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
             )
     from rx150_env.sim.table_scene import check_cube_xy
 
-    factory = None
-    if args.hardware:
-        bad = [f for f, v in (("--video", args.video), ("--params", args.params),
-                              ("--scene table", args.scene == "table")) if v]  # fmt: skip
-        if bad:
-            raise ConfigError(
-                f"--hardware runs the real arm: {', '.join(bad)} need the simulator "
-                "(allowed with --hardware: --log, --ik, --as-model, --max-sim-time, "
-                "--velocity-limit, --baudrate, --latency-ms, --on-exit)"
-            )
-        from rx150_env.hardware.xs_driver import hardware_factory
-
-        factory = hardware_factory(
-            args.hardware, velocity_limit=args.velocity_limit, baudrate=args.baudrate,
-            latency_ms=args.latency_ms,
-            on_exit=args.on_exit or "hold",
-        )  # fmt: skip
-    elif args.on_exit is not None:
-        raise ConfigError("--on-exit is what the real arm does at the end: it needs --hardware")
+    factory = _hardware_factory(args)
     options = SimOptions(
         driver_factory=factory,
         viewer=factory is None,
@@ -240,6 +223,29 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         strict=args.strict,
     )
     return result.exit_code
+
+
+def _hardware_factory(args: argparse.Namespace) -> Any:
+    """``--hardware PORT``'s driver factory (None: the simulator), its options checked."""
+    if not args.hardware:
+        if args.on_exit is not None:
+            raise ConfigError("--on-exit is what the real arm does at the end: it needs --hardware")
+        return None
+    bad = [f for f, v in (("--video", args.video), ("--params", args.params),
+                          ("--scene table", args.scene == "table")) if v]  # fmt: skip
+    if bad:
+        raise ConfigError(
+            f"--hardware runs the real arm: {', '.join(bad)} need the simulator "
+            "(allowed with --hardware: --log, --ik, --as-model, --max-sim-time, "
+            "--velocity-limit, --baudrate, --latency-ms, --on-exit)"
+        )
+    from rx150_env.hardware.xs_driver import hardware_factory
+
+    return hardware_factory(
+        args.hardware, velocity_limit=args.velocity_limit, baudrate=args.baudrate,
+        latency_ms=args.latency_ms,
+        on_exit=args.on_exit or "hold",
+    )  # fmt: skip
 
 
 _OPTION_STRINGS = _option_strings()
