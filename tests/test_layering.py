@@ -12,7 +12,11 @@
   comes from ``rx150_env.version``, below every layer.
 * No private name (``_x``, not a dunder) is imported across a module boundary, or read as a
   module's attribute (``module._x``), in the package, ``agents/``, ``benchmarks/`` and the two
-  LeRobot plugins: a name another module needs is public, with a docstring.
+  LeRobot plugins: a name another module needs is public, with a docstring. Outside ``rl/``
+  (checked with ``agents/`` and ``benchmarks/`` by its own test) no private attribute is read
+  off another module's object either (``physics._wp``: a name the reading file never
+  defines), but the few of other libraries in ``THIRD_PARTY_PRIVATE``; ``private_crossings``
+  is the one scanner, over any set of roots.
 * The real bus path (``hardware.xs_driver`` and the driver it drives) reaches only the pure
   hardware modules, ``arm``, ``logs`` and the mirror's pure ``xs_sdk`` contract, and imports
   in a subprocess where importing modern_robotics and MuJoCo fails.

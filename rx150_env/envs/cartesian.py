@@ -99,7 +99,7 @@ class CartesianCommand:
         self.yaw_step = CARTESIAN_YAW_STEP
         #: Commanded (x, y, z, wrist yaw): what the next delta adds to (observed in the state).
         self.pose = np.zeros(4)
-        self.q = np.zeros(5)
+        self.q = np.zeros(NUM_ARM_JOINTS)
 
     def reset(self, q: NDArray) -> None:
         """Command the pose the arm has at joint angles ``q`` (5,): a zero action holds it."""

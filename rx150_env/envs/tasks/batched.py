@@ -132,7 +132,7 @@ class BatchReachTask(BatchTask):
         self.target = np.zeros((self.num_worlds, 3))
         self.target32 = np.zeros((self.num_worlds, 3), dtype=np.float32)
         self.azimuth = np.zeros(self.num_worlds) if task.target_azimuth else None
-        self.q_target = np.zeros((self.num_worlds, 5)) if task.target_joint else None
+        self.q_target = np.zeros((self.num_worlds, NUM_ARM_JOINTS)) if task.target_joint else None
         self.relative = robot.action_mode == "relative"
 
     def _store_world(self, world: int) -> None:
@@ -195,9 +195,9 @@ class BatchWaypointsTask(BatchTask):
             self._write_plan(0)
         self.k = np.zeros(n, dtype=np.intp)
         self.k0 = np.zeros(n, dtype=np.intp)
-        self._qvel0 = np.zeros((n, 5))
+        self._qvel0 = np.zeros((n, NUM_ARM_JOINTS))
         self._moving = np.zeros(n, dtype=bool)
-        self.joint_log = np.zeros((n, self._length, 5))
+        self.joint_log = np.zeros((n, self._length, NUM_ARM_JOINTS))
         lo, hi = robot.single.joint_low, robot.single.joint_high
         self._margin_low = lo + LIMIT_MARGIN
         self._margin_high = hi - LIMIT_MARGIN
@@ -214,8 +214,8 @@ class BatchWaypointsTask(BatchTask):
         self.num_steps = np.zeros(slots, dtype=np.intp)
         self.duration = np.ones(slots)
         if self.joints:
-            self.q_ref = np.zeros((slots, rows, 5))
-            self.qd_ref = np.zeros((slots, rows, 5))
+            self.q_ref = np.zeros((slots, rows, NUM_ARM_JOINTS))
+            self.qd_ref = np.zeros((slots, rows, NUM_ARM_JOINTS))
 
     def _grow(self, num_steps: int, num_wp: int) -> None:
         """Make room for a longer plan (random missions differ in length)."""
@@ -231,7 +231,7 @@ class BatchWaypointsTask(BatchTask):
         for new, prev in zip(arrays, old, strict=True):
             new[:, : prev.shape[1]] = prev
         self.num_wp, self.num_steps, self.duration = old_meta[0], old_meta[1], old_meta[2]
-        log = np.zeros((self.num_worlds, self._length, 5))
+        log = np.zeros((self.num_worlds, self._length, NUM_ARM_JOINTS))
         log[:, : old_meta[3].shape[1]] = old_meta[3]
         self.joint_log = log
 

@@ -166,7 +166,7 @@ class PickPlaceTask(Task):
     ) -> tuple[NDArray, NDArray]:
         cfg = self.config
         qpos, _ = robot.keyframe("home")
-        noise = np_random.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, 5)
+        noise = np_random.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, NUM_ARM_JOINTS)
         qpos[:NUM_ARM_JOINTS] = np.clip(
             qpos[:NUM_ARM_JOINTS] + noise, robot.joint_low, robot.joint_high
         )

@@ -54,8 +54,18 @@ AZIMUTH_LAYOUT = ObsLayout(
 #: The blocks ``target_joint=True`` appends to the task's blocks (after the azimuth).
 TARGET_JOINT_LAYOUT = ObsLayout(
     [
-        ("target_joint", 5, "rad", "IK solution of the target (the relative action's base)"),
-        ("target_joint_minus_joint", 5, "rad", "IK solution of the target minus joint angles"),
+        (
+            "target_joint",
+            NUM_ARM_JOINTS,
+            "rad",
+            "IK solution of the target (the relative action's base)",
+        ),
+        (
+            "target_joint_minus_joint",
+            NUM_ARM_JOINTS,
+            "rad",
+            "IK solution of the target minus joint angles",
+        ),
     ]
 )
 #: The full state observation in absolute mode (delta mode appends ``servo_target``).
@@ -276,9 +286,9 @@ class ReachTask(Task):
             self.q_target = solve_ik(target).q
             if self._relative:
                 robot.relative_base[:NUM_ARM_JOINTS] = self.q_target
-                robot.relative_base[5] = GRIPPER_HOME
+                robot.relative_base[NUM_ARM_JOINTS] = GRIPPER_HOME  # the gripper's target
         qpos, _ = robot.keyframe("home")
-        noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
+        noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, NUM_ARM_JOINTS)
         qpos[:NUM_ARM_JOINTS] = np.clip(
             qpos[:NUM_ARM_JOINTS] + noise, robot.joint_low, robot.joint_high
         )

@@ -58,9 +58,9 @@ WAYPOINTS_TASK_LAYOUT = ObsLayout(
 #: (the env's own IK of the reference, warm-started along the path; "joint" is what is sensed).
 JOINT_REFERENCE_LAYOUT = ObsLayout(
     [
-        ("joint_ref", 5, "rad", "IK of the reference at t"),
-        ("joint_ref_vel", 5, "rad/s", "joint velocity of the IK reference at t"),
-        ("joint_ref_minus_joint", 5, "rad", "IK reference at t minus joint angles"),
+        ("joint_ref", NUM_ARM_JOINTS, "rad", "IK of the reference at t"),
+        ("joint_ref_vel", NUM_ARM_JOINTS, "rad/s", "joint velocity of the IK reference at t"),
+        ("joint_ref_minus_joint", NUM_ARM_JOINTS, "rad", "IK reference at t minus joint angles"),
         (
             "joint_next_minus_joint",
             5,
@@ -355,7 +355,7 @@ class WaypointsTask(Task):
             m.num_waypoints - 1,
         )
         self.wp_step = np.floor(m.times / self.dt + 0.5).astype(int)
-        self.joint_log = np.zeros((self.num_steps + 1, 5))
+        self.joint_log = np.zeros((self.num_steps + 1, NUM_ARM_JOINTS))
         # Waypoints whose nearest step is each step, looked up per step.
         self._wp_at_step: dict[int, list[int]] = {}
         for i, s in enumerate(self.wp_step):
@@ -418,7 +418,7 @@ class WaypointsTask(Task):
             self.reset_qvel = self.qd_ref[self.k].copy()
         else:
             start = solve_ik(self.mission.waypoints[0]).q
-        noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
+        noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, NUM_ARM_JOINTS)
         q0 = np.clip(start + noise, robot.joint_low, robot.joint_high)
         qpos = np.zeros(robot.model.nq)
         qpos[:NUM_ARM_JOINTS] = q0
@@ -434,7 +434,7 @@ class WaypointsTask(Task):
         """Relative mode: a zero action commands the IK reference of the next step."""
         base = robot.relative_base
         base[:NUM_ARM_JOINTS] = self.q_ref[min(self.k + 1, self.q_ref.shape[0] - 1)]
-        base[5] = self._gripper_home_ctrl
+        base[NUM_ARM_JOINTS] = self._gripper_home_ctrl  # the gripper's target
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
         k = min(self.k, self.num_steps)
