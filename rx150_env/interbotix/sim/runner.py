@@ -62,6 +62,7 @@ from rx150_env.interbotix.sim import rclpy_standin, rospy_standin
 from rx150_env.interbotix.sim import ros_standins as ros
 from rx150_env.interbotix.sim.checks import EXIT_CHECKS, session_checks
 from rx150_env.interbotix.sim.clock import SimClock, SimTimeLimit
+from rx150_env.interbotix.sim.rospy_standin import run_shutdown_hooks
 from rx150_env.interbotix.sim.session import (
     SimOptions,
     SimSession,
@@ -790,7 +791,7 @@ class _Run:
             with _installed(shim_modules()), _script_context(self.path, argv):
                 with session.clock.patch_time():
                     code = _run_main(self.path, stop, session.clock)
-                    rospy_standin.run_shutdown_hooks(session)  # as at process exit
+                    run_shutdown_hooks(session)  # as at process exit
                     threads = _script_threads(before)
                     if threads:  # still under the simulated clock while they finish
                         lingering = [t.name for t in _join_threads(threads, session.clock)]
