@@ -370,14 +370,14 @@ THIRD_PARTY_PRIVATE = {
 }
 
 
-def _foreign_private_attributes(path: Path) -> list[str]:
+def _foreign_private_attributes(path: Path, allow: Iterable[str] = ()) -> list[str]:
     """``obj._x`` reads in one source file of a private name the file itself never defines
     (no ``def _x``, ``class _x``, ``_x = ...``, ``obj._x = ...`` or parameter ``_x``): the name
     belongs to another module (``physics._wp``, ``core._driver``, ``env._obs``), whose object
-    the file reaches into. Names in ``THIRD_PARTY_PRIVATE`` are let through."""
+    the file reaches into. Names in ``THIRD_PARTY_PRIVATE`` and ``allow`` are let through."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     where = path.relative_to(REPO) if path.is_relative_to(REPO) else path
-    defined = set(THIRD_PARTY_PRIVATE)
+    defined = set(THIRD_PARTY_PRIVATE) | set(allow)
     for node in ast.walk(tree):
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
             defined.add(node.name)
@@ -394,12 +394,16 @@ def _foreign_private_attributes(path: Path) -> list[str]:
     ]
 
 
-def private_crossings(roots: Iterable[Path], skip: Iterable[Path] = ()) -> list[str]:
+def private_crossings(
+    roots: Iterable[Path], skip: Iterable[Path] = (), allow: Iterable[str] = ()
+) -> list[str]:
     """Every private name that crosses a module boundary in the ``.py`` files under ``roots``
     (folders or files), but those under ``skip``: ``from ours import _x``, ``import ours._x``,
     ``ours_module._x`` (``_private_crossings``) and ``obj._x`` of a name the file never
-    defines (``_foreign_private_attributes``). The one scanner the checks below call, each
-    with its own roots."""
+    defines (``_foreign_private_attributes``; ``allow``: other libraries' private names a
+    caller's roots need, each for want of a public one). The one scanner the checks below
+    call, each with its own roots."""
+    allow = tuple(allow)
     skipped = [Path(s) for s in skip]
     files = sorted(
         {
@@ -413,7 +417,7 @@ def private_crossings(roots: Iterable[Path], skip: Iterable[Path] = ()) -> list[
     return [
         hit
         for path in files
-        for hit in (*_private_crossings(path), *_foreign_private_attributes(path))
+        for hit in (*_private_crossings(path), *_foreign_private_attributes(path, allow))
     ]
 
 
