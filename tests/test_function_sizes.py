@@ -20,9 +20,10 @@ LIMIT = 80
 #: ``path:function`` -> (lines at most, why it stays whole).
 LONG_FUNCTIONS: dict[str, tuple[int, str]] = {
     "rx150_env/cli/learning.py:add_parsers": (
-        180,
-        "the learning commands' parsers, argument after argument; rx150 train's are being "
-        "reworked with training's config grammar (split per command as cli/logs.py's after)",
+        184,
+        "the learning commands' parsers, argument after argument, left whole while rx150 "
+        "train's grow an off-policy --config this round (184 lines with it; split it per "
+        "command, as cli/logs.py's, once that has landed)",
     ),
     "rx150_env/arm/ik.py:solve_ik_batch": (
         129,
