@@ -6,12 +6,26 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
+from typing import Any
 
 from rx150_env.errors import ConfigError
 
 
 def _run_script_options(p: argparse.ArgumentParser) -> None:
     """The options of ``run-script`` (before the script: what follows it is the script's)."""
+    _simulation_options(p)
+    _hardware_options(p)
+    p.add_argument(
+        "--place",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="with --scene table: report how far from (X, Y) the cube ended (placed: < 2 cm)",
+    )
+
+
+def _simulation_options(p: argparse.ArgumentParser) -> None:
+    """How the simulated run goes: model, time, IK, servos, logs, parameters, scene."""
     p.add_argument("--as-model", choices=["rx150"], help="run another model's script as rx150")
     p.add_argument("--realtime", action="store_true", help="physics at wall-clock speed")
     p.add_argument("--log", metavar="DIR", help="write calls.jsonl and the joint log here")
@@ -68,6 +82,10 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         metavar=("X", "Y"),
         help="with --scene table: the cube's centre on the desk (m; default 0.25 0)",
     )
+
+
+def _hardware_options(p: argparse.ArgumentParser) -> None:
+    """``--hardware PORT`` and what the real bus needs with it."""
     p.add_argument(
         "--hardware",
         metavar="PORT",
@@ -104,13 +122,6 @@ def _run_script_options(p: argparse.ArgumentParser) -> None:
         "end, exception, Ctrl-C, SIGTERM, SIGHUP, time limit, fault): hold (default, as "
         "Interbotix: torque on, the servos hold), sleep (to the sleep pose, then torque off) "
         "or torque-off (the arm falls where it is)",
-    )
-    p.add_argument(
-        "--place",
-        nargs=2,
-        type=float,
-        metavar=("X", "Y"),
-        help="with --scene table: report how far from (X, Y) the cube ended (placed: < 2 cm)",
     )
 
 
@@ -184,25 +195,7 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
             )
     from rx150_env.sim.table_scene import check_cube_xy
 
-    factory = None
-    if args.hardware:
-        bad = [f for f, v in (("--video", args.video), ("--params", args.params),
-                              ("--scene table", args.scene == "table")) if v]  # fmt: skip
-        if bad:
-            raise ConfigError(
-                f"--hardware runs the real arm: {', '.join(bad)} need the simulator "
-                "(allowed with --hardware: --log, --ik, --as-model, --max-sim-time, "
-                "--velocity-limit, --baudrate, --latency-ms, --on-exit)"
-            )
-        from rx150_env.hardware.xs_driver import hardware_factory
-
-        factory = hardware_factory(
-            args.hardware, velocity_limit=args.velocity_limit, baudrate=args.baudrate,
-            latency_ms=args.latency_ms,
-            on_exit=args.on_exit or "hold",
-        )  # fmt: skip
-    elif args.on_exit is not None:
-        raise ConfigError("--on-exit is what the real arm does at the end: it needs --hardware")
+    factory = _hardware_factory(args)
     options = SimOptions(
         driver_factory=factory,
         viewer=factory is None,
@@ -230,6 +223,29 @@ def _cmd_run_script(args: argparse.Namespace) -> int:
         strict=args.strict,
     )
     return result.exit_code
+
+
+def _hardware_factory(args: argparse.Namespace) -> Any:
+    """``--hardware PORT``'s driver factory (None: the simulator), its options checked."""
+    if not args.hardware:
+        if args.on_exit is not None:
+            raise ConfigError("--on-exit is what the real arm does at the end: it needs --hardware")
+        return None
+    bad = [f for f, v in (("--video", args.video), ("--params", args.params),
+                          ("--scene table", args.scene == "table")) if v]  # fmt: skip
+    if bad:
+        raise ConfigError(
+            f"--hardware runs the real arm: {', '.join(bad)} need the simulator "
+            "(allowed with --hardware: --log, --ik, --as-model, --max-sim-time, "
+            "--velocity-limit, --baudrate, --latency-ms, --on-exit)"
+        )
+    from rx150_env.hardware.xs_driver import hardware_factory
+
+    return hardware_factory(
+        args.hardware, velocity_limit=args.velocity_limit, baudrate=args.baudrate,
+        latency_ms=args.latency_ms,
+        on_exit=args.on_exit or "hold",
+    )  # fmt: skip
 
 
 _OPTION_STRINGS = _option_strings()

@@ -39,6 +39,8 @@ __all__ = [
     "limit_penetration",
     "waypoints_reward_terms",
     "tracking_terminated",
+    "episode_end_info",
+    "write_waypoints_blocks",
 ]
 
 #: The task's own observation blocks (t is the time since the mission started).
@@ -56,9 +58,9 @@ WAYPOINTS_TASK_LAYOUT = ObsLayout(
 #: (the env's own IK of the reference, warm-started along the path; "joint" is what is sensed).
 JOINT_REFERENCE_LAYOUT = ObsLayout(
     [
-        ("joint_ref", 5, "rad", "IK of the reference at t"),
-        ("joint_ref_vel", 5, "rad/s", "joint velocity of the IK reference at t"),
-        ("joint_ref_minus_joint", 5, "rad", "IK reference at t minus joint angles"),
+        ("joint_ref", NUM_ARM_JOINTS, "rad", "IK of the reference at t"),
+        ("joint_ref_vel", NUM_ARM_JOINTS, "rad/s", "joint velocity of the IK reference at t"),
+        ("joint_ref_minus_joint", NUM_ARM_JOINTS, "rad", "IK reference at t minus joint angles"),
         (
             "joint_next_minus_joint",
             5,
@@ -180,6 +182,72 @@ def tracking_terminated(task: WaypointsTask, dist: Any) -> Any:
     return (task.termination_error > 0.0) & (dist > task.termination_error)
 
 
+def episode_end_info(
+    task: WaypointsTask,
+    terminated: bool,
+    started_along: bool,
+    k: int,
+    joints: NDArray,
+    mission: Mission,
+) -> tuple[dict[str, Any], EpisodeScore | None]:
+    """The infos of the step that ends an episode, for one world (the single env and each
+    world of the batch that ended), and its score: early termination (no score), a start
+    along the path (reference state initialisation: no whole-mission score), or the episode
+    score of the ``k + 1`` logged joint rows ``joints`` against ``mission``."""
+    if terminated:
+        out: dict[str, Any] = {"is_success": False, "early_termination": True}
+        if task.termination_penalty > 0.0:
+            out["reward_termination"] = -task.termination_penalty
+        return out, None
+    if started_along:
+        return {"is_success": False}, None
+    score = score_episode(
+        np.arange(k + 1) * task.dt,
+        joints[: k + 1],
+        mission,
+        task.waypoint_tolerance,
+        window=task.config.score_window,
+    )
+    return {"episode_score": score.to_dict(), "is_success": score.success}, score
+
+
+def write_waypoints_blocks(
+    out: NDArray,
+    ref_abs: NDArray,
+    points: NDArray,
+    phase: Any,
+    ee5: Any,
+    joint: tuple[NDArray, NDArray, NDArray, NDArray, NDArray] | None = None,
+) -> None:
+    """Write the task's observation blocks for one world (``out`` (size,)) or rows (``out``
+    (n, size)), from each world's reference at its step (gathered by the caller: the single
+    task from its per-step tables, the batch from each world's plan).
+
+    Args:
+        out: The task's blocks of the observation.
+        ref_abs: (..., 6) the reference position and velocity.
+        points: (..., 15) the reference, its three lookaheads and the next waypoint (x, y, z
+            each), each observed minus the sensed end effector.
+        phase: The mission phase (a float, or (n,)).
+        ee5: The sensed end effector five times over, (..., 15): one world's fifteen floats
+            (``ee_sensed * 5``), or rows.
+        joint: With ``joint_reference``: the IK reference (..., 5), its velocity (..., 5),
+            the next step's (..., 5), the three lookaheads (..., 3, 5) and the sensed joint
+            angles (..., 5); None without.
+    """
+    out[..., 0:6] = ref_abs
+    out[..., 6:21] = points - ee5
+    out[..., 21] = phase
+    if joint is not None:
+        q_ref, qd_ref, q_next, q_look, q = joint
+        out[..., 22:27] = q_ref
+        out[..., 27:32] = qd_ref
+        out[..., 32:37] = q_ref - q
+        out[..., 37:42] = q_next - q
+        for j in range(q_look.shape[-2]):
+            out[..., 42 + 5 * j : 47 + 5 * j] = q_look[..., j, :] - q
+
+
 class WaypointsTask(Task):
     """Track ``mission.reference(t)`` with the ee_gripper point; see ``RX150WaypointsEnv``.
 
@@ -241,6 +309,8 @@ class WaypointsTask(Task):
         self.reset_qvel: NDArray | None = None
         self.k0 = 0
         self.mission: Mission = self._fixed if self._fixed is not None else load_mission("seed")
+        #: The last episode's score (set on its final step; None while it runs, or when it
+        #: ended early or started along the path).
         self.score: EpisodeScore | None = None
 
     def set_termination_error(self, value: float) -> None:
@@ -285,7 +355,7 @@ class WaypointsTask(Task):
             m.num_waypoints - 1,
         )
         self.wp_step = np.floor(m.times / self.dt + 0.5).astype(int)
-        self.joint_log = np.zeros((self.num_steps + 1, 5))
+        self.joint_log = np.zeros((self.num_steps + 1, NUM_ARM_JOINTS))
         # Waypoints whose nearest step is each step, looked up per step.
         self._wp_at_step: dict[int, list[int]] = {}
         for i, s in enumerate(self.wp_step):
@@ -297,7 +367,7 @@ class WaypointsTask(Task):
         self._obs_abs = np.concatenate([self.ref_pos[:n], self.ref_vel[:n]], axis=1)
         rel = [self.ref_pos[:n]] + [self.ref_pos[k + s] for s in self.lookahead_steps]
         rel.append(m.waypoints[self.next_wp])
-        self._obs_rel = np.stack(rel, axis=1)  # (n, 5, 3)
+        self._obs_rel = np.concatenate(rel, axis=1)  # (n, 15): five points, x y z each
         self._phase = self.times[:n] / m.duration
         self._ref_list = self.ref_pos[:n].tolist()  # Python floats for the per-step distance
         if self.needs_joint_plan:
@@ -348,7 +418,7 @@ class WaypointsTask(Task):
             self.reset_qvel = self.qd_ref[self.k].copy()
         else:
             start = solve_ik(self.mission.waypoints[0]).q
-        noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 5)
+        noise = np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, NUM_ARM_JOINTS)
         q0 = np.clip(start + noise, robot.joint_low, robot.joint_high)
         qpos = np.zeros(robot.model.nq)
         qpos[:NUM_ARM_JOINTS] = q0
@@ -364,20 +434,18 @@ class WaypointsTask(Task):
         """Relative mode: a zero action commands the IK reference of the next step."""
         base = robot.relative_base
         base[:NUM_ARM_JOINTS] = self.q_ref[min(self.k + 1, self.q_ref.shape[0] - 1)]
-        base[5] = self._gripper_home_ctrl
+        base[NUM_ARM_JOINTS] = self._gripper_home_ctrl  # the gripper's target
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
         k = min(self.k, self.num_steps)
-        out[0:6] = self._obs_abs[k]
-        out[6:21] = (self._obs_rel[k] - robot.ee_sensed).ravel()  # relative to what is sensed
-        out[21] = self._phase[k]
+        joint = None
         if self.joint_reference:
-            q = robot.q_sensed
-            out[22:27] = self.q_ref[k]
-            out[27:32] = self.qd_ref[k]
-            out[32:37] = self.q_ref[k] - q
-            out[37:42] = self.q_ref[k + 1] - q
-            out[42:57] = (self._q_look[k] - q).ravel()
+            q_ref = self.q_ref
+            joint = (q_ref[k], self.qd_ref[k], q_ref[k + 1], self._q_look[k], robot.q_sensed)
+        # Relative to what is sensed.
+        write_waypoints_blocks(
+            out, self._obs_abs[k], self._obs_rel[k], self._phase[k], robot.ee_sensed * 5, joint
+        )
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
         if self.k >= self.num_steps:
@@ -406,21 +474,11 @@ class WaypointsTask(Task):
         info: dict[str, Any] = {"tracking_error": dist, "time": k * self.dt, **terms}
         if self._relative:
             self._set_base(robot)
-        if terminated:
-            info["is_success"] = False
-            info["early_termination"] = True
-        elif truncated and self.k0 > 0:  # started along the path: no whole-mission score
-            info["is_success"] = False
-        elif truncated:
-            self.score = score_episode(
-                self.times[: k + 1],
-                self.joint_log[: k + 1],
-                self.mission,
-                self.waypoint_tolerance,
-                window=self.config.score_window,
+        if terminated or truncated:
+            end, self.score = episode_end_info(
+                self, terminated, self.k0 > 0, k, self.joint_log, self.mission
             )
-            info["episode_score"] = self.score.to_dict()
-            info["is_success"] = self.score.success
+            info.update(end)
         return reward, terminated, truncated, info
 
     def reset_info(self, robot: RX150Robot) -> dict[str, Any]:
