@@ -12,15 +12,22 @@ quotes and newlines never pass.
 integers/floats and 0-d arrays are accepted, ``bool`` never is (``True`` is not a frame skip),
 NaN and inf never are, and the range is checked after the conversion so ``1e308`` cannot slip
 through into an overflow later. Pure Python and NumPy: no MuJoCo, no Gymnasium.
+
+The config grammar (end of the file) builds the package's configs from these: ``fill_defaults``
+(defaults filled in, unknown keys refused by dotted name) and ``check_fields`` (a frozen rule
+per dotted key: ``Number``, ``Choice``, ``Flag``, ``Sizes``, ``Keywords``), every message
+beginning ``config field 'a.b'``.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 import re
 from collections.abc import Iterable
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -34,6 +41,16 @@ __all__ = [
     "check_keys",
     "check_name",
     "ROS_NAME",
+    "Choice",
+    "Flag",
+    "Keywords",
+    "Number",
+    "Sizes",
+    "check_fields",
+    "fail",
+    "field_name",
+    "fill_defaults",
+    "get_dotted",
 ]
 
 
@@ -176,3 +193,139 @@ def check_name(
         shown = value if not isinstance(value, str) or len(value) <= 80 else value[:80] + "..."
         raise ConfigError(f"{name} must be {allowed}; got {shown!r}")
     return value
+
+
+# The config grammar ------------------------------------------------------------------------
+# One vocabulary for the package's own configs (training, off-policy, SAC + HER, sweep grids):
+# a config is a nested mapping of defaults, filled from what was given with unknown keys
+# refused (``fill_defaults``), then each field checked by a rule of a dotted key
+# (``check_fields``). Every message starts ``config field 'a.b'``; the rules are frozen.
+
+
+def field_name(dotted: str) -> str:
+    """How a message names the config field ``dotted`` (``config field 'ppo.gamma'``)."""
+    return f"config field {dotted!r}"
+
+
+def fail(dotted: str, why: str) -> NoReturn:
+    """Raise the ``ConfigError`` of the field ``dotted``: ``config field 'a.b': why``."""
+    raise ConfigError(f"{field_name(dotted)}: {why}")
+
+
+@dataclass(frozen=True)
+class Number:
+    """A number in a range (``check_number``); ``nullable``: ``None`` passes as itself."""
+
+    low: float | None = None
+    high: float | None = None
+    integer: bool = False
+    low_open: bool = False
+    high_open: bool = False
+    nullable: bool = False
+
+    def __call__(self, value: Any, dotted: str) -> Any:
+        if value is None and self.nullable:
+            return None
+        return check_number(
+            value,
+            field_name(dotted),
+            self.low,
+            self.high,
+            integer=self.integer,
+            low_open=self.low_open,
+            high_open=self.high_open,
+        )
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of ``options`` (``check_choice``)."""
+
+    options: tuple[Any, ...]
+
+    def __call__(self, value: Any, dotted: str) -> Any:
+        return check_choice(value, field_name(dotted), self.options)
+
+
+@dataclass(frozen=True)
+class Flag:
+    """``true`` or ``false`` (a NumPy bool becomes a Python one); nothing else."""
+
+    def __call__(self, value: Any, dotted: str) -> bool:
+        if not isinstance(value, (bool, np.bool_)):
+            fail(dotted, f"must be true or false; got {value!r}")
+        return bool(value)
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """A list of ``1..max_count`` integer sizes in ``1..max_size`` (a network's layers)."""
+
+    max_count: int
+    max_size: int
+
+    def __call__(self, value: Any, dotted: str) -> list[int]:
+        if not (isinstance(value, list) and 1 <= len(value) <= self.max_count):
+            fail(dotted, f"must be a list of 1-{self.max_count} sizes; got {value!r}")
+        return [
+            check_number(n, field_name(f"{dotted}[{i}]"), 1, self.max_size, integer=True)
+            for i, n in enumerate(value)
+        ]
+
+
+@dataclass(frozen=True)
+class Keywords:
+    """A mapping of keyword names (an env's constructor keywords), checked by the env itself."""
+
+    def __call__(self, value: Any, dotted: str) -> dict[str, Any]:
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            fail(dotted, "must be a mapping of constructor keywords")
+        return value
+
+
+def fill_defaults(
+    given: Any, defaults: dict[str, Any], what: str, *, free: Iterable[str] = (), prefix: str = ""
+) -> dict[str, Any]:
+    """``defaults`` (deep-copied) updated by ``given``, section by section.
+
+    A key not in ``defaults`` is refused, naming its dotted key and the allowed ones; a
+    section (a mapping in ``defaults``) must be given as a mapping. The ``free`` keys (dotted,
+    like ``env_kwargs``) are taken whole: their keys are not this grammar's.
+
+    Raises:
+        ConfigError: ``given`` is not a mapping (``what`` names the config), an unknown key, or
+            a section that is not a mapping.
+    """
+    if not isinstance(given, dict):
+        raise ConfigError(f"{what} must be a mapping of the keys {sorted(defaults)}")
+    free = tuple(free)
+    out = copy.deepcopy(defaults)
+    for key, value in given.items():
+        dotted = f"{prefix}{key}"
+        if key not in defaults:
+            fail(dotted, f"unknown key; allowed: {sorted(defaults)}")
+        if isinstance(defaults[key], dict) and dotted not in free:
+            if not isinstance(value, dict):
+                fail(dotted, f"must be a mapping; got {value!r}")
+            out[key] = fill_defaults(value, defaults[key], what, free=free, prefix=f"{dotted}.")
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def check_fields(cfg: dict[str, Any], rules: dict[str, Any]) -> None:
+    """Check ``cfg`` in place: each dotted key's value through its rule, replaced by what the
+    rule returns (plain Python numbers, bools, lists), in the order of ``rules``."""
+    for dotted, rule in rules.items():
+        section, _, key = dotted.rpartition(".")
+        holder = cfg
+        for part in section.split(".") if section else ():
+            holder = holder[part]
+        holder[key] = rule(holder[key], dotted)
+
+
+def get_dotted(cfg: dict[str, Any], dotted: str) -> Any:
+    """The value at a dotted key of a nested mapping (``KeyError`` if a part is missing)."""
+    for part in dotted.split("."):
+        cfg = cfg[part]
+    return cfg

@@ -36,8 +36,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
                 for f in given + (["overwrite"] if args.overwrite else [])
             )
             raise ConfigError(f"--resume continues the run with its own config; drop {flags}")
-        run = training.resume(
-            args.resume, progress_bar=not args.no_progress, trust_pickle=args.trust_pickle
+        run = training.train(
+            resume=args.resume,
+            progress_bar=not args.no_progress,
+            trust_pickle=args.trust_pickle,
         )
     else:
         if args.trust_pickle:

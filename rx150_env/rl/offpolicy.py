@@ -2,8 +2,9 @@
 
 The pieces the pick-and-place recipe (``agents/train_tqc_her.py``) combines:
 
-* ``validate_offpolicy_config``: the config (``configs/tqc_her_pickplace.yaml``) checked
-  completely before anything trains, every bad field named with its allowed range;
+* ``validate_offpolicy_config`` (``rx150_env.rl.offpolicy_config``, importable from here): the
+  config (``configs/tqc_her_pickplace.yaml``) checked completely before anything trains, every
+  bad field named with its allowed range;
 * ``make_offpolicy_env`` / ``make_tqc``: the collection env (``vec_env: dummy``, one world per
   env object, or ``vec_env: batch``, ``n_envs`` worlds stepped together by the batched env
   through ``rx150_env.rl.sb3_vec``) and the TQC model on it, with the update-to-data ratio
@@ -23,7 +24,6 @@ The pieces the pick-and-place recipe (``agents/train_tqc_her.py``) combines:
 
 from __future__ import annotations
 
-import copy
 import functools
 import io
 import json
@@ -35,10 +35,16 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
-from rx150_env.registration import ENV_SPECS
+from rx150_env.errors import ConfigError, check_number
+from rx150_env.rl.offpolicy_config import (
+    MAX_UTD_RATIO,
+    OFFPOLICY_DEFAULTS,
+    load_offpolicy_config,
+    update_to_data_ratio,
+    validate_offpolicy_config,
+)
 from rx150_env.rl.rollout import rollout
-from rx150_env.yaml_io import load_yaml, write_atomic
+from rx150_env.yaml_io import write_atomic
 
 __all__ = [
     "OFFPOLICY_DEFAULTS",
@@ -65,248 +71,9 @@ __all__ = [
 
 ACTOR_FILE = "policy.npz"
 _FORMAT = "rx150-actor-mlp-v1"
-_MAX_CONFIG_BYTES = 1 << 20
 _MAX_ACTOR_BYTES = 64 << 20
 #: m: the goal-minus-object feature of the normalising extractor, in these units.
 GOAL_DELTA_SCALE = 0.02
-
-#: Every key of an off-policy config with its default (RL Zoo's FetchPickAndPlace TQC + HER
-#: settings where they apply: gamma 0.95, tau 0.05, 4 'future' goals; sizes per throughput).
-OFFPOLICY_DEFAULTS: dict[str, Any] = {
-    "name": "tqc_her_pickplace",
-    "algorithm": "tqc",
-    "env_id": "RX150PickPlace-v0",
-    "env_kwargs": {"action_mode": "cartesian"},
-    "seed": 0,
-    "total_timesteps": 100_000,
-    "max_minutes": 60.0,
-    "torch_threads": 1,
-    "vec_env": "dummy",
-    "n_envs": 1,
-    "physics_threads": None,
-    "utd_ratio": None,
-    "tqc": {
-        "learning_rate": 0.001,
-        "buffer_size": 1_000_000,
-        "batch_size": 256,
-        "gamma": 0.95,
-        "tau": 0.05,
-        "learning_starts": 1000,
-        "train_freq": 1,
-        "gradient_steps": 1,
-        "n_quantiles": 25,
-        "top_quantiles_to_drop_per_net": 2,
-        "n_critics": 2,
-        "ent_coef": "auto",
-    },
-    "her": {"n_sampled_goal": 4, "goal_selection_strategy": "future"},
-    "net_arch": [256, 256],
-    "critic_layer_norm": True,
-    "normalize_obs": True,
-    "grasp_yaw_features": True,
-    "demos": {"episodes": 100, "fraction": 0.5},
-    "bc": {
-        "epochs": 0,
-        "dagger_rounds": 0,
-        "dagger_episodes": 50,
-        "batch_size": 256,
-        "learning_rate": 0.001,
-    },
-    "actor_warmup": 0,
-    "eval": {"freq": 5000, "n_episodes": 20},
-}
-_RANGES: dict[str, tuple[float, float, bool]] = {  # dotted key -> (low, high, integer)
-    "seed": (0, 2**31 - 1, True),
-    "total_timesteps": (1, 10**9, True),
-    "max_minutes": (0.1, 10_000, False),
-    "torch_threads": (1, 64, True),
-    "n_envs": (1, 16384, True),
-    "tqc.learning_rate": (1e-6, 1.0, False),
-    "tqc.buffer_size": (1000, 10**8, True),
-    "tqc.batch_size": (2, 65536, True),
-    "tqc.gamma": (0.0, 1.0, False),
-    "tqc.tau": (0.0, 1.0, False),
-    "tqc.learning_starts": (0, 10**7, True),
-    "tqc.train_freq": (1, 10**4, True),
-    "tqc.gradient_steps": (1, 10**4, True),
-    "tqc.n_quantiles": (1, 200, True),
-    "tqc.top_quantiles_to_drop_per_net": (0, 199, True),
-    "tqc.n_critics": (1, 10, True),
-    "her.n_sampled_goal": (1, 64, True),
-    "demos.episodes": (0, 10**4, True),
-    "demos.fraction": (0.0, 1.0, False),
-    "bc.epochs": (0, 10**4, True),
-    "bc.dagger_rounds": (0, 100, True),
-    "bc.dagger_episodes": (1, 10**4, True),
-    "bc.batch_size": (1, 65536, True),
-    "bc.learning_rate": (1e-7, 1.0, False),
-    "actor_warmup": (0, 10**8, True),
-    "eval.freq": (1, 10**8, True),
-    "eval.n_episodes": (1, 10**4, True),
-}
-
-
-def validate_offpolicy_config(config: Any) -> dict[str, Any]:
-    """Fill defaults and check every field; returns the resolved config.
-
-    Raises:
-        ConfigError: naming the first bad field and its allowed values.
-    """
-    if not isinstance(config, dict):
-        raise ConfigError(
-            "an off-policy config must be a mapping of the keys in OFFPOLICY_DEFAULTS"
-        )
-    check_keys(config, tuple(OFFPOLICY_DEFAULTS), "off-policy config")
-    cfg = copy.deepcopy(OFFPOLICY_DEFAULTS)
-    for key, value in config.items():
-        if isinstance(OFFPOLICY_DEFAULTS[key], dict) and key != "env_kwargs":
-            if not isinstance(value, dict):
-                raise ConfigError(f"config field {key!r} must be a mapping; got {value!r}")
-            check_keys(value, tuple(OFFPOLICY_DEFAULTS[key]), f"config field {key!r}")
-            cfg[key].update(value)
-        else:
-            cfg[key] = value
-    check_choice(cfg["algorithm"], "config field 'algorithm'", ("tqc",))
-    if not isinstance(cfg["env_id"], str) or cfg["env_id"] not in ENV_SPECS:
-        raise ConfigError(
-            f"config field 'env_id' must be one of {sorted(ENV_SPECS)}; got {cfg['env_id']!r}"
-        )
-    if not isinstance(cfg["env_kwargs"], dict) or not all(
-        isinstance(k, str) for k in cfg["env_kwargs"]
-    ):
-        raise ConfigError("config field 'env_kwargs' must be a mapping of constructor keywords")
-    if not isinstance(cfg["name"], str) or not cfg["name"]:
-        raise ConfigError(f"config field 'name' must be a non-empty string; got {cfg['name']!r}")
-    for dotted, (low, high, integer) in _RANGES.items():
-        section, _, key = dotted.rpartition(".")
-        holder = cfg[section] if section else cfg
-        holder[key] = check_number(
-            holder[key], f"config field {dotted!r}", low, high, integer=integer
-        )
-    t = cfg["tqc"]
-    if t["top_quantiles_to_drop_per_net"] >= t["n_quantiles"]:
-        raise ConfigError(
-            "config field 'tqc.top_quantiles_to_drop_per_net' must be below "
-            f"tqc.n_quantiles = {t['n_quantiles']}"
-        )
-    ent = t["ent_coef"]
-    if not (isinstance(ent, str) and (ent == "auto" or ent.startswith("auto_"))):
-        ent = check_number(ent, "config field 'tqc.ent_coef'", 0.0, 10.0)
-    else:
-        if ent != "auto":
-            check_number(
-                _float(ent[5:], "tqc.ent_coef"),
-                "config field 'tqc.ent_coef' (auto_X)",
-                0.0,
-                10.0,
-                low_open=True,
-            )
-    t["ent_coef"] = ent
-    check_choice(
-        cfg["her"]["goal_selection_strategy"],
-        "config field 'her.goal_selection_strategy'",
-        ("future", "final", "episode"),
-    )
-    arch = cfg["net_arch"]
-    if not (isinstance(arch, list) and 1 <= len(arch) <= 8):
-        raise ConfigError(
-            f"config field 'net_arch' must be a list of 1-8 layer sizes; got {arch!r}"
-        )
-    cfg["net_arch"] = [
-        check_number(n, f"config field 'net_arch[{i}]'", 1, 4096, integer=True)
-        for i, n in enumerate(arch)
-    ]
-    _check_collection(cfg, config)
-    if cfg["demos"]["fraction"] > 0 and cfg["demos"]["episodes"] == 0:
-        raise ConfigError("config field 'demos.fraction' > 0 needs demos.episodes > 0")
-    if not isinstance(cfg["grasp_yaw_features"], bool):
-        raise ConfigError(
-            f"config field 'grasp_yaw_features' must be true or false; got "
-            f"{cfg['grasp_yaw_features']!r}"
-        )
-    if cfg["grasp_yaw_features"] and not (
-        cfg["normalize_obs"] and cfg["env_kwargs"].get("action_mode") == "cartesian"
-    ):
-        raise ConfigError(
-            "config field 'grasp_yaw_features' needs normalize_obs: true and "
-            "env_kwargs.action_mode: cartesian (it reads the commanded wrist yaw)"
-        )
-    if not isinstance(cfg["normalize_obs"], bool):
-        raise ConfigError(
-            f"config field 'normalize_obs' must be true or false; got {cfg['normalize_obs']!r}"
-        )
-    if cfg["normalize_obs"] and cfg["demos"]["episodes"] == 0:
-        raise ConfigError(
-            "config field 'normalize_obs' takes its statistics from the "
-            "demonstrations: it needs demos.episodes > 0"
-        )
-    if not isinstance(cfg["critic_layer_norm"], bool):
-        raise ConfigError(
-            f"config field 'critic_layer_norm' must be true or false; got "
-            f"{cfg['critic_layer_norm']!r}"
-        )
-    if cfg["bc"]["epochs"] > 0 and cfg["demos"]["episodes"] == 0:
-        raise ConfigError("config field 'bc.epochs' > 0 needs demos.episodes > 0")
-    try:
-        gym.make(cfg["env_id"], **cfg["env_kwargs"]).close()
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"config field 'env_kwargs': {exc}") from None
-    return cfg
-
-
-#: Largest update-to-data ratio (gradient steps per env step) a config may ask for.
-MAX_UTD_RATIO = 64.0
-
-
-def _check_collection(cfg: dict[str, Any], raw: dict[str, Any]) -> None:
-    """``vec_env``, ``n_envs``, ``physics_threads`` and ``utd_ratio``; with a ratio, set
-    ``tqc.gradient_steps`` to ``utd_ratio * n_envs * tqc.train_freq`` (SB3 runs its gradient
-    steps after every ``train_freq`` steps of all ``n_envs`` envs)."""
-    check_choice(cfg["vec_env"], "config field 'vec_env'", ("dummy", "batch"))
-    if cfg["vec_env"] == "batch" and ENV_SPECS[cfg["env_id"]].vector_entry_point is None:
-        batched = sorted(i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None)
-        raise ConfigError(f"config field 'vec_env': 'batch' needs an env_id in {batched}")
-    if cfg["physics_threads"] is not None:
-        if cfg["vec_env"] != "batch":
-            raise ConfigError("config field 'physics_threads' is for vec_env: batch")
-        cfg["physics_threads"] = check_number(
-            cfg["physics_threads"], "config field 'physics_threads'", 1, 1024, integer=True
-        )
-    # HER samples ended episodes only: without demonstrations to sample meanwhile, the first
-    # update must wait for an episode in every env (n_envs x the time limit env steps).
-    first_end = cfg["n_envs"] * ENV_SPECS[cfg["env_id"]].max_episode_steps
-    if cfg["demos"]["episodes"] == 0 and cfg["tqc"]["learning_starts"] < first_end:
-        raise ConfigError(
-            f"config field 'tqc.learning_starts' must be >= n_envs x the episode length = "
-            f"{first_end} without demonstrations (HER samples ended episodes only); got "
-            f"{cfg['tqc']['learning_starts']}"
-        )
-    utd = cfg["utd_ratio"]
-    if utd is None:
-        return
-    if "gradient_steps" in raw.get("tqc", {}):
-        raise ConfigError(
-            "config field 'utd_ratio' sets tqc.gradient_steps: give one of the two, not both"
-        )
-    utd = check_number(utd, "config field 'utd_ratio'", 0.0, MAX_UTD_RATIO, low_open=True)
-    cfg["utd_ratio"] = utd
-    per_round = cfg["n_envs"] * cfg["tqc"]["train_freq"]
-    steps = utd * per_round
-    if steps < 1 - 1e-9 or abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
-        raise ConfigError(
-            f"config field 'utd_ratio': utd_ratio x n_envs x tqc.train_freq = {utd} x "
-            f"{cfg['n_envs']} x {cfg['tqc']['train_freq']} = {steps:g} must be a whole number "
-            "of gradient steps >= 1 (raise tqc.train_freq, or pick a multiple of "
-            f"1/{per_round})"
-        )
-    cfg["tqc"]["gradient_steps"] = int(round(steps))
-
-
-def update_to_data_ratio(cfg: dict[str, Any]) -> float:
-    """Gradient steps per env step of a validated config (``utd_ratio`` or what
-    ``tqc.gradient_steps``, ``tqc.train_freq`` and ``n_envs`` make)."""
-    t = cfg["tqc"]
-    return t["gradient_steps"] / (t["train_freq"] * cfg["n_envs"])
 
 
 def make_offpolicy_env(cfg: dict[str, Any], seed: int | None = None) -> tuple[Any, gym.Env]:
@@ -395,21 +162,6 @@ def make_tqc(cfg: dict[str, Any], env: Any, single: gym.Env, demo_size: int | No
         verbose=0,
         **t,
     )
-
-
-def _float(text: str, field: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        raise ConfigError(
-            f"config field {field!r} must be 'auto', 'auto_X' or a number; got 'auto_{text}'"
-        ) from None
-
-
-def load_offpolicy_config(path: str | Path) -> dict[str, Any]:
-    """Read (safe YAML, size-limited) and validate an off-policy config file."""
-    data = load_yaml(path, "off-policy config", _MAX_CONFIG_BYTES)
-    return validate_offpolicy_config({} if data is None else data)
 
 
 # Demonstrations ---------------------------------------------------------------------------

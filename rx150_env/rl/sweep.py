@@ -19,7 +19,7 @@ The sweep folder (``out``)::
 While training, a trial reports every evaluation (``train(on_evaluation=...)``) to Tune.
 Trials are isolated: one that raises (a divergence's NaN, say) is recorded with its error and
 the others go on. ``resume=True`` reruns only the trials without a complete outcome; an
-interrupted run folder continues from its latest save (``training.resume``).
+interrupted run folder continues from its latest save (``training.train(resume=...)``).
 """
 
 from __future__ import annotations
@@ -346,8 +346,8 @@ def _train_or_continue(cfg: dict[str, Any], runs: Path, report: Any) -> Path:
         return run
     if (run / "config.yaml").is_file():
         try:
-            return training.resume(
-                run, progress_bar=False, on_evaluation=report, physics_threads=threads
+            return training.train(
+                resume=run, progress_bar=False, on_evaluation=report, physics_threads=threads
             )
         except LoadError as exc:
             if "no model.zip or checkpoint" not in str(exc):

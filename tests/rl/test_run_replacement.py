@@ -77,7 +77,7 @@ def test_a_failed_overwrite_leaves_the_earlier_run_as_it_was(tmp_path, monkeypat
     def fail(*args: Any, **kwargs: Any) -> None:
         raise RuntimeError("the physics failed before any save")
 
-    monkeypatch.setattr(training, "_learn", fail)
+    monkeypatch.setattr(training, "learn", fail)
     with pytest.raises(RuntimeError, match="physics failed"):
         training.train(_tiny("kept", seed=3), tmp_path, progress_bar=False, overwrite=True)
     assert _files(first) == saved

@@ -27,7 +27,7 @@ import yaml
 
 import rx150_env  # noqa: F401
 from rx150_env.errors import ConfigError, LoadError
-from rx150_env.rl import training
+from rx150_env.rl import ppo_envs, training
 from rx150_env.rl.runs import (
     check_run_name,
     convert_legacy_run,
@@ -383,7 +383,7 @@ def test_ctrl_c_saves_the_run_and_resume_finishes_it(tmp_path, monkeypatch, caps
             return lambda: _SigintAt(make(), 200)  # in the second rollout (128 steps each)
         return make
 
-    monkeypatch.setattr(training, "make_env_fn", interrupting)
+    monkeypatch.setattr(ppo_envs, "make_env_fn", interrupting)
     cfg_file = tmp_path / "tiny.yaml"
     cfg_file.write_text(yaml.safe_dump(_tiny("ctrl_c", total_timesteps=768, checkpoint_freq=256)))
     out = tmp_path / "runs"

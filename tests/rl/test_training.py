@@ -34,7 +34,7 @@ import yaml
 import rx150_env  # noqa: F401  (registers the env ids)
 from rx150_env.errors import ConfigError, LoadError
 from rx150_env.registration import ENV_SPECS
-from rx150_env.rl import training
+from rx150_env.rl import ppo_envs, training
 from rx150_env.rl.training import (
     EVAL_SEED_BASE,
     TEST_SEED_BASE,
@@ -307,7 +307,7 @@ def test_training_envs_get_the_documented_seeds(tmp_path, monkeypatch):
         make = real_make_env_fn(env_id, env_kwargs, monitor_file, append)
         return lambda: _RecordResetSeeds(make(), monitor_file, seen)
 
-    monkeypatch.setattr(training, "make_env_fn", recording_make_env_fn)
+    monkeypatch.setattr(ppo_envs, "make_env_fn", recording_make_env_fn)
     train(_tiny_config("seeded", seed=1), tmp_path, progress_bar=False)
     first: dict[str, int | None] = {}
     for label, seed in seen:
