@@ -45,6 +45,7 @@ __all__ = [
     "Flag",
     "Keywords",
     "Number",
+    "REQUIRED",
     "Sizes",
     "check_fields",
     "fail",
@@ -283,18 +284,31 @@ class Keywords:
         return value
 
 
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> _Required:
+        return self
+
+
+#: The default of a field that has none: ``fill_defaults`` refuses a config without it.
+REQUIRED: Any = _Required()
+
+
 def fill_defaults(
     given: Any, defaults: dict[str, Any], what: str, *, free: Iterable[str] = (), prefix: str = ""
 ) -> dict[str, Any]:
     """``defaults`` (deep-copied) updated by ``given``, section by section.
 
     A key not in ``defaults`` is refused, naming its dotted key and the allowed ones; a
-    section (a mapping in ``defaults``) must be given as a mapping. The ``free`` keys (dotted,
-    like ``env_kwargs``) are taken whole: their keys are not this grammar's.
+    section (a mapping in ``defaults``) must be given as a mapping, and a field whose default
+    is ``REQUIRED`` must be given. The ``free`` keys (dotted, like ``env_kwargs``) are taken
+    whole: their keys are not this grammar's.
 
     Raises:
-        ConfigError: ``given`` is not a mapping (``what`` names the config), an unknown key, or
-            a section that is not a mapping.
+        ConfigError: ``given`` is not a mapping (``what`` names the config), an unknown key, a
+            section that is not a mapping, or a missing required field.
     """
     if not isinstance(given, dict):
         raise ConfigError(f"{what} must be a mapping of the keys {sorted(defaults)}")
@@ -310,7 +324,18 @@ def fill_defaults(
             out[key] = fill_defaults(value, defaults[key], what, free=free, prefix=f"{dotted}.")
         else:
             out[key] = copy.deepcopy(value)
+    for key, value in out.items():
+        if value is REQUIRED or (
+            isinstance(value, dict) and key not in given and _holds_required(value)
+        ):
+            fail(f"{prefix}{key}", f"missing from {what} (it has no default)")
     return out
+
+
+def _holds_required(section: dict[str, Any]) -> bool:
+    return any(
+        v is REQUIRED or (isinstance(v, dict) and _holds_required(v)) for v in section.values()
+    )
 
 
 def check_fields(cfg: dict[str, Any], rules: dict[str, Any]) -> None:
@@ -318,9 +343,7 @@ def check_fields(cfg: dict[str, Any], rules: dict[str, Any]) -> None:
     rule returns (plain Python numbers, bools, lists), in the order of ``rules``."""
     for dotted, rule in rules.items():
         section, _, key = dotted.rpartition(".")
-        holder = cfg
-        for part in section.split(".") if section else ():
-            holder = holder[part]
+        holder = get_dotted(cfg, section) if section else cfg
         holder[key] = rule(holder[key], dotted)
 
 

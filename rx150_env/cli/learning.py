@@ -44,7 +44,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     else:
         if args.trust_pickle:
             raise ConfigError("--trust-pickle only applies to --resume of a legacy run")
-        cfg = training.load_config(args.config)
+        cfg = training.load_training_config(args.config)  # PPO, or off-policy (TQC + HER)
         for key, value in (
             ("seed", args.seed),
             ("name", args.name),
@@ -52,7 +52,6 @@ def _cmd_train(args: argparse.Namespace) -> int:
         ):
             if value is not None:
                 cfg[key] = value
-        cfg = training.validate_config(cfg)
         run = training.train(
             cfg,
             args.out,
@@ -69,9 +68,16 @@ def _train_result(run: Any) -> str:
     """One line of what the run came to: its last evaluation, or why it had none."""
     import json
 
+    from rx150_env.rl.offpolicy_training import PROGRESS_FILE
     from rx150_env.rl.runs import EVAL_FILE
     from rx150_env.rl.training import read_run_config
 
+    if not (run / EVAL_FILE).is_file() and (run / PROGRESS_FILE).is_file():  # TQC + HER
+        summary = json.loads((run / PROGRESS_FILE).read_text())
+        return (
+            f"best held-out success {100 * summary['best_success_rate']:.1f} % in "
+            f"{summary['wall_s']:.1f} s (policy.npz; rx150 evaluate {run})"
+        )
     summary = json.loads((run / EVAL_FILE).read_text())
     head = (
         f"{summary.get('total_timesteps')} steps in {summary.get('wall_time_s')} s "

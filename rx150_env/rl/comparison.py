@@ -219,45 +219,8 @@ def evaluate_policy(
         # previous draw (a race with the machine's speed). position 0, as cli.common.progress.
         return tqdm(items, desc="episodes", file=sys.stderr, position=0, leave=True)
 
+    all_logs = _episode_logs(policy, env_id, env_kwargs, seeds, video, bar)
     rows: dict[str, dict[str, Any]] = {}
-    all_logs: dict[str, list[EpisodeLog]] = {}
-    # The scripted baselines act in absolute mode on the plain observation.
-    policy_keys = (
-        "residual_scale",
-        "action_mode",
-        "max_delta",
-        "joint_reference",
-        "target_joint",
-    )
-    base_kwargs = {k: v for k, v in env_kwargs.items() if k not in policy_keys}
-    if waypoints:
-        suites = {
-            "random": {**env_kwargs, "mission": "random"},
-            "seed": {**env_kwargs, "mission": "seed"},
-        }
-        for suite, kwargs in suites.items():
-            suite_seeds = seeds if suite == "random" else [first]
-            all_logs[f"ppo/{suite}"] = _run(
-                env_id, kwargs, lambda e: policy, suite_seeds, video and suite == "seed", bar
-            )
-            bkw = {**base_kwargs, "mission": kwargs["mission"]}
-            all_logs[f"baseline/{suite}"] = _run(
-                entry.baseline_id,
-                bkw,
-                lambda e: ScriptedBaseline(e, COMPENSATED),
-                suite_seeds,
-                False,
-                bar,
-            )
-    else:
-        all_logs["ppo"] = _run(env_id, env_kwargs, lambda e: policy, seeds, video, bar)
-        all_logs["baseline"] = _run(
-            entry.baseline_id,
-            *_baseline_for(entry.task, env_kwargs, base_kwargs),
-            seeds,
-            False,
-            bar,
-        )
     for name, logs in all_logs.items():
         rows[name] = summarize(logs)
 
@@ -283,6 +246,58 @@ def evaluate_policy(
         written = [str(out_dir / "evaluate.json"), *([result["video"]] if video else [])]
         print(f"written: {', '.join(written)}", file=sys.stderr)  # stdout: the table only
     return result
+
+
+def _episode_logs(
+    policy: Any,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    seeds: list[int],
+    video: bool,
+    bar: Any,
+) -> dict[str, list[EpisodeLog]]:
+    """The episodes of the policy (``ppo...``) and of the scripted baseline on the same seeds:
+    for Waypoints the random-mission suite and the seed mission (its first seed only)."""
+    entry = env_entry(env_id)
+    all_logs: dict[str, list[EpisodeLog]] = {}
+    # The scripted baselines act in absolute mode on the plain observation.
+    policy_keys = (
+        "residual_scale",
+        "action_mode",
+        "max_delta",
+        "joint_reference",
+        "target_joint",
+    )
+    base_kwargs = {k: v for k, v in env_kwargs.items() if k not in policy_keys}
+    if entry.task == "waypoints":
+        suites = {
+            "random": {**env_kwargs, "mission": "random"},
+            "seed": {**env_kwargs, "mission": "seed"},
+        }
+        for suite, kwargs in suites.items():
+            suite_seeds = seeds if suite == "random" else seeds[:1]
+            all_logs[f"ppo/{suite}"] = _run(
+                env_id, kwargs, lambda e: policy, suite_seeds, video and suite == "seed", bar
+            )
+            bkw = {**base_kwargs, "mission": kwargs["mission"]}
+            all_logs[f"baseline/{suite}"] = _run(
+                entry.baseline_id,
+                bkw,
+                lambda e: ScriptedBaseline(e, COMPENSATED),
+                suite_seeds,
+                False,
+                bar,
+            )
+    else:
+        all_logs["ppo"] = _run(env_id, env_kwargs, lambda e: policy, seeds, video, bar)
+        all_logs["baseline"] = _run(
+            entry.baseline_id,
+            *_baseline_for(entry.task, env_kwargs, base_kwargs),
+            seeds,
+            False,
+            bar,
+        )
+    return all_logs
 
 
 def _mujoco_version() -> str:

@@ -1,6 +1,6 @@
 """Off-policy learning with demonstrations for the goal tasks: TQC + HER, demos in every batch.
 
-The pieces the pick-and-place recipe (``agents/train_tqc_her.py``) combines:
+The pieces the pick-and-place recipe (``rx150_env.rl.offpolicy_training``) combines:
 
 * ``validate_offpolicy_config`` (``rx150_env.rl.offpolicy_config``, importable from here): the
   config (``configs/tqc_her_pickplace.yaml``) checked completely before anything trains, every

@@ -203,7 +203,8 @@ MAX_UTD_RATIO = 64.0
 def _check_collection(cfg: dict[str, Any], raw: dict[str, Any]) -> None:
     """``vec_env``, ``n_envs``, ``physics_threads`` and ``utd_ratio``; with a ratio, set
     ``tqc.gradient_steps`` to ``utd_ratio * n_envs * tqc.train_freq`` (SB3 runs its gradient
-    steps after every ``train_freq`` steps of all ``n_envs`` envs)."""
+    steps after every ``train_freq`` steps of all ``n_envs`` envs), refusing a given
+    ``tqc.gradient_steps`` of another value."""
     if cfg["vec_env"] == "batch" and ENV_SPECS[cfg["env_id"]].vector_entry_point is None:
         batched = sorted(i for i, e in ENV_SPECS.items() if e.vector_entry_point is not None)
         raise ConfigError(f"config field 'vec_env': 'batch' needs an env_id in {batched}")
@@ -225,10 +226,6 @@ def _check_collection(cfg: dict[str, Any], raw: dict[str, Any]) -> None:
     utd = cfg["utd_ratio"]
     if utd is None:
         return
-    if "gradient_steps" in raw.get("tqc", {}):
-        raise ConfigError(
-            "config field 'utd_ratio' sets tqc.gradient_steps: give one of the two, not both"
-        )
     utd = check_number(utd, "config field 'utd_ratio'", 0.0, MAX_UTD_RATIO, low_open=True)
     cfg["utd_ratio"] = utd
     per_round = cfg["n_envs"] * cfg["tqc"]["train_freq"]
@@ -239,6 +236,13 @@ def _check_collection(cfg: dict[str, Any], raw: dict[str, Any]) -> None:
             f"{cfg['n_envs']} x {cfg['tqc']['train_freq']} = {steps:g} must be a whole number "
             "of gradient steps >= 1 (raise tqc.train_freq, or pick a multiple of "
             f"1/{per_round})"
+        )
+    given = raw.get("tqc", {}).get("gradient_steps") if isinstance(raw.get("tqc"), dict) else None
+    # A resolved config holds both (its gradient_steps made from utd_ratio): it reads back.
+    if given is not None and given != int(round(steps)):
+        raise ConfigError(
+            f"config field 'utd_ratio' sets tqc.gradient_steps = {int(round(steps))}, not "
+            f"{given!r}: give one of the two, not both"
         )
     cfg["tqc"]["gradient_steps"] = int(round(steps))
 

@@ -70,32 +70,11 @@ def learn(
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(cfg["torch_threads"])
     seed = cfg["seed"]
-    norm = cfg["normalize"]
     run_id = run_id or new_run_id()
-
-    (run / "monitor").mkdir(exist_ok=True)
-    base = make_vec_env(
-        cfg,
-        cfg["n_envs"],
-        seed * 1000,
-        run / "monitor",
-        append=resume_from is not None,
-        nthread=physics_threads,
-    )
-    eval_cfg = {**cfg, "env_kwargs": eval_kwargs(cfg)}
-    eval_env = VecNormalize(
-        make_vec_env(
-            eval_cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None, nthread=physics_threads
-        ),
-        training=False,
-        norm_obs=norm["obs"],
-        norm_reward=False,
-        clip_obs=norm["clip_obs"],
-    )
+    base, eval_env = _run_envs(cfg, run, resume_from is not None, physics_threads)
     try:
         if resume_from is None:
             model, venv = new_model(cfg, base, run, verbose, init_from)
@@ -137,6 +116,36 @@ def learn(
     for env in (base, eval_env):
         close_vec_env(env, force=False)
     return run
+
+
+def _run_envs(
+    cfg: dict[str, Any], run: Path, resumed: bool, physics_threads: int | None
+) -> tuple[Any, Any]:
+    """The training envs (seeds ``seed * 1000 + i``, monitors in ``run/monitor``, continued
+    when ``resumed``) and the frozen, normalised evaluation envs (from ``EVAL_SEED_BASE``)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    norm = cfg["normalize"]
+    (run / "monitor").mkdir(exist_ok=True)
+    base = make_vec_env(
+        cfg,
+        cfg["n_envs"],
+        cfg["seed"] * 1000,
+        run / "monitor",
+        append=resumed,
+        nthread=physics_threads,
+    )
+    eval_cfg = {**cfg, "env_kwargs": eval_kwargs(cfg)}
+    eval_env = VecNormalize(
+        make_vec_env(
+            eval_cfg, cfg["eval"]["n_envs"], EVAL_SEED_BASE, None, nthread=physics_threads
+        ),
+        training=False,
+        norm_obs=norm["obs"],
+        norm_reward=False,
+        clip_obs=norm["clip_obs"],
+    )
+    return base, eval_env
 
 
 def _finish(

@@ -230,35 +230,9 @@ def load_run(
                 "(or evaluate without --nominal)"
             )
     cfg, cfg_id = read_run_config(run)
-    # Evaluation keywords first (a run trained with RSI or early termination is evaluated
-    # without them), then the caller's.
-    base = dict(cfg["env_kwargs"])
-    overrides = {**cfg["eval_env_kwargs"], **(env_kwargs or {})}
-    if nominal:
-        for key in NOMINAL_DROPS:
-            base.pop(key, None)
-            overrides.pop(key, None)
-    if overrides or base != cfg["env_kwargs"]:
-        try:
-            cfg = validate_config(
-                {**cfg, "env_kwargs": {**base, **overrides}, "eval_env_kwargs": {}}
-            )
-        except ConfigError as exc:
-            raise LoadError(f"env_kwargs for {run}: {exc}") from None
-    cfg = {**cfg, "vec_env": "dummy"}
-    ids: dict[str, str | None] = {CONFIG_FILE: cfg_id, MODEL_FILE: model_run_id(run / MODEL_FILE)}
+    cfg = {**_evaluation_config(run, cfg, env_kwargs, nominal), "vec_env": "dummy"}
     stats, legacy = run / STATS_FILE, run / LEGACY_STATS_FILE
-    if stats.is_file():
-        ids[STATS_FILE] = read_normalization_meta(stats).get("run_id")
-    elif not legacy.is_file() and cfg["normalize"]["obs"]:
-        raise LoadError(
-            f"{stats} is missing: the run was trained with normalize.obs: true, and its policy "
-            "acts on normalised observations"
-        )
-    if (run / EVAL_FILE).is_file():
-        ids[EVAL_FILE] = read_summary(run).get("run_id")
-    # A legacy pickle carries no id (it predates them); it is read only with trust_pickle.
-    check_same_run(run, ids)
+    _check_run_files(run, cfg, cfg_id)
 
     import torch
 
@@ -278,3 +252,40 @@ def load_run(
     # PPO.load reseeds the env with the training seed: put the held-out seeds back.
     venv.seed(seed)
     return model, venv, cfg
+
+
+def _evaluation_config(
+    run: Path, cfg: dict[str, Any], env_kwargs: dict[str, Any] | None, nominal: bool
+) -> dict[str, Any]:
+    """A run's config with the env keywords it is evaluated with (see ``load_run``)."""
+    # Evaluation keywords first (a run trained with RSI or early termination is evaluated
+    # without them), then the caller's.
+    base = dict(cfg["env_kwargs"])
+    overrides = {**cfg["eval_env_kwargs"], **(env_kwargs or {})}
+    if nominal:
+        for key in NOMINAL_DROPS:
+            base.pop(key, None)
+            overrides.pop(key, None)
+    if not overrides and base == cfg["env_kwargs"]:
+        return cfg
+    try:
+        return validate_config({**cfg, "env_kwargs": {**base, **overrides}, "eval_env_kwargs": {}})
+    except ConfigError as exc:
+        raise LoadError(f"env_kwargs for {run}: {exc}") from None
+
+
+def _check_run_files(run: Path, cfg: dict[str, Any], cfg_id: str | None) -> None:
+    """Refuse a run whose files are of different runs, or whose statistics are missing."""
+    ids: dict[str, str | None] = {CONFIG_FILE: cfg_id, MODEL_FILE: model_run_id(run / MODEL_FILE)}
+    stats, legacy = run / STATS_FILE, run / LEGACY_STATS_FILE
+    if stats.is_file():
+        ids[STATS_FILE] = read_normalization_meta(stats).get("run_id")
+    elif not legacy.is_file() and cfg["normalize"]["obs"]:
+        raise LoadError(
+            f"{stats} is missing: the run was trained with normalize.obs: true, and its policy "
+            "acts on normalised observations"
+        )
+    if (run / EVAL_FILE).is_file():
+        ids[EVAL_FILE] = read_summary(run).get("run_id")
+    # A legacy pickle carries no id (it predates them); it is read only with trust_pickle.
+    check_same_run(run, ids)

@@ -1,12 +1,15 @@
 """Training a policy: one ``train()`` for every way a run starts.
 
-``train`` is what ``rx150 train``, ``rx150 sweep``, ``agents/train_ppo.py`` and
-``agents/finetune_ppo.py`` call: a new PPO run from a config, a fine-tune of an earlier run
-(``init_from``), or the continuation of an interrupted one (``resume``); an off-policy config
-(``algorithm: tqc``) trains TQC + HER (``rx150_env.rl.offpolicy_training``). Everything is
-written under ``out_dir/<name>/`` (see ``rx150_env.rl.runs`` for the files); an existing run
-folder is refused unless ``overwrite=True``; Ctrl-C saves the latest model and statistics
-(``TrainingInterrupted``) and ``train(resume=RUN)`` continues from them.
+``train`` is what ``rx150 train``, ``rx150 sweep`` and the scripts ``agents/train_ppo.py``,
+``finetune_ppo.py`` and ``train_tqc_her.py`` call: a new PPO run from a config, a fine-tune of
+an earlier run (``init_from``), or the continuation of an interrupted one (``resume``); an
+off-policy config (``algorithm: tqc``) trains TQC + HER (``rx150_env.rl.offpolicy_training``).
+Everything is written under ``out_dir/<name>/`` (see ``rx150_env.rl.runs`` for the files); an
+existing run folder is refused unless ``overwrite=True``; Ctrl-C saves the latest model and
+statistics (``TrainingInterrupted``) and ``train(resume=RUN)`` continues from them. A PPO run
+writes ``model.zip``, ``vecnormalize.npz``, ``config.yaml`` (resolved), ``eval.json`` (the
+evaluation curve and the final figures), ``evaluations.npz``, monitor CSVs, checkpoints and
+TensorBoard events, every file stamped with one run id.
 
 The pieces, one module each: the config and its schema (``ppo_config``), the envs
 (``ppo_envs``), the callbacks (``ppo_callbacks``), the model (``ppo_model``), the run folder and
@@ -60,7 +63,7 @@ from rx150_env.rl.ppo_runs import (
     prepare_new_run,
 )
 from rx150_env.rl.runs import CONFIG_FILE, FINETUNE_FILE, new_run_id
-from rx150_env.yaml_io import write_atomic, write_json
+from rx150_env.yaml_io import load_yaml, write_atomic, write_json
 
 __all__ = [
     "DEFAULTS",
@@ -72,6 +75,8 @@ __all__ = [
     "MAX_LAYER_SIZE",
     "FILE_KWARGS",
     "load_config",
+    "load_training_config",
+    "is_offpolicy",
     "validate_config",
     "make_env_fn",
     "make_vec_env",
@@ -111,17 +116,12 @@ def train(
 
     * a new run: ``cfg`` (validated here) from scratch;
     * a fine-tune: ``cfg`` with ``init_from``, a run folder whose policy weights, optimiser
-      state and normalisation statistics training starts from; the config's schedule, env
-      keywords and budget apply. Loading is safe: the statistics from ``vecnormalize.npz``, the
-      weights through SB3's ``set_parameters`` (tensors only). Both runs need the same
-      observation layout and network; ``finetune.json`` records where it started;
+      state and normalisation statistics (loaded safely: ``ppo_model.new_model``) training
+      starts from, with the config's schedule, env keywords and budget; both runs need the same
+      observations and network; ``finetune.json`` records where it started;
     * a continuation: ``resume``, an interrupted run folder, continued from its latest save
       (model.zip or checkpoint) with the config it was started with, up to its
       ``total_timesteps`` (no ``cfg``, ``init_from`` or ``overwrite``).
-
-    Writes ``model.zip``, ``vecnormalize.npz``, ``config.yaml`` (resolved), ``eval.json``
-    (the evaluation curve and the final figures), ``evaluations.npz``, monitor CSVs,
-    checkpoints and TensorBoard events, every file stamped with one run id.
 
     Args:
         cfg: A config (validated here); None with ``resume``.
@@ -146,6 +146,7 @@ def train(
             are of different runs or nothing was saved).
         TrainingInterrupted: on Ctrl-C, after saving the latest model and statistics.
     """
+    hooks = {"on_evaluation": on_evaluation, "physics_threads": physics_threads}
     if resume is not None:
         given = [name for name, v in (("cfg", cfg), ("init_from", init_from)) if v is not None]
         if given or overwrite:
@@ -153,20 +154,17 @@ def train(
                 "resume continues the run with its own config; drop "
                 + ", ".join(given + (["overwrite"] if overwrite else []))
             )
-        run = Path(resume)
-        cfg, run_id, model_path, stats_path = latest_save(run)
-        return learn(
-            run,
-            cfg,
-            run_id,
-            (model_path, stats_path, trust_pickle),
-            progress_bar,
-            verbose,
-            on_evaluation=on_evaluation,
-            physics_threads=physics_threads,
-        )
+        cfg, run_id, model_path, stats_path = latest_save(Path(resume))
+        resume_from = (model_path, stats_path, trust_pickle)
+        return learn(Path(resume), cfg, run_id, resume_from, progress_bar, verbose, **hooks)
     if cfg is None:
         raise ConfigError("train needs a config (or resume=RUN_DIR to continue a run)")
+    if is_offpolicy(cfg):
+        ppo_only = {"init_from": init_from, "overwrite": overwrite, "trust_pickle": trust_pickle}
+        given = [k for k, v in {**ppo_only, **hooks}.items() if v not in (None, False)]
+        if given:
+            raise ConfigError(f"an off-policy run (algorithm: tqc) takes no {', '.join(given)}")
+        return _new_offpolicy_run(cfg, Path(out_dir), echo=progress_bar or verbose > 0)
     if trust_pickle:
         raise ConfigError("trust_pickle only applies to resuming a legacy run")
     return _new_run(
@@ -176,9 +174,42 @@ def train(
         verbose,
         overwrite=overwrite,
         init=None if init_from is None else Path(init_from),
-        on_evaluation=on_evaluation,
-        physics_threads=physics_threads,
+        **hooks,
     )
+
+
+def is_offpolicy(cfg: Any) -> bool:
+    """Whether a config is an off-policy one (``algorithm: tqc``), not a PPO one."""
+    return isinstance(cfg, dict) and cfg.get("algorithm") == "tqc"
+
+
+def load_training_config(path: str | Path) -> dict[str, Any]:
+    """Read a YAML config of either kind and validate it as its kind says: an off-policy one
+    (``algorithm: tqc``, ``rx150_env.rl.offpolicy_config``) or a PPO one (``load_config``)."""
+    from rx150_env.rl.offpolicy_config import (
+        MAX_OFFPOLICY_CONFIG_BYTES,
+        validate_offpolicy_config,
+    )
+
+    data = load_yaml(path, "config file", max(MAX_CONFIG_BYTES, MAX_OFFPOLICY_CONFIG_BYTES))
+    # A PPO config is read again by its own loader: its size limit and messages as ever.
+    return validate_offpolicy_config(data) if is_offpolicy(data) else load_config(path)
+
+
+def _new_offpolicy_run(cfg: dict[str, Any], out: Path, echo: bool) -> Path:
+    """TQC + HER (``offpolicy_training.train_offpolicy``) into the new folder ``out/<name>``."""
+    from rx150_env.rl.offpolicy_config import validate_offpolicy_config
+    from rx150_env.rl.offpolicy_training import train_offpolicy
+
+    cfg = validate_offpolicy_config(cfg)
+    check_out_dir(out)
+    run = out / cfg["name"]
+    if run.exists() and (not run.is_dir() or any(run.iterdir())):
+        raise ConfigError(f"run folder {str(run)!r} exists; choose another --name or --out")
+    if run.exists():
+        run.rmdir()  # empty: train_offpolicy makes it
+    train_offpolicy(cfg, run, echo=(lambda line: print(line, flush=True)) if echo else None)
+    return run
 
 
 def _new_run(
