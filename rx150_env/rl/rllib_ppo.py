@@ -21,7 +21,6 @@ folder is unpickled (RLlib's own checkpoints are pickles, so none is written).
 
 from __future__ import annotations
 
-import copy
 import json
 import shutil
 import time
@@ -32,13 +31,24 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError, LoadError, check_choice, check_number
+from rx150_env.errors import (
+    Choice,
+    ConfigError,
+    Keywords,
+    LoadError,
+    Number,
+    Sizes,
+    check_fields,
+    fail,
+    fill_defaults,
+)
 from rx150_env.registration import ENV_SPECS
 from rx150_env.yaml_io import check_replaceable, read_text, staged_folder, write_json
 
 __all__ = [
     "OWNER",
     "DEFAULTS",
+    "RULES",
     "VECTORIZE_MODES",
     "validate_settings",
     "ppo_config",
@@ -74,58 +84,46 @@ DEFAULTS: dict[str, Any] = {
 }
 
 
+#: The rule of each plain setting (the package's one config grammar, ``rx150_env.errors``).
+RULES: dict[str, Any] = {
+    "vectorize_mode": Choice(VECTORIZE_MODES),
+    "iterations": Number(1, 1_000_000, integer=True),
+    "num_env_runners": Number(0, 1024, integer=True),
+    "num_envs_per_env_runner": Number(1, 1024, integer=True),
+    "rollout_fragment_length": Number(1, 100_000, integer=True),
+    "minibatch_size": Number(1, 1_048_576, integer=True),
+    "num_epochs": Number(1, 1000, integer=True),
+    "seed": Number(0, 999, integer=True),
+    "torch_threads": Number(1, 64, integer=True),
+    "lr": Number(0, 1, low_open=True),
+    "gamma": Number(0, 1, low_open=True),
+    "lambda_": Number(0, 1, low_open=True),
+    "clip_param": Number(0, 10, low_open=True),
+    "fcnet_hiddens": Sizes(8, 4096),
+    "eval_episodes": Number(1, 100_000, integer=True, nullable=True),
+    "env_kwargs": Keywords(),
+}
+
+
 def validate_settings(settings: dict[str, Any]) -> dict[str, Any]:
     """Fill defaults and check every field (the message names it and its range).
 
     Raises:
         ConfigError: an unknown key, a bad value, or env keywords the env refuses.
     """
-    unknown = sorted(set(settings) - set(DEFAULTS))
-    if unknown:
-        raise ConfigError(f"rllib settings: unknown key(s) {unknown}; allowed: {sorted(DEFAULTS)}")
-    s = {**copy.deepcopy(DEFAULTS), **copy.deepcopy(settings)}
+    s = fill_defaults(settings, DEFAULTS, "rllib settings", free=("env_kwargs",))
     if s["env_id"] not in ENV_SPECS:
-        raise ConfigError(f"rllib field 'env_id': must be one of {sorted(ENV_SPECS)}")
-    check_choice(s["vectorize_mode"], "rllib field 'vectorize_mode'", VECTORIZE_MODES)
+        fail("env_id", f"must be one of {sorted(ENV_SPECS)}")
+    check_fields(s, RULES)
     if (
         s["vectorize_mode"] == "vector_entry_point"
         and ENV_SPECS[s["env_id"]].vector_entry_point is None
     ):
-        raise ConfigError(
-            f"rllib field 'vectorize_mode': {s['env_id']} has no batched env; use sync"
-        )
-    for key, low, high in (
-        ("iterations", 1, 1_000_000),
-        ("num_env_runners", 0, 1024),
-        ("num_envs_per_env_runner", 1, 1024),
-        ("rollout_fragment_length", 1, 100_000),
-        ("minibatch_size", 1, 1_048_576),
-        ("num_epochs", 1, 1000),
-        ("seed", 0, 999),
-        ("torch_threads", 1, 64),
-    ):
-        s[key] = check_number(s[key], f"rllib field '{key}'", low, high, integer=True)
-    s["lr"] = check_number(s["lr"], "rllib field 'lr'", 0, 1, low_open=True)
-    for key in ("gamma", "lambda_"):
-        s[key] = check_number(s[key], f"rllib field '{key}'", 0, 1, low_open=True)
-    s["clip_param"] = check_number(
-        s["clip_param"], "rllib field 'clip_param'", 0, 10, low_open=True
-    )
-    hidden = s["fcnet_hiddens"]
-    if not (isinstance(hidden, list) and 1 <= len(hidden) <= 8):
-        raise ConfigError("rllib field 'fcnet_hiddens': a list of 1-8 layer sizes")
-    s["fcnet_hiddens"] = [
-        check_number(n, f"rllib field 'fcnet_hiddens[{i}]'", 1, 4096, integer=True)
-        for i, n in enumerate(hidden)
-    ]
-    if s["eval_episodes"] is not None:
-        check_number(s["eval_episodes"], "rllib field 'eval_episodes'", 1, 100_000, integer=True)
-    if not isinstance(s["env_kwargs"], dict):
-        raise ConfigError("rllib field 'env_kwargs': a mapping of constructor keywords")
+        fail("vectorize_mode", f"{s['env_id']} has no batched env; use sync")
     try:
         gym.make(s["env_id"], **s["env_kwargs"]).close()
     except (TypeError, ValueError) as exc:
-        raise ConfigError(f"rllib field 'env_kwargs': {exc}") from None
+        fail("env_kwargs", str(exc))
     return s
 
 

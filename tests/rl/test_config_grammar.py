@@ -21,6 +21,7 @@ from rx150_env.errors import (
     check_fields,
     fill_defaults,
 )
+from rx150_env.rl import rllib_ppo
 from rx150_env.rl.offpolicy_config import (
     OFFPOLICY_DEFAULTS,
     OFFPOLICY_RULES,
@@ -48,11 +49,13 @@ GRAMMARS = {
         {"env_kwargs"},
     ),
     "sac_her": (SAC_HER_DEFAULTS, SAC_HER_RULES, set(), {"env_kwargs"}),
+    "rllib": (rllib_ppo.DEFAULTS, rllib_ppo.RULES, {"env_id"}, {"env_kwargs"}),
 }
 VALIDATORS = {
     "ppo": (validate_config, {}),
     "offpolicy": (validate_offpolicy_config, {}),
     "sac_her": (validate_sac_her_config, SAC_CONFIG),
+    "rllib": (rllib_ppo.validate_settings, {}),
 }
 
 
@@ -75,8 +78,10 @@ def test_every_field_has_one_rule(kind: str) -> None:
     assert not set(rules) & in_code
 
 
-@pytest.mark.parametrize("kind", VALIDATORS)
-@pytest.mark.parametrize("where", ["", "eval."])
+@pytest.mark.parametrize(
+    ("kind", "where"),
+    [(k, w) for k in VALIDATORS for w in ("", "eval.") if not (k == "rllib" and w)],
+)
 def test_an_unknown_key_is_refused_by_its_dotted_name(kind: str, where: str) -> None:
     validate, base = VALIDATORS[kind]
     config = yaml.safe_load(yaml.safe_dump(base))  # a copy
@@ -104,7 +109,7 @@ def test_the_rules_are_frozen_and_return_plain_values() -> None:
     rule = Number(0, 1)
     with pytest.raises(dataclasses.FrozenInstanceError):
         rule.low = -1  # type: ignore[misc]
-    for rules in (RULES, OFFPOLICY_RULES, SAC_HER_RULES):
+    for rules in (RULES, OFFPOLICY_RULES, SAC_HER_RULES, rllib_ppo.RULES):
         for r in rules.values():
             assert dataclasses.is_dataclass(r) and r.__dataclass_params__.frozen
     cfg = {"a": {"x": np.float32(0.5), "n": np.int64(3)}}
