@@ -432,3 +432,64 @@ def test_the_checks_can_fail(monkeypatch) -> None:
         test_the_package_face_is_for_the_cli_only()
     with pytest.raises(AssertionError):
         test_the_real_bus_path_reaches_only_pure_modules("rx150_env.hardware.xs_driver")
+
+
+#: Private members of Stable-Baselines3 that ``rl/``, ``agents/`` and ``benchmarks/`` read, each
+#: for want of a public equivalent (the attribute check below lets these names through, no other).
+RL_THIRD_PARTY_PRIVATE = {
+    "_n_updates": "SB3: an off-policy model's count of gradient steps (no public accessor)",
+    "_seeds": "SB3 VecEnv: the seeds seed() keeps for the next reset (DummyVecEnv reads them too)",
+    "_options": "SB3 VecEnv: the options set_options() keeps for the next reset (likewise)",
+    "_reset_seeds": "SB3 VecEnv: forgets the kept seeds after a reset (every VecEnv calls it)",
+    "_reset_options": "SB3 VecEnv: forgets the kept options after a reset (likewise)",
+}
+
+
+def _foreign_private_reads(path: Path) -> list[str]:
+    """``obj._x`` in one source file of a private name the file never defines (no ``def _x``,
+    ``class _x``, ``_x = ...``, ``obj._x = ...`` or parameter ``_x``), nor in
+    ``RL_THIRD_PARTY_PRIVATE``: the file reaches into another module's object."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    defined = set(RL_THIRD_PARTY_PRIVATE)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            defined.add(node.name)
+        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+            defined.add(node.attr)
+        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            defined.add(node.id)
+        elif isinstance(node, ast.arg):
+            defined.add(node.arg)
+    where = path.relative_to(REPO) if path.is_relative_to(REPO) else path
+    return [
+        f"{where}:{node.lineno}: {ast.unparse(node)}"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute) and _is_private(node.attr) and node.attr not in defined
+    ]
+
+
+def test_no_private_name_or_attribute_crosses_a_module_in_rl_agents_benchmarks(
+    tmp_path: Path,
+) -> None:
+    files = [
+        p
+        for root in (PACKAGE / "rl", REPO / "agents", REPO / "benchmarks")
+        for p in sorted(root.rglob("*.py"))
+    ]
+    assert PACKAGE / "rl" / "training.py" in files and REPO / "agents" / "train_tqc_her.py" in files
+    found = [hit for p in files for hit in (*_private_crossings(p), *_foreign_private_reads(p))]
+    assert not found, "private names used across modules:\n" + "\n".join(found)
+    planted = tmp_path / "planted.py"
+    planted.write_text(
+        "from rx150_env.rl import ppo_learn\n"
+        "class Loop:\n"
+        "    def __init__(self, model):\n"
+        "        self._mine = model._n_updates, model._last_obs\n"
+        "        ppo_learn._finish, self._mine\n"
+    )
+    hits = [*_private_crossings(planted), *_foreign_private_reads(planted)]
+    assert sorted(h.split(": ", 1)[1] for h in hits) == [
+        "model._last_obs",
+        "ppo_learn._finish",  # both checks see a module's private name
+        "ppo_learn._finish (rx150_env.rl.ppo_learn)",
+    ], hits
