@@ -25,7 +25,7 @@ import copy
 import math
 import numbers
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, NoReturn
 
@@ -47,6 +47,7 @@ __all__ = [
     "Number",
     "REQUIRED",
     "Sizes",
+    "check_attributes",
     "check_fields",
     "fail",
     "field_name",
@@ -213,9 +214,15 @@ def fail(dotted: str, why: str) -> NoReturn:
     raise ConfigError(f"{field_name(dotted)}: {why}")
 
 
+#: How a rule's message names its field: ``field_name`` (``config field 'a.b'``, the default) or
+#: ``str`` (the bare keyword, as a constructor's arguments are named).
+Label = Callable[[str], str]
+
+
 @dataclass(frozen=True)
 class Number:
-    """A number in a range (``check_number``); ``nullable``: ``None`` passes as itself."""
+    """A number in a range (``check_number``, ``unit`` after the range in the message);
+    ``nullable``: ``None`` passes as itself."""
 
     low: float | None = None
     high: float | None = None
@@ -223,18 +230,20 @@ class Number:
     low_open: bool = False
     high_open: bool = False
     nullable: bool = False
+    unit: str = ""
 
-    def __call__(self, value: Any, dotted: str) -> Any:
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> Any:
         if value is None and self.nullable:
             return None
         return check_number(
             value,
-            field_name(dotted),
+            label(dotted),
             self.low,
             self.high,
             integer=self.integer,
             low_open=self.low_open,
             high_open=self.high_open,
+            unit=self.unit,
         )
 
 
@@ -244,17 +253,17 @@ class Choice:
 
     options: tuple[Any, ...]
 
-    def __call__(self, value: Any, dotted: str) -> Any:
-        return check_choice(value, field_name(dotted), self.options)
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> Any:
+        return check_choice(value, label(dotted), self.options)
 
 
 @dataclass(frozen=True)
 class Flag:
     """``true`` or ``false`` (a NumPy bool becomes a Python one); nothing else."""
 
-    def __call__(self, value: Any, dotted: str) -> bool:
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> bool:
         if not isinstance(value, (bool, np.bool_)):
-            fail(dotted, f"must be true or false; got {value!r}")
+            raise ConfigError(f"{label(dotted)}: must be true or false; got {value!r}")
         return bool(value)
 
 
@@ -265,11 +274,13 @@ class Sizes:
     max_count: int
     max_size: int
 
-    def __call__(self, value: Any, dotted: str) -> list[int]:
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> list[int]:
         if not (isinstance(value, list) and 1 <= len(value) <= self.max_count):
-            fail(dotted, f"must be a list of 1-{self.max_count} sizes; got {value!r}")
+            raise ConfigError(
+                f"{label(dotted)}: must be a list of 1-{self.max_count} sizes; got {value!r}"
+            )
         return [
-            check_number(n, field_name(f"{dotted}[{i}]"), 1, self.max_size, integer=True)
+            check_number(n, label(f"{dotted}[{i}]"), 1, self.max_size, integer=True)
             for i, n in enumerate(value)
         ]
 
@@ -278,9 +289,9 @@ class Sizes:
 class Keywords:
     """A mapping of keyword names (an env's constructor keywords), checked by the env itself."""
 
-    def __call__(self, value: Any, dotted: str) -> dict[str, Any]:
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> dict[str, Any]:
         if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
-            fail(dotted, "must be a mapping of constructor keywords")
+            raise ConfigError(f"{label(dotted)}: must be a mapping of constructor keywords")
         return value
 
 
@@ -338,13 +349,20 @@ def _holds_required(section: dict[str, Any]) -> bool:
     )
 
 
-def check_fields(cfg: dict[str, Any], rules: dict[str, Any]) -> None:
+def check_fields(cfg: dict[str, Any], rules: dict[str, Any], label: Label = field_name) -> None:
     """Check ``cfg`` in place: each dotted key's value through its rule, replaced by what the
     rule returns (plain Python numbers, bools, lists), in the order of ``rules``."""
     for dotted, rule in rules.items():
         section, _, key = dotted.rpartition(".")
         holder = get_dotted(cfg, section) if section else cfg
-        holder[key] = rule(holder[key], dotted)
+        holder[key] = rule(holder[key], dotted, label)
+
+
+def check_attributes(obj: Any, rules: dict[str, Any]) -> None:
+    """Check the fields of a frozen dataclass in place (from its ``__post_init__``): each
+    through its rule, the message naming the keyword as it is passed (``label=str``)."""
+    for name, rule in rules.items():
+        object.__setattr__(obj, name, rule(getattr(obj, name), name, str))
 
 
 def get_dotted(cfg: dict[str, Any], dotted: str) -> Any:

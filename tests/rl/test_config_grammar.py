@@ -160,3 +160,18 @@ def test_a_resolved_config_with_a_utd_ratio_reads_back() -> None:
     assert validate_offpolicy_config(yaml.safe_load(yaml.safe_dump(cfg))) == cfg
     with pytest.raises(ConfigError, match=r"utd_ratio.*gradient_steps = 4, not 3.*not both"):
         validate_offpolicy_config({**cfg, "tqc": {**cfg["tqc"], "gradient_steps": 3}})
+
+
+def test_the_tasks_declare_their_ranges_as_rules_of_the_grammar() -> None:
+    from rx150_env.envs.tasks.pick_place import PickPlaceConfig
+    from rx150_env.envs.tasks.reach import ReachConfig
+    from rx150_env.envs.tasks.waypoints import WaypointsConfig
+
+    for config in (ReachConfig, PickPlaceConfig, WaypointsConfig):
+        assert config.RANGES and all(isinstance(r, Number) for r in config.RANGES.values())
+        fields = {f.name for f in dataclasses.fields(config)}
+        assert set(config.RANGES) <= fields, config
+    # A constructor keyword is named as it is passed, with its unit.
+    with pytest.raises(ConfigError, match=r"^distance_threshold must be in \(0, 0.1\] m; got 0$"):
+        ReachConfig(distance_threshold=0)
+    assert type(WaypointsConfig(settle_time=1).settle_time) is float

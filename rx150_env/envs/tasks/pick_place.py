@@ -19,7 +19,7 @@ from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import RX150Robot
 from rx150_env.envs.tasks.base import StepResult, Task, goal_distance, goal_observation_space
-from rx150_env.errors import ConfigError, check_choice, check_number
+from rx150_env.errors import ConfigError, Number, check_attributes, check_choice
 from rx150_env.sim.table_scene import DEFAULT_CUBE_XY, place_cube
 
 __all__ = [
@@ -81,21 +81,19 @@ class PickPlaceConfig:
     reset_noise_scale: float = 0.05
     failure_penalty: float = 150.0
 
-    #: field -> (low, high, low_open, unit)
-    RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
-        "distance_threshold": (0.0, 0.1, True, "m"),
-        "air_probability": (0.0, 1.0, False, ""),
-        "max_target_height": (0.0, 0.25, False, "m"),
-        "object_size": (0.02, 0.04, False, "m"),
-        "reset_noise_scale": (0.0, 0.5, False, "rad"),
-        "failure_penalty": (0.0, _MAX_WEIGHT, False, ""),
+    #: field -> its rule (the package's one config grammar, ``rx150_env.errors``)
+    RANGES: ClassVar[dict[str, Number]] = {
+        "distance_threshold": Number(0.0, 0.1, low_open=True, unit="m"),
+        "air_probability": Number(0.0, 1.0),
+        "max_target_height": Number(0.0, 0.25, unit="m"),
+        "object_size": Number(0.02, 0.04, unit="m"),
+        "reset_noise_scale": Number(0.0, 0.5, unit="rad"),
+        "failure_penalty": Number(0.0, _MAX_WEIGHT),
     }
 
     def __post_init__(self) -> None:
         check_choice(self.reward_type, "reward_type", REWARD_TYPES)
-        for name, (low, high, low_open, unit) in self.RANGES.items():
-            value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
-            object.__setattr__(self, name, value)
+        check_attributes(self, self.RANGES)
 
 
 class PickPlaceTask(Task):

@@ -23,7 +23,7 @@ from rx150_env.envs.tasks.base import (
     goal_distance,
     goal_observation_space,
 )
-from rx150_env.errors import ConfigError, check_choice, check_number
+from rx150_env.errors import ConfigError, Number, check_attributes, check_choice
 
 __all__ = [
     "ReachConfig",
@@ -115,13 +115,13 @@ class ReachConfig:
     target_azimuth: bool = False
     target_joint: bool = False
 
-    #: field -> (low, high, low_open, unit)
-    RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
-        "distance_threshold": (0.0, 0.1, True, "m"),
-        "precision_bonus": (0.0, _MAX_WEIGHT, False, ""),
-        "smoothness_weight": (0.0, _MAX_WEIGHT, False, ""),
-        "reset_noise_scale": (0.0, 0.5, False, "rad"),
-        "failure_penalty": (0.0, _MAX_WEIGHT, False, ""),
+    #: field -> its rule (the package's one config grammar, ``rx150_env.errors``)
+    RANGES: ClassVar[dict[str, Number]] = {
+        "distance_threshold": Number(0.0, 0.1, low_open=True, unit="m"),
+        "precision_bonus": Number(0.0, _MAX_WEIGHT),
+        "smoothness_weight": Number(0.0, _MAX_WEIGHT),
+        "reset_noise_scale": Number(0.0, 0.5, unit="rad"),
+        "failure_penalty": Number(0.0, _MAX_WEIGHT),
     }
 
     def __post_init__(self) -> None:
@@ -144,9 +144,7 @@ class ReachConfig:
                 "target_azimuth must be False with obs_mode='goal' (the azimuth is a function "
                 "of desired_goal, which HER relabels)"
             )
-        for name, (low, high, low_open, unit) in self.RANGES.items():
-            value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
-            object.__setattr__(self, name, value)
+        check_attributes(self, self.RANGES)
 
 
 def reach_distance_reward(task: ReachTask, dist: Any) -> Any:

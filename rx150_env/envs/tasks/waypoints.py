@@ -17,7 +17,14 @@ from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import WAYPOINTS_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import COMMAND_LAYOUTS, ROBOT_STATE_LAYOUT, RX150Robot
 from rx150_env.envs.tasks.base import SCALAR, Ops, StepResult, Task
-from rx150_env.errors import ConfigError, LoadError, check_choice, check_number
+from rx150_env.errors import (
+    ConfigError,
+    LoadError,
+    Number,
+    check_attributes,
+    check_choice,
+    check_number,
+)
 from rx150_env.missions.mission import MISSION_NAMES, Mission, load_mission, random_mission
 from rx150_env.missions.scoring import (
     SCORE_WINDOWS,
@@ -110,28 +117,26 @@ class WaypointsConfig:
     #: report's score, as ``rx150 score``) or the whole episode (the settle too).
     score_window: str = "mission"
 
-    #: field -> (low, high, low_open, unit)
-    RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
-        "settle_time": (0.0, 10.0, False, "s"),
-        "waypoint_tolerance": (0.0, 0.1, True, "m"),
-        "tracking_weight": (0.0, _MAX_WEIGHT, False, ""),
-        "precision_weight": (0.0, _MAX_WEIGHT, False, ""),
-        "smoothness_weight": (0.0, _MAX_WEIGHT, False, ""),
-        "joint_limit_weight": (0.0, _MAX_WEIGHT, False, ""),
-        "waypoint_bonus": (0.0, _MAX_WEIGHT, False, ""),
-        "reset_noise_scale": (0.0, 0.5, False, "rad"),
-        "failure_penalty": (0.0, _MAX_WEIGHT, False, ""),
-        "kernel_weight": (0.0, _MAX_WEIGHT, False, ""),
-        "kernel_scale": (0.0, 0.1, True, "m"),
-        "termination_error": (0.0, 1.0, False, "m"),
-        "termination_penalty": (0.0, _MAX_WEIGHT, False, ""),
-        "reference_init": (0.0, 1.0, False, ""),
+    #: field -> its rule (the package's one config grammar, ``rx150_env.errors``)
+    RANGES: ClassVar[dict[str, Number]] = {
+        "settle_time": Number(0.0, 10.0, unit="s"),
+        "waypoint_tolerance": Number(0.0, 0.1, low_open=True, unit="m"),
+        "tracking_weight": Number(0.0, _MAX_WEIGHT),
+        "precision_weight": Number(0.0, _MAX_WEIGHT),
+        "smoothness_weight": Number(0.0, _MAX_WEIGHT),
+        "joint_limit_weight": Number(0.0, _MAX_WEIGHT),
+        "waypoint_bonus": Number(0.0, _MAX_WEIGHT),
+        "reset_noise_scale": Number(0.0, 0.5, unit="rad"),
+        "failure_penalty": Number(0.0, _MAX_WEIGHT),
+        "kernel_weight": Number(0.0, _MAX_WEIGHT),
+        "kernel_scale": Number(0.0, 0.1, low_open=True, unit="m"),
+        "termination_error": Number(0.0, 1.0, unit="m"),
+        "termination_penalty": Number(0.0, _MAX_WEIGHT),
+        "reference_init": Number(0.0, 1.0),
     }
 
     def __post_init__(self) -> None:
-        for name, (low, high, low_open, unit) in self.RANGES.items():
-            value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
-            object.__setattr__(self, name, value)
+        check_attributes(self, self.RANGES)
         check_choice(self.score_window, "score_window", SCORE_WINDOWS)
 
 
