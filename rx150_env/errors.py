@@ -42,7 +42,9 @@ __all__ = [
     "check_name",
     "ROS_NAME",
     "Choice",
+    "Each",
     "Flag",
+    "Interval",
     "Keywords",
     "Number",
     "REQUIRED",
@@ -293,6 +295,60 @@ class Keywords:
         if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
             raise ConfigError(f"{label(dotted)}: must be a mapping of constructor keywords")
         return value
+
+
+@dataclass(frozen=True)
+class Each:
+    """One value per named item (``names``: the joints, say), each through ``rule`` and named
+    ``<field> of <item>``; a list, tuple or 1-d array of exactly ``len(names)`` values,
+    returned as a tuple. ``per`` says what each value is for, in the length's message."""
+
+    names: tuple[str, ...]
+    rule: Any
+    per: str = "one per item"
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> tuple[Any, ...]:
+        # Each value goes through the rule as given: np.asarray(dtype=float) first would turn
+        # True into 1.0 and "50" into 50.0.
+        if isinstance(value, np.ndarray):
+            items = value.tolist() if value.ndim == 1 else None
+        else:
+            items = list(value) if isinstance(value, (list, tuple)) else None
+        if items is None or len(items) != len(self.names):
+            raise ConfigError(
+                f"{label(dotted)} must have {len(self.names)} values, {self.per} "
+                f"({', '.join(self.names)}); got {value!r}"
+            )
+        return tuple(
+            self.rule(v, f"{dotted} of {name}", label)
+            for name, v in zip(self.names, items, strict=True)
+        )
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A range ``[low, high]`` inside ``[lowest, highest]`` (``unit`` after it in messages), or
+    one number (the range of that one value); returned as a ``(low, high)`` tuple."""
+
+    lowest: float
+    highest: float
+    unit: str = ""
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> tuple[float, float]:
+        name, unit = label(dotted), self.unit
+        if isinstance(value, (list, tuple)):
+            if len(value) != 2:
+                raise ConfigError(
+                    f"{name} must be [low, high] or one number in [{self.lowest:g}, "
+                    f"{self.highest:g}] {unit}; got {value!r}"
+                )
+            lo = check_number(value[0], f"{name}[0]", self.lowest, self.highest, unit=unit)
+            hi = check_number(value[1], f"{name}[1]", self.lowest, self.highest, unit=unit)
+        else:
+            lo = hi = check_number(value, name, self.lowest, self.highest, unit=unit)
+        if lo > hi:
+            raise ConfigError(f"{name} must be [low, high] with low <= high; got {list(value)!r}")
+        return (lo, hi)
 
 
 class _Required:

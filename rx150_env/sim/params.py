@@ -30,7 +30,14 @@ import yaml
 from numpy.typing import NDArray
 
 from rx150_env.arm.kinematics import ARM_JOINT_NAMES
-from rx150_env.errors import ConfigError, LoadError, check_keys, check_number
+from rx150_env.errors import (
+    ConfigError,
+    Each,
+    LoadError,
+    Number,
+    check_attributes,
+    check_keys,
+)
 from rx150_env.sim.assets import asset_path
 from rx150_env.sim.delay import MAX_DELAY_S, history_samples
 from rx150_env.sim.inertia import add_point_mass, subtree_bodies, subtree_masses
@@ -42,6 +49,7 @@ __all__ = [
     "is_params_file",
     "PER_JOINT",
     "PARAM_UNITS",
+    "PARAM_RULES",
     "DEFAULT_BOUNDS",
     "apply_model_params",
     "save_params",
@@ -126,25 +134,22 @@ _MAX_FILE_BYTES = 1024 * 1024
 _N = len(ARM_JOINT_NAMES)
 
 
-def _joint_tuple(value: Any, name: str) -> tuple[float, ...]:
-    # Each value goes through check_number as given: np.asarray(dtype=float) first would turn
-    # True into 1.0 and "50" into 50.0.
-    if isinstance(value, np.ndarray):
-        items = value.tolist() if value.ndim == 1 else None
-    elif isinstance(value, (list, tuple)):
-        items = list(value)
-    else:
-        items = None
-    if items is None or len(items) != _N:
-        raise ConfigError(
-            f"{name} must have {_N} values, one number per joint ({', '.join(ARM_JOINT_NAMES)}); "
-            f"got {value!r}"
+#: The rule of every field of ``ModelParams`` (the package's one config grammar,
+#: ``rx150_env.errors``): a number per joint, per motor model, or one.
+PARAM_RULES = {
+    **{
+        name: Each(
+            ARM_JOINT_NAMES,
+            Number(*_LIMITS[name], unit=PARAM_UNITS[name]),
+            "one number per joint",
         )
-    lo, hi = _LIMITS[name]
-    return tuple(
-        float(check_number(v, f"{name} of {joint}", lo, hi, unit=PARAM_UNITS[name]))
-        for joint, v in zip(ARM_JOINT_NAMES, items, strict=True)
-    )
+        for name in PER_JOINT
+    },
+    **{name: Number(*_LIMITS[name], unit=PARAM_UNITS[name]) for name in _SCALARS},
+    "torque_scale": Each(
+        MOTOR_MODELS, Number(*_LIMITS["torque_scale"], unit="x"), "one per motor model"
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -175,31 +180,7 @@ class ModelParams:
     torque_scale: tuple[float, ...] = (1.0, 1.0)
 
     def __post_init__(self) -> None:
-        for name in PER_JOINT:
-            object.__setattr__(self, name, _joint_tuple(getattr(self, name), name))
-        for name in _SCALARS:
-            lo, hi = _LIMITS[name]
-            value = check_number(getattr(self, name), name, lo, hi, unit=PARAM_UNITS[name])
-            object.__setattr__(self, name, float(value))
-        ts = self.torque_scale
-        if isinstance(ts, np.ndarray) and ts.ndim == 1:
-            items: list[Any] | None = ts.tolist()
-        else:
-            items = list(ts) if isinstance(ts, (list, tuple)) else None
-        if items is None or len(items) != len(MOTOR_MODELS):
-            raise ConfigError(
-                f"torque_scale must have {len(MOTOR_MODELS)} values, one per motor model "
-                f"({', '.join(MOTOR_MODELS)}); got {ts!r}"
-            )
-        lo, hi = _LIMITS["torque_scale"]
-        object.__setattr__(
-            self,
-            "torque_scale",
-            tuple(
-                float(check_number(v, f"torque_scale of {m}", lo, hi, unit="x"))
-                for m, v in zip(MOTOR_MODELS, items, strict=True)
-            ),
-        )
+        check_attributes(self, PARAM_RULES)
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> ModelParams:

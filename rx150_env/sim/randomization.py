@@ -56,7 +56,15 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
+from rx150_env.errors import (
+    ConfigError,
+    Interval,
+    Number,
+    check_attributes,
+    check_choice,
+    check_keys,
+    check_number,
+)
 from rx150_env.sim.delay import history_samples
 from rx150_env.sim.inertia import add_point_mass
 from rx150_env.yaml_io import load_yaml
@@ -66,6 +74,7 @@ __all__ = [
     "corrupt_readings",
     "DEFAULT_RECIPE",
     "RECIPE_LIMITS",
+    "RECIPE_RULES",
     "load_recipe",
     "EpisodeDraw",
     "DomainRandomizer",
@@ -99,6 +108,11 @@ _STDS: dict[str, tuple[float, str]] = {
 RECIPE_LIMITS: dict[str, tuple[float, float, str]] = {
     **{k: (lo, hi, unit) for k, (lo, hi, unit, _) in _RANGES.items()},
     **{k: (0.0, hi, unit) for k, (hi, unit) in _STDS.items()},
+}
+#: The rule of every recipe key (the package's one config grammar, ``rx150_env.errors``).
+RECIPE_RULES: dict[str, Any] = {
+    **{k: Interval(lo, hi, unit) for k, (lo, hi, unit, _) in _RANGES.items()},
+    **{k: Number(0.0, hi, unit=unit) for k, (hi, unit) in _STDS.items()},
 }
 _BASES = ("none", "default")
 _SCALAR_KEYS = ("payload_mass", "command_delay", "gravity_tilt")
@@ -159,10 +173,7 @@ class RandomizationRecipe:
 
     def __post_init__(self) -> None:
         # Validate here too, so a recipe built directly is held to the same limits.
-        for key in _RANGES:
-            object.__setattr__(self, key, _check_range(getattr(self, key), key))
-        for key, (hi, unit) in _STDS.items():
-            object.__setattr__(self, key, check_number(getattr(self, key), key, 0.0, hi, unit=unit))
+        check_attributes(self, RECIPE_RULES)
 
     @classmethod
     def from_mapping(
@@ -187,12 +198,7 @@ class RandomizationRecipe:
         for key, value in data.items():
             if key == "base":
                 continue
-            name = f"{source}.{key}"
-            values[key] = (
-                _check_range(value, name)
-                if key in _RANGES
-                else check_number(value, name, 0.0, _STDS[key][0], unit=_STDS[key][1])
-            )
+            values[key] = RECIPE_RULES[key](value, f"{source}.{key}", str)
         return replace(start, **values)
 
     def to_dict(self) -> dict[str, Any]:
@@ -205,24 +211,6 @@ class RandomizationRecipe:
         return all(
             getattr(self, k) == (ident, ident) for k, (*_, ident) in _RANGES.items()
         ) and all(getattr(self, k) == 0.0 for k in _STDS)
-
-
-def _check_range(value: Any, name: str) -> tuple[float, float]:
-    key = name.rsplit(".", 1)[-1]
-    lo_ok, hi_ok, unit, _ = _RANGES[key]
-    if isinstance(value, (list, tuple)):
-        if len(value) != 2:
-            raise ConfigError(
-                f"{name} must be [low, high] or one number in [{lo_ok:g}, {hi_ok:g}] {unit}; "
-                f"got {value!r}"
-            )
-        lo = check_number(value[0], f"{name}[0]", lo_ok, hi_ok, unit=unit)
-        hi = check_number(value[1], f"{name}[1]", lo_ok, hi_ok, unit=unit)
-    else:
-        lo = hi = check_number(value, name, lo_ok, hi_ok, unit=unit)
-    if lo > hi:
-        raise ConfigError(f"{name} must be [low, high] with low <= high; got {list(value)!r}")
-    return (lo, hi)
 
 
 #: The shipped recipe ("default"). Ranges and their sources: docs/randomization.md.

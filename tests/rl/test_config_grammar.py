@@ -175,3 +175,25 @@ def test_the_tasks_declare_their_ranges_as_rules_of_the_grammar() -> None:
     with pytest.raises(ConfigError, match=r"^distance_threshold must be in \(0, 0.1\] m; got 0$"):
         ReachConfig(distance_threshold=0)
     assert type(WaypointsConfig(settle_time=1).settle_time) is float
+
+
+def test_params_files_and_recipes_are_in_the_grammar() -> None:
+    import numpy as np
+
+    from rx150_env.errors import Each, Interval
+    from rx150_env.sim.params import PARAM_RULES, ModelParams
+    from rx150_env.sim.randomization import RECIPE_RULES, RandomizationRecipe
+
+    for cls, rules in ((ModelParams, PARAM_RULES), (RandomizationRecipe, RECIPE_RULES)):
+        assert set(rules) == {f.name for f in dataclasses.fields(cls)}, cls
+        assert all(dataclasses.is_dataclass(r) for r in rules.values())
+    # One value per joint, each named by its joint; a range or one number, named by its key.
+    with pytest.raises(ConfigError, match=r"^kp of elbow must be in \[0.001, 10000\] N m/rad"):
+        ModelParams.nominal().replace(kp=[50.0, 50.0, -1.0, 50.0, 50.0])
+    rule = Each(("a", "b"), Number(0, 1))
+    assert rule(np.array([0.5, 1]), "x", str) == (0.5, 1.0)
+    with pytest.raises(ConfigError, match=r"^x must have 2 values, one per item \(a, b\)"):
+        rule([0.5], "x", str)
+    assert Interval(0, 2, "kg")(1, "m", str) == (1.0, 1.0)
+    with pytest.raises(ConfigError, match=r"randomize.payload_mass\[1\] must be in \[0, 0.5\] kg"):
+        RandomizationRecipe.from_mapping({"payload_mass": [0.0, 0.6]})
