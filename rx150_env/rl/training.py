@@ -112,7 +112,7 @@ def train(
 ) -> Path:
     """Train as configured; returns the run directory (``out_dir/<name>``, or ``resume``).
 
-    Three ways in, one loop (``ppo_learn.learn``):
+    Three ways in for PPO, one loop (``ppo_learn.learn``):
 
     * a new run: ``cfg`` (validated here) from scratch;
     * a fine-tune: ``cfg`` with ``init_from``, a run folder whose policy weights, optimiser
@@ -121,27 +121,28 @@ def train(
       observations and network; ``finetune.json`` records where it started;
     * a continuation: ``resume``, an interrupted run folder, continued from its latest save
       (model.zip or checkpoint) with the config it was started with, up to its
-      ``total_timesteps`` (no ``cfg``, ``init_from`` or ``overwrite``).
+      ``total_timesteps`` (no ``cfg``, ``init_from`` or ``overwrite``);
+
+    and an off-policy ``cfg`` (``algorithm: tqc``): TQC + HER into the new folder
+    ``out_dir/<name>`` (``offpolicy_training.train_offpolicy``; ``progress_bar`` or ``verbose``
+    prints its progress), none of the PPO-only arguments.
 
     Args:
         cfg: A config (validated here); None with ``resume``.
         out_dir: Parent folder of the run folder.
-        progress_bar: SB3's progress bar.
-        verbose: SB3 verbosity.
+        progress_bar, verbose: SB3's progress bar and verbosity.
         overwrite: Replace an existing run folder of the same name (else it is refused).
-        init_from: A run folder to start from (fine-tuning), or None (from scratch).
-        resume: A run folder to continue, or None.
+        init_from, resume: A run folder to start from (fine-tuning), or to continue.
         trust_pickle: With ``resume``: read a legacy ``vecnormalize.pkl``.
-        on_evaluation: Called after every evaluation during training with
-            ``{"timesteps", "mean_reward", "success_rate"}`` (``rx150 sweep`` reports it to
-            Ray Tune); the success rate is None for an env without ``is_success``.
+        on_evaluation: Called after every evaluation with ``{"timesteps", "mean_reward",
+            "success_rate"}`` (None without ``is_success``); ``rx150 sweep`` reports it.
         physics_threads: Threads of the batched physics (``vec_env: batch``; default: the
-            usable cores). Results do not depend on it; ``rx150 sweep`` gives each trial
-            ``torch_threads``, so concurrent trials do not oversubscribe the cores.
+            usable cores; results do not depend on it).
 
     Raises:
         ConfigError: a bad config, ``out_dir`` a file, an existing run folder, a complete run
-            to resume, or ``resume`` given with ``cfg``, ``init_from`` or ``overwrite``.
+            to resume, ``resume`` given with ``cfg``, ``init_from`` or ``overwrite``, or a
+            PPO-only argument with an off-policy config.
         LoadError: ``init_from`` or ``resume`` is not a run folder (or, resuming, its files
             are of different runs or nothing was saved).
         TrainingInterrupted: on Ctrl-C, after saving the latest model and statistics.
@@ -154,9 +155,9 @@ def train(
                 "resume continues the run with its own config; drop "
                 + ", ".join(given + (["overwrite"] if overwrite else []))
             )
-        cfg, run_id, model_path, stats_path = latest_save(Path(resume))
-        resume_from = (model_path, stats_path, trust_pickle)
-        return learn(Path(resume), cfg, run_id, resume_from, progress_bar, verbose, **hooks)
+        cfg, run_id, *files = latest_save(Path(resume))
+        saved = (*files, trust_pickle)
+        return learn(Path(resume), cfg, run_id, saved, progress_bar, verbose, **hooks)
     if cfg is None:
         raise ConfigError("train needs a config (or resume=RUN_DIR to continue a run)")
     if is_offpolicy(cfg):
