@@ -20,35 +20,52 @@ While training, a trial reports every evaluation (``train(on_evaluation=...)``) 
 Trials are isolated: one that raises (a divergence's NaN, say) is recorded with its error and
 the others go on. ``resume=True`` reruns only the trials without a complete outcome; an
 interrupted run folder continues from its latest save (``training.train(resume=...)``).
+
+The grid (``sweep_grid``: ``--set``, ``--seeds``, every trial's config) and the table
+(``sweep_table``) have modules of their own; this one runs the trials. Their public names are
+importable from here too.
 """
 
 from __future__ import annotations
 
 import contextlib
-import copy
-import itertools
-import json
 import math
 import os
 import shutil
 import socket
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from rx150_env.errors import ConfigError, LoadError, RX150Error, check_number
 from rx150_env.registration import TASKS, env_entry
+from rx150_env.rl.sweep_grid import (
+    MAX_TRIALS,
+    OWNER,
+    PATH_KWARGS,
+    SweepSpec,
+    build_spec,
+    parse_seeds,
+    parse_set,
+    resolve_inputs,
+)
+from rx150_env.rl.sweep_table import (
+    FAILED,
+    MAX_SPEC_BYTES,
+    SPEC_FILE,
+    UNFINISHED,
+    primary_figure,
+    rank_key,
+    read_json_object,
+    sweep_table,
+    table_markdown,
+    trial_outcome,
+)
 from rx150_env.yaml_io import (
     OUTPUT_MARKER,
     check_replaceable,
     output_owner,
-    parse_yaml,
-    read_text,
-    to_json,
     write_atomic,
     write_json,
 )
@@ -66,20 +83,17 @@ __all__ = [
     "require_ray",
     "sweep_table",
     "primary_figure",
+    "table_markdown",
+    "rank_key",
+    "resolve_inputs",
+    "trial_outcome",
+    "MAX_TRIALS",
+    "MAX_SPEC_BYTES",
+    "PATH_KWARGS",
+    "SPEC_FILE",
+    "UNFINISHED",
 ]
 
-OWNER = "rx150 sweep"
-SPEC_FILE = "sweep.json"
-#: Most trials one sweep may hold (settings x seeds).
-MAX_TRIALS = 1000
-#: Largest sweep.json / trial outcome read back (bytes).
-MAX_SPEC_BYTES = 4 * 1024 * 1024
-
-
-#: Table statuses of trials that a ``--resume`` runs (again).
-UNFINISHED = ("interrupted", "not run")
-#: Table statuses of trials that failed: the sweep exits non-zero and names them.
-FAILED = ("error", "diverged")
 #: Seconds to wait for a ``--address`` to answer before refusing it.
 RAY_CONNECT_TIMEOUT_S = 10.0
 
@@ -102,235 +116,12 @@ class SweepInterrupted(RX150Error):
         )
 
 
-@dataclass(frozen=True)
-class SweepSpec:
-    """A validated grid.
-
-    Attributes:
-        config: The base training config, resolved (``training.validate_config``).
-        grid: Dotted config key -> the values it takes, in command-line order.
-        seeds: Training seeds run for every setting.
-        episodes: Held-out episodes of each trial's final evaluation.
-        trials: Trial name -> ``{"setting": i, "seed": s, "config": resolved config}``.
-        settings: One ``{key: value}`` per grid point.
-    """
-
-    config: dict[str, Any]
-    grid: dict[str, list[Any]]
-    seeds: list[int]
-    episodes: int
-    trials: dict[str, dict[str, Any]]
-    settings: list[dict[str, Any]]
-
-    def to_json(self) -> dict[str, Any]:
-        """What ``sweep.json`` holds (everything a resumed sweep must find unchanged)."""
-        return {
-            "written_by": OWNER,
-            "config": self.config,
-            "grid": self.grid,
-            "seeds": self.seeds,
-            "episodes": self.episodes,
-            "settings": self.settings,
-            "trials": self.trials,
-        }
-
-
-def _split_values(text: str) -> list[str]:
-    """``"1,2,[3,4]"`` -> ``["1", "2", "[3,4]"]``: commas inside brackets stay."""
-    out, depth, cur = [], 0, ""
-    for ch in text:
-        if ch in "[{":
-            depth += 1
-        elif ch in "]}":
-            depth -= 1
-        if ch == "," and depth == 0:
-            out.append(cur)
-            cur = ""
-        else:
-            cur += ch
-    out.append(cur)
-    return out
-
-
-def parse_set(item: str) -> tuple[str, list[Any]]:
-    """``"ppo.learning_rate=1e-4,3e-4"`` -> ``("ppo.learning_rate", [0.0001, 0.0003])``.
-
-    Each value is read as YAML (numbers, ``true``, ``null``, ``[256, 256]``).
-
-    Raises:
-        ConfigError: no ``=``, an empty key or value, or a value that is not YAML.
-    """
-    key, sep, values = item.partition("=")
-    key = key.strip()
-    if not sep or not key or not values.strip():
-        raise ConfigError(
-            f"--set {item!r}: expected KEY=V1,V2,... (e.g. ppo.learning_rate=1e-4,3e-4)"
-        )
-    parsed = []
-    for text in _split_values(values):
-        if not text.strip():
-            raise ConfigError(f"--set {item!r}: an empty value")
-        try:
-            parsed.append(parse_yaml(text, f"--set {key}"))
-        except LoadError as exc:
-            raise ConfigError(f"--set {item!r}: {exc}") from None
-    return key, parsed
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``"0,1,2"`` -> ``[0, 1, 2]`` (each a training seed, 0-999, no repeats)."""
-    try:
-        seeds = [int(s) for s in text.split(",")]
-    except ValueError:
-        raise ConfigError(
-            f"--seeds {text!r}: expected comma-separated integers, e.g. 0,1,2"
-        ) from None
-    for s in seeds:
-        check_number(s, "--seeds", 0, 999, integer=True)
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError(f"--seeds {text!r}: a seed is repeated")
-    return seeds
-
-
-def _set_dotted(cfg: dict[str, Any], key: str, value: Any) -> None:
-    parts = key.split(".")
-    node = cfg
-    for i, part in enumerate(parts[:-1]):
-        child = node.get(part)
-        if not isinstance(child, dict):
-            where = ".".join(parts[: i + 1])
-            raise ConfigError(f"--set {key}: config field '{where}' is not a mapping")
-        node = child
-    node[parts[-1]] = copy.deepcopy(value)
-
-
-def build_spec(
-    config: dict[str, Any],
-    grid: dict[str, list[Any]],
-    seeds: list[int],
-    episodes: int = 64,
-) -> SweepSpec:
-    """Validate every trial's config before anything runs; name the trials.
-
-    Trial ``<name>_s<i>_seed<s>`` is setting ``i`` of the grid (the product of the values in
-    key order) with training seed ``s``.
-
-    Raises:
-        ConfigError: a bad key or value (naming the field, via ``validate_config``), a key
-            that is also ``seed`` or ``name``, no seeds, or more than ``MAX_TRIALS`` trials.
-    """
-    from rx150_env.rl.training import validate_config
-
-    base = resolve_inputs(validate_config(config))
-    for key in grid:
-        if key in ("seed", "name"):
-            raise ConfigError(f"--set {key}: the sweep sets '{key}' itself (use --seeds)")
-        if not grid[key]:
-            raise ConfigError(f"--set {key}: no values")
-    if not seeds:
-        raise ConfigError("--seeds: at least one seed")
-    check_number(episodes, "--episodes", 1, 100_000, integer=True)
-    keys = list(grid)
-    points = [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*grid.values())]
-    if len(points) * len(seeds) > MAX_TRIALS:
-        raise ConfigError(
-            f"{len(points)} settings x {len(seeds)} seeds = {len(points) * len(seeds)} trials; "
-            f"the limit is {MAX_TRIALS}"
-        )
-    trials: dict[str, dict[str, Any]] = {}
-    for i, point in enumerate(points):
-        for seed in seeds:
-            cfg = copy.deepcopy(base)
-            for key, value in point.items():
-                _set_dotted(cfg, key, value)
-            cfg["seed"] = seed
-            cfg["name"] = f"{base['name']}_s{i}_seed{seed}"
-            try:
-                cfg = validate_config(cfg)
-            except ConfigError as exc:
-                raise ConfigError(f"setting {point}: {exc}") from None
-            trials[cfg["name"]] = {"setting": i, "seed": seed, "config": cfg}
-    # Round-trip through JSON so a spec compares equal to the one read back from sweep.json.
-    spec = json.loads(to_json({"config": base, "grid": grid, "settings": points, "trials": trials}))
-    return SweepSpec(
-        spec["config"], spec["grid"], list(seeds), int(episodes), spec["trials"], spec["settings"]
-    )
-
-
-#: env keywords that may name a file of their own (besides ``training.FILE_KWARGS``, embedded).
-PATH_KWARGS = ("mission", "xml_file", "scene")
-
-
-def resolve_inputs(cfg: dict[str, Any]) -> dict[str, Any]:
-    """``cfg`` with every input file its ``env_kwargs`` name read or made absolute here.
-
-    A trial runs in a Ray worker, whose working folder is not this one (and on a cluster not
-    even this machine's): the recipe and parameter files are embedded (``training.embed_inputs``),
-    and a relative mission, model or scene file becomes an absolute path, checked to exist.
-
-    Raises:
-        LoadError: a named file that cannot be read.
-    """
-    from rx150_env.rl.training import embed_inputs
-
-    cfg = embed_inputs(cfg)
-    kwargs = dict(cfg["env_kwargs"])
-    for key in PATH_KWARGS:
-        value = kwargs.get(key)
-        if not isinstance(value, str) or not value.endswith((".yaml", ".yml", ".xml")):
-            continue  # a built-in name ("seed", "scene"), not a file
-        path = Path(value).expanduser()
-        if not path.is_file():
-            raise LoadError(
-                f"config field 'env_kwargs.{key}': no file {value!r} (from {Path.cwd()})"
-            )
-        kwargs[key] = str(path.resolve())
-    return {**cfg, "env_kwargs": kwargs}
-
-
-def primary_figure(env_id: str) -> tuple[str, str]:
-    """The figure a sweep ranks by and its direction: the task's first ``rx150 evaluate``
-    figure (Reach: ``success_rate``, ``max``; Waypoints: ``rms_error_m``, ``min``)."""
-    name = TASKS[env_entry(env_id).task][0]
-    return name, "min" if name.endswith("_m") else "max"
-
-
-def _rank(figures: dict[str, Any], names: tuple[str, ...]) -> tuple[float, ...]:
-    """A trial's rank key: its figures in the task's order, each signed so that larger is
-    better (distances and errors count down), so that ties on the first figure (every trial at
-    0 % success, say) go to the next; the lag, often undefined, is left out."""
-    key = []
-    for name in names:
-        if name == "lag_s":
-            continue
-        value = figures.get(name)
-        value = float(value) if isinstance(value, (int, float)) else math.nan
-        value = -math.inf if not math.isfinite(value) else value
-        key.append(-value if name.endswith("_m") and math.isfinite(value) else value)
-    return tuple(key)
-
-
-def _read_json(path: Path, what: str) -> dict[str, Any]:
-    try:
-        data = json.loads(read_text(path, what, MAX_SPEC_BYTES))
-    except ValueError as exc:
-        raise LoadError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(data, dict):
-        raise LoadError(f"{path}: not a JSON object")
-    return data
-
-
-def _outcome(sweep: Path, trial: str) -> dict[str, Any] | None:
-    path = sweep / "trials" / f"{trial}.json"
-    return _read_json(path, "trial outcome") if path.is_file() else None
-
-
 def _is_complete_run(run: Path) -> bool:
     path = run / "eval.json"
     if not path.is_file():
         return False
     try:
-        return _read_json(path, "eval.json").get("status") == "complete"
+        return read_json_object(path, "eval.json").get("status") == "complete"
     except LoadError:
         return False
 
@@ -374,7 +165,7 @@ def _trial(params: dict[str, Any]) -> None:
     from rx150_env.rl.comparison import evaluate_run
 
     sweep, name = Path(params["sweep_dir"]), params["trial"]
-    spec = _read_json(sweep / SPEC_FILE, "sweep spec")
+    spec = read_json_object(sweep / SPEC_FILE, "sweep spec")
     trial = spec["trials"][name]
     cfg = trial["config"]
     figure, _ = primary_figure(cfg["env_id"])
@@ -410,7 +201,7 @@ def _trial(params: dict[str, Any]) -> None:
             for k, v in figures.items()
             if k != "lag_s"
         )
-        train_summary = _read_json(run / "eval.json", "eval.json")
+        train_summary = read_json_object(run / "eval.json", "eval.json")
         outcome.update(
             status="complete" if finite else "diverged",
             figures=figures,
@@ -424,14 +215,14 @@ def _trial(params: dict[str, Any]) -> None:
             error=f"{type(exc).__name__}: {text}",
         )
         outcome["wall_s"] = round(time.perf_counter() - start, 2)
-        _write_outcome(sweep, name, outcome)
+        _writetrial_outcome(sweep, name, outcome)
         raise
     outcome["wall_s"] = round(time.perf_counter() - start, 2)
-    _write_outcome(sweep, name, outcome)
+    _writetrial_outcome(sweep, name, outcome)
     tune.report({"phase": "final", figure: figures[figure], "wall_s": outcome["wall_s"]})
 
 
-def _write_outcome(sweep: Path, name: str, outcome: dict[str, Any]) -> None:
+def _writetrial_outcome(sweep: Path, name: str, outcome: dict[str, Any]) -> None:
     (sweep / "trials").mkdir(exist_ok=True)
     write_json(sweep / "trials" / f"{name}.json", outcome)
 
@@ -444,7 +235,7 @@ def _prepare(out: Path, spec: SweepSpec, resume: bool, overwrite: bool) -> None:
             raise ConfigError("--resume continues a sweep; --overwrite replaces one: not both")
         if output_owner(out) != OWNER or not (out / SPEC_FILE).is_file():
             raise ConfigError(f"--resume: {str(out)!r} is not a sweep folder ({SPEC_FILE} missing)")
-        old = _read_json(out / SPEC_FILE, "sweep spec")
+        old = read_json_object(out / SPEC_FILE, "sweep spec")
         new = spec.to_json()
         diff = sorted(k for k in new if old.get(k) != new[k])
         if diff:
@@ -617,7 +408,7 @@ def run_sweep(
         where = "the local Ray" if address is None else f"the cluster at {address}"
         _check_schedulable(spec, float(ray.cluster_resources().get("CPU", 0.0)), where)
         _prepare(out, spec, resume, overwrite)
-        todo = [t for t in spec.trials if (_outcome(out, t) or {}).get("status") != "complete"]
+        todo = [t for t in spec.trials if (trial_outcome(out, t) or {}).get("status") != "complete"]
         skipped = len(spec.trials) - len(todo)
         if todo:
             _run_trials(out, spec, todo, max_concurrent)
@@ -660,10 +451,10 @@ def _run_trials(out: Path, spec: SweepSpec, todo: list[str], max_concurrent: int
         # A trial stopped before it reported anything has no config here: it stays
         # without an outcome, and the table calls it interrupted.
         name = (result.config or {}).get("trial")
-        if name in spec.trials and result.error is not None and _outcome(out, name) is None:
+        if name in spec.trials and result.error is not None and trial_outcome(out, name) is None:
             # The worker died without writing its outcome (a crash, a lost node).
             text = " ".join(str(result.error).split())[:500]
-            _write_outcome(
+            _writetrial_outcome(
                 out,
                 name,
                 {
@@ -675,158 +466,3 @@ def _run_trials(out: Path, spec: SweepSpec, todo: list[str], max_concurrent: int
                     "error": f"{type(result.error).__name__}: {text}",
                 },
             )
-
-
-def _spread(values: list[float]) -> dict[str, Any]:
-    if not values:
-        return {"mean": None, "sd": None, "min": None, "max": None}
-    a = np.asarray(values, dtype=float)
-    return {
-        "mean": float(a.mean()),
-        "sd": float(a.std(ddof=1)) if a.size > 1 else 0.0,
-        "min": float(a.min()),
-        "max": float(a.max()),
-    }
-
-
-def sweep_table(out: str | Path, shown: str | Path | None = None) -> dict[str, Any]:
-    """The table of the sweep in ``out`` from its trial outcomes: per setting the primary
-    figure's mean, sample standard deviation and range over the complete seeds and the mean
-    wall-clock per trial; every trial's row; the best complete run (by the task's figures in
-    order, ``_rank``; its folder relative to ``out``; the ``rx150 evaluate`` command with
-    ``shown``, default ``out``, in front)."""
-    out = Path(out)
-    shown = out if shown is None else Path(shown)
-    spec = _read_json(out / SPEC_FILE, "sweep spec")
-    env_id = spec["config"]["env_id"]
-    figure, mode = primary_figure(env_id)
-    names = TASKS[env_entry(env_id).task]
-    rows = []
-    for name, trial in spec["trials"].items():
-        # No outcome: stopped while it ran (its run folder begun), or never started.
-        started = (out / "runs" / name / "config.yaml").is_file()
-        o = _outcome(out, name) or {"status": "interrupted" if started else "not run"}
-        rows.append(
-            {
-                "trial": name,
-                "setting": trial["setting"],
-                "seed": trial["seed"],
-                "status": o.get("status"),
-                "figures": o.get("figures"),
-                "wall_s": o.get("wall_s"),
-                "train_wall_s": o.get("train_wall_s"),
-                "run": o.get("run", f"runs/{name}"),
-                "error": o.get("error"),
-            }
-        )
-    settings = []
-    for i, point in enumerate(spec["settings"]):
-        mine = [r for r in rows if r["setting"] == i]
-        done = [r for r in mine if r["status"] == "complete"]
-        settings.append(
-            {
-                "setting": i,
-                "values": point,
-                "trials": len(mine),
-                "complete": len(done),
-                "figures": {k: _spread([r["figures"][k] for r in done]) for k in names},
-                "wall_s": _spread([r["wall_s"] for r in mine if r["wall_s"] is not None]),
-            }
-        )
-    done = [r for r in rows if r["status"] == "complete"]
-    best = None
-    if done:
-        b = max(done, key=lambda r: _rank(r["figures"], names) + (-r["seed"],))
-        best = {
-            "trial": b["trial"],
-            "run": b["run"],
-            figure: b["figures"][figure],
-            "evaluate": f"rx150 evaluate {shown / b['run']}",
-        }
-    return {
-        "env_id": env_id,
-        "figure": figure,
-        "mode": mode,
-        "failed": [r["trial"] for r in rows if r["status"] in FAILED],
-        "episodes": spec["episodes"],
-        "grid": spec["grid"],
-        "seeds": spec["seeds"],
-        "settings": settings,
-        "trials": rows,
-        "best": best,
-    }
-
-
-def _fmt(value: Any, figure: str) -> str:
-    if value is None:
-        return "-"
-    if figure.endswith("_rate") or figure.endswith("_fraction"):
-        return f"{100 * value:.1f} %"
-    if figure.endswith("_m"):
-        return f"{1000 * value:.2f} mm"
-    return f"{value:.3g}"
-
-
-def _pm(spread: dict[str, Any], figure: str) -> str:
-    if spread["mean"] is None:
-        return "-"
-    return f"{_fmt(spread['mean'], figure)} ± {_fmt(spread['sd'], figure)}"
-
-
-def table_markdown(table: dict[str, Any]) -> str:
-    """``table.json`` as Markdown: settings (mean +- sd over seeds, range), then trials."""
-    fig = table["figure"]
-    names = list(table["settings"][0]["figures"]) if table["settings"] else [fig]
-    extra = next((n for n in names if n != fig and n.startswith("mean_")), None)
-    keys = list(table["grid"])
-    lines = [
-        f"# Sweep: {table['env_id']}, {len(table['seeds'])} seeds per setting",
-        "",
-        f"Figure: `{fig}` ({table['mode']} is best) of `rx150 evaluate` on "
-        f"{table['episodes']} held-out episodes per trial; mean ± sample SD over the complete "
-        "seeds, and their range.",
-        "",
-        "| setting |"
-        + "".join(f" `{k}` |" for k in keys)
-        + f" complete | {fig} mean ± sd | range |"
-        + (f" {extra} mean ± sd |" if extra else "")
-        + " wall s / trial |",
-        "|---|" + "---|" * len(keys) + "---|---|---|" + ("---|" if extra else "") + "---|",
-    ]
-    for s in table["settings"]:
-        f = s["figures"][fig]
-        sd = "-" if f["sd"] is None else _fmt(f["sd"], fig)
-        rng = "-" if f["min"] is None else f"{_fmt(f['min'], fig)} - {_fmt(f['max'], fig)}"
-        wall = "-" if s["wall_s"]["mean"] is None else f"{s['wall_s']['mean']:.0f}"
-        lines.append(
-            f"| {s['setting']} |"
-            + "".join(f" {s['values'][k]} |" for k in keys)
-            + f" {s['complete']}/{s['trials']} | {_fmt(f['mean'], fig)} ± {sd} | {rng} |"
-            + (f" {_pm(s['figures'][extra], extra)} |" if extra else "")
-            + f" {wall} |"
-        )
-    lines += [
-        "",
-        f"| trial | seed | status | {fig} |"
-        + (f" {extra} |" if extra else "")
-        + " wall s | note |",
-        "|---|---|---|---|" + ("---|" if extra else "") + "---|---|",
-    ]
-    for r in table["trials"]:
-        figs = r["figures"] or {}
-        wall = "-" if r["wall_s"] is None else f"{r['wall_s']:.0f}"
-        note = (r["error"] or "").replace("|", "/")[:160]
-        lines.append(
-            f"| {r['trial']} | {r['seed']} | {r['status']} | {_fmt(figs.get(fig), fig)} |"
-            + (f" {_fmt(figs.get(extra), extra)} |" if extra else "")
-            + f" {wall} | {note} |"
-        )
-    failed = table.get("failed") or []
-    if failed:
-        lines += [
-            "",
-            f"**{len(failed)} trial(s) failed** (the note says why): {', '.join(failed)}.",
-        ]
-    if table["best"] is not None:
-        lines += ["", f"Best run: `{table['best']['run']}`: `{table['best']['evaluate']}`."]
-    return "\n".join(lines) + "\n"

@@ -104,9 +104,9 @@ def test_best_run_ties_go_to_the_next_figure() -> None:
     near = {"success_rate": 0.0, "within_10mm_rate": 0.0, "mean_final_distance_m": 0.10}
     far = {**near, "mean_final_distance_m": 0.15}
     good = {**far, "success_rate": 0.5}
-    assert sweep._rank(near, names) > sweep._rank(far, names)
-    assert sweep._rank(good, names) > sweep._rank(near, names)
-    assert sweep._rank({**near, "mean_final_distance_m": None}, names) < sweep._rank(far, names)
+    assert sweep.rank_key(near, names) > sweep.rank_key(far, names)
+    assert sweep.rank_key(good, names) > sweep.rank_key(near, names)
+    assert sweep.rank_key({**near, "mean_final_distance_m": None}, names) < sweep.rank_key(far, names)
     wp = ("rms_error_m", "max_error_m", "waypoints_reached_fraction", "lag_s", "success_rate")
     low = {
         "rms_error_m": 0.01,
@@ -115,7 +115,7 @@ def test_best_run_ties_go_to_the_next_figure() -> None:
         "lag_s": None,
         "success_rate": 1.0,
     }
-    assert sweep._rank(low, wp) > sweep._rank({**low, "rms_error_m": 0.02}, wp)
+    assert sweep.rank_key(low, wp) > sweep.rank_key({**low, "rms_error_m": 0.02}, wp)
 
 
 def test_cli_refuses_bad_grids_before_ray(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
