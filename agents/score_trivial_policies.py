@@ -10,56 +10,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import gymnasium as gym
-import numpy as np
-
-import rx150_env  # noqa: F401
-from rx150_env.rl.evaluation import run_episode, summarize
-
-
-class Zero:
-    """Action 0: every joint at the middle of its range."""
-
-    def predict(self, obs, deterministic=True):  # noqa: ANN001, ANN201
-        return np.zeros(6, np.float32), None
-
-
-class Random:
-    """Uniform random actions from a seeded action space."""
-
-    def __init__(self, env: gym.Env) -> None:
-        self.space = env.action_space
-        self.space.seed(0)
-
-    def predict(self, obs, deterministic=True):  # noqa: ANN001, ANN201
-        return self.space.sample(), None
-
-
-class Hold:
-    """Keep commanding the start pose."""
-
-    def __init__(self, env: gym.Env) -> None:
-        self.env = env.unwrapped
-
-    def predict(self, obs, deterministic=True):  # noqa: ANN001, ANN201
-        action = self.env.robot.ctrl_to_action(self.env.data.ctrl)
-        return np.clip(action, -1, 1).astype(np.float32), None
+import rx150_env  # noqa: F401  (registers the env ids)
+from rx150_env.rl.scripted_scores import score_trivial_policies
 
 
 def main() -> None:
-    suites = [
-        ("RX150Waypoints-v0", {"mission": "random"}, 10),
-        ("RX150Waypoints-v0", {"mission": "seed"}, 1),
-        ("RX150Reach-v0", {}, 100),
-    ]
-    out = {}
-    for env_id, kwargs, n in suites:
-        for name, make in (("zero", lambda e: Zero()), ("random", Random), ("hold", Hold)):
-            env = gym.make(env_id, **kwargs)
-            logs = [run_episode(env, make(env), 3_000_000 + i) for i in range(n)]
-            key = f"{env_id}/{kwargs.get('mission', '')}/{name}"
-            out[key] = summarize(logs)
-            print(key, {k: round(v, 4) if isinstance(v, float) else v for k, v in out[key].items()})
+    out = score_trivial_policies()
     path = Path("results/trivial_policies.json")
     path.parent.mkdir(exist_ok=True)
     path.write_text(json.dumps(out, indent=2))

@@ -116,8 +116,19 @@ def _long_functions(path: Path, limit: int = 80) -> list[str]:
 
 
 def test_the_scripts_are_thin_and_rl_has_no_function_over_80_lines() -> None:
-    files = sorted((REPO / "agents").glob("*.py")) + sorted((REPO / "rx150_env/rl").glob("*.py"))
-    assert not [hit for p in files for hit in _long_functions(p)]
+    rl = sorted((REPO / "rx150_env/rl").glob("*.py"))
+    assert not [hit for p in rl for hit in _long_functions(p)]
+    # A script parses its arguments, calls the package and writes: no function of 50 lines,
+    # no class of its own (a policy, a callback: they belong to the package).
+    scripts = sorted((REPO / "agents").glob("*.py"))
+    assert not [hit for p in scripts for hit in _long_functions(p, 50)]
+    classes = [
+        f"{p.name}: {n.name}"
+        for p in scripts
+        for n in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
+        if isinstance(n, ast.ClassDef)
+    ]
+    assert not classes, classes
     # The training scripts hold no learning code of their own: no torch, no SB3.
     for script in ("train_tqc_her.py", "train_sac_her.py", "finetune_ppo.py", "train_ppo.py"):
         tree = ast.parse((REPO / "agents" / script).read_text(encoding="utf-8"))
