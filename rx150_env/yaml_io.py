@@ -56,6 +56,7 @@ __all__ = [
     "to_json",
     "write_atomic",
     "write_json",
+    "write_yaml",
     "OUTPUT_MARKER",
     "output_owner",
     "check_replaceable",
@@ -276,6 +277,12 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
 def write_json(path: str | Path, value: Any, *, indent: int | None = 2, **kw: Any) -> Path:
     """``write_atomic(path, to_json(value))`` plus a final newline."""
     return write_atomic(path, to_json(value, indent=indent, **kw) + "\n")
+
+
+def write_yaml(path: str | Path, value: Any) -> Path:
+    """``write_atomic`` of ``value`` as safe YAML, keys in their order: how a resolved config
+    goes out (a run's ``config.yaml``), for ``load_yaml`` and its validator to read back."""
+    return write_atomic(path, yaml.safe_dump(value, sort_keys=False))
 
 
 #: The marker file a staged output folder carries: ``{"written_by": "rx150 <command>"}``.

@@ -33,7 +33,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 
 from rx150_env.rl.offpolicy import (
     ACTOR_FILE,
@@ -47,7 +46,7 @@ from rx150_env.rl.offpolicy import (
 )
 from rx150_env.rl.offpolicy_config import update_to_data_ratio, validate_offpolicy_config
 from rx150_env.rl.runs import new_run_id
-from rx150_env.yaml_io import write_atomic, write_json
+from rx150_env.yaml_io import write_json, write_yaml
 
 __all__ = [
     "EVAL_SEED",
@@ -137,7 +136,7 @@ def train_offpolicy(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=False)
     run = _Run(cfg, out, echo or (lambda line: None))
-    write_atomic(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=False))
+    write_yaml(out / "config.yaml", cfg)
     # vec_env: dummy with n_envs 1 is one world; vec_env: batch collects from n_envs batched
     # worlds (HER relabels through the env's one compute_reward either way).
     env, single = make_offpolicy_env(cfg)

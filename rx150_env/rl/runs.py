@@ -380,9 +380,8 @@ def convert_legacy_run(run_dir: str | Path, trust_pickle: bool = False) -> list[
     Raises:
         LoadError: without ``trust_pickle``, or no legacy statistics to convert.
     """
-    import yaml
 
-    from rx150_env.yaml_io import load_yaml, write_json
+    from rx150_env.yaml_io import load_yaml, write_json, write_yaml
 
     run = Path(run_dir)
     legacy = run / LEGACY_STATS_FILE
@@ -408,7 +407,7 @@ def convert_legacy_run(run_dir: str | Path, trust_pickle: bool = False) -> list[
     cfg = load_yaml(run / CONFIG_FILE, "run config")
     if isinstance(cfg, dict):
         cfg = {k: v for k, v in cfg.items() if k != "run_id"}
-        (run / CONFIG_FILE).write_text(yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
+        write_yaml(run / CONFIG_FILE, {**cfg, "run_id": run_id})
         written.append(run / CONFIG_FILE)
     for name in (EVAL_FILE, "evaluate.json"):
         path = run / name

@@ -26,7 +26,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 
 from rx150_env.envs.tasks.pick_place import PICK_PLACE_MAX_EPISODE_STEPS as EPISODE_STEPS
 from rx150_env.errors import (
@@ -39,7 +38,7 @@ from rx150_env.errors import (
     check_fields,
     fill_defaults,
 )
-from rx150_env.yaml_io import load_yaml
+from rx150_env.yaml_io import load_yaml, write_yaml
 
 __all__ = [
     "EVAL_SEED",
@@ -207,7 +206,7 @@ def train_sac_her(
     torch.set_num_threads(1)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    write_yaml(out / "config.yaml", cfg)
     env = gym.make(cfg["env_id"], **cfg["env_kwargs"])
     env.reset(seed=cfg["seed"])
     model = SAC(

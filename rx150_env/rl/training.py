@@ -24,8 +24,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from rx150_env.errors import ConfigError
 from rx150_env.rl.ppo_callbacks import curriculum_bound
 from rx150_env.rl.ppo_config import (
@@ -63,7 +61,7 @@ from rx150_env.rl.ppo_runs import (
     prepare_new_run,
 )
 from rx150_env.rl.runs import CONFIG_FILE, FINETUNE_FILE, new_run_id
-from rx150_env.yaml_io import load_yaml, write_atomic, write_json
+from rx150_env.yaml_io import load_yaml, write_json, write_yaml
 
 __all__ = [
     "DEFAULTS",
@@ -238,7 +236,7 @@ def _new_run(
     try:
         run_id = new_run_id()
         run.mkdir(parents=True, exist_ok=True)
-        write_atomic(run / CONFIG_FILE, yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
+        write_yaml(run / CONFIG_FILE, {**cfg, "run_id": run_id})
         if init is not None:
             write_json(run / FINETUNE_FILE, {"init_from": str(init)})
         result = learn(

@@ -35,6 +35,7 @@ from rx150_env.rl.sac_her import (
     load_sac_her_config,
     validate_sac_her_config,
 )
+from rx150_env.yaml_io import write_yaml
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 SAC_CONFIG = yaml.safe_load((CONFIGS / "sac_her_pickplace.yaml").read_text())
@@ -131,8 +132,7 @@ LOADERS = {"ppo": load_config, "tqc": load_offpolicy_config, "sac_her": load_sac
 def test_a_shipped_config_goes_out_to_yaml_and_back_the_same(path: Path, tmp_path: Path) -> None:
     kind = next((k for k in LOADERS if path.stem.startswith(k)), "ppo")
     resolved = LOADERS[kind](path)
-    out = tmp_path / "resolved.yaml"
-    out.write_text(yaml.safe_dump(resolved, sort_keys=False))
+    out = write_yaml(tmp_path / "resolved.yaml", resolved)  # how a run writes its config
     assert LOADERS[kind](out) == resolved
 
 
