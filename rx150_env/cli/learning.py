@@ -447,8 +447,12 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
     from rx150_env.rl.pretrained import shipped_policies
 
-    p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
-    p.add_argument("--config", help="YAML config, e.g. configs/ppo_reach.yaml")
+    p = sub.add_parser("train", help="train PPO (or TQC + HER) from a YAML config, or resume a run")
+    p.add_argument(
+        "--config",
+        help="YAML config, e.g. configs/ppo_reach.yaml (algorithm: tqc, as in "
+        "configs/tqc_her_pickplace.yaml: TQC + HER)",
+    )
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
     p.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
     p.add_argument("--seed", type=int, help="override the config's seed")
