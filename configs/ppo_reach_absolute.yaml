@@ -1,6 +1,6 @@
 # PPO on RX150Reach-v0 with absolute joint targets: the recipe of agents/pretrained/ppo_reach
 # (96.4 % mean over 3 seeds on the 512 held-out targets; the default is now ppo_reach.yaml, the
-# relative-to-IK recipe). See rx150_env/rl/training.py for every field.
+# relative-to-IK recipe). See rx150_env/rl/ppo_config.py for every field.
 name: ppo_reach_absolute
 env_id: RX150Reach-v0
 env_kwargs:

@@ -1,6 +1,6 @@
 # TQC + HER on RX150PickPlace-v0 with Cartesian actions: BC (+ DAgger) from the Cartesian
 # scripted expert, then a TQC fine-tune with 50 % of every batch from the expert's episodes
-# (agents/train_tqc_her.py; keys and ranges: rx150_env.rl.offpolicy.OFFPOLICY_DEFAULTS).
+# (rx150 train or agents/train_tqc_her.py; keys and ranges: rx150_env.rl.offpolicy_config).
 name: tqc_her_pickplace
 algorithm: tqc
 env_id: RX150PickPlace-v0

@@ -1,7 +1,7 @@
 # RL Zoo's FetchPickAndPlace / PandaPickAndPlace TQC + HER settings (batch 2048, three 512-wide
 # layers, lr 1e-3, gamma 0.95, tau 0.05, 4 'future' goals, buffer 1e6; no demonstrations, no
 # behaviour cloning), collecting from 64 batched worlds of RX150PickPlace-v0 in Cartesian mode
-# (agents/train_tqc_her.py; keys and ranges: rx150_env.rl.offpolicy.OFFPOLICY_DEFAULTS).
+# (rx150 train or agents/train_tqc_her.py; keys and ranges: rx150_env.rl.offpolicy_config).
 # RL Zoo runs one update per env step for about 1 M steps; utd_ratio trades updates for
 # wall clock here (1/64: one gradient step per batched step of 64 worlds).
 name: tqc_her_zoo_batch
