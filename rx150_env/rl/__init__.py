@@ -10,9 +10,8 @@ SB3 ``VecEnv``), ``rollout`` (the one episode loop every caller steps a policy t
 (``rx150 sweep`` on Ray Tune; its grid ``sweep_grid``, its table ``sweep_table``),
 ``rllib_ppo`` (RLlib PPO on the registered ids), ``robustness`` (policies under
 randomisation), ``offpolicy_config`` / ``offpolicy`` / ``offpolicy_training`` (TQC + HER with
-demonstrations: the config; the demo-share replay buffer, LayerNorm critic and BC; the BC +
-DAgger + RL recipe), ``actor_archive`` (the trained actor as NumPy: ``policy.npz``),
-``sac_her`` (the SAC + HER recipe),
+demonstrations: the config; the demo-share replay buffer, LayerNorm critic, BC and the NumPy
+actor archive; the BC + DAgger + RL recipe), ``sac_her`` (the SAC + HER recipe),
 ``scripted_scores`` (the scripted policies' reference figures) and ``report`` (plots, videos).
 Every config is in the one grammar of ``rx150_env.errors``.
 

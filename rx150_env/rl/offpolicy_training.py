@@ -34,12 +34,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from rx150_env.rl.actor_archive import ACTOR_FILE, ActorPolicy, save_actor
 from rx150_env.rl.offpolicy import (
+    ACTOR_FILE,
+    ActorPolicy,
     behaviour_clone,
     collect_episodes,
     make_offpolicy_env,
     make_tqc,
+    save_actor,
     set_observation_stats,
 )
 from rx150_env.rl.offpolicy_config import update_to_data_ratio, validate_offpolicy_config

@@ -97,7 +97,7 @@ def load_policy(
     Raises:
         LoadError: not a run folder or shipped name, or the run cannot be loaded safely.
     """
-    from rx150_env.rl.actor_archive import is_actor_run, load_actor_run
+    from rx150_env.rl.offpolicy import is_actor_run, load_actor_run
     from rx150_env.rl.runs import check_not_lerobot
 
     folder = resolve_run(run)
