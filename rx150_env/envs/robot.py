@@ -24,7 +24,13 @@ from rx150_env.envs.layout import ObsLayout
 from rx150_env.errors import ConfigError, check_choice, check_number
 from rx150_env.sim.assets import SCENES, asset_path
 from rx150_env.sim.delay import reset_ctrl_history
-from rx150_env.sim.model import DIVERGENCE_WARNINGS, STATE_LIMIT, as_params, compile_model
+from rx150_env.sim.model import (
+    as_params,
+    compile_model,
+    divergence_message,
+    sound_state,
+    warning_counts,
+)
 from rx150_env.sim.params import ModelParams
 from rx150_env.sim.randomization import (
     DomainRandomizer,
@@ -43,7 +49,9 @@ __all__ = [
     "action_targets",
     "cartesian_targets",
     "finite_targets",
+    "reset_actions",
     "validate_actions",
+    "write_state",
 ]
 
 ACTUATOR_NAMES = (*ARM_JOINT_NAMES, "gripper")
@@ -63,8 +71,11 @@ ROBOT_STATE_LAYOUT = ObsLayout(
         ("ee_pos", 3, "m", "end-effector (ee_gripper) position, DH FK"),
     ]
 )
-# Its joint blocks, written on every step (prebuilt: no lookup on the hot path).
-_JOINT_POS, _JOINT_VEL = ROBOT_STATE_LAYOUT["joint_pos"], ROBOT_STATE_LAYOUT["joint_vel"]
+# Its blocks over the last axis, written on every step (prebuilt: no lookup on the hot path).
+_JOINT_POS, _JOINT_VEL, _EE_POS = (
+    (..., ROBOT_STATE_LAYOUT[name]) for name in ("joint_pos", "joint_vel", "ee_pos")
+)
+_GRIPPER_POS = (..., ROBOT_STATE_LAYOUT["gripper_pos"].start)  # one entry: a float per world
 _PREV_ACTION = (
     "prev_action",
     NUM_ACTIONS,
@@ -171,6 +182,32 @@ def finite_targets(robot: RX150Robot, ctrl: NDArray) -> NDArray:
     return np.where(np.isfinite(ctrl), ctrl, robot.ctrl_center)
 
 
+def write_state(out: NDArray, q: Any, qd: Any, finger: Any, ee: Any) -> None:
+    """Write the robot's ``state_layout`` blocks: the one observation writer of one world
+    (``out`` (size,), ``q``/``qd`` (5,), ``finger`` a float, ``ee`` three floats) and of rows
+    (``out`` (n, size), ``q``/``qd`` (n, 5), ``finger`` (n,), ``ee`` (n, 3)). The joint
+    blocks are what the encoders report (the true angles without randomisation) and the
+    end-effector block is their DH position."""
+    out[_JOINT_POS] = q
+    out[_JOINT_VEL] = qd
+    out[_GRIPPER_POS] = finger
+    out[_EE_POS] = ee
+
+
+def reset_actions(robot: RX150Robot, ctrl: NDArray) -> NDArray:
+    """The "previous action" an episode starts with, for the start targets ``ctrl`` of one
+    world (6,) or rows (n, 6): the action that holds them. In absolute mode the normalised
+    targets; in delta and relative mode zero (so that the first step's smoothness term
+    compares like with like); in cartesian mode zero deltas and the absolute gripper channel.
+    """
+    if robot.action_mode == "absolute":
+        return robot.ctrl_to_action(ctrl)
+    out = np.zeros((*np.shape(ctrl)[:-1], robot.num_actions))
+    if robot.cartesian is not None:
+        out[..., -1] = robot.ctrl_to_action(ctrl)[..., -1]
+    return out
+
+
 def _scene_path(scene: str | Path) -> Path:
     """A shipped scene name (``model.SCENES``) or a path to an MJCF file."""
     if isinstance(scene, str) and scene in SCENES:
@@ -261,8 +298,32 @@ class RX150Robot:
             path, self.model_params, edit_scene=edit_scene, max_delay=max_delay
         )
         self.data = mujoco.MjData(self.model)
+        self._check_rx150_model(path)
+        self._servo_constants()
+        self._keyframes = {self.model.key(i).name: i for i in range(self.model.nkey)}
+        self.state_layout = ROBOT_STATE_LAYOUT
+        self.command_layout = COMMAND_LAYOUTS[self.action_mode]
+        self._good_qpos = self.data.qpos.copy()
+        self._good_qvel = self.data.qvel.copy()
+        self.ee: tuple[float, float, float] = self.ee_position()
+        #: The end effector as the sensors see it (DH of the joint readings), set by
+        #: ``observe_state``: the true ``ee`` without randomisation.
+        self.ee_sensed: tuple[float, float, float] = self.ee
+        #: The joint angles as the sensors see them, set by ``observe_state``.
+        self.q_sensed: NDArray = self.data.qpos[:NUM_ARM_JOINTS]
+        # Randomised around the model as compiled, identified parameters included: they are
+        # the nominal of this arm.
+        self.randomizer = (
+            DomainRandomizer(self.model, self.recipe, n_joints=NUM_ARM_JOINTS)
+            if self.recipe is not None
+            else None
+        )
+        self.servos = ProfiledServos(profile, NUM_ARM_JOINTS) if profile is not None else None
+        # Observation noise is drawn from the env's generator (set per episode).
+        self._noise_rng = np.random.default_rng(0)
 
-        m = self.model
+    def _check_rx150_model(self, path: Path) -> None:
+        """Look up the RX150's named actuators, joints and site, and check their order."""
         try:
             self._lookup_names()
         except KeyError as exc:  # a model without the RX150's names
@@ -285,6 +346,11 @@ class RX150Robot:
                 f"xml_file {str(path)!r}: the arm joints must come first in qpos and qvel, in "
                 f"the order {ARM_JOINT_NAMES}"
             )
+
+    def _servo_constants(self) -> None:
+        """The action mapping's constants (servo ranges, delta scale), the servo gains and
+        the arm's joint limits, from the compiled model."""
+        m = self.model
         lo, hi = m.actuator_ctrlrange.T.copy()
         self.ctrl_low, self.ctrl_high = lo, hi
         self.ctrl_center = 0.5 * (lo + hi)
@@ -298,27 +364,6 @@ class RX150Robot:
         self.kv = -m.actuator_biasprm[:, 2].copy()
         self.joint_low = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 0].copy()
         self.joint_high = m.jnt_range[[m.joint(n).id for n in ARM_JOINT_NAMES], 1].copy()
-        self._keyframes = {m.key(i).name: i for i in range(m.nkey)}
-        self.state_layout = ROBOT_STATE_LAYOUT
-        self.command_layout = COMMAND_LAYOUTS[self.action_mode]
-        self._good_qpos = self.data.qpos.copy()
-        self._good_qvel = self.data.qvel.copy()
-        self.ee: tuple[float, float, float] = self.ee_position()
-        #: The end effector as the sensors see it (DH of the joint readings), set by
-        #: ``observe_state``: the true ``ee`` without randomisation.
-        self.ee_sensed: tuple[float, float, float] = self.ee
-        #: The joint angles as the sensors see them, set by ``observe_state``.
-        self.q_sensed: NDArray = self.data.qpos[:NUM_ARM_JOINTS]
-        # Randomised around the model as compiled, identified parameters included: they are
-        # the nominal of this arm.
-        self.randomizer = (
-            DomainRandomizer(self.model, self.recipe, n_joints=NUM_ARM_JOINTS)
-            if self.recipe is not None
-            else None
-        )
-        self.servos = ProfiledServos(profile, NUM_ARM_JOINTS) if profile is not None else None
-        # Observation noise is drawn from the env's generator (set per episode).
-        self._noise_rng = np.random.default_rng(0)
 
     def _lookup_names(self) -> None:
         """Ids and addresses of the named actuators, joints and site (KeyError if missing)."""
@@ -404,9 +449,7 @@ class RX150Robot:
             mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         else:
             self.servos.step(self.model, self.data, ctrl, self.frame_skip)
-        warnings = self.data.warning.number
-        # NaN fails the comparison too, so one reduction covers both.
-        if warnings[DIVERGENCE_WARNINGS].any() or not np.abs(self.data.qvel).max() < STATE_LIMIT:
+        if not sound_state(self.data.warning.number, self.data.qvel):
             return False
         self.ee = self.ee_position()
         self._save_good_state()
@@ -420,9 +463,7 @@ class RX150Robot:
 
     def recover(self) -> str:
         """Put back the last finite state, at rest; returns what went wrong (for ``info``)."""
-        warnings = {
-            mujoco.mjtWarning(i).name: int(n) for i, n in enumerate(self.data.warning.number) if n
-        }
+        warnings = warning_counts(self.data.warning.number)
         ctrl = np.array(self.targets)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = self._good_qpos
@@ -431,7 +472,7 @@ class RX150Robot:
         self._start_servos()
         mujoco.mj_forward(self.model, self.data)
         self.ee = self.ee_position()
-        return f"MuJoCo diverged (warnings: {warnings or 'non-finite state'})"
+        return divergence_message(warnings)
 
     def ee_position(self) -> tuple[float, float, float]:
         """DH position of the ee_gripper point from the current joint angles (m).
@@ -450,18 +491,13 @@ class RX150Robot:
         """
         d = self.data
         if self.randomizer is None:
-            out[_JOINT_POS] = d.qpos[:NUM_ARM_JOINTS]
-            out[_JOINT_VEL] = d.qvel[:NUM_ARM_JOINTS]
+            q, qd = d.qpos[:NUM_ARM_JOINTS], d.qvel[:NUM_ARM_JOINTS]
             self.ee_sensed = self.ee
-            self.q_sensed = d.qpos[:NUM_ARM_JOINTS]
         else:
             q, qd = self.randomizer.observe_joints(d.qpos, d.qvel, self._noise_rng)
-            self.q_sensed = q
-            out[_JOINT_POS] = q
-            out[_JOINT_VEL] = qd
             self.ee_sensed = ee_position_single(q)
-        out[10] = d.qpos[self.finger_qpos_adr]
-        out[11:14] = self.ee_sensed
+        self.q_sensed = q
+        write_state(out, q, qd, d.qpos[self.finger_qpos_adr], self.ee_sensed)
 
     def observe_command(self, out: NDArray, action: NDArray) -> None:
         """Write the ``command_layout`` blocks: the latest action (and the targets in delta)."""
