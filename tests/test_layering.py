@@ -537,39 +537,11 @@ RL_THIRD_PARTY_PRIVATE = {
 }
 
 
-def _foreign_private_reads(path: Path) -> list[str]:
-    """``obj._x`` in one source file of a private name the file never defines (no ``def _x``,
-    ``class _x``, ``_x = ...``, ``obj._x = ...`` or parameter ``_x``), nor in
-    ``RL_THIRD_PARTY_PRIVATE``: the file reaches into another module's object."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    defined = set(RL_THIRD_PARTY_PRIVATE)
-    for node in ast.walk(tree):
-        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
-            defined.add(node.name)
-        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
-            defined.add(node.attr)
-        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
-            defined.add(node.id)
-        elif isinstance(node, ast.arg):
-            defined.add(node.arg)
-    where = path.relative_to(REPO) if path.is_relative_to(REPO) else path
-    return [
-        f"{where}:{node.lineno}: {ast.unparse(node)}"
-        for node in ast.walk(tree)
-        if isinstance(node, ast.Attribute) and _is_private(node.attr) and node.attr not in defined
-    ]
-
-
 def test_no_private_name_or_attribute_crosses_a_module_in_rl_agents_benchmarks(
     tmp_path: Path,
 ) -> None:
-    files = [
-        p
-        for root in (PACKAGE / "rl", REPO / "agents", REPO / "benchmarks")
-        for p in sorted(root.rglob("*.py"))
-    ]
-    assert PACKAGE / "rl" / "training.py" in files and REPO / "agents" / "train_tqc_her.py" in files
-    found = [hit for p in files for hit in (*_private_crossings(p), *_foreign_private_reads(p))]
+    roots = (PACKAGE / "rl", REPO / "agents", REPO / "benchmarks")
+    found = private_crossings(roots, allow=RL_THIRD_PARTY_PRIVATE)
     assert not found, "private names used across modules:\n" + "\n".join(found)
     planted = tmp_path / "planted.py"
     planted.write_text(
@@ -579,7 +551,7 @@ def test_no_private_name_or_attribute_crosses_a_module_in_rl_agents_benchmarks(
         "        self._mine = model._n_updates, model._last_obs\n"
         "        ppo_learn._finish, self._mine\n"
     )
-    hits = [*_private_crossings(planted), *_foreign_private_reads(planted)]
+    hits = private_crossings([planted], allow=RL_THIRD_PARTY_PRIVATE)
     assert sorted(h.split(": ", 1)[1] for h in hits) == [
         "model._last_obs",
         "ppo_learn._finish",  # both checks see a module's private name
