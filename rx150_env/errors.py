@@ -12,15 +12,22 @@ quotes and newlines never pass.
 integers/floats and 0-d arrays are accepted, ``bool`` never is (``True`` is not a frame skip),
 NaN and inf never are, and the range is checked after the conversion so ``1e308`` cannot slip
 through into an overflow later. Pure Python and NumPy: no MuJoCo, no Gymnasium.
+
+The config grammar (end of the file) builds the package's configs from these: ``fill_defaults``
+(defaults filled in, unknown keys refused by dotted name) and ``check_fields`` (a frozen rule
+per dotted key: ``Number``, ``Choice``, ``Flag``, ``Sizes``, ``Keywords``), every message
+beginning ``config field 'a.b'``.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 import re
-from collections.abc import Iterable
-from typing import Any
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -34,6 +41,20 @@ __all__ = [
     "check_keys",
     "check_name",
     "ROS_NAME",
+    "Choice",
+    "Each",
+    "Flag",
+    "Interval",
+    "Keywords",
+    "Number",
+    "REQUIRED",
+    "Sizes",
+    "check_attributes",
+    "check_fields",
+    "fail",
+    "field_name",
+    "fill_defaults",
+    "get_dotted",
 ]
 
 
@@ -176,3 +197,232 @@ def check_name(
         shown = value if not isinstance(value, str) or len(value) <= 80 else value[:80] + "..."
         raise ConfigError(f"{name} must be {allowed}; got {shown!r}")
     return value
+
+
+# The config grammar ------------------------------------------------------------------------
+# One vocabulary for the package's own configs (training, off-policy, SAC + HER, sweep grids):
+# a config is a nested mapping of defaults, filled from what was given with unknown keys
+# refused (``fill_defaults``), then each field checked by a rule of a dotted key
+# (``check_fields``). Every message starts ``config field 'a.b'``; the rules are frozen.
+
+
+def field_name(dotted: str) -> str:
+    """How a message names the config field ``dotted`` (``config field 'ppo.gamma'``)."""
+    return f"config field {dotted!r}"
+
+
+def fail(dotted: str, why: str) -> NoReturn:
+    """Raise the ``ConfigError`` of the field ``dotted``: ``config field 'a.b': why``."""
+    raise ConfigError(f"{field_name(dotted)}: {why}")
+
+
+#: How a rule's message names its field: ``field_name`` (``config field 'a.b'``, the default) or
+#: ``str`` (the bare keyword, as a constructor's arguments are named).
+Label = Callable[[str], str]
+
+
+@dataclass(frozen=True)
+class Number:
+    """A number in a range (``check_number``, ``unit`` after the range in the message);
+    ``nullable``: ``None`` passes as itself."""
+
+    low: float | None = None
+    high: float | None = None
+    integer: bool = False
+    low_open: bool = False
+    high_open: bool = False
+    nullable: bool = False
+    unit: str = ""
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> Any:
+        if value is None and self.nullable:
+            return None
+        return check_number(
+            value,
+            label(dotted),
+            self.low,
+            self.high,
+            integer=self.integer,
+            low_open=self.low_open,
+            high_open=self.high_open,
+            unit=self.unit,
+        )
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One of ``options`` (``check_choice``)."""
+
+    options: tuple[Any, ...]
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> Any:
+        return check_choice(value, label(dotted), self.options)
+
+
+@dataclass(frozen=True)
+class Flag:
+    """``true`` or ``false`` (a NumPy bool becomes a Python one); nothing else."""
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> bool:
+        if not isinstance(value, (bool, np.bool_)):
+            raise ConfigError(f"{label(dotted)}: must be true or false; got {value!r}")
+        return bool(value)
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """A list of ``1..max_count`` integer sizes in ``1..max_size`` (a network's layers)."""
+
+    max_count: int
+    max_size: int
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> list[int]:
+        if not (isinstance(value, list) and 1 <= len(value) <= self.max_count):
+            raise ConfigError(
+                f"{label(dotted)}: must be a list of 1-{self.max_count} sizes; got {value!r}"
+            )
+        return [
+            check_number(n, label(f"{dotted}[{i}]"), 1, self.max_size, integer=True)
+            for i, n in enumerate(value)
+        ]
+
+
+@dataclass(frozen=True)
+class Keywords:
+    """A mapping of keyword names (an env's constructor keywords), checked by the env itself."""
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> dict[str, Any]:
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise ConfigError(f"{label(dotted)}: must be a mapping of constructor keywords")
+        return value
+
+
+@dataclass(frozen=True)
+class Each:
+    """One value per named item (``names``: the joints, say), each through ``rule`` and named
+    ``<field> of <item>``; a list, tuple or 1-d array of exactly ``len(names)`` values,
+    returned as a tuple. ``per`` says what each value is for, in the length's message."""
+
+    names: tuple[str, ...]
+    rule: Any
+    per: str = "one per item"
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> tuple[Any, ...]:
+        # Each value goes through the rule as given: np.asarray(dtype=float) first would turn
+        # True into 1.0 and "50" into 50.0.
+        if isinstance(value, np.ndarray):
+            items = value.tolist() if value.ndim == 1 else None
+        else:
+            items = list(value) if isinstance(value, (list, tuple)) else None
+        if items is None or len(items) != len(self.names):
+            raise ConfigError(
+                f"{label(dotted)} must have {len(self.names)} values, {self.per} "
+                f"({', '.join(self.names)}); got {value!r}"
+            )
+        return tuple(
+            self.rule(v, f"{dotted} of {name}", label)
+            for name, v in zip(self.names, items, strict=True)
+        )
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A range ``[low, high]`` inside ``[lowest, highest]`` (``unit`` after it in messages), or
+    one number (the range of that one value); returned as a ``(low, high)`` tuple."""
+
+    lowest: float
+    highest: float
+    unit: str = ""
+
+    def __call__(self, value: Any, dotted: str, label: Label = field_name) -> tuple[float, float]:
+        name, unit = label(dotted), self.unit
+        if isinstance(value, (list, tuple)):
+            if len(value) != 2:
+                raise ConfigError(
+                    f"{name} must be [low, high] or one number in [{self.lowest:g}, "
+                    f"{self.highest:g}] {unit}; got {value!r}"
+                )
+            lo = check_number(value[0], f"{name}[0]", self.lowest, self.highest, unit=unit)
+            hi = check_number(value[1], f"{name}[1]", self.lowest, self.highest, unit=unit)
+        else:
+            lo = hi = check_number(value, name, self.lowest, self.highest, unit=unit)
+        if lo > hi:
+            raise ConfigError(f"{name} must be [low, high] with low <= high; got {list(value)!r}")
+        return (lo, hi)
+
+
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> _Required:
+        return self
+
+
+#: The default of a field that has none: ``fill_defaults`` refuses a config without it.
+REQUIRED: Any = _Required()
+
+
+def fill_defaults(
+    given: Any, defaults: dict[str, Any], what: str, *, free: Iterable[str] = (), prefix: str = ""
+) -> dict[str, Any]:
+    """``defaults`` (deep-copied) updated by ``given``, section by section.
+
+    A key not in ``defaults`` is refused, naming its dotted key and the allowed ones; a
+    section (a mapping in ``defaults``) must be given as a mapping, and a field whose default
+    is ``REQUIRED`` must be given. The ``free`` keys (dotted, like ``env_kwargs``) are taken
+    whole: their keys are not this grammar's.
+
+    Raises:
+        ConfigError: ``given`` is not a mapping (``what`` names the config), an unknown key, a
+            section that is not a mapping, or a missing required field.
+    """
+    if not isinstance(given, dict):
+        raise ConfigError(f"{what} must be a mapping of the keys {sorted(defaults)}")
+    free = tuple(free)
+    out = copy.deepcopy(defaults)
+    for key, value in given.items():
+        dotted = f"{prefix}{key}"
+        if key not in defaults:
+            fail(dotted, f"unknown key; allowed: {sorted(defaults)}")
+        if isinstance(defaults[key], dict) and dotted not in free:
+            if not isinstance(value, dict):
+                fail(dotted, f"must be a mapping; got {value!r}")
+            out[key] = fill_defaults(value, defaults[key], what, free=free, prefix=f"{dotted}.")
+        else:
+            out[key] = copy.deepcopy(value)
+    for key, value in out.items():
+        if value is REQUIRED or (
+            isinstance(value, dict) and key not in given and _holds_required(value)
+        ):
+            fail(f"{prefix}{key}", f"missing from {what} (it has no default)")
+    return out
+
+
+def _holds_required(section: dict[str, Any]) -> bool:
+    return any(
+        v is REQUIRED or (isinstance(v, dict) and _holds_required(v)) for v in section.values()
+    )
+
+
+def check_fields(cfg: dict[str, Any], rules: dict[str, Any], label: Label = field_name) -> None:
+    """Check ``cfg`` in place: each dotted key's value through its rule, replaced by what the
+    rule returns (plain Python numbers, bools, lists), in the order of ``rules``."""
+    for dotted, rule in rules.items():
+        section, _, key = dotted.rpartition(".")
+        holder = get_dotted(cfg, section) if section else cfg
+        holder[key] = rule(holder[key], dotted, label)
+
+
+def check_attributes(obj: Any, rules: dict[str, Any]) -> None:
+    """Check the fields of a frozen dataclass in place (from its ``__post_init__``): each
+    through its rule, the message naming the keyword as it is passed (``label=str``)."""
+    for name, rule in rules.items():
+        object.__setattr__(obj, name, rule(getattr(obj, name), name, str))
+
+
+def get_dotted(cfg: dict[str, Any], dotted: str) -> Any:
+    """The value at a dotted key of a nested mapping (``KeyError`` if a part is missing)."""
+    for part in dotted.split("."):
+        cfg = cfg[part]
+    return cfg

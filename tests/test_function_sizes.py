@@ -19,12 +19,6 @@ LIMIT = 80
 
 #: ``path:function`` -> (lines at most, why it stays whole).
 LONG_FUNCTIONS: dict[str, tuple[int, str]] = {
-    "rx150_env/cli/learning.py:add_parsers": (
-        184,
-        "the learning commands' parsers, argument after argument, left whole while rx150 "
-        "train's grow an off-policy --config this round (184 lines with it; split it per "
-        "command, as cli/logs.py's, once that has landed)",
-    ),
     "rx150_env/arm/ik.py:solve_ik_batch": (
         129,
         "one vectorised closed-form IK: a sequence of array steps over the same dozen "

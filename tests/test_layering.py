@@ -524,3 +524,36 @@ def test_the_checks_can_fail(monkeypatch) -> None:
         test_the_package_face_is_for_the_cli_only()
     with pytest.raises(AssertionError):
         test_the_real_bus_path_reaches_only_pure_modules("rx150_env.hardware.xs_driver")
+
+
+#: Private members of Stable-Baselines3 that ``rl/``, ``agents/`` and ``benchmarks/`` read, each
+#: for want of a public equivalent (the attribute check below lets these names through, no other).
+RL_THIRD_PARTY_PRIVATE = {
+    "_n_updates": "SB3: an off-policy model's count of gradient steps (no public accessor)",
+    "_seeds": "SB3 VecEnv: the seeds seed() keeps for the next reset (DummyVecEnv reads them too)",
+    "_options": "SB3 VecEnv: the options set_options() keeps for the next reset (likewise)",
+    "_reset_seeds": "SB3 VecEnv: forgets the kept seeds after a reset (every VecEnv calls it)",
+    "_reset_options": "SB3 VecEnv: forgets the kept options after a reset (likewise)",
+}
+
+
+def test_no_private_name_or_attribute_crosses_a_module_in_rl_agents_benchmarks(
+    tmp_path: Path,
+) -> None:
+    roots = (PACKAGE / "rl", REPO / "agents", REPO / "benchmarks")
+    found = private_crossings(roots, allow=RL_THIRD_PARTY_PRIVATE)
+    assert not found, "private names used across modules:\n" + "\n".join(found)
+    planted = tmp_path / "planted.py"
+    planted.write_text(
+        "from rx150_env.rl import ppo_learn\n"
+        "class Loop:\n"
+        "    def __init__(self, model):\n"
+        "        self._mine = model._n_updates, model._last_obs\n"
+        "        ppo_learn._finish, self._mine\n"
+    )
+    hits = private_crossings([planted], allow=RL_THIRD_PARTY_PRIVATE)
+    assert sorted(h.split(": ", 1)[1] for h in hits) == [
+        "model._last_obs",
+        "ppo_learn._finish",  # both checks see a module's private name
+        "ppo_learn._finish (rx150_env.rl.ppo_learn)",
+    ], hits

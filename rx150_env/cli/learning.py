@@ -36,13 +36,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
                 for f in given + (["overwrite"] if args.overwrite else [])
             )
             raise ConfigError(f"--resume continues the run with its own config; drop {flags}")
-        run = training.resume(
-            args.resume, progress_bar=not args.no_progress, trust_pickle=args.trust_pickle
+        run = training.train(
+            resume=args.resume,
+            progress_bar=not args.no_progress,
+            trust_pickle=args.trust_pickle,
         )
     else:
         if args.trust_pickle:
             raise ConfigError("--trust-pickle only applies to --resume of a legacy run")
-        cfg = training.load_config(args.config)
+        cfg = training.load_training_config(args.config)  # PPO, or off-policy (TQC + HER)
         for key, value in (
             ("seed", args.seed),
             ("name", args.name),
@@ -50,7 +52,6 @@ def _cmd_train(args: argparse.Namespace) -> int:
         ):
             if value is not None:
                 cfg[key] = value
-        cfg = training.validate_config(cfg)
         run = training.train(
             cfg,
             args.out,
@@ -67,9 +68,16 @@ def _train_result(run: Any) -> str:
     """One line of what the run came to: its last evaluation, or why it had none."""
     import json
 
+    from rx150_env.rl.offpolicy_training import PROGRESS_FILE
     from rx150_env.rl.runs import EVAL_FILE
     from rx150_env.rl.training import read_run_config
 
+    if not (run / EVAL_FILE).is_file() and (run / PROGRESS_FILE).is_file():  # TQC + HER
+        summary = json.loads((run / PROGRESS_FILE).read_text())
+        return (
+            f"best held-out success {100 * summary['best_success_rate']:.1f} % in "
+            f"{summary['wall_s']:.1f} s (policy.npz; rx150 evaluate {run})"
+        )
     summary = json.loads((run / EVAL_FILE).read_text())
     head = (
         f"{summary.get('total_timesteps')} steps in {summary.get('wall_time_s')} s "
@@ -436,11 +444,14 @@ def _cmd_teleop(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
-    """Add this module's subcommands to ``sub`` and their handlers to ``handlers``."""
-    from rx150_env.rl.pretrained import shipped_policies
-
-    p = sub.add_parser("train", help="train PPO from a YAML config, or resume a run")
-    p.add_argument("--config", help="YAML config, e.g. configs/ppo_reach.yaml")
+    """Add this module's subcommands to ``sub`` and their handlers to ``handlers``: ``train``
+    and ``sweep`` here, then evaluation, datasets and demonstrations in their own functions."""
+    p = sub.add_parser("train", help="train PPO (or TQC + HER) from a YAML config, or resume a run")
+    p.add_argument(
+        "--config",
+        help="YAML config, e.g. configs/ppo_reach.yaml (algorithm: tqc, as in "
+        "configs/tqc_her_pickplace.yaml: TQC + HER)",
+    )
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
     p.add_argument("--out", default="runs", help="parent folder of the run (default runs/)")
     p.add_argument("--seed", type=int, help="override the config's seed")
@@ -484,6 +495,15 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--overwrite", action="store_true", help="replace an earlier sweep in --out")
     p.add_argument("--json", action="store_true", help="print table.json instead of the table")
     handlers["sweep"] = _cmd_sweep
+
+    _add_evaluation_parsers(sub, handlers)
+    _add_dataset_parsers(sub, handlers)
+    _add_demo_parsers(sub, handlers)
+
+
+def _add_evaluation_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
+    """``rx150 evaluate`` and ``rx150 convert``."""
+    from rx150_env.rl.pretrained import shipped_policies
 
     p = sub.add_parser("evaluate", help="compare a trained run with the scripted baseline")
     p.add_argument(
@@ -533,6 +553,10 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("run_dir", help="a run folder with a legacy vecnormalize.pkl")
     p.add_argument("--trust-pickle", action="store_true", help=TRUST_PICKLE_HELP)
     handlers["convert"] = _cmd_convert
+
+
+def _add_dataset_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
+    """The dataset subcommands: ``collect`` and ``convert-dataset``."""
     p = sub.add_parser("collect", help="record a policy's episodes as a Minari dataset")
     p.add_argument("--env", required=True, help="a registered id, e.g. RX150PickPlace-v0")
     p.add_argument(
@@ -588,6 +612,9 @@ def add_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) 
     p.add_argument("--json", action="store_true", help="print one JSON object")
     handlers["convert-dataset"] = _cmd_convert_dataset
 
+
+def _add_demo_parsers(sub: argparse._SubParsersAction, handlers: dict[str, Callable]) -> None:
+    """The demonstration subcommands: ``teleop`` and ``compare-demos``."""
     p = sub.add_parser("teleop", help="drive the arm from the keyboard, record a LeRobot dataset")
     p.add_argument("--env", default="RX150PickPlace-v0", help="a registered id")
     p.add_argument(

@@ -20,7 +20,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from rx150_env.errors import ConfigError
-from rx150_env.rl import training
+from rx150_env.rl import ppo_learn, training
 from rx150_env.rl.seeds import (
     RETIRED_SEEDS,
     TEST_SEED_BASE,
@@ -81,10 +81,8 @@ def test_the_package_limits_fit_the_ranges() -> None:
     check_disjoint(256, 999, 64, 100_000)  # rx150 evaluate takes at most 100,000 episodes
     # The pick-and-place agent chooses its best stage on validation seeds; its demonstrations
     # and DAgger episodes (at most 100 rounds of 10,000 from 5,000,000) stay below the test range.
-    spec = importlib.util.spec_from_file_location("tqc_agent", REPO / "agents/train_tqc_her.py")
-    assert spec is not None and spec.loader is not None
-    agent = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(agent)
+    from rx150_env.rl import offpolicy_training as agent  # agents/train_tqc_her.py's recipe
+
     assert agent.EVAL_SEED == VALIDATION_SEED_BASE
     assert agent.DEMO_SEED in RETIRED_SEEDS
     assert agent.DAGGER_SEED + 100 * 10_000 - 1 < TEST_SEED_BASE
@@ -125,13 +123,13 @@ def test_the_eval_callback_runs_on_validation_seeds(
     """A tiny training run: the EvalCallback's worlds are built from the validation range and
     the training worlds from the training range (recorded where ``_learn`` builds them)."""
     bases: list[tuple[str, int]] = []
-    real = training.make_vec_env
+    real = ppo_learn.make_vec_env
 
     def recording(cfg: dict[str, Any], n: int, seed: int, monitor_dir: Any, **kw: Any) -> Any:
         bases.append(("train" if monitor_dir is not None else "eval", seed))
         return real(cfg, n, seed, monitor_dir, **kw)
 
-    monkeypatch.setattr(training, "make_vec_env", recording)
+    monkeypatch.setattr(ppo_learn, "make_vec_env", recording)
     run = training.train(dict(TINY_TRAINING, seed=7), tmp_path, progress_bar=False)
     kinds = dict(bases)
     assert kinds["train"] == training_seed(7, 0) and kinds["train"] in TRAINING_SEEDS
