@@ -19,7 +19,7 @@ from rx150_env.envs.layout import ObsLayout
 from rx150_env.envs.limits import PICK_PLACE_MAX_EPISODE_STEPS
 from rx150_env.envs.robot import RX150Robot
 from rx150_env.envs.tasks.base import StepResult, Task, goal_distance, goal_observation_space
-from rx150_env.errors import ConfigError, check_choice, check_number
+from rx150_env.errors import ConfigError, Number, check_attributes, check_choice
 from rx150_env.sim.table_scene import DEFAULT_CUBE_XY, place_cube
 
 __all__ = [
@@ -32,6 +32,7 @@ __all__ = [
     "PICK_PLACE_FRAME_SKIP",
     "PICK_PLACE_CAMERA",
     "PICK_PLACE_MAX_EPISODE_STEPS",
+    "write_pick_place_blocks",
 ]
 
 #: The task's own observation blocks (the robot's state blocks come first, prev_action last).
@@ -58,6 +59,26 @@ PICK_PLACE_CAMERA: dict[str, Any] = {
     "lookat": np.array([0.15, 0.0, 0.05]),
 }
 _MAX_WEIGHT = 1e6
+# The task's blocks over the last axis (prebuilt: no lookup on the hot path).
+_OBJECT_POS, _OBJECT_QUAT, _OBJECT_LINVEL, _OBJECT_ANGVEL, _OBJECT_MINUS_EE, _TARGET_POS = (
+    (..., PICK_PLACE_TASK_LAYOUT[name]) for name in PICK_PLACE_TASK_LAYOUT.names
+)
+
+
+def write_pick_place_blocks(
+    out: NDArray, qpos: NDArray, qvel: NDArray, qadr: int, vadr: int, ee: Any, target: NDArray
+) -> None:
+    """Write the task's observation blocks for one world (``out`` (size,), ``qpos`` (nq,),
+    ``qvel`` (nv,), ``ee`` three floats, ``target`` (3,)) or rows ((n, size), (n, nq), (n, nv),
+    (n, 3), (n, 3)); ``qadr``/``vadr``: the cube's free joint in qpos/qvel. The cube is read
+    from qpos/qvel, not xpos: after mj_step, body positions are those of the step's start."""
+    a, v = qadr, vadr
+    out[_OBJECT_POS] = qpos[..., a : a + 3]
+    out[_OBJECT_QUAT] = qpos[..., a + 3 : a + 7]
+    out[_OBJECT_LINVEL] = qvel[..., v : v + 3]
+    out[_OBJECT_ANGVEL] = qvel[..., v + 3 : v + 6]
+    out[_OBJECT_MINUS_EE] = qpos[..., a : a + 3] - ee
+    out[_TARGET_POS] = target
 
 
 def distance_reward(dist: NDArray, reward_type: str, threshold: float) -> NDArray:
@@ -81,21 +102,19 @@ class PickPlaceConfig:
     reset_noise_scale: float = 0.05
     failure_penalty: float = 150.0
 
-    #: field -> (low, high, low_open, unit)
-    RANGES: ClassVar[dict[str, tuple[float, float, bool, str]]] = {
-        "distance_threshold": (0.0, 0.1, True, "m"),
-        "air_probability": (0.0, 1.0, False, ""),
-        "max_target_height": (0.0, 0.25, False, "m"),
-        "object_size": (0.02, 0.04, False, "m"),
-        "reset_noise_scale": (0.0, 0.5, False, "rad"),
-        "failure_penalty": (0.0, _MAX_WEIGHT, False, ""),
+    #: field -> its rule (the package's one config grammar, ``rx150_env.errors``)
+    RANGES: ClassVar[dict[str, Number]] = {
+        "distance_threshold": Number(0.0, 0.1, low_open=True, unit="m"),
+        "air_probability": Number(0.0, 1.0),
+        "max_target_height": Number(0.0, 0.25, unit="m"),
+        "object_size": Number(0.02, 0.04, unit="m"),
+        "reset_noise_scale": Number(0.0, 0.5, unit="rad"),
+        "failure_penalty": Number(0.0, _MAX_WEIGHT),
     }
 
     def __post_init__(self) -> None:
         check_choice(self.reward_type, "reward_type", REWARD_TYPES)
-        for name, (low, high, low_open, unit) in self.RANGES.items():
-            value = check_number(getattr(self, name), name, low, high, low_open=low_open, unit=unit)
-            object.__setattr__(self, name, value)
+        check_attributes(self, self.RANGES)
 
 
 class PickPlaceTask(Task):
@@ -145,7 +164,7 @@ class PickPlaceTask(Task):
     ) -> tuple[NDArray, NDArray]:
         cfg = self.config
         qpos, _ = robot.keyframe("home")
-        noise = np_random.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, 5)
+        noise = np_random.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, NUM_ARM_JOINTS)
         qpos[:NUM_ARM_JOINTS] = np.clip(
             qpos[:NUM_ARM_JOINTS] + noise, robot.joint_low, robot.joint_high
         )
@@ -165,16 +184,8 @@ class PickPlaceTask(Task):
         return qpos, np.append(qpos[:NUM_ARM_JOINTS], GRIPPER_HOME)
 
     def observe(self, robot: RX150Robot, out: NDArray) -> None:
-        # qpos/qvel, not xpos: after mj_step, body positions are those of the step's start.
         d = robot.data
-        a, v = self._qadr, self._vadr
-        L = PICK_PLACE_TASK_LAYOUT
-        out[L["object_pos"]] = d.qpos[a : a + 3]
-        out[L["object_quat"]] = d.qpos[a + 3 : a + 7]
-        out[L["object_linvel"]] = d.qvel[v : v + 3]
-        out[L["object_angvel"]] = d.qvel[v + 3 : v + 6]
-        out[L["object_minus_ee"]] = d.qpos[a : a + 3] - np.asarray(robot.ee)
-        out[L["target_pos"]] = self.target
+        write_pick_place_blocks(out, d.qpos, d.qvel, self._qadr, self._vadr, robot.ee, self.target)
 
     @property
     def target32(self) -> NDArray:
