@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
 from rx150_env.rl.offpolicy import ACTOR_FILE, ActorPolicy
+from rx150_env.rl.seeds import seed_range
 from rx150_env.yaml_io import load_yaml, write_atomic
 
 __all__ = [
@@ -169,6 +170,8 @@ def validate_residual_config(config: Any) -> dict[str, Any]:
         holder[key] = check_number(
             holder[key], f"config field {dotted!r}", low, high, integer=integer
         )
+    # Every choice on validation seeds (rx150_env.rl.seeds): the test range stays unseen.
+    seed_range("validation", cfg["eval"]["first_seed"], cfg["eval"]["episodes"])
     scale = cfg["residual_scale"]
     if not isinstance(scale, list) or len(scale) != 5:
         raise ConfigError(

@@ -159,6 +159,7 @@ def test_shaped_reward_terms() -> None:
         ({"seed": 1000}, "seed"),
         ({"gripper_residual": "open_only"}, "gripper_residual"),
         ({"reward": {"lift": -1.0}}, "reward.lift"),
+        ({"eval": {"first_seed": 6_500_000}}, "validation seeds"),
     ],
 )
 def test_config_errors_name_the_field(change, field) -> None:
