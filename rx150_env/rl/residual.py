@@ -522,23 +522,9 @@ def zero_last_layer(model: Any) -> None:
         model.policy.action_net.bias.zero_()
 
 
-def train_residual(cfg: dict[str, Any], out_dir: str | Path, progress: bool = True) -> dict:
-    """Train the residual of ``cfg`` (validated) into ``out_dir``; returns ``progress.json``.
-
-    Every ``eval.freq`` steps (and at the start: the base alone) the deterministic policy is
-    scored on ``eval.episodes`` validation seeds from ``eval.first_seed``; the best of those
-    evaluations (ties: the earliest) is ``residual.npz``, the last ``last/residual.npz``.
-    """
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from rx150_env.rl.sb3_vec import make_batch_vec_env
-
-    cfg = validate_residual_config(cfg)
-    torch.set_num_threads(cfg["torch_threads"])
-    out = Path(out_dir)
+def _start_run(cfg: dict[str, Any], out: Path) -> tuple[ActorPolicy, str]:
+    """The run folder of a validated ``cfg``: the base copied in, ``config.yaml`` with its run
+    id; returns the base policy and the run id."""
     base_dir = Path(cfg["base"])
     if not (base_dir / ACTOR_FILE).is_file():
         raise ConfigError(
@@ -547,18 +533,33 @@ def train_residual(cfg: dict[str, Any], out_dir: str | Path, progress: bool = Tr
         )
     (out / "last").mkdir(parents=True, exist_ok=True)
     shutil.copyfile(base_dir / ACTOR_FILE, out / BASE_FILE)
-    base = ActorPolicy(out / BASE_FILE)
     run_id = f"{cfg['name']}-seed{cfg['seed']}-{int(time.time())}"
     write_atomic(out / "config.yaml", yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
-    scale = np.asarray(cfg["residual_scale"])
-    close_only = cfg["gripper_residual"] == "close_only"
+    return ActorPolicy(out / BASE_FILE), run_id
+
+
+def _residual_ppo(cfg: dict[str, Any], base: ActorPolicy) -> Any:
+    """SB3 PPO on the batched env wrapped in the residual, its action layer zeroed (so it
+    starts as the base) and the gripper's exploration set apart from the moves'."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from rx150_env.rl.sb3_vec import make_batch_vec_env
+
     raw = make_batch_vec_env(
         cfg["env_id"], dict(cfg["env_kwargs"]), cfg["n_envs"], seed=cfg["seed"] * 1000, nthread=1
     )
     # Returns of the shaped reward run to ~100: normalised for the critic's regression (the
     # gradient clip is global, so an unscaled value loss would throttle the policy's step).
     venv = VecNormalize(
-        ResidualVecEnv(raw, base, scale, reward=cfg["reward"], close_only=close_only),
+        ResidualVecEnv(
+            raw,
+            base,
+            np.asarray(cfg["residual_scale"]),
+            reward=cfg["reward"],
+            close_only=cfg["gripper_residual"] == "close_only",
+        ),
         norm_obs=False,
         norm_reward=True,
         gamma=cfg["ppo"]["gamma"],
@@ -578,71 +579,109 @@ def train_residual(cfg: dict[str, Any], out_dir: str | Path, progress: bool = Tr
         **cfg["ppo"],
     )
     zero_last_layer(model)
-    if p["gripper_log_std"] is not None:  # the gripper's exploration apart from the moves'
+    if p["gripper_log_std"] is not None:
         with torch.no_grad():
             model.policy.log_std[-1] = p["gripper_log_std"]
-    ev = cfg["eval"]
-    record: dict[str, Any] = {"run_id": run_id, "config": cfg["name"], "evaluations": []}
-    # The training episodes (stochastic actions) since the last evaluation: ended, succeeded.
-    ended = [0, 0]
-    t0 = time.perf_counter()
+    return model
 
-    def evaluate(steps: int) -> None:
+
+class _Evaluations:
+    """The run's evaluations: each saves the residual, scores it on the validation seeds,
+    keeps the best (ties: the earliest) as ``residual.npz`` and rewrites ``progress.json``."""
+
+    def __init__(
+        self, cfg: dict[str, Any], out: Path, base: ActorPolicy, run_id: str, progress: bool
+    ) -> None:
+        self.cfg, self.out, self.base, self.progress = cfg, out, base, progress
+        self.record: dict[str, Any] = {"run_id": run_id, "config": cfg["name"], "evaluations": []}
+        # The training episodes (stochastic actions) since the last evaluation: ended, succeeded.
+        self.ended = [0, 0]
+        self.t0 = time.perf_counter()
+
+    def __call__(self, model: Any, steps: int) -> None:
+        cfg, out, ev = self.cfg, self.out, self.cfg["eval"]
+        close_only = cfg["gripper_residual"] == "close_only"
+        last = out / "last" / RESIDUAL_FILE
+        scale = np.asarray(cfg["residual_scale"])
         save_residual(
-            model,
-            out / "last" / RESIDUAL_FILE,
-            scale,
-            run_id,
-            {"steps": steps, "close_only": close_only},
+            model, last, scale, self.record["run_id"], {"steps": steps, "close_only": close_only}
         )
-        policy = ResidualPolicy(base, out / "last" / RESIDUAL_FILE)
         t = time.perf_counter()
-        score = evaluate_seeds(policy, cfg["env_kwargs"], ev["first_seed"], ev["episodes"])
+        score = evaluate_seeds(
+            ResidualPolicy(self.base, last), cfg["env_kwargs"], ev["first_seed"], ev["episodes"]
+        )
         row = {
             "steps": steps,
-            "wall_s": round(time.perf_counter() - t0, 1),
+            "wall_s": round(time.perf_counter() - self.t0, 1),
             "eval_s": round(time.perf_counter() - t, 1),
             "success_rate": score["success_rate"],
             "mean_final_distance_m": score["mean_final_distance_m"],
-            "train_success_rate": ended[1] / ended[0] if ended[0] else None,
+            "train_success_rate": self.ended[1] / self.ended[0] if self.ended[0] else None,
             "action_std": model.policy.log_std.detach().exp().numpy().round(4).tolist(),
         }
-        ended[:] = [0, 0]
-        best = max((r["success_rate"] for r in record["evaluations"]), default=-1.0)
-        record["evaluations"].append(row)
+        self.ended[:] = [0, 0]
+        evaluations = self.record["evaluations"]
+        best = max((r["success_rate"] for r in evaluations), default=-1.0)
+        evaluations.append(row)
         if row["success_rate"] > best:
-            shutil.copyfile(out / "last" / RESIDUAL_FILE, out / RESIDUAL_FILE)
-            record["best"] = row
-        write_atomic(out / "progress.json", json.dumps(record, indent=2))
-        if progress:
+            shutil.copyfile(last, out / RESIDUAL_FILE)
+            self.record["best"] = row
+        write_atomic(out / "progress.json", json.dumps(self.record, indent=2))
+        if self.progress:
             print(json.dumps(row), flush=True)
 
-    class _Every(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.next = ev["freq"]
+    def callback(self) -> Any:
+        """An SB3 callback: an evaluation every ``eval.freq`` steps, the training episodes
+        counted, a stop after ``max_minutes``."""
+        from stable_baselines3.common.callbacks import BaseCallback
 
-        def _on_rollout_start(self) -> None:
-            # After the previous rollout's update: the policy evaluated is the one trained
-            # on every step counted.
-            if self.num_timesteps >= self.next:
-                self.next += ev["freq"]
-                evaluate(self.num_timesteps)
+        runs = self
 
-        def _on_step(self) -> bool:
-            for info in self.locals["infos"]:
-                if "episode" in info:
-                    ended[0] += 1
-                    ended[1] += bool(info.get("is_success", False))
-            return time.perf_counter() - t0 < 60.0 * cfg["max_minutes"]
+        class _Every(BaseCallback):
+            def __init__(self) -> None:
+                super().__init__()
+                self.next = runs.cfg["eval"]["freq"]
 
-    evaluate(0)
-    model.learn(cfg["total_timesteps"], callback=_Every())
+            def _on_rollout_start(self) -> None:
+                # After the previous rollout's update: the policy evaluated is the one trained
+                # on every step counted.
+                if self.num_timesteps >= self.next:
+                    self.next += runs.cfg["eval"]["freq"]
+                    runs(self.model, self.num_timesteps)
+
+            def _on_step(self) -> bool:
+                for info in self.locals["infos"]:
+                    if "episode" in info:
+                        runs.ended[0] += 1
+                        runs.ended[1] += bool(info.get("is_success", False))
+                return time.perf_counter() - runs.t0 < 60.0 * runs.cfg["max_minutes"]
+
+        return _Every()
+
+
+def train_residual(cfg: dict[str, Any], out_dir: str | Path, progress: bool = True) -> dict:
+    """Train the residual of ``cfg`` (validated) into ``out_dir``; returns ``progress.json``.
+
+    Every ``eval.freq`` steps (and at the start: the base alone) the deterministic policy is
+    scored on ``eval.episodes`` validation seeds from ``eval.first_seed``; the best of those
+    evaluations (ties: the earliest) is ``residual.npz``, the last ``last/residual.npz``.
+    """
+    import torch
+
+    cfg = validate_residual_config(cfg)
+    torch.set_num_threads(cfg["torch_threads"])
+    out = Path(out_dir)
+    base, run_id = _start_run(cfg, out)
+    model = _residual_ppo(cfg, base)
+    evaluate = _Evaluations(cfg, out, base, run_id, progress)
+    evaluate(model, 0)
+    model.learn(cfg["total_timesteps"], callback=evaluate.callback())
+    record = evaluate.record
     if record["evaluations"][-1]["steps"] != model.num_timesteps:
-        evaluate(model.num_timesteps)
-    record["wall_s"] = round(time.perf_counter() - t0, 1)
+        evaluate(model, model.num_timesteps)
+    record["wall_s"] = round(time.perf_counter() - evaluate.t0, 1)
     record["steps"] = int(model.num_timesteps)
     record["steps_per_s"] = round(model.num_timesteps / record["wall_s"], 1)
     write_atomic(out / "progress.json", json.dumps(record, indent=2))
-    venv.close()
+    model.get_env().close()
     return record
