@@ -5,7 +5,9 @@
 
 Writes the run folder (``config.yaml``, ``base_actor.npz``, ``residual.npz``: the best
 validation evaluation, ``last/residual.npz``, ``progress.json``: the validation curve), which
-``rx150 evaluate`` loads like any shipped policy.
+``rx150 evaluate`` loads like any shipped policy. The run goes through the one
+``rx150_env.rl.training.train`` (as ``rx150 train --config configs/residual_ppo_pickplace.yaml``
+does), named after ``--out``; an existing, non-empty ``--out`` is refused.
 """
 
 from __future__ import annotations
@@ -13,9 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from rx150_env.errors import RX150Error
-from rx150_env.rl.residual import load_residual_config, train_residual, validate_residual_config
+from rx150_env.rl.residual import load_residual_config
+from rx150_env.rl.training import train
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -27,11 +31,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = load_residual_config(args.config)
         if args.seed is not None:
-            cfg = validate_residual_config({**cfg, "seed": args.seed})
-        record = train_residual(cfg, args.out)
+            cfg["seed"] = args.seed
+        out = Path(args.out)
+        run = train({**cfg, "name": out.name}, out.parent)
     except RX150Error as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    record = json.loads((run / "progress.json").read_text())
     print(json.dumps({k: record[k] for k in ("best", "wall_s", "steps", "steps_per_s")}))
     return 0
 

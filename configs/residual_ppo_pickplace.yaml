@@ -5,6 +5,7 @@
 # rx150_env.rl.residual.shaped_reward; every choice (the best evaluation) on the validation
 # seeds 1,500,000-1,500,099 (eval.first_seed); the test figure on 6,500,000-6,500,199, once.
 # docs/results.md, "Pick and place past imitation: residual PPO on the clone".
+algorithm: residual_ppo
 name: residual_ppo_pickplace
 env_id: RX150PickPlace-v0
 env_kwargs: {action_mode: cartesian}

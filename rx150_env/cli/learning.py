@@ -44,7 +44,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     else:
         if args.trust_pickle:
             raise ConfigError("--trust-pickle only applies to --resume of a legacy run")
-        cfg = training.load_training_config(args.config)  # PPO, or off-policy (TQC + HER)
+        cfg = training.load_training_config(args.config)  # PPO, TQC + HER or residual PPO
         for key, value in (
             ("seed", args.seed),
             ("name", args.name),
@@ -74,6 +74,11 @@ def _train_result(run: Any) -> str:
 
     if not (run / EVAL_FILE).is_file() and (run / PROGRESS_FILE).is_file():  # TQC + HER
         summary = json.loads((run / PROGRESS_FILE).read_text())
+        if "best" in summary:  # a residual PPO (rl.residual)
+            return (
+                f"best validation success {100 * summary['best']['success_rate']:.1f} % in "
+                f"{summary['wall_s']:.1f} s (residual.npz; rx150 evaluate {run})"
+            )
         return (
             f"best held-out success {100 * summary['best_success_rate']:.1f} % in "
             f"{summary['wall_s']:.1f} s (policy.npz; rx150 evaluate {run})"

@@ -76,6 +76,8 @@ _ENV_ID = "RX150PickPlace-v0"
 
 #: Every key of a residual config with its default.
 RESIDUAL_DEFAULTS: dict[str, Any] = {
+    # What rl.training.train reads to run this config here (``rx150 train --config``).
+    "algorithm": "residual_ppo",
     "name": "residual_ppo_pickplace",
     "env_id": _ENV_ID,
     "env_kwargs": {"action_mode": "cartesian"},
@@ -151,6 +153,7 @@ def validate_residual_config(config: Any) -> dict[str, Any]:
             cfg[key].update(value)
         else:
             cfg[key] = value
+    check_choice(cfg["algorithm"], "config field 'algorithm'", ("residual_ppo",))
     check_choice(cfg["env_id"], "config field 'env_id'", (_ENV_ID,))
     check_choice(cfg["gripper_residual"], "config field 'gripper_residual'", GRIPPER_RESIDUALS)
     kwargs = cfg["env_kwargs"]

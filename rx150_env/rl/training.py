@@ -75,6 +75,7 @@ __all__ = [
     "load_config",
     "load_training_config",
     "is_offpolicy",
+    "is_residual",
     "validate_config",
     "make_env_fn",
     "make_vec_env",
@@ -121,9 +122,11 @@ def train(
       (model.zip or checkpoint) with the config it was started with, up to its
       ``total_timesteps`` (no ``cfg``, ``init_from`` or ``overwrite``);
 
-    and an off-policy ``cfg`` (``algorithm: tqc``): TQC + HER into the new folder
-    ``out_dir/<name>`` (``offpolicy_training.train_offpolicy``; ``progress_bar`` or ``verbose``
-    prints its progress), none of the PPO-only arguments.
+    and two configs of their own loops, into the new folder ``out_dir/<name>``, with none of the
+    PPO-only arguments (``progress_bar`` or ``verbose`` prints their progress): an off-policy
+    ``cfg`` (``algorithm: tqc``): TQC + HER (``offpolicy_training.train_offpolicy``), and a
+    residual one (``algorithm: residual_ppo``): PPO of a residual on a frozen base policy
+    (``residual.train_residual``).
 
     Args:
         cfg: A config (validated here); None with ``resume``.
@@ -158,12 +161,10 @@ def train(
         return learn(Path(resume), cfg, run_id, saved, progress_bar, verbose, **hooks)
     if cfg is None:
         raise ConfigError("train needs a config (or resume=RUN_DIR to continue a run)")
-    if is_offpolicy(cfg):
+    if is_offpolicy(cfg) or is_residual(cfg):
         ppo_only = {"init_from": init_from, "overwrite": overwrite, "trust_pickle": trust_pickle}
         given = [k for k, v in {**ppo_only, **hooks}.items() if v not in (None, False)]
-        if given:
-            raise ConfigError(f"an off-policy run (algorithm: tqc) takes no {', '.join(given)}")
-        return _new_offpolicy_run(cfg, Path(out_dir), echo=progress_bar or verbose > 0)
+        return _new_folder_run(cfg, Path(out_dir), progress_bar or verbose > 0, given)
     if trust_pickle:
         raise ConfigError("trust_pickle only applies to resuming a legacy run")
     return _new_run(
@@ -182,32 +183,51 @@ def is_offpolicy(cfg: Any) -> bool:
     return isinstance(cfg, dict) and cfg.get("algorithm") == "tqc"
 
 
+def is_residual(cfg: Any) -> bool:
+    """Whether a config is a residual one (``algorithm: residual_ppo``, ``rl.residual``)."""
+    return isinstance(cfg, dict) and cfg.get("algorithm") == "residual_ppo"
+
+
 def load_training_config(path: str | Path) -> dict[str, Any]:
-    """Read a YAML config of either kind and validate it as its kind says: an off-policy one
-    (``algorithm: tqc``, ``rx150_env.rl.offpolicy_config``) or a PPO one (``load_config``)."""
+    """Read a YAML config of any kind and validate it as its kind says: an off-policy one
+    (``algorithm: tqc``, ``rx150_env.rl.offpolicy_config``), a residual one (``algorithm:
+    residual_ppo``, ``rx150_env.rl.residual``) or a PPO one (``load_config``)."""
     from rx150_env.rl.offpolicy_config import (
         MAX_OFFPOLICY_CONFIG_BYTES,
         validate_offpolicy_config,
     )
 
     data = load_yaml(path, "config file", max(MAX_CONFIG_BYTES, MAX_OFFPOLICY_CONFIG_BYTES))
+    if is_residual(data):
+        from rx150_env.rl.residual import validate_residual_config
+
+        return validate_residual_config({k: v for k, v in data.items() if k != "run_id"})
     # A PPO config is read again by its own loader: its size limit and messages as ever.
     return validate_offpolicy_config(data) if is_offpolicy(data) else load_config(path)
 
 
-def _new_offpolicy_run(cfg: dict[str, Any], out: Path, echo: bool) -> Path:
-    """TQC + HER (``offpolicy_training.train_offpolicy``) into the new folder ``out/<name>``."""
+def _new_folder_run(cfg: dict[str, Any], out: Path, echo: bool, given: list[str]) -> Path:
+    """TQC + HER (``offpolicy_training.train_offpolicy``) or a residual PPO
+    (``residual.train_residual``) into the new folder ``out/<name>``; ``given``: the PPO-only
+    arguments the caller gave (refused)."""
     from rx150_env.rl.offpolicy_config import validate_offpolicy_config
     from rx150_env.rl.offpolicy_training import train_offpolicy
+    from rx150_env.rl.residual import train_residual, validate_residual_config
 
-    cfg = validate_offpolicy_config(cfg)
+    if given:
+        kind = "an off-policy" if is_offpolicy(cfg) else "a residual"
+        raise ConfigError(f"{kind} run (algorithm: {cfg['algorithm']}) takes no {', '.join(given)}")
+    cfg = validate_residual_config(cfg) if is_residual(cfg) else validate_offpolicy_config(cfg)
     check_out_dir(out)
     run = out / cfg["name"]
     if run.exists() and (not run.is_dir() or any(run.iterdir())):
         raise ConfigError(f"run folder {str(run)!r} exists; choose another --name or --out")
     if run.exists():
         run.rmdir()  # empty: train_offpolicy makes it
-    train_offpolicy(cfg, run, echo=(lambda line: print(line, flush=True)) if echo else None)
+    if is_residual(cfg):
+        train_residual(cfg, run, progress=echo)
+    else:
+        train_offpolicy(cfg, run, echo=(lambda line: print(line, flush=True)) if echo else None)
     return run
 
 

@@ -15,9 +15,10 @@ from rx150_env.errors import ConfigError
 from rx150_env.rl import training
 
 REPO = Path(__file__).resolve().parents[2]
-#: What only ``rl/training.py`` may call: the loop and the off-policy recipe beneath ``train``,
+#: What only ``rl/training.py`` may call: the loop and the off-policy and residual recipes
+#: beneath ``train``,
 #: and ``resume``, the old second way in (now ``train(resume=...)``).
-BENEATH_TRAIN = {"learn", "train_offpolicy", "resume"}
+BENEATH_TRAIN = {"learn", "train_offpolicy", "train_residual", "resume"}
 TINY_TQC = {
     "name": "tiny_tqc",
     "algorithm": "tqc",
@@ -58,6 +59,7 @@ def test_every_way_to_start_a_run_goes_through_train() -> None:
         ("rx150_env/rl/sweep.py", "training.train"),
         ("agents/finetune_ppo.py", "train"),
         ("agents/train_tqc_her.py", "train"),
+        ("agents/train_residual_pickplace.py", "train"),
     ]:
         tree = ast.parse((REPO / path).read_text(encoding="utf-8"))
         calls = {ast.unparse(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
@@ -130,7 +132,13 @@ def test_the_scripts_are_thin_and_rl_has_no_function_over_80_lines() -> None:
     ]
     assert not classes, classes
     # The training scripts hold no learning code of their own: no torch, no SB3.
-    for script in ("train_tqc_her.py", "train_sac_her.py", "finetune_ppo.py", "train_ppo.py"):
+    for script in (
+        "train_tqc_her.py",
+        "train_sac_her.py",
+        "finetune_ppo.py",
+        "train_ppo.py",
+        "train_residual_pickplace.py",
+    ):
         tree = ast.parse((REPO / "agents" / script).read_text(encoding="utf-8"))
         imported = {
             (n.module if isinstance(n, ast.ImportFrom) else a.name).split(".")[0]
@@ -139,3 +147,43 @@ def test_the_scripts_are_thin_and_rl_has_no_function_over_80_lines() -> None:
             for a in n.names
         }
         assert not imported & {"torch", "stable_baselines3", "sb3_contrib"}, script
+
+
+#: A tiny residual recipe on the shipped clone: 2 worlds, one rollout, 2 validation episodes.
+TINY_RESIDUAL = {
+    "algorithm": "residual_ppo",
+    "name": "tiny_residual",
+    "base": str(REPO / "agents" / "pretrained" / "bc_dagger_pickplace"),
+    "total_timesteps": 300,
+    "n_envs": 2,
+    "ppo": {"n_steps": 150, "batch_size": 100, "n_epochs": 1},
+    "policy": {"pi": [8], "vf": [8]},
+    "eval": {"freq": 300, "episodes": 2, "first_seed": 1_500_000},
+}
+
+
+def test_rx150_train_trains_a_residual_config_and_keeps_what_is_not_its_own(
+    tmp_path: Path, capsys
+) -> None:
+    from rx150_env.cli.app import main
+    from rx150_env.rl.pretrained import load_policy
+
+    with pytest.raises(ConfigError, match=r"algorithm: residual_ppo\) takes no init_from"):
+        training.train(TINY_RESIDUAL, tmp_path, init_from=tmp_path)
+    config = tmp_path / "residual.yaml"
+    config.write_text(yaml.safe_dump(TINY_RESIDUAL))
+    out = tmp_path / "runs"
+    code = main(["train", "--config", str(config), "--out", str(out), "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    run = out / "tiny_residual"
+    assert {"config.yaml", "base_actor.npz", "residual.npz", "progress.json"} <= {
+        p.name for p in run.iterdir()
+    }
+    assert "best validation success" in capsys.readouterr().out
+    policy, cfg = load_policy(run)
+    assert cfg["name"] == "tiny_residual" and callable(policy.predict)
+    # A second run of the same name is refused, the first one untouched.
+    before = (run / "residual.npz").read_bytes()
+    with pytest.raises(ConfigError, match="exists"):
+        training.train(TINY_RESIDUAL, out, progress_bar=False)
+    assert (run / "residual.npz").read_bytes() == before
