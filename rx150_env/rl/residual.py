@@ -26,7 +26,6 @@ a range of reset seeds over batched worlds (the validation curve and the test fi
 
 from __future__ import annotations
 
-import copy
 import io
 import json
 import math
@@ -36,13 +35,23 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
-from rx150_env.errors import ConfigError, check_choice, check_keys, check_number
+from rx150_env.errors import (
+    Choice,
+    ConfigError,
+    Keywords,
+    Number,
+    Sizes,
+    check_fields,
+    check_number,
+    fail,
+    field_name,
+    fill_defaults,
+)
 from rx150_env.rl.offpolicy import ACTOR_FILE, ActorPolicy
 from rx150_env.rl.seeds import seed_range
-from rx150_env.yaml_io import load_yaml, write_atomic
+from rx150_env.yaml_io import load_yaml, write_atomic, write_yaml
 
 __all__ = [
     "RESIDUAL_DEFAULTS",
@@ -135,68 +144,48 @@ _RANGES: dict[str, tuple[float, float, bool]] = {  # dotted key -> (low, high, i
 }
 
 
+#: The rule of each field (dotted key) in the package's one config grammar (``rx150_env.errors``),
+#: checked in this order after ``fill_defaults``.
+RESIDUAL_RULES: dict[str, Any] = {
+    "algorithm": Choice(("residual_ppo",)),
+    "env_id": Choice((_ENV_ID,)),
+    "env_kwargs": Keywords(),
+    "gripper_residual": Choice(GRIPPER_RESIDUALS),
+    **{k: Number(lo, hi, integer=integer) for k, (lo, hi, integer) in _RANGES.items()},
+    "policy.gripper_log_std": Number(-20.0, 2.0, nullable=True),
+    "policy.pi": Sizes(8, 4096),
+    "policy.vf": Sizes(8, 4096),
+}
+
+
 def validate_residual_config(config: Any) -> dict[str, Any]:
     """Fill defaults and check every field; returns the resolved config.
 
     Raises:
-        ConfigError: naming the first bad field and its allowed values.
+        ConfigError: naming the first bad or unknown field and its allowed values.
     """
-    if not isinstance(config, dict):
-        raise ConfigError("a residual config must be a mapping of the keys in RESIDUAL_DEFAULTS")
-    check_keys(config, tuple(RESIDUAL_DEFAULTS), "residual config")
-    cfg = copy.deepcopy(RESIDUAL_DEFAULTS)
-    for key, value in config.items():
-        if isinstance(RESIDUAL_DEFAULTS[key], dict) and key != "env_kwargs":
-            if not isinstance(value, dict):
-                raise ConfigError(f"config field {key!r} must be a mapping; got {value!r}")
-            check_keys(value, tuple(RESIDUAL_DEFAULTS[key]), f"config field {key!r}")
-            cfg[key].update(value)
-        else:
-            cfg[key] = value
-    check_choice(cfg["algorithm"], "config field 'algorithm'", ("residual_ppo",))
-    check_choice(cfg["env_id"], "config field 'env_id'", (_ENV_ID,))
-    check_choice(cfg["gripper_residual"], "config field 'gripper_residual'", GRIPPER_RESIDUALS)
-    kwargs = cfg["env_kwargs"]
-    if not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs):
-        raise ConfigError("config field 'env_kwargs' must be a mapping of constructor keywords")
-    if kwargs.get("action_mode") != "cartesian":
-        raise ConfigError(
-            "config field 'env_kwargs.action_mode' must be 'cartesian' (the base actor's "
-            f"action); got {kwargs.get('action_mode')!r}"
+    cfg = fill_defaults(config, RESIDUAL_DEFAULTS, "a residual config", free=("env_kwargs",))
+    check_fields(cfg, RESIDUAL_RULES)
+    if cfg["env_kwargs"].get("action_mode") != "cartesian":
+        fail(
+            "env_kwargs.action_mode",
+            f"must be 'cartesian' (the base actor's action); got "
+            f"{cfg['env_kwargs'].get('action_mode')!r}",
         )
     for key in ("name", "base"):
         if not isinstance(cfg[key], str) or not cfg[key]:
-            raise ConfigError(f"config field {key!r} must be a non-empty string; got {cfg[key]!r}")
-    for dotted, (low, high, integer) in _RANGES.items():
-        section, _, key = dotted.rpartition(".")
-        holder = cfg[section] if section else cfg
-        holder[key] = check_number(
-            holder[key], f"config field {dotted!r}", low, high, integer=integer
-        )
+            fail(key, f"must be a non-empty string; got {cfg[key]!r}")
     # Every choice on validation seeds (rx150_env.rl.seeds): the test range stays unseen.
     seed_range("validation", cfg["eval"]["first_seed"], cfg["eval"]["episodes"])
     scale = cfg["residual_scale"]
     if not isinstance(scale, list) or len(scale) != 5:
-        raise ConfigError(
-            f"config field 'residual_scale' must be a list of 5 numbers (dx, dy, dz, dyaw, "
-            f"gripper); got {scale!r}"
+        fail(
+            "residual_scale",
+            f"must be a list of 5 numbers (dx, dy, dz, dyaw, gripper); got {scale!r}",
         )
     cfg["residual_scale"] = [
-        check_number(v, f"config field 'residual_scale[{i}]'", 0.0, 2.0)
-        for i, v in enumerate(scale)
+        check_number(v, field_name(f"residual_scale[{i}]"), 0.0, 2.0) for i, v in enumerate(scale)
     ]
-    if cfg["policy"]["gripper_log_std"] is not None:
-        cfg["policy"]["gripper_log_std"] = check_number(
-            cfg["policy"]["gripper_log_std"], "config field 'policy.gripper_log_std'", -20.0, 2.0
-        )
-    for arch in ("pi", "vf"):
-        layers = cfg["policy"][arch]
-        if not isinstance(layers, list) or not layers:
-            raise ConfigError(f"config field 'policy.{arch}' must be a list of layer widths")
-        cfg["policy"][arch] = [
-            check_number(w, f"config field 'policy.{arch}[{i}]'", 1, 4096, integer=True)
-            for i, w in enumerate(layers)
-        ]
     return cfg
 
 
@@ -537,7 +526,7 @@ def _start_run(cfg: dict[str, Any], out: Path) -> tuple[ActorPolicy, str]:
     (out / "last").mkdir(parents=True, exist_ok=True)
     shutil.copyfile(base_dir / ACTOR_FILE, out / BASE_FILE)
     run_id = f"{cfg['name']}-seed{cfg['seed']}-{int(time.time())}"
-    write_atomic(out / "config.yaml", yaml.safe_dump({**cfg, "run_id": run_id}, sort_keys=False))
+    write_yaml(out / "config.yaml", {**cfg, "run_id": run_id})
     return ActorPolicy(out / BASE_FILE), run_id
 
 

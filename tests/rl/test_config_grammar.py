@@ -29,6 +29,7 @@ from rx150_env.rl.offpolicy_config import (
     validate_offpolicy_config,
 )
 from rx150_env.rl.ppo_config import DEFAULTS, RULES, load_config, validate_config
+from rx150_env.rl.residual import load_residual_config
 from rx150_env.rl.sac_her import (
     SAC_HER_DEFAULTS,
     SAC_HER_RULES,
@@ -125,7 +126,12 @@ def test_the_defaults_are_not_shared_with_a_resolved_config() -> None:
     assert DEFAULTS["ppo"]["gamma"] == 0.97 and DEFAULTS["policy_kwargs"]["net_arch"] == [256, 256]
 
 
-LOADERS = {"ppo": load_config, "tqc": load_offpolicy_config, "sac_her": load_sac_her_config}
+LOADERS = {
+    "ppo": load_config,
+    "tqc": load_offpolicy_config,
+    "sac_her": load_sac_her_config,
+    "residual": load_residual_config,
+}
 
 
 @pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.stem)
