@@ -50,6 +50,7 @@ __all__ = [
     "OFFPOLICY_DEFAULTS",
     "ACTOR_FILE",
     "ActorPolicy",
+    "read_mlp_archive",
     "DemoShareReplayBuffer",  # noqa: F822 (built on first use: module __getattr__)
     "behaviour_clone",
     "collect_episodes",
@@ -464,6 +465,41 @@ def save_actor(
     write_atomic(Path(path), buf.getvalue())
 
 
+def read_mlp_archive(
+    path: Path,
+    fmt: str,
+    max_bytes: int,
+    what: str,
+    *,
+    required: tuple[str, ...] = (),
+    optional: tuple[str, ...] = (),
+) -> tuple[dict[str, Any], list[tuple[NDArray, NDArray]], dict[str, Any]]:
+    """Read a NumPy MLP archive (no pickle): its JSON ``header`` (whose ``format`` must be
+    ``fmt``), the float64 ``(w_i, b_i)`` of its ``header["layers"]`` layers, and the arrays
+    named in ``required`` and ``optional`` (``None`` when absent).
+
+    Raises:
+        ConfigError: a file over ``max_bytes``, another format, or a missing or unreadable
+            part (``what`` names the archive's kind: "an actor", "a residual").
+    """
+    if path.stat().st_size > max_bytes:
+        raise ConfigError(f"{path} is larger than {max_bytes} bytes")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            header = json.loads(bytes(data["header"]).decode())
+            if header.get("format") != fmt:
+                raise ConfigError(f"{path}: format must be {fmt!r}; got {header.get('format')!r}")
+            weights = [
+                (data[f"w{i}"].astype(np.float64), data[f"b{i}"].astype(np.float64))
+                for i in range(int(header["layers"]))
+            ]
+            extra = {k: data[k] for k in required}
+            extra.update({k: data[k] if k in data else None for k in optional})
+    except (KeyError, ValueError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"{path} is not {what} archive ({exc})") from None
+    return header, weights, extra
+
+
 class ActorPolicy:
     """A saved actor (``policy.npz``) acting through NumPy: SB3-style ``predict``.
 
@@ -473,24 +509,10 @@ class ActorPolicy:
 
     def __init__(self, path: str | Path) -> None:
         path = Path(path)
-        if path.stat().st_size > _MAX_ACTOR_BYTES:
-            raise ConfigError(f"{path} is larger than {_MAX_ACTOR_BYTES} bytes")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                header = json.loads(bytes(data["header"]).decode())
-                if header.get("format") != _FORMAT:
-                    raise ConfigError(
-                        f"{path}: format must be {_FORMAT!r}; got {header.get('format')!r}"
-                    )
-                n = int(header["layers"])
-                self.mean = data["obs_mean"] if "obs_mean" in data else None
-                self.std = data["obs_std"] if "obs_std" in data else None
-                self.weights = [
-                    (data[f"w{i}"].astype(np.float64), data[f"b{i}"].astype(np.float64))
-                    for i in range(n)
-                ]
-        except (KeyError, ValueError, json.JSONDecodeError) as exc:
-            raise ConfigError(f"{path} is not an actor archive ({exc})") from None
+        header, self.weights, extra = read_mlp_archive(
+            path, _FORMAT, _MAX_ACTOR_BYTES, "an actor", optional=("obs_mean", "obs_std")
+        )
+        self.mean, self.std = extra["obs_mean"], extra["obs_std"]
         self.keys = list(header["keys"])
         self.run_id = header.get("run_id")
         self.header = header

@@ -49,7 +49,7 @@ from rx150_env.errors import (
     field_name,
     fill_defaults,
 )
-from rx150_env.rl.offpolicy import ACTOR_FILE, ActorPolicy
+from rx150_env.rl.offpolicy import ACTOR_FILE, ActorPolicy, read_mlp_archive
 from rx150_env.rl.seeds import seed_range
 from rx150_env.yaml_io import load_yaml, write_atomic, write_yaml
 
@@ -340,23 +340,10 @@ class ResidualPolicy:
 
     def __init__(self, base: ActorPolicy, path: str | Path) -> None:
         path = Path(path)
-        if path.stat().st_size > _MAX_BYTES:
-            raise ConfigError(f"{path} is larger than {_MAX_BYTES} bytes")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                header = json.loads(bytes(data["header"]).decode())
-                if header.get("format") != _FORMAT:
-                    raise ConfigError(
-                        f"{path}: format must be {_FORMAT!r}; got {header.get('format')!r}"
-                    )
-                n = int(header["layers"])
-                self.weights = [
-                    (data[f"w{i}"].astype(np.float64), data[f"b{i}"].astype(np.float64))
-                    for i in range(n)
-                ]
-                self.scale = np.asarray(data["scale"], np.float64)
-        except (KeyError, ValueError, json.JSONDecodeError) as exc:
-            raise ConfigError(f"{path} is not a residual archive ({exc})") from None
+        header, self.weights, extra = read_mlp_archive(
+            path, _FORMAT, _MAX_BYTES, "a residual", required=("scale",)
+        )
+        self.scale = np.asarray(extra["scale"], np.float64)
         width = base.weights[0][0].shape[1] + 5
         if self.weights[0][0].shape[1] != width or self.weights[-1][0].shape[0] != 5:
             raise ConfigError(
