@@ -110,6 +110,7 @@ def test_every_shipped_policy_resolves_by_name():
         "ppo_waypoints_joint",
         "ppo_waypoints_residual",
         "bc_dagger_pickplace",
+        "residual_ppo_pickplace",
         "act_pick_place",
     }
     for name in names:
@@ -157,6 +158,23 @@ def test_an_offpolicy_actor_loads_by_name_without_torch():
     action, _ = policy.predict(obs, deterministic=True)
     assert env.action_space.contains(np.asarray(action, dtype=np.float32))
     env.close()
+
+
+def test_the_shipped_residual_loads_by_name_and_keeps_its_test_figure():
+    """residual_ppo_pickplace (NumPy: a residual on the frozen clone) acts through load_policy
+    by name and places the cube on the first 20 of its test seeds as its stored test run did
+    (within one episode: another BLAS kernel may move a borderline cube)."""
+    import json
+
+    from rx150_env.rl.pretrained import load_policy
+    from rx150_env.rl.residual import evaluate_seeds
+
+    policy, cfg = load_policy("residual_ppo_pickplace")
+    stored = json.loads((pretrained_dir() / "residual_ppo_pickplace" / "test.json").read_text())
+    first = stored["first_seed"]
+    score = evaluate_seeds(policy, cfg["env_kwargs"], first, 20)
+    want = {s for s in stored["misses"] if s < first + 20}
+    assert len(set(score["misses"]) ^ want) <= 1, (score["misses"], sorted(want))
 
 
 # --------------------------------------------------------------------------- examples by name
