@@ -522,16 +522,25 @@ def test_pretrained_run_evaluates_and_prints_the_table(run_dir, tmp_path, capsys
     """``rx150 evaluate`` in-process (its console script is run by the non-run-directory test)."""
     from rx150_env.cli.app import main
     from rx150_env.rl.offpolicy import ACTOR_FILE, is_actor_run, load_offpolicy_config
+    from rx150_env.rl.residual import BASE_FILE, RESIDUAL_FILE, load_residual_config
 
-    # A PPO run (SB3 zip + normalisation statistics) or an off-policy actor (a NumPy archive).
+    # A PPO run (SB3 zip + normalisation statistics), an off-policy actor (a NumPy archive) or
+    # a residual on a frozen actor (two NumPy archives).
     actor = is_actor_run(run_dir)
+    residual = (run_dir / RESIDUAL_FILE).is_file()
     files = (
-        (ACTOR_FILE, "config.yaml") if actor else ("model.zip", "vecnormalize.npz", "config.yaml")
+        (RESIDUAL_FILE, BASE_FILE, "config.yaml")
+        if residual
+        else (ACTOR_FILE, "config.yaml")
+        if actor
+        else ("model.zip", "vecnormalize.npz", "config.yaml")
     )
     for f in files:
         assert (run_dir / f).is_file(), f"{run_dir} lacks {f}"
     assert not list(run_dir.rglob("*.pkl")), f"{run_dir} still holds pickles"
-    if actor:
+    if residual:
+        cfg = load_residual_config(run_dir / "config.yaml")
+    elif actor:
         cfg = load_offpolicy_config(run_dir / "config.yaml")
     else:
         cfg, _ = training.read_run_config(run_dir)
