@@ -54,6 +54,23 @@ def settled_render(env: gym.Env) -> np.ndarray:
     return env.render()
 
 
+def assert_same_scene(a: np.ndarray, b: np.ndarray) -> None:
+    """Two frames of the same state drawn through two GL contexts.
+
+    One context repeats its frames bit for bit, but a fresh context (a pickled copy, a renderer
+    made again after ``close()``) is only close: on a CI machine's Mesa the second frame of a new
+    context differed from the old context's at a few pixels (bit-identical here). Another
+    camera moves most pixels by tens of levels; the next Reach seed's pose and target (the
+    smallest change tested) moves 90-204 of the 6,144 pixels by more than 8 levels, so the bound
+    of 12 such pixels (0.2 %) still catches a renderer that draws another scene.
+    """
+    assert a.shape == b.shape and a.dtype == b.dtype
+    diff = np.abs(a.astype(int) - b.astype(int)).max(axis=-1)
+    far = int((diff > 8).sum())
+    stats = f"mean {diff.mean():.3f}, max {diff.max()}, {far} pixels more than 8 levels apart"
+    assert diff.mean() <= 0.25 and far <= 0.002 * diff.size, f"not the same scene: {stats}"
+
+
 def assert_real_image(img: np.ndarray, width: int = W, height: int = H) -> None:
     assert isinstance(img, np.ndarray)
     assert img.shape == (height, width, 3) and img.dtype == np.uint8
@@ -142,11 +159,12 @@ def test_render_after_close_and_in_a_pickled_copy():
     env.reset(seed=0)
     before = settled_render(env)
     copy = pickle.loads(pickle.dumps(env))  # the GL context stays behind; the copy makes its own
-    assert np.array_equal(settled_render(copy), before)
+    copied = settled_render(copy)
+    assert_same_scene(copied, before)
     env.close()
     # close() frees the renderer; render() makes a new one.
-    assert np.array_equal(settled_render(env), before)
-    assert np.array_equal(copy.render(), before)
+    assert_same_scene(settled_render(env), before)
+    assert np.array_equal(copy.render(), copied)  # the copy's own context repeats itself
     env.close()
     env.close()
     copy.close()
@@ -196,7 +214,7 @@ def test_vector_env_renders_each_sub_env():
     for seed, frame in enumerate(frames):
         env = make(REACH, render_mode="rgb_array")
         env.reset(seed=seed)
-        assert np.array_equal(settled_render(env), frame)
+        assert_same_scene(settled_render(env), frame)
         env.close()
 
 
@@ -243,3 +261,20 @@ def test_record_video_has_real_frames_in_every_episode(env_id, tmp_path):
             assert f.shape[:2] == (H, W)
             assert f.std() > 0, f"blank frame in {v.name}"
         assert not np.array_equal(frames[0], frames[-1]), f"{v.name} shows no motion"
+
+
+def test_same_scene_bound_tells_other_scenes_apart():
+    """The cross-context tolerance is not so loose that another state or camera passes."""
+    env = make(REACH, render_mode="rgb_array")
+    env.reset(seed=0)
+    ref = settled_render(env)
+    env.reset(seed=1)  # another target and start pose: 90 pixels more than 8 levels away
+    other_state = settled_render(env)
+    env.close()
+    side = make(REACH, render_mode="rgb_array", camera_name="side")
+    side.reset(seed=0)
+    other_camera = settled_render(side)
+    side.close()
+    for frame in (other_state, other_camera):
+        with pytest.raises(AssertionError, match="not the same scene"):
+            assert_same_scene(frame, ref)
