@@ -33,7 +33,7 @@ torch tensors on the physics device (see ``RX150VectorEnv``).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any
 
@@ -255,17 +255,20 @@ class RX150VectorEnv(VectorEnv):
             "desired_goal": self._obs[:, goal].copy(),
         }
 
-    def _reset_worlds(self, ids: NDArray[np.intp]) -> list[dict[str, Any]]:
-        """New episodes in the worlds ``ids``, each drawn from its own generator."""
+    def _reset_worlds(
+        self, ids: NDArray[np.intp], starts: list[int | None] | None = None
+    ) -> list[dict[str, Any]]:
+        """New episodes in the worlds ``ids``, each drawn from its own generator, or, where
+        ``starts`` holds a seed, from a generator of that seed alone (see ``reset_now``)."""
         nq, nu = self.robot.qpos.shape[1], self.robot.ctrl.shape[1]
         qpos, ctrl = np.empty((len(ids), nq)), np.empty((len(ids), nu))
         infos = []
         randomized = self.robot.randomizer is not None
         for row, world in enumerate(ids.tolist()):
             randomize = partial(self.robot.randomize_world, world) if randomized else None
-            qpos[row], ctrl[row], info = self.task.reset_world(
-                world, self._rngs[world], self._options, randomize
-            )
+            start = None if starts is None else starts[row]
+            rng = self._rngs[world] if start is None else seeding.np_random(start)[0]
+            qpos[row], ctrl[row], info = self.task.reset_world(world, rng, self._options, randomize)
             infos.append(info)
         self.robot.reset(ids, qpos, ctrl)
         qvel = self.task.reset_velocities(ids)
@@ -380,13 +383,28 @@ class RX150VectorEnv(VectorEnv):
         if self.max_episode_steps is not None:
             truncated[ids] |= self._elapsed[ids] >= self.max_episode_steps
 
-    def reset_now(self, ids: NDArray[np.intp]) -> tuple[Any, list[dict[str, Any]]]:
+    def reset_now(
+        self, ids: NDArray[np.intp], starts: Sequence[int | None] | None = None
+    ) -> tuple[Any, list[dict[str, Any]]]:
         """Start the next episode in the worlds ``ids`` at once, without a step (the
         same-step autoreset Stable-Baselines3 expects): their new observations (n, obs) and
         reset infos, one dict each. Each world draws from its own generator, as an
-        autoreset would."""
+        autoreset would, except where ``starts`` (one entry per world of ``ids``) holds a seed:
+        that episode starts as ``reset(seed=...)`` with it would (the same cube, target and
+        pose), and the world's own generator is left where it was, so replaying chosen
+        starts (a training curriculum) does not shift the world's later episodes."""
         ids = np.asarray(ids, dtype=np.intp)
-        infos = self._reset_worlds(ids)
+        if starts is not None:
+            if len(starts) != len(ids):
+                raise ConfigError(
+                    f"starts must hold one seed or None per world of ids ({len(ids)}); "
+                    f"got {len(starts)}"
+                )
+            starts = [
+                None if s is None else check_number(s, f"starts[{i}]", 0, integer=True)
+                for i, s in enumerate(starts)
+            ]
+        infos = self._reset_worlds(ids, starts)
         self._autoreset[ids] = False
         obs = self._observation(ids)
         if isinstance(obs, dict):

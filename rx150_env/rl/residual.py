@@ -61,6 +61,8 @@ __all__ = [
     "ResidualPolicy",
     "ResidualVecEnv",
     "evaluate_seeds",
+    "hard_start_pool",
+    "HardStarts",
     "is_residual_run",
     "load_residual_config",
     "load_residual_run",
@@ -114,6 +116,10 @@ RESIDUAL_DEFAULTS: dict[str, Any] = {
     },
     "policy": {"pi": [64, 64], "vf": [256, 256], "log_std_init": -1.5, "gripper_log_std": None},
     "eval": {"freq": 96_000, "episodes": 100, "first_seed": 1_500_000},
+    # Replay of hard starts: before training, the base is scored on ``episodes`` training seeds
+    # from ``first_seed``; its misses are the pool, and each episode an autoreset starts comes
+    # from a pool seed with probability ``fraction`` (0: off, every start a fresh draw).
+    "replay": {"fraction": 0.0, "first_seed": 100_000, "episodes": 2000},
 }
 _RANGES: dict[str, tuple[float, float, bool]] = {  # dotted key -> (low, high, integer)
     "seed": (0, 999, True),
@@ -141,6 +147,9 @@ _RANGES: dict[str, tuple[float, float, bool]] = {  # dotted key -> (low, high, i
     "eval.freq": (1, 10**9, True),
     "eval.episodes": (1, 10_000, True),
     "eval.first_seed": (0, 2**32 - 10_001, True),
+    "replay.fraction": (0.0, 1.0, False),
+    "replay.first_seed": (0, 999_999, True),
+    "replay.episodes": (1, 100_000, True),
 }
 
 
@@ -177,6 +186,8 @@ def validate_residual_config(config: Any) -> dict[str, Any]:
             fail(key, f"must be a non-empty string; got {cfg[key]!r}")
     # Every choice on validation seeds (rx150_env.rl.seeds): the test range stays unseen.
     seed_range("validation", cfg["eval"]["first_seed"], cfg["eval"]["episodes"])
+    # The pool of hard starts is drawn from training seeds only.
+    seed_range("training", cfg["replay"]["first_seed"], cfg["replay"]["episodes"])
     scale = cfg["residual_scale"]
     if not isinstance(scale, list) or len(scale) != 5:
         fail(
@@ -517,9 +528,39 @@ def _start_run(cfg: dict[str, Any], out: Path) -> tuple[ActorPolicy, str]:
     return ActorPolicy(out / BASE_FILE), run_id
 
 
-def _residual_ppo(cfg: dict[str, Any], base: ActorPolicy) -> Any:
+class HardStarts:
+    """The replay of hard starts: a callable for ``BatchVecEnv.start_seeds`` that gives each
+    ended world a seed from ``pool`` with probability ``fraction`` (else None: the world's own
+    next draw), from a generator of its own seed, so a run replays the same starts."""
+
+    def __init__(self, pool: list[int], fraction: float, seed: int) -> None:
+        if fraction > 0.0 and not pool:
+            raise ConfigError("replay: the base missed none of the pool's seeds; set fraction 0")
+        self.pool = np.asarray(pool, dtype=np.int64)
+        self.fraction = float(fraction)
+        self.rng = np.random.default_rng(seed)
+        self.replayed = 0
+
+    def __call__(self, ids: NDArray) -> list[int | None]:
+        picks = self.rng.random(len(ids)) < self.fraction
+        if not self.pool.size:
+            return [None] * len(ids)
+        seeds = self.rng.choice(self.pool, size=len(ids))
+        self.replayed += int(picks.sum())
+        return [int(s) if p else None for p, s in zip(picks, seeds, strict=True)]
+
+
+def hard_start_pool(base: ActorPolicy, cfg: dict[str, Any]) -> dict[str, Any]:
+    """The base scored on the replay's training seeds (``evaluate_seeds``): its misses are
+    the pool of hard starts."""
+    rp = cfg["replay"]
+    return evaluate_seeds(base, cfg["env_kwargs"], rp["first_seed"], rp["episodes"])
+
+
+def _residual_ppo(cfg: dict[str, Any], base: ActorPolicy, pool: list[int] | None = None) -> Any:
     """SB3 PPO on the batched env wrapped in the residual, its action layer zeroed (so it
-    starts as the base) and the gripper's exploration set apart from the moves'."""
+    starts as the base) and the gripper's exploration set apart from the moves'; with a
+    ``pool``, the env's autoresets replay its starts (``HardStarts``)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
@@ -529,6 +570,8 @@ def _residual_ppo(cfg: dict[str, Any], base: ActorPolicy) -> Any:
     raw = make_batch_vec_env(
         cfg["env_id"], dict(cfg["env_kwargs"]), cfg["n_envs"], seed=cfg["seed"] * 1000, nthread=1
     )
+    if pool is not None:
+        raw.start_seeds = HardStarts(pool, cfg["replay"]["fraction"], cfg["seed"])
     # Returns of the shaped reward run to ~100: normalised for the critic's regression (the
     # gradient clip is global, so an unscaled value loss would throttle the policy's step).
     venv = VecNormalize(
@@ -651,8 +694,16 @@ def train_residual(cfg: dict[str, Any], out_dir: str | Path, progress: bool = Tr
     torch.set_num_threads(cfg["torch_threads"])
     out = Path(out_dir)
     base, run_id = _start_run(cfg, out)
-    model = _residual_ppo(cfg, base)
+    pool = None
+    if cfg["replay"]["fraction"] > 0.0:
+        scored = hard_start_pool(base, cfg)
+        pool = scored["misses"]
+        if progress:
+            print(json.dumps({"replay_pool": len(pool), "of": scored["episodes"]}), flush=True)
+    model = _residual_ppo(cfg, base, pool)
     evaluate = _Evaluations(cfg, out, base, run_id, progress)
+    if pool is not None:
+        evaluate.record["replay"] = {"pool": pool, "base_success_rate": scored["success_rate"]}
     evaluate(model, 0)
     model.learn(cfg["total_timesteps"], callback=evaluate.callback())
     record = evaluate.record
@@ -661,6 +712,9 @@ def train_residual(cfg: dict[str, Any], out_dir: str | Path, progress: bool = Tr
     record["wall_s"] = round(time.perf_counter() - evaluate.t0, 1)
     record["steps"] = int(model.num_timesteps)
     record["steps_per_s"] = round(model.num_timesteps / record["wall_s"], 1)
+    starts = model.get_env().venv.venv.start_seeds  # VecNormalize -> residual -> BatchVecEnv
+    if starts is not None:
+        record["replay"]["replayed_episodes"] = starts.replayed
     write_atomic(out / "progress.json", json.dumps(record, indent=2))
     model.get_env().close()
     return record

@@ -116,6 +116,11 @@ class BatchVecEnv(VecEnv):
             else None
         )
         self._actions: np.ndarray | None = None
+        #: Where the episodes an autoreset starts come from: None, each world's own generator;
+        #: else called with the ended worlds' ids, it returns a seed (or None) per world, and a
+        #: seeded world starts as ``reset(seed=...)`` would (``RX150VectorEnv.reset_now``).
+        #: The residual's replay of hard starts sets it.
+        self.start_seeds: Callable[[np.ndarray], list[int | None]] | None = None
 
     def reset(self) -> np.ndarray:
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
@@ -146,7 +151,8 @@ class BatchVecEnv(VecEnv):
         ended = np.flatnonzero(dones)
         if ended.size:
             final_obs = _rows(obs, ended)
-            new_obs, reset_infos = self.venv.reset_now(ended)
+            starts = None if self.start_seeds is None else self.start_seeds(ended)
+            new_obs, reset_infos = self.venv.reset_now(ended, starts)
             _set_rows(obs, ended, new_obs)
             now = round(time.time() - self._t_start, 6)
             for row, world in enumerate(ended.tolist()):

@@ -292,6 +292,36 @@ def test_reset_options_and_reset_mask_as_sync():
         vec.reset(options={"tagret": [0.2, 0, 0.2]})
 
 
+@pytest.mark.parametrize("env_id", [REACH, "RX150PickPlace-v0"])
+def test_reset_now_with_a_start_seed_replays_that_start_and_keeps_the_worlds_stream(env_id):
+    """A world given a start seed begins the episode ``reset(seed=...)`` would begin (the
+    replay of hard starts), and its own generator's next draw is the one it had before."""
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    plain = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
+    replayed = gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point")
+    vec.reset(seed=5)
+    plain.reset(seed=5)
+    obs, _ = vec.unwrapped.reset_now(np.array([1]), starts=[123])
+    want, _ = replayed.reset(seed=123)
+    np.testing.assert_array_equal(_rows_of(obs, 0), _rows_of(want, 0))
+    # World 1's own next episode is the one the plain env's world 1 starts next.
+    obs_next, _ = vec.unwrapped.reset_now(np.array([1]))
+    plain_next, _ = plain.unwrapped.reset_now(np.array([1]))
+    np.testing.assert_array_equal(_rows_of(obs_next, 0), _rows_of(plain_next, 0))
+    assert not np.array_equal(_rows_of(obs_next, 0), _rows_of(want, 0))
+    with pytest.raises(ValueError, match="starts must hold one seed or None per world"):
+        vec.unwrapped.reset_now(np.array([0, 1]), starts=[1])
+    with pytest.raises(ValueError, match=r"starts\[0\]"):
+        vec.unwrapped.reset_now(np.array([0]), starts=[-3])
+
+
+def _rows_of(obs, row):
+    """Row ``row`` of a batched observation, Box or Dict (flattened to one array)."""
+    if isinstance(obs, dict):
+        return np.concatenate([np.asarray(obs[k][row]).ravel() for k in sorted(obs)])
+    return np.asarray(obs[row])
+
+
 def test_deterministic_across_nthread():
     kwargs = {"mission": short_mission(), "settle_time": 0.1}
     runs = []

@@ -17,6 +17,7 @@ from rx150_env.rl.pretrained import load_policy
 from rx150_env.rl.residual import (
     BASE_FILE,
     RESIDUAL_FILE,
+    HardStarts,
     ResidualPolicy,
     ResidualVecEnv,
     combine,
@@ -160,6 +161,9 @@ def test_shaped_reward_terms() -> None:
         ({"gripper_residual": "open_only"}, "gripper_residual"),
         ({"reward": {"lift": -1.0}}, "reward.lift"),
         ({"eval": {"first_seed": 6_500_000}}, "validation seeds"),
+        ({"replay": {"first_seed": 1_500_000}}, "replay.first_seed"),
+        ({"replay": {"first_seed": 999_000, "episodes": 2000}}, "training seeds"),
+        ({"replay": {"fraction": 1.5}}, "replay.fraction"),
     ],
 )
 def test_config_errors_name_the_field(change, field) -> None:
@@ -213,3 +217,34 @@ def test_a_base_that_is_not_an_actor_run_is_named(tmp_path) -> None:
     with pytest.raises(ConfigError, match="'base'"):
         train_residual(validate_residual_config({**TINY, "base": str(tmp_path)}), tmp_path / "r")
     assert not (tmp_path / "r").exists()  # refused before anything is written
+
+
+def test_hard_starts_replay_the_pool_at_their_fraction_and_repeat_by_seed() -> None:
+    draws = [HardStarts([7, 8, 9], 0.25, seed=3)(np.arange(64)) for _ in range(2)]
+    assert draws[0] == draws[1]  # the same run seed, the same replayed starts
+    picked = [s for s in draws[0] if s is not None]
+    assert set(picked) <= {7, 8, 9} and 8 <= len(picked) <= 24  # 16 expected of 64
+    assert HardStarts([], 0.0, seed=0)(np.arange(4)) == [None] * 4
+    with pytest.raises(ConfigError, match="set fraction 0"):
+        HardStarts([], 0.5, seed=0)
+
+
+def test_an_autoreset_of_the_batch_env_replays_a_hard_start() -> None:
+    """Through SB3's adapter: with every start replayed from one seed, the episodes after the
+    first begin as ``reset(seed=that seed)``, in each world."""
+    venv = make_batch_vec_env("RX150PickPlace-v0", KWARGS, 2, seed=11)
+    venv.start_seeds = HardStarts([777], 1.0, seed=0)
+    one = make_batch_vec_env("RX150PickPlace-v0", KWARGS, 1, seed=777)
+    want = one.reset()
+    venv.reset()
+    first = None
+    for _ in range(150):  # the env's episode length: every world ends at the last step
+        obs, _, dones, infos = venv.step(np.zeros((2, 5), np.float32))
+        if first is None:
+            first = {k: v.copy() for k, v in obs.items()}
+    assert dones.all()
+    for k in want:
+        for world in range(2):
+            np.testing.assert_array_equal(obs[k][world], want[k][0])
+            assert not np.array_equal(first[k][world], want[k][0]) or k == "desired_goal"
+    assert venv.start_seeds.replayed == 2
