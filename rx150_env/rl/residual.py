@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from rx150_env.errors import (
     Choice,
     ConfigError,
+    Flag,
     Keywords,
     Number,
     Sizes,
@@ -62,6 +63,8 @@ __all__ = [
     "ResidualVecEnv",
     "evaluate_seeds",
     "hard_start_pool",
+    "residual_ppo_model",
+    "action_std",
     "HardStarts",
     "is_residual_run",
     "load_residual_config",
@@ -113,6 +116,11 @@ RESIDUAL_DEFAULTS: dict[str, Any] = {
         "vf_coef": 0.5,
         "max_grad_norm": 0.5,
         "target_kl": 0.05,
+        # gSDE (SB3's state-dependent exploration): noise that is a function of the state,
+        # drawn afresh every sde_sample_freq steps (-1: once per rollout), so a push (down
+        # onto a cube the clone hovers over) lasts for many steps instead of averaging out.
+        "use_sde": False,
+        "sde_sample_freq": -1,
     },
     "policy": {"pi": [64, 64], "vf": [256, 256], "log_std_init": -1.5, "gripper_log_std": None},
     "eval": {"freq": 96_000, "episodes": 100, "first_seed": 1_500_000},
@@ -162,6 +170,8 @@ RESIDUAL_RULES: dict[str, Any] = {
     "gripper_residual": Choice(GRIPPER_RESIDUALS),
     **{k: Number(lo, hi, integer=integer) for k, (lo, hi, integer) in _RANGES.items()},
     "policy.gripper_log_std": Number(-20.0, 2.0, nullable=True),
+    "ppo.use_sde": Flag(),
+    "ppo.sde_sample_freq": Number(-1, 10**6, integer=True),
     "policy.pi": Sizes(8, 4096),
     "policy.vf": Sizes(8, 4096),
 }
@@ -557,7 +567,9 @@ def hard_start_pool(base: ActorPolicy, cfg: dict[str, Any]) -> dict[str, Any]:
     return evaluate_seeds(base, cfg["env_kwargs"], rp["first_seed"], rp["episodes"])
 
 
-def _residual_ppo(cfg: dict[str, Any], base: ActorPolicy, pool: list[int] | None = None) -> Any:
+def residual_ppo_model(
+    cfg: dict[str, Any], base: ActorPolicy, pool: list[int] | None = None
+) -> Any:
     """SB3 PPO on the batched env wrapped in the residual, its action layer zeroed (so it
     starts as the base) and the gripper's exploration set apart from the moves'; with a
     ``pool``, the env's autoresets replay its starts (``HardStarts``)."""
@@ -602,9 +614,16 @@ def _residual_ppo(cfg: dict[str, Any], base: ActorPolicy, pool: list[int] | None
     )
     zero_last_layer(model)
     if p["gripper_log_std"] is not None:
-        with torch.no_grad():
-            model.policy.log_std[-1] = p["gripper_log_std"]
+        with torch.no_grad():  # the gripper's column: (actions,) or, with gSDE, (features, actions)
+            model.policy.log_std[..., -1] = p["gripper_log_std"]
     return model
+
+
+def action_std(model: Any) -> list[float]:
+    """The policy's exploration per action: ``exp(log_std)``; with gSDE (a matrix, features x
+    actions) its mean over the features, the scale of each action's noise weights."""
+    std = model.policy.log_std.detach().exp().numpy()
+    return (std.mean(axis=0) if std.ndim == 2 else std).round(4).tolist()
 
 
 class _Evaluations:
@@ -639,7 +658,7 @@ class _Evaluations:
             "success_rate": score["success_rate"],
             "mean_final_distance_m": score["mean_final_distance_m"],
             "train_success_rate": self.ended[1] / self.ended[0] if self.ended[0] else None,
-            "action_std": model.policy.log_std.detach().exp().numpy().round(4).tolist(),
+            "action_std": action_std(model),
         }
         self.ended[:] = [0, 0]
         evaluations = self.record["evaluations"]
@@ -700,7 +719,7 @@ def train_residual(cfg: dict[str, Any], out_dir: str | Path, progress: bool = Tr
         pool = scored["misses"]
         if progress:
             print(json.dumps({"replay_pool": len(pool), "of": scored["episodes"]}), flush=True)
-    model = _residual_ppo(cfg, base, pool)
+    model = residual_ppo_model(cfg, base, pool)
     evaluate = _Evaluations(cfg, out, base, run_id, progress)
     if pool is not None:
         evaluate.record["replay"] = {"pool": pool, "base_success_rate": scored["success_rate"]}

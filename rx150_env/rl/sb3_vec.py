@@ -18,7 +18,7 @@ every world is on ``last_info``, in Gymnasium's vector form.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym

@@ -23,6 +23,7 @@ from rx150_env.rl.residual import (
     combine,
     evaluate_seeds,
     residual_inputs,
+    residual_ppo_model,
     save_residual,
     shaped_reward,
     train_residual,
@@ -164,6 +165,7 @@ def test_shaped_reward_terms() -> None:
         ({"replay": {"first_seed": 1_500_000}}, "replay.first_seed"),
         ({"replay": {"first_seed": 999_000, "episodes": 2000}}, "training seeds"),
         ({"replay": {"fraction": 1.5}}, "replay.fraction"),
+        ({"ppo": {"use_sde": "yes"}}, "ppo.use_sde"),
     ],
 )
 def test_config_errors_name_the_field(change, field) -> None:
@@ -248,3 +250,27 @@ def test_an_autoreset_of_the_batch_env_replays_a_hard_start() -> None:
             np.testing.assert_array_equal(obs[k][world], want[k][0])
             assert not np.array_equal(first[k][world], want[k][0]) or k == "desired_goal"
     assert venv.start_seeds.replayed == 2
+
+
+def test_gsde_explores_by_state_and_its_deterministic_residual_is_still_the_clone() -> None:
+    """With ``ppo.use_sde`` the noise is state-dependent (a matrix of log-stds, the gripper's
+    column apart) and held for ``sde_sample_freq`` steps; the untrained mean is still zero."""
+    cfg = validate_residual_config(
+        {
+            **TINY,
+            "ppo": {**TINY["ppo"], "use_sde": True, "sde_sample_freq": 4},
+            "policy": {**TINY["policy"], "log_std_init": -3.0, "gripper_log_std": -1.0},
+        }
+    )
+    base = ActorPolicy(CLONE / "policy.npz")
+    model = residual_ppo_model(cfg, base)
+    log_std = model.policy.log_std.detach().numpy()
+    assert log_std.shape == (8, 5)  # the policy net's last width x the actions
+    assert np.all(log_std[:, :4] == -3.0) and np.all(log_std[:, 4] == -1.0)
+    obs = model.get_env().reset()
+    model.policy.reset_noise(2)
+    held = [model.predict(obs, deterministic=False)[0] for _ in range(2)]
+    np.testing.assert_array_equal(held[0], held[1])  # the same noise until it is resampled
+    mean, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(mean, np.zeros_like(mean))
+    assert np.abs(held[0]).max() > 0
