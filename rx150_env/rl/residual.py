@@ -84,6 +84,8 @@ _MAX_BYTES = 64 << 20
 GRIPPER_RESIDUALS = ("both", "close_only")
 #: m: the cube's centre this far above its resting height counts as lifted (shaped reward).
 LIFT_HEIGHT = 0.01
+#: m: the length scale of the shaped reward's ``align`` kernel (centring over the cube).
+ALIGN_SCALE = 0.005
 #: The base's standardised inputs are clipped to +-this before the residual reads them.
 OBS_CLIP = 10.0
 _ENV_ID = "RX150PickPlace-v0"
@@ -103,7 +105,14 @@ RESIDUAL_DEFAULTS: dict[str, Any] = {
     "n_envs": 64,
     "residual_scale": [0.5, 0.5, 0.5, 0.5, 2.0],
     "gripper_residual": "both",
-    "reward": {"reach": 0.25, "lift": 0.0, "place": 0.5, "success": 1.0, "final": 0.0},
+    "reward": {
+        "reach": 0.25,
+        "align": 0.0,
+        "lift": 0.0,
+        "place": 0.5,
+        "success": 1.0,
+        "final": 0.0,
+    },
     "ppo": {
         "learning_rate": 3.0e-4,
         "n_steps": 150,
@@ -136,6 +145,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {  # dotted key -> (low, high, i
     "torch_threads": (1, 64, True),
     "n_envs": (1, 1000, True),
     "reward.reach": (0.0, 100.0, False),
+    "reward.align": (0.0, 100.0, False),
     "reward.lift": (0.0, 100.0, False),
     "reward.place": (0.0, 100.0, False),
     "reward.success": (0.0, 100.0, False),
@@ -252,13 +262,18 @@ def shaped_reward(
     |cube - ee| < 2 cm] + place * (1 - tanh(10 |cube - target|)) + success * [|cube - target|
     < threshold]``; ``minus_ee`` is the ``object_minus_ee`` block of ``obs["observation"]``,
     ``rest_height`` the cube centre's height on the desk (half its size). The goal distance
-    is the env's (between the float32 goals)."""
-    d_ee = np.linalg.norm(np.asarray(obs["observation"], np.float64)[:, minus_ee], axis=1)
+    is the env's (between the float32 goals). ``align * exp(-|xy(cube - ee)| / ALIGN_SCALE)``
+    (when ``align`` is given) pays for centring the gripper over the cube at the millimetre
+    scale, where the reach term is flat: the open fingers clear the 3 cm cube by a few mm a
+    side, and the clone's misses are mostly a finger landed on the cube 1-2 cm off centre."""
+    rel = np.asarray(obs["observation"], np.float64)[:, minus_ee]
+    d_ee = np.linalg.norm(rel, axis=1)
     cube = np.asarray(obs["achieved_goal"], np.float64)
     d_goal = np.linalg.norm(cube - np.asarray(obs["desired_goal"], np.float64), axis=1)
     lifted = (cube[:, 2] > rest_height + LIFT_HEIGHT) & (d_ee < 0.02)
     return (
         weights["reach"] * (1.0 - np.tanh(10.0 * d_ee))
+        + weights.get("align", 0.0) * np.exp(-np.linalg.norm(rel[:, :2], axis=1) / ALIGN_SCALE)
         + weights.get("lift", 0.0) * lifted
         + weights["place"] * (1.0 - np.tanh(10.0 * d_goal))
         + weights["success"] * (d_goal < threshold)

@@ -147,6 +147,12 @@ def test_shaped_reward_terms() -> None:
     lifted = shaped_reward(obs, slice(1, 4), {**w, "lift": 0.5}, 0.02)
     base = shaped_reward(obs, slice(1, 4), w, 0.02)
     np.testing.assert_allclose(lifted - base, [0.5, 0.0])  # the second ee is 10 cm away
+    # Centring: exp(-|xy| / 5 mm), blind to the height above the cube.
+    obs["observation"][:, 1:4] = [[0.0, 0.005, 0.04], [0.003, -0.004, 0.0]]
+    aligned = shaped_reward(obs, slice(1, 4), {**w, "align": 2.0}, 0.02)
+    np.testing.assert_allclose(
+        aligned - shaped_reward(obs, slice(1, 4), w, 0.02), [2.0 * np.exp(-1.0), 2.0 * np.exp(-1.0)]
+    )
 
 
 @pytest.mark.parametrize(
