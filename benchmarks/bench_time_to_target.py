@@ -13,7 +13,9 @@ stops at the first evaluation past ``--max-steps``. After every evaluation
 (``train(on_evaluation=...)``) the leg checks the target and stops its training when it is
 reached:
 
-* ``reach``: success rate >= ``--target`` (default 0.99) on the validation episodes.
+* ``reach``: success rate >= ``--target`` (default 0.99) on the validation episodes;
+* ``waypoints``: the mean RMS tracking error of the validation missions <= ``--target``
+  (default 0.001 m), whole missions from the start pose (the config's ``eval_env_kwargs``).
 
 Wall clock is counted from the ``train()`` call (env construction, PPO set-up, the rollouts,
 the gradient epochs and the evaluations) to the evaluation that reached the target; importing
@@ -48,6 +50,13 @@ TASKS: dict[str, dict[str, Any]] = {
         "figure": "success_rate",
         "target": 0.99,
     },
+    "waypoints": {
+        "before": REPO / "configs" / "ppo_waypoints_joint.yaml",
+        "after": REPO / "configs" / "ppo_waypoints_fast.yaml",
+        "figure": "rms_error_m",
+        "target": 0.001,
+        "lower": True,
+    },
 }
 
 
@@ -77,8 +86,19 @@ def leg_config(cfg: dict[str, Any], name: str, settings: dict[str, Any]) -> dict
     return cfg
 
 
-def run_leg(cfg: dict[str, Any], figure: str, target: float, out_dir: str | Path) -> dict[str, Any]:
-    """Train ``cfg`` until ``figure`` >= ``target`` at an evaluation (or its step cap);
+def reached(value: float | None, target: float, lower: bool) -> bool:
+    """Whether an evaluation's figure meets the target: at or below it when ``lower`` (an
+    error), else at or above it (a rate)."""
+    if value is None:
+        return False
+    return value <= target if lower else value >= target
+
+
+def run_leg(
+    cfg: dict[str, Any], figure: str, target: float, out_dir: str | Path, lower: bool = False
+) -> dict[str, Any]:
+    """Train ``cfg`` until ``figure`` meets ``target`` at an evaluation (``reached``; or its
+    step cap);
     returns the curve and, if reached, the env steps and wall clock to the target, with and
     without the evaluations' own time."""
     cfg = dict(cfg)
@@ -118,32 +138,33 @@ def run_leg(cfg: dict[str, Any], figure: str, target: float, out_dir: str | Path
                 figure: value,
             }
         )
-        if value is not None and value >= target:
+        if reached(value, target, lower):
             raise TargetReached
         if max_steps is not None and ev["timesteps"] >= max_steps:
             raise StepCapReached
 
-    reached = False
+    hit = False
     try:
         train(cfg, out_dir, progress_bar=False, on_evaluation=on_evaluation, physics_threads=1)
     except TargetReached:
-        reached = True
+        hit = True
     except StepCapReached:
         pass
     finally:
         sb3_callbacks.evaluate_policy = evaluate_policy
     wall = time.perf_counter() - start
-    last = curve[-1] if reached else None
+    last = curve[-1] if hit else None
+    values = [c[figure] for c in curve if c[figure] is not None]
     return {
         "seed": cfg["seed"],
-        "reached": reached,
+        "reached": hit,
         "timesteps_to_target": last["timesteps"] if last else None,
         "wall_to_target_s": last["wall_s"] if last else None,
         "train_to_target_s": last["train_s"] if last else None,
         "wall_s": round(wall, 2),
         "eval_s": round(eval_time[0], 2),
         "import_s": round(import_s, 2),
-        "best": max((c[figure] for c in curve if c[figure] is not None), default=None),
+        "best": (min if lower else max)(values, default=None),
         "curve": curve,
     }
 
@@ -152,7 +173,9 @@ def _leg_main(spec_path: str) -> None:
     """One leg in its own process: the spec file names the config, the target and where the
     result goes (written by ``compare``)."""
     spec = json.loads(Path(spec_path).read_text())
-    result = run_leg(spec["config"], spec["figure"], spec["target"], spec["out_dir"])
+    result = run_leg(
+        spec["config"], spec["figure"], spec["target"], spec["out_dir"], spec.get("lower", False)
+    )
     Path(spec["result"]).write_text(json.dumps(result))
 
 
@@ -184,6 +207,7 @@ def compare(
     target: float,
     settings: dict[str, Any],
     seeds: list[int],
+    lower: bool = False,
 ) -> dict[str, Any]:
     """For each training seed, run both legs side by side (two processes, one torch and one
     physics thread each, ``OMP_NUM_THREADS=1``);
@@ -205,6 +229,7 @@ def compare(
                     "config": cfg,
                     "figure": figure,
                     "target": target,
+                    "lower": lower,
                     "out_dir": str(Path(tmp) / key),
                     "result": str(Path(tmp) / f"{key}.json"),
                 }
@@ -280,7 +305,8 @@ def plot_curves(result: dict[str, Any], path: str | Path) -> None:
         ax.set_ylabel(f"{figure} (validation seeds)")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"Time to target: {result['task']}, {figure} >= {target}")
+    sign = "<=" if result.get("lower") else ">="
+    fig.suptitle(f"Time to target: {result['task']}, {figure} {sign} {target}")
     fig.tight_layout()
     tmp = Path(path).with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=110)
@@ -293,7 +319,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--task", choices=sorted(TASKS), default="reach")
     parser.add_argument("--before", help="today's config (default: the task's shipped config)")
     parser.add_argument("--after", help="the faster recipe (default: the task's fast config)")
-    parser.add_argument("--target", type=float, help="the target figure (reach: 0.99)")
+    parser.add_argument(
+        "--target", type=float, help="the target figure (reach: 0.99; waypoints: 0.001 m)"
+    )
     parser.add_argument("--seeds", default="0,1,2", help="training seeds, one pair each")
     parser.add_argument("--max-steps", type=int, default=300_000, help="cap per leg")
     parser.add_argument("--eval-freq", type=int, default=4096, help="env steps per evaluation")
@@ -326,6 +354,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         target,
         settings,
         [int(x) for x in args.seeds.split(",")],
+        lower=task.get("lower", False),
     )
     shown = {k: os.path.relpath(Path(v).resolve(), REPO) for k, v in paths.items()}
     result = {
@@ -333,6 +362,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "task": args.task,
         "figure": task["figure"],
         "target": target,
+        "lower": task.get("lower", False),
         "configs": shown,
         "settings": settings,
         "machine": {

@@ -95,14 +95,37 @@ def _seeded_eval_callback(eval_seed: int, **kwargs: Any):
 
     class SeededEvalCallback(EvalCallback):
         """EvalCallback that reseeds its envs before every evaluation, so every evaluation
-        runs the same held-out episodes and the curve compares like with like."""
+        runs the same held-out episodes and the curve compares like with like; it also keeps
+        the Waypoints episodes' RMS tracking error (``rms_errors``, m, of the last
+        evaluation), which SB3's callback does not read."""
+
+        rms_errors: list[float]
 
         def _on_step(self) -> bool:
             if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
                 self.eval_env.seed(eval_seed)
+                self.rms_errors = []
             return super()._on_step()
 
+        def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
+            super()._log_success_callback(locals_, globals_)
+            if locals_["done"]:
+                rms = episode_rms(locals_["info"])
+                if rms is not None:
+                    self.rms_errors.append(rms)
+
     return SeededEvalCallback(**kwargs)
+
+
+def episode_rms(info: dict[str, Any]) -> float | None:
+    """The RMS tracking error (m) of the Waypoints episode an ``info`` ends, or None: from a
+    single env's ``episode_score`` or the batched adapter's flattened ``score_rms_error_m``
+    (NaN there when the episode ended without a score)."""
+    score = info.get("episode_score")
+    value = score.get("rms_error_m") if isinstance(score, dict) else info.get("score_rms_error_m")
+    if value is None or not np.isfinite(value):
+        return None
+    return float(value)
 
 
 def _after_eval(on_evaluation: Callable[[dict[str, Any]], None]):
@@ -114,11 +137,14 @@ def _after_eval(on_evaluation: Callable[[dict[str, Any]], None]):
         def _on_step(self) -> bool:
             ev = self.parent  # the EvalCallback
             successes = ev.evaluations_successes[-1] if ev.evaluations_successes else None
+            rms = getattr(ev, "rms_errors", None)
             on_evaluation(
                 {
                     "timesteps": int(self.num_timesteps),
                     "mean_reward": float(ev.last_mean_reward),
                     "success_rate": float(np.mean(successes)) if successes else None,
+                    # Waypoints: the mean of the episodes' RMS tracking errors (m).
+                    "rms_error_m": float(np.mean(rms)) if rms else None,
                 }
             )
             return True

@@ -82,3 +82,27 @@ def test_side_by_side_comparison_and_curves(tmp_path: Path) -> None:
     bench.plot_curves(result, png)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     json.dumps(result)  # the benchmark's output is plain JSON
+
+
+def test_a_waypoints_leg_reads_the_rms_tracking_error_and_stops_below_its_target(
+    tmp_path: Path,
+) -> None:
+    """The Waypoints figure is an error: the evaluation hands the validation missions' mean
+    RMS tracking error to the leg, which stops at or below the target (and not above it)."""
+    from rx150_env.rl.training import load_config
+
+    bench = _bench()
+    assert bench.reached(0.0009, 0.001, lower=True) and not bench.reached(0.0011, 0.001, True)
+    assert bench.reached(0.99, 0.99, lower=False) and not bench.reached(None, 0.0, False)
+    cfg = load_config(REPO / "configs" / "ppo_waypoints_joint.yaml")
+    cfg.update(n_envs=2, total_timesteps=512)
+    cfg["ppo"].update(n_steps=128, batch_size=128, n_epochs=1)
+    settings = {"max_steps": 256, "eval_freq": 256, "eval_episodes": 1, "eval_envs": 1}
+    leg = bench.run_leg(bench.leg_config(cfg, "wp", settings), "rms_error_m", 1e-9, tmp_path, True)
+    assert not leg["reached"]  # no policy tracks to a nanometre
+    (point,) = leg["curve"]
+    assert 0.0 < point["rms_error_m"] < 1.0  # an untrained policy's error, in metres
+    leg = bench.run_leg(
+        bench.leg_config(cfg, "wp2", settings), "rms_error_m", 1.0, tmp_path, lower=True
+    )
+    assert leg["reached"] and leg["timesteps_to_target"] == 256
