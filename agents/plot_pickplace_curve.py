@@ -25,7 +25,7 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", help="PROGRESS.json or LABEL=PROGRESS.json")
     parser.add_argument(
         "--title",
-        default="RX150PickPlace-v0: success within 2 cm, 20 evaluation seeds (3,000,000+)",
+        default="RX150PickPlace-v0: success within 2 cm on the validation seeds of each run",
     )
     args = parser.parse_args()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))

@@ -3,7 +3,10 @@
 # networks (the gradient epochs were 63 % of the learning time with 256x256) and 0.7 M steps,
 # so the termination curriculum (5 cm -> 6 mm over the first 70 % of training) ends at 490k
 # steps instead of 700k. benchmarks/bench_time_to_target.py --task waypoints races it against
-# ppo_waypoints_joint.yaml to a mean RMS of 1 mm on validation missions (docs/results.md).
+# ppo_waypoints_joint.yaml to a mean RMS of 1 mm on validation missions. Measured (seed 0,
+# docs/benchmarks.md "Time to target"): it does NOT reach 1 mm: 1.32 mm at its last step
+# (700k, 213 s) while ppo_waypoints_joint.yaml reaches 0.97 mm at 650k (274 s) side by side;
+# each step costs 0.72x but learns less. Kept as the bench's candidate to beat.
 name: ppo_waypoints_fast
 env_id: RX150Waypoints-v0
 env_kwargs:
