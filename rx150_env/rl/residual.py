@@ -265,7 +265,8 @@ def shaped_reward(
     is the env's (between the float32 goals). ``align * exp(-|xy(cube - ee)| / ALIGN_SCALE)``
     (when ``align`` is given) pays for centring the gripper over the cube at the millimetre
     scale, where the reach term is flat: the open fingers clear the 3 cm cube by a few mm a
-    side, and the clone's misses are mostly a finger landed on the cube 1-2 cm off centre."""
+    side, and a gripper 1-2 cm off centre lands a finger on the cube or pushes it away (the
+    residual's remaining misses, docs/results.md)."""
     rel = np.asarray(obs["observation"], np.float64)[:, minus_ee]
     d_ee = np.linalg.norm(rel, axis=1)
     cube = np.asarray(obs["achieved_goal"], np.float64)
