@@ -126,7 +126,7 @@ def train(
     PPO-only arguments (``progress_bar`` or ``verbose`` prints their progress): an off-policy
     ``cfg`` (``algorithm: tqc``): TQC + HER (``offpolicy_training.train_offpolicy``), and a
     residual one (``algorithm: residual_ppo``): PPO of a residual on a frozen base policy
-    (``residual.train_residual``).
+    (``residual_training.train_residual``).
 
     Args:
         cfg: A config (validated here); None with ``resume``.
@@ -208,11 +208,12 @@ def load_training_config(path: str | Path) -> dict[str, Any]:
 
 def _new_folder_run(cfg: dict[str, Any], out: Path, echo: bool, given: list[str]) -> Path:
     """TQC + HER (``offpolicy_training.train_offpolicy``) or a residual PPO
-    (``residual.train_residual``) into the new folder ``out/<name>``; ``given``: the PPO-only
-    arguments the caller gave (refused)."""
+    (``residual_training.train_residual``) into the new folder ``out/<name>``; ``given``: the
+    PPO-only arguments the caller gave (refused)."""
     from rx150_env.rl.offpolicy_config import validate_offpolicy_config
     from rx150_env.rl.offpolicy_training import train_offpolicy
-    from rx150_env.rl.residual import train_residual, validate_residual_config
+    from rx150_env.rl.residual import validate_residual_config
+    from rx150_env.rl.residual_training import train_residual
 
     if given:
         kind = "an off-policy" if is_offpolicy(cfg) else "a residual"

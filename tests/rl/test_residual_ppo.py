@@ -17,17 +17,19 @@ from rx150_env.rl.pretrained import load_policy
 from rx150_env.rl.residual import (
     BASE_FILE,
     RESIDUAL_FILE,
-    HardStarts,
     ResidualPolicy,
     ResidualVecEnv,
     combine,
     evaluate_seeds,
     residual_inputs,
-    residual_ppo_model,
     save_residual,
     shaped_reward,
-    train_residual,
     validate_residual_config,
+)
+from rx150_env.rl.residual_training import (
+    HardStarts,
+    residual_ppo_model,
+    train_residual,
     zero_last_layer,
 )
 from rx150_env.rl.sb3_vec import make_batch_vec_env
