@@ -183,6 +183,28 @@ def test_dense_reward_bonuses_and_success_within_5_mm():
     env.close()
 
 
+def test_kernel_term_adds_a_sub_millimetre_slope():
+    env = gym.make(REACH, kernel_weight=2.0, kernel_scale=0.001)
+    env.reset(seed=3)
+    a = reach_hold_action(env)
+    near = []
+    for _ in range(100):
+        _, r, _, _, info = env.step(a)
+        d = info["distance"]
+        assert info["reward_kernel"] == pytest.approx(2.0 * np.exp(-d / 0.001), rel=1e-12)
+        parts = info["reward_distance"] + info["reward_smoothness"] + info["reward_kernel"]
+        assert r == pytest.approx(parts, abs=1e-12)
+        near.append(d)
+    assert min(near) < 0.001  # the hold reaches the kernel's scale, where its slope is
+    # Off by default (the default info keeps its keys) and never part of a sparse reward.
+    for kw in ({}, {"reward_type": "sparse", "kernel_weight": 2.0}):
+        plain = gym.make(REACH, **kw)
+        plain.reset(seed=3)
+        assert "reward_kernel" not in plain.step(a)[4]
+        plain.close()
+    env.close()
+
+
 def test_sparse_reward():
     env = gym.make(REACH, reward_type="sparse")
     env.reset(seed=3)
@@ -214,9 +236,11 @@ def test_state_mode_has_no_compute_reward():
     assert not hasattr(gym.make(REACH).unwrapped, "compute_reward")
 
 
-@pytest.mark.parametrize("reward_type", ["dense", "sparse"])
-def test_goal_compute_reward_equals_the_step_reward_single_and_batched(reward_type):
-    env = gym.make(REACH, obs_mode="goal", reward_type=reward_type)
+@pytest.mark.parametrize(
+    ("reward_type", "kernel"), [("dense", 0.0), ("sparse", 0.0), ("dense", 0.5), ("sparse", 0.5)]
+)
+def test_goal_compute_reward_equals_the_step_reward_single_and_batched(reward_type, kernel):
+    env = gym.make(REACH, obs_mode="goal", reward_type=reward_type, kernel_weight=kernel)
     env.reset(seed=3)
     u = env.unwrapped
     hold = reach_hold_action(env)
@@ -241,7 +265,7 @@ def test_goal_compute_reward_equals_the_step_reward_single_and_batched(reward_ty
     # Relabelled goals (HER "future"/"final"): the goal is where the arm is.
     smooth = np.array([i["reward_smoothness"] for i in infos])
     relabelled = u.compute_reward(ag, ag, batch_infos)
-    expected_distance = 0.2 if reward_type == "dense" else 0.0
+    expected_distance = 0.2 + kernel if reward_type == "dense" else 0.0  # exp(0) = 1
     np.testing.assert_allclose(relabelled, expected_distance + smooth, rtol=0, atol=1e-12)
     env.close()
 
@@ -258,6 +282,8 @@ BAD_KWARGS = [
     ({"precision_bonus": -0.1}, r"precision_bonus.*\[0, 1e\+06\]"),
     ({"smoothness_weight": float("nan")}, r"smoothness_weight.*finite"),
     ({"target_azimuth": 1}, r"target_azimuth must be True or False"),
+    ({"kernel_scale": 0.0}, r"kernel_scale.*\(0, 0.1\]"),
+    ({"kernel_weight": -1.0}, r"kernel_weight.*\[0, 1e\+06\]"),
     ({"target_azimuth": True, "obs_mode": "goal"}, r"target_azimuth must be False with obs_mode"),
 ]
 

@@ -199,6 +199,7 @@ def test_reward_kernel_has_millimetre_slope():
         },
         {"mission": "random", "joint_reference": True, "action_mode": "delta"},
         {"env_id": REACH, "target_joint": True, "action_mode": "relative", "target_azimuth": True},
+        {"env_id": REACH, "target_joint": True, "action_mode": "relative", "kernel_weight": 1.0},
     ],
 )
 def test_batched_env_matches_sync(kw):

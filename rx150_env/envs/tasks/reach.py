@@ -37,6 +37,7 @@ __all__ = [
     "TARGET_JOINT_LAYOUT",
     "reach_reward",
     "reach_distance_reward",
+    "reach_kernel_reward",
     "write_reach_blocks",
 ]
 
@@ -125,6 +126,8 @@ class ReachConfig:
     failure_penalty: float = 100.0
     target_azimuth: bool = False
     target_joint: bool = False
+    kernel_weight: float = 0.0
+    kernel_scale: float = 0.001
 
     #: field -> its rule (the package's one config grammar, ``rx150_env.errors``)
     RANGES: ClassVar[dict[str, Number]] = {
@@ -133,6 +136,8 @@ class ReachConfig:
         "smoothness_weight": Number(0.0, _MAX_WEIGHT),
         "reset_noise_scale": Number(0.0, 0.5, unit="rad"),
         "failure_penalty": Number(0.0, _MAX_WEIGHT),
+        "kernel_weight": Number(0.0, _MAX_WEIGHT),
+        "kernel_scale": Number(0.0, 0.1, low_open=True, unit="m"),
     }
 
     def __post_init__(self) -> None:
@@ -168,6 +173,16 @@ def reach_distance_reward(task: ReachTask, dist: Any) -> Any:
     return -dist + task.precision_bonus * (1.0 * (dist < 2 * thr) + (dist < thr))
 
 
+def reach_kernel_reward(task: ReachTask, dist: Any) -> Any:
+    """The kernel term ``kernel_weight * exp(-d / kernel_scale)`` (dense rewards only): a
+    slope at the sub-millimetre scale, where ``-d`` changes by 0.001 a step per millimetre
+    and the precision bonuses are flat inside 5 mm.
+
+    ``np.exp`` for one world and for many alike (not ``Ops.exp``): one world's step, the
+    batch's rows and HER's ``compute_reward`` then give the same bits for the same distance."""
+    return task.w_kernel * np.exp(-dist / task.kernel_scale)
+
+
 def reach_reward(task: ReachTask, dist: Any, da: NDArray, ops: Ops) -> tuple[Any, dict[str, Any]]:
     """Reach's step reward and info for one world (``SCALAR``: ``dist`` a float, ``da`` the
     (6,) action difference) or many (``ROWS``: (N,) distances, (N, 6) differences)."""
@@ -179,7 +194,11 @@ def reach_reward(task: ReachTask, dist: Any, da: NDArray, ops: Ops) -> tuple[Any
         "reward_distance": reward_distance,
         "reward_smoothness": smooth,
     }
-    return reward_distance + smooth, info
+    reward = reward_distance + smooth
+    if task.w_kernel > 0.0:  # only when enabled: the default infos keep their keys
+        info["reward_kernel"] = kernel = reach_kernel_reward(task, dist)
+        reward = reward + kernel
+    return reward, info
 
 
 def write_reach_blocks(
@@ -232,6 +251,9 @@ class ReachTask(Task):
         self.w_smoothness = cfg.smoothness_weight
         self.reset_noise_scale = cfg.reset_noise_scale
         self.failure_penalty = cfg.failure_penalty
+        # The kernel is a dense-reward term: a sparse reward stays -[d > thr].
+        self.w_kernel = cfg.kernel_weight if cfg.reward_type == "dense" else 0.0
+        self.kernel_scale = cfg.kernel_scale
         self.target_azimuth = cfg.target_azimuth
         if cfg.target_azimuth:
             self.obs_layout = REACH_TASK_LAYOUT + AZIMUTH_LAYOUT
@@ -310,7 +332,10 @@ class ReachTask(Task):
             smooth = np.array([i.get("reward_smoothness", 0.0) for i in np.ravel(info)]).reshape(
                 np.shape(d)
             )
-        return reach_distance_reward(self, d) + smooth
+        reward = reach_distance_reward(self, d) + smooth
+        if self.w_kernel > 0.0:
+            reward = reward + reach_kernel_reward(self, d)
+        return reward
 
     def evaluate(self, robot: RX150Robot, action: NDArray, prev_action: NDArray) -> StepResult:
         # The distance between the float32 goals exactly as the observation reports them
@@ -381,6 +406,7 @@ class RX150ReachEnv(RX150Env):
     |---|---|---|
     | distance | ``-d + precision_bonus * ([d < 2 thr] + [d < thr])`` | ``-[d > thr]`` |
     | smoothness | ``-smoothness_weight * |a - a_prev|^2`` | same |
+    | kernel | ``kernel_weight * exp(-d / kernel_scale)``: a slope below a millimetre (only with ``kernel_weight > 0``) | none |
     | failure | ``-failure_penalty`` on a step whose physics diverged (the episode ends; no other term) | same |
 
     d is the distance (m) from ee_gripper to the target, thr = ``distance_threshold`` (5 mm).
@@ -409,6 +435,7 @@ class RX150ReachEnv(RX150Env):
     | failure_penalty | 100 (as being 1 m off for a whole 100-step episode) |
     | target_azimuth | ``False`` (``True``: observe the target's azimuth, see above) |
     | target_joint | ``False`` (``True``: observe ``target_joint``, the IK solution of the target, and ``target_joint_minus_joint``, 10 entries after the azimuth) |
+    | kernel_weight, kernel_scale | 0, 0.001 m (the kernel reward term; off by default) |
     | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name, randomize, servo_profile, model_params | as ``RX150Waypoints-v0`` |
 
     ``action_mode="relative"`` commands ``q_target + action * max_delta`` (rad; the gripper
@@ -420,7 +447,8 @@ class RX150ReachEnv(RX150Env):
       ``-failure_penalty`` (was 0); delta mode observes the servo targets.
       ``randomize`` and ``servo_profile`` keywords (off by default: unchanged episodes).
       ``target_azimuth`` keyword (off by default: unchanged spaces). ``target_joint`` and
-      ``action_mode="relative"`` (off by default).
+      ``action_mode="relative"`` (off by default). ``kernel_weight``/``kernel_scale`` (off
+      by default: unchanged rewards).
     """
 
     def __init__(
@@ -434,6 +462,8 @@ class RX150ReachEnv(RX150Env):
         failure_penalty: float = 100.0,
         target_azimuth: bool = False,
         target_joint: bool = False,
+        kernel_weight: float = 0.0,
+        kernel_scale: float = 0.001,
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
@@ -452,6 +482,8 @@ class RX150ReachEnv(RX150Env):
                     failure_penalty=failure_penalty,
                     target_azimuth=target_azimuth,
                     target_joint=target_joint,
+                    kernel_weight=kernel_weight,
+                    kernel_scale=kernel_scale,
                 )
             ),
             **kwargs,
