@@ -69,6 +69,10 @@ SKIP = {
     r"^python benchmarks/bench_time_to_target\.py|^rx150 train --config configs/ppo_reach_fast": (
         "training races (minutes; tests/rl/test_bench_time_to_target.py runs tiny ones)"
     ),
+    r"^rx150 train --config configs/ppo_reach_precise\.yaml --init-from": (
+        "a 1 M-step fine-tune (20+ min; tests/envs/test_reach.py checks the kernel term, "
+        "tests/rl/test_training.py fine-tuning from a run)"
+    ),
 }
 
 #: The placeholder scripts the docs name: an RX150 script and one written for a WX250.
