@@ -1,12 +1,11 @@
-# PPO from scratch on RX150Waypoints-v0: the joint-space recipe of ppo_waypoints_joint.yaml with
-# what the time-to-target profile says costs the wall clock cut down (issue 33 item 3): 128x128
-# networks (the gradient epochs were 63 % of the learning time with 256x256) and 0.7 M steps,
-# so the termination curriculum (5 cm -> 6 mm over the first 70 % of training) ends at 490k
-# steps instead of 700k. benchmarks/bench_time_to_target.py --task waypoints races it against
-# ppo_waypoints_joint.yaml to a mean RMS of 1 mm on validation missions. Measured (seed 0,
-# docs/benchmarks.md "Time to target"): it does NOT reach 1 mm: 1.32 mm at its last step
-# (700k, 213 s) while ppo_waypoints_joint.yaml reaches 0.97 mm at 650k (274 s) side by side;
-# each step costs 0.72x but learns less. Kept as the bench's candidate to beat.
+# PPO from scratch on RX150Waypoints-v0: the joint-space recipe of ppo_waypoints_joint.yaml
+# with one change, a wider initial policy noise (log_std_init -1.0 instead of -1.6: std 0.37
+# instead of 0.20 of max_delta's 0.15 rad). The time-to-target races (issue 33 item 3,
+# benchmarks/bench_time_to_target.py --task waypoints, docs/benchmarks.md "Time to target")
+# found the tracking error falls with env steps whatever the curriculum's pace, and faster the
+# more the policy explores: to a mean RMS of 1 mm on 8 validation missions it takes 300k steps
+# here against 650k for ppo_waypoints_joint.yaml (log_std -2.5: 5.1 mm and -3.0: 7.4 mm at
+# 750k). What it costs at the end of 1 M steps: see docs/benchmarks.md.
 name: ppo_waypoints_fast
 env_id: RX150Waypoints-v0
 env_kwargs:
@@ -25,7 +24,7 @@ eval_env_kwargs:
 curriculum: {start: 0.05, end: 0.006, fraction: 0.7}
 n_envs: 64
 vec_env: batch
-total_timesteps: 700000
+total_timesteps: 1000000
 seed: 0
 torch_threads: 1
 normalize: {obs: true, reward: true, clip_obs: 10.0}
@@ -42,9 +41,9 @@ ppo:
   vf_coef: 0.5
   max_grad_norm: 0.5
 policy_kwargs:
-  net_arch: [128, 128]
+  net_arch: [256, 256]
   activation_fn: tanh
-  log_std_init: -1.6
+  log_std_init: -1.0         # ppo_waypoints_joint: -1.6; -2.5 and -3.0 learn far slower
   ortho_init: true
 eval: {freq: 200000, n_episodes: 16, n_envs: 4}
 checkpoint_freq: 500000
