@@ -189,6 +189,8 @@ def recipe(cfg: dict[str, Any]) -> dict[str, Any]:
         "batch_size": p["batch_size"],
         "n_epochs": p["n_epochs"],
         "learning_rate": p["learning_rate"],
+        "log_std_init": cfg["policy_kwargs"]["log_std_init"],
+        "total_timesteps": cfg["total_timesteps"],
         "gradient_steps_per_rollout": p["n_epochs"]
         * max(1, (cfg["n_envs"] * p["n_steps"]) // p["batch_size"]),
     }
