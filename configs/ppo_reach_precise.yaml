@@ -9,7 +9,8 @@
 #
 # Seed 0 (shipped as agents/pretrained/ppo_reach_precise): 512 validation targets (1,000,000..)
 # median 0.089 mm against ppo_reach_relative's 0.89 mm (the baseline 0.086 mm); on the 512 test
-# targets (6,000,000..) 100 % within 5 mm, median 0.092 mm (the baseline 0.085 mm). docs/results.md,
+# targets (6,000,000..) 100 % within 5 mm, median 0.092 mm (the baseline 0.085 mm); seeds 1 / 2
+# of the fine-tune 0.086 / 0.077 mm (results/ppo_reach_precise/). docs/results.md,
 # "Reach at the baseline's precision".
 name: ppo_reach_precise
 env_id: RX150Reach-v0

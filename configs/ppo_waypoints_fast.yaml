@@ -5,7 +5,9 @@
 # found the tracking error falls with env steps whatever the curriculum's pace, and faster the
 # more the policy explores: to a mean RMS of 1 mm on 8 validation missions it takes 300k steps
 # here against 650k for ppo_waypoints_joint.yaml (log_std -2.5: 5.1 mm and -3.0: 7.4 mm at
-# 750k). What it costs at the end of 1 M steps: see docs/benchmarks.md.
+# 750k). Raced side by side on a quiet machine: 0.48x today's training wall clock to 1 mm
+# (0.45x / 0.51x, seeds 0 / 1). What it costs at the end: seed 0 after 1 M steps tracks 50
+# validation missions at 0.60 mm RMS (ppo_waypoints_joint 0.53 mm), so it is not the default.
 name: ppo_waypoints_fast
 env_id: RX150Waypoints-v0
 env_kwargs:
