@@ -20,7 +20,7 @@ from rx150_env.arm.grasp import GRASP_HEIGHT, top_down_roll
 from rx150_env.errors import ConfigError
 from rx150_env.policies.pick_place import quat_yaw
 
-__all__ = ["CartesianPickPlaceExpert"]
+__all__ = ["CartesianPickPlaceExpert", "YAW_BRANCHES"]
 
 _ABOVE = 0.04  # m above the grasp point to line up before descending
 _XY_TOL = 0.006  # m: close enough sideways to descend
@@ -30,6 +30,9 @@ _CLOSED_FINGER = 0.0265  # m: the left finger closed on the default 3 cm cube (i
 _HELD = 0.025  # m: cube centre this close to the grasp point counts as held
 _CARRY_HEIGHT = 0.05  # m: the cube's centre at least this high while carried sideways
 _GAIN = 0.3  # fraction of the error corrected per step (the servos lag the command)
+#: How the expert picks among the cube's four equivalent grasp yaws (see the class).
+YAW_BRANCHES = ("wrap", "nearest")
+_ROLL_MARGIN = 0.3  # rad: "nearest" falls back to "wrap" this close to wrist_rotate's +-pi
 
 
 def _arc_move(frm: NDArray, to: NDArray) -> NDArray:
@@ -46,11 +49,27 @@ def _arc_move(frm: NDArray, to: NDArray) -> NDArray:
 class CartesianPickPlaceExpert:
     """Scripted policy for ``RX150PickPlace-v0`` with ``action_mode="cartesian"``.
 
+    The cube's faces repeat every quarter turn, so four wrist yaws grasp it. ``yaw_branch``
+    says which one the wrist turns to:
+
+    * ``"wrap"`` (the default): ``top_down_roll``, the one in [-pi/4, pi/4) about the waist.
+      It jumps by pi/2 where the waist sweeps the cube's diagonal, so two nearby states can
+      ask for opposite turns: a clone of it dithers there (the 45-degree cube).
+    * ``"nearest"``: the one nearest the commanded wrist yaw, ``yaw + e`` with ``e`` the
+      wrapped remainder (``rx150_env.rl.offpolicy.grasp_yaw_features``' ``e``). Once the
+      wrist turns toward a branch it stays on it, so the turn is a continuous function of
+      the observation away from the one diagonal point; within ``_ROLL_MARGIN`` of
+      wrist_rotate's limits it falls back to ``"wrap"``.
+
     Args:
         env: The environment (its goal layout and Cartesian step sizes).
+        yaw_branch: ``"wrap"`` or ``"nearest"``, as above.
     """
 
-    def __init__(self, env: Any) -> None:
+    def __init__(self, env: Any, yaw_branch: str = "wrap") -> None:
+        if yaw_branch not in YAW_BRANCHES:
+            raise ConfigError(f"yaw_branch must be one of {YAW_BRANCHES}; got {yaw_branch!r}")
+        self.yaw_branch = yaw_branch
         u = env.unwrapped
         cart = getattr(u.robot, "cartesian", None)
         if cart is None:
@@ -92,7 +111,7 @@ class CartesianPickPlaceExpert:
         elif held:
             move, grip, yaw_goal = np.zeros(3), -1.0, yaw_now  # closing: wait for the fingers
         else:
-            yaw_goal = top_down_roll(float(q[0]), quat_yaw(flat[s["object_quat"]]))
+            yaw_goal = self._grasp_yaw(float(q[0]), quat_yaw(flat[s["object_quat"]]), yaw_now)
             side = float(np.linalg.norm(grasp[:2] - ee[:2]))
             if side > _XY_TOL:
                 target = grasp + (0.0, 0.0, _ABOVE)
@@ -110,6 +129,15 @@ class CartesianPickPlaceExpert:
         action[3] = np.clip((yaw_goal - yaw_now) / self.yaw_step, -1.0, 1.0)
         action[4] = grip
         return action
+
+    def _grasp_yaw(self, waist: float, cube_yaw: float, yaw_now: float) -> float:
+        """The wrist yaw (rad) to line the pads up with the cube (``yaw_branch``)."""
+        wrapped = top_down_roll(waist, cube_yaw)
+        if self.yaw_branch == "wrap":
+            return wrapped
+        quarter = math.pi / 2
+        nearest = yaw_now + (wrapped - yaw_now + math.pi / 4) % quarter - math.pi / 4
+        return nearest if abs(nearest) < math.pi - _ROLL_MARGIN else wrapped
 
     def predict(
         self,

@@ -86,6 +86,8 @@ OFFPOLICY_DEFAULTS: dict[str, Any] = {
     },
     "actor_warmup": 0,
     "eval": {"freq": 5000, "n_episodes": 20},
+    # The scripted Cartesian expert that demonstrates and labels (CartesianPickPlaceExpert).
+    "expert": {"yaw_branch": "wrap"},
 }
 
 #: The grammar of the plain fields (dotted key -> rule), checked in this order after the
@@ -126,6 +128,7 @@ OFFPOLICY_RULES: dict[str, Any] = {
     "normalize_obs": Flag(),
     "grasp_yaw_features": Flag(),
     "vec_env": Choice(("dummy", "batch")),
+    "expert.yaw_branch": Choice(("wrap", "nearest")),
 }
 
 

@@ -143,7 +143,7 @@ def train_offpolicy(
     # worlds (HER relabels through the env's one compute_reward either way).
     env, single = make_offpolicy_env(cfg)
     eval_env = gym.make(cfg["env_id"], **cfg["env_kwargs"])
-    expert = CartesianPickPlaceExpert(eval_env)
+    expert = CartesianPickPlaceExpert(eval_env, yaw_branch=cfg["expert"]["yaw_branch"])
     model = make_tqc(cfg, env, single)
     demos = _add_demonstrations(run, model, eval_env, expert)
     if cfg["bc"]["epochs"]:

@@ -11,8 +11,15 @@ import pytest
 from env_helpers import F32_ATOL, REACH, fresh_site_xpos, gravity_ctrl
 
 from rx150_env.arm.ik import solve_ik
+from rx150_env.errors import ConfigError
 from rx150_env.arm.kinematics import ee_position_single
-from rx150_env.envs.tasks.reach import GOAL_BLOCKS, REACH_OBS_LAYOUT, REACH_TASK_LAYOUT, ReachConfig
+from rx150_env.envs.tasks.reach import (
+    GOAL_BLOCKS,
+    REACH_OBS_LAYOUT,
+    REACH_TASK_LAYOUT,
+    ReachConfig,
+    sample_reach_targets,
+)
 
 # --------------------------------------------------------------------------------------------
 # Observations
@@ -203,6 +210,29 @@ def test_kernel_term_adds_a_sub_millimetre_slope():
         assert "reward_kernel" not in plain.step(a)[4]
         plain.close()
     env.close()
+
+
+def test_target_sampling_radius_thickens_the_inner_edge():
+    """``target_sampling="radius"``: the same draws (so the same start noise after them), the
+    radius uniform instead of the area; the default leaves every target where it was."""
+    rng_a, rng_r = np.random.default_rng(0), np.random.default_rng(0)
+    area = sample_reach_targets(rng_a, 4000)
+    radius = sample_reach_targets(rng_r, 4000, "radius")
+    r_area, r_radius = np.hypot(*area[:, :2].T), np.hypot(*radius[:, :2].T)
+    assert r_area.min() >= 0.10 and r_radius.max() <= 0.40
+    inner_area, inner_radius = np.mean(r_area < 0.15), np.mean(r_radius < 0.15)
+    assert 1.6 < inner_radius / inner_area < 3.0, (inner_area, inner_radius)
+    envs = [gym.make(REACH), gym.make(REACH, target_sampling="radius")]
+    starts = [e.reset(seed=11)[0] for e in envs]
+    default = gym.make(REACH, target_sampling="area")
+    np.testing.assert_array_equal(default.reset(seed=11)[0], starts[0])
+    joints = slice(0, 5)
+    np.testing.assert_array_equal(starts[0][joints], starts[1][joints])  # same noise draw
+    assert not np.array_equal(envs[0].unwrapped.target, envs[1].unwrapped.target)
+    with pytest.raises(ConfigError, match="target_sampling"):
+        gym.make(REACH, target_sampling="volume")
+    for e in (*envs, default):
+        e.close()
 
 
 def test_sparse_reward():

@@ -148,6 +148,7 @@ def test_config_defaults_validate() -> None:
         ({"grasp_yaw_features": "no"}, "grasp_yaw_features"),
         ({"env_kwargs": {}}, "grasp_yaw_features"),
         ({"normalize_obs": False}, "grasp_yaw_features"),
+        ({"expert": {"yaw_branch": "closest"}}, "expert.yaw_branch"),
     ],
 )
 def test_config_errors_name_the_field(config, field: str) -> None:

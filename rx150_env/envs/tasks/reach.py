@@ -74,6 +74,8 @@ REACH_OBS_LAYOUT = ROBOT_STATE_LAYOUT + REACH_TASK_LAYOUT + COMMAND_LAYOUTS["abs
 #: Blocks that goal mode moves out of ``observation`` into ``achieved_goal``/``desired_goal``.
 GOAL_BLOCKS = ("ee_pos", "target_pos", "target_minus_ee")
 REWARD_TYPES = ("dense", "sparse")
+#: How targets spread over the annulus: uniform in its area, or in radius (more near the base).
+TARGET_SAMPLINGS = ("area", "radius")
 OBS_MODES = ("state", "goal")
 _MAX_WEIGHT = 1e6  # reward weights above this are typos, and overflow float32 rewards
 # Target region: away from the waist's +-180 degree seam, above the table, inside the reach.
@@ -82,14 +84,18 @@ _RADIUS = (0.10, 0.40)
 _HEIGHT = (0.05, 0.40)
 
 
-def sample_reach_targets(rng: np.random.Generator, n: int) -> NDArray:
-    """``n`` reachable targets (n, 3), uniform in the target region, by rejection."""
+def sample_reach_targets(rng: np.random.Generator, n: int, sampling: str = "area") -> NDArray:
+    """``n`` reachable targets (n, 3) in the target region, by rejection: uniform in it
+    (``sampling="area"``), or uniform in radius (``"radius"``: as many draws per attempt, the
+    inner edge, where the arm folds over its base, about twice as dense)."""
     out = np.empty((0, 3))
     while out.shape[0] < n:
         m = 2 * (n - out.shape[0]) + 8
         az = rng.uniform(-_AZIMUTH_MAX, _AZIMUTH_MAX, m)
-        # Uniform in area of the annulus, not in radius.
-        r = np.sqrt(rng.uniform(_RADIUS[0] ** 2, _RADIUS[1] ** 2, m))
+        if sampling == "area":  # uniform in area of the annulus, not in radius
+            r = np.sqrt(rng.uniform(_RADIUS[0] ** 2, _RADIUS[1] ** 2, m))
+        else:
+            r = rng.uniform(*_RADIUS, m)
         z = rng.uniform(*_HEIGHT, m)
         pts = np.stack([r * np.cos(az), r * np.sin(az), z], axis=1)
         out = np.concatenate([out, pts[solve_ik_batch(pts).success]])
@@ -128,6 +134,7 @@ class ReachConfig:
     target_joint: bool = False
     kernel_weight: float = 0.0
     kernel_scale: float = 0.001
+    target_sampling: str = "area"
 
     #: field -> its rule (the package's one config grammar, ``rx150_env.errors``)
     RANGES: ClassVar[dict[str, Number]] = {
@@ -143,6 +150,7 @@ class ReachConfig:
     def __post_init__(self) -> None:
         check_choice(self.reward_type, "reward_type", REWARD_TYPES)
         check_choice(self.obs_mode, "obs_mode", OBS_MODES)
+        check_choice(self.target_sampling, "target_sampling", TARGET_SAMPLINGS)
         if not isinstance(self.target_azimuth, (bool, np.bool_)):
             raise ConfigError(f"target_azimuth must be True or False; got {self.target_azimuth!r}")
         object.__setattr__(self, "target_azimuth", bool(self.target_azimuth))
@@ -254,6 +262,7 @@ class ReachTask(Task):
         # The kernel is a dense-reward term: a sparse reward stays -[d > thr].
         self.w_kernel = cfg.kernel_weight if cfg.reward_type == "dense" else 0.0
         self.kernel_scale = cfg.kernel_scale
+        self.target_sampling = cfg.target_sampling
         self.target_azimuth = cfg.target_azimuth
         if cfg.target_azimuth:
             self.obs_layout = REACH_TASK_LAYOUT + AZIMUTH_LAYOUT
@@ -296,7 +305,7 @@ class ReachTask(Task):
     ) -> tuple[NDArray, NDArray]:
         # The target is drawn even when options give one, so the start noise (and every later
         # draw) is the same with and without the option.
-        target = sample_reach_targets(np_random, 1)[0]
+        target = sample_reach_targets(np_random, 1, self.target_sampling)[0]
         if "target" in options:
             target = _check_target(options["target"])
         self.target = target
@@ -416,6 +425,8 @@ class RX150ReachEnv(RX150Env):
     The ``home`` keyframe plus uniform noise of ``reset_noise_scale`` rad per arm joint.
     Targets are uniform in a region 0.10-0.40 m from the waist axis, 0.05-0.40 m high, within
     +-150 degrees of azimuth (clear of the waist's +-180 degree seam), and reachable.
+    ``target_sampling="radius"`` draws the radius uniformly instead of the area: for
+    training, twice the targets near the base, where the arm folds; evaluate with the default.
 
     ``reset(options={"target": xyz})`` puts the target at ``xyz`` (m, reachable) instead of
     drawing it; no other option is accepted.
@@ -436,6 +447,7 @@ class RX150ReachEnv(RX150Env):
     | target_azimuth | ``False`` (``True``: observe the target's azimuth, see above) |
     | target_joint | ``False`` (``True``: observe ``target_joint``, the IK solution of the target, and ``target_joint_minus_joint``, 10 entries after the azimuth) |
     | kernel_weight, kernel_scale | 0, 0.001 m (the kernel reward term; off by default) |
+    | target_sampling | ``"area"`` (or ``"radius"``, see Starting state) |
     | action_mode, max_delta, xml_file, frame_skip, default_camera_config, render_mode, width, height, camera_name, randomize, servo_profile, model_params | as ``RX150Waypoints-v0`` |
 
     ``action_mode="relative"`` commands ``q_target + action * max_delta`` (rad; the gripper
@@ -448,7 +460,8 @@ class RX150ReachEnv(RX150Env):
       ``randomize`` and ``servo_profile`` keywords (off by default: unchanged episodes).
       ``target_azimuth`` keyword (off by default: unchanged spaces). ``target_joint`` and
       ``action_mode="relative"`` (off by default). ``kernel_weight``/``kernel_scale`` (off
-      by default: unchanged rewards).
+      by default: unchanged rewards). ``target_sampling`` (``"area"`` by default: unchanged
+      targets).
     """
 
     def __init__(
@@ -464,6 +477,7 @@ class RX150ReachEnv(RX150Env):
         target_joint: bool = False,
         kernel_weight: float = 0.0,
         kernel_scale: float = 0.001,
+        target_sampling: str = "area",
         **kwargs: Any,
     ) -> None:
         """Task keywords as in the table above; ``kwargs`` are the robot and rendering
@@ -484,6 +498,7 @@ class RX150ReachEnv(RX150Env):
                     target_joint=target_joint,
                     kernel_weight=kernel_weight,
                     kernel_scale=kernel_scale,
+                    target_sampling=target_sampling,
                 )
             ),
             **kwargs,
