@@ -111,6 +111,7 @@ def test_every_shipped_policy_resolves_by_name():
         "ppo_waypoints_residual",
         "bc_dagger_pickplace",
         "residual_ppo_pickplace",
+        "residual_ppo_pickplace_nearest",
         "act_pick_place",
     }
     for name in names:
@@ -160,8 +161,9 @@ def test_an_offpolicy_actor_loads_by_name_without_torch():
     env.close()
 
 
-def test_the_shipped_residual_loads_by_name_and_keeps_its_test_figure():
-    """residual_ppo_pickplace (NumPy: a residual on the frozen clone) acts through load_policy
+@pytest.mark.parametrize("name", ["residual_ppo_pickplace", "residual_ppo_pickplace_nearest"])
+def test_the_shipped_residual_loads_by_name_and_keeps_its_test_figure(name: str):
+    """A shipped residual (NumPy: a residual on its frozen clone) acts through load_policy
     by name and places the cube on the first 20 of its test seeds as its stored test run did
     (within one episode: another BLAS kernel may move a borderline cube)."""
     import json
@@ -169,8 +171,8 @@ def test_the_shipped_residual_loads_by_name_and_keeps_its_test_figure():
     from rx150_env.rl.pretrained import load_policy
     from rx150_env.rl.residual import evaluate_seeds
 
-    policy, cfg = load_policy("residual_ppo_pickplace")
-    stored = json.loads((pretrained_dir() / "residual_ppo_pickplace" / "test.json").read_text())
+    policy, cfg = load_policy(name)
+    stored = json.loads((pretrained_dir() / name / "test.json").read_text())
     first = stored["first_seed"]
     score = evaluate_seeds(policy, cfg["env_kwargs"], first, 20)
     want = {s for s in stored["misses"] if s < first + 20}

@@ -73,6 +73,12 @@ SKIP = {
         "a 1 M-step fine-tune (20+ min; tests/envs/test_reach.py checks the kernel term, "
         "tests/rl/test_training.py fine-tuning from a run)"
     ),
+    r"^rx150 train --config configs/tqc_dagger_pickplace_nearest\.yaml|"
+    r"^python agents/train_residual_pickplace\.py --config configs/residual_ppo_pickplace_nearest"
+    r"|^python agents/evaluate_pickplace_seeds\.py runs/residual_nearest_s0": (
+        "pick-and-place cloning and residual RL (10-30 min each; tests/rl/test_offpolicy.py and "
+        "tests/rl/test_residual_ppo.py run small ones)"
+    ),
 }
 
 #: The placeholder scripts the docs name: an RX150 script and one written for a WX250.
