@@ -15,7 +15,13 @@ reached:
 
 * ``reach``: success rate >= ``--target`` (default 0.99) on the validation episodes;
 * ``waypoints``: the mean RMS tracking error of the validation missions <= ``--target``
-  (default 0.001 m), whole missions from the start pose (the config's ``eval_env_kwargs``).
+  (default 0.001 m), whole missions from the start pose (the config's ``eval_env_kwargs``);
+* ``pickplace``: the clone's success rate >= ``--target`` (default 0.9) on the validation
+  seeds, for the off-policy pipeline (``rx150_env.rl.offpolicy_training``: expert
+  demonstrations, BC, DAgger rounds, then TQC), evaluated after every stage
+  (``--eval-episodes`` episodes; ``--eval-freq`` and ``--max-steps`` do not apply: the
+  config's ``total_timesteps`` and ``max_minutes`` bound the leg). Its env steps are the
+  episodes it collected (demonstrations, DAgger episodes, TQC steps), not the evaluations'.
 
 Wall clock is counted from the ``train()`` call (env construction, PPO set-up, the rollouts,
 the gradient epochs and the evaluations) to the evaluation that reached the target; importing
@@ -57,7 +63,28 @@ TASKS: dict[str, dict[str, Any]] = {
         "target": 0.001,
         "lower": True,
     },
+    "pickplace": {
+        "before": REPO / "configs" / "tqc_her_pickplace.yaml",
+        "after": REPO / "configs" / "tqc_dagger_pickplace_nearest.yaml",
+        "figure": "success_rate",
+        "target": 0.9,
+    },
 }
+
+
+def is_offpolicy(cfg: dict[str, Any]) -> bool:
+    """Whether a config is the off-policy pipeline's (``algorithm: tqc``), not PPO's."""
+    return cfg.get("algorithm") == "tqc"
+
+
+def load_any_config(path: str | Path) -> dict[str, Any]:
+    """A PPO or an off-policy config, validated by its own loader."""
+    from rx150_env.rl.offpolicy_config import load_offpolicy_config
+    from rx150_env.rl.training import load_config
+    from rx150_env.yaml_io import load_yaml
+
+    raw = load_yaml(Path(path), what="a training config")
+    return load_offpolicy_config(path) if is_offpolicy(raw) else load_config(path)
 
 
 class TargetReached(Exception):
@@ -70,10 +97,14 @@ class StepCapReached(Exception):
 
 def leg_config(cfg: dict[str, Any], name: str, settings: dict[str, Any]) -> dict[str, Any]:
     """``cfg`` with the benchmark's common settings: one thread, the shared evaluation, no
-    checkpoints; ``max_steps`` (the leg's cap) rides along and is taken off by ``run_leg``."""
+    checkpoints; ``max_steps`` (the leg's cap) rides along and is taken off by ``run_leg``.
+    An off-policy config keeps its stages and caps and only shares the evaluation size."""
     cfg = copy.deepcopy(cfg)
     cfg["name"] = name
     cfg["torch_threads"] = 1
+    if is_offpolicy(cfg):
+        cfg["eval"]["n_episodes"] = settings["eval_episodes"]
+        return cfg
     # total_timesteps stays the config's (its learning-rate schedule depends on it); the leg
     # stops at the first evaluation at or past max_steps instead.
     cfg["max_steps"] = settings["max_steps"]
@@ -101,6 +132,8 @@ def run_leg(
     step cap);
     returns the curve and, if reached, the env steps and wall clock to the target, with and
     without the evaluations' own time."""
+    if is_offpolicy(cfg):
+        return run_offpolicy_leg(cfg, figure, target, out_dir)
     cfg = dict(cfg)
     max_steps = cfg.pop("max_steps", None)
     t0 = time.perf_counter()
@@ -169,6 +202,89 @@ def run_leg(
     }
 
 
+def collected_steps(cfg: dict[str, Any], stage: str, steps: int) -> int:
+    """Env steps an off-policy run has collected at the end of ``stage``: its demonstrations,
+    its DAgger episodes so far (every PickPlace episode runs ``max_episode_steps``) and its
+    RL steps (``steps``)."""
+    import gymnasium as gym
+
+    length = int(gym.spec(cfg["env_id"]).max_episode_steps)
+    rounds = int(stage[len("dagger") :]) if stage.startswith("dagger") else 0
+    if stage == "tqc":
+        rounds = cfg["bc"]["dagger_rounds"] if cfg["bc"]["epochs"] else 0
+    episodes = cfg["demos"]["episodes"] + rounds * cfg["bc"]["dagger_episodes"]
+    return episodes * length + steps
+
+
+def run_offpolicy_leg(
+    cfg: dict[str, Any], figure: str, target: float, out_dir: str | Path
+) -> dict[str, Any]:
+    """``run_leg`` for an off-policy config: ``train_offpolicy`` with a hook on its stage
+    rows (the evaluation after BC, each DAgger round and each TQC chunk), stopped at the
+    first row that meets the target; the evaluations (``evaluate_actor``) timed apart."""
+    t0 = time.perf_counter()
+    import torch
+
+    import rx150_env.rl.offpolicy_training as offpolicy_training
+
+    torch.set_num_threads(1)
+    import_s = time.perf_counter() - t0
+    curve: list[dict[str, Any]] = []
+    eval_time = [0.0]
+    evaluate_actor = offpolicy_training.evaluate_actor
+
+    def timed_evaluate_actor(*args: Any, **kwargs: Any) -> Any:
+        t = time.perf_counter()
+        try:
+            return evaluate_actor(*args, **kwargs)
+        finally:
+            eval_time[0] += time.perf_counter() - t
+
+    offpolicy_training.evaluate_actor = timed_evaluate_actor
+    start = time.perf_counter()
+
+    def echo(line: str) -> None:
+        if not line.startswith("{"):  # "demos ..." and "done ...": not an evaluation
+            return
+        row = json.loads(line)
+        wall = time.perf_counter() - start
+        curve.append(
+            {
+                "timesteps": collected_steps(cfg, row["stage"], row["steps"]),
+                "stage": row["stage"],
+                "wall_s": round(wall, 2),
+                "train_s": round(wall - eval_time[0], 2),
+                figure: row.get(figure),
+            }
+        )
+        if reached(row.get(figure), target, lower=False):
+            raise TargetReached
+
+    hit = False
+    try:
+        offpolicy_training.train_offpolicy(cfg, Path(out_dir) / cfg["name"], echo=echo)
+    except TargetReached:
+        hit = True
+    finally:
+        offpolicy_training.evaluate_actor = evaluate_actor
+    wall = time.perf_counter() - start
+    last = curve[-1] if hit else None
+    values = [c[figure] for c in curve if c[figure] is not None]
+    return {
+        "seed": cfg["seed"],
+        "reached": hit,
+        "timesteps_to_target": last["timesteps"] if last else None,
+        "stage_at_target": last["stage"] if last else None,
+        "wall_to_target_s": last["wall_s"] if last else None,
+        "train_to_target_s": last["train_s"] if last else None,
+        "wall_s": round(wall, 2),
+        "eval_s": round(eval_time[0], 2),
+        "import_s": round(import_s, 2),
+        "best": max(values, default=None),
+        "curve": curve,
+    }
+
+
 def _leg_main(spec_path: str) -> None:
     """One leg in its own process: the spec file names the config, the target and where the
     result goes (written by ``compare``)."""
@@ -181,6 +297,17 @@ def _leg_main(spec_path: str) -> None:
 
 def recipe(cfg: dict[str, Any]) -> dict[str, Any]:
     """What differs between recipes, for the table."""
+    if is_offpolicy(cfg):
+        return {
+            "demos": cfg["demos"]["episodes"],
+            "bc_epochs": cfg["bc"]["epochs"],
+            "dagger_rounds": cfg["bc"]["dagger_rounds"],
+            "dagger_episodes": cfg["bc"]["dagger_episodes"],
+            "expert_yaw_branch": cfg["expert"]["yaw_branch"],
+            "net_arch": cfg["net_arch"],
+            "total_timesteps": cfg["total_timesteps"],
+            "max_minutes": cfg["max_minutes"],
+        }
     p = cfg["ppo"]
     return {
         "net_arch": cfg["policy_kwargs"]["net_arch"],
@@ -322,7 +449,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--before", help="today's config (default: the task's shipped config)")
     parser.add_argument("--after", help="the faster recipe (default: the task's fast config)")
     parser.add_argument(
-        "--target", type=float, help="the target figure (reach: 0.99; waypoints: 0.001 m)"
+        "--target",
+        type=float,
+        help="the target figure (reach: 0.99; waypoints: 0.001 m; pickplace: 0.9)",
     )
     parser.add_argument("--seeds", default="0,1,2", help="training seeds, one pair each")
     parser.add_argument("--max-steps", type=int, default=300_000, help="cap per leg")
@@ -336,8 +465,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.leg:
         _leg_main(args.leg)
         return {}
-    from rx150_env.rl.training import load_config
-
     task = TASKS[args.task]
     paths = {"before": args.before or task["before"], "after": args.after or task["after"]}
     target = task["target"] if args.target is None else args.target
@@ -350,8 +477,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     t0 = time.perf_counter()
     body = compare(
-        load_config(paths["before"]),
-        load_config(paths["after"]),
+        load_any_config(paths["before"]),
+        load_any_config(paths["after"]),
         task["figure"],
         target,
         settings,

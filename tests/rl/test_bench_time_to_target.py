@@ -106,3 +106,36 @@ def test_a_waypoints_leg_reads_the_rms_tracking_error_and_stops_below_its_target
         bench.leg_config(cfg, "wp2", settings), "rms_error_m", 1.0, tmp_path, lower=True
     )
     assert leg["reached"] and leg["timesteps_to_target"] == 256
+
+
+def test_a_pickplace_leg_runs_the_offpolicy_stages_and_counts_their_episodes(
+    tmp_path: Path,
+) -> None:
+    """The off-policy pipeline's leg: a row per stage (BC, each DAgger round), its env steps
+    the episodes collected so far (150 steps each), stopped at the first stage at target."""
+    from rx150_env.rl.offpolicy_config import validate_offpolicy_config
+
+    bench = _bench()
+    cfg = validate_offpolicy_config(
+        {
+            "total_timesteps": 1,
+            "max_minutes": 0.1,  # past when cloning ends: no TQC step
+            "demos": {"episodes": 2, "fraction": 0.5},
+            "bc": {"epochs": 1, "dagger_rounds": 2, "dagger_episodes": 1},
+            "expert": {"yaw_branch": "nearest"},
+            "tqc": {"buffer_size": 1000, "learning_starts": 0},
+        }
+    )
+    assert bench.is_offpolicy(cfg) and not bench.is_offpolicy(_tiny("t"))
+    cfg = bench.leg_config(cfg, "pp", SETTINGS)
+    assert cfg["eval"]["n_episodes"] == 2 and cfg["torch_threads"] == 1
+    assert bench.recipe(cfg)["expert_yaw_branch"] == "nearest"
+    assert bench.collected_steps(cfg, "tqc", 7) == 4 * 150 + 7
+    never = bench.run_leg(cfg, "success_rate", 1.5, tmp_path / "never")
+    assert not never["reached"] and never["eval_s"] > 0
+    assert [c["stage"] for c in never["curve"]][:3] == ["bc", "dagger1", "dagger2"]
+    assert [c["timesteps"] for c in never["curve"]][:3] == [300, 450, 600]
+    first = bench.run_leg(cfg, "success_rate", 0.0, tmp_path / "first")
+    assert first["reached"] and first["stage_at_target"] == "bc"
+    assert first["timesteps_to_target"] == 300 and len(first["curve"]) == 1
+    assert 0 < first["train_to_target_s"] <= first["wall_to_target_s"]
