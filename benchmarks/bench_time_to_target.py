@@ -74,17 +74,9 @@ TASKS: dict[str, dict[str, Any]] = {
 
 def is_offpolicy(cfg: dict[str, Any]) -> bool:
     """Whether a config is the off-policy pipeline's (``algorithm: tqc``), not PPO's."""
-    return cfg.get("algorithm") == "tqc"
+    from rx150_env.rl.training import is_offpolicy as offpolicy
 
-
-def load_any_config(path: str | Path) -> dict[str, Any]:
-    """A PPO or an off-policy config, validated by its own loader."""
-    from rx150_env.rl.offpolicy_config import load_offpolicy_config
-    from rx150_env.rl.training import load_config
-    from rx150_env.yaml_io import load_yaml
-
-    raw = load_yaml(Path(path), what="a training config")
-    return load_offpolicy_config(path) if is_offpolicy(raw) else load_config(path)
+    return offpolicy(cfg)
 
 
 class TargetReached(Exception):
@@ -219,13 +211,14 @@ def collected_steps(cfg: dict[str, Any], stage: str, steps: int) -> int:
 def run_offpolicy_leg(
     cfg: dict[str, Any], figure: str, target: float, out_dir: str | Path
 ) -> dict[str, Any]:
-    """``run_leg`` for an off-policy config: ``train_offpolicy`` with a hook on its stage
-    rows (the evaluation after BC, each DAgger round and each TQC chunk), stopped at the
-    first row that meets the target; the evaluations (``evaluate_actor``) timed apart."""
+    """``run_leg`` for an off-policy config: ``train()`` with a hook on its stage rows (the
+    evaluation after BC, each DAgger round and each TQC chunk), stopped at the first row that
+    meets the target; the evaluations (``evaluate_actor``) timed apart."""
     t0 = time.perf_counter()
     import torch
 
     import rx150_env.rl.offpolicy_training as offpolicy_training
+    from rx150_env.rl.training import train
 
     torch.set_num_threads(1)
     import_s = time.perf_counter() - t0
@@ -243,10 +236,7 @@ def run_offpolicy_leg(
     offpolicy_training.evaluate_actor = timed_evaluate_actor
     start = time.perf_counter()
 
-    def echo(line: str) -> None:
-        if not line.startswith("{"):  # "demos ..." and "done ...": not an evaluation
-            return
-        row = json.loads(line)
+    def on_evaluation(row: dict[str, Any]) -> None:
         wall = time.perf_counter() - start
         curve.append(
             {
@@ -262,7 +252,7 @@ def run_offpolicy_leg(
 
     hit = False
     try:
-        offpolicy_training.train_offpolicy(cfg, Path(out_dir) / cfg["name"], echo=echo)
+        train(cfg, out_dir, progress_bar=False, on_evaluation=on_evaluation)
     except TargetReached:
         hit = True
     finally:
@@ -465,6 +455,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.leg:
         _leg_main(args.leg)
         return {}
+    from rx150_env.rl.training import load_training_config
+
     task = TASKS[args.task]
     paths = {"before": args.before or task["before"], "after": args.after or task["after"]}
     target = task["target"] if args.target is None else args.target
@@ -477,8 +469,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     t0 = time.perf_counter()
     body = compare(
-        load_any_config(paths["before"]),
-        load_any_config(paths["after"]),
+        load_training_config(paths["before"]),
+        load_training_config(paths["after"]),
         task["figure"],
         target,
         settings,

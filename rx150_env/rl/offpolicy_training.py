@@ -77,8 +77,15 @@ def evaluate_actor(policy: Any, env: gym.Env, n: int) -> tuple[float, float]:
 class _Run:
     """The run folder of one ``train_offpolicy``: its model, summary and curve as they grow."""
 
-    def __init__(self, cfg: dict[str, Any], out: Path, echo: Callable[[str], None]) -> None:
+    def __init__(
+        self,
+        cfg: dict[str, Any],
+        out: Path,
+        echo: Callable[[str], None],
+        on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+    ) -> None:
         self.cfg, self.out, self.echo = cfg, out, echo
+        self.on_evaluation = on_evaluation
         self.run_id = new_run_id()
         self.start = time.perf_counter()
         self.best = -1.0
@@ -110,6 +117,8 @@ class _Run:
             self.best = rate
             save_actor(model, self.out / ACTOR_FILE, self.run_id, meta)
         self.write()
+        if self.on_evaluation is not None:  # after the write: a hook that stops keeps the row
+            self.on_evaluation(dict(row))
 
     def write(self) -> None:
         write_json(self.out / PROGRESS_FILE, {**self.summary, "progress": self.progress})
@@ -120,10 +129,15 @@ def _print(line: str) -> None:
 
 
 def train_offpolicy(
-    cfg: dict[str, Any], out: str | Path, echo: Callable[[str], None] | None = _print
+    cfg: dict[str, Any],
+    out: str | Path,
+    echo: Callable[[str], None] | None = _print,
+    on_evaluation: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Run the recipe of the module docstring into the new folder ``out``; returns the summary
-    (``progress.json`` without its rows). ``echo`` hears one line per stage (None: silence).
+    (``progress.json`` without its rows). ``echo`` hears one line per stage (None: silence);
+    ``on_evaluation`` gets each stage's row once ``progress.json`` holds it (an exception it
+    raises ends the run there, the folder as written).
 
     Raises:
         ConfigError: a bad config (validated here).
@@ -137,7 +151,7 @@ def train_offpolicy(
     torch.set_num_threads(cfg["torch_threads"])
     out = Path(out)
     out.mkdir(parents=True, exist_ok=False)
-    run = _Run(cfg, out, echo or (lambda line: None))
+    run = _Run(cfg, out, echo or (lambda line: None), on_evaluation)
     write_yaml(out / "config.yaml", cfg)
     # vec_env: dummy with n_envs 1 is one world; vec_env: batch collects from n_envs batched
     # worlds (HER relabels through the env's one compute_reward either way).

@@ -136,7 +136,8 @@ def train(
         init_from, resume: A run folder to start from (fine-tuning), or to continue.
         trust_pickle: With ``resume``: read a legacy ``vecnormalize.pkl``.
         on_evaluation: Called after every evaluation with ``{"timesteps", "mean_reward",
-            "success_rate"}`` (None without ``is_success``); ``rx150 sweep`` reports it.
+            "success_rate"}`` (None without ``is_success``; an off-policy run: each stage's
+            ``progress.json`` row, once written); ``rx150 sweep`` reports it.
         physics_threads: Threads of the batched physics (``vec_env: batch``; default: the
             usable cores; results do not depend on it).
 
@@ -163,8 +164,7 @@ def train(
         raise ConfigError("train needs a config (or resume=RUN_DIR to continue a run)")
     if is_offpolicy(cfg) or is_residual(cfg):
         ppo_only = {"init_from": init_from, "overwrite": overwrite, "trust_pickle": trust_pickle}
-        given = [k for k, v in {**ppo_only, **hooks}.items() if v not in (None, False)]
-        return _new_folder_run(cfg, Path(out_dir), progress_bar or verbose > 0, given)
+        return _new_folder_run(cfg, Path(out_dir), progress_bar or verbose > 0, ppo_only, hooks)
     if trust_pickle:
         raise ConfigError("trust_pickle only applies to resuming a legacy run")
     return _new_run(
@@ -206,15 +206,23 @@ def load_training_config(path: str | Path) -> dict[str, Any]:
     return validate_offpolicy_config(data) if is_offpolicy(data) else load_config(path)
 
 
-def _new_folder_run(cfg: dict[str, Any], out: Path, echo: bool, given: list[str]) -> Path:
+def _new_folder_run(
+    cfg: dict[str, Any], out: Path, echo: bool, ppo_only: dict[str, Any], hooks: dict[str, Any]
+) -> Path:
     """TQC + HER (``offpolicy_training.train_offpolicy``) or a residual PPO
-    (``residual_training.train_residual``) into the new folder ``out/<name>``; ``given``: the
-    PPO-only arguments the caller gave (refused)."""
+    (``residual_training.train_residual``) into the new folder ``out/<name>``; ``ppo_only``
+    and ``hooks``: ``train``'s arguments of those kinds, refused where given, but for the
+    off-policy run's ``on_evaluation`` (its stage rows; the residual loop has no hook)."""
     from rx150_env.rl.offpolicy_config import validate_offpolicy_config
     from rx150_env.rl.offpolicy_training import train_offpolicy
     from rx150_env.rl.residual import validate_residual_config
     from rx150_env.rl.residual_training import train_residual
 
+    on_evaluation = hooks["on_evaluation"] if is_offpolicy(cfg) else None
+    taken = {"on_evaluation"} if is_offpolicy(cfg) else set()
+    given = [
+        k for k, v in {**ppo_only, **hooks}.items() if v not in (None, False) and k not in taken
+    ]
     if given:
         kind = "an off-policy" if is_offpolicy(cfg) else "a residual"
         raise ConfigError(f"{kind} run (algorithm: {cfg['algorithm']}) takes no {', '.join(given)}")
@@ -228,7 +236,12 @@ def _new_folder_run(cfg: dict[str, Any], out: Path, echo: bool, given: list[str]
     if is_residual(cfg):
         train_residual(cfg, run, progress=echo)
     else:
-        train_offpolicy(cfg, run, echo=(lambda line: print(line, flush=True)) if echo else None)
+        train_offpolicy(
+            cfg,
+            run,
+            echo=(lambda line: print(line, flush=True)) if echo else None,
+            on_evaluation=on_evaluation,
+        )
     return run
 
 
