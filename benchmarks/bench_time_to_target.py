@@ -120,67 +120,80 @@ def reached(value: float | None, target: float, lower: bool) -> bool:
 def run_leg(
     cfg: dict[str, Any], figure: str, target: float, out_dir: str | Path, lower: bool = False
 ) -> dict[str, Any]:
-    """Train ``cfg`` until ``figure`` meets ``target`` at an evaluation (``reached``; or its
-    step cap);
-    returns the curve and, if reached, the env steps and wall clock to the target, with and
-    without the evaluations' own time."""
-    if is_offpolicy(cfg):
-        return run_offpolicy_leg(cfg, figure, target, out_dir)
+    """Train ``cfg`` through ``train()`` until ``figure`` meets ``target`` at an evaluation
+    (``reached``; or its step cap); returns the curve and, if reached, the env steps and wall
+    clock to the target, with and without the evaluations' own time.
+
+    An off-policy config is evaluated after each stage (BC, each DAgger round, each TQC
+    chunk): its points carry the ``stage`` and, as env steps, the episodes it collected
+    (``collected_steps``); it has no step cap (its config's budget bounds it)."""
     cfg = dict(cfg)
     max_steps = cfg.pop("max_steps", None)
+    offpolicy = is_offpolicy(cfg)
     t0 = time.perf_counter()
-    import stable_baselines3.common.callbacks as sb3_callbacks
     import torch
 
     from rx150_env.rl.training import train
 
+    # The evaluations are the instrument, not the recipe: time them so they can be taken out
+    # (PPO's EvalCallback calls the name it imported from stable_baselines3.common.evaluation;
+    # the off-policy run calls its module's evaluate_actor).
+    if offpolicy:
+        import rx150_env.rl.offpolicy_training as evaluator
+
+        name = "evaluate_actor"
+    else:
+        import stable_baselines3.common.callbacks as evaluator
+
+        name = "evaluate_policy"
     torch.set_num_threads(1)
     import_s = time.perf_counter() - t0
     curve: list[dict[str, Any]] = []
     eval_time = [0.0]
-    # The evaluations are the instrument, not the recipe: time them (EvalCallback calls the
-    # name it imported from stable_baselines3.common.evaluation) so they can be taken out.
-    evaluate_policy = sb3_callbacks.evaluate_policy
+    evaluate = getattr(evaluator, name)
 
-    def timed_evaluate_policy(*args: Any, **kwargs: Any) -> Any:
+    def timed_evaluate(*args: Any, **kwargs: Any) -> Any:
         t = time.perf_counter()
         try:
-            return evaluate_policy(*args, **kwargs)
+            return evaluate(*args, **kwargs)
         finally:
             eval_time[0] += time.perf_counter() - t
 
-    sb3_callbacks.evaluate_policy = timed_evaluate_policy
+    setattr(evaluator, name, timed_evaluate)
     start = time.perf_counter()
 
     def on_evaluation(ev: dict[str, Any]) -> None:
         value = ev.get(figure)
         wall = time.perf_counter() - start
-        curve.append(
-            {
-                "timesteps": ev["timesteps"],
-                "wall_s": round(wall, 2),
-                "train_s": round(wall - eval_time[0], 2),
-                figure: value,
+        if offpolicy:
+            point = {
+                "timesteps": collected_steps(cfg, ev["stage"], ev["steps"]),
+                "stage": ev["stage"],
             }
-        )
+        else:
+            point = {"timesteps": ev["timesteps"]}
+        point.update(wall_s=round(wall, 2), train_s=round(wall - eval_time[0], 2))
+        point[figure] = value
+        curve.append(point)
         if reached(value, target, lower):
             raise TargetReached
-        if max_steps is not None and ev["timesteps"] >= max_steps:
+        if max_steps is not None and point["timesteps"] >= max_steps:
             raise StepCapReached
 
     hit = False
+    threads = {} if offpolicy else {"physics_threads": 1}  # an off-policy run takes none
     try:
-        train(cfg, out_dir, progress_bar=False, on_evaluation=on_evaluation, physics_threads=1)
+        train(cfg, out_dir, progress_bar=False, on_evaluation=on_evaluation, **threads)
     except TargetReached:
         hit = True
     except StepCapReached:
         pass
     finally:
-        sb3_callbacks.evaluate_policy = evaluate_policy
+        setattr(evaluator, name, evaluate)
     wall = time.perf_counter() - start
     last = curve[-1] if hit else None
     values = [c[figure] for c in curve if c[figure] is not None]
-    return {
+    result = {
         "seed": cfg["seed"],
         "reached": hit,
         "timesteps_to_target": last["timesteps"] if last else None,
@@ -192,6 +205,9 @@ def run_leg(
         "best": (min if lower else max)(values, default=None),
         "curve": curve,
     }
+    if offpolicy:
+        result["stage_at_target"] = last["stage"] if last else None
+    return result
 
 
 def collected_steps(cfg: dict[str, Any], stage: str, steps: int) -> int:
@@ -206,73 +222,6 @@ def collected_steps(cfg: dict[str, Any], stage: str, steps: int) -> int:
         rounds = cfg["bc"]["dagger_rounds"] if cfg["bc"]["epochs"] else 0
     episodes = cfg["demos"]["episodes"] + rounds * cfg["bc"]["dagger_episodes"]
     return episodes * length + steps
-
-
-def run_offpolicy_leg(
-    cfg: dict[str, Any], figure: str, target: float, out_dir: str | Path
-) -> dict[str, Any]:
-    """``run_leg`` for an off-policy config: ``train()`` with a hook on its stage rows (the
-    evaluation after BC, each DAgger round and each TQC chunk), stopped at the first row that
-    meets the target; the evaluations (``evaluate_actor``) timed apart."""
-    t0 = time.perf_counter()
-    import torch
-
-    import rx150_env.rl.offpolicy_training as offpolicy_training
-    from rx150_env.rl.training import train
-
-    torch.set_num_threads(1)
-    import_s = time.perf_counter() - t0
-    curve: list[dict[str, Any]] = []
-    eval_time = [0.0]
-    evaluate_actor = offpolicy_training.evaluate_actor
-
-    def timed_evaluate_actor(*args: Any, **kwargs: Any) -> Any:
-        t = time.perf_counter()
-        try:
-            return evaluate_actor(*args, **kwargs)
-        finally:
-            eval_time[0] += time.perf_counter() - t
-
-    offpolicy_training.evaluate_actor = timed_evaluate_actor
-    start = time.perf_counter()
-
-    def on_evaluation(row: dict[str, Any]) -> None:
-        wall = time.perf_counter() - start
-        curve.append(
-            {
-                "timesteps": collected_steps(cfg, row["stage"], row["steps"]),
-                "stage": row["stage"],
-                "wall_s": round(wall, 2),
-                "train_s": round(wall - eval_time[0], 2),
-                figure: row.get(figure),
-            }
-        )
-        if reached(row.get(figure), target, lower=False):
-            raise TargetReached
-
-    hit = False
-    try:
-        train(cfg, out_dir, progress_bar=False, on_evaluation=on_evaluation)
-    except TargetReached:
-        hit = True
-    finally:
-        offpolicy_training.evaluate_actor = evaluate_actor
-    wall = time.perf_counter() - start
-    last = curve[-1] if hit else None
-    values = [c[figure] for c in curve if c[figure] is not None]
-    return {
-        "seed": cfg["seed"],
-        "reached": hit,
-        "timesteps_to_target": last["timesteps"] if last else None,
-        "stage_at_target": last["stage"] if last else None,
-        "wall_to_target_s": last["wall_s"] if last else None,
-        "train_to_target_s": last["train_s"] if last else None,
-        "wall_s": round(wall, 2),
-        "eval_s": round(eval_time[0], 2),
-        "import_s": round(import_s, 2),
-        "best": max(values, default=None),
-        "curve": curve,
-    }
 
 
 def _leg_main(spec_path: str) -> None:
